@@ -1,0 +1,290 @@
+"""The robot configuration: one YAML file per robot, validated into frozen pydantic models.
+
+The schema is documented field by field in docs/config.md. This module checks what can be
+checked without the URDF (types, signs, ranges, duplicate names); :mod:`sea_multilink.robot`
+checks the names against the URDF. Paths inside the YAML are relative to the YAML file.
+
+Units are SI throughout: rad, rad/s, m, m/s², N·m, kg·m², s, Hz.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import yaml
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    NonNegativeFloat,
+    PositiveFloat,
+    PositiveInt,
+    ValidationError,
+    model_validator,
+)
+
+from sea_multilink.errors import ConfigError
+
+Vec3 = Annotated[tuple[float, float, float], Field(description="3-vector")]
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+
+#: A URDF given as ``example-robot-data:<path below robots/>`` is looked up in the installed
+#: example-robot-data package (never on the network).
+EXAMPLE_ROBOT_DATA_PREFIX = "example-robot-data:"
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+
+class TorqueSensorConfig(_Frozen):
+    """Reference joint-torque sensor (the paper's force sensor times its lever arm, Table 3)."""
+
+    rate: PositiveFloat = Field(description="output rate [Hz]")
+    resolution: NonNegativeFloat = Field(description="quantisation step [N·m]")
+    range: PositiveFloat = Field(description="saturation at ±range [N·m]")
+    latency: NonNegativeFloat = Field(0.0, description="delay of the output [s]")
+    noise: NonNegativeFloat = Field(0.0, description="white-noise standard deviation [N·m]")
+
+
+class SeaJointConfig(_Frozen):
+    """One series elastic actuator: motor, gear, spring, link (Eq. 1-5)."""
+
+    name: str
+    stiffness: PositiveFloat = Field(description="spring stiffness K [N·m/rad]")
+    motor_inertia: PositiveFloat = Field(description="J_m reflected to the link side [kg·m²]")
+    motor_viscous: NonNegativeFloat = Field(description="f_v [N·m·s/rad]")
+    motor_coulomb: NonNegativeFloat = Field(description="f_c [N·m]")
+    link_viscous: NonNegativeFloat = Field(description="C_link [N·m·s/rad]")
+    gear_ratio: PositiveFloat = Field(description="motor revolutions per link revolution [-]")
+    motor_encoder_bits: Annotated[int, Field(ge=1, le=32)] = Field(
+        description="counts per motor revolution = 2**bits, before the gear"
+    )
+    link_encoder_bits: Annotated[int, Field(ge=1, le=32)] = Field(
+        description="counts per link revolution = 2**bits"
+    )
+    torque_limit: PositiveFloat = Field(description="|tau_m| saturation at the link side [N·m]")
+    motor_torque_noise: NonNegativeFloat = Field(
+        0.0, description="std of the logged motor torque (current sensing) [N·m]"
+    )
+    torque_sensor: TorqueSensorConfig | None = None
+
+
+class DhMount(_Frozen):
+    """Mount pose in the paper's four-parameter form (Eq. 10-12).
+
+    T = Rotz(theta_S) Transz(d_S) Transx(r_S) Rotx(alpha_S), relative to the joint-axis frame
+    of the link (z along the joint axis, see docs/config.md). Eq. 10 in the paper writes
+    Rotz(alpha_S); the matrix of Eq. 11 is Rotx(alpha_S), which is what is meant and used.
+    """
+
+    theta_S: FiniteFloat = Field(description="[rad]")
+    d_S: FiniteFloat = Field(description="[m]")
+    r_S: FiniteFloat = Field(description="[m]")
+    alpha_S: FiniteFloat = Field(description="[rad]")
+
+
+class XyzRpyMount(_Frozen):
+    """Mount pose as in URDF: translation xyz [m] and roll-pitch-yaw rpy [rad] in the link frame."""
+
+    xyz: Vec3
+    rpy: Vec3 = (0.0, 0.0, 0.0)
+
+
+class AccelerometerConfig(_Frozen):
+    """A 3-axis accelerometer fixed to a link (Table 2 of the paper)."""
+
+    name: str
+    link: str = Field(description="URDF link the sensor is fixed to")
+    joint: str = Field(description="SEA joint whose filter uses this sensor")
+    mount: DhMount | XyzRpyMount
+    bias: Vec3 = (0.0, 0.0, 0.0)
+    noise: NonNegativeFloat = Field(description="white-noise std per axis [m/s²]")
+    range: PositiveFloat = Field(description="saturation at ±range per axis [m/s²]")
+    resolution: NonNegativeFloat = Field(description="quantisation step [m/s²]")
+    rate: PositiveFloat = Field(description="output rate [Hz]")
+    bandwidth: PositiveFloat = Field(description="first-order low-pass cutoff [Hz]")
+    latency: NonNegativeFloat = Field(0.0, description="delay of the output [s]")
+
+
+class PlateConfig(_Frozen):
+    """Unilateral spring plate: a plane through ``position`` with outward ``normal`` (world)."""
+
+    position: Vec3
+    normal: Vec3
+
+
+class ContactConfig(_Frozen):
+    """A point of a link that can touch a spring plate."""
+
+    name: str
+    link: str
+    point: Vec3 = Field(description="contact point in the link frame [m]")
+    plate: PlateConfig
+    stiffness: PositiveFloat = Field(description="normal stiffness [N/m]")
+    damping: NonNegativeFloat = Field(0.0, description="normal damping [N·s/m]")
+
+
+class SimConfig(_Frozen):
+    """Simulator settings."""
+
+    substeps: Annotated[int, Field(ge=2)] = Field(
+        10, description="integration steps per control period Ts (internal rate = substeps/Ts)"
+    )
+    seed: int = 0
+
+
+class RobotConfig(_Frozen):
+    """The whole robot file. ``path`` is set by :func:`load_config` (not a YAML key)."""
+
+    name: str
+    urdf: str
+    Ts: PositiveFloat = Field(description="control period [s]")
+    gravity: Vec3 = (0.0, 0.0, -9.81)
+    joints: list[SeaJointConfig] = Field(min_length=1)
+    locked_joints: dict[str, FiniteFloat] = Field(default_factory=dict)
+    accelerometers: list[AccelerometerConfig] = Field(default_factory=list)
+    contacts: list[ContactConfig] = Field(default_factory=list)
+    sim: SimConfig = SimConfig()
+    calibration: str | None = Field(None, description="directory of identified values")
+    path: Path | None = Field(None, exclude=True)
+
+    @model_validator(mode="after")
+    def _unique_names(self) -> RobotConfig:
+        for key, items in (
+            ("joints", self.joints),
+            ("accelerometers", self.accelerometers),
+            ("contacts", self.contacts),
+        ):
+            seen: dict[str, int] = {}
+            for i, item in enumerate(items):
+                if item.name in seen:
+                    raise ValueError(
+                        f"duplicate name '{item.name}' in {key}[{seen[item.name]}] and "
+                        f"{key}[{i}]: names must be unique"
+                    )
+                seen[item.name] = i
+        both = sorted({j.name for j in self.joints} & set(self.locked_joints))
+        if both:
+            raise ValueError(f"joints {both} are listed both as SEA joints and as locked_joints")
+        for c in self.contacts:
+            if np.linalg.norm(c.plate.normal) < 1e-9:
+                raise ValueError(f"contact '{c.name}': plate.normal must be a non-zero vector")
+        return self
+
+    @property
+    def base_dir(self) -> Path:
+        """Directory that relative paths in the file are resolved against."""
+        return self.path.parent if self.path is not None else Path.cwd()
+
+    def resolve(self, relative: str) -> Path:
+        """Resolve a path written in the YAML file (relative to the YAML file)."""
+        p = Path(relative).expanduser()
+        return p if p.is_absolute() else (self.base_dir / p)
+
+    def joint(self, name: str) -> SeaJointConfig:
+        """The SEA joint called ``name``."""
+        for j in self.joints:
+            if j.name == name:
+                return j
+        raise KeyError(name)
+
+
+def _key(loc: tuple[Any, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _format_pydantic(err: ValidationError, data: Any) -> tuple[str, str]:
+    """Turn the first pydantic error into (key, message with the value and what is allowed)."""
+    first = err.errors()[0]
+    # Union members (DhMount | XyzRpyMount) appear in loc as class names; drop them.
+    loc = tuple(p for p in first["loc"] if not (isinstance(p, str) and p[:1].isupper()))
+    key = _key(loc)
+    msg = first["msg"]
+    if first["type"] == "extra_forbidden":
+        parent = tuple(loc[:-1])
+        model = _model_at(parent, data)
+        allowed = sorted(model.model_fields) if model is not None else []
+        allowed = [a for a in allowed if a != "path"]
+        msg = f"unknown key '{loc[-1]}'" + (f"; allowed keys here: {allowed}" if allowed else "")
+    elif first["type"] == "missing":
+        msg = "required key is missing"
+    else:
+        msg = f"value {first.get('input')!r} is not allowed: {msg}"
+    more = len(err.errors()) - 1
+    if more:
+        msg += f" (and {more} more problem{'s' if more > 1 else ''} in this file)"
+    return key, msg
+
+
+def _model_at(loc: tuple[Any, ...], data: Any) -> type[BaseModel] | None:
+    """The pydantic model class that validates the mapping at ``loc`` (for listing allowed keys)."""
+    model: Any = RobotConfig
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        field = model.model_fields.get(part)
+        if field is None:
+            return None
+        ann = field.annotation
+        args = getattr(ann, "__args__", ())
+        candidates = [a for a in (ann, *args) if isinstance(a, type) and issubclass(a, BaseModel)]
+        if not candidates:
+            return None
+        model = candidates[0]
+    return model if isinstance(model, type) else None
+
+
+def parse_config(data: Any, path: str | Path | None = None) -> RobotConfig:
+    """Validate an already-parsed YAML mapping; ``path`` is used for messages and relative paths."""
+    if not isinstance(data, dict):
+        raise ConfigError(
+            f"the file must hold a mapping of keys (name, urdf, Ts, joints, ...), "
+            f"got {type(data).__name__}",
+            file=path,
+        )
+    try:
+        cfg = RobotConfig.model_validate(data)
+    except ValidationError as e:
+        key, msg = _format_pydantic(e, data)
+        raise ConfigError(msg, file=path, key=key) from None
+    return cfg.model_copy(update={"path": Path(path).resolve() if path is not None else None})
+
+
+def bundled_config_path(name: str) -> Path:
+    """Path of a bundled robot's YAML (``paper_rig``, ``arm3``, ``panda``)."""
+    root = Path(str(resources.files("sea_multilink") / "robots"))
+    names = sorted(p.name for p in root.iterdir() if (p / f"{p.name}.yaml").is_file())
+    if name not in names:
+        raise ConfigError(f"no bundled robot called '{name}'; bundled robots: {names}")
+    return root / name / f"{name}.yaml"
+
+
+def load_config(path_or_name: str | Path) -> RobotConfig:
+    """Load a robot config from a YAML file, or a bundled robot by name.
+
+    Raises:
+        ConfigError: unreadable file, YAML syntax error, or a schema violation; the message
+            names the file and the key.
+    """
+    p = Path(path_or_name)
+    if not p.suffix and not p.exists():
+        p = bundled_config_path(str(path_or_name))
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as e:
+        raise ConfigError(f"cannot read the robot config: {e.strerror}", file=p) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise ConfigError(f"not valid YAML: {e}", file=p) from None
+    return parse_config(data, p)

@@ -1,0 +1,517 @@
+"""SeaRobot: the one owner of the link side's Pinocchio model and data.
+
+It loads the URDF named by a :class:`~sea_multilink.config.RobotConfig`, checks it (names,
+joint types, masses, inertias), locks the joints the config locks (Pinocchio's reduced
+model), adds an operational frame per accelerometer and per contact point, and exposes what
+the other modules need: M, C, g and RNEA/ABA through Pinocchio, sensor frame kinematics, and
+the SEA parameters as arrays in joint order (Pinocchio's velocity order, ``joint_names``).
+
+Continuous URDF joints are loaded as unbounded revolute joints, so every SEA joint has one
+configuration coordinate q [rad] (Pinocchio would otherwise use a (cos q, sin q) pair).
+
+Passes run on ``self.data``: every method says which Pinocchio algorithm it calls. Methods
+whose name starts with ``_`` skip input checks and are meant for inner loops.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from sea_multilink.config import (
+    EXAMPLE_ROBOT_DATA_PREFIX,
+    DhMount,
+    RobotConfig,
+    XyzRpyMount,
+    load_config,
+)
+from sea_multilink.errors import ConfigError, InputError, ModelError
+
+FloatArray = NDArray[np.float64]
+
+_MOVABLE = {"revolute", "continuous", "prismatic", "floating", "planar"}
+_UNBOUNDED = 1e9  # [rad] position limit given to continuous joints loaded as revolute
+
+
+def resolve_urdf(cfg: RobotConfig) -> Path:
+    """The URDF file a config points to (relative to the YAML, or inside example-robot-data)."""
+    if cfg.urdf.startswith(EXAMPLE_ROBOT_DATA_PREFIX):
+        rel = cfg.urdf[len(EXAMPLE_ROBOT_DATA_PREFIX) :].lstrip("/")
+        try:
+            files = importlib.metadata.files("example-robot-data") or []
+        except importlib.metadata.PackageNotFoundError:
+            raise ConfigError(
+                "the URDF is taken from example-robot-data, which is not installed "
+                "(pip install example-robot-data)",
+                file=cfg.path,
+                key="urdf",
+            ) from None
+        suffix = "example-robot-data/robots/" + rel
+        for f in files:
+            if str(f).replace("\\", "/").endswith(suffix):
+                return Path(str(f.locate()))
+        raise ConfigError(
+            f"'{rel}' is not in the installed example-robot-data (looked for .../{suffix})",
+            file=cfg.path,
+            key="urdf",
+        )
+    return cfg.resolve(cfg.urdf)
+
+
+def mount_placement(
+    mount: DhMount | XyzRpyMount, axis_in_link: FloatArray
+) -> pin.SE3:
+    """Placement of a sensor in its link frame, from either mount form.
+
+    The four-parameter form (Eq. 10-12) is relative to the link's joint-axis frame: the link
+    frame rotated so that its z axis is the joint axis (identity when the URDF axis is +z).
+    """
+    if isinstance(mount, XyzRpyMount):
+        return pin.SE3(pin.rpy.rpyToMatrix(*mount.rpy), np.array(mount.xyz, dtype=float))
+    t, d, r, a = mount.theta_S, mount.d_S, mount.r_S, mount.alpha_S
+    R = pin.utils.rotate("z", t) @ pin.utils.rotate("x", a)  # Eq. 11
+    p = np.array([r * math.cos(t), r * math.sin(t), d])  # Eq. 12
+    return joint_axis_frame(axis_in_link) * pin.SE3(R, p)
+
+
+def joint_axis_frame(axis: FloatArray) -> pin.SE3:
+    """Rotation taking the link frame to a frame whose z axis is ``axis`` (minimal rotation)."""
+    z = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    if np.allclose(z, [0.0, 0.0, 1.0]):
+        return pin.SE3.Identity()
+    if np.allclose(z, [0.0, 0.0, -1.0]):
+        return pin.SE3(pin.utils.rotate("x", math.pi), np.zeros(3))
+    R = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), z).matrix()
+    return pin.SE3(R, np.zeros(3))
+
+
+@dataclass(frozen=True)
+class UrdfJoint:
+    """A joint as written in the URDF."""
+
+    name: str
+    type: str
+    parent: str
+    child: str
+
+
+def _parse_urdf(path: Path) -> tuple[ET.ElementTree, dict[str, UrdfJoint], list[str]]:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"URDF file not found: {path}", key="urdf") from None
+    except OSError as e:
+        raise ConfigError(f"cannot read the URDF {path}: {e.strerror}", key="urdf") from None
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as e:
+        raise ConfigError(f"malformed URDF (XML parser: {e})", file=path) from None
+    if root.tag != "robot":
+        raise ConfigError(f"malformed URDF: root element is <{root.tag}>, not <robot>", file=path)
+    joints: dict[str, UrdfJoint] = {}
+    for j in root.iter("joint"):
+        if j.find("parent") is None or j.find("child") is None:
+            raise ConfigError(
+                f"malformed URDF: joint '{j.get('name')}' lacks <parent> or <child>", file=path
+            )
+        name = j.get("name", "")
+        joints[name] = UrdfJoint(
+            name, j.get("type", ""), j.find("parent").get("link", ""), j.find("child").get("link", "")  # type: ignore[union-attr]
+        )
+    links = [link.get("name", "") for link in root.iter("link")]
+    return ET.ElementTree(root), joints, links
+
+
+def _check_urdf_inertials(tree: ET.ElementTree, path: Path) -> None:
+    """Refuse masses and inertias Pinocchio would accept silently (mass="abc" becomes 0)."""
+    for link in tree.getroot().iter("link"):
+        name = link.get("name")
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        mass_el = inertial.find("mass")
+        raw = mass_el.get("value") if mass_el is not None else None
+        try:
+            mass = float(raw) if raw is not None else float("nan")
+        except ValueError:
+            mass = float("nan")
+        if not math.isfinite(mass) or mass < 0:
+            raise ModelError(
+                f"link '{name}': mass value {raw!r} is not allowed; it must be a finite "
+                "number >= 0 (and > 0 for a link a joint moves)",
+                file=path,
+            )
+        inertia_el = inertial.find("inertia")
+        if inertia_el is None or mass == 0:
+            continue
+        try:
+            ixx, ixy, ixz, iyy, iyz, izz = (
+                float(inertia_el.get(k, "0")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+            )
+        except ValueError:
+            raise ModelError(
+                f"link '{name}': <inertia> has a non-numeric entry {dict(inertia_el.attrib)}",
+                file=path,
+            ) from None
+        check_rotational_inertia(
+            np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]), f"link '{name}'", path
+        )
+
+
+def check_rotational_inertia(inertia: FloatArray, what: str, path: Path | None) -> None:
+    """Inertia about the COM must be positive definite and satisfy the triangle inequality."""
+    eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+    if not np.all(np.isfinite(eig)) or eig[0] <= 0:
+        raise ModelError(
+            f"{what}: rotational inertia about the COM is not positive definite "
+            f"(principal moments {eig.tolist()} kg·m²); all must be > 0",
+            file=path,
+        )
+    tol = 1e-9 * eig[-1]
+    if eig[0] + eig[1] < eig[2] - tol:
+        raise ModelError(
+            f"{what}: principal moments {eig.tolist()} kg·m² violate the triangle inequality "
+            "I1 + I2 >= I3 (no rigid body has them)",
+            file=path,
+        )
+
+
+def _as_revolute(tree: ET.ElementTree) -> str:
+    """URDF text with continuous joints turned into unbounded revolute joints (nq = nv = 1)."""
+    root = tree.getroot()
+    for j in root.iter("joint"):
+        if j.get("type") == "continuous":
+            j.set("type", "revolute")
+            limit = j.find("limit")
+            if limit is None:
+                limit = ET.SubElement(j, "limit", {"effort": "0", "velocity": "0"})
+            limit.set("lower", str(-_UNBOUNDED))
+            limit.set("upper", str(_UNBOUNDED))
+    return ET.tostring(root, encoding="unicode")
+
+
+class SeaRobot:
+    """A robot whose joints are series elastic actuators, on Pinocchio.
+
+    Attributes:
+        config: the validated robot config.
+        urdf_path: the URDF file.
+        model, data: the reduced Pinocchio model (locked joints removed) and its data.
+        joint_names: SEA joints in velocity order; every per-joint array follows it.
+        sensor_names, sensor_frame_ids: accelerometers and their operational frames.
+        sensor_joint_index: index in ``joint_names`` of the joint whose filter uses each sensor.
+        contact_names, contact_frame_ids: contact points and their operational frames.
+        K, J_m, f_v, f_c, C_link, gear_ratio, torque_limit: SEA parameters [SI], shape (n,).
+        link_encoder_step, motor_encoder_step: encoder quantum at the link side [rad], (n,).
+    """
+
+    def __init__(self, config: RobotConfig):
+        self.config = config
+        self.urdf_path = resolve_urdf(config)
+        tree, urdf_joints, urdf_links = _parse_urdf(self.urdf_path)
+        self._check_names(urdf_joints, urdf_links)
+        _check_urdf_inertials(tree, self.urdf_path)
+        try:
+            full = pin.buildModelFromXML(_as_revolute(tree))
+        except (RuntimeError, ValueError) as e:
+            raise ConfigError(f"Pinocchio cannot load the URDF: {e}", file=self.urdf_path) from None
+        full.gravity = pin.Motion(np.array(config.gravity, dtype=float), np.zeros(3))
+        q_ref = pin.neutral(full)
+        lock_ids = []
+        for name, value in config.locked_joints.items():
+            jid = full.getJointId(name)
+            lock_ids.append(jid)
+            q_ref[full.joints[jid].idx_q] = value
+        self.model: pin.Model = (
+            pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
+        )
+        self._check_masses()
+        self.joint_names: tuple[str, ...] = tuple(self.model.names[1:])
+        self.n = self.model.nv
+        joints = [config.joint(name) for name in self.joint_names]
+        self.K = np.array([j.stiffness for j in joints])
+        self.J_m = np.array([j.motor_inertia for j in joints])
+        self.f_v = np.array([j.motor_viscous for j in joints])
+        self.f_c = np.array([j.motor_coulomb for j in joints])
+        self.C_link = np.array([j.link_viscous for j in joints])
+        self.gear_ratio = np.array([j.gear_ratio for j in joints])
+        self.torque_limit = np.array([j.torque_limit for j in joints])
+        self.motor_torque_noise = np.array([j.motor_torque_noise for j in joints])
+        self.link_encoder_step = np.array([2 * math.pi / 2**j.link_encoder_bits for j in joints])
+        self.motor_encoder_step = np.array(
+            [2 * math.pi / 2**j.motor_encoder_bits / j.gear_ratio for j in joints]
+        )
+        self.sensor_names = tuple(a.name for a in config.accelerometers)
+        self.sensor_frame_ids, self.sensor_joint_index = self._add_sensor_frames()
+        self.contact_names = tuple(c.name for c in config.contacts)
+        self.contact_frame_ids = self._add_contact_frames()
+        self.data: pin.Data = self.model.createData()
+        self.q_lower = self.model.lowerPositionLimit.copy()
+        self.q_upper = self.model.upperPositionLimit.copy()
+
+    @classmethod
+    def from_yaml(cls, path_or_name: str | Path) -> SeaRobot:
+        """Load a robot from its YAML file, or a bundled robot by name (``paper_rig``, ...)."""
+        return cls(load_config(path_or_name))
+
+    # ----------------------------------------------------------------- validation
+    def _check_names(self, urdf_joints: dict[str, UrdfJoint], urdf_links: list[str]) -> None:
+        cfg, path = self.config, self.config.path
+        movable = sorted(n for n, j in urdf_joints.items() if j.type in _MOVABLE)
+        for i, j in enumerate(cfg.joints):
+            key = f"joints[{i}].name"
+            if j.name not in urdf_joints:
+                raise ConfigError(
+                    f"joint '{j.name}' is not in the URDF {self.urdf_path.name}; its movable "
+                    f"joints are {movable}",
+                    file=path,
+                    key=key,
+                )
+            jtype = urdf_joints[j.name].type
+            if jtype not in ("revolute", "continuous"):
+                raise ConfigError(
+                    f"joint '{j.name}' is {jtype} in the URDF; an SEA joint must be revolute or "
+                    "continuous (lock it under locked_joints instead)",
+                    file=path,
+                    key=key,
+                )
+        for name in cfg.locked_joints:
+            if name not in urdf_joints or urdf_joints[name].type not in _MOVABLE:
+                raise ConfigError(
+                    f"locked joint '{name}' is not a movable joint of the URDF; movable joints "
+                    f"are {movable}",
+                    file=path,
+                    key=f"locked_joints.{name}",
+                )
+            if urdf_joints[name].type in ("floating", "planar"):
+                raise ConfigError(
+                    f"locked joint '{name}' is {urdf_joints[name].type}; only 1-DOF joints can "
+                    "be locked",
+                    file=path,
+                    key=f"locked_joints.{name}",
+                )
+        listed = {j.name for j in cfg.joints} | set(cfg.locked_joints)
+        unlisted = [n for n in movable if n not in listed]
+        if unlisted:
+            raise ConfigError(
+                f"movable URDF joints {unlisted} are neither SEA joints nor locked; list each "
+                "under 'joints' or under 'locked_joints: {name: value}'",
+                file=path,
+                key="joints",
+            )
+        for key, items in (("accelerometers", cfg.accelerometers), ("contacts", cfg.contacts)):
+            for i, item in enumerate(items):
+                if item.link not in urdf_links:
+                    raise ConfigError(
+                        f"link '{item.link}' is not in the URDF; its links are "
+                        f"{sorted(urdf_links)}",
+                        file=path,
+                        key=f"{key}[{i}].link",
+                    )
+        sea = [j.name for j in cfg.joints]
+        for i, a in enumerate(cfg.accelerometers):
+            if a.joint not in sea:
+                raise ConfigError(
+                    f"joint '{a.joint}' is not an SEA joint; SEA joints are {sea}",
+                    file=path,
+                    key=f"accelerometers[{i}].joint",
+                )
+
+    def _body_name(self, joint_id: int) -> str:
+        for f in self.model.frames:
+            if f.parentJoint == joint_id and f.type == pin.FrameType.BODY:
+                return str(f.name)
+        return str(self.model.names[joint_id])
+
+    def _check_masses(self) -> None:
+        for jid in range(1, self.model.njoints):
+            inertia = self.model.inertias[jid]
+            what = f"link '{self._body_name(jid)}' (moved by joint '{self.model.names[jid]}')"
+            if not inertia.mass > 0:
+                raise ModelError(
+                    f"{what} has mass {inertia.mass} kg; every moving link needs mass > 0",
+                    file=self.urdf_path,
+                )
+            check_rotational_inertia(np.array(inertia.inertia), what, self.urdf_path)
+
+    def _ancestors(self, joint_id: int) -> list[int]:
+        chain = []
+        while joint_id > 0:
+            chain.append(joint_id)
+            joint_id = self.model.parents[joint_id]
+        return chain
+
+    def _link_frame(self, link: str) -> pin.Frame:
+        return self.model.frames[self.model.getFrameId(link)]
+
+    def _add_sensor_frames(self) -> tuple[tuple[int, ...], tuple[int, ...]]:
+        frame_ids, joint_index = [], []
+        for i, a in enumerate(self.config.accelerometers):
+            link = self._link_frame(a.link)
+            chain = self._ancestors(link.parentJoint)
+            if not chain:
+                raise ConfigError(
+                    f"accelerometer '{a.name}' is on link '{a.link}', which no SEA joint moves "
+                    "(it is fixed to the base or behind locked joints only)",
+                    file=self.config.path,
+                    key=f"accelerometers[{i}].link",
+                )
+            jid = self.model.getJointId(a.joint)
+            if jid not in chain:
+                movers = [self.model.names[k] for k in chain]
+                raise ConfigError(
+                    f"joint '{a.joint}' does not move link '{a.link}'; the joints that do are "
+                    f"{movers}",
+                    file=self.config.path,
+                    key=f"accelerometers[{i}].joint",
+                )
+            axis_link = self._axis_in_link(link)
+            placement = link.placement * mount_placement(a.mount, axis_link)
+            fid = self.model.addFrame(
+                pin.Frame(f"acc:{a.name}", link.parentJoint, placement, pin.FrameType.OP_FRAME)
+            )
+            frame_ids.append(fid)
+            joint_index.append(self.joint_names.index(a.joint))
+        return tuple(frame_ids), tuple(joint_index)
+
+    def _axis_in_link(self, link: pin.Frame) -> FloatArray:
+        """Axis of the joint carrying ``link``, in the link frame."""
+        jid = link.parentJoint
+        S = self.model.joints[jid].shortname()
+        if S.endswith("X"):
+            axis = np.array([1.0, 0.0, 0.0])
+        elif S.endswith("Y"):
+            axis = np.array([0.0, 1.0, 0.0])
+        elif S.endswith("Z"):
+            axis = np.array([0.0, 0.0, 1.0])
+        else:  # JointModelRevoluteUnaligned
+            axis = np.array(self.model.joints[jid].extract().axis, dtype=float)
+        return link.placement.rotation.T @ axis
+
+    def _add_contact_frames(self) -> tuple[int, ...]:
+        ids = []
+        for i, c in enumerate(self.config.contacts):
+            link = self._link_frame(c.link)
+            if link.parentJoint == 0:
+                raise ConfigError(
+                    f"contact '{c.name}' is on link '{c.link}', which no SEA joint moves",
+                    file=self.config.path,
+                    key=f"contacts[{i}].link",
+                )
+            placement = link.placement * pin.SE3(np.eye(3), np.array(c.point, dtype=float))
+            ids.append(
+                self.model.addFrame(
+                    pin.Frame(f"contact:{c.name}", link.parentJoint, placement, pin.FrameType.OP_FRAME)
+                )
+            )
+        return tuple(ids)
+
+    # ----------------------------------------------------------------- inputs
+    def _vec(self, x: object, name: str) -> FloatArray:
+        a = np.asarray(x, dtype=float)
+        if a.shape != (self.n,):
+            raise InputError(
+                f"{name} must have shape ({self.n},) in joint order {list(self.joint_names)}, "
+                f"got shape {a.shape}"
+            )
+        if not np.all(np.isfinite(a)):
+            raise InputError(f"{name} has non-finite entries: {a.tolist()}")
+        return a
+
+    # ----------------------------------------------------------------- dynamics
+    def mass_matrix(self, q: object) -> FloatArray:
+        """M(q) [kg·m²], (n, n), symmetric (Pinocchio ``crba``)."""
+        M = pin.crba(self.model, self.data, self._vec(q, "q"))
+        return np.triu(M) + np.triu(M, 1).T
+
+    def coriolis_matrix(self, q: object, dq: object) -> FloatArray:
+        """C(q, q̇) with Ṁ - 2C skew-symmetric [N·m·s/rad] (``computeCoriolisMatrix``)."""
+        return pin.computeCoriolisMatrix(
+            self.model, self.data, self._vec(q, "q"), self._vec(dq, "dq")
+        ).copy()
+
+    def gravity_torque(self, q: object) -> FloatArray:
+        """g(q) [N·m] (``computeGeneralizedGravity``)."""
+        return pin.computeGeneralizedGravity(self.model, self.data, self._vec(q, "q")).copy()
+
+    def inverse_dynamics(self, q: object, dq: object, ddq: object) -> FloatArray:
+        """M q̈ + C q̇ + g [N·m] (``rnea``); the link viscous term C_link q̇ is not included."""
+        return pin.rnea(
+            self.model, self.data, self._vec(q, "q"), self._vec(dq, "dq"), self._vec(ddq, "ddq")
+        ).copy()
+
+    def forward_dynamics(self, q: object, dq: object, tau: object) -> FloatArray:
+        """q̈ [rad/s²] from M q̈ + C q̇ + g = tau (``aba``)."""
+        return pin.aba(
+            self.model, self.data, self._vec(q, "q"), self._vec(dq, "dq"), self._vec(tau, "tau")
+        ).copy()
+
+    def energy(self, q: object, dq: object, theta: object, dtheta: object) -> float:
+        """Total energy [J]: link kinetic + gravity potential + spring + motor kinetic.
+
+        The gravity potential is Pinocchio's (zero at the world origin)."""
+        q, dq = self._vec(q, "q"), self._vec(dq, "dq")
+        theta, dtheta = self._vec(theta, "theta"), self._vec(dtheta, "dtheta")
+        link_kin = pin.computeKineticEnergy(self.model, self.data, q, dq)
+        grav = pin.computePotentialEnergy(self.model, self.data, q)
+        spring = 0.5 * float(np.sum(self.K * (theta - q) ** 2))
+        motor = 0.5 * float(np.sum(self.J_m * dtheta**2))
+        return float(link_kin + grav + spring + motor)
+
+    # ----------------------------------------------------------------- kinematics
+    def frame_placement(self, q: object, frame: str | int) -> pin.SE3:
+        """World placement of a frame (``framesForwardKinematics``); name or frame id."""
+        fid = frame if isinstance(frame, int) else self.model.getFrameId(frame)
+        pin.framesForwardKinematics(self.model, self.data, self._vec(q, "q"))
+        return pin.SE3(self.data.oMf[fid])
+
+    def sensor_placement(self, q: object, sensor: str) -> pin.SE3:
+        """World placement of an accelerometer's frame."""
+        return self.frame_placement(q, self.sensor_frame_ids[self.sensor_names.index(sensor)])
+
+    def specific_force(self, q: object, dq: object, ddq: object) -> FloatArray:
+        """Ideal accelerometer readings [m/s²], shape (n_sensors, 3), each in its sensor frame.
+
+        f_S = R_world_sensorᵀ (a_sensor,world - g_world): the classical (not spatial) linear
+        acceleration of the sensor origin minus gravity, so at rest it reads +|g| along the
+        sensor's up axis. Runs ``forwardKinematics(q, dq, ddq)``; no bias or noise.
+        """
+        out = np.empty((len(self.sensor_frame_ids), 3))
+        self._specific_force(
+            self._vec(q, "q"), self._vec(dq, "dq"), self._vec(ddq, "ddq"), out
+        )
+        return out
+
+    def _specific_force(self, q: FloatArray, dq: FloatArray, ddq: FloatArray, out: FloatArray) -> None:
+        model, data = self.model, self.data
+        pin.forwardKinematics(model, data, q, dq, ddq)
+        g = model.gravity.linear
+        for k, fid in enumerate(self.sensor_frame_ids):
+            a_local = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL).linear
+            R = pin.updateFramePlacement(model, data, fid).rotation
+            out[k] = a_local - R.T @ g
+
+    def contact_jacobian(self, q: object, contact: int) -> FloatArray:
+        """Linear Jacobian (3, n) of a contact point, LOCAL_WORLD_ALIGNED (world axes)."""
+        fid = self.contact_frame_ids[contact]
+        J = pin.computeFrameJacobian(
+            self.model, self.data, self._vec(q, "q"), fid, pin.LOCAL_WORLD_ALIGNED
+        )
+        return J[:3].copy()
+
+    def neutral(self) -> FloatArray:
+        """q = 0 for every SEA joint."""
+        return np.zeros(self.n)
+
+    def __repr__(self) -> str:
+        return (
+            f"SeaRobot('{self.config.name}', joints={list(self.joint_names)}, "
+            f"sensors={list(self.sensor_names)}, contacts={list(self.contact_names)})"
+        )
