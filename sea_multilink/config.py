@@ -11,19 +11,21 @@ from __future__ import annotations
 
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 import numpy as np
 import yaml
 from pydantic import (
     BaseModel,
     ConfigDict,
+    Discriminator,
     Field,
     NonNegativeFloat,
     PositiveFloat,
-    PositiveInt,
+    Tag,
     ValidationError,
-    model_validator,
+    ValidationInfo,
+    field_validator,
 )
 
 from sea_multilink.errors import ConfigError
@@ -94,13 +96,38 @@ class XyzRpyMount(_Frozen):
     rpy: Vec3 = (0.0, 0.0, 0.0)
 
 
+def _mount_form(value: Any) -> str | None:
+    """Which mount form a YAML mapping is written in: xyz/rpy keys select the URDF form."""
+    if isinstance(value, dict):
+        return "xyz_rpy" if ("xyz" in value or "rpy" in value) else "dh"
+    if isinstance(value, XyzRpyMount):
+        return "xyz_rpy"
+    if isinstance(value, DhMount):
+        return "dh"
+    return None
+
+
+#: Tags of the mount union; pydantic puts them in error locations (dropped from the key).
+_MOUNT_FORMS: dict[str, type[BaseModel]] = {"dh": DhMount, "xyz_rpy": XyzRpyMount}
+
+Mount = Annotated[
+    Annotated[DhMount, Tag("dh")] | Annotated[XyzRpyMount, Tag("xyz_rpy")],
+    Discriminator(
+        _mount_form,
+        custom_error_type="mount_form",
+        custom_error_message="a mount is a mapping, either {theta_S, d_S, r_S, alpha_S} "
+        "(four-parameter DH form) or {xyz, rpy} (URDF form)",
+    ),
+]
+
+
 class AccelerometerConfig(_Frozen):
     """A 3-axis accelerometer fixed to a link (Table 2 of the paper)."""
 
     name: str
     link: str = Field(description="URDF link the sensor is fixed to")
     joint: str = Field(description="SEA joint whose filter uses this sensor")
-    mount: DhMount | XyzRpyMount
+    mount: Mount
     bias: Vec3 = (0.0, 0.0, 0.0)
     noise: NonNegativeFloat = Field(description="white-noise std per axis [m/s²]")
     range: PositiveFloat = Field(description="saturation at ±range per axis [m/s²]")
@@ -115,6 +142,13 @@ class PlateConfig(_Frozen):
 
     position: Vec3
     normal: Vec3
+
+    @field_validator("normal")
+    @classmethod
+    def _nonzero_normal(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        if np.linalg.norm(v) < 1e-9:
+            raise ValueError(f"normal {list(v)} is not allowed: it must be a non-zero vector")
+        return v
 
 
 class ContactConfig(_Frozen):
@@ -132,7 +166,8 @@ class SimConfig(_Frozen):
     """Simulator settings."""
 
     substeps: Annotated[int, Field(ge=2)] = Field(
-        10, description="integration steps per control period Ts (internal rate = substeps/Ts)"
+        default=10,
+        description="integration steps per control period Ts (internal rate = substeps/Ts)",
     )
     seed: int = 0
 
@@ -152,28 +187,30 @@ class RobotConfig(_Frozen):
     calibration: str | None = Field(None, description="directory of identified values")
     path: Path | None = Field(None, exclude=True)
 
-    @model_validator(mode="after")
-    def _unique_names(self) -> RobotConfig:
-        for key, items in (
-            ("joints", self.joints),
-            ("accelerometers", self.accelerometers),
-            ("contacts", self.contacts),
-        ):
-            seen: dict[str, int] = {}
-            for i, item in enumerate(items):
-                if item.name in seen:
-                    raise ValueError(
-                        f"duplicate name '{item.name}' in {key}[{seen[item.name]}] and "
-                        f"{key}[{i}]: names must be unique"
-                    )
-                seen[item.name] = i
-        both = sorted({j.name for j in self.joints} & set(self.locked_joints))
+    @field_validator("joints", "accelerometers", "contacts")
+    @classmethod
+    def _unique_names(cls, items: list[Any], info: ValidationInfo) -> list[Any]:
+        seen: dict[str, int] = {}
+        for i, item in enumerate(items):
+            if item.name in seen:
+                raise ValueError(
+                    f"duplicate name '{item.name}' in {info.field_name}[{seen[item.name]}] and "
+                    f"{info.field_name}[{i}]: names must be unique"
+                )
+            seen[item.name] = i
+        return items
+
+    @field_validator("locked_joints")
+    @classmethod
+    def _locked_not_sea(cls, v: dict[str, float], info: ValidationInfo) -> dict[str, float]:
+        sea = {j.name for j in info.data.get("joints", [])}
+        both = sorted(sea & set(v))
         if both:
-            raise ValueError(f"joints {both} are listed both as SEA joints and as locked_joints")
-        for c in self.contacts:
-            if np.linalg.norm(c.plate.normal) < 1e-9:
-                raise ValueError(f"contact '{c.name}': plate.normal must be a non-zero vector")
-        return self
+            raise ValueError(
+                f"joints {both} are listed both as SEA joints and as locked_joints; "
+                "a joint is either one or the other"
+            )
+        return v
 
     @property
     def base_dir(self) -> Path:
@@ -206,18 +243,28 @@ def _key(loc: tuple[Any, ...]) -> str:
 def _format_pydantic(err: ValidationError, data: Any) -> tuple[str, str]:
     """Turn the first pydantic error into (key, message with the value and what is allowed)."""
     first = err.errors()[0]
-    # Union members (DhMount | XyzRpyMount) appear in loc as class names; drop them.
-    loc = tuple(p for p in first["loc"] if not (isinstance(p, str) and p[:1].isupper()))
+    raw = tuple(first["loc"])
+    # The mount union's tags ("dh", "xyz_rpy") follow "mount" in loc; keep them for _model_at
+    # but drop them from the key.
+    loc = tuple(
+        p for i, p in enumerate(raw) if not (i > 0 and raw[i - 1] == "mount" and p in _MOUNT_FORMS)
+    )
     key = _key(loc)
     msg = first["msg"]
     if first["type"] == "extra_forbidden":
-        parent = tuple(loc[:-1])
-        model = _model_at(parent, data)
+        model = _model_at(raw[:-1], data)
         allowed = sorted(model.model_fields) if model is not None else []
         allowed = [a for a in allowed if a != "path"]
         msg = f"unknown key '{loc[-1]}'" + (f"; allowed keys here: {allowed}" if allowed else "")
+    elif first["type"] == "missing" and raw and isinstance(raw[-1], int):
+        msg = f"entry {raw[-1]} is missing: a 3-vector needs 3 numbers [x, y, z]"
     elif first["type"] == "missing":
-        msg = "required key is missing"
+        model = _model_at(raw[:-1], data)
+        required = [n for n, f in model.model_fields.items() if f.is_required()] if model else []
+        msg = "required key is missing" + (f"; required keys here: {required}" if required else "")
+    elif first["type"] == "value_error":
+        # Our own validators: the message already names the value and what is allowed.
+        msg = msg.removeprefix("Value error, ")
     else:
         msg = f"value {first.get('input')!r} is not allowed: {msg}"
     more = len(err.errors()) - 1
@@ -229,8 +276,13 @@ def _format_pydantic(err: ValidationError, data: Any) -> tuple[str, str]:
 def _model_at(loc: tuple[Any, ...], data: Any) -> type[BaseModel] | None:
     """The pydantic model class that validates the mapping at ``loc`` (for listing allowed keys)."""
     model: Any = RobotConfig
-    for part in loc:
+    for i, part in enumerate(loc):
         if isinstance(part, int):
+            continue
+        if part == "mount" and i + 1 < len(loc) and loc[i + 1] in _MOUNT_FORMS:
+            continue  # the tag that follows selects the model
+        if i > 0 and loc[i - 1] == "mount" and part in _MOUNT_FORMS:
+            model = _MOUNT_FORMS[part]
             continue
         field = model.model_fields.get(part)
         if field is None:

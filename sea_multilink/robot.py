@@ -18,6 +18,7 @@ from __future__ import annotations
 import importlib.metadata
 import math
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +28,8 @@ from numpy.typing import NDArray
 
 from sea_multilink.config import (
     EXAMPLE_ROBOT_DATA_PREFIX,
+    AccelerometerConfig,
+    ContactConfig,
     DhMount,
     RobotConfig,
     XyzRpyMount,
@@ -65,9 +68,7 @@ def resolve_urdf(cfg: RobotConfig) -> Path:
     return cfg.resolve(cfg.urdf)
 
 
-def mount_placement(
-    mount: DhMount | XyzRpyMount, axis_in_link: FloatArray
-) -> pin.SE3:
+def mount_placement(mount: DhMount | XyzRpyMount, axis_in_link: FloatArray) -> pin.SE3:
     """Placement of a sensor in its link frame, from either mount form.
 
     The four-parameter form (Eq. 10-12) is relative to the link's joint-axis frame: the link
@@ -102,34 +103,57 @@ class UrdfJoint:
     child: str
 
 
-def _parse_urdf(path: Path) -> tuple[ET.ElementTree, dict[str, UrdfJoint], list[str]]:
+def _parse_urdf(
+    path: Path, cfg: RobotConfig | None = None
+) -> tuple[ET.ElementTree[ET.Element], dict[str, UrdfJoint], list[str]]:
+    yaml_file = cfg.path if cfg is not None else None
+    written = f"urdf: '{cfg.urdf}'" if cfg is not None else "the URDF path"
+    allowed = (
+        "give an existing URDF file, absolute or relative to the YAML file's directory, or "
+        f"'{EXAMPLE_ROBOT_DATA_PREFIX}<robot>_description/urdf/<file>.urdf'"
+    )
     try:
-        text = path.read_text(encoding="utf-8")
+        # Bytes, not text: the XML parser honours the encoding declaration and reports bad
+        # bytes as a ParseError with a line and column (read_text would raise UnicodeError).
+        raw = path.read_bytes()
     except FileNotFoundError:
-        raise ConfigError(f"URDF file not found: {path}", key="urdf") from None
+        raise ConfigError(
+            f"URDF file not found: {written} resolves to {path}; {allowed}",
+            file=yaml_file,
+            key="urdf",
+        ) from None
     except OSError as e:
-        raise ConfigError(f"cannot read the URDF {path}: {e.strerror}", key="urdf") from None
+        raise ConfigError(
+            f"cannot read the URDF: {written} resolves to {path} ({e.strerror}); {allowed}",
+            file=yaml_file,
+            key="urdf",
+        ) from None
     try:
-        root = ET.fromstring(text)
+        root = ET.fromstring(raw)
     except ET.ParseError as e:
-        raise ConfigError(f"malformed URDF (XML parser: {e})", file=path) from None
+        raise ConfigError(
+            f"malformed URDF (XML parser: {e}); a URDF must be well-formed XML with a <robot> "
+            "root element",
+            file=path,
+        ) from None
     if root.tag != "robot":
         raise ConfigError(f"malformed URDF: root element is <{root.tag}>, not <robot>", file=path)
     joints: dict[str, UrdfJoint] = {}
     for j in root.iter("joint"):
-        if j.find("parent") is None or j.find("child") is None:
+        parent, child = j.find("parent"), j.find("child")
+        if parent is None or child is None:
             raise ConfigError(
                 f"malformed URDF: joint '{j.get('name')}' lacks <parent> or <child>", file=path
             )
         name = j.get("name", "")
         joints[name] = UrdfJoint(
-            name, j.get("type", ""), j.find("parent").get("link", ""), j.find("child").get("link", "")  # type: ignore[union-attr]
+            name, j.get("type", ""), parent.get("link", ""), child.get("link", "")
         )
     links = [link.get("name", "") for link in root.iter("link")]
     return ET.ElementTree(root), joints, links
 
 
-def _check_urdf_inertials(tree: ET.ElementTree, path: Path) -> None:
+def _check_urdf_inertials(tree: ET.ElementTree[ET.Element], path: Path) -> None:
     """Refuse masses and inertias Pinocchio would accept silently (mass="abc" becomes 0)."""
     for link in tree.getroot().iter("link"):
         name = link.get("name")
@@ -183,7 +207,7 @@ def check_rotational_inertia(inertia: FloatArray, what: str, path: Path | None) 
         )
 
 
-def _as_revolute(tree: ET.ElementTree) -> str:
+def _as_revolute(tree: ET.ElementTree[ET.Element]) -> str:
     """URDF text with continuous joints turned into unbounded revolute joints (nq = nv = 1)."""
     root = tree.getroot()
     for j in root.iter("joint"):
@@ -215,7 +239,7 @@ class SeaRobot:
     def __init__(self, config: RobotConfig):
         self.config = config
         self.urdf_path = resolve_urdf(config)
-        tree, urdf_joints, urdf_links = _parse_urdf(self.urdf_path)
+        tree, urdf_joints, urdf_links = _parse_urdf(self.urdf_path, config)
         self._check_names(urdf_joints, urdf_links)
         _check_urdf_inertials(tree, self.urdf_path)
         try:
@@ -229,9 +253,7 @@ class SeaRobot:
             jid = full.getJointId(name)
             lock_ids.append(jid)
             q_ref[full.joints[jid].idx_q] = value
-        self.model: pin.Model = (
-            pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
-        )
+        self.model: pin.Model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
         self._check_masses()
         self.joint_names: tuple[str, ...] = tuple(self.model.names[1:])
         self.n = self.model.nv
@@ -252,6 +274,8 @@ class SeaRobot:
         self.sensor_frame_ids, self.sensor_joint_index = self._add_sensor_frames()
         self.contact_names = tuple(c.name for c in config.contacts)
         self.contact_frame_ids = self._add_contact_frames()
+        self._acc_world = np.zeros((len(self.sensor_frame_ids), 3))
+        self._R_world_sensor = np.zeros((len(self.sensor_frame_ids), 3, 3))
         self.data: pin.Data = self.model.createData()
         self.q_lower = self.model.lowerPositionLimit.copy()
         self.q_upper = self.model.upperPositionLimit.copy()
@@ -306,7 +330,11 @@ class SeaRobot:
                 file=path,
                 key="joints",
             )
-        for key, items in (("accelerometers", cfg.accelerometers), ("contacts", cfg.contacts)):
+        placed: tuple[tuple[str, Sequence[AccelerometerConfig | ContactConfig]], ...] = (
+            ("accelerometers", cfg.accelerometers),
+            ("contacts", cfg.contacts),
+        )
+        for key, items in placed:
             for i, item in enumerate(items):
                 if item.link not in urdf_links:
                     raise ConfigError(
@@ -408,7 +436,9 @@ class SeaRobot:
             placement = link.placement * pin.SE3(np.eye(3), np.array(c.point, dtype=float))
             ids.append(
                 self.model.addFrame(
-                    pin.Frame(f"contact:{c.name}", link.parentJoint, placement, pin.FrameType.OP_FRAME)
+                    pin.Frame(
+                        f"contact:{c.name}", link.parentJoint, placement, pin.FrameType.OP_FRAME
+                    )
                 )
             )
         return tuple(ids)
@@ -484,27 +514,33 @@ class SeaRobot:
         sensor's up axis. Runs ``forwardKinematics(q, dq, ddq)``; no bias or noise.
         """
         out = np.empty((len(self.sensor_frame_ids), 3))
-        self._specific_force(
-            self._vec(q, "q"), self._vec(dq, "dq"), self._vec(ddq, "ddq"), out
-        )
+        self._specific_force(self._vec(q, "q"), self._vec(dq, "dq"), self._vec(ddq, "ddq"), out)
         return out
 
-    def _specific_force(self, q: FloatArray, dq: FloatArray, ddq: FloatArray, out: FloatArray) -> None:
-        model, data = self.model, self.data
+    def _specific_force(
+        self, q: FloatArray, dq: FloatArray, ddq: FloatArray, out: FloatArray
+    ) -> None:
+        model, data, a_world, R = self.model, self.data, self._acc_world, self._R_world_sensor
         pin.forwardKinematics(model, data, q, dq, ddq)
-        g = model.gravity.linear
         for k, fid in enumerate(self.sensor_frame_ids):
-            a_local = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL).linear
-            R = pin.updateFramePlacement(model, data, fid).rotation
-            out[k] = a_local - R.T @ g
+            a_world[k] = pin.getFrameClassicalAcceleration(
+                model, data, fid, pin.LOCAL_WORLD_ALIGNED
+            ).linear
+            R[k] = pin.updateFramePlacement(model, data, fid).rotation
+        a_world -= model.gravity.linear
+        np.einsum("kji,kj->ki", R, a_world, out=out)  # R_world_sensorᵀ (a - g), per sensor
+
+    def _frame_jacobian(self, q: FloatArray, fid: int, ref: pin.ReferenceFrame) -> FloatArray:
+        """6 x n frame Jacobian (``computeFrameJacobian``); always 2-D (eigenpy returns a
+        1-D array when n = 1)."""
+        return np.asarray(pin.computeFrameJacobian(self.model, self.data, q, fid, ref)).reshape(
+            6, self.n
+        )
 
     def contact_jacobian(self, q: object, contact: int) -> FloatArray:
         """Linear Jacobian (3, n) of a contact point, LOCAL_WORLD_ALIGNED (world axes)."""
         fid = self.contact_frame_ids[contact]
-        J = pin.computeFrameJacobian(
-            self.model, self.data, self._vec(q, "q"), fid, pin.LOCAL_WORLD_ALIGNED
-        )
-        return J[:3].copy()
+        return self._frame_jacobian(self._vec(q, "q"), fid, pin.LOCAL_WORLD_ALIGNED)[:3].copy()
 
     def neutral(self) -> FloatArray:
         """q = 0 for every SEA joint."""

@@ -1,0 +1,83 @@
+"""Motor-side PD position control with gravity compensation (Tomei 1991).
+
+    θ_d = q_d + K⁻¹ g(q_d)            motor angle that holds the link at q_d against gravity
+    τ_m = g(q_d) + K_p (θ_d - θ) - K_d θ̇̂
+
+θ̇̂ is the motor encoder differentiated by a backward difference and low-passed (first order,
+``velocity_cutoff``): the loop uses only the sensors a real rig has. Tomei showed the loop
+is globally stable for K_p, K_d > 0 when K_p + K (the smallest) exceeds the gravity
+gradient's bound; the default gains put the motor-side pole pair at damping ``zeta``.
+
+The controller issue extends this with bump-free transitions to force control; here it is
+what drives the scenarios.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from sea_multilink.measurement import Measurement
+from sea_multilink.robot import SeaRobot
+
+FloatArray = NDArray[np.float64]
+
+#: Default K_p / K. Stiffer motor loops (K_p >= K) hold the motor so firmly that the link's
+#: own mode (ω ≈ sqrt(K / J_link)) is barely damped and Coulomb friction with the encoder
+#: quantisation sustains a stick-slip limit cycle on the rig; 0.5 K lets the free vibration
+#: die out within a second (docs/simulator.md).
+DEFAULT_KP_OVER_K = 0.5
+
+
+class MotorPositionPD:
+    """Motor-side PD with gravity feed-forward tracking a link reference q_d(t).
+
+    Args:
+        robot: the model used for g(q_d) (nominal; may differ from the simulated one).
+        reference: q_d(t) [rad], returns an array (n,).
+        kp: proportional gain [N·m/rad] per joint (default ``DEFAULT_KP_OVER_K`` · K).
+        kd: derivative gain [N·m·s/rad] per joint (default: damping ``zeta`` of the motor
+            inertia against K_p + K, minus the motor's own viscous friction, at least 0).
+        velocity_cutoff: low-pass cutoff of the motor velocity estimate [Hz].
+    """
+
+    def __init__(
+        self,
+        robot: SeaRobot,
+        reference: Callable[[float], FloatArray],
+        *,
+        kp: FloatArray | None = None,
+        kd: FloatArray | None = None,
+        zeta: float = 0.8,
+        velocity_cutoff: float = 60.0,
+    ):
+        self.robot = robot
+        self.reference = reference
+        self.kp = DEFAULT_KP_OVER_K * robot.K if kp is None else np.asarray(kp, float)
+        if kd is None:
+            kd = 2 * zeta * np.sqrt((self.kp + robot.K) * robot.J_m) - robot.f_v
+        self.kd = np.maximum(np.asarray(kd, float), 0.0)
+        self._alpha = math.exp(-2 * math.pi * velocity_cutoff * robot.config.Ts)
+        self._theta_prev: FloatArray | None = None
+        self._dtheta = np.zeros(robot.n)
+
+    def motor_velocity(self, theta: FloatArray) -> FloatArray:
+        """Update and return the filtered motor velocity estimate [rad/s]."""
+        if self._theta_prev is None:
+            self._theta_prev = theta.copy()
+        raw = (theta - self._theta_prev) / self.robot.config.Ts
+        self._dtheta = self._alpha * self._dtheta + (1 - self._alpha) * raw
+        self._theta_prev[:] = theta
+        return self._dtheta
+
+    def __call__(self, meas: Measurement) -> FloatArray:
+        robot = self.robot
+        q_d = self.reference(meas.t)
+        g = pin.computeGeneralizedGravity(robot.model, robot.data, q_d)
+        theta_d = q_d + g / robot.K
+        dtheta = self.motor_velocity(meas.theta)
+        return g + self.kp * (theta_d - meas.theta) - self.kd * dtheta

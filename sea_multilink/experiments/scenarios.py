@@ -1,0 +1,264 @@
+"""Scenarios: a reference trajectory, an initial state and the plates on or off, run on the
+simulator under the motor-side position controller.
+
+- ``seven-stage`` (section 6.2 of the paper): stationary near the plate, approach until
+  contact, press, hold, leave, free vibration, stationary. Works for any robot with a
+  contact: the joint that moves the contact's link does the stages, the others hold.
+- ``excitation``: a finite Fourier series on every joint, plates removed (identification).
+- ``calibration``: one joint at a time swings while the others stay at zero, plates removed
+  (accelerometer calibration, section 3.3).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+from scipy.optimize import brentq
+
+from sea_multilink.control.position import DEFAULT_KP_OVER_K, MotorPositionPD
+from sea_multilink.errors import InputError
+from sea_multilink.experiments.trajectory import FourierTrajectory, MinJerkPath
+from sea_multilink.robot import SeaRobot
+from sea_multilink.sim import SimulationResult, Simulator
+from sea_multilink.sim.environment import SpringPlates
+
+FloatArray = NDArray[np.float64]
+
+STAGE_NAMES = (
+    "stationary near the plate",
+    "approach until contact",
+    "press",
+    "hold",
+    "leave",
+    "free vibration",
+    "stationary",
+)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """What to run: reference q_d(t), initial pose, duration, plates, planned stage times."""
+
+    name: str
+    reference: Callable[[float], FloatArray]
+    q0: FloatArray
+    duration: float
+    contacts: bool
+    stages: tuple[tuple[float, float], ...] = ()
+    info: dict[str, object] = field(default_factory=dict)
+
+
+def home_pose(robot: SeaRobot, margin: float = 0.05) -> FloatArray:
+    """q = 0, moved inside the joint limits (by ``margin`` [rad]) where 0 is outside them."""
+    lo, hi = robot.q_lower + margin, robot.q_upper - margin
+    return np.clip(np.zeros(robot.n), lo, hi)
+
+
+def contact_angle(robot: SeaRobot, contact: int, q_home: FloatArray) -> tuple[int, float]:
+    """The joint moving the contact's link and the angle [rad] at which the point touches
+    its plate, nearest to ``q_home`` along that joint (others at q_home)."""
+    plates = SpringPlates(robot)
+    jid = robot.model.frames[robot.contact_frame_ids[contact]].parentJoint
+    j = robot.model.joints[jid].idx_v
+    lo, hi = max(robot.q_lower[j], -np.pi), min(robot.q_upper[j], np.pi)
+
+    def depth(x: float) -> float:
+        q = q_home.copy()
+        q[j] = x
+        return float(plates.penetration(q)[contact])
+
+    grid = np.linspace(lo, hi, 1441)
+    d = np.array([depth(x) for x in grid])
+    if d[np.argmin(np.abs(grid - q_home[j]))] > 0:
+        raise InputError(
+            f"contact '{robot.contact_names[contact]}' already penetrates its plate at the home "
+            f"pose {q_home.tolist()}; move the plate"
+        )
+    crossings = np.nonzero((d[:-1] <= 0) & (d[1:] > 0) | (d[:-1] > 0) & (d[1:] <= 0))[0]
+    if crossings.size == 0:
+        raise InputError(
+            f"contact '{robot.contact_names[contact]}' never touches its plate when joint "
+            f"'{robot.joint_names[j]}' moves within [{lo:.3f}, {hi:.3f}] rad"
+        )
+    i = crossings[np.argmin(np.abs(grid[crossings] - q_home[j]))]
+    return j, float(brentq(depth, grid[i], grid[i + 1], xtol=1e-12))
+
+
+def seven_stage(
+    robot: SeaRobot,
+    *,
+    contact: int = 0,
+    press_torque: float = 6.0,
+    standoff: float = 0.15,
+) -> Scenario:
+    """The paper's seven-stage interaction (section 6.2) on any robot with a contact.
+
+    Args:
+        contact: index of the contact (plate) in the config.
+        press_torque: external torque the press aims at [N·m] (from the series stiffness
+            of the position loop, spring and plate; the simulation gives the actual value).
+        standoff: distance of the start pose from the contact angle [rad].
+    """
+    if not robot.contact_names:
+        raise InputError(f"robot '{robot.config.name}' has no contacts: seven-stage needs one")
+    q_home = home_pose(robot)
+    j, q_touch = contact_angle(robot, contact, q_home)
+    side = 1.0 if q_touch > q_home[j] else -1.0
+    # Series stiffness from θ_d to the plate: position loop K_p, spring K, plate.
+    fid = robot.contact_frame_ids[contact]
+    q = q_home.copy()
+    q[j] = q_touch
+    J = robot._frame_jacobian(q, fid, pin.LOCAL_WORLD_ALIGNED)[:3, j]
+    plate = robot.config.contacts[contact]
+    n = np.asarray(plate.plate.normal) / np.linalg.norm(plate.plate.normal)
+    k_env = plate.stiffness * float(n @ J) ** 2
+    K = robot.K[j]
+    k_series = 1.0 / (1.0 / (DEFAULT_KP_OVER_K * K) + 1.0 / K + 1.0 / k_env)
+    depth = press_torque / k_series
+    q_start, q_press = q_home.copy(), q_home.copy()
+    q_start[j] = q_touch - side * standoff
+    q_press[j] = q_touch + side * depth
+    # stage 1 | 2+3: approach and press | 4: hold | 5: fast retreat | 6, 7: rest
+    times = [0.0, 1.0, 2.2, 4.2, 4.45, 11.0]
+    path = MinJerkPath(
+        np.array(times), np.array([q_start, q_start, q_press, q_press, q_start, q_start])
+    )
+    return Scenario(
+        name="seven-stage",
+        reference=path,
+        q0=q_start,
+        duration=11.0,
+        contacts=True,
+        info={
+            "joint": robot.joint_names[j],
+            "contact": robot.contact_names[contact],
+            "q_touch": q_touch,
+            "q_press": float(q_press[j]),
+            "k_env": k_env,
+            "planned": {"approach": 1.0, "press_end": 2.2, "leave": 4.2, "end": 11.0},
+        },
+    )
+
+
+def seven_stage_boundaries(result: SimulationResult, info: dict[str, object]) -> list[list[float]]:
+    """Stage intervals [t0, t1) [s] of a seven-stage run, contact events from the truth."""
+    t = result.log.t
+    force = result.contact_force[:, 0]
+    planned = info["planned"]
+    assert isinstance(planned, dict)
+    approach, press_end, leave, end = (
+        float(planned[k]) for k in ("approach", "press_end", "leave", "end")
+    )
+    touching = force > 0
+    after_approach = np.nonzero(touching & (t >= approach))[0]
+    t_touch = float(t[after_approach[0]]) if after_approach.size else press_end
+    released = np.nonzero(~touching & (t >= leave))[0]
+    t_release = float(t[released[0]]) if released.size else leave
+    t_still = min(t_release + 3.0, end)
+    edges = [0.0, approach, t_touch, press_end, leave, t_release, t_still, end + result.log.t[1]]
+    return [[edges[i], edges[i + 1]] for i in range(7)]
+
+
+def excitation(
+    robot: SeaRobot, *, duration: float = 20.0, seed: int = 0, harmonics: int = 5
+) -> Scenario:
+    """Fourier-series excitation of every joint within 60 % of its range (plates removed).
+
+    Coefficients are random (seeded) and scaled so that |q - q0| stays within the range and
+    |q̇| below 1.5 rad/s. The identification issue optimises them for the regressor's
+    condition number.
+    """
+    rng = np.random.default_rng(seed)
+    q0 = home_pose(robot)
+    f0 = 0.1
+    a = rng.uniform(-1, 1, (robot.n, harmonics))
+    b = rng.uniform(-1, 1, (robot.n, harmonics))
+    traj = FourierTrajectory(q0, a, b, f0, ramp=1.0, duration=duration)
+    t = np.linspace(0, duration, 4001)
+    qs = np.array([traj(x) for x in t])
+    span = np.minimum(np.minimum(robot.q_upper - q0, q0 - robot.q_lower), np.pi / 2) * 0.6
+    amp = np.abs(qs - q0).max(axis=0)
+    vel = np.abs(np.diff(qs, axis=0) / np.diff(t)[:, None]).max(axis=0)
+    scale = np.minimum(span / np.maximum(amp, 1e-9), 1.5 / np.maximum(vel, 1e-9))
+    traj = FourierTrajectory(q0, a * scale[:, None], b * scale[:, None], f0, 1.0, duration)
+    return Scenario("excitation", traj, q0, duration, contacts=False, info={"seed": seed})
+
+
+def calibration(
+    robot: SeaRobot,
+    *,
+    joint: str | None = None,
+    seconds_per_joint: float = 10.0,
+    amplitude: float = 1.0,
+) -> Scenario:
+    """One joint at a time swings through ±``amplitude`` [rad] (clipped to its limits) at
+    several speeds while the others stay at the home pose; plates removed (section 3.3)."""
+    q_home = home_pose(robot)
+    joints = list(robot.joint_names) if joint is None else [joint]
+    for name in joints:
+        if name not in robot.joint_names:
+            raise InputError(
+                f"joint '{name}' is not an SEA joint; SEA joints are {list(robot.joint_names)}"
+            )
+    # Swing pattern: fractions of the amplitude and segment durations (fast and slow).
+    pattern = [(1.0, 1.5), (-1.0, 2.0), (0.5, 0.8), (-0.5, 0.8), (1.0, 1.2), (0.0, 1.5)]
+    scale = seconds_per_joint / (sum(d for _, d in pattern) + 2.2)
+    times, points, t = [0.0], [q_home.copy()], 1.0
+    times.append(t)
+    points.append(q_home.copy())
+    for name in joints:
+        j = robot.joint_names.index(name)
+        lo, hi = robot.q_lower[j] + 0.05, robot.q_upper[j] - 0.05
+        for frac, dur in pattern:
+            q = q_home.copy()
+            q[j] = np.clip(q_home[j] + frac * amplitude, lo, hi)
+            t += dur * scale
+            times.append(t)
+            points.append(q)
+        t += 1.2 * scale
+        times.append(t)
+        points.append(q_home.copy())
+    duration = t + 1.0
+    return Scenario(
+        "calibration",
+        MinJerkPath(np.array(times), np.array(points)),
+        q_home,
+        duration,
+        contacts=False,
+        info={"joints": joints},
+    )
+
+
+SCENARIOS: dict[str, Callable[..., Scenario]] = {
+    "seven-stage": seven_stage,
+    "excitation": excitation,
+    "calibration": calibration,
+}
+
+
+def run_scenario(
+    robot: SeaRobot,
+    scenario: Scenario,
+    *,
+    seed: int | None = None,
+    substeps: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> SimulationResult:
+    """Simulate a scenario under the motor-side PD with gravity feed-forward.
+
+    The result's ``meta`` holds the scenario's name and info and, for seven-stage, the stage
+    intervals found from the true contact force.
+    """
+    sim = Simulator(robot, seed=seed, substeps=substeps, contacts=scenario.contacts)
+    sim.reset(q0=scenario.q0)
+    controller = MotorPositionPD(robot, scenario.reference)
+    result = sim.run(controller, scenario.duration, progress=progress)
+    result.meta.update({"scenario": scenario.name, **scenario.info})
+    if scenario.name == "seven-stage":
+        result.meta["stages"] = seven_stage_boundaries(result, scenario.info)
+        result.meta["stage_names"] = list(STAGE_NAMES)
+    return result

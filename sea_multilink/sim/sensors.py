@@ -1,0 +1,139 @@
+"""Sensor models: quantised encoders and sampled channels (accelerometers, torque sensors).
+
+A :class:`SampledChannel` turns a true signal, evaluated once per control tick, into what a
+real sensor delivers: a first-order low-pass at its bandwidth (discretised exactly at the tick
+rate, y_k = a y_{k-1} + (1 - a) x_k with a = exp(-2π f_c Ts)), its own output rate (ticks
+without a new sample give NaN), white noise, quantisation to its resolution, saturation at
+±range, and its latency (rounded to whole ticks). The pipeline order is the electronics':
+filter → sample → noise → quantise → saturate → delay.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+_NOISE_BLOCK = 4096  # ticks of noise drawn at once (keeps the per-tick path allocation-free)
+
+
+def quantise(x: FloatArray, step: FloatArray, out: FloatArray | None = None) -> FloatArray:
+    """Mid-tread quantiser: round(x / step) * step (error uniform in ±step/2) [same unit as x].
+
+    Real incremental encoders truncate; on a rig that is an offset of half a count, which
+    zeroing at start-up removes, so the zero-mean quantiser is used here.
+    """
+    out = np.divide(x, step, out=out)
+    np.round(out, out=out)
+    return np.multiply(out, step, out=out)
+
+
+class SampledChannel:
+    """m channels of one kind of sensor, sampled at ``rate`` with latency and noise.
+
+    Args:
+        m: number of scalar channels (3 per accelerometer).
+        Ts: control period [s]; the channel is updated once per tick.
+        rate: output rate [Hz], one per channel; at most one sample per tick is delivered.
+        noise: white-noise std per channel [unit].
+        resolution: quantisation step per channel [unit] (0: none).
+        range_: saturation at ±range per channel [unit].
+        latency: output delay per channel [s], rounded to whole ticks.
+        bandwidth: first-order low-pass cutoff per channel [Hz], or None for no filter.
+        rng: numpy Generator for the noise.
+    """
+
+    def __init__(
+        self,
+        m: int,
+        Ts: float,
+        rate: FloatArray,
+        noise: FloatArray,
+        resolution: FloatArray,
+        range_: FloatArray,
+        latency: FloatArray,
+        bandwidth: FloatArray | None,
+        rng: np.random.Generator,
+    ):
+        self.m, self.Ts, self.rng = m, Ts, rng
+        self.period = 1.0 / np.broadcast_to(np.asarray(rate, float), (m,))
+        self.noise = np.broadcast_to(np.asarray(noise, float), (m,)).copy()
+        self.resolution = np.broadcast_to(np.asarray(resolution, float), (m,)).copy()
+        self.range = np.broadcast_to(np.asarray(range_, float), (m,)).copy()
+        self.delay_ticks = np.rint(np.broadcast_to(np.asarray(latency, float), (m,)) / Ts).astype(
+            int
+        )
+        self.alpha = (
+            None
+            if bandwidth is None
+            else np.exp(-2 * math.pi * np.broadcast_to(np.asarray(bandwidth, float), (m,)) * Ts)
+        )
+        # A channel without quantisation rounds to 1e-12 [unit]: far below any sensor's noise,
+        # and it keeps the per-tick path free of masks.
+        self._step = np.where(self.resolution > 0, self.resolution, 1e-12)
+        self._uniform_rate = bool(np.all(self.period == self.period[0]))
+        depth = int(self.delay_ticks.max()) + 1
+        self._line = np.full((depth, m), np.nan)  # ring buffer of per-tick outputs
+        self._cols = np.arange(m)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the filter state, the sample clock and the delay line."""
+        self._lp = np.zeros(self.m)
+        self._lp_ready = False
+        self._next_sample = np.zeros(self.m)
+        self._k = 0
+        self._line[:] = np.nan
+        self._noise_block = np.empty((0, self.m))
+        self._noise_i = 0
+        self._sample = np.empty(self.m)
+
+    def _draw_noise(self) -> FloatArray:
+        if self._noise_i >= len(self._noise_block):
+            self._noise_block = self.rng.standard_normal((_NOISE_BLOCK, self.m)) * self.noise
+            self._noise_i = 0
+        row = self._noise_block[self._noise_i]
+        self._noise_i += 1
+        return row
+
+    def step(self, t: float, x_true: FloatArray, out: FloatArray) -> None:
+        """Feed the true value at tick time ``t`` [s]; write this tick's output (NaN = none)."""
+        lp = self._lp
+        if self.alpha is None or not self._lp_ready:
+            lp[:] = x_true  # no filter, or the sensor has settled before the run starts
+            self._lp_ready = True
+        else:  # lp = a lp + (1 - a) x, in place
+            lp -= x_true
+            lp *= self.alpha
+            lp += x_true
+        s = self._sample
+        np.add(lp, self._draw_noise(), out=s)
+        quantise(s, self._step, out=s)
+        np.minimum(s, self.range, out=s)
+        np.maximum(s, -self.range, out=s)
+        eps = 1e-9 * self.Ts
+        if self._uniform_rate:
+            if t >= self._next_sample[0] - eps:
+                self._next_sample += self.period
+                if self._next_sample[0] <= t:  # the loop is slower than the sensor
+                    self._next_sample[:] = t + self.period
+            else:
+                s[:] = np.nan
+        else:
+            due = t >= self._next_sample - eps
+            s[~due] = np.nan
+            self._next_sample[due] += self.period[due]
+            behind = self._next_sample <= t
+            self._next_sample[behind] = t + self.period[behind]
+        depth = len(self._line)
+        if depth == 1:
+            out[:] = s
+        else:
+            self._line[self._k % depth] = s
+            out[:] = self._line[(self._k - self.delay_ticks) % depth, self._cols]
+            if self._k < depth - 1:
+                out[self._k < self.delay_ticks] = np.nan
+        self._k += 1

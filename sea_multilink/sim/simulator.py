@@ -1,0 +1,313 @@
+"""Elastic-joint (Spong) simulator of an SEA robot with its sensors and contacts.
+
+Link side (Eq. 1 generalised, Pinocchio ABA):
+    M(q) q̈ + C(q, q̇) q̇ + g(q) + C_link q̇ + τ_ext = K (θ - q)
+Motor side (Eq. 2, 5), per joint, at the link side of the gear:
+    J_m θ̈ + f_v θ̇ + f_c sign(θ̇) = τ_m - K (θ - q)
+
+Integration: semi-implicit (symplectic) Euler at ``substeps`` steps per control period Ts:
+velocities first from the forces at the current positions, then positions with the new
+velocities. It needs one ABA per step, has bounded (non-drifting) energy error of order
+ω·dt for an oscillation of frequency ω, and lets Coulomb friction be treated implicitly:
+the motor velocity update solves J_m (θ̇⁺ - θ̇) = dt (τ_m - τ_sp - f_v θ̇⁺) - dt f_c σ with
+σ ∈ sign(θ̇⁺) set-valued, whose solution is a soft-threshold of the friction-free velocity.
+The motor therefore sticks exactly at zero speed (stiction up to f_c) and never chatters.
+
+The controller is called once per tick with that tick's :class:`Measurement` and its output
+is held (zero-order hold) over the tick; the command is clipped to ±torque_limit.
+
+Per tick k the log row holds the state at t_k, the sensor outputs at t_k, and the motor
+torque applied over [t_k, t_k + Ts).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from sea_multilink.errors import InputError, SimulationError
+from sea_multilink.log import SeaLog, TrueState
+from sea_multilink.measurement import Measurement
+from sea_multilink.robot import SeaRobot
+from sea_multilink.sim.environment import SpringPlates
+from sea_multilink.sim.sensors import SampledChannel, quantise
+
+FloatArray = NDArray[np.float64]
+
+
+Controller = Callable[[Measurement], FloatArray]
+"""A controller maps the tick's measurement to the motor torque command [N·m], shape (n,)."""
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A simulated run: the log (with ground truth) and what only a simulator knows."""
+
+    log: SeaLog
+    contact_force: FloatArray  # (N, n_contacts) plate normal force [N]
+    tau_m_applied: FloatArray  # (N, n) torque applied after saturation [N·m]
+    dtheta: FloatArray  # (N, n) true motor velocity [rad/s]
+    meta: dict[str, object] = field(default_factory=dict)
+
+
+def zero_torque(meas: Measurement) -> FloatArray:
+    """A controller that commands no torque."""
+    return np.zeros_like(meas.q)
+
+
+class Simulator:
+    """Simulate a :class:`SeaRobot` with its configured sensors and (optionally) contacts.
+
+    Args:
+        robot: the robot; its config gives Ts, substeps, sensors and contacts.
+        substeps: integration steps per Ts (default: ``config.sim.substeps``, >= 2).
+        seed: seed of the sensor noise (default: ``config.sim.seed``).
+        contacts: False to take the plates away (identification and calibration runs).
+    """
+
+    def __init__(
+        self,
+        robot: SeaRobot,
+        *,
+        substeps: int | None = None,
+        seed: int | None = None,
+        contacts: bool = True,
+    ):
+        cfg = robot.config
+        self.robot = robot
+        self.Ts = cfg.Ts
+        self.substeps = cfg.sim.substeps if substeps is None else int(substeps)
+        if self.substeps < 1:
+            raise InputError(f"substeps must be >= 1, got {self.substeps}")
+        self.dt = self.Ts / self.substeps
+        self.seed = cfg.sim.seed if seed is None else seed
+        self.plates = SpringPlates(robot) if contacts else None
+        n = robot.n
+        self.q = np.zeros(n)
+        self.dq = np.zeros(n)
+        self.theta = np.zeros(n)
+        self.dtheta = np.zeros(n)
+        self._tau_env = np.zeros(n)
+        self._tau_sp = np.zeros(n)
+        self._tau = np.zeros(n)
+        self._tmp = np.zeros(n)
+        self._v = np.zeros(n)
+        self._ddq = np.zeros(n)
+        self._step_coefficients()
+        self._build_sensors()
+
+    def _build_sensors(self) -> None:
+        rng = np.random.default_rng(self.seed)
+        robot, cfg = self.robot, self.robot.config
+        accs = cfg.accelerometers
+
+        def rep(values: list[float]) -> FloatArray:
+            return np.repeat(np.asarray(values, float), 3)
+
+        self._acc = SampledChannel(
+            3 * len(accs),
+            self.Ts,
+            rate=rep([a.rate for a in accs]),
+            noise=rep([a.noise for a in accs]),
+            resolution=rep([a.resolution for a in accs]),
+            range_=rep([a.range for a in accs]),
+            latency=rep([a.latency for a in accs]),
+            bandwidth=rep([a.bandwidth for a in accs]),
+            rng=np.random.default_rng(rng.integers(2**63)),
+        )
+        self._acc_bias = np.array([a.bias for a in accs], dtype=float).reshape(-1, 3)
+        sensors = [cfg.joint(name).torque_sensor for name in robot.joint_names]
+        self._ref_joints = np.array([s is not None for s in sensors])
+        ts = [s for s in sensors if s is not None]
+        self._ref = SampledChannel(
+            len(ts),
+            self.Ts,
+            rate=np.array([s.rate for s in ts]),
+            noise=np.array([s.noise for s in ts]),
+            resolution=np.array([s.resolution for s in ts]),
+            range_=np.array([s.range for s in ts]),
+            latency=np.array([s.latency for s in ts]),
+            bandwidth=None,
+            rng=np.random.default_rng(rng.integers(2**63)),
+        )
+        self._torque_rng = np.random.default_rng(rng.integers(2**63))
+
+    # ----------------------------------------------------------------- state
+    def reset(
+        self,
+        q0: object | None = None,
+        dq0: object | None = None,
+        theta0: object | None = None,
+        dtheta0: object | None = None,
+    ) -> None:
+        """Set the initial state [rad, rad/s] and restart the sensors.
+
+        By default q0 = 0 and everything is at rest, with θ0 in static equilibrium:
+        K (θ0 - q0) = g(q0) + τ_ext(q0), τ_ext from the plates at q0."""
+        robot = self.robot
+        self.q = robot._vec(np.zeros(robot.n) if q0 is None else q0, "q0").copy()
+        self.dq = robot._vec(np.zeros(robot.n) if dq0 is None else dq0, "dq0").copy()
+        if theta0 is None:
+            tau_env = np.zeros(robot.n)
+            if self.plates is not None:
+                self.plates.generalized_force(self.q, np.zeros(robot.n), tau_env)
+            g = pin.computeGeneralizedGravity(robot.model, robot.data, self.q)
+            self.theta = self.q + (g - tau_env) / robot.K
+        else:
+            self.theta = robot._vec(theta0, "theta0").copy()
+        self.dtheta = robot._vec(np.zeros(robot.n) if dtheta0 is None else dtheta0, "dtheta0")
+        self.dtheta = self.dtheta.copy()
+        self._acc.reset()
+        self._ref.reset()
+
+    def _link_acceleration(self) -> FloatArray:
+        """q̈ at the current state (ABA); leaves K (θ - q) in self._tau_sp and the plates'
+        generalised force in self._tau_env."""
+        robot, tau = self.robot, self._tau
+        np.subtract(self.theta, self.q, out=self._tau_sp)
+        self._tau_sp *= robot.K
+        if self.plates is not None:
+            self.plates.generalized_force(self.q, self.dq, self._tau_env)
+        np.multiply(robot.C_link, self.dq, out=tau)
+        np.subtract(self._tau_sp, tau, out=tau)
+        tau += self._tau_env
+        # Copy: Pinocchio's result lives in robot.data, which a controller may reuse.
+        np.copyto(self._ddq, pin.aba(robot.model, robot.data, self.q, self.dq, tau))
+        return self._ddq
+
+    def _step_coefficients(self) -> None:
+        """Constants of the implicit motor-velocity update (they depend on dt only)."""
+        robot, dt = self.robot, self.dt
+        denom = robot.J_m + dt * robot.f_v
+        self._motor_keep = robot.J_m / denom
+        self._motor_gain = dt / denom
+        self._motor_slip = dt * robot.f_c / denom  # largest speed change Coulomb friction makes
+        self._neg_motor_slip = -self._motor_slip
+
+    def _integrate(self, ddq: FloatArray, tau_m: FloatArray) -> None:
+        """One semi-implicit Euler step of dt from the state whose q̈ (and τ_sp) were just
+        computed by :meth:`_link_acceleration`.
+
+        Motor: θ̇⁺ = soft_threshold(v, slip) with v the friction-free (viscous-implicit)
+        velocity; soft_threshold(v, s) = v - clip(v, -s, s) is the exact solution of the
+        set-valued Coulomb law over the step.
+        """
+        dt, tmp, v = self.dt, self._tmp, self._v
+        np.multiply(ddq, dt, out=tmp)
+        self.dq += tmp
+        np.multiply(self.dq, dt, out=tmp)
+        self.q += tmp
+        np.subtract(tau_m, self._tau_sp, out=tmp)
+        tmp *= self._motor_gain
+        np.multiply(self._motor_keep, self.dtheta, out=v)
+        v += tmp
+        np.minimum(v, self._motor_slip, out=tmp)  # clip via ufuncs: np.clip costs 3x more
+        np.maximum(tmp, self._neg_motor_slip, out=tmp)
+        np.subtract(v, tmp, out=self.dtheta)
+        np.multiply(self.dtheta, dt, out=tmp)
+        self.theta += tmp
+
+    # ----------------------------------------------------------------- running
+    def run(
+        self,
+        controller: Controller,
+        duration: float,
+        *,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> SimulationResult:
+        """Simulate ``duration`` seconds from the current state (see :meth:`reset`).
+
+        Args:
+            controller: called once per tick with the measurement, returns τ_m [N·m], (n,).
+            duration: simulated time [s]; the run has round(duration / Ts) ticks.
+            progress: optional callback(done_ticks, total_ticks), called every 1000 ticks.
+        """
+        robot = self.robot
+        n, ns = robot.n, len(robot.sensor_names)
+        N = round(duration / self.Ts)
+        if N < 1:
+            raise InputError(f"duration {duration} s is shorter than one tick Ts = {self.Ts} s")
+        t = np.arange(N, dtype=float) * self.Ts
+        tq, tdq, tddq = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
+        ttheta, tdtheta, text = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
+        mq, mtheta, mtau = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
+        macc = np.empty((N, ns, 3))
+        mref = np.full((N, n), np.nan)
+        applied = np.empty((N, n))
+        n_contacts = len(self.plates) if self.plates is not None else 0
+        contact_force = np.zeros((N, n_contacts))
+        meas = Measurement(0.0, np.empty(n), np.empty(n), np.empty((ns, 3)), np.full(n, np.nan))
+        f_true = np.empty((ns, 3))
+        acc_out = np.empty(3 * ns)
+        ref_out = np.empty(int(self._ref_joints.sum()))
+        torque_noise = self._torque_rng.standard_normal((N, n)) * robot.motor_torque_noise
+        limit = robot.torque_limit
+        for k in range(N):
+            ddq = self._link_acceleration()
+            # ground truth at t_k
+            tq[k], tdq[k], tddq[k] = self.q, self.dq, ddq
+            ttheta[k], tdtheta[k] = self.theta, self.dtheta
+            np.negative(self._tau_env, out=text[k])
+            if n_contacts:
+                contact_force[k] = self.plates.force  # type: ignore[union-attr]
+            # sensors at t_k
+            quantise(self.q, robot.link_encoder_step, out=mq[k])
+            quantise(self.theta, robot.motor_encoder_step, out=mtheta[k])
+            if ns:
+                robot._specific_force(self.q, self.dq, ddq, f_true)
+                f_true += self._acc_bias
+                self._acc.step(t[k], f_true.reshape(-1), acc_out)
+                macc[k] = acc_out.reshape(ns, 3)
+            if ref_out.size:
+                self._ref.step(t[k], text[k, self._ref_joints], ref_out)
+                mref[k, self._ref_joints] = ref_out
+            meas.t = float(t[k])
+            meas.q[:], meas.theta[:], meas.acc[:], meas.tau_ext_ref[:] = (
+                mq[k],
+                mtheta[k],
+                macc[k],
+                mref[k],
+            )
+            cmd = np.asarray(controller(meas), dtype=float)
+            if cmd.shape != (n,) or not np.all(np.isfinite(cmd)):
+                raise SimulationError(
+                    f"controller returned {cmd!r} at t = {t[k]:.4f} s; expected {n} finite "
+                    f"motor torques [N·m] in joint order {list(robot.joint_names)}"
+                )
+            tau_m = np.clip(cmd, -limit, limit)
+            applied[k] = tau_m
+            mtau[k] = tau_m + torque_noise[k]
+            # integrate over [t_k, t_k + Ts); the first step reuses q̈(t_k)
+            self._integrate(ddq, tau_m)
+            for _ in range(self.substeps - 1):
+                self._integrate(self._link_acceleration(), tau_m)
+            if not np.isfinite(self.q).all() or not np.isfinite(self.theta).all():
+                raise SimulationError(
+                    f"the state became non-finite at t = {t[k] + self.Ts:.4f} s: q = "
+                    f"{self.q.tolist()}, theta = {self.theta.tolist()} (integration step "
+                    f"{self.dt} s; raise sim.substeps or check the model)"
+                )
+            if progress is not None and (k % 1000 == 999 or k == N - 1):
+                progress(k + 1, N)
+        log = SeaLog(
+            t=t,
+            joint_names=robot.joint_names,
+            sensor_names=robot.sensor_names,
+            q=mq,
+            theta=mtheta,
+            tau_m=mtau,
+            acc=macc,
+            tau_ext_ref=mref if self._ref_joints.any() else None,
+            truth=TrueState(q=tq, dq=tdq, ddq=tddq, theta=ttheta, tau_ext=text),
+        )
+        meta: dict[str, object] = {
+            "robot": robot.config.name,
+            "seed": self.seed,
+            "substeps": self.substeps,
+            "contacts": self.plates is not None,
+        }
+        return SimulationResult(log, contact_force, applied, tdtheta, meta)

@@ -1,0 +1,397 @@
+"""Bad robot configs and URDFs: each is refused with a ConfigError (a ValueError) whose message
+names the file, the key (where one applies), the wrong value and what is allowed.
+
+The bad files are written into tmp_path: the YAML is the bundled rig's (or arm3's) dict, mutated
+and dumped with yaml.safe_dump; the URDF is the bundled text, mutated.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+
+from sea_multilink import ConfigError, ModelError, SeaRobot, load_config
+from sea_multilink.config import bundled_config_path, parse_config
+
+ROBOTS = Path(__file__).resolve().parents[1] / "sea_multilink" / "robots"
+RIG_YAML = yaml.safe_load((ROBOTS / "paper_rig" / "paper_rig.yaml").read_text())
+RIG_URDF = (ROBOTS / "paper_rig" / "paper_rig.urdf").read_text()
+ARM_YAML = yaml.safe_load((ROBOTS / "arm3" / "arm3.yaml").read_text())
+ARM_URDF = (ROBOTS / "arm3" / "arm3.urdf").read_text()
+RIG_MASS = '<mass value="3.99054026503568"/>'
+
+
+def write(
+    tmp_path: Path,
+    mutate: Callable[[dict[str, Any]], Any] | None = None,
+    urdf: str | bytes = RIG_URDF,
+    base: dict[str, Any] = RIG_YAML,
+) -> tuple[Path, Path]:
+    """Write robot.urdf and robot.yaml into tmp_path; return (yaml path, urdf path)."""
+    data = copy.deepcopy(base)
+    data["urdf"] = "robot.urdf"
+    if mutate is not None:
+        mutate(data)
+    urdf_path = tmp_path / "robot.urdf"
+    if isinstance(urdf, bytes):
+        urdf_path.write_bytes(urdf)
+    else:
+        urdf_path.write_text(urdf)
+    yaml_path = tmp_path / "robot.yaml"
+    yaml_path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return yaml_path, urdf_path
+
+
+def refused(path: Path, cls: type[ConfigError] = ConfigError) -> ConfigError:
+    """Load the robot, expect ``cls``; check the exception is also a ValueError."""
+    with pytest.raises(cls) as info:
+        SeaRobot.from_yaml(path)
+    err = info.value
+    assert isinstance(err, ValueError)
+    return err
+
+
+def assert_names(err: ConfigError, file: Path, key: str | None, *fragments: str) -> None:
+    msg = str(err)
+    assert err.file == str(file.resolve()) or err.file == str(file), msg
+    assert str(file.name) in msg, msg
+    if key is not None:
+        assert err.key == key, msg
+        assert f"key '{key}'" in msg, msg
+    for f in fragments:
+        assert f in msg, f"{f!r} not in {msg!r}"
+
+
+def at(path: list[str | int], value: Any) -> Callable[[dict[str, Any]], None]:
+    """A mutation setting data[path...] = value."""
+
+    def mutate(data: dict[str, Any]) -> None:
+        node: Any = data
+        for k in path[:-1]:
+            node = node[k]
+        node[path[-1]] = value
+
+    return mutate
+
+
+# --------------------------------------------------------------------- the bundled robots load
+@pytest.mark.parametrize("name", ["paper_rig", "arm3", "panda"])
+def test_bundled_configs_validate(name: str) -> None:
+    cfg = load_config(name)
+    assert cfg.name == name
+    assert cfg.path == bundled_config_path(name)
+
+
+def test_unknown_bundled_robot_lists_the_bundled_ones() -> None:
+    with pytest.raises(ConfigError, match=r"no bundled robot called 'nope'.*'arm3'.*'panda'"):
+        load_config("nope")
+
+
+def test_a_config_round_trips_through_parse_config() -> None:
+    cfg = load_config("arm3")
+    again = parse_config(cfg.model_dump(mode="json"), cfg.path)
+    assert again == cfg
+
+
+# --------------------------------------------------------------------- the URDF file itself
+def test_missing_urdf_file(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["urdf"], "no_such_robot.urdf"))
+    err = refused(y)
+    assert_names(err, y, "urdf", "'no_such_robot.urdf'", "not found", "relative to the YAML")
+    assert str(tmp_path / "no_such_robot.urdf") in str(err)
+    assert "example-robot-data:" in str(err)  # the other allowed form
+
+
+def test_unreadable_urdf(tmp_path: Path) -> None:
+    (tmp_path / "adir.urdf").mkdir()
+    y, _ = write(tmp_path, at(["urdf"], "adir.urdf"))
+    err = refused(y)
+    assert_names(err, y, "urdf", "cannot read", "'adir.urdf'", "existing URDF file")
+
+
+def test_malformed_urdf_xml_surfaces_the_parser_message(tmp_path: Path) -> None:
+    y, u = write(tmp_path, urdf=RIG_URDF.replace("</robot>", ""))
+    err = refused(y)
+    assert_names(err, u, None, "XML parser", "no element found", "line ", "well-formed XML")
+
+
+def test_urdf_with_bytes_that_are_not_utf8(tmp_path: Path) -> None:
+    bad = RIG_URDF.encode().replace(b'<robot name="paper_rig">', b'<robot name="rig\xff\xfe">')
+    y, u = write(tmp_path, urdf=bad)
+    err = refused(y)
+    assert_names(err, u, None, "XML parser", "invalid token", "line ")
+
+
+def test_urdf_root_must_be_robot(tmp_path: Path) -> None:
+    y, u = write(tmp_path, urdf='<?xml version="1.0"?><model name="x"/>')
+    assert_names(refused(y), u, None, "<model>", "<robot>")
+
+
+def test_example_robot_data_path_that_does_not_exist(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["urdf"], "example-robot-data:nope_description/urdf/nope.urdf"))
+    assert_names(refused(y), y, "urdf", "'nope_description/urdf/nope.urdf'", "example-robot-data")
+
+
+# --------------------------------------------------------------------- names against the URDF
+def test_joint_name_not_in_urdf_lists_the_valid_ones(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["joints", 0, "name"], "knee"))
+    err = refused(y)
+    assert_names(err, y, "joints[0].name", "'knee'", "not in the URDF", "['joint']")
+
+
+def test_joint_name_not_in_urdf_lists_all_movable_joints(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["joints", 1, "name"], "shouldr"), urdf=ARM_URDF, base=ARM_YAML)
+    err = refused(y)
+    assert_names(err, y, "joints[1].name", "'shouldr'", "['base_yaw', 'elbow', 'shoulder']")
+
+
+@pytest.mark.parametrize("section", ["accelerometers", "contacts"])
+def test_link_name_not_in_urdf_lists_the_valid_ones(tmp_path: Path, section: str) -> None:
+    y, _ = write(tmp_path, at([section, 0, "link"], "forearm"))
+    err = refused(y)
+    assert_names(err, y, f"{section}[0].link", "'forearm'", "not in the URDF", "['base', 'link']")
+
+
+@pytest.mark.parametrize("jtype", ["prismatic", "fixed"])
+def test_non_revolute_joint_listed_as_sea(tmp_path: Path, jtype: str) -> None:
+    urdf = RIG_URDF.replace('type="revolute"', f'type="{jtype}"')
+    y, _ = write(tmp_path, urdf=urdf)
+    err = refused(y)
+    assert_names(err, y, "joints[0].name", f"is {jtype}", "revolute or continuous")
+
+
+def test_movable_joint_neither_listed_nor_locked(tmp_path: Path) -> None:
+    def drop_shoulder(data: dict[str, Any]) -> None:
+        data["joints"] = [j for j in data["joints"] if j["name"] != "shoulder"]
+        data["accelerometers"] = [a for a in data["accelerometers"] if a["joint"] != "shoulder"]
+
+    y, _ = write(tmp_path, drop_shoulder, urdf=ARM_URDF, base=ARM_YAML)
+    err = refused(y)
+    assert_names(err, y, "joints", "['shoulder']", "neither", "locked_joints")
+
+
+def test_locking_a_joint_removes_it_from_the_model(tmp_path: Path) -> None:
+    def lock_shoulder(data: dict[str, Any]) -> None:
+        data["joints"] = [j for j in data["joints"] if j["name"] != "shoulder"]
+        data["accelerometers"] = [a for a in data["accelerometers"] if a["joint"] != "shoulder"]
+        data["locked_joints"] = {"shoulder": 0.3}
+
+    y, _ = write(tmp_path, lock_shoulder, urdf=ARM_URDF, base=ARM_YAML)
+    robot = SeaRobot.from_yaml(y)
+    assert robot.joint_names == ("base_yaw", "elbow")
+
+
+def test_locked_joint_not_in_urdf(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["locked_joints"], {"wrist": 0.0}))
+    err = refused(y)
+    assert_names(err, y, "locked_joints.wrist", "'wrist'", "['joint']")
+
+
+def test_joint_both_sea_and_locked(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["locked_joints"], {"joint": 0.0}))
+    assert_names(refused(y), y, "locked_joints", "['joint']", "either one or the other")
+
+
+# --------------------------------------------------------------------- signs and ranges
+POSITIVE = [
+    (["joints", 0, "stiffness"], "joints[0].stiffness"),
+    (["joints", 0, "motor_inertia"], "joints[0].motor_inertia"),
+    (["accelerometers", 0, "rate"], "accelerometers[0].rate"),
+    (["joints", 0, "torque_sensor", "rate"], "joints[0].torque_sensor.rate"),
+    (["Ts"], "Ts"),
+]
+
+
+@pytest.mark.parametrize("value", [-1.5, 0.0])
+@pytest.mark.parametrize(("path", "key"), POSITIVE, ids=[k for _, k in POSITIVE])
+def test_non_positive_values(tmp_path: Path, path: list[str | int], key: str, value: float) -> None:
+    y, _ = write(tmp_path, at(path, value))
+    err = refused(y)
+    assert_names(err, y, key, f"value {value!r} is not allowed", "greater than 0")
+
+
+def test_encoder_bits_out_of_range(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["joints", 0, "link_encoder_bits"], 40))
+    assert_names(refused(y), y, "joints[0].link_encoder_bits", "40", "less than or equal to 32")
+
+
+def test_non_numeric_value(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["joints", 0, "stiffness"], "stiff"))
+    assert_names(refused(y), y, "joints[0].stiffness", "'stiff'", "valid number")
+
+
+def test_substeps_below_two(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["sim", "substeps"], 1))
+    assert_names(refused(y), y, "sim.substeps", "value 1", "greater than or equal to 2")
+
+
+# --------------------------------------------------------------------- duplicates
+def test_duplicate_joint_names(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["joints", 1, "name"], "base_yaw"), urdf=ARM_URDF, base=ARM_YAML)
+    err = refused(y)
+    assert_names(err, y, "joints", "duplicate name 'base_yaw'", "joints[0]", "joints[1]", "unique")
+    assert "stiffness" not in str(err)  # the message does not dump the whole file
+
+
+def test_duplicate_accelerometer_names(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["accelerometers", 2, "name"], "acc_link1"), ARM_URDF, ARM_YAML)
+    err = refused(y)
+    assert_names(err, y, "accelerometers", "duplicate name 'acc_link1'", "accelerometers[2]")
+
+
+# --------------------------------------------------------------------- accelerometers and contacts
+def test_accelerometer_on_the_base_link(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["accelerometers", 0, "link"], "base"))
+    err = refused(y)
+    assert_names(err, y, "accelerometers[0].link", "'base'", "no SEA joint moves")
+
+
+def test_accelerometer_joint_that_does_not_move_its_link(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["accelerometers", 0, "joint"], "elbow"), ARM_URDF, ARM_YAML)
+    err = refused(y)
+    assert_names(err, y, "accelerometers[0].joint", "'elbow'", "'link1'", "['base_yaw']")
+
+
+def test_accelerometer_joint_that_is_not_an_sea_joint(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["accelerometers", 0, "joint"], "hip"))
+    assert_names(refused(y), y, "accelerometers[0].joint", "'hip'", "SEA joints are ['joint']")
+
+
+def test_contact_on_the_base_link(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["contacts", 0, "link"], "base"))
+    assert_names(refused(y), y, "contacts[0].link", "'base'", "no SEA joint moves")
+
+
+def test_plate_normal_zero(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["contacts", 0, "plate", "normal"], [0.0, 0.0, 0.0]))
+    err = refused(y)
+    assert_names(err, y, "contacts[0].plate.normal", "[0.0, 0.0, 0.0]", "non-zero vector")
+
+
+def test_mount_that_is_no_mapping(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["accelerometers", 0, "mount"], 3))
+    err = refused(y)
+    assert_names(err, y, "accelerometers[0].mount", "value 3", "theta_S", "xyz, rpy")
+
+
+def test_dh_mount_missing_a_parameter(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["accelerometers", 0, "mount"], {"theta_S": 0, "r_S": 0.3}))
+    err = refused(y)
+    assert_names(err, y, "accelerometers[0].mount.d_S", "missing", "'alpha_S'")
+
+
+def test_xyz_mount_with_two_coordinates(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["accelerometers", 0, "mount"], {"xyz": [0.1, 0.2]}))
+    err = refused(y)
+    assert_names(err, y, "accelerometers[0].mount.xyz[2]", "3-vector")
+
+
+# --------------------------------------------------------------------- YAML
+@pytest.mark.parametrize(
+    ("path", "key", "allowed"),
+    [
+        (["foo"], "foo", "'Ts', 'accelerometers'"),
+        (["Stiffness"], "Stiffness", "'joints', 'locked_joints'"),
+        (["joints", 0, "stifness"], "joints[0].stifness", "'stiffness', 'torque_limit'"),
+        (["accelerometers", 0, "mount", "beta_S"], "accelerometers[0].mount.beta_S", "'alpha_S'"),
+        (["sim", "dt"], "sim.dt", "['seed', 'substeps']"),
+    ],
+)
+def test_unknown_key_lists_the_allowed_ones(
+    tmp_path: Path, path: list[str | int], key: str, allowed: str
+) -> None:
+    y, _ = write(tmp_path, at(path, 1))
+    err = refused(y)
+    assert_names(err, y, key, f"unknown key '{path[-1]}'", "allowed keys here", allowed)
+
+
+def test_unknown_key_in_an_xyz_mount_lists_the_xyz_keys(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["accelerometers", 1, "mount", "yaw"], 0.0), ARM_URDF, ARM_YAML)
+    err = refused(y)
+    assert_names(err, y, "accelerometers[1].mount.yaw", "['rpy', 'xyz']")
+    assert "theta_S" not in str(err)
+
+
+def test_missing_required_key(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, lambda d: d.pop("Ts"))
+    assert_names(refused(y), y, "Ts", "required key is missing", "'name', 'urdf', 'Ts', 'joints'")
+
+
+def test_yaml_syntax_error(tmp_path: Path) -> None:
+    y = tmp_path / "robot.yaml"
+    y.write_text("name: rig\njoints: [\n  {name: joint, stiffness: 280\nTs: 0.002\n")
+    err = refused(y)
+    assert_names(err, y, None, "not valid YAML", "line ")
+
+
+def test_yaml_that_is_not_a_mapping(tmp_path: Path) -> None:
+    y = tmp_path / "robot.yaml"
+    y.write_text("- just\n- a list\n")
+    assert_names(refused(y), y, None, "mapping", "got list")
+
+
+def test_missing_yaml_file(tmp_path: Path) -> None:
+    y = tmp_path / "absent.yaml"
+    assert_names(refused(y), y, None, "cannot read the robot config")
+
+
+# --------------------------------------------------------------------- masses and inertias
+def test_mass_that_is_not_a_number(tmp_path: Path) -> None:
+    # Pinocchio itself would load this as mass 0.0 without a word.
+    y, u = write(tmp_path, urdf=RIG_URDF.replace(RIG_MASS, '<mass value="abc"/>'))
+    err = refused(y, ModelError)
+    assert_names(err, u, None, "link 'link'", "'abc'", "finite number >= 0")
+
+
+def test_negative_mass(tmp_path: Path) -> None:
+    y, u = write(tmp_path, urdf=RIG_URDF.replace(RIG_MASS, '<mass value="-2.0"/>'))
+    assert_names(refused(y, ModelError), u, None, "link 'link'", "'-2.0'", ">= 0")
+
+
+def test_zero_mass_moving_link(tmp_path: Path) -> None:
+    y, u = write(tmp_path, urdf=RIG_URDF.replace(RIG_MASS, '<mass value="0"/>'))
+    err = refused(y, ModelError)
+    assert_names(err, u, None, "link 'link'", "joint 'joint'", "mass 0.0 kg", "mass > 0")
+
+
+def test_zero_mass_moving_link_without_inertial(tmp_path: Path) -> None:
+    start, end = RIG_URDF.index("<inertial>"), RIG_URDF.index("</inertial>") + len("</inertial>")
+    y, u = write(tmp_path, urdf=RIG_URDF[:start] + RIG_URDF[end:])
+    assert_names(refused(y, ModelError), u, None, "link 'link'", "mass 0.0 kg")
+
+
+def test_zero_mass_middle_link_of_a_chain(tmp_path: Path) -> None:
+    urdf = ARM_URDF.replace('<mass value="3.0"/>', '<mass value="0.0"/>')
+    y, u = write(tmp_path, urdf=urdf, base=ARM_YAML)
+    assert_names(refused(y, ModelError), u, None, "link 'link2'", "joint 'shoulder'", "mass > 0")
+
+
+def test_inertia_not_positive_definite(tmp_path: Path) -> None:
+    y, u = write(tmp_path, urdf=RIG_URDF.replace('ixx="0.002"', 'ixx="-0.002"'))
+    err = refused(y, ModelError)
+    assert_names(err, u, None, "link 'link'", "not positive definite", "-0.002")
+
+
+def test_inertia_with_a_large_product_is_not_positive_definite(tmp_path: Path) -> None:
+    # Diagonal entries all positive, but the ixy product makes one principal moment negative.
+    urdf = RIG_URDF.replace('ixy="0"', 'ixy="0.05"', 1)
+    y, u = write(tmp_path, urdf=urdf)
+    assert_names(refused(y, ModelError), u, None, "link 'link'", "not positive definite")
+
+
+def test_inertia_violating_the_triangle_inequality(tmp_path: Path) -> None:
+    # 0.3 > 0.1373 + 0.1373: no rigid body has these principal moments.
+    y, u = write(tmp_path, urdf=RIG_URDF.replace('ixx="0.002"', 'ixx="0.3"'))
+    err = refused(y, ModelError)
+    assert_names(err, u, None, "link 'link'", "triangle inequality", "0.3", "I1 + I2 >= I3")
+
+
+def test_bad_inertia_on_a_link_of_the_arm_names_that_link(tmp_path: Path) -> None:
+    urdf = ARM_URDF.replace('ixx="0.000625"', 'ixx="0.04"')  # link3: 0.04 > 2 * 0.015625
+    y, u = write(tmp_path, urdf=urdf, base=ARM_YAML)
+    assert_names(refused(y, ModelError), u, None, "link 'link3'", "triangle inequality")

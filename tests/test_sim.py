@@ -1,0 +1,249 @@
+"""Physics and sensor tests of the simulator (each can fail on a wrong model)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from sea_multilink import SeaRobot, SimulationError
+from sea_multilink.config import RobotConfig
+from sea_multilink.control import MotorPositionPD
+from sea_multilink.experiments.scenarios import excitation, run_scenario, seven_stage
+from sea_multilink.sim import Measurement, Simulator, zero_torque
+
+
+def _variant(
+    cfg: RobotConfig, joint: dict | None = None, acc: dict | None = None, **top
+) -> SeaRobot:
+    """The robot with some fields of every joint / accelerometer / the top level replaced."""
+    joints = [j.model_copy(update=joint or {}) for j in cfg.joints]
+    accs = [a.model_copy(update=acc or {}) for a in cfg.accelerometers]
+    return SeaRobot(cfg.model_copy(update={"joints": joints, "accelerometers": accs, **top}))
+
+
+def _lossless(name: str) -> SeaRobot:
+    cfg = SeaRobot.from_yaml(name).config
+    return _variant(cfg, joint={"motor_viscous": 0.0, "motor_coulomb": 0.0, "link_viscous": 0.0})
+
+
+def _energy_error(
+    robot: SeaRobot, substeps: int, q0, theta0, duration: float
+) -> tuple[float, float]:
+    sim = Simulator(robot, substeps=substeps, contacts=False)
+    sim.reset(q0=q0, theta0=theta0)
+    res = sim.run(zero_torque, duration)
+    tr = res.log.truth
+    E = np.array(
+        [
+            robot.energy(tr.q[k], tr.dq[k], tr.theta[k], res.dtheta[k])
+            for k in range(0, len(tr.q), 4)
+        ]
+    )
+    spring0 = 0.5 * float(np.sum(robot.K * (np.asarray(theta0) - np.asarray(q0)) ** 2))
+    return float(np.abs(E - E[0]).max()), spring0
+
+
+@pytest.mark.parametrize("name", ["paper_rig", "arm3"])
+def test_energy_is_conserved_to_first_order_in_the_step(name):
+    """Without friction, damping and inputs, energy is conserved up to the integrator's error.
+
+    Semi-implicit Euler has a bounded energy error of order ω·dt times the oscillating energy
+    (no drift). So (i) the error is below ω_max·dt·E_spring(0), and (ii) halving dt halves it
+    (first order), which a wrong force (e.g. a sign in the spring coupling) would break."""
+    robot = _lossless(name)
+    q0 = np.full(robot.n, 0.3)
+    theta0 = q0 + 0.2
+    M = robot.mass_matrix(q0)
+    Kfull = np.block([[np.diag(robot.K), -np.diag(robot.K)], [-np.diag(robot.K), np.diag(robot.K)]])
+    B = np.block([[M, np.zeros_like(M)], [np.zeros_like(M), np.diag(robot.J_m)]])
+    omega_max = float(np.sqrt(np.max(np.linalg.eigvals(np.linalg.solve(B, Kfull)).real)))
+    sub = robot.config.sim.substeps
+    err1, e_spring = _energy_error(robot, sub, q0, theta0, 3.0)
+    err2, _ = _energy_error(robot, 2 * sub, q0, theta0, 3.0)
+    dt = robot.config.Ts / sub
+    assert err1 < omega_max * dt * e_spring, (err1, omega_max * dt * e_spring)
+    assert 1.6 < err1 / err2 < 2.5, (err1, err2)
+
+
+@pytest.mark.parametrize("name", ["paper_rig", "arm3"])
+def test_static_equilibrium_under_gravity(name):
+    """Held by τ_m = g(q0) from the default equilibrium state, nothing moves and
+    K (θ - q) = g(q) holds at every tick; with damping the robot settles back to it after
+    a disturbance of the initial motor angle."""
+    robot = SeaRobot.from_yaml(name)
+    q0 = np.linspace(0.2, -0.3, robot.n)
+    g0 = robot.gravity_torque(q0)
+    sim = Simulator(robot, contacts=False)
+    sim.reset(q0=q0)
+    res = sim.run(lambda m: g0, 1.0)
+    tr = res.log.truth
+    np.testing.assert_allclose(tr.q, np.broadcast_to(q0, tr.q.shape), atol=1e-9)
+    residual = robot.K * (tr.theta[-1] - tr.q[-1]) - robot.gravity_torque(tr.q[-1])
+    np.testing.assert_allclose(residual, 0.0, atol=1e-8)
+
+    # Disturbed start, regulated by the motor-side PD with gravity compensation (Tomei):
+    # without Coulomb friction its only equilibrium is q = q0 with K (θ - q) = g(q).
+    # Encoders at 32 bits so that quantisation does not keep a limit cycle alive.
+    ideal = {"link_encoder_bits": 32, "motor_encoder_bits": 32}
+    soft = _variant(robot.config, joint={"motor_coulomb": 0.0, "link_viscous": 1.0, **ideal})
+    sim = Simulator(soft, contacts=False)
+    sim.reset(q0=q0 + 0.1, theta0=q0 + g0 / soft.K + 0.05)
+    res = sim.run(MotorPositionPD(soft, lambda t: q0), 6.0)
+    tr = res.log.truth
+    assert np.abs(tr.dq[-1]).max() < 1e-5  # settled
+    np.testing.assert_allclose(tr.q[-1], q0, atol=1e-6)
+    np.testing.assert_allclose(
+        soft.K * (tr.theta[-1] - tr.q[-1]), soft.gravity_torque(tr.q[-1]), atol=1e-5
+    )
+
+
+def test_coulomb_friction_sticks_without_chattering():
+    """A motor torque imbalance smaller than f_c leaves the motor exactly at rest (stiction);
+    a larger one moves it in the right direction."""
+    robot = SeaRobot.from_yaml("paper_rig")
+    q0 = np.array([0.1])
+    g0 = robot.gravity_torque(q0)
+    for extra, moves in ((0.9 * robot.f_c, False), (1.5 * robot.f_c, True)):
+        sim = Simulator(robot, contacts=False)
+        sim.reset(q0=q0)
+        res = sim.run(lambda m, e=extra: g0 + e, 0.5)
+        if moves:
+            assert res.dtheta[-1, 0] > 1e-3
+        else:
+            assert np.all(res.dtheta == 0.0)
+
+
+@pytest.fixture(scope="module")
+def rig_run():
+    robot = SeaRobot.from_yaml("paper_rig")
+    return robot, run_scenario(robot, seven_stage(robot))
+
+
+def test_link_side_equation_holds_on_true_columns(rig_run):
+    """M q̈ + C q̇ + g + C_link q̇ + τ_ext = K (θ - q) on every logged tick (Eq. 1), and q̈ is
+    the time derivative of q̇ (one-step differences, error O(Ts·jerk))."""
+    robot, res = rig_run
+    tr = res.log.truth
+    lhs = np.array(
+        [robot.inverse_dynamics(tr.q[k], tr.dq[k], tr.ddq[k]) for k in range(0, len(tr.q), 7)]
+    )
+    lhs += robot.C_link * tr.dq[::7] + tr.tau_ext[::7]
+    rhs = robot.K * (tr.theta[::7] - tr.q[::7])
+    assert np.abs(lhs - rhs).max() < 1e-9
+    Ts = robot.config.Ts
+    fd = np.diff(tr.dq, axis=0) / Ts
+    mid = 0.5 * (tr.ddq[1:] + tr.ddq[:-1])
+    assert np.sqrt(np.mean((fd - mid) ** 2)) < 0.05 * np.sqrt(np.mean(mid**2))
+
+
+def test_seven_stage_contacts_and_sign(rig_run):
+    """The press gives τ_ext > 0 (pressing in +q, Eq. 1's sign), about K_env (q - q_touch) in
+    the hold stage; no external torque outside contact; contact force never negative."""
+    _, res = rig_run
+    tr, stages = res.log.truth, res.meta["stages"]
+    t = res.log.t
+    hold = (t >= stages[3][0] + 0.5) & (t < stages[3][1])
+    q_touch = res.meta["q_touch"]
+    np.testing.assert_allclose(tr.tau_ext[hold, 0], 280.0 * (tr.q[hold, 0] - q_touch), rtol=0.02)
+    assert tr.tau_ext[hold, 0].min() > 3.0
+    free = (t >= stages[5][0]) & (t < stages[6][1])
+    assert np.all(tr.tau_ext[free] == 0.0)
+    assert np.all(res.contact_force >= 0.0)
+    # free vibration after leaving the plate (stage 6) is visible in the link acceleration
+    assert np.abs(tr.ddq[(t >= stages[5][0]) & (t < stages[5][1])]).max() > 5.0
+
+
+def test_sensor_channels_follow_their_specs(rig_run):
+    """Encoders quantised to their counts, accelerometer at 500 Hz (every tick at 2 ms),
+    torque sensor at 100 Hz with one tick of latency, resolution steps, noise level."""
+    robot, res = rig_run
+    log = res.log
+    tr = log.truth
+    step_q = robot.link_encoder_step[0]
+    np.testing.assert_allclose(log.q / step_q, np.round(log.q / step_q), atol=1e-6)
+    assert np.abs(log.q - tr.q).max() <= 0.5 * step_q + 1e-12
+    step_th = robot.motor_encoder_step[0]
+    assert np.abs(log.theta - tr.theta).max() <= 0.5 * step_th + 1e-12
+    assert np.isfinite(log.acc).all()
+    ref = log.tau_ext_ref[:, 0]
+    got = np.nonzero(np.isfinite(ref))[0]
+    assert got[0] == 1 and np.all(np.diff(got) == 5)  # 100 Hz at Ts = 2 ms, 2 ms latency
+    res_ref = robot.config.joints[0].torque_sensor.resolution
+    np.testing.assert_allclose(ref[got] / res_ref, np.round(ref[got] / res_ref), atol=1e-6)
+    # stage 1 is at rest: the accelerometer's spread is its white noise (0.02 m/s²)
+    rest = log.t < 0.9
+    std = np.std(log.acc[rest, 0], axis=0)
+    np.testing.assert_allclose(std, 0.02, rtol=0.15)
+
+
+def test_accelerometer_output_is_the_specific_force_plus_bias():
+    """With noise, quantisation and filtering off, the logged accelerometer equals the
+    model's specific force at the true state plus the configured bias."""
+    cfg = SeaRobot.from_yaml("arm3").config
+    robot = _variant(cfg, acc={"noise": 0.0, "resolution": 0.0, "bandwidth": 1e9, "range": 1e3})
+    res = run_scenario(robot, excitation(robot, duration=1.0))
+    tr = res.log.truth
+    bias = np.array([a.bias for a in robot.config.accelerometers])
+    for k in range(0, len(tr.q), 50):
+        expect = robot.specific_force(tr.q[k], tr.dq[k], tr.ddq[k]) + bias
+        np.testing.assert_allclose(res.log.acc[k], expect, atol=1e-9)
+
+
+def test_accelerometer_rate_latency_and_saturation():
+    cfg = SeaRobot.from_yaml("paper_rig").config
+    robot = _variant(cfg, acc={"rate": 250.0, "latency": 0.006, "range": 5.0, "noise": 0.0})
+    sim = Simulator(robot, contacts=False)
+    sim.reset(q0=[0.0])
+    res = sim.run(lambda m: robot.gravity_torque([0.0]), 0.1)
+    acc = res.log.acc[:, 0]
+    got = np.nonzero(np.isfinite(acc[:, 0]))[0]
+    assert got[0] == 3 and np.all(np.diff(got) == 2)  # 6 ms latency = 3 ticks, 250 Hz
+    # at rest the sensor's up axis (-x) would read ~9.8 > range 5: saturated at -5
+    np.testing.assert_allclose(acc[got, 0], -5.0)
+
+
+def test_same_seed_same_log_other_seed_other_noise():
+    robot = SeaRobot.from_yaml("paper_rig")
+    runs = []
+    for seed in (1, 1, 2):
+        sim = Simulator(robot, seed=seed)
+        sim.reset(q0=[0.1])
+        runs.append(sim.run(lambda m: robot.gravity_torque([0.1]), 0.2).log)
+    np.testing.assert_array_equal(runs[0].acc, runs[1].acc)
+    np.testing.assert_array_equal(runs[0].tau_m, runs[1].tau_m)
+    assert not np.array_equal(runs[0].acc, runs[2].acc)
+
+
+def test_bad_controller_output_is_a_simulation_error():
+    robot = SeaRobot.from_yaml("arm3")
+    sim = Simulator(robot)
+    sim.reset()
+    with pytest.raises(SimulationError, match="controller returned"):
+        sim.run(lambda m: np.zeros(2), 0.01)
+    with pytest.raises(SimulationError, match="finite"):
+        sim.run(lambda m: np.full(robot.n, np.nan), 0.01)
+
+
+def test_torque_limit_saturates_the_command():
+    robot = SeaRobot.from_yaml("paper_rig")
+    sim = Simulator(robot, contacts=False)
+    sim.reset()
+    res = sim.run(lambda m: np.array([1e6]), 0.01)
+    np.testing.assert_allclose(res.tau_m_applied, robot.torque_limit[0])
+
+
+def test_measurement_matches_the_log():
+    """The controller sees exactly what is logged at its tick."""
+    robot = SeaRobot.from_yaml("paper_rig")
+    seen: list[np.ndarray] = []
+
+    def ctrl(m: Measurement) -> np.ndarray:
+        seen.append(np.concatenate([[m.t], m.q, m.theta, m.acc.ravel()]))
+        return pin.computeGeneralizedGravity(robot.model, robot.data, m.q)
+
+    sim = Simulator(robot)
+    sim.reset(q0=[0.2])
+    log = sim.run(ctrl, 0.05).log
+    expect = np.column_stack([log.t, log.q, log.theta, log.acc.reshape(len(log.t), -1)])
+    np.testing.assert_array_equal(np.array(seen), expect)
