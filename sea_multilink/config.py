@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
@@ -172,6 +172,35 @@ class SimConfig(_Frozen):
     seed: int = 0
 
 
+class EstimationConfig(_Frozen):
+    """Estimator settings (docs/estimation.md). Per-joint values are a number for every joint
+    or a list in the order of ``joints``."""
+
+    offset: Literal["measured", "model"] = Field(
+        default="measured",
+        description="a_offset of Eq. 20: 'measured' = the upstream accelerometer carried to the "
+        "joint (Eq. 21); 'model' = Pinocchio kinematics of the upstream estimates",
+    )
+    jerk_psd: PositiveFloat | list[PositiveFloat] = Field(
+        default=2.0e5,
+        description="spectral density of the EKF's jerk-rate noise w (Eq. 18, 27) [rad²/s⁷]",
+    )
+    mob_gain: PositiveFloat | list[PositiveFloat] = Field(
+        default=40.0, description="momentum observer gain K_O [1/s]"
+    )
+    rtob_cutoff: PositiveFloat | list[PositiveFloat] = Field(
+        default=40.0, description="reaction torque observer cutoff g_r [rad/s]"
+    )
+    velocity_cutoff: PositiveFloat = Field(
+        default=25.0,
+        description="differentiation + filtering baseline cutoff [Hz] (feeds MOB, RTOB)",
+    )
+    sweeps: Annotated[int, Field(ge=1)] = Field(
+        default=2,
+        description="passes of the joint filters per tick (offsets from the previous pass)",
+    )
+
+
 class RobotConfig(_Frozen):
     """The whole robot file. ``path`` is set by :func:`load_config` (not a YAML key)."""
 
@@ -184,6 +213,7 @@ class RobotConfig(_Frozen):
     accelerometers: list[AccelerometerConfig] = Field(default_factory=list)
     contacts: list[ContactConfig] = Field(default_factory=list)
     sim: SimConfig = SimConfig()
+    estimation: EstimationConfig = EstimationConfig()
     calibration: str | None = Field(None, description="directory of identified values")
     path: Path | None = Field(None, exclude=True)
 

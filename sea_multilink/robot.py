@@ -409,19 +409,25 @@ class SeaRobot:
             joint_index.append(self.joint_names.index(a.joint))
         return tuple(frame_ids), tuple(joint_index)
 
-    def _axis_in_link(self, link: pin.Frame) -> FloatArray:
-        """Axis of the joint carrying ``link``, in the link frame."""
-        jid = link.parentJoint
+    def _axis_of_joint_id(self, jid: int) -> FloatArray:
         S = self.model.joints[jid].shortname()
         if S.endswith("X"):
-            axis = np.array([1.0, 0.0, 0.0])
-        elif S.endswith("Y"):
-            axis = np.array([0.0, 1.0, 0.0])
-        elif S.endswith("Z"):
-            axis = np.array([0.0, 0.0, 1.0])
-        else:  # JointModelRevoluteUnaligned
-            axis = np.array(self.model.joints[jid].extract().axis, dtype=float)
-        return link.placement.rotation.T @ axis
+            return np.array([1.0, 0.0, 0.0])
+        if S.endswith("Y"):
+            return np.array([0.0, 1.0, 0.0])
+        if S.endswith("Z"):
+            return np.array([0.0, 0.0, 1.0])
+        axis = np.array(self.model.joints[jid].extract().axis, dtype=float)  # RevoluteUnaligned
+        return axis / np.linalg.norm(axis)
+
+    def _axis_in_link(self, link: pin.Frame) -> FloatArray:
+        """Axis of the joint carrying ``link``, in the link frame."""
+        return link.placement.rotation.T @ self._axis_of_joint_id(link.parentJoint)
+
+    def joint_axis(self, j: int) -> FloatArray:
+        """Unit axis of SEA joint ``j`` (index in ``joint_names``) in its joint frame (the same
+        in the parent's placement frame and in the child frame: the joint rotates about it)."""
+        return self._axis_of_joint_id(j + 1)
 
     def _add_contact_frames(self) -> tuple[int, ...]:
         ids = []

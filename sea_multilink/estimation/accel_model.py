@@ -1,0 +1,153 @@
+"""Measurement model of a link accelerometer as a function of its joint's state (Eq. 19-21).
+
+For joint i with axis u (unit, in its joint frame) and a sensor fixed to the link it moves,
+at position p0 and orientation R0 in the joint (child) frame at q = 0, everything is written
+in the joint's parent frame P (the joint frame at q = 0, fixed to the parent body):
+
+    p(q)  = R_u(q) p0                                  sensor position            (Eq. 20)
+    ω     = ω_P + u q̇                                  link angular velocity
+    ω̇     = ω̇_P + u q̈ + (ω_P × u) q̇                    link angular acceleration
+    a     = a_P + ω̇ × p + ω × (ω × p)                  specific force at the sensor
+    h(x)  = R0ᵀ R_u(q)ᵀ a + b                          in the sensor frame, plus bias
+
+where (ω_P, ω̇_P, a_P) is the offset of the parent frame: its angular velocity and
+acceleration, and the specific force (classical acceleration minus gravity) of its origin,
+all in P (:mod:`sea_multilink.estimation.offsets`). The paper's Eq. 20 is the case of a DH
+chain; the term (ω_P × u) q̇ is the change of direction of a moving joint axis, which Eq. 20
+leaves out and which matters as soon as the parent body rotates.
+
+The Jacobian with respect to (q, q̇, q̈) is analytic (tested against finite differences);
+the model is evaluated for all sensors of the robot at once (arrays of shape (m, 3)).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sea_multilink.errors import ConfigError
+from sea_multilink.robot import SeaRobot
+
+FloatArray = NDArray[np.float64]
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Row-wise cross product of (m, 3) arrays (np.cross is several times slower)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def axis_rotation(u: FloatArray, q: FloatArray) -> FloatArray:
+    """Rotations R_u(q) about unit axes u (m, 3) by angles q (m,), shape (m, 3, 3)
+    (Rodrigues: I + sin q [u]x + (1 - cos q) [u]x²)."""
+    s, c = np.sin(q), np.cos(q)
+    ux, uy, uz = u[:, 0], u[:, 1], u[:, 2]
+    C = 1.0 - c
+    R = np.empty((len(q), 3, 3))
+    R[:, 0, 0] = c + ux * ux * C
+    R[:, 0, 1] = ux * uy * C - uz * s
+    R[:, 0, 2] = ux * uz * C + uy * s
+    R[:, 1, 0] = uy * ux * C + uz * s
+    R[:, 1, 1] = c + uy * uy * C
+    R[:, 1, 2] = uy * uz * C - ux * s
+    R[:, 2, 0] = uz * ux * C - uy * s
+    R[:, 2, 1] = uz * uy * C + ux * s
+    R[:, 2, 2] = c + uz * uz * C
+    return R
+
+
+@dataclass(frozen=True)
+class SensorGeometry:
+    """Where each accelerometer sits relative to the joint whose filter uses it.
+
+    Attributes:
+        joint: index of that joint in ``robot.joint_names``, (m,).
+        axis: the joint axis u in the joint frame, (m, 3).
+        p0: sensor position in the joint's child frame [m], (m, 3).
+        R0: sensor orientation in the joint's child frame, (m, 3, 3) (R_joint_sensor).
+        bias: accelerometer bias [m/s²], (m, 3).
+    """
+
+    joint: NDArray[np.int64]
+    axis: FloatArray
+    p0: FloatArray
+    R0: FloatArray
+    bias: FloatArray
+
+    @classmethod
+    def from_robot(cls, robot: SeaRobot, bias: FloatArray | None = None) -> SensorGeometry:
+        """Geometry from the robot's sensor frames; ``bias`` overrides the config's (m, 3)."""
+        joints, axes, p0s, R0s = [], [], [], []
+        for k, fid in enumerate(robot.sensor_frame_ids):
+            frame = robot.model.frames[fid]
+            j = robot.sensor_joint_index[k]
+            if frame.parentJoint != robot.model.getJointId(robot.joint_names[j]):
+                acc = robot.config.accelerometers[k]
+                raise ConfigError(
+                    f"accelerometer '{acc.name}' is on link '{acc.link}', which joint "
+                    f"'{acc.joint}' moves only through other joints; the estimator needs each "
+                    "accelerometer on a link its own joint carries directly",
+                    file=robot.config.path,
+                    key=f"accelerometers[{k}].joint",
+                )
+            joints.append(j)
+            axes.append(robot.joint_axis(j))
+            p0s.append(np.array(frame.placement.translation))
+            R0s.append(np.array(frame.placement.rotation))
+        m = len(joints)
+        b = np.array([a.bias for a in robot.config.accelerometers], float).reshape(m, 3)
+        return cls(
+            joint=np.array(joints, dtype=np.int64),
+            axis=np.array(axes, float).reshape(m, 3),
+            p0=np.array(p0s, float).reshape(m, 3),
+            R0=np.array(R0s, float).reshape(m, 3, 3),
+            bias=b if bias is None else np.asarray(bias, float).reshape(m, 3),
+        )
+
+
+def predict_specific_force(
+    geom: SensorGeometry,
+    x: FloatArray,
+    w_P: FloatArray,
+    dw_P: FloatArray,
+    a_P: FloatArray,
+    jacobian: bool = True,
+) -> tuple[FloatArray, FloatArray | None]:
+    """h(x) and ∂h/∂(q, q̇, q̈) for every sensor.
+
+    Args:
+        geom: the sensors' geometry.
+        x: joint states (n, ≥3): columns q [rad], q̇ [rad/s], q̈ [rad/s²].
+        w_P, dw_P, a_P: offsets of every joint's parent frame (n, 3): ω_P [rad/s],
+            ω̇_P [rad/s²], specific force of its origin [m/s²], all in P.
+        jacobian: also return the Jacobian.
+
+    Returns:
+        h: predicted readings in the sensor frames [m/s²], (m, 3);
+        H: (m, 3, 3), H[k, :, c] = ∂h_k/∂x_c for c = q, q̇, q̈ (None if not asked).
+    """
+    j = geom.joint
+    q, dq, ddq = x[j, 0], x[j, 1], x[j, 2]
+    u = geom.axis
+    wP, dwP, aP = w_P[j], dw_P[j], a_P[j]
+    R = axis_rotation(u, q)
+    p = np.einsum("kab,kb->ka", R, geom.p0)
+    w = wP + u * dq[:, None]
+    wPxu = _cross(wP, u)
+    dw = dwP + u * ddq[:, None] + wPxu * dq[:, None]
+    wxp = _cross(w, p)
+    a = aP + _cross(dw, p) + _cross(w, wxp)
+    RtT = np.einsum("kba,kcb->kac", geom.R0, R)  # R0ᵀ R_uᵀ: parent frame -> sensor frame
+    h = np.einsum("kab,kb->ka", RtT, a) + geom.bias
+    if not jacobian:
+        return h, None
+    uxp = _cross(u, p)
+    da_dq = _cross(dw, uxp) + _cross(w, _cross(w, uxp)) - _cross(u, a)
+    da_ddq = _cross(wPxu, p) + _cross(u, wxp) + _cross(w, uxp)
+    H = np.einsum("kab,kbc->kac", RtT, np.stack([da_dq, da_ddq, uxp], axis=2))
+    return h, H

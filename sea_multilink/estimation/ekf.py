@@ -1,0 +1,111 @@
+"""One extended Kalman filter per joint (Eq. 18-27), all joints stepped together.
+
+State of joint i: x = [q, q̇, q̈, dq̈/dt] with the paper's continuous model ẋ = F x + G w
+(Eq. 18), w the jerk rate, white with spectral density σ² [rad²/s⁷]. Discretised exactly
+at Ts: A = expm(F Ts) (Eq. 23) and Q = ∫₀^Ts e^{Fτ} G σ² Gᵀ e^{Fᵀτ} dτ (Eq. 27) by Van Loan's
+method (one matrix exponential of the block matrix [[-F, G σ² Gᵀ], [0, Fᵀ]] Ts).
+
+Measurements of joint i: its link encoder and the 3 axes of each accelerometer its filter
+uses (Eq. 19), padded to the same number m for all joints. An entry that is masked (no new
+sample, saturated axis, NaN or inf input, a joint with fewer sensors) gets a zero row in H
+and a zero innovation: it carries no information and the filter's numbers are those of the
+filter that never saw it. The covariance update is Joseph's form, then symmetrised, so P
+stays symmetric positive definite.
+
+Why not filterpy: its ExtendedKalmanFilter costs 25-40 µs per joint per update here and
+steps one filter at a time; this bank does the same algebra (the same Joseph update as
+filterpy's ``update``) on all joints with one batched numpy call per operation. The test
+suite checks that both give the same numbers to 1e-10 on the same data.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+def discretise(Ts: float, jerk_psd: float) -> tuple[FloatArray, FloatArray]:
+    """(A, Q) of the 4-state jerk model at period Ts [s] with jerk-rate density σ² (Eq. 23, 27).
+
+    Van Loan (1978): expm([[-F, G W Gᵀ], [0, Fᵀ]] Ts) = [[·, A⁻¹ Q], [0, Aᵀ]].
+    """
+    F = np.diag(np.ones(3), 1)
+    GWG = np.zeros((4, 4))
+    GWG[3, 3] = jerk_psd
+    block = np.zeros((8, 8))
+    block[:4, :4] = -F
+    block[:4, 4:] = GWG
+    block[4:, 4:] = F.T
+    E = scipy.linalg.expm(block * Ts)
+    A = E[4:, 4:].T
+    Q = A @ E[:4, 4:]
+    return A, 0.5 * (Q + Q.T)
+
+
+class JointEKFBank:
+    """n four-state EKFs (one per joint) with m measurements each.
+
+    Args:
+        Ts: sample period [s].
+        jerk_psd: σ² per joint (n,) [rad²/s⁷].
+        R: measurement noise variances per joint and entry (n, m) (diagonal R, Eq. 26).
+        x0: initial states (n, 4); P0: initial covariances (n, 4, 4).
+    """
+
+    def __init__(
+        self, Ts: float, jerk_psd: FloatArray, R: FloatArray, x0: FloatArray, P0: FloatArray
+    ):
+        n, m = R.shape
+        self.n, self.m = n, m
+        mats = [discretise(Ts, float(s)) for s in np.broadcast_to(jerk_psd, (n,))]
+        self.A = np.array([a for a, _ in mats])
+        self.Q = np.array([q for _, q in mats])
+        self.R = np.asarray(R, float)
+        self._Rdiag = np.zeros((n, m, m))
+        idx = np.arange(m)
+        self._Rdiag[:, idx, idx] = self.R
+        self.x = np.array(x0, float).reshape(n, 4)
+        self.P = np.array(P0, float).reshape(n, 4, 4)
+        self._I = np.eye(4)
+        # diagnostics of the last update
+        self.innovation = np.zeros((n, m))  # z - h(x⁻), zero where masked
+        self.S = np.zeros((n, m, m))
+        self.nis = np.zeros(n)  # νᵀ S⁻¹ ν over the entries used
+        self.n_used = np.zeros(n, dtype=int)  # measurement entries used per joint
+
+    def predict(self) -> None:
+        """x⁻ = A x, P⁻ = A P Aᵀ + Q (Eq. 22)."""
+        self.x = np.einsum("kab,kb->ka", self.A, self.x)
+        self.P = self.A @ self.P @ self.A.transpose(0, 2, 1) + self.Q
+
+    def correction(
+        self, z: FloatArray, h: FloatArray, H: FloatArray, used: NDArray[np.bool_]
+    ) -> tuple[FloatArray, FloatArray]:
+        """Posterior (x, P) from the current prior, without committing it.
+
+        Args:
+            z: measurements (n, m); h: predictions h(x⁻) (n, m); H: Jacobians (n, m, 4);
+            used: which entries take part (n, m). Masked entries may hold anything
+            (NaN included): they are zeroed here.
+        """
+        y = np.where(used, z - h, 0.0)
+        Hm = np.where(used[:, :, None], H, 0.0)
+        P = self.P
+        PHt = P @ Hm.transpose(0, 2, 1)
+        S = Hm @ PHt + self._Rdiag
+        Sinv = np.linalg.inv(S)
+        K = PHt @ Sinv
+        x = self.x + np.einsum("kab,kb->ka", K, y)
+        IKH = self._I - K @ Hm
+        P_new = IKH @ P @ IKH.transpose(0, 2, 1) + K @ self._Rdiag @ K.transpose(0, 2, 1)
+        self.innovation, self.S = y, S
+        self.nis = np.einsum("ka,kab,kb->k", y, Sinv, y)
+        self.n_used = used.sum(axis=1)
+        return x, 0.5 * (P_new + P_new.transpose(0, 2, 1))
+
+    def commit(self, x: FloatArray, P: FloatArray) -> None:
+        """Accept a posterior from :meth:`correction`."""
+        self.x, self.P = x, P

@@ -1,0 +1,110 @@
+"""The accelerometer measurement model and the offset propagation against Pinocchio."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sea_multilink import SeaRobot
+from sea_multilink.estimation.accel_model import SensorGeometry, predict_specific_force
+from sea_multilink.estimation.offsets import OffsetPropagator
+
+
+@pytest.fixture(scope="module", params=["paper_rig", "arm3", "panda"])
+def robot(request):
+    return SeaRobot.from_yaml(request.param)
+
+
+def _random_state(robot, rng):
+    q = rng.uniform(robot.q_lower, robot.q_upper) if robot.n > 1 else rng.uniform(-1, 1, 1)
+    q = np.clip(q, -3.0, 3.0)
+    return q, rng.normal(0, 1.5, robot.n), rng.normal(0, 20, robot.n)
+
+
+@pytest.mark.parametrize("mode", ["model", "measured"])
+def test_model_equals_pinocchio_specific_force(robot, mode):
+    """h(x) of every sensor, with the offsets propagated from the true upstream states (or,
+    in measured mode, from the noise-free upstream accelerometers), equals Pinocchio's frame
+    acceleration minus gravity in the sensor frame, plus bias: an independent computation
+    (forwardKinematics + getFrameClassicalAcceleration) of the same physical quantity."""
+    rng = np.random.default_rng(3)
+    geom = SensorGeometry.from_robot(robot)
+    prop = OffsetPropagator(robot, geom, mode)
+    for _ in range(5):
+        q, dq, ddq = _random_state(robot, rng)
+        truth = robot.specific_force(q, dq, ddq) + geom.bias
+        prop.update(q, dq, ddq, truth)
+        x = np.column_stack([q, dq, ddq])
+        h, _ = predict_specific_force(geom, x, prop.w_P, prop.dw_P, prop.a_P)
+        np.testing.assert_allclose(h, truth, atol=1e-9)
+        if mode == "measured":
+            assert prop.n_measured == int(np.sum(prop.upstream_sensor >= 0))
+
+
+def test_measured_mode_uses_the_upstream_sensor(robot):
+    """A bias error on an upstream sensor moves the downstream joint's offset by exactly
+    that error rotated into its parent frame (and nothing in model mode)."""
+    has_upstream = np.nonzero(
+        OffsetPropagator(robot, SensorGeometry.from_robot(robot), "measured").upstream_sensor >= 0
+    )[0]
+    if not has_upstream.size:
+        pytest.skip("no joint has an accelerometer on its parent body")
+    rng = np.random.default_rng(4)
+    geom = SensorGeometry.from_robot(robot)
+    q, dq, ddq = _random_state(robot, rng)
+    readings = robot.specific_force(q, dq, ddq) + geom.bias
+    i = int(has_upstream[0])
+    prop = OffsetPropagator(robot, geom, "measured")
+    prop.update(q, dq, ddq, readings)
+    base = prop.a_P[i].copy()
+    k = prop.upstream_sensor[i]
+    readings[k] += np.array([0.1, -0.2, 0.3])
+    prop.update(q, dq, ddq, readings)
+    shift = prop.XR[i].T @ geom.R0[k] @ np.array([0.1, -0.2, 0.3])
+    np.testing.assert_allclose(prop.a_P[i] - base, shift, atol=1e-12)
+
+
+def test_jacobian_matches_finite_differences(robot):
+    rng = np.random.default_rng(5)
+    geom = SensorGeometry.from_robot(robot)
+    n = robot.n
+    # offsets as free inputs: random parent-frame motion and specific force
+    w_P, dw_P, a_P = rng.normal(0, 1, (n, 3)), rng.normal(0, 5, (n, 3)), rng.normal(0, 9, (n, 3))
+    x = np.column_stack([rng.uniform(-2, 2, n), rng.normal(0, 2, n), rng.normal(0, 20, n)])
+    _, H = predict_specific_force(geom, x, w_P, dw_P, a_P)
+    eps = 1e-6
+    for c in range(3):
+        xp, xm = x.copy(), x.copy()
+        xp[:, c] += eps
+        xm[:, c] -= eps
+        hp, _ = predict_specific_force(geom, xp, w_P, dw_P, a_P, jacobian=False)
+        hm, _ = predict_specific_force(geom, xm, w_P, dw_P, a_P, jacobian=False)
+        np.testing.assert_allclose(H[:, :, c], (hp - hm) / (2 * eps), atol=1e-6, rtol=1e-6)
+
+
+def test_the_rig_model_is_the_papers_eq_16():
+    """Single joint, fixed base: h = S_R_{i-1}(q) (a_S + g) + b with Eq. 14-16 written out."""
+    robot = SeaRobot.from_yaml("paper_rig")
+    geom = SensorGeometry.from_robot(robot)
+    prop = OffsetPropagator(robot, geom, "model")
+    mount = robot.config.accelerometers[0].mount
+    # d_S (along the axis) appears in neither Eq. 14 nor Eq. 16: it does not move the reading
+    tS, rS, aS = mount.theta_S, mount.r_S, mount.alpha_S
+    g_P = -prop.XR[0].T @ robot.model.gravity.linear  # specific force of gravity in {i-1}
+    for q, dq, ddq in [(0.3, 1.2, -4.0), (-1.0, -0.5, 7.0)]:
+        prop.update(np.array([q]), np.array([dq]), np.array([ddq]))
+        h, _ = predict_specific_force(geom, np.array([[q, dq, ddq]]), prop.w_P, prop.dw_P, prop.a_P)
+        qq = tS + q
+        a = (
+            rS * np.array([-np.sin(qq), np.cos(qq), 0.0]) * ddq
+            + rS * np.array([-np.cos(qq), -np.sin(qq), 0.0]) * dq**2
+        )  # Eq. 14 (with q̇², the paper prints q̇)
+        ca, sa = np.cos(aS), np.sin(aS)
+        S_R = np.array(
+            [
+                [np.cos(qq), np.sin(qq), 0],
+                [-np.sin(qq) * ca, np.cos(qq) * ca, sa],
+                [np.sin(qq) * sa, -np.cos(qq) * sa, ca],
+            ]
+        )  # Eq. 16
+        np.testing.assert_allclose(h[0], S_R @ (a + g_P) + geom.bias[0], atol=1e-12)
