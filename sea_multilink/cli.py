@@ -1,8 +1,11 @@
 """The ``sea-multilink`` command line: parse, call the library, print. No logic of its own.
 
 Subcommands:
-  run       the main job: seven-stage experiment on a robot (default: the paper's rig)
+  run       the main job: seven-stage experiment on a robot (default: the paper's rig),
+            estimation by EKF + DE / MOB / RTOB, and the metric table
   simulate  run a scenario and write its log
+  estimate  run the estimators over a log and write the estimates
+  evaluate  compare estimates with a log's truth and reference sensor
   check     load a robot config and its URDF, print what was understood
   log-info  read a log (optionally against a robot config) and summarise it
 """
@@ -18,8 +21,12 @@ from pathlib import Path
 import numpy as np
 
 from sea_multilink.errors import SeaError
+from sea_multilink.estimation.estimates_file import read_estimates, write_estimates
+from sea_multilink.estimation.estimator import EstimateSeries, EstimatorSettings, estimate_log
+from sea_multilink.estimation.metrics import evaluate, format_table
 from sea_multilink.experiments.scenarios import SCENARIOS, STAGE_NAMES, run_scenario
-from sea_multilink.log import read_log, read_meta, write_log
+from sea_multilink.io_utils import atomic_write_text
+from sea_multilink.log import SeaLog, read_log, read_meta, write_log
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sim import SimulationResult
 
@@ -91,12 +98,47 @@ def _summary(result: SimulationResult, wall: float, path: Path) -> str:
     return "\n".join(lines)
 
 
+def _settings(robot: SeaRobot, args: argparse.Namespace) -> EstimatorSettings:
+    return EstimatorSettings.from_config(
+        robot,
+        offset=args.offset,
+        jerk_psd=args.jerk_psd,
+        mob_gain=args.mob_gain,
+        rtob_cutoff=args.rtob_cutoff,
+        velocity_cutoff=args.velocity_cutoff,
+        sweeps=args.sweeps,
+    )
+
+
+def _estimate(
+    robot: SeaRobot, log: SeaLog, args: argparse.Namespace
+) -> tuple[EstimateSeries, float]:
+    update, close = _progress(not args.quiet, "estimate")
+    start = time.perf_counter()
+    try:
+        est = estimate_log(robot, log, _settings(robot, args), progress=update)
+    finally:
+        close()
+    return est, time.perf_counter() - start
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     robot = SeaRobot.from_yaml(args.config)
     result, wall = _simulate(robot, "seven-stage", args.seed, args.quiet)
-    out = Path(args.out) / f"{robot.config.name}-seven-stage" / "log.csv"
-    path = _save(result, out, args.config)
+    run_dir = Path(args.out) / f"{robot.config.name}-seven-stage"
+    path = _save(result, run_dir / "log.csv", args.config)
+    est, est_wall = _estimate(robot, result.log, args)
+    write_estimates(run_dir / "estimates.csv", est)
+    stages = result.meta.get("stages")
+    table = format_table(evaluate(est, result.log, stages if isinstance(stages, list) else None))
+    atomic_write_text(run_dir / "metrics.txt", table + "\n")
     print(_summary(result, wall, path))
+    ticks = len(est.t)
+    print(
+        f"estimates: {run_dir / 'estimates.csv'} ({est_wall / ticks * 1e6:.0f} µs per tick, "
+        f"offset mode {robot.config.estimation.offset if args.offset is None else args.offset})"
+    )
+    print(table)
     return 0
 
 
@@ -106,6 +148,31 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     result, wall = _simulate(robot, args.scenario, args.seed, args.quiet, **kw)
     path = _save(result, Path(args.out), args.config)
     print(_summary(result, wall, path))
+    return 0
+
+
+def cmd_estimate(args: argparse.Namespace) -> int:
+    robot = SeaRobot.from_yaml(args.config)
+    log = read_log(args.log, robot)
+    est, wall = _estimate(robot, log, args)
+    path = write_estimates(args.out, est)
+    print(
+        f"{path}: {len(est.t)} ticks, {wall / len(est.t) * 1e6:.0f} µs per tick; "
+        f"inputs left out: {int(est.rejected.sum())} non-finite, {int(est.saturated.sum())} "
+        "saturated accelerometer axes"
+    )
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    robot = SeaRobot.from_yaml(args.config) if args.config else None
+    log = read_log(args.log, robot)
+    est = read_estimates(args.estimates, log.joint_names)
+    meta = read_meta(args.log) or {}
+    stages = meta.get("stages")
+    print(format_table(evaluate(est, log, stages if isinstance(stages, list) else None)))
+    if not isinstance(stages, list):
+        print("(no stage times in the log's metadata: lag and false torque not computed)")
     return 0
 
 
@@ -138,6 +205,18 @@ def cmd_log_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _estimator_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("estimator settings (default: the config's estimation section)")
+    g.add_argument("--offset", choices=["measured", "model"], default=None)
+    g.add_argument("--jerk-psd", type=float, default=None, help="EKF jerk-rate density [rad²/s⁷]")
+    g.add_argument("--mob-gain", type=float, default=None, help="momentum observer gain [1/s]")
+    g.add_argument("--rtob-cutoff", type=float, default=None, help="RTOB cutoff [rad/s]")
+    g.add_argument(
+        "--velocity-cutoff", type=float, default=None, help="differentiation filter [Hz]"
+    )
+    g.add_argument("--sweeps", type=int, default=None, help="filter passes per tick")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sea-multilink", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -147,6 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default="runs", help="directory of run folders (default: runs)")
     run.add_argument("--seed", type=int, default=None)
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    _estimator_options(run)
     run.set_defaults(func=cmd_run)
 
     sim = sub.add_parser("simulate", help="simulate a scenario and write its log")
@@ -157,6 +237,20 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", required=True, help="log CSV to write")
     sim.add_argument("--quiet", action="store_true")
     sim.set_defaults(func=cmd_simulate)
+
+    est = sub.add_parser("estimate", help="run the estimators over a log")
+    est.add_argument("config", help="robot YAML or bundled name")
+    est.add_argument("log", help="log CSV")
+    est.add_argument("--out", required=True, help="estimates CSV to write")
+    est.add_argument("--quiet", action="store_true")
+    _estimator_options(est)
+    est.set_defaults(func=cmd_estimate)
+
+    ev = sub.add_parser("evaluate", help="metrics of estimates against a log")
+    ev.add_argument("estimates", help="estimates CSV (from estimate)")
+    ev.add_argument("log", help="the log they came from")
+    ev.add_argument("--config", default=None, help="check the log against this robot")
+    ev.set_defaults(func=cmd_evaluate)
 
     check = sub.add_parser("check", help="validate a robot config and print it")
     check.add_argument("config")

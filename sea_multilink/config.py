@@ -214,6 +214,9 @@ class RobotConfig(_Frozen):
     contacts: list[ContactConfig] = Field(default_factory=list)
     sim: SimConfig = SimConfig()
     estimation: EstimationConfig = EstimationConfig()
+    home: list[FiniteFloat] | None = Field(
+        default=None, description="pose the scenarios start from [rad], in the order of joints"
+    )
     calibration: str | None = Field(None, description="directory of identified values")
     path: Path | None = Field(None, exclude=True)
 

@@ -38,7 +38,7 @@ import numpy as np
 import pandas as pd
 
 from sea_multilink.errors import InputError, LogFormatError
-from sea_multilink.io_utils import atomic_open, atomic_write_text
+from sea_multilink.io_utils import atomic_write_csv, atomic_write_text
 from sea_multilink.robot import FloatArray, SeaRobot
 
 __all__ = [
@@ -66,7 +66,6 @@ META_SUFFIX = ".meta.json"
 
 _JOINT_GROUPS = ("q", "theta", "tau_m")  # sampled every tick
 _NA_VALUES = ["", "nan", "NaN", "NAN"]  # read as "no sample"; nothing else is
-_CHUNK_ROWS = 8192  # rows formatted per write call (about 2 MB of text for 13 columns)
 _BAD_NAME = re.compile(r'[,"\r\n]')
 
 
@@ -592,17 +591,6 @@ def write_meta(path: str | Path, meta: Mapping[str, Any]) -> Path:
     return atomic_write_text(meta_path(path), _meta_text(meta))
 
 
-def _format_rows(block: FloatArray) -> str:
-    """CSV text of a (rows, cols) block: repr of each float, empty cell for NaN.
-
-    ``repr`` is the shortest decimal that reads back as the same float64. Column 0 (t) is
-    never NaN, so every NaN cell is preceded by a comma and ``",nan"`` cannot be anything else.
-    """
-    rows, cols = block.shape
-    fmt = ",".join(["%r"] * cols) + "\n"
-    return ((fmt * rows) % tuple(block.ravel().tolist())).replace(",nan", ",")
-
-
 def write_log(path: str | Path, log: SeaLog, meta: Mapping[str, Any] | None = None) -> Path:
     """Write ``log`` to ``path`` as CSV, atomically; returns ``Path(path)``.
 
@@ -625,10 +613,7 @@ def write_log(path: str | Path, log: SeaLog, meta: Mapping[str, Any] | None = No
     meta_text = _meta_text(meta) if meta is not None else None  # fail before touching files
     names, arrays = zip(*log._column_arrays(), strict=True)
     table = np.column_stack(arrays)
-    with atomic_open(target, "w", encoding="utf-8", newline="") as f:
-        f.write(",".join(names) + "\n")
-        for start in range(0, table.shape[0], _CHUNK_ROWS):
-            f.write(_format_rows(table[start : start + _CHUNK_ROWS]))
+    atomic_write_csv(target, names, table)
     sidecar = meta_path(target)
     if meta_text is not None:
         atomic_write_text(sidecar, meta_text)

@@ -398,7 +398,7 @@ def test_interrupted_write_keeps_the_old_file(tmp_path, robot, monkeypatch):
     path = write_log(tmp_path / "run.csv", make_log(np.random.default_rng(10), n=40))
     old = path.read_bytes()
     calls = []
-    real = logmod._format_rows
+    real = io_utils._format_rows
 
     def fail_on_third_chunk(block):
         calls.append(len(block))
@@ -406,8 +406,8 @@ def test_interrupted_write_keeps_the_old_file(tmp_path, robot, monkeypatch):
             raise KeyboardInterrupt  # also BaseException: the temp file must still go
         return real(block)
 
-    monkeypatch.setattr(logmod, "_CHUNK_ROWS", 8)
-    monkeypatch.setattr(logmod, "_format_rows", fail_on_third_chunk)
+    monkeypatch.setattr(io_utils, "_CHUNK_ROWS", 8)
+    monkeypatch.setattr(io_utils, "_format_rows", fail_on_third_chunk)
     with pytest.raises(KeyboardInterrupt):
         write_log(path, make_log(np.random.default_rng(11), n=40))
     assert len(calls) == 3

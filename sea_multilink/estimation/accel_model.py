@@ -28,37 +28,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sea_multilink.errors import ConfigError
+from sea_multilink.estimation import kernels
 from sea_multilink.robot import SeaRobot
 
 FloatArray = NDArray[np.float64]
-
-
-def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Row-wise cross product of (m, 3) arrays (np.cross is several times slower)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
-
-
-def axis_rotation(u: FloatArray, q: FloatArray) -> FloatArray:
-    """Rotations R_u(q) about unit axes u (m, 3) by angles q (m,), shape (m, 3, 3)
-    (Rodrigues: I + sin q [u]x + (1 - cos q) [u]x²)."""
-    s, c = np.sin(q), np.cos(q)
-    ux, uy, uz = u[:, 0], u[:, 1], u[:, 2]
-    C = 1.0 - c
-    R = np.empty((len(q), 3, 3))
-    R[:, 0, 0] = c + ux * ux * C
-    R[:, 0, 1] = ux * uy * C - uz * s
-    R[:, 0, 2] = ux * uz * C + uy * s
-    R[:, 1, 0] = uy * ux * C + uz * s
-    R[:, 1, 1] = c + uy * uy * C
-    R[:, 1, 2] = uy * uz * C - ux * s
-    R[:, 2, 0] = uz * ux * C - uy * s
-    R[:, 2, 1] = uz * uy * C + ux * s
-    R[:, 2, 2] = c + uz * uz * C
-    return R
 
 
 @dataclass(frozen=True)
@@ -117,8 +90,9 @@ def predict_specific_force(
     dw_P: FloatArray,
     a_P: FloatArray,
     jacobian: bool = True,
+    out: tuple[FloatArray, FloatArray] | None = None,
 ) -> tuple[FloatArray, FloatArray | None]:
-    """h(x) and ∂h/∂(q, q̇, q̈) for every sensor.
+    """h(x) and ∂h/∂(q, q̇, q̈) for every sensor (compiled: kernels.specific_force).
 
     Args:
         geom: the sensors' geometry.
@@ -126,28 +100,16 @@ def predict_specific_force(
         w_P, dw_P, a_P: offsets of every joint's parent frame (n, 3): ω_P [rad/s],
             ω̇_P [rad/s²], specific force of its origin [m/s²], all in P.
         jacobian: also return the Jacobian.
+        out: preallocated (h, H) to write into (no allocation on the per-tick path).
 
     Returns:
         h: predicted readings in the sensor frames [m/s²], (m, 3);
         H: (m, 3, 3), H[k, :, c] = ∂h_k/∂x_c for c = q, q̇, q̈ (None if not asked).
     """
-    j = geom.joint
-    q, dq, ddq = x[j, 0], x[j, 1], x[j, 2]
-    u = geom.axis
-    wP, dwP, aP = w_P[j], dw_P[j], a_P[j]
-    R = axis_rotation(u, q)
-    p = np.einsum("kab,kb->ka", R, geom.p0)
-    w = wP + u * dq[:, None]
-    wPxu = _cross(wP, u)
-    dw = dwP + u * ddq[:, None] + wPxu * dq[:, None]
-    wxp = _cross(w, p)
-    a = aP + _cross(dw, p) + _cross(w, wxp)
-    RtT = np.einsum("kba,kcb->kac", geom.R0, R)  # R0ᵀ R_uᵀ: parent frame -> sensor frame
-    h = np.einsum("kab,kb->ka", RtT, a) + geom.bias
-    if not jacobian:
-        return h, None
-    uxp = _cross(u, p)
-    da_dq = _cross(dw, uxp) + _cross(w, _cross(w, uxp)) - _cross(u, a)
-    da_ddq = _cross(wPxu, p) + _cross(u, wxp) + _cross(w, uxp)
-    H = np.einsum("kab,kbc->kac", RtT, np.stack([da_dq, da_ddq, uxp], axis=2))
-    return h, H
+    m = len(geom.joint)
+    h, H = out if out is not None else (np.empty((m, 3)), np.empty((m, 3, 3)))
+    kernels.specific_force(
+        geom.joint, geom.axis, geom.p0, geom.R0, geom.bias, np.ascontiguousarray(x[:, :3]),
+        w_P, dw_P, a_P, h, H, jacobian,
+    )  # fmt: skip
+    return h, (H if jacobian else None)

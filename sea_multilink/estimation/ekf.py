@@ -14,8 +14,9 @@ stays symmetric positive definite.
 
 Why not filterpy: its ExtendedKalmanFilter costs 25-40 µs per joint per update here and
 steps one filter at a time; this bank does the same algebra (the same Joseph update as
-filterpy's ``update``) on all joints with one batched numpy call per operation. The test
-suite checks that both give the same numbers to 1e-10 on the same data.
+filterpy's ``update``, on the used measurements only) for all joints in one compiled call
+(:mod:`sea_multilink.estimation.kernels`). The test suite checks that both give the same
+numbers to 1e-10 on the same data.
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
+
+from sea_multilink.estimation import kernels
 
 FloatArray = NDArray[np.float64]
 
@@ -64,22 +67,19 @@ class JointEKFBank:
         self.A = np.array([a for a, _ in mats])
         self.Q = np.array([q for _, q in mats])
         self.R = np.asarray(R, float)
-        self._Rdiag = np.zeros((n, m, m))
-        idx = np.arange(m)
-        self._Rdiag[:, idx, idx] = self.R
         self.x = np.array(x0, float).reshape(n, 4)
         self.P = np.array(P0, float).reshape(n, 4, 4)
         self._I = np.eye(4)
         # diagnostics of the last update
         self.innovation = np.zeros((n, m))  # z - h(x⁻), zero where masked
-        self.S = np.zeros((n, m, m))
-        self.nis = np.zeros(n)  # νᵀ S⁻¹ ν over the entries used
-        self.n_used = np.zeros(n, dtype=int)  # measurement entries used per joint
+        self.nis = np.zeros(n)  # νᵀ S⁻¹ ν over the entries used (χ² with n_used dof)
+        self.n_used = np.zeros(n, dtype=np.int64)  # measurement entries used per joint
+        self._x_post = np.zeros((n, 4))
+        self._P_post = np.zeros((n, 4, 4))
 
     def predict(self) -> None:
-        """x⁻ = A x, P⁻ = A P Aᵀ + Q (Eq. 22)."""
-        self.x = np.einsum("kab,kb->ka", self.A, self.x)
-        self.P = self.A @ self.P @ self.A.transpose(0, 2, 1) + self.Q
+        """x⁻ = A x, P⁻ = A P Aᵀ + Q (Eq. 22), in place."""
+        kernels.ekf_predict(self.A, self.Q, self.x, self.P)
 
     def correction(
         self, z: FloatArray, h: FloatArray, H: FloatArray, used: NDArray[np.bool_]
@@ -89,23 +89,19 @@ class JointEKFBank:
         Args:
             z: measurements (n, m); h: predictions h(x⁻) (n, m); H: Jacobians (n, m, 4);
             used: which entries take part (n, m). Masked entries may hold anything
-            (NaN included): they are zeroed here.
+            (NaN included): they are left out.
+
+        Returns views of internal buffers, overwritten by the next call.
         """
-        y = np.where(used, z - h, 0.0)
-        Hm = np.where(used[:, :, None], H, 0.0)
-        P = self.P
-        PHt = P @ Hm.transpose(0, 2, 1)
-        S = Hm @ PHt + self._Rdiag
-        Sinv = np.linalg.inv(S)
-        K = PHt @ Sinv
-        x = self.x + np.einsum("kab,kb->ka", K, y)
-        IKH = self._I - K @ Hm
-        P_new = IKH @ P @ IKH.transpose(0, 2, 1) + K @ self._Rdiag @ K.transpose(0, 2, 1)
-        self.innovation, self.S = y, S
-        self.nis = np.einsum("ka,kab,kb->k", y, Sinv, y)
-        self.n_used = used.sum(axis=1)
-        return x, 0.5 * (P_new + P_new.transpose(0, 2, 1))
+        kernels.ekf_correct(
+            self.x, self.P, z, h, H, used, self.R, self._x_post, self._P_post, self.nis,
+            self.n_used,
+        )  # fmt: skip
+        np.subtract(z, h, out=self.innovation)
+        self.innovation[~used] = 0.0
+        return self._x_post, self._P_post
 
     def commit(self, x: FloatArray, P: FloatArray) -> None:
         """Accept a posterior from :meth:`correction`."""
-        self.x, self.P = x, P
+        self.x[:] = x
+        self.P[:] = P

@@ -25,10 +25,10 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
-from sea_multilink.estimation.accel_model import SensorGeometry, _cross
+from sea_multilink.estimation import kernels
+from sea_multilink.estimation.accel_model import SensorGeometry
 from sea_multilink.robot import SeaRobot
 
 FloatArray = NDArray[np.float64]
@@ -39,8 +39,12 @@ OffsetMode = Literal["measured", "model"]
 class OffsetPropagator:
     """Compute (ω_P, ω̇_P, a_P) of every joint's parent frame, each in that frame.
 
+    The recursion is compiled (:func:`sea_multilink.estimation.kernels.offsets`); it is the
+    forward pass of Pinocchio's kinematics restricted to what the filters need, and the tests
+    check it against Pinocchio's ``forwardKinematics`` and frame accelerations.
+
     Args:
-        robot: the robot (its model and data are used for the forward kinematics).
+        robot: the robot (kinematic tree, placements, axes and gravity are read once).
         geometry: accelerometer geometry (for ``measured``: bias and mount on body B).
         mode: ``"measured"`` (Eq. 21) or ``"model"``.
     """
@@ -49,19 +53,20 @@ class OffsetPropagator:
         self.robot, self.mode = robot, mode
         model = robot.model
         n = robot.n
-        self.parent = [int(model.parents[i + 1]) for i in range(n)]  # model joint ids
+        self.parent = np.array([model.parents[i + 1] - 1 for i in range(n)], dtype=np.int64)
         X = [model.jointPlacements[i + 1] for i in range(n)]
-        self.XR = np.array([x.rotation for x in X])  # ᴮR_P, (n, 3, 3)
-        self.Xt = np.array([x.translation for x in X])  # ᴮp_P, (n, 3)
-        self.g = np.array(model.gravity.linear)
+        self.XR = np.array([x.rotation for x in X], dtype=float).reshape(n, 3, 3)  # ᴮR_P
+        self.Xt = np.array([x.translation for x in X], dtype=float).reshape(n, 3)  # ᴮp_P
+        self.axis = np.array([robot.joint_axis(i) for i in range(n)], dtype=float).reshape(n, 3)
+        self.g = np.array(model.gravity.linear, dtype=float)
         # measured mode: the first accelerometer on each joint's parent body, if any
-        self.upstream_sensor = np.full(n, -1)
+        self.upstream_sensor = np.full(n, -1, dtype=np.int64)
         self._R_B_S = np.zeros((n, 3, 3))
         self._lever = np.zeros((n, 3))
         self._bias = np.zeros((n, 3))
         for i in range(n):
             for k in range(len(geometry.joint)):
-                if self.parent[i] > 0 and geometry.joint[k] + 1 == self.parent[i]:
+                if self.parent[i] >= 0 and geometry.joint[k] == self.parent[i]:
                     self.upstream_sensor[i] = k
                     self._R_B_S[i] = geometry.R0[k]
                     self._lever[i] = self.Xt[i] - geometry.p0[k]
@@ -70,52 +75,23 @@ class OffsetPropagator:
         self.w_P = np.zeros((n, 3))
         self.dw_P = np.zeros((n, 3))
         self.a_P = np.zeros((n, 3))
-        self._wB = np.zeros((n, 3))
-        self._dwB = np.zeros((n, 3))
-        self._vB = np.zeros((n, 3))
-        self._aB = np.zeros((n, 3))
-        self._RWB = np.tile(np.eye(3), (n, 1, 1))
+        self._body = np.zeros((3, n, 3))
+        self._no_acc = np.zeros((0, 3))
         self.n_measured = 0  # joints whose last offset came from an accelerometer
 
     def update(
         self, q: FloatArray, dq: FloatArray, ddq: FloatArray, acc: FloatArray | None = None
     ) -> None:
         """Recompute the offsets from joint estimates (n,) and this tick's accelerometer
-        readings (n_sensors, 3) [m/s²] (NaN rows: no sample). Results in w_P, dw_P, a_P.
+        readings (n_sensors, 3) [m/s²] (NaN rows: no sample). Results in w_P, dw_P, a_P."""
+        self.update_from_states(np.column_stack([q, dq, ddq]), acc)
 
-        Runs ``forwardKinematics(q, dq, ddq)`` on ``robot.data``.
-        """
-        model, data = self.robot.model, self.robot.data
-        pin.forwardKinematics(model, data, q, dq, ddq)
-        wB, dwB, vB, aB, RWB = self._wB, self._dwB, self._vB, self._aB, self._RWB
-        for i, b in enumerate(self.parent):
-            if b == 0:
-                continue  # fixed base: zeros and identity, set once
-            v, a = data.v[b], data.a[b]
-            wB[i] = v.angular
-            vB[i] = v.linear
-            dwB[i] = a.angular
-            aB[i] = a.linear
-            RWB[i] = data.oMi[b].rotation
-        XRt = self.XR.transpose(0, 2, 1)
-        np.einsum("kab,kb->ka", XRt, wB, out=self.w_P)
-        np.einsum("kab,kb->ka", XRt, dwB, out=self.dw_P)
-        t = self.Xt
-        # classical acceleration of P's origin in B: spatial linear part + ω × v at that point
-        v_O = vB + _cross(wB, t)
-        a_O = aB + _cross(dwB, t) + _cross(wB, v_O)
-        g_B = np.einsum("kba,b->ka", RWB, self.g)  # gravity in B
-        f_B = a_O - g_B
-        self.n_measured = 0
-        if self.mode == "measured" and acc is not None:
-            for i, k in enumerate(self.upstream_sensor):
-                if k < 0 or not np.isfinite(acc[k]).all():
-                    continue
-                d = self._lever[i]
-                f_B[i] = (
-                    self._R_B_S[i] @ (acc[k] - self._bias[i])
-                    + np.cross(dwB[i], d)
-                    + np.cross(wB[i], np.cross(wB[i], d))
-                )
-                self.n_measured += 1
-        np.einsum("kab,kb->ka", XRt, f_B, out=self.a_P)
+    def update_from_states(self, x: FloatArray, acc: FloatArray | None) -> None:
+        """As :meth:`update`, with the states as the first three columns of x (n, ≥3)."""
+        measured = self.mode == "measured" and acc is not None
+        self.n_measured = kernels.offsets(
+            self.parent, self.XR, self.Xt, self.axis, self.g, x, measured,
+            self.upstream_sensor, self._R_B_S, self._lever, self._bias,
+            acc if acc is not None else self._no_acc,
+            self.w_P, self.dw_P, self.a_P, self._body[0], self._body[1], self._body[2],
+        )  # fmt: skip

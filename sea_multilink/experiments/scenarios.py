@@ -53,17 +53,29 @@ class Scenario:
 
 
 def home_pose(robot: SeaRobot, margin: float = 0.05) -> FloatArray:
-    """q = 0, moved inside the joint limits (by ``margin`` [rad]) where 0 is outside them."""
-    lo, hi = robot.q_lower + margin, robot.q_upper - margin
-    return np.clip(np.zeros(robot.n), lo, hi)
+    """The config's ``home`` pose (in the config's joint order), else q = 0; moved inside
+    the joint limits (by ``margin`` [rad]) where it is outside them."""
+    cfg = robot.config
+    q = np.zeros(robot.n)
+    if cfg.home is not None:
+        if len(cfg.home) != robot.n:
+            raise InputError(
+                f"{cfg.path}: home has {len(cfg.home)} values for {robot.n} joints "
+                f"{[j.name for j in cfg.joints]}"
+            )
+        for name, value in zip((j.name for j in cfg.joints), cfg.home, strict=True):
+            q[robot.joint_names.index(name)] = value
+    return np.clip(q, robot.q_lower + margin, robot.q_upper - margin)
 
 
 def contact_angle(robot: SeaRobot, contact: int, q_home: FloatArray) -> tuple[int, float]:
-    """The joint moving the contact's link and the angle [rad] at which the point touches
-    its plate, nearest to ``q_home`` along that joint (others at q_home)."""
+    """The joint that best moves the contact point along its plate's normal at ``q_home``
+    (largest |n · ∂p/∂q_j| among the joints that move it) and the angle [rad] of that joint,
+    nearest to ``q_home``, at which the point touches the plate (others at q_home)."""
     plates = SpringPlates(robot)
-    jid = robot.model.frames[robot.contact_frame_ids[contact]].parentJoint
-    j = robot.model.joints[jid].idx_v
+    fid = robot.contact_frame_ids[contact]
+    J = robot._frame_jacobian(q_home, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+    j = int(np.argmax(np.abs(plates.normal[contact] @ J)))
     lo, hi = max(robot.q_lower[j], -np.pi), min(robot.q_upper[j], np.pi)
 
     def depth(x: float) -> float:
@@ -73,7 +85,7 @@ def contact_angle(robot: SeaRobot, contact: int, q_home: FloatArray) -> tuple[in
 
     grid = np.linspace(lo, hi, 1441)
     d = np.array([depth(x) for x in grid])
-    if d[np.argmin(np.abs(grid - q_home[j]))] > 0:
+    if depth(q_home[j]) > 0:
         raise InputError(
             f"contact '{robot.contact_names[contact]}' already penetrates its plate at the home "
             f"pose {q_home.tolist()}; move the plate"

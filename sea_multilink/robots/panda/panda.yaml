@@ -177,6 +177,7 @@ contacts:
       normal: [0.0, 0.0, 1.0]
     stiffness: 5000.0               # [N/m]
     damping: 5.0                    # [N s/m]
+home: [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]   # [rad] the "ready" pose the scenarios start from
 sim:
   substeps: 4                       # internal rate 2 kHz (see the header)
   seed: 0

@@ -1,0 +1,341 @@
+"""The online estimator: per-joint EKFs with offset propagation, then DE, MOB and RTOB.
+
+One object serves a control loop (``step`` once per tick with that tick's
+:class:`~sea_multilink.measurement.Measurement`) and the offline path (``estimate_log`` runs
+the same ``step`` over a log), so both give the same numbers.
+
+Per tick:
+1. EKF prediction for every joint (Eq. 22).
+2. Offsets of every joint's parent frame from the upstream estimates (Eq. 20-21), then the
+   accelerometer model linearised at the prior, then the correction (Eq. 24-25). With
+   ``sweeps`` > 1 the offsets are recomputed from the previous sweep's posterior: after s
+   sweeps the first s levels of the kinematic tree see exactly their upstream posteriors,
+   i.e. the result equals filtering the joints one by one from base to tip when s is the
+   depth of the tree (tested), and the bank still runs as one batched update per sweep.
+3. DE (Eq. 9): τ̂ = K(θ - q̂) - RNEA(q̂, q̇̂, q̈̂) - C_link q̇̂ on the EKF's states.
+4. MOB and RTOB on the link encoder with the velocity of "differentiation + filtering", as
+   in the paper's comparison (section 6.2).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sea_multilink.config import EstimationConfig
+from sea_multilink.errors import InputError
+from sea_multilink.estimation import kernels
+from sea_multilink.estimation.accel_model import SensorGeometry
+from sea_multilink.estimation.differentiation import DifferentiationFilter
+from sea_multilink.estimation.ekf import JointEKFBank
+from sea_multilink.estimation.observers import (
+    MomentumObserver,
+    ReactionTorqueObserver,
+    direct_estimate,
+)
+from sea_multilink.estimation.offsets import OffsetMode, OffsetPropagator
+from sea_multilink.log import SeaLog
+from sea_multilink.measurement import Measurement
+from sea_multilink.robot import SeaRobot
+
+FloatArray = NDArray[np.float64]
+
+
+def _per_joint(value: float | list[float], n: int, name: str) -> FloatArray:
+    arr = np.asarray(value, float)
+    if arr.ndim == 0:
+        return np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise InputError(
+            f"estimation.{name} has {arr.size} values; give one or {n} (one per joint)"
+        )
+    return arr
+
+
+@dataclass(frozen=True)
+class EstimatorSettings:
+    """Resolved settings (arrays in joint order). Build with :meth:`from_config`."""
+
+    offset: OffsetMode
+    jerk_psd: FloatArray
+    mob_gain: FloatArray
+    rtob_cutoff: FloatArray
+    velocity_cutoff: float
+    sweeps: int
+
+    @classmethod
+    def from_config(cls, robot: SeaRobot, **overrides: object) -> EstimatorSettings:
+        """The robot config's ``estimation`` section, with keyword overrides (None = keep)."""
+        data = robot.config.estimation.model_dump()
+        data.update({k: v for k, v in overrides.items() if v is not None})
+        cfg = EstimationConfig.model_validate(data)
+        n = robot.n
+        return cls(
+            offset=cfg.offset,
+            jerk_psd=_per_joint(cfg.jerk_psd, n, "jerk_psd"),
+            mob_gain=_per_joint(cfg.mob_gain, n, "mob_gain"),
+            rtob_cutoff=_per_joint(cfg.rtob_cutoff, n, "rtob_cutoff"),
+            velocity_cutoff=cfg.velocity_cutoff,
+            sweeps=cfg.sweeps,
+        )
+
+
+@dataclass
+class Estimate:
+    """The estimator's output for one tick (arrays (n,) in joint order, overwritten by the
+    next ``step``: copy to keep)."""
+
+    t: float
+    q: FloatArray  # EKF link angle [rad]
+    dq: FloatArray  # EKF link velocity [rad/s]
+    ddq: FloatArray  # EKF link acceleration [rad/s²]
+    tau_de: FloatArray  # direct estimate of τ_ext [N·m]
+    tau_mob: FloatArray  # momentum observer [N·m]
+    tau_rtob: FloatArray  # reaction torque observer [N·m]
+    dq_diff: FloatArray  # differentiation + filtering velocity [rad/s]
+    ddq_diff: FloatArray  # differentiation + filtering acceleration [rad/s²]
+    nis: FloatArray  # normalised innovation squared of the last update
+    n_used: NDArray[np.int64]  # measurement entries used per joint this tick
+
+
+def _sensor_slots(geom: SensorGeometry, n: int) -> tuple[NDArray[np.int64], int]:
+    """Slot of each sensor among its joint's sensors, and the largest count per joint."""
+    slots = np.zeros(len(geom.joint), dtype=np.int64)
+    count = np.zeros(n, dtype=np.int64)
+    for k, j in enumerate(geom.joint):
+        slots[k] = count[j]
+        count[j] += 1
+    return slots, int(count.max(initial=0))
+
+
+def _tree_depth(robot: SeaRobot) -> int:
+    depth = [0] * (robot.model.njoints)
+    for i in range(1, robot.model.njoints):
+        depth[i] = depth[robot.model.parents[i]] + 1
+    return max(depth)
+
+
+class OnlineEstimator:
+    """All joint filters and the three external torque estimators of one robot.
+
+    Args:
+        robot: the model (its parameters are the nominal ones; identified values replace
+            the URDF's when the config points to a calibration).
+        settings: estimator settings (default: from the robot config).
+        bias: accelerometer biases (n_sensors, 3) [m/s²] overriding the config's.
+    """
+
+    def __init__(
+        self,
+        robot: SeaRobot,
+        settings: EstimatorSettings | None = None,
+        bias: FloatArray | None = None,
+    ):
+        self.robot = robot
+        self.settings = settings or EstimatorSettings.from_config(robot)
+        n = robot.n
+        self.geometry = SensorGeometry.from_robot(robot, bias)
+        self.offsets = OffsetPropagator(robot, self.geometry, self.settings.offset)
+        slots, per_joint = _sensor_slots(self.geometry, n)
+        self.m = 1 + 3 * per_joint
+        k = len(self.geometry.joint)
+        self._col = 1 + 3 * slots  # first column of each sensor in its joint's z
+        rows = np.repeat(self.geometry.joint, 3)
+        cols = (self._col[:, None] + np.arange(3)).ravel()
+        self.sweeps = min(self.settings.sweeps, _tree_depth(robot))
+        accs = robot.config.accelerometers
+        R = np.ones((n, self.m))  # unused slots: any positive variance
+        R[:, 0] = robot.link_encoder_step**2 / 12.0
+        acc_var = np.array([a.noise**2 + a.resolution**2 / 12.0 for a in accs])
+        R[rows, cols] = np.repeat(acc_var, 3)
+        # an axis within half a resolution step of its range is saturated
+        self._sat = np.repeat(
+            np.array([a.range - 0.5 * a.resolution for a in accs], float), 3
+        ).reshape(k, 3)
+        self._R = R
+        self.ekf = JointEKFBank(
+            robot.config.Ts, self.settings.jerk_psd, R, np.zeros((n, 4)), np.zeros((n, 4, 4))
+        )
+        self._z = np.zeros((n, self.m))
+        self._h = np.zeros((n, self.m))
+        self._H = np.zeros((n, self.m, 4))
+        self._H[:, 0, 0] = 1.0
+        self._used = np.zeros((n, self.m), dtype=bool)
+        self.mob = MomentumObserver(robot, self.settings.mob_gain)
+        self.rtob = ReactionTorqueObserver(robot, self.settings.rtob_cutoff)
+        self.diff = DifferentiationFilter(robot.config.Ts, self.settings.velocity_cutoff, n)
+        self._tau_sp = np.zeros(n)
+        self._q_enc = np.zeros(n)
+        self._theta_last = np.zeros(n)
+        self.out = Estimate(
+            t=0.0,
+            q=np.zeros(n),
+            dq=np.zeros(n),
+            ddq=np.zeros(n),
+            tau_de=np.zeros(n),
+            tau_mob=np.zeros(n),
+            tau_rtob=np.zeros(n),
+            dq_diff=np.zeros(n),
+            ddq_diff=np.zeros(n),
+            nis=np.zeros(n),
+            n_used=np.zeros(n, dtype=np.int64),
+        )
+        self.rejected = np.zeros(n, dtype=np.int64)  # non-finite inputs left out, per joint
+        self.saturated = np.zeros(n, dtype=np.int64)  # saturated axes left out, per joint
+        self._started = False
+
+    def reset(self) -> None:
+        """Forget every filter's state; the next ``step`` initialises from its encoders."""
+        self._started = False
+        self.mob.reset()
+        self.rtob.reset()
+        self.diff.reset()
+        self.rejected[:] = 0
+        self.saturated[:] = 0
+
+    def _initialise(self, meas: Measurement) -> None:
+        n = self.robot.n
+        x0 = np.zeros((n, 4))
+        x0[:, 0] = np.where(np.isfinite(meas.q), meas.q, 0.0)
+        step = self.robot.link_encoder_step
+        # at rest within a few encoder counts; accelerations and jerks unknown but bounded
+        P0 = np.zeros((n, 4, 4))
+        P0[:, 0, 0] = step**2
+        P0[:, 1, 1] = 0.1**2
+        P0[:, 2, 2] = 10.0**2
+        P0[:, 3, 3] = 1000.0**2
+        self.ekf.x, self.ekf.P = x0, P0
+        self._theta_last[:] = np.where(np.isfinite(meas.theta), meas.theta, x0[:, 0])
+        self._started = True
+
+    def _measurements(self, meas: Measurement) -> None:
+        kernels.assemble(
+            meas.q, meas.acc, self.geometry.joint, self._col, self._sat, self._z, self._used,
+            self.rejected, self.saturated,
+        )  # fmt: skip
+
+    def step(self, meas: Measurement) -> Estimate:
+        """Process one tick; returns the (reused) :class:`Estimate`."""
+        if not self._started:
+            self._initialise(meas)
+        robot, ekf, out = self.robot, self.ekf, self.out
+        ekf.predict()
+        self._measurements(meas)
+        prior = ekf.x
+        states = prior
+        x, P = prior, ekf.P
+        h, H = self._h, self._H
+        off, g = self.offsets, self.geometry
+        for _ in range(max(self.sweeps, 1)):
+            if len(self._col):
+                off.update_from_states(states, meas.acc)
+            kernels.measurement_rows(
+                g.joint, self._col, g.axis, g.p0, g.R0, g.bias, prior, off.w_P, off.dw_P,
+                off.a_P, h, H,
+            )  # fmt: skip
+            x, P = ekf.correction(self._z, h, H, self._used)
+            states = x
+        if np.isfinite(x).all() and np.isfinite(P).all():
+            ekf.commit(x, P)
+        else:  # never let a non-finite number into the state
+            self.rejected += 1
+        out.t = meas.t
+        out.q[:], out.dq[:], out.ddq[:] = ekf.x[:, 0], ekf.x[:, 1], ekf.x[:, 2]
+        out.nis[:], out.n_used[:] = ekf.nis, ekf.n_used
+        theta = self._theta_last
+        np.copyto(theta, meas.theta, where=np.isfinite(meas.theta))  # hold the last good θ
+        direct_estimate(robot, out.q, out.dq, out.ddq, theta, out=out.tau_de)
+        q_enc = self._q_enc
+        np.copyto(q_enc, out.q)
+        np.copyto(q_enc, meas.q, where=np.isfinite(meas.q))  # the EKF's q where none came
+        diff = self.diff
+        diff._step(q_enc)
+        out.dq_diff[:], out.ddq_diff[:] = diff._dq, diff._ddq
+        np.subtract(theta, q_enc, out=self._tau_sp)
+        self._tau_sp *= robot.K
+        out.tau_mob[:] = self.mob._step(q_enc, diff._dq, self._tau_sp)
+        out.tau_rtob[:] = self.rtob._step(q_enc, diff._dq, self._tau_sp)
+        return out
+
+
+#: Columns of an estimates file, per joint, in this order (docs/estimation.md).
+ESTIMATE_FIELDS = (
+    ("q_hat", "q"),
+    ("dq_hat", "dq"),
+    ("ddq_hat", "ddq"),
+    ("tau_ext.de", "tau_de"),
+    ("tau_ext.mob", "tau_mob"),
+    ("tau_ext.rtob", "tau_rtob"),
+    ("dq_diff", "dq_diff"),
+    ("ddq_diff", "ddq_diff"),
+    ("nis", "nis"),
+)
+
+
+@dataclass(frozen=True)
+class EstimateSeries:
+    """Estimates over a log: ``t`` (N,) and, per field of :data:`ESTIMATE_FIELDS`, (N, n)."""
+
+    t: FloatArray
+    joint_names: tuple[str, ...]
+    series: dict[str, FloatArray]
+    rejected: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    saturated: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    def __getitem__(self, name: str) -> FloatArray:
+        return self.series[name]
+
+
+def measurements_of(log: SeaLog) -> Callable[[int], Measurement]:
+    """A function giving the :class:`Measurement` of tick k of a log (one reused object)."""
+    n = log.n_joints
+    ref = log.tau_ext_ref if log.tau_ext_ref is not None else np.full((log.n_ticks, n), np.nan)
+    meas = Measurement(0.0, np.zeros(n), np.zeros(n), np.zeros((log.n_sensors, 3)), np.zeros(n))
+
+    def at(k: int) -> Measurement:
+        meas.t = float(log.t[k])
+        meas.q[:], meas.theta[:], meas.acc[:], meas.tau_ext_ref[:] = (
+            log.q[k],
+            log.theta[k],
+            log.acc[k],
+            ref[k],
+        )
+        return meas
+
+    return at
+
+
+def estimate_log(
+    robot: SeaRobot,
+    log: SeaLog,
+    settings: EstimatorSettings | None = None,
+    *,
+    progress: Callable[[int, int], None] | None = None,
+) -> EstimateSeries:
+    """Run the online estimator over a log (the same code as in a control loop)."""
+    if tuple(log.joint_names) != tuple(robot.joint_names):
+        raise InputError(
+            f"the log's joints {list(log.joint_names)} are not the robot's "
+            f"{list(robot.joint_names)}; read it with read_log(path, robot)"
+        )
+    if tuple(log.sensor_names) != tuple(robot.sensor_names):
+        raise InputError(
+            f"the log's accelerometers {list(log.sensor_names)} are not the robot's "
+            f"{list(robot.sensor_names)}"
+        )
+    est = OnlineEstimator(robot, settings)
+    N, n = log.n_ticks, robot.n
+    series = {attr: np.empty((N, n)) for _, attr in ESTIMATE_FIELDS}
+    at = measurements_of(log)
+    for k in range(N):
+        out = est.step(at(k))
+        for _, attr in ESTIMATE_FIELDS:
+            series[attr][k] = getattr(out, attr)
+        if progress is not None and (k % 2000 == 1999 or k == N - 1):
+            progress(k + 1, N)
+    return EstimateSeries(
+        log.t.copy(), robot.joint_names, series, est.rejected.copy(), est.saturated.copy()
+    )

@@ -1,0 +1,153 @@
+"""How good are the estimates: errors against the truth and the reference sensor, lag, and
+false torque, per method and joint (the figures of the estimation issue and of Figure 16-17).
+
+- RMS and max error over all ticks (against ``true.*`` when the log has it).
+- Against the reference torque sensor: at the ticks where it delivered a sample.
+- Lag behind the truth in stage 3 (pressing): the shift of the estimate that maximises its
+  correlation with the truth over the stage, refined below one tick by a parabola through
+  the peak and its neighbours. Positive: the estimate is late.
+- False torque in stage 6 (free vibration, no contact): the largest |τ̂| there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sea_multilink.errors import InputError
+from sea_multilink.estimation.estimator import EstimateSeries
+from sea_multilink.log import SeaLog
+
+FloatArray = NDArray[np.float64]
+
+TORQUE_METHODS = (("de", "tau_de"), ("mob", "tau_mob"), ("rtob", "tau_rtob"))
+STATE_METHODS = (
+    ("q", "ekf", "q"),
+    ("dq", "ekf", "dq"),
+    ("ddq", "ekf", "ddq"),
+    ("dq", "diff", "dq_diff"),
+    ("ddq", "diff", "ddq_diff"),
+)
+
+
+def lag_seconds(
+    estimate: FloatArray,
+    truth: FloatArray,
+    window: NDArray[np.bool_],
+    Ts: float,
+    max_lag: float = 0.1,
+) -> float:
+    """Delay [s] of ``estimate`` behind ``truth`` over the ticks in ``window``.
+
+    For each shift l (ticks), the correlation coefficient of estimate[k + l] with truth[k]
+    over the window (the shifted samples may come from outside it); the best l is refined
+    below one tick by a parabola through the peak and its neighbours. Positive: the estimate
+    repeats the truth later. NaN when the truth is constant in the window.
+    """
+    idx = np.nonzero(window)[0]
+    r = truth[idx] - truth[idx].mean()
+    if idx.size < 3 or not np.any(r):
+        return float("nan")
+    L = round(max_lag / Ts)
+    lags = np.arange(-L, L + 1)
+    shifted = np.clip(idx[None, :] + lags[:, None], 0, len(estimate) - 1)
+    e = estimate[shifted]  # (2L + 1, len(window))
+    e = e - e.mean(axis=1, keepdims=True)
+    norm = np.linalg.norm(e, axis=1) * np.linalg.norm(r)
+    c = np.where(norm > 0, e @ r / np.where(norm > 0, norm, 1.0), -np.inf)
+    i = int(np.argmax(c))
+    frac = 0.0
+    if 0 < i < len(c) - 1 and np.isfinite(c[i - 1 : i + 2]).all():
+        denom = c[i - 1] - 2 * c[i] + c[i + 1]
+        if denom < 0:
+            frac = 0.5 * (c[i - 1] - c[i + 1]) / denom
+    return float((lags[i] + frac) * Ts)
+
+
+@dataclass(frozen=True)
+class Row:
+    """One line of a metrics table (NaN where a figure does not apply)."""
+
+    quantity: str  # "tau_ext", "q", "dq", "ddq"
+    method: str  # "de", "mob", "rtob", "ekf", "diff"
+    joint: str
+    rms_truth: float
+    max_truth: float
+    rms_ref: float
+    max_ref: float
+    lag_stage3: float  # [s]
+    false_stage6: float  # max |τ̂| in stage 6 [N·m] (torques only)
+
+
+def _window(
+    t: FloatArray, stages: list[list[float]] | None, index: int
+) -> NDArray[np.bool_] | None:
+    if not stages or len(stages) <= index:
+        return None
+    t0, t1 = stages[index]
+    return (t >= t0) & (t < t1)
+
+
+def evaluate(
+    est: EstimateSeries, log: SeaLog, stages: list[list[float]] | None = None
+) -> list[Row]:
+    """The metrics table of an estimate against its log (stages from the log's metadata)."""
+    if len(est.t) != log.n_ticks or not np.allclose(est.t, log.t):
+        raise InputError(
+            f"the estimates ({len(est.t)} ticks) do not cover the log's {log.n_ticks} ticks"
+        )
+    Ts = log.Ts
+    truth = log.truth
+    press, free = _window(log.t, stages, 2), _window(log.t, stages, 5)
+    rows: list[Row] = []
+
+    def stats(err: FloatArray) -> tuple[float, float]:
+        err = err[np.isfinite(err)]
+        if err.size == 0:
+            return float("nan"), float("nan")
+        return float(np.sqrt(np.mean(err**2))), float(np.max(np.abs(err)))
+
+    for j, name in enumerate(log.joint_names):
+        for method, attr in TORQUE_METHODS:
+            x = est[attr][:, j]
+            rms_t = max_t = lag = float("nan")
+            if truth is not None:
+                rms_t, max_t = stats(x - truth.tau_ext[:, j])
+                if press is not None and press.sum() > 4:
+                    lag = lag_seconds(x, truth.tau_ext[:, j], press, Ts)
+            rms_r = max_r = float("nan")
+            if log.tau_ext_ref is not None:
+                rms_r, max_r = stats(x - log.tau_ext_ref[:, j])
+            false = (
+                float(np.max(np.abs(x[free]))) if free is not None and free.any() else float("nan")
+            )
+            rows.append(Row("tau_ext", method, name, rms_t, max_t, rms_r, max_r, lag, false))
+        if truth is None:
+            continue
+        for quantity, method, attr in STATE_METHODS:
+            x = est[attr][:, j]
+            ref = getattr(truth, quantity)[:, j]
+            rms_t, max_t = stats(x - ref)
+            lag = float("nan")
+            if press is not None and press.sum() > 4:
+                lag = lag_seconds(x, ref, press, Ts)
+            nan = float("nan")
+            rows.append(Row(quantity, method, name, rms_t, max_t, nan, nan, lag, nan))
+    return rows
+
+
+def format_table(rows: list[Row]) -> str:
+    """A plain-text table of :func:`evaluate`'s rows (lags in ms)."""
+    head = (
+        f"{'quantity':<8} {'method':<6} {'joint':<14} {'RMS(truth)':>11} {'max(truth)':>11} "
+        f"{'RMS(ref)':>10} {'max(ref)':>10} {'lag s3[ms]':>10} {'false s6':>9}"
+    )
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        lines.append(
+            f"{r.quantity:<8} {r.method:<6} {r.joint:<14} {r.rms_truth:11.4g} {r.max_truth:11.4g} "
+            f"{r.rms_ref:10.4g} {r.max_ref:10.4g} {r.lag_stage3 * 1e3:10.2f} {r.false_stage6:9.4g}"
+        )
+    return "\n".join(lines)

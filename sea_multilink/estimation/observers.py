@@ -1,0 +1,485 @@
+"""External torque estimation from the link-side model: DE, MOB and RTOB (section 3, Figure 4).
+
+Model (the paper's Eq. 1 with the link viscous friction of Eq. 4), joint space, n joints::
+
+    M(q) q̈ + C(q, q̇) q̇ + g(q) + C_link q̇ + τ_ext = τ_sp,      τ_sp = K (θ - q)   (Eq. 3)
+
+τ_ext [N·m] is the torque the link exerts on its environment (pressing into a plate gives
+τ_ext > 0). Three estimators of it:
+
+- :func:`direct_estimate` (DE, Eq. 9 generalised, Figure 4c): needs q̈, e.g. from the EKF.
+- :class:`MomentumObserver` (MOB, De Luca, Figure 4a): needs q and q̇ only; its output is a
+  first-order low-pass of τ_ext with time constant 1/K_O.
+- :class:`ReactionTorqueObserver` (RTOB, Ohnishi, Figure 4b): needs q and q̇ only; the
+  low-pass of the model torque minus M(q) times a filtered derivative of q̇.
+
+Discretisation (MOB and RTOB, at the control period Ts)
+--------------------------------------------------------
+Both observers are written as first-order low-passes LPF = g/(s + g) of signals available at
+each tick (the MOB through the change of variable z = r + K_O p, see
+:class:`MomentumObserver`). Every LPF is discretised by :func:`lowpass_coefficients`::
+
+    y_k = α y_{k-1} + b0 u_k + b1 u_{k-1}
+
+The default rule, ``"foh"``, is the *exact* discretisation of g/(s + g) for an input that is
+linear between ticks (first-order hold, triangle hold): α = e^{-g Ts},
+b0 = 1 - (1 - α)/(g Ts), b1 = (1 - α) - b0. Why exact rather than Euler: the pole is e^{-g Ts}
+for every gain, so the observer has exactly the time constant 1/g it was designed for and its
+response to a step of τ_ext is the continuous one sampled (Euler's pole 1 - g Ts drifts from
+it as g Ts grows, oscillates above g Ts = 1 and is unstable above 2; Tustin's pole
+(2 - g Ts)/(2 + g Ts) turns negative, i.e. rings, above g Ts = 2), the DC gain is exactly 1,
+and the input is interpolated to second order (no half-tick lag as with a rectangle rule).
+``"tustin"`` (bilinear, Simulink's usual choice; for the MOB it is the trapezoidal rule on
+the integral) and ``"euler"`` (the textbook rectangle-rule integral
+r_k = K_O[Σ Ts (... - r) - (p_k - p_0)]) are offered for comparison with existing
+implementations. ``"foh"`` and ``"tustin"`` are second-order accurate in Ts, ``"euler"``
+first-order (tests/test_observers.py measures the orders). Between the two second-order
+rules: the MOB's FOH interpolates β + K_O p (see :class:`MomentumObserver`), Tustin only
+β - r, so Tustin is the more accurate one when the motion is much slower than the gain
+(about K_O/ω times on a sinusoid of frequency ω), FOH when it is faster; on the seven-stage
+runs both stay within about 0.2 % of the peak τ_ext from the ideal low-pass at K_O = 40/s.
+Euler's half-tick lag on K_O p costs far more: 15 % on the test's arm3 motion (FOH: 0.2 %).
+Every observer starts from τ̂_ext = 0 at its first tick (r(0) = 0).
+
+Per tick, the observers preallocate their buffers and run numpy ufuncs with ``out=``; the
+only allocations left are the arrays Pinocchio's Python bindings return (they are copies of
+``data.M``, ``data.C``, ... in Pinocchio 3-4). ``step`` checks its inputs (shape, finite);
+``_step`` skips the checks for inner loops whose inputs are known good.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from typing import Literal
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from sea_multilink.errors import InputError
+from sea_multilink.robot import SeaRobot
+
+FloatArray = NDArray[np.float64]
+
+LowpassMethod = Literal["foh", "tustin", "euler"]
+#: Discretisation rules of the first-order low-pass (see the module docstring).
+LOWPASS_METHODS: tuple[LowpassMethod, ...] = ("foh", "tustin", "euler")
+
+__all__ = [
+    "LOWPASS_METHODS",
+    "LowpassMethod",
+    "MomentumObserver",
+    "ReactionTorqueObserver",
+    "direct_estimate",
+    "direct_estimate_batch",
+    "lowpass_coefficients",
+]
+
+
+# ---------------------------------------------------------------------------- checks
+def _vector(x: object, robot: SeaRobot, name: str) -> FloatArray:
+    """``x`` as a float64 array of shape (n,), finite (no copy when it already is one)."""
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise InputError(f"{name} must be an array of floats: {e}") from None
+    if a.shape != (robot.n,):
+        raise InputError(
+            f"{name} must have shape ({robot.n},) in joint order {list(robot.joint_names)}, "
+            f"got shape {a.shape}"
+        )
+    # a·a is finite iff every entry is (or it overflowed: then ask isfinite): 3x cheaper.
+    if not math.isfinite(a.dot(a)) and not np.isfinite(a).all():
+        raise InputError(f"{name} has non-finite entries: {a.tolist()}")
+    return a
+
+
+def _rows(x: object, robot: SeaRobot, name: str, N: int | None = None) -> FloatArray:
+    """``x`` as a float64 array of shape (N, n), finite."""
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise InputError(f"{name} must be an array of floats: {e}") from None
+    if a.ndim != 2 or a.shape[1] != robot.n or (N is not None and a.shape[0] != N):
+        want = f"({'N' if N is None else N}, {robot.n})"
+        raise InputError(
+            f"{name} must have shape {want}, one row per tick in joint order "
+            f"{list(robot.joint_names)}, got shape {a.shape}"
+        )
+    if not np.isfinite(a).all():
+        i, j = (int(v) for v in np.argwhere(~np.isfinite(a))[0])
+        raise InputError(f"{name} has a non-finite value {a[i, j]} at row {i}, joint {j}")
+    return a
+
+
+def _out(out: FloatArray | None, robot: SeaRobot) -> FloatArray:
+    if out is None:
+        return np.empty(robot.n)
+    if not isinstance(out, np.ndarray) or out.shape != (robot.n,) or out.dtype != np.float64:
+        raise InputError(
+            f"out must be a float64 numpy array of shape ({robot.n},), got "
+            f"{getattr(out, 'dtype', type(out).__name__)} {getattr(out, 'shape', '')}"
+        )
+    return out
+
+
+def _per_joint(value: object, robot: SeaRobot, name: str, unit: str) -> FloatArray:
+    """A positive finite gain, scalar or (n,), as an (n,) array."""
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise InputError(f"{name} must be a number or an array of numbers: {e}") from None
+    if a.ndim == 0:
+        a = np.full(robot.n, float(a))
+    if a.shape != (robot.n,) or not np.all(np.isfinite(a)) or not np.all(a > 0):
+        raise InputError(
+            f"{name} must be a finite number > 0 [{unit}], or one per joint (shape "
+            f"({robot.n},), order {list(robot.joint_names)}); got {np.asarray(value).tolist()}"
+        )
+    return a.copy()
+
+
+# ---------------------------------------------------------------------------- low-pass
+def lowpass_coefficients(
+    gain: object, Ts: float, method: LowpassMethod = "foh"
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Coefficients (α, b0, b1) of g/(s + g) discretised at Ts.
+
+    The recursion is y_k = α y_{k-1} + b0 u_k + b1 u_{k-1}.
+
+    With scipy: ``lfilter([b0, b1], [1, -α], u)``. Every rule has DC gain (b0 + b1)/(1 - α) = 1.
+
+    Args:
+        gain: g [rad/s] (the cut-off; the time constant is 1/g), scalar or array, > 0.
+        Ts: sampling period [s], > 0.
+        method: ``"foh"`` exact for an input linear between samples (α = e^{-g Ts});
+            ``"tustin"`` bilinear (α = (2 - g Ts)/(2 + g Ts), b0 = b1);
+            ``"euler"`` forward Euler (α = 1 - g Ts, b0 = 0, b1 = g Ts), stable only for
+            g Ts < 2.
+
+    Returns:
+        α, b0, b1 as float arrays of the shape of ``gain``.
+    """
+    g = np.asarray(gain, dtype=np.float64)
+    if not (math.isfinite(Ts) and Ts > 0):
+        raise InputError(f"Ts must be a finite number of seconds > 0, got {Ts!r}")
+    if not np.all(np.isfinite(g)) or not np.all(g > 0):
+        raise InputError(f"gain must be finite and > 0 [rad/s], got {g.tolist()}")
+    x = g * Ts
+    if method == "foh":
+        one_minus_alpha = -np.expm1(-x)
+        # b0 = 1 - (1 - e^{-x})/x = x/2 - x²/6 + x³/24 - x⁴/120 + ...: the series avoids the
+        # cancellation of the closed form for small x (relative error < x⁴/720 there).
+        with np.errstate(divide="ignore", invalid="ignore"):
+            closed = (x + np.expm1(-x)) / x
+        series = x * (0.5 - x * (1 / 6 - x * (1 / 24 - x / 120)))
+        b0 = np.where(x < 1e-3, series, closed)
+        return 1.0 - one_minus_alpha, b0, one_minus_alpha - b0
+    if method == "tustin":
+        b = x / (2.0 + x)
+        return (2.0 - x) / (2.0 + x), b, b.copy()
+    if method == "euler":
+        if np.any(x >= 2.0):
+            raise InputError(
+                f"forward Euler is unstable for gain·Ts >= 2 (gain {g.tolist()} rad/s, Ts {Ts} "
+                f"s); lower the gain below {2 / Ts:g} rad/s or use method='foh'"
+            )
+        return 1.0 - x, np.zeros_like(x), x
+    raise InputError(f"method must be one of {list(LOWPASS_METHODS)}, got {method!r}")
+
+
+class _LowpassBank:
+    """n first-order low-passes in parallel, y_k = α y_{k-1} + b0 u_k + b1 u_{k-1}."""
+
+    def __init__(self, gain: FloatArray, Ts: float, method: LowpassMethod):
+        self.alpha, self.b0, self.b1 = lowpass_coefficients(gain, Ts, method)
+        n = gain.shape[0]
+        self.y = np.zeros(n)
+        self._u_prev = np.zeros(n)
+        self._t1, self._t2, self._t3 = np.zeros(n), np.zeros(n), np.zeros(n)
+
+    def start(self, y0: FloatArray, u0: FloatArray) -> None:
+        """Set the output to y0 with u0 as the previous input."""
+        np.copyto(self.y, y0)
+        np.copyto(self._u_prev, u0)
+
+    def step(self, u: FloatArray) -> FloatArray:
+        t1, t2, t3 = self._t1, self._t2, self._t3
+        np.multiply(self.alpha, self.y, out=t1)
+        np.multiply(self.b1, self._u_prev, out=t2)
+        np.add(t1, t2, out=t3)
+        np.multiply(self.b0, u, out=t1)
+        np.add(t3, t1, out=self.y)
+        np.copyto(self._u_prev, u)
+        return self.y
+
+
+# ---------------------------------------------------------------------------- DE
+def direct_estimate(
+    robot: SeaRobot,
+    q: object,
+    dq: object,
+    ddq: object,
+    theta: object,
+    out: FloatArray | None = None,
+) -> FloatArray:
+    """Direct model-based estimate (DE, Eq. 9 with link friction), one tick.
+
+        τ̂_ext = K (θ - q) - RNEA(q, q̇, q̈) - C_link q̇,   RNEA = M q̈ + C q̇ + g
+
+    Runs ``pin.rnea`` on ``robot.data``.
+
+    Args:
+        robot: the robot (K, C_link and the Pinocchio model are read at each call).
+        q: link angle [rad], (n,). dq: link velocity [rad/s], (n,).
+        ddq: link acceleration [rad/s²], (n,). theta: motor angle at the link side [rad], (n,).
+        out: optional float64 array (n,) to write the result into (no allocation but the one
+            Pinocchio's binding makes for its return value).
+
+    Returns:
+        τ̂_ext [N·m], (n,): ``out`` if given, else a new array.
+    """
+    q, dq = _vector(q, robot, "q"), _vector(dq, robot, "dq")
+    ddq, theta = _vector(ddq, robot, "ddq"), _vector(theta, robot, "theta")
+    return _direct_estimate(robot, q, dq, ddq, theta, _out(out, robot))
+
+
+def _direct_estimate(
+    robot: SeaRobot,
+    q: FloatArray,
+    dq: FloatArray,
+    ddq: FloatArray,
+    theta: FloatArray,
+    out: FloatArray,
+) -> FloatArray:
+    """:func:`direct_estimate` without input checks."""
+    tau = pin.rnea(robot.model, robot.data, q, dq, ddq)  # a fresh array: used as scratch
+    np.multiply(robot.C_link, dq, out=out)
+    tau += out  # RNEA + C_link q̇
+    np.subtract(theta, q, out=out)
+    out *= robot.K
+    out -= tau
+    return out
+
+
+def direct_estimate_batch(
+    robot: SeaRobot, Q: object, DQ: object, DDQ: object, THETA: object
+) -> FloatArray:
+    """:func:`direct_estimate` (Eq. 9) over a log: every argument (N, n), result (N, n) [N·m]."""
+    Q = _rows(Q, robot, "Q")
+    N = Q.shape[0]
+    DQ, DDQ = _rows(DQ, robot, "DQ", N), _rows(DDQ, robot, "DDQ", N)
+    THETA = _rows(THETA, robot, "THETA", N)
+    model, data = robot.model, robot.data
+    tau_id = np.empty((N, robot.n))
+    for k in range(N):
+        tau_id[k] = pin.rnea(model, data, Q[k], DQ[k], DDQ[k])
+    out = THETA - Q
+    out *= robot.K
+    out -= tau_id
+    out -= robot.C_link * DQ
+    return out
+
+
+# ---------------------------------------------------------------------------- observers
+class _Observer(ABC):
+    """Common part of MOB and RTOB: inputs, gain, start-up, batch run."""
+
+    def __init__(
+        self,
+        robot: SeaRobot,
+        gain: object,
+        name: str,
+        method: LowpassMethod,
+        Ts: float | None,
+    ):
+        self.robot = robot
+        self.n = robot.n
+        self.Ts = float(robot.config.Ts if Ts is None else Ts)
+        self.gain = _per_joint(gain, robot, name, "rad/s")
+        self.method: LowpassMethod = method
+        lowpass_coefficients(self.gain, self.Ts, method)  # check Ts and method early
+        self.C_link = robot.C_link.copy()
+        n = robot.n
+        self._M_T = np.empty((n, n))
+        self._lower = np.tril(np.ones((n, n), dtype=bool), -1)
+        # Scratch buffers. Per-tick ufuncs never write in place into one of their inputs:
+        # numpy 2.4 takes 2.3x longer (0.63 vs 0.27 µs) for that on size-1 arrays (the rig).
+        self._t1, self._t2 = np.zeros(n), np.zeros(n)
+        self._tau = np.zeros(n)  # the last estimate
+        self._started = False
+
+    def _mass_matrix(self, q: FloatArray) -> FloatArray:
+        """M(q) (``crba``), symmetrised from its upper triangle in place (Pinocchio 3 fills
+        only the upper triangle; Pinocchio 4 both)."""
+        M = pin.crba(self.robot.model, self.robot.data, q)
+        np.copyto(self._M_T, M.T)
+        np.copyto(M, self._M_T, where=self._lower)
+        return M
+
+    @property
+    def tau_ext(self) -> FloatArray:
+        """The last estimate τ̂_ext [N·m], (n,) (a copy)."""
+        return self._tau.copy()
+
+    def reset(self) -> None:
+        """Forget the past: the next tick starts the observer again with τ̂_ext = 0."""
+        self._started = False
+        self._tau[:] = 0.0
+
+    def step(
+        self, q: object, dq: object, tau_sp: object, out: FloatArray | None = None
+    ) -> FloatArray:
+        """One tick: link angle q [rad], velocity q̇ [rad/s] and spring torque
+        τ_sp = K (θ - q) [N·m], each (n,). Returns τ̂_ext [N·m], (n,): ``out`` if given (no
+        allocation), else a new array. The first tick after construction or :meth:`reset`
+        returns 0."""
+        q, dq = _vector(q, self.robot, "q"), _vector(dq, self.robot, "dq")
+        tau_sp = _vector(tau_sp, self.robot, "tau_sp")
+        out = _out(out, self.robot)
+        np.copyto(out, self._step(q, dq, tau_sp))
+        return out
+
+    @abstractmethod
+    def _step(self, q: FloatArray, dq: FloatArray, tau_sp: FloatArray) -> FloatArray:
+        """:meth:`step` without checks; returns the observer's own buffer (overwritten at the
+        next tick: copy it to keep it)."""
+
+    def run(self, Q: object, DQ: object, TAU_SP: object) -> FloatArray:
+        """Reset, then run over a log: Q [rad], DQ [rad/s], TAU_SP [N·m], each (N, n).
+        Returns τ̂_ext [N·m], (N, n)."""
+        Q = _rows(Q, self.robot, "Q")
+        N = Q.shape[0]
+        DQ, TAU_SP = _rows(DQ, self.robot, "DQ", N), _rows(TAU_SP, self.robot, "TAU_SP", N)
+        self.reset()
+        out = np.empty((N, self.n))
+        for k in range(N):
+            out[k] = self._step(Q[k], DQ[k], TAU_SP[k])
+        return out
+
+
+class MomentumObserver(_Observer):
+    """De Luca's generalised-momentum observer (MOB, Figure 4a).
+
+    With p = M(q) q̇ and Ṁ = C + Cᵀ (Pinocchio's C), Eq. 1 gives
+    ṗ = τ_sp + Cᵀ q̇ - g - C_link q̇ - τ_ext. The residual
+
+        r = K_O [ ∫ (τ_sp + Cᵀ q̇ - g - C_link q̇ - r) dt - (p - p(0)) ],   r(0) = 0
+
+    obeys ṙ = K_O (τ_ext - r): r is τ_ext through a first-order low-pass of time constant
+    1/K_O per joint, without q̈. Implementation: with β = τ_sp + Cᵀ q̇ - g - C_link q̇ and
+    z = r + K_O p, ż = K_O (β + K_O p - z), so
+
+        r = LPF(β + K_O p) - K_O p,     LPF = K_O/(s + K_O)
+
+    which is discretised by :func:`lowpass_coefficients` (``method``, default the exact
+    first-order-hold rule; ``"euler"`` reproduces the textbook rectangle-rule integral
+    exactly). Per tick: ``crba`` (symmetrised), ``computeCoriolisMatrix``,
+    ``computeGeneralizedGravity`` on ``robot.data``.
+
+    Args:
+        robot: the robot; C_link and Ts (``config.Ts``) are copied at construction.
+        gain: K_O [1/s], scalar or one per joint (n,), > 0.
+        method: discretisation rule of the low-pass (module docstring).
+        Ts: sampling period [s] if not the robot's control period.
+    """
+
+    def __init__(
+        self,
+        robot: SeaRobot,
+        gain: object,
+        *,
+        method: LowpassMethod = "foh",
+        Ts: float | None = None,
+    ):
+        super().__init__(robot, gain, "gain K_O", method, Ts)
+        n = robot.n
+        self._lowpass = _LowpassBank(self.gain, self.Ts, method)
+        self._p = np.zeros(n)  # generalised momentum p = M q̇ [kg·m²/s = N·m·s]
+        self._Kp = np.zeros(n)  # K_O p [N·m]
+        self._u = np.zeros(n)  # β + K_O p [N·m]
+
+    @property
+    def momentum(self) -> FloatArray:
+        """The last generalised momentum p = M(q) q̇ [kg·m²/s], (n,) (a copy)."""
+        return self._p.copy()
+
+    def _step(self, q: FloatArray, dq: FloatArray, tau_sp: FloatArray) -> FloatArray:
+        model, data, u, t1, t2 = self.robot.model, self.robot.data, self._u, self._t1, self._t2
+        M = self._mass_matrix(q)
+        np.matmul(M, dq, out=self._p)
+        np.multiply(self.gain, self._p, out=self._Kp)
+        C = pin.computeCoriolisMatrix(model, data, q, dq)
+        np.matmul(dq, C, out=t1)  # Cᵀ q̇
+        np.add(t1, tau_sp, out=t2)
+        np.subtract(t2, pin.computeGeneralizedGravity(model, data, q), out=t1)
+        np.multiply(self.C_link, dq, out=t2)
+        np.subtract(t1, t2, out=u)  # β = τ_sp + Cᵀ q̇ - g - C_link q̇
+        np.add(u, self._Kp, out=t1)
+        np.copyto(u, t1)  # u = β + K_O p
+        if self._started:
+            z = self._lowpass.step(u)
+        else:  # r(0) = 0: z(0) = K_O p(0)
+            self._lowpass.start(self._Kp, u)
+            z = self._lowpass.y
+            self._started = True
+        return np.subtract(z, self._Kp, out=self._tau)
+
+
+class ReactionTorqueObserver(_Observer):
+    """Ohnishi's reaction torque observer (RTOB, Figure 4b), generalised to n joints.
+
+        τ̂_ext = LPF(τ_sp - C(q, q̇) q̇ - g(q) - C_link q̇) - M(q) D,   D = LPF(s q̇)
+
+    with LPF = g_r/(s + g_r) per joint and D = g_r (q̇ - LPF(q̇)) (a causal realisation of the
+    filtered derivative of q̇, no q̈ needed); both low-passes are discretised by
+    :func:`lowpass_coefficients` with the same ``method`` as :class:`MomentumObserver`.
+
+    For constant M (one joint) it is the textbook RTOB LPF(τ_sp - g - C_link q̇ + g_r M q̇) -
+    g_r M q̇, which is the MOB with K_O = g_r written in its z-form: both give the same
+    numbers. For a configuration-dependent M(q) it differs from LPF(τ_ext) by
+    LPF(M q̈) - M LPF(q̈) (M taken out of the filter), which the MOB avoids. Per tick:
+    ``nonLinearEffects`` (C q̇ + g) and ``crba`` (symmetrised) on ``robot.data``.
+
+    Args:
+        robot: the robot; C_link and Ts (``config.Ts``) are copied at construction.
+        cutoff: g_r [rad/s], scalar or one per joint (n,), > 0.
+        method: discretisation rule of the low-passes (module docstring).
+        Ts: sampling period [s] if not the robot's control period.
+    """
+
+    def __init__(
+        self,
+        robot: SeaRobot,
+        cutoff: object,
+        *,
+        method: LowpassMethod = "foh",
+        Ts: float | None = None,
+    ):
+        super().__init__(robot, cutoff, "cutoff g_r", method, Ts)
+        n = robot.n
+        self.cutoff = self.gain
+        self._torque_lowpass = _LowpassBank(self.gain, self.Ts, method)
+        self._velocity_lowpass = _LowpassBank(self.gain, self.Ts, method)
+        self._u = np.zeros(n)  # model torque τ_sp - C q̇ - g - C_link q̇ [N·m]
+        self._D = np.zeros(n)  # filtered link acceleration [rad/s²]
+        self._zero = np.zeros(n)
+
+    def _step(self, q: FloatArray, dq: FloatArray, tau_sp: FloatArray) -> FloatArray:
+        u, D, t1, t2 = self._u, self._D, self._t1, self._t2
+        np.subtract(tau_sp, pin.nonLinearEffects(self.robot.model, self.robot.data, q, dq), out=t1)
+        np.multiply(self.C_link, dq, out=t2)
+        np.subtract(t1, t2, out=u)
+        if self._started:
+            y_tau = self._torque_lowpass.step(u)
+            y_dq = self._velocity_lowpass.step(dq)
+        else:  # τ̂(0) = 0: LPF(q̇) starts at q̇(0) (D = 0), LPF(model torque) at 0
+            self._torque_lowpass.start(self._zero, u)
+            self._velocity_lowpass.start(dq, dq)
+            y_tau, y_dq = self._torque_lowpass.y, self._velocity_lowpass.y
+            self._started = True
+        np.subtract(dq, y_dq, out=t1)
+        np.multiply(self.gain, t1, out=D)
+        np.matmul(self._mass_matrix(q), D, out=t1)
+        return np.subtract(y_tau, t1, out=self._tau)
