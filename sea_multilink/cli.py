@@ -24,6 +24,7 @@ from sea_multilink.errors import SeaError
 from sea_multilink.estimation.estimates_file import read_estimates, write_estimates
 from sea_multilink.estimation.estimator import EstimateSeries, EstimatorSettings, estimate_log
 from sea_multilink.estimation.metrics import evaluate, format_table
+from sea_multilink.estimation.tuning import match_observer_gains
 from sea_multilink.experiments.scenarios import SCENARIOS, STAGE_NAMES, run_scenario
 from sea_multilink.io_utils import atomic_write_text
 from sea_multilink.log import SeaLog, read_log, read_meta, write_log
@@ -128,16 +129,26 @@ def cmd_run(args: argparse.Namespace) -> int:
     run_dir = Path(args.out) / f"{robot.config.name}-seven-stage"
     path = _save(result, run_dir / "log.csv", args.config)
     est, est_wall = _estimate(robot, result.log, args)
+    matched = ""
+    if args.mob_gain is None and args.rtob_cutoff is None:
+        # MOB and RTOB at the gains that give DE's noise level (estimation/tuning.py)
+        k_o, g_r, noise = match_observer_gains(robot, result.log, est)
+        args.mob_gain, args.rtob_cutoff = k_o.tolist(), g_r.tolist()
+        est, est_wall = _estimate(robot, result.log, args)
+        matched = (
+            f"MOB gain {np.round(k_o, 1).tolist()} 1/s and RTOB cutoff "
+            f"{np.round(g_r, 1).tolist()} rad/s, matched to DE's noise "
+            f"{np.round(noise, 4).tolist()} N·m"
+        )
     write_estimates(run_dir / "estimates.csv", est)
     stages = result.meta.get("stages")
     table = format_table(evaluate(est, result.log, stages if isinstance(stages, list) else None))
-    atomic_write_text(run_dir / "metrics.txt", table + "\n")
+    offset = robot.config.estimation.offset if args.offset is None else args.offset
+    header = f"offset mode {offset}" + (f"; {matched}" if matched else "")
+    atomic_write_text(run_dir / "metrics.txt", header + "\n" + table + "\n")
     print(_summary(result, wall, path))
-    ticks = len(est.t)
-    print(
-        f"estimates: {run_dir / 'estimates.csv'} ({est_wall / ticks * 1e6:.0f} µs per tick, "
-        f"offset mode {robot.config.estimation.offset if args.offset is None else args.offset})"
-    )
+    print(f"estimates: {run_dir / 'estimates.csv'} ({est_wall / len(est.t) * 1e6:.0f} µs per tick)")
+    print(header)
     print(table)
     return 0
 

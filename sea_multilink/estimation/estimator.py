@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import ValidationError
 
 from sea_multilink.config import EstimationConfig
 from sea_multilink.errors import InputError
@@ -71,7 +72,14 @@ class EstimatorSettings:
         """The robot config's ``estimation`` section, with keyword overrides (None = keep)."""
         data = robot.config.estimation.model_dump()
         data.update({k: v for k, v in overrides.items() if v is not None})
-        cfg = EstimationConfig.model_validate(data)
+        try:
+            cfg = EstimationConfig.model_validate(data)
+        except ValidationError as e:
+            first = e.errors()[0]
+            key = ".".join(str(p) for p in first["loc"])
+            raise InputError(
+                f"estimation setting {key} = {first.get('input')!r} is not allowed: {first['msg']}"
+            ) from None
         n = robot.n
         return cls(
             offset=cfg.offset,

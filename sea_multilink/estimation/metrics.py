@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.signal
 from numpy.typing import NDArray
 
 from sea_multilink.errors import InputError
@@ -44,11 +45,19 @@ def lag_seconds(
     For each shift l (ticks), the correlation coefficient of estimate[k + l] with truth[k]
     over the window (the shifted samples may come from outside it); the best l is refined
     below one tick by a parabola through the peak and its neighbours. Positive: the estimate
-    repeats the truth later. NaN when the truth is constant in the window.
+    repeats the truth later. NaN when the truth changes in the window by less than a quarter
+    of its largest magnitude over the whole run or less than 10 times the estimate's noise
+    (:func:`noise_rms`): there is nothing to follow there.
     """
     idx = np.nonzero(window)[0]
+    if idx.size < 3:
+        return float("nan")
     r = truth[idx] - truth[idx].mean()
-    if idx.size < 3 or not np.any(r):
+    # Only where the truth really changes in the window (a joint that presses) and stands
+    # well above the estimate's noise: elsewhere the correlation peak is set by noise and
+    # the "lag" means nothing.
+    span = np.ptp(truth[idx])
+    if span < 0.25 * np.max(np.abs(truth)) or span < 10 * noise_rms(estimate[idx, None], Ts)[0]:
         return float("nan")
     L = round(max_lag / Ts)
     lags = np.arange(-L, L + 1)
@@ -64,6 +73,17 @@ def lag_seconds(
         if denom < 0:
             frac = 0.5 * (c[i - 1] - c[i + 1]) / denom
     return float((lags[i] + frac) * Ts)
+
+
+def noise_rms(x: FloatArray, Ts: float, window_s: float = 0.05) -> FloatArray:
+    """Noise of each column of x (N, n): the RMS of what a zero-phase smoother (cubic
+    Savitzky–Golay over ``window_s``) removes, i.e. its high-frequency part, whatever its lag
+    or bias. For fewer samples than the window, the whole window shrinks to fit."""
+    length = min(max(5, round(window_s / Ts) | 1), len(x) - (1 - len(x) % 2))
+    if length < 5:
+        return np.full(x.shape[1], np.nan)
+    smooth = scipy.signal.savgol_filter(x, length, 3, axis=0, mode="interp")
+    return np.sqrt(np.mean((x - smooth) ** 2, axis=0))
 
 
 @dataclass(frozen=True)

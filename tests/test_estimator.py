@@ -1,0 +1,96 @@
+"""The online estimator end to end: the paper's figures on the rig, metrics, files, CLI."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sea_multilink import SeaRobot
+from sea_multilink.cli import main
+from sea_multilink.estimation.estimates_file import read_estimates, write_estimates
+from sea_multilink.estimation.estimator import EstimatorSettings, estimate_log
+from sea_multilink.estimation.metrics import evaluate, lag_seconds, noise_rms
+from sea_multilink.estimation.tuning import match_observer_gains
+from sea_multilink.experiments.scenarios import run_scenario, seven_stage
+from sea_multilink.log import write_log
+
+
+def test_lag_recovers_a_known_delay():
+    Ts = 0.002
+    t = np.arange(0, 1, Ts)
+    truth = np.tanh((t - 0.5) / 0.03)
+    late = np.interp(t - 0.0034, t, truth)  # 3.4 ms late
+    window = (t > 0.4) & (t < 0.6)
+    assert lag_seconds(late, truth, window, Ts) == pytest.approx(0.0034, abs=2e-4)
+    early = np.interp(t + 0.005, t, truth)
+    assert lag_seconds(early, truth, window, Ts) == pytest.approx(-0.005, abs=2e-4)
+    assert np.isnan(lag_seconds(late, np.zeros_like(t), window, Ts))
+
+
+@pytest.fixture(scope="module")
+def rig():
+    robot = SeaRobot.from_yaml("paper_rig")
+    res = run_scenario(robot, seven_stage(robot))
+    est = estimate_log(robot, res.log)
+    k_o, g_r, target = match_observer_gains(robot, res.log, est)
+    matched = estimate_log(
+        robot,
+        res.log,
+        EstimatorSettings.from_config(robot, mob_gain=k_o.tolist(), rtob_cutoff=g_r.tolist()),
+    )
+    return robot, res, matched, target
+
+
+def _row(rows, quantity, method):
+    return next(r for r in rows if r.quantity == quantity and r.method == method)
+
+
+def test_direct_estimate_meets_the_papers_figures(rig):
+    """Paper rig, seven stages, the paper's sensor specs: DE with the EKF within ±0.16 N·m of
+    the true τ_ext over all stages and no more than 2 ms behind it while pressing; MOB and
+    RTOB at DE's noise level lag visibly and show false torque in free vibration (stage 6)."""
+    _, res, est, _ = rig
+    rows = evaluate(est, res.log, res.meta["stages"])
+    de, mob, rtob = (_row(rows, "tau_ext", m) for m in ("de", "mob", "rtob"))
+    assert de.max_truth <= 0.16
+    assert abs(de.lag_stage3) <= 0.002
+    for obs in (mob, rtob):
+        assert obs.lag_stage3 > 5 * max(abs(de.lag_stage3), 0.002)
+        assert obs.false_stage6 > 3 * de.false_stage6
+    # the EKF's acceleration is far closer to the truth than differentiation + filtering
+    assert _row(rows, "ddq", "ekf").rms_truth < 0.3 * _row(rows, "ddq", "diff").rms_truth
+
+
+def test_matched_gains_give_des_noise_level(rig):
+    _, res, est, target = rig
+    Ts = res.log.Ts
+    for attr in ("tau_mob", "tau_rtob"):
+        np.testing.assert_allclose(noise_rms(est[attr], Ts), target, rtol=0.05)
+    np.testing.assert_allclose(noise_rms(est["tau_de"], Ts), target, rtol=1e-9)
+
+
+def test_estimates_file_round_trip(rig, tmp_path):
+    robot, _, est, _ = rig
+    path = write_estimates(tmp_path / "est.csv", est)
+    back = read_estimates(path, robot.joint_names)
+    np.testing.assert_array_equal(back.t, est.t)
+    for name, arr in est.series.items():
+        np.testing.assert_array_equal(back[name], arr)
+
+
+def test_cli_estimate_then_evaluate(tmp_path, capsys):
+    robot = SeaRobot.from_yaml("arm3")
+    res = run_scenario(robot, seven_stage(robot))
+    log_path = write_log(tmp_path / "log.csv", res.log.ticks(0, 1500), meta=res.meta)
+    out = tmp_path / "est.csv"
+    assert (
+        main(["estimate", "arm3", str(log_path), "--out", str(out), "--quiet", "--offset", "model"])
+        == 0
+    )
+    assert out.exists()
+    assert main(["evaluate", str(out), str(log_path), "--config", "arm3"]) == 0
+    text = capsys.readouterr().out
+    assert "tau_ext  de     elbow" in text and "lag s3[ms]" in text
+    # a bad override is the project's error, not a traceback
+    assert main(["estimate", "arm3", str(log_path), "--out", str(out), "--sweeps", "0"]) == 2
+    assert "sweeps" in capsys.readouterr().err
