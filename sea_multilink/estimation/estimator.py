@@ -158,6 +158,11 @@ class OnlineEstimator:
         R = np.ones((n, self.m))  # unused slots: any positive variance
         R[:, 0] = robot.link_encoder_step**2 / 12.0
         acc_var = np.array([a.noise**2 + a.resolution**2 / 12.0 for a in accs])
+        if self.settings.offset == "measured":
+            # a_P then carries the upstream sensor's white noise into this joint's model
+            # (isotropic, so rotations keep it): add it to the measurement's variance.
+            up = self.offsets.upstream_sensor[self.geometry.joint]
+            acc_var = acc_var + np.where(up >= 0, acc_var[np.maximum(up, 0)], 0.0)
         R[rows, cols] = np.repeat(acc_var, 3)
         # an axis within half a resolution step of its range is saturated
         self._sat = np.repeat(

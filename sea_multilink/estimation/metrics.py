@@ -67,6 +67,8 @@ def lag_seconds(
     norm = np.linalg.norm(e, axis=1) * np.linalg.norm(r)
     c = np.where(norm > 0, e @ r / np.where(norm > 0, norm, 1.0), -np.inf)
     i = int(np.argmax(c))
+    if i in (0, len(c) - 1):
+        return float("nan")  # the best shift is at the edge of the search: no clear peak
     frac = 0.0
     if 0 < i < len(c) - 1 and np.isfinite(c[i - 1 : i + 2]).all():
         denom = c[i - 1] - 2 * c[i] + c[i + 1]
