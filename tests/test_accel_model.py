@@ -108,3 +108,72 @@ def test_the_rig_model_is_the_papers_eq_16():
             ]
         )  # Eq. 16
         np.testing.assert_allclose(h[0], S_R @ (a + g_P) + geom.bias[0], atol=1e-12)
+
+
+Y_URDF = """<?xml version="1.0"?>
+<robot name="y_tree">
+  <link name="base"/>
+  <joint name="j1" type="revolute">
+    <parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0.3" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="50" velocity="5"/>
+  </joint>
+  <link name="l1"><inertial><origin xyz="0.1 0 0"/><mass value="2"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/></inertial></link>
+  <joint name="j2" type="revolute">
+    <parent link="l1"/><child link="l2"/>
+    <origin xyz="0.2 0.05 0" rpy="0.3 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="50" velocity="5"/>
+  </joint>
+  <link name="l2"><inertial><origin xyz="0.15 0 0"/><mass value="1"/>
+    <inertia ixx="0.005" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <joint name="j3" type="continuous">
+    <parent link="l1"/><child link="l3"/>
+    <origin xyz="0.2 -0.05 0" rpy="0 0.2 -0.4"/><axis xyz="0.6 0.8 0"/>
+  </joint>
+  <link name="l3"><inertial><origin xyz="0 0.1 0"/><mass value="1"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.005" iyz="0" izz="0.01"/></inertial></link>
+</robot>
+"""
+
+
+def test_branching_tree(tmp_path):
+    """A Y-shaped tree (two branches from link 1, one with an unaligned continuous joint):
+    each branch's offsets come from its own parent chain, in both modes."""
+    from sea_multilink.config import parse_config
+
+    (tmp_path / "y.urdf").write_text(Y_URDF)
+    sea = dict(stiffness=500.0, motor_inertia=0.1, motor_viscous=0.1, motor_coulomb=0.1,
+               link_viscous=0.01, gear_ratio=50.0, motor_encoder_bits=14, link_encoder_bits=16,
+               torque_limit=30.0)  # fmt: skip
+    acc = dict(noise=0.01, range=40.0, resolution=0.0, rate=500.0, bandwidth=250.0)
+    cfg = parse_config(
+        {
+            "name": "y",
+            "urdf": "y.urdf",
+            "Ts": 0.002,
+            "joints": [{"name": n, **sea} for n in ("j1", "j2", "j3")],
+            "accelerometers": [
+                {"name": f"a{i}", "link": f"l{i}", "joint": f"j{i}",
+                 "mount": {"xyz": [0.1 * i, 0.02, -0.03], "rpy": [0.1, 0.2 * i, 0.0]},
+                 "bias": [0.01 * i, 0.0, -0.02], **acc}
+                for i in (1, 2, 3)
+            ],
+        },
+        tmp_path / "y.yaml",
+    )  # fmt: skip
+    robot = SeaRobot(cfg)
+    assert list(robot.model.parents)[1:] == [0, 1, 1]
+    geom = SensorGeometry.from_robot(robot)
+    rng = np.random.default_rng(8)
+    for mode in ("model", "measured"):
+        prop = OffsetPropagator(robot, geom, mode)
+        assert list(prop.upstream_sensor) == [-1, 0, 0]
+        for _ in range(4):
+            q, dq, ddq = rng.uniform(-2, 2, 3), rng.normal(0, 2, 3), rng.normal(0, 20, 3)
+            truth = robot.specific_force(q, dq, ddq) + geom.bias
+            prop.update(q, dq, ddq, truth)
+            h, _ = predict_specific_force(
+                geom, np.column_stack([q, dq, ddq]), prop.w_P, prop.dw_P, prop.a_P
+            )
+            np.testing.assert_allclose(h, truth, atol=1e-9)

@@ -3,7 +3,8 @@
 CSV, one row per log tick: ``t`` then, for every joint, ``q_hat.<joint>``,
 ``dq_hat.<joint>``, ``ddq_hat.<joint>``, ``tau_ext.de.<joint>``, ``tau_ext.mob.<joint>``,
 ``tau_ext.rtob.<joint>``, ``dq_diff.<joint>``, ``ddq_diff.<joint>`` (the differentiation +
-filtering baseline) and ``nis.<joint>`` (the EKF's normalised innovation squared). SI units.
+filtering baseline), ``nis.<joint>`` (the EKF's normalised innovation squared) and
+``dq_smooth.<joint>``, ``ddq_smooth.<joint>`` (offline zero-phase smoothing). SI units.
 Written atomically.
 """
 

@@ -30,7 +30,12 @@ from sea_multilink.config import EstimationConfig
 from sea_multilink.errors import InputError
 from sea_multilink.estimation import kernels
 from sea_multilink.estimation.accel_model import SensorGeometry
-from sea_multilink.estimation.differentiation import DifferentiationFilter
+from sea_multilink.estimation.differentiation import (
+    DEFAULT_WINDOW_S,
+    DifferentiationFilter,
+    offline_smooth,
+    savgol_window_length,
+)
 from sea_multilink.estimation.ekf import JointEKFBank
 from sea_multilink.estimation.observers import (
     MomentumObserver,
@@ -274,8 +279,8 @@ class OnlineEstimator:
         return out
 
 
-#: Columns of an estimates file, per joint, in this order (docs/estimation.md).
-ESTIMATE_FIELDS = (
+#: Per-tick outputs of the online estimator: (file column prefix, Estimate attribute).
+ONLINE_FIELDS = (
     ("q_hat", "q"),
     ("dq_hat", "dq"),
     ("ddq_hat", "ddq"),
@@ -286,6 +291,10 @@ ESTIMATE_FIELDS = (
     ("ddq_diff", "ddq_diff"),
     ("nis", "nis"),
 )
+#: Offline only: the paper's "offline smooth" reference (zero-phase, non-causal, Figure 15).
+OFFLINE_FIELDS = (("dq_smooth", "dq_smooth"), ("ddq_smooth", "ddq_smooth"))
+#: Columns of an estimates file, per joint, in this order (docs/estimation.md).
+ESTIMATE_FIELDS = ONLINE_FIELDS + OFFLINE_FIELDS
 
 
 @dataclass(frozen=True)
@@ -341,14 +350,20 @@ def estimate_log(
         )
     est = OnlineEstimator(robot, settings)
     N, n = log.n_ticks, robot.n
-    series = {attr: np.empty((N, n)) for _, attr in ESTIMATE_FIELDS}
+    series = {attr: np.empty((N, n)) for _, attr in ONLINE_FIELDS}
     at = measurements_of(log)
     for k in range(N):
         out = est.step(at(k))
-        for _, attr in ESTIMATE_FIELDS:
+        for _, attr in ONLINE_FIELDS:
             series[attr][k] = getattr(out, attr)
         if progress is not None and (k % 2000 == 1999 or k == N - 1):
             progress(k + 1, N)
+    window = savgol_window_length(DEFAULT_WINDOW_S, log.Ts)
+    if window <= N and np.isfinite(log.q).all():
+        _, series["dq_smooth"], series["ddq_smooth"] = offline_smooth(log.q, log.Ts)
+    else:  # too short for the smoothing window, or gaps in the encoder
+        series["dq_smooth"] = np.full((N, n), np.nan)
+        series["ddq_smooth"] = np.full((N, n), np.nan)
     return EstimateSeries(
         log.t.copy(), robot.joint_names, series, est.rejected.copy(), est.saturated.copy()
     )

@@ -30,6 +30,8 @@ STATE_METHODS = (
     ("ddq", "ekf", "ddq"),
     ("dq", "diff", "dq_diff"),
     ("ddq", "diff", "ddq_diff"),
+    ("dq", "smooth", "dq_smooth"),
+    ("ddq", "smooth", "ddq_smooth"),
 )
 
 
