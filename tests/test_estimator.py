@@ -94,3 +94,24 @@ def test_cli_estimate_then_evaluate(tmp_path, capsys):
     # a bad override is the project's error, not a traceback
     assert main(["estimate", "arm3", str(log_path), "--out", str(out), "--sweeps", "0"]) == 2
     assert "sweeps" in capsys.readouterr().err
+
+
+def test_a_real_rigs_log_without_truth_or_reference(tmp_path, capsys):
+    """What a real rig logs (no true.* columns, no reference sensor, sparse accelerometer
+    samples) estimates and evaluates without the truth; metrics needing it are nan."""
+    import dataclasses
+
+    robot = SeaRobot.from_yaml("paper_rig")
+    res = run_scenario(robot, seven_stage(robot))
+    log = res.log.ticks(0, 1200)
+    acc = log.acc.copy()
+    acc[1::2] = np.nan  # a 250 Hz accelerometer on a 500 Hz loop
+    rig_log = dataclasses.replace(log, acc=acc, truth=None, tau_ext_ref=None)
+    path = write_log(tmp_path / "rig.csv", rig_log)
+    out = tmp_path / "est.csv"
+    assert main(["estimate", "paper_rig", str(path), "--out", str(out), "--quiet"]) == 0
+    est = read_estimates(out, robot.joint_names)
+    assert np.isfinite(est["tau_de"]).all() and np.isfinite(est["q"]).all()
+    assert main(["evaluate", str(out), str(path)]) == 0
+    text = capsys.readouterr().out
+    assert "tau_ext  de     joint" in text and "no stage times" in text
