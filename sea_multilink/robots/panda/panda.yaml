@@ -178,6 +178,11 @@ contacts:
     stiffness: 5000.0               # [N/m]
     damping: 5.0                    # [N s/m]
 home: [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]   # [rad] the "ready" pose the scenarios start from
+estimation:
+  # The arm's motions are slower than the rig's and several sensors sit close to their axes:
+  # less jerk-rate noise than the default 2e5 halves the proximal joints' q̈ error
+  # (docs/estimation.md).
+  jerk_psd: 2.0e4            # [rad^2/s^7]
 sim:
   substeps: 4                       # internal rate 2 kHz (see the header)
   seed: 0
