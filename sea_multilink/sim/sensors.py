@@ -15,6 +15,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from sea_multilink.sim import kernels
+
 FloatArray = NDArray[np.float64]
 
 _NOISE_BLOCK = 4096  # ticks of noise drawn at once (keeps the per-tick path allocation-free)
@@ -64,7 +66,7 @@ class SampledChannel:
         self.resolution = np.broadcast_to(np.asarray(resolution, float), (m,)).copy()
         self.range = np.broadcast_to(np.asarray(range_, float), (m,)).copy()
         self.delay_ticks = np.rint(np.broadcast_to(np.asarray(latency, float), (m,)) / Ts).astype(
-            int
+            np.int64
         )
         self.alpha = (
             None
@@ -74,7 +76,7 @@ class SampledChannel:
         # A channel without quantisation rounds to 1e-12 [unit]: far below any sensor's noise,
         # and it keeps the per-tick path free of masks.
         self._step = np.where(self.resolution > 0, self.resolution, 1e-12)
-        self._uniform_rate = bool(np.all(self.period == self.period[0]))
+        self._alpha = np.zeros(m) if self.alpha is None else self.alpha
         depth = int(self.delay_ticks.max()) + 1
         self._line = np.full((depth, m), np.nan)  # ring buffer of per-tick outputs
         self._cols = np.arange(m)
@@ -101,39 +103,11 @@ class SampledChannel:
 
     def step(self, t: float, x_true: FloatArray, out: FloatArray) -> None:
         """Feed the true value at tick time ``t`` [s]; write this tick's output (NaN = none)."""
-        lp = self._lp
-        if self.alpha is None or not self._lp_ready:
-            lp[:] = x_true  # no filter, or the sensor has settled before the run starts
-            self._lp_ready = True
-        else:  # lp = a lp + (1 - a) x, in place
-            lp -= x_true
-            lp *= self.alpha
-            lp += x_true
-        s = self._sample
-        np.add(lp, self._draw_noise(), out=s)
-        quantise(s, self._step, out=s)
-        np.minimum(s, self.range, out=s)
-        np.maximum(s, -self.range, out=s)
-        eps = 1e-9 * self.Ts
-        if self._uniform_rate:
-            if t >= self._next_sample[0] - eps:
-                self._next_sample += self.period
-                if self._next_sample[0] <= t:  # the loop is slower than the sensor
-                    self._next_sample[:] = t + self.period
-            else:
-                s[:] = np.nan
-        else:
-            due = t >= self._next_sample - eps
-            s[~due] = np.nan
-            self._next_sample[due] += self.period[due]
-            behind = self._next_sample <= t
-            self._next_sample[behind] = t + self.period[behind]
-        depth = len(self._line)
-        if depth == 1:
-            out[:] = s
-        else:
-            self._line[self._k % depth] = s
-            out[:] = self._line[(self._k - self.delay_ticks) % depth, self._cols]
-            if self._k < depth - 1:
-                out[self._k < self.delay_ticks] = np.nan
+        ready = self._lp_ready and self.alpha is not None
+        kernels.channel_step(
+            t, x_true, self._draw_noise(), self._lp, ready, self._alpha, self._step, self.range,
+            self._next_sample, self.period, 1e-9 * self.Ts, self._line, self.delay_ticks,
+            self._k, self._sample, out,
+        )  # fmt: skip
+        self._lp_ready = True
         self._k += 1

@@ -33,6 +33,7 @@ from sea_multilink.errors import InputError, SimulationError
 from sea_multilink.log import SeaLog, TrueState
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
+from sea_multilink.sim import kernels
 from sea_multilink.sim.environment import SpringPlates
 from sea_multilink.sim.sensors import SampledChannel, quantise
 
@@ -94,8 +95,6 @@ class Simulator:
         self._tau_env = np.zeros(n)
         self._tau_sp = np.zeros(n)
         self._tau = np.zeros(n)
-        self._tmp = np.zeros(n)
-        self._v = np.zeros(n)
         self._ddq = np.zeros(n)
         self._step_coefficients()
         self._build_sensors()
@@ -168,13 +167,11 @@ class Simulator:
         """q̈ at the current state (ABA); leaves K (θ - q) in self._tau_sp and the plates'
         generalised force in self._tau_env."""
         robot, tau = self.robot, self._tau
-        np.subtract(self.theta, self.q, out=self._tau_sp)
-        self._tau_sp *= robot.K
         if self.plates is not None:
             self.plates.generalized_force(self.q, self.dq, self._tau_env)
-        np.multiply(robot.C_link, self.dq, out=tau)
-        np.subtract(self._tau_sp, tau, out=tau)
-        tau += self._tau_env
+        kernels.link_torque(
+            self.q, self.dq, self.theta, robot.K, robot.C_link, self._tau_env, self._tau_sp, tau
+        )
         # Copy: Pinocchio's result lives in robot.data, which a controller may reuse.
         np.copyto(self._ddq, pin.aba(robot.model, robot.data, self.q, self.dq, tau))
         return self._ddq
@@ -186,7 +183,6 @@ class Simulator:
         self._motor_keep = robot.J_m / denom
         self._motor_gain = dt / denom
         self._motor_slip = dt * robot.f_c / denom  # largest speed change Coulomb friction makes
-        self._neg_motor_slip = -self._motor_slip
 
     def _integrate(self, ddq: FloatArray, tau_m: FloatArray) -> None:
         """One semi-implicit Euler step of dt from the state whose q̈ (and τ_sp) were just
@@ -196,20 +192,10 @@ class Simulator:
         velocity; soft_threshold(v, s) = v - clip(v, -s, s) is the exact solution of the
         set-valued Coulomb law over the step.
         """
-        dt, tmp, v = self.dt, self._tmp, self._v
-        np.multiply(ddq, dt, out=tmp)
-        self.dq += tmp
-        np.multiply(self.dq, dt, out=tmp)
-        self.q += tmp
-        np.subtract(tau_m, self._tau_sp, out=tmp)
-        tmp *= self._motor_gain
-        np.multiply(self._motor_keep, self.dtheta, out=v)
-        v += tmp
-        np.minimum(v, self._motor_slip, out=tmp)  # clip via ufuncs: np.clip costs 3x more
-        np.maximum(tmp, self._neg_motor_slip, out=tmp)
-        np.subtract(v, tmp, out=self.dtheta)
-        np.multiply(self.dtheta, dt, out=tmp)
-        self.theta += tmp
+        kernels.semi_implicit_step(
+            self.q, self.dq, self.theta, self.dtheta, ddq, self._tau_sp, tau_m, self.dt,
+            self._motor_keep, self._motor_gain, self._motor_slip,
+        )  # fmt: skip
 
     # ----------------------------------------------------------------- running
     def run(

@@ -1,0 +1,64 @@
+"""Compiled (numba) elementwise parts of the integration step.
+
+Why not numpy here: a step is a dozen elementwise operations on n-vectors (n = 1..7), each
+about 0.5 µs of numpy call overhead, which made them cost more than Pinocchio's ABA. The
+same arithmetic compiled costs well under a microsecond. tests/test_sim.py checks the physics
+(energy, equilibrium, stiction) through them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def link_torque(q, dq, theta, K, C_link, tau_env, tau_sp, tau):  # type: ignore[no-untyped-def]
+    """τ_sp = K (θ - q) and the link-side input of ABA, τ = τ_sp - C_link q̇ + τ_env [N·m]."""
+    for i in range(len(q)):
+        tau_sp[i] = K[i] * (theta[i] - q[i])
+        tau[i] = tau_sp[i] - C_link[i] * dq[i] + tau_env[i]
+
+
+@njit(cache=True)
+def semi_implicit_step(q, dq, theta, dtheta, ddq, tau_sp, tau_m, dt, keep, gain, slip):  # type: ignore[no-untyped-def]
+    """One semi-implicit Euler step of dt, in place (docs/simulator.md).
+
+    Link: q̇ += dt q̈, then q += dt q̇. Motor: the friction-free implicit velocity
+    v = keep θ̇ + gain (τ_m - τ_sp) (viscous friction implicit), then the exact set-valued
+    Coulomb step θ̇⁺ = v - clip(v, -slip, slip), then θ += dt θ̇⁺.
+    """
+    for i in range(len(q)):
+        dq[i] += dt * ddq[i]
+        q[i] += dt * dq[i]
+        v = keep[i] * dtheta[i] + gain[i] * (tau_m[i] - tau_sp[i])
+        s = slip[i]
+        dtheta[i] = v - min(max(v, -s), s)
+        theta[i] += dt * dtheta[i]
+
+
+@njit(cache=True)
+def channel_step(  # type: ignore[no-untyped-def]
+    t, x, noise, lp, lp_ready, alpha, step, range_, next_sample, period, eps, line, delay, k,
+    sample, out,
+):  # fmt: skip
+    """One tick of a :class:`~sea_multilink.sim.sensors.SampledChannel` (see its docstring):
+    low-pass, noise, quantisation, saturation, sample clock, delay line. In place."""
+    depth = line.shape[0]
+    row = k % depth
+    for c in range(len(x)):
+        if lp_ready:
+            lp[c] = alpha[c] * lp[c] + (1.0 - alpha[c]) * x[c]
+        else:
+            lp[c] = x[c]  # no filter, or the sensor has settled before the run starts
+        v = np.round((lp[c] + noise[c]) / step[c]) * step[c]
+        v = min(max(v, -range_[c]), range_[c])
+        if t >= next_sample[c] - eps:
+            next_sample[c] += period[c]
+            if next_sample[c] <= t:  # the loop is slower than the sensor
+                next_sample[c] = t + period[c]
+            sample[c] = v
+        else:
+            sample[c] = np.nan
+        line[row, c] = sample[c]
+        out[c] = line[(k - delay[c]) % depth, c] if k >= delay[c] else np.nan
