@@ -41,14 +41,15 @@ def test_model_equals_pinocchio_specific_force(robot, mode):
             assert prop.n_measured == int(np.sum(prop.upstream_sensor >= 0))
 
 
-def test_measured_mode_uses_the_upstream_sensor(robot):
+@pytest.mark.parametrize("name", ["arm3", "panda"])  # the rig has no upstream sensor
+def test_measured_mode_uses_the_upstream_sensor(name):
     """A bias error on an upstream sensor moves the downstream joint's offset by exactly
-    that error rotated into its parent frame (and nothing in model mode)."""
+    that error rotated into its parent frame."""
+    robot = SeaRobot.from_yaml(name)
     has_upstream = np.nonzero(
         OffsetPropagator(robot, SensorGeometry.from_robot(robot), "measured").upstream_sensor >= 0
     )[0]
-    if not has_upstream.size:
-        pytest.skip("no joint has an accelerometer on its parent body")
+    assert has_upstream.size
     rng = np.random.default_rng(4)
     geom = SensorGeometry.from_robot(robot)
     q, dq, ddq = _random_state(robot, rng)
