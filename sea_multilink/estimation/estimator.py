@@ -135,8 +135,8 @@ class OnlineEstimator:
     """All joint filters and the three external torque estimators of one robot.
 
     Args:
-        robot: the model (its parameters are the nominal ones; identified values replace
-            the URDF's when the config points to a calibration).
+        robot: the nominal model: its URDF and SEA parameters are what the estimator
+            believes (give it a robot built from identified values to use those).
         settings: estimator settings (default: from the robot config).
         bias: accelerometer biases (n_sensors, 3) [m/s²] overriding the config's.
     """
