@@ -247,3 +247,17 @@ def test_measurement_matches_the_log():
     log = sim.run(ctrl, 0.05).log
     expect = np.column_stack([log.t, log.q, log.theta, log.acc.reshape(len(log.t), -1)])
     np.testing.assert_array_equal(np.array(seen), expect)
+
+
+def test_monitor_is_decimated_to_its_rate():
+    robot = SeaRobot.from_yaml("paper_rig")
+    sim = Simulator(robot)
+    sim.reset(q0=[0.2])
+    seen: list[float] = []
+    sim.run(
+        lambda m: robot.gravity_torque([0.2]),
+        1.0,
+        monitor=lambda t, q: seen.append(t),
+        monitor_rate=25.0,
+    )
+    assert len(seen) == 25 and np.allclose(np.diff(seen), 0.04)

@@ -204,6 +204,8 @@ class Simulator:
         duration: float,
         *,
         progress: Callable[[int, int], None] | None = None,
+        monitor: Callable[[float, FloatArray], None] | None = None,
+        monitor_rate: float = 30.0,
     ) -> SimulationResult:
         """Simulate ``duration`` seconds from the current state (see :meth:`reset`).
 
@@ -211,6 +213,9 @@ class Simulator:
             controller: called once per tick with the measurement, returns τ_m [N·m], (n,).
             duration: simulated time [s]; the run has round(duration / Ts) ticks.
             progress: optional callback(done_ticks, total_ticks), called every 1000 ticks.
+            monitor: optional callback(t [s], true q [rad] (n,)) for a live display, called
+                at about ``monitor_rate`` [Hz] of simulated time (never once per tick: a
+                meshcat update is a blocking round trip).
         """
         robot = self.robot
         n, ns = robot.n, len(robot.sensor_names)
@@ -232,6 +237,7 @@ class Simulator:
         ref_out = np.empty(int(self._ref_joints.sum()))
         torque_noise = self._torque_rng.standard_normal((N, n)) * robot.motor_torque_noise
         limit = robot.torque_limit
+        monitor_every = max(1, round(1.0 / (monitor_rate * self.Ts)))
         for k in range(N):
             ddq = self._link_acceleration()
             # ground truth at t_k
@@ -277,6 +283,8 @@ class Simulator:
                     f"{self.q.tolist()}, theta = {self.theta.tolist()} (integration step "
                     f"{self.dt} s; raise sim.substeps or check the model)"
                 )
+            if monitor is not None and k % monitor_every == 0:
+                monitor(float(t[k]), tq[k])
             if progress is not None and (k % 1000 == 999 or k == N - 1):
                 progress(k + 1, N)
         log = SeaLog(
