@@ -2,10 +2,11 @@
 
 Subcommands:
   run       the main job: seven-stage experiment on a robot (default: the paper's rig),
-            estimation by EKF + DE / MOB / RTOB, and the metric table
+            estimation by EKF + DE / MOB / RTOB, the metric table and the report
   simulate  run a scenario and write its log
   estimate  run the estimators over a log and write the estimates
   evaluate  compare estimates with a log's truth and reference sensor
+  report    write the HTML report (figures and tables) of a run directory
   check     load a robot config and its URDF, print what was understood
   log-info  read a log (optionally against a robot config) and summarise it
 """
@@ -30,6 +31,7 @@ from sea_multilink.io_utils import atomic_write_text
 from sea_multilink.log import SeaLog, read_log, read_meta, write_log
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sim import SimulationResult
+from sea_multilink.viz.report import write_report
 
 
 def _progress(
@@ -150,6 +152,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"estimates: {run_dir / 'estimates.csv'} ({est_wall / len(est.t) * 1e6:.0f} µs per tick)")
     print(header)
     print(table)
+    print(f"report: {write_report(run_dir, args.config)}")
     return 0
 
 
@@ -184,6 +187,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print(format_table(evaluate(est, log, stages if isinstance(stages, list) else None)))
     if not isinstance(stages, list):
         print("(no stage times in the log's metadata: lag and false torque not computed)")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    print(write_report(args.run_dir, args.config))
     return 0
 
 
@@ -262,6 +270,11 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("log", help="the log they came from")
     ev.add_argument("--config", default=None, help="check the log against this robot")
     ev.set_defaults(func=cmd_evaluate)
+
+    rep = sub.add_parser("report", help="write the HTML report of a run directory")
+    rep.add_argument("run_dir", help="a directory with log.csv and estimates.csv")
+    rep.add_argument("--config", default=None, help="robot config (default: from the log)")
+    rep.set_defaults(func=cmd_report)
 
     check = sub.add_parser("check", help="validate a robot config and print it")
     check.add_argument("config")

@@ -1,0 +1,191 @@
+"""The paper's figures from a run (matplotlib, PNG and PDF).
+
+- :func:`plot_link_state`: Figure 15, link angle, velocity and acceleration by the EKF,
+  differentiation + filtering and offline smoothing, against the truth, stages shaded.
+- :func:`plot_external_torque`: Figures 16-17, τ_ext by DE, MOB and RTOB against the
+  reference sensor and the truth, stages shaded, with zooms on stage 3 (press) and stage 6
+  (free vibration).
+
+Every function returns the matplotlib Figure (its axes and lines carry labels, so tests and
+users can inspect them); :func:`save_figure` writes it as PNG and PDF atomically.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only: no display needed, and no GUI backend in CI
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from sea_multilink.errors import InputError
+from sea_multilink.estimation.estimator import EstimateSeries
+from sea_multilink.io_utils import atomic_path
+from sea_multilink.log import SeaLog
+
+Stages = Sequence[Sequence[float]]
+
+_STAGE_COLOURS = ("#f2f2f2", "#e3ecf7")
+_METHOD_STYLE = {  # label, colour, line style (RTOB dashed: on one joint it equals MOB)
+    "de": ("DE (EKF)", "C0", "-"),
+    "mob": ("MOB", "C1", "-"),
+    "rtob": ("RTOB", "C2", "--"),
+}
+
+
+def _shade_stages(ax: Axes, stages: Stages | None, label: bool) -> None:
+    """Alternate grey bands for the stages, numbered at the top of the axes."""
+    if not stages:
+        return
+    for i, (t0, t1) in enumerate(stages):
+        ax.axvspan(t0, t1, color=_STAGE_COLOURS[i % 2], zorder=0, lw=0)
+        if label:
+            ax.text(0.5 * (t0 + t1), 1.0, str(i + 1), transform=ax.get_xaxis_transform(),
+                    ha="center", va="bottom", fontsize=8)  # fmt: skip
+
+
+def _joint(log: SeaLog, joint: str | None) -> int:
+    if joint is None:
+        return 0
+    if joint not in log.joint_names:
+        raise InputError(
+            f"joint '{joint}' is not in the log; its joints are {list(log.joint_names)}"
+        )
+    return log.joint_names.index(joint)
+
+
+def plot_link_state(
+    log: SeaLog, est: EstimateSeries, stages: Stages | None = None, joint: str | None = None
+) -> Figure:
+    """Figure 15: q, q̇, q̈ of one joint (default: the first) by each method, with the truth;
+    the whole run on the left and, when the stages are known, stage 3 (press) zoomed on the
+    right, where the methods' delays show."""
+    j = _joint(log, joint)
+    zoom = bool(stages) and len(stages or ()) >= 3
+    fig, axes = plt.subplots(
+        3, 2 if zoom else 1, sharex="col", figsize=(12 if zoom else 9, 7.5), layout="constrained",
+        squeeze=False, width_ratios=[2, 1] if zoom else None,
+    )  # fmt: skip
+    t = log.t
+    truth = log.truth
+    rows = (
+        ("q", "link angle q [rad]", [("EKF", est["q"]), ("encoder", log.q)]),
+        (
+            "dq",
+            "link velocity q̇ [rad/s]",
+            [("EKF", est["dq"]), ("differentiation + filtering", est["dq_diff"]),
+             ("offline smooth", est["dq_smooth"])],
+        ),
+        (
+            "ddq",
+            "link acceleration q̈ [rad/s²]",
+            [("EKF", est["ddq"]), ("differentiation + filtering", est["ddq_diff"]),
+             ("offline smooth", est["ddq_smooth"])],
+        ),
+    )  # fmt: skip
+    for r, (name, ylabel, series) in enumerate(rows):
+        for c in range(axes.shape[1]):
+            ax = axes[r, c]
+            _shade_stages(ax, stages, label=r == 0 and c == 0)
+            if truth is not None:
+                ax.plot(t, getattr(truth, name)[:, j], color="k", lw=1.0, label="truth")
+            for i, (label, values) in enumerate(series):
+                ax.plot(t, values[:, j], lw=0.9, color=f"C{i}", label=label)
+            ax.grid(alpha=0.3)
+            if c == 0:
+                ax.set_ylabel(ylabel)
+                ax.legend(loc="upper right", fontsize=8)
+            else:
+                assert stages is not None
+                t0, t1 = stages[2]
+                ax.set_xlim(t0 - 0.05, t1)
+                inside = (t >= t0 - 0.05) & (t <= t1)
+                vals = np.concatenate([v[inside, j] for _, v in series])
+                vals = vals[np.isfinite(vals)]
+                if vals.size:
+                    pad = 0.1 * max(np.ptp(vals), 1e-6)
+                    ax.set_ylim(vals.min() - pad, vals.max() + pad)
+    axes[-1, 0].set_xlabel("time t [s]")
+    if zoom:
+        axes[0, 1].set_title("stage 3: press", fontsize=10)
+        axes[-1, 1].set_xlabel("time t [s]")
+    fig.suptitle(f"Link state, joint '{log.joint_names[j]}' (Figure 15)")
+    return fig
+
+
+def plot_external_torque(
+    log: SeaLog,
+    est: EstimateSeries,
+    stages: Stages | None = None,
+    joint: str | None = None,
+    methods: Sequence[str] = ("de", "mob", "rtob"),
+) -> Figure:
+    """Figures 16-17: τ_ext by each method against the reference sensor and the truth; the
+    whole run on top, stage 3 (press) and stage 6 (free vibration) zoomed below."""
+    j = _joint(log, joint)
+    unknown = [m for m in methods if m not in _METHOD_STYLE]
+    if unknown:
+        raise InputError(f"unknown methods {unknown}; choose among {list(_METHOD_STYLE)}")
+    fig = plt.figure(figsize=(10, 7), layout="constrained")
+    grid = fig.add_gridspec(2, 2)
+    ax_all = fig.add_subplot(grid[0, :])
+    zooms = [fig.add_subplot(grid[1, 0]), fig.add_subplot(grid[1, 1])]
+    t = log.t
+    windows: list[tuple[Sequence[float] | None, Axes]] = [(None, ax_all)]
+    if stages and len(stages) >= 6:
+        windows += [(stages[2], zooms[0]), (stages[5], zooms[1])]
+    for window, ax in windows:
+        _shade_stages(ax, stages, label=ax is ax_all)
+        if log.truth is not None:
+            ax.plot(t, log.truth.tau_ext[:, j], color="k", lw=1.2, label="truth")
+        if log.tau_ext_ref is not None and np.isfinite(log.tau_ext_ref[:, j]).any():
+            ok = np.isfinite(log.tau_ext_ref[:, j])
+            ax.plot(t[ok], log.tau_ext_ref[ok, j], ".", ms=2.5, color="0.45",
+                    label="force sensor")  # fmt: skip
+        for m in methods:
+            label, colour, style = _METHOD_STYLE[m]
+            ax.plot(t, est[f"tau_{m}"][:, j], style, lw=0.9, color=colour, label=label)
+        ax.set_ylabel("external torque τ_ext [N·m]")
+        ax.set_xlabel("time t [s]")
+        ax.grid(alpha=0.3)
+        if window is not None:
+            t0, t1 = window
+            margin = 0.05 * (t1 - t0)
+            ax.set_xlim(t0 - margin, t1 + margin)
+            inside = (t >= t0) & (t <= t1)
+            values = [est[f"tau_{m}"][inside, j] for m in methods]
+            if log.truth is not None:
+                values.append(log.truth.tau_ext[inside, j])
+            lo, hi = (
+                float(np.nanmin(np.concatenate(values))),
+                float(np.nanmax(np.concatenate(values))),
+            )
+            pad = 0.1 * max(hi - lo, 1e-3)
+            ax.set_ylim(lo - pad, hi + pad)
+    ax_all.legend(loc="upper right", fontsize=8)
+    if len(windows) == 3:
+        zooms[0].set_title("stage 3: press (Figure 17a)", fontsize=10)
+        zooms[1].set_title("stage 6: free vibration, no contact (Figure 17b)", fontsize=10)
+    else:
+        for ax in zooms:
+            ax.set_visible(False)
+    ax_all.set_title(f"External torque, joint '{log.joint_names[j]}' (Figure 16)")
+    return fig
+
+
+def save_figure(fig: Figure, stem: str | Path) -> list[Path]:
+    """Write ``fig`` as ``stem.png`` (150 dpi) and ``stem.pdf``, each atomically; close it."""
+    paths = []
+    for suffix in (".png", ".pdf"):
+        target = Path(stem).with_suffix(suffix)
+        with atomic_path(target) as tmp:
+            fig.savefig(tmp, dpi=150, format=suffix[1:])
+        paths.append(target)
+    plt.close(fig)
+    return paths

@@ -1,0 +1,85 @@
+"""The paper's figures and the run report: the matplotlib objects, not just the files."""
+
+from __future__ import annotations
+
+import pytest
+
+from sea_multilink import InputError, SeaRobot
+from sea_multilink.estimation.estimates_file import write_estimates
+from sea_multilink.estimation.estimator import estimate_log
+from sea_multilink.experiments.scenarios import run_scenario, seven_stage
+from sea_multilink.log import write_log
+from sea_multilink.viz.plots import plot_external_torque, plot_link_state, save_figure
+from sea_multilink.viz.report import write_report
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    robot = SeaRobot.from_yaml("paper_rig")
+    res = run_scenario(robot, seven_stage(robot))
+    est = estimate_log(robot, res.log)
+    run_dir = tmp_path_factory.mktemp("run")
+    write_log(run_dir / "log.csv", res.log, meta={**res.meta, "config": "paper_rig"})
+    write_estimates(run_dir / "estimates.csv", est)
+    return robot, res, est, run_dir
+
+
+def _labels(ax):
+    return [line.get_label() for line in ax.get_lines()]
+
+
+def test_link_state_figure(run, tmp_path):
+    _, res, est, _ = run
+    fig = plot_link_state(res.log, est, res.meta["stages"])
+    axes = fig.get_axes()
+    assert len(axes) == 6  # q, q̇, q̈: whole run and stage-3 zoom
+    ylabels = [ax.get_ylabel() for ax in axes if ax.get_ylabel()]
+    assert ylabels == [
+        "link angle q [rad]",
+        "link velocity q̇ [rad/s]",
+        "link acceleration q̈ [rad/s²]",
+    ]
+    assert _labels(axes[0]) == ["truth", "EKF", "encoder"]
+    for ax in axes[2:4]:
+        assert _labels(ax) == ["truth", "EKF", "differentiation + filtering", "offline smooth"]
+    t0 = res.meta["stages"][2][0]
+    assert axes[1].get_xlim()[0] == pytest.approx(t0 - 0.05)
+    assert axes[-1].get_xlabel() == "time t [s]"
+    paths = save_figure(fig, tmp_path / "fig15")
+    assert [p.suffix for p in paths] == [".png", ".pdf"] and all(
+        p.stat().st_size > 10_000 for p in paths
+    )
+
+
+def test_external_torque_figure(run):
+    _, res, est, _ = run
+    fig = plot_external_torque(res.log, est, res.meta["stages"])
+    top, zoom3, zoom6 = fig.get_axes()
+    for ax in (top, zoom3, zoom6):
+        assert _labels(ax) == ["truth", "force sensor", "DE (EKF)", "MOB", "RTOB"]
+        assert ax.get_ylabel() == "external torque τ_ext [N·m]"
+    assert zoom3.get_xlim()[0] < res.meta["stages"][2][0] < zoom3.get_xlim()[1]
+    assert zoom6.get_xlim()[0] < res.meta["stages"][5][0] < zoom6.get_xlim()[1]
+    # the plotted DE series is the estimate itself
+    de = next(line for line in top.get_lines() if line.get_label() == "DE (EKF)")
+    assert (de.get_ydata() == est["tau_de"][:, 0]).all()
+    with pytest.raises(InputError, match="unknown methods"):
+        plot_external_torque(res.log, est, methods=("de", "kalman"))
+
+
+def test_report_holds_the_figures_and_the_table(run):
+    _, _, _, run_dir = run
+    page = write_report(run_dir)
+    text = page.read_text()
+    assert "<h2>Estimation</h2>" in text and "max false τ, stage 6" in text
+    assert text.count("<img ") == 2
+    for name in ("link_state", "external_torque_joint"):
+        assert f"figures/{name}.png" in text
+        assert (run_dir / "figures" / f"{name}.png").is_file()
+        assert (run_dir / "figures" / f"{name}.pdf").is_file()
+    assert "7 stationary" in text
+
+
+def test_report_needs_a_run_directory(tmp_path):
+    with pytest.raises(InputError, match=r"no log\.csv"):
+        write_report(tmp_path)
