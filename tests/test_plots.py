@@ -83,3 +83,36 @@ def test_report_holds_the_figures_and_the_table(run):
 def test_report_needs_a_run_directory(tmp_path):
     with pytest.raises(InputError, match=r"no log\.csv"):
         write_report(tmp_path)
+
+
+def test_other_figures_have_their_series():
+    import numpy as np
+
+    from sea_multilink.viz.plots import (
+        plot_calibration_residuals,
+        plot_force_steps,
+        plot_torque_validation,
+    )
+
+    t = np.linspace(0, 1, 200)
+    meas = np.column_stack([np.sin(t), np.cos(t)])
+    fig = plot_torque_validation(t, meas, meas + 0.01, ["a", "b"], side="motor")
+    axes = fig.get_axes()
+    assert len(axes) == 4 and [ln.get_label() for ln in axes[0].get_lines()] == [
+        "measured",
+        "model",
+    ]
+    assert "RMS 0.01 N·m" in axes[1].get_lines()[0].get_label()
+    assert axes[0].get_ylabel() == "a τ [N·m]"
+    fig = plot_force_steps(t, {"pd": t, "rr+comp": t**2}, np.ones_like(t), "joint")
+    assert [ln.get_label() for ln in fig.get_axes()[0].get_lines()] == [
+        "reference",
+        "pd",
+        "rr+comp",
+    ]
+    used = t > 0.1
+    fig = plot_calibration_residuals(t, np.zeros((200, 3)), "acc", used)
+    labels = [ln.get_label() for ln in fig.get_axes()[0].get_lines()]
+    assert labels == ["x (used)", "left out"]
+    with pytest.raises(InputError, match="must both be"):
+        plot_torque_validation(t, meas, meas[:10], ["a", "b"])

@@ -189,3 +189,84 @@ def save_figure(fig: Figure, stem: str | Path) -> list[Path]:
         paths.append(target)
     plt.close(fig)
     return paths
+
+
+def plot_torque_validation(
+    t: np.ndarray,
+    measured: np.ndarray,
+    predicted: np.ndarray,
+    joint_names: Sequence[str],
+    side: str = "link",
+) -> Figure:
+    """Figure 14: identified model's torque against the measured one on a validation run,
+    one row per joint, with the error below each (``side``: "link" or "motor")."""
+    measured, predicted = np.atleast_2d(measured.T).T, np.atleast_2d(predicted.T).T
+    if measured.shape != predicted.shape or measured.shape[0] != len(t):
+        raise InputError(
+            f"measured {measured.shape} and predicted {predicted.shape} must both be "
+            f"({len(t)}, n_joints)"
+        )
+    n = measured.shape[1]
+    fig, axes = plt.subplots(
+        2 * n, 1, sharex=True, figsize=(9, 2.6 * n + 1), layout="constrained", squeeze=False,
+        height_ratios=[3, 1] * n,
+    )  # fmt: skip
+    for j, name in enumerate(joint_names):
+        ax, ax_err = axes[2 * j, 0], axes[2 * j + 1, 0]
+        ax.plot(t, measured[:, j], color="k", lw=1.0, label="measured")
+        ax.plot(t, predicted[:, j], color="C3", lw=0.9, label="model")
+        ax.set_ylabel(f"{name} τ [N·m]")
+        ax.legend(loc="upper right", fontsize=8)
+        ax.grid(alpha=0.3)
+        err = predicted[:, j] - measured[:, j]
+        rms = float(np.sqrt(np.mean(err**2)))
+        ax_err.plot(t, err, color="C3", lw=0.7, label=f"error (RMS {rms:.3g} N·m)")
+        ax_err.set_ylabel("error [N·m]")
+        ax_err.legend(loc="upper right", fontsize=8)
+        ax_err.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("time t [s]")
+    fig.suptitle(f"Identified {side}-side dynamics on a validation trajectory (Figure 14)")
+    return fig
+
+
+def plot_force_steps(
+    t: np.ndarray, runs: dict[str, np.ndarray], reference: np.ndarray, joint_name: str
+) -> Figure:
+    """Figure 18: the output torque of each controller (``runs``: name -> (N,) [N·m]) against
+    the force reference (N,) [N·m]."""
+    fig, ax = plt.subplots(figsize=(9, 4.5), layout="constrained")
+    ax.plot(t, reference, "k--", lw=1.0, label="reference")
+    for i, (name, tau) in enumerate(runs.items()):
+        ax.plot(t, tau, lw=1.0, color=f"C{i}", label=name)
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel(f"{joint_name}: output torque τ_ext [N·m]")
+    ax.legend(loc="lower right", fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.set_title("Force control steps (Figure 18)")
+    return fig
+
+
+def plot_calibration_residuals(
+    t: np.ndarray, residuals: np.ndarray, sensor: str, used: np.ndarray | None = None
+) -> Figure:
+    """Accelerometer calibration residuals (measured - model) per axis [m/s²] over time,
+    with their histogram; ``used`` marks the samples the fit used (others greyed)."""
+    residuals = np.asarray(residuals, float)
+    if residuals.shape != (len(t), 3):
+        raise InputError(f"residuals must have shape ({len(t)}, 3), got {residuals.shape}")
+    used = np.ones(len(t), bool) if used is None else np.asarray(used, bool)
+    fig, axes = plt.subplots(3, 2, figsize=(10, 6), layout="constrained", width_ratios=[3, 1])
+    for a, axis in enumerate("xyz"):
+        ax, hist = axes[a, 0], axes[a, 1]
+        ax.plot(t[used], residuals[used, a], ".", ms=1.5, color=f"C{a}", label=f"{axis} (used)")
+        if (~used).any():
+            ax.plot(t[~used], residuals[~used, a], ".", ms=1.5, color="0.7", label="left out")
+        ax.set_ylabel(f"residual {axis} [m/s²]")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+        r = residuals[used, a]
+        hist.hist(r[np.isfinite(r)], bins=40, color=f"C{a}")
+        hist.set_xlabel(f"{axis} [m/s²]")
+    axes[-1, 0].set_xlabel("time t [s]")
+    fig.suptitle(f"Accelerometer '{sensor}': calibration residuals")
+    return fig
