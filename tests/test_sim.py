@@ -261,3 +261,20 @@ def test_monitor_is_decimated_to_its_rate():
         monitor_rate=25.0,
     )
     assert len(seen) == 25 and np.allclose(np.diff(seen), 0.04)
+
+
+def test_a_robot_without_accelerometers_or_torque_sensors():
+    """Sensors are optional: the log then has no acc.* / tau_ext_ref.* columns and the
+    estimator falls back to the encoders alone."""
+    from sea_multilink.estimation.estimator import estimate_log
+
+    cfg = SeaRobot.from_yaml("paper_rig").config
+    joints = [j.model_copy(update={"torque_sensor": None}) for j in cfg.joints]
+    robot = SeaRobot(cfg.model_copy(update={"joints": joints, "accelerometers": []}))
+    sim = Simulator(robot)
+    sim.reset(q0=[0.2])
+    log = sim.run(lambda m: robot.gravity_torque([0.2]) + 0.5, 0.5).log
+    assert log.acc.shape == (250, 0, 3) and log.tau_ext_ref is None
+    est = estimate_log(robot, log)
+    assert np.isfinite(est["tau_de"]).all()
+    assert np.abs(est["q"] - log.truth.q).max() < 1e-3

@@ -77,7 +77,7 @@ class SampledChannel:
         # and it keeps the per-tick path free of masks.
         self._step = np.where(self.resolution > 0, self.resolution, 1e-12)
         self._alpha = np.zeros(m) if self.alpha is None else self.alpha
-        depth = int(self.delay_ticks.max()) + 1
+        depth = int(self.delay_ticks.max(initial=0)) + 1  # m may be 0 (no such sensor)
         self._line = np.full((depth, m), np.nan)  # ring buffer of per-tick outputs
         self._cols = np.arange(m)
         self.reset()
