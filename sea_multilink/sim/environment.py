@@ -32,6 +32,11 @@ class SpringPlates:
         self.stiffness = np.array([c.stiffness for c in cfgs], dtype=float)
         self.damping = np.array([c.damping for c in cfgs], dtype=float)
         self.force = np.zeros(len(cfgs))  # last normal forces [N]
+        # plain-float copies for the per-step arithmetic
+        self._normal_rows = [tuple(map(float, n)) for n in self.normal]
+        self._position_rows = [tuple(map(float, p)) for p in self.position]
+        self._k = [float(k) for k in self.stiffness]
+        self._c = [float(c) for c in self.damping]
 
     def __len__(self) -> int:
         return len(self.frame_ids)
@@ -46,25 +51,32 @@ class SpringPlates:
     def generalized_force(self, q: FloatArray, dq: FloatArray, out: FloatArray) -> FloatArray:
         """Write the plates' generalised force on the link side [N·m] into ``out``.
 
-        Runs ``forwardKinematics(q, dq)`` and, for points in contact, ``computeFrameJacobian``.
-        Updates ``self.force`` with the normal forces [N].
+        Runs position-only ``forwardKinematics(q)``, and for points in contact
+        ``forwardKinematics(q, dq)`` and ``computeFrameJacobian``. Updates ``self.force`` with
+        the normal forces [N]. (Scalar arithmetic on 3-vectors: numpy's per-call overhead
+        would cost more than the kinematics here.)
         """
         out[:] = 0.0
         if not self.frame_ids:
             return out
         model, data = self.robot.model, self.robot.data
-        pin.forwardKinematics(model, data, q, dq)
+        pin.forwardKinematics(model, data, q)
+        with_velocity = False
         for c, fid in enumerate(self.frame_ids):
-            p = pin.updateFramePlacement(model, data, fid).translation
-            n = self.normal[c]
-            depth = n @ (self.position[c] - p)
+            px, py, pz = pin.updateFramePlacement(model, data, fid).translation
+            nx, ny, nz = self._normal_rows[c]
+            ox, oy, oz = self._position_rows[c]
+            depth = nx * (ox - px) + ny * (oy - py) + nz * (oz - pz)
             if depth <= 0.0:
                 self.force[c] = 0.0
                 continue
+            if not with_velocity:
+                pin.forwardKinematics(model, data, q, dq)
+                with_velocity = True
             v = pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
-            f = max(0.0, self.stiffness[c] * depth - self.damping[c] * (n @ v))
+            f = max(0.0, self._k[c] * depth - self._c[c] * (nx * v[0] + ny * v[1] + nz * v[2]))
             self.force[c] = f
             if f > 0.0:
                 J = self.robot._frame_jacobian(q, fid, pin.LOCAL_WORLD_ALIGNED)
-                out += J[:3].T @ (f * n)
+                out += J[:3].T @ (f * self.normal[c])
         return out

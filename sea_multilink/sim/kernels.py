@@ -62,3 +62,34 @@ def channel_step(  # type: ignore[no-untyped-def]
             sample[c] = np.nan
         line[row, c] = sample[c]
         out[c] = line[(k - delay[c]) % depth, c] if k >= delay[c] else np.nan
+
+
+@njit(cache=True)
+def record_tick(  # type: ignore[no-untyped-def]
+    k, q, dq, ddq, theta, dtheta, tau_env, link_step, motor_step,
+    tq, tdq, tddq, ttheta, tdtheta, text, mq, mtheta,
+):  # fmt: skip
+    """Row k of the truth (q, q̇, q̈, θ, θ̇, τ_ext = -τ_env) and of the encoders: q and θ
+    quantised to their steps (mid-tread: round(x / step) · step, see sensors.py)."""
+    for i in range(len(q)):
+        tq[k, i] = q[i]
+        tdq[k, i] = dq[i]
+        tddq[k, i] = ddq[i]
+        ttheta[k, i] = theta[i]
+        tdtheta[k, i] = dtheta[i]
+        text[k, i] = -tau_env[i]
+        mq[k, i] = np.round(q[i] / link_step[i]) * link_step[i]
+        mtheta[k, i] = np.round(theta[i] / motor_step[i]) * motor_step[i]
+
+
+@njit(cache=True)
+def apply_command(cmd, limit, noise, applied, logged):  # type: ignore[no-untyped-def]
+    """Saturate the command at ±limit into ``applied`` and log it with the current-sensing
+    noise; returns False (and writes nothing) if any command is not finite."""
+    for i in range(len(cmd)):
+        if not np.isfinite(cmd[i]):
+            return False
+    for i in range(len(cmd)):
+        applied[i] = min(max(cmd[i], -limit[i]), limit[i])
+        logged[i] = applied[i] + noise[i]
+    return True

@@ -1,4 +1,9 @@
-"""Sensor models: quantised encoders and sampled channels (accelerometers, torque sensors).
+"""Sensor models: sampled channels (accelerometers, torque sensors).
+
+Encoders are quantised by the simulator's per-tick kernel (kernels.record_tick) with a
+mid-tread quantiser, round(x / step) · step, error uniform in ±step/2: real incremental
+encoders truncate, which is an offset of half a count that zeroing at start-up removes, so
+the zero-mean quantiser is used.
 
 A :class:`SampledChannel` turns a true signal, evaluated once per control tick, into what a
 real sensor delivers: a first-order low-pass at its bandwidth (discretised exactly at the tick
@@ -20,17 +25,6 @@ from sea_multilink.sim import kernels
 FloatArray = NDArray[np.float64]
 
 _NOISE_BLOCK = 4096  # ticks of noise drawn at once (keeps the per-tick path allocation-free)
-
-
-def quantise(x: FloatArray, step: FloatArray, out: FloatArray | None = None) -> FloatArray:
-    """Mid-tread quantiser: round(x / step) * step (error uniform in ±step/2) [same unit as x].
-
-    Real incremental encoders truncate; on a rig that is an offset of half a count, which
-    zeroing at start-up removes, so the zero-mean quantiser is used here.
-    """
-    out = np.divide(x, step, out=out)
-    np.round(out, out=out)
-    return np.multiply(out, step, out=out)
 
 
 class SampledChannel:

@@ -22,6 +22,7 @@ torque applied over [t_k, t_k + Ts).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -35,7 +36,7 @@ from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sim import kernels
 from sea_multilink.sim.environment import SpringPlates
-from sea_multilink.sim.sensors import SampledChannel, quantise
+from sea_multilink.sim.sensors import SampledChannel
 
 FloatArray = NDArray[np.float64]
 
@@ -240,15 +241,14 @@ class Simulator:
         monitor_every = max(1, round(1.0 / (monitor_rate * self.Ts)))
         for k in range(N):
             ddq = self._link_acceleration()
-            # ground truth at t_k
-            tq[k], tdq[k], tddq[k] = self.q, self.dq, ddq
-            ttheta[k], tdtheta[k] = self.theta, self.dtheta
-            np.negative(self._tau_env, out=text[k])
+            # ground truth and encoders at t_k (one compiled call: a dozen row copies)
+            kernels.record_tick(
+                k, self.q, self.dq, ddq, self.theta, self.dtheta, self._tau_env,
+                robot.link_encoder_step, robot.motor_encoder_step,
+                tq, tdq, tddq, ttheta, tdtheta, text, mq, mtheta,
+            )  # fmt: skip
             if n_contacts:
                 contact_force[k] = self.plates.force  # type: ignore[union-attr]
-            # sensors at t_k
-            quantise(self.q, robot.link_encoder_step, out=mq[k])
-            quantise(self.theta, robot.motor_encoder_step, out=mtheta[k])
             if ns:
                 robot._specific_force(self.q, self.dq, ddq, f_true)
                 f_true += self._acc_bias
@@ -265,19 +265,19 @@ class Simulator:
                 mref[k],
             )
             cmd = np.asarray(controller(meas), dtype=float)
-            if cmd.shape != (n,) or not np.all(np.isfinite(cmd)):
+            if cmd.shape != (n,) or not kernels.apply_command(
+                cmd, limit, torque_noise[k], applied[k], mtau[k]
+            ):
                 raise SimulationError(
                     f"controller returned {cmd!r} at t = {t[k]:.4f} s; expected {n} finite "
                     f"motor torques [N·m] in joint order {list(robot.joint_names)}"
                 )
-            tau_m = np.clip(cmd, -limit, limit)
-            applied[k] = tau_m
-            mtau[k] = tau_m + torque_noise[k]
+            tau_m = applied[k]
             # integrate over [t_k, t_k + Ts); the first step reuses q̈(t_k)
             self._integrate(ddq, tau_m)
             for _ in range(self.substeps - 1):
                 self._integrate(self._link_acceleration(), tau_m)
-            if not np.isfinite(self.q).all() or not np.isfinite(self.theta).all():
+            if not math.isfinite(self.q.sum() + self.theta.sum()):  # NaN and inf propagate
                 raise SimulationError(
                     f"the state became non-finite at t = {t[k] + self.Ts:.4f} s: q = "
                     f"{self.q.tolist()}, theta = {self.theta.tolist()} (integration step "
