@@ -233,6 +233,17 @@ class RobotConfig(_Frozen):
             seen[item.name] = i
         return items
 
+    @field_validator("home")
+    @classmethod
+    def _home_per_joint(cls, v: list[float] | None, info: ValidationInfo) -> list[float] | None:
+        n = len(info.data.get("joints", []))
+        if v is not None and len(v) != n:
+            raise ValueError(
+                f"home has {len(v)} values; give one angle [rad] per joint ({n}), in the order "
+                "of joints"
+            )
+        return v
+
     @field_validator("locked_joints")
     @classmethod
     def _locked_not_sea(cls, v: dict[str, float], info: ValidationInfo) -> dict[str, float]:
@@ -279,8 +290,13 @@ def _format_pydantic(err: ValidationError, data: Any) -> tuple[str, str]:
     raw = tuple(first["loc"])
     # The mount union's tags ("dh", "xyz_rpy") follow "mount" in loc; keep them for _model_at
     # but drop them from the key.
+    # pydantic also puts the union members it tried in loc ("constrained-float",
+    # "list[constrained-float]"): no YAML key looks like that.
     loc = tuple(
-        p for i, p in enumerate(raw) if not (i > 0 and raw[i - 1] == "mount" and p in _MOUNT_FORMS)
+        p
+        for i, p in enumerate(raw)
+        if not (i > 0 and raw[i - 1] == "mount" and p in _MOUNT_FORMS)
+        and not (isinstance(p, str) and ("-" in p or "[" in p))
     )
     key = _key(loc)
     msg = first["msg"]

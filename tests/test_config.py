@@ -395,3 +395,23 @@ def test_bad_inertia_on_a_link_of_the_arm_names_that_link(tmp_path: Path) -> Non
     urdf = ARM_URDF.replace('ixx="0.000625"', 'ixx="0.04"')  # link3: 0.04 > 2 * 0.015625
     y, u = write(tmp_path, urdf=urdf, base=ARM_YAML)
     assert_names(refused(y, ModelError), u, None, "link 'link3'", "triangle inequality")
+
+
+# ------------------------------------------------------------------- estimation and home keys
+@pytest.mark.parametrize(
+    ("key", "value", "fragments"),
+    [
+        ("offset", "kalman", ("'kalman'", "'measured' or 'model'")),
+        ("jerk_psd", -1.0, ("-1", "greater than 0")),
+        ("sweeps", 0, ("0", "greater than or equal to 1")),
+        ("foo", 1, ("unknown key 'foo'", "jerk_psd", "offset")),
+    ],
+)
+def test_bad_estimation_settings(tmp_path: Path, key: str, value: Any, fragments: tuple[str, ...]):
+    path, _ = write(tmp_path, at(["estimation"], {key: value}))
+    assert_names(refused(path), path, f"estimation.{key}", *fragments)
+
+
+def test_home_needs_one_angle_per_joint(tmp_path: Path) -> None:
+    path, _ = write(tmp_path, at(["home"], [0.1, 0.2]))
+    assert_names(refused(path), path, "home", "2 values", "one angle [rad] per joint (1)")

@@ -57,12 +57,7 @@ def home_pose(robot: SeaRobot, margin: float = 0.05) -> FloatArray:
     the joint limits (by ``margin`` [rad]) where it is outside them."""
     cfg = robot.config
     q = np.zeros(robot.n)
-    if cfg.home is not None:
-        if len(cfg.home) != robot.n:
-            raise InputError(
-                f"{cfg.path}: home has {len(cfg.home)} values for {robot.n} joints "
-                f"{[j.name for j in cfg.joints]}"
-            )
+    if cfg.home is not None:  # one per joint: checked by the config's schema
         for name, value in zip((j.name for j in cfg.joints), cfg.home, strict=True):
             q[robot.joint_names.index(name)] = value
     return np.clip(q, robot.q_lower + margin, robot.q_upper - margin)
