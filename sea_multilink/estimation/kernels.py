@@ -93,11 +93,8 @@ def offsets(  # type: ignore[no-untyped-def]
     frames (body_*). Returns how many joints took their a_P from an accelerometer.
     """
     n = len(parent)
-    tmp = np.empty(3)
-    tmp2 = np.empty(3)
-    fO = np.empty(3)
-    wB = np.empty(3)
-    dwB = np.empty(3)
+    scratch = np.empty((5, 3))
+    tmp, tmp2, fO, wB, dwB = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
     R = np.empty((3, 3))
     used = 0
     for i in range(n):
@@ -105,7 +102,8 @@ def offsets(  # type: ignore[no-untyped-def]
         if b < 0:  # fixed base: the world frame
             wB[:] = 0.0
             dwB[:] = 0.0
-            fO[:] = -g_world
+            for r in range(3):
+                fO[r] = -g_world[r]
         else:
             wB[:] = body_w[b]
             dwB[:] = body_dw[b]
@@ -119,7 +117,8 @@ def offsets(  # type: ignore[no-untyped-def]
                 and np.isfinite(acc[k, 2])
             ):
                 d = lever[i]
-                tmp[:] = acc[k] - up_bias[i]
+                for r in range(3):
+                    tmp[r] = acc[k, r] - up_bias[i, r]
                 _mv(R_BS[i], tmp, fO)
                 used += 1
             else:
@@ -138,52 +137,60 @@ def offsets(  # type: ignore[no-untyped-def]
         u = axis[i]
         _axis_rotation(u, x[i, 0], R)
         _cross(w_P[i], u, tmp)
-        tmp2[:] = w_P[i] + u * x[i, 1]
+        for r in range(3):
+            tmp2[r] = w_P[i, r] + u[r] * x[i, 1]
         _mtv(R, tmp2, body_w[i])
-        tmp2[:] = dw_P[i] + u * x[i, 2] + tmp * x[i, 1]
+        for r in range(3):
+            tmp2[r] = dw_P[i, r] + u[r] * x[i, 2] + tmp[r] * x[i, 1]
         _mtv(R, tmp2, body_dw[i])
         _mtv(R, a_P[i], body_f[i])
     return used
 
 
 @njit(cache=True)
-def _one_sensor(u, p0, R0, bias, q, dq, ddq, wP, dwP, aP, h, H, jacobian):  # type: ignore[no-untyped-def]
-    """h (3,) and, if ``jacobian``, H (3, 3) = ∂h/∂(q, q̇, q̈) of one sensor (Eq. 19-20)."""
-    R = np.empty((3, 3))
-    w = wP + u * dq
-    wPxu = np.empty(3)
+def _one_sensor(u, p0, R0, bias, q, dq, ddq, wP, dwP, aP, h, H, jacobian, S, M):  # type: ignore[no-untyped-def]
+    """h (3,) and, if ``jacobian``, H (3, 3) = ∂h/∂(q, q̇, q̈) of one sensor (Eq. 19-20).
+
+    S (11, 3) and M (2, 3, 3) are scratch space (no allocation per call: this runs many
+    times per tick)."""
+    w, wPxu, dw, p, wxp, t1, t2, uxp, a, da_dq, da_ddq = (
+        S[0], S[1], S[2], S[3], S[4], S[5], S[6], S[7], S[8], S[9], S[10]
+    )  # fmt: skip
+    R, RtT = M[0], M[1]
     _cross(wP, u, wPxu)
-    dw = dwP + u * ddq + wPxu * dq
+    for r in range(3):
+        w[r] = wP[r] + u[r] * dq
+        dw[r] = dwP[r] + u[r] * ddq + wPxu[r] * dq
     _axis_rotation(u, q, R)
-    p = np.empty(3)
     _mv(R, p0, p)
-    wxp, t1, t2, uxp = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     _cross(w, p, wxp)
     _cross(dw, p, t1)
     _cross(w, wxp, t2)
-    a = aP + t1 + t2
-    RtT = np.empty((3, 3))  # R0ᵀ R_uᵀ: parent frame -> sensor frame
     for r in range(3):
+        a[r] = aP[r] + t1[r] + t2[r]
+    for r in range(3):  # R0ᵀ R_uᵀ: parent frame -> sensor frame
         for c in range(3):
             RtT[r, c] = R0[0, r] * R[c, 0] + R0[1, r] * R[c, 1] + R0[2, r] * R[c, 2]
     _mv(RtT, a, t1)
-    h[:] = t1 + bias
+    for r in range(3):
+        h[r] = t1[r] + bias[r]
     if not jacobian:
         return
     _cross(u, p, uxp)
     # ∂a/∂q, with the rotation of the sensor frame (- u × a)
-    _cross(dw, uxp, t1)
-    da_dq = t1.copy()
-    _cross(w, uxp, t1)
+    _cross(dw, uxp, da_dq)
+    _cross(w, uxp, t1)  # t1 = ω × (u × p), used again below
     _cross(w, t1, t2)
-    da_dq += t2
+    for r in range(3):
+        da_dq[r] += t2[r]
     _cross(u, a, t2)
-    da_dq -= t2
-    # ∂a/∂q̇ = (ω_P × u) × p + u × (ω × p) + ω × (u × p)   (t1 holds ω × (u × p))
-    da_ddq = np.empty(3)
+    for r in range(3):
+        da_dq[r] -= t2[r]
+    # ∂a/∂q̇ = (ω_P × u) × p + u × (ω × p) + ω × (u × p)
     _cross(wPxu, p, da_ddq)
     _cross(u, wxp, t2)
-    da_ddq += t2 + t1
+    for r in range(3):
+        da_ddq[r] += t2[r] + t1[r]
     for r in range(3):
         H[r, 0] = RtT[r, 0] * da_dq[0] + RtT[r, 1] * da_dq[1] + RtT[r, 2] * da_dq[2]
         H[r, 1] = RtT[r, 0] * da_ddq[0] + RtT[r, 1] * da_ddq[1] + RtT[r, 2] * da_ddq[2]
@@ -193,11 +200,12 @@ def _one_sensor(u, p0, R0, bias, q, dq, ddq, wP, dwP, aP, h, H, jacobian):  # ty
 @njit(cache=True)
 def specific_force(joint, axis, p0, R0, bias, x, w_P, dw_P, a_P, h, H, jacobian):  # type: ignore[no-untyped-def]
     """h (m, 3) and, if ``jacobian``, H (m, 3, 3) of every sensor k, for joint joint[k]."""
+    S, M = np.empty((11, 3)), np.empty((2, 3, 3))
     for k in range(len(joint)):
         j = joint[k]
         _one_sensor(
             axis[k], p0[k], R0[k], bias[k], x[j, 0], x[j, 1], x[j, 2], w_P[j], dw_P[j], a_P[j],
-            h[k], H[k], jacobian,
+            h[k], H[k], jacobian, S, M,
         )  # fmt: skip
 
 
@@ -208,13 +216,14 @@ def measurement_rows(joint, col, axis, p0, R0, bias, x, w_P, dw_P, a_P, h, H):  
     (n, m, 4); the encoder row (column 0) is set from the state."""
     hk = np.empty(3)
     Hk = np.empty((3, 3))
+    S, M = np.empty((11, 3)), np.empty((2, 3, 3))
     for i in range(len(x)):
         h[i, 0] = x[i, 0]
     for k in range(len(joint)):
         j = joint[k]
         _one_sensor(
             axis[k], p0[k], R0[k], bias[k], x[j, 0], x[j, 1], x[j, 2], w_P[j], dw_P[j], a_P[j],
-            hk, Hk, True,
+            hk, Hk, True, S, M,
         )  # fmt: skip
         for r in range(3):
             h[j, col[k] + r] = hk[r]
