@@ -7,6 +7,7 @@ Subcommands:
   estimate  run the estimators over a log and write the estimates
   evaluate  compare estimates with a log's truth and reference sensor
   report    write the HTML report (figures and tables) of a run directory
+  view      replay a log (and its estimates) in meshcat, or save it as an HTML page
   check     load a robot config and its URDF, print what was understood
   log-info  read a log (optionally against a robot config) and summarise it
 """
@@ -31,6 +32,7 @@ from sea_multilink.io_utils import atomic_write_text
 from sea_multilink.log import SeaLog, read_log, read_meta, write_log
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sim import SimulationResult
+from sea_multilink.viz.cli import register as register_view
 from sea_multilink.viz.report import write_report
 
 
@@ -275,6 +277,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("run_dir", help="a directory with log.csv and estimates.csv")
     rep.add_argument("--config", default=None, help="robot config (default: from the log)")
     rep.set_defaults(func=cmd_report)
+
+    register_view(sub)
 
     check = sub.add_parser("check", help="validate a robot config and print it")
     check.add_argument("config")

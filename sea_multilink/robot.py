@@ -254,6 +254,7 @@ class SeaRobot:
             lock_ids.append(jid)
             q_ref[full.joints[jid].idx_q] = value
         self.model: pin.Model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
+        self._full_model, self._lock_ids, self._q_locked = full, lock_ids, q_ref
         self._check_masses()
         self.joint_names: tuple[str, ...] = tuple(self.model.names[1:])
         self.n = self.model.nv
@@ -547,6 +548,37 @@ class SeaRobot:
         """Linear Jacobian (3, n) of a contact point, LOCAL_WORLD_ALIGNED (world axes)."""
         fid = self.contact_frame_ids[contact]
         return self._frame_jacobian(self._vec(q, "q"), fid, pin.LOCAL_WORLD_ALIGNED)[:3].copy()
+
+    def geometry_model(
+        self,
+        kind: pin.GeometryType = pin.GeometryType.VISUAL,
+        package_dirs: list[str] | None = None,
+    ) -> pin.GeometryModel:
+        """The URDF's visual (or collision) geometry, attached to ``self.model``'s joints.
+
+        Built against the full model and reduced with it when the config locks joints
+        (``buildReducedModel``'s geometry overload), so locked links stay where their lock
+        puts them. ``package_dirs``: where ``package://`` URIs are looked up.
+
+        Raises:
+            ConfigError: a mesh cannot be found or read (Pinocchio's message).
+        """
+        try:
+            geom = pin.buildGeomFromUrdf(
+                self._full_model, str(self.urdf_path), kind, package_dirs=package_dirs or []
+            )
+        except (ValueError, RuntimeError) as e:
+            raise ConfigError(
+                f"cannot load the geometry: {e} (package:// URIs are looked up in "
+                f"{(package_dirs or [])[:3]} and ROS_PACKAGE_PATH)",
+                file=self.urdf_path,
+            ) from None
+        if self._lock_ids:
+            _, geoms = pin.buildReducedModel(
+                self._full_model, [geom], self._lock_ids, self._q_locked
+            )
+            geom = geoms[0]
+        return geom
 
     def neutral(self) -> FloatArray:
         """q = 0 for every SEA joint."""

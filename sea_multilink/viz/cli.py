@@ -1,0 +1,123 @@
+"""``sea-multilink view``: replay a log in meshcat (docs/viewer.md).
+
+``register(subparsers)`` adds the subcommand to the main parser (sea_multilink/cli.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from sea_multilink.errors import InputError
+from sea_multilink.estimation.estimates_file import read_estimates
+from sea_multilink.log import read_log
+from sea_multilink.robot import SeaRobot
+from sea_multilink.viz.meshcat_viewer import (
+    DEFAULT_FPS,
+    DEFAULT_TIMEOUT,
+    DEFAULT_TORQUE_SCALE,
+    METHODS,
+    SeaViewer,
+    open_browser,
+)
+
+
+def _methods(text: str) -> list[str]:
+    names = [m.strip() for m in text.split(",") if m.strip()]
+    unknown = [m for m in names if m not in METHODS]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(
+            f"unknown method(s) {unknown or [text]}; give a comma-separated list of "
+            f"{', '.join(sorted(METHODS))}"
+        )
+    return names
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    """Replay a log; serve until Ctrl-C (status 0), or save a static page with --save."""
+    try:
+        return _view(args)
+    except KeyboardInterrupt:  # while loading, before serving
+        print("interrupted")
+        return 130
+
+
+def _view(args: argparse.Namespace) -> int:
+    robot = SeaRobot.from_yaml(args.config)
+    log = read_log(args.log, robot)
+    est = read_estimates(args.estimates, robot.joint_names) if args.estimates else None
+    if args.methods is not None and est is None:
+        raise InputError("--methods needs --estimates EST.csv (from sea-multilink estimate)")
+    methods = args.methods if args.methods is not None else ["de"]
+    compare = None if args.compare == "none" else args.compare
+    with SeaViewer(
+        robot,
+        port=args.port,
+        torque_scale=args.torque_scale,
+        timeout=args.timeout,
+    ) as viewer:
+        frames = viewer.animate(log, est, methods, compare=compare, fps=args.fps)
+        print(
+            f"{frames} frames at {args.fps:g} fps for {log.t[-1] - log.t[0]:.2f} s of log; "
+            f"torque arrows {list(viewer.series) or 'none'} at {args.torque_scale:g} N·m per m"
+        )
+        if args.save:
+            path = viewer.save(args.save)
+            print(f"saved {path} (a static page: open it in a browser, no server needed)")
+            return 0
+        print(f"meshcat: {viewer.url} (web port {viewer.port}, zmq port {viewer.zmq_port})")
+        if args.open and not open_browser(viewer.url):
+            print("(no browser found: open the URL yourself)")
+        print("serving; press Ctrl-C to stop", flush=True)
+        try:
+            viewer.serve_forever()
+        except KeyboardInterrupt:
+            print("stopped")
+    return 0
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``view`` subcommand to ``subparsers`` (from ``add_subparsers``)."""
+    p = subparsers.add_parser(
+        "view",
+        help="replay a log in meshcat (robot, accelerometers, plates, torque arrows)",
+        description="Replay a log as a meshcat animation: the robot from its URDF, a triad "
+        "per accelerometer, the spring plates, and per joint an arrow for the external torque "
+        "(truth or reference, and the chosen estimators). Serves until Ctrl-C, or writes a "
+        "static page with --save.",
+    )
+    p.add_argument("config", help="robot YAML or bundled name (paper_rig, arm3, panda)")
+    p.add_argument("log", help="log CSV")
+    p.add_argument("--estimates", default=None, help="estimates CSV (from estimate)")
+    p.add_argument(
+        "--methods",
+        type=_methods,
+        default=None,
+        help="estimators to draw, comma-separated: de, mob, rtob (default: de; needs --estimates)",
+    )
+    p.add_argument(
+        "--compare",
+        choices=["auto", "truth", "ref", "none"],
+        default="auto",
+        help="reference arrow: the log's ground truth, its torque sensor, or none "
+        "(default auto: truth if the log has it, else ref)",
+    )
+    p.add_argument("--open", action="store_true", help="open a browser where there is one")
+    p.add_argument("--save", default=None, metavar="FILE.html", help="write a static page, exit")
+    p.add_argument(
+        "--port", type=int, default=None, help="web port (default: a free one on 127.0.0.1)"
+    )
+    p.add_argument("--fps", type=float, default=DEFAULT_FPS, help="animation frames per second")
+    p.add_argument(
+        "--torque-scale",
+        type=float,
+        default=DEFAULT_TORQUE_SCALE,
+        help=f"N·m of torque per m of arrow (default {DEFAULT_TORQUE_SCALE:g})",
+    )
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=DEFAULT_TIMEOUT,
+        help=f"[s] for the meshcat server to start (default {DEFAULT_TIMEOUT:g})",
+    )
+    p.set_defaults(func=cmd_view)
