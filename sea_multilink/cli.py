@@ -8,6 +8,7 @@ Subcommands:
   evaluate  compare estimates with a log's truth and reference sensor
   report    write the HTML report (figures and tables) of a run directory
   view      replay a log (and its estimates) in meshcat, or save it as an HTML page
+  control   closed-loop force control on the simulator (pd, rr, rr+comp) and its metrics
   check     load a robot config and its URDF, print what was understood
   log-info  read a log (optionally against a robot config) and summarise it
 """
@@ -22,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sea_multilink.control.cli import register as register_control
 from sea_multilink.errors import SeaError
 from sea_multilink.estimation.estimates_file import read_estimates, write_estimates
 from sea_multilink.estimation.estimator import EstimateSeries, EstimatorSettings, estimate_log
@@ -279,6 +281,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.set_defaults(func=cmd_report)
 
     register_view(sub)
+    register_control(sub)
 
     check = sub.add_parser("check", help="validate a robot config and print it")
     check.add_argument("config")

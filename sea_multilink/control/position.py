@@ -8,8 +8,9 @@
 is globally stable for K_p, K_d > 0 when K_p + K (the smallest) exceeds the gravity
 gradient's bound; the default gains put the motor-side pole pair at damping ``zeta``.
 
-The controller issue extends this with bump-free transitions to force control; here it is
-what drives the scenarios.
+:class:`BumplessTransfer` makes the switch between this loop and a force loop bump-free:
+at the switch the difference between the two loops' outputs is carried over and decays
+exponentially, so the motor torque is continuous.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from sea_multilink.errors import InputError
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
 
@@ -65,6 +67,11 @@ class MotorPositionPD:
         self._theta_prev: FloatArray | None = None
         self._dtheta = np.zeros(robot.n)
 
+    @property
+    def dtheta(self) -> FloatArray:
+        """The last filtered motor velocity estimate [rad/s] (updated by each call)."""
+        return self._dtheta
+
     def motor_velocity(self, theta: FloatArray) -> FloatArray:
         """Update and return the filtered motor velocity estimate [rad/s]."""
         if self._theta_prev is None:
@@ -81,3 +88,46 @@ class MotorPositionPD:
         theta_d = q_d + g / robot.K
         dtheta = self.motor_velocity(meas.theta)
         return g + self.kp * (theta_d - meas.theta) - self.kd * dtheta
+
+
+class BumplessTransfer:
+    """Bump-free switching of each joint between two controllers' outputs.
+
+    Both controllers run every tick (so their filters are warm); ``select`` picks, per joint,
+    the active one. When a joint's choice changes at tick k, the offset
+    δ = τ_old(k) - τ_new(k) is added to the new output and decays as exp(-(t - t_k) / T):
+    the commanded torque is continuous at the switch and the new loop takes over within a
+    few T.
+
+    Args:
+        n: number of joints. time_constant: T [s] (> 0).
+    """
+
+    def __init__(self, n: int, time_constant: float = 0.05):
+        if not time_constant > 0:
+            raise InputError(f"bump-free time constant must be > 0 s, got {time_constant}")
+        self.T = float(time_constant)
+        self.offset = np.zeros(n)  # δ at the last switch [N·m]
+        self.t_switch = np.full(n, -np.inf)
+        self.active: NDArray[np.bool_] | None = None  # True: second controller
+        self._out = np.zeros(n)
+
+    def select(
+        self, t: float, second: NDArray[np.bool_], tau_first: FloatArray, tau_second: FloatArray
+    ) -> FloatArray:
+        """Torque [N·m] (n,): ``tau_second`` where ``second`` else ``tau_first``, bump-free."""
+        if self.active is None:
+            self.active = second.copy()
+        changed = second != self.active
+        if changed.any():
+            old = np.where(self.active, tau_second, tau_first)
+            new = np.where(second, tau_second, tau_first)
+            decay = np.exp(-(t - self.t_switch) / self.T)
+            carried = self.offset * decay  # a switch during a decay keeps continuity too
+            self.offset = np.where(changed, old + carried - new, self.offset)
+            self.t_switch = np.where(changed, t, self.t_switch)
+            self.active[:] = second
+        np.copyto(self._out, tau_first)
+        np.copyto(self._out, tau_second, where=second)
+        self._out += self.offset * np.exp(-(t - self.t_switch) / self.T)
+        return self._out

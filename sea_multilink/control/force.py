@@ -1,0 +1,224 @@
+"""Per-joint force/position controller composing the DOB, the resonance-ratio loop, the
+disturbance compensation and the motor-side position PD (the paper's Figure 11 per joint).
+
+Each tick (one :class:`~sea_multilink.measurement.Measurement`):
+
+1. The online estimator (EKF + DE, on the NOMINAL robot) gives q̂, q̇̂, q̈̂ and τ̂_ext (Eq. 9).
+2. The motor velocity θ̇̂ comes from the motor encoder (backward difference + low-pass, as
+   in :class:`MotorPositionPD`), the spring torque τ_sp = K (θ - q) from the two encoders.
+3. The effective link inertia of each joint is J_j = M_jj(q̂) (CRBA at q̂, every tick) times
+   ``J_link_scale`` (1 = the model; other values emulate an inertia error); the gains of
+   Eq. 30 are recomputed from it (the design poles scale with ω_link(q)). Gravity, Coriolis
+   and the coupling through the off-diagonal M_ij q̈_j are part of τ_dis (compensation.py).
+4. Force law, by ``kind``:
+   - ``"rr+comp"``: a = resonance-ratio law (Eq. 28 structure) + compensation (Eq. 32),
+     τ_m = J_mn a + τ_sp + d̂ (DOB, or the nominal friction model when the DOB is off);
+   - ``"rr"``: the same without the compensation (the paper's Figure 9 alone);
+   - ``"pd"``: plain PD on the output torque, τ_m = g + τ_d + k_p (τ_d - τ_out) - k_d τ̇_out,
+     τ_out = τ_sp - g(q̂) from the encoders (the paper's "before").
+   The feedback τ_out of the resonance-ratio loop is τ̂_ext of DE.
+5. Position law: :class:`MotorPositionPD` (Tomei) on q_ref(t).
+6. Per joint, ``force_mask(t)`` picks the force or the position law, through
+   :class:`BumplessTransfer`; the result is clipped to the torque limit, and that clipped
+   torque is what the DOB sees at the next tick.
+
+Every law runs every tick on every joint (cheap: vectors of n), so filters are warm at a switch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from sea_multilink.control import compensation as comp
+from sea_multilink.control import resonance_ratio as rr
+from sea_multilink.control.dob import MotorDisturbanceObserver
+from sea_multilink.control.position import BumplessTransfer, MotorPositionPD
+from sea_multilink.errors import InputError
+from sea_multilink.estimation.estimator import OnlineEstimator
+from sea_multilink.measurement import Measurement
+from sea_multilink.robot import SeaRobot
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+CONTROLLER_KINDS = ("pd", "rr", "rr+comp")
+
+
+@dataclass(frozen=True)
+class ForceControlSettings:
+    """Settings of :class:`ForceController` (SI units).
+
+    Attributes:
+        kind: ``"pd"``, ``"rr"`` or ``"rr+comp"``.
+        poles: the four closed-loop poles in units of -ω_link (Eq. 29; default the paper's).
+        dob: use the motor-side DOB (else the nominal friction f_v θ̇ + f_c tanh(θ̇ / 0.01)).
+        dob_cutoff: DOB cutoff g [rad/s].
+        dis_cutoff_ratio: cutoff of the disturbance's non-environment part (compensation.py),
+            in units of ω_link at the start pose.
+        J_link_scale: factor on the design link inertia (robustness studies).
+        online_inertia: recompute J_link = M_jj(q̂) every tick (else keep the start value).
+        pd_kp: plain PD force gain [-]. pd_kd: its derivative gain [s].
+        switch_time_constant: decay T of the bump-free offset [s].
+        velocity_cutoff: low-pass cutoff of the motor velocity estimate [Hz].
+    """
+
+    kind: str = "rr+comp"
+    poles: tuple[float, float, float, float] = rr.PAPER_POLES
+    dob: bool = True
+    dob_cutoff: float = 250.0
+    dis_cutoff_ratio: float = 10.0
+    J_link_scale: float = 1.0
+    online_inertia: bool = True
+    pd_kp: float = 2.0
+    pd_kd: float = 0.005
+    switch_time_constant: float = 0.05
+    velocity_cutoff: float = 60.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in CONTROLLER_KINDS:
+            raise InputError(
+                f"controller kind {self.kind!r} unknown; use one of {CONTROLLER_KINDS}"
+            )
+        if not self.J_link_scale > 0:
+            raise InputError(f"J_link_scale must be > 0, got {self.J_link_scale}")
+
+
+class ForceController:
+    """Force control on the joints ``force_mask(t)`` selects, position control on the others.
+
+    Args:
+        robot: the NOMINAL robot (model for the estimator, gravity and the design).
+        q_ref: link position reference q_d(t) [rad] (n,) for the position law.
+        tau_ref: force reference τ_d(t) [N·m] (n,) (torque on the environment, Eq. 1 sign).
+        force_mask: t -> bool (n,), True where the joint is under force control.
+        K_env: design environment stiffness per joint [N·m/rad] (n,) (> 0).
+        settings: :class:`ForceControlSettings`.
+    """
+
+    def __init__(
+        self,
+        robot: SeaRobot,
+        q_ref: Callable[[float], FloatArray],
+        tau_ref: Callable[[float], FloatArray],
+        force_mask: Callable[[float], BoolArray],
+        K_env: object,
+        settings: ForceControlSettings | None = None,
+    ):
+        self.robot = robot
+        self.settings = s = settings or ForceControlSettings()
+        n, Ts = robot.n, robot.config.Ts
+        self.K_env = np.broadcast_to(np.asarray(K_env, float), (n,)).copy()
+        if not np.all(np.isfinite(self.K_env) & (self.K_env > 0)):
+            raise InputError(f"K_env must be > 0 per joint [N·m/rad], got {self.K_env.tolist()}")
+        self.q_ref, self.tau_ref, self.force_mask = q_ref, tau_ref, force_mask
+        for name, f in (("q_ref", q_ref), ("tau_ref", tau_ref), ("force_mask", force_mask)):
+            shape = np.shape(f(0.0))
+            if shape != (n,):
+                raise InputError(
+                    f"{name}(t) must return one value per joint {list(robot.joint_names)}, "
+                    f"shape ({n},); got shape {shape}"
+                )
+        self.estimator = OnlineEstimator(robot)
+        self.position = MotorPositionPD(robot, q_ref, velocity_cutoff=s.velocity_cutoff)
+        self.dob = MotorDisturbanceObserver(robot.J_m, s.dob_cutoff, Ts)
+        self._poly = np.poly(-np.asarray(s.poles, complex)).real
+        self.gains = rr.design(robot.K, self._inertia(robot.neutral()), self.K_env, s.poles)
+        self.dis_filter = comp.DisturbanceFilter(s.dis_cutoff_ratio * self.gains.omega_link, Ts, n)
+        self.switch = BumplessTransfer(n, s.switch_time_constant)
+        self._J = np.zeros(n)
+        self._J_started = False
+        self._tau_prev = np.zeros(n)
+        self._tau_sp = np.zeros(n)
+        self._tau_dis = np.zeros(n)
+        self._dtau_dis = np.zeros(n)
+        self._ddtau_dis = np.zeros(n)
+        self._a = np.zeros(n)
+        self._a_comp = np.zeros(n)
+        self._tau_force = np.zeros(n)
+        self._g = np.zeros(n)
+        self._dtau = np.zeros(n)
+        self.tau_dis = self._tau_dis  # last τ_dis [N·m] (read-only view for logging)
+
+    def _inertia(self, q: FloatArray) -> FloatArray:
+        M = pin.crba(self.robot.model, self.robot.data, q)
+        return self.settings.J_link_scale * np.diag(M).copy()
+
+    def _update_gains(self, J: FloatArray) -> None:
+        """Eq. 30 (generalised poles, resonance_ratio.design) in place for J_link = J."""
+        c, g, K = self._poly, self.gains, self.robot.K
+        wl2 = K / J
+        wl = np.sqrt(wl2)
+        g.omega_link[:] = wl
+        g.K_D[:] = c[1] * wl
+        g.K_r[:] = (c[2] - 1.0) / J
+        g.K_q[:] = c[3] * wl - g.K_D
+        g.K_P[:] = c[4] * wl2 / self.K_env
+
+    def __call__(self, meas: Measurement) -> FloatArray:
+        robot, s = self.robot, self.settings
+        est = self.estimator.step(meas)
+        tau_pos = self.position(meas)  # also updates the motor velocity filter
+        dtheta = self.position.dtheta
+        K = robot.K
+        tau_sp = self._tau_sp
+        np.subtract(meas.theta, meas.q, out=tau_sp)
+        tau_sp *= K
+        if s.online_inertia or not self._J_started:
+            self._J[:] = self._inertia(est.q)
+            self._J_started = True
+            self._update_gains(self._J)
+        # link-side disturbance: everything but the joint's own inertia (compensation.py)
+        comp.disturbance(
+            K, self._J, self.K_env, meas.theta, est.q, est.dq, est.ddq,
+            self._tau_dis, self._dtau_dis, self._ddtau_dis,
+        )  # fmt: skip
+        self.dis_filter.step(self._tau_dis, self.K_env, est.q)
+        self.dob.update(self._tau_prev, tau_sp, dtheta)
+        tau_d = np.asarray(self.tau_ref(meas.t), float)
+        out = self._tau_force
+        if s.kind == "pd":
+            self._g[:] = pin.computeGeneralizedGravity(robot.model, robot.data, est.q)
+            np.subtract(tau_sp, self._g, out=self._dtau)  # τ_out from the encoders
+            out[:] = self._g + tau_d + s.pd_kp * (tau_d - self._dtau)
+            out -= s.pd_kd * K * (dtheta - est.dq)  # d/dt τ_sp
+        else:
+            a = rr.acceleration(self.gains, tau_d, est.tau_de, dtheta, est.dq, tau_sp, self._a)
+            if s.kind == "rr+comp":
+                a += comp.acceleration(
+                    self._tau_dis, self._dtau_dis, self._ddtau_dis, K, self.gains.K_D,
+                    self.gains.K_r, self._a_comp,
+                )  # fmt: skip
+            if s.dob:
+                self.dob.torque(a, tau_sp, out)
+            else:
+                out[:] = robot.J_m * a + tau_sp + robot.f_v * dtheta
+                out += robot.f_c * np.tanh(dtheta / 0.01)
+        mask = np.asarray(self.force_mask(meas.t), bool)
+        tau = self.switch.select(meas.t, mask, tau_pos, out)
+        np.clip(tau, -robot.torque_limit, robot.torque_limit, out=self._tau_prev)
+        return self._tau_prev.copy()
+
+
+def joint_env_stiffness(robot: SeaRobot, contact: int, q: FloatArray) -> FloatArray:
+    """K_env per joint [N·m/rad] of a plate at pose q: k (n · ∂p/∂q_j)² (0 for joints that do
+    not move the contact point along the plate's normal)."""
+    if not 0 <= contact < len(robot.contact_names):
+        raise InputError(f"contact index {contact} out of range; robot has {robot.contact_names}")
+    plate = robot.config.contacts[contact]
+    nrm = np.asarray(plate.plate.normal, float)
+    nrm /= np.linalg.norm(nrm)
+    J = robot._frame_jacobian(q, robot.contact_frame_ids[contact], pin.LOCAL_WORLD_ALIGNED)[:3]
+    return plate.stiffness * (nrm @ J) ** 2
+
+
+__all__ = [
+    "CONTROLLER_KINDS",
+    "ForceControlSettings",
+    "ForceController",
+    "joint_env_stiffness",
+]

@@ -1,0 +1,250 @@
+"""Force step on a plate (section 6.3 of the paper, Figure 18), closed loop on the simulator.
+
+Phases (the force joint j is the one that best moves the contact along its plate's normal;
+every other joint holds its home pose in position control throughout):
+
+1. ``approach`` [0, t_touch]: motor-side position PD (Tomei) from a standoff to a light press
+   whose external torque is about ``preload`` [N·m];
+2. ``force`` [t_switch, t_release): bump-free switch of joint j to force control with
+   τ_d = preload, then the step τ_d = preload + ``step`` at t_step;
+3. ``retreat`` [t_release, end]: bump-free switch back to position control, back to the
+   standoff.
+
+Everything uses the simulated sensors (quantised encoders, noisy accelerometers) through the
+controller; the metrics (:func:`step_metrics`) are computed on the TRUE τ_ext of the log.
+The simulated robot may differ from the nominal one the controller is built on
+(:func:`sim_variant`: environment stiffness, motor friction).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sea_multilink.control.force import ForceController, ForceControlSettings, joint_env_stiffness
+from sea_multilink.control.position import DEFAULT_KP_OVER_K
+from sea_multilink.errors import InputError
+from sea_multilink.experiments.scenarios import contact_angle, home_pose
+from sea_multilink.experiments.trajectory import MinJerkPath
+from sea_multilink.robot import SeaRobot
+from sea_multilink.sim import SimulationResult, Simulator
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ForceStepScenario:
+    """The planned force step (times [s], angles [rad], torques [N·m])."""
+
+    joint: int
+    q_start: FloatArray
+    q_press: FloatArray
+    K_env: FloatArray  # design environment stiffness per joint [N·m/rad] (n,)
+    preload: float
+    step: float
+    t_touch: float = 1.0
+    t_switch: float = 1.2
+    t_step: float = 1.5
+    t_release: float = 3.5
+    duration: float = 4.2
+
+    def q_ref(self) -> MinJerkPath:
+        """Position reference: standoff, press, hold, back to the standoff."""
+        t = [0.0, 0.2, self.t_touch, self.t_release + 0.1, self.duration - 0.1]
+        Q = [self.q_start, self.q_start, self.q_press, self.q_press, self.q_start]
+        return MinJerkPath(np.array(t), np.array(Q))
+
+    def tau_ref(self, t: float) -> FloatArray:
+        """τ_d(t) [N·m]: preload, then preload + step from t_step, on the force joint."""
+        out = np.zeros(self.q_start.size)
+        out[self.joint] = self.preload + (self.step if t >= self.t_step else 0.0)
+        return out
+
+    def force_mask(self, t: float) -> NDArray[np.bool_]:
+        m = np.zeros(self.q_start.size, dtype=bool)
+        m[self.joint] = self.t_switch <= t < self.t_release
+        return m
+
+
+def force_step_scenario(
+    robot: SeaRobot,
+    *,
+    contact: int = 0,
+    step: float = 5.0,
+    preload: float = 0.5,
+    standoff: float = 0.1,
+) -> ForceStepScenario:
+    """Plan a force step of ``step`` [N·m] on ``contact`` (index in the config)."""
+    if not robot.contact_names:
+        raise InputError(f"robot '{robot.config.name}' has no contacts: force-step needs one")
+    if not (np.isfinite(step) and step != 0 and np.isfinite(preload) and preload > 0):
+        raise InputError(f"force step needs step != 0 and preload > 0 [N·m], got {step}, {preload}")
+    q_home = home_pose(robot)
+    j, q_touch = contact_angle(robot, contact, q_home)
+    side = 1.0 if q_touch > q_home[j] else -1.0
+    q_c = q_home.copy()
+    q_c[j] = q_touch
+    k_env = joint_env_stiffness(robot, contact, q_c)
+    K = robot.K[j]
+    k_series = 1.0 / (1.0 / (DEFAULT_KP_OVER_K * K) + 1.0 / K + 1.0 / k_env[j])
+    q_start, q_press = q_home.copy(), q_home.copy()
+    q_start[j] = q_touch - side * standoff
+    # the position loop stops within its Coulomb deadband f_c / K_p short of its target
+    deadband = robot.f_c[j] / (DEFAULT_KP_OVER_K * K)
+    q_press[j] = q_touch + side * (preload / k_series + deadband)
+    # The environment the force joint sees: the plate in series with the compliance that
+    # the position-held joints add at the contact point (spring K in series with the
+    # position loop's K_p = DEFAULT_KP_OVER_K K): 1/k_eff = (1/k)(1 + Σ_{i≠j} k_env_i/k_i).
+    k_held = 1.0 / (1.0 / (DEFAULT_KP_OVER_K * robot.K) + 1.0 / robot.K)
+    others = np.arange(robot.n) != j
+    k_eff = k_env[j] / (1.0 + float(np.sum(k_env[others] / k_held[others])))
+    K_env = np.where(k_env > 1e-9, k_env, k_eff)
+    K_env[j] = k_eff
+    sign = side  # pressing in +q gives τ_ext > 0 (Eq. 1)
+    return ForceStepScenario(j, q_start, q_press, K_env, sign * preload, sign * step)
+
+
+def sim_variant(
+    robot: SeaRobot, *, env_scale: float = 1.0, friction_scale: float = 1.0
+) -> SeaRobot:
+    """The robot to simulate: the plates' stiffness times ``env_scale``, the motor friction
+    (f_v, f_c) times ``friction_scale``; the nominal ``robot`` is left unchanged."""
+    if not (env_scale > 0 and friction_scale >= 0):
+        raise InputError(
+            f"env_scale must be > 0 and friction_scale >= 0, got {env_scale}, {friction_scale}"
+        )
+    cfg = robot.config
+    joints = [
+        j.model_copy(
+            update={
+                "motor_viscous": j.motor_viscous * friction_scale,
+                "motor_coulomb": j.motor_coulomb * friction_scale,
+            }
+        )
+        for j in cfg.joints
+    ]
+    contacts = [c.model_copy(update={"stiffness": c.stiffness * env_scale}) for c in cfg.contacts]
+    return SeaRobot(cfg.model_copy(update={"joints": joints, "contacts": contacts}))
+
+
+@dataclass(frozen=True)
+class StepMetrics:
+    """Step response of the true τ_ext on the force joint.
+
+    Attributes:
+        overshoot: peak beyond the target, % of the step (0 if none).
+        settling_time: time after the step until |τ - target| stays within 2 % of the step [s].
+        steady_state_error: |mean(τ) - target| over the last 0.5 s of the force phase, % of step.
+        oscillation: half peak-to-peak of τ about its mean over that window [N·m].
+        max_other_position_error: largest |q - q_hold| of the position-held joints during the
+            force phase [rad] (0 for one joint).
+        switch_jump: largest |mean τ_m over the 5 ticks after a switch - mean over the 5
+            before| at the two switches [N·m] (motor torque, joint j).
+        torque_noise: RMS of τ_m minus its 20 ms moving average over the steady window [N·m].
+    """
+
+    overshoot: float
+    settling_time: float
+    steady_state_error: float
+    oscillation: float
+    max_other_position_error: float
+    switch_jump: float
+    torque_noise: float
+
+    def as_dict(self) -> dict[str, float]:
+        return dict(self.__dict__)
+
+
+def step_metrics(result: SimulationResult, sc: ForceStepScenario) -> StepMetrics:
+    """Metrics (:class:`StepMetrics`) of a force-step run, on the log's truth."""
+    log = result.log
+    if log.truth is None:
+        raise InputError("step metrics need a simulated log (truth columns)")
+    t, tau = log.t, log.truth.tau_ext[:, sc.joint]
+    target, step = sc.preload + sc.step, abs(sc.step)
+    win = (t >= sc.t_step) & (t < sc.t_release)
+    tw, e = t[win] - sc.t_step, (tau[win] - target) * np.sign(sc.step)
+    overshoot = max(0.0, float(e.max()) / step * 100.0)
+    outside = np.nonzero(np.abs(e) > 0.02 * step)[0]
+    settling = (
+        float(tw[outside[-1] + 1])
+        if outside.size and outside[-1] + 1 < tw.size
+        else (0.0 if not outside.size else float("inf"))
+    )
+    last = (t >= sc.t_release - 0.5) & (t < sc.t_release)
+    sse = abs(float(tau[last].mean()) - target) / step * 100.0
+    osc = 0.5 * float(tau[last].max() - tau[last].min())
+    others = np.arange(tau.size and log.truth.q.shape[1]) != sc.joint
+    force = (t >= sc.t_switch) & (t < sc.t_release)
+    q_err = np.abs(log.truth.q[force][:, others] - sc.q_start[others])
+    tau_m = result.tau_m_applied[:, sc.joint]
+    jumps = []
+    for ts in (sc.t_switch, sc.t_release):
+        k = int(np.searchsorted(t, ts))
+        jumps.append(abs(tau_m[k : k + 5].mean() - tau_m[k - 5 : k].mean()))
+    kernel = np.ones(10) / 10.0
+    hf = tau_m[last] - np.convolve(tau_m[last], kernel, mode="same")
+    return StepMetrics(
+        overshoot,
+        settling,
+        sse,
+        osc,
+        float(q_err.max()) if q_err.size else 0.0,
+        float(max(jumps)),
+        float(np.sqrt(np.mean(hf[5:-5] ** 2))),
+    )
+
+
+@dataclass(frozen=True)
+class ForceStepRun:
+    """A force-step run: the simulation, its metrics and what produced them."""
+
+    result: SimulationResult
+    metrics: StepMetrics
+    scenario: ForceStepScenario
+    controller: ForceController
+    info: dict[str, object] = field(default_factory=dict)
+
+
+def run_force_step(
+    robot: SeaRobot,
+    *,
+    settings: ForceControlSettings | None = None,
+    env_scale: float = 1.0,
+    friction_scale: float = 1.0,
+    step: float = 5.0,
+    preload: float = 0.5,
+    contact: int = 0,
+    seed: int | None = None,
+) -> ForceStepRun:
+    """Plan and simulate a force step with the controller built on the nominal ``robot``;
+    the simulated robot is :func:`sim_variant` of it."""
+    sc = force_step_scenario(robot, contact=contact, step=step, preload=preload)
+    controller = ForceController(
+        robot, sc.q_ref(), sc.tau_ref, sc.force_mask, sc.K_env, settings or ForceControlSettings()
+    )
+    plant = sim_variant(robot, env_scale=env_scale, friction_scale=friction_scale)
+    sim = Simulator(plant, seed=seed)
+    sim.reset(q0=sc.q_start)
+    result = sim.run(controller, sc.duration)
+    s = controller.settings
+    info: dict[str, object] = {
+        "scenario": "force-step",
+        "controller": s.kind,
+        "dob": s.dob,
+        "poles": list(s.poles),
+        "J_link_scale": s.J_link_scale,
+        "env_scale": env_scale,
+        "friction_scale": friction_scale,
+        "joint": robot.joint_names[sc.joint],
+        "K_env_design": float(sc.K_env[sc.joint]),
+        "preload": sc.preload,
+        "step": sc.step,
+        "t_switch": sc.t_switch,
+        "t_step": sc.t_step,
+        "t_release": sc.t_release,
+    }
+    result.meta.update(info)
+    return ForceStepRun(result, step_metrics(result, sc), sc, controller, info)

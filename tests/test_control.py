@@ -1,0 +1,180 @@
+"""Control: pole placement of the implemented loop, DOB robustness, closed-loop force steps
+on the rig and arm3 with the simulated sensors, bump-free switching."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from sea_multilink.control import resonance_ratio as rr
+from sea_multilink.control.analysis import linear_loop, step_response
+from sea_multilink.control.force import ForceController, ForceControlSettings
+from sea_multilink.control.position import BumplessTransfer
+from sea_multilink.errors import InputError
+from sea_multilink.experiments.force_step import ForceStepRun, run_force_step
+from sea_multilink.robot import SeaRobot
+
+RIG = dict(K=280.0, J_link=0.3867, J_m=0.3577, K_env=280.0)
+
+
+@functools.cache
+def _rig() -> SeaRobot:
+    return SeaRobot.from_yaml("paper_rig")
+
+
+@functools.cache
+def _run(name: str = "paper_rig", friction: float = 1.0, **settings: object) -> ForceStepRun:
+    robot = _rig() if name == "paper_rig" else SeaRobot.from_yaml(name)
+    s = ForceControlSettings(**settings)  # type: ignore[arg-type]
+    return run_force_step(robot, settings=s, friction_scale=friction)
+
+
+def test_paper_gains():
+    g = rr.design([280.0], [0.3867], [280.0])
+    w = np.sqrt(280.0 / 0.3867)
+    np.testing.assert_allclose(g.omega_link, w)
+    np.testing.assert_allclose(g.K_P, w**2 / 280.0)
+    np.testing.assert_allclose(g.K_D, 4 * w)
+    np.testing.assert_allclose(g.K_r, 5 / 0.3867)
+    np.testing.assert_allclose(g.K_q, 0.0, atol=1e-12)
+    np.testing.assert_allclose(rr.characteristic_polynomial(280.0, 0.3867, g), np.poly([-w] * 4))
+
+
+def _plant_poles(poles_design=rr.PAPER_POLES, Ts=2e-5):
+    """Poles of the implemented loop (analysis.linear_loop steps the controller's functions).
+
+    With the DOB left out (the paper's ideal torque source) and the design K_env exact,
+    the filter states are decoupled from the plant (checked), so the loop's poles are the
+    eigenvalues of the plant block."""
+    loop = linear_loop(**RIG, Ts=Ts, poles=poles_design, dob=False)
+    A = loop.A
+    assert np.abs(A[:4, 4:6]).max() == 0.0  # the plant does not see the (unused) DOB
+    assert np.abs(A[6, :4]).max() < 1e-12  # the filter of τ_dis's rest is not driven
+    z = np.linalg.eigvals(A[:4, :4])
+    return np.log(z.astype(complex)) / Ts, loop.omega_link
+
+
+def test_implemented_loop_has_the_designed_poles():
+    """The four poles of the loop as implemented equal -ω_link (Eq. 29).
+
+    Tolerance: a 4-fold root is ill-conditioned; a relative perturbation ε of the
+    polynomial's coefficients (here the discretisation, O(ω Ts)) moves the roots by about
+    ω ε^(1/4). So the polynomial is compared coefficient by coefficient (error O(ε)), the
+    roots' geometric mean and centroid (also O(ε)) tightly, each root loosely, and the
+    error must shrink with Ts (convergence to Eq. 28, not a coincidence)."""
+    p, w = _plant_poles()
+    ref = np.poly([-w] * 4)
+    coeff_err = np.abs(np.poly(p).real / ref - 1.0).max()
+    assert coeff_err < 0.02
+    assert abs(np.prod(np.abs(p)) ** 0.25 / w - 1.0) < 0.005
+    assert abs(p.real.mean() / -w - 1.0) < 0.01
+    assert np.abs(p + w).max() < w * (4 * coeff_err) ** 0.25 + 0.05 * w
+    p10, _ = _plant_poles(Ts=2e-4)
+    assert np.abs(np.poly(p10).real / ref - 1.0).max() > 2 * coeff_err
+
+
+def test_other_pole_location():
+    p, w = _plant_poles(poles_design=(0.7, 0.7, 0.7, 0.7))
+    ref = np.poly([-0.7 * w] * 4)
+    assert np.abs(np.poly(p).real / ref - 1.0).max() < 0.02
+    g = rr.design([280.0], [0.3867], [280.0], (0.7,) * 4)
+    assert g.K_q[0] != 0.0  # the fourth gain (link velocity) is needed off -ω_link
+
+
+def test_loop_at_the_rig_rate_responds_like_the_design():
+    """At Ts = 2 ms with the DOB, the implemented loop's step response stays within 3 % of
+    the step of (s + ω)⁴'s and does not overshoot."""
+    loop = linear_loop(**RIG, Ts=0.002)
+    y = step_response(loop, 750)
+    w = loop.omega_link
+    t = np.arange(y.size) * 0.002
+    _, y_ref = signal.step(([w**4], np.poly([-w] * 4)), T=t)
+    assert np.abs(y - y_ref).max() < 0.03
+    assert y.max() < 1.005
+    assert np.all(np.abs(loop.all_poles.real) > 0) and np.all(np.abs(np.exp(
+        loop.all_poles * 0.002)) < 1)  # fmt: skip
+
+
+def test_design_rejects_bad_input():
+    with pytest.raises(InputError, match="poles"):
+        rr.design([280.0], [0.39], [280.0], (1.0, 1.0, -1.0, 1.0))
+    with pytest.raises(InputError, match="K_env"):
+        rr.design([280.0], [0.39], [0.0])
+    with pytest.raises(InputError, match="kind"):
+        ForceControlSettings(kind="pid")
+    robot, zero = _rig(), lambda t: np.zeros(1)
+    with pytest.raises(InputError, match="tau_ref"):
+        ForceController(robot, zero, lambda t: np.zeros(2), lambda t: np.ones(1, bool), [280.0])
+
+
+def test_rr_comp_meets_the_spec_on_the_rig():
+    """Resonance ratio + compensation, simulated sensors, plate K_env = 280 N·m/rad:
+    overshoot <= 2 %, steady-state error <= 1 % of the step, no sustained oscillation."""
+    m = _run().metrics
+    assert m.overshoot <= 2.0
+    assert m.steady_state_error <= 1.0
+    assert m.settling_time < 1.0
+    assert m.oscillation < 0.005 * 5.0  # < 0.5 % of the step, half peak-to-peak
+    assert m.switch_jump < 1.0  # bump-free: 5-tick means across the switches [N·m]
+
+
+def test_plain_pd_overshoots_and_vibrates():
+    pd, good = _run(kind="pd").metrics, _run().metrics
+    assert pd.overshoot > 20.0
+    assert pd.oscillation > 10 * good.oscillation
+    assert pd.settling_time > 2 * good.settling_time
+
+
+def _spring_tracking_rms(run: ForceStepRun, after: float) -> float:
+    """RMS of K(θ - q) - g(q) (truth) minus τ_d from ``after`` [s] past the step to the end
+    of the force phase [N·m]."""
+    robot, sc, log = _rig(), run.scenario, run.result.log
+    tr = log.truth
+    assert tr is not None
+    k = (log.t >= sc.t_step + after) & (log.t < sc.t_release)
+    j = sc.joint
+    g = np.array([robot.gravity_torque(q)[j] for q in tr.q[k]])
+    e = robot.K[j] * (tr.theta[k, j] - tr.q[k, j]) - g - (sc.preload + sc.step)
+    return float(np.sqrt(np.mean(e**2)))
+
+
+def test_dob_makes_the_loop_insensitive_to_motor_friction():
+    """A 50 % motor friction error changes the spring-torque tracking error, with the DOB,
+    by less than 10 % of what it changes it by without (nominal friction feed-forward):
+    over the whole step (transient included) and over the tracking after it (from 0.5 s)."""
+
+    def change(after: float, **kw: object) -> float:
+        return abs(
+            _spring_tracking_rms(_run(friction=1.5, **kw), after)
+            - _spring_tracking_rms(_run(**kw), after)
+        )
+
+    assert change(0.0) < 0.1 * change(0.0, dob=False)
+    assert change(0.5) < 0.1 * change(0.5, dob=False)
+
+
+def test_bumpless_transfer_is_continuous():
+    bt = BumplessTransfer(2, time_constant=0.05)
+    first, second = np.array([10.0, 1.0]), np.array([-5.0, 2.0])
+    out = bt.select(0.0, np.array([False, False]), first, second).copy()
+    np.testing.assert_allclose(out, first)
+    at = bt.select(0.002, np.array([True, False]), first, second).copy()
+    np.testing.assert_allclose(at, first)  # the new loop starts from the old torque
+    later = bt.select(0.5, np.array([True, False]), first, second)
+    np.testing.assert_allclose(later, [-5.0 + 15.0 * np.exp(-0.498 / 0.05), 1.0])
+    with pytest.raises(InputError):
+        BumplessTransfer(1, time_constant=0.0)
+
+
+def test_arm3_force_step_on_one_joint_while_the_others_hold():
+    """arm3: the shoulder presses the plate under force control (poles at 0.7 ω_link, see
+    docs/control.md), base yaw and elbow hold their pose under position control."""
+    run = _run("arm3", poles=(0.7, 0.7, 0.7, 0.7))
+    m = run.metrics
+    assert run.scenario.joint == 1
+    assert m.overshoot <= 2.0
+    assert m.steady_state_error <= 1.0
+    assert m.max_other_position_error < 0.02  # [rad], with the contact loading them
