@@ -9,6 +9,9 @@ Subcommands:
   report    write the HTML report (figures and tables) of a run directory
   view      replay a log (and its estimates) in meshcat, or save it as an HTML page
   control   closed-loop force control on the simulator (pd, rr, rr+comp) and its metrics
+  identify  spring stiffness, link- and motor-side dynamics from logs (calibration files)
+  calibrate an accelerometer's mount and bias from a one-joint-at-a-time log
+  excite    optimised excitation trajectory (CSV, and optionally its simulated run)
   check     load a robot config and its URDF, print what was understood
   log-info  read a log (optionally against a robot config) and summarise it
 """
@@ -30,6 +33,8 @@ from sea_multilink.estimation.estimator import EstimateSeries, EstimatorSettings
 from sea_multilink.estimation.metrics import evaluate, format_table
 from sea_multilink.estimation.tuning import match_observer_gains
 from sea_multilink.experiments.scenarios import SCENARIOS, STAGE_NAMES, run_scenario
+from sea_multilink.identification.cli import register as register_identification
+from sea_multilink.identification.results import load_calibrated_robot
 from sea_multilink.io_utils import atomic_write_text
 from sea_multilink.log import SeaLog, read_log, read_meta, write_log
 from sea_multilink.robot import SeaRobot
@@ -134,13 +139,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     result, wall = _simulate(robot, "seven-stage", args.seed, args.quiet)
     run_dir = Path(args.out) / f"{robot.config.name}-seven-stage"
     path = _save(result, run_dir / "log.csv", args.config)
-    est, est_wall = _estimate(robot, result.log, args)
+    # The simulator is the truth; the estimators use what the robot is believed to be: the
+    # identified values where the config points to a calibration (else the same robot).
+    nominal = load_calibrated_robot(robot.config) if robot.config.calibration else robot
+    est, est_wall = _estimate(nominal, result.log, args)
     matched = ""
     if args.mob_gain is None and args.rtob_cutoff is None:
         # MOB and RTOB at the gains that give DE's noise level (estimation/tuning.py)
-        k_o, g_r, noise = match_observer_gains(robot, result.log, est)
+        k_o, g_r, noise = match_observer_gains(nominal, result.log, est)
         args.mob_gain, args.rtob_cutoff = k_o.tolist(), g_r.tolist()
-        est, est_wall = _estimate(robot, result.log, args)
+        est, est_wall = _estimate(nominal, result.log, args)
         matched = (
             f"MOB gain {np.round(k_o, 1).tolist()} 1/s and RTOB cutoff "
             f"{np.round(g_r, 1).tolist()} rad/s, matched to DE's noise "
@@ -170,7 +178,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_estimate(args: argparse.Namespace) -> int:
-    robot = SeaRobot.from_yaml(args.config)
+    robot = load_calibrated_robot(args.config)  # identified values where calibration: says
     log = read_log(args.log, robot)
     est, wall = _estimate(robot, log, args)
     path = write_estimates(args.out, est)
@@ -282,6 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     register_view(sub)
     register_control(sub)
+    register_identification(sub)
 
     check = sub.add_parser("check", help="validate a robot config and print it")
     check.add_argument("config")

@@ -76,3 +76,9 @@ class InputError(SeaError, ValueError):
 
 class SimulationError(SeaError, RuntimeError):
     """The simulation diverged (non-finite state) or a controller returned an invalid command."""
+
+
+class IdentificationError(SeaError, ValueError):
+    """Identification or calibration data cannot determine what was asked: too little
+    excitation (the message names the regressor's condition number and the undetermined
+    parameters or combinations), too few valid samples, or inconsistent inputs."""

@@ -1,0 +1,181 @@
+"""The identification and calibration figures of docs/identification.md (issue 4, section 6).
+
+Simulated data with the configs' sensor specs and noise (the paper's for the rig), seeded.
+Run: python benchmarks/bench_identification.py   (about a minute on one core)
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from sea_multilink.config import DhMount, RobotConfig, XyzRpyMount, load_config
+from sea_multilink.errors import IdentificationError
+from sea_multilink.estimation.accel_model import SensorGeometry
+from sea_multilink.experiments.identification_runs import run_excitation, run_stiffness
+from sea_multilink.experiments.scenarios import Scenario, calibration, run_scenario
+from sea_multilink.experiments.trajectory import FourierTrajectory
+from sea_multilink.identification.accel_calibration import calibrate_accelerometer
+from sea_multilink.identification.excitation import optimize_excitation
+from sea_multilink.identification.pipeline import identify_dynamics
+from sea_multilink.robot import SeaRobot
+
+RIG_TRUTH = {
+    "K": 280.0,
+    "J_link": 0.3867,
+    "mgl_x": 9.7868,
+    "mgl_y": -0.0341,
+    "C_link": 0.0161,
+    "J_m": 0.3577,
+    "f_v": 3.7789,
+    "f_c": 3.6459,
+}
+
+
+def perturbed(cfg: RobotConfig) -> RobotConfig:
+    """Mounts off by 1-2 cm and 2-3°, biases zero: the config before calibration."""
+    accs = []
+    for a in cfg.accelerometers:
+        m = a.mount
+        if isinstance(m, DhMount):
+            m = DhMount(
+                theta_S=m.theta_S + 0.05, d_S=m.d_S, r_S=m.r_S - 0.02, alpha_S=m.alpha_S - 0.04
+            )
+        else:
+            m = XyzRpyMount(
+                xyz=tuple(np.add(m.xyz, [0.01, 0.0, 0.01])),
+                rpy=tuple(np.add(m.rpy, [0.03, -0.03, 0.03])),
+            )
+        accs.append(a.model_copy(update={"mount": m, "bias": (0.0, 0.0, 0.0)}))
+    return cfg.model_copy(update={"accelerometers": accs})
+
+
+def rig_table() -> None:
+    rig = SeaRobot.from_yaml("paper_rig")
+    exc = optimize_excitation(rig, maxiter=15, seed=0)
+    val = optimize_excitation(rig, maxiter=5, seed=4)
+    stiff = run_stiffness(rig, seed=11).log
+    L1 = run_excitation(rig, exc.scenario(), seed=12).log
+    L2 = run_excitation(rig, val.scenario(), seed=13).log
+    res = identify_dynamics(rig, L1, validate=L2, stiffness_log=stiff)
+    p = res.joints[0].params
+    print("| parameter | truth | identified | std error | error | allowed |")
+    print("|---|---|---|---|---|---|")
+    allowed = {"K": 1, "J_link": 2, "mgl_x": 2, "mgl_y": 2, "C_link": 20}
+    for k, truth in RIG_TRUTH.items():
+        v = p[k]
+        err = 100 * (v.value / truth - 1)
+        print(
+            f"| {k} | {truth:g} | {v.value:.5g} | {v.std_error:.2g} | {err:+.2f} % | "
+            f"{allowed.get(k, 10)} % |"
+        )
+    vv = res.validation["joint"]
+    print(
+        f"\nrig validation: link RMS {vv['link']['rms_error']:.4f} N·m "
+        f"({100 * vv['link']['relative_rms']:.2f} %), max {vv['link']['max_error']:.4f}; "
+        f"motor RMS {vv['motor']['rms_error']:.4f} N·m "
+        f"({100 * vv['motor']['relative_rms']:.2f} %), max {vv['motor']['max_error']:.4f}; "
+        f"cond {res.base['cond']:.3g}"
+    )
+
+
+def arm_table(name: str, maxiter: int, **kw: float) -> None:
+    robot = SeaRobot.from_yaml(name)
+    e1 = optimize_excitation(robot, maxiter=maxiter, seed=0, **kw)  # type: ignore[arg-type]
+    e2 = optimize_excitation(robot, maxiter=maxiter, seed=1, **kw)  # type: ignore[arg-type]
+    L1 = run_excitation(robot, e1.scenario(), seed=1).log
+    L2 = run_excitation(robot, e2.scenario(), seed=2).log
+    try:
+        res = identify_dynamics(robot, L1, validate=L2)
+    except IdentificationError as e:
+        print(f"\n{name} {kw or ''}: excitation cond {e1.cond:.3g}: IdentificationError: {e}")
+        return
+    print(
+        f"\n{name} {kw or ''}: excitation cond {e1.cond_start:.3g} (random) -> {e1.cond:.3g}; "
+        f"{res.base['rank']} base parameters, base regressor cond {res.base['cond']:.3g}, "
+        f"consistent {res.base['consistent']}"
+    )
+    print(
+        "| joint | torque RMS [N·m] | link RMS err [N·m] | link max | link rel. RMS | "
+        "rel. RMS vs true torque | motor RMS err | motor rel. RMS |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for j, v in res.validation.items():
+        lk, mt, lt = v["link"], v["motor"], v["link_vs_truth"]
+        print(
+            f"| {j} | {lk['rms_torque']:.3f} | {lk['rms_error']:.4f} | {lk['max_error']:.4f} | "
+            f"{100 * lk['relative_rms']:.2f} % | {100 * lt['relative_rms']:.2f} % | "
+            f"{mt['rms_error']:.4f} | {100 * mt['relative_rms']:.2f} % |"
+        )
+
+
+def accel_table() -> None:
+    print(
+        "\n| robot | sensor | mode | position error [mm] | orientation error [°] | "
+        "bias error (max axis) [m/s²] | unobservable (kept at the prior) | "
+        "used / saturated / missing |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for name in ("paper_rig", "arm3"):
+        true = SeaRobot.from_yaml(name)
+        cfg = load_config(name)
+        nominal = SeaRobot(perturbed(cfg))
+        gt = SensorGeometry.from_robot(true)
+        for k, s in enumerate(true.sensor_names):
+            j = true.joint_names[true.sensor_joint_index[k]]
+            sc = calibration(true, joint=j, seconds_per_joint=10.0)
+            log = run_scenario(true, sc, seed=5 + k).log
+            est = calibrate_accelerometer(nominal, log, s)
+            ok = dict(zip(est.names, est.observable, strict=True))
+            db = max(abs(est.bias[i] - gt.bias[k][i]) for i, a in enumerate("xyz") if ok[f"b_{a}"])
+            mount = cfg.accelerometers[k].mount
+            if isinstance(mount, DhMount) and not all(est.observable):
+                # errors of the observable DH parameters only
+                truth = dict(theta_S=mount.theta_S, r_S=mount.r_S, alpha_S=mount.alpha_S)
+                val = est.as_dict()
+                pos = 1e3 * abs(val["r_S"] - truth["r_S"]) if ok["r_S"] else float("nan")
+                ang = max(
+                    math.degrees(abs(val[p] - truth[p])) for p in ("theta_S", "alpha_S") if ok[p]
+                )
+                note = " (r_S; α_S)" if not ok["theta_S"] else ""
+            else:
+                u = gt.axis[k]
+                dp = est.p0 - gt.p0[k]
+                dp = dp - u * (u @ dp)
+                pos = 1e3 * float(np.linalg.norm(dp))
+                c = (np.trace(est.R0.T @ gt.R0[k]) - 1) / 2
+                ang = math.degrees(math.acos(min(1.0, max(-1.0, c))))
+                note = ""
+            print(
+                f"| {name} | {s} | {est.mode} | {pos:.3f}{note} | {ang:.3f} | {db:.4f} | "
+                f"{'; '.join(est.unobservable) or '-'} | "
+                f"{est.n_used} / {est.n_saturated} / {est.n_missing} |"
+            )
+
+
+def undetermined() -> None:
+    rig = SeaRobot.from_yaml("paper_rig")
+    traj = FourierTrajectory(np.zeros(1), np.array([[0.05]]), np.array([[0.0]]), 0.2, 0.2, 1.6)
+    log = run_excitation(rig, Scenario("short", traj, np.zeros(1), 1.6, False), seed=0).log
+    try:
+        identify_dynamics(rig, log)
+    except IdentificationError as e:
+        print(f"\ntoo short / too gentle (1.6 s, 0.04 rad): IdentificationError: {e}")
+
+
+if __name__ == "__main__":
+    import sys
+
+    start = time.perf_counter()
+    if sys.argv[1:] == ["panda"]:
+        arm_table("panda", 10, f0=0.2, v_max=2.6, a_max=25.0)
+        raise SystemExit
+    rig_table()
+    arm_table("arm3", 20)
+    arm_table("panda", 10)  # the defaults: joint 7 barely loaded (0.02 N·m RMS): rejected
+    arm_table("panda", 10, f0=0.2, v_max=2.6, a_max=25.0)  # faster: joint 7 loaded 3x more
+    accel_table()
+    undetermined()
+    print(f"\n({time.perf_counter() - start:.0f} s)")

@@ -1,0 +1,143 @@
+"""``identify``, ``calibrate`` and ``excite`` subcommands (registered by the main CLI).
+
+    sea-multilink identify CONFIG LOG [--validate LOG2] [--stiffness LOG3] --out FILE
+    sea-multilink calibrate CONFIG LOG --sensor NAME [--mode auto|dh|pose] --out FILE
+    sea-multilink excite CONFIG --out TRAJ.csv [--harmonics L] [--f0 HZ] [--seed S]
+                         [--simulate LOG] [--simulate-stiffness LOG]
+
+Errors of the project (SeaError subclasses) propagate to the main CLI, which prints them.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from sea_multilink.identification.excitation import optimize_excitation
+from sea_multilink.identification.pipeline import calibrate_sensor, identify_dynamics
+from sea_multilink.log import read_log, write_log
+from sea_multilink.robot import SeaRobot
+
+
+def _identify(args: argparse.Namespace) -> int:
+    robot = SeaRobot.from_yaml(args.config)
+    log = read_log(args.log, robot)
+    val = read_log(args.validate, robot) if args.validate else None
+    stiff = read_log(args.stiffness, robot) if args.stiffness else None
+    sources = {"log": str(args.log)}
+    if args.validate:
+        sources["validate"] = str(args.validate)
+    if args.stiffness:
+        sources["stiffness"] = str(args.stiffness)
+    res = identify_dynamics(
+        robot, log, validate=val, stiffness_log=stiff, cutoff=args.cutoff, sources=sources
+    )
+    out = res.write(args.out)
+    for j in res.joints:
+        vals = ", ".join(f"{k} = {p.value:.5g} ± {p.std_error:.2g}" for k, p in j.params.items())
+        print(f"{j.name}: {vals}")
+    if "cond" in res.base:
+        print(f"link side: condition number {res.base['cond']:.3g}")
+    for name, v in res.validation.items():
+        print(
+            f"validation {name}: link RMS {v['link']['rms_error']:.4g} N·m "
+            f"({100 * v['link']['relative_rms']:.2f} %), max {v['link']['max_error']:.4g}; "
+            f"motor RMS {v['motor']['rms_error']:.4g} N·m "
+            f"({100 * v['motor']['relative_rms']:.2f} %), max {v['motor']['max_error']:.4g}"
+        )
+    print(f"wrote {out}")
+    return 0
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    robot = SeaRobot.from_yaml(args.config)
+    log = read_log(args.log, robot)
+    est, res = calibrate_sensor(robot, log, args.sensor, mode=args.mode, source=str(args.log))
+    out = res.write(args.out)
+    for i, n in enumerate(est.names):
+        txt = (
+            f"{est.value[i]:.6g} ± {est.std_error[i]:.2g}"
+            if est.observable[i]
+            else "unobservable (prior kept)"
+        )
+        print(f"{n}: {txt}")
+    print(
+        f"samples: {est.n_used} used, {est.n_saturated} saturated and {est.n_missing} missing "
+        "left out"
+    )
+    for u in est.unobservable:
+        print(f"unobservable direction: {u}")
+    if est.hint:
+        print(f"hint: {est.hint}")
+    print(f"wrote {out}")
+    return 0
+
+
+def _excite(args: argparse.Namespace) -> int:
+    robot = SeaRobot.from_yaml(args.config)
+    exc = optimize_excitation(
+        robot,
+        harmonics=args.harmonics,
+        f0=args.f0,
+        v_max=args.v_max,
+        a_max=args.a_max,
+        maxiter=args.maxiter,
+        seed=args.seed,
+    )
+    out = exc.write_csv(args.out, robot.config.Ts)
+    print(
+        f"condition number {exc.cond:.4g} (random start {exc.cond_start:.4g}); "
+        f"{exc.duration:.1f} s; wrote {out}"
+    )
+    if args.simulate_stiffness:
+        from sea_multilink.experiments.identification_runs import run_stiffness
+
+        stiff = run_stiffness(robot, seed=args.seed)
+        write_log(args.simulate_stiffness, stiff.log, meta={**stiff.meta, "config": args.config})
+        print(f"simulated the static stiffness run: wrote {args.simulate_stiffness}")
+    if args.simulate:
+        from sea_multilink.experiments.identification_runs import run_excitation
+
+        result = run_excitation(robot, exc.scenario(), seed=args.seed)
+        meta: dict[str, Any] = {**result.meta, "config": str(args.config)}
+        write_log(args.simulate, result.log, meta=meta)
+        print(f"simulated: wrote {args.simulate}")
+    return 0
+
+
+def register(subparsers: Any) -> None:
+    """Add the identify, calibrate and excite subcommands to an argparse subparsers object."""
+    p = subparsers.add_parser(
+        "identify", help="identify K, link side and motor side from a contact-free log"
+    )
+    p.add_argument("config", help="robot YAML or bundled robot name")
+    p.add_argument("log", type=Path, help="excitation log (contact-free)")
+    p.add_argument("--validate", type=Path, help="a second log to validate on (Figure 14)")
+    p.add_argument("--stiffness", type=Path, help="static stiffness log (else the config's K)")
+    p.add_argument("--cutoff", type=float, default=10.0, help="zero-phase filter cutoff [Hz]")
+    p.add_argument("--out", type=Path, required=True, help="calibration/<robot>/dynamics.yaml")
+    p.set_defaults(func=_identify)
+
+    p = subparsers.add_parser("calibrate", help="calibrate one accelerometer's mount and bias")
+    p.add_argument("config", help="robot YAML or bundled robot name")
+    p.add_argument("log", type=Path, help="log in which the sensor's joint moves alone")
+    p.add_argument("--sensor", required=True, help="accelerometer name")
+    p.add_argument("--mode", choices=["auto", "dh", "pose"], default="auto")
+    p.add_argument("--out", type=Path, required=True, help="calibration/<robot>/<sensor>.yaml")
+    p.set_defaults(func=_calibrate)
+
+    p = subparsers.add_parser("excite", help="optimise an excitation trajectory, write CSV")
+    p.add_argument("config", help="robot YAML or bundled robot name")
+    p.add_argument("--out", type=Path, required=True, help="trajectory CSV")
+    p.add_argument("--harmonics", type=int, default=5)
+    p.add_argument("--f0", type=float, default=0.1, help="base frequency [Hz]")
+    p.add_argument("--v-max", type=float, default=2.0, help="[rad/s]")
+    p.add_argument("--a-max", type=float, default=10.0, help="[rad/s^2]")
+    p.add_argument("--maxiter", type=int, default=40)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--simulate", type=Path, help="also simulate it and write the log here")
+    p.add_argument(
+        "--simulate-stiffness", type=Path, help="also simulate the static stiffness run (log)"
+    )
+    p.set_defaults(func=_excite)

@@ -1,0 +1,225 @@
+"""Excitation trajectories: finite Fourier series per joint whose coefficients minimise the
+condition number of the stacked link-side regressor, under joint limits.
+
+    q_j(t) = q0_j + Σ_l [a_jl / ω_l sin(ω_l t) - b_jl / ω_l cos(ω_l t)] + const,  ω_l = 2π f0 l
+
+(:class:`~sea_multilink.experiments.trajectory.FourierTrajectory`, with a cosine start/stop
+window so it starts and ends at rest.) The objective is log cond of the column-scaled
+regressor at ``n_points`` instants of one period: the paper's Eq. 6 regressor
+[q̈, sin q, -cos q, q̇] for one joint, the base-parameter regressor (:mod:`.link_dynamics`)
+for an arm. Limits are met by construction: every candidate's coefficients of joint j are
+scaled by s_j <= 1 so that |q - q0| <= the position span (URDF limits, minus a margin),
+|q̇| <= v_max (the URDF velocity limit or the given one) and |q̈| <= a_max; the windowed
+trajectory is checked on a 1 ms grid and scaled down once more if its ramps exceed them.
+Optimiser: ``scipy.optimize.minimize`` (L-BFGS-B, numerical gradient) from a seeded random
+start.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import minimize
+
+from sea_multilink.errors import IdentificationError
+from sea_multilink.experiments.scenarios import Scenario, home_pose
+from sea_multilink.experiments.trajectory import FourierTrajectory
+from sea_multilink.identification.link_dynamics import (
+    BaseParameters,
+    base_parameters,
+    rig_regressor,
+    stacked_regressor,
+)
+from sea_multilink.io_utils import atomic_write_text
+from sea_multilink.robot import SeaRobot
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Per-joint limits: span of |q - q0| [rad], v_max [rad/s], a_max [rad/s²], (n,) each."""
+
+    span: FloatArray
+    v_max: FloatArray
+    a_max: FloatArray
+
+
+def joint_limits(
+    robot: SeaRobot,
+    q0: FloatArray,
+    *,
+    v_max: float = 2.0,
+    a_max: float = 10.0,
+    margin: float = 0.1,
+    max_span: float = 1.5,
+) -> Limits:
+    """Limits from the URDF (position, velocity) and the given caps."""
+    span = np.minimum(robot.q_upper - q0, q0 - robot.q_lower) - margin
+    span = np.minimum(span, max_span)
+    if np.any(span <= 0):
+        bad = [robot.joint_names[i] for i in np.nonzero(span <= 0)[0]]
+        raise IdentificationError(
+            f"joints {bad} have no room to move around q0 = {q0.tolist()} within their limits"
+        )
+    vel = np.asarray(robot.model.velocityLimit, float)
+    vel = np.where(vel > 0, np.minimum(vel, v_max), v_max)
+    return Limits(span, vel, np.full(robot.n, a_max))
+
+
+@dataclass(frozen=True)
+class Excitation:
+    """An excitation trajectory and what it was optimised for.
+
+    Attributes:
+        q0 [rad] (n,); a, b [rad/s] (n, L); f0 [Hz]; ramp, duration [s];
+        cond: condition number reached; cond_start: at the random start; joint_names.
+    """
+
+    q0: FloatArray
+    a: FloatArray
+    b: FloatArray
+    f0: float
+    ramp: float
+    duration: float
+    cond: float
+    cond_start: float
+    joint_names: tuple[str, ...]
+
+    def trajectory(self) -> FourierTrajectory:
+        return FourierTrajectory(self.q0, self.a, self.b, self.f0, self.ramp, self.duration)
+
+    def scenario(self) -> Scenario:
+        """The trajectory as a simulator scenario (contact-free)."""
+        return Scenario(
+            "excitation",
+            self.trajectory(),
+            self.q0,
+            self.duration,
+            contacts=False,
+            info={"cond": self.cond, "f0": self.f0},
+        )
+
+    def sample(self, Ts: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """t, q_d, q̇_d, q̈_d on a grid of Ts [s] (derivatives by central differences)."""
+        t = np.arange(0.0, self.duration + 0.5 * Ts, Ts)
+        traj = self.trajectory()
+        q = np.array([traj(x) for x in t])
+        dq = np.gradient(q, Ts, axis=0)
+        return t, q, dq, np.gradient(dq, Ts, axis=0)
+
+    def write_csv(self, path: str | Path, Ts: float) -> Path:
+        """CSV a real rig can follow: t, q_d.<joint>, dq_d.<joint>, ddq_d.<joint> [SI]."""
+        t, q, dq, ddq = self.sample(Ts)
+        cols = ["t"] + [f"{g}.{j}" for g in ("q_d", "dq_d", "ddq_d") for j in self.joint_names]
+        data = np.column_stack([t, q, dq, ddq])
+        lines = [",".join(cols)] + [",".join(repr(float(v)) for v in row) for row in data]
+        atomic_write_text(path, "\n".join(lines) + "\n")
+        return Path(path)
+
+
+def _series(
+    a: FloatArray, b: FloatArray, w: FloatArray, t: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """q - q0 (without the constant), q̇, q̈ of the un-windowed series at times t, (T, n)."""
+    wt = np.outer(t, w)  # (T, L)
+    s, c = np.sin(wt), np.cos(wt)
+    q = s @ (a / w).T - c @ (b / w).T
+    dq = c @ a.T + s @ b.T
+    ddq = -s @ (a * w).T + c @ (b * w).T
+    return q, dq, ddq
+
+
+def _scale(a: FloatArray, b: FloatArray, w: FloatArray, t: FloatArray, lim: Limits) -> FloatArray:
+    q, dq, ddq = _series(a, b, w, t)
+    q = q - 0.5 * (q.max(axis=0) + q.min(axis=0))  # centred: the window adds the constant
+    amp = np.maximum(np.abs(q).max(axis=0), 1e-12)
+    vel = np.maximum(np.abs(dq).max(axis=0), 1e-12)
+    acc = np.maximum(np.abs(ddq).max(axis=0), 1e-12)
+    return np.asarray(np.minimum.reduce([lim.span / amp, lim.v_max / vel, lim.a_max / acc]))
+
+
+def excitation_cond(
+    robot: SeaRobot, q: FloatArray, dq: FloatArray, ddq: FloatArray, base: BaseParameters | None
+) -> float:
+    """Condition number of the column-scaled link-side regressor at the given states."""
+    if robot.n == 1:
+        Y = rig_regressor(q[:, 0], dq[:, 0], ddq[:, 0])
+    else:
+        assert base is not None
+        Y = base.columns(stacked_regressor(robot, q, dq, ddq))
+    norms = np.linalg.norm(Y, axis=0)
+    if np.any(norms == 0):
+        return float("inf")
+    s = np.linalg.svd(Y / norms, compute_uv=False)
+    return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+
+
+def optimize_excitation(
+    robot: SeaRobot,
+    *,
+    harmonics: int = 5,
+    f0: float = 0.1,
+    duration: float | None = None,
+    ramp: float = 1.0,
+    v_max: float = 2.0,
+    a_max: float = 10.0,
+    n_points: int = 80,
+    maxiter: int = 40,
+    seed: int = 0,
+    q0: FloatArray | None = None,
+) -> Excitation:
+    """Optimise Fourier coefficients for the regressor's condition number (module docstring).
+
+    Args:
+        harmonics: L. f0: base frequency [Hz] (period 1/f0). duration: [s] (default one
+            period plus the two ramps). v_max [rad/s], a_max [rad/s²]: caps.
+        n_points: instants of the period the regressor is evaluated at.
+    """
+    n = robot.n
+    q0 = home_pose(robot) if q0 is None else np.asarray(q0, float)
+    lim = joint_limits(robot, q0, v_max=v_max, a_max=a_max)
+    duration = 1.0 / f0 + 2 * ramp if duration is None else float(duration)
+    w = np.asarray(2 * math.pi * f0 * np.arange(1, harmonics + 1), dtype=np.float64)
+    t = np.linspace(0.0, 1.0 / f0, n_points, endpoint=False)
+    base = base_parameters(robot) if n > 1 else None
+    rng = np.random.default_rng(seed)
+    x0 = rng.uniform(-1, 1, 2 * n * harmonics)
+
+    def coeffs(x: FloatArray) -> tuple[FloatArray, FloatArray]:
+        a = x[: n * harmonics].reshape(n, harmonics)
+        b = x[n * harmonics :].reshape(n, harmonics)
+        s = _scale(a, b, w, t, lim)
+        return a * s[:, None], b * s[:, None]
+
+    def cost(x: FloatArray) -> float:
+        a, b = coeffs(x)
+        q_, dq_, ddq_ = _series(a, b, w, t)
+        c = excitation_cond(robot, q0 + q_, dq_, ddq_, base)
+        return math.log(c) if math.isfinite(c) else 1e3
+
+    c_start = math.exp(cost(x0))
+    res = minimize(cost, x0, method="L-BFGS-B", options={"maxiter": maxiter})
+    x = res.x if res.fun <= cost(x0) else x0
+    a, b = coeffs(x)
+    exc = Excitation(q0, a, b, f0, ramp, duration, math.exp(cost(x)), c_start, robot.joint_names)
+    # the window's ramps: check on a 1 ms grid, scale down where a limit is exceeded
+    _, q, dq, ddq = exc.sample(1e-3)
+    over = np.maximum.reduce(
+        [
+            np.abs(q - q0).max(axis=0) / lim.span,
+            np.abs(dq).max(axis=0) / lim.v_max,
+            np.abs(ddq).max(axis=0) / lim.a_max,
+        ]
+    )
+    s = np.where(over > 1.0, 0.999 / over, 1.0)
+    if np.any(s < 1.0):
+        exc = Excitation(
+            q0, a * s[:, None], b * s[:, None], f0, ramp, duration, exc.cond, c_start,
+            robot.joint_names,
+        )  # fmt: skip
+    return exc

@@ -1,0 +1,286 @@
+"""From logs to result files: the steps the ``identify`` and ``calibrate`` commands run.
+
+identify: (optional) K per joint from a static stiffness log (:mod:`.stiffness`), else the
+config's K; filtered states (:mod:`.states`); link side (Eq. 6 for one joint, the base-
+parameter regressor with physical consistency for an arm, :mod:`.link_dynamics`); motor
+side per joint (:mod:`.motor_dynamics`); validation on another log (Figure 14): predicted
+against measured torque, RMS and max error per joint, link side (τ_sp) and motor side (τ_m).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from sea_multilink.errors import IdentificationError
+from sea_multilink.identification import link_dynamics as ld
+from sea_multilink.identification.accel_calibration import MountEstimate, calibrate_accelerometer
+from sea_multilink.identification.lsq import DEFAULT_MAX_COND, DEFAULT_MAX_REL_SE
+from sea_multilink.identification.motor_dynamics import (
+    DEFAULT_MIN_SPEED,
+    MotorFit,
+    fit_motor,
+    predict_motor_torque,
+)
+from sea_multilink.identification.results import (
+    DynamicsResult,
+    JointDynamics,
+    ParameterValue,
+    SensorCalibrationResult,
+    utc_now,
+)
+from sea_multilink.identification.states import DEFAULT_CUTOFF_HZ, IdStates, id_states
+from sea_multilink.identification.stiffness import StiffnessFit, identify_stiffness
+from sea_multilink.log import SeaLog
+from sea_multilink.robot import SeaRobot
+
+FloatArray = NDArray[np.float64]
+
+
+def _errors(pred: FloatArray, meas: FloatArray) -> dict[str, float]:
+    e = pred - meas
+    rms_meas = float(np.sqrt(np.mean(meas**2)))
+    rms = float(np.sqrt(np.mean(e**2)))
+    return {
+        "rms_error": rms,
+        "max_error": float(np.max(np.abs(e))),
+        "rms_torque": rms_meas,
+        "relative_rms": rms / rms_meas if rms_meas > 0 else float("inf"),
+    }
+
+
+def _rig_to_pi(robot: SeaRobot, beta: FloatArray) -> FloatArray:
+    """Physically consistent π of the single link whose Eq. 6 parameters are ``beta``
+    (J_link, mgl_x, mgl_y, C_link): fit the Pinocchio regressor to the Eq. 6 model's torques
+    at random states, with the URDF as the prior for what Eq. 6 does not fix."""
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-np.pi, np.pi, (200, 1))
+    dq = rng.uniform(-3, 3, (200, 1))
+    ddq = rng.uniform(-10, 10, (200, 1))
+    tau = ld.rig_regressor(q[:, 0], dq[:, 0], ddq[:, 0]) @ beta
+    fit = ld.fit_multilink(robot, q, dq, ddq, tau[:, None], max_cond=1e12, max_rel_se=1e9)
+    return fit.value
+
+
+def identify_dynamics(
+    robot: SeaRobot,
+    log: SeaLog,
+    *,
+    validate: SeaLog | None = None,
+    stiffness_log: SeaLog | None = None,
+    cutoff: float = DEFAULT_CUTOFF_HZ,
+    min_speed: float = DEFAULT_MIN_SPEED,
+    max_cond: float = DEFAULT_MAX_COND,
+    max_rel_se: float = DEFAULT_MAX_REL_SE,
+    subsample: int = 4,
+    sources: dict[str, str] | None = None,
+) -> DynamicsResult:
+    """Identify K (if ``stiffness_log``), the link side and the motor side from contact-free
+    logs; validate on ``validate`` when given.
+
+    Args:
+        cutoff: the zero-phase filter's cutoff [Hz] (:mod:`.states`).
+        min_speed: motor speed below which samples are left out of the motor fit [rad/s].
+        max_cond, max_rel_se: the excitation check (:mod:`.lsq`).
+        subsample: the arm's link-side fit uses every ``subsample``-th filtered tick (the
+            filter leaves neighbouring ticks correlated anyway; 4 at 2 ms and 10 Hz keeps
+            about 6 samples per independent one).
+        sources: recorded in the result file (log paths).
+
+    Raises:
+        IdentificationError: too little excitation (naming the condition number and the
+            undetermined parameters), or, for a single joint, a stiffness log that cannot
+            determine K (for an arm such a joint keeps the config's K and says so).
+    """
+    n = robot.n
+    K = robot.K.copy()
+    stiff: list[StiffnessFit | None] = [None] * n
+    stiff_errors: dict[int, str] = {}
+    if stiffness_log is not None:
+        for j in range(n):
+            try:
+                stiff[j] = identify_stiffness(stiffness_log, j)
+                K[j] = stiff[j].K  # type: ignore[union-attr]
+            except IdentificationError as e:
+                if n == 1:
+                    raise
+                stiff_errors[j] = str(e)  # e.g. a joint gravity cannot load: config's K
+    S = id_states(log, cutoff=cutoff)
+    sl = slice(0, None, max(int(subsample), 1))
+    Ts = log.Ts
+    per_independent = 1.0 / (2.0 * cutoff * Ts)  # filtered samples are correlated
+    joints: list[JointDynamics] = []
+    base: dict[str, Any] = {}
+    x_link: FloatArray | None = None
+    rig_fit = None
+    multi = None
+    if n == 1:
+        rig_fit = ld.fit_rig_link(
+            S.q[:, 0], S.dq[:, 0], S.ddq[:, 0], S.tau_sp(K)[:, 0],
+            max_cond=max_cond, max_rel_se=max_rel_se, samples_per_independent=per_independent,
+        )  # fmt: skip
+        x_link = _rig_to_pi(robot, rig_fit.value)
+        base = {
+            "names": list(rig_fit.names),
+            "value": rig_fit.value,
+            "std_error": rig_fit.std_error,
+            "cond": rig_fit.cond,
+        }
+    else:
+        multi = ld.fit_multilink(
+            robot, S.q[sl], S.dq[sl], S.ddq[sl], S.tau_sp(K)[sl],
+            max_cond=max_cond, max_rel_se=max_rel_se,
+            samples_per_independent=per_independent / max(int(subsample), 1),
+        )  # fmt: skip
+        x_link = multi.value
+        base = {
+            "rank": multi.base.rank,
+            "names": list(multi.base.names),
+            "value": multi.base_value,
+            "std_error": multi.base_std_error,
+            "cond": multi.cond,
+            "consistent": multi.consistent,
+        }
+    motors: list[MotorFit] = [
+        fit_motor(
+            S,
+            K,
+            j,
+            joint=robot.joint_names[j],
+            Ts=Ts,
+            min_speed=min_speed,
+            max_cond=max_cond,
+            max_rel_se=max_rel_se,
+        )
+        for j in range(n)
+    ]
+    for j, name in enumerate(robot.joint_names):
+        params: dict[str, ParameterValue] = {}
+        diag: dict[str, Any] = {}
+        sf = stiff[j]
+        if sf is not None:
+            params["K"] = ParameterValue(sf.K, sf.std_error)
+            diag["stiffness"] = {
+                "n_samples": sf.n_samples,
+                "rms_residual": sf.rms_residual,
+                "hysteresis": sf.hysteresis,
+            }
+        elif j in stiff_errors:
+            diag["stiffness"] = f"not identified ({stiff_errors[j]}); the config's K is used"
+        else:
+            diag["stiffness"] = "not identified (no stiffness log); the config's K is used"
+        if rig_fit is not None:
+            for i, p in enumerate(rig_fit.names):
+                params[p] = ParameterValue(float(rig_fit.value[i]), float(rig_fit.std_error[i]))
+            diag["link"] = {"cond": rig_fit.cond, "rms_residual": rig_fit.rms_residual}
+        elif multi is not None:
+            c = multi.value[10 * n + j]
+            ci = list(multi.base.independent).index(10 * n + j)
+            params["C_link"] = ParameterValue(float(c), float(multi.base_std_error[ci]))
+            diag["link"] = {"cond": multi.cond, "rms_residual": float(multi.rms_residual[j])}
+        mf = motors[j].fit
+        for i, p in enumerate(mf.names):
+            params[p] = ParameterValue(float(mf.value[i]), float(mf.std_error[i]))
+        diag["motor"] = {
+            "cond": mf.cond,
+            "rms_residual": mf.rms_residual,
+            "n_samples": mf.n_samples,
+            "n_excluded_slow": motors[j].n_excluded_slow,
+            "min_speed": min_speed,
+            "active_bounds": list(mf.active_bounds),
+        }
+        joints.append(JointDynamics(name, params, diag))
+    validation: dict[str, Any] = {}
+    if validate is not None:
+        V = id_states(validate, cutoff=cutoff)
+        truth = None
+        if validate.truth is not None:  # simulated: also against the true spring torque
+            T = validate.truth
+            truth = id_states(replace(validate, q=T.q, theta=T.theta), cutoff=cutoff)
+        validation = validate_dynamics(robot, V, K, x_link, rig_fit, motors, Ts, truth)
+    return DynamicsResult(
+        robot=robot.config.name,
+        joints=joints,
+        link_parameters=[float(v) for v in x_link] if x_link is not None else None,
+        base=base,
+        sources={"cutoff_hz": str(cutoff), **(sources or {})},
+        date=utc_now(),
+        validation=validation,
+    )
+
+
+def validate_dynamics(
+    robot: SeaRobot,
+    V: IdStates,
+    K: FloatArray,
+    x_link: FloatArray | None,
+    rig_fit: ld.LinearFit | None,
+    motors: list[MotorFit],
+    Ts: float,
+    truth: IdStates | None = None,
+) -> dict[str, Any]:
+    """Per joint: link side (predicted vs measured τ_sp) and motor side (τ_m) errors; with
+    ``truth`` (states of a simulated log's true angles) also the link side against the true
+    τ_sp ("link_vs_truth"), which separates model error from the encoders' noise in the
+    measured torque."""
+    tau_sp = V.tau_sp(K)
+    if rig_fit is not None:
+        pred = ld.predict_rig_torque(rig_fit, V.q[:, 0], V.dq[:, 0], V.ddq[:, 0])[:, None]
+    else:
+        assert x_link is not None
+        pred = ld.predict_link_torque(robot, x_link, V.q, V.dq, V.ddq)
+    out: dict[str, Any] = {}
+    for j, name in enumerate(robot.joint_names):
+        pm = predict_motor_torque(V, K, j, motors[j].fit.value, Ts)
+        out[name] = {
+            "link": _errors(pred[:, j], tau_sp[:, j]),
+            "motor": _errors(pm, V.tau_m[:, j]),
+        }
+        if truth is not None:
+            out[name]["link_vs_truth"] = _errors(pred[:, j], truth.tau_sp(K)[:, j])
+    return out
+
+
+def calibration_result(
+    robot: SeaRobot, est: MountEstimate, *, source: str = ""
+) -> SensorCalibrationResult:
+    """A :class:`MountEstimate` as a result file: mount in the link frame (xyz + rpy)."""
+    k = robot.sensor_names.index(est.sensor)
+    acc = robot.config.accelerometers[k]
+    link = robot.model.frames[robot.model.getFrameId(acc.link)]
+    M = pin.SE3(link.placement).inverse() * pin.SE3(est.R0, est.p0)
+    names = list(est.names)
+    bias_obs = [bool(est.observable[names.index(f"b_{a}")]) for a in "xyz"]
+    return SensorCalibrationResult(
+        sensor=est.sensor,
+        joint=est.joint,
+        link=acc.link,
+        mode=est.mode,
+        params={
+            n: ParameterValue(float(est.value[i]), float(est.std_error[i]), bool(est.observable[i]))
+            for i, n in enumerate(names)
+        },
+        mount_xyz=[float(v) for v in M.translation],
+        mount_rpy=[float(v) for v in pin.rpy.matrixToRpy(M.rotation)],
+        bias=[float(v) for v in est.bias],
+        bias_observable=bias_obs,
+        unobservable=list(est.unobservable),
+        hint=est.hint,
+        samples={"used": est.n_used, "saturated": est.n_saturated, "missing": est.n_missing},
+        rms_residual=[float(v) for v in est.rms_residual],
+        cond=est.cond,
+        source=source,
+        date=utc_now(),
+    )
+
+
+def calibrate_sensor(
+    robot: SeaRobot, log: SeaLog, sensor: str, *, source: str = "", **kw: Any
+) -> tuple[MountEstimate, SensorCalibrationResult]:
+    """:func:`calibrate_accelerometer` and its result file contents."""
+    est = calibrate_accelerometer(robot, log, sensor, **kw)
+    return est, calibration_result(robot, est, source=source)

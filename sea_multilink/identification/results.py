@@ -1,0 +1,296 @@
+"""Result files of identification and calibration, and how a robot config uses them.
+
+Files (YAML, written atomically with :func:`sea_multilink.io_utils.atomic_write_text`)::
+
+    calibration/<robot>/dynamics.yaml   K, link side, motor side per joint (+ validation)
+    calibration/<robot>/<sensor>.yaml   one accelerometer's mount and bias
+
+Each carries the values, their standard errors, the condition number, residuals, the data
+it came from (log paths) and the date (UTC, ISO 8601). A robot config points to the
+directory with ``calibration: <dir>`` (relative to the YAML file);
+:func:`apply_calibration` returns the config with the identified SEA parameters (K, J_m,
+f_v, f_c, C_link) and accelerometer mounts (as xyz + rpy in the link frame) and biases in
+place of the configured ones, and :func:`load_calibrated_robot` also writes the identified
+link inertias into ``robot.model.inertias`` (Pinocchio), so estimators and controllers built
+on that robot use them. Values a file marks unobservable are not applied (the config's
+value stays).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import yaml
+
+from sea_multilink.config import RobotConfig, XyzRpyMount, load_config
+from sea_multilink.errors import IdentificationError
+from sea_multilink.io_utils import atomic_write_text
+from sea_multilink.robot import SeaRobot
+
+DYNAMICS_FILE = "dynamics.yaml"
+
+
+def utc_now() -> str:
+    """The current UTC time, ISO 8601 to the second."""
+    return _dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat()
+
+
+def _plain(x: Any) -> Any:
+    """numpy scalars and arrays to YAML-safe Python values (NaN/inf kept as floats)."""
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _plain(x.tolist())
+    if isinstance(x, np.bool_ | bool):
+        return bool(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.floating | float):
+        return float(x)
+    return x
+
+
+def write_result(path: str | Path, data: dict[str, Any]) -> Path:
+    """Write a result mapping as YAML, atomically."""
+    text = yaml.safe_dump(_plain(data), sort_keys=False, allow_unicode=True, width=100)
+    atomic_write_text(path, text)
+    return Path(path)
+
+
+def read_result(path: str | Path) -> dict[str, Any]:
+    """Read a result file back as a mapping."""
+    p = Path(path)
+    try:
+        data = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except OSError as e:
+        raise IdentificationError(f"{p}: cannot read the result file: {e.strerror}") from None
+    except yaml.YAMLError as e:
+        raise IdentificationError(f"{p}: not valid YAML: {e}") from None
+    if not isinstance(data, dict) or "kind" not in data:
+        raise IdentificationError(f"{p}: not a calibration result (no 'kind' key)")
+    return data
+
+
+@dataclass(frozen=True)
+class ParameterValue:
+    """A value with its standard error and whether the data determined it."""
+
+    value: float
+    std_error: float
+    observable: bool = True
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"value": self.value, "std_error": self.std_error, "observable": self.observable}
+
+
+@dataclass(frozen=True)
+class JointDynamics:
+    """Identified SEA and link-side parameters of one joint (any may be None: not identified).
+
+    Attributes hold :class:`ParameterValue` s: K [N·m/rad]; J_m [kg·m²], f_v [N·m·s/rad],
+    f_c [N·m]; C_link [N·m·s/rad]; for a single joint also J_link [kg·m²], mgl_x, mgl_y
+    [N·m]. ``diagnostics``: condition numbers, residuals, samples left out, validation.
+    """
+
+    name: str
+    params: dict[str, ParameterValue]
+    diagnostics: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class DynamicsResult:
+    """Contents of dynamics.yaml.
+
+    Attributes:
+        robot: config name. joints: per joint. link_parameters: x = [π; C_link] (10 per
+        body in Pinocchio order, then C_link per joint), physically consistent, or None.
+        base: base parameter names, values, standard errors, condition number.
+        sources: the logs used. date: UTC. validation: per joint RMS / max errors.
+    """
+
+    robot: str
+    joints: list[JointDynamics]
+    link_parameters: list[float] | None
+    base: dict[str, Any]
+    sources: dict[str, str]
+    date: str
+    validation: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": "sea_multilink.dynamics",
+            "robot": self.robot,
+            "date": self.date,
+            "sources": self.sources,
+            "joints": {
+                j.name: {
+                    **{k: v.as_dict() for k, v in j.params.items()},
+                    "diagnostics": j.diagnostics,
+                }
+                for j in self.joints
+            },
+            "link_parameters": self.link_parameters,
+            "base_parameters": self.base,
+            "validation": self.validation,
+        }
+
+    def write(self, path: str | Path) -> Path:
+        return write_result(path, self.to_dict())
+
+
+@dataclass(frozen=True)
+class SensorCalibrationResult:
+    """Contents of <sensor>.yaml: the estimate, the mount it implies and its diagnostics.
+
+    Attributes:
+        sensor, joint, link: names. mode: "dh" or "pose". params: per parameter value,
+        std_error, observable. mount_xyz [m], mount_rpy [rad]: in the link frame (URDF
+        form, what the config takes). bias [m/s²]. unobservable: directions. hint: text.
+        samples: used / saturated / missing counts. rms_residual [m/s²] per axis.
+        source: the log. date: UTC.
+    """
+
+    sensor: str
+    joint: str
+    link: str
+    mode: str
+    params: dict[str, ParameterValue]
+    mount_xyz: list[float]
+    mount_rpy: list[float]
+    bias: list[float]
+    bias_observable: list[bool]
+    unobservable: list[str]
+    hint: str
+    samples: dict[str, int]
+    rms_residual: list[float]
+    cond: float
+    source: str
+    date: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": "sea_multilink.accelerometer",
+            "sensor": self.sensor,
+            "joint": self.joint,
+            "link": self.link,
+            "date": self.date,
+            "source": self.source,
+            "mode": self.mode,
+            "parameters": {k: v.as_dict() for k, v in self.params.items()},
+            "mount": {"xyz": self.mount_xyz, "rpy": self.mount_rpy, "frame": "link"},
+            "bias": self.bias,
+            "bias_observable": self.bias_observable,
+            "unobservable": self.unobservable,
+            "hint": self.hint,
+            "samples": self.samples,
+            "rms_residual": self.rms_residual,
+            "cond": self.cond,
+        }
+
+    def write(self, path: str | Path) -> Path:
+        return write_result(path, self.to_dict())
+
+
+# ----------------------------------------------------------------------------- applying
+def calibration_dir(config: RobotConfig) -> Path | None:
+    """The directory ``calibration:`` points to (resolved against the YAML), or None."""
+    return None if config.calibration is None else config.resolve(config.calibration)
+
+
+def _files(config: RobotConfig) -> tuple[dict[str, Any] | None, dict[str, dict[str, Any]]]:
+    d = calibration_dir(config)
+    if d is None:
+        return None, {}
+    if not d.is_dir():
+        raise IdentificationError(
+            f"{config.path}: calibration: '{config.calibration}' is not a directory ({d}); "
+            "write result files there with sea-multilink identify / calibrate"
+        )
+    dyn = read_result(d / DYNAMICS_FILE) if (d / DYNAMICS_FILE).is_file() else None
+    sensors: dict[str, dict[str, Any]] = {}
+    for a in config.accelerometers:
+        f = d / f"{a.name}.yaml"
+        if f.is_file():
+            sensors[a.name] = read_result(f)
+    return dyn, sensors
+
+
+_JOINT_KEYS = {
+    "K": "stiffness",
+    "J_m": "motor_inertia",
+    "f_v": "motor_viscous",
+    "f_c": "motor_coulomb",
+    "C_link": "link_viscous",
+}
+
+
+def apply_calibration(config: RobotConfig) -> RobotConfig:
+    """The config with the identified values of ``config.calibration``'s files in place of
+    the configured ones (unchanged when there is no ``calibration:`` key).
+
+    Per joint: K, J_m, f_v, f_c, C_link (where observable and physically valid: > 0, or
+    >= 0 for friction). Per accelerometer: mount as xyz + rpy in the link frame, and bias.
+    """
+    dyn, sensors = _files(config)
+    joints = []
+    for j in config.joints:
+        update: dict[str, float] = {}
+        entry = (dyn or {}).get("joints", {}).get(j.name, {})
+        for key, field_name in _JOINT_KEYS.items():
+            p = entry.get(key)
+            if not isinstance(p, dict) or not p.get("observable", True):
+                continue
+            v = float(p["value"])
+            if np.isfinite(v) and (v > 0 or (v == 0 and key not in ("K", "J_m"))):
+                update[field_name] = v
+        joints.append(j.model_copy(update=update) if update else j)
+    accs = []
+    for a in config.accelerometers:
+        s = sensors.get(a.name)
+        if s is None:
+            accs.append(a)
+            continue
+        mount = XyzRpyMount(xyz=tuple(s["mount"]["xyz"]), rpy=tuple(s["mount"]["rpy"]))
+        obs = s.get("bias_observable", [True] * 3)
+        bias = tuple(float(s["bias"][i]) if obs[i] else float(a.bias[i]) for i in range(3))
+        accs.append(a.model_copy(update={"mount": mount, "bias": bias}))
+    return config.model_copy(update={"joints": joints, "accelerometers": accs})
+
+
+def apply_link_parameters(robot: SeaRobot, x: list[float] | np.ndarray) -> None:
+    """Write identified π (10 per body, Pinocchio order) into ``robot.model.inertias``.
+
+    Raises IdentificationError if x does not fit the robot or is not physically consistent.
+    """
+    from sea_multilink.identification.link_dynamics import is_physically_consistent
+
+    x = np.asarray(x, float)
+    if x.shape[0] < 10 * robot.n:
+        raise IdentificationError(
+            f"link parameters have {x.shape[0]} entries; robot '{robot.config.name}' needs "
+            f"{10 * robot.n} (10 per body)"
+        )
+    pi = x[: 10 * robot.n]
+    if not is_physically_consistent(pi):
+        raise IdentificationError("identified link parameters are not physically consistent")
+    for b in range(robot.n):
+        robot.model.inertias[b + 1] = pin.Inertia.FromDynamicParameters(pi[10 * b : 10 * b + 10])
+
+
+def load_calibrated_robot(config_or_name: RobotConfig | str | Path) -> SeaRobot:
+    """A SeaRobot with every calibration applied: :func:`apply_calibration` for the SEA and
+    sensor values, and the identified inertias in Pinocchio's model (when dynamics.yaml has
+    ``link_parameters``)."""
+    cfg = config_or_name if isinstance(config_or_name, RobotConfig) else load_config(config_or_name)
+    robot = SeaRobot(apply_calibration(cfg))
+    dyn, _ = _files(cfg)
+    if dyn is not None and dyn.get("link_parameters"):
+        apply_link_parameters(robot, dyn["link_parameters"])
+    return robot

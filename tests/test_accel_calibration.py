@@ -1,0 +1,201 @@
+"""Accelerometer calibration (section 3.3): mount and bias from 10 s of one joint moving,
+on the rig and on each arm3 link; d_S unobservability; saturated / missing samples."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from sea_multilink.config import DhMount, RobotConfig, XyzRpyMount, load_config
+from sea_multilink.estimation.accel_model import SensorGeometry, predict_specific_force
+from sea_multilink.estimation.offsets import OffsetPropagator
+from sea_multilink.experiments.scenarios import calibration, run_scenario
+from sea_multilink.identification.accel_calibration import _Model, calibrate_accelerometer
+from sea_multilink.identification.pipeline import calibration_result
+from sea_multilink.identification.results import apply_calibration
+from sea_multilink.log import SeaLog
+from sea_multilink.robot import SeaRobot
+
+
+def _perturbed(cfg: RobotConfig) -> RobotConfig:
+    """The config as a user would write it before calibration: mounts off by 1-2 cm and
+    2-3 degrees, biases unknown (zero)."""
+    accs = []
+    for a in cfg.accelerometers:
+        m = a.mount
+        if isinstance(m, DhMount):
+            m = DhMount(
+                theta_S=m.theta_S + 0.05, d_S=m.d_S, r_S=m.r_S - 0.02, alpha_S=m.alpha_S - 0.04
+            )
+        else:
+            m = XyzRpyMount(
+                xyz=tuple(np.add(m.xyz, [0.01, 0.0, 0.01])),
+                rpy=tuple(np.add(m.rpy, [0.03, -0.03, 0.03])),
+            )
+        accs.append(a.model_copy(update={"mount": m, "bias": (0.0, 0.0, 0.0)}))
+    return cfg.model_copy(update={"accelerometers": accs})
+
+
+def _errors(true: SeaRobot, est, k: int) -> tuple[float, float, float]:
+    """Observable position error [m] (the part off the joint axis), orientation error [deg],
+    bias error [m/s²] (max abs over axes)."""
+    gt = SensorGeometry.from_robot(true)
+    u = gt.axis[k]
+    dp = est.p0 - gt.p0[k]
+    dp_obs = dp - u * (u @ dp)
+    c = (np.trace(est.R0.T @ gt.R0[k]) - 1) / 2
+    ang = math.degrees(math.acos(min(1.0, max(-1.0, c))))
+    return float(np.linalg.norm(dp_obs)), ang, float(np.max(np.abs(est.bias - gt.bias[k])))
+
+
+def _run(robot: SeaRobot, joint: str, seed: int) -> SeaLog:
+    sc = calibration(robot, joint=joint, seconds_per_joint=10.0)
+    return run_scenario(robot, sc, seed=seed).log
+
+
+def test_model_matches_accel_model() -> None:
+    """The vectorised calibration model equals predict_specific_force (the estimator's h)
+    up to the sensor's 250 Hz low-pass, which the calibration model adds."""
+    from sea_multilink.estimation.differentiation import offline_smooth
+
+    robot = SeaRobot.from_yaml("arm3")
+    geom = SensorGeometry.from_robot(robot)
+    N = 400
+    t = np.arange(N) * robot.config.Ts
+    q = 0.4 * np.sin(np.outer(t, [1.0, 2.0, 3.0]) * 2)
+    log = SeaLog(t, robot.joint_names, robot.sensor_names, q, q, q * 0, np.zeros((N, 3, 3)))
+    qs, dqs, ddqs = offline_smooth(q, robot.config.Ts)
+    prop = OffsetPropagator(robot, geom, "model")
+    for k in range(3):
+        model = _Model(robot, log, k, 0.05, geom, cutoff=None)
+        pred = model.predict(geom.p0[k], geom.R0[k], geom.bias[k])
+        for i in (100, 200, 300):
+            x = np.column_stack([qs[i], dqs[i], ddqs[i]])
+            prop.update_from_states(x, None)
+            h, _ = predict_specific_force(geom, x, prop.w_P, prop.dw_P, prop.a_P, jacobian=False)
+            np.testing.assert_allclose(pred[i], h[k], atol=1e-2)  # LPF lag: ~3e-3
+
+
+@pytest.mark.parametrize(
+    ("name", "sensor"),
+    [("paper_rig", "acc"), ("arm3", "acc_link1"), ("arm3", "acc_link2"), ("arm3", "acc_link3")],
+)
+def test_mount_and_bias_within_tolerance(name: str, sensor: str) -> None:
+    true = SeaRobot.from_yaml(name)
+    nominal = SeaRobot(_perturbed(load_config(name)))
+    k = true.sensor_names.index(sensor)
+    log = _run(true, true.joint_names[true.sensor_joint_index[k]], seed=5 + k)
+    est = calibrate_accelerometer(nominal, log, sensor)
+    dp, ang, db = _errors(true, est, k)
+    assert est.n_used >= 4900
+    if sensor == "acc_link1":
+        # vertical yaw axis: the heading about the axis (theta_S) and the tilt-bias mix are
+        # unobservable from yaw alone; they are reported, not returned
+        assert not est.observable[est.names.index("theta_S")]
+        assert est.unobservable
+        r_true = load_config(name).accelerometers[k].mount.r_S  # type: ignore[union-attr]
+        assert abs(est.value[est.names.index("r_S")] - r_true) < 0.002
+        return
+    assert dp < 0.002, dp
+    assert ang < 0.5, ang
+    assert db < 0.005, db
+
+
+def test_d_S_unobservable_on_the_rig() -> None:
+    robot = SeaRobot.from_yaml("paper_rig")
+    log = _run(robot, "joint", seed=1)
+    est = calibrate_accelerometer(robot, log, "acc", mode="dh")
+    i = est.names.index("d_S")
+    assert not est.observable[i] and np.isnan(est.std_error[i])
+    assert est.value[i] == pytest.approx(0.02)  # the prior (config) value is kept
+    assert any("d_S" in u for u in est.unobservable)
+    assert "upstream joint" in est.hint
+    # the other six are determined
+    assert all(est.observable[j] for j in range(7) if j != i)
+    res = calibration_result(robot, est, source="run.csv")
+    assert not res.params["d_S"].observable
+
+
+def test_saturated_and_missing_samples_left_out_and_counted() -> None:
+    robot = SeaRobot.from_yaml("paper_rig")
+    log = _run(robot, "joint", seed=2)
+    acc = log.acc.copy()
+    acc[100:150, 0, :] = np.nan  # dropout
+    acc[3000:3010, 0, 1] = robot.config.accelerometers[0].range  # clipped at +range
+    bad = replace(log, acc=acc)
+    est = calibrate_accelerometer(robot, bad, "acc")
+    assert est.n_missing == 50
+    assert est.n_saturated >= 10
+    near = int(est.extra["n_near_saturation"])  # type: ignore[call-overload]
+    assert near > 0
+    assert est.n_used + est.n_missing + est.n_saturated + near == log.n_ticks
+    good = calibrate_accelerometer(robot, log, "acc")
+    assert np.max(np.abs(est.p0 - good.p0)) < 5e-4
+
+
+def test_calibration_file_applies_to_config(tmp_path) -> None:
+    true = SeaRobot.from_yaml("arm3")
+    nominal = SeaRobot(_perturbed(load_config("arm3")))
+    log = _run(true, "shoulder", seed=3)
+    est = calibrate_accelerometer(nominal, log, "acc_link2")
+    d = tmp_path / "cal"
+    calibration_result(nominal, est, source="x.csv").write(d / "acc_link2.yaml")
+    cfg = nominal.config.model_copy(update={"calibration": str(d)})
+    robot = SeaRobot(apply_calibration(cfg))
+    k = robot.sensor_names.index("acc_link2")
+    geom = SensorGeometry.from_robot(robot)
+    np.testing.assert_allclose(geom.p0[k], est.p0, atol=1e-9)
+    np.testing.assert_allclose(geom.bias[k], est.bias, atol=1e-12)
+
+
+def test_cli_calibrate(tmp_path, capsys) -> None:
+    import argparse
+
+    from sea_multilink.identification.cli import register
+    from sea_multilink.identification.results import read_result
+    from sea_multilink.log import write_log
+
+    robot = SeaRobot.from_yaml("paper_rig")
+    log = tmp_path / "cal.csv"
+    write_log(log, _run(robot, "joint", seed=4))
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers(dest="command", required=True))
+    out = tmp_path / "calibration" / "paper_rig" / "acc.yaml"
+    args = parser.parse_args(
+        ["calibrate", "paper_rig", str(log), "--sensor", "acc", "--out", str(out)]
+    )
+    assert args.func(args) == 0
+    data = read_result(out)
+    assert data["kind"] == "sea_multilink.accelerometer"
+    assert data["parameters"]["d_S"]["observable"] is False
+    assert data["samples"] == {"used": 5500, "saturated": 0, "missing": 0}
+    assert "d_S: unobservable" in capsys.readouterr().out
+
+
+def test_axis_position_observable_when_the_upstream_joint_moves() -> None:
+    """The hint's claim: with base_yaw swinging too, the shoulder axis rotates and
+    acc_link2's position along it (unobservable from the shoulder alone) is determined."""
+    from sea_multilink.experiments.scenarios import Scenario, home_pose
+    from sea_multilink.experiments.trajectory import MinJerkPath
+
+    true = SeaRobot.from_yaml("arm3")
+    nominal = SeaRobot(_perturbed(load_config("arm3")))
+    q0 = home_pose(true)
+    rng = np.random.default_rng(0)
+    pts = [q0]
+    for _ in range(8):
+        q = q0.copy()
+        q[0], q[1] = rng.uniform(-1, 1), q0[1] + rng.uniform(-0.8, 0.8)
+        pts.append(q)
+    pts.append(q0)
+    times = np.arange(len(pts)) * 1.1
+    sc = Scenario("yaw+shoulder", MinJerkPath(times, np.array(pts)), q0, times[-1] + 0.5, False)
+    log = run_scenario(true, sc, seed=3).log
+    est = calibrate_accelerometer(nominal, log, "acc_link2")
+    assert est.unobservable == ()
+    gt = SensorGeometry.from_robot(true)
+    k = true.sensor_names.index("acc_link2")
+    assert np.max(np.abs(est.p0 - gt.p0[k])) < 0.001  # all three components, incl. along u

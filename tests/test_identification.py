@@ -1,0 +1,251 @@
+"""Identification: regressor layout, base parameters, physical consistency, the rig's
+parameters from simulated data, excitation optimisation, too-little-excitation errors,
+result files and apply_calibration."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sea_multilink.errors import IdentificationError
+from sea_multilink.experiments.identification_runs import run_excitation, run_stiffness
+from sea_multilink.experiments.scenarios import Scenario
+from sea_multilink.experiments.trajectory import FourierTrajectory
+from sea_multilink.identification import link_dynamics as ld
+from sea_multilink.identification.excitation import optimize_excitation
+from sea_multilink.identification.pipeline import identify_dynamics
+from sea_multilink.identification.results import (
+    apply_calibration,
+    load_calibrated_robot,
+    read_result,
+)
+from sea_multilink.identification.stiffness import fit_stiffness, identify_stiffness
+from sea_multilink.robot import SeaRobot
+
+# Table 4 of the paper: the rig's truth (paper_rig.yaml / paper_rig.urdf).
+RIG_TRUTH = {
+    "J_link": 0.3867,
+    "mgl_x": 9.7868,
+    "mgl_y": -0.0341,
+    "C_link": 0.0161,
+    "J_m": 0.3577,
+    "f_v": 3.7789,
+    "f_c": 3.6459,
+}
+
+
+@pytest.fixture(scope="module")
+def rig() -> SeaRobot:
+    return SeaRobot.from_yaml("paper_rig")
+
+
+@pytest.fixture(scope="module")
+def arm3() -> SeaRobot:
+    return SeaRobot.from_yaml("arm3")
+
+
+@pytest.mark.parametrize("name", ["arm3", "panda"])
+def test_regressor_times_parameters_is_rnea(name: str) -> None:
+    robot = SeaRobot.from_yaml(name)
+    x = ld.nominal_parameters(robot)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q, dq, ddq = rng.normal(size=(3, robot.n))
+        tau = robot.inverse_dynamics(q, dq, ddq) + robot.C_link * dq
+        np.testing.assert_allclose(ld.regressor(robot, q, dq, ddq) @ x, tau, atol=1e-10)
+
+
+def test_base_parameters_rank(rig: SeaRobot, arm3: SeaRobot) -> None:
+    # one revolute joint about a fixed axis: Izz, m c_x, m c_y (gravity) and C_link
+    b1 = ld.base_parameters(rig)
+    assert b1.rank == 4
+    # the base regressor reproduces the full one: Y x = Y_I β(x) at fresh states
+    b = ld.base_parameters(arm3)
+    rng = np.random.default_rng(1)
+    q, dq, ddq = rng.normal(size=(3, 20, arm3.n))
+    W = ld.stacked_regressor(arm3, q, dq, ddq)
+    x = ld.nominal_parameters(arm3) * rng.uniform(0.5, 1.5, 33)
+    np.testing.assert_allclose(b.columns(W) @ b.project(x), W @ x, atol=1e-9)
+    assert b.rank == np.linalg.matrix_rank(W, tol=1e-8 * np.linalg.norm(W, 2))
+    assert b.rank < 33
+
+
+def test_log_cholesky_round_trip_and_consistency(arm3: SeaRobot) -> None:
+    x = ld.nominal_parameters(arm3)
+    for b in range(arm3.n):
+        pi = x[10 * b : 10 * b + 10]
+        np.testing.assert_allclose(ld.log_cholesky_to_pi(ld.pi_to_log_cholesky(pi)), pi, atol=1e-12)
+    rng = np.random.default_rng(0)
+    for _ in range(20):  # any log-Cholesky vector is a physically consistent body
+        assert ld.is_physically_consistent(ld.log_cholesky_to_pi(rng.normal(size=10)))
+    bad = x[:10].copy()
+    bad[0] = -1.0
+    assert not ld.is_physically_consistent(bad)
+
+
+def _gentle_states(robot: SeaRobot, N: int = 400) -> tuple[np.ndarray, ...]:
+    t = np.linspace(0, 2, N)[:, None]
+    q = 0.3 + 0.02 * np.sin(2 * np.pi * t) * np.ones((1, robot.n))
+    dq = 0.02 * 2 * np.pi * np.cos(2 * np.pi * t) * np.ones((1, robot.n))
+    ddq = -0.02 * (2 * np.pi) ** 2 * np.sin(2 * np.pi * t) * np.ones((1, robot.n))
+    return q, dq, ddq
+
+
+def test_physical_consistency_enforced(arm3: SeaRobot) -> None:
+    """Data that leave most directions open and a prior that is not consistent: the
+    unconstrained solution is inconsistent, the constrained one is consistent and fits."""
+    rng = np.random.default_rng(2)
+    q = rng.uniform(-1, 1, (150, 3))
+    dq = rng.uniform(-1, 1, (150, 3))
+    ddq = rng.uniform(-3, 3, (150, 3))
+    x_true = ld.nominal_parameters(arm3)
+    tau = ld.predict_link_torque(arm3, x_true, q, dq, ddq) + rng.normal(0, 0.01, (150, 3))
+    prior = x_true.copy()
+    prior[0] = -0.5  # negative mass of body 1 (a direction the data cannot see: yaw link)
+    free = ld.fit_multilink(arm3, q, dq, ddq, tau, prior=prior, physical=False)
+    assert not ld.is_physically_consistent(free.value[:30])
+    fit = ld.fit_multilink(arm3, q, dq, ddq, tau, prior=prior, physical=True)
+    assert fit.consistent and ld.is_physically_consistent(fit.value[:30])
+    for b in range(3):
+        assert fit.value[10 * b] > 0
+    pred = ld.predict_link_torque(arm3, fit.value, q, dq, ddq)
+    assert np.sqrt(np.mean((pred - tau) ** 2)) < 0.02
+
+
+def test_too_gentle_data_raises_naming_cond_and_parameters(arm3: SeaRobot) -> None:
+    q, dq, ddq = _gentle_states(arm3)
+    tau = ld.predict_link_torque(arm3, ld.nominal_parameters(arm3), q, dq, ddq)
+    tau = tau + np.random.default_rng(0).normal(0, 0.01, tau.shape)
+    with pytest.raises(IdentificationError, match=r"condition number .* undetermined"):
+        ld.fit_multilink(arm3, q, dq, ddq, tau)
+
+
+def test_too_gentle_rig_data_raises(rig: SeaRobot) -> None:
+    q, dq, ddq = (a[:, 0] for a in _gentle_states(rig))
+    tau = ld.rig_regressor(q, dq, ddq) @ np.array([0.3867, 9.7868, -0.0341, 0.0161])
+    tau = tau + np.random.default_rng(0).normal(0, 0.02, tau.shape)
+    with pytest.raises(IdentificationError) as e:
+        ld.fit_rig_link(q, dq, ddq, tau)
+    msg = str(e.value)
+    assert "condition number" in msg and "J_link" in msg
+
+
+def test_stiffness_fit_and_undetermined() -> None:
+    d = np.array([-0.03, -0.01, 0.0, 0.01, 0.03, 0.02, -0.02])
+    s = np.array([1, 1, 1, 1, 1, -1, -1.0])
+    fit = fit_stiffness(d, 280 * d + 3.6 * s, s)
+    assert pytest.approx(280.0) == fit.K
+    assert pytest.approx(3.6) == fit.hysteresis
+    with pytest.raises(IdentificationError, match="undetermined"):
+        fit_stiffness(d * 1e-4, 280 * d * 1e-4, None)
+
+
+@pytest.fixture(scope="module")
+def rig_logs(rig: SeaRobot) -> dict[str, object]:
+    exc = optimize_excitation(rig, maxiter=15, seed=0)
+    val = optimize_excitation(rig, maxiter=5, seed=4)
+    return {
+        "stiffness": run_stiffness(rig, seed=11).log,
+        "excitation": run_excitation(rig, exc.scenario(), seed=12).log,
+        "validation": run_excitation(rig, val.scenario(), seed=13).log,
+    }
+
+
+def test_rig_parameters_recovered(rig: SeaRobot, rig_logs: dict[str, object]) -> None:
+    stiff = identify_stiffness(rig_logs["stiffness"], 0)  # type: ignore[arg-type]
+    assert abs(stiff.K / 280.0 - 1) < 0.01
+    res = identify_dynamics(
+        rig,
+        rig_logs["excitation"],  # type: ignore[arg-type]
+        validate=rig_logs["validation"],  # type: ignore[arg-type]
+        stiffness_log=rig_logs["stiffness"],  # type: ignore[arg-type]
+    )
+    p = res.joints[0].params
+    for k in ("J_link", "mgl_x", "mgl_y"):
+        assert abs(p[k].value / RIG_TRUTH[k] - 1) < 0.02, k
+    assert abs(p["C_link"].value / RIG_TRUTH["C_link"] - 1) < 0.20
+    for k in ("J_m", "f_v", "f_c"):
+        assert abs(p[k].value / RIG_TRUTH[k] - 1) < 0.10, k
+    assert abs(p["K"].value / 280.0 - 1) < 0.01
+    v = res.validation["joint"]
+    assert v["link"]["relative_rms"] < 0.02
+    assert res.link_parameters is not None
+    assert ld.is_physically_consistent(np.array(res.link_parameters[:10]))
+
+
+def test_short_run_raises_undetermined(rig: SeaRobot) -> None:
+    traj = FourierTrajectory(np.zeros(1), np.array([[0.05]]), np.array([[0.0]]), 0.2, 0.2, 1.6)
+    log = run_excitation(rig, Scenario("short", traj, np.zeros(1), 1.6, False), seed=0).log
+    with pytest.raises(IdentificationError, match="condition number"):
+        identify_dynamics(rig, log)
+
+
+def test_excitation_lowers_condition_number_and_respects_limits(arm3: SeaRobot) -> None:
+    exc = optimize_excitation(arm3, maxiter=10, seed=3, v_max=1.5, a_max=6.0)
+    assert exc.cond < 0.9 * exc.cond_start
+    _, q, dq, ddq = exc.sample(1e-3)
+    assert np.all(q >= arm3.q_lower) and np.all(q <= arm3.q_upper)
+    assert np.abs(dq).max() <= 1.5 + 1e-6
+    assert np.abs(ddq).max() <= 6.0 + 1e-3
+
+
+def test_result_file_and_apply_calibration(
+    tmp_path, rig: SeaRobot, rig_logs: dict[str, object]
+) -> None:
+    res = identify_dynamics(
+        rig,
+        rig_logs["excitation"],  # type: ignore[arg-type]
+        stiffness_log=rig_logs["stiffness"],  # type: ignore[arg-type]
+        sources={"log": "excitation.csv"},
+    )
+    d = tmp_path / "calibration" / "paper_rig"
+    res.write(d / "dynamics.yaml")
+    data = read_result(d / "dynamics.yaml")
+    assert data["kind"] == "sea_multilink.dynamics" and data["date"]
+    assert data["joints"]["joint"]["J_m"]["std_error"] > 0
+    cfg = rig.config.model_copy(update={"calibration": str(d)})
+    new = apply_calibration(cfg)
+    assert new.joints[0].motor_inertia == pytest.approx(res.joints[0].params["J_m"].value)
+    assert new.joints[0].stiffness == pytest.approx(res.joints[0].params["K"].value)
+    robot = load_calibrated_robot(cfg)
+    x = np.asarray(robot.model.inertias[1].toDynamicParameters())
+    np.testing.assert_allclose(x, res.link_parameters[:10])  # type: ignore[index]
+
+
+def test_cli_excite_and_identify(tmp_path, capsys) -> None:
+    import argparse
+
+    from sea_multilink.identification.cli import register
+
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers(dest="command", required=True))
+
+    def run(*argv: str) -> None:
+        args = parser.parse_args(list(argv))
+        assert args.func(args) == 0
+
+    traj, log = tmp_path / "traj.csv", tmp_path / "exc.csv"
+    run("excite", "paper_rig", "--out", str(traj), "--maxiter", "3", "--simulate", str(log))
+    header = traj.read_text().splitlines()[0]
+    assert header == "t,q_d.joint,dq_d.joint,ddq_d.joint"
+    out = tmp_path / "calibration" / "paper_rig" / "dynamics.yaml"
+    run("identify", "paper_rig", str(log), "--out", str(out))
+    data = read_result(out)
+    assert data["sources"]["log"] == str(log)
+    assert abs(data["joints"]["joint"]["J_link"]["value"] / RIG_TRUTH["J_link"] - 1) < 0.02
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_arm3_validation_error_below_2_percent(arm3: SeaRobot) -> None:
+    e1 = optimize_excitation(arm3, maxiter=10, seed=0)
+    e2 = optimize_excitation(arm3, maxiter=5, seed=1)
+    L1 = run_excitation(arm3, e1.scenario(), seed=1).log
+    L2 = run_excitation(arm3, e2.scenario(), seed=2).log
+    res = identify_dynamics(arm3, L1, validate=L2)
+    assert res.base["rank"] == 18 and res.base["consistent"]
+    for v in res.validation.values():
+        assert v["link"]["relative_rms"] < 0.02
+    for j, name in enumerate(arm3.joint_names):
+        p = res.joints[j].params
+        assert abs(p["J_m"].value / arm3.J_m[j] - 1) < 0.10, name
+        assert abs(p["f_c"].value / arm3.f_c[j] - 1) < 0.10, name
