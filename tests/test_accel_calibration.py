@@ -173,6 +173,7 @@ def test_cli_calibrate(tmp_path, capsys) -> None:
     assert data["parameters"]["d_S"]["observable"] is False
     assert data["samples"] == {"used": 5500, "saturated": 0, "missing": 0}
     assert "d_S: unobservable" in capsys.readouterr().out
+    assert (out.parent / "acc_residuals.png").stat().st_size > 10_000  # residual figure
 
 
 def test_axis_position_observable_when_the_upstream_joint_moves() -> None:

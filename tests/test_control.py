@@ -178,3 +178,14 @@ def test_arm3_force_step_on_one_joint_while_the_others_hold():
     assert m.overshoot <= 2.0
     assert m.steady_state_error <= 1.0
     assert m.max_other_position_error < 0.02  # [rad], with the contact loading them
+
+
+def test_cli_figure_18(tmp_path, capsys):
+    """``control --figure`` runs pd, rr and rr+comp on one step and draws Figure 18."""
+    from sea_multilink.cli import main
+
+    stem = tmp_path / "fig18"
+    assert main(["control", "paper_rig", "--figure", str(stem)]) == 0
+    out = capsys.readouterr().out
+    assert "| pd |" in out and "| rr+comp |" in out
+    assert stem.with_suffix(".png").stat().st_size > 10_000 and stem.with_suffix(".pdf").is_file()

@@ -229,11 +229,14 @@ def test_cli_excite_and_identify(tmp_path, capsys) -> None:
     header = traj.read_text().splitlines()[0]
     assert header == "t,q_d.joint,dq_d.joint,ddq_d.joint"
     out = tmp_path / "calibration" / "paper_rig" / "dynamics.yaml"
-    run("identify", "paper_rig", str(log), "--out", str(out))
+    run("identify", "paper_rig", str(log), "--validate", str(log), "--out", str(out))
     data = read_result(out)
     assert data["sources"]["log"] == str(log)
     assert abs(data["joints"]["joint"]["J_link"]["value"] / RIG_TRUTH["J_link"] - 1) < 0.02
     assert "wrote" in capsys.readouterr().out
+    for side in ("link", "motor"):  # Figure 14 beside the result file
+        assert (out.parent / f"dynamics_validation_{side}.png").stat().st_size > 10_000
+        assert (out.parent / f"dynamics_validation_{side}.pdf").is_file()
 
 
 def test_arm3_validation_error_below_2_percent(arm3: SeaRobot) -> None:

@@ -4,6 +4,7 @@
         [--env-scale X] [--friction-scale X] [--J-link-scale X] [--poles P P P P] [--no-dob]
         [--step N·m] [--preload N·m] [--seed N] [--out LOG.csv]
     sea-multilink control CONFIG --table     (the robustness table of docs/control.md)
+    sea-multilink control CONFIG --figure STEM   (Figure 18: pd, rr, rr+comp on one step)
 
 Wire it into ``sea_multilink/cli.py`` with ``register(sub)`` in ``build_parser``.
 """
@@ -11,13 +12,17 @@ Wire it into ``sea_multilink/cli.py`` with ``register(sub)`` in ``build_parser``
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from sea_multilink.control.force import CONTROLLER_KINDS, ForceControlSettings
 from sea_multilink.control.resonance_ratio import PAPER_POLES
 from sea_multilink.experiments.force_step import ForceStepRun, run_force_step
 from sea_multilink.log import write_log
 from sea_multilink.robot import SeaRobot
+from sea_multilink.viz.plots import plot_force_steps, save_figure
 
 #: Columns of the metrics table: (header, StepMetrics field, format).
 COLUMNS = (
@@ -74,6 +79,8 @@ def cmd_control(args: argparse.Namespace) -> int:
             )
             print(_row(label, run), flush=True)
         return 0
+    if args.figure:
+        return _figure(robot, args, base)
     settings = ForceControlSettings(kind=args.controller, J_link_scale=args.J_link_scale, **base)
     run = run_force_step(
         robot,
@@ -94,6 +101,40 @@ def cmd_control(args: argparse.Namespace) -> int:
     return 0
 
 
+def _figure(robot: SeaRobot, args: argparse.Namespace, base: dict[str, Any]) -> int:
+    """Figure 18: the same force step under pd, rr and rr+comp, against the reference."""
+    runs: dict[str, np.ndarray] = {}
+    t = ref = None
+    j = 0
+    print(_header())
+    for kind in CONTROLLER_KINDS:
+        settings = ForceControlSettings(kind=kind, J_link_scale=args.J_link_scale, **base)
+        run = run_force_step(
+            robot,
+            settings=settings,
+            env_scale=args.env_scale,
+            friction_scale=args.friction_scale,
+            step=args.step,
+            preload=args.preload,
+            seed=args.seed,
+        )
+        print(_row(kind, run), flush=True)
+        log = run.result.log
+        assert log.truth is not None
+        j = run.scenario.joint
+        t = log.t
+        runs[kind] = log.truth.tau_ext[:, j]
+        ref = np.array([run.scenario.tau_ref(x)[j] for x in t])
+    assert t is not None and ref is not None
+    # the reference applies while the joint is force-controlled
+    mask = (t >= run.scenario.t_switch) & (t < run.scenario.t_release)
+    ref = np.where(mask, ref, np.nan)
+    fig = plot_force_steps(t, runs, ref, robot.joint_names[j])
+    for path in save_figure(fig, args.figure):
+        print(f"wrote {path}")
+    return 0
+
+
 def register(subparsers: Any) -> None:
     """Add the ``control`` subcommand to ``sea-multilink``'s subparsers."""
     p = subparsers.add_parser("control", help="closed-loop force control on the simulator")
@@ -110,6 +151,10 @@ def register(subparsers: Any) -> None:
         help="the four closed-loop poles in units of -ω_link (default 1 1 1 1, Eq. 29)",
     )  # fmt: skip
     p.add_argument("--no-dob", action="store_true", help="nominal friction model, no DOB")
+    p.add_argument(
+        "--figure", type=Path, default=None, metavar="STEM",
+        help="run pd, rr and rr+comp on the same step and write Figure 18 as STEM.png/.pdf",
+    )  # fmt: skip
     p.add_argument("--step", type=float, default=5.0, help="force step [N·m]")
     p.add_argument("--preload", type=float, default=0.5, help="torque before the step [N·m]")
     p.add_argument("--seed", type=int, default=None)

@@ -130,6 +130,9 @@ class MountEstimate:
     singular_values: FloatArray
     cond: float
     extra: dict[str, object] = field(default_factory=dict)
+    #: measured - model at the solution, per used sample [m/s²], (n_used, 3), at times t [s]
+    residuals: FloatArray | None = field(default=None, repr=False)
+    residual_t: FloatArray | None = field(default=None, repr=False)
 
     def as_dict(self) -> dict[str, float]:
         return {n: float(v) for n, v in zip(self.names, self.value, strict=True)}
@@ -227,6 +230,7 @@ class _Model:
             A, L, meas = A[:-d], L[:-d], meas[d:]
             missing, saturated, near = missing[d:], saturated[d:], near[d:]
         use = ~missing & ~saturated & ~near
+        self.t = log.t[d:][use]  # times of the samples used [s]
         self.n_missing, self.n_saturated = int(missing.sum()), int(saturated.sum())
         self.n_near_saturation = int(near.sum())
         self.A, self.L, self.y = A[use], L[use], meas[use]
@@ -395,4 +399,6 @@ def calibrate_accelerometer(
         extra={"n_near_saturation": model.n_near_saturation},
         singular_values=s,
         cond=float(s[0] / s[~null][-1]) if (~null).any() else float("inf"),
+        residuals=-r,
+        residual_t=model.t,
     )

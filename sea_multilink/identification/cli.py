@@ -18,6 +18,11 @@ from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import calibrate_sensor, identify_dynamics
 from sea_multilink.log import read_log, write_log
 from sea_multilink.robot import SeaRobot
+from sea_multilink.viz.plots import (
+    plot_calibration_residuals,
+    plot_torque_validation,
+    save_figure,
+)
 
 
 def _identify(args: argparse.Namespace) -> int:
@@ -47,6 +52,15 @@ def _identify(args: argparse.Namespace) -> int:
             f"({100 * v['motor']['relative_rms']:.2f} %), max {v['motor']['max_error']:.4g}"
         )
     print(f"wrote {out}")
+    series = res.validation_series
+    if series:  # Figure 14, next to the result file
+        for side in ("link", "motor"):
+            fig = plot_torque_validation(
+                series["t"], series[side]["measured"], series[side]["predicted"],
+                robot.joint_names, side=side,
+            )  # fmt: skip
+            for path in save_figure(fig, out.with_name(f"{out.stem}_validation_{side}")):
+                print(f"wrote {path}")
     return 0
 
 
@@ -71,6 +85,10 @@ def _calibrate(args: argparse.Namespace) -> int:
     if est.hint:
         print(f"hint: {est.hint}")
     print(f"wrote {out}")
+    if est.residuals is not None and est.residual_t is not None:
+        fig = plot_calibration_residuals(est.residual_t, est.residuals, est.sensor)
+        for path in save_figure(fig, out.with_name(f"{out.stem}_residuals")):
+            print(f"wrote {path}")
     return 0
 
 

@@ -195,13 +195,14 @@ def identify_dynamics(
         }
         joints.append(JointDynamics(name, params, diag))
     validation: dict[str, Any] = {}
+    series: dict[str, Any] = {}
     if validate is not None:
         V = id_states(validate, cutoff=cutoff)
         truth = None
         if validate.truth is not None:  # simulated: also against the true spring torque
             T = validate.truth
             truth = id_states(replace(validate, q=T.q, theta=T.theta), cutoff=cutoff)
-        validation = validate_dynamics(robot, V, K, x_link, rig_fit, motors, Ts, truth)
+        validation = validate_dynamics(robot, V, K, x_link, rig_fit, motors, Ts, truth, series)
     return DynamicsResult(
         robot=robot.config.name,
         joints=joints,
@@ -210,6 +211,7 @@ def identify_dynamics(
         sources={"cutoff_hz": str(cutoff), **(sources or {})},
         date=utc_now(),
         validation=validation,
+        validation_series=series,
     )
 
 
@@ -222,11 +224,13 @@ def validate_dynamics(
     motors: list[MotorFit],
     Ts: float,
     truth: IdStates | None = None,
+    series: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Per joint: link side (predicted vs measured τ_sp) and motor side (τ_m) errors; with
     ``truth`` (states of a simulated log's true angles) also the link side against the true
     τ_sp ("link_vs_truth"), which separates model error from the encoders' noise in the
-    measured torque."""
+    measured torque. With ``series``, the predicted and measured torques are stored in it
+    (Figure 14: "link" and "motor" -> {"measured", "predicted"} (N, n), and "t")."""
     tau_sp = V.tau_sp(K)
     if rig_fit is not None:
         pred = ld.predict_rig_torque(rig_fit, V.q[:, 0], V.dq[:, 0], V.ddq[:, 0])[:, None]
@@ -234,14 +238,20 @@ def validate_dynamics(
         assert x_link is not None
         pred = ld.predict_link_torque(robot, x_link, V.q, V.dq, V.ddq)
     out: dict[str, Any] = {}
+    motor_pred = np.empty_like(tau_sp)
     for j, name in enumerate(robot.joint_names):
         pm = predict_motor_torque(V, K, j, motors[j].fit.value, Ts)
+        motor_pred[:, j] = pm
         out[name] = {
             "link": _errors(pred[:, j], tau_sp[:, j]),
             "motor": _errors(pm, V.tau_m[:, j]),
         }
         if truth is not None:
             out[name]["link_vs_truth"] = _errors(pred[:, j], truth.tau_sp(K)[:, j])
+    if series is not None:
+        series["t"] = np.arange(len(tau_sp)) * Ts
+        series["link"] = {"measured": tau_sp, "predicted": pred}
+        series["motor"] = {"measured": V.tau_m, "predicted": motor_pred}
     return out
 
 

@@ -122,6 +122,9 @@ class DynamicsResult:
     sources: dict[str, str]
     date: str
     validation: dict[str, Any] = field(default_factory=dict)
+    #: Figure 14's series of the validation run (not written to the file): "t" (N,), and
+    #: "link" / "motor" -> ("measured", "predicted") -> (N, n) [N·m].
+    validation_series: dict[str, Any] = field(default_factory=dict, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
         return {

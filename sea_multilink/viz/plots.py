@@ -240,7 +240,7 @@ def plot_force_steps(
         ax.plot(t, tau, lw=1.0, color=f"C{i}", label=name)
     ax.set_xlabel("time t [s]")
     ax.set_ylabel(f"{joint_name}: output torque τ_ext [N·m]")
-    ax.legend(loc="lower right", fontsize=8)
+    ax.legend(loc="center right", fontsize=8)
     ax.grid(alpha=0.3)
     ax.set_title("Force control steps (Figure 18)")
     return fig
