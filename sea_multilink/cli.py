@@ -31,11 +31,10 @@ from sea_multilink.errors import SeaError
 from sea_multilink.estimation.estimates_file import read_estimates, write_estimates
 from sea_multilink.estimation.estimator import EstimateSeries, EstimatorSettings, estimate_log
 from sea_multilink.estimation.metrics import evaluate, format_table
-from sea_multilink.estimation.tuning import match_observer_gains
+from sea_multilink.experiments.main_job import run_main_job
 from sea_multilink.experiments.scenarios import SCENARIOS, STAGE_NAMES, run_scenario
 from sea_multilink.identification.cli import register as register_identification
 from sea_multilink.identification.results import load_calibrated_robot
-from sea_multilink.io_utils import atomic_write_text
 from sea_multilink.log import SeaLog, read_log, read_meta, write_log
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sim import SimulationResult
@@ -110,16 +109,20 @@ def _summary(result: SimulationResult, wall: float, path: Path) -> str:
     return "\n".join(lines)
 
 
+def _overrides(args: argparse.Namespace) -> dict[str, object]:
+    """The estimator settings given on the command line (None: the config's)."""
+    return {
+        "offset": args.offset,
+        "jerk_psd": args.jerk_psd,
+        "mob_gain": args.mob_gain,
+        "rtob_cutoff": args.rtob_cutoff,
+        "velocity_cutoff": args.velocity_cutoff,
+        "sweeps": args.sweeps,
+    }
+
+
 def _settings(robot: SeaRobot, args: argparse.Namespace) -> EstimatorSettings:
-    return EstimatorSettings.from_config(
-        robot,
-        offset=args.offset,
-        jerk_psd=args.jerk_psd,
-        mob_gain=args.mob_gain,
-        rtob_cutoff=args.rtob_cutoff,
-        velocity_cutoff=args.velocity_cutoff,
-        sweeps=args.sweeps,
-    )
+    return EstimatorSettings.from_config(robot, **_overrides(args))
 
 
 def _estimate(
@@ -135,36 +138,36 @@ def _estimate(
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    robot = SeaRobot.from_yaml(args.config)
-    result, wall = _simulate(robot, "seven-stage", args.seed, args.quiet)
-    run_dir = Path(args.out) / f"{robot.config.name}-seven-stage"
-    path = _save(result, run_dir / "log.csv", args.config)
-    # The simulator is the truth; the estimators use what the robot is believed to be: the
-    # identified values where the config points to a calibration (else the same robot).
-    nominal = load_calibrated_robot(robot.config) if robot.config.calibration else robot
-    est, est_wall = _estimate(nominal, result.log, args)
-    matched = ""
-    if args.mob_gain is None and args.rtob_cutoff is None:
-        # MOB and RTOB at the gains that give DE's noise level (estimation/tuning.py)
-        k_o, g_r, noise = match_observer_gains(nominal, result.log, est)
-        args.mob_gain, args.rtob_cutoff = k_o.tolist(), g_r.tolist()
-        est, est_wall = _estimate(nominal, result.log, args)
-        matched = (
-            f"MOB gain {np.round(k_o, 1).tolist()} 1/s and RTOB cutoff "
-            f"{np.round(g_r, 1).tolist()} rad/s, matched to DE's noise "
-            f"{np.round(noise, 4).tolist()} N·m"
+    update_sim, close_sim = _progress(not args.quiet, "seven-stage")
+    update_est, close_est = _progress(not args.quiet, "estimate")
+    try:
+        job = run_main_job(
+            args.config,
+            Path(args.out),
+            seed=args.seed,
+            overrides=_overrides(args),
+            identification=not args.estimation_only,
+            control=not args.estimation_only,
+            progress_sim=update_sim,
+            progress_est=update_est,
         )
-    write_estimates(run_dir / "estimates.csv", est)
-    stages = result.meta.get("stages")
-    table = format_table(evaluate(est, result.log, stages if isinstance(stages, list) else None))
-    offset = robot.config.estimation.offset if args.offset is None else args.offset
-    header = f"offset mode {offset}" + (f"; {matched}" if matched else "")
-    atomic_write_text(run_dir / "metrics.txt", header + "\n" + table + "\n")
-    print(_summary(result, wall, path))
-    print(f"estimates: {run_dir / 'estimates.csv'} ({est_wall / len(est.t) * 1e6:.0f} µs per tick)")
-    print(header)
-    print(table)
-    print(f"report: {write_report(run_dir, args.config)}")
+    finally:
+        close_sim()
+        close_est()
+    report = write_report(job.run_dir, args.config)  # everything is saved before printing
+    study = job.estimation
+    print(_summary(study.result, study.sim_wall, job.run_dir / "log.csv"))
+    per_tick = study.est_wall / len(study.estimates.t) * 1e6
+    print(f"estimates: {job.run_dir / 'estimates.csv'} ({per_tick:.0f} µs per tick)")
+    print(study.header)
+    print(study.table)
+    if job.identification:
+        print("identification (calibration/):")
+        print(job.identification)
+    if job.control:
+        print("force control (figures/force_steps.png):")
+        print(job.control)
+    print(f"report: {report}")
     return 0
 
 
@@ -257,6 +260,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default="runs", help="directory of run folders (default: runs)")
     run.add_argument("--seed", type=int, default=None)
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument(
+        "--estimation-only", action="store_true",
+        help="skip the identification and force-control parts (faster)",
+    )  # fmt: skip
     _estimator_options(run)
     run.set_defaults(func=cmd_run)
 

@@ -115,3 +115,33 @@ def test_a_real_rigs_log_without_truth_or_reference(tmp_path, capsys):
     assert main(["evaluate", str(out), str(path)]) == 0
     text = capsys.readouterr().out
     assert "tau_ext  de     joint" in text and "no stage times" in text
+
+
+def test_the_main_job_writes_everything_and_the_report(tmp_path, capsys):
+    """The README's first command (``sea-multilink run``) on the rig: estimation, identification
+    and control parts, every file saved, the report holding all their sections."""
+    assert main(["run", "--quiet", "--out", str(tmp_path)]) == 0
+    run_dir = tmp_path / "paper_rig-seven-stage"
+    for name in (
+        "log.csv",
+        "estimates.csv",
+        "metrics.txt",
+        "identification.txt",
+        "control.txt",
+        "calibration/dynamics.yaml",
+        "calibration/acc.yaml",
+        "figures/force_steps.png",
+    ):
+        assert (run_dir / name).is_file(), name  # fmt: skip
+    page = (run_dir / "report.html").read_text()
+    for section in (
+        "<h2>Estimation</h2>",
+        "<h2>Identification and calibration</h2>",
+        "<h2>Force control</h2>",
+        "Figure 14",
+        "Figure 18",
+        "calibration residuals",
+    ):
+        assert section in page, section  # fmt: skip
+    out = capsys.readouterr().out
+    assert "report:" in out and "rr+comp" in out

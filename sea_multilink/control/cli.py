@@ -15,11 +15,14 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from sea_multilink.control.force import CONTROLLER_KINDS, ForceControlSettings
 from sea_multilink.control.resonance_ratio import PAPER_POLES
-from sea_multilink.experiments.force_step import ForceStepRun, run_force_step
+from sea_multilink.experiments.force_step import (
+    ForceStepRun,
+    compare_controllers,
+    force_step_series,
+    run_force_step,
+)
 from sea_multilink.log import write_log
 from sea_multilink.robot import SeaRobot
 from sea_multilink.viz.plots import plot_force_steps, save_figure
@@ -103,34 +106,15 @@ def cmd_control(args: argparse.Namespace) -> int:
 
 def _figure(robot: SeaRobot, args: argparse.Namespace, base: dict[str, Any]) -> int:
     """Figure 18: the same force step under pd, rr and rr+comp, against the reference."""
-    runs: dict[str, np.ndarray] = {}
-    t = ref = None
-    j = 0
+    runs = compare_controllers(
+        robot, CONTROLLER_KINDS, J_link_scale=args.J_link_scale, env_scale=args.env_scale,
+        friction_scale=args.friction_scale, step=args.step, preload=args.preload,
+        seed=args.seed, **base,
+    )  # fmt: skip
     print(_header())
-    for kind in CONTROLLER_KINDS:
-        settings = ForceControlSettings(kind=kind, J_link_scale=args.J_link_scale, **base)
-        run = run_force_step(
-            robot,
-            settings=settings,
-            env_scale=args.env_scale,
-            friction_scale=args.friction_scale,
-            step=args.step,
-            preload=args.preload,
-            seed=args.seed,
-        )
-        print(_row(kind, run), flush=True)
-        log = run.result.log
-        assert log.truth is not None
-        j = run.scenario.joint
-        t = log.t
-        runs[kind] = log.truth.tau_ext[:, j]
-        ref = np.array([run.scenario.tau_ref(x)[j] for x in t])
-    assert t is not None and ref is not None
-    # the reference applies while the joint is force-controlled
-    mask = (t >= run.scenario.t_switch) & (t < run.scenario.t_release)
-    ref = np.where(mask, ref, np.nan)
-    fig = plot_force_steps(t, runs, ref, robot.joint_names[j])
-    for path in save_figure(fig, args.figure):
+    for kind, run in runs.items():
+        print(_row(kind, run))
+    for path in save_figure(plot_force_steps(*force_step_series(runs)), args.figure):
         print(f"wrote {path}")
     return 0
 

@@ -19,6 +19,7 @@ The simulated robot may differ from the nominal one the controller is built on
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -248,3 +249,41 @@ def run_force_step(
     }
     result.meta.update(info)
     return ForceStepRun(result, step_metrics(result, sc), sc, controller, info)
+
+
+def compare_controllers(
+    robot: SeaRobot,
+    kinds: tuple[str, ...] = ("pd", "rr", "rr+comp"),
+    **kw: Any,
+) -> dict[str, ForceStepRun]:
+    """The same force step under several controllers (Figure 18). ``kw``: the
+    :class:`ForceControlSettings` fields (poles, dob, J_link_scale) and run_force_step's
+    keywords (env_scale, friction_scale, step, preload, seed)."""
+    setting_keys = {"poles", "dob", "J_link_scale"}
+    settings_kw = {k: v for k, v in kw.items() if k in setting_keys}
+    run_kw = {k: v for k, v in kw.items() if k not in setting_keys}
+    return {
+        kind: run_force_step(
+            robot, settings=ForceControlSettings(kind=kind, **settings_kw), **run_kw
+        )
+        for kind in kinds
+    }
+
+
+def force_step_series(
+    runs: dict[str, ForceStepRun],
+) -> tuple[FloatArray, dict[str, FloatArray], FloatArray, str]:
+    """(t, {controller: true τ_ext of the force joint}, reference (NaN outside force
+    control), joint name) of runs made by :func:`compare_controllers`."""
+    any_run = next(iter(runs.values()))
+    sc, log = any_run.scenario, any_run.result.log
+    t = log.t
+    out = {}
+    for kind, run in runs.items():
+        truth = run.result.log.truth
+        assert truth is not None
+        out[kind] = truth.tau_ext[:, sc.joint]
+    ref = np.array([sc.tau_ref(x)[sc.joint] for x in t])
+    active = (t >= sc.t_switch) & (t < sc.t_release)
+    joint = str(any_run.info.get("joint", sc.joint))
+    return t, out, np.where(active, ref, np.nan), joint

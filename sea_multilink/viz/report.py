@@ -1,7 +1,9 @@
 """The run report: one HTML page with the figures and metric tables of a run directory.
 
 A run directory (what ``sea-multilink run`` writes) holds ``log.csv`` with its metadata
-sidecar ``log.meta.json`` (robot config, scenario, stages) and ``estimates.csv``. The report
+sidecar ``log.meta.json`` (robot config, scenario, stages) and ``estimates.csv``, and, from
+the main job's other parts, ``identification.txt`` with ``calibration/`` and ``control.txt``
+with ``figures/force_steps.png``: those sections appear when their files exist. The report
 writes the figures to ``figures/`` (PNG for the page, PDF beside them) and ``report.html``,
 whose images are relative links: the folder can be moved or archived as a whole.
 """
@@ -51,6 +53,36 @@ def metrics_table_html(rows: list[Row]) -> str:
         for r in rows
     )
     return f"<table>{head}{body}</table>"
+
+
+def _img(caption: str, src: str) -> str:
+    return f"<h3>{html.escape(caption)}</h3><img src='{src}' alt='{html.escape(caption)}'>"
+
+
+def _optional_sections(run: Path) -> list[str]:
+    """Identification and control parts of the main job, where the run directory has them
+    (``identification.txt`` + ``calibration/*.png``, ``control.txt`` + Figure 18)."""
+    parts: list[str] = []
+    ident = run / "identification.txt"
+    if ident.is_file():
+        parts.append("<h2>Identification and calibration</h2>")
+        parts.append(f"<pre>{html.escape(ident.read_text())}</pre>")
+        for side in ("link", "motor"):
+            png = run / "calibration" / f"dynamics_validation_{side}.png"
+            if png.is_file():
+                parts.append(_img(f"{side.capitalize()}-side validation (Figure 14)",
+                                  f"calibration/{png.name}"))  # fmt: skip
+        for png in sorted((run / "calibration").glob("*_residuals.png")):
+            sensor = png.name.removesuffix("_residuals.png")
+            parts.append(_img(f"Accelerometer '{sensor}': calibration residuals",
+                              f"calibration/{png.name}"))  # fmt: skip
+    control = run / "control.txt"
+    if control.is_file():
+        parts.append("<h2>Force control</h2>")
+        parts.append(f"<pre>{html.escape(control.read_text())}</pre>")
+        if (run / "figures" / "force_steps.png").is_file():
+            parts.append(_img("Force control steps (Figure 18)", "figures/force_steps.png"))
+    return parts
 
 
 def write_report(run_dir: str | Path, config: str | None = None) -> Path:
@@ -114,9 +146,7 @@ def write_report(run_dir: str | Path, config: str | None = None) -> Path:
         parts.append("</table>")
     parts.append("<h2>Estimation</h2>")
     parts.append(metrics_table_html(rows))
-    parts += [
-        f"<h3>{html.escape(cap)}</h3><img src='{src}' alt='{html.escape(cap)}'>"
-        for cap, src in images
-    ]
+    parts += [_img(cap, src) for cap, src in images]
+    parts += _optional_sections(run)
     parts.append("</body></html>")
     return atomic_write_text(run / "report.html", "\n".join(parts) + "\n")

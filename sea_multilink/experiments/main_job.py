@@ -1,0 +1,240 @@
+"""The main job: the paper's whole pipeline on one robot, into one run directory.
+
+``sea-multilink run [CONFIG]`` calls :func:`run_main_job`:
+
+1. estimation (section 6.2): the seven-stage experiment simulated with the configured sensors,
+   the estimators run over it (EKF + DE, and MOB / RTOB at the gains that match DE's noise),
+   the metric table; ``log.csv``, ``estimates.csv``, ``metrics.txt``;
+2. identification (sections 2, 3.3, 6.1): an optimised excitation, a static stiffness run and
+   a validation run simulated and identified, and each accelerometer calibrated from a
+   one-joint-at-a-time run; ``calibration/`` (result files and Figure 14, residual figures)
+   and ``identification.txt``;
+3. control (section 6.3): the same force step under PD, resonance ratio and resonance ratio
+   with compensation; ``figures/force_steps.*`` (Figure 18) and ``control.txt``.
+
+A part that cannot be done for a robot (e.g. too little excitation, no contact for a force
+step) is reported in its text file with the reason, and the others go on. Everything is
+saved before anything is printed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sea_multilink.errors import SeaError
+from sea_multilink.estimation.estimates_file import write_estimates
+from sea_multilink.estimation.estimator import EstimateSeries, EstimatorSettings, estimate_log
+from sea_multilink.estimation.metrics import evaluate, format_table
+from sea_multilink.estimation.tuning import match_observer_gains
+from sea_multilink.experiments.force_step import compare_controllers, force_step_series
+from sea_multilink.experiments.identification_runs import run_excitation, run_stiffness
+from sea_multilink.experiments.scenarios import calibration, run_scenario, seven_stage
+from sea_multilink.identification.excitation import optimize_excitation
+from sea_multilink.identification.pipeline import calibrate_sensor, identify_dynamics
+from sea_multilink.identification.results import load_calibrated_robot
+from sea_multilink.io_utils import atomic_write_text
+from sea_multilink.log import write_log
+from sea_multilink.robot import SeaRobot
+from sea_multilink.sim import SimulationResult
+from sea_multilink.viz.plots import (
+    plot_calibration_residuals,
+    plot_force_steps,
+    plot_torque_validation,
+    save_figure,
+)
+
+Progress = Callable[[int, int], None] | None
+
+
+@dataclass
+class EstimationStudy:
+    """Part 1 of the main job."""
+
+    result: SimulationResult
+    estimates: EstimateSeries
+    table: str
+    header: str
+    sim_wall: float = 0.0
+    est_wall: float = 0.0
+
+
+@dataclass
+class MainJobResult:
+    """What the main job wrote; the texts are those of the run directory's files."""
+
+    run_dir: Path
+    estimation: EstimationStudy
+    identification: str = ""
+    control: str = ""
+    files: list[Path] = field(default_factory=list)
+
+
+def run_estimation(
+    robot: SeaRobot,
+    run_dir: Path,
+    *,
+    config: str,
+    seed: int | None = None,
+    overrides: dict[str, Any] | None = None,
+    progress_sim: Progress = None,
+    progress_est: Progress = None,
+) -> EstimationStudy:
+    """Seven stages simulated, estimated and evaluated; files in ``run_dir``."""
+    import time
+
+    start = time.perf_counter()
+    result = run_scenario(robot, seven_stage(robot), seed=seed, progress=progress_sim)
+    sim_wall = time.perf_counter() - start
+    write_log(run_dir / "log.csv", result.log, meta={**result.meta, "config": config})
+    # The simulator is the truth; the estimators use what the robot is believed to be: the
+    # identified values where the config points to a calibration (else the same robot).
+    nominal = load_calibrated_robot(robot.config) if robot.config.calibration else robot
+    overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
+    start = time.perf_counter()
+    est = estimate_log(
+        nominal, result.log, EstimatorSettings.from_config(nominal, **overrides),
+        progress=progress_est,
+    )  # fmt: skip
+    offset = overrides.get("offset", robot.config.estimation.offset)
+    header = f"offset mode {offset}"
+    if "mob_gain" not in overrides and "rtob_cutoff" not in overrides:
+        # MOB and RTOB at the gains that give DE's noise level (estimation/tuning.py)
+        k_o, g_r, noise = match_observer_gains(nominal, result.log, est)
+        overrides = {**overrides, "mob_gain": k_o.tolist(), "rtob_cutoff": g_r.tolist()}
+        est = estimate_log(nominal, result.log, EstimatorSettings.from_config(nominal, **overrides))
+        header += (
+            f"; MOB gain {np.round(k_o, 1).tolist()} 1/s and RTOB cutoff "
+            f"{np.round(g_r, 1).tolist()} rad/s, matched to DE's noise "
+            f"{np.round(noise, 4).tolist()} N·m"
+        )
+    est_wall = time.perf_counter() - start
+    write_estimates(run_dir / "estimates.csv", est)
+    stages = result.meta.get("stages")
+    table = format_table(evaluate(est, result.log, stages if isinstance(stages, list) else None))
+    atomic_write_text(run_dir / "metrics.txt", header + "\n" + table + "\n")
+    return EstimationStudy(result, est, table, header, sim_wall, est_wall)
+
+
+def run_identification(robot: SeaRobot, run_dir: Path, *, seed: int = 0) -> str:
+    """Identify the dynamics and calibrate every accelerometer from simulated runs; result
+    files and figures in ``run_dir/calibration``; returns the summary (also written to
+    ``run_dir/identification.txt``)."""
+    out = run_dir / "calibration"
+    out.mkdir(parents=True, exist_ok=True)
+    lines: list[str] = []
+    try:
+        excitation = optimize_excitation(robot, maxiter=10, seed=seed)
+        validation = optimize_excitation(robot, maxiter=3, seed=seed + 1)
+        exc = run_excitation(robot, excitation.scenario(), seed=seed).log
+        val = run_excitation(robot, validation.scenario(), seed=seed + 1).log
+        stiff = run_stiffness(robot, seed=seed).log
+        res = identify_dynamics(
+            robot, exc, validate=val, stiffness_log=stiff,
+            sources={"log": "simulated excitation", "validate": "simulated validation run",
+                     "stiffness": "simulated static run"},
+        )  # fmt: skip
+        res.write(out / "dynamics.yaml")
+        series = res.validation_series
+        for side in ("link", "motor"):
+            fig = plot_torque_validation(
+                series["t"], series[side]["measured"], series[side]["predicted"],
+                robot.joint_names, side=side,
+            )  # fmt: skip
+            save_figure(fig, out / f"dynamics_validation_{side}")
+        lines.append(f"excitation: condition number {excitation.cond:.3g}")
+        for j in res.joints:
+            vals = ", ".join(
+                f"{k} = {p.value:.5g} ± {p.std_error:.2g}" for k, p in j.params.items()
+            )
+            lines.append(f"{j.name}: {vals}")
+        for name, v in res.validation.items():
+            lines.append(
+                f"validation {name}: link RMS {v['link']['rms_error']:.4g} N·m "
+                f"({100 * v['link']['relative_rms']:.2f} %); motor RMS "
+                f"{v['motor']['rms_error']:.4g} N·m ({100 * v['motor']['relative_rms']:.2f} %)"
+            )
+    except SeaError as e:
+        lines.append(f"dynamics: not identified: {e}")
+    if robot.sensor_names:
+        cal = run_scenario(robot, calibration(robot), seed=seed).log
+        for sensor in robot.sensor_names:
+            try:
+                est, result = calibrate_sensor(
+                    robot, cal, sensor, source="simulated calibration run"
+                )
+            except SeaError as e:
+                lines.append(f"accelerometer {sensor}: not calibrated: {e}")
+                continue
+            result.write(out / f"{sensor}.yaml")
+            if est.residuals is not None and est.residual_t is not None:
+                fig = plot_calibration_residuals(est.residual_t, est.residuals, sensor)
+                save_figure(fig, out / f"{sensor}_residuals")
+            values = ", ".join(
+                f"{n} = {v:.5g}" if ok else f"{n} unobservable"
+                for n, v, ok in zip(est.names, est.value, est.observable, strict=True)
+            )
+            lines.append(
+                f"accelerometer {sensor}: {values}; RMS residual "
+                f"{np.round(est.rms_residual, 4).tolist()} m/s²; {est.n_used} samples used"
+            )
+    text = "\n".join(lines)
+    atomic_write_text(run_dir / "identification.txt", text + "\n")
+    return text
+
+
+def run_control(robot: SeaRobot, run_dir: Path, *, seed: int | None = None) -> str:
+    """Figure 18 (the same force step under pd, rr, rr+comp) and its metrics; returns the
+    table (also written to ``run_dir/control.txt``)."""
+    try:
+        runs = compare_controllers(robot, seed=seed)
+    except SeaError as e:
+        text = f"force control: not run: {e}"
+    else:
+        (run_dir / "figures").mkdir(exist_ok=True)
+        save_figure(plot_force_steps(*force_step_series(runs)), run_dir / "figures" / "force_steps")
+        head = (
+            "controller  overshoot [%]  settling 2% [s]  steady-state err [%]  residual osc. [N·m]"
+        )
+        rows = [head]
+        for kind, run in runs.items():
+            m = run.metrics
+            rows.append(
+                f"{kind:<10}  {m.overshoot:13.2f}  {m.settling_time:15.3f}  "
+                f"{m.steady_state_error:20.2f}  {m.oscillation:19.4f}"
+            )
+        text = "\n".join(rows)
+    atomic_write_text(run_dir / "control.txt", text + "\n")
+    return text
+
+
+def run_main_job(
+    config: str,
+    out: Path,
+    *,
+    seed: int | None = None,
+    overrides: dict[str, Any] | None = None,
+    identification: bool = True,
+    control: bool = True,
+    progress_sim: Progress = None,
+    progress_est: Progress = None,
+) -> MainJobResult:
+    """All three parts for the robot of ``config`` (path or bundled name), into
+    ``out/<robot>-seven-stage``; the report is written by the caller (viz.report)."""
+    robot = SeaRobot.from_yaml(config)
+    run_dir = Path(out) / f"{robot.config.name}-seven-stage"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    study = run_estimation(
+        robot, run_dir, config=config, seed=seed, overrides=overrides,
+        progress_sim=progress_sim, progress_est=progress_est,
+    )  # fmt: skip
+    job = MainJobResult(run_dir, study)
+    if identification:
+        job.identification = run_identification(robot, run_dir, seed=seed or 0)
+    if control:
+        job.control = run_control(robot, run_dir, seed=seed)
+    return job
