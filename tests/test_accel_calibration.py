@@ -93,11 +93,18 @@ def test_mount_and_bias_within_tolerance(name: str, sensor: str) -> None:
     assert est.n_used >= 4900
     if sensor == "acc_link1":
         # vertical yaw axis: the heading about the axis (theta_S) and the tilt-bias mix are
-        # unobservable from yaw alone; they are reported, not returned
-        assert not est.observable[est.names.index("theta_S")]
+        # unobservable from yaw alone; they are reported, not returned, and everything that
+        # is returned meets the tolerances
+        obs = dict(zip(est.names, est.observable, strict=True))
+        assert not obs["theta_S"] and not obs["b_y"] and not obs["b_z"]
         assert est.unobservable
-        r_true = load_config(name).accelerometers[k].mount.r_S  # type: ignore[union-attr]
-        assert abs(est.value[est.names.index("r_S")] - r_true) < 0.002
+        cfg = load_config(name).accelerometers[k]
+        m = cfg.mount
+        truth = {"r_S": m.r_S, "alpha_S": m.alpha_S, "b_x": cfg.bias[0]}  # type: ignore[union-attr]
+        err = {n: abs(est.value[est.names.index(n)] - v) for n, v in truth.items()}
+        assert obs["r_S"] and err["r_S"] < 0.002, err
+        assert obs["alpha_S"] and np.degrees(err["alpha_S"]) < 0.5, err
+        assert obs["b_x"] and err["b_x"] < 0.005, err
         return
     assert dp < 0.002, dp
     assert ang < 0.5, ang

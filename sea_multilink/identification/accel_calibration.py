@@ -104,7 +104,8 @@ class MountEstimate:
         sensor, joint: names. mode: "dh" or "pose". names: parameter names.
         value: estimate (prior values in unobservable directions). std_error: per parameter
             (NaN where unobservable). observable: per parameter, False when the parameter
-            lies mostly (> 50 %) in an unobservable direction.
+            has more than 1 % of its (squared, scaled) weight in an unobservable direction:
+            its value would otherwise depend on the prior.
         unobservable: text of each unobservable direction. hint: which motion would help.
         p0 [m], R0: the mount in the joint's child frame; bias [m/s²].
         rms_residual: per axis [m/s²]. n_used, n_saturated, n_missing: sample counts.
@@ -372,7 +373,9 @@ def calibrate_accelerometer(
     cov_z = s2 * (V_obs / s[~null] ** 2) @ V_obs.T
     se = np.sqrt(np.maximum(np.diag(cov_z), 0.0)) * scale
     weight_null = np.sum(Vt[null] ** 2, axis=0) if null.any() else np.zeros(len(names))
-    observable = weight_null <= 0.5
+    # A parameter is reported only when the unobservable directions leave it untouched (under
+    # 1 % of its squared weight): otherwise its value would depend on the prior.
+    observable = weight_null <= 0.01
     se[~observable] = np.nan
     unobs = []
     for v in Vt[null]:
