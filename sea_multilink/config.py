@@ -201,6 +201,22 @@ class EstimationConfig(_Frozen):
     )
 
 
+class ExcitationConfig(_Frozen):
+    """Default excitation for identification (``sea-multilink excite`` and the main job):
+    a finite Fourier series optimised for the regressor's condition number."""
+
+    harmonics: Annotated[int, Field(ge=1, le=20)] = Field(default=5, description="L")
+    f0: PositiveFloat = Field(default=0.1, description="base frequency [Hz]")
+    v_max: PositiveFloat = Field(default=2.0, description="joint speed cap [rad/s]")
+    a_max: PositiveFloat = Field(default=10.0, description="joint acceleration cap [rad/s²]")
+
+
+class IdentificationConfig(_Frozen):
+    """Identification settings."""
+
+    excitation: ExcitationConfig = ExcitationConfig()
+
+
 class RobotConfig(_Frozen):
     """The whole robot file. ``path`` is set by :func:`load_config` (not a YAML key)."""
 
@@ -214,6 +230,7 @@ class RobotConfig(_Frozen):
     contacts: list[ContactConfig] = Field(default_factory=list)
     sim: SimConfig = SimConfig()
     estimation: EstimationConfig = EstimationConfig()
+    identification: IdentificationConfig = IdentificationConfig()
     home: list[FiniteFloat] | None = Field(
         default=None, description="pose the scenarios start from [rad], in the order of joints"
     )

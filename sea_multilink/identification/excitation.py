@@ -162,12 +162,12 @@ def excitation_cond(
 def optimize_excitation(
     robot: SeaRobot,
     *,
-    harmonics: int = 5,
-    f0: float = 0.1,
+    harmonics: int | None = None,
+    f0: float | None = None,
     duration: float | None = None,
     ramp: float = 1.0,
-    v_max: float = 2.0,
-    a_max: float = 10.0,
+    v_max: float | None = None,
+    a_max: float | None = None,
     n_points: int = 80,
     maxiter: int = 40,
     seed: int = 0,
@@ -177,9 +177,16 @@ def optimize_excitation(
 
     Args:
         harmonics: L. f0: base frequency [Hz] (period 1/f0). duration: [s] (default one
-            period plus the two ramps). v_max [rad/s], a_max [rad/s²]: caps.
+            period plus the two ramps). v_max [rad/s], a_max [rad/s²]: caps. None: the
+            robot config's ``identification.excitation`` (defaults 5, 0.1 Hz, 2 rad/s,
+            10 rad/s²).
         n_points: instants of the period the regressor is evaluated at.
     """
+    defaults = robot.config.identification.excitation
+    harmonics = defaults.harmonics if harmonics is None else harmonics
+    f0 = defaults.f0 if f0 is None else f0
+    v_max = defaults.v_max if v_max is None else v_max
+    a_max = defaults.a_max if a_max is None else a_max
     n = robot.n
     q0 = home_pose(robot) if q0 is None else np.asarray(q0, float)
     lim = joint_limits(robot, q0, v_max=v_max, a_max=a_max)

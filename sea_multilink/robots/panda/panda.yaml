@@ -183,6 +183,11 @@ estimation:
   # less jerk-rate noise than the default 2e5 halves the proximal joints' q̈ error
   # (docs/estimation.md).
   jerk_psd: 2.0e4            # [rad^2/s^7]
+identification:
+  excitation:                # faster than the default: joint 7's small inertia needs it for
+    f0: 0.2                  # its torques to stand above the encoders' noise (docs/identification.md)
+    v_max: 2.6               # [rad/s]
+    a_max: 25.0              # [rad/s^2]
 sim:
   substeps: 4                       # internal rate 2 kHz (see the header)
   seed: 0
