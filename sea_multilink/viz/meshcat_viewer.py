@@ -203,7 +203,7 @@ class MeshcatServer:
 
 
 class _ExitedError(Exception):
-    pass
+    """The server subprocess exited before it was ready."""
 
 
 class _Window:
