@@ -31,6 +31,7 @@ th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }
 th { background: #f0f0f0; } td.l { text-align: left; }
 img { max-width: 100%; border: 1px solid #eee; margin: 0.5em 0; }
 .meta { color: #555; font-size: 0.9em; }
+pre { white-space: pre-wrap; font-size: 0.85em; background: #f7f7f7; padding: 0.6em; }
 """
 
 
