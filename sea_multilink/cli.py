@@ -21,7 +21,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -36,34 +36,18 @@ from sea_multilink.experiments.scenarios import SCENARIOS, STAGE_NAMES, run_scen
 from sea_multilink.identification.cli import register as register_identification
 from sea_multilink.identification.results import load_calibrated_robot
 from sea_multilink.log import SeaLog, read_log, read_meta, write_log
+from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sim import SimulationResult
 from sea_multilink.viz.cli import register as register_view
 from sea_multilink.viz.report import write_report
 
 
-def _progress(
-    enabled: bool, desc: str
-) -> tuple[Callable[[int, int], None] | None, Callable[[], None]]:
-    """A tqdm progress callback (None when disabled or not on a terminal) and its closer."""
-    if not enabled or not sys.stderr.isatty():
-        return None, lambda: None
-    from tqdm import tqdm
-
-    bar = tqdm(total=0, desc=desc, unit="tick", leave=False)
-
-    def update(done: int, total: int) -> None:
-        bar.total = total
-        bar.update(done - bar.n)
-
-    return update, bar.close
-
-
 def _simulate(
     robot: SeaRobot, scenario: str, seed: int | None, quiet: bool, **kw: float
 ) -> tuple[SimulationResult, float]:
     sc = SCENARIOS[scenario](robot, **kw)
-    update, close = _progress(not quiet, f"{robot.config.name} {scenario}")
+    update, close = progress_bar(not quiet, f"{robot.config.name} {scenario}")
     start = time.perf_counter()
     try:
         result = run_scenario(robot, sc, seed=seed, progress=update)
@@ -128,7 +112,7 @@ def _settings(robot: SeaRobot, args: argparse.Namespace) -> EstimatorSettings:
 def _estimate(
     robot: SeaRobot, log: SeaLog, args: argparse.Namespace
 ) -> tuple[EstimateSeries, float]:
-    update, close = _progress(not args.quiet, "estimate")
+    update, close = progress_bar(not args.quiet, "estimate")
     start = time.perf_counter()
     try:
         est = estimate_log(robot, log, _settings(robot, args), progress=update)
@@ -138,8 +122,8 @@ def _estimate(
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    update_sim, close_sim = _progress(not args.quiet, "seven-stage")
-    update_est, close_est = _progress(not args.quiet, "estimate")
+    update_sim, close_sim = progress_bar(not args.quiet, "seven-stage")
+    update_est, close_est = progress_bar(not args.quiet, "estimate")
     try:
         job = run_main_job(
             args.config,

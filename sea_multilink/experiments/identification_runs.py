@@ -11,6 +11,8 @@ trajectory (link and motor dynamics), both contact-free (τ_ext = 0).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -76,15 +78,24 @@ def stiffness_steps(
 
 
 def run_stiffness(
-    robot: SeaRobot, *, joint: str | None = None, seed: int | None = None, **kw: float
+    robot: SeaRobot,
+    *,
+    joint: str | None = None,
+    seed: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    **kw: float,
 ) -> SimulationResult:
     """Simulate :func:`stiffness_steps` under the motor-side PD (contact-free)."""
     sc, _ = stiffness_steps(robot, joint=joint, **kw)  # type: ignore[arg-type]
-    return run_scenario(robot, sc, seed=seed)
+    return run_scenario(robot, sc, seed=seed, progress=progress)
 
 
 def run_excitation(
-    robot: SeaRobot, scenario: Scenario, *, seed: int | None = None
+    robot: SeaRobot,
+    scenario: Scenario,
+    *,
+    seed: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> SimulationResult:
     """Simulate an excitation scenario (from :func:`excitation_scenario`) under the PD."""
-    return run_scenario(robot, scenario, seed=seed)
+    return run_scenario(robot, scenario, seed=seed, progress=progress)

@@ -17,6 +17,7 @@ from typing import Any
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import calibrate_sensor, identify_dynamics
 from sea_multilink.log import read_log, write_log
+from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
 from sea_multilink.viz.plots import (
     plot_calibration_residuals,
@@ -111,13 +112,21 @@ def _excite(args: argparse.Namespace) -> int:
     if args.simulate_stiffness:
         from sea_multilink.experiments.identification_runs import run_stiffness
 
-        stiff = run_stiffness(robot, seed=args.seed)
+        update, close = progress_bar(not args.quiet, "stiffness run")
+        try:
+            stiff = run_stiffness(robot, seed=args.seed, progress=update)
+        finally:
+            close()
         write_log(args.simulate_stiffness, stiff.log, meta={**stiff.meta, "config": args.config})
         print(f"simulated the static stiffness run: wrote {args.simulate_stiffness}")
     if args.simulate:
         from sea_multilink.experiments.identification_runs import run_excitation
 
-        result = run_excitation(robot, exc.scenario(), seed=args.seed)
+        update, close = progress_bar(not args.quiet, "excitation run")
+        try:
+            result = run_excitation(robot, exc.scenario(), seed=args.seed, progress=update)
+        finally:
+            close()
         meta: dict[str, Any] = {**result.meta, "config": str(args.config)}
         write_log(args.simulate, result.log, meta=meta)
         print(f"simulated: wrote {args.simulate}")
@@ -155,6 +164,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--maxiter", type=int, default=40)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--simulate", type=Path, help="also simulate it and write the log here")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument(
         "--simulate-stiffness", type=Path, help="also simulate the static stiffness run (log)"
     )
