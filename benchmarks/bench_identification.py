@@ -11,45 +11,21 @@ import time
 
 import numpy as np
 
-from sea_multilink.config import DhMount, RobotConfig, XyzRpyMount, load_config
+from sea_multilink.config import DhMount, load_config
 from sea_multilink.errors import IdentificationError
 from sea_multilink.estimation.accel_model import SensorGeometry
-from sea_multilink.experiments.identification_runs import run_excitation, run_stiffness
+from sea_multilink.experiments.identification_runs import (
+    PAPER_RIG_TABLE4,
+    run_excitation,
+    run_stiffness,
+    uncalibrated,
+)
 from sea_multilink.experiments.scenarios import Scenario, calibration, run_scenario
 from sea_multilink.experiments.trajectory import FourierTrajectory
 from sea_multilink.identification.accel_calibration import calibrate_accelerometer
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import identify_dynamics
 from sea_multilink.robot import SeaRobot
-
-RIG_TRUTH = {
-    "K": 280.0,
-    "J_link": 0.3867,
-    "mgl_x": 9.7868,
-    "mgl_y": -0.0341,
-    "C_link": 0.0161,
-    "J_m": 0.3577,
-    "f_v": 3.7789,
-    "f_c": 3.6459,
-}
-
-
-def perturbed(cfg: RobotConfig) -> RobotConfig:
-    """Mounts off by 1-2 cm and 2-3°, biases zero: the config before calibration."""
-    accs = []
-    for a in cfg.accelerometers:
-        m = a.mount
-        if isinstance(m, DhMount):
-            m = DhMount(
-                theta_S=m.theta_S + 0.05, d_S=m.d_S, r_S=m.r_S - 0.02, alpha_S=m.alpha_S - 0.04
-            )
-        else:
-            m = XyzRpyMount(
-                xyz=tuple(np.add(m.xyz, [0.01, 0.0, 0.01])),
-                rpy=tuple(np.add(m.rpy, [0.03, -0.03, 0.03])),
-            )
-        accs.append(a.model_copy(update={"mount": m, "bias": (0.0, 0.0, 0.0)}))
-    return cfg.model_copy(update={"accelerometers": accs})
 
 
 def rig_table() -> None:
@@ -64,7 +40,7 @@ def rig_table() -> None:
     print("| parameter | truth | identified | std error | error | allowed |")
     print("|---|---|---|---|---|---|")
     allowed = {"K": 1, "J_link": 2, "mgl_x": 2, "mgl_y": 2, "C_link": 20}
-    for k, truth in RIG_TRUTH.items():
+    for k, truth in PAPER_RIG_TABLE4.items():
         v = p[k]
         err = 100 * (v.value / truth - 1)
         print(
@@ -121,7 +97,7 @@ def accel_table() -> None:
     for name in ("paper_rig", "arm3"):
         true = SeaRobot.from_yaml(name)
         cfg = load_config(name)
-        nominal = SeaRobot(perturbed(cfg))
+        nominal = SeaRobot(uncalibrated(cfg))
         gt = SensorGeometry.from_robot(true)
         for k, s in enumerate(true.sensor_names):
             j = true.joint_names[true.sensor_joint_index[k]]

@@ -9,34 +9,16 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sea_multilink.config import DhMount, RobotConfig, XyzRpyMount, load_config
+from sea_multilink.config import load_config
 from sea_multilink.estimation.accel_model import SensorGeometry, predict_specific_force
 from sea_multilink.estimation.offsets import OffsetPropagator
+from sea_multilink.experiments.identification_runs import uncalibrated
 from sea_multilink.experiments.scenarios import calibration, run_scenario
 from sea_multilink.identification.accel_calibration import _Model, calibrate_accelerometer
 from sea_multilink.identification.pipeline import calibration_result
 from sea_multilink.identification.results import apply_calibration
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
-
-
-def _perturbed(cfg: RobotConfig) -> RobotConfig:
-    """The config as a user would write it before calibration: mounts off by 1-2 cm and
-    2-3 degrees, biases unknown (zero)."""
-    accs = []
-    for a in cfg.accelerometers:
-        m = a.mount
-        if isinstance(m, DhMount):
-            m = DhMount(
-                theta_S=m.theta_S + 0.05, d_S=m.d_S, r_S=m.r_S - 0.02, alpha_S=m.alpha_S - 0.04
-            )
-        else:
-            m = XyzRpyMount(
-                xyz=tuple(np.add(m.xyz, [0.01, 0.0, 0.01])),
-                rpy=tuple(np.add(m.rpy, [0.03, -0.03, 0.03])),
-            )
-        accs.append(a.model_copy(update={"mount": m, "bias": (0.0, 0.0, 0.0)}))
-    return cfg.model_copy(update={"accelerometers": accs})
 
 
 def _errors(true: SeaRobot, est, k: int) -> tuple[float, float, float]:
@@ -85,7 +67,7 @@ def test_model_matches_accel_model() -> None:
 )
 def test_mount_and_bias_within_tolerance(name: str, sensor: str) -> None:
     true = SeaRobot.from_yaml(name)
-    nominal = SeaRobot(_perturbed(load_config(name)))
+    nominal = SeaRobot(uncalibrated(load_config(name)))
     k = true.sensor_names.index(sensor)
     log = _run(true, true.joint_names[true.sensor_joint_index[k]], seed=5 + k)
     est = calibrate_accelerometer(nominal, log, sensor)
@@ -145,7 +127,7 @@ def test_saturated_and_missing_samples_left_out_and_counted() -> None:
 
 def test_calibration_file_applies_to_config(tmp_path) -> None:
     true = SeaRobot.from_yaml("arm3")
-    nominal = SeaRobot(_perturbed(load_config("arm3")))
+    nominal = SeaRobot(uncalibrated(load_config("arm3")))
     log = _run(true, "shoulder", seed=3)
     est = calibrate_accelerometer(nominal, log, "acc_link2")
     d = tmp_path / "cal"
@@ -190,7 +172,7 @@ def test_axis_position_observable_when_the_upstream_joint_moves() -> None:
     from sea_multilink.experiments.trajectory import MinJerkPath
 
     true = SeaRobot.from_yaml("arm3")
-    nominal = SeaRobot(_perturbed(load_config("arm3")))
+    nominal = SeaRobot(uncalibrated(load_config("arm3")))
     q0 = home_pose(true)
     rng = np.random.default_rng(0)
     pts = [q0]

@@ -8,7 +8,11 @@ import numpy as np
 import pytest
 
 from sea_multilink.errors import IdentificationError
-from sea_multilink.experiments.identification_runs import run_excitation, run_stiffness
+from sea_multilink.experiments.identification_runs import (
+    PAPER_RIG_TABLE4,
+    run_excitation,
+    run_stiffness,
+)
 from sea_multilink.experiments.scenarios import Scenario
 from sea_multilink.experiments.trajectory import FourierTrajectory
 from sea_multilink.identification import link_dynamics as ld
@@ -21,17 +25,6 @@ from sea_multilink.identification.results import (
 )
 from sea_multilink.identification.stiffness import fit_stiffness, identify_stiffness
 from sea_multilink.robot import SeaRobot
-
-# Table 4 of the paper: the rig's truth (paper_rig.yaml / paper_rig.urdf).
-RIG_TRUTH = {
-    "J_link": 0.3867,
-    "mgl_x": 9.7868,
-    "mgl_y": -0.0341,
-    "C_link": 0.0161,
-    "J_m": 0.3577,
-    "f_v": 3.7789,
-    "f_c": 3.6459,
-}
 
 
 @pytest.fixture(scope="module")
@@ -162,10 +155,10 @@ def test_rig_parameters_recovered(rig: SeaRobot, rig_logs: dict[str, object]) ->
     )
     p = res.joints[0].params
     for k in ("J_link", "mgl_x", "mgl_y"):
-        assert abs(p[k].value / RIG_TRUTH[k] - 1) < 0.02, k
-    assert abs(p["C_link"].value / RIG_TRUTH["C_link"] - 1) < 0.20
+        assert abs(p[k].value / PAPER_RIG_TABLE4[k] - 1) < 0.02, k
+    assert abs(p["C_link"].value / PAPER_RIG_TABLE4["C_link"] - 1) < 0.20
     for k in ("J_m", "f_v", "f_c"):
-        assert abs(p[k].value / RIG_TRUTH[k] - 1) < 0.10, k
+        assert abs(p[k].value / PAPER_RIG_TABLE4[k] - 1) < 0.10, k
     assert abs(p["K"].value / 280.0 - 1) < 0.01
     v = res.validation["joint"]
     assert v["link"]["relative_rms"] < 0.02
@@ -232,7 +225,7 @@ def test_cli_excite_and_identify(tmp_path, capsys) -> None:
     run("identify", "paper_rig", str(log), "--validate", str(log), "--out", str(out))
     data = read_result(out)
     assert data["sources"]["log"] == str(log)
-    assert abs(data["joints"]["joint"]["J_link"]["value"] / RIG_TRUTH["J_link"] - 1) < 0.02
+    assert abs(data["joints"]["joint"]["J_link"]["value"] / PAPER_RIG_TABLE4["J_link"] - 1) < 0.02
     assert "wrote" in capsys.readouterr().out
     for side in ("link", "motor"):  # Figure 14 beside the result file
         assert (out.parent / f"dynamics_validation_{side}.png").stat().st_size > 10_000

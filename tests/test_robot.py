@@ -359,3 +359,20 @@ def test_inputs_are_checked(arm3: SeaRobot) -> None:
         arm3.gravity_torque([0.0, float("nan"), 0.0])
     with pytest.raises(ValueError, match="dq"):
         arm3.inverse_dynamics(np.zeros(3), np.full(3, np.inf), np.zeros(3))
+
+
+def test_contact_jacobian_matches_finite_differences() -> None:
+    """The contact point's linear Jacobian (world axes) is the derivative of its position."""
+    robot = SeaRobot.from_yaml("arm3")
+    q = np.array([0.3, -0.4, 0.5])
+    J = robot.contact_jacobian(q, 0)
+    fid = robot.contact_frame_ids[0]
+    eps = 1e-6
+    for j in range(robot.n):
+        dq = np.zeros(robot.n)
+        dq[j] = eps
+        fd = (
+            robot.frame_placement(q + dq, fid).translation
+            - robot.frame_placement(q - dq, fid).translation
+        ) / (2 * eps)
+        np.testing.assert_allclose(J[:, j], fd, atol=1e-8)

@@ -7,6 +7,8 @@ trajectory (link and motor dynamics), both contact-free (τ_ext = 0).
   ±f_c that :mod:`sea_multilink.identification.stiffness` fits and removes).
 - :func:`run_excitation`: drive an :class:`~sea_multilink.identification.excitation.Excitation`
   (optimised Fourier series) under the motor-side PD.
+- :data:`PAPER_RIG_TABLE4` and :func:`uncalibrated`: the truth the rig's identification is
+  checked against, and a config as a user writes it before calibration (tests, benchmarks).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from sea_multilink.config import DhMount, RobotConfig, XyzRpyMount
 from sea_multilink.errors import InputError
 from sea_multilink.experiments.scenarios import Scenario, home_pose, run_scenario
 from sea_multilink.experiments.trajectory import MinJerkPath
@@ -99,3 +102,35 @@ def run_excitation(
 ) -> SimulationResult:
     """Simulate an excitation scenario (from :func:`excitation_scenario`) under the PD."""
     return run_scenario(robot, scenario, seed=seed, progress=progress)
+
+
+#: The paper's rig: K (section 5) and Table 4, the values paper_rig.yaml / .urdf are built from.
+PAPER_RIG_TABLE4 = {
+    "K": 280.0,
+    "J_link": 0.3867,
+    "mgl_x": 9.7868,
+    "mgl_y": -0.0341,
+    "C_link": 0.0161,
+    "J_m": 0.3577,
+    "f_v": 3.7789,
+    "f_c": 3.6459,
+}
+
+
+def uncalibrated(cfg: RobotConfig) -> RobotConfig:
+    """The config as a user writes it before calibration: accelerometer mounts off by 1-2 cm
+    and 2-3°, biases unknown (zero)."""
+    accs = []
+    for a in cfg.accelerometers:
+        m = a.mount
+        if isinstance(m, DhMount):
+            m = DhMount(
+                theta_S=m.theta_S + 0.05, d_S=m.d_S, r_S=m.r_S - 0.02, alpha_S=m.alpha_S - 0.04
+            )
+        else:
+            m = XyzRpyMount(
+                xyz=tuple(np.add(m.xyz, [0.01, 0.0, 0.01])),
+                rpy=tuple(np.add(m.rpy, [0.03, -0.03, 0.03])),
+            )
+        accs.append(a.model_copy(update={"mount": m, "bias": (0.0, 0.0, 0.0)}))
+    return cfg.model_copy(update={"accelerometers": accs})
