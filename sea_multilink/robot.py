@@ -46,26 +46,32 @@ _UNBOUNDED = 1e9  # [rad] position limit given to continuous joints loaded as re
 def resolve_urdf(cfg: RobotConfig) -> Path:
     """The URDF file a config points to (relative to the YAML, or inside example-robot-data)."""
     if cfg.urdf.startswith(EXAMPLE_ROBOT_DATA_PREFIX):
-        rel = cfg.urdf[len(EXAMPLE_ROBOT_DATA_PREFIX) :].lstrip("/")
-        try:
-            files = importlib.metadata.files("example-robot-data") or []
-        except importlib.metadata.PackageNotFoundError:
-            raise ConfigError(
-                "the URDF is taken from example-robot-data, which is not installed "
-                "(pip install example-robot-data)",
-                file=cfg.path,
-                key="urdf",
-            ) from None
-        suffix = "example-robot-data/robots/" + rel
-        for f in files:
-            if str(f).replace("\\", "/").endswith(suffix):
-                return Path(str(f.locate()))
-        raise ConfigError(
-            f"'{rel}' is not in the installed example-robot-data (looked for .../{suffix})",
-            file=cfg.path,
-            key="urdf",
-        )
+        return example_robot_data_urdf(cfg.urdf, cfg.path)
     return cfg.resolve(cfg.urdf)
+
+
+def example_robot_data_urdf(urdf: str, yaml_file: Path | None = None) -> Path:
+    """The file of ``example-robot-data:<robot>_description/urdf/<file>.urdf`` in the installed
+    example-robot-data package (never the network)."""
+    rel = urdf[len(EXAMPLE_ROBOT_DATA_PREFIX) :].lstrip("/")
+    try:
+        files = importlib.metadata.files("example-robot-data") or []
+    except importlib.metadata.PackageNotFoundError:
+        raise ConfigError(
+            "the URDF is taken from example-robot-data, which is not installed "
+            "(pip install example-robot-data)",
+            file=yaml_file,
+            key="urdf",
+        ) from None
+    suffix = "example-robot-data/robots/" + rel
+    for f in files:
+        if str(f).replace("\\", "/").endswith(suffix):
+            return Path(str(f.locate()))
+    raise ConfigError(
+        f"'{rel}' is not in the installed example-robot-data (looked for .../{suffix})",
+        file=yaml_file,
+        key="urdf",
+    )
 
 
 def mount_placement(mount: DhMount | XyzRpyMount, axis_in_link: FloatArray) -> pin.SE3:
@@ -93,6 +99,19 @@ def joint_axis_frame(axis: FloatArray) -> pin.SE3:
     return pin.SE3(R, np.zeros(3))
 
 
+def joint_axis(model: pin.Model, jid: int) -> FloatArray:
+    """Unit axis of revolute joint ``jid`` in its own joint frame."""
+    S = model.joints[jid].shortname()
+    if S.endswith("X"):
+        return np.array([1.0, 0.0, 0.0])
+    if S.endswith("Y"):
+        return np.array([0.0, 1.0, 0.0])
+    if S.endswith("Z"):
+        return np.array([0.0, 0.0, 1.0])
+    axis = np.array(model.joints[jid].extract().axis, dtype=float)  # RevoluteUnaligned
+    return axis / np.linalg.norm(axis)
+
+
 @dataclass(frozen=True)
 class UrdfJoint:
     """A joint as written in the URDF."""
@@ -103,7 +122,7 @@ class UrdfJoint:
     child: str
 
 
-def _parse_urdf(
+def parse_urdf(
     path: Path, cfg: RobotConfig | None = None
 ) -> tuple[ET.ElementTree[ET.Element], dict[str, UrdfJoint], list[str]]:
     yaml_file = cfg.path if cfg is not None else None
@@ -139,7 +158,8 @@ def _parse_urdf(
     if root.tag != "robot":
         raise ConfigError(f"malformed URDF: root element is <{root.tag}>, not <robot>", file=path)
     joints: dict[str, UrdfJoint] = {}
-    for j in root.iter("joint"):
+    # Only <robot>'s own children: <transmission> and <gazebo> blocks hold <joint> elements too.
+    for j in root.findall("joint"):
         parent, child = j.find("parent"), j.find("child")
         if parent is None or child is None:
             raise ConfigError(
@@ -149,13 +169,13 @@ def _parse_urdf(
         joints[name] = UrdfJoint(
             name, j.get("type", ""), parent.get("link", ""), child.get("link", "")
         )
-    links = [link.get("name", "") for link in root.iter("link")]
+    links = [link.get("name", "") for link in root.findall("link")]
     return ET.ElementTree(root), joints, links
 
 
 def _check_urdf_inertials(tree: ET.ElementTree[ET.Element], path: Path) -> None:
     """Refuse masses and inertias Pinocchio would accept silently (mass="abc" becomes 0)."""
-    for link in tree.getroot().iter("link"):
+    for link in tree.getroot().findall("link"):
         name = link.get("name")
         inertial = link.find("inertial")
         if inertial is None:
@@ -207,10 +227,10 @@ def check_rotational_inertia(inertia: FloatArray, what: str, path: Path | None) 
         )
 
 
-def _as_revolute(tree: ET.ElementTree[ET.Element]) -> str:
+def as_revolute_urdf(tree: ET.ElementTree[ET.Element]) -> str:
     """URDF text with continuous joints turned into unbounded revolute joints (nq = nv = 1)."""
     root = tree.getroot()
-    for j in root.iter("joint"):
+    for j in root.findall("joint"):
         if j.get("type") == "continuous":
             j.set("type", "revolute")
             limit = j.find("limit")
@@ -239,11 +259,11 @@ class SeaRobot:
     def __init__(self, config: RobotConfig):
         self.config = config
         self.urdf_path = resolve_urdf(config)
-        tree, urdf_joints, urdf_links = _parse_urdf(self.urdf_path, config)
+        tree, urdf_joints, urdf_links = parse_urdf(self.urdf_path, config)
         self._check_names(urdf_joints, urdf_links)
         _check_urdf_inertials(tree, self.urdf_path)
         try:
-            full = pin.buildModelFromXML(_as_revolute(tree))
+            full = pin.buildModelFromXML(as_revolute_urdf(tree))
         except (RuntimeError, ValueError) as e:
             raise ConfigError(f"Pinocchio cannot load the URDF: {e}", file=self.urdf_path) from None
         full.gravity = pin.Motion(np.array(config.gravity, dtype=float), np.zeros(3))
@@ -411,15 +431,7 @@ class SeaRobot:
         return tuple(frame_ids), tuple(joint_index)
 
     def _axis_of_joint_id(self, jid: int) -> FloatArray:
-        S = self.model.joints[jid].shortname()
-        if S.endswith("X"):
-            return np.array([1.0, 0.0, 0.0])
-        if S.endswith("Y"):
-            return np.array([0.0, 1.0, 0.0])
-        if S.endswith("Z"):
-            return np.array([0.0, 0.0, 1.0])
-        axis = np.array(self.model.joints[jid].extract().axis, dtype=float)  # RevoluteUnaligned
-        return axis / np.linalg.norm(axis)
+        return joint_axis(self.model, jid)
 
     def _axis_in_link(self, link: pin.Frame) -> FloatArray:
         """Axis of the joint carrying ``link``, in the link frame."""

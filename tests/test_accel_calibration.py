@@ -143,7 +143,7 @@ def test_calibration_file_applies_to_config(tmp_path) -> None:
 def test_cli_calibrate(tmp_path, capsys) -> None:
     import argparse
 
-    from sea_multilink.identification.cli import register
+    from sea_multilink.cli.identification import register
     from sea_multilink.identification.results import read_result
     from sea_multilink.log import write_log
 

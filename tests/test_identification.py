@@ -208,7 +208,7 @@ def test_result_file_and_apply_calibration(
 def test_cli_excite_and_identify(tmp_path, capsys) -> None:
     import argparse
 
-    from sea_multilink.identification.cli import register
+    from sea_multilink.cli.identification import register
 
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers(dest="command", required=True))

@@ -22,13 +22,13 @@ import pinocchio as pin
 import pytest
 import umsgpack
 
+from sea_multilink.cli import view as viz_cli
 from sea_multilink.estimation.estimates_file import write_estimates
 from sea_multilink.estimation.estimator import estimate_log
 from sea_multilink.experiments.scenarios import run_scenario, seven_stage
 from sea_multilink.log import write_log
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sim.simulator import Simulator, zero_torque
-from sea_multilink.viz import cli as viz_cli
 from sea_multilink.viz.meshcat_viewer import (
     LiveViewer,
     MeshcatServer,
@@ -241,7 +241,7 @@ def test_cli_view_serves_until_ctrl_c(run, tmp_path):
     _, _, d = run
     code = (
         "import argparse, sys\n"
-        "from sea_multilink.viz.cli import register\n"
+        "from sea_multilink.cli.view import register\n"
         "p = argparse.ArgumentParser(); register(p.add_subparsers())\n"
         "a = p.parse_args(sys.argv[1:]); sys.exit(a.func(a))\n"
     )

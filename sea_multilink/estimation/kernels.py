@@ -19,6 +19,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+import sea_multilink.compiled  # noqa: F401  (numba's cache directory, before any @njit)
+
 
 @njit(cache=True)
 def _cross(a, b, out):  # type: ignore[no-untyped-def]

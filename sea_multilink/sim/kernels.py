@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+import sea_multilink.compiled  # noqa: F401  (numba's cache directory, before any @njit)
+
 
 @njit(cache=True)
 def link_torque(q, dq, theta, K, C_link, tau_env, tau_sp, tau):  # type: ignore[no-untyped-def]

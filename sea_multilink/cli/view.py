@@ -1,6 +1,6 @@
 """``sea-multilink view``: replay a log in meshcat (docs/viewer.md).
 
-``register(subparsers)`` adds the subcommand to the main parser (sea_multilink/cli.py).
+``register(subparsers)`` adds the subcommand to the main parser (sea_multilink/cli/__init__.py).
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@
     sea-multilink control CONFIG --table     (the robustness table of docs/control.md)
     sea-multilink control CONFIG --figure STEM   (Figure 18: pd, rr, rr+comp on one step)
 
-Wire it into ``sea_multilink/cli.py`` with ``register(sub)`` in ``build_parser``.
+``register(sub)`` adds it to the main parser (sea_multilink/cli/__init__.py).
 """
 
 from __future__ import annotations

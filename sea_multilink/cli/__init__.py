@@ -1,0 +1,59 @@
+"""The ``sea-multilink`` command line: one module per command group, each with ``register(sub)``.
+
+The commands parse their arguments, call the library and print; the library has no argparse.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from sea_multilink.cli import control, estimate, identification, robot, run, simulate, view
+from sea_multilink.compiled import compile_notice
+from sea_multilink.errors import SeaError
+
+DESCRIPTION = """\
+Robots whose joints are series elastic actuators: simulate them, estimate their joint states
+and external torques from encoders and link accelerometers (EKF + DE, MOB, RTOB), identify
+their dynamics, calibrate their accelerometers, close force loops and look at the results.
+Every command takes a robot config (a YAML file, or a bundled name: paper_rig, arm3, panda)."""
+
+#: Commands that run the simulator or the estimator (numba compiles their kernels on first use).
+COMPILING = frozenset({"run", "simulate", "estimate", "control", "identify", "calibrate", "excite"})
+
+#: The command groups, in the order ``--help`` lists them.
+GROUPS = (run, simulate, estimate, view, control, identification, robot)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="sea-multilink",
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for group in GROUPS:
+        group.register(sub)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``sea-multilink`` and ``python -m sea_multilink``."""
+    args = build_parser().parse_args(argv)
+    notice = compile_notice() if args.command in COMPILING else None
+    if notice:
+        print(f"sea-multilink: {notice}", file=sys.stderr, flush=True)
+    try:
+        return int(args.func(args))
+    except SeaError as e:
+        print(f"sea-multilink: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        # Files are written atomically: an interrupted command leaves no partial output.
+        print("sea-multilink: interrupted (no partial output written)", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

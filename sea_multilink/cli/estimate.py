@@ -1,0 +1,97 @@
+"""``estimate`` and ``evaluate``: the estimators over a log, and their errors against its truth."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Any
+
+from sea_multilink.estimation.estimates_file import read_estimates, write_estimates
+from sea_multilink.estimation.estimator import EstimateSeries, EstimatorSettings, estimate_log
+from sea_multilink.estimation.metrics import evaluate, format_table
+from sea_multilink.identification.results import load_calibrated_robot
+from sea_multilink.log import SeaLog, read_log, read_meta
+from sea_multilink.progress import progress_bar
+from sea_multilink.robot import SeaRobot
+
+
+def overrides(args: argparse.Namespace) -> dict[str, object]:
+    """The estimator settings given on the command line (None: the config's)."""
+    return {
+        "offset": args.offset,
+        "jerk_psd": args.jerk_psd,
+        "mob_gain": args.mob_gain,
+        "rtob_cutoff": args.rtob_cutoff,
+        "velocity_cutoff": args.velocity_cutoff,
+        "sweeps": args.sweeps,
+    }
+
+
+def _settings(robot: SeaRobot, args: argparse.Namespace) -> EstimatorSettings:
+    return EstimatorSettings.from_config(robot, **overrides(args))
+
+
+def _estimate(
+    robot: SeaRobot, log: SeaLog, args: argparse.Namespace
+) -> tuple[EstimateSeries, float]:
+    update, close = progress_bar(not args.quiet, "estimate")
+    start = time.perf_counter()
+    try:
+        est = estimate_log(robot, log, _settings(robot, args), progress=update)
+    finally:
+        close()
+    return est, time.perf_counter() - start
+
+
+def cmd_estimate(args: argparse.Namespace) -> int:
+    robot = load_calibrated_robot(args.config)  # identified values where calibration: says
+    log = read_log(args.log, robot)
+    est, wall = _estimate(robot, log, args)
+    path = write_estimates(args.out, est)
+    print(
+        f"{path}: {len(est.t)} ticks, {wall / len(est.t) * 1e6:.0f} µs per tick; "
+        f"inputs left out: {int(est.rejected.sum())} non-finite, {int(est.saturated.sum())} "
+        "saturated accelerometer axes"
+    )
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    robot = SeaRobot.from_yaml(args.config) if args.config else None
+    log = read_log(args.log, robot)
+    est = read_estimates(args.estimates, log.joint_names)
+    meta = read_meta(args.log) or {}
+    stages = meta.get("stages")
+    print(format_table(evaluate(est, log, stages if isinstance(stages, list) else None)))
+    if not isinstance(stages, list):
+        print("(no stage times in the log's metadata: lag and false torque not computed)")
+    return 0
+
+
+def estimator_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("estimator settings (default: the config's estimation section)")
+    g.add_argument("--offset", choices=["measured", "model"], default=None)
+    g.add_argument("--jerk-psd", type=float, default=None, help="EKF jerk-rate density [rad²/s⁷]")
+    g.add_argument("--mob-gain", type=float, default=None, help="momentum observer gain [1/s]")
+    g.add_argument("--rtob-cutoff", type=float, default=None, help="RTOB cutoff [rad/s]")
+    g.add_argument(
+        "--velocity-cutoff", type=float, default=None, help="differentiation filter [Hz]"
+    )
+    g.add_argument("--sweeps", type=int, default=None, help="filter passes per tick")
+
+
+def register(sub: Any) -> None:
+    """Add ``estimate`` and ``evaluate``."""
+    est = sub.add_parser("estimate", help="run the estimators over a log")
+    est.add_argument("config", help="robot YAML or bundled name")
+    est.add_argument("log", help="log CSV")
+    est.add_argument("--out", required=True, help="estimates CSV to write")
+    est.add_argument("--quiet", action="store_true")
+    estimator_options(est)
+    est.set_defaults(func=cmd_estimate)
+
+    ev = sub.add_parser("evaluate", help="metrics of estimates against a log")
+    ev.add_argument("estimates", help="estimates CSV (from estimate)")
+    ev.add_argument("log", help="the log they came from")
+    ev.add_argument("--config", default=None, help="check the log against this robot")
+    ev.set_defaults(func=cmd_evaluate)

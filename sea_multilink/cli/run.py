@@ -1,0 +1,72 @@
+"""``run`` (the main job) and ``report`` (the HTML report of a run directory)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from sea_multilink.cli.estimate import estimator_options, overrides
+from sea_multilink.cli.simulate import summary
+from sea_multilink.experiments.main_job import run_main_job
+from sea_multilink.progress import progress_bar
+from sea_multilink.viz.report import write_report
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    update_sim, close_sim = progress_bar(not args.quiet, "seven-stage")
+    update_est, close_est = progress_bar(not args.quiet, "estimate")
+    try:
+        job = run_main_job(
+            args.config,
+            Path(args.out),
+            seed=args.seed,
+            overrides=overrides(args),
+            identification=not args.estimation_only,
+            control=not args.estimation_only,
+            progress_sim=update_sim,
+            progress_est=update_est,
+        )
+    finally:
+        close_sim()
+        close_est()
+    report = write_report(job.run_dir, args.config)  # everything is saved before printing
+    study = job.estimation
+    print(summary(study.result, study.sim_wall, job.run_dir / "log.csv"))
+    per_tick = study.est_wall / len(study.estimates.t) * 1e6
+    print(f"estimates: {job.run_dir / 'estimates.csv'} ({per_tick:.0f} µs per tick)")
+    print(study.header)
+    print(study.table)
+    if job.identification:
+        print("identification (calibration/):")
+        print(job.identification)
+    if job.control:
+        print("force control (figures/force_steps.png):")
+        print(job.control)
+    print(f"report: {report}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    print(write_report(args.run_dir, args.config))
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add ``run`` and ``report``."""
+    run = sub.add_parser("run", help="main job: the seven-stage experiment on a robot")
+    run.add_argument("config", nargs="?", default="paper_rig", help="robot YAML or bundled name")
+    run.add_argument("--out", default="runs", help="directory of run folders (default: runs)")
+    run.add_argument("--seed", type=int, default=None)
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument(
+        "--estimation-only", action="store_true",
+        help="skip the identification and force-control parts (faster)",
+    )  # fmt: skip
+    estimator_options(run)
+    run.set_defaults(func=cmd_run)
+
+    rep = sub.add_parser("report", help="write the HTML report of a run directory")
+    rep.add_argument("run_dir", help="a directory with log.csv and estimates.csv")
+    rep.add_argument("--config", default=None, help="robot config (default: from the log)")
+    rep.set_defaults(func=cmd_report)

@@ -1,0 +1,87 @@
+"""``simulate``: run a scenario on the simulator and write its log."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sea_multilink.experiments.scenarios import SCENARIOS, STAGE_NAMES, run_scenario
+from sea_multilink.log import write_log
+from sea_multilink.progress import progress_bar
+from sea_multilink.robot import SeaRobot
+from sea_multilink.sim import SimulationResult
+
+
+def _simulate(
+    robot: SeaRobot, scenario: str, seed: int | None, quiet: bool, **kw: float
+) -> tuple[SimulationResult, float]:
+    sc = SCENARIOS[scenario](robot, **kw)
+    update, close = progress_bar(not quiet, f"{robot.config.name} {scenario}")
+    start = time.perf_counter()
+    try:
+        result = run_scenario(robot, sc, seed=seed, progress=update)
+    finally:
+        close()
+    return result, time.perf_counter() - start
+
+
+def _save(result: SimulationResult, out: Path, config: str) -> Path:
+    meta = {**result.meta, "config": str(config)}
+    return write_log(out, result.log, meta=meta)
+
+
+def summary(result: SimulationResult, wall: float, path: Path) -> str:
+    log = result.log
+    truth = log.truth
+    assert truth is not None
+    duration = log.t[-1] + log.t[1] - log.t[0]
+    lines = [
+        f"robot {result.meta.get('robot')}: scenario {result.meta.get('scenario')}, "
+        f"{len(log.t)} ticks of {log.t[1] - log.t[0]:.4g} s = {duration:.2f} s simulated in "
+        f"{wall:.2f} s ({duration / wall:.1f}x real time)",
+        f"log: {path}",
+    ]
+    acc_rate = (
+        np.isfinite(log.acc[..., 0]).mean(axis=0) / (log.t[1] - log.t[0]) if log.acc.size else []
+    )
+    for name, rate in zip(log.sensor_names, acc_rate, strict=False):
+        lines.append(f"accelerometer {name}: {rate:.0f} samples/s")
+    stages = result.meta.get("stages")
+    if isinstance(stages, list):
+        j = log.joint_names.index(str(result.meta["joint"]))
+        lines.append(
+            f"{'stage':<32} {'t [s]':>13} {'max |tau_ext| [N·m]':>20} {'max |ddq| [rad/s²]':>19}"
+        )
+        for i, (t0, t1) in enumerate(stages):
+            m = (log.t >= t0) & (log.t < t1)
+            tau = np.abs(truth.tau_ext[m, j]).max() if m.any() else float("nan")
+            ddq = np.abs(truth.ddq[m, j]).max() if m.any() else float("nan")
+            lines.append(
+                f"{i + 1} {STAGE_NAMES[i]:<30} {t0:6.2f}-{t1:6.2f} {tau:20.3f} {ddq:19.2f}"
+            )
+    return "\n".join(lines)
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    robot = SeaRobot.from_yaml(args.config)
+    kw = {"duration": args.duration} if args.duration is not None else {}
+    result, wall = _simulate(robot, args.scenario, args.seed, args.quiet, **kw)
+    path = _save(result, Path(args.out), args.config)
+    print(summary(result, wall, path))
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add ``simulate``."""
+    sim = sub.add_parser("simulate", help="simulate a scenario and write its log")
+    sim.add_argument("config", help="robot YAML or bundled name (paper_rig, arm3, panda)")
+    sim.add_argument("--scenario", choices=sorted(SCENARIOS), default="seven-stage")
+    sim.add_argument("--duration", type=float, default=None, help="[s] (excitation only)")
+    sim.add_argument("--seed", type=int, default=None)
+    sim.add_argument("--out", required=True, help="log CSV to write")
+    sim.add_argument("--quiet", action="store_true")
+    sim.set_defaults(func=cmd_simulate)
