@@ -9,7 +9,6 @@ Units are SI throughout: rad, rad/s, m, m/s², N·m, kg·m², s, Hz.
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -378,13 +377,36 @@ def parse_config(data: Any, path: str | Path | None = None) -> RobotConfig:
     return cfg.model_copy(update={"path": Path(path).resolve() if path is not None else None})
 
 
+def bundled_dir(kind: str) -> Path:
+    """A directory of the bundled robots' files: ``configs``, ``urdf`` or ``calibration``.
+
+    They live once, at the repository's top level; a wheel carries them under
+    ``sea_multilink/_bundled/`` (pyproject.toml's force-include), a source checkout or an
+    editable install reads the top level directly.
+    """
+    package = Path(__file__).resolve().parent
+    for d in (package / "_bundled" / kind, package.parent / kind):
+        if d.is_dir():
+            return d
+    raise ConfigError(f"the bundled robots' {kind}/ directory is missing from the installation")
+
+
+def bundled_names() -> list[str]:
+    """Names of the bundled robots (``paper_rig``, ``arm3``, ``panda``, ...)."""
+    return sorted(p.stem for p in bundled_dir("configs").glob("*.yaml"))
+
+
 def bundled_config_path(name: str) -> Path:
-    """Path of a bundled robot's YAML (``paper_rig``, ``arm3``, ``panda``)."""
-    root = Path(str(resources.files("sea_multilink") / "robots"))
-    names = sorted(p.name for p in root.iterdir() if (p / f"{p.name}.yaml").is_file())
+    """Path of a bundled robot's YAML."""
+    names = bundled_names()
     if name not in names:
         raise ConfigError(f"no bundled robot called '{name}'; bundled robots: {names}")
-    return root / name / f"{name}.yaml"
+    return bundled_dir("configs") / f"{name}.yaml"
+
+
+def is_bundled(cfg: RobotConfig) -> bool:
+    """True when ``cfg`` was loaded from a bundled robot's YAML."""
+    return cfg.path is not None and cfg.path.parent == bundled_dir("configs")
 
 
 def load_config(path_or_name: str | Path) -> RobotConfig:

@@ -205,13 +205,21 @@ def _check_urdf_inertials(tree: ET.ElementTree[ET.Element], path: Path) -> None:
                 file=path,
             ) from None
         check_rotational_inertia(
-            np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]), f"link '{name}'", path
+            np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]),
+            f"link '{name}'",
+            path,
+            point_mass=True,  # a point mass (zero inertia) is a link; its body must not be one
         )
 
 
-def check_rotational_inertia(inertia: FloatArray, what: str, path: Path | None) -> None:
-    """Inertia about the COM must be positive definite and satisfy the triangle inequality."""
+def check_rotational_inertia(
+    inertia: FloatArray, what: str, path: Path | None, *, point_mass: bool = False
+) -> None:
+    """Inertia about the COM must be positive definite (or zero, for a point mass when
+    ``point_mass``) and satisfy the triangle inequality."""
     eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+    if point_mass and np.all(eig == 0):
+        return
     if not np.all(np.isfinite(eig)) or eig[0] <= 0:
         raise ModelError(
             f"{what}: rotational inertia about the COM is not positive definite "
@@ -241,6 +249,41 @@ def as_revolute_urdf(tree: ET.ElementTree[ET.Element]) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
+def build_models(
+    tree: ET.ElementTree[ET.Element],
+    locked: dict[str, float],
+    path: Path,
+    gravity: Sequence[float] = (0.0, 0.0, -9.81),
+) -> tuple[pin.Model, pin.Model, list[int], FloatArray]:
+    """The full Pinocchio model of a parsed URDF and the reduced one with ``locked`` joints
+    held at their values; also the locked joint ids and the full configuration used.
+
+    A locked joint named like a link (the SO-100's joint and link 'gripper') makes Pinocchio's
+    reduction refuse ("several frames match"): such a joint is renamed in the XML first (it
+    disappears from the reduced model anyway).
+    """
+    links = {link.get("name") for link in tree.getroot().findall("link")}
+    renamed = {}
+    for j in tree.getroot().findall("joint"):
+        name = j.get("name", "")
+        if name in locked and name in links:
+            renamed[name] = f"{name}__locked"
+            j.set("name", renamed[name])
+    try:
+        full = pin.buildModelFromXML(as_revolute_urdf(tree))
+    except (RuntimeError, ValueError) as e:
+        raise ConfigError(f"Pinocchio cannot load the URDF: {e}", file=path) from None
+    full.gravity = pin.Motion(np.array(gravity, dtype=float), np.zeros(3))
+    q_ref = pin.neutral(full)
+    lock_ids = []
+    for name, value in locked.items():
+        jid = full.getJointId(renamed.get(name, name))
+        lock_ids.append(jid)
+        q_ref[full.joints[jid].idx_q] = value
+    reduced = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
+    return full, reduced, lock_ids, q_ref
+
+
 class SeaRobot:
     """A robot whose joints are series elastic actuators, on Pinocchio.
 
@@ -262,18 +305,9 @@ class SeaRobot:
         tree, urdf_joints, urdf_links = parse_urdf(self.urdf_path, config)
         self._check_names(urdf_joints, urdf_links)
         _check_urdf_inertials(tree, self.urdf_path)
-        try:
-            full = pin.buildModelFromXML(as_revolute_urdf(tree))
-        except (RuntimeError, ValueError) as e:
-            raise ConfigError(f"Pinocchio cannot load the URDF: {e}", file=self.urdf_path) from None
-        full.gravity = pin.Motion(np.array(config.gravity, dtype=float), np.zeros(3))
-        q_ref = pin.neutral(full)
-        lock_ids = []
-        for name, value in config.locked_joints.items():
-            jid = full.getJointId(name)
-            lock_ids.append(jid)
-            q_ref[full.joints[jid].idx_q] = value
-        self.model: pin.Model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
+        full, self.model, lock_ids, q_ref = build_models(
+            tree, config.locked_joints, self.urdf_path, gravity=config.gravity
+        )
         self._full_model, self._lock_ids, self._q_locked = full, lock_ids, q_ref
         self._check_masses()
         self.joint_names: tuple[str, ...] = tuple(self.model.names[1:])

@@ -18,11 +18,11 @@ import yaml
 from sea_multilink import ConfigError, ModelError, SeaRobot, load_config
 from sea_multilink.config import bundled_config_path, parse_config
 
-ROBOTS = Path(__file__).resolve().parents[1] / "sea_multilink" / "robots"
-RIG_YAML = yaml.safe_load((ROBOTS / "paper_rig" / "paper_rig.yaml").read_text())
-RIG_URDF = (ROBOTS / "paper_rig" / "paper_rig.urdf").read_text()
-ARM_YAML = yaml.safe_load((ROBOTS / "arm3" / "arm3.yaml").read_text())
-ARM_URDF = (ROBOTS / "arm3" / "arm3.urdf").read_text()
+ROOT = Path(__file__).resolve().parents[1]
+RIG_YAML = yaml.safe_load((ROOT / "configs" / "paper_rig.yaml").read_text())
+RIG_URDF = (ROOT / "urdf" / "paper_rig.urdf").read_text()
+ARM_YAML = yaml.safe_load((ROOT / "configs" / "arm3.yaml").read_text())
+ARM_URDF = (ROOT / "urdf" / "arm3.urdf").read_text()
 RIG_MASS = '<mass value="3.99054026503568"/>'
 
 

@@ -1,7 +1,7 @@
 """``identify``, ``calibrate`` and ``excite`` subcommands (registered by the main CLI).
 
-    sea-multilink identify CONFIG LOG [--validate LOG2] [--stiffness LOG3] --out FILE
-    sea-multilink calibrate CONFIG LOG --sensor NAME [--mode auto|dh|pose] --out FILE
+    sea-multilink identify CONFIG LOG [--validate LOG2] [--stiffness LOG3] [--out FILE]
+    sea-multilink calibrate CONFIG LOG --sensor NAME [--mode auto|dh|pose] [--out FILE]
     sea-multilink excite CONFIG --out TRAJ.csv [--harmonics L] [--f0 HZ] [--seed S]
                          [--simulate LOG] [--simulate-stiffness LOG]
 
@@ -16,6 +16,7 @@ from typing import Any
 
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import calibrate_sensor, identify_dynamics
+from sea_multilink.identification.results import DYNAMICS_FILE, default_result_path
 from sea_multilink.log import read_log, write_log
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
@@ -39,7 +40,7 @@ def _identify(args: argparse.Namespace) -> int:
     res = identify_dynamics(
         robot, log, validate=val, stiffness_log=stiff, cutoff=args.cutoff, sources=sources
     )
-    out = res.write(args.out)
+    out = res.write(args.out or default_result_path(robot.config, DYNAMICS_FILE))
     for j in res.joints:
         vals = ", ".join(f"{k} = {p.value:.5g} ± {p.std_error:.2g}" for k, p in j.params.items())
         print(f"{j.name}: {vals}")
@@ -69,7 +70,7 @@ def _calibrate(args: argparse.Namespace) -> int:
     robot = SeaRobot.from_yaml(args.config)
     log = read_log(args.log, robot)
     est, res = calibrate_sensor(robot, log, args.sensor, mode=args.mode, source=str(args.log))
-    out = res.write(args.out)
+    out = res.write(args.out or default_result_path(robot.config, f"{args.sensor}.yaml"))
     for i, n in enumerate(est.names):
         txt = (
             f"{est.value[i]:.6g} ± {est.std_error[i]:.2g}"
@@ -143,7 +144,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--validate", type=Path, help="a second log to validate on (Figure 14)")
     p.add_argument("--stiffness", type=Path, help="static stiffness log (else the config's K)")
     p.add_argument("--cutoff", type=float, default=10.0, help="zero-phase filter cutoff [Hz]")
-    p.add_argument("--out", type=Path, required=True, help="calibration/<robot>/dynamics.yaml")
+    p.add_argument(
+        "--out", type=Path, default=None,
+        help="result file (default: dynamics.yaml in the config's calibration directory)",
+    )  # fmt: skip
     p.set_defaults(func=_identify)
 
     p = subparsers.add_parser("calibrate", help="calibrate one accelerometer's mount and bias")
@@ -151,7 +155,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("log", type=Path, help="log in which the sensor's joint moves alone")
     p.add_argument("--sensor", required=True, help="accelerometer name")
     p.add_argument("--mode", choices=["auto", "dh", "pose"], default="auto")
-    p.add_argument("--out", type=Path, required=True, help="calibration/<robot>/<sensor>.yaml")
+    p.add_argument(
+        "--out", type=Path, default=None,
+        help="result file (default: <sensor>.yaml in the config's calibration directory)",
+    )  # fmt: skip
     p.set_defaults(func=_calibrate)
 
     p = subparsers.add_parser("excite", help="optimise an excitation trajectory, write CSV")

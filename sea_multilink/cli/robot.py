@@ -1,17 +1,51 @@
-"""``check`` (a robot config and its URDF) and ``log-info`` (a log, optionally against a robot)."""
+"""``init`` (a config for a user's robot from its URDF), ``check`` (a robot config and its URDF)
+and ``log-info`` (a log, optionally against a robot)."""
 
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
+from sea_multilink.config import bundled_names
+from sea_multilink.errors import InputError
 from sea_multilink.log import read_log, read_meta
 from sea_multilink.robot import SeaRobot
+from sea_multilink.scaffold import copy_bundled, init_robot, placeholders
+
+
+def cmd_init(args: argparse.Namespace) -> int:
+    if (args.urdf is None) == (args.source is None):
+        raise InputError("init: give exactly one of --urdf PATH and --from BUNDLED_ROBOT")
+    if args.source is not None:
+        res = copy_bundled(args.name, args.source, args.dir, force=args.force)
+    else:
+        res = init_robot(
+            args.name, args.urdf, args.dir, copy_urdf=args.copy_urdf, Ts=args.Ts, force=args.force
+        )
+    print(f"wrote {res.config} (URDF {res.urdf})")
+    print(f"  SEA joints {list(res.sea_joints)}; locked {list(res.locked_joints) or 'none'}")
+    print(f"  seven-stage presses with joint '{res.press_joint}'; substeps {res.substeps}")
+    print(f"  identify and calibrate write to {res.calibration_dir}/, which the config reads")
+    left = placeholders(res.config)
+    if left:
+        print(f"  {len(left)} values are PLACEHOLDERs: replace them with your robot's own")
+    print(f"next: sea-multilink check {res.config}")
+    return 0
 
 
 def cmd_check(args: argparse.Namespace) -> int:
     robot = SeaRobot.from_yaml(args.config)
     print(robot)
+    left = placeholders(robot.config.path) if robot.config.path else []
+    if left:
+        print(
+            f"warning: {len(left)} values in {robot.config.path} are still marked PLACEHOLDER "
+            "(written by init; replace them with the robot's own):",
+            file=sys.stderr,
+        )
+        for line, text in left:
+            print(f"  line {line}: {text}", file=sys.stderr)
     print(f"URDF: {robot.urdf_path}")
     Ts = robot.config.Ts
     print(f"Ts = {Ts} s, internal step {Ts / robot.config.sim.substeps:.3g} s")
@@ -39,7 +73,32 @@ def cmd_log_info(args: argparse.Namespace) -> int:
 
 
 def register(sub: Any) -> None:
-    """Add ``check`` and ``log-info``."""
+    """Add ``init``, ``check`` and ``log-info``."""
+    init = sub.add_parser(
+        "init",
+        help="write configs/NAME.yaml and calibration/NAME/ for a robot from its URDF",
+        description="Write DIR/configs/NAME.yaml (every movable joint an SEA joint or locked, an "
+        "accelerometer per moving link, a contact and plate for the seven-stage experiment, "
+        "PLACEHOLDER values to replace) and DIR/calibration/NAME/, which identify and calibrate "
+        "write to and every command reads.",
+    )
+    init.add_argument("name", help="the robot's name")
+    init.add_argument(
+        "--urdf", default=None,
+        help="URDF file, or example-robot-data:<robot>_description/urdf/<file>.urdf",
+    )  # fmt: skip
+    init.add_argument(
+        "--from", dest="source", default=None, choices=bundled_names(),
+        help="start from a bundled robot's config instead of a URDF",
+    )  # fmt: skip
+    init.add_argument("--dir", default=".", help="where configs/, urdf/, calibration/ go")
+    init.add_argument(
+        "--copy-urdf", action="store_true", help="copy the URDF to DIR/urdf/ (default: refer to it)"
+    )
+    init.add_argument("--Ts", type=float, default=0.002, help="control period [s]")
+    init.add_argument("--force", action="store_true", help="replace an existing config")
+    init.set_defaults(func=cmd_init)
+
     check = sub.add_parser("check", help="validate a robot config and print it")
     check.add_argument("config")
     check.set_defaults(func=cmd_check)

@@ -27,8 +27,8 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
-from sea_multilink.config import RobotConfig, XyzRpyMount, load_config
-from sea_multilink.errors import IdentificationError
+from sea_multilink.config import RobotConfig, XyzRpyMount, is_bundled, load_config
+from sea_multilink.errors import IdentificationError, InputError
 from sea_multilink.io_utils import atomic_write_text
 from sea_multilink.robot import SeaRobot
 
@@ -205,6 +205,32 @@ class SensorCalibrationResult:
 def calibration_dir(config: RobotConfig) -> Path | None:
     """The directory ``calibration:`` points to (resolved against the YAML), or None."""
     return None if config.calibration is None else config.resolve(config.calibration)
+
+
+def default_result_path(config: RobotConfig, file_name: str) -> Path:
+    """Where ``identify`` / ``calibrate`` write ``file_name`` when no ``--out`` is given: the
+    config's calibration directory, which the config then reads.
+
+    Raises:
+        InputError: the config has no ``calibration:`` or is a bundled robot (its shipped
+            results are not replaced; ``sea-multilink init NAME --from ROBOT`` makes a copy
+            whose calibration directory is the user's).
+    """
+    d = calibration_dir(config)
+    if is_bundled(config):
+        raise InputError(
+            f"'{config.name}' is a bundled robot: its calibration/ holds the shipped results, "
+            f"which are not replaced. Give --out, or make your own copy with "
+            f"`sea-multilink init my_{config.name} --from {config.name}` (its calibration "
+            "directory is yours and its config reads it)"
+        )
+    if d is None:
+        raise InputError(
+            f"{config.path}: no 'calibration:' directory in the config; give --out, or add "
+            "'calibration: <dir>' (relative to the YAML) so that every command reads the results"
+        )
+    d.mkdir(parents=True, exist_ok=True)
+    return d / file_name
 
 
 def _files(config: RobotConfig) -> tuple[dict[str, Any] | None, dict[str, dict[str, Any]]]:

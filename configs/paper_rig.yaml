@@ -1,7 +1,7 @@
 # The paper's single-DOF SEA rig (Wang et al. 2023, section 5, Tables 2-4).
 # Every value is SI; docs/config.md explains each key and docs/robots.md the choices below.
 name: paper_rig
-urdf: paper_rig.urdf
+urdf: ../urdf/paper_rig.urdf
 Ts: 0.002                    # [s] the rig's 2 ms control period
 gravity: [0.0, 0.0, -9.81]   # [m/s^2] world frame
 joints:
@@ -46,3 +46,6 @@ contacts:
 sim:
   substeps: 10                     # internal rate 5 kHz
   seed: 0
+# Identified values the main job produced from simulated runs (sea-multilink run paper_rig);
+# every command that models the robot reads them (docs/identification.md).
+calibration: ../calibration/paper_rig

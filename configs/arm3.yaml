@@ -8,7 +8,7 @@
 # 0). With Ts = 0.002 s and substeps = 10 the internal step is 0.2 ms and
 # omega_max * Ts / substeps = 0.041 <= 0.05 (substeps = 8 would give 0.051).
 name: arm3
-urdf: arm3.urdf
+urdf: ../urdf/arm3.urdf
 Ts: 0.002                    # [s]
 gravity: [0.0, 0.0, -9.81]   # [m/s^2] world frame
 joints:

@@ -1,0 +1,492 @@
+"""A starting config for a user's robot from its URDF (``sea-multilink init``).
+
+Writes the project layout for one robot::
+
+    DIR/configs/NAME.yaml      every movable joint an SEA joint or locked, an accelerometer per
+                               moving link, a contact + plate for the seven-stage experiment
+    DIR/urdf/NAME.urdf         (with ``copy_urdf``) a copy of the URDF; else the config refers to it
+    DIR/calibration/NAME/      where ``identify`` and ``calibrate`` write, and the config reads
+
+Values the URDF cannot give (stiffness, motor inertia, friction, sensor mounts and specs) are
+physically plausible placeholders derived from the link inertias, each marked
+``# PLACEHOLDER`` in the file; ``sea-multilink check`` lists the ones still there. The file is
+loaded back with :class:`~sea_multilink.robot.SeaRobot` before it is kept, so what ``init``
+writes always passes ``check``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+import re
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from sea_multilink.config import EXAMPLE_ROBOT_DATA_PREFIX, bundled_config_path, load_config
+from sea_multilink.errors import ConfigError, InputError
+from sea_multilink.io_utils import atomic_write_text
+from sea_multilink.robot import (
+    SeaRobot,
+    as_revolute_urdf,
+    build_models,
+    example_robot_data_urdf,
+    joint_axis,
+    parse_urdf,
+    resolve_urdf,
+)
+
+FloatArray = NDArray[np.float64]
+
+#: Marker of a value the user must replace with the robot's own.
+PLACEHOLDER = "PLACEHOLDER"
+#: Joint names that are grippers or fingers: locked, not SEA joints.
+_GRIPPER = re.compile(r"finger|gripper|jaw|hand", re.IGNORECASE)
+#: Target of the placeholder stiffness: the locked-motor link mode at this frequency [Hz].
+_LINK_MODE_HZ = 15.0
+#: ω_max · (Ts / substeps) at or below this keeps the integrator accurate (docs/config.md).
+_OMEGA_STEP = 0.05
+#: Accelerometer and contact points closer than this to their joint axis are moved out [m].
+_MIN_LEVER = 0.05
+#: Angle [rad] of the pressing joint, from home, at which the plate is touched.
+_TOUCH_ANGLE = 0.1
+
+
+@dataclass(frozen=True)
+class InitResult:
+    """What ``init`` wrote: the config, the calibration directory, and the URDF it uses."""
+
+    config: Path
+    calibration_dir: Path
+    urdf: Path
+    sea_joints: tuple[str, ...]
+    locked_joints: tuple[str, ...]
+    press_joint: str
+    substeps: int
+
+
+def _sig(x: float, digits: int = 2) -> float:
+    """x rounded to ``digits`` significant figures (placeholders read as round numbers)."""
+    if x == 0 or not math.isfinite(x):
+        return 0.0
+    return round(x, digits - 1 - math.floor(math.log10(abs(x))))
+
+
+def _num(x: float) -> str:
+    return f"{x:.6g}"
+
+
+def _vec(v: FloatArray | list[float]) -> str:
+    return "[" + ", ".join(_num(float(x)) for x in v) + "]"
+
+
+def _urdf_reference(urdf: str, config_dir: Path) -> str:
+    if urdf.startswith(EXAMPLE_ROBOT_DATA_PREFIX):
+        return urdf
+    return Path(os.path.relpath(Path(urdf).resolve(), config_dir.resolve())).as_posix()
+
+
+def _lever_point(p: FloatArray, axis: FloatArray) -> FloatArray:
+    """``p`` (in the link frame, the joint axis through its origin) moved at least _MIN_LEVER
+    away from the axis, so that the joint's motion moves it."""
+    u = axis / np.linalg.norm(axis)
+    radial = p - (p @ u) * u
+    r = float(np.linalg.norm(radial))
+    if r >= _MIN_LEVER:
+        return p
+    if r < 1e-6:  # on the axis: pick the link-frame direction most perpendicular to it
+        e = np.eye(3)[int(np.argmin(np.abs(u)))]
+        radial = e - (e @ u) * u
+        r = float(np.linalg.norm(radial))
+    return p + (_MIN_LEVER - r) * radial / r if r > 0 else p
+
+
+def _joint_lines(name: str, K: float, J_m: float, limit: float, sensor: bool) -> list[str]:
+    lines = [
+        f"  - name: {name}",
+        f"    stiffness: {_num(K)}          # K [N m/rad]  {PLACEHOLDER}: the spring's measured K",
+        f"    motor_inertia: {_num(J_m)}    # J_m at the link side [kg m^2]  {PLACEHOLDER}",
+        f"    motor_viscous: {_num(_sig(4 * J_m))}    # f_v [N m s/rad]  {PLACEHOLDER}",
+        f"    motor_coulomb: {_num(_sig(0.02 * limit))}    # f_c [N m]  {PLACEHOLDER}",
+        f"    link_viscous: {_num(_sig(0.01 * J_m))}     # C_link [N m s/rad]  {PLACEHOLDER}",
+        f"    gear_ratio: 100.0            # {PLACEHOLDER}",
+        "    motor_encoder_bits: 14       # counts per motor revolution, before the gear  "
+        f"{PLACEHOLDER}",
+        f"    link_encoder_bits: 17        # {PLACEHOLDER}",
+        f"    torque_limit: {_num(limit)}   # [N m] at the link side",
+        f"    motor_torque_noise: {_num(_sig(0.001 * limit))}   # [N m] std  {PLACEHOLDER}",
+    ]
+    if sensor:
+        lines += [
+            "    torque_sensor:               # reference torque sensor for the contact "
+            f"{PLACEHOLDER}",
+            "      rate: 200.0                # [Hz]",
+            f"      resolution: {_num(_sig(limit / 4000))}   # [N m]",
+            f"      range: {_num(limit)}       # [N m]",
+            "      latency: 0.002             # [s]",
+            f"      noise: {_num(_sig(limit / 8000))}        # [N m]",
+        ]
+    return lines
+
+
+def init_robot(
+    name: str,
+    urdf: str | Path,
+    directory: str | Path = ".",
+    *,
+    copy_urdf: bool = False,
+    Ts: float = 0.002,
+    force: bool = False,
+) -> InitResult:
+    """Write DIR/configs/NAME.yaml (and DIR/calibration/NAME/) for the URDF's robot.
+
+    Args:
+        name: the robot's name (file names and the config's ``name``).
+        urdf: a URDF file, or ``example-robot-data:<robot>_description/urdf/<file>.urdf``.
+        directory: where the layout is written.
+        copy_urdf: copy the URDF to DIR/urdf/NAME.urdf (relative mesh paths then break;
+            ``package://`` ones do not) instead of referring to it.
+        Ts: control period [s].
+        force: replace an existing config of that name (else refused).
+
+    Raises:
+        InputError: a bad name, an existing config without ``force``, a robot with no
+            revolute joint or with a floating base.
+        ConfigError: the URDF cannot be read.
+    """
+    _check_name(name)
+    if not (math.isfinite(Ts) and Ts > 0):
+        raise InputError(f"Ts = {Ts} is not allowed: the control period must be > 0 [s]")
+    root = Path(directory)
+    config_path = root / "configs" / f"{name}.yaml"
+    if config_path.exists() and not force:
+        raise InputError(
+            f"{config_path} exists; init never overwrites a config (give another name, another "
+            "--dir, or --force to replace it)"
+        )
+    urdf_text = str(urdf)
+    if urdf_text.startswith(EXAMPLE_ROBOT_DATA_PREFIX):
+        source = example_robot_data_urdf(urdf_text)
+    else:
+        source = Path(urdf_text).expanduser().resolve()
+        if not source.is_file():
+            raise InputError(f"--urdf {urdf_text}: no such file ({source})")
+    tree, _, _ = parse_urdf(source)
+    full = pin.buildModelFromXML(as_revolute_urdf(copy.deepcopy(tree)))
+    _, locked = _classify(full, source)
+    lock_values = {}
+    for jn in locked:
+        iq = full.idx_qs[full.getJointId(jn)]
+        lo, hi = full.lowerPositionLimit[iq], full.upperPositionLimit[iq]
+        lock_values[jn] = float(np.clip(0.0, lo, hi))
+    _, model, _, _ = build_models(tree, lock_values, source)
+    data = model.createData()
+    order = [str(model.names[i]) for i in range(1, model.njoints)]  # velocity order
+    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+    home = np.where((lower <= 0) & (upper >= 0), 0.0, 0.5 * (lower + upper))
+    home = np.clip(home, lower + 0.05, upper - 0.05) if np.all(upper - lower > 0.1) else home
+    M = pin.crba(model, data, home)
+    M = np.triu(M) + np.triu(M, 1).T
+    gravity_load = _max_gravity_torque(model, data, lower, upper)
+    effort = model.effortLimit
+
+    K = np.array(
+        [max(50.0, _sig((2 * math.pi * _LINK_MODE_HZ) ** 2 * M[i, i])) for i in range(len(order))]
+    )
+    J_m = np.array([max(0.01, _sig(0.5 * M[i, i])) for i in range(len(order))])
+    limit = np.array(
+        [
+            _sig(effort[i]) if effort[i] > 0 else max(10.0, _sig(3.0 * gravity_load[i]))
+            for i in range(len(order))
+        ]
+    )
+    limit = np.maximum(limit, [_sig(2.0 * g + 1.0) for g in gravity_load])
+    substeps = _substeps(M, K, J_m, Ts)
+
+    config_dir = config_path.parent
+    config_dir.mkdir(parents=True, exist_ok=True)
+    urdf_ref = _urdf_reference(urdf_text, config_dir)
+    urdf_used = source
+    if copy_urdf:
+        if urdf_text.startswith(EXAMPLE_ROBOT_DATA_PREFIX):
+            raise InputError("--copy-urdf: example-robot-data URDFs are referred to, not copied")
+        target = root / "urdf" / f"{name}.urdf"
+        if target.exists() and target.resolve() != source.resolve() and not force:
+            raise InputError(f"{target} exists; init never overwrites a URDF (or give --force)")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if target.resolve() != source.resolve():
+            shutil.copyfile(source, target)
+        urdf_ref = _urdf_reference(str(target), config_dir)
+        urdf_used = target
+
+    sensors, contact, press = _sensors_and_contact(model, data, home, order, K)
+    cal_dir = root / "calibration" / name
+    text = _config_text(
+        name, urdf_ref, Ts, order, K, J_m, limit, press, lock_values, sensors, contact, home,
+        substeps, Path(os.path.relpath(cal_dir.resolve(), config_dir.resolve())).as_posix(),
+    )  # fmt: skip
+    atomic_write_text(config_path, text)
+    try:
+        SeaRobot(load_config(config_path))
+    except (ConfigError, InputError) as e:  # what init wrote must load: say so, keep nothing
+        config_path.unlink()
+        raise InputError(f"init wrote a config that does not load ({e}); please report it") from e
+    cal_dir.mkdir(parents=True, exist_ok=True)
+    return InitResult(
+        config=config_path,
+        calibration_dir=cal_dir,
+        urdf=urdf_used,
+        sea_joints=tuple(order),
+        locked_joints=tuple(locked),
+        press_joint=order[press],
+        substeps=substeps,
+    )
+
+
+def _classify(full: pin.Model, source: Path) -> tuple[list[str], list[str]]:
+    """SEA joints (revolute/continuous, not grippers) and locked ones (prismatic, grippers)."""
+    sea, locked = [], []
+    for jid in range(1, full.njoints):
+        jn = str(full.names[jid])
+        short = full.joints[jid].shortname()
+        if "FreeFlyer" in short or "Planar" in short:
+            raise InputError(
+                f"{source}: joint '{jn}' is a floating or planar base; init configures "
+                "fixed-base arms (build the config by hand for a mobile base)"
+            )
+        revolute = "RevoluteUnbounded" in short or short.startswith("JointModelR")
+        if revolute and not _GRIPPER.search(jn):
+            sea.append(jn)
+        else:
+            locked.append(jn)
+    if not sea:
+        raise InputError(f"{source}: no revolute joint to make an SEA joint of")
+    return sea, locked
+
+
+def _max_gravity_torque(
+    model: pin.Model, data: pin.Data, lower: FloatArray, upper: FloatArray
+) -> FloatArray:
+    """Largest |g(q)| per joint over a few poses inside the limits [N·m]."""
+    rng = np.random.default_rng(0)
+    lo = np.maximum(lower, -math.pi)
+    hi = np.minimum(upper, math.pi)
+    out = np.zeros(model.nv)
+    for _ in range(64):
+        q = lo + (hi - lo) * rng.random(model.nq)
+        out = np.maximum(out, np.abs(pin.computeGeneralizedGravity(model, data, q)))
+    return out
+
+
+def _substeps(M: FloatArray, K: FloatArray, J_m: FloatArray, Ts: float) -> int:
+    """Substeps for ω_max · Ts / substeps ≤ 0.05, ω_max the highest mode of the linearised
+    elastic-joint model: stiffness [[K, -K], [-K, K]], inertia blkdiag(M, J_m)."""
+    n = len(K)
+    stiff = np.block([[np.diag(K), -np.diag(K)], [-np.diag(K), np.diag(K)]])
+    mass = np.block([[M, np.zeros((n, n))], [np.zeros((n, n)), np.diag(J_m)]])
+    w2 = np.linalg.eigvals(np.linalg.solve(mass, stiff)).real
+    omega_max = math.sqrt(max(float(w2.max()), 0.0))
+    return max(2, math.ceil(omega_max * Ts / _OMEGA_STEP))
+
+
+def _child_link(model: pin.Model, jid: int) -> tuple[str, pin.SE3]:
+    """The first body frame a joint carries (its child link) and its placement."""
+    for f in model.frames:
+        if f.parentJoint == jid and f.type == pin.FrameType.BODY:
+            return str(f.name), f.placement
+    raise InputError(f"joint '{model.names[jid]}' carries no link")
+
+
+def _sensors_and_contact(
+    model: pin.Model, data: pin.Data, home: FloatArray, order: list[str], K: FloatArray
+) -> tuple[list[tuple[str, str, str, FloatArray]], dict[str, object], int]:
+    """An accelerometer per SEA joint's child link (at its COM, at least _MIN_LEVER off the
+    axis) and a contact + plate at the tip, touched when the pressing joint turns
+    _TOUCH_ANGLE from home (the joint that moves the tip most)."""
+    sensors = []
+    for i, jn in enumerate(order):
+        jid = i + 1
+        link, placement = _child_link(model, jid)
+        axis_joint = joint_axis(model, jid)
+        # mount xyz in the link frame; the joint axis passes through the joint origin.
+        com_joint = model.inertias[jid].lever
+        p_joint = _lever_point(np.asarray(com_joint, float), axis_joint)
+        p_link = placement.actInv(p_joint)
+        sensors.append((f"acc_{link}", link, jn, p_link))
+    # The tip: the COM of the last joint's body, moved out to a lever; pressed by the joint
+    # that moves it most at home.
+    tip_jid = model.njoints - 1
+    link, placement = _child_link(model, tip_jid)
+    fid = model.addFrame(
+        pin.Frame("init:tip", tip_jid, pin.SE3(np.eye(3), _lever_point(
+            np.asarray(model.inertias[tip_jid].lever, float), joint_axis(model, tip_jid)
+        )), pin.FrameType.OP_FRAME)
+    )  # fmt: skip
+    data = model.createData()
+    pin.computeJointJacobians(model, data, home)
+    pin.updateFramePlacements(model, data)
+    J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+    press = int(np.argmax(np.linalg.norm(J, axis=0)))
+    lever = float(np.linalg.norm(J[:, press]))
+    normal = -J[:, press] / lever
+    q_touch = home.copy()
+    q_touch[press] += _TOUCH_ANGLE
+    pin.framesForwardKinematics(model, data, q_touch)
+    position = data.oMf[fid].translation.copy()
+    point_link = placement.actInv(model.frames[fid].placement.translation)
+    contact = {
+        "link": link,
+        "point": point_link,
+        "position": position,
+        "normal": normal,
+        "stiffness": _sig(K[press] / lever**2),  # K_env = k r² = K of the pressing joint
+        "damping": _sig(0.5 / lever**2),  # 0.5 N m s/rad at the joint
+    }
+    return sensors, contact, press
+
+
+def _config_text(
+    name: str,
+    urdf_ref: str,
+    Ts: float,
+    order: list[str],
+    K: FloatArray,
+    J_m: FloatArray,
+    limit: FloatArray,
+    press: int,
+    locked: dict[str, float],
+    sensors: list[tuple[str, str, str, FloatArray]],
+    contact: dict[str, object],
+    home: FloatArray,
+    substeps: int,
+    calibration: str,
+) -> str:
+    lines = [
+        f"# {name}: written by `sea-multilink init` from {urdf_ref}.",
+        f"# Every value marked {PLACEHOLDER} is a plausible stand-in derived from the URDF's",
+        "# inertias: replace it with your robot's own (docs/config.md explains each key);",
+        "# `sea-multilink check` lists the placeholders still here.",
+        f"name: {name}",
+        f"urdf: {urdf_ref}",
+        f"Ts: {_num(Ts)}                    # [s] control period",
+        "gravity: [0.0, 0.0, -9.81]   # [m/s^2] world frame",
+        "joints:",
+    ]
+    for i, jn in enumerate(order):
+        lines += _joint_lines(jn, float(K[i]), float(J_m[i]), float(limit[i]), i == press)
+    if locked:
+        lines.append("locked_joints:                # held at these values [rad or m]")
+        lines += [f"  {jn}: {_num(v)}" for jn, v in locked.items()]
+    lines.append("accelerometers:")
+    for sname, link, jn, p in sensors:
+        lines += [
+            f"  - name: {sname}",
+            f"    link: {link}",
+            f"    joint: {jn}",
+            f"    mount: {{xyz: {_vec(p)}, rpy: [0.0, 0.0, 0.0]}}   # in the link frame "
+            f"{PLACEHOLDER}: where it is mounted",
+            "    bias: [0.0, 0.0, 0.0]        # [m/s^2] (calibrate finds it)",
+            f"    noise: 0.02                  # [m/s^2] std per axis  {PLACEHOLDER}: datasheet",
+            "    range: 39.2266               # [m/s^2] = 4 g",
+            "    resolution: 0.000196133      # [m/s^2]",
+            "    rate: 500.0                  # [Hz]",
+            "    bandwidth: 250.0             # [Hz]",
+        ]
+    c = contact
+    lines += [
+        "contacts:                      # the plate the seven-stage experiment presses "
+        f"(joint {order[press]})",
+        "  - name: plate",
+        f"    link: {c['link']}",
+        f"    point: {_vec(c['point'])}   # [m] in the link frame",  # type: ignore[arg-type]
+        "    plate:",
+        f"      position: {_vec(c['position'])}",  # type: ignore[arg-type]
+        f"      normal: {_vec(c['normal'])}",  # type: ignore[arg-type]
+        f"    stiffness: {_num(float(c['stiffness']))}   # [N/m]  {PLACEHOLDER}",  # type: ignore[arg-type]
+        f"    damping: {_num(float(c['damping']))}     # [N s/m]",  # type: ignore[arg-type]
+        f"home: {_vec(home)}   # [rad] the scenarios' start pose, in the order of joints",
+        "sim:",
+        f"  substeps: {substeps}                  # from the highest elastic mode (docs/config.md)",
+        "  seed: 0",
+        f"calibration: {calibration}   # identify and calibrate write here; every command reads it",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def copy_bundled(
+    name: str, source: str, directory: str | Path = ".", *, force: bool = False
+) -> InitResult:
+    """A user's own copy of a bundled robot's config, in the ``init`` layout: the same values,
+    ``calibration:`` pointing to DIR/calibration/NAME/ (empty: the user's results go there),
+    a bundled URDF copied to DIR/urdf/NAME.urdf (example-robot-data ones referred to)."""
+    _check_name(name)
+    root = Path(directory)
+    config_path = root / "configs" / f"{name}.yaml"
+    if config_path.exists() and not force:
+        raise InputError(
+            f"{config_path} exists; init never overwrites a config (give another name, another "
+            "--dir, or --force to replace it)"
+        )
+    bundled = load_config(bundled_config_path(source))
+    urdf_ref = bundled.urdf
+    if not urdf_ref.startswith(EXAMPLE_ROBOT_DATA_PREFIX):
+        target = root / "urdf" / f"{name}.urdf"
+        target.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(target, resolve_urdf(bundled).read_text(encoding="utf-8"))
+        urdf_ref = "../urdf/" + target.name
+    cal_dir = root / "calibration" / name
+    out, seen = [], set()
+    for line in bundled_config_path(source).read_text(encoding="utf-8").splitlines():
+        key = line.split(":", 1)[0] if line and not line[0].isspace() else ""
+        if key in ("name", "urdf", "calibration"):
+            value = {"name": name, "urdf": urdf_ref, "calibration": f"../calibration/{name}"}[key]
+            line = f"{key}: {value}"
+            seen.add(key)
+        out.append(line)
+    if "calibration" not in seen:
+        out.append(f"calibration: ../calibration/{name}   # identify and calibrate write here")
+    config_path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(config_path, "\n".join(out) + "\n")
+    cal_dir.mkdir(parents=True, exist_ok=True)
+    robot = SeaRobot(load_config(config_path))
+    return InitResult(
+        config=config_path,
+        calibration_dir=cal_dir,
+        urdf=robot.urdf_path,
+        sea_joints=robot.joint_names,
+        locked_joints=tuple(robot.config.locked_joints),
+        press_joint=robot.joint_names[press_joint(robot)] if robot.contact_names else "(none)",
+        substeps=robot.config.sim.substeps,
+    )
+
+
+def press_joint(robot: SeaRobot, contact: int = 0, q: FloatArray | None = None) -> int:
+    """Index of the joint that moves a contact point most at ``q`` (default: zeros)."""
+    J = robot.contact_jacobian(np.zeros(robot.n) if q is None else q, contact)
+    return int(np.argmax(np.linalg.norm(J, axis=0)))
+
+
+def _check_name(name: str) -> None:
+    if not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.-]*", name):
+        raise InputError(
+            f"robot name {name!r} is not allowed: use letters, digits, '_', '-', '.' (it names "
+            "files)"
+        )
+
+
+def placeholders(path: str | Path) -> list[tuple[int, str]]:
+    """Lines of a config file still marked ``# PLACEHOLDER``: (line number, the line)."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return []
+    return [
+        (i, line.split("#")[0].strip() or line.strip())
+        for i, line in enumerate(text.splitlines(), start=1)
+        if PLACEHOLDER in line and not line.lstrip().startswith("#")
+    ]

@@ -1,0 +1,181 @@
+"""``sea-multilink init``: a config for a user's robot from its URDF, and the calibration loop
+that closes on its own directory (init → simulate → calibrate → identify → estimate)."""
+
+from __future__ import annotations
+
+import importlib.metadata
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from sea_multilink import SeaRobot
+from sea_multilink.cli import main
+from sea_multilink.errors import InputError
+from sea_multilink.scaffold import init_robot, placeholders
+
+#: Every fixed-base arm URDF example-robot-data ships (the starting points docs/config.md lists).
+ARM_URDFS = (
+    "ur_description/urdf/ur3_robot.urdf",
+    "ur_description/urdf/ur5_robot.urdf",
+    "ur_description/urdf/ur10_robot.urdf",
+    "ur_description/urdf/ur5_gripper.urdf",
+    "panda_description/urdf/panda.urdf",
+    "z1_description/urdf/z1.urdf",
+    "xarm_description/urdf/xarm7.urdf",
+    "kinova_description/robots/kinova.urdf",
+    "so_arm_description/urdf/so100.urdf",
+    "so_arm_description/urdf/so101.urdf",
+    "double_pendulum_description/urdf/double_pendulum.urdf",
+    "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
+    "asr_twodof_description/urdf/TwoDofs.urdf",
+)
+
+#: A user's arm as CAD exports write them: rotations in every joint origin, a tilted axis, a
+#: fixed flange, a two-finger prismatic gripper, no <visual>, a <transmission> block.
+USER_URDF = """<?xml version="1.0"?>
+<robot name="user_arm">
+  <link name="base"/>
+  <link name="l1"><inertial><origin xyz="0.03 0 0.1"/><mass value="2.0"/>
+    <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.01"/></inertial></link>
+  <link name="l2"><inertial><origin xyz="0.15 0 0"/><mass value="1.5"/>
+    <inertia ixx="0.002" ixy="0" ixz="0" iyy="0.012" iyz="0" izz="0.012"/></inertial></link>
+  <link name="l3"><inertial><origin xyz="0.12 0 0"/><mass value="0.8"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.005" iyz="0" izz="0.005"/></inertial></link>
+  <link name="flange"><inertial><mass value="0.1"/>
+    <inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial></link>
+  <link name="finger_l"><inertial><mass value="0.05"/>
+    <inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial></link>
+  <link name="finger_r"><inertial><mass value="0.05"/>
+    <inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial></link>
+  <joint name="yaw" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0.05" rpy="0 0 0.3"/><axis xyz="0 0 1"/>
+    <limit lower="-2.5" upper="2.5" effort="40" velocity="2"/></joint>
+  <joint name="shoulder" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0 0 0.2" rpy="1.5707963 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-2" upper="2" effort="60" velocity="2"/></joint>
+  <joint name="elbow" type="continuous"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0.3 0 0" rpy="0.1 -0.2 0.4"/><axis xyz="0.1 0.2 0.97"/></joint>
+  <joint name="flange_fixed" type="fixed"><parent link="l3"/><child link="flange"/>
+    <origin xyz="0.25 0 0" rpy="0 1.5707963 0"/></joint>
+  <joint name="finger_l_joint" type="prismatic"><parent link="flange"/><child link="finger_l"/>
+    <origin xyz="0 0.02 0.03"/><axis xyz="0 1 0"/>
+    <limit lower="0" upper="0.04" effort="10" velocity="0.1"/></joint>
+  <joint name="finger_r_joint" type="prismatic"><parent link="flange"/><child link="finger_r"/>
+    <origin xyz="0 -0.02 0.03"/><axis xyz="0 -1 0"/>
+    <limit lower="0" upper="0.04" effort="10" velocity="0.1"/></joint>
+  <transmission name="t_yaw"><type>transmission_interface/SimpleTransmission</type>
+    <joint name="yaw"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="m_yaw"><mechanicalReduction>100</mechanicalReduction></actuator>
+  </transmission>
+</robot>
+"""
+
+
+def _erd_available(rel: str) -> bool:
+    files = importlib.metadata.files("example-robot-data") or []
+    return any(str(f).endswith("robots/" + rel) for f in files)
+
+
+@pytest.mark.parametrize("rel", ARM_URDFS)
+def test_init_then_check_loads_every_example_robot_data_arm(rel: str, tmp_path: Path) -> None:
+    assert _erd_available(rel), f"example-robot-data no longer ships {rel}"
+    name = Path(rel).stem
+    res = init_robot(name, f"example-robot-data:{rel}", tmp_path)
+    assert main(["check", str(res.config)]) == 0
+    robot = SeaRobot.from_yaml(res.config)
+    # every movable joint is an SEA joint or locked; a sensor per moving link; a contact
+    assert set(robot.joint_names) == set(res.sea_joints)
+    assert len(robot.sensor_names) == robot.n and robot.contact_names == ("plate",)
+    assert placeholders(res.config), "init's stand-in values must be marked"
+    # substeps from the elastic modes: ω_max · Ts / substeps ≤ 0.05 (docs/config.md)
+    M = robot.mass_matrix(np.array(robot.config.home))  # home: in velocity order (init)
+    n = robot.n
+    stiff = np.block([[np.diag(robot.K), -np.diag(robot.K)], [-np.diag(robot.K), np.diag(robot.K)]])
+    mass = np.block([[M, np.zeros((n, n))], [np.zeros((n, n)), np.diag(robot.J_m)]])
+    w_max = np.sqrt(np.linalg.eigvals(np.linalg.solve(mass, stiff)).real.max())
+    assert w_max * robot.config.Ts / res.substeps <= 0.05 + 1e-12
+
+
+def test_check_warns_about_placeholders(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    urdf = tmp_path / "user_arm.urdf"
+    urdf.write_text(USER_URDF)
+    res = init_robot("user_arm", urdf, tmp_path)
+    assert main(["check", str(res.config)]) == 0
+    err = capsys.readouterr().err
+    assert "PLACEHOLDER" in err and "stiffness" in err
+
+
+def test_init_user_urdf_layout_locking_and_refusals(tmp_path: Path) -> None:
+    urdf = tmp_path / "user_arm.urdf"
+    urdf.write_text(USER_URDF)
+    res = init_robot("user_arm", urdf, tmp_path)
+    assert res.config == tmp_path / "configs" / "user_arm.yaml"
+    assert res.calibration_dir.is_dir()
+    assert res.sea_joints == ("yaw", "shoulder", "elbow")
+    assert set(res.locked_joints) == {"finger_l_joint", "finger_r_joint"}
+    data = yaml.safe_load(res.config.read_text())
+    assert data["calibration"] == "../calibration/user_arm"
+    assert data["urdf"] == "../user_arm.urdf"
+    robot = SeaRobot.from_yaml(res.config)
+    # every sensor and the contact sit off their joint axes (the motion moves them)
+    for name, j in zip(robot.sensor_names, robot.sensor_joint_index, strict=True):
+        dq = np.zeros(robot.n)
+        dq[j] = 0.1
+        moved = (
+            robot.sensor_placement(dq, name).translation
+            - robot.sensor_placement(np.zeros(robot.n), name).translation
+        )
+        assert np.linalg.norm(moved) > 0.1 * 0.04, name  # ≥ 4 cm lever (init keeps ≥ 5 cm)
+    # nothing is overwritten
+    with pytest.raises(InputError, match="never overwrites"):
+        init_robot("user_arm", urdf, tmp_path)
+    with pytest.raises(InputError, match="not allowed"):
+        init_robot("../evil", urdf, tmp_path)
+
+
+def test_init_robot_runs_the_main_job(tmp_path: Path) -> None:
+    urdf = tmp_path / "user_arm.urdf"
+    urdf.write_text(USER_URDF)
+    res = init_robot("user_arm", urdf, tmp_path, copy_urdf=True)
+    assert (tmp_path / "urdf" / "user_arm.urdf").is_file()
+    out = tmp_path / "runs"
+    code = main(["run", str(res.config), "--out", str(out), "--quiet", "--estimation-only"])
+    assert code == 0
+    run_dir = out / "user_arm-seven-stage"
+    assert (run_dir / "estimates.csv").is_file() and (run_dir / "report.html").is_file()
+
+
+def test_calibration_loop_closes_on_its_own_directory(tmp_path: Path) -> None:
+    """init → simulate calibration → calibrate → simulate excitation → identify → estimate,
+    no path edited: the results land in the config's calibration directory and the next
+    command reads them."""
+    assert main(["init", "myrig", "--from", "paper_rig", "--dir", str(tmp_path)]) == 0
+    cfg = tmp_path / "configs" / "myrig.yaml"
+    cal = tmp_path / "calibration" / "myrig"
+    c, e, s = (tmp_path / f"{n}.csv" for n in ("cal", "exc", "seven"))
+    sim = ["simulate", str(cfg), "--quiet", "--out"]
+    assert main([*sim, str(c), "--scenario", "calibration"]) == 0
+    assert main(["calibrate", str(cfg), str(c), "--sensor", "acc"]) == 0
+    assert (cal / "acc.yaml").is_file()
+    assert main([*sim, str(e), "--scenario", "excitation", "--duration", "20"]) == 0
+    assert main(["identify", str(cfg), str(e)]) == 0
+    assert (cal / "dynamics.yaml").is_file()
+    from sea_multilink.identification.results import load_calibrated_robot
+
+    robot = load_calibrated_robot(cfg)
+    dynamics = yaml.safe_load((cal / "dynamics.yaml").read_text())
+    assert robot.K[0] == pytest.approx(dynamics["joints"][0]["K"]["value"])  # what is in use
+    acc = yaml.safe_load((cal / "acc.yaml").read_text())
+    assert robot.config.accelerometers[0].bias[0] == pytest.approx(acc["bias"][0])
+    assert main([*sim, str(s)]) == 0
+    assert main(["estimate", str(cfg), str(s), "--out", str(tmp_path / "est.csv"), "--quiet"]) == 0
+
+
+def test_identify_refuses_to_replace_a_bundled_robots_results(tmp_path: Path) -> None:
+    from sea_multilink.config import load_config
+    from sea_multilink.identification.results import default_result_path
+
+    with pytest.raises(InputError, match="init my_paper_rig --from paper_rig"):
+        default_result_path(load_config("paper_rig"), "dynamics.yaml")
