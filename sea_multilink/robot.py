@@ -334,6 +334,7 @@ class SeaRobot:
         self.data: pin.Data = self.model.createData()
         self.q_lower = self.model.lowerPositionLimit.copy()
         self.q_upper = self.model.upperPositionLimit.copy()
+        self._check_home()
 
     @classmethod
     def from_yaml(cls, path_or_name: str | Path) -> SeaRobot:
@@ -405,6 +406,21 @@ class SeaRobot:
                     f"joint '{a.joint}' is not an SEA joint; SEA joints are {sea}",
                     file=path,
                     key=f"accelerometers[{i}].joint",
+                )
+
+    def _check_home(self) -> None:
+        """A ``home`` outside the URDF's joint limits is refused (never clipped in silence)."""
+        if self.config.home is None:
+            return
+        for k, (j, value) in enumerate(zip(self.config.joints, self.config.home, strict=True)):
+            i = self.joint_names.index(j.name)
+            lo, hi = self.q_lower[i], self.q_upper[i]
+            if not lo <= value <= hi:
+                raise ConfigError(
+                    f"home[{k}] = {value} rad for joint '{j.name}' is outside its URDF limits "
+                    f"[{lo:g}, {hi:g}] rad; give a pose inside them",
+                    file=self.config.path,
+                    key=f"home[{k}]",
                 )
 
     def _body_name(self, joint_id: int) -> str:

@@ -22,6 +22,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             Path(args.out),
             seed=args.seed,
             overrides=overrides(args),
+            joint=args.joint,
             identification=not args.estimation_only,
             control=not args.estimation_only,
             progress_sim=update_sim,
@@ -58,6 +59,10 @@ def register(sub: Any) -> None:
     run.add_argument("config", nargs="?", default="paper_rig", help="robot YAML or bundled name")
     run.add_argument("--out", default="runs", help="directory of run folders (default: runs)")
     run.add_argument("--seed", type=int, default=None)
+    run.add_argument(
+        "--joint", default=None,
+        help="SEA joint that presses the plate (default: the one that moves the contact most)",
+    )  # fmt: skip
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument(
         "--estimation-only", action="store_true",

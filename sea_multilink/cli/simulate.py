@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from sea_multilink.errors import InputError
 from sea_multilink.experiments.scenarios import SCENARIOS, STAGE_NAMES, run_scenario
 from sea_multilink.log import write_log
 from sea_multilink.progress import progress_bar
@@ -17,7 +18,7 @@ from sea_multilink.sim import SimulationResult
 
 
 def _simulate(
-    robot: SeaRobot, scenario: str, seed: int | None, quiet: bool, **kw: float
+    robot: SeaRobot, scenario: str, seed: int | None, quiet: bool, **kw: Any
 ) -> tuple[SimulationResult, float]:
     sc = SCENARIOS[scenario](robot, **kw)
     update, close = progress_bar(not quiet, f"{robot.config.name} {scenario}")
@@ -68,7 +69,11 @@ def summary(result: SimulationResult, wall: float, path: Path) -> str:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     robot = SeaRobot.from_yaml(args.config)
-    kw = {"duration": args.duration} if args.duration is not None else {}
+    kw: dict[str, Any] = {"duration": args.duration} if args.duration is not None else {}
+    if args.joint is not None:
+        if args.scenario != "seven-stage":
+            raise InputError("--joint chooses the pressing joint of the seven-stage scenario only")
+        kw["joint"] = args.joint
     result, wall = _simulate(robot, args.scenario, args.seed, args.quiet, **kw)
     path = _save(result, Path(args.out), args.config)
     print(summary(result, wall, path))
@@ -82,6 +87,10 @@ def register(sub: Any) -> None:
     sim.add_argument("--scenario", choices=sorted(SCENARIOS), default="seven-stage")
     sim.add_argument("--duration", type=float, default=None, help="[s] (excitation only)")
     sim.add_argument("--seed", type=int, default=None)
+    sim.add_argument(
+        "--joint", default=None,
+        help="seven-stage: the SEA joint that presses (default: the one moving the contact most)",
+    )  # fmt: skip
     sim.add_argument("--out", required=True, help="log CSV to write")
     sim.add_argument("--quiet", action="store_true")
     sim.set_defaults(func=cmd_simulate)

@@ -81,6 +81,7 @@ def run_estimation(
     config: str,
     seed: int | None = None,
     overrides: dict[str, Any] | None = None,
+    joint: str | None = None,
     progress_sim: Progress = None,
     progress_est: Progress = None,
 ) -> EstimationStudy:
@@ -88,7 +89,7 @@ def run_estimation(
     import time
 
     start = time.perf_counter()
-    result = run_scenario(robot, seven_stage(robot), seed=seed, progress=progress_sim)
+    result = run_scenario(robot, seven_stage(robot, joint=joint), seed=seed, progress=progress_sim)
     sim_wall = time.perf_counter() - start
     write_log(run_dir / "log.csv", result.log, meta={**result.meta, "config": config})
     # The simulator is the truth; the estimators use what the robot is believed to be: the
@@ -218,6 +219,7 @@ def run_main_job(
     *,
     seed: int | None = None,
     overrides: dict[str, Any] | None = None,
+    joint: str | None = None,
     identification: bool = True,
     control: bool = True,
     progress_sim: Progress = None,
@@ -229,7 +231,7 @@ def run_main_job(
     run_dir = Path(out) / f"{robot.config.name}-seven-stage"
     run_dir.mkdir(parents=True, exist_ok=True)
     study = run_estimation(
-        robot, run_dir, config=config, seed=seed, overrides=overrides,
+        robot, run_dir, config=config, seed=seed, overrides=overrides, joint=joint,
         progress_sim=progress_sim, progress_est=progress_est,
     )  # fmt: skip
     job = MainJobResult(run_dir, study)

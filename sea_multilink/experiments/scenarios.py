@@ -53,25 +53,36 @@ class Scenario:
 
 
 def home_pose(robot: SeaRobot, margin: float = 0.05) -> FloatArray:
-    """The config's ``home`` pose (in the config's joint order), else q = 0; moved inside
-    the joint limits (by ``margin`` [rad]) where it is outside them."""
+    """The config's ``home`` pose (in the config's joint order; SeaRobot refuses one outside
+    the joint limits), else q = 0 moved ``margin`` [rad] inside the limits of a joint whose
+    range does not contain 0."""
     cfg = robot.config
-    q = np.zeros(robot.n)
     if cfg.home is not None:  # one per joint: checked by the config's schema
+        q = np.zeros(robot.n)
         for name, value in zip((j.name for j in cfg.joints), cfg.home, strict=True):
             q[robot.joint_names.index(name)] = value
-    return np.clip(q, robot.q_lower + margin, robot.q_upper - margin)
+        return q
+    return np.clip(np.zeros(robot.n), robot.q_lower + margin, robot.q_upper - margin)
 
 
-def contact_angle(robot: SeaRobot, contact: int, q_home: FloatArray) -> tuple[int, float]:
-    """The joint that best moves the contact point along its plate's normal at ``q_home``
-    (largest |n · ∂p/∂q_j| among the joints that move it) and the angle [rad] of that joint,
-    nearest to ``q_home``, at which the point touches the plate (others at q_home)."""
+def contact_angle(
+    robot: SeaRobot, contact: int, q_home: FloatArray, joint: str | None = None
+) -> tuple[int, float]:
+    """The joint that presses (``joint``, else the one that best moves the contact point along
+    its plate's normal at ``q_home``: largest |n · ∂p/∂q_j|) and the angle [rad] of that joint,
+    nearest to ``q_home``, at which the point touches the plate (others at q_home). The search
+    covers the joint's whole range, at most one turn centred on ``q_home`` (every distinct pose
+    of a continuous joint)."""
     plates = SpringPlates(robot)
-    fid = robot.contact_frame_ids[contact]
-    J = robot._frame_jacobian(q_home, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
-    j = int(np.argmax(np.abs(plates.normal[contact] @ J)))
-    lo, hi = max(robot.q_lower[j], -np.pi), min(robot.q_upper[j], np.pi)
+    if joint is None:
+        J = robot.contact_jacobian(q_home, contact)
+        j = int(np.argmax(np.abs(plates.normal[contact] @ J)))
+    elif joint in robot.joint_names:
+        j = robot.joint_names.index(joint)
+    else:
+        raise InputError(f"joint '{joint}' is not an SEA joint; SEA joints are {robot.joint_names}")
+    lo = max(robot.q_lower[j], q_home[j] - np.pi)
+    hi = min(robot.q_upper[j], q_home[j] + np.pi)
 
     def depth(x: float) -> float:
         q = q_home.copy()
@@ -101,6 +112,7 @@ def seven_stage(
     contact: int = 0,
     press_torque: float = 6.0,
     standoff: float = 0.15,
+    joint: str | None = None,
 ) -> Scenario:
     """The paper's seven-stage interaction (section 6.2) on any robot with a contact.
 
@@ -109,11 +121,13 @@ def seven_stage(
         press_torque: external torque the press aims at [N·m] (from the series stiffness
             of the position loop, spring and plate; the simulation gives the actual value).
         standoff: distance of the start pose from the contact angle [rad].
+        joint: the SEA joint that presses (default: the one that moves the contact point
+            most along the plate's normal at home; the others hold their home angles).
     """
     if not robot.contact_names:
         raise InputError(f"robot '{robot.config.name}' has no contacts: seven-stage needs one")
     q_home = home_pose(robot)
-    j, q_touch = contact_angle(robot, contact, q_home)
+    j, q_touch = contact_angle(robot, contact, q_home, joint)
     side = 1.0 if q_touch > q_home[j] else -1.0
     # Series stiffness from θ_d to the plate: position loop K_p, spring K, plate.
     fid = robot.contact_frame_ids[contact]
