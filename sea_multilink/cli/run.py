@@ -45,6 +45,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         print("force control (figures/force_steps.png):")
         print(job.control)
     print(f"report: {report}")
+    if job.failures:
+        print(f"FAILED: {len(job.failures)} result(s) of the main job missed their bounds:")
+        for f in job.failures:
+            print(f"  - {f}")
+        return 1
     return 0
 
 

@@ -72,6 +72,20 @@ class MainJobResult:
     identification: str = ""
     control: str = ""
     files: list[Path] = field(default_factory=list)
+    #: Results that missed their bounds or were left out, each with what to do about it.
+    failures: list[str] = field(default_factory=list)
+
+
+#: The force step with rr+comp passes at these bounds (the paper's rig: section 6.3).
+RR_COMP_MAX_OVERSHOOT = 2.0  # [%]
+RR_COMP_MAX_STEADY_STATE_ERROR = 1.0  # [%]
+
+#: Footnotes of the control table: what the figures that look like failures mean.
+CONTROL_NOTES = (
+    "settling inf: the response never stays within 2 % of the target before the step ends. "
+    "rr without compensation is expected to miss the target (the paper's Figure 18: its "
+    "steady-state error can exceed 100 %, the torque settling on the wrong side); pd overshoots."
+)
 
 
 def run_estimation(
@@ -121,10 +135,13 @@ def run_estimation(
     return EstimationStudy(result, est, table, header, sim_wall, est_wall)
 
 
-def run_identification(robot: SeaRobot, run_dir: Path, *, seed: int = 0) -> str:
+def run_identification(
+    robot: SeaRobot, run_dir: Path, *, seed: int = 0, failures: list[str] | None = None
+) -> str:
     """Identify the dynamics and calibrate every accelerometer from simulated runs; result
     files and figures in ``run_dir/calibration``; returns the summary (also written to
-    ``run_dir/identification.txt``)."""
+    ``run_dir/identification.txt``). What was not identified is appended to ``failures``."""
+    failures = [] if failures is None else failures
     out = run_dir / "calibration"
     out.mkdir(parents=True, exist_ok=True)
     lines: list[str] = []
@@ -153,6 +170,10 @@ def run_identification(robot: SeaRobot, run_dir: Path, *, seed: int = 0) -> str:
                 f"{k} = {p.value:.5g} ± {p.std_error:.2g}" for k, p in j.params.items()
             )
             lines.append(f"{j.name}: {vals}")
+            for key, diag in j.diagnostics.items():
+                if isinstance(diag, str) and diag.startswith("not identified"):
+                    lines.append(f"{j.name}: {key} {diag}")
+                    failures.append(f"identification: joint '{j.name}': {key} {diag}")
         for name, v in res.validation.items():
             lines.append(
                 f"validation {name}: link RMS {v['link']['rms_error']:.4g} N·m "
@@ -161,6 +182,7 @@ def run_identification(robot: SeaRobot, run_dir: Path, *, seed: int = 0) -> str:
             )
     except SeaError as e:
         lines.append(f"dynamics: not identified: {e}")
+        failures.append(f"identification: dynamics not identified: {e}")
     if robot.sensor_names:
         cal = run_scenario(robot, calibration(robot), seed=seed).log
         for sensor in robot.sensor_names:
@@ -170,6 +192,7 @@ def run_identification(robot: SeaRobot, run_dir: Path, *, seed: int = 0) -> str:
                 )
             except SeaError as e:
                 lines.append(f"accelerometer {sensor}: not calibrated: {e}")
+                failures.append(f"calibration: accelerometer '{sensor}' not calibrated: {e}")
                 continue
             result.write(out / f"{sensor}.yaml")
             if est.residuals is not None and est.residual_t is not None:
@@ -188,13 +211,18 @@ def run_identification(robot: SeaRobot, run_dir: Path, *, seed: int = 0) -> str:
     return text
 
 
-def run_control(robot: SeaRobot, run_dir: Path, *, seed: int | None = None) -> str:
+def run_control(
+    robot: SeaRobot, run_dir: Path, *, seed: int | None = None, failures: list[str] | None = None
+) -> str:
     """Figure 18 (the same force step under pd, rr, rr+comp) and its metrics; returns the
-    table (also written to ``run_dir/control.txt``)."""
+    table (also written to ``run_dir/control.txt``). An rr+comp step beyond the bounds
+    (RR_COMP_MAX_*) is appended to ``failures``."""
+    failures = [] if failures is None else failures
     try:
         runs = compare_controllers(robot, seed=seed)
     except SeaError as e:
         text = f"force control: not run: {e}"
+        failures.append(text)
     else:
         (run_dir / "figures").mkdir(exist_ok=True)
         save_figure(plot_force_steps(*force_step_series(runs)), run_dir / "figures" / "force_steps")
@@ -208,7 +236,20 @@ def run_control(robot: SeaRobot, run_dir: Path, *, seed: int | None = None) -> s
                 f"{kind:<10}  {m.overshoot:13.2f}  {m.settling_time:15.3f}  "
                 f"{m.steady_state_error:20.2f}  {m.oscillation:19.4f}"
             )
-        text = "\n".join(rows)
+        text = "\n".join([*rows, CONTROL_NOTES])
+        m = runs["rr+comp"].metrics
+        if not (
+            m.overshoot <= RR_COMP_MAX_OVERSHOOT
+            and m.steady_state_error <= RR_COMP_MAX_STEADY_STATE_ERROR
+            and np.isfinite(m.settling_time)
+        ):
+            failures.append(
+                f"force control: rr+comp missed its bounds: overshoot {m.overshoot:.1f} % (max "
+                f"{RR_COMP_MAX_OVERSHOOT:g}), steady-state error {m.steady_state_error:.1f} % "
+                f"(max {RR_COMP_MAX_STEADY_STATE_ERROR:g}), settling {m.settling_time:.3g} s. "
+                "The loop is unstable or poorly damped at these poles on this robot: try "
+                "`sea-multilink control ROBOT --poles 0.7 0.7 0.7 0.7` (docs/control.md)"
+            )
     atomic_write_text(run_dir / "control.txt", text + "\n")
     return text
 
@@ -236,7 +277,10 @@ def run_main_job(
     )  # fmt: skip
     job = MainJobResult(run_dir, study)
     if identification:
-        job.identification = run_identification(robot, run_dir, seed=seed or 0)
+        job.identification = run_identification(
+            robot, run_dir, seed=seed or 0, failures=job.failures
+        )
     if control:
-        job.control = run_control(robot, run_dir, seed=seed)
+        job.control = run_control(robot, run_dir, seed=seed, failures=job.failures)
+    atomic_write_text(run_dir / "failures.txt", "".join(f"{f}\n" for f in job.failures) or "none\n")
     return job

@@ -31,6 +31,7 @@ th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }
 th { background: #f0f0f0; } td.l { text-align: left; }
 img { max-width: 100%; border: 1px solid #eee; margin: 0.5em 0; }
 .meta { color: #555; font-size: 0.9em; }
+.failed { color: #b00020; }
 pre { white-space: pre-wrap; font-size: 0.85em; background: #f7f7f7; padding: 0.6em; }
 """
 
@@ -64,6 +65,15 @@ def _optional_sections(run: Path) -> list[str]:
     """Identification and control parts of the main job, where the run directory has them
     (``identification.txt`` + ``calibration/*.png``, ``control.txt`` + Figure 18)."""
     parts: list[str] = []
+    failures = run / "failures.txt"
+    if failures.is_file() and failures.read_text().strip() not in ("", "none"):
+        items = "".join(
+            f"<li>{html.escape(line)}</li>" for line in failures.read_text().splitlines() if line
+        )
+        parts.append(
+            "<h2 class='failed'>Results that missed their bounds</h2>"
+            f"<ul class='failed'>{items}</ul>"
+        )
     ident = run / "identification.txt"
     if ident.is_file():
         parts.append("<h2>Identification and calibration</h2>")
