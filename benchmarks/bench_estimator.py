@@ -21,7 +21,7 @@ from sea_multilink.experiments.scenarios import excitation, run_scenario
 
 
 def bench(name: str, ticks: int, offset: str) -> tuple[float, int]:
-    robot = SeaRobot.from_yaml(name)
+    robot = SeaRobot.from_yaml(name, calibrated=False)
     log = run_scenario(robot, excitation(robot, duration=ticks * robot.config.Ts)).log
     at = measurements_of(log)
     settings = EstimatorSettings.from_config(robot, offset=offset)
@@ -46,7 +46,7 @@ def main() -> None:
     for name in ("paper_rig", "arm3", "panda"):
         for offset in ("measured", "model"):
             us, n = bench(name, args.ticks, offset)
-            Ts = SeaRobot.from_yaml(name).config.Ts
+            Ts = SeaRobot.from_yaml(name, calibrated=False).config.Ts
             print(f"{name:<10} {n:6d} {offset:>9} {us:9.1f} {Ts * 1e6 / us:11.1f}x")
 
 

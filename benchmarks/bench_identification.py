@@ -29,7 +29,7 @@ from sea_multilink.robot import SeaRobot
 
 
 def rig_table() -> None:
-    rig = SeaRobot.from_yaml("paper_rig")
+    rig = SeaRobot.from_yaml("paper_rig", calibrated=False)
     exc = optimize_excitation(rig, maxiter=15, seed=0)
     val = optimize_excitation(rig, maxiter=5, seed=4)
     stiff = run_stiffness(rig, seed=11).log
@@ -58,7 +58,7 @@ def rig_table() -> None:
 
 
 def arm_table(name: str, maxiter: int, **kw: float) -> None:
-    robot = SeaRobot.from_yaml(name)
+    robot = SeaRobot.from_yaml(name, calibrated=False)
     e1 = optimize_excitation(robot, maxiter=maxiter, seed=0, **kw)  # type: ignore[arg-type]
     e2 = optimize_excitation(robot, maxiter=maxiter, seed=1, **kw)  # type: ignore[arg-type]
     L1 = run_excitation(robot, e1.scenario(), seed=1).log
@@ -95,7 +95,7 @@ def accel_table() -> None:
     )
     print("|---|---|---|---|---|---|---|---|")
     for name in ("paper_rig", "arm3"):
-        true = SeaRobot.from_yaml(name)
+        true = SeaRobot.from_yaml(name, calibrated=False)
         cfg = load_config(name)
         nominal = SeaRobot(uncalibrated(cfg))
         gt = SensorGeometry.from_robot(true)
@@ -132,7 +132,7 @@ def accel_table() -> None:
 
 
 def undetermined() -> None:
-    rig = SeaRobot.from_yaml("paper_rig")
+    rig = SeaRobot.from_yaml("paper_rig", calibrated=False)
     traj = FourierTrajectory(np.zeros(1), np.array([[0.05]]), np.array([[0.0]]), 0.2, 0.2, 1.6)
     log = run_excitation(rig, Scenario("short", traj, np.zeros(1), 1.6, False), seed=0).log
     try:

@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from sea_multilink.calibration_files import CalibrationInfo, apply_calibration
 from sea_multilink.config import (
     EXAMPLE_ROBOT_DATA_PREFIX,
     AccelerometerConfig,
@@ -35,7 +36,7 @@ from sea_multilink.config import (
     XyzRpyMount,
     load_config,
 )
-from sea_multilink.errors import ConfigError, InputError, ModelError
+from sea_multilink.errors import ConfigError, IdentificationError, InputError, ModelError
 
 FloatArray = NDArray[np.float64]
 
@@ -301,6 +302,8 @@ class SeaRobot:
 
     def __init__(self, config: RobotConfig):
         self.config = config
+        #: What :meth:`calibrated` applied (None: the nominal robot of the YAML).
+        self.calibration: CalibrationInfo | None = None
         self.urdf_path = resolve_urdf(config)
         tree, urdf_joints, urdf_links = parse_urdf(self.urdf_path, config)
         self._check_names(urdf_joints, urdf_links)
@@ -337,9 +340,60 @@ class SeaRobot:
         self._check_home()
 
     @classmethod
-    def from_yaml(cls, path_or_name: str | Path) -> SeaRobot:
-        """Load a robot from its YAML file, or a bundled robot by name (``paper_rig``, ...)."""
-        return cls(load_config(path_or_name))
+    def from_yaml(cls, path_or_name: str | Path, *, calibrated: bool = True) -> SeaRobot:
+        """Load a robot from its YAML file, or a bundled robot by name (``paper_rig``, ...).
+
+        Args:
+            calibrated: apply the config's ``calibration:`` results (identified SEA values,
+                link inertias, accelerometer mounts and biases): the robot as the software
+                believes it is, for estimators, controllers and viewers. False: the nominal
+                robot of the YAML alone (a simulation's plant, a prior for identification).
+                ``robot.calibration`` says what was applied and from which files.
+        """
+        config = load_config(path_or_name)
+        return cls.calibrated(config) if calibrated else cls(config)
+
+    @classmethod
+    def calibrated(cls, config: RobotConfig) -> SeaRobot:
+        """The robot of ``config`` with its ``calibration:`` results applied (the nominal robot
+        when the config has none; see :func:`sea_multilink.calibration_files.apply_calibration`).
+
+        Raises:
+            IdentificationError: a result file that cannot be read, or identified link
+                inertias that do not fit the robot or are not physically consistent.
+        """
+        applied, pi, info = apply_calibration(config)
+        robot = cls(applied)
+        if pi is not None:
+            robot._set_link_parameters(pi, info.files[0] if info else None)
+        robot.calibration = info
+        return robot
+
+    def _set_link_parameters(self, pi: FloatArray, source: Path | None) -> None:
+        """Write π (10 per body, Pinocchio's order) into the model's inertias, after checking
+        that every body is physically consistent (mass > 0, inertia about the COM positive
+        definite with the triangle inequality: the pseudo-inertia positive definite)."""
+        if pi.shape[0] < 10 * self.n:
+            raise IdentificationError(
+                f"{source}: link parameters have {pi.shape[0]} entries; robot "
+                f"'{self.config.name}' needs {10 * self.n} (10 per body)"
+            )
+        inertias = [
+            pin.Inertia.FromDynamicParameters(pi[10 * b : 10 * b + 10]) for b in range(self.n)
+        ]
+        for b, inertia in enumerate(inertias):
+            if not inertia.mass > 0:
+                raise IdentificationError(
+                    f"{source}: identified mass of body {b + 1} is {inertia.mass} kg; not applied"
+                )
+            try:
+                check_rotational_inertia(
+                    np.array(inertia.inertia), f"identified body {b + 1}", source
+                )
+            except ModelError as e:
+                raise IdentificationError(f"{e}; the identified inertias are not applied") from None
+        for b, inertia in enumerate(inertias):
+            self.model.inertias[b + 1] = inertia
 
     # ----------------------------------------------------------------- validation
     def _check_names(self, urdf_joints: dict[str, UrdfJoint], urdf_links: list[str]) -> None:

@@ -16,7 +16,6 @@ from sea_multilink.experiments.identification_runs import uncalibrated
 from sea_multilink.experiments.scenarios import calibration, run_scenario
 from sea_multilink.identification.accel_calibration import _Model, calibrate_accelerometer
 from sea_multilink.identification.pipeline import calibration_result
-from sea_multilink.identification.results import apply_calibration
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
 
@@ -43,7 +42,7 @@ def test_model_matches_accel_model() -> None:
     up to the sensor's 250 Hz low-pass, which the calibration model adds."""
     from sea_multilink.estimation.differentiation import offline_smooth
 
-    robot = SeaRobot.from_yaml("arm3")
+    robot = SeaRobot.from_yaml("arm3", calibrated=False)
     geom = SensorGeometry.from_robot(robot)
     N = 400
     t = np.arange(N) * robot.config.Ts
@@ -66,7 +65,7 @@ def test_model_matches_accel_model() -> None:
     [("paper_rig", "acc"), ("arm3", "acc_link1"), ("arm3", "acc_link2"), ("arm3", "acc_link3")],
 )
 def test_mount_and_bias_within_tolerance(name: str, sensor: str) -> None:
-    true = SeaRobot.from_yaml(name)
+    true = SeaRobot.from_yaml(name, calibrated=False)
     nominal = SeaRobot(uncalibrated(load_config(name)))
     k = true.sensor_names.index(sensor)
     log = _run(true, true.joint_names[true.sensor_joint_index[k]], seed=5 + k)
@@ -94,7 +93,7 @@ def test_mount_and_bias_within_tolerance(name: str, sensor: str) -> None:
 
 
 def test_d_S_unobservable_on_the_rig() -> None:
-    robot = SeaRobot.from_yaml("paper_rig")
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     log = _run(robot, "joint", seed=1)
     est = calibrate_accelerometer(robot, log, "acc", mode="dh")
     i = est.names.index("d_S")
@@ -109,7 +108,7 @@ def test_d_S_unobservable_on_the_rig() -> None:
 
 
 def test_saturated_and_missing_samples_left_out_and_counted() -> None:
-    robot = SeaRobot.from_yaml("paper_rig")
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     log = _run(robot, "joint", seed=2)
     acc = log.acc.copy()
     acc[100:150, 0, :] = np.nan  # dropout
@@ -126,14 +125,14 @@ def test_saturated_and_missing_samples_left_out_and_counted() -> None:
 
 
 def test_calibration_file_applies_to_config(tmp_path) -> None:
-    true = SeaRobot.from_yaml("arm3")
+    true = SeaRobot.from_yaml("arm3", calibrated=False)
     nominal = SeaRobot(uncalibrated(load_config("arm3")))
     log = _run(true, "shoulder", seed=3)
     est = calibrate_accelerometer(nominal, log, "acc_link2")
     d = tmp_path / "cal"
     calibration_result(nominal, est, source="x.csv").write(d / "acc_link2.yaml")
     cfg = nominal.config.model_copy(update={"calibration": str(d)})
-    robot = SeaRobot(apply_calibration(cfg))
+    robot = SeaRobot.calibrated(cfg)
     k = robot.sensor_names.index("acc_link2")
     geom = SensorGeometry.from_robot(robot)
     np.testing.assert_allclose(geom.p0[k], est.p0, atol=1e-9)
@@ -143,11 +142,11 @@ def test_calibration_file_applies_to_config(tmp_path) -> None:
 def test_cli_calibrate(tmp_path, capsys) -> None:
     import argparse
 
+    from sea_multilink.calibration_files import read_result
     from sea_multilink.cli.identification import register
-    from sea_multilink.identification.results import read_result
     from sea_multilink.log import write_log
 
-    robot = SeaRobot.from_yaml("paper_rig")
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     log = tmp_path / "cal.csv"
     write_log(log, _run(robot, "joint", seed=4))
     parser = argparse.ArgumentParser()
@@ -171,7 +170,7 @@ def test_axis_position_observable_when_the_upstream_joint_moves() -> None:
     from sea_multilink.experiments.scenarios import Scenario, home_pose
     from sea_multilink.experiments.trajectory import MinJerkPath
 
-    true = SeaRobot.from_yaml("arm3")
+    true = SeaRobot.from_yaml("arm3", calibrated=False)
     nominal = SeaRobot(uncalibrated(load_config("arm3")))
     q0 = home_pose(true)
     rng = np.random.default_rng(0)

@@ -12,7 +12,7 @@ from sea_multilink.estimation.offsets import OffsetPropagator
 
 @pytest.fixture(scope="module", params=["paper_rig", "arm3", "panda"])
 def robot(request):
-    return SeaRobot.from_yaml(request.param)
+    return SeaRobot.from_yaml(request.param, calibrated=False)
 
 
 def _random_state(robot, rng):
@@ -45,7 +45,7 @@ def test_model_equals_pinocchio_specific_force(robot, mode):
 def test_measured_mode_uses_the_upstream_sensor(name):
     """A bias error on an upstream sensor moves the downstream joint's offset by exactly
     that error rotated into its parent frame."""
-    robot = SeaRobot.from_yaml(name)
+    robot = SeaRobot.from_yaml(name, calibrated=False)
     has_upstream = np.nonzero(
         OffsetPropagator(robot, SensorGeometry.from_robot(robot), "measured").upstream_sensor >= 0
     )[0]
@@ -85,7 +85,7 @@ def test_jacobian_matches_finite_differences(robot):
 
 def test_the_rig_model_is_the_papers_eq_16():
     """Single joint, fixed base: h = S_R_{i-1}(q) (a_S + g) + b with Eq. 14-16 written out."""
-    robot = SeaRobot.from_yaml("paper_rig")
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     geom = SensorGeometry.from_robot(robot)
     prop = OffsetPropagator(robot, geom, "model")
     mount = robot.config.accelerometers[0].mount

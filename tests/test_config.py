@@ -35,6 +35,7 @@ def write(
     """Write robot.urdf and robot.yaml into tmp_path; return (yaml path, urdf path)."""
     data = copy.deepcopy(base)
     data["urdf"] = "robot.urdf"
+    data.pop("calibration", None)  # the bundled rig's results are not beside the copy
     if mutate is not None:
         mutate(data)
     urdf_path = tmp_path / "robot.urdf"

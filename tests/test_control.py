@@ -22,12 +22,12 @@ RIG = dict(K=280.0, J_link=0.3867, J_m=0.3577, K_env=280.0)
 
 @functools.cache
 def _rig() -> SeaRobot:
-    return SeaRobot.from_yaml("paper_rig")
+    return SeaRobot.from_yaml("paper_rig", calibrated=False)
 
 
 @functools.cache
 def _run(name: str = "paper_rig", friction: float = 1.0, **settings: object) -> ForceStepRun:
-    robot = _rig() if name == "paper_rig" else SeaRobot.from_yaml(name)
+    robot = _rig() if name == "paper_rig" else SeaRobot.from_yaml(name, calibrated=False)
     s = ForceControlSettings(**settings)  # type: ignore[arg-type]
     return run_force_step(robot, settings=s, friction_scale=friction)
 

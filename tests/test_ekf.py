@@ -37,7 +37,7 @@ def test_discretisation_is_exact():
 
 @pytest.fixture(scope="module")
 def arm_log():
-    robot = SeaRobot.from_yaml("arm3")
+    robot = SeaRobot.from_yaml("arm3", calibrated=False)
     return robot, run_scenario(robot, excitation(robot, duration=1.0)).log
 
 
@@ -146,7 +146,7 @@ def test_missing_saturated_and_bad_samples_are_left_out(arm_log):
 def test_covariance_stays_symmetric_positive_definite(events):
     """Whatever mix of good, missing, non-finite, saturated and absurd samples arrives, the
     state stays finite and every P stays symmetric positive definite."""
-    robot = SeaRobot.from_yaml("paper_rig")
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     est = OnlineEstimator(robot)
     rng = np.random.default_rng(len(events))
     from sea_multilink.measurement import Measurement

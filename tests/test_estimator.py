@@ -29,7 +29,7 @@ def test_lag_recovers_a_known_delay():
 
 @pytest.fixture(scope="module")
 def rig():
-    robot = SeaRobot.from_yaml("paper_rig")
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     res = run_scenario(robot, seven_stage(robot))
     est = estimate_log(robot, res.log)
     k_o, g_r, target = match_observer_gains(robot, res.log, est)
@@ -79,7 +79,7 @@ def test_estimates_file_round_trip(rig, tmp_path):
 
 
 def test_cli_estimate_then_evaluate(tmp_path, capsys):
-    robot = SeaRobot.from_yaml("arm3")
+    robot = SeaRobot.from_yaml("arm3", calibrated=False)
     res = run_scenario(robot, seven_stage(robot))
     log_path = write_log(tmp_path / "log.csv", res.log.ticks(0, 1500), meta=res.meta)
     out = tmp_path / "est.csv"
@@ -101,7 +101,7 @@ def test_a_real_rigs_log_without_truth_or_reference(tmp_path, capsys):
     samples) estimates and evaluates without the truth; metrics needing it are nan."""
     import dataclasses
 
-    robot = SeaRobot.from_yaml("paper_rig")
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     res = run_scenario(robot, seven_stage(robot))
     log = res.log.ticks(0, 1200)
     acc = log.acc.copy()

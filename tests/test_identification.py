@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from sea_multilink.calibration_files import apply_calibration, read_result
 from sea_multilink.errors import IdentificationError
 from sea_multilink.experiments.identification_runs import (
     PAPER_RIG_TABLE4,
@@ -18,28 +19,23 @@ from sea_multilink.experiments.trajectory import FourierTrajectory
 from sea_multilink.identification import link_dynamics as ld
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import identify_dynamics
-from sea_multilink.identification.results import (
-    apply_calibration,
-    load_calibrated_robot,
-    read_result,
-)
 from sea_multilink.identification.stiffness import fit_stiffness, identify_stiffness
 from sea_multilink.robot import SeaRobot
 
 
 @pytest.fixture(scope="module")
 def rig() -> SeaRobot:
-    return SeaRobot.from_yaml("paper_rig")
+    return SeaRobot.from_yaml("paper_rig", calibrated=False)
 
 
 @pytest.fixture(scope="module")
 def arm3() -> SeaRobot:
-    return SeaRobot.from_yaml("arm3")
+    return SeaRobot.from_yaml("arm3", calibrated=False)
 
 
 @pytest.mark.parametrize("name", ["arm3", "panda"])
 def test_regressor_times_parameters_is_rnea(name: str) -> None:
-    robot = SeaRobot.from_yaml(name)
+    robot = SeaRobot.from_yaml(name, calibrated=False)
     x = ld.nominal_parameters(robot)
     rng = np.random.default_rng(3)
     for _ in range(5):
@@ -197,10 +193,12 @@ def test_result_file_and_apply_calibration(
     assert data["kind"] == "sea_multilink.dynamics" and data["date"]
     assert data["joints"]["joint"]["J_m"]["std_error"] > 0
     cfg = rig.config.model_copy(update={"calibration": str(d)})
-    new = apply_calibration(cfg)
+    new, _, info = apply_calibration(cfg)
+    assert info is not None and info.joints["joint"]["K"] == new.joints[0].stiffness
     assert new.joints[0].motor_inertia == pytest.approx(res.joints[0].params["J_m"].value)
     assert new.joints[0].stiffness == pytest.approx(res.joints[0].params["K"].value)
-    robot = load_calibrated_robot(cfg)
+    robot = SeaRobot.calibrated(cfg)
+    assert robot.calibration is not None and robot.calibration.link_parameters
     x = np.asarray(robot.model.inertias[1].toDynamicParameters())
     np.testing.assert_allclose(x, res.link_parameters[:10])  # type: ignore[index]
 

@@ -162,9 +162,7 @@ def test_calibration_loop_closes_on_its_own_directory(tmp_path: Path) -> None:
     assert main([*sim, str(e), "--scenario", "excitation", "--duration", "20"]) == 0
     assert main(["identify", str(cfg), str(e)]) == 0
     assert (cal / "dynamics.yaml").is_file()
-    from sea_multilink.identification.results import load_calibrated_robot
-
-    robot = load_calibrated_robot(cfg)
+    robot = SeaRobot.from_yaml(cfg)  # calibrated by default
     dynamics = yaml.safe_load((cal / "dynamics.yaml").read_text())
     assert robot.K[0] == pytest.approx(dynamics["joints"][0]["K"]["value"])  # what is in use
     acc = yaml.safe_load((cal / "acc.yaml").read_text())

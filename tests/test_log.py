@@ -36,7 +36,7 @@ ARRAYS = ("t", "q", "theta", "tau_m", "acc", "tau_ext_ref")
 
 @pytest.fixture(scope="module")
 def robot() -> SeaRobot:
-    return SeaRobot.from_yaml("paper_rig")
+    return SeaRobot.from_yaml("paper_rig", calibrated=False)
 
 
 def make_log(

@@ -42,7 +42,7 @@ ROBOTS = ("paper_rig", "arm3")
 # ---------------------------------------------------------------------------- fixtures
 @pytest.fixture(scope="module")
 def robots() -> dict[str, SeaRobot]:
-    return {name: SeaRobot.from_yaml(name) for name in ROBOTS}
+    return {name: SeaRobot.from_yaml(name, calibrated=False) for name in ROBOTS}
 
 
 @pytest.fixture(scope="module")

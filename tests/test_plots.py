@@ -15,7 +15,7 @@ from sea_multilink.viz.report import write_report
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    robot = SeaRobot.from_yaml("paper_rig")
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     res = run_scenario(robot, seven_stage(robot))
     est = estimate_log(robot, res.log)
     run_dir = tmp_path_factory.mktemp("run")

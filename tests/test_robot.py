@@ -28,17 +28,17 @@ J_LINK, MGL_X, MGL_Y = 0.3867, 9.7868, -0.0341
 
 @pytest.fixture(scope="module")
 def rig() -> SeaRobot:
-    return SeaRobot.from_yaml("paper_rig")
+    return SeaRobot.from_yaml("paper_rig", calibrated=False)
 
 
 @pytest.fixture(scope="module")
 def arm3() -> SeaRobot:
-    return SeaRobot.from_yaml("arm3")
+    return SeaRobot.from_yaml("arm3", calibrated=False)
 
 
 @pytest.fixture(scope="module")
 def panda() -> SeaRobot:
-    return SeaRobot.from_yaml("panda")
+    return SeaRobot.from_yaml("panda", calibrated=False)
 
 
 @pytest.fixture(params=["paper_rig", "arm3", "panda"])
@@ -363,7 +363,7 @@ def test_inputs_are_checked(arm3: SeaRobot) -> None:
 
 def test_contact_jacobian_matches_finite_differences() -> None:
     """The contact point's linear Jacobian (world axes) is the derivative of its position."""
-    robot = SeaRobot.from_yaml("arm3")
+    robot = SeaRobot.from_yaml("arm3", calibrated=False)
     q = np.array([0.3, -0.4, 0.5])
     J = robot.contact_jacobian(q, 0)
     fid = robot.contact_frame_ids[0]

@@ -23,7 +23,7 @@ def _variant(
 
 
 def _lossless(name: str) -> SeaRobot:
-    cfg = SeaRobot.from_yaml(name).config
+    cfg = SeaRobot.from_yaml(name, calibrated=False).config
     return _variant(cfg, joint={"motor_viscous": 0.0, "motor_coulomb": 0.0, "link_viscous": 0.0})
 
 
@@ -71,7 +71,7 @@ def test_static_equilibrium_under_gravity(name):
     """Held by τ_m = g(q0) from the default equilibrium state, nothing moves and
     K (θ - q) = g(q) holds at every tick; with damping the robot settles back to it after
     a disturbance of the initial motor angle."""
-    robot = SeaRobot.from_yaml(name)
+    robot = SeaRobot.from_yaml(name, calibrated=False)
     q0 = np.linspace(0.2, -0.3, robot.n)
     g0 = robot.gravity_torque(q0)
     sim = Simulator(robot, contacts=False)
@@ -101,7 +101,7 @@ def test_static_equilibrium_under_gravity(name):
 def test_coulomb_friction_sticks_without_chattering():
     """A motor torque imbalance smaller than f_c leaves the motor exactly at rest (stiction);
     a larger one moves it in the right direction."""
-    robot = SeaRobot.from_yaml("paper_rig")
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     q0 = np.array([0.1])
     g0 = robot.gravity_torque(q0)
     for extra, moves in ((0.9 * robot.f_c, False), (1.5 * robot.f_c, True)):
@@ -116,7 +116,7 @@ def test_coulomb_friction_sticks_without_chattering():
 
 @pytest.fixture(scope="module")
 def rig_run():
-    robot = SeaRobot.from_yaml("paper_rig")
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     return robot, run_scenario(robot, seven_stage(robot))
 
 
@@ -180,7 +180,7 @@ def test_sensor_channels_follow_their_specs(rig_run):
 def test_accelerometer_output_is_the_specific_force_plus_bias():
     """With noise, quantisation and filtering off, the logged accelerometer equals the
     model's specific force at the true state plus the configured bias."""
-    cfg = SeaRobot.from_yaml("arm3").config
+    cfg = SeaRobot.from_yaml("arm3", calibrated=False).config
     robot = _variant(cfg, acc={"noise": 0.0, "resolution": 0.0, "bandwidth": 1e9, "range": 1e3})
     res = run_scenario(robot, excitation(robot, duration=1.0))
     tr = res.log.truth
@@ -191,7 +191,7 @@ def test_accelerometer_output_is_the_specific_force_plus_bias():
 
 
 def test_accelerometer_rate_latency_and_saturation():
-    cfg = SeaRobot.from_yaml("paper_rig").config
+    cfg = SeaRobot.from_yaml("paper_rig", calibrated=False).config
     robot = _variant(cfg, acc={"rate": 250.0, "latency": 0.006, "range": 5.0, "noise": 0.0})
     sim = Simulator(robot, contacts=False)
     sim.reset(q0=[0.0])
@@ -204,7 +204,7 @@ def test_accelerometer_rate_latency_and_saturation():
 
 
 def test_same_seed_same_log_other_seed_other_noise():
-    robot = SeaRobot.from_yaml("paper_rig")
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     runs = []
     for seed in (1, 1, 2):
         sim = Simulator(robot, seed=seed)
@@ -216,7 +216,7 @@ def test_same_seed_same_log_other_seed_other_noise():
 
 
 def test_bad_controller_output_is_a_simulation_error():
-    robot = SeaRobot.from_yaml("arm3")
+    robot = SeaRobot.from_yaml("arm3", calibrated=False)
     sim = Simulator(robot)
     sim.reset()
     with pytest.raises(SimulationError, match="controller returned"):
@@ -226,7 +226,7 @@ def test_bad_controller_output_is_a_simulation_error():
 
 
 def test_torque_limit_saturates_the_command():
-    robot = SeaRobot.from_yaml("paper_rig")
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     sim = Simulator(robot, contacts=False)
     sim.reset()
     res = sim.run(lambda m: np.array([1e6]), 0.01)
@@ -235,7 +235,7 @@ def test_torque_limit_saturates_the_command():
 
 def test_measurement_matches_the_log():
     """The controller sees exactly what is logged at its tick."""
-    robot = SeaRobot.from_yaml("paper_rig")
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     seen: list[np.ndarray] = []
 
     def ctrl(m: Measurement) -> np.ndarray:
@@ -250,7 +250,7 @@ def test_measurement_matches_the_log():
 
 
 def test_monitor_is_decimated_to_its_rate():
-    robot = SeaRobot.from_yaml("paper_rig")
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     sim = Simulator(robot)
     sim.reset(q0=[0.2])
     seen: list[float] = []
@@ -268,7 +268,7 @@ def test_a_robot_without_accelerometers_or_torque_sensors():
     estimator falls back to the encoders alone."""
     from sea_multilink.estimation.estimator import estimate_log
 
-    cfg = SeaRobot.from_yaml("paper_rig").config
+    cfg = SeaRobot.from_yaml("paper_rig", calibrated=False).config
     joints = [j.model_copy(update={"torque_sensor": None}) for j in cfg.joints]
     robot = SeaRobot(cfg.model_copy(update={"joints": joints, "accelerometers": []}))
     sim = Simulator(robot)

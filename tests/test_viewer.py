@@ -46,7 +46,7 @@ DURATION = 0.5  # [s] of seven-stage: the start of the approach
 
 @pytest.fixture(scope="module")
 def robot():
-    return SeaRobot.from_yaml("paper_rig")
+    return SeaRobot.from_yaml("paper_rig", calibrated=False)
 
 
 @pytest.fixture(scope="module")
@@ -281,7 +281,7 @@ def test_the_server_does_not_outlive_a_killed_viewer():
         "import time\n"
         "from sea_multilink.robot import SeaRobot\n"
         "from sea_multilink.viz.meshcat_viewer import SeaViewer\n"
-        "v = SeaViewer(SeaRobot.from_yaml('paper_rig'))\n"
+        "v = SeaViewer(SeaRobot.from_yaml('paper_rig', calibrated=False))\n"
         "print(v.url, flush=True)\n"
         "time.sleep(60)\n"
     )

@@ -63,7 +63,10 @@ def _header() -> str:
 
 
 def cmd_control(args: argparse.Namespace) -> int:
-    robot = SeaRobot.from_yaml(args.config)
+    robot = SeaRobot.from_yaml(args.config)  # the controllers' model: calibrated
+    plant = SeaRobot.from_yaml(args.plant or args.config, calibrated=False)  # the simulated one
+    if robot.calibration is not None:
+        print(robot.calibration.describe())
     base: dict[str, Any] = {"poles": tuple(args.poles), "dob": not args.no_dob}
     if args.table:
         print(f"{robot.config.name}: force step {args.step} N·m from {args.preload} N·m, poles "
@@ -73,6 +76,7 @@ def cmd_control(args: argparse.Namespace) -> int:
             s = ForceControlSettings(**{**base, **overrides})
             run = run_force_step(
                 robot,
+                plant=plant,
                 settings=s,
                 env_scale=kw.get("env_scale", 1.0),
                 friction_scale=kw.get("friction_scale", 1.0),
@@ -83,10 +87,11 @@ def cmd_control(args: argparse.Namespace) -> int:
             print(_row(label, run), flush=True)
         return 0
     if args.figure:
-        return _figure(robot, args, base)
+        return _figure(robot, plant, args, base)
     settings = ForceControlSettings(kind=args.controller, J_link_scale=args.J_link_scale, **base)
     run = run_force_step(
         robot,
+        plant=plant,
         settings=settings,
         env_scale=args.env_scale,
         friction_scale=args.friction_scale,
@@ -104,12 +109,14 @@ def cmd_control(args: argparse.Namespace) -> int:
     return 0
 
 
-def _figure(robot: SeaRobot, args: argparse.Namespace, base: dict[str, Any]) -> int:
+def _figure(
+    robot: SeaRobot, plant: SeaRobot, args: argparse.Namespace, base: dict[str, Any]
+) -> int:
     """Figure 18: the same force step under pd, rr and rr+comp, against the reference."""
     runs = compare_controllers(
-        robot, CONTROLLER_KINDS, J_link_scale=args.J_link_scale, env_scale=args.env_scale,
-        friction_scale=args.friction_scale, step=args.step, preload=args.preload,
-        seed=args.seed, **base,
+        robot, CONTROLLER_KINDS, plant=plant, J_link_scale=args.J_link_scale,
+        env_scale=args.env_scale, friction_scale=args.friction_scale, step=args.step,
+        preload=args.preload, seed=args.seed, **base,
     )  # fmt: skip
     print(_header())
     for kind, run in runs.items():
@@ -142,6 +149,11 @@ def register(subparsers: Any) -> None:
     p.add_argument("--step", type=float, default=5.0, help="force step [N·m]")
     p.add_argument("--preload", type=float, default=0.5, help="torque before the step [N·m]")
     p.add_argument("--seed", type=int, default=None)
+    p.add_argument(
+        "--plant", default=None, metavar="CONFIG",
+        help="the simulated robot (default: CONFIG's nominal values; the controllers use "
+        "CONFIG with its calibration applied)",
+    )  # fmt: skip
     p.add_argument("--out", default=None, help="log CSV to write (with its .meta.json)")
     p.add_argument("--table", action="store_true", help="print the robustness table")
     p.set_defaults(func=cmd_control)

@@ -9,7 +9,6 @@ from typing import Any
 from sea_multilink.estimation.estimates_file import read_estimates, write_estimates
 from sea_multilink.estimation.estimator import EstimateSeries, EstimatorSettings, estimate_log
 from sea_multilink.estimation.metrics import evaluate, format_table
-from sea_multilink.identification.results import load_calibrated_robot
 from sea_multilink.log import SeaLog, read_log, read_meta
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
@@ -44,7 +43,9 @@ def _estimate(
 
 
 def cmd_estimate(args: argparse.Namespace) -> int:
-    robot = load_calibrated_robot(args.config)  # identified values where calibration: says
+    robot = SeaRobot.from_yaml(args.config)  # as believed: the config's calibration applied
+    if robot.calibration is not None:
+        print(robot.calibration.describe())
     log = read_log(args.log, robot)
     est, wall = _estimate(robot, log, args)
     path = write_estimates(args.out, est)
@@ -57,7 +58,7 @@ def cmd_estimate(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    robot = SeaRobot.from_yaml(args.config) if args.config else None
+    robot = SeaRobot.from_yaml(args.config, calibrated=False) if args.config else None
     log = read_log(args.log, robot)
     est = read_estimates(args.estimates, log.joint_names)
     meta = read_meta(args.log) or {}

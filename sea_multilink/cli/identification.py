@@ -14,9 +14,10 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from sea_multilink.calibration_files import DYNAMICS_FILE
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import calibrate_sensor, identify_dynamics
-from sea_multilink.identification.results import DYNAMICS_FILE, default_result_path
+from sea_multilink.identification.results import default_result_path
 from sea_multilink.log import read_log, write_log
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
@@ -28,7 +29,7 @@ from sea_multilink.viz.plots import (
 
 
 def _identify(args: argparse.Namespace) -> int:
-    robot = SeaRobot.from_yaml(args.config)
+    robot = SeaRobot.from_yaml(args.config, calibrated=False)  # nominal values: the prior
     log = read_log(args.log, robot)
     val = read_log(args.validate, robot) if args.validate else None
     stiff = read_log(args.stiffness, robot) if args.stiffness else None
@@ -67,7 +68,7 @@ def _identify(args: argparse.Namespace) -> int:
 
 
 def _calibrate(args: argparse.Namespace) -> int:
-    robot = SeaRobot.from_yaml(args.config)
+    robot = SeaRobot.from_yaml(args.config, calibrated=False)
     log = read_log(args.log, robot)
     est, res = calibrate_sensor(robot, log, args.sensor, mode=args.mode, source=str(args.log))
     out = res.write(args.out or default_result_path(robot.config, f"{args.sensor}.yaml"))
@@ -95,7 +96,7 @@ def _calibrate(args: argparse.Namespace) -> int:
 
 
 def _excite(args: argparse.Namespace) -> int:
-    robot = SeaRobot.from_yaml(args.config)
+    robot = SeaRobot.from_yaml(args.config, calibrated=False)
     exc = optimize_excitation(
         robot,
         harmonics=args.harmonics,

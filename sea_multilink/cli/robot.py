@@ -37,6 +37,8 @@ def cmd_init(args: argparse.Namespace) -> int:
 def cmd_check(args: argparse.Namespace) -> int:
     robot = SeaRobot.from_yaml(args.config)
     print(robot)
+    if robot.calibration is not None:
+        print(robot.calibration.describe())
     left = placeholders(robot.config.path) if robot.config.path else []
     if left:
         print(
@@ -58,7 +60,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_log_info(args: argparse.Namespace) -> int:
-    robot = SeaRobot.from_yaml(args.config) if args.config else None
+    robot = SeaRobot.from_yaml(args.config, calibrated=False) if args.config else None
     log = read_log(args.log, robot)
     print(
         f"{args.log}: {len(log.t)} ticks, t = {log.t[0]:.4f}..{log.t[-1]:.4f} s, "

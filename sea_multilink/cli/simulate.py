@@ -68,7 +68,7 @@ def summary(result: SimulationResult, wall: float, path: Path) -> str:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    robot = SeaRobot.from_yaml(args.config)
+    robot = SeaRobot.from_yaml(args.config, calibrated=False)  # the plant: nominal values
     kw: dict[str, Any] = {"duration": args.duration} if args.duration is not None else {}
     if args.joint is not None:
         if args.scenario != "seven-stage":

@@ -219,15 +219,17 @@ def run_force_step(
     preload: float = 0.5,
     contact: int = 0,
     seed: int | None = None,
+    plant: SeaRobot | None = None,
 ) -> ForceStepRun:
-    """Plan and simulate a force step with the controller built on the nominal ``robot``;
-    the simulated robot is :func:`sim_variant` of it."""
+    """Plan and simulate a force step with the controller built on ``robot`` (the robot as
+    believed: calibrated); the simulated robot is :func:`sim_variant` of ``plant`` (default:
+    ``robot`` itself)."""
     sc = force_step_scenario(robot, contact=contact, step=step, preload=preload)
     controller = ForceController(
         robot, sc.q_ref(), sc.tau_ref, sc.force_mask, sc.K_env, settings or ForceControlSettings()
     )
-    plant = sim_variant(robot, env_scale=env_scale, friction_scale=friction_scale)
-    sim = Simulator(plant, seed=seed)
+    simulated = sim_variant(plant or robot, env_scale=env_scale, friction_scale=friction_scale)
+    sim = Simulator(simulated, seed=seed)
     sim.reset(q0=sc.q_start)
     result = sim.run(controller, sc.duration)
     s = controller.settings

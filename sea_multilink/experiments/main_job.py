@@ -36,7 +36,6 @@ from sea_multilink.experiments.identification_runs import run_excitation, run_st
 from sea_multilink.experiments.scenarios import calibration, run_scenario, seven_stage
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import calibrate_sensor, identify_dynamics
-from sea_multilink.identification.results import load_calibrated_robot
 from sea_multilink.io_utils import atomic_write_text
 from sea_multilink.log import write_log
 from sea_multilink.robot import SeaRobot
@@ -108,7 +107,7 @@ def run_estimation(
     write_log(run_dir / "log.csv", result.log, meta={**result.meta, "config": config})
     # The simulator is the truth; the estimators use what the robot is believed to be: the
     # identified values where the config points to a calibration (else the same robot).
-    nominal = load_calibrated_robot(robot.config) if robot.config.calibration else robot
+    nominal = SeaRobot.calibrated(robot.config)
     overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
     start = time.perf_counter()
     est = estimate_log(
@@ -212,14 +211,19 @@ def run_identification(
 
 
 def run_control(
-    robot: SeaRobot, run_dir: Path, *, seed: int | None = None, failures: list[str] | None = None
+    robot: SeaRobot,
+    run_dir: Path,
+    *,
+    seed: int | None = None,
+    failures: list[str] | None = None,
+    plant: SeaRobot | None = None,
 ) -> str:
     """Figure 18 (the same force step under pd, rr, rr+comp) and its metrics; returns the
     table (also written to ``run_dir/control.txt``). An rr+comp step beyond the bounds
     (RR_COMP_MAX_*) is appended to ``failures``."""
     failures = [] if failures is None else failures
     try:
-        runs = compare_controllers(robot, seed=seed)
+        runs = compare_controllers(robot, seed=seed, plant=plant)
     except SeaError as e:
         text = f"force control: not run: {e}"
         failures.append(text)
@@ -268,7 +272,8 @@ def run_main_job(
 ) -> MainJobResult:
     """All three parts for the robot of ``config`` (path or bundled name), into
     ``out/<robot>-seven-stage``; the report is written by the caller (viz.report)."""
-    robot = SeaRobot.from_yaml(config)
+    robot = SeaRobot.from_yaml(config, calibrated=False)  # the plant; estimation and control
+    # use the robot as believed (SeaRobot.calibrated)
     run_dir = Path(out) / f"{robot.config.name}-seven-stage"
     run_dir.mkdir(parents=True, exist_ok=True)
     study = run_estimation(
@@ -281,6 +286,12 @@ def run_main_job(
             robot, run_dir, seed=seed or 0, failures=job.failures
         )
     if control:
-        job.control = run_control(robot, run_dir, seed=seed, failures=job.failures)
+        job.control = run_control(
+            SeaRobot.calibrated(robot.config),
+            run_dir,
+            seed=seed,
+            failures=job.failures,
+            plant=robot,
+        )
     atomic_write_text(run_dir / "failures.txt", "".join(f"{f}\n" for f in job.failures) or "none\n")
     return job

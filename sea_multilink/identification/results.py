@@ -1,4 +1,5 @@
-"""Result files of identification and calibration, and how a robot config uses them.
+"""Result files of identification and calibration (written here; read and applied by
+:mod:`sea_multilink.calibration_files` when a config points to them).
 
 Files (YAML, written atomically with :func:`sea_multilink.io_utils.atomic_write_text`)::
 
@@ -7,13 +8,8 @@ Files (YAML, written atomically with :func:`sea_multilink.io_utils.atomic_write_
 
 Each carries the values, their standard errors, the condition number, residuals, the data
 it came from (log paths) and the date (UTC, ISO 8601). A robot config points to the
-directory with ``calibration: <dir>`` (relative to the YAML file);
-:func:`apply_calibration` returns the config with the identified SEA parameters (K, J_m,
-f_v, f_c, C_link) and accelerometer mounts (as xyz + rpy in the link frame) and biases in
-place of the configured ones, and :func:`load_calibrated_robot` also writes the identified
-link inertias into ``robot.model.inertias`` (Pinocchio), so estimators and controllers built
-on that robot use them. Values a file marks unobservable are not applied (the config's
-value stays).
+directory with ``calibration: <dir>`` (relative to the YAML file), and
+``SeaRobot.from_yaml`` applies what it holds.
 """
 
 from __future__ import annotations
@@ -24,15 +20,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 import yaml
 
-from sea_multilink.config import RobotConfig, XyzRpyMount, is_bundled, load_config
-from sea_multilink.errors import IdentificationError, InputError
+from sea_multilink.calibration_files import calibration_dir
+from sea_multilink.config import RobotConfig, is_bundled
+from sea_multilink.errors import InputError
 from sea_multilink.io_utils import atomic_write_text
-from sea_multilink.robot import SeaRobot
-
-DYNAMICS_FILE = "dynamics.yaml"
 
 
 def utc_now() -> str:
@@ -62,20 +55,6 @@ def write_result(path: str | Path, data: dict[str, Any]) -> Path:
     text = yaml.safe_dump(_plain(data), sort_keys=False, allow_unicode=True, width=100)
     atomic_write_text(path, text)
     return Path(path)
-
-
-def read_result(path: str | Path) -> dict[str, Any]:
-    """Read a result file back as a mapping."""
-    p = Path(path)
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except OSError as e:
-        raise IdentificationError(f"{p}: cannot read the result file: {e.strerror}") from None
-    except yaml.YAMLError as e:
-        raise IdentificationError(f"{p}: not valid YAML: {e}") from None
-    if not isinstance(data, dict) or "kind" not in data:
-        raise IdentificationError(f"{p}: not a calibration result (no 'kind' key)")
-    return data
 
 
 @dataclass(frozen=True)
@@ -202,11 +181,6 @@ class SensorCalibrationResult:
 
 
 # ----------------------------------------------------------------------------- applying
-def calibration_dir(config: RobotConfig) -> Path | None:
-    """The directory ``calibration:`` points to (resolved against the YAML), or None."""
-    return None if config.calibration is None else config.resolve(config.calibration)
-
-
 def default_result_path(config: RobotConfig, file_name: str) -> Path:
     """Where ``identify`` / ``calibrate`` write ``file_name`` when no ``--out`` is given: the
     config's calibration directory, which the config then reads.
@@ -231,95 +205,3 @@ def default_result_path(config: RobotConfig, file_name: str) -> Path:
         )
     d.mkdir(parents=True, exist_ok=True)
     return d / file_name
-
-
-def _files(config: RobotConfig) -> tuple[dict[str, Any] | None, dict[str, dict[str, Any]]]:
-    d = calibration_dir(config)
-    if d is None:
-        return None, {}
-    if not d.is_dir():
-        raise IdentificationError(
-            f"{config.path}: calibration: '{config.calibration}' is not a directory ({d}); "
-            "write result files there with sea-multilink identify / calibrate"
-        )
-    dyn = read_result(d / DYNAMICS_FILE) if (d / DYNAMICS_FILE).is_file() else None
-    sensors: dict[str, dict[str, Any]] = {}
-    for a in config.accelerometers:
-        f = d / f"{a.name}.yaml"
-        if f.is_file():
-            sensors[a.name] = read_result(f)
-    return dyn, sensors
-
-
-_JOINT_KEYS = {
-    "K": "stiffness",
-    "J_m": "motor_inertia",
-    "f_v": "motor_viscous",
-    "f_c": "motor_coulomb",
-    "C_link": "link_viscous",
-}
-
-
-def apply_calibration(config: RobotConfig) -> RobotConfig:
-    """The config with the identified values of ``config.calibration``'s files in place of
-    the configured ones (unchanged when there is no ``calibration:`` key).
-
-    Per joint: K, J_m, f_v, f_c, C_link (where observable and physically valid: > 0, or
-    >= 0 for friction). Per accelerometer: mount as xyz + rpy in the link frame, and bias.
-    """
-    dyn, sensors = _files(config)
-    joints = []
-    for j in config.joints:
-        update: dict[str, float] = {}
-        entry = (dyn or {}).get("joints", {}).get(j.name, {})
-        for key, field_name in _JOINT_KEYS.items():
-            p = entry.get(key)
-            if not isinstance(p, dict) or not p.get("observable", True):
-                continue
-            v = float(p["value"])
-            if np.isfinite(v) and (v > 0 or (v == 0 and key not in ("K", "J_m"))):
-                update[field_name] = v
-        joints.append(j.model_copy(update=update) if update else j)
-    accs = []
-    for a in config.accelerometers:
-        s = sensors.get(a.name)
-        if s is None:
-            accs.append(a)
-            continue
-        mount = XyzRpyMount(xyz=tuple(s["mount"]["xyz"]), rpy=tuple(s["mount"]["rpy"]))
-        obs = s.get("bias_observable", [True] * 3)
-        bias = tuple(float(s["bias"][i]) if obs[i] else float(a.bias[i]) for i in range(3))
-        accs.append(a.model_copy(update={"mount": mount, "bias": bias}))
-    return config.model_copy(update={"joints": joints, "accelerometers": accs})
-
-
-def apply_link_parameters(robot: SeaRobot, x: list[float] | np.ndarray) -> None:
-    """Write identified π (10 per body, Pinocchio order) into ``robot.model.inertias``.
-
-    Raises IdentificationError if x does not fit the robot or is not physically consistent.
-    """
-    from sea_multilink.identification.link_dynamics import is_physically_consistent
-
-    x = np.asarray(x, float)
-    if x.shape[0] < 10 * robot.n:
-        raise IdentificationError(
-            f"link parameters have {x.shape[0]} entries; robot '{robot.config.name}' needs "
-            f"{10 * robot.n} (10 per body)"
-        )
-    pi = x[: 10 * robot.n]
-    if not is_physically_consistent(pi):
-        raise IdentificationError("identified link parameters are not physically consistent")
-    for b in range(robot.n):
-        robot.model.inertias[b + 1] = pin.Inertia.FromDynamicParameters(pi[10 * b : 10 * b + 10])
-
-
-def load_calibrated_robot(config_or_name: RobotConfig | str | Path) -> SeaRobot:
-    """A SeaRobot with every calibration applied: :func:`apply_calibration` for the SEA and
-    sensor values, and the identified inertias in Pinocchio's model (when dynamics.yaml has
-    ``link_parameters``)."""
-    cfg = config_or_name if isinstance(config_or_name, RobotConfig) else load_config(config_or_name)
-    robot = SeaRobot(apply_calibration(cfg))
-    dyn, _ = _files(cfg)
-    if dyn is not None and dyn.get("link_parameters"):
-        apply_link_parameters(robot, dyn["link_parameters"])
-    return robot

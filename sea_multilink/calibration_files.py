@@ -1,0 +1,165 @@
+"""The calibration files a config points to (``calibration: DIR``), and what they change.
+
+    DIR/dynamics.yaml   K, link side, motor side per joint (written by ``identify``)
+    DIR/<sensor>.yaml   one accelerometer's mount and bias (written by ``calibrate``)
+
+:func:`apply_calibration` returns the config with the identified SEA parameters (K, J_m, f_v,
+f_c, C_link) and accelerometer mounts (xyz + rpy in the link frame) and biases in place of the
+configured ones, and the identified link inertias (π, 10 per body, Pinocchio's order) that
+:meth:`sea_multilink.robot.SeaRobot.from_yaml` writes into its model. Values a file marks
+unobservable are not applied (the config's value stays). This module sits below the robot
+(it needs only the config); the identification layer writes the files
+(identification/results.py).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from sea_multilink.config import RobotConfig, XyzRpyMount
+from sea_multilink.errors import IdentificationError
+
+DYNAMICS_FILE = "dynamics.yaml"
+
+#: dynamics.yaml's parameter names and the config fields they replace.
+_JOINT_KEYS = {
+    "K": "stiffness",
+    "J_m": "motor_inertia",
+    "f_v": "motor_viscous",
+    "f_c": "motor_coulomb",
+    "C_link": "link_viscous",
+}
+
+
+@dataclass(frozen=True)
+class CalibrationInfo:
+    """What a calibrated robot took from its calibration directory.
+
+    Attributes:
+        directory: the config's ``calibration:`` directory.
+        files: the result files read.
+        joints: per joint, the config fields replaced and their identified values.
+        sensors: accelerometers whose mount and bias were replaced.
+        link_parameters: whether the identified link inertias were applied.
+    """
+
+    directory: Path
+    files: tuple[Path, ...] = ()
+    joints: dict[str, dict[str, float]] = field(default_factory=dict)
+    sensors: tuple[str, ...] = ()
+    link_parameters: bool = False
+
+    def describe(self) -> str:
+        """One line for the console: what was applied, from where."""
+        if not self.files:
+            return f"calibration: {self.directory} holds no results yet (nominal values used)"
+        parts = []
+        if self.joints:
+            names = sorted({k for v in self.joints.values() for k in v})
+            parts.append(f"{', '.join(names)} of {len(self.joints)} joint(s)")
+        if self.link_parameters:
+            parts.append("link inertias")
+        if self.sensors:
+            parts.append(f"mount and bias of {', '.join(self.sensors)}")
+        files = ", ".join(f.name for f in self.files)
+        return f"calibrated from {self.directory} ({files}): {'; '.join(parts) or 'nothing'}"
+
+
+def read_result(path: str | Path) -> dict[str, Any]:
+    """Read a result file back as a mapping."""
+    p = Path(path)
+    try:
+        data = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except OSError as e:
+        raise IdentificationError(f"{p}: cannot read the result file: {e.strerror}") from None
+    except yaml.YAMLError as e:
+        raise IdentificationError(f"{p}: not valid YAML: {e}") from None
+    if not isinstance(data, dict) or "kind" not in data:
+        raise IdentificationError(f"{p}: not a calibration result (no 'kind' key)")
+    return data
+
+
+def calibration_dir(config: RobotConfig) -> Path | None:
+    """The directory ``calibration:`` points to (resolved against the YAML), or None."""
+    return None if config.calibration is None else config.resolve(config.calibration)
+
+
+def calibration_files(
+    config: RobotConfig,
+) -> tuple[dict[str, Any] | None, dict[str, dict[str, Any]], list[Path]]:
+    """dynamics.yaml's contents (or None), each accelerometer's result, and the files read."""
+    d = calibration_dir(config)
+    if d is None:
+        return None, {}, []
+    if not d.is_dir():
+        raise IdentificationError(
+            f"{config.path}: calibration: '{config.calibration}' is not a directory ({d}); "
+            "write result files there with sea-multilink identify / calibrate"
+        )
+    read: list[Path] = []
+    dyn = None
+    if (d / DYNAMICS_FILE).is_file():
+        dyn = read_result(d / DYNAMICS_FILE)
+        read.append(d / DYNAMICS_FILE)
+    sensors: dict[str, dict[str, Any]] = {}
+    for a in config.accelerometers:
+        f = d / f"{a.name}.yaml"
+        if f.is_file():
+            sensors[a.name] = read_result(f)
+            read.append(f)
+    return dyn, sensors, read
+
+
+def apply_calibration(
+    config: RobotConfig,
+) -> tuple[RobotConfig, np.ndarray | None, CalibrationInfo | None]:
+    """The config with the identified values of ``config.calibration``'s files in place of
+    the configured ones, the identified link parameters π (or None), and what was applied
+    (None when the config has no ``calibration:``).
+
+    Per joint: K, J_m, f_v, f_c, C_link (where observable and physically valid: > 0, or
+    >= 0 for friction). Per accelerometer: mount as xyz + rpy in the link frame, and bias.
+    """
+    d = calibration_dir(config)
+    if d is None:
+        return config, None, None
+    dyn, sensors, files = calibration_files(config)
+    joints, applied = [], {}
+    for j in config.joints:
+        update: dict[str, float] = {}
+        entry = (dyn or {}).get("joints", {}).get(j.name, {})
+        for key, field_name in _JOINT_KEYS.items():
+            p = entry.get(key)
+            if not isinstance(p, dict) or not p.get("observable", True):
+                continue
+            v = float(p["value"])
+            if np.isfinite(v) and (v > 0 or (v == 0 and key not in ("K", "J_m"))):
+                update[field_name] = v
+        joints.append(j.model_copy(update=update) if update else j)
+        if update:
+            applied[j.name] = {k: update[f] for k, f in _JOINT_KEYS.items() if f in update}
+    accs = []
+    for a in config.accelerometers:
+        s = sensors.get(a.name)
+        if s is None:
+            accs.append(a)
+            continue
+        mount = XyzRpyMount(xyz=tuple(s["mount"]["xyz"]), rpy=tuple(s["mount"]["rpy"]))
+        obs = s.get("bias_observable", [True] * 3)
+        bias = tuple(float(s["bias"][i]) if obs[i] else float(a.bias[i]) for i in range(3))
+        accs.append(a.model_copy(update={"mount": mount, "bias": bias}))
+    link = dyn.get("link_parameters") if dyn else None
+    pi = np.asarray(link, float) if link else None
+    info = CalibrationInfo(
+        directory=d,
+        files=tuple(files),
+        joints=applied,
+        sensors=tuple(sensors),
+        link_parameters=pi is not None,
+    )
+    return config.model_copy(update={"joints": joints, "accelerometers": accs}), pi, info

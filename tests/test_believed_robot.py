@@ -1,0 +1,85 @@
+"""Every command models the robot as the software believes it is: the config's calibration
+applied for estimators, controllers and viewers, the nominal config for a simulated plant."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+
+from sea_multilink import SeaRobot
+from sea_multilink.cli import control as cli_control
+from sea_multilink.cli import estimate as cli_estimate
+from sea_multilink.cli import main
+from sea_multilink.cli import simulate as cli_simulate
+from sea_multilink.cli import view as cli_view
+
+K_IDENTIFIED = 305.0  # the rig's nominal K is 280 N·m/rad
+BIAS_IDENTIFIED = [0.11, -0.12, 0.13]
+
+
+class _SeenError(Exception):
+    """Raised by the stand-ins once they have seen the robot a command built."""
+
+
+@pytest.fixture(scope="module")
+def calibrated_rig(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    d = tmp_path_factory.mktemp("believed")
+    assert main(["init", "myrig", "--from", "paper_rig", "--dir", str(d)]) == 0
+    cal = d / "calibration" / "myrig"
+    dyn = {"kind": "sea_multilink.dynamics",
+           "joints": {"joint": {"K": {"value": K_IDENTIFIED, "std_error": 0.1}}}}  # fmt: skip
+    acc = {"kind": "sea_multilink.accelerometer", "bias": BIAS_IDENTIFIED,
+           "mount": {"xyz": [0.28, 0.02, 0.03], "rpy": [0.1, 0.0, 0.05]}}  # fmt: skip
+    (cal / "dynamics.yaml").write_text(yaml.safe_dump(dyn))
+    (cal / "acc.yaml").write_text(yaml.safe_dump(acc))
+    return d / "configs" / "myrig.yaml"
+
+
+def test_from_yaml_applies_the_calibration_and_says_so(calibrated_rig: Path) -> None:
+    robot = SeaRobot.from_yaml(calibrated_rig)
+    assert robot.K[0] == K_IDENTIFIED
+    assert list(robot.config.accelerometers[0].bias) == BIAS_IDENTIFIED
+    assert robot.calibration is not None
+    assert {f.name for f in robot.calibration.files} == {"dynamics.yaml", "acc.yaml"}
+    assert "K of 1 joint" in robot.calibration.describe()
+    nominal = SeaRobot.from_yaml(calibrated_rig, calibrated=False)
+    assert nominal.K[0] == 280.0 and nominal.calibration is None
+
+
+def test_commands_use_the_calibrated_robot_and_a_nominal_plant(
+    calibrated_rig: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    seen: dict[str, Any] = {}
+
+    def stop(key: str, robot: Any, **extra: Any) -> None:
+        seen[key] = robot
+        seen.update({f"{key}.{k}": v for k, v in extra.items()})
+        raise _SeenError
+
+    monkeypatch.setattr(cli_estimate, "read_log", lambda *a, **k: None)
+    monkeypatch.setattr(
+        cli_estimate, "estimate_log", lambda robot, *a, **k: stop("estimate", robot)
+    )
+    monkeypatch.setattr(
+        cli_control, "run_force_step", lambda robot, **k: stop("control", robot, plant=k["plant"])
+    )
+    monkeypatch.setattr(cli_view, "read_log", lambda *a, **k: None)
+    monkeypatch.setattr(cli_view, "SeaViewer", lambda robot, **k: stop("view", robot))
+    monkeypatch.setattr(cli_simulate, "_simulate", lambda robot, *a, **k: stop("simulate", robot))
+    cfg = str(calibrated_rig)
+    for argv in (
+        ["estimate", cfg, "log.csv", "--out", "est.csv", "--quiet"],
+        ["control", cfg],
+        ["view", cfg, "log.csv", "--save", "x.html"],
+        ["simulate", cfg, "--out", "x.csv", "--quiet"],
+    ):
+        with pytest.raises(_SeenError):
+            main(argv)
+    for believed in ("estimate", "control", "view"):
+        assert seen[believed].K[0] == K_IDENTIFIED, believed
+        assert list(seen[believed].config.accelerometers[0].bias) == BIAS_IDENTIFIED
+    assert seen["control.plant"].K[0] == 280.0  # the simulated plant: the nominal config
+    assert seen["simulate"].K[0] == 280.0
