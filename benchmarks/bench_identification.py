@@ -20,11 +20,12 @@ from sea_multilink.experiments.identification_runs import (
     run_stiffness,
     uncalibrated,
 )
-from sea_multilink.experiments.scenarios import Scenario, calibration, run_scenario
-from sea_multilink.experiments.trajectory import FourierTrajectory
+from sea_multilink.experiments.scenarios import calibration, run_scenario
 from sea_multilink.identification.accel_calibration import calibrate_accelerometer
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import identify_dynamics
+from sea_multilink.motion.scenario import Scenario
+from sea_multilink.motion.trajectory import FourierTrajectory
 from sea_multilink.robot import SeaRobot
 
 

@@ -31,16 +31,3 @@ def kernels_cached(module_file: str) -> bool:
     """True when numba's cache holds compiled functions of the module at ``module_file``."""
     stem = Path(module_file).stem
     return CACHE_DIR.is_dir() and any(CACHE_DIR.rglob(f"{stem}.*.nbi"))
-
-
-def compile_notice() -> str | None:
-    """A one-line notice when the estimator's and simulator's kernels are not compiled yet."""
-    from sea_multilink.estimation import kernels as est
-    from sea_multilink.sim import kernels as sim
-
-    if kernels_cached(est.__file__) and kernels_cached(sim.__file__):
-        return None
-    return (
-        "compiling the estimator's and simulator's kernels, once per install "
-        f"(about 30 s; cached in {CACHE_DIR})"
-    )

@@ -167,8 +167,8 @@ def test_cli_calibrate(tmp_path, capsys) -> None:
 def test_axis_position_observable_when_the_upstream_joint_moves() -> None:
     """The hint's claim: with base_yaw swinging too, the shoulder axis rotates and
     acc_link2's position along it (unobservable from the shoulder alone) is determined."""
-    from sea_multilink.experiments.scenarios import Scenario, home_pose
-    from sea_multilink.experiments.trajectory import MinJerkPath
+    from sea_multilink.motion.scenario import Scenario, home_pose
+    from sea_multilink.motion.trajectory import MinJerkPath
 
     true = SeaRobot.from_yaml("arm3", calibrated=False)
     nominal = SeaRobot(uncalibrated(load_config("arm3")))

@@ -14,12 +14,12 @@ from sea_multilink.experiments.identification_runs import (
     run_excitation,
     run_stiffness,
 )
-from sea_multilink.experiments.scenarios import Scenario
-from sea_multilink.experiments.trajectory import FourierTrajectory
 from sea_multilink.identification import link_dynamics as ld
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import identify_dynamics
 from sea_multilink.identification.stiffness import fit_stiffness, identify_stiffness
+from sea_multilink.motion.scenario import Scenario
+from sea_multilink.motion.trajectory import FourierTrajectory
 from sea_multilink.robot import SeaRobot
 
 

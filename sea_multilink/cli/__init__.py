@@ -10,7 +10,7 @@ import sys
 from collections.abc import Sequence
 
 from sea_multilink.cli import control, estimate, identification, robot, run, simulate, view
-from sea_multilink.compiled import compile_notice
+from sea_multilink.compiled import CACHE_DIR, kernels_cached
 from sea_multilink.errors import SeaError
 
 DESCRIPTION = """\
@@ -24,6 +24,19 @@ COMPILING = frozenset({"run", "simulate", "estimate", "control", "identify", "ca
 
 #: The command groups, in the order ``--help`` lists them.
 GROUPS = (run, simulate, estimate, view, control, identification, robot)
+
+
+def compile_notice() -> str | None:
+    """A one-line notice when the estimator's and simulator's kernels are not compiled yet."""
+    from sea_multilink.estimation import kernels as est
+    from sea_multilink.sim import kernels as sim
+
+    if kernels_cached(est.__file__) and kernels_cached(sim.__file__):
+        return None
+    return (
+        "compiling the estimator's and simulator's kernels, once per install "
+        f"(about 30 s; cached in {CACHE_DIR})"
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:

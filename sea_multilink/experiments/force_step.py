@@ -27,8 +27,9 @@ from numpy.typing import NDArray
 from sea_multilink.control.force import ForceController, ForceControlSettings, joint_env_stiffness
 from sea_multilink.control.position import DEFAULT_KP_OVER_K
 from sea_multilink.errors import InputError
-from sea_multilink.experiments.scenarios import contact_angle, home_pose
-from sea_multilink.experiments.trajectory import MinJerkPath
+from sea_multilink.experiments.scenarios import contact_angle
+from sea_multilink.motion.scenario import home_pose
+from sea_multilink.motion.trajectory import MinJerkPath
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sim import SimulationResult, Simulator
 

@@ -20,8 +20,9 @@ from numpy.typing import NDArray
 
 from sea_multilink.config import DhMount, RobotConfig, XyzRpyMount
 from sea_multilink.errors import InputError
-from sea_multilink.experiments.scenarios import Scenario, home_pose, run_scenario
-from sea_multilink.experiments.trajectory import MinJerkPath
+from sea_multilink.experiments.scenarios import run_scenario
+from sea_multilink.motion.scenario import Scenario, home_pose
+from sea_multilink.motion.trajectory import MinJerkPath
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sim import SimulationResult
 

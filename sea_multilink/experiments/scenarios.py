@@ -12,7 +12,6 @@ simulator under the motor-side position controller.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -21,7 +20,8 @@ from scipy.optimize import brentq
 
 from sea_multilink.control.position import DEFAULT_KP_OVER_K, MotorPositionPD
 from sea_multilink.errors import InputError
-from sea_multilink.experiments.trajectory import FourierTrajectory, MinJerkPath
+from sea_multilink.motion.scenario import Scenario, home_pose
+from sea_multilink.motion.trajectory import FourierTrajectory, MinJerkPath
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sim import SimulationResult, Simulator
 from sea_multilink.sim.environment import SpringPlates
@@ -37,32 +37,6 @@ STAGE_NAMES = (
     "free vibration",
     "stationary",
 )
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """What to run: reference q_d(t), initial pose, duration, plates, planned stage times."""
-
-    name: str
-    reference: Callable[[float], FloatArray]
-    q0: FloatArray
-    duration: float
-    contacts: bool
-    stages: tuple[tuple[float, float], ...] = ()
-    info: dict[str, object] = field(default_factory=dict)
-
-
-def home_pose(robot: SeaRobot, margin: float = 0.05) -> FloatArray:
-    """The config's ``home`` pose (in the config's joint order; SeaRobot refuses one outside
-    the joint limits), else q = 0 moved ``margin`` [rad] inside the limits of a joint whose
-    range does not contain 0."""
-    cfg = robot.config
-    if cfg.home is not None:  # one per joint: checked by the config's schema
-        q = np.zeros(robot.n)
-        for name, value in zip((j.name for j in cfg.joints), cfg.home, strict=True):
-            q[robot.joint_names.index(name)] = value
-        return q
-    return np.clip(np.zeros(robot.n), robot.q_lower + margin, robot.q_upper - margin)
 
 
 def contact_angle(

@@ -3,7 +3,7 @@ condition number of the stacked link-side regressor, under joint limits.
 
     q_j(t) = q0_j + Σ_l [a_jl / ω_l sin(ω_l t) - b_jl / ω_l cos(ω_l t)] + const,  ω_l = 2π f0 l
 
-(:class:`~sea_multilink.experiments.trajectory.FourierTrajectory`, with a cosine start/stop
+(:class:`~sea_multilink.motion.trajectory.FourierTrajectory`, with a cosine start/stop
 window so it starts and ends at rest.) The objective is log cond of the column-scaled
 regressor at ``n_points`` instants of one period: the paper's Eq. 6 regressor
 [q̈, sin q, -cos q, q̇] for one joint, the base-parameter regressor (:mod:`.link_dynamics`)
@@ -26,8 +26,6 @@ from numpy.typing import NDArray
 from scipy.optimize import minimize
 
 from sea_multilink.errors import IdentificationError
-from sea_multilink.experiments.scenarios import Scenario, home_pose
-from sea_multilink.experiments.trajectory import FourierTrajectory
 from sea_multilink.identification.link_dynamics import (
     BaseParameters,
     base_parameters,
@@ -35,6 +33,8 @@ from sea_multilink.identification.link_dynamics import (
     stacked_regressor,
 )
 from sea_multilink.io_utils import atomic_write_text
+from sea_multilink.motion.scenario import Scenario, home_pose
+from sea_multilink.motion.trajectory import FourierTrajectory
 from sea_multilink.robot import SeaRobot
 
 FloatArray = NDArray[np.float64]

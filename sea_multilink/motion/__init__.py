@@ -1,0 +1,2 @@
+"""Reference motions: trajectories (:mod:`.trajectory`), scenarios and the home pose
+(:mod:`.scenario`)."""
