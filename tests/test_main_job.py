@@ -28,7 +28,9 @@ def test_rr_comp_beyond_its_bounds_is_a_failure(
 ) -> None:  # fmt: skip
     runs = {"pd": _run(37.8, float("inf"), 9.3), "rr": _run(0.0, float("inf"), 110.0),
             "rr+comp": _run(overshoot, settling, sse)}  # fmt: skip
-    monkeypatch.setattr(main_job, "compare_controllers", lambda robot, seed=None, plant=None: runs)
+    monkeypatch.setattr(
+        main_job, "compare_controllers", lambda robot, seed=None, plant=None, **kw: runs
+    )
     monkeypatch.setattr(main_job, "force_step_series", lambda runs: ())
     monkeypatch.setattr(main_job, "plot_force_steps", lambda *a: None)
     monkeypatch.setattr(main_job, "save_figure", lambda fig, path: [])

@@ -13,6 +13,14 @@ from sea_multilink.progress import progress_bar
 from sea_multilink.viz.report import write_report
 
 
+def control_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The force-control settings given on the command line (the rest: the defaults)."""
+    out: dict[str, Any] = {"dob": not args.no_dob}
+    if args.poles is not None:
+        out["poles"] = tuple(args.poles)
+    return out
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     update_sim, close_sim = progress_bar(not args.quiet, "seven-stage")
     update_est, close_est = progress_bar(not args.quiet, "estimate")
@@ -23,6 +31,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             seed=args.seed,
             overrides=overrides(args),
             joint=args.joint,
+            control_settings=control_settings(args),
             identification=not args.estimation_only,
             control=not args.estimation_only,
             progress_sim=update_sim,
@@ -64,6 +73,11 @@ def register(sub: Any) -> None:
     run.add_argument("config", nargs="?", default="paper_rig", help="robot YAML or bundled name")
     run.add_argument("--out", default="runs", help="directory of run folders (default: runs)")
     run.add_argument("--seed", type=int, default=None)
+    run.add_argument(
+        "--poles", type=float, nargs=4, default=None, metavar="P",
+        help="force control: the four closed-loop poles in units of -ω_link (as in control)",
+    )  # fmt: skip
+    run.add_argument("--no-dob", action="store_true", help="force control without the DOB")
     run.add_argument(
         "--joint", default=None,
         help="SEA joint that presses the plate (default: the one that moves the contact most)",

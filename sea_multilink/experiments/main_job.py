@@ -217,13 +217,14 @@ def run_control(
     seed: int | None = None,
     failures: list[str] | None = None,
     plant: SeaRobot | None = None,
+    settings: dict[str, Any] | None = None,
 ) -> str:
     """Figure 18 (the same force step under pd, rr, rr+comp) and its metrics; returns the
     table (also written to ``run_dir/control.txt``). An rr+comp step beyond the bounds
     (RR_COMP_MAX_*) is appended to ``failures``."""
     failures = [] if failures is None else failures
     try:
-        runs = compare_controllers(robot, seed=seed, plant=plant)
+        runs = compare_controllers(robot, seed=seed, plant=plant, **(settings or {}))
     except SeaError as e:
         text = f"force control: not run: {e}"
         failures.append(text)
@@ -265,6 +266,7 @@ def run_main_job(
     seed: int | None = None,
     overrides: dict[str, Any] | None = None,
     joint: str | None = None,
+    control_settings: dict[str, Any] | None = None,
     identification: bool = True,
     control: bool = True,
     progress_sim: Progress = None,
@@ -292,6 +294,7 @@ def run_main_job(
             seed=seed,
             failures=job.failures,
             plant=robot,
+            settings=control_settings,
         )
     atomic_write_text(run_dir / "failures.txt", "".join(f"{f}\n" for f in job.failures) or "none\n")
     return job
