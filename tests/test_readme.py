@@ -16,8 +16,7 @@ def readme_commands() -> list[str]:
     """The shell lines between the README's ``readme-commands`` markers (comments dropped)."""
     text = README.read_text(encoding="utf-8")
     block = text.split("<!-- readme-commands -->", 1)[1].split("<!-- /readme-commands -->", 1)[0]
-    lines = [line.split("  #", 1)[0].strip() for line in block.splitlines()]
-    return [line for line in lines if line.startswith("sea-multilink ")]
+    return [line.strip() for line in block.splitlines() if line.startswith("sea-multilink ")]
 
 
 def test_the_block_is_there_and_covers_the_calibration_loop() -> None:
@@ -30,7 +29,7 @@ def test_the_block_is_there_and_covers_the_calibration_loop() -> None:
 @pytest.mark.slow
 def test_readme_commands_run_top_to_bottom(tmp_path: Path) -> None:
     for line in readme_commands():
-        argv = [sys.executable, "-m", "sea_multilink", *shlex.split(line)[1:]]
+        argv = [sys.executable, "-m", "sea_multilink", *shlex.split(line, comments=True)[1:]]
         if "run" in argv[3:4]:
             argv.append("--quiet")
         done = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=900)
