@@ -164,7 +164,8 @@ def test_calibration_loop_closes_on_its_own_directory(tmp_path: Path) -> None:
     assert (cal / "dynamics.yaml").is_file()
     robot = SeaRobot.from_yaml(cfg)  # calibrated by default
     dynamics = yaml.safe_load((cal / "dynamics.yaml").read_text())
-    assert robot.K[0] == pytest.approx(dynamics["joints"][0]["K"]["value"])  # what is in use
+    assert robot.J_m[0] == pytest.approx(dynamics["joints"]["joint"]["J_m"]["value"])  # in use
+    assert robot.calibration is not None and len(robot.calibration.files) == 2
     acc = yaml.safe_load((cal / "acc.yaml").read_text())
     assert robot.config.accelerometers[0].bias[0] == pytest.approx(acc["bias"][0])
     assert main([*sim, str(s)]) == 0
