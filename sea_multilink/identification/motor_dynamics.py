@@ -28,7 +28,7 @@ from sea_multilink.identification.lsq import (
     LinearFit,
     bounded_fit,
 )
-from sea_multilink.identification.states import IdStates, zero_phase
+from sea_multilink.identification.states import IdStates
 
 FloatArray = NDArray[np.float64]
 
@@ -47,8 +47,7 @@ class MotorFit:
 
 def motor_regressor(states: IdStates, j: int, Ts: float) -> FloatArray:
     """[θ̈, θ̇, filtered sign θ̇] of joint j, (N, 3)."""
-    sgn = zero_phase(np.sign(states.dtheta[:, j]), Ts, states.cutoff)
-    return np.column_stack([states.ddtheta[:, j], states.dtheta[:, j], sgn])
+    return np.column_stack([states.ddtheta[:, j], states.dtheta[:, j], states.sgn_dtheta[:, j]])
 
 
 def fit_motor(

@@ -19,8 +19,18 @@ yaw joint's torque 2.8 % with the 50 ms Savitzky–Golay window, 0.4 % with this
 10 Hz (docs/identification.md).
 
 Default cutoff 10 Hz: above the excitation's harmonics (0.1-0.5 Hz base, 5 harmonics) and
-the rig's link mode (4.3 Hz), below the arm modes; ``edge_s`` [s] at each end of the log is
-dropped by the callers (filtfilt's start-up transient).
+the rig's link mode (4.3 Hz), below the arm modes.
+
+Edges and gaps (issue 11, part 0): a log that starts or stops in motion, or has a dropout
+(a row with a missing q, θ or τ_m), makes the zero-phase filter and the two differentiations
+ring there. Each contiguous stretch of complete rows is filtered on its own, and the samples
+within ``edge_s`` of either end of a stretch are left out and counted (:func:`edge_mask`,
+``IdStates.n_edge``, ``IdStates.n_missing``). Default 0.4 s, measured on arm3 cut to start
+and end mid-swing (``benchmarks/bench_identification.py``, docs/identification.md): the
+error of q̈ against the uncut log's, as a share of q̈'s RMS, is up to 15 % at 0.2 s from a
+cut (the earlier fixed edge), 1.4 % at 0.3 s and 0.1 % at 0.4 s (it falls about 3.5x per
+50 ms, the 4th-order Butterworth's slowest pole, |Re p| = 24 1/s at 10 Hz, times the two
+differentiations).
 """
 
 from __future__ import annotations
@@ -38,17 +48,20 @@ FloatArray = NDArray[np.float64]
 
 DEFAULT_CUTOFF_HZ = 10.0
 DEFAULT_ORDER = 4
-DEFAULT_EDGE_S = 0.2
+DEFAULT_EDGE_S = 0.4
 
 
 @dataclass(frozen=True)
 class IdStates:
-    """Filtered signals of a log, (N, n) each, with the edges dropped.
+    """Filtered signals of a log, (N, n) each, the samples near edges and gaps left out.
 
     Attributes:
-        t [s]; q, dq, ddq [rad, rad/s, rad/s²]; theta, dtheta, ddtheta (motor, link side);
-        tau_m: motor torque [N·m] (re-centred on the ticks, see :func:`id_states`);
-        cutoff: the filter's cutoff [Hz].
+        t [s] (not evenly spaced across a gap); q, dq, ddq [rad, rad/s, rad/s²]; theta,
+        dtheta, ddtheta (motor, link side); tau_m: motor torque [N·m] (re-centred on the
+        ticks, see :func:`id_states`); sgn_dtheta: sign(θ̇) through the same filter (the
+        Coulomb column of Eq. 7, :mod:`.motor_dynamics`); cutoff: the filter's cutoff [Hz];
+        n_edge: rows left out within ``edge_s`` of an end of the log or of a gap;
+        n_missing: rows with a missing value; edge_s: [s].
     """
 
     t: FloatArray
@@ -59,7 +72,11 @@ class IdStates:
     dtheta: FloatArray
     ddtheta: FloatArray
     tau_m: FloatArray
+    sgn_dtheta: FloatArray
     cutoff: float
+    n_edge: int = 0
+    n_missing: int = 0
+    edge_s: float = 0.0
 
     def tau_sp(self, K: FloatArray) -> FloatArray:
         """Spring torque K (θ - q) [N·m] (Eq. 3) of the filtered angles."""
@@ -76,37 +93,79 @@ def zero_phase(x: FloatArray, Ts: float, cutoff: float, order: int = DEFAULT_ORD
     return np.asarray(signal.filtfilt(b, a, np.asarray(x, float), axis=0), dtype=np.float64)
 
 
+def segments(valid: NDArray[np.bool_]) -> list[tuple[int, int]]:
+    """[start, stop) of every contiguous run of True in ``valid`` (N,)."""
+    v = np.concatenate([[False], np.asarray(valid, bool), [False]])
+    d = np.flatnonzero(np.diff(v.astype(np.int8)))
+    return [(int(a), int(b)) for a, b in zip(d[::2], d[1::2], strict=True)]
+
+
+def edge_mask(valid: NDArray[np.bool_], edge: int) -> NDArray[np.bool_]:
+    """True where a sample is valid and at least ``edge`` ticks from both ends of its
+    contiguous valid stretch (the ends of the log and the gaps, i.e. invalid samples)."""
+    keep = np.zeros(len(valid), bool)
+    for a, b in segments(valid):
+        if b - a > 2 * edge:
+            keep[a + edge : b - edge] = True
+    return keep
+
+
 def id_states(
     log: SeaLog,
     *,
     cutoff: float = DEFAULT_CUTOFF_HZ,
     edge_s: float = DEFAULT_EDGE_S,
+    valid: NDArray[np.bool_] | None = None,
 ) -> IdStates:
     """Filtered q, q̇, q̈, θ, θ̇, θ̈ and τ_m of a log (see the module docstring).
 
     The logged τ_m[k] is held over [t_k, t_k + Ts) (the simulator's and a real drive's zero-
     order hold); its value centred on t_k is (τ_m[k-1] + τ_m[k]) / 2, which is filtered.
+    Rows with a missing q, θ or τ_m (or False in ``valid``) split the log into stretches,
+    each filtered alone; samples within ``edge_s`` [s] of a stretch's ends are left out and
+    counted.
 
     Raises:
-        IdentificationError: the log is shorter than twice ``edge_s`` plus 1 s.
+        IdentificationError: no stretch is longer than twice ``edge_s`` plus 1 s.
     """
     Ts = log.Ts
     edge = round(edge_s / Ts)
-    if log.n_ticks < 2 * edge + int(1.0 / Ts):
+    ok = (
+        np.all(np.isfinite(log.q), axis=1)
+        & np.all(np.isfinite(log.theta), axis=1)
+        & np.all(np.isfinite(log.tau_m), axis=1)
+    )
+    if valid is not None:
+        ok &= np.asarray(valid, bool)
+    n_missing = int(np.count_nonzero(~ok))
+    keep = edge_mask(ok, edge)
+    if np.count_nonzero(keep) < int(1.0 / Ts):
         raise IdentificationError(
-            f"the log has {log.n_ticks} ticks ({log.duration:.2f} s); identification needs at "
-            f"least {2 * edge_s + 1.0:.1f} s"
+            f"the log has {log.n_ticks} ticks ({log.duration:.2f} s, {n_missing} with a "
+            f"missing value); identification needs at least 1 s of samples further than "
+            f"{edge_s:.2f} s from the log's ends and from gaps (the filter rings there)"
         )
-    q = zero_phase(log.q, Ts, cutoff)
-    th = zero_phase(log.theta, Ts, cutoff)
-    tau_c = log.tau_m.copy()
-    tau_c[1:] = 0.5 * (log.tau_m[1:] + log.tau_m[:-1])
-    tau = zero_phase(tau_c, Ts, cutoff)
-    dq = np.gradient(q, Ts, axis=0)
-    ddq = np.gradient(dq, Ts, axis=0)
-    dth = np.gradient(th, Ts, axis=0)
-    ddth = np.gradient(dth, Ts, axis=0)
-    sl = slice(edge, log.n_ticks - edge)
+    n = log.q.shape[1]
+    out = np.full((9, log.n_ticks, n), np.nan)
+    for a, b in segments(ok):
+        if b - a <= 2 * edge:
+            continue
+        q = zero_phase(log.q[a:b], Ts, cutoff)
+        th = zero_phase(log.theta[a:b], Ts, cutoff)
+        tau_c = log.tau_m[a:b].copy()
+        tau_c[1:] = 0.5 * (log.tau_m[a + 1 : b] + log.tau_m[a : b - 1])
+        dq = np.gradient(q, Ts, axis=0)
+        dth = np.gradient(th, Ts, axis=0)
+        out[:, a:b] = [
+            q, dq, np.gradient(dq, Ts, axis=0), th, dth, np.gradient(dth, Ts, axis=0),
+            zero_phase(tau_c, Ts, cutoff), zero_phase(np.sign(dth), Ts, cutoff),
+            np.broadcast_to(log.t[a:b, None], q.shape),
+        ]  # fmt: skip
+    o = out[:, keep]
     return IdStates(
-        log.t[sl], q[sl], dq[sl], ddq[sl], th[sl], dth[sl], ddth[sl], tau[sl], float(cutoff)
+        o[8][:, 0], *o[:8],
+        cutoff=float(cutoff),
+        n_edge=int(log.n_ticks - n_missing - np.count_nonzero(keep)),
+        n_missing=n_missing,
+        edge_s=float(edge_s),
     )
