@@ -9,11 +9,14 @@ trajectory (link and motor dynamics), both contact-free (τ_ext = 0).
   (optimised Fourier series) under the motor-side PD.
 - :data:`PAPER_RIG_TABLE4` and :func:`uncalibrated`: the truth the rig's identification is
   checked against, and a config as a user writes it before calibration (tests, benchmarks).
+- :func:`as_recorded`: a simulated log cut as real recordings are, started and stopped
+  mid-motion, with a dropout (tests, benchmarks).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,6 +24,7 @@ from numpy.typing import NDArray
 from sea_multilink.config import DhMount, RobotConfig, XyzRpyMount
 from sea_multilink.errors import InputError
 from sea_multilink.experiments.scenarios import run_scenario
+from sea_multilink.log import SeaLog, TrueState
 from sea_multilink.motion.scenario import Scenario, home_pose
 from sea_multilink.motion.trajectory import MinJerkPath
 from sea_multilink.robot import SeaRobot
@@ -135,3 +139,20 @@ def uncalibrated(cfg: RobotConfig) -> RobotConfig:
             )
         accs.append(a.model_copy(update={"mount": m, "bias": (0.0, 0.0, 0.0)}))
     return cfg.model_copy(update={"accelerometers": accs})
+
+
+def as_recorded(
+    log: SeaLog, start_s: float, stop_s: float, dropout: tuple[float, float] | None = None
+) -> SeaLog:
+    """The ticks of ``log`` with start_s <= t < stop_s [s], without those in the
+    ``dropout`` interval [t0, t1) [s] (a recording that starts and stops mid-motion and
+    loses samples: a gap in ``t``)."""
+    keep = (log.t >= start_s) & (log.t < stop_s)
+    if dropout is not None:
+        keep &= ~((log.t >= dropout[0]) & (log.t < dropout[1]))
+    T = log.truth
+    truth = None if T is None else TrueState(T.q[keep], T.dq[keep], T.ddq[keep], T.theta[keep],
+                                            T.tau_ext[keep])  # fmt: skip
+    ref = None if log.tau_ext_ref is None else log.tau_ext_ref[keep]
+    return replace(log, t=log.t[keep], q=log.q[keep], theta=log.theta[keep],
+                   tau_m=log.tau_m[keep], acc=log.acc[keep], tau_ext_ref=ref, truth=truth)  # fmt: skip

@@ -28,8 +28,16 @@ the small prior term (the URDF's values) fixes only what the data cannot (the di
 outside the base parameters); ``scipy.optimize.least_squares`` (trf, C_link >= 0) solves
 it on the QR-compressed data (R π = Qᵀ τ, p rows instead of N n).
 
-The data's excitation is checked on the base regressor first (:mod:`.lsq`): too little
-excitation raises :class:`~sea_multilink.errors.IdentificationError`.
+Poorly determined combinations (issue 11, part 6): the column-scaled, weighted base
+regressor Y_b D⁻¹ = U S Vᵀ is split by its singular values. Along a direction v_i the data
+determine the scaled base parameters with a standard error σ̂ / s_i; when that moves more than
+``max_rel_se`` of the torque's norm (σ̂ / s_i > max_rel_se ‖τ‖), or s_0 / s_i > ``max_cond``,
+the direction is *left at the prior* (the URDF's value): the data term keeps only the
+well-determined directions (a truncated SVD around the prior, the hard limit of a fit
+regularised toward the URDF), and a strong pull holds the others at the prior. Each such
+combination is reported (``MultiLinkFit.left_at_prior``: its leading base parameters and
+why). ``undetermined="raise"`` restores the old behaviour, an
+:class:`~sea_multilink.errors.IdentificationError` naming them.
 """
 
 from __future__ import annotations
@@ -268,9 +276,12 @@ class MultiLinkFit:
         value: identified x, physically consistent (or the plain base solution mapped to x
             when ``physical=False``).
         base: the base parameters. base_value, base_std_error: β̂ and its standard errors
-            (unconstrained linear fit on the base regressor). cond: condition number of the
-            column-scaled base regressor. n_samples: states used. rms_residual: [N·m] per
-            joint. consistent: whether ``value`` is physically consistent.
+            (the linear fit on the base regressor's well-determined directions; 0 along the
+            directions left at the prior). cond: condition number of the column-scaled base
+            regressor. n_samples: states used. rms_residual: [N·m] per joint.
+            consistent: whether ``value`` is physically consistent.
+        left_at_prior: one text per combination of base parameters the data leave at the
+            prior, with the reason (empty when the data determine all).
     """
 
     names: tuple[str, ...]
@@ -282,6 +293,15 @@ class MultiLinkFit:
     n_samples: int
     rms_residual: FloatArray
     consistent: bool
+    left_at_prior: tuple[str, ...] = ()
+
+
+def _direction_text(v: FloatArray, base: BaseParameters, min_weight: float = 0.25) -> str:
+    """A singular direction over the (scaled) base parameters as text, named by each base
+    parameter's leading term, e.g. ``+0.71·joint6.Ixx -0.70·joint6.Iyy``."""
+    order = np.argsort(-np.abs(v))
+    terms = [f"{v[i]:+.2f}·{base.names[i].split()[0]}" for i in order if abs(v[i]) >= min_weight]
+    return " ".join(terms or [f"{v[order[0]]:+.2f}·{base.names[order[0]].split()[0]}"])
 
 
 def fit_multilink(
@@ -298,18 +318,22 @@ def fit_multilink(
     max_rel_se: float = DEFAULT_MAX_REL_SE,
     base: BaseParameters | None = None,
     samples_per_independent: float = 1.0,
+    undetermined: str = "prior",
 ) -> MultiLinkFit:
     """Identify [π; C_link] from states (N, n) and spring torques τ_sp (N, n) [N·m].
 
     Args:
         prior: x the fit falls back on where the data say nothing (default: the URDF's
             inertias and the config's C_link); must be physically consistent.
-        physical: enforce physical consistency (log-Cholesky); else the unconstrained base
-            solution with the prior's values for the non-identifiable part.
+        physical: enforce physical consistency (log-Cholesky); else the base solution
+            with the prior's values for the non-identifiable part.
         prior_weight: weight w of the prior term relative to the data (see module).
+        undetermined: "prior" (leave poorly determined combinations at the prior and name
+            them) or "raise".
 
     Raises:
-        IdentificationError: the base regressor's excitation check fails (:mod:`.lsq`).
+        IdentificationError: fewer samples than base parameters, a zero column, or, with
+            ``undetermined="raise"``, poorly determined combinations (:mod:`.lsq`).
     """
     n = robot.n
     base = base_parameters(robot) if base is None else base
@@ -320,25 +344,58 @@ def fit_multilink(
     w = np.tile(1.0 / scale, len(q))
     Ww, yw = W * w[:, None], y * w
     Yb = base.columns(Ww)
-    cond, se_b = check_excitation(
-        Yb,
-        yw,
-        base.names,
-        what=f"link side of '{robot.config.name}' ({base.rank} base parameters)",
-        max_cond=max_cond,
-        max_rel_se=max_rel_se,
-        samples_per_independent=samples_per_independent,
-    )
-    beta = np.linalg.lstsq(Yb, yw, rcond=None)[0]
+    what = f"link side of '{robot.config.name}' ({base.rank} base parameters)"
+    if undetermined == "raise":
+        check_excitation(
+            Yb, yw, base.names, what=what, max_cond=max_cond, max_rel_se=max_rel_se,
+            samples_per_independent=samples_per_independent,
+        )  # fmt: skip
+    elif undetermined != "prior":
+        raise ValueError(f"undetermined must be 'prior' or 'raise', not {undetermined!r}")
+    N, r = Yb.shape
+    if N <= r:
+        check_excitation(Yb, yw, base.names, what=what)  # raises: too few samples
+    norms = np.linalg.norm(Yb, axis=0)
+    norms[norms == 0] = 1.0  # a column the data do not move: a zero singular value
+    U, S, Vt = np.linalg.svd(Yb / norms, full_matrices=False)
+    cond = float(S[0] / S[-1]) if S[-1] > 0 else float("inf")
+    coef = U.T @ yw
+    resid2 = float(yw @ yw - coef @ coef)
+    sigma = np.sqrt(max(resid2, 0.0) / (N - r) * max(samples_per_independent, 1.0))
+    y_norm = float(np.linalg.norm(yw)) or 1.0
+    share = sigma / np.maximum(S, 1e-300) / y_norm  # torque share of one se per direction
+    keep = (share <= max_rel_se) & (S >= S[0] / max_cond)
+    left: list[str] = []
+    for i in np.flatnonzero(~keep):
+        why = (
+            "the data do not move it"
+            if S[i] <= 1e-12 * S[0]
+            else f"one standard error moves {100 * share[i]:.3g} % of the torque (> "
+            f"{100 * max_rel_se:g} %)"
+            if share[i] > max_rel_se
+            else f"singular value {S[i]:.3g} below 1/{max_cond:g} of the largest"
+        )
+        left.append(f"{_direction_text(Vt[i], base)}: left at the URDF prior ({why})")
     x0 = nominal_parameters(robot) if prior is None else np.asarray(prior, float)
+    P = np.zeros((r, len(x0)))  # β = P x
+    P[np.arange(r), base.independent] = 1.0
+    P[:, base.dependent] = base.K_d
+    Vk, Sk, Uk = Vt[keep], S[keep], U[:, keep]
+    b0 = norms * (P @ x0)  # the prior's scaled base parameters
+    b = b0 + Vk.T @ ((Uk.T @ yw - Sk * (Vk @ b0)) / Sk)
+    beta = b / norms
+    se_b = sigma * np.sqrt(np.sum((Vk.T / Sk) ** 2, axis=1)) / norms
     names = parameter_names(robot)
     if not physical:
         # x with the base solution: x_I = β - K_d x0_D, x_D = x0_D.
         x = x0.copy()
         x[base.independent] = beta - base.K_d @ x0[base.dependent]
     else:
-        Q, R = np.linalg.qr(Ww, mode="reduced")  # ‖Ww x - yw‖² = ‖R x - Qᵀ yw‖² + const
-        Qty = Q.T @ yw
+        # data term on the kept directions: ‖S_k V_kᵀ D P x - U_kᵀ yw‖; the others held
+        A_data = (Sk[:, None] * Vk) @ (norms[:, None] * P)
+        y_data = Uk.T @ yw
+        A_held = Vt[~keep] @ (norms[:, None] * P)
+        w_held = float(Sk.min()) if len(Sk) else 1.0  # as firm as the weakest datum
         s_prior = np.abs(x0) + np.concatenate(
             [
                 np.tile([0.1, 0.01, 0.01, 0.01, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3], n),
@@ -353,15 +410,18 @@ def fit_multilink(
 
         def resid(z: FloatArray) -> FloatArray:
             x = unpack(z)
-            return np.concatenate([R @ x - Qty, wp * (x - x0) / s_prior])
+            return np.concatenate(
+                [A_data @ x - y_data, w_held * (A_held @ (x - x0)), wp * (x - x0) / s_prior]
+            )
 
         start = x0.copy()
-        for b in range(n):
-            if not is_physically_consistent(start[10 * b : 10 * b + 10]):
-                start[10 * b : 10 * b + 10] = _nearest_consistent(start[10 * b : 10 * b + 10])
+        for bi in range(n):
+            if not is_physically_consistent(start[10 * bi : 10 * bi + 10]):
+                start[10 * bi : 10 * bi + 10] = _nearest_consistent(start[10 * bi : 10 * bi + 10])
         z0 = np.concatenate(
-            [*(pi_to_log_cholesky(start[10 * b : 10 * b + 10]) for b in range(n)), start[10 * n :]]
-        )
+            [*(pi_to_log_cholesky(start[10 * bi : 10 * bi + 10]) for bi in range(n)),
+             start[10 * n :]]
+        )  # fmt: skip
         lb = np.concatenate([np.full(10 * n, -np.inf), np.zeros(n)])
         z0[10 * n :] = np.maximum(z0[10 * n :], 1e-9)
         sol = least_squares(resid, z0, bounds=(lb, np.full(11 * n, np.inf)), method="trf",
@@ -372,7 +432,7 @@ def fit_multilink(
                 f"link side of '{robot.config.name}': the physically consistent fit diverged "
                 f"({sol.message}); check the data, or use physical=False"
             )
-    r = (W @ x - y).reshape(len(q), n)
+    res = (W @ x - y).reshape(len(q), n)
     return MultiLinkFit(
         names=names,
         value=x,
@@ -381,8 +441,9 @@ def fit_multilink(
         base_std_error=se_b,
         cond=cond,
         n_samples=len(q),
-        rms_residual=np.sqrt(np.mean(r**2, axis=0)),
+        rms_residual=np.sqrt(np.mean(res**2, axis=0)),
         consistent=is_physically_consistent(x[: 10 * n]),
+        left_at_prior=tuple(left),
     )
 
 

@@ -1,6 +1,19 @@
-"""Motor-side dynamics per joint (Eq. 5, 7, 8), identified apart from the link side.
+"""Motor-side dynamics per joint (Eq. 5, 7, 8), identified apart from the link side, and
+the spring stiffness K from the same dynamic data.
 
     [θ̈, θ̇, sign θ̇] [J_m, f_v, f_c]ᵀ = τ_m - τ_sp,   τ_sp = K (θ - q)
+
+or, with ``stiffness=True``, K as a fourth unknown (Eq. 3 in Eq. 7, linear in K)::
+
+    [θ̈, θ̇, sign θ̇, θ - q] [J_m, f_v, f_c, K]ᵀ = τ_m
+
+The motor torque τ_m is measured, so this fixes K absolutely (the link side alone cannot:
+K (θ - q) = Y π is homogeneous in (K, π)). It needs neither rest nor gravity: any motion that
+deflects the spring differently from what J_m θ̈ + f_v θ̇ explains determines it, e.g. a
+vertical base joint's inertial torque, which static holds cannot load (issue 11, part 6;
+on arm3's vertical yaw joint K comes out 0.1 % off from a 12 s excitation). The scale of K
+is that of the τ_m signal (a wrong torque constant scales K alike, as it does the static
+fit's).
 
 θ is the motor encoder reflected to the link side (quantised), θ̇ and θ̈ come from the same
 zero-phase filtering and differentiation as the link side (:mod:`.states`), and τ_m is the
@@ -33,19 +46,21 @@ from sea_multilink.identification.states import IdStates
 FloatArray = NDArray[np.float64]
 
 MOTOR_PARAMS = ("J_m", "f_v", "f_c")
+MOTOR_PARAMS_K = (*MOTOR_PARAMS, "K")
 DEFAULT_MIN_SPEED = 0.05
 
 
 @dataclass(frozen=True)
 class MotorFit:
-    """Motor-side fit of one joint: the linear fit and the samples left out."""
+    """Motor-side fit of one joint: the linear fit (with "K" last when it was fitted) and the
+    samples left out."""
 
     joint: str
     fit: LinearFit
     n_excluded_slow: int
 
 
-def motor_regressor(states: IdStates, j: int, Ts: float) -> FloatArray:
+def motor_regressor(states: IdStates, j: int) -> FloatArray:
     """[θ̈, θ̇, filtered sign θ̇] of joint j, (N, 3)."""
     return np.column_stack([states.ddtheta[:, j], states.dtheta[:, j], states.sgn_dtheta[:, j]])
 
@@ -57,20 +72,31 @@ def fit_motor(
     *,
     joint: str,
     Ts: float,
+    stiffness: bool = False,
     min_speed: float = DEFAULT_MIN_SPEED,
     max_cond: float = DEFAULT_MAX_COND,
     max_rel_se: float = DEFAULT_MAX_REL_SE,
 ) -> MotorFit:
-    """(J_m [kg·m²], f_v [N·m·s/rad], f_c [N·m]) of joint j (Eq. 7)."""
-    psi = motor_regressor(states, j, Ts)
-    y = states.tau_m[:, j] - states.tau_sp(K)[:, j]
+    """(J_m [kg·m²], f_v [N·m·s/rad], f_c [N·m]) of joint j (Eq. 7), and K [N·m/rad] when
+    ``stiffness`` (else τ_sp uses ``K[j]``).
+
+    Raises:
+        IdentificationError: too little excitation (:mod:`.lsq`).
+    """
+    psi = motor_regressor(states, j)
+    if stiffness:
+        psi = np.column_stack([psi, states.theta[:, j] - states.q[:, j]])
+        y = states.tau_m[:, j]
+    else:
+        y = states.tau_m[:, j] - states.tau_sp(K)[:, j]
     fast = np.abs(states.dtheta[:, j]) >= min_speed
+    names = MOTOR_PARAMS_K if stiffness else MOTOR_PARAMS
     fit = bounded_fit(
         psi[fast],
         y[fast],
-        MOTOR_PARAMS,
-        lower=[0.0, 0.0, 0.0],
-        what=f"motor side of '{joint}' (Eq. 7)",
+        names,
+        lower=[0.0] * len(names),
+        what=f"motor side of '{joint}' (Eq. 7{' with K' if stiffness else ''})",
         max_cond=max_cond,
         max_rel_se=max_rel_se,
         samples_per_independent=1.0 / (2.0 * states.cutoff * Ts),
@@ -79,7 +105,9 @@ def fit_motor(
 
 
 def predict_motor_torque(
-    states: IdStates, K: FloatArray, j: int, beta: FloatArray, Ts: float
+    states: IdStates, K: FloatArray, j: int, beta: FloatArray
 ) -> FloatArray:
-    """Predicted τ_m = J_m θ̈ + f_v θ̇ + f_c sign θ̇ + τ_sp of joint j [N·m], (N,)."""
-    return motor_regressor(states, j, Ts) @ np.asarray(beta, float) + states.tau_sp(K)[:, j]
+    """Predicted τ_m = J_m θ̈ + f_v θ̇ + f_c sign θ̇ + τ_sp of joint j [N·m], (N,), with
+    beta = (J_m, f_v, f_c) (a fourth entry, a fitted K, is ignored: ``K[j]`` is used)."""
+    b = np.asarray(beta, float)[:3]
+    return motor_regressor(states, j) @ b + states.tau_sp(K)[:, j]

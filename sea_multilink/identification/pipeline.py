@@ -1,10 +1,13 @@
 """From logs to result files: the steps the ``identify`` and ``calibrate`` commands run.
 
-identify: (optional) K per joint from a static stiffness log (:mod:`.stiffness`), else the
-config's K; filtered states (:mod:`.states`); link side (Eq. 6 for one joint, the base-
-parameter regressor with physical consistency for an arm, :mod:`.link_dynamics`); motor
-side per joint (:mod:`.motor_dynamics`); validation on another log (Figure 14): predicted
-against measured torque, RMS and max error per joint, link side (τ_sp) and motor side (τ_m).
+identify: K per joint from a static stiffness log where its holds load the joint
+(:mod:`.stiffness`), else from the excitation log's motor side with K as an unknown
+(:mod:`.motor_dynamics`), else the config's K, with the reason; filtered states
+(:mod:`.states`); link side (Eq. 6 for one joint, the base-parameter regressor with physical
+consistency for an arm, poorly determined combinations left at the URDF's values,
+:mod:`.link_dynamics`); motor side per joint; validation on another log (Figure 14):
+predicted against measured torque, RMS and max error per joint, link side (τ_sp) and motor
+side (τ_m). Everything left out is listed with its reason in ``DynamicsResult.left_out``.
 """
 
 from __future__ import annotations
@@ -33,8 +36,18 @@ from sea_multilink.identification.results import (
     SensorCalibrationResult,
     utc_now,
 )
-from sea_multilink.identification.states import DEFAULT_CUTOFF_HZ, IdStates, id_states
-from sea_multilink.identification.stiffness import StiffnessFit, identify_stiffness
+from sea_multilink.identification.states import (
+    DEFAULT_CUTOFF_HZ,
+    IdStates,
+    id_states,
+    noise_gain,
+)
+from sea_multilink.identification.stiffness import (
+    StiffnessFit,
+    fit_stiffness,
+    static_samples,
+    unloaded_reason,
+)
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
 
@@ -72,6 +85,8 @@ def identify_dynamics(
     *,
     validate: SeaLog | None = None,
     stiffness_log: SeaLog | None = None,
+    dynamic_stiffness: bool = True,
+    max_k_rel_se: float = 0.0025,
     cutoff: float = DEFAULT_CUTOFF_HZ,
     min_speed: float = DEFAULT_MIN_SPEED,
     max_cond: float = DEFAULT_MAX_COND,
@@ -79,10 +94,15 @@ def identify_dynamics(
     subsample: int = 4,
     sources: dict[str, str] | None = None,
 ) -> DynamicsResult:
-    """Identify K (if ``stiffness_log``), the link side and the motor side from contact-free
-    logs; validate on ``validate`` when given.
+    """Identify K, the link side and the motor side from contact-free logs; validate on
+    ``validate`` when given.
 
     Args:
+        stiffness_log: static holds: K of every joint they load (:mod:`.stiffness`).
+        dynamic_stiffness: K of the other joints from ``log``'s motor side (Eq. 7 with K),
+            returned when its standard error is at most ``max_k_rel_se`` of its value
+            (0.25 %: a 1 % error is then four standard errors away); else the motion does
+            not load the joint enough and the config's K is kept, with the reason.
         cutoff: the zero-phase filter's cutoff [Hz] (:mod:`.states`).
         min_speed: motor speed below which samples are left out of the motor fit [rad/s].
         max_cond, max_rel_se: the excitation check (:mod:`.lsq`).
@@ -92,32 +112,67 @@ def identify_dynamics(
         sources: recorded in the result file (log paths).
 
     Raises:
-        IdentificationError: too little excitation (naming the condition number and the
-            undetermined parameters), or, for a single joint, a stiffness log that cannot
-            determine K (for an arm such a joint keeps the config's K and says so).
+        IdentificationError: too little excitation for the single-joint link side or a
+            motor side (naming the condition number and the undetermined parameters); for
+            a single joint, a stiffness log that cannot determine K.
     """
     n = robot.n
     K = robot.K.copy()
     stiff: list[StiffnessFit | None] = [None] * n
-    stiff_errors: dict[int, str] = {}
+    why_not: dict[int, list[str]] = {j: [] for j in range(n)}
     if stiffness_log is not None:
         for j in range(n):
+            sm = static_samples(stiffness_log, j)
             try:
-                stiff[j] = identify_stiffness(stiffness_log, j)
+                stiff[j] = fit_stiffness(
+                    sm.deflection, sm.torque, sm.direction, joint=robot.joint_names[j]
+                )
                 K[j] = stiff[j].K  # type: ignore[union-attr]
             except IdentificationError as e:
-                if n == 1:
+                if n == 1 and not dynamic_stiffness:
                     raise
-                stiff_errors[j] = str(e)  # e.g. a joint gravity cannot load: config's K
+                why_not[j].append(f"static holds: {unloaded_reason(robot, sm, j)} ({e})")
     S = id_states(log, cutoff=cutoff)
-    sl = slice(0, None, max(int(subsample), 1))
     Ts = log.Ts
+    motors: list[MotorFit] = []
+    k_dyn: dict[int, ParameterValue] = {}
+    for j, name in enumerate(robot.joint_names):
+        kw: dict[str, Any] = dict(joint=name, Ts=Ts, min_speed=min_speed, max_cond=max_cond,
+                                  max_rel_se=max_rel_se)  # fmt: skip
+        if stiff[j] is None and dynamic_stiffness:
+            try:
+                mf = fit_motor(S, K, j, stiffness=True, **kw)
+            except IdentificationError as e:
+                why_not[j].append(f"dynamic data: {e}")
+            else:
+                k, se = float(mf.fit.value[3]), float(mf.fit.std_error[3])
+                if se <= max_k_rel_se * abs(k):
+                    K[j] = k
+                    k_dyn[j] = ParameterValue(k, se)
+                    motors.append(mf)
+                    continue
+                rms = float(np.sqrt(np.mean(S.tau_sp(robot.K)[:, j] ** 2)))
+                why_not[j].append(
+                    f"dynamic data: the motion loads it with {rms:.3g} N·m RMS, too little: "
+                    f"K = {k:.4g} ± {se:.2g} N·m/rad ({100 * se / abs(k):.2g} % > "
+                    f"{100 * max_k_rel_se:g} %)"
+                )
+        motors.append(fit_motor(S, K, j, **kw))
+    sl = slice(0, None, max(int(subsample), 1))
     per_independent = 1.0 / (2.0 * cutoff * Ts)  # filtered samples are correlated
     joints: list[JointDynamics] = []
     base: dict[str, Any] = {}
     x_link: FloatArray | None = None
     rig_fit = None
     multi = None
+    left_out: list[str] = []
+    for j, name in enumerate(robot.joint_names):
+        if stiff[j] is None and j not in k_dyn:
+            reasons = why_not[j] or ["no stiffness log, and dynamic_stiffness=False"]
+            left_out.append(
+                f"{name}.K: not identified, the config's {robot.K[j]:g} N·m/rad is used: "
+                + "; ".join(reasons)
+            )
     if n == 1:
         rig_fit = ld.fit_rig_link(
             S.q[:, 0], S.dq[:, 0], S.ddq[:, 0], S.tau_sp(K)[:, 0],
@@ -137,6 +192,7 @@ def identify_dynamics(
             samples_per_independent=per_independent / max(int(subsample), 1),
         )  # fmt: skip
         x_link = multi.value
+        left_out += [f"link side: {t}" for t in multi.left_at_prior]
         base = {
             "rank": multi.base.rank,
             "names": list(multi.base.names),
@@ -144,20 +200,8 @@ def identify_dynamics(
             "std_error": multi.base_std_error,
             "cond": multi.cond,
             "consistent": multi.consistent,
+            "left_at_prior": list(multi.left_at_prior),
         }
-    motors: list[MotorFit] = [
-        fit_motor(
-            S,
-            K,
-            j,
-            joint=robot.joint_names[j],
-            Ts=Ts,
-            min_speed=min_speed,
-            max_cond=max_cond,
-            max_rel_se=max_rel_se,
-        )
-        for j in range(n)
-    ]
     for j, name in enumerate(robot.joint_names):
         params: dict[str, ParameterValue] = {}
         diag: dict[str, Any] = {}
@@ -165,14 +209,18 @@ def identify_dynamics(
         if sf is not None:
             params["K"] = ParameterValue(sf.K, sf.std_error)
             diag["stiffness"] = {
+                "source": "static holds",
                 "n_samples": sf.n_samples,
                 "rms_residual": sf.rms_residual,
                 "hysteresis": sf.hysteresis,
             }
-        elif j in stiff_errors:
-            diag["stiffness"] = f"not identified ({stiff_errors[j]}); the config's K is used"
+        elif j in k_dyn:
+            params["K"] = k_dyn[j]
+            diag["stiffness"] = {"source": "dynamic (motor side, Eq. 7 with K)"}
+            if why_not[j]:
+                diag["stiffness"]["static"] = why_not[j][0]
         else:
-            diag["stiffness"] = "not identified (no stiffness log); the config's K is used"
+            diag["stiffness"] = "not identified (" + "; ".join(why_not[j] or ["-"]) + ")"
         if rig_fit is not None:
             for i, p in enumerate(rig_fit.names):
                 params[p] = ParameterValue(float(rig_fit.value[i]), float(rig_fit.std_error[i]))
@@ -183,7 +231,7 @@ def identify_dynamics(
             params["C_link"] = ParameterValue(float(c), float(multi.base_std_error[ci]))
             diag["link"] = {"cond": multi.cond, "rms_residual": float(multi.rms_residual[j])}
         mf = motors[j].fit
-        for i, p in enumerate(mf.names):
+        for i, p in enumerate(mf.names[:3]):
             params[p] = ParameterValue(float(mf.value[i]), float(mf.std_error[i]))
         diag["motor"] = {
             "cond": mf.cond,
@@ -202,7 +250,7 @@ def identify_dynamics(
         if validate.truth is not None:  # simulated: also against the true spring torque
             T = validate.truth
             truth = id_states(replace(validate, q=T.q, theta=T.theta), cutoff=cutoff)
-        validation = validate_dynamics(robot, V, K, x_link, rig_fit, motors, Ts, truth, series)
+        validation = validate_dynamics(robot, V, K, x_link, rig_fit, motors, truth, series)
     return DynamicsResult(
         robot=robot.config.name,
         joints=joints,
@@ -212,7 +260,25 @@ def identify_dynamics(
         date=utc_now(),
         validation=validation,
         validation_series=series,
+        left_out=left_out,
+        samples={"training_edge": S.n_edge, "training_missing": S.n_missing, "edge_s": S.edge_s},
     )
+
+
+def measured_torque_noise(
+    robot: SeaRobot, K: FloatArray, cutoff: float, Ts: float
+) -> FloatArray:
+    """RMS [N·m] per joint of what the encoders' quantisation leaves in the filtered measured
+    spring torque K (θ - q): K sqrt(Δ_link² + Δ_motor²) / sqrt(12) times the filter's
+    :func:`noise_gain` (quantisation as white noise, which it is for a moving joint).
+
+    A joint whose torque is small sees this floor as a large share of its torque RMS: no
+    model can validate better against the measured torque than floor / τ_rms. The
+    validation reports it per joint ("noise_floor"), beside the plain ratio
+    (docs/identification.md: the UR5's base joint, 1.07 % of its torque RMS against the
+    measured torque, at this floor, 0.23 % against the true torque)."""
+    step = np.hypot(robot.link_encoder_step, robot.motor_encoder_step)
+    return np.asarray(K, float) * step / np.sqrt(12.0) * noise_gain(Ts, cutoff)
 
 
 def validate_dynamics(
@@ -222,7 +288,6 @@ def validate_dynamics(
     x_link: FloatArray | None,
     rig_fit: ld.LinearFit | None,
     motors: list[MotorFit],
-    Ts: float,
     truth: IdStates | None = None,
     series: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
@@ -239,17 +304,17 @@ def validate_dynamics(
         pred = ld.predict_link_torque(robot, x_link, V.q, V.dq, V.ddq)
     out: dict[str, Any] = {}
     motor_pred = np.empty_like(tau_sp)
+    floor = measured_torque_noise(robot, K, V.cutoff, float(np.median(np.diff(V.t))))
     for j, name in enumerate(robot.joint_names):
-        pm = predict_motor_torque(V, K, j, motors[j].fit.value, Ts)
+        pm = predict_motor_torque(V, K, j, motors[j].fit.value)
         motor_pred[:, j] = pm
-        out[name] = {
-            "link": _errors(pred[:, j], tau_sp[:, j]),
-            "motor": _errors(pm, V.tau_m[:, j]),
-        }
+        link = _errors(pred[:, j], tau_sp[:, j])
+        link["noise_floor"] = float(floor[j])
+        out[name] = {"link": link, "motor": _errors(pm, V.tau_m[:, j])}
         if truth is not None:
             out[name]["link_vs_truth"] = _errors(pred[:, j], truth.tau_sp(K)[:, j])
     if series is not None:
-        series["t"] = np.arange(len(tau_sp)) * Ts
+        series["t"] = V.t - V.t[0]
         series["link"] = {"measured": tau_sp, "predicted": pred}
         series["motor"] = {"measured": V.tau_m, "predicted": motor_pred}
     return out

@@ -92,6 +92,8 @@ class DynamicsResult:
         body in Pinocchio order, then C_link per joint), physically consistent, or None.
         base: base parameter names, values, standard errors, condition number.
         sources: the logs used. date: UTC. validation: per joint RMS / max errors.
+        left_out: every parameter (or combination) not identified, with its reason.
+        samples: training samples left out near the log's ends and gaps, and missing.
     """
 
     robot: str
@@ -104,6 +106,8 @@ class DynamicsResult:
     #: Figure 14's series of the validation run (not written to the file): "t" (N,), and
     #: "link" / "motor" -> ("measured", "predicted") -> (N, n) [N·m].
     validation_series: dict[str, Any] = field(default_factory=dict, repr=False)
+    left_out: list[str] = field(default_factory=list)
+    samples: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -121,6 +125,8 @@ class DynamicsResult:
             "link_parameters": self.link_parameters,
             "base_parameters": self.base,
             "validation": self.validation,
+            "left_out": self.left_out,
+            "samples": self.samples,
         }
 
     def write(self, path: str | Path) -> Path:

@@ -22,7 +22,7 @@ Default cutoff 10 Hz: above the excitation's harmonics (0.1-0.5 Hz base, 5 harmo
 the rig's link mode (4.3 Hz), below the arm modes.
 
 Edges and gaps (issue 11, part 0): a log that starts or stops in motion, or has a dropout
-(a row with a missing q, θ or τ_m), makes the zero-phase filter and the two differentiations
+(ticks missing from the log's times), makes the zero-phase filter and the two differentiations
 ring there. Each contiguous stretch of complete rows is filtered on its own, and the samples
 within ``edge_s`` of either end of a stretch are left out and counted (:func:`edge_mask`,
 ``IdStates.n_edge``, ``IdStates.n_missing``). Default 0.4 s, measured on arm3 cut to start
@@ -61,7 +61,7 @@ class IdStates:
         ticks, see :func:`id_states`); sgn_dtheta: sign(θ̇) through the same filter (the
         Coulomb column of Eq. 7, :mod:`.motor_dynamics`); cutoff: the filter's cutoff [Hz];
         n_edge: rows left out within ``edge_s`` of an end of the log or of a gap;
-        n_missing: rows with a missing value; edge_s: [s].
+        n_missing: ticks missing in the log's time gaps; edge_s: [s].
     """
 
     t: FloatArray
@@ -93,21 +93,52 @@ def zero_phase(x: FloatArray, Ts: float, cutoff: float, order: int = DEFAULT_ORD
     return np.asarray(signal.filtfilt(b, a, np.asarray(x, float), axis=0), dtype=np.float64)
 
 
-def segments(valid: NDArray[np.bool_]) -> list[tuple[int, int]]:
-    """[start, stop) of every contiguous run of True in ``valid`` (N,)."""
-    v = np.concatenate([[False], np.asarray(valid, bool), [False]])
-    d = np.flatnonzero(np.diff(v.astype(np.int8)))
-    return [(int(a), int(b)) for a, b in zip(d[::2], d[1::2], strict=True)]
+def noise_gain(Ts: float, cutoff: float, order: int = DEFAULT_ORDER) -> float:
+    """RMS of :func:`zero_phase`'s output for white noise of unit RMS: the root of the sum
+    of its squared impulse response (about sqrt(2 f_c Ts) times a shape factor)."""
+    x = np.zeros(int(20.0 / (cutoff * Ts)) + 1)
+    x[len(x) // 2] = 1.0
+    return float(np.linalg.norm(zero_phase(x, Ts, cutoff, order)))
 
 
-def edge_mask(valid: NDArray[np.bool_], edge: int) -> NDArray[np.bool_]:
+def segments(
+    valid: NDArray[np.bool_], breaks: NDArray[np.bool_] | None = None
+) -> list[tuple[int, int]]:
+    """[start, stop) of every contiguous run of True in ``valid`` (N,); a True in ``breaks``
+    (N,) starts a new run at that sample (a gap in time before it)."""
+    v = np.asarray(valid, bool)
+    start = v & ~np.concatenate([[False], v[:-1]])
+    if breaks is not None:
+        start |= v & np.asarray(breaks, bool)
+    a = np.flatnonzero(start)
+    out = []
+    for i, s in enumerate(a):
+        stop = a[i + 1] if i + 1 < len(a) else len(v)
+        invalid = np.flatnonzero(~v[s:stop])
+        out.append((int(s), int(s + invalid[0]) if len(invalid) else int(stop)))
+    return out
+
+
+def edge_mask(
+    valid: NDArray[np.bool_], edge: int, breaks: NDArray[np.bool_] | None = None
+) -> NDArray[np.bool_]:
     """True where a sample is valid and at least ``edge`` ticks from both ends of its
-    contiguous valid stretch (the ends of the log and the gaps, i.e. invalid samples)."""
+    contiguous stretch (:func:`segments`: the ends of the log, invalid samples, and the
+    time gaps marked in ``breaks``)."""
     keep = np.zeros(len(valid), bool)
-    for a, b in segments(valid):
+    for a, b in segments(valid, breaks):
         if b - a > 2 * edge:
             keep[a + edge : b - edge] = True
     return keep
+
+
+def time_gaps(t: FloatArray, Ts: float) -> tuple[NDArray[np.bool_], int]:
+    """Samples that follow a gap in time (more than 1.5 Ts since the previous one), (N,),
+    and the number of ticks missing in those gaps."""
+    dt = np.diff(np.asarray(t, float))
+    gap = np.concatenate([[False], dt > 1.5 * Ts])
+    missing = int(np.sum(np.round(dt[dt > 1.5 * Ts] / Ts) - 1))
+    return gap, missing
 
 
 def id_states(
@@ -115,39 +146,32 @@ def id_states(
     *,
     cutoff: float = DEFAULT_CUTOFF_HZ,
     edge_s: float = DEFAULT_EDGE_S,
-    valid: NDArray[np.bool_] | None = None,
 ) -> IdStates:
     """Filtered q, q̇, q̈, θ, θ̇, θ̈ and τ_m of a log (see the module docstring).
 
     The logged τ_m[k] is held over [t_k, t_k + Ts) (the simulator's and a real drive's zero-
     order hold); its value centred on t_k is (τ_m[k-1] + τ_m[k]) / 2, which is filtered.
-    Rows with a missing q, θ or τ_m (or False in ``valid``) split the log into stretches,
+    Gaps in time (ticks missing from ``log.t``) split the log into stretches,
     each filtered alone; samples within ``edge_s`` [s] of a stretch's ends are left out and
     counted.
 
     Raises:
-        IdentificationError: no stretch is longer than twice ``edge_s`` plus 1 s.
+        IdentificationError: fewer than 1 s of samples are left.
     """
     Ts = log.Ts
     edge = round(edge_s / Ts)
-    ok = (
-        np.all(np.isfinite(log.q), axis=1)
-        & np.all(np.isfinite(log.theta), axis=1)
-        & np.all(np.isfinite(log.tau_m), axis=1)
-    )
-    if valid is not None:
-        ok &= np.asarray(valid, bool)
-    n_missing = int(np.count_nonzero(~ok))
-    keep = edge_mask(ok, edge)
+    ok = np.ones(log.n_ticks, bool)  # SeaLog's q, θ, τ_m are finite: a dropout is a time gap
+    gap, n_missing = time_gaps(log.t, Ts)
+    keep = edge_mask(ok, edge, gap)
     if np.count_nonzero(keep) < int(1.0 / Ts):
         raise IdentificationError(
-            f"the log has {log.n_ticks} ticks ({log.duration:.2f} s, {n_missing} with a "
-            f"missing value); identification needs at least 1 s of samples further than "
+            f"the log has {log.n_ticks} ticks ({log.duration:.2f} s, {n_missing} missing in "
+            f"gaps); identification needs at least 1 s of samples further than "
             f"{edge_s:.2f} s from the log's ends and from gaps (the filter rings there)"
         )
     n = log.q.shape[1]
     out = np.full((9, log.n_ticks, n), np.nan)
-    for a, b in segments(ok):
+    for a, b in segments(ok, gap):
         if b - a <= 2 * edge:
             continue
         q = zero_phase(log.q[a:b], Ts, cutoff)
@@ -165,7 +189,7 @@ def id_states(
     return IdStates(
         o[8][:, 0], *o[:8],
         cutoff=float(cutoff),
-        n_edge=int(log.n_ticks - n_missing - np.count_nonzero(keep)),
+        n_edge=int(np.count_nonzero(ok) - np.count_nonzero(keep)),
         n_missing=n_missing,
         edge_s=float(edge_s),
     )

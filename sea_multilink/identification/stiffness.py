@@ -14,11 +14,19 @@ going down, :func:`sea_multilink.experiments.identification_runs.stiffness_steps
 separate; h̃ ≈ f_c is a by-product. ``hysteresis=False`` fits τ = K δ (+ c) alone, for a
 torque that has no friction in it (a torque sensor at the link).
 
-Static samples come from :func:`static_samples`: the log is cut into windows of
-``window_s``; a window counts as static when the offline-smoothed link and motor speeds of
-every joint stay below ``max_speed``; its direction is the sign of the joint's motor motion
-in the last window that was not static (windows after a motion of other joints alone are
-left out).
+Static samples of joint j come from :func:`static_samples`: the log is cut into windows of
+``window_s``; a window counts as static for joint j when the offline-smoothed link and motor
+speeds *of joint j* stay below ``max_speed``; the other links may ring or move slowly (their
+coupling changes joint j's load, which its spring deflection shows: τ_m = K δ + F holds
+whatever loads the link). Requiring every joint at rest at once found no window at all on
+the UR5, whose lightly damped links keep ringing. A window's direction is the sign of joint
+j's motor motion in its last window that was not static. Windows after another joint's
+motor moved (by more than 10 ``max_speed`` ``window_s``) while joint j rested are left out:
+its load changed under a stuck motor, whose friction then holds anything in [-f_c, f_c].
+
+A joint the holds do not load raises :class:`IdentificationError`; :func:`unloaded_reason`
+says why from the model: a vertical axis, or a gravity torque too small (a light link).
+The dynamic fit of :mod:`.motor_dynamics` identifies K without holds.
 """
 
 from __future__ import annotations
@@ -26,11 +34,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from sea_multilink.errors import IdentificationError
 from sea_multilink.estimation.differentiation import offline_smooth
 from sea_multilink.log import SeaLog
+from sea_multilink.robot import SeaRobot
 
 FloatArray = NDArray[np.float64]
 
@@ -85,8 +95,7 @@ def fit_stiffness(
         raise IdentificationError(
             f"stiffness of '{joint}': {len(d)} static samples (windows at rest after a motion "
             f"of this joint); at least {p + 2} are needed: hold the link at more torques, "
-            "reached from both directions (a joint gravity does not load, such as a vertical "
-            "axis, needs an external load)"
+            "reached from both directions"
         )
     span = float(tau.max() - tau.min()) if len(tau) else 0.0
     defl_span = float(d.max() - d.min()) if len(d) else 0.0
@@ -103,8 +112,7 @@ def fit_stiffness(
         raise IdentificationError(
             f"stiffness of '{joint}': the static torques span {span:.3g} N·m (< "
             f"{min_torque_span} N·m): K is undetermined. Load the joint with torques of "
-            "different sizes and directions (gravity cannot load a joint whose axis is "
-            "vertical: use an external load or a torque sensor)"
+            "different sizes and directions"
         )
     cols = [d]
     if direction is not None:
@@ -130,36 +138,103 @@ def fit_stiffness(
     )
 
 
+@dataclass(frozen=True)
+class StaticSamples:
+    """Static windows of one joint: mean deflection θ - q [rad], mean τ_m [N·m], approach
+    direction (±1), start time [s], (m,) each, and the mean pose of every joint [rad], (m, n)."""
+
+    deflection: FloatArray
+    torque: FloatArray
+    direction: FloatArray
+    t: FloatArray
+    q: FloatArray
+
+
 def static_samples(
     log: SeaLog,
     joint: int,
     *,
     window_s: float = 0.4,
     max_speed: float = 0.01,
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Mean deflection θ - q [rad], mean τ_m [N·m] and approach direction (±1) of every
-    static window of ``joint`` (see the module docstring)."""
+    others_max_speed: float = 0.1,
+) -> StaticSamples:
+    """The static windows of ``joint`` (see the module docstring): its link and motor
+    slower than ``max_speed`` [rad/s], the other joints slower than ``others_max_speed``."""
     Ts = log.Ts
-    _, dq, _ = offline_smooth(log.q, Ts)
-    _, dth, _ = offline_smooth(log.theta, Ts)
+    _, dq_all, _ = offline_smooth(log.q, Ts)
+    _, dth_all, _ = offline_smooth(log.theta, Ts)
+    dq, dth = dq_all[:, joint], dth_all[:, joint]
+    speed_others = np.maximum(np.abs(dq_all), np.abs(dth_all))
+    speed_others[:, joint] = 0.0
     w = max(round(window_s / Ts), 2)
-    defl, tau, direction = [], [], []
+    others = np.arange(log.q.shape[1]) != joint
+    moved = 10 * max_speed * window_s  # [rad] a step that is a motion, not a slip or a ring
+    defl, tau, direction, t0, pose = [], [], [], [], []
     last = 0.0
+    ref: FloatArray | None = None  # the other motors' angles at this joint's first rest
     for s in range(0, log.n_ticks - w + 1, w):
         sl = slice(s, s + w)
-        moving = max(np.max(np.abs(dq[sl])), np.max(np.abs(dth[sl]))) > max_speed
-        if moving:
+        if max(np.max(np.abs(dq[sl])), np.max(np.abs(dth[sl]))) > max_speed:
             step = log.theta[s + w - 1, joint] - log.theta[s, joint]
-            # direction of this joint's motion; 0 (sample left out) when other joints moved
-            # and this one did not: their load change may have slipped its motor either way
-            last = float(np.sign(step)) if abs(step) > 10 * max_speed * window_s else 0.0
+            # direction of this joint's motion; 0 (sample left out) for a slip too small to
+            # say from which side the friction holds it
+            last = float(np.sign(step)) if abs(step) > moved else 0.0
+            ref = None
             continue
         if last == 0.0:
+            continue
+        th_others = np.mean(log.theta[sl][:, others], axis=0)
+        if ref is None:
+            ref = th_others
+        if np.max(speed_others[sl]) > others_max_speed or np.any(np.abs(th_others - ref) > moved):
+            # another joint moved while this one rested: its load changed under a stuck
+            # motor, whose friction then holds anything in [-f_c, f_c], not ±f_c
+            last = 0.0
             continue
         defl.append(float(np.mean(log.theta[sl, joint] - log.q[sl, joint])))
         tau.append(float(np.mean(log.tau_m[sl, joint])))
         direction.append(last)
-    return np.array(defl), np.array(tau), np.array(direction)
+        t0.append(float(log.t[s]))
+        pose.append(np.mean(log.q[sl], axis=0))
+    q = np.array(pose) if pose else np.zeros((0, log.q.shape[1]))
+    return StaticSamples(np.array(defl), np.array(tau), np.array(direction), np.array(t0), q)
+
+
+def unloaded_reason(
+    robot: SeaRobot, samples: StaticSamples, joint: int, *, min_torque_span: float = 0.5
+) -> str:
+    """Why the holds of ``samples`` do not determine joint ``joint``'s K, from the model: no
+    static window, a vertical axis at every hold, or a gravity torque spanning less than
+    ``min_torque_span`` [N·m] (the light link, or a centre of mass near the axis)."""
+    name = robot.joint_names[joint]
+    if len(samples.q) == 0:
+        return (
+            f"'{name}' never came to rest after a motion of its own (link and motor slower "
+            "than the window's speed limit): no static window"
+        )
+    g = np.asarray(robot.config.gravity, float)
+    g_hat = g / (np.linalg.norm(g) or 1.0)
+    jid = robot.model.getJointId(name)
+    data = robot.model.createData()
+    cos, tau_g = [], []
+    for qk in samples.q:
+        pin.forwardKinematics(robot.model, data, qk)
+        R = data.oMi[jid].rotation
+        cos.append(abs(float(g_hat @ (R @ robot.joint_axis(joint)))))
+        tau_g.append(float(robot.gravity_torque(qk)[joint]))
+    span = float(np.ptp(tau_g))
+    if min(cos) > 0.999:
+        return f"the axis of '{name}' is vertical at every hold: gravity cannot load it"
+    if span < min_torque_span:
+        return (
+            f"gravity loads '{name}' by only {span:.3g} N·m over the holds (its torque spans "
+            f"{min(tau_g):+.3g} to {max(tau_g):+.3g} N·m; a span of {min_torque_span} N·m is "
+            "needed): the link is light or its centre of mass is near the axis"
+        )
+    return (
+        f"{len(samples.q)} static windows of '{name}' with gravity torques spanning "
+        f"{span:.3g} N·m, but the fit failed"
+    )
 
 
 def identify_stiffness(
@@ -172,11 +247,11 @@ def identify_stiffness(
     min_torque_span: float = 0.5,
 ) -> StiffnessFit:
     """:func:`static_samples` then :func:`fit_stiffness` for one joint of a log."""
-    d, tau, s = static_samples(log, joint, window_s=window_s, max_speed=max_speed)
+    sm = static_samples(log, joint, window_s=window_s, max_speed=max_speed)
     return fit_stiffness(
-        d,
-        tau,
-        s if hysteresis else None,
+        sm.deflection,
+        sm.torque,
+        sm.direction if hysteresis else None,
         joint=log.joint_names[joint],
         min_torque_span=min_torque_span,
     )

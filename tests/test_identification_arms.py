@@ -1,0 +1,149 @@
+"""Identification on arms we did not design (issue 11, part 6): K from dynamic data, the
+link side of an arm whose joint origins carry rotations (tests/data/arms/rot3.urdf, not a
+bundled robot) from a recording cut mid-motion with a dropout, poorly determined
+combinations left at the prior, and the reasons given for everything left out."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sea_multilink.errors import IdentificationError
+from sea_multilink.experiments.identification_runs import as_recorded, run_excitation
+from sea_multilink.identification import link_dynamics as ld
+from sea_multilink.identification.excitation import optimize_excitation
+from sea_multilink.identification.pipeline import identify_dynamics
+from sea_multilink.identification.states import edge_mask, id_states, segments, time_gaps
+from sea_multilink.identification.stiffness import StaticSamples, unloaded_reason
+from sea_multilink.log import SeaLog
+from sea_multilink.robot import SeaRobot
+
+ARMS = Path(__file__).parent / "data" / "arms"
+
+
+@pytest.fixture(scope="module")
+def rot3() -> SeaRobot:
+    return SeaRobot.from_yaml(ARMS / "rot3_sea.yaml")
+
+
+@pytest.fixture(scope="module")
+def rot3_logs(rot3: SeaRobot) -> tuple[SeaLog, SeaLog]:
+    e1 = optimize_excitation(rot3, maxiter=2, seed=0)
+    e2 = optimize_excitation(rot3, maxiter=2, seed=1)
+    L1 = run_excitation(rot3, e1.scenario(), seed=1).log
+    L2 = run_excitation(rot3, e2.scenario(), seed=2).log
+    return L1, L2
+
+
+def test_segments_edges_and_gaps() -> None:
+    valid = np.ones(30, bool)
+    valid[10:12] = False
+    breaks = np.zeros(30, bool)
+    breaks[20] = True
+    assert segments(valid, breaks) == [(0, 10), (12, 20), (20, 30)]
+    keep = edge_mask(valid, 2, breaks)
+    assert np.flatnonzero(keep).tolist() == [2, 3, 4, 5, 6, 7, 14, 15, 16, 17, 22, 23, 24, 25, 26, 27]
+    t = np.r_[np.arange(10), np.arange(13, 20)] * 0.002
+    gap, missing = time_gaps(t, 0.002)
+    assert np.flatnonzero(gap).tolist() == [10] and missing == 3
+
+
+def test_rotated_arm_cut_mid_motion_with_dropout(
+    rot3: SeaRobot, rot3_logs: tuple[SeaLog, SeaLog]
+) -> None:
+    """A training log that starts and stops mid-swing and loses 0.3 s: K of every joint
+    from the dynamic data within 1 %, the samples near the cuts and the gap left out and
+    counted, the link side within 1 % of the torque RMS against the true torque on an
+    independent validation log, and nothing left out."""
+    L1, L2 = rot3_logs
+    cut = as_recorded(L1, 2.0, L1.t[-1] - 2.0, dropout=(6.0, 6.3))
+    S = id_states(cut)
+    assert S.n_missing == 150
+    assert S.n_edge == 4 * 200  # 0.4 s at 2 ms at both ends of both stretches
+    res = identify_dynamics(rot3, cut, validate=L2)
+    for j, jd in enumerate(res.joints):
+        assert jd.diagnostics["stiffness"]["source"].startswith("dynamic"), jd.name
+        assert abs(jd.params["K"].value / rot3.K[j] - 1) < 0.01, jd.name
+        for p, true in (("J_m", rot3.J_m[j]), ("f_v", rot3.f_v[j]), ("f_c", rot3.f_c[j])):
+            assert abs(jd.params[p].value / true - 1) < 0.05, (jd.name, p)
+    assert res.left_out == []
+    for name, v in res.validation.items():
+        assert v["link_vs_truth"]["relative_rms"] < 0.01, name
+        # the measured torque cannot validate below the encoders' floor
+        assert v["link"]["rms_error"] < max(0.01 * v["link"]["rms_torque"], 1.5 * v["link"]["noise_floor"])
+    # the base parameters against the truth, as the torque their error moves
+    S = id_states(L2)
+    true_tau = ld.predict_link_torque(rot3, ld.nominal_parameters(rot3), S.q, S.dq, S.ddq)
+    pred = ld.predict_link_torque(rot3, np.asarray(res.link_parameters), S.q, S.dq, S.ddq)
+    rel = np.sqrt(np.mean((pred - true_tau) ** 2, axis=0) / np.mean(true_tau**2, axis=0))
+    assert np.all(rel < 0.01), rel
+
+
+def test_poorly_determined_combinations_left_at_a_wrong_prior(rot3: SeaRobot) -> None:
+    """Gentle data see few directions: those are fitted, the others stay at the prior (here
+    20 % off the truth) and are named with the reason; 'raise' still rejects."""
+    rng = np.random.default_rng(3)
+    t = np.linspace(0, 4, 600)[:, None]
+    w = np.array([[1.0, 1.7, 2.3]])
+    q = 0.3 * np.sin(w * t) + np.array([[0.0, 0.5, 0.2]])
+    dq = 0.3 * w * np.cos(w * t)
+    ddq = -0.3 * w**2 * np.sin(w * t)
+    q[:, 2], dq[:, 2], ddq[:, 2] = 0.2, 0.0, 0.0  # the elbow does not move
+    x_true = ld.nominal_parameters(rot3)
+    tau = ld.predict_link_torque(rot3, x_true, q, dq, ddq)
+    tau += rng.normal(0, 0.002, tau.shape)
+    prior = x_true.copy()
+    prior[: 10 * rot3.n] *= 1.2  # a consistent but wrong prior
+    fit = ld.fit_multilink(rot3, q, dq, ddq, tau, prior=prior)
+    assert fit.left_at_prior, "gentle data should leave combinations undetermined"
+    assert all("left at the URDF prior (" in s for s in fit.left_at_prior)
+    assert any("C_link" in s or "elbow" in s for s in fit.left_at_prior)
+    # what the data see is fitted (within 1 % of each joint's torque or 1.5x the noise; the
+    # physically consistent body nearest to "seen part true, rest 20 % off" is not exact),
+    # the prior alone is 20 % off
+    rms = np.sqrt(np.mean(tau**2, axis=0))
+    pred = ld.predict_link_torque(rot3, fit.value, q, dq, ddq)
+    assert np.all(np.sqrt(np.mean((pred - tau) ** 2, axis=0)) < np.maximum(0.01 * rms, 0.003))
+    free = ld.fit_multilink(rot3, q, dq, ddq, tau, prior=prior, physical=False)
+    pred = ld.predict_link_torque(rot3, free.value, q, dq, ddq)
+    assert np.all(np.sqrt(np.mean((pred - tau) ** 2, axis=0)) < 0.003)  # the noise: 0.002
+    prior_pred = ld.predict_link_torque(rot3, prior, q, dq, ddq)
+    assert np.all(np.sqrt(np.mean((prior_pred - tau) ** 2, axis=0)) > 0.15 * rms)
+    # the directions left out follow the prior, the rest does not move
+    prior2 = x_true.copy()
+    prior2[: 10 * rot3.n] *= 0.8
+    free2 = ld.fit_multilink(rot3, q, dq, ddq, tau, prior=prior2, physical=False)
+    pred2 = ld.predict_link_torque(rot3, free2.value, q, dq, ddq)
+    assert np.sqrt(np.mean((pred2 - pred) ** 2)) < 0.003
+    assert np.max(np.abs(free2.base_value - free.base_value)) > 0.01
+    with pytest.raises(IdentificationError, match="condition number inf"):
+        ld.fit_multilink(rot3, q, dq, ddq, tau, prior=prior, undetermined="raise")
+
+
+def test_unloaded_reasons_name_the_cause(rot3: SeaRobot) -> None:
+    """A vertical axis is named as such; a horizontal axis with a light link is not blamed
+    on a vertical axis (the double pendulum's joint2: 0.33 kg, 0.1 m)."""
+    rng = np.random.default_rng(0)
+    poses = np.column_stack([rng.uniform(-1, 1, 9), np.full(9, 0.3), np.full(9, 0.2)])
+    empty = np.zeros(9)
+    sm = StaticSamples(empty, empty, empty, empty, poses)
+    assert "vertical at every hold" in unloaded_reason(rot3, sm, 0)
+    dp = SeaRobot.from_yaml(ARMS / "double_pendulum_sea.yaml")
+    poses = np.column_stack([np.full(9, np.pi), np.linspace(-0.3, 0.3, 9)])
+    why = unloaded_reason(dp, StaticSamples(empty, empty, empty, empty, poses), 1)
+    assert "vertical" not in why
+    assert "gravity loads 'joint2' by only" in why and "light" in why
+    none = StaticSamples(empty[:0], empty[:0], empty[:0], empty[:0], np.zeros((0, 2)))
+    assert "never came to rest" in unloaded_reason(dp, none, 1)
+
+
+def test_too_little_load_keeps_the_config_k_and_says_why(
+    rot3: SeaRobot, rot3_logs: tuple[SeaLog, SeaLog]
+) -> None:
+    L1, _ = rot3_logs
+    res = identify_dynamics(rot3, L1, max_k_rel_se=1e-7)
+    assert len([s for s in res.left_out if ".K: not identified" in s]) == 3
+    assert all("the motion loads it with" in s and "too little" in s for s in res.left_out)
+    assert all("K" not in jd.params for jd in res.joints)
