@@ -1,13 +1,16 @@
 """The identification and calibration figures of docs/identification.md (issue 4, section 6).
 
 Simulated data with the configs' sensor specs and noise (the paper's for the rig), seeded.
-Run: python benchmarks/bench_identification.py   (about a minute on one core)
+Run: python benchmarks/bench_identification.py   (a few minutes on one core)
+     python benchmarks/bench_identification.py arms   (issue 11: the UR5, the Z1 and the
+         double pendulum of example-robot-data as SEA arms, tests/data/arms/; longer)
 """
 
 from __future__ import annotations
 
 import math
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -16,6 +19,7 @@ from sea_multilink.errors import IdentificationError
 from sea_multilink.estimation.accel_model import SensorGeometry
 from sea_multilink.experiments.identification_runs import (
     PAPER_RIG_TABLE4,
+    as_recorded,
     run_excitation,
     run_stiffness,
     uncalibrated,
@@ -24,9 +28,12 @@ from sea_multilink.experiments.scenarios import calibration, run_scenario
 from sea_multilink.identification.accel_calibration import calibrate_accelerometer
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import identify_dynamics
+from sea_multilink.identification.states import id_states
 from sea_multilink.motion.scenario import Scenario
 from sea_multilink.motion.trajectory import FourierTrajectory
 from sea_multilink.robot import SeaRobot
+
+ARMS = Path(__file__).resolve().parents[1] / "tests" / "data" / "arms"
 
 
 def rig_table() -> None:
@@ -132,14 +139,89 @@ def accel_table() -> None:
             )
 
 
+def edge_table() -> None:
+    """q̈ of arm3's excitation log cut 3 s after its start and before its end (mid-swing),
+    against the uncut log's q̈ at the same ticks, by distance from the cut (issue 11, part 0)."""
+    robot = SeaRobot.from_yaml("arm3")
+    log = run_excitation(robot, optimize_excitation(robot, maxiter=1, seed=0).scenario(), seed=1).log
+    full = id_states(log, edge_s=0.0)
+    a = round(3.0 / log.Ts)
+    cut = id_states(as_recorded(log, log.t[a], log.t[-a]), edge_s=0.0)
+    ref = full.ddq[a : a + len(cut.t)]
+    err = np.abs(cut.ddq - ref) / np.sqrt(np.mean(ref**2, axis=0))
+    print("\n| distance from the cut [s] | max abs q̈ error / q̈ RMS, per joint |")
+    print("|---|---|")
+    for d in (0.0, 0.1, 0.2, 0.3, 0.4, 0.5):
+        k = round(d / log.Ts)
+        w = slice(k, k + 25), slice(len(err) - k - 25, len(err) - k)
+        e = np.maximum(err[w[0]].max(axis=0), err[w[1]].max(axis=0))
+        print(f"| {d:.1f} | {', '.join(f'{100 * v:.3g} %' for v in e)} |")
+
+
+def real_arm_table(name: str, maxiter: int, *, stiffness: bool = False, **kw: float) -> bool:
+    """K, validation and everything left out for an arm of tests/data/arms (issue 11, part
+    6); True when K (where identified) and the link side vs the true torque are within 1 %."""
+    robot = SeaRobot.from_yaml(ARMS / f"{name}.yaml")
+    e1 = optimize_excitation(robot, maxiter=maxiter, seed=0, **kw)  # type: ignore[arg-type]
+    e2 = optimize_excitation(robot, maxiter=maxiter, seed=1, **kw)  # type: ignore[arg-type]
+    L1 = run_excitation(robot, e1.scenario(), seed=1).log
+    L2 = run_excitation(robot, e2.scenario(), seed=2).log
+    st = run_stiffness(robot, seed=11).log if stiffness else None
+    # the training log as recorded: started and stopped mid-motion, a 0.3 s dropout
+    L1 = as_recorded(L1, 2.0, L1.t[-1] - 2.0, dropout=(6.0, 6.3))
+    res = identify_dynamics(robot, L1, validate=L2, stiffness_log=st)
+    print(
+        f"\n{name} {kw or ''}{' + static holds' if stiffness else ''}: excitation cond "
+        f"{e1.cond_start:.3g} (random) -> {e1.cond:.3g}; {res.base['rank']} base parameters, "
+        f"base regressor cond {res.base['cond']:.3g}, consistent {res.base['consistent']}; "
+        f"training samples left out near the cuts and the gap: {res.samples['training_edge']}"
+        f", missing {res.samples['training_missing']}"
+    )
+    print(
+        "| joint | K true | K identified | std error | K error | K from | torque RMS [N·m] | "
+        "link RMS err | link rel. RMS | noise floor | rel. RMS vs true torque | motor rel. RMS |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    ok = True
+    for j, jd in enumerate(res.joints):
+        v = res.validation[jd.name]
+        lk, lt = v["link"], v["link_vs_truth"]
+        k = jd.params.get("K")
+        st_diag = jd.diagnostics["stiffness"]
+        if k is None:
+            ks, src = "left out", "-"
+        else:
+            err = k.value / robot.K[j] - 1
+            ok &= abs(err) < 0.01
+            ks = f"{k.value:.5g} | {k.std_error:.2g} | {100 * err:+.2f} %"
+            src = "static holds" if st_diag["source"] == "static holds" else "dynamic"
+        if k is None:
+            ks += " | - | -"
+        ok &= lt["relative_rms"] < 0.01
+        print(
+            f"| {jd.name} | {robot.K[j]:g} | {ks} | {src} | {lk['rms_torque']:.4g} | "
+            f"{lk['rms_error']:.3g} | {100 * lk['relative_rms']:.2f} % | "
+            f"{lk['noise_floor']:.2g} | {100 * lt['relative_rms']:.2f} % | "
+            f"{100 * v['motor']['relative_rms']:.2f} % |"
+        )
+    for t in res.left_out:
+        print(f"left out: {t}")
+    for jd in res.joints:
+        d = jd.diagnostics["stiffness"]
+        if isinstance(d, dict) and "static" in d:
+            print(f"{jd.name}: K from the dynamic data; {d['static']}")
+    print(f"{name}: {'PASS' if ok else 'FAIL'} (K and link side vs true torque within 1 %)")
+    return ok
+
+
 def undetermined() -> None:
     rig = SeaRobot.from_yaml("paper_rig", calibrated=False)
-    traj = FourierTrajectory(np.zeros(1), np.array([[0.05]]), np.array([[0.0]]), 0.2, 0.2, 1.6)
-    log = run_excitation(rig, Scenario("short", traj, np.zeros(1), 1.6, False), seed=0).log
+    traj = FourierTrajectory(np.zeros(1), np.array([[0.05]]), np.array([[0.0]]), 0.2, 0.2, 2.4)
+    log = run_excitation(rig, Scenario("short", traj, np.zeros(1), 2.4, False), seed=0).log
     try:
         identify_dynamics(rig, log)
     except IdentificationError as e:
-        print(f"\ntoo short / too gentle (1.6 s, 0.04 rad): IdentificationError: {e}")
+        print(f"\ntoo short / too gentle (2.4 s, 0.04 rad): IdentificationError: {e}")
 
 
 if __name__ == "__main__":
@@ -149,10 +231,20 @@ if __name__ == "__main__":
     if sys.argv[1:] == ["panda"]:
         arm_table("panda", 10, f0=0.2, v_max=2.6, a_max=25.0)
         raise SystemExit
+    if sys.argv[1:] == ["arms"]:
+        good = [
+            real_arm_table("ur5_sea", 3, stiffness=True),
+            real_arm_table("z1_sea", 3),
+            real_arm_table("z1_sea", 3, f0=0.2, v_max=2.6, a_max=25.0),
+            real_arm_table("double_pendulum_sea", 3, stiffness=True),
+        ]
+        print(f"\n({time.perf_counter() - start:.0f} s)")
+        raise SystemExit(0 if all(good) else 1)
     rig_table()
     arm_table("arm3", 20)
     arm_table("panda", 10)  # the defaults: joint 7 barely loaded (0.02 N·m RMS): rejected
     arm_table("panda", 10, f0=0.2, v_max=2.6, a_max=25.0)  # faster: joint 7 loaded 3x more
     accel_table()
+    edge_table()
     undetermined()
     print(f"\n({time.perf_counter() - start:.0f} s)")

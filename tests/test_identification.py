@@ -102,11 +102,15 @@ def test_physical_consistency_enforced(arm3: SeaRobot) -> None:
 
 
 def test_too_gentle_data_raises_naming_cond_and_parameters(arm3: SeaRobot) -> None:
+    """undetermined="raise" rejects; the default leaves the combinations at the prior and
+    names them (tests/test_identification_arms.py checks the values)."""
     q, dq, ddq = _gentle_states(arm3)
     tau = ld.predict_link_torque(arm3, ld.nominal_parameters(arm3), q, dq, ddq)
     tau = tau + np.random.default_rng(0).normal(0, 0.01, tau.shape)
     with pytest.raises(IdentificationError, match=r"condition number .* undetermined"):
-        ld.fit_multilink(arm3, q, dq, ddq, tau)
+        ld.fit_multilink(arm3, q, dq, ddq, tau, undetermined="raise")
+    fit = ld.fit_multilink(arm3, q, dq, ddq, tau)
+    assert len(fit.left_at_prior) >= 5 and all("URDF prior" in s for s in fit.left_at_prior)
 
 
 def test_too_gentle_rig_data_raises(rig: SeaRobot) -> None:
@@ -163,8 +167,8 @@ def test_rig_parameters_recovered(rig: SeaRobot, rig_logs: dict[str, object]) ->
 
 
 def test_short_run_raises_undetermined(rig: SeaRobot) -> None:
-    traj = FourierTrajectory(np.zeros(1), np.array([[0.05]]), np.array([[0.0]]), 0.2, 0.2, 1.6)
-    log = run_excitation(rig, Scenario("short", traj, np.zeros(1), 1.6, False), seed=0).log
+    traj = FourierTrajectory(np.zeros(1), np.array([[0.05]]), np.array([[0.0]]), 0.2, 0.2, 2.4)
+    log = run_excitation(rig, Scenario("short", traj, np.zeros(1), 2.4, False), seed=0).log
     with pytest.raises(IdentificationError, match="condition number"):
         identify_dynamics(rig, log)
 
