@@ -143,7 +143,8 @@ def edge_table() -> None:
     """q̈ of arm3's excitation log cut 3 s after its start and before its end (mid-swing),
     against the uncut log's q̈ at the same ticks, by distance from the cut (issue 11, part 0)."""
     robot = SeaRobot.from_yaml("arm3")
-    log = run_excitation(robot, optimize_excitation(robot, maxiter=1, seed=0).scenario(), seed=1).log
+    exc = optimize_excitation(robot, maxiter=1, seed=0)
+    log = run_excitation(robot, exc.scenario(), seed=1).log
     full = id_states(log, edge_s=0.0)
     a = round(3.0 / log.Ts)
     cut = id_states(as_recorded(log, log.t[a], log.t[-a]), edge_s=0.0)

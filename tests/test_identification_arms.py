@@ -44,7 +44,8 @@ def test_segments_edges_and_gaps() -> None:
     breaks[20] = True
     assert segments(valid, breaks) == [(0, 10), (12, 20), (20, 30)]
     keep = edge_mask(valid, 2, breaks)
-    assert np.flatnonzero(keep).tolist() == [2, 3, 4, 5, 6, 7, 14, 15, 16, 17, 22, 23, 24, 25, 26, 27]
+    expected = [*range(2, 8), *range(14, 18), *range(22, 28)]
+    assert np.flatnonzero(keep).tolist() == expected
     t = np.r_[np.arange(10), np.arange(13, 20)] * 0.002
     gap, missing = time_gaps(t, 0.002)
     assert np.flatnonzero(gap).tolist() == [10] and missing == 3
@@ -72,7 +73,8 @@ def test_rotated_arm_cut_mid_motion_with_dropout(
     for name, v in res.validation.items():
         assert v["link_vs_truth"]["relative_rms"] < 0.01, name
         # the measured torque cannot validate below the encoders' floor
-        assert v["link"]["rms_error"] < max(0.01 * v["link"]["rms_torque"], 1.5 * v["link"]["noise_floor"])
+        lk = v["link"]
+        assert lk["rms_error"] < max(0.01 * lk["rms_torque"], 1.5 * lk["noise_floor"])
     # the base parameters against the truth, as the torque their error moves
     S = id_states(L2)
     true_tau = ld.predict_link_torque(rot3, ld.nominal_parameters(rot3), S.q, S.dq, S.ddq)

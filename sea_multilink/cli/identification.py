@@ -47,10 +47,19 @@ def _identify(args: argparse.Namespace) -> int:
         print(f"{j.name}: {vals}")
     if "cond" in res.base:
         print(f"link side: condition number {res.base['cond']:.3g}")
+    if res.samples:
+        print(
+            f"samples left out within {res.samples['edge_s']:g} s of the log's ends and gaps: "
+            f"{res.samples['training_edge']} (ticks missing in gaps: "
+            f"{res.samples['training_missing']})"
+        )
+    for t in res.left_out:
+        print(f"left out: {t}")
     for name, v in res.validation.items():
         print(
             f"validation {name}: link RMS {v['link']['rms_error']:.4g} N·m "
-            f"({100 * v['link']['relative_rms']:.2f} %), max {v['link']['max_error']:.4g}; "
+            f"({100 * v['link']['relative_rms']:.2f} %; the encoders' floor "
+            f"{v['link']['noise_floor']:.2g} N·m), max {v['link']['max_error']:.4g}; "
             f"motor RMS {v['motor']['rms_error']:.4g} N·m "
             f"({100 * v['motor']['relative_rms']:.2f} %), max {v['motor']['max_error']:.4g}"
         )

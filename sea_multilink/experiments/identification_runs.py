@@ -151,8 +151,17 @@ def as_recorded(
     if dropout is not None:
         keep &= ~((log.t >= dropout[0]) & (log.t < dropout[1]))
     T = log.truth
-    truth = None if T is None else TrueState(T.q[keep], T.dq[keep], T.ddq[keep], T.theta[keep],
-                                            T.tau_ext[keep])  # fmt: skip
+    truth = None
+    if T is not None:
+        truth = TrueState(T.q[keep], T.dq[keep], T.ddq[keep], T.theta[keep], T.tau_ext[keep])
     ref = None if log.tau_ext_ref is None else log.tau_ext_ref[keep]
-    return replace(log, t=log.t[keep], q=log.q[keep], theta=log.theta[keep],
-                   tau_m=log.tau_m[keep], acc=log.acc[keep], tau_ext_ref=ref, truth=truth)  # fmt: skip
+    return replace(
+        log,
+        t=log.t[keep],
+        q=log.q[keep],
+        theta=log.theta[keep],
+        tau_m=log.tau_m[keep],
+        acc=log.acc[keep],
+        tau_ext_ref=ref,
+        truth=truth,
+    )

@@ -353,7 +353,7 @@ def fit_multilink(
     elif undetermined != "prior":
         raise ValueError(f"undetermined must be 'prior' or 'raise', not {undetermined!r}")
     N, r = Yb.shape
-    if N <= r:
+    if r >= N:
         check_excitation(Yb, yw, base.names, what=what)  # raises: too few samples
     norms = np.linalg.norm(Yb, axis=0)
     norms[norms == 0] = 1.0  # a column the data do not move: a zero singular value
@@ -364,7 +364,7 @@ def fit_multilink(
     sigma = np.sqrt(max(resid2, 0.0) / (N - r) * max(samples_per_independent, 1.0))
     y_norm = float(np.linalg.norm(yw)) or 1.0
     share = sigma / np.maximum(S, 1e-300) / y_norm  # torque share of one se per direction
-    keep = (share <= max_rel_se) & (S >= S[0] / max_cond)
+    keep = (share <= max_rel_se) & (S[0] / max_cond <= S)
     left: list[str] = []
     for i in np.flatnonzero(~keep):
         why = (

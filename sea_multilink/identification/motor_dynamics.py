@@ -104,9 +104,7 @@ def fit_motor(
     return MotorFit(joint, fit, int(np.count_nonzero(~fast)))
 
 
-def predict_motor_torque(
-    states: IdStates, K: FloatArray, j: int, beta: FloatArray
-) -> FloatArray:
+def predict_motor_torque(states: IdStates, K: FloatArray, j: int, beta: FloatArray) -> FloatArray:
     """Predicted τ_m = J_m θ̈ + f_v θ̇ + f_c sign θ̇ + τ_sp of joint j [N·m], (N,), with
     beta = (J_m, f_v, f_c) (a fourth entry, a fitted K, is ignored: ``K[j]`` is used)."""
     b = np.asarray(beta, float)[:3]

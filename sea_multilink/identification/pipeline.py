@@ -141,15 +141,15 @@ def identify_dynamics(
                                   max_rel_se=max_rel_se)  # fmt: skip
         if stiff[j] is None and dynamic_stiffness:
             try:
-                mf = fit_motor(S, K, j, stiffness=True, **kw)
+                mk = fit_motor(S, K, j, stiffness=True, **kw)
             except IdentificationError as e:
                 why_not[j].append(f"dynamic data: {e}")
             else:
-                k, se = float(mf.fit.value[3]), float(mf.fit.std_error[3])
+                k, se = float(mk.fit.value[3]), float(mk.fit.std_error[3])
                 if se <= max_k_rel_se * abs(k):
                     K[j] = k
                     k_dyn[j] = ParameterValue(k, se)
-                    motors.append(mf)
+                    motors.append(mk)
                     continue
                 rms = float(np.sqrt(np.mean(S.tau_sp(robot.K)[:, j] ** 2)))
                 why_not[j].append(
@@ -265,9 +265,7 @@ def identify_dynamics(
     )
 
 
-def measured_torque_noise(
-    robot: SeaRobot, K: FloatArray, cutoff: float, Ts: float
-) -> FloatArray:
+def measured_torque_noise(robot: SeaRobot, K: FloatArray, cutoff: float, Ts: float) -> FloatArray:
     """RMS [N·m] per joint of what the encoders' quantisation leaves in the filtered measured
     spring torque K (θ - q): K sqrt(Δ_link² + Δ_motor²) / sqrt(12) times the filter's
     :func:`noise_gain` (quantisation as white noise, which it is for a moving joint).

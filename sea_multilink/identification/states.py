@@ -187,7 +187,15 @@ def id_states(
         ]  # fmt: skip
     o = out[:, keep]
     return IdStates(
-        o[8][:, 0], *o[:8],
+        o[8][:, 0],
+        o[0],
+        o[1],
+        o[2],
+        o[3],
+        o[4],
+        o[5],
+        o[6],
+        o[7],
         cutoff=float(cutoff),
         n_edge=int(np.count_nonzero(ok) - np.count_nonzero(keep)),
         n_missing=n_missing,
