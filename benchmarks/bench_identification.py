@@ -2,8 +2,9 @@
 
 Simulated data with the configs' sensor specs and noise (the paper's for the rig), seeded.
 Run: python benchmarks/bench_identification.py   (a few minutes on one core)
-     python benchmarks/bench_identification.py arms   (issue 11: the UR5, the Z1 and the
-         double pendulum of example-robot-data as SEA arms, tests/data/arms/; longer)
+     python benchmarks/bench_identification.py arms [NAME ...]   (issue 11: the UR5, the Z1
+         and the double pendulum of example-robot-data as SEA arms, and rot3, an arm with
+         rotated joint origins, all in tests/data/arms/; longer; exit 1 if one fails)
 """
 
 from __future__ import annotations
@@ -160,11 +161,14 @@ def edge_table() -> None:
 
 
 def real_arm_table(name: str, maxiter: int, *, stiffness: bool = False, **kw: float) -> bool:
-    """K, validation and everything left out for an arm of tests/data/arms (issue 11, part
-    6); True when K (where identified) and the link side vs the true torque are within 1 %."""
-    robot = SeaRobot.from_yaml(ARMS / f"{name}.yaml")
-    e1 = optimize_excitation(robot, maxiter=maxiter, seed=0, **kw)  # type: ignore[arg-type]
-    e2 = optimize_excitation(robot, maxiter=maxiter, seed=1, **kw)  # type: ignore[arg-type]
+    """K, validation and everything left out for an arm of tests/data/arms or a bundled one
+    (issue 11, part 6), from a training log cut mid-motion with a 0.3 s dropout; True when K
+    (where identified) and the link side vs the true torque are within 1 %."""
+    path = ARMS / f"{name}.yaml"
+    robot = SeaRobot.from_yaml(path if path.exists() else name)  # else a bundled robot
+    # 22 s: 2 or 4 periods of the excitation plus its ramps
+    e1 = optimize_excitation(robot, maxiter=maxiter, seed=0, duration=22.0, **kw)  # type: ignore[arg-type]
+    e2 = optimize_excitation(robot, maxiter=maxiter, seed=1, duration=22.0, **kw)  # type: ignore[arg-type]
     L1 = run_excitation(robot, e1.scenario(), seed=1).log
     L2 = run_excitation(robot, e2.scenario(), seed=2).log
     st = run_stiffness(robot, seed=11).log if stiffness else None
@@ -232,13 +236,15 @@ if __name__ == "__main__":
     if sys.argv[1:] == ["panda"]:
         arm_table("panda", 10, f0=0.2, v_max=2.6, a_max=25.0)
         raise SystemExit
-    if sys.argv[1:] == ["arms"]:
-        good = [
-            real_arm_table("ur5_sea", 3, stiffness=True),
-            real_arm_table("z1_sea", 3),
-            real_arm_table("z1_sea", 3, f0=0.2, v_max=2.6, a_max=25.0),
-            real_arm_table("double_pendulum_sea", 3, stiffness=True),
-        ]
+    if sys.argv[1:2] == ["arms"]:
+        runs = {
+            "ur5_sea": lambda: real_arm_table("ur5_sea", 3, stiffness=True),
+            "z1_sea": lambda: real_arm_table("z1_sea", 3),
+            "double_pendulum_sea": lambda: real_arm_table("double_pendulum_sea", 3, stiffness=True),
+            "rot3_sea": lambda: real_arm_table("rot3_sea", 3),
+            "arm3": lambda: real_arm_table("arm3", 3, stiffness=True),
+        }
+        good = [runs[k]() for k in (sys.argv[2:] or runs)]
         print(f"\n({time.perf_counter() - start:.0f} s)")
         raise SystemExit(0 if all(good) else 1)
     rig_table()

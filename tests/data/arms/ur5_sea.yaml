@@ -72,6 +72,11 @@ joints:
     link_encoder_bits: 17
     torque_limit: 28.0
     motor_torque_noise: 0.005
+identification:
+  excitation:                # faster than the default (as the Panda's): the base joint and the
+    f0: 0.2                  # wrist roll carry torques well above the encoders' floor
+    v_max: 2.6               # [rad/s]
+    a_max: 25.0              # [rad/s^2]
 home: [0.0, -1.2, 1.2, -1.5, -1.57, 0.0]
 sim:
   substeps: 8
