@@ -139,6 +139,8 @@ def test_unloaded_reasons_name_the_cause(rot3: SeaRobot) -> None:
     assert "gravity loads 'joint2' by only" in why and "light" in why
     none = StaticSamples(empty[:0], empty[:0], empty[:0], empty[:0], np.zeros((0, 2)))
     assert "never came to rest" in unloaded_reason(dp, none, 1)
+    one = StaticSamples(empty[:1], empty[:1], empty[:1], empty[:1], poses[:1])
+    assert "in only 1 window(s)" in unloaded_reason(dp, one, 1)
 
 
 def test_too_little_load_keeps_the_config_k_and_says_why(

@@ -204,8 +204,9 @@ def unloaded_reason(
     robot: SeaRobot, samples: StaticSamples, joint: int, *, min_torque_span: float = 0.5
 ) -> str:
     """Why the holds of ``samples`` do not determine joint ``joint``'s K, from the model: no
-    static window, a vertical axis at every hold, or a gravity torque spanning less than
-    ``min_torque_span`` [N·m] (the light link, or a centre of mass near the axis)."""
+    static window, a vertical axis at every hold, fewer than 4 static windows, or a gravity
+    torque spanning less than ``min_torque_span`` [N·m] (the light link, or a centre of mass
+    near the axis)."""
     name = robot.joint_names[joint]
     if len(samples.q) == 0:
         return (
@@ -225,6 +226,11 @@ def unloaded_reason(
     span = float(np.ptp(tau_g))
     if min(cos) > 0.999:
         return f"the axis of '{name}' is vertical at every hold: gravity cannot load it"
+    if len(samples.q) < 4:
+        return (
+            f"'{name}' came to rest after a motion of its own in only {len(samples.q)} "
+            "window(s) (its link keeps ringing in the holds): too few to fit K"
+        )
     if span < min_torque_span:
         return (
             f"gravity loads '{name}' by only {span:.3g} N·m over the holds (its torque spans "
