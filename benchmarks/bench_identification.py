@@ -143,7 +143,7 @@ def accel_table() -> None:
 def edge_table() -> None:
     """q̈ of arm3's excitation log cut 3 s after its start and before its end (mid-swing),
     against the uncut log's q̈ at the same ticks, by distance from the cut (issue 11, part 0)."""
-    robot = SeaRobot.from_yaml("arm3")
+    robot = SeaRobot.from_yaml("arm3", calibrated=False)
     exc = optimize_excitation(robot, maxiter=1, seed=0)
     log = run_excitation(robot, exc.scenario(), seed=1).log
     full = id_states(log, edge_s=0.0)
@@ -165,7 +165,7 @@ def real_arm_table(name: str, maxiter: int, *, stiffness: bool = False, **kw: fl
     (issue 11, part 6), from a training log cut mid-motion with a 0.3 s dropout; True when K
     (where identified) and the link side vs the true torque are within 1 %."""
     path = ARMS / f"{name}.yaml"
-    robot = SeaRobot.from_yaml(path if path.exists() else name)  # else a bundled robot
+    robot = SeaRobot.from_yaml(path if path.exists() else name, calibrated=False)
     # 22 s: 2 or 4 periods of the excitation plus its ramps
     e1 = optimize_excitation(robot, maxiter=maxiter, seed=0, duration=22.0, **kw)  # type: ignore[arg-type]
     e2 = optimize_excitation(robot, maxiter=maxiter, seed=1, duration=22.0, **kw)  # type: ignore[arg-type]
