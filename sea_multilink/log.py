@@ -8,6 +8,10 @@ One row per control tick of period Ts, SI units, one column per signal::
     tau_m.<joint>                        motor torque at the link side [N·m]
     acc.<sensor>.x / .y / .z             specific force in the sensor frame [m/s²]
     tau_ext_ref.<joint>                  reference sensor's external torque [N·m] (optional)
+    tau_d.<joint>                        commanded torque on the environment [N·m] (optional;
+                                         empty where the joint is not under force control)
+    f_d.<contact>                        commanded normal force at a contact [N] (optional,
+                                         last; empty where the contact is not force controlled)
     true.{q,dq,ddq,theta,tau_ext}.<joint>  ground truth of simulated runs (all or none)
 
 An empty cell (NaN in memory) means that the sensor had no new sample in that tick; ``t``,
@@ -148,7 +152,8 @@ class SeaLog:
     """A log in memory: one row per tick, arrays in ``joint_names`` / ``sensor_names`` order.
 
     Arrays are converted to float64 (not copied when they already are). NaN marks "no new
-    sample in this tick" and is allowed only in ``acc`` and ``tau_ext_ref``.
+    sample in this tick" (or, in ``tau_d``, "not under force control") and is allowed only in
+    ``acc``, ``tau_ext_ref`` and ``tau_d``.
 
     Attributes:
         t: tick times [s], (N,), finite and strictly increasing, N >= 1.
@@ -161,6 +166,10 @@ class SeaLog:
         tau_ext_ref: reference sensor's external torque (Eq. 1 sign) [N·m], (N, n_joints), an
             all-NaN column for a joint without a reference sensor; None if there is none.
         truth: ground truth of a simulated run, or None.
+        tau_d: the force controller's reference τ_d (Eq. 1 sign) [N·m], (N, n_joints), NaN
+            where a joint is not under force control; None for a run without force control.
+        f_d: commanded normal force per contact [N], (N, len(contact_names)), NaN where not
+            force controlled; None for none. contact_names: the contacts of ``f_d``'s columns.
     """
 
     t: FloatArray
@@ -172,6 +181,9 @@ class SeaLog:
     acc: FloatArray
     tau_ext_ref: FloatArray | None = None
     truth: TrueState | None = None
+    tau_d: FloatArray | None = None
+    f_d: FloatArray | None = None
+    contact_names: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         joints = _check_names(self.joint_names, "SeaLog.joint_names")
@@ -192,6 +204,8 @@ class SeaLog:
                 f"SeaLog.t must be strictly increasing: t[{i + 1}] = {t[i + 1]!r} follows "
                 f"t[{i}] = {t[i]!r}"
             )
+        contacts = _check_names(self.contact_names, "SeaLog.contact_names")
+        object.__setattr__(self, "contact_names", contacts)
         N, n, m = t.shape[0], len(joints), len(sensors)
         where = f"(N = {N} ticks, joints {list(joints)}, sensors {list(sensors)})"
         for name, shape, nan_ok in (
@@ -200,10 +214,12 @@ class SeaLog:
             ("tau_m", (N, n), False),
             ("acc", (N, m, 3), True),
             ("tau_ext_ref", (N, n), True),
+            ("tau_d", (N, n), True),
+            ("f_d", (N, len(contacts)), True),
         ):
             value = getattr(self, name)
             if value is None:
-                if name != "tau_ext_ref":
+                if name not in ("tau_ext_ref", "tau_d", "f_d"):
                     raise InputError(f"SeaLog.{name} is required, got None")
                 continue
             a = _as_float_array(value, f"SeaLog.{name}")
@@ -264,6 +280,14 @@ class SeaLog:
         return tuple(j for j, h in zip(self.joint_names, has, strict=True) if h)
 
     @property
+    def tau_d_joints(self) -> tuple[str, ...]:
+        """Joints whose ``tau_d`` column holds at least one value (the ones written)."""
+        if self.tau_d is None:
+            return ()
+        has = ~np.all(np.isnan(self.tau_d), axis=0)
+        return tuple(j for j, h in zip(self.joint_names, has, strict=True) if h)
+
+    @property
     def columns(self) -> list[str]:
         """The header :func:`write_log` writes for this log."""
         return columns_for(
@@ -271,7 +295,16 @@ class SeaLog:
             self.sensor_names,
             with_ref=self.ref_joints,
             with_truth=self.truth is not None,
-        )
+            with_tau_d=self.tau_d_joints,
+        ) + [f"f_d.{c}" for c in self.f_d_contacts]
+
+    @property
+    def f_d_contacts(self) -> tuple[str, ...]:
+        """Contacts whose ``f_d`` column holds at least one value (the ones written)."""
+        if self.f_d is None:
+            return ()
+        has = ~np.all(np.isnan(self.f_d), axis=0)
+        return tuple(c for c, h in zip(self.contact_names, has, strict=True) if h)
 
     def joint_index(self, name: str) -> int:
         """Index of joint ``name`` in the per-joint arrays."""
@@ -303,6 +336,9 @@ class SeaLog:
             acc=self.acc[sl],
             tau_ext_ref=None if self.tau_ext_ref is None else self.tau_ext_ref[sl],
             truth=None if self.truth is None else self.truth._take(sl),
+            tau_d=None if self.tau_d is None else self.tau_d[sl],
+            f_d=None if self.f_d is None else self.f_d[sl],
+            contact_names=self.contact_names,
         )
 
     def window(self, t0: float, t1: float) -> SeaLog:
@@ -341,10 +377,20 @@ class SeaLog:
                 for k, j in enumerate(self.joint_names)
                 if j in ref
             ]
+        if self.tau_d is not None:
+            has = set(self.tau_d_joints)
+            cols += [
+                (f"tau_d.{j}", self.tau_d[:, k]) for k, j in enumerate(self.joint_names) if j in has
+            ]
         if self.truth is not None:
             for g in TRUTH_GROUPS:
                 a = getattr(self.truth, g)
                 cols += [(f"true.{g}.{j}", a[:, k]) for k, j in enumerate(self.joint_names)]
+        if self.f_d is not None:
+            has_c = set(self.f_d_contacts)
+            cols += [
+                (f"f_d.{c}", self.f_d[:, k]) for k, c in enumerate(self.contact_names) if c in has_c
+            ]
         return cols
 
     def to_dataframe(self) -> pd.DataFrame:
@@ -367,6 +413,7 @@ def columns_for(
     *,
     with_ref: bool | Iterable[str] = False,
     with_truth: bool = False,
+    with_tau_d: Iterable[str] = (),
 ) -> list[str]:
     """The header of a log, in the order :func:`write_log` writes it.
 
@@ -377,8 +424,9 @@ def columns_for(
             ``torque_sensor`` in the robot's config (all joints when given names); or the
             names of the joints (written in joint order).
         with_truth: add the five ``true.*`` groups for every joint.
+        with_tau_d: the joints with a ``tau_d.<joint>`` column (written in joint order).
 
-    Order: t, q.*, theta.*, tau_m.*, acc.<sensor>.{x,y,z}, tau_ext_ref.*, true.q.*,
+    Order: t, q.*, theta.*, tau_m.*, acc.<sensor>.{x,y,z}, tau_ext_ref.*, tau_d.*, true.q.*,
     true.dq.*, true.ddq.*, true.theta.*, true.tau_ext.* (joints and sensors in their order).
     """
     if isinstance(robot_or_joints, SeaRobot):
@@ -407,6 +455,11 @@ def columns_for(
     for s in sens:
         cols += [f"acc.{s}.{ax}" for ax in AXES]
     cols += [f"tau_ext_ref.{j}" for j in ref]
+    wanted_d = set(_check_names(tuple(with_tau_d), "with_tau_d")) if with_tau_d else set()
+    unknown_d = sorted(wanted_d - set(joints))
+    if unknown_d:
+        raise InputError(f"with_tau_d names {unknown_d}, which are not joints {list(joints)}")
+    cols += [f"tau_d.{j}" for j in joints if j in wanted_d]
     if with_truth:
         for g in TRUTH_GROUPS:
             cols += [f"true.{g}.{j}" for j in joints]
@@ -427,12 +480,14 @@ def _parse_column(name: str) -> tuple[str, str, int] | None:
             if rest.startswith(g + "."):
                 out = ("true." + g, rest[len(g) + 1 :], -1)
                 break
+    elif name.startswith("f_d."):
+        out = ("f_d", name[4:], -1)
     elif name.startswith("acc."):
         sensor, _, axis = name[4:].rpartition(".")
         if axis in AXES:
             out = ("acc", sensor, AXES.index(axis))
     else:
-        for g in (*_JOINT_GROUPS, "tau_ext_ref"):
+        for g in (*_JOINT_GROUPS, "tau_ext_ref", "tau_d"):
             if name.startswith(g + "."):
                 out = (g, name[len(g) + 1 :], -1)
                 break
@@ -441,6 +496,7 @@ def _parse_column(name: str) -> tuple[str, str, int] | None:
 
 _PATTERNS = (
     "t, q.<joint>, theta.<joint>, tau_m.<joint>, acc.<sensor>.{x,y,z}, tau_ext_ref.<joint>, "
+    "tau_d.<joint>, f_d.<contact>, "
     "true.{q,dq,ddq,theta,tau_ext}.<joint>"
 )
 
@@ -461,6 +517,8 @@ class _Layout:
     acc: list[int]  # sensor-major, x y z
     ref: dict[int, int]  # joint index -> column index
     has_truth: bool
+    tau_d: dict[int, int]  # joint index -> column index
+    f_d: dict[str, int]  # contact name -> column index (file order)
 
 
 def _layout(header: list[str], robot: SeaRobot | None, file: Path) -> _Layout:
@@ -474,7 +532,8 @@ def _layout(header: list[str], robot: SeaRobot | None, file: Path) -> _Layout:
             for n, p in parsed.items()
             if p is None
             or (p[0] == "acc" and p[1] not in sset)
-            or (p[0] not in ("t", "acc") and p[1] not in jset)
+            or (p[0] == "f_d" and p[1] not in robot.contact_names)
+            or (p[0] not in ("t", "acc", "f_d") and p[1] not in jset)
         ]
         required = columns_for(joints, sensors)
         missing = [c for c in required if c not in pos]
@@ -487,7 +546,8 @@ def _layout(header: list[str], robot: SeaRobot | None, file: Path) -> _Layout:
             raise LogFormatError(
                 f"the columns do not match robot '{robot.config.name}' (joints {list(joints)}, "
                 f"sensors {list(sensors)}): {'; '.join(problems)}. Expected the columns "
-                f"{_short(required, 40)}, then optionally tau_ext_ref.<joint> for any of "
+                f"{_short(required, 40)}, then optionally tau_ext_ref.<joint> and "
+                f"tau_d.<joint> for any of "
                 f"these joints and, for a simulated run, all of "
                 f"true.{{{','.join(TRUTH_GROUPS)}}}.<joint>",
                 file=file,
@@ -509,7 +569,7 @@ def _layout(header: list[str], robot: SeaRobot | None, file: Path) -> _Layout:
             assert p is not None
             if p[0] == "acc":
                 seen_s.setdefault(p[1])
-            elif p[0] != "t":
+            elif p[0] not in ("t", "f_d"):
                 seen_j.setdefault(p[1])
         joints, sensors = tuple(seen_j), tuple(seen_s)
         if not joints:
@@ -552,6 +612,8 @@ def _layout(header: list[str], robot: SeaRobot | None, file: Path) -> _Layout:
         acc=[pos[f"acc.{s}.{ax}"] for s in sensors for ax in AXES],
         ref={k: pos[f"tau_ext_ref.{j}"] for k, j in enumerate(joints) if f"tau_ext_ref.{j}" in pos},
         has_truth=bool(present),
+        tau_d={k: pos[f"tau_d.{j}"] for k, j in enumerate(joints) if f"tau_d.{j}" in pos},
+        f_d={p[1]: i for i, p in ((pos[n], parsed[n]) for n in header) if p and p[0] == "f_d"},
     )
 
 
@@ -852,7 +914,7 @@ def read_log(
         k, i = first_empty
         raise LogFormatError(
             "empty cell: t, q.*, theta.*, tau_m.* (and true.*) are sampled every tick and "
-            "must not be empty; only acc.* and tau_ext_ref.* may be",
+            "must not be empty; only acc.*, tau_ext_ref.*, tau_d.* and f_d.* may be",
             file=file,
             row=k + 2,
             column=header[i],
@@ -897,6 +959,12 @@ def read_log(
         ref = np.full((n, nj), np.nan)
         for k, i in layout.ref.items():
             ref[:, k] = columns[i]
+    tau_d: FloatArray | None = None
+    if layout.tau_d:
+        tau_d = np.full((n, nj), np.nan)
+        for k, i in layout.tau_d.items():
+            tau_d[:, k] = columns[i]
+    f_d = np.stack([columns[i] for i in layout.f_d.values()], axis=1) if layout.f_d else None
     truth = (
         TrueState(*(stack(layout.groups[f"true.{g}"]) for g in TRUTH_GROUPS))
         if layout.has_truth
@@ -912,4 +980,7 @@ def read_log(
         acc=acc,
         tau_ext_ref=ref,
         truth=truth,
+        tau_d=tau_d,
+        f_d=f_d,
+        contact_names=tuple(layout.f_d),
     )

@@ -14,6 +14,7 @@ from sea_multilink.control.analysis import linear_loop, step_response
 from sea_multilink.control.force import ForceController, ForceControlSettings
 from sea_multilink.control.position import BumplessTransfer
 from sea_multilink.errors import InputError
+from sea_multilink.estimation.estimator import OnlineEstimator
 from sea_multilink.experiments.force_step import ForceStepRun, run_force_step
 from sea_multilink.robot import SeaRobot
 
@@ -107,7 +108,14 @@ def test_design_rejects_bad_input():
         ForceControlSettings(kind="pid")
     robot, zero = _rig(), lambda t: np.zeros(1)
     with pytest.raises(InputError, match="tau_ref"):
-        ForceController(robot, zero, lambda t: np.zeros(2), lambda t: np.ones(1, bool), [280.0])
+        ForceController(
+            robot,
+            zero,
+            lambda t: np.zeros(2),
+            lambda t: np.ones(1, bool),
+            [280.0],
+            OnlineEstimator(robot),
+        )
 
 
 def test_rr_comp_meets_the_spec_on_the_rig():

@@ -15,13 +15,27 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from sea_multilink.control import resonance_ratio as rr
 from sea_multilink.control.force import CONTROLLER_KINDS, ForceControlSettings
-from sea_multilink.control.resonance_ratio import PAPER_POLES
+from sea_multilink.errors import InputError
+from sea_multilink.experiments.contact_force_step import (
+    ContactForceStepRun,
+    plan_contact_force,
+    run_contact_force_step,
+)
 from sea_multilink.experiments.force_step import (
     ForceStepRun,
     compare_controllers,
     force_step_series,
     run_force_step,
+    simulated_stable,
+)
+from sea_multilink.experiments.loop_analysis import (
+    POLE_LADDER,
+    design_poles,
+    linearise_force_step,
 )
 from sea_multilink.log import write_log
 from sea_multilink.robot import SeaRobot
@@ -37,29 +51,110 @@ COLUMNS = (
     ("switch bump [N·m]", "switch_jump", "{:.3f}"),
     ("others' max Δq [rad]", "max_other_position_error", "{:.4f}"),
 )
+#: Columns added by the linearised loop and the comparison with the simulation.
+PREDICTION_COLUMNS = ("lin. max Re s [rad/s]", "predicted", "simulated", "agree")
 
-#: The robustness cases of the table: (label, controller settings, run keywords).
+#: The robustness grid: (label, controller settings, run keywords).
 TABLE_CASES: tuple[tuple[str, dict[str, Any], dict[str, float]], ...] = (
     ("rr+comp, nominal", {}, {}),
     ("rr+comp, K_env x0.5", {}, {"env_scale": 0.5}),
     ("rr+comp, K_env x2", {}, {"env_scale": 2.0}),
-    ("rr+comp, J_link +20%", {"J_link_scale": 1.2}, {}),
-    ("rr+comp, J_link -20%", {"J_link_scale": 0.8}, {}),
+    ("rr+comp, friction x0.5", {}, {"friction_scale": 0.5}),
     ("rr+comp, friction x1.5", {}, {"friction_scale": 1.5}),
-    ("rr+comp no DOB, friction x1.5", {"dob": False}, {"friction_scale": 1.5}),
+    ("rr+comp, J_link x0.9", {"J_link_scale": 0.9}, {}),
+    ("rr+comp, J_link x1.1", {"J_link_scale": 1.1}, {}),
+    ("rr+comp, sensor noise x2", {}, {"noise_scale": 2.0}),
     ("rr (no compensation)", {"kind": "rr"}, {}),
     ("pd", {"kind": "pd"}, {}),
 )
 
 
-def _row(label: str, run: ForceStepRun) -> str:
-    m = run.metrics.as_dict()
-    return "| " + " | ".join([label] + [fmt.format(m[key]) for _, key, fmt in COLUMNS]) + " |"
+#: Extra columns of the contact-force step.
+CONTACT_COLUMNS = ("f̂ - f at the end [% of step]", "‖J_n‖ [m]", "LS residual [N·m]")
 
 
-def _header() -> str:
-    names = ["case"] + [h for h, _, _ in COLUMNS]
+def _header(contact: bool = False) -> str:
+    names = ["case"] + [h for h, _, _ in COLUMNS] + list(PREDICTION_COLUMNS)
+    if contact:
+        names = [n.replace("[N·m]", "[N]") if n.startswith("residual") else n for n in names]
+        names += list(CONTACT_COLUMNS)
     return "| " + " | ".join(names) + " |\n|" + "---|" * len(names)
+
+
+def _case(
+    robot: SeaRobot,
+    plant: SeaRobot,
+    label: str,
+    settings: ForceControlSettings,
+    kw: dict[str, float],
+    args: argparse.Namespace,
+) -> tuple[str, ForceStepRun | ContactForceStepRun, bool]:
+    """Simulate one case and linearise it; (table row, run, failed)."""
+    env, fric = kw.get("env_scale", 1.0), kw.get("friction_scale", 1.0)
+    noise = kw.get("noise_scale", 1.0)
+    run: ForceStepRun | ContactForceStepRun
+    if args.scenario == "force-step-contact":
+        run = run_contact_force_step(
+            robot, settings=settings, step=args.step, preload=args.preload, seed=args.seed,
+            env_scale=env, friction_scale=fric, noise_scale=noise, plant=plant,
+        )  # fmt: skip
+        step, preload = run.plan.torque_step, run.plan.torque_preload
+        sim_ok = run.stable
+    else:
+        step = 5.0 if args.step is None else args.step
+        preload = 0.5 if args.preload is None else args.preload
+        run = run_force_step(
+            robot, settings=settings, step=step, preload=preload, seed=args.seed,
+            env_scale=env, friction_scale=fric, noise_scale=noise, plant=plant,
+        )  # fmt: skip
+        sim_ok = simulated_stable(run)
+    # sensor noise has no effect on the linearised loop; the contact step is the torque step
+    # of its force joint through J_n (the same loop)
+    lin = linearise_force_step(
+        robot, settings=settings, step=step, preload=preload, env_scale=env,
+        friction_scale=fric, plant=plant,
+    )  # fmt: skip
+    m = run.metrics.as_dict()
+    cells = [label] + [fmt.format(m[key]) for _, key, fmt in COLUMNS]
+    cells += [
+        f"{lin.dominant_pole.real:+.1f}",
+        "stable" if lin.stable else "UNSTABLE",
+        "stable" if sim_ok else "UNSTABLE",
+        "yes" if lin.stable == sim_ok else "NO",
+    ]
+    if isinstance(run, ContactForceStepRun):
+        t, sc = run.result.log.t, run.scenario
+        last = (t >= sc.t_release - 0.5) & (t < sc.t_release)
+        cells += [
+            f"{run.estimate_error():.2f}",
+            f"{np.linalg.norm(run.plan.J_n):.4f}",
+            f"{float(run.residual[last].mean()):.3f}",
+        ]
+    failed = not (sim_ok and lin.stable and np.isfinite(run.metrics.settling_time))
+    return "| " + " | ".join(cells) + " |", run, failed
+
+
+def _poles(
+    robot: SeaRobot, plant: SeaRobot, args: argparse.Namespace, base: dict[str, Any]
+) -> tuple[float, ...]:
+    if args.poles is not None:
+        rr.design(robot.K, np.ones(robot.n), np.ones(robot.n), tuple(args.poles))  # bound check
+        return tuple(args.poles)
+    design = design_poles(robot, settings=ForceControlSettings(**base), plant=plant)
+    print("design:", design.describe(robot.joint_names), flush=True)
+    if design.poles is None:
+        raise InputError(
+            f"{robot.config.name}: no pole location on {POLE_LADDER} gives a stable linearised "
+            "loop; give --poles to force one"
+        )
+    return design.poles
+
+
+def _finite(x: Any) -> Any:
+    """Metrics for the JSON side file: non-finite floats become None."""
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    return x
 
 
 def cmd_control(args: argparse.Namespace) -> int:
@@ -67,45 +162,67 @@ def cmd_control(args: argparse.Namespace) -> int:
     plant = SeaRobot.from_yaml(args.plant or args.config, calibrated=False)  # the simulated one
     if robot.calibration is not None:
         print(robot.calibration.describe())
-    base: dict[str, Any] = {"poles": tuple(args.poles), "dob": not args.no_dob}
+    base: dict[str, Any] = {
+        "dob": not args.no_dob,
+        "force_velocity_cutoff": args.force_velocity_cutoff,
+    }
+    base["poles"] = _poles(robot, plant, args, base)
+    contact = args.scenario == "force-step-contact"
+    if contact:
+        plan = plan_contact_force(robot, step=args.step, preload=args.preload)
+        what = (
+            f"contact-force step {plan.step:.4g} N from {plan.preload:.4g} N at "
+            f"'{robot.contact_names[plan.contact]}' (joint {robot.joint_names[plan.joint]}: "
+            f"{plan.torque_step:.4g} N·m from {plan.torque_preload:.4g} N·m), metrics on the "
+            "true normal force"
+        )
+    else:
+        what = (
+            f"force step {5.0 if args.step is None else args.step} N·m from "
+            f"{0.5 if args.preload is None else args.preload} N·m, metrics on the true τ_ext"
+        )
+    print(f"{robot.config.name}: {what}, poles {list(base['poles'])} × ω_link", flush=True)
     if args.table:
-        print(f"{robot.config.name}: force step {args.step} N·m from {args.preload} N·m, poles "
-              f"{list(args.poles)} × ω_link, metrics on the true τ_ext")  # fmt: skip
-        print(_header())
+        print(_header(contact))
+        failed = []
         for label, overrides, kw in TABLE_CASES:
             s = ForceControlSettings(**{**base, **overrides})
-            run = run_force_step(
-                robot,
-                plant=plant,
-                settings=s,
-                env_scale=kw.get("env_scale", 1.0),
-                friction_scale=kw.get("friction_scale", 1.0),
-                step=args.step,
-                preload=args.preload,
-                seed=args.seed,
-            )
-            print(_row(label, run), flush=True)
+            row, _, bad = _case(robot, plant, label, s, kw, args)
+            print(row, flush=True)
+            if bad and s.kind == "rr+comp":
+                failed.append(label)
+        if failed:
+            print(f"FAILED: unstable or not settled: {', '.join(failed)}")
+            return 1
         return 0
     if args.figure:
+        if contact:
+            raise InputError("--figure draws the torque step: use it with --scenario force-step")
         return _figure(robot, plant, args, base)
     settings = ForceControlSettings(kind=args.controller, J_link_scale=args.J_link_scale, **base)
-    run = run_force_step(
-        robot,
-        plant=plant,
-        settings=settings,
-        env_scale=args.env_scale,
-        friction_scale=args.friction_scale,
-        step=args.step,
-        preload=args.preload,
-        seed=args.seed,
-    )
+    kw = {
+        "env_scale": args.env_scale,
+        "friction_scale": args.friction_scale,
+        "noise_scale": args.noise_scale,
+    }
     label = f"{args.controller}" + ("" if settings.dob else " no DOB")
-    print(_header())
-    print(_row(label, run))
+    print(_header(contact))
+    row, run, bad = _case(robot, plant, label, settings, kw, args)
+    print(row)
     if args.out:
-        meta = {**run.result.meta, "metrics": run.metrics.as_dict()}
+        metrics = {k: _finite(v) for k, v in run.metrics.as_dict().items()}
+        meta = {**run.result.meta, "metrics": metrics, "failed": bad}
         path = write_log(args.out, run.result.log, meta=meta)
         print(f"wrote {path}")
+    if bad:
+        print(
+            f"FAILED: the step is unstable or did not settle (settling "
+            f"{run.metrics.settling_time} s, residual oscillation {run.metrics.oscillation:.3g} "
+            f"{'N' if contact else 'N·m'}); the log is written for inspection"
+            if args.out
+            else "FAILED: see above",
+        )
+        return 1
     return 0
 
 
@@ -115,12 +232,15 @@ def _figure(
     """Figure 18: the same force step under pd, rr and rr+comp, against the reference."""
     runs = compare_controllers(
         robot, CONTROLLER_KINDS, plant=plant, J_link_scale=args.J_link_scale,
-        env_scale=args.env_scale, friction_scale=args.friction_scale, step=args.step,
-        preload=args.preload, seed=args.seed, **base,
+        env_scale=args.env_scale,
+        friction_scale=args.friction_scale, step=5.0 if args.step is None else args.step,
+        preload=0.5 if args.preload is None else args.preload, seed=args.seed, **base,
     )  # fmt: skip
-    print(_header())
+    names = ["case"] + [h for h, _, _ in COLUMNS]
+    print("| " + " | ".join(names) + " |\n|" + "---|" * len(names))
     for kind, run in runs.items():
-        print(_row(kind, run))
+        m = run.metrics.as_dict()
+        print("| " + " | ".join([kind] + [fmt.format(m[key]) for _, key, fmt in COLUMNS]) + " |")
     for path in save_figure(plot_force_steps(*force_step_series(runs)), args.figure):
         print(f"wrote {path}")
     return 0
@@ -130,7 +250,11 @@ def register(subparsers: Any) -> None:
     """Add the ``control`` subcommand to ``sea-multilink``'s subparsers."""
     p = subparsers.add_parser("control", help="closed-loop force control on the simulator")
     p.add_argument("config", help="robot YAML or bundled name (paper_rig, arm3)")
-    p.add_argument("--scenario", choices=["force-step"], default="force-step")
+    p.add_argument(
+        "--scenario", choices=["force-step", "force-step-contact"], default="force-step",
+        help="force-step: a torque step on the force joint; force-step-contact: a step of the "
+        "normal force at the contact point (through the contact Jacobian)",
+    )  # fmt: skip
     p.add_argument("--controller", choices=CONTROLLER_KINDS, default="rr+comp")
     p.add_argument("--env-scale", type=float, default=1.0, help="true / design K_env")
     p.add_argument("--friction-scale", type=float, default=1.0, help="true / nominal f_v, f_c")
@@ -138,16 +262,32 @@ def register(subparsers: Any) -> None:
         "--J-link-scale", type=float, default=1.0, help="design / model J_link (inertia error)"
     )
     p.add_argument(
-        "--poles", type=float, nargs=4, default=list(PAPER_POLES), metavar="P",
-        help="the four closed-loop poles in units of -ω_link (default 1 1 1 1, Eq. 29)",
+        "--poles", type=float, nargs=4, default=None, metavar="P",
+        help="the four closed-loop poles in units of -ω_link (default: the fastest of "
+        f"{list(POLE_LADDER)} whose linearised loop is stable, docs/control.md; the paper's "
+        "1 1 1 1 is Eq. 29; equal poles must exceed 1/√6 ≈ 0.408)",
     )  # fmt: skip
+    p.add_argument("--noise-scale", type=float, default=1.0, help="true / nominal sensor noise")
     p.add_argument("--no-dob", action="store_true", help="nominal friction model, no DOB")
+    p.add_argument(
+        "--force-velocity-cutoff", type=float, default=200.0, metavar="HZ",
+        help="low-pass cutoff of the force loop's motor velocity estimate (default 200 Hz; "
+        "60 Hz reproduces arm3's instability, docs/control.md)",
+    )  # fmt: skip
     p.add_argument(
         "--figure", type=Path, default=None, metavar="STEM",
         help="run pd, rr and rr+comp on the same step and write Figure 18 as STEM.png/.pdf",
     )  # fmt: skip
-    p.add_argument("--step", type=float, default=5.0, help="force step [N·m]")
-    p.add_argument("--preload", type=float, default=0.5, help="torque before the step [N·m]")
+    p.add_argument(
+        "--step", type=float, default=None,
+        help="step: torque [N·m] (default 5), or normal force [N] for force-step-contact "
+        "(default: the force giving 5 N·m on the force joint)",
+    )  # fmt: skip
+    p.add_argument(
+        "--preload", type=float, default=None,
+        help="before the step: torque [N·m] (default 0.5), or normal force [N] (default: the "
+        "force giving 0.5 N·m)",
+    )  # fmt: skip
     p.add_argument("--seed", type=int, default=None)
     p.add_argument(
         "--plant", default=None, metavar="CONFIG",

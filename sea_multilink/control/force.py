@@ -3,9 +3,12 @@ disturbance compensation and the motor-side position PD (the paper's Figure 11 p
 
 Each tick (one :class:`~sea_multilink.measurement.Measurement`):
 
-1. The online estimator (EKF + DE, on the NOMINAL robot) gives q̂, q̇̂, q̈̂ and τ̂_ext (Eq. 9).
-2. The motor velocity θ̇̂ comes from the motor encoder (backward difference + low-pass, as
-   in :class:`MotorPositionPD`), the spring torque τ_sp = K (θ - q) from the two encoders.
+1. The online estimator it is given (EKF + DE, built on the robot as the software believes it
+   is) gives q̂, q̇̂, q̈̂ and τ̂_ext (Eq. 9).
+2. The motor velocity θ̇̂ of the force law and the DOB comes from the motor encoder
+   (:class:`MotorVelocity`: backward difference + low-pass at ``force_velocity_cutoff``; the
+   position law has its own at ``velocity_cutoff``), the spring torque τ_sp = K (θ - q) from
+   the two encoders.
 3. The effective link inertia of each joint is J_j = M_jj(q̂) (CRBA at q̂, every tick) times
    ``J_link_scale`` (1 = the model; other values emulate an inertia error); the gains of
    Eq. 30 are recomputed from it (the design poles scale with ω_link(q)). Gravity, Coriolis
@@ -37,7 +40,7 @@ from numpy.typing import NDArray
 from sea_multilink.control import compensation as comp
 from sea_multilink.control import resonance_ratio as rr
 from sea_multilink.control.dob import MotorDisturbanceObserver
-from sea_multilink.control.position import BumplessTransfer, MotorPositionPD
+from sea_multilink.control.position import BumplessTransfer, MotorPositionPD, MotorVelocity
 from sea_multilink.errors import InputError
 from sea_multilink.estimation.estimator import OnlineEstimator
 from sea_multilink.measurement import Measurement
@@ -48,6 +51,10 @@ BoolArray = NDArray[np.bool_]
 
 CONTROLLER_KINDS = ("pd", "rr", "rr+comp")
 
+#: Velocity [rad/s] over which the no-DOB friction feed-forward's sign(θ̇) is smoothed (tanh):
+#: well below the motor speeds of a force step, well above the encoder's velocity noise.
+COULOMB_SMOOTHING = 0.01
+
 
 @dataclass(frozen=True)
 class ForceControlSettings:
@@ -56,28 +63,36 @@ class ForceControlSettings:
     Attributes:
         kind: ``"pd"``, ``"rr"`` or ``"rr+comp"``.
         poles: the four closed-loop poles in units of -ω_link (Eq. 29; default the paper's).
-        dob: use the motor-side DOB (else the nominal friction f_v θ̇ + f_c tanh(θ̇ / 0.01)).
+        dob: use the motor-side DOB (else the nominal friction f_v θ̇ + f_c tanh(θ̇ / v_c),
+            v_c = ``COULOMB_SMOOTHING``).
         dob_cutoff: DOB cutoff g [rad/s].
         dis_cutoff_ratio: cutoff of the disturbance's non-environment part (compensation.py),
-            in units of ω_link at the start pose.
+            in units of ω_link at the start pose. 20: on the rig with the plate half as stiff
+            as designed the step overshoots 7.6 % (10.6 % at 10; the linearised loop predicts
+            7.7 % and 10.7 %), with no change on arm3 or the Panda (docs/control.md).
         J_link_scale: factor on the design link inertia (robustness studies).
         online_inertia: recompute J_link = M_jj(q̂) every tick (else keep the start value).
         pd_kp: plain PD force gain [-]. pd_kd: its derivative gain [s].
         switch_time_constant: decay T of the bump-free offset [s].
-        velocity_cutoff: low-pass cutoff of the motor velocity estimate [Hz].
+        velocity_cutoff: low-pass cutoff of the position loops' motor velocity estimate [Hz].
+        force_velocity_cutoff: low-pass cutoff of the force loop's motor velocity estimate
+            [Hz]. The K_D θ̇ damping of the motor mode comes through it: at 60 Hz its phase lag
+            destabilised arm3's shoulder with the paper's poles (docs/control.md, "Why arm3
+            was unstable"); 200 Hz keeps the motor mode damped on every bundled robot.
     """
 
     kind: str = "rr+comp"
     poles: tuple[float, float, float, float] = rr.PAPER_POLES
     dob: bool = True
     dob_cutoff: float = 250.0
-    dis_cutoff_ratio: float = 10.0
+    dis_cutoff_ratio: float = 20.0
     J_link_scale: float = 1.0
     online_inertia: bool = True
     pd_kp: float = 2.0
     pd_kd: float = 0.005
     switch_time_constant: float = 0.05
     velocity_cutoff: float = 60.0
+    force_velocity_cutoff: float = 200.0
 
     def __post_init__(self) -> None:
         if self.kind not in CONTROLLER_KINDS:
@@ -97,6 +112,8 @@ class ForceController:
         tau_ref: force reference τ_d(t) [N·m] (n,) (torque on the environment, Eq. 1 sign).
         force_mask: t -> bool (n,), True where the joint is under force control.
         K_env: design environment stiffness per joint [N·m/rad] (n,) (> 0).
+        estimator: the online estimator the loop reads (q̂, q̇̂, q̈̂, τ̂_ext); it must be built on
+            a robot with the same joints. The controller steps it once per tick.
         settings: :class:`ForceControlSettings`.
     """
 
@@ -107,6 +124,7 @@ class ForceController:
         tau_ref: Callable[[float], FloatArray],
         force_mask: Callable[[float], BoolArray],
         K_env: object,
+        estimator: OnlineEstimator,
         settings: ForceControlSettings | None = None,
     ):
         self.robot = robot
@@ -123,10 +141,15 @@ class ForceController:
                     f"{name}(t) must return one value per joint {list(robot.joint_names)}, "
                     f"shape ({n},); got shape {shape}"
                 )
-        self.estimator = OnlineEstimator(robot)
+        if tuple(estimator.robot.joint_names) != tuple(robot.joint_names):
+            raise InputError(
+                f"the estimator's robot has joints {list(estimator.robot.joint_names)}, the "
+                f"controller's {list(robot.joint_names)}: build both on the same robot"
+            )
+        self.estimator = estimator
         self.position = MotorPositionPD(robot, q_ref, velocity_cutoff=s.velocity_cutoff)
+        self.velocity = MotorVelocity(Ts, s.force_velocity_cutoff, n)
         self.dob = MotorDisturbanceObserver(robot.J_m, s.dob_cutoff, Ts)
-        self._poly = np.poly(-np.asarray(s.poles, complex)).real
         self.gains = rr.design(robot.K, self._inertia(robot.neutral()), self.K_env, s.poles)
         self.dis_filter = comp.DisturbanceFilter(s.dis_cutoff_ratio * self.gains.omega_link, Ts, n)
         self.switch = BumplessTransfer(n, s.switch_time_constant)
@@ -148,22 +171,32 @@ class ForceController:
         M = pin.crba(self.robot.model, self.robot.data, q)
         return self.settings.J_link_scale * np.diag(M).copy()
 
-    def _update_gains(self, J: FloatArray) -> None:
-        """Eq. 30 (generalised poles, resonance_ratio.design) in place for J_link = J."""
-        c, g, K = self._poly, self.gains, self.robot.K
-        wl2 = K / J
-        wl = np.sqrt(wl2)
-        g.omega_link[:] = wl
-        g.K_D[:] = c[1] * wl
-        g.K_r[:] = (c[2] - 1.0) / J
-        g.K_q[:] = c[3] * wl - g.K_D
-        g.K_P[:] = c[4] * wl2 / self.K_env
+    def memory(self) -> dict[str, FloatArray]:
+        """The arrays that carry the loop's state from one tick to the next (views, not copies):
+        the joint filters' states, the motor velocity filter's last θ and θ̇̂, the DOB's and the
+        disturbance filter's states and the torque of the last tick. The filters' covariances
+        and the once-set flags are left out (constant in steady state). Used to linearise the
+        closed loop (``experiments/loop_analysis.py``); valid after the first call.
+        """
+        pv, fv = self.position.velocity, self.velocity
+        if pv.theta_prev is None or fv.theta_prev is None:
+            raise InputError("ForceController.memory(): call the controller once first")
+        return {
+            "ekf.x": self.estimator.ekf.x,
+            "theta_prev": pv.theta_prev,
+            "dtheta": pv.dtheta,
+            "force.theta_prev": fv.theta_prev,
+            "force.dtheta": fv.dtheta,
+            "dob.z": self.dob.z,
+            "dis.rest": self.dis_filter.rest,
+            "tau_prev": self._tau_prev,
+        }
 
     def __call__(self, meas: Measurement) -> FloatArray:
         robot, s = self.robot, self.settings
         est = self.estimator.step(meas)
-        tau_pos = self.position(meas)  # also updates the motor velocity filter
-        dtheta = self.position.dtheta
+        tau_pos = self.position(meas)
+        dtheta = self.velocity.update(meas.theta)
         K = robot.K
         tau_sp = self._tau_sp
         np.subtract(meas.theta, meas.q, out=tau_sp)
@@ -171,7 +204,7 @@ class ForceController:
         if s.online_inertia or not self._J_started:
             self._J[:] = self._inertia(est.q)
             self._J_started = True
-            self._update_gains(self._J)
+            self.gains = rr.design(robot.K, self._J, self.K_env, s.poles)
         # link-side disturbance: everything but the joint's own inertia (compensation.py)
         comp.disturbance(
             K, self._J, self.K_env, meas.theta, est.q, est.dq, est.ddq,
@@ -197,7 +230,7 @@ class ForceController:
                 self.dob.torque(a, tau_sp, out)
             else:
                 out[:] = robot.J_m * a + tau_sp + robot.f_v * dtheta
-                out += robot.f_c * np.tanh(dtheta / 0.01)
+                out += robot.f_c * np.tanh(dtheta / COULOMB_SMOOTHING)
         mask = np.asarray(self.force_mask(meas.t), bool)
         tau = self.switch.select(meas.t, mask, tau_pos, out)
         np.clip(tau, -robot.torque_limit, robot.torque_limit, out=self._tau_prev)
@@ -212,7 +245,7 @@ def joint_env_stiffness(robot: SeaRobot, contact: int, q: FloatArray) -> FloatAr
     plate = robot.config.contacts[contact]
     nrm = np.asarray(plate.plate.normal, float)
     nrm /= np.linalg.norm(nrm)
-    J = robot._frame_jacobian(q, robot.contact_frame_ids[contact], pin.LOCAL_WORLD_ALIGNED)[:3]
+    J = robot.contact_jacobian(q, contact)
     return plate.stiffness * (nrm @ J) ** 2
 
 

@@ -63,23 +63,16 @@ class MotorPositionPD:
         if kd is None:
             kd = 2 * zeta * np.sqrt((self.kp + robot.K) * robot.J_m) - robot.f_v
         self.kd = np.maximum(np.asarray(kd, float), 0.0)
-        self._alpha = math.exp(-2 * math.pi * velocity_cutoff * robot.config.Ts)
-        self._theta_prev: FloatArray | None = None
-        self._dtheta = np.zeros(robot.n)
+        self.velocity = MotorVelocity(robot.config.Ts, velocity_cutoff, robot.n)
 
     @property
     def dtheta(self) -> FloatArray:
         """The last filtered motor velocity estimate [rad/s] (updated by each call)."""
-        return self._dtheta
+        return self.velocity.dtheta
 
     def motor_velocity(self, theta: FloatArray) -> FloatArray:
         """Update and return the filtered motor velocity estimate [rad/s]."""
-        if self._theta_prev is None:
-            self._theta_prev = theta.copy()
-        raw = (theta - self._theta_prev) / self.robot.config.Ts
-        self._dtheta = self._alpha * self._dtheta + (1 - self._alpha) * raw
-        self._theta_prev[:] = theta
-        return self._dtheta
+        return self.velocity.update(theta)
 
     def __call__(self, meas: Measurement) -> FloatArray:
         robot = self.robot
@@ -88,6 +81,34 @@ class MotorPositionPD:
         theta_d = q_d + g / robot.K
         dtheta = self.motor_velocity(meas.theta)
         return g + self.kp * (theta_d - meas.theta) - self.kd * dtheta
+
+
+class MotorVelocity:
+    """Motor velocity from the motor encoder: backward difference, then a first-order
+    low-pass at ``cutoff`` [Hz] (exact ZOH: y += (1 - e^{-2π f_c Ts}) (raw - y)).
+
+    Args: Ts: period [s]. cutoff: [Hz], in (0, 1 / (2 Ts)). n: joints.
+    """
+
+    def __init__(self, Ts: float, cutoff: float, n: int):
+        if not 0 < cutoff < 0.5 / Ts:
+            raise InputError(
+                f"motor velocity cutoff must be in (0, 1/(2 Ts) = {0.5 / Ts:g}) Hz, got {cutoff}"
+            )
+        self.Ts = Ts
+        self._alpha = math.exp(-2 * math.pi * cutoff * Ts)
+        self.theta_prev: FloatArray | None = None  # θ of the last update [rad]
+        self.dtheta = np.zeros(n)  # the last estimate [rad/s] (updated in place)
+
+    def update(self, theta: FloatArray) -> FloatArray:
+        """Advance one tick with the motor angle θ [rad]; returns θ̇̂ [rad/s] (reused array)."""
+        if self.theta_prev is None:
+            self.theta_prev = theta.copy()
+        raw = (theta - self.theta_prev) / self.Ts
+        self.dtheta *= self._alpha
+        self.dtheta += (1 - self._alpha) * raw
+        self.theta_prev[:] = theta
+        return self.dtheta
 
 
 class BumplessTransfer:

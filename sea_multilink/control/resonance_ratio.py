@@ -39,6 +39,10 @@ FloatArray = NDArray[np.float64]
 #: Default closed-loop poles, in units of -ω_link (Eq. 29: all four at -ω_link).
 PAPER_POLES = (1.0, 1.0, 1.0, 1.0)
 
+#: Smallest admissible value of four equal poles (units of ω_link): c₂ = 6 p² must exceed 1
+#: for K_r = (c₂ - 1) / J_link > 0, so p > 1/√6.
+MIN_EQUAL_POLE = 1.0 / np.sqrt(6.0)
+
 
 @dataclass(frozen=True)
 class ResonanceRatioGains:
@@ -92,8 +96,13 @@ def design(
     wl = np.sqrt(wl2)
     K_D = c[1] * wl
     K_r = (c[2] - 1.0) * wl2 / K
-    if np.any(K_r < 0):
-        raise InputError(f"poles {p} need ω_m² < ω_l² (negative K_r); choose them closer")
+    if c[2] <= 1.0:
+        raise InputError(
+            f"poles {p.real.tolist() if not p.imag.any() else p.tolist()} (units of ω_link) "
+            f"give K_r = (c₂ - 1)/J_link <= 0 with c₂ = Σ_(i<j) p_i p_j = {c[2]:.4g}: the "
+            f"resonance-ratio feedback needs c₂ > 1, i.e. p > 1/√6 = {MIN_EQUAL_POLE:.4f} for "
+            "four equal poles"
+        )
     K_q = c[3] * wl - K_D
     K_P = c[4] * wl2 / Ke
     return ResonanceRatioGains(K_P, K_D, K_r, K_q, wl, Ke)

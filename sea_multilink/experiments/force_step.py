@@ -18,6 +18,7 @@ The simulated robot may differ from the nominal one the controller is built on
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,6 +28,7 @@ from numpy.typing import NDArray
 from sea_multilink.control.force import ForceController, ForceControlSettings, joint_env_stiffness
 from sea_multilink.control.position import DEFAULT_KP_OVER_K
 from sea_multilink.errors import InputError
+from sea_multilink.estimation.estimator import OnlineEstimator
 from sea_multilink.experiments.scenarios import contact_angle
 from sea_multilink.motion.scenario import home_pose
 from sea_multilink.motion.trajectory import MinJerkPath
@@ -159,15 +161,29 @@ class StepMetrics:
         return dict(self.__dict__)
 
 
-def step_metrics(result: SimulationResult, sc: ForceStepScenario) -> StepMetrics:
-    """Metrics (:class:`StepMetrics`) of a force-step run, on the log's truth."""
+def step_metrics(
+    result: SimulationResult,
+    sc: ForceStepScenario,
+    signal: FloatArray | None = None,
+    preload: float | None = None,
+    step_size: float | None = None,
+) -> StepMetrics:
+    """Metrics (:class:`StepMetrics`) of a force-step run, on the log's truth: the true τ_ext
+    of the force joint against sc's preload and step, or ``signal`` (N,) against ``preload``
+    and ``step_size`` (the contact-force step: the true normal force [N])."""
     log = result.log
     if log.truth is None:
         raise InputError("step metrics need a simulated log (truth columns)")
-    t, tau = log.t, log.truth.tau_ext[:, sc.joint]
-    target, step = sc.preload + sc.step, abs(sc.step)
+    t = log.t
+    if signal is None:
+        tau, target, step_signed = log.truth.tau_ext[:, sc.joint], sc.preload + sc.step, sc.step
+    else:
+        if preload is None or step_size is None:
+            raise InputError("step_metrics: give preload and step_size with signal")
+        tau, target, step_signed = np.asarray(signal, float), preload + step_size, step_size
+    step = abs(step_signed)
     win = (t >= sc.t_step) & (t < sc.t_release)
-    tw, e = t[win] - sc.t_step, (tau[win] - target) * np.sign(sc.step)
+    tw, e = t[win] - sc.t_step, (tau[win] - target) * np.sign(step_signed)
     overshoot = max(0.0, float(e.max()) / step * 100.0)
     outside = np.nonzero(np.abs(e) > 0.02 * step)[0]
     settling = (
@@ -210,6 +226,30 @@ class ForceStepRun:
     info: dict[str, object] = field(default_factory=dict)
 
 
+def build_force_step(
+    robot: SeaRobot,
+    *,
+    settings: ForceControlSettings | None = None,
+    env_scale: float = 1.0,
+    friction_scale: float = 1.0,
+    step: float = 5.0,
+    preload: float = 0.5,
+    contact: int = 0,
+    plant: SeaRobot | None = None,
+) -> tuple[ForceStepScenario, ForceController, SeaRobot]:
+    """(scenario, controller on ``robot`` (the robot as believed: calibrated) with its own
+    online estimator, simulated robot = :func:`sim_variant` of ``plant``, default ``robot``):
+    what :func:`run_force_step` simulates and ``loop_analysis.linearise_force_step``
+    linearises."""
+    sc = force_step_scenario(robot, contact=contact, step=step, preload=preload)
+    controller = ForceController(
+        robot, sc.q_ref(), sc.tau_ref, sc.force_mask, sc.K_env, OnlineEstimator(robot),
+        settings or ForceControlSettings(),
+    )  # fmt: skip
+    simulated = sim_variant(plant or robot, env_scale=env_scale, friction_scale=friction_scale)
+    return sc, controller, simulated
+
+
 def run_force_step(
     robot: SeaRobot,
     *,
@@ -220,19 +260,24 @@ def run_force_step(
     preload: float = 0.5,
     contact: int = 0,
     seed: int | None = None,
+    noise_scale: float = 1.0,
     plant: SeaRobot | None = None,
 ) -> ForceStepRun:
-    """Plan and simulate a force step with the controller built on ``robot`` (the robot as
-    believed: calibrated); the simulated robot is :func:`sim_variant` of ``plant`` (default:
-    ``robot`` itself)."""
-    sc = force_step_scenario(robot, contact=contact, step=step, preload=preload)
-    controller = ForceController(
-        robot, sc.q_ref(), sc.tau_ref, sc.force_mask, sc.K_env, settings or ForceControlSettings()
-    )
-    simulated = sim_variant(plant or robot, env_scale=env_scale, friction_scale=friction_scale)
+    """Plan and simulate a force step with the controller built on the nominal ``robot``;
+    the simulated robot is :func:`sim_variant` of it, its sensor noise (accelerometers,
+    torque sensor, motor torque) times ``noise_scale``."""
+    sc, controller, simulated = build_force_step(
+        robot, settings=settings, env_scale=env_scale, friction_scale=friction_scale,
+        step=step, preload=preload, contact=contact, plant=plant,
+    )  # fmt: skip
+    if noise_scale != 1.0:
+        simulated = noisier(simulated, noise_scale)
     sim = Simulator(simulated, seed=seed)
     sim.reset(q0=sc.q_start)
     result = sim.run(controller, sc.duration)
+    result = dataclasses.replace(
+        result, log=dataclasses.replace(result.log, tau_d=commanded(sc, result.log.t))
+    )
     s = controller.settings
     info: dict[str, object] = {
         "scenario": "force-step",
@@ -242,6 +287,7 @@ def run_force_step(
         "J_link_scale": s.J_link_scale,
         "env_scale": env_scale,
         "friction_scale": friction_scale,
+        "noise_scale": noise_scale,
         "joint": robot.joint_names[sc.joint],
         "K_env_design": float(sc.K_env[sc.joint]),
         "preload": sc.preload,
@@ -254,15 +300,54 @@ def run_force_step(
     return ForceStepRun(result, step_metrics(result, sc), sc, controller, info)
 
 
+#: A simulated step counts as unstable when its residual oscillation (half peak-to-peak over
+#: the last 0.5 s of the hold) exceeds this fraction of the step: a growing or limit-cycling
+#: loop; friction's stick-slip on a stable loop stays below it (the rig's plain PD: 3.8 %).
+UNSTABLE_OSCILLATION = 0.05
+
+
+def simulated_stable(run: ForceStepRun) -> bool:
+    """Whether the simulated step ended without a sustained oscillation
+    (:data:`UNSTABLE_OSCILLATION`)."""
+    return bool(run.metrics.oscillation <= UNSTABLE_OSCILLATION * abs(run.scenario.step))
+
+
+def commanded(sc: ForceStepScenario, t: FloatArray) -> FloatArray:
+    """τ_d [N·m] (N, n) at the ticks t: the reference where a joint is under force control,
+    NaN elsewhere (the log's ``tau_d.<joint>`` columns)."""
+    out = np.full((t.size, sc.q_start.size), np.nan)
+    for k, tk in enumerate(t):
+        mask = sc.force_mask(float(tk))
+        out[k, mask] = sc.tau_ref(float(tk))[mask]
+    return out
+
+
+def noisier(robot: SeaRobot, scale: float) -> SeaRobot:
+    """``robot`` with its accelerometers', torque sensors' and motor torque noise × ``scale``."""
+    if not (np.isfinite(scale) and scale >= 0):
+        raise InputError(f"noise scale must be finite and >= 0, got {scale}")
+    cfg = robot.config
+    accs = [a.model_copy(update={"noise": a.noise * scale}) for a in cfg.accelerometers]
+    joints = []
+    for j in cfg.joints:
+        upd: dict[str, object] = {"motor_torque_noise": j.motor_torque_noise * scale}
+        if j.torque_sensor is not None:
+            upd["torque_sensor"] = j.torque_sensor.model_copy(
+                update={"noise": j.torque_sensor.noise * scale}
+            )
+        joints.append(j.model_copy(update=upd))
+    return SeaRobot(cfg.model_copy(update={"joints": joints, "accelerometers": accs}))
+
+
 def compare_controllers(
     robot: SeaRobot,
     kinds: tuple[str, ...] = ("pd", "rr", "rr+comp"),
     **kw: Any,
 ) -> dict[str, ForceStepRun]:
     """The same force step under several controllers (Figure 18). ``kw``: the
-    :class:`ForceControlSettings` fields (poles, dob, J_link_scale) and run_force_step's
+    :class:`ForceControlSettings` fields (poles, dob, J_link_scale, ...) and run_force_step's
     keywords (env_scale, friction_scale, step, preload, seed)."""
-    setting_keys = {"poles", "dob", "J_link_scale"}
+    setting_keys = {f.name for f in dataclasses.fields(ForceControlSettings)}
     settings_kw = {k: v for k, v in kw.items() if k in setting_keys}
     run_kw = {k: v for k, v in kw.items() if k not in setting_keys}
     return {

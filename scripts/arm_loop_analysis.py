@@ -1,0 +1,80 @@
+"""Which part of the sampled arm loop makes the paper's poles unstable (docs/control.md).
+
+    PYTHONPATH=. python scripts/arm_loop_analysis.py [ROBOT] [POLE]
+
+Prints the linearised loop's dominant pole (experiments/loop_analysis.py) for the force step of
+ROBOT (default arm3) at four equal poles POLE (default 1, the paper's), first as the loop is,
+then with one part changed at a time, and the single-joint loop with exact states
+(control/analysis.py) for comparison. A row is one linearisation (a few seconds each).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+
+import numpy as np
+
+from sea_multilink.control.analysis import linear_loop
+from sea_multilink.control.force import ForceControlSettings
+from sea_multilink.experiments.force_step import force_step_scenario
+from sea_multilink.experiments.loop_analysis import linearise_force_step, operating_pose
+from sea_multilink.robot import SeaRobot
+
+
+def _with_jerk_psd(robot: SeaRobot, factor: float) -> SeaRobot:
+    cfg = robot.config
+    est = cfg.estimation.model_copy(update={"jerk_psd": cfg.estimation.jerk_psd * factor})
+    return SeaRobot(cfg.model_copy(update={"estimation": est}))
+
+
+def main() -> None:
+    name = sys.argv[1] if len(sys.argv) > 1 else "arm3"
+    p = float(sys.argv[2]) if len(sys.argv) > 2 else 1.0
+    robot = SeaRobot.from_yaml(name)
+    base = ForceControlSettings(poles=(p, p, p, p))
+    sc = force_step_scenario(robot)
+    j = sc.joint
+    q0 = operating_pose(robot, sc)
+    M = robot.mass_matrix(q0)
+    J_free = 1.0 / np.linalg.inv(M)[j, j]
+    print(f"{name}, force joint {robot.joint_names[j]}, poles {p:g} × ω_link, Ts = "
+          f"{robot.config.Ts} s")  # fmt: skip
+    print(f"M_jj = {M[j, j]:.4f} kg·m², 1/(M⁻¹)_jj = {J_free:.4f} kg·m² (the other links free); "
+          f"ω_link = {np.sqrt(robot.K[j] / M[j, j]):.1f} rad/s")  # fmt: skip
+    old = dataclasses.replace(base, force_velocity_cutoff=60.0)  # before the fix
+    rep = dataclasses.replace
+    rows: list[tuple[str, SeaRobot, ForceControlSettings, bool]] = [
+        ("the loop as simulated (force-loop θ̇ filter 200 Hz)", robot, base, True),
+        ("θ̇ filter 60 Hz (as before the fix)", robot, old, True),
+        ("60 Hz, M(q) diagonal in the plant (no inertial coupling)", robot, old, False),
+        ("60 Hz, no compensation (rr)", robot, rep(old, kind="rr"), True),
+        ("60 Hz, disturbance filter 3 ω_link (20)", robot, rep(old, dis_cutoff_ratio=3.0), True),
+        ("60 Hz, DOB cutoff 600 rad/s (250)", robot, rep(old, dob_cutoff=600.0), True),
+        ("60 Hz, no DOB", robot, rep(old, dob=False), True),
+        ("60 Hz, EKF jerk PSD x100 (faster q̈)", _with_jerk_psd(robot, 100.0), old, True),
+        ("60 Hz, EKF jerk PSD x0.1 (slower q̈)", _with_jerk_psd(robot, 0.1), old, True),
+        ("θ̇ filter 120 Hz", robot, rep(base, force_velocity_cutoff=120.0), True),
+        ("θ̇ filter 240 Hz", robot, rep(base, force_velocity_cutoff=240.0), True),
+    ]  # fmt: skip
+    print("| variant | dominant pole s [rad/s] | |z| | joint, state | predicted |")
+    print("|---|---|---|---|---|")
+    for label, r, s, coupled in rows:
+        lin = linearise_force_step(r, settings=s, coupled=coupled)
+        d = lin.dominant_pole
+        print(f"| {label} | {d.real:+.1f} {d.imag:+.1f}j | {lin.spectral_radius:.4f} | "
+              f"{robot.joint_names[lin.dominant_joint]}, {lin.dominant_state} | "
+              f"{'stable' if lin.stable else 'UNSTABLE'} |", flush=True)  # fmt: skip
+    for label, J in (("M_jj", M[j, j]), ("1/(M⁻¹)_jj", J_free)):
+        loop = linear_loop(robot.K[j], J, robot.J_m[j], sc.K_env[j], robot.config.Ts,
+                           poles=base.poles)  # fmt: skip
+        z = np.exp(loop.all_poles * robot.config.Ts)
+        k = int(np.argmax(np.abs(z)))
+        print(f"| single joint, exact states, J_link = {label} | "
+              f"{loop.all_poles[k].real:+.1f} {loop.all_poles[k].imag:+.1f}j | "
+              f"{np.abs(z).max():.4f} | {robot.joint_names[j]} | "
+              f"{'stable' if np.abs(z).max() < 1 else 'UNSTABLE'} |")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,427 @@
+"""Linearisation of the whole sampled force-control loop of an arm, as the simulator runs it.
+
+The closed loop of a force step (``force_step.py``) is linearised about its operating point,
+the pressing pose with τ_d at its final value, and its eigenvalues predict whether the
+simulation is stable. What goes in is what the real loop has, each part from the code it runs:
+
+- **Plant** (continuous, all n joints, exact ZOH over Ts with τ_m held over the tick, as the
+  simulator holds it): M(q₀) q̈ = K (θ - q) - ∂(g + τ_plate)/∂q δq - (C_link + ∂τ_plate/∂q̇) q̇,
+  J_m θ̈ = τ_m - K (θ - q) - f_v θ̇. M(q₀) is the full mass matrix at the operating pose: the
+  coupling between the joints is in. The Jacobians of the link-side force are central
+  differences of Pinocchio's ABA with the simulator's own plate model (gravity's and the
+  plate's stiffness and damping, geometric terms included). Coulomb friction is left out (a
+  constant in motion; the DOB cancels it).
+- **Sensors**: encoders exact (quantisation left out), accelerometers the linearised
+  specific force of :meth:`SeaRobot.specific_force` through their first-order low-pass
+  (``bandwidth``, a = exp(-2π f_c Ts), a state of its own). Latency and rates below 1/Ts are
+  not modelled (refused).
+- **Controller with its estimator**: the real :class:`ForceController` (the EKF bank with its
+  converged covariance, offset propagation and sweeps, DE, the motor velocity filter, the
+  DOB, the disturbance filter, the gains recomputed from M(q̂)), linearised by central
+  differences of one tick with respect to its memory (:meth:`ForceController.memory`) and
+  to the measurement, after a warm-up on the operating point's noise-free measurements so
+  that the filters' covariances have converged. The torque it returns at tick k is applied
+  over [t_k, t_k + Ts); the DOB sees it at tick k + 1.
+
+The closed-loop transition matrix A acts on [q, q̇, θ, θ̇ (4n), accelerometer filters
+(3 n_s), controller memory]; the loop is predicted stable when its spectral radius is < 1.
+Poles are reported as s = ln(z)/Ts [rad/s]; the dominant one (largest |z|) says which joint
+and which state carry it (its eigenvector's largest plant entries).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from dataclasses import dataclass
+from typing import cast
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import expm
+
+from sea_multilink.control.force import ForceController, ForceControlSettings
+from sea_multilink.errors import InputError
+from sea_multilink.experiments.force_step import (
+    ForceStepScenario,
+    build_force_step,
+    force_step_scenario,
+)
+from sea_multilink.measurement import Measurement
+from sea_multilink.robot import SeaRobot
+from sea_multilink.sim.environment import SpringPlates
+
+FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
+
+#: Ticks of warm-up on the operating point before linearising (the EKFs' covariances converge
+#: within a few hundred ticks at Ts = 2 ms).
+WARMUP_TICKS = 400
+#: Relative step of the central differences.
+FD_STEP = 1e-6
+
+
+@dataclass(frozen=True)
+class LoopLinearisation:
+    """The linearised sampled loop and what its eigenvalues say.
+
+    Attributes:
+        A: closed-loop transition matrix over one tick.
+        z: its eigenvalues, largest |z| first. s: ln(z)/Ts [rad/s] (same order).
+        spectral_radius: max |z| (< 1: stable). stable: spectral_radius < 1.
+        dominant_joint: index of the joint whose plant states carry most of the dominant mode.
+        dominant_state: which plant state of that joint ("q", "dq", "theta", "dtheta").
+        q0: operating pose [rad]. Ts: period [s].
+        B: the state's response to a unit change of τ_d along the reference direction [1/N·m].
+        C: true τ_ext (n) [N·m] = C x.
+    """
+
+    A: FloatArray
+    z: ComplexArray
+    s: ComplexArray
+    spectral_radius: float
+    stable: bool
+    dominant_joint: int
+    dominant_state: str
+    q0: FloatArray
+    Ts: float
+    B: FloatArray
+    C: FloatArray
+
+    def step_response(self, joint: int, duration: float) -> FloatArray:
+        """τ_ext of ``joint`` [N·m per N·m of step] over ``duration`` [s] after a unit step of
+        τ_d along the reference direction, from the operating point."""
+        x = np.zeros(self.A.shape[0])
+        out = np.empty(round(duration / self.Ts))
+        for k in range(out.size):
+            x = self.A @ x + self.B
+            out[k] = self.C[joint] @ x
+        return out
+
+    def step_overshoot(self, joint: int, duration: float = 2.0) -> float:
+        """Overshoot [%] of :meth:`step_response` over its final value (inf if unstable)."""
+        if not self.stable:
+            return float("inf")
+        y = self.step_response(joint, duration)
+        return max(0.0, float(y.max() / y[-1] - 1.0) * 100.0)
+
+    @property
+    def dominant_pole(self) -> complex:
+        """The pole of largest |z| as s [rad/s]."""
+        return complex(self.s[0])
+
+
+def _jacobian(f, x0: FloatArray, scale: FloatArray | None = None) -> FloatArray:  # type: ignore[no-untyped-def]
+    """Central-difference Jacobian of a vector function f at x0."""
+    x0 = np.asarray(x0, float)
+    h = FD_STEP * (np.maximum(1.0, np.abs(x0)) if scale is None else scale)
+    cols = []
+    for i in range(x0.size):
+        e = np.zeros_like(x0)
+        e[i] = h[i]
+        cols.append((np.asarray(f(x0 + e)) - np.asarray(f(x0 - e))) / (2 * h[i]))
+    return np.column_stack(cols)
+
+
+def plant_matrices(
+    plant: SeaRobot, q0: FloatArray, theta0: FloatArray, *, coupled: bool = True
+) -> tuple[FloatArray, FloatArray]:
+    """Continuous linear plant ẋ = F x + G τ_m about (q₀, q̇ = 0, θ₀, θ̇ = 0),
+    x = [q, q̇, θ, θ̇] (module docstring). Returns (F (4n, 4n), G (4n, n)).
+
+    ``coupled=False`` (a diagnostic) replaces M(q₀) by its diagonal in the link equation,
+    the inertial coupling between the joints removed (each link sees M_jj)."""
+    n = plant.n
+    plates = SpringPlates(plant)
+    tau_env = np.zeros(n)
+
+    def ddq(v: FloatArray) -> FloatArray:
+        q, dq, th = v[:n], v[n : 2 * n], v[2 * n :]
+        plates.generalized_force(q, dq, tau_env)
+        tau = plant.K * (th - q) - plant.C_link * dq + tau_env
+        return plant.forward_dynamics(q, dq, tau)
+
+    D = _jacobian(ddq, np.concatenate([q0, np.zeros(n), theta0]))
+    if not coupled:
+        M = plant.mass_matrix(q0)
+        D = (M @ D) / np.diag(M)[:, None]
+    F = np.zeros((4 * n, 4 * n))
+    F[:n, n : 2 * n] = np.eye(n)
+    F[n : 2 * n, :n] = D[:, :n]
+    F[n : 2 * n, n : 2 * n] = D[:, n : 2 * n]
+    F[n : 2 * n, 2 * n : 3 * n] = D[:, 2 * n :]
+    F[2 * n : 3 * n, 3 * n :] = np.eye(n)
+    Jm = plant.J_m
+    F[3 * n :, :n] = np.diag(plant.K / Jm)
+    F[3 * n :, 2 * n : 3 * n] = np.diag(-plant.K / Jm)
+    F[3 * n :, 3 * n :] = np.diag(-plant.f_v / Jm)
+    G = np.zeros((4 * n, n))
+    G[3 * n :] = np.diag(1.0 / Jm)
+    return F, G
+
+
+def _zoh(F: FloatArray, G: FloatArray, Ts: float) -> tuple[FloatArray, FloatArray]:
+    m, k = F.shape[0], G.shape[1]
+    block = np.zeros((m + k, m + k))
+    block[:m, :m], block[:m, m:] = F, G
+    E = expm(block * Ts)
+    return E[:m, :m], E[:m, m:]
+
+
+def linearise_loop(
+    controller: ForceController,
+    plant: SeaRobot,
+    q0: FloatArray,
+    t_op: float,
+    *,
+    coupled: bool = True,
+    reference: FloatArray | None = None,
+) -> LoopLinearisation:
+    """Linearise the sampled loop of ``controller`` on ``plant`` about the static pose ``q0``
+    [rad] (in contact), with the references the controller has at time ``t_op`` [s]
+    (module docstring). ``controller`` is left untouched (a copy is warmed up).
+
+    ``reference``: the direction (n,) of the τ_d change whose response ``B`` describes
+    (default: every joint the controller has under force control at ``t_op``).
+    """
+    n, Ts = plant.n, plant.config.Ts
+    accs = plant.config.accelerometers
+    for a in accs:
+        if abs(a.rate * Ts - 1.0) > 1e-9 or round((a.latency or 0.0) / Ts) != 0:
+            raise InputError(
+                f"loop analysis models accelerometers sampled every tick without latency; "
+                f"'{a.name}' has rate {a.rate} Hz, latency {a.latency} s (Ts = {Ts} s)"
+            )
+    q0 = np.asarray(q0, float)
+    ns = len(accs)
+    bias = np.array([a.bias for a in accs], float).reshape(ns, 3)
+    # the operating point: static pose, spring torques that hold it (gravity, plate)
+    plates = SpringPlates(plant)
+    tau_env = plates.generalized_force(q0, np.zeros(n), np.zeros(n))
+    if not np.any(plates.force > 0):
+        raise InputError(f"loop analysis: the pose {q0.tolist()} is not in contact")
+    theta0 = q0 + (plant.gravity_torque(q0) - tau_env) / plant.K
+
+    def specific(v: FloatArray) -> FloatArray:
+        """Accelerometer truth (3 n_s) at plant state v = [q, q̇, θ, θ̇] (θ̇ unused)."""
+        q, dq, th = v[:n], v[n : 2 * n], v[2 * n : 3 * n]
+        plates.generalized_force(q, dq, tau_env)
+        tau = plant.K * (th - q) - plant.C_link * dq + tau_env
+        a = plant.forward_dynamics(q, dq, tau)
+        return (plant.specific_force(q, dq, a) + bias).ravel()
+
+    p0 = np.concatenate([q0, np.zeros(n), theta0, np.zeros(n)])
+    acc0 = specific(p0)
+    S = _jacobian(specific, p0)  # (3 ns, 4n)
+
+    meas = Measurement(t_op, q0.copy(), theta0.copy(), acc0.reshape(ns, 3), np.full(n, np.nan))
+    ctrl = copy.deepcopy(controller)
+    for _ in range(WARMUP_TICKS):
+        meas.t = t_op
+        ctrl(meas)
+    names = list(ctrl.memory())
+    sizes = [ctrl.memory()[k].size for k in names]
+    m0 = np.concatenate([ctrl.memory()[k].ravel() for k in names])
+    mu0 = np.concatenate([q0, theta0, acc0])
+    d, nm = m0.size, mu0.size
+    ref_dir = (
+        np.asarray(ctrl.force_mask(t_op), float) if reference is None else np.asarray(reference)
+    )
+    base_ref = ctrl.tau_ref
+
+    def tick(v: FloatArray) -> FloatArray:
+        c = copy.deepcopy(ctrl)
+        c.tau_ref = lambda t: np.asarray(base_ref(t), float) + v[-1] * ref_dir
+        mem = c.memory()
+        i = 0
+        for k, sz in zip(names, sizes, strict=True):
+            mem[k].ravel()[:] = v[i : i + sz]
+            i += sz
+        mu = v[d:-1]
+        acc = mu[2 * n :].reshape(ns, 3).copy()
+        m = Measurement(t_op, mu[:n].copy(), mu[n : 2 * n].copy(), acc, np.full(n, np.nan))
+        tau = c(m)
+        after = c.memory()
+        return np.concatenate([np.concatenate([after[k].ravel() for k in names]), tau])
+
+    x0 = np.concatenate([m0, mu0, [0.0]])
+    Jc = _jacobian(tick, x0, np.maximum(1.0, np.abs(x0)))
+    Xm, Xu, Xr = Jc[:d, :d], Jc[:d, d:-1], Jc[:d, -1]  # memory⁺ = Xm memory + Xu μ + Xr δτ_d
+    Tm, Tu, Tr = Jc[d:, :d], Jc[d:, d:-1], Jc[d:, -1]  # τ = Tm memory + Tu μ + Tr δτ_d
+
+    F, G = plant_matrices(plant, q0, theta0, coupled=coupled)
+    Ad, Bd = _zoh(F, G, Ts)
+    alpha = np.repeat(
+        [np.exp(-2 * np.pi * a.bandwidth * Ts) if a.bandwidth else 0.0 for a in accs], 3
+    )
+    # μ_k = Cp p_k + Cy y_{k-1}: encoders, and the filtered accelerometers
+    Cp = np.zeros((nm, 4 * n))
+    Cp[:n, :n] = np.eye(n)
+    Cp[n : 2 * n, 2 * n : 3 * n] = np.eye(n)
+    Cp[2 * n :] = (1.0 - alpha)[:, None] * S
+    Cy = np.zeros((nm, 3 * ns))
+    Cy[2 * n :] = np.diag(alpha)
+    npl, ny = 4 * n, 3 * ns
+    N = npl + ny + d
+    A = np.zeros((N, N))
+    # plant
+    A[:npl, :npl] = Ad + Bd @ Tu @ Cp
+    A[:npl, npl : npl + ny] = Bd @ Tu @ Cy
+    A[:npl, npl + ny :] = Bd @ Tm
+    # accelerometer filters: y_k = μ_acc,k
+    A[npl : npl + ny, :npl] = Cp[2 * n :]
+    A[npl : npl + ny, npl : npl + ny] = Cy[2 * n :]
+    # controller memory
+    A[npl + ny :, :npl] = Xu @ Cp
+    A[npl + ny :, npl : npl + ny] = Xu @ Cy
+    A[npl + ny :, npl + ny :] = Xm
+    B = np.zeros(N)
+    B[:npl] = Bd @ Tr
+    B[npl + ny :] = Xr
+    # the true τ_ext (Eq. 1: minus the plate's generalised force on the links)
+    env = _jacobian(
+        lambda v: -plates.generalized_force(v[:n], v[n:], np.zeros(n)),
+        np.zeros(2 * n) + np.r_[q0, np.zeros(n)],
+    )
+    C = np.zeros((n, N))
+    C[:, : 2 * n] = env
+    z, V = np.linalg.eig(A)
+    order = np.argsort(-np.abs(z))
+    z, V = z[order], V[:, order]
+    zc = z.astype(complex)
+    with np.errstate(divide="ignore"):
+        s = cast(ComplexArray, np.log(np.where(np.abs(zc) > 1e-300, zc, 1e-300) + 0j) / Ts)
+    v0 = np.abs(V[:npl, 0]).reshape(4, n) * np.array([1.0, Ts, 1.0, Ts])[:, None]
+    state, joint = np.unravel_index(int(np.argmax(v0)), v0.shape)
+    rho = float(np.abs(z[0]))
+    return LoopLinearisation(
+        A, z, s, rho, rho < 1.0, int(joint), ("q", "dq", "theta", "dtheta")[state], q0, Ts, B, C
+    )
+
+
+def operating_pose(plant: SeaRobot, sc: ForceStepScenario, iterations: int = 20) -> FloatArray:
+    """The static pose at the end of the step: the held joints at their reference, the force
+    joint j pressed until the plate's τ_ext,j (Eq. 1 sign) equals the target [rad]."""
+    plates = SpringPlates(plant)
+    j, target = sc.joint, sc.preload + sc.step
+    q = sc.q_press.copy()
+    buf = np.zeros(plant.n)
+
+    def tau_ext(x: float) -> float:
+        qq = q.copy()
+        qq[j] = x
+        return -float(plates.generalized_force(qq, np.zeros(plant.n), buf)[j])
+
+    x = float(q[j])
+    for _ in range(iterations):
+        h = 1e-6
+        k = (tau_ext(x + h) - tau_ext(x - h)) / (2 * h)
+        if k == 0:
+            raise InputError(f"operating pose: joint {j} does not press the plate at q = {x}")
+        dx = (target - tau_ext(x)) / k
+        x += dx
+        if abs(dx) < 1e-12:
+            break
+    q[j] = x
+    return q
+
+
+def linearise_force_step(
+    robot: SeaRobot,
+    *,
+    settings: ForceControlSettings | None = None,
+    env_scale: float = 1.0,
+    friction_scale: float = 1.0,
+    step: float = 5.0,
+    preload: float = 0.5,
+    contact: int = 0,
+    coupled: bool = True,
+    plant: SeaRobot | None = None,
+) -> LoopLinearisation:
+    """:func:`linearise_loop` of the force step ``run_force_step`` simulates with the same
+    arguments, about its final operating point (:func:`operating_pose`); ``coupled`` as in
+    :func:`plant_matrices`."""
+    sc, controller, plant = build_force_step(
+        robot, settings=settings, env_scale=env_scale, friction_scale=friction_scale,
+        step=step, preload=preload, contact=contact, plant=plant,
+    )  # fmt: skip
+    t_op = 0.5 * (sc.t_step + sc.t_release)
+    return linearise_loop(controller, plant, operating_pose(plant, sc), t_op, coupled=coupled)
+
+
+#: Pole locations (units of ω_link) tried by :func:`design_poles`, fastest first: the paper's
+#: 1, then slower in steps of 0.1 down to 0.5 (above the bound 1/√6 ≈ 0.41 of K_r > 0).
+POLE_LADDER = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5)
+#: Decay a design must show [rad/s]: every pole of the linearised loop at Re s <= -this
+#: (slowest time constant 0.5 s), a margin over the boundary Re s = 0 for what the
+#: linearisation leaves out (Coulomb friction, quantisation, contact switching).
+DECAY_MARGIN = 2.0
+#: Largest overshoot [%] of the linearised loop's force step a design may show: the simulated
+#: plant adds friction, quantisation and noise, and overshot the linear prediction by up to
+#: 1.2 points of the step on the Panda (0.83 % linear, 2.06 % simulated at p = 0.9), so the
+#: 2 % bound of the simulated step is kept with 0.5 % on the linear one.
+DESIGN_OVERSHOOT = 0.5
+
+
+@dataclass(frozen=True)
+class PoleDesign:
+    """Outcome of :func:`design_poles`.
+
+    Attributes:
+        poles: the chosen four poles (units of ω_link), or None if no rung passed.
+        tried: (p, largest Re s [rad/s] of the linearised loop, its joint, the linearised
+            step's overshoot [%]) per rung tried.
+    """
+
+    poles: tuple[float, float, float, float] | None
+    tried: tuple[tuple[float, float, int, float], ...]
+
+    def describe(self, joint_names: tuple[str, ...]) -> str:
+        rungs = ", ".join(
+            f"p = {p:g}: max Re s = {re:+.1f} rad/s ({joint_names[j]}), overshoot {os:.2f} %"
+            for p, re, j, os in self.tried
+        )
+        chosen = f"poles {self.poles[0]:g} × ω_link" if self.poles else "NO admissible poles"
+        return (
+            f"{chosen} (linearised sampled loop; {rungs}; required max Re s ≤ "
+            f"-{DECAY_MARGIN:g} rad/s and overshoot ≤ {DESIGN_OVERSHOOT:g} %)"
+        )
+
+
+def design_poles(
+    robot: SeaRobot,
+    *,
+    contact: int = 0,
+    settings: ForceControlSettings | None = None,
+    plant: SeaRobot | None = None,
+) -> PoleDesign:
+    """The fastest four equal poles on :data:`POLE_LADDER` whose linearised force-step loop
+    (:func:`linearise_force_step`, nominal plant) decays at least at :data:`DECAY_MARGIN` and
+    whose linearised step overshoots by at most :data:`DESIGN_OVERSHOOT`:
+    the paper's ω_link where the sampled, coupled loop allows it, slower where it does not
+    (docs/control.md, "Why arm3 was unstable")."""
+    base = settings or ForceControlSettings()
+    tried = []
+    for p in POLE_LADDER:
+        s = dataclasses.replace(base, poles=(p, p, p, p))
+        lin = linearise_force_step(robot, settings=s, contact=contact, plant=plant)
+        re = float(lin.dominant_pole.real)
+        j = force_step_scenario(robot, contact=contact).joint
+        os = lin.step_overshoot(j)
+        tried.append((p, re, lin.dominant_joint, os))
+        if re <= -DECAY_MARGIN and os <= DESIGN_OVERSHOOT:
+            return PoleDesign((p, p, p, p), tuple(tried))
+    return PoleDesign(None, tuple(tried))
+
+
+__all__ = [
+    "DESIGN_OVERSHOOT",
+    "POLE_LADDER",
+    "LoopLinearisation",
+    "PoleDesign",
+    "design_poles",
+    "linearise_force_step",
+    "linearise_loop",
+    "operating_pose",
+    "plant_matrices",
+]

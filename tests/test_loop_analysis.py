@@ -1,0 +1,165 @@
+"""The linearised sampled arm loop (experiments/loop_analysis.py) predicts what the simulator
+does: arm3's shoulder with the paper's poles and the former 60 Hz motor velocity filter is
+unstable in both; with the force loop's 200 Hz filter (the fix) it is stable in both and meets
+the force-step bounds."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+from sea_multilink.control import resonance_ratio as rr
+from sea_multilink.control.force import ForceController, ForceControlSettings
+from sea_multilink.errors import InputError
+from sea_multilink.estimation.estimator import OnlineEstimator
+from sea_multilink.experiments.force_step import (
+    UNSTABLE_OSCILLATION,
+    ForceStepRun,
+    run_force_step,
+    simulated_stable,
+)
+from sea_multilink.experiments.loop_analysis import linearise_force_step, plant_matrices
+from sea_multilink.log import read_log, write_log
+from sea_multilink.robot import SeaRobot
+
+
+@functools.cache
+def _arm3() -> SeaRobot:
+    return SeaRobot.from_yaml("arm3")
+
+
+#: The loop as it was when arm3 failed: the force law's θ̇ through the 60 Hz filter.
+BEFORE = ForceControlSettings(poles=rr.PAPER_POLES, force_velocity_cutoff=60.0)
+NOW = ForceControlSettings(poles=rr.PAPER_POLES)
+
+
+@functools.cache
+def _run(settings: ForceControlSettings) -> ForceStepRun:
+    return run_force_step(_arm3(), settings=settings)
+
+
+def test_linearisation_predicts_the_paper_poles_instability_on_arm3():
+    """Paper poles (1 1 1 1), 60 Hz θ̇ filter: the linearised loop has a growing mode on the
+    shoulder's motor (the simulation's chattering), and the simulated step does not settle."""
+    lin = linearise_force_step(_arm3(), settings=BEFORE)
+    assert not lin.stable
+    assert lin.dominant_pole.real > 10.0  # grows, not marginal
+    assert _arm3().joint_names[lin.dominant_joint] == "shoulder"
+    assert lin.dominant_state == "theta"
+    run = _run(BEFORE)
+    assert not simulated_stable(run)
+    assert run.metrics.oscillation > 4 * UNSTABLE_OSCILLATION * abs(run.scenario.step)
+
+
+def test_paper_poles_after_the_fix_are_stable_in_both_and_meet_the_bounds():
+    lin = linearise_force_step(_arm3(), settings=NOW)
+    assert lin.stable and lin.dominant_pole.real < -2.0
+    assert lin.step_overshoot(1) <= 0.5
+    run = _run(NOW)
+    assert simulated_stable(run)
+    assert run.metrics.overshoot <= 2.0
+    assert run.metrics.steady_state_error <= 1.0
+
+
+def test_plant_linearisation_matches_the_rig_by_hand():
+    """One joint against a plate: F's link row is -(K + K_env + ∂g/∂q)/J, K/J (independent
+    closed form from the config: J = M(q), K_env = k (n·∂p/∂q)², ∂g/∂q by finite differences)."""
+    rig = SeaRobot.from_yaml("paper_rig")
+    from sea_multilink.experiments.force_step import force_step_scenario
+    from sea_multilink.experiments.loop_analysis import operating_pose
+
+    sc = force_step_scenario(rig)
+    q0 = operating_pose(rig, sc)
+    K, J = rig.K[0], rig.mass_matrix(q0)[0, 0]
+    h = 1e-6
+    dg = (rig.gravity_torque(q0 + h) - rig.gravity_torque(q0 - h))[0] / (2 * h)
+    c = rig.config.contacts[0]
+    nrm = np.asarray(c.plate.normal, float) / np.linalg.norm(c.plate.normal)
+    k_env = c.stiffness * float(nrm @ rig.contact_jacobian(q0, 0)[:, 0]) ** 2
+    theta0 = q0 + (rig.gravity_torque(q0) + sc.preload + sc.step) / K
+    F, G = plant_matrices(rig, q0, theta0)
+    assert F[1, 0] == pytest.approx(-(K + k_env + dg) / J, rel=2e-3)
+    assert F[1, 2] == pytest.approx(K / J, rel=1e-6)
+    assert F[3, 0] == pytest.approx(K / rig.J_m[0], rel=1e-12)
+    assert G[3, 0] == pytest.approx(1 / rig.J_m[0], rel=1e-12)
+
+
+def test_poles_below_the_bound_are_refused_with_the_bound():
+    with pytest.raises(InputError, match=r"1/√6 = 0\.4082"):
+        rr.design([280.0], [0.39], [280.0], (0.4,) * 4)
+    rr.design([280.0], [0.39], [280.0], (0.41,) * 4)
+
+
+def test_controller_refuses_an_estimator_of_another_robot():
+    rig, arm = SeaRobot.from_yaml("paper_rig"), _arm3()
+    zero = lambda t: np.zeros(1)  # noqa: E731
+    with pytest.raises(InputError, match="estimator"):
+        ForceController(rig, zero, zero, lambda t: np.ones(1, bool), [280.0], OnlineEstimator(arm))
+
+
+def test_control_log_carries_tau_d_and_reads_back(tmp_path):
+    run = _run(NOW)
+    log, sc = run.result.log, run.scenario
+    assert log.tau_d is not None
+    name = _arm3().joint_names[sc.joint]
+    active = (log.t >= sc.t_step) & (log.t < sc.t_release)
+    np.testing.assert_allclose(log.tau_d[active, sc.joint], sc.preload + sc.step)
+    assert np.isnan(log.tau_d[log.t < sc.t_switch, sc.joint]).all()
+    assert log.tau_d_joints == (name,)
+    path = write_log(tmp_path / "run.csv", log)
+    assert f"tau_d.{name}" in path.read_text().splitlines()[0].split(",")
+    back = read_log(path, robot=_arm3())
+    assert back.tau_d is not None
+    np.testing.assert_array_equal(np.isnan(back.tau_d), np.isnan(log.tau_d))
+    np.testing.assert_allclose(back.tau_d[active], log.tau_d[active])
+
+
+def test_normal_jacobian_matches_finite_differences():
+    """J_n = nᵀ J_c against central differences of the contact point's depth along n."""
+    from sea_multilink.control.contact_force import normal_jacobian
+    from sea_multilink.sim.environment import SpringPlates
+
+    arm = _arm3()
+    q = np.array([0.1, -0.2, 0.45])
+    plates = SpringPlates(arm)
+    h = 1e-6
+    fd = np.array(
+        [
+            -(plates.penetration(q + h * e)[0] - plates.penetration(q - h * e)[0]) / (2 * h)
+            for e in np.eye(arm.n)
+        ]
+    )  # depth d = n·(position - p): ∂d/∂q = -nᵀ J_c
+    np.testing.assert_allclose(normal_jacobian(arm, q, 0), fd, atol=1e-8)
+
+
+def test_least_squares_force_recovers_a_known_force():
+    from sea_multilink.control.contact_force import estimate_normal_force
+
+    J_n = np.array([0.3, -0.1, 0.25])
+    est = estimate_normal_force(J_n, -J_n * 12.5 + np.array([0.0, 0.0, 0.0]))
+    assert est.force == pytest.approx(12.5)
+    assert est.residual == pytest.approx(0.0, abs=1e-12)
+    assert est.jacobian_norm == pytest.approx(np.linalg.norm(J_n))
+    off = np.array([0.1, 0.3, 0.0]) @ J_n  # a torque orthogonal to J_n is residual only
+    assert abs(off) > 0
+    with pytest.raises(InputError, match="not observable"):
+        estimate_normal_force(np.zeros(3), np.ones(3))
+
+
+def test_contact_force_step_on_the_rig(tmp_path):
+    """Normal-force step at the rig's contact: the true force meets the torque step's bounds,
+    the least-squares estimate agrees with it, and the log carries f_d.<contact>."""
+    from sea_multilink.experiments.contact_force_step import run_contact_force_step
+
+    rig = SeaRobot.from_yaml("paper_rig")
+    run = run_contact_force_step(rig)
+    m = run.metrics
+    assert run.stable and m.overshoot <= 2.0 and m.steady_state_error <= 1.0
+    assert run.estimate_error() < 1.0
+    log = run.result.log
+    assert log.f_d_contacts == ("plate",)
+    back = read_log(write_log(tmp_path / "c.csv", log), robot=rig)
+    assert back.contact_names == ("plate",) and back.f_d is not None
+    np.testing.assert_array_equal(np.isnan(back.f_d), np.isnan(log.f_d))
