@@ -135,6 +135,9 @@ class Simulator:
             rng=np.random.default_rng(rng.integers(2**63)),
         )
         self._torque_rng = np.random.default_rng(rng.integers(2**63))
+        self._f_true = np.empty((len(accs), 3))
+        self._acc_out = np.empty(3 * len(accs))
+        self._ref_out = np.empty(len(ts))
 
     # ----------------------------------------------------------------- state
     def reset(
@@ -199,6 +202,75 @@ class Simulator:
         )  # fmt: skip
 
     # ----------------------------------------------------------------- running
+    def trace(self, capacity: int) -> SimTrace:
+        """Buffers for ``capacity`` ticks of :meth:`measure` / :meth:`advance`."""
+        return SimTrace(self.robot, capacity, len(self.plates) if self.plates is not None else 0)
+
+    def measure(self, k: int, t: float, tr: SimTrace, meas: Measurement) -> None:
+        """The sensors at tick time ``t`` [s] of the current state: truth and measurements
+        into row ``k`` of ``tr``, the measurement into ``meas`` (overwritten)."""
+        robot = self.robot
+        ddq = self._link_acceleration()
+        # ground truth and encoders at t_k (one compiled call: a dozen row copies)
+        kernels.record_tick(
+            k, self.q, self.dq, ddq, self.theta, self.dtheta, self._tau_env,
+            robot.link_encoder_step, robot.motor_encoder_step,
+            tr.tq, tr.tdq, tr.tddq, tr.ttheta, tr.tdtheta, tr.text, tr.mq, tr.mtheta,
+        )  # fmt: skip
+        if tr.contact_force.shape[1]:
+            tr.contact_force[k] = self.plates.force  # type: ignore[union-attr]
+        if tr.macc.shape[1]:
+            robot._specific_force(self.q, self.dq, ddq, self._f_true)
+            self._f_true += self._acc_bias
+            self._acc.step(t, self._f_true.reshape(-1), self._acc_out)
+            tr.macc[k] = self._acc_out.reshape(-1, 3)
+        if self._ref_out.size:
+            self._ref.step(t, tr.text[k, self._ref_joints], self._ref_out)
+            tr.mref[k, self._ref_joints] = self._ref_out
+        meas.t = float(t)
+        meas.q[:], meas.theta[:], meas.acc[:], meas.tau_ext_ref[:] = (
+            tr.mq[k],
+            tr.mtheta[k],
+            tr.macc[k],
+            tr.mref[k],
+        )
+
+    def advance(self, k: int, t: float, tr: SimTrace, command: FloatArray) -> None:
+        """Apply the motor torque ``command`` [N·m] (n,) over [t, t + Ts) after the
+        :meth:`measure` of the same tick (which left q̈(t) for the first substep): saturated
+        at ±torque_limit, applied value into ``tr.applied[k]``, logged value (with the
+        current-sensing noise) into ``tr.mtau[k]``.
+
+        Raises:
+            SimulationError: the command is not n finite numbers, or the state diverged.
+        """
+        robot, n = self.robot, self.robot.n
+        cmd = np.asarray(command, dtype=float)
+        noise = self._torque_rng.standard_normal(n) * robot.motor_torque_noise
+        if cmd.shape != (n,) or not kernels.apply_command(
+            cmd, robot.torque_limit, noise, tr.applied[k], tr.mtau[k]
+        ):
+            raise SimulationError(
+                f"controller returned {cmd!r} at t = {t:.4f} s; expected {n} finite "
+                f"motor torques [N·m] in joint order {list(robot.joint_names)}"
+            )
+        tau_m = tr.applied[k]
+        # integrate over [t_k, t_k + Ts); the first step reuses q̈(t_k)
+        self._integrate(self._ddq, tau_m)
+        for _ in range(self.substeps - 1):
+            self._integrate(self._link_acceleration(), tau_m)
+        if not math.isfinite(self.q.sum() + self.theta.sum()):  # NaN and inf propagate
+            raise SimulationError(
+                f"the state became non-finite at t = {t + self.Ts:.4f} s: q = "
+                f"{self.q.tolist()}, theta = {self.theta.tolist()} (integration step "
+                f"{self.dt} s; raise sim.substeps or check the model)"
+            )
+
+    def new_measurement(self) -> Measurement:
+        """An empty :class:`Measurement` shaped for this robot."""
+        n, ns = self.robot.n, len(self.robot.sensor_names)
+        return Measurement(0.0, np.empty(n), np.empty(n), np.empty((ns, 3)), np.full(n, np.nan))
+
     def run(
         self,
         controller: Controller,
@@ -219,84 +291,30 @@ class Simulator:
                 meshcat update is a blocking round trip).
         """
         robot = self.robot
-        n, ns = robot.n, len(robot.sensor_names)
         N = round(duration / self.Ts)
         if N < 1:
             raise InputError(f"duration {duration} s is shorter than one tick Ts = {self.Ts} s")
         t = np.arange(N, dtype=float) * self.Ts
-        tq, tdq, tddq = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
-        ttheta, tdtheta, text = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
-        mq, mtheta, mtau = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
-        macc = np.empty((N, ns, 3))
-        mref = np.full((N, n), np.nan)
-        applied = np.empty((N, n))
-        n_contacts = len(self.plates) if self.plates is not None else 0
-        contact_force = np.zeros((N, n_contacts))
-        meas = Measurement(0.0, np.empty(n), np.empty(n), np.empty((ns, 3)), np.full(n, np.nan))
-        f_true = np.empty((ns, 3))
-        acc_out = np.empty(3 * ns)
-        ref_out = np.empty(int(self._ref_joints.sum()))
-        torque_noise = self._torque_rng.standard_normal((N, n)) * robot.motor_torque_noise
-        limit = robot.torque_limit
+        tr = self.trace(N)
+        meas = self.new_measurement()
         monitor_every = max(1, round(1.0 / (monitor_rate * self.Ts)))
         for k in range(N):
-            ddq = self._link_acceleration()
-            # ground truth and encoders at t_k (one compiled call: a dozen row copies)
-            kernels.record_tick(
-                k, self.q, self.dq, ddq, self.theta, self.dtheta, self._tau_env,
-                robot.link_encoder_step, robot.motor_encoder_step,
-                tq, tdq, tddq, ttheta, tdtheta, text, mq, mtheta,
-            )  # fmt: skip
-            if n_contacts:
-                contact_force[k] = self.plates.force  # type: ignore[union-attr]
-            if ns:
-                robot._specific_force(self.q, self.dq, ddq, f_true)
-                f_true += self._acc_bias
-                self._acc.step(t[k], f_true.reshape(-1), acc_out)
-                macc[k] = acc_out.reshape(ns, 3)
-            if ref_out.size:
-                self._ref.step(t[k], text[k, self._ref_joints], ref_out)
-                mref[k, self._ref_joints] = ref_out
-            meas.t = float(t[k])
-            meas.q[:], meas.theta[:], meas.acc[:], meas.tau_ext_ref[:] = (
-                mq[k],
-                mtheta[k],
-                macc[k],
-                mref[k],
-            )
-            cmd = np.asarray(controller(meas), dtype=float)
-            if cmd.shape != (n,) or not kernels.apply_command(
-                cmd, limit, torque_noise[k], applied[k], mtau[k]
-            ):
-                raise SimulationError(
-                    f"controller returned {cmd!r} at t = {t[k]:.4f} s; expected {n} finite "
-                    f"motor torques [N·m] in joint order {list(robot.joint_names)}"
-                )
-            tau_m = applied[k]
-            # integrate over [t_k, t_k + Ts); the first step reuses q̈(t_k)
-            self._integrate(ddq, tau_m)
-            for _ in range(self.substeps - 1):
-                self._integrate(self._link_acceleration(), tau_m)
-            if not math.isfinite(self.q.sum() + self.theta.sum()):  # NaN and inf propagate
-                raise SimulationError(
-                    f"the state became non-finite at t = {t[k] + self.Ts:.4f} s: q = "
-                    f"{self.q.tolist()}, theta = {self.theta.tolist()} (integration step "
-                    f"{self.dt} s; raise sim.substeps or check the model)"
-                )
+            self.measure(k, t[k], tr, meas)
+            self.advance(k, t[k], tr, controller(meas))
             if monitor is not None and k % monitor_every == 0:
-                monitor(float(t[k]), tq[k])
+                monitor(float(t[k]), tr.tq[k])
             if progress is not None and (k % 1000 == 999 or k == N - 1):
                 progress(k + 1, N)
         log = SeaLog(
             t=t,
             joint_names=robot.joint_names,
             sensor_names=robot.sensor_names,
-            q=mq,
-            theta=mtheta,
-            tau_m=mtau,
-            acc=macc,
-            tau_ext_ref=mref if self._ref_joints.any() else None,
-            truth=TrueState(q=tq, dq=tdq, ddq=tddq, theta=ttheta, tau_ext=text),
+            q=tr.mq,
+            theta=tr.mtheta,
+            tau_m=tr.mtau,
+            acc=tr.macc,
+            tau_ext_ref=tr.mref if self._ref_joints.any() else None,
+            truth=TrueState(q=tr.tq, dq=tr.tdq, ddq=tr.tddq, theta=tr.ttheta, tau_ext=tr.text),
         )
         meta: dict[str, object] = {
             "robot": robot.config.name,
@@ -304,4 +322,18 @@ class Simulator:
             "substeps": self.substeps,
             "contacts": self.plates is not None,
         }
-        return SimulationResult(log, contact_force, applied, tdtheta, meta)
+        return SimulationResult(log, tr.contact_force, tr.applied, tr.tdtheta, meta)
+
+
+class SimTrace:
+    """Per-tick buffers of a run (N ticks): truth, encoders, sensors, commands."""
+
+    def __init__(self, robot: SeaRobot, N: int, n_contacts: int):
+        n, ns = robot.n, len(robot.sensor_names)
+        self.tq, self.tdq, self.tddq = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
+        self.ttheta, self.tdtheta, self.text = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
+        self.mq, self.mtheta, self.mtau = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
+        self.macc = np.empty((N, ns, 3))
+        self.mref = np.full((N, n), np.nan)
+        self.applied = np.empty((N, n))
+        self.contact_force = np.zeros((N, n_contacts))
