@@ -9,7 +9,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from sea_multilink.cli import control, estimate, identification, robot, run, simulate, view
+from sea_multilink.cli import control, estimate, identification, rig, robot, run, simulate, view
 from sea_multilink.compiled import CACHE_DIR, kernels_cached
 from sea_multilink.errors import SeaError
 
@@ -20,10 +20,12 @@ their dynamics, calibrate their accelerometers, close force loops and look at th
 Every command takes a robot config (a YAML file, or a bundled name: paper_rig, arm3, panda)."""
 
 #: Commands that run the simulator or the estimator (numba compiles their kernels on first use).
-COMPILING = frozenset({"run", "simulate", "estimate", "control", "identify", "calibrate", "excite"})
+COMPILING = frozenset(
+    {"run", "simulate", "estimate", "control", "identify", "calibrate", "excite", "rig", "rig-sim"}
+)
 
 #: The command groups, in the order ``--help`` lists them.
-GROUPS = (run, simulate, estimate, view, control, identification, robot)
+GROUPS = (run, simulate, estimate, view, control, identification, rig, robot)
 
 
 def compile_notice() -> str | None:

@@ -330,6 +330,16 @@ def measurements_of(log: SeaLog) -> Callable[[int], Measurement]:
     return at
 
 
+def offline_fields(q: FloatArray, Ts: float) -> dict[str, FloatArray]:
+    """The :data:`OFFLINE_FIELDS` of an encoder record q [rad] (N, n): the zero-phase
+    smoothing's q̇ and q̈, NaN where the record is too short for its window or has gaps."""
+    N, n = q.shape
+    if N and savgol_window_length(DEFAULT_WINDOW_S, Ts) <= N and np.isfinite(q).all():
+        _, dq, ddq = offline_smooth(q, Ts)
+        return {"dq_smooth": dq, "ddq_smooth": ddq}
+    return {"dq_smooth": np.full((N, n), np.nan), "ddq_smooth": np.full((N, n), np.nan)}
+
+
 def estimate_log(
     robot: SeaRobot,
     log: SeaLog,
@@ -358,12 +368,7 @@ def estimate_log(
             series[attr][k] = getattr(out, attr)
         if progress is not None and (k % 2000 == 1999 or k == N - 1):
             progress(k + 1, N)
-    window = savgol_window_length(DEFAULT_WINDOW_S, log.Ts)
-    if window <= N and np.isfinite(log.q).all():
-        _, series["dq_smooth"], series["ddq_smooth"] = offline_smooth(log.q, log.Ts)
-    else:  # too short for the smoothing window, or gaps in the encoder
-        series["dq_smooth"] = np.full((N, n), np.nan)
-        series["ddq_smooth"] = np.full((N, n), np.nan)
+    series.update(offline_fields(log.q, log.Ts))
     return EstimateSeries(
         log.t.copy(), robot.joint_names, series, est.rejected.copy(), est.saturated.copy()
     )

@@ -210,6 +210,16 @@ class ForceStepRun:
     info: dict[str, object] = field(default_factory=dict)
 
 
+def force_step_controller(
+    robot: SeaRobot, sc: ForceStepScenario, settings: ForceControlSettings | None = None
+) -> ForceController:
+    """The force-step controller, on the simulator and on a rig: position control to the
+    press, bump-free switch to force control on the force joint, the step, back."""
+    return ForceController(
+        robot, sc.q_ref(), sc.tau_ref, sc.force_mask, sc.K_env, settings or ForceControlSettings()
+    )
+
+
 def run_force_step(
     robot: SeaRobot,
     *,
@@ -226,9 +236,7 @@ def run_force_step(
     believed: calibrated); the simulated robot is :func:`sim_variant` of ``plant`` (default:
     ``robot`` itself)."""
     sc = force_step_scenario(robot, contact=contact, step=step, preload=preload)
-    controller = ForceController(
-        robot, sc.q_ref(), sc.tau_ref, sc.force_mask, sc.K_env, settings or ForceControlSettings()
-    )
+    controller = force_step_controller(robot, sc, settings)
     simulated = sim_variant(plant or robot, env_scale=env_scale, friction_scale=friction_scale)
     sim = Simulator(simulated, seed=seed)
     sim.reset(q0=sc.q_start)

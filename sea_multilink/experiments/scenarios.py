@@ -235,6 +235,12 @@ SCENARIOS: dict[str, Callable[..., Scenario]] = {
 }
 
 
+def scenario_controller(robot: SeaRobot, scenario: Scenario) -> MotorPositionPD:
+    """The controller every scenario runs under, on the simulator and on a rig: the
+    motor-side PD with gravity feed-forward tracking the scenario's reference."""
+    return MotorPositionPD(robot, scenario.reference)
+
+
 def run_scenario(
     robot: SeaRobot,
     scenario: Scenario,
@@ -250,7 +256,7 @@ def run_scenario(
     """
     sim = Simulator(robot, seed=seed, substeps=substeps, contacts=scenario.contacts)
     sim.reset(q0=scenario.q0)
-    controller = MotorPositionPD(robot, scenario.reference)
+    controller = scenario_controller(robot, scenario)
     result = sim.run(controller, scenario.duration, progress=progress)
     result.meta.update({"scenario": scenario.name, **scenario.info})
     if scenario.name == "seven-stage":

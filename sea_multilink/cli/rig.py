@@ -1,0 +1,127 @@
+"""The ``rig`` and ``rig-sim`` subcommands (docs/rig.md); ``register(sub)`` adds them to the
+main parser (sea_multilink/cli/__init__.py).
+
+    sea-multilink rig run ROBOT --driver udp://127.0.0.1:N|sim --experiment NAME --out LOG.csv
+        [--fast] [--spin S] [--rt-priority P] [--cpus 0,1] [--watchdog S] [--torque-limit X]
+        [--bind HOST:PORT] [--no-estimator]
+    sea-multilink rig-sim ROBOT --port N [--host H] [--allow H] [--experiment NAME]
+        [--seed N] [--command-timeout S] [--idle-timeout S]
+
+Exit status of ``rig run``: 0 when the experiment completed, 1 when a guard or the watchdog
+stopped it, 130 on Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from sea_multilink.errors import InputError
+from sea_multilink.experiments.plans import EXPERIMENTS, plan
+from sea_multilink.rig.driver import DeviceDescription, Driver
+from sea_multilink.rig.runner import COMPLETED, RunnerSettings, run_experiment
+from sea_multilink.rig.sim_driver import SimDriver
+from sea_multilink.rig.sim_server import SimServer
+from sea_multilink.rig.udp_driver import UdpDriver
+from sea_multilink.robot import SeaRobot
+
+
+def _cpus(text: str) -> frozenset[int]:
+    try:
+        return frozenset(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--cpus wants e.g. 0,1; got {text!r}") from None
+
+
+def cmd_rig_run(args: argparse.Namespace) -> int:
+    robot = SeaRobot.from_yaml(args.config)
+    experiment = plan(robot, args.experiment)
+    driver: Driver
+    if args.driver == "sim":
+        driver = SimDriver(robot, experiment.q0, contacts=experiment.contacts, seed=args.seed)
+    elif args.driver.startswith("udp://"):
+        driver = UdpDriver(DeviceDescription.of(robot), args.driver, bind=args.bind)
+    else:
+        raise InputError(f"--driver {args.driver!r}: give udp://HOST:PORT or sim")
+    settings = RunnerSettings(
+        realtime=not args.fast,
+        spin=args.spin,
+        priority=args.rt_priority,
+        cpus=args.cpus,
+        watchdog=args.watchdog,
+        torque_limit=tuple(args.torque_limit) if args.torque_limit else None,
+        estimator=not args.no_estimator,
+    )
+    if not experiment.contacts:
+        print(f"{args.experiment}: runs without the plates (remove them on a real rig)")
+    run = run_experiment(robot, driver, experiment, args.out, settings)
+    for note in run.notes:
+        print(note)
+    t = run.timing_summary
+    print(f"{run.ticks} ticks; stop: {run.stop_reason}")
+    print(f"log: {run.log} (timing: {run.timing}; estimates: {run.estimates})")
+    if "jitter_percentiles_s" in t:
+        jp, cp = t["jitter_percentiles_s"], t["compute_percentiles_s"]
+        print(
+            "period jitter |T - Ts| p50/p99/max: "
+            f"{jp['50'] * 1e6:.0f} / {jp['99'] * 1e6:.0f} / {t['jitter_max_s'] * 1e6:.0f} µs; "
+            f"compute p50/p99: {cp['50'] * 1e6:.0f} / {cp['99'] * 1e6:.0f} µs"
+        )
+    print(f"deadline misses: {t['deadline_misses']} ({t['misses_per_10000']:.1f} per 10 000 ticks)"
+          + (f", first at ticks {run.deadline_miss_ticks[:10]}" if run.deadline_miss_ticks else ""))  # fmt: skip  # noqa: E501
+    print("driver: " + ", ".join(f"{k} {v}" for k, v in run.counters.items() if v))
+    if run.stop_reason == COMPLETED:
+        return 0
+    print(f"sea-multilink rig: STOPPED: {run.stop_reason}", file=sys.stderr)
+    return 130 if run.stop_reason.startswith("interrupted") else 1
+
+
+def cmd_rig_sim(args: argparse.Namespace) -> int:
+    robot = SeaRobot.from_yaml(args.config)
+    q0, contacts = None, not args.no_contacts
+    if args.experiment is not None:  # the operator placed the rig at the experiment's start
+        experiment = plan(robot, args.experiment)
+        q0, contacts = experiment.q0, experiment.contacts and contacts
+    server = SimServer(
+        robot, q0=q0, contacts=contacts, seed=args.seed, host=args.host, port=args.port,
+        allow=args.allow, command_timeout=args.command_timeout, idle_timeout=args.idle_timeout,
+    )  # fmt: skip
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt:
+        print(f"rig-sim: stopped ({server.counts})", file=sys.stderr)
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add ``rig`` (with ``run``) and ``rig-sim`` to the CLI's subparsers."""
+    rig = sub.add_parser("rig", help="run an experiment on a rig through a driver")
+    rsub = rig.add_subparsers(dest="rig_command", required=True)
+    run = rsub.add_parser("run", help="run an experiment's controller and the estimator at Ts")
+    run.add_argument("config", help="robot YAML or bundled name")
+    run.add_argument("--driver", required=True, help="udp://HOST:PORT, or sim (in-process)")
+    run.add_argument("--experiment", choices=EXPERIMENTS, required=True)
+    run.add_argument("--out", required=True, help="log CSV to write")
+    run.add_argument("--fast", action="store_true", help="no deadlines: as fast as the device")
+    run.add_argument("--spin", type=float, default=0.0, help="busy-wait before a deadline [s]")
+    run.add_argument("--rt-priority", type=int, default=None, help="ask for SCHED_FIFO P")
+    run.add_argument("--cpus", type=_cpus, default=None, help="CPU affinity, e.g. 1")
+    run.add_argument("--watchdog", type=float, default=0.1, help="[s] without a measurement")
+    run.add_argument("--torque-limit", type=float, nargs="+", default=None, help="[N·m]/joint")
+    run.add_argument("--bind", default=None, help="local HOST:PORT (default 127.0.0.1:any)")
+    run.add_argument("--seed", type=int, default=None, help="noise seed (--driver sim)")
+    run.add_argument("--no-estimator", action="store_true", help="controller only")
+    run.set_defaults(func=cmd_rig_run)
+
+    sim = sub.add_parser("rig-sim", help="serve the simulator over the rig's UDP protocol")
+    sim.add_argument("config", help="robot YAML or bundled name")
+    sim.add_argument("--port", type=int, required=True, help="UDP port (0: any free one)")
+    sim.add_argument("--host", default="127.0.0.1", help="address to bind (default loopback)")
+    sim.add_argument("--allow", default="127.0.0.1", help="host a start is accepted from")
+    sim.add_argument("--experiment", choices=EXPERIMENTS, default=None,
+                     help="start at this experiment's pose, plates as it needs")  # fmt: skip
+    sim.add_argument("--no-contacts", action="store_true", help="plates removed")
+    sim.add_argument("--seed", type=int, default=None)
+    sim.add_argument("--command-timeout", type=float, default=0.02, help="[s] before holding")
+    sim.add_argument("--idle-timeout", type=float, default=2.0, help="[s] to end a session")
+    sim.set_defaults(func=cmd_rig_sim)

@@ -1,0 +1,308 @@
+"""The rig runner: an experiment's controller and the online estimator in a timed loop
+behind any :class:`~sea_multilink.rig.driver.Driver` (docs/rig.md).
+
+Per tick k (deadline t_0 + k·Ts, absolute: :class:`~sea_multilink.rig.timing.DeadlineClock`):
+sleep until the deadline, read the measurement, check it (safety), step the estimator, run
+the controller, check and clip the command, write it, then stream the log row and the timing
+row to disk. The tick index comes from the device's timestamp, so a tick lost on the wire
+leaves a gap instead of shifting the schedule.
+
+The run stops, always with zero torque commanded and the driver closed, on: the end of the
+experiment; a safety guard (:mod:`sea_multilink.rig.safety`); the watchdog (no valid
+measurement for ``watchdog`` seconds); SIGINT (Ctrl-C); or an exception (re-raised after
+the files are closed). Files (``LOG`` = the ``out`` path):
+
+- ``LOG`` (the log format, docs/log-format.md; ``tau_m`` is the command sent), streamed as
+  ``LOG.partial.csv`` and renamed at the end;
+- ``<stem>.timing.csv``: :data:`~sea_multilink.rig.timing.TIMING_COLUMNS`, one row per tick;
+- ``<stem>.estimates.csv``: the online estimator's outputs (docs/estimation.md);
+- ``<stem>.meta.json``: experiment, stop reason, counters, timing summary, missed ticks.
+"""
+
+from __future__ import annotations
+
+import gc
+import signal
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import numpy as np
+
+from sea_multilink.errors import InputError
+from sea_multilink.estimation.estimates_file import write_estimates
+from sea_multilink.estimation.estimator import (
+    ONLINE_FIELDS,
+    EstimateSeries,
+    OnlineEstimator,
+    offline_fields,
+)
+from sea_multilink.experiments.plans import ExperimentPlan
+from sea_multilink.log import columns_for, write_meta
+from sea_multilink.rig.driver import DeviceDescription, Driver, FloatArray
+from sea_multilink.rig.safety import SafetyGuard, SafetyLimits
+from sea_multilink.rig.stream_log import StreamingCsv
+from sea_multilink.rig.timing import TIMING_COLUMNS, DeadlineClock, realtime_setup, timing_summary
+from sea_multilink.robot import SeaRobot
+
+COMPLETED = "completed"
+
+
+@dataclass(frozen=True)
+class RunnerSettings:
+    """How the loop runs.
+
+    Attributes:
+        realtime: sleep to the absolute deadlines (False: as fast as the device answers,
+            for tests and replays; no deadline is then counted as missed).
+        spin: busy-wait before each deadline [s] (see DeadlineClock).
+        priority: SCHED_FIFO priority to ask for (None: do not ask).
+        cpus: CPU affinity to ask for (None: do not ask).
+        watchdog: stop after this long without a valid measurement [s].
+        start_tolerance: largest |q - q0| at the first tick [rad] (the rig must be at the
+            experiment's start pose).
+        torque_limit: per-joint command limit [N·m] below the config's (None: the config's).
+        estimator: run the online estimator (EKF + DE / MOB / RTOB) every tick.
+        gc_off: no garbage collection during the loop (a collection costs milliseconds).
+    """
+
+    realtime: bool = True
+    spin: float = 0.0
+    priority: int | None = None
+    cpus: frozenset[int] | None = None
+    watchdog: float = 0.1
+    start_tolerance: float = 0.05
+    torque_limit: tuple[float, ...] | None = None
+    estimator: bool = True
+    gc_off: bool = True
+
+
+@dataclass(frozen=True)
+class RigRun:
+    """The outcome of a rig run (the files are closed)."""
+
+    log: Path
+    timing: Path
+    estimates: Path | None
+    stop_reason: str
+    ticks: int
+    deadline_miss_ticks: list[int]
+    counters: dict[str, int]
+    timing_summary: dict[str, Any]
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def completed(self) -> bool:
+        return self.stop_reason == COMPLETED
+
+
+def side_path(out: str | Path, kind: str) -> Path:
+    """``run.csv`` -> ``run.<kind>.csv`` (timing, estimates)."""
+    p = Path(out)
+    return p.with_name(f"{p.stem}.{kind}.csv")
+
+
+class _Interrupt:
+    """SIGINT sets a flag the loop reads once per tick (the handler does nothing else)."""
+
+    def __init__(self) -> None:
+        self.flag = False
+        self._old: Any = None
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGINT, self._handle)
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        self.flag = True
+
+    def restore(self) -> None:
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+            self._old = None
+
+
+def _check_device(robot: SeaRobot, desc: DeviceDescription) -> None:
+    mine = DeviceDescription.of(robot)
+    if (desc.joints, desc.sensors) != (mine.joints, mine.sensors):
+        raise InputError(
+            f"the device serves joints {list(desc.joints)} and accelerometers "
+            f"{list(desc.sensors)}; robot '{robot.config.name}' has {list(mine.joints)} and "
+            f"{list(mine.sensors)}"
+        )
+
+
+def run_experiment(
+    robot: SeaRobot,
+    driver: Driver,
+    experiment: ExperimentPlan,
+    out: str | Path,
+    settings: RunnerSettings | None = None,
+) -> RigRun:
+    """Run ``experiment`` on the rig behind ``driver``; the log goes to ``out``."""
+    s = settings or RunnerSettings()
+    _check_device(robot, driver.description)
+    Ts, n = robot.config.Ts, robot.n
+    N = round(experiment.duration / Ts)
+    out = Path(out)
+    header = columns_for(robot, with_ref=True)
+    ref_idx = [
+        robot.joint_names.index(c.split(".", 1)[1]) for c in header if c.startswith("tau_ext_ref.")
+    ]  # noqa: E501
+    controller = experiment.make_controller()
+    est = OnlineEstimator(robot) if s.estimator else None
+    limits = SafetyLimits.of(
+        robot, torque_limit=None if s.torque_limit is None else np.array(s.torque_limit)
+    )  # noqa: E501
+    guard = SafetyGuard(robot, limits)
+    series = {attr: np.full((N, n), np.nan) for _, attr in ONLINE_FIELDS}
+    t_est = np.full(N, np.nan)
+    q_rec = np.full((N, n), np.nan)
+    row = np.empty(len(header))
+    trow = np.empty(len(TIMING_COLUMNS))
+    cmd, zero = np.zeros(n), np.zeros(n)
+    misses: list[int] = []
+    periods, computes, miss_flags = np.full(N, np.nan), np.full(N, np.nan), np.zeros(N)
+    notes = realtime_setup(s.priority, set(s.cpus) if s.cpus else None)
+    log_file = StreamingCsv(out, header)
+    timing_file = StreamingCsv(side_path(out, "timing"), TIMING_COLUMNS)
+    interrupt = _Interrupt()
+    reason: str | None = None
+    pending = False  # a measurement read and not yet answered
+    ticks, last_tick = 0, -1
+    gc_was = gc.isenabled()
+    if s.gc_off:
+        gc.collect()
+        gc.disable()
+    start_wall = time.time()
+    try:
+        driver.open()
+        clock = DeadlineClock(Ts, s.spin)
+        clock.start()
+        t_first: float | None = None
+        k = 0
+        prev_wake = 0
+        last_valid = time.perf_counter_ns()
+        watchdog_ns = round(s.watchdog * 1e9)
+        while True:
+            if interrupt.flag:
+                reason = "interrupted (SIGINT)"
+                break
+            wake = clock.sleep_until(k) if s.realtime else time.perf_counter_ns()
+            left = (last_valid + watchdog_ns - time.perf_counter_ns()) * 1e-9
+            meas = driver.read(max(min(left, 0.02), 0.0))
+            got = time.perf_counter_ns()
+            if meas is None:
+                if got - last_valid > watchdog_ns:
+                    reason = (
+                        f"watchdog: no valid measurement for {(got - last_valid) * 1e-9:.3f} s "
+                        f"(limit {s.watchdog} s) after tick {last_tick}"
+                    )
+                    break
+                continue
+            pending = True
+            last_valid = got
+            if t_first is None:
+                t_first = meas.t
+                off = np.abs(meas.q - experiment.q0)
+                if np.isfinite(off).all() and off.max() > s.start_tolerance:
+                    reason = (
+                        f"start pose: the rig is at q = {meas.q.tolist()} rad, the experiment "
+                        f"starts at {experiment.q0.tolist()} (tolerance {s.start_tolerance} rad); "
+                        "move it there"
+                    )
+                    break
+            tick = round((meas.t - t_first) / Ts)
+            if tick >= N:
+                reason = COMPLETED
+                break
+            problem = guard.check_measurement(meas)
+            if problem is not None:
+                reason = f"safety: {problem} at tick {tick}"
+                break
+            if est is not None:
+                e = est.step(meas)
+                for _, attr in ONLINE_FIELDS:
+                    series[attr][tick] = getattr(e, attr)
+            problem = guard.check_command(controller(meas), cmd)
+            if problem is not None:
+                reason = f"safety: {problem} at tick {tick}"
+                break
+            driver.write(cmd)
+            sent = time.perf_counter_ns()
+            pending = False
+            # ---- bookkeeping after the command is out
+            t_est[tick], q_rec[tick] = meas.t, meas.q
+            deadline = clock.deadline_ns(tick) if s.realtime else wake
+            miss = s.realtime and sent > deadline + clock.Ts_ns
+            if miss:
+                misses.append(tick)
+            period = (wake - prev_wake) * 1e-9 if ticks else np.nan
+            periods[tick], computes[tick], miss_flags[tick] = period, (sent - got) * 1e-9, miss
+            row[0] = meas.t
+            row[1 : 1 + n], row[1 + n : 1 + 2 * n], row[1 + 2 * n : 1 + 3 * n] = (
+                meas.q, meas.theta, cmd,
+            )  # fmt: skip
+            na = meas.acc.size
+            row[1 + 3 * n : 1 + 3 * n + na] = meas.acc.ravel()
+            row[1 + 3 * n + na :] = meas.tau_ext_ref[ref_idx]
+            log_file.write_row(row)
+            trow[:] = (
+                tick, meas.t, (wake - deadline) * 1e-9, period, (got - wake) * 1e-9,
+                (sent - got) * 1e-9, float(miss),
+            )  # fmt: skip
+            timing_file.write_row(trow)
+            prev_wake, last_tick, ticks = wake, tick, ticks + 1
+            k = tick + 1
+    except KeyboardInterrupt:  # SIGINT outside the main thread's handler
+        reason = "interrupted (SIGINT)"
+    except BaseException as exc:
+        reason = f"error: {type(exc).__name__}: {exc}"
+        raise
+    finally:
+        # zero torque first, whatever happened; then close files
+        try:
+            if pending:
+                driver.write(zero)
+        finally:
+            driver.close()
+            interrupt.restore()
+            if s.gc_off and gc_was:
+                gc.enable()
+            log_path = log_file.finish()
+            timing_path = timing_file.finish()
+            est_path = None
+            filled = np.isfinite(t_est)
+            if est is not None and filled.any():
+                last = int(np.nonzero(filled)[0][-1]) + 1
+                sl = {a: v[:last] for a, v in series.items()}
+                sl.update(offline_fields(q_rec[:last], Ts))
+                est_path = write_estimates(
+                    side_path(out, "estimates"),
+                    EstimateSeries(t_est[:last], robot.joint_names, sl),
+                )
+            used = np.isfinite(computes)
+            summary = timing_summary(periods[used], computes[used], miss_flags[used], Ts)
+            counters = dict(driver.counters())
+            counters["clipped_ticks"] = guard.clipped
+            meta = {
+                "robot": robot.config.name,
+                "experiment": experiment.name,
+                "info": experiment.info,
+                "source": "rig",
+                "driver": type(driver).__name__,
+                "stop_reason": reason,
+                "ticks": ticks,
+                "planned_ticks": N,
+                "realtime": s.realtime,
+                "start_time_unix": start_wall,
+                "counters": counters,
+                "timing": summary,
+                "deadline_miss_ticks": misses[:1000],
+                "notes": notes,
+                "final_command": zero.tolist(),
+            }
+            write_meta(log_path, meta)
+    assert reason is not None
+    return RigRun(log_path, timing_path, est_path, reason, ticks, misses, counters, summary, notes)
