@@ -3,7 +3,7 @@ main parser (sea_multilink/cli/__init__.py).
 
     sea-multilink rig run ROBOT --driver udp://127.0.0.1:N|sim --experiment NAME --out LOG.csv
         [--fast] [--spin S] [--rt-priority P] [--cpus 0,1] [--watchdog S] [--torque-limit X]
-        [--bind HOST:PORT] [--no-estimator]
+        [--bind HOST:PORT] [--no-estimator] [--duration S]
     sea-multilink rig-sim ROBOT --port N [--host H] [--allow H] [--experiment NAME]
         [--seed N] [--command-timeout S] [--idle-timeout S]
 
@@ -51,6 +51,7 @@ def cmd_rig_run(args: argparse.Namespace) -> int:
         watchdog=args.watchdog,
         torque_limit=tuple(args.torque_limit) if args.torque_limit else None,
         estimator=not args.no_estimator,
+        max_duration=args.duration,
     )
     if not experiment.contacts:
         print(f"{args.experiment}: runs without the plates (remove them on a real rig)")
@@ -67,8 +68,11 @@ def cmd_rig_run(args: argparse.Namespace) -> int:
             f"{jp['50'] * 1e6:.0f} / {jp['99'] * 1e6:.0f} / {t['jitter_max_s'] * 1e6:.0f} µs; "
             f"compute p50/p99: {cp['50'] * 1e6:.0f} / {cp['99'] * 1e6:.0f} µs"
         )
-    print(f"deadline misses: {t['deadline_misses']} ({t['misses_per_10000']:.1f} per 10 000 ticks)"
-          + (f", first at ticks {run.deadline_miss_ticks[:10]}" if run.deadline_miss_ticks else ""))  # fmt: skip  # noqa: E501
+    first = run.deadline_miss_ticks[:10]
+    print(
+        f"deadline misses: {t['deadline_misses']} ({t['misses_per_10000']:.1f} per 10 000 ticks)"
+        + (f", first at ticks {first}" if first else "")
+    )
     print("driver: " + ", ".join(f"{k} {v}" for k, v in run.counters.items() if v))
     if run.stop_reason == COMPLETED:
         return 0
@@ -102,6 +106,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     run.add_argument("--driver", required=True, help="udp://HOST:PORT, or sim (in-process)")
     run.add_argument("--experiment", choices=EXPERIMENTS, required=True)
     run.add_argument("--out", required=True, help="log CSV to write")
+    run.add_argument("--duration", type=float, default=None, help="stop earlier [s]")
     run.add_argument("--fast", action="store_true", help="no deadlines: as fast as the device")
     run.add_argument("--spin", type=float, default=0.0, help="busy-wait before a deadline [s]")
     run.add_argument("--rt-priority", type=int, default=None, help="ask for SCHED_FIFO P")

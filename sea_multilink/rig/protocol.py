@@ -97,7 +97,7 @@ class WireFormat:
 
     def measurement(self, seq: int, t_ns: int, meas: Measurement) -> bytes:
         """The measurement datagram of tick ``seq`` at device time ``t_ns`` [ns]."""
-        acc_ok = np.isfinite(meas.acc).all(axis=1) if self.ns else np.zeros(0, bool)
+        acc_ok = np.asarray(np.isfinite(meas.acc).reshape(self.ns, 3).all(axis=1), dtype=bool)
         ref_ok = np.isfinite(meas.tau_ext_ref)
         acc = np.where(acc_ok[:, None], meas.acc, 0.0).ravel()
         ref = np.where(ref_ok, meas.tau_ext_ref, 0.0)

@@ -42,7 +42,7 @@ from sea_multilink.estimation.estimator import (
 )
 from sea_multilink.experiments.plans import ExperimentPlan
 from sea_multilink.log import columns_for, write_meta
-from sea_multilink.rig.driver import DeviceDescription, Driver, FloatArray
+from sea_multilink.rig.driver import DeviceDescription, Driver
 from sea_multilink.rig.safety import SafetyGuard, SafetyLimits
 from sea_multilink.rig.stream_log import StreamingCsv
 from sea_multilink.rig.timing import TIMING_COLUMNS, DeadlineClock, realtime_setup, timing_summary
@@ -67,6 +67,8 @@ class RunnerSettings:
         torque_limit: per-joint command limit [N·m] below the config's (None: the config's).
         estimator: run the online estimator (EKF + DE / MOB / RTOB) every tick.
         gc_off: no garbage collection during the loop (a collection costs milliseconds).
+        max_duration: stop (completed) after this long [s] if the experiment is longer
+            (trying a setup, tests); None: the experiment's duration.
     """
 
     realtime: bool = True
@@ -78,6 +80,7 @@ class RunnerSettings:
     torque_limit: tuple[float, ...] | None = None
     estimator: bool = True
     gc_off: bool = True
+    max_duration: float | None = None
 
 
 @dataclass(frozen=True)
@@ -133,6 +136,15 @@ def _check_device(robot: SeaRobot, desc: DeviceDescription) -> None:
         )
 
 
+def warm_up(robot: SeaRobot, experiment: ExperimentPlan) -> None:
+    """Run a throwaway controller and estimator once at the start pose, so that compiling
+    or loading the kernels (seconds) happens before the clock starts, not in tick 0."""
+    meas = DeviceDescription.of(robot).empty_measurement()
+    meas.t, meas.q[:], meas.theta[:], meas.acc[:] = 0.0, experiment.q0, experiment.q0, 0.0
+    experiment.make_controller()(meas)
+    OnlineEstimator(robot).step(meas)
+
+
 def run_experiment(
     robot: SeaRobot,
     driver: Driver,
@@ -144,17 +156,22 @@ def run_experiment(
     s = settings or RunnerSettings()
     _check_device(robot, driver.description)
     Ts, n = robot.config.Ts, robot.n
-    N = round(experiment.duration / Ts)
+    duration = experiment.duration
+    if s.max_duration is not None:
+        if not s.max_duration > 0:
+            raise InputError(f"max_duration must be > 0 [s], got {s.max_duration}")
+        duration = min(duration, s.max_duration)
+    N = max(round(duration / Ts), 1)
     out = Path(out)
     header = columns_for(robot, with_ref=True)
     ref_idx = [
         robot.joint_names.index(c.split(".", 1)[1]) for c in header if c.startswith("tau_ext_ref.")
-    ]  # noqa: E501
+    ]
     controller = experiment.make_controller()
     est = OnlineEstimator(robot) if s.estimator else None
     limits = SafetyLimits.of(
         robot, torque_limit=None if s.torque_limit is None else np.array(s.torque_limit)
-    )  # noqa: E501
+    )
     guard = SafetyGuard(robot, limits)
     series = {attr: np.full((N, n), np.nan) for _, attr in ONLINE_FIELDS}
     t_est = np.full(N, np.nan)
@@ -169,7 +186,7 @@ def run_experiment(
     timing_file = StreamingCsv(side_path(out, "timing"), TIMING_COLUMNS)
     interrupt = _Interrupt()
     reason: str | None = None
-    pending = False  # a measurement read and not yet answered
+    opened = False
     ticks, last_tick = 0, -1
     gc_was = gc.isenabled()
     if s.gc_off:
@@ -177,7 +194,9 @@ def run_experiment(
         gc.disable()
     start_wall = time.time()
     try:
+        warm_up(robot, experiment)
         driver.open()
+        opened = True
         clock = DeadlineClock(Ts, s.spin)
         clock.start()
         t_first: float | None = None
@@ -201,7 +220,6 @@ def run_experiment(
                     )
                     break
                 continue
-            pending = True
             last_valid = got
             if t_first is None:
                 t_first = meas.t
@@ -231,7 +249,6 @@ def run_experiment(
                 break
             driver.write(cmd)
             sent = time.perf_counter_ns()
-            pending = False
             # ---- bookkeeping after the command is out
             t_est[tick], q_rec[tick] = meas.t, meas.q
             deadline = clock.deadline_ns(tick) if s.realtime else wake
@@ -263,7 +280,7 @@ def run_experiment(
     finally:
         # zero torque first, whatever happened; then close files
         try:
-            if pending:
+            if opened:  # also when nothing is pending: a device waiting for a command gets 0
                 driver.write(zero)
         finally:
             driver.close()

@@ -95,7 +95,7 @@ class SafetyGuard:
             a = np.abs(meas.acc)
             over = np.nonzero(
                 np.isinf(a).any(axis=1) | (np.nan_to_num(a) > lim.acc_range[:, None]).any(axis=1)
-            )[0]  # noqa: E501
+            )[0]
             if over.size:
                 s = int(over[0])
                 return (

@@ -38,6 +38,7 @@ class SimDriver:
     ):
         self.robot = robot
         self.description = DeviceDescription.of(robot)
+        self._seed, self._contacts = seed, contacts
         self.sim = Simulator(robot, seed=seed, contacts=contacts)
         self.q0 = None if q0 is None else np.asarray(q0, float)
         self._trace = self.sim.trace(1)
@@ -53,7 +54,8 @@ class SimDriver:
         return self._k * self.sim.Ts
 
     def open(self) -> None:
-        """Reset the simulation to ``q0`` at rest."""
+        """Start a fresh simulation (sensor noise from the seed) at ``q0``, at rest."""
+        self.sim = Simulator(self.robot, seed=self._seed, contacts=self._contacts)
         self.sim.reset(q0=self.q0)
         self._k, self._pending = 0, False
         self._last[:] = 0.0

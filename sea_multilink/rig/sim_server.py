@@ -9,7 +9,9 @@ Lockstep with the host, so that a run is reproducible whatever the host's speed:
    command, or with another tick's sequence number is counted and dropped, never applied;
 3. if no valid command comes within ``command_timeout`` [s], hold the last command for one
    tick (counted as missed) and advance, as a real device's own clock would;
-4. a stop from the peer, or ``idle_timeout`` [s] without a valid command, ends the session
+4. a repeated start from the peer resends the current tick (nothing is reset: a host that
+   restarts binds a new port, which is another peer, so it waits for the idle timeout);
+5. a stop from the peer, or ``idle_timeout`` [s] without a valid command, ends the session
    (zero torque); the server waits for the next start.
 
 A SimDriver does the simulation, so the numbers are those of the in-process path.
@@ -17,6 +19,7 @@ A SimDriver does the simulation, so the numbers are those of the in-process path
 
 from __future__ import annotations
 
+import contextlib
 import socket
 import sys
 import time
@@ -60,6 +63,8 @@ class SimServer:
         self.command_timeout, self.idle_timeout = command_timeout, idle_timeout
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind((host, port))
+        self._last_packet = b""
+        self._closed = False
         self.counts = {"sessions": 0, "commands": 0, "held": 0, "dropped": 0}
 
     @property
@@ -68,24 +73,38 @@ class SimServer:
 
     def _send_tick(self, peer: tuple[str, int], seq: int) -> None:
         meas = self.driver.read()
-        t_ns = round(self.driver.t * 1e9)
-        try:
-            self.sock.sendto(self.wire.measurement(seq, t_ns, meas), peer)
-        except OSError:
-            pass  # host gone: the idle timeout ends the session
+        self._last_packet = self.wire.measurement(seq, round(self.driver.t * 1e9), meas)
+        self._resend(peer)
+
+    def _resend(self, peer: tuple[str, int]) -> None:
+        with contextlib.suppress(OSError):  # host gone: the idle timeout ends the session
+            self.sock.sendto(self._last_packet, peer)
 
     def serve_forever(self, log: Callable[[str], None] | None = None) -> None:
         """Serve sessions until the process is stopped."""
         say = log or (lambda s: print(s, file=sys.stderr, flush=True))
+        # one tick first: compiling or loading the kernels takes seconds, not in a session
+        self.driver.open()
+        self.driver.read()
+        self.driver.write(np.zeros(self.driver.robot.n))
         say(f"rig-sim: serving {self.driver.robot.config.name} on udp://"
             f"{self.sock.getsockname()[0]}:{self.port}")  # fmt: skip
-        while True:
-            peer = self._wait_start()
-            self.counts["sessions"] += 1
-            say(f"rig-sim: session from {peer[0]}:{peer[1]}")
-            self._session(peer)
-            say(f"rig-sim: session ended after {self.driver.counters()['ticks']} ticks "
-                f"({self.counts})")  # fmt: skip
+        try:
+            while True:
+                peer = self._wait_start()
+                self.counts["sessions"] += 1
+                say(f"rig-sim: session from {peer[0]}:{peer[1]}")
+                self._session(peer)
+                say(f"rig-sim: session ended after {self.driver.counters()['ticks']} ticks "
+                    f"({self.counts})")  # fmt: skip
+        except OSError:
+            if not self._closed:
+                raise
+
+    def close(self) -> None:
+        """Stop serving (from another thread): closes the socket."""
+        self._closed = True
+        self.sock.close()
 
     def _wait_start(self) -> tuple[str, int]:
         self.sock.settimeout(None)
@@ -127,11 +146,8 @@ class SimServer:
             if packet.kind == STOP:
                 drv.write(np.zeros(drv.robot.n))
                 return
-            if packet.kind == START:  # the host restarted: a new session
-                drv.open()
-                seq = 0
-                self._send_tick(peer, seq)
-                last_valid = tick_start = time.monotonic()
+            if packet.kind == START:  # a repeated start: the host missed the tick, resend it
+                self._resend(peer)
                 continue
             if packet.kind != COMMAND or packet.seq != seq:
                 self.counts["dropped"] += 1

@@ -55,6 +55,7 @@ class UdpDriver:
         self._meas = description.empty_measurement()
         self._last_seq = -1
         self._last_t_ns = 0
+        self._first: Packet | None = None
         self._counts = {
             "received": 0,
             "accepted": 0,
@@ -92,7 +93,7 @@ class UdpDriver:
             self._send(self.wire.control(START))
             packet = self._receive(min(0.2, max(deadline - time.monotonic(), 0.0)))
             if packet is not None:
-                self._accept(packet)
+                self._first = packet  # the first read returns it
                 return
         self.close()
         raise RigConnectionError(
@@ -149,7 +150,7 @@ class UdpDriver:
 
     def read(self, timeout: float) -> Measurement | None:
         """The next measurement in sequence, or None if none within ``timeout`` [s]."""
-        packet = self._receive(timeout)
+        packet, self._first = self._first or self._receive(timeout), None
         if packet is None:
             return None
         self._accept(packet)

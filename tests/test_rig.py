@@ -1,0 +1,487 @@
+"""The rig path: wire format, drivers, the runner's safety and timing, and rig-sim as a real
+separate process on 127.0.0.1 (docs/rig.md)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rig_process import ROOT, RigSim
+from udp_proxy import Proxy
+
+from sea_multilink.errors import InputError
+from sea_multilink.estimation.estimates_file import read_estimates
+from sea_multilink.estimation.estimator import estimate_log
+from sea_multilink.experiments.plans import ExperimentPlan, plan
+from sea_multilink.log import read_log, read_meta
+from sea_multilink.measurement import Measurement
+from sea_multilink.rig import timing
+from sea_multilink.rig.driver import DeviceDescription, Driver
+from sea_multilink.rig.protocol import COMMAND, MEASUREMENT, START, WireFormat, parse_address
+from sea_multilink.rig.runner import COMPLETED, RunnerSettings, run_experiment, side_path
+from sea_multilink.rig.sim_driver import SimDriver
+from sea_multilink.rig.sim_server import SimServer
+from sea_multilink.rig.stream_log import partial_path
+from sea_multilink.rig.udp_driver import UdpDriver
+from sea_multilink.robot import SeaRobot
+from sea_multilink.sim import Simulator
+
+RIG_S = 2.6  # [s] of the seven-stage run: rest, approach, contact and the start of the press
+FAST = RunnerSettings(realtime=False, max_duration=RIG_S)
+
+
+@pytest.fixture(scope="module")
+def robot() -> SeaRobot:
+    return SeaRobot.from_yaml("paper_rig")
+
+
+@pytest.fixture(scope="module")
+def seven(robot: SeaRobot) -> ExperimentPlan:
+    return plan(robot, "seven-stage")
+
+
+@pytest.fixture(scope="module")
+def reference(robot: SeaRobot, seven: ExperimentPlan):  # type: ignore[no-untyped-def]
+    """The in-process simulation of the same run (Simulator.run + estimate_log)."""
+    sim = Simulator(robot, contacts=True)
+    sim.reset(q0=seven.q0)
+    result = sim.run(seven.make_controller(), RIG_S)
+    return result, estimate_log(robot, result.log)
+
+
+@pytest.fixture(scope="module")
+def rig_sim():  # type: ignore[no-untyped-def]
+    server = RigSim("paper_rig", "--experiment", "seven-stage")
+    yield server
+    server.kill()
+
+
+# ----------------------------------------------------------------------------- wire format
+def _meas(n: int, ns: int, rng: np.random.Generator) -> Measurement:
+    acc = rng.normal(0, 10, (ns, 3))
+    acc[0] = np.nan
+    ref = rng.normal(0, 5, n)
+    ref[-1] = np.nan
+    return Measurement(0.25, rng.normal(size=n), rng.normal(size=n), acc, ref)
+
+
+def test_wire_round_trip_and_quantisation() -> None:
+    rng = np.random.default_rng(0)
+    w = WireFormat(3, 2)
+    m = _meas(3, 2, rng)
+    p = w.decode(w.measurement(42, 250_000_000, m))
+    assert not isinstance(p, str) and (p.kind, p.seq, p.t_ns) == (MEASUREMENT, 42, 250_000_000)
+    out = DeviceDescription(("a", "b", "c"), ("s0", "s1"), (), 0.002, (1.0, 1.0))
+    got = out.empty_measurement()
+    w.read_measurement(p, got)
+    assert got.t == 0.25
+    np.testing.assert_array_equal(got.q, m.q)  # encoders travel as float64
+    np.testing.assert_array_equal(got.theta, m.theta)
+    assert np.isnan(got.acc[0]).all() and np.isnan(got.tau_ext_ref[-1])
+    # float32: relative error at most 2^-24
+    assert np.all(np.abs(got.acc[1] - m.acc[1]) <= 2**-24 * np.abs(m.acc[1]))
+    assert np.all(np.abs(got.tau_ext_ref[:2] - m.tau_ext_ref[:2]) <= 2**-24 * 5 * 10)
+    c = w.decode(w.command(42, 7, np.array([1.5, -2.0, 0.1])))
+    assert not isinstance(c, str) and c.kind == COMMAND
+    np.testing.assert_allclose(w.read_command(c), [1.5, -2.0, 0.1], rtol=2**-24)
+
+
+def test_wire_rejects_bad_datagrams() -> None:
+    w = WireFormat(1, 1)
+    good = w.measurement(1, 2, _meas(1, 1, np.random.default_rng(1)))
+    assert not isinstance(w.decode(good), str)
+    assert w.decode(good[:-1]) == "length"
+    assert w.decode(good + b"\0") == "length"
+    assert w.decode(b"SE") == "length"
+    flipped = bytearray(good)
+    flipped[30] ^= 0x01
+    assert w.decode(bytes(flipped)) == "checksum"
+    old = bytearray(good)
+    old[2] = 99  # version
+    assert w.decode(bytes(old)) == "version"
+    assert w.decode(b"XX" + good[2:]) == "version"
+    # another device's shape with a valid checksum and a length that fits its kind
+    other = WireFormat(2, 0).control(START)
+    assert w.decode(other) == "shape"
+    with pytest.raises(InputError, match=r"1\.\.32 joints"):
+        WireFormat(40, 1)
+    assert parse_address("udp://127.0.0.1:9870") == ("127.0.0.1", 9870)
+    with pytest.raises(InputError, match="udp://HOST:PORT"):
+        parse_address("udp://127.0.0.1:x")
+
+
+# ----------------------------------------------------------------------------- in-process
+def test_sim_driver_equals_simulator_run(robot: SeaRobot, seven: ExperimentPlan, tmp_path: Path,
+                                         reference) -> None:  # type: ignore[no-untyped-def]  # fmt: skip
+    result, est_ref = reference
+    drv = SimDriver(robot, seven.q0, contacts=True)
+    assert isinstance(drv, Driver)
+    run = run_experiment(robot, drv, seven, tmp_path / "log.csv", FAST)
+    assert run.completed and run.ticks == result.log.n_ticks
+    log = read_log(run.log, robot)
+    np.testing.assert_array_equal(log.q, result.log.q)
+    np.testing.assert_array_equal(log.theta, result.log.theta)
+    np.testing.assert_array_equal(log.acc, result.log.acc)
+    np.testing.assert_array_equal(log.tau_m, result.tau_m_applied)  # the command sent
+    est = read_estimates(run.estimates, robot.joint_names)  # type: ignore[arg-type]
+    for key in ("q", "ddq", "tau_de", "tau_mob", "tau_rtob"):
+        np.testing.assert_array_equal(est[key], est_ref[key], err_msg=key)
+    # the offline smoothing of the same encoder record (one Savitzky-Golay; rounding only)
+    np.testing.assert_allclose(est["ddq_smooth"], est_ref["ddq_smooth"], rtol=1e-9, atol=1e-9)
+    assert not partial_path(run.log).exists()
+    meta = read_meta(run.log)
+    assert meta is not None and meta["stop_reason"] == COMPLETED and meta["source"] == "rig"
+    assert side_path(run.log, "timing").exists()
+
+
+class ScriptedDriver:
+    """Replays measurements (one per read), records every command."""
+
+    def __init__(self, robot: SeaRobot, measurements: list[Measurement]):
+        self.description = DeviceDescription.of(robot)
+        self.measurements = measurements
+        self.commands: list[np.ndarray] = []
+        self.closed = False
+        self._k = 0
+
+    def open(self) -> None:
+        self._k = 0
+
+    def read(self, timeout: float) -> Measurement | None:
+        if self._k >= len(self.measurements):
+            time.sleep(timeout)
+            return None
+        self._k += 1
+        return self.measurements[self._k - 1]
+
+    def write(self, tau_m: np.ndarray) -> None:
+        self.commands.append(np.array(tau_m, float))
+
+    def close(self) -> None:
+        self.closed = True
+
+    def counters(self) -> dict[str, int]:
+        return {"reads": self._k}
+
+
+def _rest(robot: SeaRobot, q0: np.ndarray, k: int) -> Measurement:
+    g = robot.gravity(q0) if hasattr(robot, "gravity") else np.zeros(robot.n)
+    theta = q0 + g / robot.K
+    return Measurement(k * robot.config.Ts, q0.copy(), theta, np.full((1, 3), np.nan),
+                       np.full(robot.n, np.nan))  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("fault", "reason"),
+    [
+        ("joint", "joint limit"),
+        ("deflection", "spring deflection"),
+        ("nan_q", "non-finite encoder"),
+        ("acc_range", "over range"),
+        ("acc_inf", "over range"),
+        ("silence", "watchdog"),
+    ],
+)
+def test_guards_stop_with_zero_torque(robot: SeaRobot, seven: ExperimentPlan, tmp_path: Path,
+                                      fault: str, reason: str) -> None:  # fmt: skip
+    ms = [_rest(robot, seven.q0, k) for k in range(30)]
+    bad = ms[20]
+    if fault == "joint":
+        bad.q[:] = robot.q_upper + 0.1
+        bad.theta[:] = bad.q
+    elif fault == "deflection":
+        bad.theta[:] = bad.q + 2.0 * robot.torque_limit / robot.K
+    elif fault == "nan_q":
+        bad.q[:] = np.nan
+    elif fault == "acc_range":
+        bad.acc[0] = [robot.config.accelerometers[0].range * 1.5, 0.0, 9.8]
+    elif fault == "acc_inf":
+        bad.acc[0] = [np.inf, 0.0, 9.8]
+    else:
+        del ms[20:]
+    drv = ScriptedDriver(robot, ms)
+    run = run_experiment(robot, drv, seven, tmp_path / "log.csv",
+                         RunnerSettings(realtime=False, watchdog=0.05))  # fmt: skip
+    assert reason in run.stop_reason and not run.completed
+    assert run.ticks == 20 and drv.closed
+    np.testing.assert_array_equal(drv.commands[-1], np.zeros(robot.n))
+    assert read_log(run.log, robot).n_ticks == 20  # every tick before the fault, finalised
+
+
+def test_commands_clipped_and_non_finite_stops(robot: SeaRobot, seven: ExperimentPlan,
+                                               tmp_path: Path) -> None:  # fmt: skip
+    def wild(meas: Measurement) -> np.ndarray:  # far too much, then NaN from tick 9
+        return np.full(robot.n, 1e3 if meas.t < 8.5 * robot.config.Ts else np.nan)
+
+    exp = ExperimentPlan("seven-stage", seven.q0, True, 1.0, lambda: wild)
+    drv = ScriptedDriver(robot, [_rest(robot, seven.q0, k) for k in range(30)])
+    settings = RunnerSettings(realtime=False, torque_limit=(5.0,))
+    run = run_experiment(robot, drv, exp, tmp_path / "log.csv", settings)
+    assert "controller returned" in run.stop_reason
+    sent = np.array(drv.commands)
+    np.testing.assert_array_equal(sent[:9], 5.0)  # clipped to the lower of the two limits
+    np.testing.assert_array_equal(sent[-1], 0.0)
+    assert run.counters["clipped_ticks"] == 9
+
+
+def test_start_pose_checked(robot: SeaRobot, seven: ExperimentPlan, tmp_path: Path) -> None:
+    drv = ScriptedDriver(robot, [_rest(robot, seven.q0 + 0.3, k) for k in range(5)])
+    run = run_experiment(robot, drv, seven, tmp_path / "log.csv", FAST)
+    assert run.stop_reason.startswith("start pose") and drv.commands[-1].tolist() == [0.0]
+    assert run.ticks == 0
+
+
+def test_deadlines_are_absolute(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A tick that overran by 1.5 ms sleeps only to its absolute deadline (no drift), and a
+    tick past its deadline does not sleep at all."""
+    now = {"ns": 0}
+    slept: list[float] = []
+    monkeypatch.setattr(timing.time, "perf_counter_ns", lambda: now["ns"])
+
+    def fake_sleep(s: float) -> None:
+        slept.append(s)
+        now["ns"] += round(s * 1e9)
+
+    monkeypatch.setattr(timing.time, "sleep", fake_sleep)
+    clock = timing.DeadlineClock(0.002)
+    clock.start()
+    for k in range(1, 6):
+        now["ns"] += 1_500_000  # the tick's work: 1.5 ms
+        assert clock.sleep_until(k) == k * 2_000_000
+    np.testing.assert_allclose(slept, [0.0005] * 5)
+    now["ns"] += 5_000_000  # a 5 ms overrun: ticks 6 and 7 are late, no sleep
+    slept.clear()
+    clock.sleep_until(6)
+    clock.sleep_until(7)
+    assert slept == []
+
+
+def test_realtime_setup_reports_refusal() -> None:
+    notes = timing.realtime_setup(10, {0})
+    assert any("SCHED_FIFO" in n for n in notes) and any("CPU affinity" in n for n in notes)
+    if any("refused" in n for n in notes if "SCHED_FIFO" in n):
+        assert any("CAP_SYS_NICE" in n for n in notes)
+    else:  # we are allowed: give it back
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    os.sched_setaffinity(0, range(os.cpu_count() or 1))
+
+
+# ----------------------------------------------------------------------------- the device side
+def test_sim_server_drops_bad_commands(robot: SeaRobot) -> None:
+    server = SimServer(robot, command_timeout=5.0, idle_timeout=5.0)
+    thread = threading.Thread(target=server.serve_forever, args=(lambda s: None,), daemon=True)
+    thread.start()
+    w = WireFormat(robot.n, len(robot.sensor_names))
+    host = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    other = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    host.bind(("127.0.0.1", 0))
+    other.bind(("127.0.0.1", 0))
+    host.settimeout(30)
+    dev = ("127.0.0.1", server.port)
+    try:
+        host.sendto(w.control(START), dev)
+        first = w.decode(host.recvfrom(2048)[0])
+        assert not isinstance(first, str) and first.seq == 0
+        big = w.command(0, 0, np.array([30.0]))
+        bad = bytearray(big)
+        bad[-1] ^= 0xFF
+        host.sendto(bytes(bad), dev)  # checksum
+        host.sendto(w.command(5, 0, np.array([30.0])), dev)  # another tick
+        other.sendto(big, dev)  # another peer
+        host.sendto(w.command(0, 0, np.array([np.nan])), dev)  # not finite
+        host.sendto(w.command(0, 0, np.array([1.25])), dev)  # the good one
+        nxt = w.decode(host.recvfrom(2048)[0])
+        assert not isinstance(nxt, str) and nxt.seq == 1
+        assert server.counts["dropped"] == 4 and server.counts["commands"] == 1
+        np.testing.assert_array_equal(server.driver.applied, [1.25])
+    finally:
+        host.close()
+        other.close()
+        server.close()
+        thread.join(timeout=5)
+
+
+# ----------------------------------------------------------------------------- over UDP
+def test_udp_seven_stage_matches_in_process(robot: SeaRobot, seven: ExperimentPlan, rig_sim,
+                                            reference, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]  # fmt: skip
+    result, est_ref = reference
+    drv = UdpDriver(DeviceDescription.of(robot), rig_sim.address, start_timeout=60)
+    run = run_experiment(robot, drv, seven, tmp_path / "log.csv", FAST)
+    assert run.completed, run.stop_reason
+    c = run.counters
+    assert c["accepted"] == result.log.n_ticks + 1 and c["lost"] == 0
+    log = read_log(run.log, robot)
+    ref = result.log
+    np.testing.assert_array_equal(log.q, ref.q)  # float64 on the wire
+    np.testing.assert_array_equal(log.theta, ref.theta)
+    np.testing.assert_array_equal(np.isnan(log.acc), np.isnan(ref.acc))
+    ok = np.isfinite(ref.acc)
+    assert np.all(np.abs(log.acc[ok] - ref.acc[ok]) <= 2**-24 * np.abs(ref.acc[ok]))
+    # the command goes back as float32: the plant sees τ_m within 2^-24 relative
+    np.testing.assert_allclose(log.tau_m, result.tau_m_applied, rtol=1e-6, atol=1e-9)
+    est = read_estimates(run.estimates, robot.joint_names)  # type: ignore[arg-type]
+    # estimates within what float32 sensors and commands can move them (far below noise:
+    # DE's noise here is ~0.1 N·m)
+    np.testing.assert_allclose(est["q"], est_ref["q"], atol=1e-6)
+    np.testing.assert_allclose(est["tau_de"], est_ref["tau_de"], atol=1e-3)
+    np.testing.assert_allclose(est["ddq"], est_ref["ddq"], atol=1e-2)
+    np.testing.assert_allclose(est["tau_mob"], est_ref["tau_mob"], atol=1e-3)
+    assert np.abs(ref.truth.tau_ext).max() > 1.0  # the run reached the press  # type: ignore[union-attr]
+
+
+def test_udp_survives_drops_reordering_and_garbage(robot: SeaRobot, seven: ExperimentPlan,
+                                                   rig_sim, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]  # fmt: skip
+    proxy = Proxy(
+        ("127.0.0.1", rig_sim.port),
+        drop=lambda d, i: i > 50 and i % 97 == (0 if d == "up" else 40),
+        hold=lambda i: i > 50 and i % 131 == 7,
+    )
+    intruder = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    intruder.bind(("127.0.0.1", 0))
+    drv = UdpDriver(DeviceDescription.of(robot), proxy.address, start_timeout=60)
+    injected = {"done": False}
+
+    def inject() -> None:  # garbage from the device's own address and from elsewhere
+        while proxy.last_down is None or proxy.counts["down"] < 300:
+            time.sleep(0.01)
+        good = proxy.last_down
+        bad = bytearray(good)
+        bad[25] ^= 0x10
+        proxy.to_host(bytes(bad))  # checksum
+        proxy.to_host(good[:-3])  # length
+        proxy.to_host(good[:2] + b"\x07" + good[3:])  # version
+        proxy.to_host(good)  # a replay: out of sequence
+        intruder.sendto(good, drv.local_address)  # another peer
+        injected["done"] = True
+
+    thread = threading.Thread(target=inject, daemon=True)
+    thread.start()
+    try:
+        run = run_experiment(robot, drv, seven, tmp_path / "log.csv", FAST)
+    finally:
+        proxy.close()
+        intruder.close()
+    assert run.completed, run.stop_reason
+    assert injected["done"]
+    c = run.counters
+    assert c["dropped_checksum"] == 1 and c["dropped_length"] == 1
+    assert c["dropped_version"] == 1 and c["dropped_peer"] == 1
+    assert proxy.counts["held"] >= 2 and proxy.counts["dropped"] >= 4
+    assert c["dropped_sequence"] >= 1 + proxy.counts["held"] - 1  # late packets and the replay
+    assert c["lost"] >= 2
+    log = read_log(run.log, robot, ts_tolerance=None)  # lost ticks are gaps
+    ticks = np.rint(log.t / robot.config.Ts).astype(int)
+    assert np.all(np.diff(ticks) >= 1) and ticks[-1] == round(RIG_S / robot.config.Ts) - 1
+    assert log.n_ticks == ticks[-1] + 1 - c["lost"]
+
+
+def _last_command(proxy: Proxy, robot: SeaRobot) -> np.ndarray:
+    w = WireFormat(robot.n, len(robot.sensor_names))
+    assert proxy.last_command is not None
+    packet = w.decode(proxy.last_command)
+    assert not isinstance(packet, str)
+    return w.read_command(packet)
+
+
+def test_killed_rig_sim_stops_runner_by_watchdog(robot: SeaRobot, seven: ExperimentPlan,
+                                                 tmp_path: Path) -> None:  # fmt: skip
+    device = RigSim("paper_rig", "--experiment", "seven-stage")
+    proxy = Proxy(("127.0.0.1", device.port))
+    try:
+        drv = UdpDriver(DeviceDescription.of(robot), proxy.address, start_timeout=60)
+        killer = threading.Timer(0.0, lambda: None)
+
+        def kill_when_running() -> None:
+            while proxy.counts["down"] < 300:
+                time.sleep(0.005)
+            device.kill()
+
+        killer = threading.Thread(target=kill_when_running, daemon=True)
+        killer.start()
+        settings = RunnerSettings(realtime=False, watchdog=0.2)
+        run = run_experiment(robot, drv, seven, tmp_path / "log.csv", settings)
+        killer.join(timeout=10)
+    finally:
+        proxy.close()
+        device.kill()
+    assert run.stop_reason.startswith("watchdog"), run.stop_reason
+    assert 290 <= run.ticks < 5000
+    np.testing.assert_array_equal(_last_command(proxy, robot), np.zeros(robot.n))
+    log = read_log(run.log, robot)  # intact, finalised, every tick up to the stop
+    assert log.n_ticks == run.ticks and not partial_path(run.log).exists()
+    meta = read_meta(run.log)
+    assert meta is not None and meta["stop_reason"].startswith("watchdog")
+
+
+def _cli(*args: str) -> subprocess.Popen[str]:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.Popen(
+        [sys.executable, "-m", "sea_multilink", *args], env=env, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+    )  # fmt: skip
+
+
+def _wait_rows(path: Path, rows: int, proc: subprocess.Popen[str], timeout: float = 120) -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if path.exists() and path.read_bytes().count(b"\n") > rows:
+            return
+        if proc.poll() is not None:
+            break
+        time.sleep(0.02)
+    proc.kill()
+    raise AssertionError(f"the runner did not stream {rows} rows: {proc.communicate()[0]}")
+
+
+def test_sigint_in_real_time_stops_with_zero_torque(robot: SeaRobot, rig_sim,
+                                                    tmp_path: Path) -> None:  # type: ignore[no-untyped-def]  # fmt: skip
+    proxy = Proxy(("127.0.0.1", rig_sim.port))
+    out = tmp_path / "log.csv"
+    proc = _cli("rig", "run", "paper_rig", "--driver", proxy.address,
+                "--experiment", "seven-stage", "--out", str(out))  # fmt: skip
+    try:
+        _wait_rows(partial_path(out), 250, proc)  # 0.5 s of real-time loop
+        proc.send_signal(signal.SIGINT)
+        text, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proxy.close()
+    assert proc.returncode == 130, text
+    assert "STOPPED: interrupted (SIGINT)" in text and "deadline misses" in text
+    np.testing.assert_array_equal(_last_command(proxy, robot), np.zeros(robot.n))
+    log = read_log(out, robot, ts_tolerance=None)
+    assert log.n_ticks >= 250 and not partial_path(out).exists()
+    meta = read_meta(out)
+    assert meta is not None and meta["stop_reason"] == "interrupted (SIGINT)"
+    assert meta["realtime"] is True and meta["timing"]["ticks"] == log.n_ticks
+    t = np.genfromtxt(side_path(out, "timing"), delimiter=",", skip_header=1)
+    assert t.shape[0] == log.n_ticks
+    assert np.all(t[1:, 3] > 0) and np.all(t[:, 5] > 0)  # periods and compute times
+    assert json.dumps(meta)  # valid JSON throughout
+
+
+def test_crashed_runner_leaves_readable_partial_log(robot: SeaRobot, rig_sim,
+                                                    tmp_path: Path) -> None:  # type: ignore[no-untyped-def]  # fmt: skip
+    out = tmp_path / "log.csv"
+    proc = _cli("rig", "run", "paper_rig", "--driver", rig_sim.address,
+                "--experiment", "seven-stage", "--out", str(out), "--fast")  # fmt: skip
+    try:
+        _wait_rows(partial_path(out), 300, proc)
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert not out.exists()
+    log = read_log(partial_path(out), robot)  # up to the last complete tick
+    assert log.n_ticks >= 300
