@@ -7,10 +7,12 @@ import json
 import os
 import signal
 import socket
+import struct
 import subprocess
 import sys
 import threading
 import time
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +38,8 @@ from sea_multilink.robot import SeaRobot
 from sea_multilink.sim import Simulator
 
 RIG_S = 2.6  # [s] of the seven-stage run: rest, approach, contact and the start of the press
-FAST = RunnerSettings(realtime=False, max_duration=RIG_S)
+# a generous watchdog: the test machine is shared, a process may wait for a CPU for a while
+FAST = RunnerSettings(realtime=False, max_duration=RIG_S, watchdog=2.0)
 
 
 @pytest.fixture(scope="module")
@@ -60,6 +63,16 @@ def reference(robot: SeaRobot, seven: ExperimentPlan):  # type: ignore[no-untype
 
 @pytest.fixture(scope="module")
 def rig_sim():  # type: ignore[no-untyped-def]
+    """rig-sim in strict lockstep (it waits up to 5 s for each command before holding)."""
+    server = RigSim("paper_rig", "--experiment", "seven-stage", "--command-timeout", "5")
+    yield server
+    server.kill()
+
+
+@pytest.fixture(scope="module")
+def rig_sim_holding():  # type: ignore[no-untyped-def]
+    """rig-sim as a device with its own clock: it holds the last command after 20 ms without
+    one (the drop test), and is killed by the watchdog test (the last to use it)."""
     server = RigSim("paper_rig", "--experiment", "seven-stage")
     yield server
     server.kill()
@@ -93,6 +106,29 @@ def test_wire_round_trip_and_quantisation() -> None:
     c = w.decode(w.command(42, 7, np.array([1.5, -2.0, 0.1])))
     assert not isinstance(c, str) and c.kind == COMMAND
     np.testing.assert_allclose(w.read_command(c), [1.5, -2.0, 0.1], rtol=2**-24)
+
+
+def test_wire_layout_is_the_documented_one() -> None:
+    """Field offsets of docs/rig.md, read back with struct and zlib independently."""
+    n, ns = 2, 3
+    w = WireFormat(n, ns)
+    m = _meas(n, ns, np.random.default_rng(2))
+    d = w.measurement(7, 123, m)
+    assert len(d) == 32 + 20 * n + 12 * ns == w.sizes[MEASUREMENT]
+    assert struct.unpack_from("<2sBBBBHIQ", d) == (b"SE", 1, 1, n, ns, 0, 7, 123)
+    assert struct.unpack_from(f"<{n}d", d, 20) == tuple(m.q)
+    assert struct.unpack_from(f"<{n}d", d, 20 + 8 * n) == tuple(m.theta)
+    acc = struct.unpack_from(f"<{3 * ns}f", d, 20 + 16 * n)
+    np.testing.assert_allclose(acc[3:], m.acc[1:].ravel(), rtol=1e-7)
+    assert struct.unpack_from("<I", d, 20 + 16 * n + 12 * ns)[0] == 0b110  # sensor 0: none
+    ref_at = 24 + 16 * n + 12 * ns
+    assert struct.unpack_from(f"<{n}f", d, ref_at)[0] == np.float32(m.tau_ext_ref[0])
+    assert struct.unpack_from("<I", d, ref_at + 4 * n)[0] == 0b01  # joint 1: none
+    assert struct.unpack_from("<I", d, len(d) - 4)[0] == zlib.crc32(d[:-4])
+    c = w.command(7, 123, np.array([1.0, -2.0]))
+    assert len(c) == 24 + 4 * n and struct.unpack_from("<2f", c, 20) == (1.0, -2.0)
+    assert struct.unpack_from("<I", c, len(c) - 4)[0] == zlib.crc32(c[:-4])
+    assert len(w.control(START)) == 24
 
 
 def test_wire_rejects_bad_datagrams() -> None:
@@ -318,7 +354,7 @@ def test_udp_seven_stage_matches_in_process(robot: SeaRobot, seven: ExperimentPl
     run = run_experiment(robot, drv, seven, tmp_path / "log.csv", FAST)
     assert run.completed, run.stop_reason
     c = run.counters
-    assert c["accepted"] == result.log.n_ticks + 1 and c["lost"] == 0
+    assert c["accepted"] == result.log.n_ticks + 1 and c["lost"] == 0 and c["device_held"] == 0
     log = read_log(run.log, robot)
     ref = result.log
     np.testing.assert_array_equal(log.q, ref.q)  # float64 on the wire
@@ -339,9 +375,10 @@ def test_udp_seven_stage_matches_in_process(robot: SeaRobot, seven: ExperimentPl
 
 
 def test_udp_survives_drops_reordering_and_garbage(robot: SeaRobot, seven: ExperimentPlan,
-                                                   rig_sim, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]  # fmt: skip
+                                                   rig_sim_holding, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]  # fmt: skip
+    device = rig_sim_holding
     proxy = Proxy(
-        ("127.0.0.1", rig_sim.port),
+        ("127.0.0.1", device.port),
         drop=lambda d, i: i > 50 and i % 97 == (0 if d == "up" else 40),
         hold=lambda i: i > 50 and i % 131 == 7,
     )
@@ -377,11 +414,13 @@ def test_udp_survives_drops_reordering_and_garbage(robot: SeaRobot, seven: Exper
     assert c["dropped_version"] == 1 and c["dropped_peer"] == 1
     assert proxy.counts["held"] >= 2 and proxy.counts["dropped"] >= 4
     assert c["dropped_sequence"] >= 1 + proxy.counts["held"] - 1  # late packets and the replay
-    assert c["lost"] >= 2
+    assert c["lost"] >= 2 and c["device_held"] >= 2  # dropped commands were held
     log = read_log(run.log, robot, ts_tolerance=None)  # lost ticks are gaps
     ticks = np.rint(log.t / robot.config.Ts).astype(int)
     assert np.all(np.diff(ticks) >= 1) and ticks[-1] == round(RIG_S / robot.config.Ts) - 1
     assert log.n_ticks == ticks[-1] + 1 - c["lost"]
+    est = read_estimates(run.estimates, robot.joint_names)  # type: ignore[arg-type]
+    assert len(est.t) == ticks[-1] + 1 and np.isfinite(est["tau_de"]).all()  # lost: predicted
 
 
 def _last_command(proxy: Proxy, robot: SeaRobot) -> np.ndarray:
@@ -393,12 +432,11 @@ def _last_command(proxy: Proxy, robot: SeaRobot) -> np.ndarray:
 
 
 def test_killed_rig_sim_stops_runner_by_watchdog(robot: SeaRobot, seven: ExperimentPlan,
-                                                 tmp_path: Path) -> None:  # fmt: skip
-    device = RigSim("paper_rig", "--experiment", "seven-stage")
+                                                 rig_sim_holding, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]  # fmt: skip
+    device = rig_sim_holding
     proxy = Proxy(("127.0.0.1", device.port))
     try:
         drv = UdpDriver(DeviceDescription.of(robot), proxy.address, start_timeout=60)
-        killer = threading.Timer(0.0, lambda: None)
 
         def kill_when_running() -> None:
             while proxy.counts["down"] < 300:
@@ -407,7 +445,7 @@ def test_killed_rig_sim_stops_runner_by_watchdog(robot: SeaRobot, seven: Experim
 
         killer = threading.Thread(target=kill_when_running, daemon=True)
         killer.start()
-        settings = RunnerSettings(realtime=False, watchdog=0.2)
+        settings = RunnerSettings(realtime=False, watchdog=1.0)
         run = run_experiment(robot, drv, seven, tmp_path / "log.csv", settings)
         killer.join(timeout=10)
     finally:
@@ -447,7 +485,7 @@ def test_sigint_in_real_time_stops_with_zero_torque(robot: SeaRobot, rig_sim,
     proxy = Proxy(("127.0.0.1", rig_sim.port))
     out = tmp_path / "log.csv"
     proc = _cli("rig", "run", "paper_rig", "--driver", proxy.address,
-                "--experiment", "seven-stage", "--out", str(out))  # fmt: skip
+                "--experiment", "seven-stage", "--out", str(out), "--watchdog", "2")  # fmt: skip
     try:
         _wait_rows(partial_path(out), 250, proc)  # 0.5 s of real-time loop
         proc.send_signal(signal.SIGINT)
@@ -473,8 +511,8 @@ def test_sigint_in_real_time_stops_with_zero_torque(robot: SeaRobot, rig_sim,
 def test_crashed_runner_leaves_readable_partial_log(robot: SeaRobot, rig_sim,
                                                     tmp_path: Path) -> None:  # type: ignore[no-untyped-def]  # fmt: skip
     out = tmp_path / "log.csv"
-    proc = _cli("rig", "run", "paper_rig", "--driver", rig_sim.address,
-                "--experiment", "seven-stage", "--out", str(out), "--fast")  # fmt: skip
+    proc = _cli("rig", "run", "paper_rig", "--driver", rig_sim.address, "--fast",
+                "--experiment", "seven-stage", "--out", str(out), "--watchdog", "2")  # fmt: skip
     try:
         _wait_rows(partial_path(out), 300, proc)
         proc.send_signal(signal.SIGKILL)

@@ -10,7 +10,8 @@ CRC-32 (zlib.crc32) of everything before it::
                  3 start (host -> device), 4 stop (host -> device)
     4      1     n_joints
     5      1     n_sensors (accelerometers)
-    6      2     flags (reserved, 0)
+    6      2     flags: bit 0 (measurement) = the device held its last command over the
+                 previous tick because this tick's command had not come in time; others 0
     8      4     sequence number (uint32): the tick; a command carries its measurement's
     12     8     timestamp (uint64) [ns]: device time of the tick (echoed by a command)
 
@@ -48,6 +49,7 @@ PROTOCOL_VERSION = 1
 MAGIC = b"SE"
 MEASUREMENT, COMMAND, START, STOP = 1, 2, 3, 4
 KINDS = {MEASUREMENT: "measurement", COMMAND: "command", START: "start", STOP: "stop"}
+FLAG_HELD = 1  # measurement flag: the previous tick ran on a held command
 
 _HEADER = struct.Struct("<2sBBBBHIQ")
 _CRC = struct.Struct("<I")
@@ -65,6 +67,7 @@ class Packet:
     seq: int
     t_ns: int
     data: bytes
+    flags: int = 0
 
 
 class WireFormat:
@@ -90,12 +93,12 @@ class WireFormat:
         self._bits_s = 1 << np.arange(n_sensors, dtype=np.int64)
 
     # ------------------------------------------------------------------ encoding
-    def _seal(self, kind: int, seq: int, t_ns: int, body: bytes) -> bytes:
-        head = _HEADER.pack(MAGIC, PROTOCOL_VERSION, kind, self.n, self.ns, 0, seq, t_ns)
+    def _seal(self, kind: int, seq: int, t_ns: int, body: bytes, flags: int = 0) -> bytes:
+        head = _HEADER.pack(MAGIC, PROTOCOL_VERSION, kind, self.n, self.ns, flags, seq, t_ns)
         data = head + body
         return data + _CRC.pack(zlib.crc32(data))
 
-    def measurement(self, seq: int, t_ns: int, meas: Measurement) -> bytes:
+    def measurement(self, seq: int, t_ns: int, meas: Measurement, flags: int = 0) -> bytes:
         """The measurement datagram of tick ``seq`` at device time ``t_ns`` [ns]."""
         acc_ok = np.asarray(np.isfinite(meas.acc).reshape(self.ns, 3).all(axis=1), dtype=bool)
         ref_ok = np.isfinite(meas.tau_ext_ref)
@@ -105,7 +108,7 @@ class WireFormat:
             *meas.q, *meas.theta, *acc, int(self._bits_s[acc_ok].sum()), *ref,
             int(self._bits_n[ref_ok].sum()),
         )  # fmt: skip
-        return self._seal(MEASUREMENT, seq, t_ns, body)
+        return self._seal(MEASUREMENT, seq, t_ns, body, flags)
 
     def command(self, seq: int, t_ns: int, tau_m: FloatArray) -> bytes:
         """The command datagram answering measurement ``seq`` (τ_m [N·m], (n,))."""
@@ -121,7 +124,7 @@ class WireFormat:
         version), "checksum" or "shape" (joint or sensor count of another device)."""
         if len(data) < HEADER_SIZE + CRC_SIZE:
             return "length"
-        magic, version, kind, n, ns, _flags, seq, t_ns = _HEADER.unpack_from(data)
+        magic, version, kind, n, ns, flags, seq, t_ns = _HEADER.unpack_from(data)
         if magic != MAGIC or version != PROTOCOL_VERSION:
             return "version"
         if len(data) != self.sizes.get(kind, -1):
@@ -131,7 +134,7 @@ class WireFormat:
             return "checksum"
         if n != self.n or ns != self.ns:
             return "shape"
-        return Packet(kind, seq, t_ns, data)
+        return Packet(kind, seq, t_ns, data, flags)
 
     def read_measurement(self, packet: Packet, meas: Measurement) -> None:
         """Fill ``meas`` from a measurement packet (NaN where the masks say no sample)."""

@@ -5,7 +5,8 @@ Per tick k (deadline t_0 + k·Ts, absolute: :class:`~sea_multilink.rig.timing.De
 sleep until the deadline, read the measurement, check it (safety), step the estimator, run
 the controller, check and clip the command, write it, then stream the log row and the timing
 row to disk. The tick index comes from the device's timestamp, so a tick lost on the wire
-leaves a gap instead of shifting the schedule.
+leaves a gap in the log instead of shifting the schedule; the estimator steps through it on
+its prediction alone (a measurement of NaN), so its estimates have a row for every tick.
 
 The run stops, always with zero torque commanded and the driver closed, on: the end of the
 experiment; a safety guard (:mod:`sea_multilink.rig.safety`); the watchdog (no valid
@@ -179,6 +180,7 @@ def run_experiment(
     row = np.empty(len(header))
     trow = np.empty(len(TIMING_COLUMNS))
     cmd, zero = np.zeros(n), np.zeros(n)
+    gap = DeviceDescription.of(robot).empty_measurement()  # a lost tick: nothing measured
     misses: list[int] = []
     periods, computes, miss_flags = np.full(N, np.nan), np.full(N, np.nan), np.zeros(N)
     notes = realtime_setup(s.priority, set(s.cpus) if s.cpus else None)
@@ -240,6 +242,12 @@ def run_experiment(
                 reason = f"safety: {problem} at tick {tick}"
                 break
             if est is not None:
+                for lost in range(last_tick + 1, tick):  # lost on the wire: prediction only
+                    gap.t = t_first + lost * Ts
+                    e = est.step(gap)
+                    for _, attr in ONLINE_FIELDS:
+                        series[attr][lost] = getattr(e, attr)
+                    t_est[lost] = gap.t
                 e = est.step(meas)
                 for _, attr in ONLINE_FIELDS:
                     series[attr][tick] = getattr(e, attr)
@@ -250,7 +258,8 @@ def run_experiment(
             driver.write(cmd)
             sent = time.perf_counter_ns()
             # ---- bookkeeping after the command is out
-            t_est[tick], q_rec[tick] = meas.t, meas.q
+            t_est[tick] = meas.t
+            q_rec[tick] = meas.q
             deadline = clock.deadline_ns(tick) if s.realtime else wake
             miss = s.realtime and sent > deadline + clock.Ts_ns
             if miss:

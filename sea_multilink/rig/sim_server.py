@@ -8,7 +8,8 @@ Lockstep with the host, so that a run is reproducible whatever the host's speed:
    the next tick. A datagram from another address, failing the format's checks, not a
    command, or with another tick's sequence number is counted and dropped, never applied;
 3. if no valid command comes within ``command_timeout`` [s], hold the last command for one
-   tick (counted as missed) and advance, as a real device's own clock would;
+   tick (counted, and flagged in the next measurement) and advance, as a real device's own
+   clock would;
 4. a repeated start from the peer resends the current tick (nothing is reset: a host that
    restarts binds a new port, which is another peer, so it waits for the idle timeout);
 5. a stop from the peer, or ``idle_timeout`` [s] without a valid command, ends the session
@@ -28,7 +29,7 @@ from collections.abc import Callable
 import numpy as np
 
 from sea_multilink.rig.driver import FloatArray
-from sea_multilink.rig.protocol import COMMAND, START, STOP, WireFormat
+from sea_multilink.rig.protocol import COMMAND, FLAG_HELD, START, STOP, WireFormat
 from sea_multilink.rig.sim_driver import SimDriver
 from sea_multilink.robot import SeaRobot
 
@@ -71,9 +72,10 @@ class SimServer:
     def port(self) -> int:
         return int(self.sock.getsockname()[1])
 
-    def _send_tick(self, peer: tuple[str, int], seq: int) -> None:
+    def _send_tick(self, peer: tuple[str, int], seq: int, held: bool = False) -> None:
         meas = self.driver.read()
-        self._last_packet = self.wire.measurement(seq, round(self.driver.t * 1e9), meas)
+        flags = FLAG_HELD if held else 0
+        self._last_packet = self.wire.measurement(seq, round(self.driver.t * 1e9), meas, flags)
         self._resend(peer)
 
     def _resend(self, peer: tuple[str, int]) -> None:
@@ -131,7 +133,7 @@ class SimServer:
             if wait <= 0:  # no command in time: hold the last one for this tick
                 self.counts["held"] += 1
                 seq += 1
-                self._send_tick(peer, seq)  # read() holds the unanswered command
+                self._send_tick(peer, seq, held=True)  # read() holds the unanswered command
                 tick_start = time.monotonic()
                 continue
             self.sock.settimeout(wait)

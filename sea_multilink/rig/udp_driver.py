@@ -5,7 +5,9 @@ and talks to one configured device address. A datagram is dropped, counted by re
 never used when it comes from any other address, fails the format's checks (length,
 version, checksum, device shape), is not a measurement, or is out of sequence (its sequence
 number is not above the last one accepted: a duplicate or a late, reordered packet). A
-sequence number that jumps ahead is accepted; the ticks it skipped are counted as lost.
+sequence number that jumps ahead is accepted; the ticks it skipped are counted as lost. A
+measurement flagged "held" (the device ran the previous tick on its last command because ours
+came late) is counted as ``device_held``.
 """
 
 from __future__ import annotations
@@ -18,7 +20,15 @@ import numpy as np
 from sea_multilink.errors import InputError, SeaError
 from sea_multilink.measurement import Measurement
 from sea_multilink.rig.driver import DeviceDescription, FloatArray
-from sea_multilink.rig.protocol import MEASUREMENT, START, STOP, Packet, WireFormat, parse_address
+from sea_multilink.rig.protocol import (
+    FLAG_HELD,
+    MEASUREMENT,
+    START,
+    STOP,
+    Packet,
+    WireFormat,
+    parse_address,
+)
 
 
 class RigConnectionError(SeaError, ConnectionError):
@@ -60,6 +70,7 @@ class UdpDriver:
             "received": 0,
             "accepted": 0,
             "lost": 0,
+            "device_held": 0,
             "dropped_peer": 0,
             "dropped_length": 0,
             "dropped_version": 0,
@@ -146,6 +157,8 @@ class UdpDriver:
             self._counts["lost"] += packet.seq - self._last_seq - 1
         self._last_seq, self._last_t_ns = packet.seq, packet.t_ns
         self._counts["accepted"] += 1
+        if packet.flags & FLAG_HELD:
+            self._counts["device_held"] += 1
         self.wire.read_measurement(packet, self._meas)
 
     def read(self, timeout: float) -> Measurement | None:
