@@ -20,6 +20,7 @@ import pytest
 from rig_process import ROOT, RigSim
 from udp_proxy import Proxy
 
+from sea_multilink.cli import main
 from sea_multilink.errors import InputError
 from sea_multilink.estimation.estimates_file import read_estimates
 from sea_multilink.estimation.estimator import estimate_log
@@ -177,6 +178,21 @@ def test_sim_driver_equals_simulator_run(robot: SeaRobot, seven: ExperimentPlan,
     meta = read_meta(run.log)
     assert meta is not None and meta["stop_reason"] == COMPLETED and meta["source"] == "rig"
     assert side_path(run.log, "timing").exists()
+
+
+@pytest.mark.parametrize("name", ["force-step", "calibration", "excitation"])
+def test_every_experiment_runs_through_the_cli(
+    name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run.csv"
+    rc = main(["rig", "run", "paper_rig", "--driver", "sim", "--experiment", name,
+               "--out", str(out), "--fast", "--duration", "0.3"])  # fmt: skip
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    assert "150 ticks; stop: completed" in text and "deadline misses" in text
+    meta = read_meta(out)
+    assert meta is not None and meta["experiment"] == name and meta["ticks"] == 150
+    assert read_log(out, SeaRobot.from_yaml("paper_rig")).n_ticks == 150
 
 
 class ScriptedDriver:

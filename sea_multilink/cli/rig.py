@@ -74,6 +74,13 @@ def cmd_rig_run(args: argparse.Namespace) -> int:
         + (f", first at ticks {first}" if first else "")
     )
     print("driver: " + ", ".join(f"{k} {v}" for k, v in run.counters.items() if v))
+    if run.ticks and t["deadline_misses"] > 0.01 * run.ticks:
+        print(
+            f"sea-multilink rig: WARNING: {t['deadline_misses']} of {run.ticks} ticks missed "
+            f"their deadline: this loop did not keep Ts = {robot.config.Ts * 1e3:g} ms on this "
+            "machine (timing per tick in the timing file; docs/rig.md)",
+            file=sys.stderr,
+        )
     if run.stop_reason == COMPLETED:
         return 0
     print(f"sea-multilink rig: STOPPED: {run.stop_reason}", file=sys.stderr)
