@@ -139,6 +139,7 @@ def main() -> None:
     print(f"{'[µs]':<34} {'p50':>8} {'p90':>8} {'p99':>8} {'p99.9':>8} {'max':>9}")
     print(row("rig loop: period jitter |T - Ts|", s, "jitter_percentiles_s"))
     print(row("rig loop: compute (read -> command)", s, "compute_percentiles_s"))
+    print(row("rig loop: CPU time of that compute", s, "cpu_percentiles_s"))
     lp = {q_: float(np.percentile(late, float(q_))) for q_ in PCT}
     print(
         row(

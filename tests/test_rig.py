@@ -521,6 +521,7 @@ def test_sigint_in_real_time_stops_with_zero_torque(robot: SeaRobot, rig_sim,
     t = np.genfromtxt(side_path(out, "timing"), delimiter=",", skip_header=1)
     assert t.shape[0] == log.n_ticks
     assert np.all(t[1:, 3] > 0) and np.all(t[:, 5] > 0)  # periods and compute times
+    assert np.all(t[:, 6] >= 0) and np.all(t[:, 6] <= t[:, 5] + 1e-3)  # CPU time within it
     assert json.dumps(meta)  # valid JSON throughout
 
 

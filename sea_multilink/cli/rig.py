@@ -66,7 +66,8 @@ def cmd_rig_run(args: argparse.Namespace) -> int:
         print(
             "period jitter |T - Ts| p50/p99/max: "
             f"{jp['50'] * 1e6:.0f} / {jp['99'] * 1e6:.0f} / {t['jitter_max_s'] * 1e6:.0f} µs; "
-            f"compute p50/p99: {cp['50'] * 1e6:.0f} / {cp['99'] * 1e6:.0f} µs"
+            f"compute p50/p99: {cp['50'] * 1e6:.0f} / {cp['99'] * 1e6:.0f} µs "
+            f"(CPU time p50 {t['cpu_percentiles_s']['50'] * 1e6:.0f} µs)"
         )
     first = run.deadline_miss_ticks[:10]
     print(

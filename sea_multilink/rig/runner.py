@@ -182,7 +182,8 @@ def run_experiment(
     cmd, zero = np.zeros(n), np.zeros(n)
     gap = DeviceDescription.of(robot).empty_measurement()  # a lost tick: nothing measured
     misses: list[int] = []
-    periods, computes, miss_flags = np.full(N, np.nan), np.full(N, np.nan), np.zeros(N)
+    periods, computes, cpus = np.full(N, np.nan), np.full(N, np.nan), np.full(N, np.nan)
+    miss_flags = np.zeros(N)
     notes = realtime_setup(s.priority, set(s.cpus) if s.cpus else None)
     log_file = StreamingCsv(out, header)
     timing_file = StreamingCsv(side_path(out, "timing"), TIMING_COLUMNS)
@@ -214,6 +215,7 @@ def run_experiment(
             left = (last_valid + watchdog_ns - time.perf_counter_ns()) * 1e-9
             meas = driver.read(max(min(left, 0.02), 0.0))
             got = time.perf_counter_ns()
+            got_cpu = time.thread_time_ns()
             if meas is None:
                 if got - last_valid > watchdog_ns:
                     reason = (
@@ -257,6 +259,7 @@ def run_experiment(
                 break
             driver.write(cmd)
             sent = time.perf_counter_ns()
+            cpu = (time.thread_time_ns() - got_cpu) * 1e-9
             # ---- bookkeeping after the command is out
             t_est[tick] = meas.t
             q_rec[tick] = meas.q
@@ -266,6 +269,7 @@ def run_experiment(
                 misses.append(tick)
             period = (wake - prev_wake) * 1e-9 if ticks else np.nan
             periods[tick], computes[tick], miss_flags[tick] = period, (sent - got) * 1e-9, miss
+            cpus[tick] = cpu
             row[0] = meas.t
             row[1 : 1 + n], row[1 + n : 1 + 2 * n], row[1 + 2 * n : 1 + 3 * n] = (
                 meas.q, meas.theta, cmd,
@@ -276,7 +280,7 @@ def run_experiment(
             log_file.write_row(row)
             trow[:] = (
                 tick, meas.t, (wake - deadline) * 1e-9, period, (got - wake) * 1e-9,
-                (sent - got) * 1e-9, float(miss),
+                (sent - got) * 1e-9, cpu, float(miss),
             )  # fmt: skip
             timing_file.write_row(trow)
             prev_wake, last_tick, ticks = wake, tick, ticks + 1
@@ -309,7 +313,9 @@ def run_experiment(
                     EstimateSeries(t_est[:last], robot.joint_names, sl),
                 )
             used = np.isfinite(computes)
-            summary = timing_summary(periods[used], computes[used], miss_flags[used], Ts)
+            summary = timing_summary(
+                periods[used], computes[used], miss_flags[used], Ts, cpus[used]
+            )
             counters = dict(driver.counters())
             counters["clipped_ticks"] = guard.clipped
             meta = {

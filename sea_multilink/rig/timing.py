@@ -17,8 +17,13 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
-#: Columns of the timing side file (``<log stem>.timing.csv``), all per tick [s] or flags.
-TIMING_COLUMNS = ("tick", "t", "wake_late", "period", "read_wait", "compute", "miss")
+#: Columns of the timing side file (``<log stem>.timing.csv``), per tick: the tick index, the
+#: device time t [s], how late the loop woke after its deadline, the period since the previous
+#: wake-up, the wait for the measurement, the compute time from measurement to command (wall
+#: clock) and the CPU time this thread spent on it (the difference is time spent waiting for a
+#: CPU: large on a shared machine), all [s], and miss (1: the command left after the next
+#: tick's deadline).
+TIMING_COLUMNS = ("tick", "t", "wake_late", "period", "read_wait", "compute", "cpu", "miss")
 
 
 class DeadlineClock:
@@ -84,8 +89,15 @@ def realtime_setup(priority: int | None, cpus: set[int] | None) -> list[str]:
     return notes
 
 
-def timing_summary(period: FloatArray, compute: FloatArray, miss: FloatArray, Ts: float) -> dict:
-    """Percentiles of |period - Ts| (jitter) and of the compute time [s], and the misses."""
+def timing_summary(
+    period: FloatArray,
+    compute: FloatArray,
+    miss: FloatArray,
+    Ts: float,
+    cpu: FloatArray | None = None,
+) -> dict[str, object]:
+    """Percentiles of |period - Ts| (jitter), of the compute time and of its CPU time [s],
+    and the deadline misses."""
     jitter = np.abs(period[np.isfinite(period)] - Ts)
     pct = (50, 90, 99, 99.9)
     out: dict[str, object] = {
@@ -99,4 +111,7 @@ def timing_summary(period: FloatArray, compute: FloatArray, miss: FloatArray, Ts
     if compute.size:
         out["compute_percentiles_s"] = {str(p): float(np.percentile(compute, p)) for p in pct}
         out["compute_max_s"] = float(compute.max())
+    if cpu is not None and cpu.size:
+        out["cpu_percentiles_s"] = {str(p): float(np.percentile(cpu, p)) for p in pct}
+        out["cpu_max_s"] = float(cpu.max())
     return out
