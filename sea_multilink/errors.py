@@ -82,3 +82,8 @@ class IdentificationError(SeaError, ValueError):
     """Identification or calibration data cannot determine what was asked: too little
     excitation (the message names the regressor's condition number and the undetermined
     parameters or combinations), too few valid samples, or inconsistent inputs."""
+
+
+class RigConnectionError(SeaError, ConnectionError):
+    """A rig's device does not answer (no measurement after start): the message names the
+    address and what to check."""

@@ -21,7 +21,7 @@ from rig_process import ROOT, RigSim
 from udp_proxy import Proxy
 
 from sea_multilink.cli import main
-from sea_multilink.errors import InputError
+from sea_multilink.errors import InputError, RigConnectionError
 from sea_multilink.estimation.estimates_file import read_estimates
 from sea_multilink.estimation.estimator import estimate_log
 from sea_multilink.experiments.plans import ExperimentPlan, plan
@@ -241,6 +241,7 @@ def _rest(robot: SeaRobot, q0: np.ndarray, k: int) -> Measurement:
         ("acc_range", "over range"),
         ("acc_inf", "over range"),
         ("silence", "watchdog"),
+        ("time_back", "went back"),
     ],
 )
 def test_guards_stop_with_zero_torque(robot: SeaRobot, seven: ExperimentPlan, tmp_path: Path,
@@ -258,6 +259,8 @@ def test_guards_stop_with_zero_torque(robot: SeaRobot, seven: ExperimentPlan, tm
         bad.acc[0] = [robot.config.accelerometers[0].range * 1.5, 0.0, 9.8]
     elif fault == "acc_inf":
         bad.acc[0] = [np.inf, 0.0, 9.8]
+    elif fault == "time_back":
+        bad.t = ms[10].t
     else:
         del ms[20:]
     drv = ScriptedDriver(robot, ms)
@@ -325,6 +328,17 @@ def test_realtime_setup_reports_refusal() -> None:
     else:  # we are allowed: give it back
         os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
     os.sched_setaffinity(0, range(os.cpu_count() or 1))
+
+
+def test_no_device_is_a_clear_error(robot: SeaRobot, seven: ExperimentPlan, tmp_path: Path) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]  # free, and nobody listens once closed
+    drv = UdpDriver(DeviceDescription.of(robot), f"udp://127.0.0.1:{port}", start_timeout=0.5)
+    with pytest.raises(RigConnectionError, match=f"udp://127.0.0.1:{port}.*rig-sim"):
+        run_experiment(robot, drv, seven, tmp_path / "log.csv", FAST)
+    meta = read_meta(tmp_path / "log.csv")
+    assert meta is not None and meta["stop_reason"].startswith("error: RigConnectionError")
 
 
 # ----------------------------------------------------------------------------- the device side

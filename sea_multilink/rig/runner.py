@@ -236,6 +236,12 @@ def run_experiment(
                     )
                     break
             tick = round((meas.t - t_first) / Ts)
+            if tick <= last_tick:
+                reason = (
+                    f"safety: the device's time went back to t = {meas.t} s (tick {tick}) "
+                    f"after tick {last_tick}"
+                )
+                break
             if tick >= N:
                 reason = COMPLETED
                 break

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from sea_multilink.errors import InputError, SeaError
+from sea_multilink.errors import InputError, RigConnectionError
 from sea_multilink.measurement import Measurement
 from sea_multilink.rig.driver import DeviceDescription, FloatArray
 from sea_multilink.rig.protocol import (
@@ -29,10 +29,6 @@ from sea_multilink.rig.protocol import (
     WireFormat,
     parse_address,
 )
-
-
-class RigConnectionError(SeaError, ConnectionError):
-    """The device did not answer (no measurement after start)."""
 
 
 class UdpDriver:
