@@ -49,14 +49,20 @@ def robot() -> SeaRobot:
 
 
 @pytest.fixture(scope="module")
+def plant() -> SeaRobot:
+    """The simulated rig: the nominal robot (rig-sim simulates it too)."""
+    return SeaRobot.from_yaml("paper_rig", calibrated=False)
+
+
+@pytest.fixture(scope="module")
 def seven(robot: SeaRobot) -> ExperimentPlan:
     return plan(robot, "seven-stage")
 
 
 @pytest.fixture(scope="module")
-def reference(robot: SeaRobot, seven: ExperimentPlan):  # type: ignore[no-untyped-def]
+def reference(robot: SeaRobot, plant: SeaRobot, seven: ExperimentPlan):  # type: ignore[no-untyped-def]
     """The in-process simulation of the same run (Simulator.run + estimate_log)."""
-    sim = Simulator(robot, contacts=True)
+    sim = Simulator(plant, contacts=True)
     sim.reset(q0=seven.q0)
     result = sim.run(seven.make_controller(), RIG_S)
     return result, estimate_log(robot, result.log)
@@ -157,10 +163,10 @@ def test_wire_rejects_bad_datagrams() -> None:
 
 
 # ----------------------------------------------------------------------------- in-process
-def test_sim_driver_equals_simulator_run(robot: SeaRobot, seven: ExperimentPlan, tmp_path: Path,
-                                         reference) -> None:  # type: ignore[no-untyped-def]  # fmt: skip
+def test_sim_driver_equals_simulator_run(robot: SeaRobot, plant: SeaRobot, seven: ExperimentPlan,
+                                         tmp_path: Path, reference) -> None:  # type: ignore[no-untyped-def]  # fmt: skip
     result, est_ref = reference
-    drv = SimDriver(robot, seven.q0, contacts=True)
+    drv = SimDriver(plant, seven.q0, contacts=True)
     assert isinstance(drv, Driver)
     run = run_experiment(robot, drv, seven, tmp_path / "log.csv", FAST)
     assert run.completed and run.ticks == result.log.n_ticks

@@ -34,11 +34,12 @@ def _cpus(text: str) -> frozenset[int]:
 
 
 def cmd_rig_run(args: argparse.Namespace) -> int:
-    robot = SeaRobot.from_yaml(args.config)
+    robot = SeaRobot.from_yaml(args.config)  # the controller's and estimator's model: calibrated
     experiment = plan(robot, args.experiment)
     driver: Driver
     if args.driver == "sim":
-        driver = SimDriver(robot, experiment.q0, contacts=experiment.contacts, seed=args.seed)
+        plant = SeaRobot.from_yaml(args.config, calibrated=False)  # the simulated one: nominal
+        driver = SimDriver(plant, experiment.q0, contacts=experiment.contacts, seed=args.seed)
     elif args.driver.startswith("udp://"):
         driver = UdpDriver(DeviceDescription.of(robot), args.driver, bind=args.bind)
     else:
@@ -89,10 +90,10 @@ def cmd_rig_run(args: argparse.Namespace) -> int:
 
 
 def cmd_rig_sim(args: argparse.Namespace) -> int:
-    robot = SeaRobot.from_yaml(args.config)
+    robot = SeaRobot.from_yaml(args.config, calibrated=False)  # the plant: nominal values
     q0, contacts = None, not args.no_contacts
-    if args.experiment is not None:  # the operator placed the rig at the experiment's start
-        experiment = plan(robot, args.experiment)
+    if args.experiment is not None:  # the operator placed the rig where the runner will want it
+        experiment = plan(SeaRobot.from_yaml(args.config), args.experiment)
         q0, contacts = experiment.q0, experiment.contacts and contacts
     server = SimServer(
         robot, q0=q0, contacts=contacts, seed=args.seed, host=args.host, port=args.port,
