@@ -226,6 +226,18 @@ class ForceStepRun:
     info: dict[str, object] = field(default_factory=dict)
 
 
+def force_step_controller(
+    robot: SeaRobot, sc: ForceStepScenario, settings: ForceControlSettings | None = None
+) -> ForceController:
+    """The force-step controller, on the simulator and on a rig: position control to the
+    press, bump-free switch to force control on the force joint, the step, back; with its
+    own online estimator on ``robot``."""
+    return ForceController(
+        robot, sc.q_ref(), sc.tau_ref, sc.force_mask, sc.K_env, OnlineEstimator(robot),
+        settings or ForceControlSettings(),
+    )  # fmt: skip
+
+
 def build_force_step(
     robot: SeaRobot,
     *,
@@ -242,10 +254,7 @@ def build_force_step(
     what :func:`run_force_step` simulates and ``loop_analysis.linearise_force_step``
     linearises."""
     sc = force_step_scenario(robot, contact=contact, step=step, preload=preload)
-    controller = ForceController(
-        robot, sc.q_ref(), sc.tau_ref, sc.force_mask, sc.K_env, OnlineEstimator(robot),
-        settings or ForceControlSettings(),
-    )  # fmt: skip
+    controller = force_step_controller(robot, sc, settings)
     simulated = sim_variant(plant or robot, env_scale=env_scale, friction_scale=friction_scale)
     return sc, controller, simulated
 
