@@ -669,20 +669,28 @@ class SeaRobot:
         self,
         kind: pin.GeometryType = pin.GeometryType.VISUAL,
         package_dirs: list[str] | None = None,
+        urdf_text: str | None = None,
     ) -> pin.GeometryModel:
         """The URDF's visual (or collision) geometry, attached to ``self.model``'s joints.
 
         Built against the full model and reduced with it when the config locks joints
         (``buildReducedModel``'s geometry overload), so locked links stay where their lock
-        puts them. ``package_dirs``: where ``package://`` URIs are looked up.
+        puts them. ``package_dirs``: where ``package://`` URIs are looked up. ``urdf_text``:
+        the geometry from this URDF text instead of the file (same links; the viewer passes
+        the file with its mesh paths resolved, see ``viz/urdf_meshes.py``).
 
         Raises:
             ConfigError: a mesh cannot be found or read (Pinocchio's message).
         """
         try:
-            geom = pin.buildGeomFromUrdf(
-                self._full_model, str(self.urdf_path), kind, package_dirs=package_dirs or []
-            )
+            if urdf_text is None:
+                geom = pin.buildGeomFromUrdf(
+                    self._full_model, str(self.urdf_path), kind, package_dirs=package_dirs or []
+                )
+            else:
+                geom = pin.buildGeomFromUrdfString(
+                    self._full_model, urdf_text, kind, package_dirs=package_dirs or []
+                )
         except (ValueError, RuntimeError) as e:
             raise ConfigError(
                 f"cannot load the geometry: {e} (package:// URIs are looked up in "

@@ -6,17 +6,20 @@
 from __future__ import annotations
 
 import argparse
+import sys
+import warnings
 from typing import Any
 
 from sea_multilink.errors import InputError
 from sea_multilink.estimation.estimates_file import read_estimates
-from sea_multilink.log import read_log
+from sea_multilink.log import read_log, read_meta
 from sea_multilink.robot import SeaRobot
 from sea_multilink.viz.meshcat_viewer import (
     DEFAULT_FPS,
     DEFAULT_TIMEOUT,
     DEFAULT_TORQUE_SCALE,
     METHODS,
+    MissingMeshWarning,
     SeaViewer,
     open_browser,
 )
@@ -50,20 +53,38 @@ def _view(args: argparse.Namespace) -> int:
         raise InputError("--methods needs --estimates EST.csv (from sea-multilink estimate)")
     methods = args.methods if args.methods is not None else ["de"]
     compare = None if args.compare == "none" else args.compare
-    with SeaViewer(
-        robot,
-        port=args.port,
-        torque_scale=args.torque_scale,
-        timeout=args.timeout,
-    ) as viewer:
+    if args.joint is not None and args.joint not in robot.joint_names:
+        raise InputError(
+            f"--joint {args.joint}: not a joint of the robot {list(robot.joint_names)}"
+        )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MissingMeshWarning)  # printed below, one line each
+        viewer = SeaViewer(
+            robot, port=args.port, torque_scale=args.torque_scale, timeout=args.timeout
+        )
+    with viewer:
+        for missing in viewer.missing_meshes:
+            print(f"warning: {missing}", file=sys.stderr)
+        if viewer.fallback_links:
+            print(
+                f"links without visuals, drawn as capsules + inertia ellipsoids: "
+                f"{', '.join(viewer.fallback_links)}"
+            )
         frames = viewer.animate(log, est, methods, compare=compare, fps=args.fps)
         print(
             f"{frames} frames at {args.fps:g} fps for {log.t[-1] - log.t[0]:.2f} s of log; "
             f"torque arrows {list(viewer.series) or 'none'} at {args.torque_scale:g} N·m per m"
         )
         if args.save:
-            path = viewer.save(args.save)
-            print(f"saved {path} (a static page: open it in a browser, no server needed)")
+            meta_joint = (read_meta(args.log) or {}).get("joint")
+            joint = args.joint or (
+                meta_joint if meta_joint in robot.joint_names else viewer.busiest_joint()
+            )
+            path = viewer.save(args.save, panel_joint=joint)
+            print(
+                f"saved {path} (a static page: open it in a browser, no server needed; the "
+                f"panel shows joint '{joint}')"
+            )
             return 0
         print(f"meshcat: {viewer.url} (web port {viewer.port}, zmq port {viewer.zmq_port})")
         if args.open and not open_browser(viewer.url):
@@ -101,6 +122,12 @@ def register(subparsers: Any) -> None:
         default="auto",
         help="reference arrow: the log's ground truth, its torque sensor, or none "
         "(default auto: truth if the log has it, else ref)",
+    )
+    p.add_argument(
+        "--joint",
+        default=None,
+        help="joint whose τ_ext curves the saved page's panel shows first (default: the "
+        "log's pressing joint, else the joint with the largest torque)",
     )
     p.add_argument("--open", action="store_true", help="open a browser where there is one")
     p.add_argument("--save", default=None, metavar="FILE.html", help="write a static page, exit")

@@ -55,6 +55,9 @@ from sea_multilink.errors import ConfigError, InputError, SeaError
 from sea_multilink.estimation.estimator import EstimateSeries
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
+from sea_multilink.viz.fallback import fallback_shapes
+from sea_multilink.viz.page_panel import Curve, add_panel, panel_html
+from sea_multilink.viz.urdf_meshes import MissingMesh, VisualUrdf, package_roots, visual_urdf
 
 FloatArray = NDArray[np.float64]
 
@@ -62,6 +65,8 @@ FloatArray = NDArray[np.float64]
 METHODS = {"de": "tau_de", "mob": "tau_mob", "rtob": "tau_rtob"}
 #: Colours (0xRRGGBB) of the torque arrows per series.
 COLORS = {"truth": 0x808080, "ref": 0x808080, "de": 0xD62728, "mob": 0x1F77B4, "rtob": 0x2CA02C}
+#: Legend labels of the estimators (in the saved page's panel).
+METHOD_LABELS = {"de": "DE (EKF)", "mob": "MOB", "rtob": "RTOB"}
 DEFAULT_TORQUE_SCALE = 20.0  # [N·m per m of arrow]
 DEFAULT_FPS = 30.0  # [frames/s] of an animation
 DEFAULT_TIMEOUT = 15.0  # [s] for the server to start and for each command to be answered
@@ -73,6 +78,15 @@ _SHAFT_RADIUS = 0.006  # [m] estimator arrows; the reference arrow is twice as w
 _SIDE_STEP = 0.025  # [m] lateral spacing between the arrows of one joint
 _TINY = 1e-6  # scale used for a zero (or missing) torque: three.js dislikes a zero scale
 _Y = np.array([0.0, 1.0, 0.0])
+#: Colours (0xRRGGBB) of the fallback drawn for links without visuals.
+FALLBACK_COLORS = {"capsule": 0x17BECF, "inertia": 0xB07CC6}
+_CAPSULE_RADIUS_RATIO = 0.07  # capsule radius / median capsule length
+_CAPSULE_RADIUS = (0.005, 0.03)  # [m] bounds of the capsule radius
+_CAMERA_FOV = 75.0  # [deg] meshcat's default camera, vertical
+_MIN_ASPECT = 0.8  # narrowest pane (width / height) the framing allows for
+_FRAMING_POSES = 40  # at most this many of a replay's frames bound its workspace
+_FRAME_MARGIN = 1.15  # the camera this much farther than the closest that frames the box
+_VIEW_DIRECTION = np.array([0.7, 1.0, 0.5]) / np.linalg.norm([0.7, 1.0, 0.5])  # target -> camera
 
 # The server: meshcat's own bridge with both ports given, the web server on loopback only.
 _SERVER_SCRIPT = """
@@ -265,20 +279,33 @@ def open_browser(url: str) -> bool:
 
 # --------------------------------------------------------------------------- geometry
 def package_dirs(urdf_path: Path) -> list[str]:
-    """Folders in which ``package://<pkg>/...`` URIs are looked up: the URDF's ancestors.
+    """Folders in which ``package://<pkg>/...`` URIs are looked up (viz/urdf_meshes.py):
+    ROS_PACKAGE_PATH, example-robot-data's ``share`` folder, the URDF's parent folders."""
+    return [str(p) for p in package_roots(urdf_path)]
 
-    For example-robot-data (``.../share/example-robot-data/robots/<robot>/urdf/x.urdf``) the
-    package root is ``.../share``, one of them."""
-    return [str(p) for p in Path(urdf_path).resolve().parents][:6]
+
+class MissingMeshWarning(UserWarning):
+    """A visual mesh of the URDF was not found; the viewer draws the link's fallback."""
+
+
+def load_visuals(robot: SeaRobot) -> tuple[pin.GeometryModel, VisualUrdf]:
+    """The URDF's visual geometry with its mesh paths resolved (viz/urdf_meshes.py), attached
+    to ``robot.model``'s joints (locked joints reduced away, see
+    :meth:`SeaRobot.geometry_model`), and what was left out: the meshes not found and the
+    links without a visual."""
+    visuals = visual_urdf(robot.urdf_path)
+    try:
+        geom = robot.geometry_model(
+            pin.GeometryType.VISUAL, package_dirs(robot.urdf_path), urdf_text=visuals.text
+        )
+    except ConfigError as e:
+        raise ViewerError(str(e)) from None
+    return geom, visuals
 
 
 def visual_model(robot: SeaRobot) -> pin.GeometryModel:
-    """The URDF's visual geometry, attached to ``robot.model``'s joints (locked joints
-    reduced away, see :meth:`SeaRobot.geometry_model`)."""
-    try:
-        return robot.geometry_model(pin.GeometryType.VISUAL, package_dirs(robot.urdf_path))
-    except ConfigError as e:
-        raise ViewerError(str(e)) from None
+    """The visual geometry of :func:`load_visuals` alone."""
+    return load_visuals(robot)[0]
 
 
 class _ShiftedCylinder(mg.Cylinder):  # type: ignore[misc]
@@ -315,15 +342,16 @@ def _plate_transform(position: Sequence[float], normal: Sequence[float]) -> Floa
     return T
 
 
-def _hold(a: FloatArray) -> FloatArray:
-    """Each NaN replaced by the last finite value before it in its column (0 before any)."""
+def _hold(a: FloatArray, before: float = 0.0) -> FloatArray:
+    """Each NaN replaced by the last finite value before it in its column (``before``, default
+    0, before any)."""
     out = np.array(a, dtype=float)
     for j in range(out.shape[1]):
         col = out[:, j]
         ok = np.isfinite(col)
         idx = np.where(ok, np.arange(len(col)), -1)
         np.maximum.accumulate(idx, out=idx)
-        out[:, j] = np.where(idx >= 0, col[np.maximum(idx, 0)], 0.0)
+        out[:, j] = np.where(idx >= 0, col[np.maximum(idx, 0)], before)
     return out
 
 
@@ -365,13 +393,23 @@ class SeaViewer:
             self.vis = meshcat.Visualizer(window=self._window)
             self.url: str = self.server.web_url
             self.port, self.zmq_port = self.server.web_port, self.server.zmq_port
-            self.geom = visual_model(robot)
+            self.geom, visuals = load_visuals(robot)
+            self.missing_meshes: tuple[MissingMesh, ...] = visuals.missing
+            for m in visuals.missing:
+                warnings.warn(str(m), MissingMeshWarning, stacklevel=2)
+            self.fallback_links: tuple[str, ...] = visuals.bare_links
+            self._segments, self._ellipsoids = fallback_shapes(
+                robot.model, robot.urdf_path, visuals.bare_links
+            )
+            self._boxes = [_local_box(g.geometry) for g in self.geom.geometryObjects]
             self.viz = MeshcatVisualizer(robot.model, visual_model=self.geom)
             self.viz.initViewer(viewer=self.vis)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # unsupported geometries: drawn without them
                 self.viz.loadViewerModel(rootNodeName=robot.config.name)
             self._series: list[str] = []
+            self._panel: tuple[FloatArray, list[Curve]] | None = None
+            self._panel_t0 = 0.0
             self._mesh_scale = {
                 self.viz.getViewerNodeName(g, pin.GeometryType.VISUAL): np.diag([*g.meshScale, 1])
                 for g in self.geom.geometryObjects
@@ -380,8 +418,9 @@ class SeaViewer:
             if background is not None:
                 self.vis["/Background"].set_property("top_color", _rgb(background[0]))
                 self.vis["/Background"].set_property("bottom_color", _rgb(background[1]))
-            self.display(pin.neutral(robot.model))
-            self.look_at_robot()
+            home = self.home()
+            self.display(home)
+            self.look_at_robot(home)
         except BaseException:
             self.close()
             raise
@@ -394,7 +433,42 @@ class SeaViewer:
         return tuple(self._series)
 
     # ----------------------------------------------------------------- scene
+    def home(self) -> FloatArray:
+        """The config's ``home`` pose [rad] (the neutral pose where it has none)."""
+        home = self.robot.config.home
+        return np.array(home, dtype=float) if home is not None else pin.neutral(self.robot.model)
+
+    def _load_fallback(self) -> None:
+        """Capsules and inertia ellipsoids for the links without visuals (viz/fallback.py)."""
+        lengths = [s.length for s in self._segments]
+        radius = (
+            float(np.clip(_CAPSULE_RADIUS_RATIO * np.median(lengths), *_CAPSULE_RADIUS))
+            if lengths
+            else 0.0
+        )
+        self.capsule_radius = radius  # [m]
+        capsule = mg.MeshPhongMaterial(color=FALLBACK_COLORS["capsule"])
+        ellipsoid = mg.MeshPhongMaterial(
+            color=FALLBACK_COLORS["inertia"], transparent=True, opacity=0.45
+        )
+        for k, seg in enumerate(self._segments):
+            node = self.vis[f"sea/fallback/{seg.link}/capsule_{k}"]
+            shaft = np.eye(4)
+            shaft[1, 3] = 0.5 * seg.length
+            node["shaft"].set_object(mg.Cylinder(seg.length, radius), capsule)
+            node["shaft"].set_transform(shaft)
+            node["start"].set_object(mg.Sphere(radius), capsule)
+            end = np.eye(4)
+            end[1, 3] = seg.length
+            node["end"].set_object(mg.Sphere(radius), capsule)
+            node["end"].set_transform(end)
+        for e in self._ellipsoids:
+            self.vis[f"sea/fallback/{e.link}/inertia"].set_object(
+                mg.Ellipsoid(e.radii.tolist()), ellipsoid
+            )
+
     def _load_extras(self) -> None:
+        self._load_fallback()
         for name in self.robot.sensor_names:
             self.vis[f"sea/accelerometers/{name}"].set_object(mg.triad(_TRIAD_SIZE))
         for c in self.robot.config.contacts:
@@ -431,6 +505,14 @@ class SeaViewer:
             out[path] = self.viz.visual_data.oMg[i].homogeneous
         for name, fid in zip(self.robot.sensor_names, self.robot.sensor_frame_ids, strict=True):
             out[f"sea/accelerometers/{name}"] = data.oMf[fid].homogeneous
+        for k, seg in enumerate(self._segments):
+            direction = _align_y(seg.end - seg.start)
+            direction.translation = seg.start
+            out[f"sea/fallback/{seg.link}/capsule_{k}"] = (
+                data.oMi[seg.joint_id] * direction
+            ).homogeneous
+        for e in self._ellipsoids:
+            out[f"sea/fallback/{e.link}/inertia"] = (data.oMi[e.joint_id] * e.placement).homogeneous
         for k, series in enumerate(self._series):
             side = (k - 0.5 * (len(self._series) - 1)) * _SIDE_STEP
             for j, joint in enumerate(self.robot.joint_names):
@@ -458,7 +540,9 @@ class SeaViewer:
             )
         return a
 
-    def set_camera(self, target: Sequence[float], position: Sequence[float]) -> None:
+    def set_camera(
+        self, target: Sequence[float] | FloatArray, position: Sequence[float] | FloatArray
+    ) -> None:
         """Look at ``target`` [m, world] from ``position`` [m, world].
 
         meshcat 0.3.2's orbit camera always looks at the scene origin, so the scene (the
@@ -470,18 +554,44 @@ class SeaViewer:
         x, y, z = pos - target_a  # the camera node is y-up: world (x, y, z) -> (x, z, -y)
         self.vis["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])
 
+    def extent(self, q: FloatArray) -> FloatArray:
+        """Points [m, world] (k, 3) that bound the robot at q: the moving nodes' origins
+        (visual geometries, sensors), the corners of each visual geometry's bounding box, the
+        fallback capsules' ends widened by their radius and the
+        inertia ellipsoids' axis ends."""
+        pts = [T[:3, 3] for T in self._poses(q).values()]
+        data = self.viz.data  # just updated by _poses
+        for i, box in enumerate(self._boxes):
+            if box is not None:
+                oMg = self.viz.visual_data.oMg[i]
+                pts += list(box @ oMg.rotation.T + oMg.translation)
+        for seg in self._segments:
+            oMj = data.oMi[seg.joint_id]
+            for p in (seg.start, seg.end):
+                c = oMj.act(p)
+                pts += [c - self.capsule_radius, c + self.capsule_radius]
+        for e in self._ellipsoids:
+            oMe = data.oMi[e.joint_id] * e.placement
+            for axis in range(3):
+                d = oMe.rotation[:, axis] * e.radii[axis]
+                pts += [oMe.translation + d, oMe.translation - d]
+        return np.array(pts, dtype=float).reshape(-1, 3)
+
     def look_at_robot(self, q: object | None = None) -> None:
-        """Point the camera at the robot (at q, default the neutral pose) from (0.7, 1, 0.5),
-        far enough to see it whole: at 2.5 x its size."""
-        q_a = pin.neutral(self.robot.model) if q is None else self._check_q(q)
-        pts = [T[:3, 3] for T in self._poses(q_a).values()]
-        pts += [np.asarray(c.plate.position, dtype=float) for c in self.robot.config.contacts]
-        pts.append(np.zeros(3))
-        lo, hi = np.min(pts, axis=0), np.max(pts, axis=0)
-        centre = 0.5 * (lo + hi)
-        size = max(float(np.linalg.norm(hi - lo)), 0.3)
-        direction = np.array([0.7, 1.0, 0.5])
-        self.set_camera(centre, centre + 2.5 * size * direction / np.linalg.norm(direction))
+        """Point the camera at the robot from the (0.7, 1, 0.5) direction, framing its
+        bounding box (:meth:`extent`) and the plates: at q (n,), over the poses q (k, n) (a
+        replay's frames: its workspace) or, by default, at :meth:`home`.
+
+        The camera is as close as it can be with every point of the box inside the field of
+        view (meshcat's camera: 75° vertical; a pane down to 0.8 as wide as high), then
+        ``_FRAME_MARGIN`` times farther."""
+        q_a = self.home() if q is None else np.asarray(q, dtype=float)
+        pts = [self.extent(self._check_q(p)) for p in np.atleast_2d(q_a)]
+        pts += [np.asarray([c.plate.position for c in self.robot.config.contacts]).reshape(-1, 3)]
+        all_pts = np.concatenate(pts)
+        lo, hi = np.min(all_pts, axis=0), np.max(all_pts, axis=0)
+        target, distance = _framing(all_pts, 0.5 * (lo + hi))
+        self.set_camera(target, target + distance * _VIEW_DIRECTION)
 
     # ----------------------------------------------------------------- live
     def display(self, q: object, torques: Mapping[str, object] | None = None) -> None:
@@ -560,6 +670,10 @@ class SeaViewer:
                     node["shaft"].set_property("scale", "vector3", [1.0, length, 1.0])
                     node["head"].set_property("position", "vector3", [0.0, length, 0.0])
                     node["head"].set_property("scale", "vector3", [1.0, sign, 1.0])
+        shown = np.asarray(q_all[ticks], dtype=float)
+        shown = shown[np.all(np.isfinite(shown), axis=1)]
+        if len(shown):  # the camera frames the replay's workspace
+            self.look_at_robot(shown[:: max(1, len(shown) // _FRAMING_POSES)])
         first = np.asarray(q_all[ticks[0]], dtype=float)
         if np.all(np.isfinite(first)):  # the still picture before (or without) playing
             self.display(
@@ -570,7 +684,41 @@ class SeaViewer:
                 },
             )
         self.vis.set_animation(anim, play=play, repetitions=1)
+        self._panel = self._panel_curves(log, estimates, methods if estimates is not None else ())
+        self._panel_t0 = float(frame_t[0])
         return n_frames
+
+    def busiest_joint(self) -> str:
+        """The joint with the largest |τ_ext| in the last replay's first curve (truth, else
+        the sensor, else the first estimator); the first joint without a replay."""
+        if self._panel is None or not self._panel[1]:
+            return self.robot.joint_names[0]
+        values = np.abs(self._panel[1][0].values)
+        peak = np.nanmax(np.where(np.isfinite(values), values, 0.0), axis=0)
+        return self.robot.joint_names[int(np.argmax(peak))]
+
+    def _panel_curves(
+        self, log: SeaLog, estimates: EstimateSeries | None, methods: Sequence[str]
+    ) -> tuple[FloatArray, list[Curve]]:
+        """The saved page's curves: the truth and the torque sensor (held) where the log has
+        them, and the drawn estimators, at the log's ticks."""
+        t = np.asarray(log.t, dtype=float)
+        curves = []
+        if log.truth is not None:
+            curves.append(Curve("truth", "truth", _css(COLORS["truth"]), False, log.truth.tau_ext))
+        if log.tau_ext_ref is not None and np.isfinite(log.tau_ext_ref).any():
+            curves.append(
+                Curve("ref", "torque sensor (held)", "#e6a000", False,
+                      _hold(log.tau_ext_ref, before=np.nan))
+            )  # fmt: skip
+        if estimates is not None:
+            idx = _nearest(np.asarray(estimates.t, dtype=float), t)
+            for m in methods:
+                curves.append(
+                    Curve(m, METHOD_LABELS[m], _css(COLORS[m]), m == "rtob",
+                          np.asarray(estimates[METHODS[m]], dtype=float)[idx])
+                )  # fmt: skip
+        return t, curves
 
     def _torque_series(
         self,
@@ -615,10 +763,21 @@ class SeaViewer:
         """The scene (and animation) as the server holds it, as one self-contained page."""
         return str(self.vis.static_html())
 
-    def save(self, path: str | Path) -> Path:
-        """Write :meth:`static_html` to ``path`` (opens in a browser without a server)."""
+    def save(self, path: str | Path, panel_joint: str | None = None) -> Path:
+        """Write :meth:`static_html` to ``path`` (opens in a browser without a server).
+
+        ``panel_joint``: add the time-series panel (viz/page_panel.py) of the last
+        :meth:`animate`'s τ_ext curves beside the 3D view, showing this joint first (the page
+        lets the reader choose another)."""
         path = Path(path)
         html = self.static_html()
+        if panel_joint is not None:
+            if self._panel is None:
+                raise InputError("a panel needs a replay: call animate(log, ...) before save")
+            t, curves = self._panel
+            html = add_panel(
+                html, panel_html(t, curves, self.robot.joint_names, panel_joint, self._panel_t0)
+            )
         tmp = path.with_name(path.name + ".tmp")
         tmp.write_text(html, encoding="utf-8")
         tmp.replace(path)
@@ -674,6 +833,52 @@ def _nearest(t: FloatArray, x: FloatArray) -> NDArray[np.intp]:
     if len(t) > 1:
         i = np.where(np.abs(x - t[i - 1]) <= np.abs(t[i] - x), i - 1, i)
     return np.asarray(i, dtype=np.intp)
+
+
+def _local_box(geometry: Any) -> FloatArray | None:
+    """The 8 corners (8, 3) [m, geometry frame] of an hpp-fcl geometry's bounding box (None
+    where it has none)."""
+    try:
+        geometry.computeLocalAABB()
+        lo, hi = np.asarray(geometry.aabb_local.min_), np.asarray(geometry.aabb_local.max_)
+    except (AttributeError, RuntimeError):
+        return None
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        return None
+    return np.array([[(lo, hi)[b >> k & 1][k] for k in range(3)] for b in range(8)])
+
+
+def _framing(pts: FloatArray, target: FloatArray) -> tuple[FloatArray, float]:
+    """Camera target [m, world] and distance [m] along ``_VIEW_DIRECTION`` that frame the
+    points ``pts`` (k, 3) [m, world], starting from ``target``.
+
+    A point at depth d toward the camera and offsets x (right), y (up, world z) from the view
+    axis is inside the view at distance D when |x| <= (D - d) tan(h_x) and
+    |y| <= (D - d) tan(h_y): D is the smallest distance that holds for every point, times
+    ``_FRAME_MARGIN``; the target is then moved across the view (twice) so that the points'
+    image is centred."""
+    view = _VIEW_DIRECTION
+    right = np.cross(-view, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, -view)
+    tan_y = math.tan(math.radians(0.5 * _CAMERA_FOV))
+    tan_x = tan_y * _MIN_ASPECT
+    target = np.asarray(target, dtype=float)
+    for _ in range(3):
+        rel = pts - target
+        depth = rel @ view
+        need = np.maximum(np.abs(rel @ right) / tan_x, np.abs(rel @ up) / tan_y) + depth
+        distance = _FRAME_MARGIN * max(float(need.max()), 0.2)
+        z = distance - depth  # [m] along the view axis, from the camera
+        x, y = (rel @ right) / z, (rel @ up) / z  # image coordinates (tangents)
+        target = target + distance * (
+            0.5 * (x.max() + x.min()) * right + 0.5 * (y.max() + y.min()) * up
+        )
+    return target, distance
+
+
+def _css(color: int) -> str:
+    return f"#{color:06x}"
 
 
 def _rgb(color: int) -> list[float]:
