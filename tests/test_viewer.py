@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import base64
 import dataclasses
+import json
 import os
 import re
 import signal
@@ -23,15 +24,18 @@ import pytest
 import umsgpack
 
 from sea_multilink.cli import view as viz_cli
+from sea_multilink.errors import InputError
 from sea_multilink.estimation.estimates_file import write_estimates
 from sea_multilink.estimation.estimator import estimate_log
 from sea_multilink.experiments.scenarios import run_scenario, seven_stage
 from sea_multilink.log import write_log
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sim.simulator import Simulator, zero_torque
+from sea_multilink.viz.fallback import ellipsoid_radii, fallback_shapes
 from sea_multilink.viz.meshcat_viewer import (
     LiveViewer,
     MeshcatServer,
+    MissingMeshWarning,
     SeaViewer,
     ViewerError,
     _hold,
@@ -39,6 +43,8 @@ from sea_multilink.viz.meshcat_viewer import (
     open_browser,
     visual_model,
 )
+from sea_multilink.viz.page_panel import PANEL_WIDTH
+from sea_multilink.viz.urdf_meshes import resolve_mesh, visual_urdf
 
 CHROMIUM = Path("/usr/bin/chromium")
 DURATION = 0.5  # [s] of seven-stage: the start of the approach
@@ -233,6 +239,12 @@ def test_cli_view_save_writes_a_static_page(run, tmp_path, capsys):
     assert sum(c["type"] == "set_animation" for c in cmds) == 1
     paths = {c["path"] for c in cmds if c["type"] == "set_object"}
     assert {"/meshcat/sea/torque/de/joint/shaft", "/meshcat/sea/torque/mob/joint/shaft"} <= paths
+    # the time-series panel beside the 3D view: the truth, the force sensor and the estimators
+    assert "the panel shows joint 'joint'" in printed
+    text = out.read_text()
+    data = json.loads(re.search(r"<script id='sea-panel-data'[^>]*>(.*?)</script>", text).group(1))
+    assert [c["name"] for c in data["curves"]] == ["truth", "ref", "de", "mob"]
+    assert len(data["t"]) == 250 and data["t0"] == pytest.approx(0.0)
     with pytest.raises(SystemExit):
         _parser().parse_args(["view", "paper_rig", "x.csv", "--methods", "de,xyz"])
 
@@ -376,3 +388,240 @@ def test_saved_page_draws_the_robot_in_chromium(robot, run, tmp_path):
     # the plate (gold) is drawn in both
     gold = {k: (a[..., 0] > a[..., 2] + 0.15) & (a[..., 1] > a[..., 2]) for k, a in img.items()}
     assert gold["robot"].sum() > 100 and gold["hidden"].sum() > 100
+
+
+# --------------------------------------------------------------------------- a user's robot
+BARE_JOINT = """
+  <joint name="{name}" type="revolute">
+    <parent link="{parent}"/><child link="{child}"/>
+    <origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{axis}"/>
+    <limit lower="-3" upper="3" effort="50" velocity="5"/>
+  </joint>"""
+BARE_LINKS = {  # link: (mass [kg], COM [m], (ixx, iyy, izz) [kg m^2])
+    "base": (3.0, "0 0 0.05", (0.01, 0.01, 0.01)),
+    "l1": (2.0, "0 0 0.1", (0.008, 0.008, 0.002)),
+    "l2": (1.5, "0.15 0 0", (0.001, 0.012, 0.012)),
+    "l3": (1.0, "0.12 0 0", (0.0005, 0.006, 0.006)),
+}
+BARE_JOINTS = [  # name, parent, child, origin xyz, rpy, axis
+    ("j1", "base", "l1", "0 0 0.1", "0 0 0", "0 0 1"),
+    ("j2", "l1", "l2", "0 0 0.2", "0.3 0 0", "0 1 0"),
+    ("j3", "l2", "l3", "0.3 0 0", "0 0 0.2", "0 1 0"),
+]
+SEA = (
+    "stiffness: 800, motor_inertia: 0.2, motor_viscous: 0.5, motor_coulomb: 0.3, "
+    "link_viscous: 0.01, gear_ratio: 100, motor_encoder_bits: 14, link_encoder_bits: 17, "
+    "torque_limit: 40"
+)
+
+
+def write_bare_robot(d: Path, visuals: dict[str, str] | None = None) -> Path:
+    """An unseen 3-joint arm whose links have inertials only (and ``visuals``: link -> mesh
+    file name); returns its config's path."""
+    links = ""
+    for name, (m, com, (ixx, iyy, izz)) in BARE_LINKS.items():
+        visual = ""
+        if visuals and name in visuals:
+            visual = f'<visual><geometry><mesh filename="{visuals[name]}"/></geometry></visual>'
+        links += (
+            f'\n  <link name="{name}">{visual}<inertial><origin xyz="{com}"/>'
+            f'<mass value="{m}"/><inertia ixx="{ixx}" ixy="0" ixz="0" iyy="{iyy}" iyz="0" '
+            f'izz="{izz}"/></inertial></link>'
+        )
+    joints = "".join(
+        BARE_JOINT.format(name=n, parent=p, child=c, xyz=x, rpy=r, axis=a)
+        for n, p, c, x, r, a in BARE_JOINTS
+    )
+    (d / "bare3.urdf").write_text(
+        f'<?xml version="1.0"?>\n<robot name="bare3">{links}{joints}\n</robot>\n'
+    )
+    yaml = "name: bare3\nurdf: bare3.urdf\nTs: 0.002\nhome: [0.0, 0.4, -0.8]\njoints:\n"
+    yaml += "".join(f"  - {{name: {n}, {SEA}}}\n" for n, *_ in BARE_JOINTS)
+    (d / "bare3.yaml").write_text(yaml)
+    return d / "bare3.yaml"
+
+
+@pytest.fixture(scope="module")
+def bare(tmp_path_factory):
+    """The inertia-only arm, a 0.6 s fall under gravity from home, and its estimates."""
+    d = tmp_path_factory.mktemp("bare")
+    robot = SeaRobot.from_yaml(str(write_bare_robot(d)))
+    sim = Simulator(robot, seed=0, contacts=False)
+    sim.reset(q0=np.array(robot.config.home))
+    log = sim.run(zero_torque, 0.6).log
+    return robot, log, estimate_log(robot, log)
+
+
+def test_ellipsoid_of_inertia_recovers_a_solid_ellipsoid():
+    m, (a, b, c) = 2.0, (0.3, 0.1, 0.05)
+    moments = m / 5.0 * np.array([b * b + c * c, a * a + c * c, a * a + b * b])
+    np.testing.assert_allclose(ellipsoid_radii(m, moments), [a, b, c], rtol=1e-12)
+    # a thin rod along x (I_xx = 0): the x semi-axis is sqrt(5/2 * 2 I / m), the others 1 mm
+    rod = ellipsoid_radii(1.0, np.array([0.0, 0.01, 0.01]))
+    np.testing.assert_allclose(rod, [np.sqrt(5.0 / 2.0 * 0.02), 1e-3, 1e-3])
+
+
+def test_fallback_shapes_of_an_inertia_only_urdf(bare):
+    robot, _, _ = bare
+    segments, ellipsoids = fallback_shapes(robot.model, robot.urdf_path, list(BARE_LINKS))
+    by_link = {s.link: s for s in segments}
+    assert set(by_link) == set(BARE_LINKS)  # every link: to its child's joint or its COM
+    # l2 runs from joint j2 to joint j3's origin (0.3, 0, 0) in j2's frame; l3, a leaf, to its COM
+    np.testing.assert_allclose(by_link["l2"].end, [0.3, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(by_link["l3"].end, [0.12, 0.0, 0.0], atol=1e-12)
+    assert by_link["base"].joint_id == 0 and by_link["l3"].joint_id == 3
+    e = {x.link: x for x in ellipsoids}["l2"]
+    np.testing.assert_allclose(e.placement.translation, [0.15, 0.0, 0.0], atol=1e-12)
+    # the long axis along the link (x): principal moment 0.001 is the smallest
+    long_axis = e.placement.rotation[:, int(np.argmax(e.radii))]
+    assert abs(long_axis[0]) == pytest.approx(1.0)
+    m, (ixx, iyy, izz) = BARE_LINKS["l2"][0], BARE_LINKS["l2"][2]
+    assert max(e.radii) == pytest.approx(np.sqrt(5.0 / (2.0 * m) * (iyy + izz - ixx)))
+
+
+@pytest.mark.skipif(
+    not CHROMIUM.exists(), reason="/usr/bin/chromium is absent (apt-get install chromium)"
+)
+def test_inertia_only_robot_is_drawn_framed_with_its_panel(bare, tmp_path):
+    robot, log, est = bare
+    with SeaViewer(robot, background=(0x000000, 0x000000)) as viewer:
+        assert viewer.fallback_links == tuple(BARE_LINKS)
+        viewer.animate(log, est, ["de", "mob"], compare="truth")
+        for node in ("/Grid", "/Axes"):
+            viewer.vis[node].set_property("visible", False)
+        page = viewer.save(tmp_path / "bare.html", panel_joint="j2")
+    text = page.read_text()
+    assert "<script src=" not in text  # self-contained: nothing fetched from the network
+    data = json.loads(re.search(r"<script id='sea-panel-data'[^>]*>(.*?)</script>", text).group(1))
+    assert [c["name"] for c in data["curves"]] == ["truth", "de", "mob"]
+    assert data["joints"][data["selected"]] == "j2"
+    img = _screenshot(page, tmp_path / "bare.png", tmp_path / "profile")
+    h, w, _ = img.shape
+    pane_w = int(w * (100 - PANEL_WIDTH) / 100)
+    pane, panel = img[:, : pane_w - 2], img[:, pane_w + 2 :]
+    # the 3D pane: the fallback's cyan capsules are there, and the robot fills the view
+    r, g, b = pane[..., 0], pane[..., 1], pane[..., 2]
+    cyan = (b > r + 0.15) & (g > r + 0.1)
+    assert cyan.sum() > 300, f"{cyan.sum()} capsule pixels"
+    drawn = pane.max(axis=2) > 0.12  # anything of the robot on the black background
+    drawn[:20] = False  # meshcat's "Open Controls" label
+    rows, cols = np.nonzero(drawn)
+    box_h, box_w = (rows.max() - rows.min()) / h, (cols.max() - cols.min()) / pane.shape[1]
+    assert max(box_h, box_w) > 0.45, f"robot box {box_w:.0%} x {box_h:.0%} of the pane"
+    assert rows.min() > 0 and rows.max() < h - 1 and cols.min() > 0 and cols.max() < pane_w - 3
+    # the panel: white, with the DE curve (red) and the MOB curve (blue)
+    red = (panel[..., 0] > 0.6) & (panel[..., 1] < 0.4) & (panel[..., 2] < 0.4)
+    blue = (panel[..., 2] > 0.55) & (panel[..., 0] < 0.35)
+    assert red.sum() > 100 and blue.sum() > 100, (red.sum(), blue.sum())
+    assert (panel.min(axis=2) > 0.9).mean() > 0.5  # mostly white
+
+
+@pytest.mark.skipif(
+    not CHROMIUM.exists(), reason="/usr/bin/chromium is absent (apt-get install chromium)"
+)
+def test_panel_cursor_follows_the_animation(bare, tmp_path):
+    robot, log, est = bare
+    with SeaViewer(robot) as viewer:
+        viewer.animate(log, est, ["de"], compare="truth", play=True)
+        page = viewer.save(tmp_path / "play.html", panel_joint="j1")
+    dom = subprocess.run(
+        [str(CHROMIUM), "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync",
+         "--enable-unsafe-swiftshader", f"--user-data-dir={tmp_path / 'profile'}",
+         "--virtual-time-budget=3000", "--dump-dom", page.as_uri()],
+        capture_output=True, text=True, timeout=60,
+    ).stdout  # fmt: skip
+    cursor = float(re.search(r'id="sea-panel" data-cursor="([0-9.]+)"', dom).group(1))
+    # 3 s of page time: the 0.6 s animation has played to its last frame (0.5667 s at 30 fps)
+    assert cursor == pytest.approx(17 / 30.0, abs=1e-3)
+    assert dom.count('class="sea-curve"') == 2  # truth and DE, drawn by the page's script
+
+
+def test_save_with_a_panel_needs_a_replay(robot, tmp_path):
+    with SeaViewer(robot) as viewer, pytest.raises(InputError, match="needs a replay"):
+        viewer.save(tmp_path / "x.html", panel_joint="joint")
+
+
+# a tetrahedron, as an ASCII STL
+STL = """solid t
+facet normal 0 0 -1
+outer loop
+vertex 0 0 0
+vertex 0.05 0 0
+vertex 0 0.05 0
+endloop
+endfacet
+facet normal 0 -1 0
+outer loop
+vertex 0 0 0
+vertex 0 0 0.05
+vertex 0.05 0 0
+endloop
+endfacet
+facet normal -1 0 0
+outer loop
+vertex 0 0 0
+vertex 0 0.05 0
+vertex 0 0 0.05
+endloop
+endfacet
+facet normal 1 1 1
+outer loop
+vertex 0.05 0 0
+vertex 0 0 0.05
+vertex 0 0.05 0
+endloop
+endfacet
+endsolid t
+"""
+
+
+def test_mesh_paths_are_resolved_and_a_missing_mesh_is_named(tmp_path, monkeypatch, capsys):
+    pkgs = tmp_path / "ros"
+    (pkgs / "mypkg" / "meshes").mkdir(parents=True)
+    (pkgs / "mypkg" / "meshes" / "l1.stl").write_text(STL)
+    robot_dir = tmp_path / "robot"
+    (robot_dir / "meshes").mkdir(parents=True)
+    (robot_dir / "meshes" / "l3.stl").write_text(STL)
+    cfg = write_bare_robot(
+        robot_dir,
+        {"l1": "package://mypkg/meshes/l1.stl", "l2": "package://mypkg/meshes/gone.stl",
+         "l3": "meshes/l3.stl"},
+    )  # fmt: skip
+    urdf = robot_dir / "bare3.urdf"
+    monkeypatch.setenv("ROS_PACKAGE_PATH", str(pkgs))
+    found, _ = resolve_mesh("package://mypkg/meshes/l1.stl", urdf)
+    assert found == (pkgs / "mypkg" / "meshes" / "l1.stl").resolve()
+    assert resolve_mesh("meshes/l3.stl", urdf)[0] == (robot_dir / "meshes" / "l3.stl").resolve()
+    # example-robot-data's own package:// URIs, from its installed share folder
+    panda = "package://example-robot-data/robots/panda_description/meshes/visual/link0.dae"
+    assert resolve_mesh(panda, urdf)[0] is not None
+    visuals = visual_urdf(urdf)
+    assert [(m.link, m.filename) for m in visuals.missing] == [
+        ("l2", "package://mypkg/meshes/gone.stl")
+    ]
+    assert str(pkgs) in visuals.missing[0].searched
+    assert visuals.bare_links == ("base", "l2")
+    robot = SeaRobot.from_yaml(str(cfg))
+    with pytest.warns(
+        MissingMeshWarning, match=r"link 'l2': mesh 'package://mypkg/meshes/gone.stl' not found"
+    ):
+        viewer = SeaViewer(robot)
+    with viewer:
+        html = viewer.static_html()
+        assert viewer.fallback_links == ("base", "l2")
+    objects = {c["path"] for c in scene_commands(html) if c["type"] == "set_object"}
+    assert {"/meshcat/bare3/visuals/l1_0", "/meshcat/bare3/visuals/l3_0"} <= objects
+    assert "/meshcat/sea/fallback/l2/inertia" in objects
+    assert not any(p.startswith("/meshcat/sea/fallback/l1/") for p in objects)
+    # the command line says which mesh, once, and goes on
+    sim = Simulator(robot, seed=0, contacts=False)
+    sim.reset(q0=np.array(robot.config.home))
+    write_log(tmp_path / "log.csv", sim.run(zero_torque, 0.1).log)
+    args = _parser().parse_args(
+        ["view", str(cfg), str(tmp_path / "log.csv"), "--save", str(tmp_path / "v.html")]
+    )
+    assert args.func(args) == 0
+    out = capsys.readouterr()
+    assert out.err.count("gone.stl") == 1 and "Traceback" not in out.err
+    assert "links without visuals, drawn as capsules + inertia ellipsoids: base, l2" in out.out
