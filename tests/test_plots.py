@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+
+import numpy as np
 import pytest
 
 from sea_multilink import InputError, SeaRobot
@@ -56,7 +59,8 @@ def test_external_torque_figure(run):
     fig = plot_external_torque(res.log, est, res.meta["stages"])
     top, zoom3, zoom6 = fig.get_axes()
     for ax in (top, zoom3, zoom6):
-        assert _labels(ax) == ["truth", "force sensor", "DE (EKF)", "MOB", "RTOB"]
+        # on one joint at equal gains the MOB and the RTOB are one filter: one curve, said so
+        assert _labels(ax) == ["truth", "force sensor", "DE (EKF)", "MOB = RTOB (equal gains)"]
         assert ax.get_ylabel() == "external torque τ_ext [N·m]"
     assert zoom3.get_xlim()[0] < res.meta["stages"][2][0] < zoom3.get_xlim()[1]
     assert zoom6.get_xlim()[0] < res.meta["stages"][5][0] < zoom6.get_xlim()[1]
@@ -116,3 +120,41 @@ def test_other_figures_have_their_series():
     assert labels == ["x (used)", "left out"]
     with pytest.raises(InputError, match="must both be"):
         plot_torque_validation(t, meas, meas[:10], ["a", "b"])
+
+
+def _boxes_overlap(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def test_external_torque_labels_do_not_collide(run):
+    """Short stages (50 ms of 11 s) number in staggered rows, clear of each other, of the
+    title and of the legend (their drawn bounding boxes, in pixels)."""
+    _, res, est, _ = run
+    stages = [[0, 1], [1, 1.05], [1.05, 1.1], [1.1, 5], [5, 5.05], [5.05, 8], [8, 11]]
+    fig = plot_external_torque(res.log, est, stages)
+    top = fig.get_axes()[0]
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    numbers = [t for t in top.texts if t.get_text().isdigit()]
+    assert [t.get_text() for t in numbers] == [str(i) for i in range(1, 8)]
+    boxes = [t.get_window_extent(renderer) for t in top.texts]
+    boxes += [top.title.get_window_extent(renderer), top.get_legend().get_window_extent(renderer)]
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1 :]:
+            assert not _boxes_overlap(a, b), (a, b)
+    # and the legend is clear of the plotted data
+    assert not _boxes_overlap(top.get_legend().get_window_extent(renderer),
+                              top.get_window_extent(renderer))  # fmt: skip
+
+
+def test_curves_that_nearly_coincide_are_said_to(run):
+    _, res, est, _ = run
+    series = dict(est.series)
+    rng = np.random.default_rng(0)
+    series["tau_rtob"] = series["tau_mob"] + 1e-4 * rng.standard_normal(series["tau_mob"].shape)
+    near = dataclasses.replace(est, series=series)
+    labels = _labels(plot_external_torque(res.log, near).get_axes()[0])
+    assert labels[-1].startswith("MOB ≈ RTOB (max |Δ| ") and len(labels) == 4
+    series["tau_rtob"] = series["tau_mob"] + 0.5  # clearly apart: both drawn, plainly named
+    apart = dataclasses.replace(est, series=series)
+    assert _labels(plot_external_torque(res.log, apart).get_axes()[0])[-2:] == ["MOB", "RTOB"]

@@ -39,15 +39,48 @@ _METHOD_STYLE = {  # label, colour, line style (RTOB dashed: on one joint it equ
 }
 
 
-def _shade_stages(ax: Axes, stages: Stages | None, label: bool) -> None:
-    """Alternate grey bands for the stages, numbered at the top of the axes."""
-    if not stages:
-        return
-    for i, (t0, t1) in enumerate(stages):
+_LABEL_GAP = 0.035  # [fraction of the axes' width] closest two stage numbers in one row
+_LABEL_ROW = 0.045  # [fraction of the axes' height] between rows of stage numbers
+
+
+def _shade_stages(ax: Axes, stages: Stages | None) -> None:
+    """Alternate grey bands for the stages."""
+    for i, (t0, t1) in enumerate(stages or ()):
         ax.axvspan(t0, t1, color=_STAGE_COLOURS[i % 2], zorder=0, lw=0)
-        if label:
-            ax.text(0.5 * (t0 + t1), 1.0, str(i + 1), transform=ax.get_xaxis_transform(),
-                    ha="center", va="bottom", fontsize=8)  # fmt: skip
+
+
+def _label_stages(ax: Axes, stages: Stages | None) -> int:
+    """Number the stages above the axes (call after the x limits are final): a number too
+    close to the previous one in its row (a short stage) goes to the next row up, so no two
+    collide. Returns the number of rows used (the title goes above them)."""
+    if not stages:
+        return 0
+    lo, hi = ax.get_xlim()
+    last: list[float] = []  # per row, the x (axes fraction) of its last number
+    for i, (t0, t1) in enumerate(stages):
+        x = (0.5 * (t0 + t1) - lo) / (hi - lo)
+        row = next((r for r, x_last in enumerate(last) if x - x_last >= _LABEL_GAP), len(last))
+        if row == len(last):
+            last.append(x)
+        last[row] = x
+        ax.text(x, 1.0 + 0.01 + row * _LABEL_ROW, str(i + 1), transform=ax.transAxes,
+                ha="center", va="bottom", fontsize=8)  # fmt: skip
+    ax.text(0.0, 1.01, "stage", transform=ax.transAxes, ha="right", va="bottom", fontsize=8,
+            color="0.4")  # fmt: skip
+    return len(last)
+
+
+_NEAR = 0.01  # two curves closer than this fraction of their range look like one
+
+
+def _difference(a: np.ndarray, b: np.ndarray) -> float | None:
+    """max |a - b| [same unit] over the samples where both are finite, as a fraction of a's
+    range; None if their NaN patterns differ or a has no finite sample."""
+    ok_a, ok_b = np.isfinite(a), np.isfinite(b)
+    if not ok_a.any() or not np.array_equal(ok_a, ok_b):
+        return None
+    scale = max(float(np.ptp(a[ok_a])), 1e-12)
+    return float(np.max(np.abs(a[ok_a] - b[ok_b]))) / scale
 
 
 def _joint(log: SeaLog, joint: str | None) -> int:
@@ -92,7 +125,7 @@ def plot_link_state(
     for r, (name, ylabel, series) in enumerate(rows):
         for c in range(axes.shape[1]):
             ax = axes[r, c]
-            _shade_stages(ax, stages, label=r == 0 and c == 0)
+            _shade_stages(ax, stages)
             if truth is not None:
                 ax.plot(t, getattr(truth, name)[:, j], color="k", lw=1.0, label="truth")
             for i, (label, values) in enumerate(series):
@@ -112,6 +145,7 @@ def plot_link_state(
                     pad = 0.1 * max(np.ptp(vals), 1e-6)
                     ax.set_ylim(vals.min() - pad, vals.max() + pad)
     axes[-1, 0].set_xlabel("time t [s]")
+    _label_stages(axes[0, 0], stages)
     if zoom:
         axes[0, 1].set_title("stage 3: press", fontsize=10)
         axes[-1, 1].set_xlabel("time t [s]")
@@ -140,16 +174,17 @@ def plot_external_torque(
     windows: list[tuple[Sequence[float] | None, Axes]] = [(None, ax_all)]
     if stages and len(stages) >= 6:
         windows += [(stages[2], zooms[0]), (stages[5], zooms[1])]
+    shown = _distinct_methods(est, methods, j)
     for window, ax in windows:
-        _shade_stages(ax, stages, label=ax is ax_all)
+        _shade_stages(ax, stages)
         if log.truth is not None:
             ax.plot(t, log.truth.tau_ext[:, j], color="k", lw=1.2, label="truth")
         if log.tau_ext_ref is not None and np.isfinite(log.tau_ext_ref[:, j]).any():
             ok = np.isfinite(log.tau_ext_ref[:, j])
             ax.plot(t[ok], log.tau_ext_ref[ok, j], ".", ms=2.5, color="0.45",
                     label="force sensor")  # fmt: skip
-        for m in methods:
-            label, colour, style = _METHOD_STYLE[m]
+        for m, label in shown:
+            _, colour, style = _METHOD_STYLE[m]
             ax.plot(t, est[f"tau_{m}"][:, j], style, lw=0.9, color=colour, label=label)
         ax.set_ylabel("external torque τ_ext [N·m]")
         ax.set_xlabel("time t [s]")
@@ -168,15 +203,46 @@ def plot_external_torque(
             )
             pad = 0.1 * max(hi - lo, 1e-3)
             ax.set_ylim(lo - pad, hi + pad)
-    ax_all.legend(loc="upper right", fontsize=8)
+    ax_all.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0)
+    rows = _label_stages(ax_all, stages)
     if len(windows) == 3:
         zooms[0].set_title("stage 3: press (Figure 17a)", fontsize=10)
         zooms[1].set_title("stage 6: free vibration, no contact (Figure 17b)", fontsize=10)
     else:
         for ax in zooms:
             ax.set_visible(False)
-    ax_all.set_title(f"External torque, joint '{log.joint_names[j]}' (Figure 16)")
+    ax_all.set_title(
+        f"External torque, joint '{log.joint_names[j]}' (Figure 16)",
+        pad=4 + 12 * rows,  # [pt] above the rows of stage numbers
+    )
     return fig
+
+
+def _distinct_methods(est: EstimateSeries, methods: Sequence[str], j: int) -> list[tuple[str, str]]:
+    """(method, legend label) of the curves to draw at joint j. A method whose τ_ext series
+    equals an earlier one's (to 1e-9 of its range) is not drawn again and the earlier one's
+    label says so, "MOB = RTOB (equal gains)": the two observers are one filter when their
+    gains are equal and they use the same velocity (a known result); one within 1 % of the
+    range (on a multi-joint arm the two differ by their Coriolis terms) is not drawn either,
+    the label giving the largest difference, "MOB ≈ RTOB (max |Δ| 0.0066 N·m)"."""
+    shown: list[tuple[str, str]] = []
+    for m in methods:
+        tau = est[f"tau_{m}"][:, j]
+        for k, (o, label) in enumerate(shown):
+            rel = _difference(est[f"tau_{o}"][:, j], tau)
+            if rel is None or rel > _NEAR:
+                continue
+            name = _METHOD_STYLE[m][0]
+            if rel <= 1e-9:
+                why = " (equal gains)" if {o, m} == {"mob", "rtob"} else " (identical)"
+                shown[k] = (o, f"{label} = {name}{why}")
+            else:
+                delta = float(np.nanmax(np.abs(est[f"tau_{o}"][:, j] - tau)))
+                shown[k] = (o, f"{label} ≈ {name} (max |Δ| {delta:.2g} N·m)")
+            break
+        else:
+            shown.append((m, _METHOD_STYLE[m][0]))
+    return shown
 
 
 def save_figure(fig: Figure, stem: str | Path) -> list[Path]:
