@@ -593,6 +593,10 @@ def test_mesh_paths_are_resolved_and_a_missing_mesh_is_named(tmp_path, monkeypat
     found, _ = resolve_mesh("package://mypkg/meshes/l1.stl", urdf)
     assert found == (pkgs / "mypkg" / "meshes" / "l1.stl").resolve()
     assert resolve_mesh("meshes/l3.stl", urdf)[0] == (robot_dir / "meshes" / "l3.stl").resolve()
+    # a package whose folder is not named like it: the path below the URDF's folders
+    moved = resolve_mesh("package://renamed_pkg/meshes/l3.stl", urdf)[0]
+    assert moved == (robot_dir / "meshes" / "l3.stl").resolve()
+    assert resolve_mesh("package://mypkg/meshes/gone.stl", urdf)[0] is None
     # example-robot-data's own package:// URIs, from its installed share folder
     panda = "package://example-robot-data/robots/panda_description/meshes/visual/link0.dae"
     assert resolve_mesh(panda, urdf)[0] is not None

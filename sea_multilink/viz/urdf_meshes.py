@@ -10,8 +10,8 @@ this order, in:
    ``package://example-robot-data/robots/...``);
 3. the URDF file's parent folders (a package laid out as ``<pkg>/urdf/x.urdf`` beside its
    ``<pkg>/meshes/``);
-4. yourdfpy's own search relative to the URDF (``yourdfpy.filename_handler_magic``: the path
-   without ``package://<pkg>/``, below each of the URDF's parent folders).
+4. the path without ``package://<pkg>/`` below each of the URDF's parent folders (a
+   package whose folder is not named like the package).
 
 :func:`visual_urdf` rewrites the URDF text with every found mesh as an absolute path and
 leaves out the ``<visual>`` elements whose mesh cannot be found, each reported as a
@@ -26,8 +26,6 @@ import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
-
-import yourdfpy
 
 from sea_multilink.errors import ConfigError
 
@@ -120,16 +118,15 @@ def resolve_mesh(
                 if candidate is not None and candidate.is_file():
                     return candidate.resolve(), tuple(map(str, roots))
         searched = tuple(map(str, roots))
-    else:
-        p = Path(filename)
-        candidate = p if p.is_absolute() else urdf_dir / p
-        if candidate.is_file():
-            return candidate.resolve(), (str(urdf_dir),)
-        searched = (str(candidate.parent),)
-    magic = Path(yourdfpy.filename_handler_magic(filename, dir=str(urdf_dir)))
-    if magic.is_file():
-        return magic.resolve(), searched
-    return None, searched
+        for parent in [urdf_dir, *urdf_dir.parents][:6]:
+            if (parent / rel).is_file():
+                return (parent / rel).resolve(), searched
+        return None, searched
+    p = Path(filename)
+    candidate = p if p.is_absolute() else urdf_dir / p
+    if candidate.is_file():
+        return candidate.resolve(), (str(urdf_dir),)
+    return None, (str(candidate.parent),)
 
 
 def visual_urdf(urdf_path: Path) -> VisualUrdf:
