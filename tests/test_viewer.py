@@ -152,13 +152,15 @@ def test_server_holds_scene_and_decimated_animation(robot, run):
         for series, tau in (("truth", log.truth.tau_ext), ("de", est["tau_de"])):
             _, scale = tr[f"/meshcat/sea/torque/{series}/joint/shaft"][".scale"][k]
             assert scale[1] == pytest.approx(tau[tick, 0] / 20.0, abs=1e-6)
-    # the still picture (before playing) shows the first frame's arrows
+    # the still picture of a page that plays at once is the last frame (where meshcat leaves
+    # part of the scene when the clip ends), with its arrows
     shaft = [
         c
         for c in cmds
         if c["type"] == "set_transform" and c["path"] == "/meshcat/sea/torque/de/joint/shaft"
     ][-1]
-    tau0 = est["tau_de"][0, 0]
+    last = int(np.argmin(np.abs(log.t - 14 / 30.0)))
+    tau0 = est["tau_de"][last, 0]
     expected_length = tau0 / 20.0 if np.isfinite(tau0) and tau0 != 0 else 1e-6
     assert np.array(shaft["matrix"]).reshape(4, 4).T[1, 1] == pytest.approx(expected_length)
     # the accelerometer triad moves with the link

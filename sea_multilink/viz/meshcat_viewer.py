@@ -636,7 +636,8 @@ class SeaViewer:
         frame per tick). Torque arrows: ``methods`` from ``estimates``, and ``compare``:
         ``"truth"`` (the log's ground truth τ_ext), ``"ref"`` (the torque sensor, each sample
         held until the next), ``"auto"`` (truth if the log has it, else ref, else none) or
-        None. Returns the number of frames.
+        None. ``play``: start playing at once (the still picture is then the last frame,
+        else the first). Returns the number of frames.
         """
         robot = self.robot
         if tuple(log.joint_names) != tuple(robot.joint_names):
@@ -674,12 +675,17 @@ class SeaViewer:
         shown = shown[np.all(np.isfinite(shown), axis=1)]
         if len(shown):  # the camera frames the replay's workspace
             self.look_at_robot(shown[:: max(1, len(shown) // _FRAMING_POSES)])
-        first = np.asarray(q_all[ticks[0]], dtype=float)
-        if np.all(np.isfinite(first)):  # the still picture before (or without) playing
+        # The still picture: when a clip ends, meshcat (three.js) puts part of the nodes back
+        # to the still and leaves the others at the last frame (seen in headless Chromium),
+        # so a page that plays at once gets the last frame as its still, and the end of the
+        # replay is one consistent picture; a page that waits for "play" shows the first.
+        still = ticks[-1] if play else ticks[0]
+        q_still = np.asarray(q_all[still], dtype=float)
+        if np.all(np.isfinite(q_still)):
             self.display(
-                first,
+                q_still,
                 {
-                    name: tau[_nearest(st, t[ticks[0] : ticks[0] + 1])[0]]
+                    name: tau[_nearest(st, t[still : still + 1])[0]]
                     for name, (st, tau) in series.items()
                 },
             )
