@@ -82,3 +82,22 @@ class IdentificationError(SeaError, ValueError):
     """Identification or calibration data cannot determine what was asked: too little
     excitation (the message names the regressor's condition number and the undetermined
     parameters or combinations), too few valid samples, or inconsistent inputs."""
+
+
+class MappingError(ConfigError):
+    """An import mapping file (docs/import.md) is invalid, or does not fit the robot or the
+    recording it is used with. ``file`` is the mapping file, ``key`` the dotted key in it."""
+
+
+class RecordingError(SeaError, ValueError):
+    """A ROS 2 bag or MCAP file cannot be read, or does not hold what the mapping says (a
+    missing topic, a message without the field, too few samples)."""
+
+
+class OutputError(SeaError, ValueError):
+    """An output path cannot be used: it is one of the inputs, a directory, or not writable.
+    Raised before any computation, so that nothing is lost."""
+
+
+class MissingDependencyError(SeaError, ImportError):
+    """An optional dependency is not installed; the message names the pip command."""

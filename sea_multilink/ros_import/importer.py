@@ -1,0 +1,221 @@
+"""A ROS 2 recording (rosbag2 or MCAP) to a log: read the mapped channels, put them on the Ts
+grid, check that q, theta and tau_m fill every tick, and say what was found (docs/import.md)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sea_multilink.errors import RecordingError
+from sea_multilink.log import SeaLog
+from sea_multilink.robot import SeaRobot
+from sea_multilink.ros_import.grid import (
+    ColumnStats,
+    StreamStats,
+    grid_phase,
+    place,
+    span,
+    stream_stats,
+)
+from sea_multilink.ros_import.mapping import ImportMapping, load_mapping, resolve_channels
+from sea_multilink.ros_import.recording import read_channels
+
+__all__ = ["ImportReport", "ImportResult", "import_recording"]
+
+
+@dataclass(frozen=True)
+class ImportReport:
+    """What an import found.
+
+    Attributes:
+        recording: path, form and topics (type, message count) of the recording.
+        Ts: the robot's control period [s]. n_ticks: ticks of the log.
+        t0_stamp_ns: the stamp of the log's t = 0 [ns, the recording's clock].
+        every_tick_span: per q/theta/tau_m column, its first and last tick [s from t = 0 of
+            the grid before trimming] (the log keeps the overlap).
+        cut_start, cut_end: time cut at the start and the end because one of q, theta, tau_m
+            had not started or had already ended [s].
+        streams: one per stream (topic, frame_id, stamp source). columns: one per channel.
+    """
+
+    recording: dict[str, Any]
+    Ts: float
+    n_ticks: int
+    t0_stamp_ns: int
+    every_tick_span: dict[str, tuple[float, float]]
+    cut_start: float
+    cut_end: float
+    streams: tuple[StreamStats, ...]
+    columns: tuple[ColumnStats, ...]
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready (for the log's metadata sidecar)."""
+        d = asdict(self)
+        d["every_tick_span"] = {k: list(v) for k, v in self.every_tick_span.items()}
+        return d
+
+    def format(self) -> str:
+        """The summary the ``import`` command prints."""
+        rec = self.recording
+        lines = [
+            f"{rec['path']} ({rec['form']}): {len(rec['topics'])} topics; log of "
+            f"{self.n_ticks} ticks of Ts = {self.Ts:g} s ({self.n_ticks * self.Ts:.3f} s), "
+            f"t = 0 at stamp {self.t0_stamp_ns // 10**9}.{self.t0_stamp_ns % 10**9:09d} s",
+        ]
+        if self.cut_start or self.cut_end:
+            lines.append(
+                f"cut {self.cut_start:.3f} s at the start and {self.cut_end:.3f} s at the end, "
+                "where one of q, theta, tau_m had no samples yet or any more: "
+                + ", ".join(f"{c} {a:.3f}..{b:.3f} s" for c, (a, b) in self.every_tick_span.items())
+            )
+        lines.append(
+            f"{'topic':<24} {'stamp':<6} {'msgs':>7} {'rate [Hz]':>9} {'out of order':>12} "
+            f"{'duplicates':>10}  type"
+        )
+        for s in self.streams:
+            name = s.topic + (f" [{s.frame_id}]" if s.frame_id else "")
+            back = f" (up to {s.max_back * 1e3:.3g} ms back)" if s.out_of_order else ""
+            skip = f", {s.skipped} other frame_id" if s.skipped else ""
+            lines.append(
+                f"{name:<24} {s.stamp:<6} {s.messages:>7} {s.rate:>9.1f} {s.out_of_order:>12} "
+                f"{s.duplicates:>10}  {s.msgtype}{back}{skip}"
+            )
+        lines.append(
+            f"{'column':<22} {'ticks with a sample':>20} {'extra':>6} {'outside':>7} "
+            f"{'gaps':>5} {'longest gap':>22} {'held':>5} {'stamp - tick [ms]':>18}"
+        )
+        for c in self.columns:
+            pct = 100.0 * c.ticks / c.n_ticks if c.n_ticks else 0.0
+            gap = f"{c.longest_gap:.3f} s at {c.longest_gap_at:.3f}" if c.gaps else "-"
+            lines.append(
+                f"{c.column:<22} {c.ticks:>11} ({pct:5.1f} %) {c.extra:>6} {c.outside:>7} "
+                f"{c.gaps:>5} {gap:>22} {c.held:>5} "
+                f"{c.offset_median * 1e3:>8.3f} / {c.offset_max * 1e3:.3f}"
+            )
+            notes = []
+            if c.missing:
+                notes.append(f"{c.missing} messages without its element")
+            if c.non_finite:
+                notes.append(f"{c.non_finite} non-finite values (left empty)")
+            if notes:
+                lines.append(f"  {c.column}: " + "; ".join(notes))
+        return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class ImportResult:
+    """The imported log and what the import found."""
+
+    log: SeaLog
+    report: ImportReport
+
+    def meta(self, **extra: Any) -> dict[str, Any]:
+        """The log's metadata sidecar: the report plus ``extra`` (paths of the inputs)."""
+        return {**extra, "import": self.report.as_dict()}
+
+
+def import_recording(
+    path: str | Path,
+    robot: SeaRobot,
+    mapping: ImportMapping | str | Path,
+    *,
+    hold: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> ImportResult:
+    """Import a ROS 2 recording as a log of ``robot`` (docs/import.md).
+
+    Args:
+        path: a rosbag2 directory (sqlite3 or mcap storage), a ``.mcap`` or a ``.db3`` file.
+        robot: gives Ts, the joints and accelerometers, the gear ratios.
+        mapping: an :class:`ImportMapping` or the path of its YAML file.
+        hold: a tick where q, theta or tau_m has no sample repeats the previous tick's value
+            (counted as ``held``) instead of failing.
+        progress: called with (messages read, total).
+
+    Raises:
+        MappingError: the mapping is invalid or does not fit the robot or the recording.
+        RecordingError: unreadable recording, a mapped topic missing, no overlap of q, theta
+            and tau_m, or (without ``hold``) a tick without one of them; a mapped sensor
+            without a single sample in the log's span.
+        MissingDependencyError: rosbags is not installed.
+    """
+    m = mapping if isinstance(mapping, ImportMapping) else load_mapping(mapping)
+    channels = resolve_channels(m, robot)
+    streams, info = read_channels(path, channels, mapping_file=m.path, progress=progress)
+    Ts = float(robot.config.Ts)
+    ref = next(ch for ch in channels if ch.kind == "q")
+    t0 = grid_phase(streams[ref.stream], ref.column, Ts)
+    grid, ends = span(streams, channels, t0, Ts)
+    N = grid.n_ticks
+    arrays: dict[str, np.ndarray] = {}
+    stats: list[ColumnStats] = []
+    for ch in channels:
+        arrays[ch.column], st = place(streams[ch.stream], ch, grid, hold=hold)
+        stats.append(st)
+    short = [c for c in stats if c.ticks + c.held < c.n_ticks and c.column.split(".")[0] in
+             ("q", "theta", "tau_m")]  # fmt: skip
+    if short:
+        rates = {s.topic: s for s in map(stream_stats, streams.values())}
+        raise RecordingError(
+            "q, theta and tau_m need a sample in every tick (docs/log-format.md), but "
+            + "; ".join(
+                f"{c.column} from '{c.topic}' ({rates[c.topic].rate:.1f} Hz) has none in "
+                f"{c.n_ticks - c.ticks} of {c.n_ticks} ticks (longest gap {c.longest_gap:.3f} s "
+                f"at t = {c.longest_gap_at:.3f} s)"
+                for c in short
+            )
+            + f". The control rate is {1 / Ts:g} Hz (Ts = {Ts:g} s of robot "
+            f"'{robot.config.name}'): record them every tick, or pass hold=True (--hold) to "
+            "repeat the previous value in such ticks (counted)"
+        )
+    empty = [c for c in stats if c.ticks == 0]
+    if empty:
+        raise RecordingError(
+            "no sample in the log's span for "
+            + ", ".join(f"{c.column} (topic '{c.topic}', {c.samples} samples in all)" for c in empty)
+            + "; check the topic, frame_id and stamp in the mapping"
+        )
+    Tsl = np.arange(N) * Ts
+    J, S = robot.n, len(robot.sensor_names)
+    q, theta, tau_m = (np.empty((N, J)) for _ in range(3))
+    acc = np.full((N, S, 3), np.nan)
+    ref_arr = np.full((N, J), np.nan)
+    has_ref = False
+    for ch in channels:
+        a = arrays[ch.column]
+        if ch.kind == "acc":
+            acc[:, ch.index] = a
+        elif ch.kind == "tau_ext_ref":
+            ref_arr[:, ch.index] = a
+            has_ref = True
+        else:
+            {"q": q, "theta": theta, "tau_m": tau_m}[ch.kind][:, ch.index] = a
+    log = SeaLog(
+        t=Tsl,
+        joint_names=robot.joint_names,
+        sensor_names=robot.sensor_names,
+        q=q,
+        theta=theta,
+        tau_m=tau_m,
+        acc=acc,
+        tau_ext_ref=ref_arr if has_ref else None,
+    )
+    k0 = min(a for a, _ in ends.values())
+    k1 = max(b for _, b in ends.values())
+    report = ImportReport(
+        recording=info,
+        Ts=Ts,
+        n_ticks=N,
+        t0_stamp_ns=grid.start_stamp_ns,
+        every_tick_span={c: (a - grid.k_start * Ts, b - grid.k_start * Ts)
+                         for c, (a, b) in ends.items()},
+        cut_start=(grid.k_start * Ts - k0),
+        cut_end=(k1 - grid.k_end * Ts),
+        streams=tuple(stream_stats(s) for s in streams.values()),
+        columns=tuple(stats),
+    )  # fmt: skip
+    return ImportResult(log, report)
