@@ -58,8 +58,8 @@ def rig_messages(
         imu_every: publish every n-th accelerometer sample (a rate mismatch).
         torque_latency_ns: the motor-torque message is recorded this long after its tick.
         drop: topic -> time [s of log.t] after which the topic publishes nothing more.
-        swap_imu: tick indices k whose Imu header stamp is swapped with tick k+1's (the
-            messages stay in recording order: out-of-order stamps).
+        swap_imu: tick indices k whose Imu message is recorded after tick k+1's (each keeps
+            its own header stamp: out-of-order stamps, as a recorder with two queues makes).
         duplicate_imu: tick indices whose Imu message is recorded twice.
         joint_every: publish /joint_states every n-th tick.
     """
@@ -70,9 +70,9 @@ def rig_messages(
     def alive(topic: str, k: int) -> bool:
         return topic not in drop or log.t[k] < drop[topic]
 
-    imu_stamp = list(stamps)
+    imu_log_time = [ns + 1000 for ns in stamps]
     for k in swap_imu:
-        imu_stamp[k], imu_stamp[k + 1] = imu_stamp[k + 1], imu_stamp[k]
+        imu_log_time[k], imu_log_time[k + 1] = imu_log_time[k + 1] + 1, imu_log_time[k] + 1
     for k, ns in enumerate(stamps):
         if k % joint_every == 0 and alive("/joint_states", k):
             out.append(
@@ -94,8 +94,8 @@ def rig_messages(
             )  # fmt: skip
         a = log.acc[k, 0]
         if np.all(np.isfinite(a)) and k % imu_every == 0 and alive("/imu", k):
-            imu = Message("/imu", "sensor_msgs/msg/Imu", ns + 1000, {
-                "header": _header(imu_stamp[k], "acc"),
+            imu = Message("/imu", "sensor_msgs/msg/Imu", imu_log_time[k], {
+                "header": _header(ns, "acc"),
                 "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
                 "orientation_covariance": [-1.0] + [0.0] * 8,
                 "angular_velocity": {"x": 0.0, "y": 0.0, "z": 0.0},

@@ -9,7 +9,16 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from sea_multilink.cli import control, estimate, identification, robot, run, simulate, view
+from sea_multilink.cli import (
+    control,
+    estimate,
+    identification,
+    robot,
+    ros_import,
+    run,
+    simulate,
+    view,
+)
 from sea_multilink.compiled import CACHE_DIR, kernels_cached
 from sea_multilink.errors import SeaError
 
@@ -23,7 +32,7 @@ Every command takes a robot config (a YAML file, or a bundled name: paper_rig, a
 COMPILING = frozenset({"run", "simulate", "estimate", "control", "identify", "calibrate", "excite"})
 
 #: The command groups, in the order ``--help`` lists them.
-GROUPS = (run, simulate, estimate, view, control, identification, robot)
+GROUPS = (run, simulate, estimate, view, control, identification, ros_import, robot)
 
 
 def compile_notice() -> str | None:

@@ -4,8 +4,8 @@ The rule is the log format's multi-rate rule (docs/log-format.md, docs/import.md
 goes to the nearest tick (so it is within half a period of it); a tick that receives no sample
 of a sensor has an empty cell (NaN); when a stream has several samples in one tick (it is
 faster than 1/Ts, or its stamps jitter), the one nearest to the tick is kept and the others are
-counted. The grid's phase t_0 comes from the link encoder of the first joint (the median of its
-stamps' offsets from the grid), so that a stream published every tick lands one sample per
+counted. The grid's phase t_0 comes from the link encoder of the first joint (the circular mean
+of its stamps' offsets from the grid), so that a stream published every tick lands one sample per
 tick however its stamps jitter below Ts/2.
 
 q, theta and tau_m have a sample in every tick of a log. The log spans the ticks where all of
@@ -150,8 +150,10 @@ def _first_of_each(stamps: np.ndarray) -> np.ndarray:
 
 
 def grid_phase(ref: StreamSamples, column: str, Ts: float) -> tuple[int, float]:
-    """(base, phase) [ns]: the first finite sample of ``column`` and the median offset of all
-    of its stamps from the grid through it (robust to jitter)."""
+    """(base, phase) [ns]: the first finite sample of ``column`` and the mean offset of all of
+    its stamps from the grid through it. The mean is circular (of exp(2πi·offset/Ts)): the
+    offsets wrap at ±Ts/2, so a plain mean or median fails when the first stamp itself is
+    late or early by a jitter."""
     vals = ref.values[column]
     st = ref.stamps[np.isfinite(vals)]
     if st.size == 0:
@@ -160,8 +162,9 @@ def grid_phase(ref: StreamSamples, column: str, Ts: float) -> tuple[int, float]:
         )
     s0 = int(st.min())
     Ts_ns = Ts * 1e9
-    r = np.mod((st - s0).astype(np.float64) + Ts_ns / 2, Ts_ns) - Ts_ns / 2
-    return s0, float(np.median(r))
+    angle = 2 * np.pi * np.mod((st - s0).astype(np.float64), Ts_ns) / Ts_ns
+    mean = np.angle(np.mean(np.exp(1j * angle)))
+    return s0, float(mean / (2 * np.pi) * Ts_ns)
 
 
 def _valid(vals: np.ndarray) -> np.ndarray:

@@ -176,10 +176,11 @@ def import_recording(
     if empty:
         raise RecordingError(
             "no sample in the log's span for "
-            + ", ".join(f"{c.column} (topic '{c.topic}', {c.samples} samples in all)" for c in empty)
+            + ", ".join(
+                f"{c.column} (topic '{c.topic}', {c.samples} samples in all)" for c in empty
+            )
             + "; check the topic, frame_id and stamp in the mapping"
         )
-    Tsl = np.arange(N) * Ts
     J, S = robot.n, len(robot.sensor_names)
     q, theta, tau_m = (np.empty((N, J)) for _ in range(3))
     acc = np.full((N, S, 3), np.nan)
@@ -195,7 +196,7 @@ def import_recording(
         else:
             {"q": q, "theta": theta, "tau_m": tau_m}[ch.kind][:, ch.index] = a
     log = SeaLog(
-        t=Tsl,
+        t=np.arange(N, dtype=np.float64) * Ts,
         joint_names=robot.joint_names,
         sensor_names=robot.sensor_names,
         q=q,

@@ -131,20 +131,21 @@ def _form(value: Any) -> str | None:
     return None
 
 
-def _spec(group: type[BaseModel], single: type[BaseModel]) -> Any:
-    return Annotated[
-        Annotated[group, Tag("all_joints")] | Annotated[dict[str, single], Tag("per_joint")],
-        Discriminator(
-            _form,
-            custom_error_type="joint_form",
-            custom_error_message="a mapping: either one source for every joint "
-            "({topic: ..., field: ...}) or one per joint ({<joint>: {topic: ...}, ...})",
-        ),
-    ]
-
-
-AngleSpec = _spec(AngleGroup, AngleSource)
-TorqueSpec = _spec(TorqueGroup, TorqueSource)
+_JOINT_FORM = Discriminator(
+    _form,
+    custom_error_type="joint_form",
+    custom_error_message="a mapping: either one source for every joint "
+    "({topic: ..., field: ...}) or one per joint ({<joint>: {topic: ...}, ...})",
+)
+AngleSpec = Annotated[
+    Annotated[AngleGroup, Tag("all_joints")] | Annotated[dict[str, AngleSource], Tag("per_joint")],
+    _JOINT_FORM,
+]
+TorqueSpec = Annotated[
+    Annotated[TorqueGroup, Tag("all_joints")]
+    | Annotated[dict[str, TorqueSource], Tag("per_joint")],
+    _JOINT_FORM,
+]
 
 
 class ImportMapping(_Frozen):
@@ -183,7 +184,7 @@ def _model_at(loc: tuple[Any, ...]) -> type[BaseModel] | None:
             origin = typing.get_origin(ann)
         if isinstance(part, str) and part in _TAGS and origin is not None:
             members = [typing.get_args(m) for m in typing.get_args(ann)]
-            ann = next((m[0] for m in members if part in [getattr(x, "tag", None) for x in m]))
+            ann = next(m[0] for m in members if part in [getattr(x, "tag", None) for x in m])
             continue
         if origin is dict:
             ann = typing.get_args(ann)[1]

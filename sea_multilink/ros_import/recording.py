@@ -212,7 +212,7 @@ def _read(
     conns: dict[str, list[Any]] = {}
     for c in reader.connections:
         conns.setdefault(c.topic, []).append(c)
-    info = {
+    info: dict[str, Any] = {
         "path": str(p),
         "form": form,
         "topics": {t: {"type": cs[0].msgtype, "messages": sum(c.msgcount for c in cs)}
@@ -261,7 +261,7 @@ def _read(
                 f"{p}: message {done} on '{conn.topic}' ({conn.msgtype}) cannot be "
                 f"deserialised: {e}"
             ) from None
-        header = getattr(msg, "header", None)
+        header: Any = getattr(msg, "header", None)
         seen: set[Any] = set()
         for ch, get in by_topic[conn.topic]:
             key = ch.stream

@@ -1,0 +1,64 @@
+"""``import``: a ROS 2 recording (rosbag2 directory with sqlite3 or mcap storage, or a plain
+MCAP file) to a log, through a mapping file (docs/import.md)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from sea_multilink.io_utils import check_output_path
+from sea_multilink.log import meta_path, write_log
+from sea_multilink.progress import progress_bar
+from sea_multilink.robot import SeaRobot
+from sea_multilink.ros_import import import_recording, load_mapping
+
+
+def cmd_import(args: argparse.Namespace) -> int:
+    robot = SeaRobot.from_yaml(args.config)
+    mapping = load_mapping(args.map)
+    inputs = [args.recording, args.map]
+    if robot.config.path is not None:
+        inputs.append(robot.config.path)
+    inputs.append(robot.urdf_path)
+    # before reading a possibly long recording: the log and its sidecar can be written
+    check_output_path(args.out, inputs)
+    check_output_path(meta_path(args.out), inputs)
+    update, close = progress_bar(not args.quiet, "import")
+    try:
+        result = import_recording(args.recording, robot, mapping, hold=args.hold, progress=update)
+    finally:
+        close()
+    meta = result.meta(
+        robot=robot.config.name,
+        config=str(args.config),
+        imported_from=str(args.recording),
+        mapping=str(args.map),
+    )
+    path = write_log(args.out, result.log, meta=meta)
+    print(result.report.format())
+    print(f"log: {path} (metadata: {meta_path(path)})")
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add ``import``."""
+    p = sub.add_parser(
+        "import",
+        help="a ROS 2 bag or MCAP file to a log (needs: pip install 'sea-multilink[ros]')",
+        description="Read a rosbag2 directory (sqlite3 or mcap storage), a .mcap or a .db3 "
+        "file, put the topics the mapping names on the robot's Ts grid by their stamps and "
+        "write a log (docs/import.md). Prints what it found: rates, gaps, duplicate and "
+        "out-of-order stamps.",
+    )
+    p.add_argument("recording", help="rosbag2 directory, .mcap or .db3 file")
+    p.add_argument("--config", required=True, help="robot YAML or bundled name")
+    p.add_argument("--map", required=True, help="mapping YAML (docs/import.md)")
+    p.add_argument("--out", required=True, help="log CSV to write (never one of the inputs)")
+    p.add_argument(
+        "--hold",
+        action="store_true",
+        help="a tick without a q, theta or tau_m sample repeats the previous value (counted) "
+        "instead of failing",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_import)

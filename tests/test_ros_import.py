@@ -1,0 +1,375 @@
+"""Import of ROS 2 recordings: real bags written with rosbags' writer (sqlite3 and mcap storage)
+and plain MCAP files written with the MCAP project's writer, from a simulated paper_rig run.
+
+Round trip: simulated log -> recording (unit changes on the way: motor-side angle and torque,
+g, a force at a lever arm) -> import -> the same arrays to a few ulps, the same empty cells.
+Then the damage a real recording has: a rate mismatch, a dropped topic, out-of-order and
+duplicate stamps, a topic faster than the control rate; and the messages of bad mappings.
+"""
+
+from __future__ import annotations
+
+import builtins
+import copy
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+from ros_recordings import Message, rig_messages, write_recording
+
+from sea_multilink import SeaRobot
+from sea_multilink.cli import main
+from sea_multilink.errors import MappingError, MissingDependencyError, OutputError, RecordingError
+from sea_multilink.estimation.estimator import EstimatorSettings, estimate_log
+from sea_multilink.experiments.scenarios import run_scenario, seven_stage
+from sea_multilink.log import SeaLog, read_log, read_meta
+from sea_multilink.ros_import import import_recording, load_mapping, parse_mapping
+
+pytest.importorskip("rosbags", reason="the [ros] extra is part of the [test] extra")
+pytest.importorskip("mcap_ros2", reason="the [test] extra has mcap-ros2-support")
+
+MAP_FILE = Path(__file__).resolve().parents[1] / "examples" / "paper_rig_ros_map.yaml"
+MAP = yaml.safe_load(MAP_FILE.read_text())
+FORMS = ("sqlite3", "mcap", "plain-mcap")
+
+
+@pytest.fixture(scope="module")
+def robot() -> SeaRobot:
+    return SeaRobot.from_yaml("paper_rig")
+
+
+@pytest.fixture(scope="module")
+def sim_log(robot: SeaRobot) -> SeaLog:
+    """3 s of the seven-stage scenario: approach and press (contact: the reference sensor
+    reads a torque), accelerometer every tick, torque sensor every fifth."""
+    sc = dataclasses.replace(seven_stage(robot), duration=3.0)
+    return run_scenario(robot, sc, seed=1).log
+
+
+def assert_same_log(imported: SeaLog, original: SeaLog) -> None:
+    assert imported.t.shape == original.t.shape
+    np.testing.assert_array_equal(imported.t, original.t)
+    for name in ("q", "theta", "tau_m", "acc", "tau_ext_ref"):
+        a, b = getattr(imported, name), getattr(original, name)
+        np.testing.assert_array_equal(np.isnan(a), np.isnan(b), err_msg=name)
+        # only float64 rounding of the unit changes (x100 / 100, / g * g): a few ulps
+        np.testing.assert_allclose(a, b, rtol=1e-14, atol=1e-14, err_msg=name)
+
+
+def record(tmp_path: Path, messages: list[Message], form: str = "mcap") -> Path:
+    return write_recording(tmp_path / f"rec_{form}", messages, form)
+
+
+@pytest.mark.parametrize("form", FORMS)
+def test_round_trip_every_form(tmp_path, robot, sim_log, form):
+    rec = record(tmp_path, rig_messages(sim_log), form)
+    res = import_recording(rec, robot, MAP_FILE)
+    assert_same_log(res.log, sim_log)
+    rep = res.report
+    assert rep.n_ticks == sim_log.n_ticks and rep.cut_start == 0 and rep.cut_end == 0
+    assert rep.t0_stamp_ns == 1_765_000_000_123_456_789
+    rates = {s.topic: round(s.rate) for s in rep.streams}
+    assert rates == {"/joint_states": 500, "/motor_torque": 500, "/imu": 500, "/torque_sensor": 100}
+    assert all(s.out_of_order == 0 and s.duplicates == 0 for s in rep.streams)
+    cols = {c.column: c for c in rep.columns}
+    assert cols["tau_ext_ref.joint"].ticks == sim_log.n_ticks // 5
+    assert cols["tau_ext_ref.joint"].gaps == 0  # 100 Hz is its rate, not a gap
+    assert cols["tau_m.joint"].offset_median == pytest.approx(3e-4)  # recorded 0.3 ms late
+    text = rep.format()
+    assert "/torque_sensor" in text and "geometry_msgs/msg/WrenchStamped" in text
+
+
+def test_cli_import_then_estimate(tmp_path, robot, sim_log, capsys):
+    rec = record(tmp_path, rig_messages(sim_log), "sqlite3")
+    out = tmp_path / "imported.csv"
+    argv = ["import", str(rec), "--config", "paper_rig", "--map", str(MAP_FILE), "--out", str(out)]
+    assert main([*argv, "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "log of 1500 ticks of Ts = 0.002 s" in printed and str(out) in printed
+    log = read_log(out, robot)  # a valid log of the robot
+    assert_same_log(log, sim_log)
+    meta = read_meta(out)
+    assert meta is not None and meta["imported_from"] == str(rec)
+    assert meta["import"]["n_ticks"] == 1500
+    assert main(["estimate", "paper_rig", str(out), "--out", str(tmp_path / "est.csv")]) == 0
+    # the imported log gives the estimates of the original, tick for tick
+    settings = EstimatorSettings.from_config(robot)
+    a = estimate_log(robot, log, settings)
+    b = estimate_log(robot, dataclasses.replace(sim_log, truth=None), settings)
+    de_a, de_b = a.series["tau_de"], b.series["tau_de"]
+    np.testing.assert_allclose(de_a, de_b, rtol=1e-9, atol=1e-9)
+    assert sim_log.truth is not None
+    rms = float(np.sqrt(np.mean((de_a[:, 0] - sim_log.truth.tau_ext[:, 0]) ** 2)))
+    assert rms < 0.5  # DE tracks the true external torque through the press [N·m]
+
+
+def test_rate_mismatch_slow_accelerometer(tmp_path, robot, sim_log):
+    """An accelerometer at 250 Hz on the 500 Hz grid: every other acc cell empty, no gap."""
+    res = import_recording(record(tmp_path, rig_messages(sim_log, imu_every=2)), robot, MAP_FILE)
+    acc = res.log.acc[:, 0, 0]
+    assert np.all(np.isfinite(acc[::2])) and np.all(np.isnan(acc[1::2]))
+    np.testing.assert_allclose(res.log.acc[::2], sim_log.acc[::2], rtol=1e-14, atol=1e-14)
+    col = {c.column: c for c in res.report.columns}["acc.acc"]
+    assert col.ticks == sim_log.n_ticks // 2 and col.gaps == 0
+    assert {s.topic: round(s.rate) for s in res.report.streams}["/imu"] == 250
+
+
+def test_rate_mismatch_slow_encoders_refused_or_held(tmp_path, robot, sim_log):
+    rec = record(tmp_path, rig_messages(sim_log, joint_every=2))
+    with pytest.raises(RecordingError) as info:
+        import_recording(rec, robot, MAP_FILE)
+    msg = str(info.value)
+    assert "q.joint from '/joint_states' (250.0 Hz) has none in 749 of 1499 ticks" in msg
+    assert "control rate is 500 Hz" in msg and "--hold" in msg
+    res = import_recording(rec, robot, MAP_FILE, hold=True)
+    cols = {c.column: c for c in res.report.columns}
+    assert cols["q.joint"].held == 749 and cols["theta.joint"].held == 749
+    q = res.log.q[:, 0]
+    np.testing.assert_array_equal(q[1::2], q[0:-1:2])  # each held tick repeats the one before
+    np.testing.assert_array_equal(q[::2], sim_log.q[:-1:2, 0])
+
+
+def test_fast_stream_keeps_the_nearest_sample(tmp_path, robot, sim_log):
+    """An extra Imu sample 0.9 ms after each tick (a 1 kHz stream): the on-tick one is kept."""
+    msgs = rig_messages(sim_log)
+    extra = []
+    for m in msgs:
+        if m.topic == "/imu":
+            f = copy.deepcopy(m.fields)
+            ns = f["header"]["stamp"]["sec"] * 10**9 + f["header"]["stamp"]["nanosec"] + 900_000
+            f["header"]["stamp"] = {"sec": ns // 10**9, "nanosec": ns % 10**9}
+            f["linear_acceleration"] = {"x": 99.0, "y": 99.0, "z": 99.0}
+            extra.append(Message(m.topic, m.msgtype, m.log_time + 900_000, f))
+    msgs = sorted(msgs + extra, key=lambda m: m.log_time)
+    res = import_recording(record(tmp_path, msgs), robot, MAP_FILE)
+    assert_same_log(res.log, sim_log)
+    col = {c.column: c for c in res.report.columns}["acc.acc"]
+    assert col.extra == sim_log.n_ticks and col.outside == 0
+
+
+def test_dropped_topics(tmp_path, robot, sim_log):
+    """The Imu stops at 1 s: empty acc cells and a reported gap. The motor torque stops at
+    2.5 s: the log ends there, and the report says how much was cut and why."""
+    msgs = rig_messages(sim_log, drop={"/imu": 1.0, "/motor_torque": 2.5})
+    res = import_recording(record(tmp_path, msgs, "sqlite3"), robot, MAP_FILE)
+    log, rep = res.log, res.report
+    assert log.n_ticks == 1250 and rep.cut_end == pytest.approx(0.5)
+    np.testing.assert_allclose(log.q, sim_log.q[:1250], rtol=0, atol=0)
+    assert np.all(np.isnan(log.acc[500:])) and np.all(np.isfinite(log.acc[:500]))
+    col = {c.column: c for c in rep.columns}["acc.acc"]
+    assert col.gaps == 1
+    assert col.longest_gap == pytest.approx(1.5) and col.longest_gap_at == pytest.approx(1.0)
+    text = rep.format()
+    assert "cut 0.000 s at the start and 0.500 s at the end" in text
+    assert "tau_m.joint 0.000..2.498 s" in text
+    assert "1.500 s at 1.000" in text
+
+
+def test_out_of_order_and_duplicate_stamps(tmp_path, robot, sim_log):
+    msgs = rig_messages(sim_log, swap_imu=(100, 300, 301 + 200), duplicate_imu=(50, 51))
+    res = import_recording(record(tmp_path, msgs, "plain-mcap"), robot, MAP_FILE)
+    assert_same_log(res.log, sim_log)  # placed by stamp: nothing lost, nothing moved
+    imu = {s.topic: s for s in res.report.streams}["/imu"]
+    assert imu.out_of_order == 3 and imu.max_back == pytest.approx(0.002)
+    assert imu.duplicates == 2
+    assert "/imu [acc]" in res.report.format()
+
+
+def test_jittered_stamps_land_on_their_ticks(tmp_path, robot, sim_log):
+    """Header stamps jittered by up to ±0.8 ms (below Ts/2) and a grid phase that is not a
+    multiple of Ts: every sample still lands on its own tick."""
+    rng = np.random.default_rng(3)
+    msgs = rig_messages(sim_log)
+    for m in msgs:
+        h = m.fields.get("header")
+        if h is not None:
+            ns = (
+                h["stamp"]["sec"] * 10**9
+                + h["stamp"]["nanosec"]
+                + int(rng.integers(-8, 9)) * 100_000
+            )
+            m.fields = {
+                **m.fields,
+                "header": {**h, "stamp": {"sec": ns // 10**9, "nanosec": ns % 10**9}},
+            }
+    res = import_recording(record(tmp_path, msgs), robot, MAP_FILE)
+    assert_same_log(res.log, sim_log)
+
+
+def test_frame_id_selects_the_sensor(tmp_path, robot, sim_log):
+    """A second Imu on the same topic (another frame_id) is skipped and counted."""
+    msgs = rig_messages(sim_log)
+    other = [
+        Message(
+            m.topic,
+            m.msgtype,
+            m.log_time + 5,
+            {**m.fields, "header": {**m.fields["header"], "frame_id": "wrist"}},
+        )
+        for m in msgs
+        if m.topic == "/imu"
+    ]
+    res = import_recording(
+        record(tmp_path, sorted(msgs + other, key=lambda m: m.log_time)), robot, MAP_FILE
+    )
+    assert_same_log(res.log, sim_log)
+    assert {s.topic: s for s in res.report.streams}["/imu"].skipped == len(other)
+
+
+# ---------------------------------------------------------------------------- mappings
+def mapping_with(tmp_path: Path, change: Any) -> Path:
+    data = copy.deepcopy(MAP)
+    change(data)
+    p = tmp_path / "map.yaml"
+    p.write_text(yaml.safe_dump(data, sort_keys=False))
+    return p
+
+
+@pytest.mark.parametrize(
+    ("change", "key", "fragments"),
+    [
+        (lambda d: d["q"].update(unit="degree"), "q.unit", ["'degree'", "'rad' or 'deg'"]),
+        (lambda d: d["q"].update(topicc="/x"), "q.topicc", ["unknown key", "'prefix'", "'unit'"]),
+        (lambda d: d["accelerometers"]["acc"].update(unit="G"), "accelerometers.acc.unit",
+         ["'G'", "'m/s^2' or 'g'"]),
+        (lambda d: d["tau_m"].update(scale=0), "tau_m.scale", ["value 0", "non-zero"]),
+        (lambda d: d.update(stamp="receive"), "stamp", ["'receive'", "'header' or 'log'"]),
+        (lambda d: d.pop("theta"), "theta", ["required key is missing", "'q'", "'tau_m'"]),
+        (lambda d: d["tau_ext_ref"]["joint"].pop("topic"), "tau_ext_ref.joint.topic",
+         ["required key is missing", "['topic']"]),
+        (lambda d: d.update(q=5), "q", ["value 5", "one source for every joint"]),
+        (lambda d: d.update(q={"joint": {"topic": "/j", "nme": "x"}}), "q.joint.nme",
+         ["unknown key 'nme'", "'name'", "'index'"]),
+    ],
+)  # fmt: skip
+def test_bad_mapping_schema(tmp_path, change, key, fragments):
+    path = mapping_with(tmp_path, change)
+    with pytest.raises(MappingError) as info:
+        load_mapping(path)
+    err = info.value
+    assert isinstance(err, ValueError) and err.file == str(path) and err.key == key
+    for f in fragments:
+        assert f in str(err), (f, str(err))
+
+
+@pytest.mark.parametrize(
+    ("change", "key", "fragments"),
+    [
+        (lambda d: d["q"].update(names={"elbow": "x"}), "q.names.elbow",
+         ["joint ['elbow'] not in the robot", "['joint']"]),
+        (lambda d: d.update(accelerometers={}), "accelerometers",
+         ["no source for accelerometers ['acc']"]),
+        (lambda d: d["tau_ext_ref"].update(elbow=d["tau_ext_ref"]["joint"]), "tau_ext_ref.elbow",
+         ["['elbow'] not in the robot"]),
+        (lambda d: d["q"].update(side="motor"), "q.side", ["q is the link encoder"]),
+        (lambda d: d.update(theta={"other": {"topic": "/x"}}), "theta.other",
+         ["['other'] not in the robot"]),
+    ],
+)  # fmt: skip
+def test_mapping_against_the_robot(tmp_path, robot, change, key, fragments):
+    path = mapping_with(tmp_path, change)
+    with pytest.raises(MappingError) as info:
+        import_recording(tmp_path / "never-read", robot, path)
+    assert info.value.key == key
+    for f in fragments:
+        assert f in str(info.value), (f, str(info.value))
+
+
+@pytest.fixture(scope="module")
+def small_recording(tmp_path_factory, sim_log) -> Path:
+    return record(tmp_path_factory.mktemp("small"), rig_messages(sim_log.ticks(0, 50)), "mcap")
+
+
+@pytest.mark.parametrize(
+    ("change", "key", "fragments"),
+    [
+        (lambda d: d["tau_ext_ref"]["joint"].update(field="wrench.force.w"),
+         "tau_ext_ref.joint.field",
+         ["'wrench.force.w' is not a number", "'wrench.force.y'", "'wrench.torque.z'"]),
+        (lambda d: d["tau_m"].pop("stamp"), "tau_m.stamp",
+         ["std_msgs/msg/Float64MultiArray, which has no header", "set stamp: log"]),
+        (lambda d: d["accelerometers"]["acc"].update(field="angular_velocity.x"),
+         "accelerometers.acc.field", ["is not a 3-vector", "'linear_acceleration'"]),
+    ],
+)  # fmt: skip
+def test_mapping_against_the_recording(tmp_path, robot, small_recording, change, key, fragments):
+    path = mapping_with(tmp_path, change)
+    with pytest.raises(MappingError) as info:
+        import_recording(small_recording, robot, path)
+    assert info.value.key == key and info.value.file == str(path)
+    for f in fragments:
+        assert f in str(info.value), (f, str(info.value))
+
+
+def test_missing_topic_lists_the_recording(tmp_path, robot, small_recording):
+    path = mapping_with(tmp_path, lambda d: d["q"].update(topic="/joint_state"))
+    with pytest.raises(RecordingError, match=r"no topic '/joint_state' \(mapping key 'q.topic'"):
+        import_recording(small_recording, robot, path)
+    with pytest.raises(RecordingError, match=r"/joint_states \(sensor_msgs/msg/JointState\)"):
+        import_recording(small_recording, robot, path)
+
+
+def test_jointstate_without_the_name(tmp_path, robot, small_recording):
+    path = mapping_with(tmp_path, lambda d: d["theta"].update(prefix="motor_"))
+    with pytest.raises(RecordingError, match=r"theta\.joint: no finite sample on topic"):
+        import_recording(small_recording, robot, path)
+
+
+def test_not_a_recording(tmp_path, robot):
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"\x89MCAP0\r\n garbage")
+    with pytest.raises(RecordingError, match="cannot be read as a ROS 2 recording"):
+        import_recording(junk, robot, MAP_FILE)
+    with pytest.raises(RecordingError, match="recording not found"):
+        import_recording(tmp_path / "absent", robot, MAP_FILE)
+
+
+def test_without_rosbags_the_error_names_the_pip_command(monkeypatch, robot, small_recording):
+    real_import = builtins.__import__
+
+    def no_rosbags(name: str, *args: Any, **kw: Any) -> Any:
+        if name.startswith("rosbags"):
+            raise ModuleNotFoundError(f"No module named '{name}'")
+        return real_import(name, *args, **kw)
+
+    monkeypatch.setattr(builtins, "__import__", no_rosbags)
+    with pytest.raises(MissingDependencyError, match=r"pip install 'sea-multilink\[ros\]'"):
+        import_recording(small_recording, robot, MAP_FILE)
+
+
+# ---------------------------------------------------------------------------- outputs
+def test_cli_refuses_outputs_before_reading(tmp_path, small_recording, capsys):
+    base = ["import", "--config", "paper_rig", "--map", str(MAP_FILE), "--quiet"]
+    cases = [
+        (str(small_recording), str(small_recording / "metadata.yaml"), "would replace the input"),
+        (str(small_recording), str(MAP_FILE), "would replace the input"),
+        (str(small_recording), str(tmp_path), "is a directory"),
+        # a garbage recording: the output is checked first, so this is the error
+        (str(tmp_path / "junk.mcap"), str(tmp_path / "no" / "log.csv"), "does not exist"),
+    ]
+    (tmp_path / "junk.mcap").write_bytes(b"junk")
+    for rec, out, fragment in cases:
+        assert main([*base, rec, "--out", out]) == 2
+        err = capsys.readouterr().err
+        assert fragment in err and "Traceback" not in err, err
+    assert (small_recording / "metadata.yaml").read_text().startswith("rosbag2_bagfile_information")
+
+
+def test_check_output_path_refuses_a_hard_link(tmp_path):
+    from sea_multilink.io_utils import check_output_path
+
+    src = tmp_path / "in.csv"
+    src.write_text("x")
+    link = tmp_path / "link.csv"
+    link.hardlink_to(src)
+    with pytest.raises(OutputError, match="would replace the input"):
+        check_output_path(link, [src])
+    assert check_output_path(tmp_path / "new.csv", [src]) == tmp_path / "new.csv"
+
+
+def test_example_mapping_parses():
+    m = parse_mapping(MAP, MAP_FILE)
+    assert m.theta.side == "motor" and m.accelerometers["acc"].unit == "g"
