@@ -184,3 +184,43 @@ def write_recording(path: Path, messages: list[Message], form: str) -> Path:
     if form == "plain-mcap":
         return write_plain_mcap(path.with_suffix(".mcap"), messages)
     return write_rosbag2(path, messages, form)
+
+
+def main(argv: list[str] | None = None) -> Path:
+    """``python tests/ros_recordings.py OUT [--form F] [--seconds S] [--imu-every N]
+    [--drop TOPIC=T ...] [--swap-imu K ...]``: a recording of a simulated paper_rig
+    seven-stage run (the source of the examples in docs/import.md)."""
+    import argparse
+    import dataclasses
+
+    from sea_multilink import SeaRobot
+    from sea_multilink.experiments.scenarios import run_scenario, seven_stage
+
+    p = argparse.ArgumentParser(description=main.__doc__)
+    p.add_argument("out", type=Path)
+    p.add_argument("--form", choices=["sqlite3", "mcap", "plain-mcap"], default="mcap")
+    p.add_argument("--seconds", type=float, default=3.0)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--imu-every", type=int, default=1)
+    p.add_argument("--drop", nargs="*", default=[], metavar="TOPIC=T")
+    p.add_argument("--swap-imu", nargs="*", type=int, default=[], metavar="K")
+    p.add_argument("--duplicate-imu", nargs="*", type=int, default=[], metavar="K")
+    args = p.parse_args(argv)
+    robot = SeaRobot.from_yaml("paper_rig")
+    sc = dataclasses.replace(seven_stage(robot), duration=args.seconds)
+    log = run_scenario(robot, sc, seed=args.seed).log
+    drop = {d.split("=")[0]: float(d.split("=")[1]) for d in args.drop}
+    msgs = rig_messages(
+        log,
+        imu_every=args.imu_every,
+        drop=drop,
+        swap_imu=tuple(args.swap_imu),
+        duplicate_imu=tuple(args.duplicate_imu),
+    )
+    path = write_recording(args.out, msgs, args.form)
+    print(f"{path}: {len(msgs)} messages, {args.seconds:g} s of paper_rig seven-stage")
+    return path
+
+
+if __name__ == "__main__":
+    main()

@@ -78,7 +78,8 @@ def _rosbags() -> Any:
 
 
 def _fields(fielddefs: dict[str, Any], msgtype: str, Nodetype: Any) -> dict[str, str]:
-    """Every numeric field of a message type: dotted path -> 'scalar', 'sequence' or 'vector3'."""
+    """Every numeric field of a message type: dotted path -> 'scalar', 'sequence' or 'vector3'
+    (the header's stamp is time, not a signal: left out)."""
     out: dict[str, str] = {}
 
     def walk(t: str, prefix: str, depth: int) -> None:
@@ -92,7 +93,7 @@ def _fields(fielddefs: dict[str, Any], msgtype: str, Nodetype: Any) -> dict[str,
                 inner_node, inner = detail[0]
                 if inner_node == Nodetype.BASE and inner[0] in _NUMERIC:
                     out[path] = "sequence"
-            elif node == Nodetype.NAME:
+            elif node == Nodetype.NAME and detail != _HEADER:
                 if detail == _VECTOR3:
                     out[path] = "vector3"
                 walk(detail, path + ".", depth + 1)
