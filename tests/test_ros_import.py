@@ -373,3 +373,82 @@ def test_check_output_path_refuses_a_hard_link(tmp_path):
 def test_example_mapping_parses():
     m = parse_mapping(MAP, MAP_FILE)
     assert m.theta.side == "motor" and m.accelerometers["acc"].unit == "g"
+
+
+def test_two_encoder_topics_degrees_effort_and_a_scalar_topic(tmp_path, robot, sim_log):
+    """The other message layouts of the issue, in the per-joint form of the mapping: link and
+    motor encoders on two JointState topics in degrees, τ_m as the motor topic's effort, the
+    reference torque as a header-less std_msgs/Float64 topic."""
+    deg = 180.0 / np.pi
+    msgs = []
+    for k, t in enumerate(sim_log.t):
+        ns = 1_700_000_000_000_000_000 + round(t * 1e9)
+        hdr = {"stamp": {"sec": ns // 10**9, "nanosec": ns % 10**9}, "frame_id": ""}
+        msgs.append(
+            Message(
+                "/link_encoders",
+                "sensor_msgs/msg/JointState",
+                ns,
+                {
+                    "header": hdr,
+                    "name": ["shoulder"],
+                    "position": [sim_log.q[k, 0] * deg],
+                    "velocity": [],
+                    "effort": [],
+                },
+            )
+        )
+        msgs.append(
+            Message(
+                "/motor_states",
+                "sensor_msgs/msg/JointState",
+                ns + 1,
+                {
+                    "header": hdr,
+                    "name": ["m1"],
+                    "position": [sim_log.theta[k, 0] * 100 * deg],
+                    "velocity": [0.0],
+                    "effort": [sim_log.tau_m[k, 0] / 100],
+                },
+            )
+        )
+        a = sim_log.acc[k, 0]
+        msgs.append(
+            Message(
+                "/imu",
+                "sensor_msgs/msg/Imu",
+                ns + 2,
+                {
+                    "header": {**hdr, "frame_id": "acc"},
+                    "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
+                    "orientation_covariance": [0.0] * 9,
+                    "angular_velocity": {"x": 0.0, "y": 0.0, "z": 0.0},
+                    "angular_velocity_covariance": [0.0] * 9,
+                    "linear_acceleration": {"x": a[0], "y": a[1], "z": a[2]},
+                    "linear_acceleration_covariance": [0.0] * 9,
+                },
+            )
+        )
+        assert sim_log.tau_ext_ref is not None
+        if np.isfinite(sim_log.tau_ext_ref[k, 0]):
+            msgs.append(
+                Message(
+                    "/ref_torque",
+                    "std_msgs/msg/Float64",
+                    ns + 3,
+                    {"data": -sim_log.tau_ext_ref[k, 0]},
+                )
+            )
+    mapping = {
+        "q": {"joint": {"topic": "/link_encoders", "name": "shoulder", "unit": "deg"}},
+        "theta": {"joint": {"topic": "/motor_states", "name": "m1", "unit": "deg",
+                            "side": "motor"}},
+        "tau_m": {"joint": {"topic": "/motor_states", "name": "m1", "side": "motor"}},
+        "accelerometers": {"acc": {"topic": "/imu"}},
+        "tau_ext_ref": {"joint": {"topic": "/ref_torque", "stamp": "log", "scale": -1.0}},
+    }  # fmt: skip
+    path = tmp_path / "map.yaml"
+    path.write_text(yaml.safe_dump(mapping))
+    res = import_recording(record(tmp_path, msgs, "sqlite3"), robot, path)
+    assert_same_log(res.log, sim_log)
+    assert {s.topic: s.stamp for s in res.report.streams}["/ref_torque"] == "log"
