@@ -452,3 +452,21 @@ def test_two_encoder_topics_degrees_effort_and_a_scalar_topic(tmp_path, robot, s
     res = import_recording(record(tmp_path, msgs, "sqlite3"), robot, path)
     assert_same_log(res.log, sim_log)
     assert {s.topic: s.stamp for s in res.report.streams}["/ref_torque"] == "log"
+
+
+def test_recording_info_lists_what_a_mapping_can_use(small_recording, capsys):
+    from sea_multilink.ros_import import describe_recording
+
+    info = describe_recording(small_recording)
+    js = info["topics"]["/joint_states"]
+    assert js["type"] == "sensor_msgs/msg/JointState" and js["messages"] == 50
+    assert js["names"] == ["joint", "motor/joint"] and js["fields"]["position"] == "sequence"
+    assert info["topics"]["/motor_torque"]["header"] is False
+    assert info["topics"]["/imu"]["fields"]["linear_acceleration"] == "vector3"
+    # the last message is the last motor torque, 0.3 ms after its tick; rosbags counts the end
+    # time as exclusive (+1 ns)
+    assert info["duration_ns"] == 49 * 2_000_000 + 300_000 + 1
+    assert main(["recording-info", str(small_recording)]) == 0
+    out = capsys.readouterr().out
+    assert "/motor_torque  std_msgs/msg/Float64MultiArray  50 messages  (no header" in out
+    assert "names (first message): joint, motor/joint" in out

@@ -1,5 +1,6 @@
 """``import``: a ROS 2 recording (rosbag2 directory with sqlite3 or mcap storage, or a plain
-MCAP file) to a log, through a mapping file (docs/import.md)."""
+MCAP file) to a log, through a mapping file (docs/import.md); ``recording-info``: what a mapping
+can use in a recording (topics, types, numeric fields)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from sea_multilink.io_utils import check_output_path
 from sea_multilink.log import meta_path, write_log
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
-from sea_multilink.ros_import import import_recording, load_mapping
+from sea_multilink.ros_import import describe_recording, import_recording, load_mapping
 
 
 def cmd_import(args: argparse.Namespace) -> int:
@@ -40,8 +41,26 @@ def cmd_import(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_recording_info(args: argparse.Namespace) -> int:
+    info = describe_recording(args.recording)
+    ns = info["start_ns"]
+    print(
+        f"{info['path']}: {len(info['topics'])} topics, {info['duration_ns'] * 1e-9:.3f} s from "
+        f"log time {ns // 10**9}.{ns % 10**9:09d} s"
+    )
+    for topic, t in info["topics"].items():
+        head = "header" if t["header"] else "no header: stamp: log"
+        print(f"{topic}  {t['type']}  {t['messages']} messages  ({head})")
+        if "names" in t:
+            print(f"    names (first message): {', '.join(t['names'])}")
+        kinds = {"scalar": "number", "sequence": "array", "vector3": "3-vector"}
+        for path, kind in t["fields"].items():
+            print(f"    {path}  [{kinds[kind]}]")
+    return 0
+
+
 def register(sub: Any) -> None:
-    """Add ``import``."""
+    """Add ``import`` and ``recording-info``."""
     p = sub.add_parser(
         "import",
         help="a ROS 2 bag or MCAP file to a log (needs: pip install 'sea-multilink[ros]')",
@@ -62,3 +81,10 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_import)
+
+    info = sub.add_parser(
+        "recording-info",
+        help="topics, types and numeric fields of a ROS 2 bag or MCAP file (to write a mapping)",
+    )
+    info.add_argument("recording", help="rosbag2 directory, .mcap or .db3 file")
+    info.set_defaults(func=cmd_recording_info)

@@ -13,13 +13,14 @@ Modules: :mod:`~sea_multilink.ros_import.mapping` (the mapping file),
 
 from sea_multilink.ros_import.importer import ImportReport, ImportResult, import_recording
 from sea_multilink.ros_import.mapping import ImportMapping, load_mapping, parse_mapping
-from sea_multilink.ros_import.recording import ROS_EXTRA
+from sea_multilink.ros_import.recording import ROS_EXTRA, describe_recording
 
 __all__ = [
     "ROS_EXTRA",
     "ImportMapping",
     "ImportReport",
     "ImportResult",
+    "describe_recording",
     "import_recording",
     "load_mapping",
     "parse_mapping",

@@ -24,7 +24,7 @@ import numpy as np
 from sea_multilink.errors import MappingError, MissingDependencyError, RecordingError
 from sea_multilink.ros_import.mapping import Channel
 
-__all__ = ["ROS_EXTRA", "StreamSamples", "read_channels"]
+__all__ = ["ROS_EXTRA", "StreamSamples", "describe_recording", "read_channels"]
 
 #: How to install what this module needs.
 ROS_EXTRA = "pip install 'sea-multilink[ros]'  (or: pip install rosbags)"
@@ -159,6 +159,61 @@ def _extractor(
     return by_index, "index"
 
 
+def _open(p: Path) -> Any:
+    AnyReader, _Nodetype, Stores, get_typestore = _rosbags()
+    from rosbags.highlevel import AnyReaderError
+    from rosbags.rosbag2 import ReaderError
+
+    if not p.exists():
+        raise RecordingError(f"{p}: recording not found")
+    try:
+        reader = AnyReader([p], default_typestore=get_typestore(Stores.LATEST))
+        reader.open()
+    except (AnyReaderError, ReaderError, OSError, ValueError, KeyError) as e:
+        raise RecordingError(
+            f"{p}: cannot be read as a ROS 2 recording ({e}); give a rosbag2 directory "
+            "(with metadata.yaml), a .mcap or a .db3 file"
+        ) from None
+    return reader
+
+
+def describe_recording(path: str | Path) -> dict[str, Any]:
+    """What a mapping can use in a recording, without reading its messages: per topic its type,
+    message count, whether it has a header (``stamp: header`` and ``frame_id`` possible), its
+    numeric fields (dotted path -> 'scalar', 'sequence' or 'vector3') and, for a JointState, the
+    element names of its first message; and the recording's start and duration [ns]."""
+    _AnyReader, Nodetype, _Stores, _get = _rosbags()
+    p = Path(path)
+    reader = _open(p)
+    try:
+        fielddefs = reader.typestore.fielddefs
+        topics: dict[str, Any] = {}
+        for c in sorted(reader.connections, key=lambda c: c.topic):
+            t = topics.setdefault(
+                c.topic,
+                {
+                    "type": c.msgtype,
+                    "messages": 0,
+                    "header": _has(fielddefs, c.msgtype, "header", _HEADER),
+                    "fields": _fields(fielddefs, c.msgtype, Nodetype),
+                },
+            )
+            t["messages"] += c.msgcount
+            if "names" not in t and c.msgcount and _has(fielddefs, c.msgtype, "name", "string"):
+                # JointState: its elements are chosen by name; show those of the first message
+                for conn, _time, data in reader.messages(connections=[c]):
+                    t["names"] = list(reader.deserialize(data, conn.msgtype).name)
+                    break
+        return {
+            "path": str(p),
+            "start_ns": int(reader.start_time) if topics else 0,
+            "duration_ns": int(reader.duration) if topics else 0,
+            "topics": topics,
+        }
+    finally:
+        reader.close()
+
+
 def read_channels(
     path: str | Path,
     channels: list[Channel],
@@ -177,22 +232,13 @@ def read_channels(
             is not in it, a message cannot be deserialised.
         MappingError: a field, ``stamp: header`` or ``frame_id`` that the topic's type lacks.
     """
-    AnyReader, Nodetype, Stores, get_typestore = _rosbags()
+    _AnyReader, Nodetype, _Stores, _get = _rosbags()
     from rosbags.highlevel import AnyReaderError
     from rosbags.rosbag2 import ReaderError
 
     p = Path(path)
-    if not p.exists():
-        raise RecordingError(f"{p}: recording not found")
     form = "rosbag2 directory" if p.is_dir() else f"{p.suffix or 'extensionless'} file"
-    try:
-        reader = AnyReader([p], default_typestore=get_typestore(Stores.LATEST))
-        reader.open()
-    except (AnyReaderError, ReaderError, OSError, ValueError, KeyError) as e:
-        raise RecordingError(
-            f"{p}: cannot be read as a ROS 2 recording ({e}); give a rosbag2 directory "
-            "(with metadata.yaml), a .mcap file or a .db3 file"
-        ) from None
+    reader = _open(p)
     try:
         return _read(reader, p, form, channels, mapping_file, Nodetype, progress)
     except (AnyReaderError, ReaderError) as e:
