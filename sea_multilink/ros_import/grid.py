@@ -17,7 +17,7 @@ same stream is a duplicate: the first is kept and the others counted.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -25,7 +25,7 @@ from sea_multilink.errors import RecordingError
 from sea_multilink.ros_import.mapping import Channel
 from sea_multilink.ros_import.recording import StreamSamples
 
-__all__ = ["ColumnStats", "Grid", "StreamStats", "grid_phase", "place", "stream_stats"]
+__all__ = ["ColumnStats", "Grid", "StreamStats", "grid_phase", "place", "span", "stream_stats"]
 
 _GAP_FACTOR = 1.5  # an interval longer than 1.5 x the stream's median interval is a gap
 
@@ -88,9 +88,6 @@ class ColumnStats:
     held: int
     offset_median: float
     offset_max: float
-
-    def as_dict(self) -> dict[str, object]:
-        return asdict(self)
 
 
 @dataclass(frozen=True)

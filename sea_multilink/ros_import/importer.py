@@ -156,8 +156,11 @@ def import_recording(
     for ch in channels:
         arrays[ch.column], st = place(streams[ch.stream], ch, grid, hold=hold)
         stats.append(st)
-    short = [c for c in stats if c.ticks + c.held < c.n_ticks and c.column.split(".")[0] in
-             ("q", "theta", "tau_m")]  # fmt: skip
+    short = [
+        st
+        for ch, st in zip(channels, stats, strict=True)
+        if ch.every_tick and st.ticks + st.held < st.n_ticks
+    ]
     if short:
         rates = {s.topic: s for s in map(stream_stats, streams.values())}
         raise RecordingError(

@@ -111,9 +111,9 @@ def _has(fielddefs: dict[str, Any], msgtype: str, name: str, type_: str) -> bool
 
 def _extractor(
     ch: Channel, msgtype: str, fielddefs: dict[str, Any], Nodetype: Any, mapping_file: Any
-) -> tuple[Callable[[Any], Any], str]:
-    """A function message -> raw number(s) for ``ch``, and how it selects ('name', 'index',
-    'none'); MappingError when the message type has no such field."""
+) -> Callable[[Any], Any]:
+    """A function message -> raw number(s) for ``ch`` (None when the message lacks the
+    element); MappingError when the message type has no such field."""
     fields = _fields(fielddefs, msgtype, Nodetype)
     want = "vector3" if ch.kind == "acc" else ("scalar", "sequence")
     usable = sorted(p for p, s in fields.items() if s in want)
@@ -136,9 +136,9 @@ def _extractor(
         )
     get = operator.attrgetter(path)
     if fields[path] == "vector3":
-        return (lambda msg: (lambda v: (v.x, v.y, v.z))(get(msg))), "none"
+        return lambda msg: (lambda v: (v.x, v.y, v.z))(get(msg))
     if fields[path] == "scalar":
-        return get, "none"
+        return get
     if _has(fielddefs, msgtype, "name", "string"):  # JointState: elements by name
         name = ch.name
 
@@ -149,14 +149,14 @@ def _extractor(
             except (ValueError, IndexError):
                 return None
 
-        return by_name, "name"
+        return by_name
     element = ch.element
 
     def by_index(msg: Any) -> Any:
         seq = get(msg)
         return seq[element] if element is not None and element < len(seq) else None
 
-    return by_index, "index"
+    return by_index
 
 
 def _open(p: Path) -> Any:
@@ -288,7 +288,7 @@ def _read(
                 file=mapping_file,
                 key=f"{ch.key}.{'stamp' if ch.stamp == 'header' else 'frame_id'}",
             )
-        get, _how = _extractor(ch, msgtype, fielddefs, Nodetype, mapping_file)
+        get = _extractor(ch, msgtype, fielddefs, Nodetype, mapping_file)
         by_topic.setdefault(ch.topic, []).append((ch, get))
 
     # per stream: stamps and per-column raw values, appended message by message
