@@ -49,6 +49,12 @@ def sim_log(robot: SeaRobot) -> SeaLog:
     return run_scenario(robot, sc, seed=1).log
 
 
+@pytest.fixture(scope="module")
+def short_log(sim_log: SeaLog) -> SeaLog:
+    """The first 1.2 s (600 ticks), for the damage tests: approach and first contact."""
+    return sim_log.ticks(0, 600)
+
+
 def assert_same_log(imported: SeaLog, original: SeaLog) -> None:
     assert imported.t.shape == original.t.shape
     np.testing.assert_array_equal(imported.t, original.t)
@@ -106,35 +112,35 @@ def test_cli_import_then_estimate(tmp_path, robot, sim_log, capsys):
     assert rms < 0.5  # DE tracks the true external torque through the press [N·m]
 
 
-def test_rate_mismatch_slow_accelerometer(tmp_path, robot, sim_log):
+def test_rate_mismatch_slow_accelerometer(tmp_path, robot, short_log):
     """An accelerometer at 250 Hz on the 500 Hz grid: every other acc cell empty, no gap."""
-    res = import_recording(record(tmp_path, rig_messages(sim_log, imu_every=2)), robot, MAP_FILE)
+    res = import_recording(record(tmp_path, rig_messages(short_log, imu_every=2)), robot, MAP_FILE)
     acc = res.log.acc[:, 0, 0]
     assert np.all(np.isfinite(acc[::2])) and np.all(np.isnan(acc[1::2]))
-    np.testing.assert_allclose(res.log.acc[::2], sim_log.acc[::2], rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(res.log.acc[::2], short_log.acc[::2], rtol=1e-14, atol=1e-14)
     col = {c.column: c for c in res.report.columns}["acc.acc"]
-    assert col.ticks == sim_log.n_ticks // 2 and col.gaps == 0
+    assert col.ticks == short_log.n_ticks // 2 and col.gaps == 0
     assert {s.topic: round(s.rate) for s in res.report.streams}["/imu"] == 250
 
 
-def test_rate_mismatch_slow_encoders_refused_or_held(tmp_path, robot, sim_log):
-    rec = record(tmp_path, rig_messages(sim_log, joint_every=2))
+def test_rate_mismatch_slow_encoders_refused_or_held(tmp_path, robot, short_log):
+    rec = record(tmp_path, rig_messages(short_log, joint_every=2))
     with pytest.raises(RecordingError) as info:
         import_recording(rec, robot, MAP_FILE)
     msg = str(info.value)
-    assert "q.joint from '/joint_states' (250.0 Hz) has none in 749 of 1499 ticks" in msg
+    assert "q.joint from '/joint_states' (250.0 Hz) has none in 299 of 599 ticks" in msg
     assert "control rate is 500 Hz" in msg and "--hold" in msg
     res = import_recording(rec, robot, MAP_FILE, hold=True)
     cols = {c.column: c for c in res.report.columns}
-    assert cols["q.joint"].held == 749 and cols["theta.joint"].held == 749
+    assert cols["q.joint"].held == 299 and cols["theta.joint"].held == 299
     q = res.log.q[:, 0]
     np.testing.assert_array_equal(q[1::2], q[0:-1:2])  # each held tick repeats the one before
-    np.testing.assert_array_equal(q[::2], sim_log.q[:-1:2, 0])
+    np.testing.assert_array_equal(q[::2], short_log.q[:-1:2, 0])
 
 
-def test_fast_stream_keeps_the_nearest_sample(tmp_path, robot, sim_log):
+def test_fast_stream_keeps_the_nearest_sample(tmp_path, robot, short_log):
     """An extra Imu sample 0.9 ms after each tick (a 1 kHz stream): the on-tick one is kept."""
-    msgs = rig_messages(sim_log)
+    msgs = rig_messages(short_log)
     extra = []
     for m in msgs:
         if m.topic == "/imu":
@@ -145,44 +151,44 @@ def test_fast_stream_keeps_the_nearest_sample(tmp_path, robot, sim_log):
             extra.append(Message(m.topic, m.msgtype, m.log_time + 900_000, f))
     msgs = sorted(msgs + extra, key=lambda m: m.log_time)
     res = import_recording(record(tmp_path, msgs), robot, MAP_FILE)
-    assert_same_log(res.log, sim_log)
+    assert_same_log(res.log, short_log)
     col = {c.column: c for c in res.report.columns}["acc.acc"]
-    assert col.extra == sim_log.n_ticks and col.outside == 0
+    assert col.extra == short_log.n_ticks and col.outside == 0
 
 
-def test_dropped_topics(tmp_path, robot, sim_log):
-    """The Imu stops at 1 s: empty acc cells and a reported gap. The motor torque stops at
-    2.5 s: the log ends there, and the report says how much was cut and why."""
-    msgs = rig_messages(sim_log, drop={"/imu": 1.0, "/motor_torque": 2.5})
+def test_dropped_topics(tmp_path, robot, short_log):
+    """The Imu stops at 0.4 s: empty acc cells and a reported gap. The motor torque stops at
+    1 s: the log ends there, and the report says how much was cut and why."""
+    msgs = rig_messages(short_log, drop={"/imu": 0.4, "/motor_torque": 1.0})
     res = import_recording(record(tmp_path, msgs, "sqlite3"), robot, MAP_FILE)
     log, rep = res.log, res.report
-    assert log.n_ticks == 1250 and rep.cut_end == pytest.approx(0.5)
-    np.testing.assert_allclose(log.q, sim_log.q[:1250], rtol=0, atol=0)
-    assert np.all(np.isnan(log.acc[500:])) and np.all(np.isfinite(log.acc[:500]))
+    assert log.n_ticks == 500 and rep.cut_end == pytest.approx(0.2)
+    np.testing.assert_allclose(log.q, short_log.q[:500], rtol=0, atol=0)
+    assert np.all(np.isnan(log.acc[200:])) and np.all(np.isfinite(log.acc[:200]))
     col = {c.column: c for c in rep.columns}["acc.acc"]
     assert col.gaps == 1
-    assert col.longest_gap == pytest.approx(1.5) and col.longest_gap_at == pytest.approx(1.0)
+    assert col.longest_gap == pytest.approx(0.6) and col.longest_gap_at == pytest.approx(0.4)
     text = rep.format()
-    assert "cut 0.000 s at the start and 0.500 s at the end" in text
-    assert "tau_m.joint 0.000..2.498 s" in text
-    assert "1.500 s at 1.000" in text
+    assert "cut 0.000 s at the start and 0.200 s at the end" in text
+    assert "tau_m.joint 0.000..0.998 s" in text
+    assert "0.600 s at 0.400" in text
 
 
-def test_out_of_order_and_duplicate_stamps(tmp_path, robot, sim_log):
-    msgs = rig_messages(sim_log, swap_imu=(100, 300, 301 + 200), duplicate_imu=(50, 51))
+def test_out_of_order_and_duplicate_stamps(tmp_path, robot, short_log):
+    msgs = rig_messages(short_log, swap_imu=(100, 300, 301 + 200), duplicate_imu=(50, 51))
     res = import_recording(record(tmp_path, msgs, "plain-mcap"), robot, MAP_FILE)
-    assert_same_log(res.log, sim_log)  # placed by stamp: nothing lost, nothing moved
+    assert_same_log(res.log, short_log)  # placed by stamp: nothing lost, nothing moved
     imu = {s.topic: s for s in res.report.streams}["/imu"]
     assert imu.out_of_order == 3 and imu.max_back == pytest.approx(0.002)
     assert imu.duplicates == 2
     assert "/imu [acc]" in res.report.format()
 
 
-def test_jittered_stamps_land_on_their_ticks(tmp_path, robot, sim_log):
+def test_jittered_stamps_land_on_their_ticks(tmp_path, robot, short_log):
     """Header stamps jittered by up to ±0.8 ms (below Ts/2) and a grid phase that is not a
     multiple of Ts: every sample still lands on its own tick."""
     rng = np.random.default_rng(3)
-    msgs = rig_messages(sim_log)
+    msgs = rig_messages(short_log)
     for m in msgs:
         h = m.fields.get("header")
         if h is not None:
@@ -196,12 +202,12 @@ def test_jittered_stamps_land_on_their_ticks(tmp_path, robot, sim_log):
                 "header": {**h, "stamp": {"sec": ns // 10**9, "nanosec": ns % 10**9}},
             }
     res = import_recording(record(tmp_path, msgs), robot, MAP_FILE)
-    assert_same_log(res.log, sim_log)
+    assert_same_log(res.log, short_log)
 
 
-def test_frame_id_selects_the_sensor(tmp_path, robot, sim_log):
+def test_frame_id_selects_the_sensor(tmp_path, robot, short_log):
     """A second Imu on the same topic (another frame_id) is skipped and counted."""
-    msgs = rig_messages(sim_log)
+    msgs = rig_messages(short_log)
     other = [
         Message(
             m.topic,
@@ -215,7 +221,7 @@ def test_frame_id_selects_the_sensor(tmp_path, robot, sim_log):
     res = import_recording(
         record(tmp_path, sorted(msgs + other, key=lambda m: m.log_time)), robot, MAP_FILE
     )
-    assert_same_log(res.log, sim_log)
+    assert_same_log(res.log, short_log)
     assert {s.topic: s for s in res.report.streams}["/imu"].skipped == len(other)
 
 
@@ -375,13 +381,13 @@ def test_example_mapping_parses():
     assert m.theta.side == "motor" and m.accelerometers["acc"].unit == "g"
 
 
-def test_two_encoder_topics_degrees_effort_and_a_scalar_topic(tmp_path, robot, sim_log):
+def test_two_encoder_topics_degrees_effort_and_a_scalar_topic(tmp_path, robot, short_log):
     """The other message layouts of the issue, in the per-joint form of the mapping: link and
     motor encoders on two JointState topics in degrees, τ_m as the motor topic's effort, the
     reference torque as a header-less std_msgs/Float64 topic."""
     deg = 180.0 / np.pi
     msgs = []
-    for k, t in enumerate(sim_log.t):
+    for k, t in enumerate(short_log.t):
         ns = 1_700_000_000_000_000_000 + round(t * 1e9)
         hdr = {"stamp": {"sec": ns // 10**9, "nanosec": ns % 10**9}, "frame_id": ""}
         msgs.append(
@@ -392,7 +398,7 @@ def test_two_encoder_topics_degrees_effort_and_a_scalar_topic(tmp_path, robot, s
                 {
                     "header": hdr,
                     "name": ["shoulder"],
-                    "position": [sim_log.q[k, 0] * deg],
+                    "position": [short_log.q[k, 0] * deg],
                     "velocity": [],
                     "effort": [],
                 },
@@ -406,13 +412,13 @@ def test_two_encoder_topics_degrees_effort_and_a_scalar_topic(tmp_path, robot, s
                 {
                     "header": hdr,
                     "name": ["m1"],
-                    "position": [sim_log.theta[k, 0] * 100 * deg],
+                    "position": [short_log.theta[k, 0] * 100 * deg],
                     "velocity": [0.0],
-                    "effort": [sim_log.tau_m[k, 0] / 100],
+                    "effort": [short_log.tau_m[k, 0] / 100],
                 },
             )
         )
-        a = sim_log.acc[k, 0]
+        a = short_log.acc[k, 0]
         msgs.append(
             Message(
                 "/imu",
@@ -429,14 +435,14 @@ def test_two_encoder_topics_degrees_effort_and_a_scalar_topic(tmp_path, robot, s
                 },
             )
         )
-        assert sim_log.tau_ext_ref is not None
-        if np.isfinite(sim_log.tau_ext_ref[k, 0]):
+        assert short_log.tau_ext_ref is not None
+        if np.isfinite(short_log.tau_ext_ref[k, 0]):
             msgs.append(
                 Message(
                     "/ref_torque",
                     "std_msgs/msg/Float64",
                     ns + 3,
-                    {"data": -sim_log.tau_ext_ref[k, 0]},
+                    {"data": -short_log.tau_ext_ref[k, 0]},
                 )
             )
     mapping = {
@@ -450,7 +456,7 @@ def test_two_encoder_topics_degrees_effort_and_a_scalar_topic(tmp_path, robot, s
     path = tmp_path / "map.yaml"
     path.write_text(yaml.safe_dump(mapping))
     res = import_recording(record(tmp_path, msgs, "sqlite3"), robot, path)
-    assert_same_log(res.log, sim_log)
+    assert_same_log(res.log, short_log)
     assert {s.topic: s.stamp for s in res.report.streams}["/ref_torque"] == "log"
 
 
