@@ -476,3 +476,20 @@ def test_recording_info_lists_what_a_mapping_can_use(small_recording, capsys):
     out = capsys.readouterr().out
     assert "/motor_torque  std_msgs/msg/Float64MultiArray  50 messages  (no header" in out
     assert "names (first message): joint, motor/joint" in out
+
+
+def test_nearest_tick_rule_at_half_a_period():
+    """Stamps at tick + 0.999 ms, + 1 ms (exactly half: the later tick) and − 1 ms + 1 ns,
+    for Ts = 2 ms, placed by hand against the grid module."""
+    from sea_multilink.ros_import.grid import Grid, place
+    from sea_multilink.ros_import.mapping import Channel
+    from sea_multilink.ros_import.recording import StreamSamples
+
+    ch = Channel("acc.x", "tau_ext_ref", 0, "k", "/t", None, None, "header", None, None, 1.0, 0.0)
+    base = 10**18
+    stamps = np.array([0, 2_000_000 + 999_999, 6_000_000 + 1_000_000, 10_000_000 - 999_999])
+    s = StreamSamples("/t", None, "header", "std_msgs/msg/Float64", base + stamps,
+                      {"acc.x": np.array([1.0, 2.0, 3.0, 4.0])}, {"acc.x": 0})  # fmt: skip
+    col, stats = place(s, ch, Grid(base, 0.0, 2e6, 0, 5), hold=False)
+    np.testing.assert_array_equal(col, [1.0, 2.0, np.nan, np.nan, 3.0, 4.0])
+    assert stats.offset_max == pytest.approx(-0.001)  # the half-period one: 1 ms before tick 4
