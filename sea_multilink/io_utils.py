@@ -26,15 +26,12 @@ from typing import IO, Any
 
 import numpy as np
 
-from sea_multilink.errors import OutputError
-
 __all__ = [
     "atomic_open",
     "atomic_path",
     "atomic_write_bytes",
     "atomic_write_csv",
     "atomic_write_text",
-    "check_output_path",
 ]
 
 _TMP_SUFFIX = ".tmp"
@@ -192,46 +189,3 @@ def atomic_write_csv(path: str | Path, names: Sequence[str], table: np.ndarray) 
         for start in range(0, table.shape[0], _CHUNK_ROWS):
             f.write(_format_rows(table[start : start + _CHUNK_ROWS]))
     return Path(path)
-
-
-def _same_file(a: Path, b: Path) -> bool:
-    if a.resolve() == b.resolve():
-        return True
-    try:
-        return os.path.samefile(a, b)
-    except OSError:
-        return False
-
-
-def check_output_path(path: str | Path, inputs: Sequence[str | Path] = ()) -> Path:
-    """Check, before any work, that ``path`` can be written and replaces none of ``inputs``.
-
-    An input may be a directory (a rosbag2 bag): then no file inside it may be the output. The
-    directory of ``path`` must exist; a hidden file is created and removed in it to prove that
-    it is writable (``os.access`` says yes to root on a read-only mount).
-
-    Raises:
-        OutputError: ``path`` is an input or inside an input directory, is a directory, its
-            directory does not exist or cannot be written.
-    """
-    out = Path(path)
-    for given in inputs:
-        inp = Path(given)
-        if _same_file(out, inp) or (inp.is_dir() and out.resolve().is_relative_to(inp.resolve())):
-            raise OutputError(
-                f"output {str(out)!r} would replace the input {str(inp)!r}: "
-                "outputs never replace inputs; choose another path"
-            )
-    if out.is_dir():
-        raise OutputError(f"output {str(out)!r} is a directory; give a file path")
-    parent = out.parent
-    if not parent.is_dir():
-        raise OutputError(f"output {str(out)!r}: the directory {str(parent)!r} does not exist")
-    try:
-        probe = _create_temp(out)
-    except OSError as e:
-        raise OutputError(
-            f"output {str(out)!r} cannot be written: {e.strerror or e} (directory {str(parent)!r})"
-        ) from None
-    _discard(probe)
-    return out

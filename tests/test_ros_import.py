@@ -365,7 +365,7 @@ def test_cli_refuses_outputs_before_reading(tmp_path, small_recording, capsys):
 
 
 def test_check_output_path_refuses_a_hard_link(tmp_path):
-    from sea_multilink.io_utils import check_output_path
+    from sea_multilink.cli.outputs import check_output_path
 
     src = tmp_path / "in.csv"
     src.write_text("x")

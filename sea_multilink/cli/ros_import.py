@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from sea_multilink.io_utils import check_output_path
+from sea_multilink.cli.outputs import check_output_path
 from sea_multilink.log import meta_path, write_log
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
