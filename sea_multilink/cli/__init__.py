@@ -9,7 +9,17 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from sea_multilink.cli import control, estimate, identification, rig, robot, run, simulate, view
+from sea_multilink.cli import (
+    control,
+    estimate,
+    identification,
+    rig,
+    robot,
+    ros_import,
+    run,
+    simulate,
+    view,
+)
 from sea_multilink.compiled import CACHE_DIR, kernels_cached
 from sea_multilink.errors import SeaError
 
@@ -25,7 +35,7 @@ COMPILING = frozenset(
 )
 
 #: The command groups, in the order ``--help`` lists them.
-GROUPS = (run, simulate, estimate, view, control, identification, rig, robot)
+GROUPS = (run, simulate, estimate, view, control, identification, ros_import, rig, robot)
 
 
 def compile_notice() -> str | None:
