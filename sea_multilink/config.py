@@ -120,6 +120,15 @@ Mount = Annotated[
 ]
 
 
+class MountUncertainty(_Frozen):
+    """Prior standard deviations of an accelerometer's mount and bias (calibration's MAP fit):
+    per position coordinate [m], per rotation angle [rad], per bias axis [m/s²]."""
+
+    position: PositiveFloat = 0.02
+    angle: PositiveFloat = 0.0872664626  # 5°
+    bias: PositiveFloat = 0.5
+
+
 class AccelerometerConfig(_Frozen):
     """A 3-axis accelerometer fixed to a link (Table 2 of the paper)."""
 
@@ -134,6 +143,10 @@ class AccelerometerConfig(_Frozen):
     rate: PositiveFloat = Field(description="output rate [Hz]")
     bandwidth: PositiveFloat = Field(description="first-order low-pass cutoff [Hz]")
     latency: NonNegativeFloat = Field(0.0, description="delay of the output [s]")
+    mount_uncertainty: MountUncertainty = Field(
+        default_factory=MountUncertainty,
+        description="prior std of the mount and bias for calibration",
+    )
 
 
 class PlateConfig(_Frozen):

@@ -27,13 +27,29 @@ Parameters:
 - ``mode="pose"`` (any mount): the position p0 [m] (3), a rotation vector δφ [rad] (3)
   with R0 = R0_prior exp([δφ]×), and b (3).
 
-Identifiability: at the solution the residual Jacobian J (columns scaled by 1 cm, 1° and
-0.01 m/s²) is decomposed by SVD. Directions with σ_k < ``rank_tol`` σ_max, or whose
-standard error exceeds ``max_se`` (scaled units), are *unobservable*: the estimate keeps the
-prior's value there and reports the direction (and the parameters it is made of) instead of
-a number. Standard errors are those of the observable subspace, s² (JᵀJ)⁺ with s² the
-residual variance per sample, inflated by 1 / (2 cutoff Ts) for the filtered residuals'
-correlation.
+Fit: a MAP estimate. The residuals (model - readings, normalised, :class:`_Model`) go through
+a robust loss (``least_squares(loss="soft_l1")``, f_scale 3 standard deviations), so one bad
+stretch cannot move the result; samples beyond 5 standard deviations at the solution are
+counted as outliers. The prior is the config's mount and bias with the sensor's
+``mount_uncertainty`` (config: position [m], angle [rad], bias [m/s²] per coordinate).
+
+Observability is structural: at the solution the data Jacobian J (columns scaled by the
+prior's standard deviations) is decomposed by SVD; a direction is *unobservable* only when its
+singular value is numerically zero (σ_k < ``rank_tol`` σ_max): the motion cannot separate it
+(d_S on a fixed axis, θ_S about a vertical one). There the prior is all there is; a parameter
+with more than 1 % of its weight in such a direction is reported unobservable (no number).
+Every other parameter is estimated with its posterior standard error, however large, and a
+warning is raised (``MountEstimate.warnings``) when it exceeds ``warn_se`` (in prior standard
+deviations: the data barely improve on the prior there).
+
+Fit quality: the residual RMS per axis is compared with what the sensor's spec explains
+(:func:`spec_residual`: its noise and quantisation through the same zero-phase filter, and the
+encoders' quantisation differentiated twice and carried by the lever arms); the ratio is
+``MountEstimate.spec_ratio`` (the ``calibrate`` command refuses a fit above 3 x).
+
+Edges: the samples within the zero-phase filter's settling time of either end of the log, of a
+gap in t, of a dropout of the sensor or of a saturated sample are left out and counted
+(:mod:`.edges`): a recording that starts or stops in motion rings there.
 
 The paper's case: with the joint axis fixed in space (only that joint moves), the sensor's
 position along the axis (d_S) enters neither ω × p nor ω̇ × p, nor gravity: its column is
@@ -44,8 +60,7 @@ measured mechanically. The same holds for the component of p0 along u in ``pose`
 
 Saturated samples (any axis at ±range) and missing ones (NaN: no sample that tick, or a
 dropout) are left out and counted; with the zero-phase filter the readings are filtered
-through those gaps (linear interpolation) and the samples within 1/cutoff of a saturated
-one are left out too (counted as ``extra["n_near_saturation"]``).
+through short gaps (linear interpolation).
 """
 
 from __future__ import annotations
@@ -64,9 +79,19 @@ from scipy.spatial.transform import Rotation
 from sea_multilink.config import DhMount
 from sea_multilink.errors import IdentificationError
 from sea_multilink.estimation.accel_model import SensorGeometry
-from sea_multilink.estimation.differentiation import DEFAULT_WINDOW_S, offline_smooth
+from sea_multilink.estimation.differentiation import (
+    DEFAULT_WINDOW_S,
+    offline_smooth,
+    savgol_window_length,
+)
 from sea_multilink.estimation.offsets import OffsetPropagator
-from sea_multilink.identification.states import DEFAULT_CUTOFF_HZ, zero_phase
+from sea_multilink.identification.edges import segments, settling_time, usable_samples
+from sea_multilink.identification.states import (
+    DEFAULT_CUTOFF_HZ,
+    DEFAULT_ORDER,
+    zero_phase,
+    zero_phase_states,
+)
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot, joint_axis_frame
 
@@ -76,8 +101,6 @@ CalibrationMode = Literal["auto", "dh", "pose"]
 
 DH_PARAMS = ("theta_S", "d_S", "r_S", "alpha_S", "b_x", "b_y", "b_z")
 POSE_PARAMS = ("p_x", "p_y", "p_z", "phi_x", "phi_y", "phi_z", "b_x", "b_y", "b_z")
-_DH_SCALE = np.array([math.radians(1), 0.01, 0.01, math.radians(1), 0.01, 0.01, 0.01])
-_POSE_SCALE = np.array([0.01] * 3 + [math.radians(1)] * 3 + [0.01] * 3)
 
 
 def _skew(v: FloatArray) -> FloatArray:
@@ -102,14 +125,20 @@ class MountEstimate:
 
     Attributes:
         sensor, joint: names. mode: "dh" or "pose". names: parameter names.
-        value: estimate (prior values in unobservable directions). std_error: per parameter
-            (NaN where unobservable). observable: per parameter, False when the parameter
+        value: MAP estimate (the prior's values in unobservable directions). std_error:
+            posterior standard error per parameter (NaN where unobservable). observable: per parameter, False when the parameter
             has more than 1 % of its (squared, scaled) weight in an unobservable direction:
             its value would otherwise depend on the prior.
         unobservable: text of each unobservable direction. hint: which motion would help.
         p0 [m], R0: the mount in the joint's child frame; bias [m/s²].
         rms_residual: per axis [m/s²]. n_used, n_saturated, n_missing: sample counts.
-        singular_values: of the scaled Jacobian. cond: σ_max / σ_min over observable ones.
+        singular_values: of the prior-scaled data Jacobian. cond: σ_max / σ_min over the
+            observable ones.
+        spec_rms: residual RMS per axis the sensor's spec explains [m/s²]
+            (:func:`spec_residual`); spec_ratio: rms_residual / spec_rms per axis.
+        warnings: weakly determined parameters (large posterior standard errors).
+        extra: ``left_out`` (counts by reason, :mod:`.edges`), ``n_outliers`` (samples
+            beyond 5 spec standard deviations), ``settle_s``.
     """
 
     sensor: str
@@ -130,6 +159,9 @@ class MountEstimate:
     n_missing: int
     singular_values: FloatArray
     cond: float
+    spec_rms: float = float("nan")
+    spec_ratio: FloatArray = field(default_factory=lambda: np.full(3, np.nan))
+    warnings: tuple[str, ...] = ()
     extra: dict[str, object] = field(default_factory=dict)
     #: measured - model at the solution, per used sample [m/s²], (n_used, 3), at times t [s]
     residuals: FloatArray | None = field(default=None, repr=False)
@@ -167,8 +199,39 @@ def _hint(unobs: list[str]) -> str:
     return "; ".join(parts)
 
 
+def _variance_gains(Ts: float, cutoff: float | None, window_s: float) -> tuple[float, float]:
+    """Variance gains for white noise of (the reading's filter, the encoders' filter followed by
+    two central differences) [1, 1/s⁴]: sums of squared impulse responses."""
+    n = 4001
+    delta = np.zeros(n)
+    delta[n // 2] = 1.0
+    if cutoff is None:
+        _, _, dd = offline_smooth(delta[:, None], Ts, window_s=window_s)
+        return 1.0, float(np.sum(dd**2))
+    x = zero_phase(delta, Ts, cutoff)
+    dd = np.gradient(np.gradient(x, Ts), Ts)
+    return float(np.sum(x**2)), float(np.sum(dd**2))
+
+
+def spec_residual(
+    robot: SeaRobot, k: int, Ts: float, cutoff: float | None, window_s: float, q: FloatArray
+) -> float:
+    """RMS per axis [m/s²] of the residual the sensor's spec explains at the true mount:
+    (noise² + resolution²/12) through the readings' filter, plus each joint's encoder
+    quantisation (step²/12) differentiated twice and carried by the sensor's lever arm about
+    that joint (the frame Jacobian at pose q)."""
+    acc = robot.config.accelerometers[k]
+    g_acc, g_dd = _variance_gains(Ts, cutoff, window_s)
+    var = g_acc * (acc.noise**2 + acc.resolution**2 / 12.0)
+    J = robot._frame_jacobian(q, robot.sensor_frame_ids[k], pin.LOCAL_WORLD_ALIGNED)[:3]
+    lever = np.linalg.norm(J, axis=0)
+    var += float(np.sum((lever * robot.link_encoder_step) ** 2)) / 12.0 * g_dd
+    return math.sqrt(var)
+
+
 class _Model:
-    """Precomputed, filtered and delayed A (N, 3) and L (N, 3, 3) of one sensor."""
+    """Precomputed, filtered and delayed A (N, 3) and L (N, 3, 3) of one sensor, the readings
+    y, and which samples are used (:mod:`.edges`)."""
 
     def __init__(
         self,
@@ -186,26 +249,32 @@ class _Model:
         missing = ~np.all(np.isfinite(meas), axis=1)
         lim = acc_cfg.range * (1 - 1e-9) - 0.5 * acc_cfg.resolution
         saturated = ~missing & np.any(np.abs(np.nan_to_num(meas)) >= lim, axis=1)
-        near = np.zeros_like(saturated)
+        good = ~missing & ~saturated
+        if np.count_nonzero(good) < 2:
+            raise IdentificationError(f"sensor '{acc_cfg.name}' has no samples in the log")
         if cutoff is None:
-            q, dq, ddq = offline_smooth(log.q, Ts, window_s=window_s)
+            settle = window_s
+            q, dq, ddq = np.empty_like(log.q), np.empty_like(log.q), np.empty_like(log.q)
+            for sl in segments(log.t, Ts):
+                if sl.stop - sl.start > savgol_window_length(window_s, Ts):
+                    q[sl], dq[sl], ddq[sl] = offline_smooth(log.q[sl], Ts, window_s=window_s)
+                else:
+                    q[sl], dq[sl], ddq[sl] = log.q[sl], 0.0, 0.0
         else:
-            q = zero_phase(log.q, Ts, cutoff)
-            dq = np.gradient(q, Ts, axis=0)
-            ddq = np.gradient(dq, Ts, axis=0)
-            good = ~missing & ~saturated
-            if np.count_nonzero(good) < 2:
-                raise IdentificationError(f"sensor '{acc_cfg.name}' has no samples in the log")
-            # filter through the gaps (linear interpolation), then leave the gaps out, and
-            # the samples within 1/cutoff of a saturated one (the filter spreads its error)
+            settle = settling_time(cutoff, DEFAULT_ORDER)
+            q, dq, ddq = zero_phase_states(log.q, log.t, Ts, cutoff)
+            # filter the readings through short gaps and clipped samples (linear
+            # interpolation); the samples near long gaps and clipping are left out below
             idx = np.nonzero(good)[0]
             filled = np.column_stack(
                 [np.interp(np.arange(len(meas)), idx, meas[idx, c]) for c in range(3)]
             )
-            meas = zero_phase(filled, Ts, cutoff)
-            spread = int(np.ceil(1.0 / (cutoff * Ts)))
-            near = np.convolve(saturated, np.ones(2 * spread + 1), "same") > 0
-            near &= ~missing & ~saturated
+            meas, _, _ = zero_phase_states(filled, log.t, Ts, cutoff)
+        # a run of missing samples longer than the sensor's own sample period is a dropout
+        per_sample = max(1, int(round(1.0 / (acc_cfg.rate * Ts))))
+        keep = usable_samples(
+            log.t, Ts, settle, missing=missing, saturated=saturated, max_missing=per_sample
+        )
         prop = OffsetPropagator(robot, geom, "model")
         N = log.n_ticks
         wP, dwP, aP = np.empty((N, 3)), np.empty((N, 3)), np.empty((N, 3))
@@ -226,16 +295,21 @@ class _Model:
         L = _skew(dW) + Sw @ Sw
         alpha = math.exp(-2 * math.pi * acc_cfg.bandwidth * Ts)
         A, L = _lowpass(A, alpha), _lowpass(L, alpha)
-        d = int(np.rint(acc_cfg.latency / Ts))
+        # whole ticks, as the simulator's channel rounds (np.rint); the ratio is rounded to 6
+        # decimals first, so that a half-tick latency does not flip with the log's median Ts
+        d = int(np.rint(round(acc_cfg.latency / Ts, 6)))
+        use = keep.use
         if d > 0:
             A, L, meas = A[:-d], L[:-d], meas[d:]
-            missing, saturated, near = missing[d:], saturated[d:], near[d:]
-        use = ~missing & ~saturated & ~near
+            use = use[d:] & use[:-d]
         self.t = log.t[d:][use]  # times of the samples used [s]
-        self.n_missing, self.n_saturated = int(missing.sum()), int(saturated.sum())
-        self.n_near_saturation = int(near.sum())
+        self.usable = keep
+        self.n_missing, self.n_saturated = keep.n_missing, keep.n_saturated
         self.A, self.L, self.y = A[use], L[use], meas[use]
-        self.noise = max(acc_cfg.noise, 1e-4)
+        self.spec = spec_residual(robot, k, Ts, cutoff, window_s, np.median(log.q, axis=0))
+        g_acc, _ = _variance_gains(Ts, cutoff, window_s)
+        #: the filtered residuals are correlated: one independent sample per 1 / g_acc ticks
+        self.inflation = 1.0 / g_acc
         self.joint, self.axis = j, u
 
     def predict(self, p0: FloatArray, R0: FloatArray, b: FloatArray) -> FloatArray:
@@ -269,6 +343,23 @@ def _axis_frame(robot: SeaRobot, k: int) -> pin.SE3:
     return pin.SE3(link.placement) * joint_axis_frame(axis_link)
 
 
+def _robust_loss(n_data: int, c: float):  # noqa: ANN202 (scipy's loss-callable protocol)
+    """soft_l1 with threshold √c on the first ``n_data`` residuals, plain squares on the
+    rest (the prior): least_squares' callable loss, z = f², returns (ρ, ρ', ρ'')."""
+
+    def loss(z: FloatArray) -> FloatArray:
+        out = np.empty((3, len(z)))
+        zd = z[:n_data]
+        t = 1.0 + zd / c
+        out[0, :n_data] = 2.0 * c * (np.sqrt(t) - 1.0)
+        out[1, :n_data] = 1.0 / np.sqrt(t)
+        out[2, :n_data] = -0.5 / c * t**-1.5
+        out[0, n_data:], out[1, n_data:], out[2, n_data:] = z[n_data:], 1.0, 0.0
+        return out
+
+    return loss
+
+
 def calibrate_accelerometer(
     robot: SeaRobot,
     log: SeaLog,
@@ -278,15 +369,15 @@ def calibrate_accelerometer(
     window_s: float = DEFAULT_WINDOW_S,
     cutoff: float | None = DEFAULT_CUTOFF_HZ,
     rank_tol: float = 1e-6,
-    max_se: float = 0.5,
-    prior_weight: float = 1e-6,
+    warn_se: float = 0.5,
+    robust_sd: float = 3.0,
 ) -> MountEstimate:
     """Estimate one accelerometer's mount and bias from a log (see the module docstring).
 
     Args:
-        robot: kinematics, the sensor's specs (noise, range, bandwidth, latency) and the
-            prior mount and bias (the config's values: the starting point, kept in the
-            unobservable directions).
+        robot: kinematics, the sensor's specs (noise, range, bandwidth, latency, rate), the
+            prior mount and bias (the config's values: the starting point and the prior's
+            mean) and the prior's ``mount_uncertainty``.
         log: a run with the sensor's joint moving (and the others still, or moving:
             the model handles both).
         sensor: accelerometer name. mode: "dh" (seven parameters), "pose" (nine), or
@@ -295,12 +386,12 @@ def calibrate_accelerometer(
             accelerometer readings (:mod:`.states`; the same filter on both sides of the
             residual), or None for the Savitzky–Golay ``offline_smooth`` of the encoders
             only, with window ``window_s`` [s] (docs/identification.md compares them).
-        rank_tol: relative singular value below which a direction is unobservable.
-        max_se: a direction whose standard error exceeds this (in the scaled units 1 cm,
-            1°, 0.01 m/s²: 0.5 = 5 mm, 0.5°, 0.005 m/s²) is reported as unobservable too
-            (the motion determines it too poorly to return a number).
-        prior_weight: weight of the pull towards the prior (per scaled parameter,
-            relative to one sample); it only matters in the unobservable directions.
+        rank_tol: relative singular value (of the prior-scaled data Jacobian) below which a
+            direction is unobservable (numerically zero).
+        warn_se: a posterior standard error above this fraction of the prior's is warned
+            about (the data barely determine that parameter).
+        robust_sd: threshold of the soft_l1 loss, in standard deviations of the residual
+            the spec explains.
 
     Raises:
         IdentificationError: unknown sensor or mode, or fewer usable samples than 10 x the
@@ -314,20 +405,27 @@ def calibrate_accelerometer(
     if mode not in ("auto", "dh", "pose"):
         raise IdentificationError(f"mode must be 'auto', 'dh' or 'pose', got {mode!r}")
     k = robot.sensor_names.index(sensor)
+    acc_cfg = robot.config.accelerometers[k]
     if mode == "auto":
-        mode = "dh" if isinstance(robot.config.accelerometers[k].mount, DhMount) else "pose"
+        mode = "dh" if isinstance(acc_cfg.mount, DhMount) else "pose"
     geom = SensorGeometry.from_robot(robot)
     model = _Model(robot, log, k, window_s, geom, cutoff)
     names = DH_PARAMS if mode == "dh" else POSE_PARAMS
-    scale = _DH_SCALE if mode == "dh" else _POSE_SCALE
+    unc = acc_cfg.mount_uncertainty
+    P, A_, B = unc.position, unc.angle, unc.bias
+    scale = np.array(
+        [A_, P, P, A_, B, B, B] if mode == "dh" else [P, P, P, A_, A_, A_, B, B, B], float
+    )
+    counts = model.usable.counts()
     if len(model.y) < 10 * len(names):
+        left = ", ".join(f"{v} {n}" for n, v in counts.items() if v)
         raise IdentificationError(
-            f"calibration of '{sensor}': {len(model.y)} usable samples ({model.n_saturated} "
-            f"saturated, {model.n_missing} missing left out); at least {10 * len(names)} needed"
+            f"calibration of '{sensor}': {len(model.y)} usable samples of {log.n_ticks} "
+            f"(left out: {left}); at least {10 * len(names)} needed"
         )
     G = _axis_frame(robot, k)
     p_prior, R_prior, b_prior = geom.p0[k], geom.R0[k], geom.bias[k]
-    mount = robot.config.accelerometers[k].mount
+    mount = acc_cfg.mount
     if mode == "dh":
         dh0 = (
             np.array([mount.theta_S, mount.d_S, mount.r_S, mount.alpha_S])
@@ -344,44 +442,64 @@ def calibrate_accelerometer(
             return p0, R0, x[4:7]
         return x[:3], R_prior @ Rotation.from_rotvec(x[3:6]).as_matrix(), x[6:9]
 
-    sqrt_n = math.sqrt(len(model.y))
+    # data residuals in units of the spec's standard deviation, divided by √inflation so
+    # that their sum of squares counts independent samples only (the filtered residuals
+    # are correlated); the prior's residuals are z = (x - x_prior) / prior std
+    unit = model.spec * math.sqrt(model.inflation)
+    n_data = 3 * len(model.y)
+
+    def resid_data(z: FloatArray) -> FloatArray:
+        p0, R0, b = mount_of(x_prior + z * scale)
+        return ((model.predict(p0, R0, b) - model.y) / unit).ravel()
 
     def resid(z: FloatArray) -> FloatArray:
-        x = x_prior + z * scale
-        p0, R0, b = mount_of(x)
-        r = (model.predict(p0, R0, b) - model.y).ravel() / model.noise
-        return np.concatenate([r, prior_weight * sqrt_n * z])
+        return np.concatenate([resid_data(z), z])
 
-    sol = least_squares(resid, np.zeros(len(names)), method="lm", xtol=1e-12, ftol=1e-12)
-    x = x_prior + sol.x * scale
-    J = sol.jac[: 3 * len(model.y)]
-    _, s, Vt = np.linalg.svd(J, full_matrices=False)
+    f0 = robust_sd / math.sqrt(model.inflation)  # robust_sd spec std in residual units
+    sol = least_squares(
+        resid,
+        np.zeros(len(names)),
+        method="trf",
+        loss=_robust_loss(n_data, f0**2),
+        x_scale=1.0,
+        xtol=1e-12,
+        ftol=1e-12,
+        gtol=1e-12,
+    )
+    z = sol.x
+    x = x_prior + z * scale
     p0, R0, b = mount_of(x)
     r = model.predict(p0, R0, b) - model.y
-    s2 = float(np.sum((r / model.noise) ** 2)) / max(r.size - len(names), 1)
-    # filtered residuals are correlated: one independent sample per 1 / (2 cutoff) s
-    s2 *= 1.0 if cutoff is None else max(1.0, 1.0 / (2.0 * cutoff * log.Ts))
-    with np.errstate(divide="ignore"):
-        se_dir = np.sqrt(s2) / s
-    null = (s < rank_tol * s[0]) | (se_dir > max_se)
-    if null.any():  # keep the prior in the null directions: project the step out of them
-        z = sol.x - Vt[null].T @ (Vt[null] @ sol.x)
-        x = x_prior + z * scale
-        p0, R0, b = mount_of(x)
-        r = model.predict(p0, R0, b) - model.y
-    V_obs = Vt[~null].T
-    cov_z = s2 * (V_obs / s[~null] ** 2) @ V_obs.T
-    se = np.sqrt(np.maximum(np.diag(cov_z), 0.0)) * scale
+    # data Jacobian at the solution (central differences; columns in prior std units)
+    J = np.empty((n_data, len(names)))
+    for i in range(len(names)):
+        dz = np.zeros(len(names))
+        dz[i] = 1e-6
+        J[:, i] = (resid_data(z + dz) - resid_data(z - dz)) / 2e-6
+    _, sv, Vt = np.linalg.svd(J, full_matrices=False)
+    null = sv < rank_tol * sv[0]
+    # residual variance beyond the spec's inflates the covariance (never deflates it)
+    s2 = max(1.0, float(np.mean((r / model.spec) ** 2)))
+    cov_z = np.linalg.inv(J.T @ J / s2 + np.eye(len(names)))
+    se_z = np.sqrt(np.maximum(np.diag(cov_z), 0.0))
+    se = se_z * scale
     weight_null = np.sum(Vt[null] ** 2, axis=0) if null.any() else np.zeros(len(names))
     # A parameter is reported only when the unobservable directions leave it untouched (under
-    # 1 % of its squared weight): otherwise its value would depend on the prior.
+    # 1 % of its squared weight): otherwise its value is the prior's.
     observable = weight_null <= 0.01
     se[~observable] = np.nan
     unobs = []
     for v in Vt[null]:
         order = np.argsort(-np.abs(v))
         unobs.append(" ".join(f"{v[i]:+.2f}·{names[i]}" for i in order if abs(v[i]) >= 0.1))
-    hint = _hint(unobs)
+    warnings = tuple(
+        f"{names[i]} is weakly determined: standard error {se[i]:.3g} is "
+        f"{100 * se_z[i]:.0f} % of the prior's {scale[i]:.3g} (mount_uncertainty)"
+        for i in range(len(names))
+        if observable[i] and se_z[i] > warn_se
+    )
+    rms = np.sqrt(np.mean(r**2, axis=0))
+    n_outliers = int(np.count_nonzero(np.max(np.abs(r), axis=1) > 5.0 * model.spec))
     return MountEstimate(
         sensor=sensor,
         joint=robot.joint_names[model.joint],
@@ -391,17 +509,25 @@ def calibrate_accelerometer(
         std_error=se,
         observable=observable,
         unobservable=tuple(unobs),
-        hint=hint,
+        hint=_hint(unobs),
         p0=p0,
         R0=R0,
         bias=np.asarray(b, float),
-        rms_residual=np.sqrt(np.mean(r**2, axis=0)),
+        rms_residual=rms,
         n_used=len(model.y),
         n_saturated=model.n_saturated,
         n_missing=model.n_missing,
-        extra={"n_near_saturation": model.n_near_saturation},
-        singular_values=s,
-        cond=float(s[0] / s[~null][-1]) if (~null).any() else float("inf"),
+        extra={
+            "left_out": counts,
+            "n_near_saturation": model.usable.n_near_saturation,
+            "n_outliers": n_outliers,
+            "settle_s": model.usable.settle_s,
+        },
+        singular_values=sv,
+        cond=float(sv[0] / sv[~null][-1]) if (~null).any() else float("inf"),
+        spec_rms=model.spec,
+        spec_ratio=rms / model.spec,
+        warnings=warnings,
         residuals=-r,
         residual_t=model.t,
     )
