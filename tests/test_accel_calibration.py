@@ -57,7 +57,9 @@ def test_model_matches_accel_model() -> None:
             x = np.column_stack([qs[i], dqs[i], ddqs[i]])
             prop.update_from_states(x, None)
             h, _ = predict_specific_force(geom, x, prop.w_P, prop.dw_P, prop.a_P, jacobian=False)
-            np.testing.assert_allclose(pred[i], h[k], atol=1e-2)  # LPF lag: ~3e-3
+            u = int(np.searchsorted(model.t, t[i]))  # the edges are left out
+            assert model.t[u] == t[i]
+            np.testing.assert_allclose(pred[u], h[k], atol=1e-2)  # LPF lag: ~3e-3
 
 
 @pytest.mark.parametrize(
@@ -73,19 +75,25 @@ def test_mount_and_bias_within_tolerance(name: str, sensor: str) -> None:
     dp, ang, db = _errors(true, est, k)
     assert est.n_used >= 4900
     if sensor == "acc_link1":
-        # vertical yaw axis: the heading about the axis (theta_S) and the tilt-bias mix are
-        # unobservable from yaw alone; they are reported, not returned, and everything that
-        # is returned meets the tolerances
+        # vertical yaw axis, fixed in space: the heading about the axis (theta_S) and the
+        # position along it (d_S) are structurally unobservable from yaw alone (reported, no
+        # number); the tilt-bias mix is only weakly determined: estimated, with a
+        # standard error and a warning
         obs = dict(zip(est.names, est.observable, strict=True))
-        assert not obs["theta_S"] and not obs["b_y"] and not obs["b_z"]
-        assert est.unobservable
+        assert not obs["theta_S"] and np.isnan(est.std_error[0]) and not obs["d_S"]
+        assert any("theta_S" in u for u in est.unobservable)
+        assert all(obs[n] for n in est.names if n not in ("theta_S", "d_S"))
+        assert any("b_y" in w for w in est.warnings)
         cfg = load_config(name).accelerometers[k]
         m = cfg.mount
         truth = {"r_S": m.r_S, "alpha_S": m.alpha_S, "b_x": cfg.bias[0]}  # type: ignore[union-attr]
         err = {n: abs(est.value[est.names.index(n)] - v) for n, v in truth.items()}
-        assert obs["r_S"] and err["r_S"] < 0.002, err
-        assert obs["alpha_S"] and np.degrees(err["alpha_S"]) < 0.5, err
-        assert obs["b_x"] and err["b_x"] < 0.005, err
+        assert err["r_S"] < 0.002, err
+        assert np.degrees(err["alpha_S"]) < 0.5, err
+        assert err["b_x"] < 0.005, err
+        for n in ("b_y", "b_z"):  # within 4 standard errors of the truth
+            i = est.names.index(n)
+            assert abs(est.value[i] - cfg.bias[i - 4]) < 4 * est.std_error[i] + 1e-3, n
         return
     assert dp < 0.002, dp
     assert ang < 0.5, ang
@@ -119,7 +127,10 @@ def test_saturated_and_missing_samples_left_out_and_counted() -> None:
     assert est.n_saturated >= 10
     near = int(est.extra["n_near_saturation"])  # type: ignore[call-overload]
     assert near > 0
-    assert est.n_used + est.n_missing + est.n_saturated + near == log.n_ticks
+    left = est.extra["left_out"]
+    assert left["near_saturation"] == near  # type: ignore[index]
+    assert left["near_gap"] > 0  # type: ignore[index]
+    assert est.n_used + sum(left.values()) == log.n_ticks  # type: ignore[attr-defined]
     good = calibrate_accelerometer(robot, log, "acc")
     assert np.max(np.abs(est.p0 - good.p0)) < 5e-4
 
@@ -159,7 +170,9 @@ def test_cli_calibrate(tmp_path, capsys) -> None:
     data = read_result(out)
     assert data["kind"] == "sea_multilink.accelerometer"
     assert data["parameters"]["d_S"]["observable"] is False
-    assert data["samples"] == {"used": 5500, "saturated": 0, "missing": 0}
+    settle = math.ceil(0.4788 / robot.config.Ts)  # the 10 Hz filter's settling time
+    assert data["samples"]["used"] == 5500 - 2 * settle
+    assert data["samples"]["edge"] == 2 * settle and data["samples"]["missing"] == 0
     assert "d_S: unobservable" in capsys.readouterr().out
     assert (out.parent / "acc_residuals.png").stat().st_size > 10_000  # residual figure
 

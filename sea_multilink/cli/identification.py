@@ -1,7 +1,8 @@
 """``identify``, ``calibrate`` and ``excite`` subcommands (registered by the main CLI).
 
     sea-multilink identify CONFIG LOG [--validate LOG2] [--stiffness LOG3] [--out FILE]
-    sea-multilink calibrate CONFIG LOG --sensor NAME [--mode auto|dh|pose] [--out FILE]
+    sea-multilink calibrate CONFIG LOG --sensor NAME|all [--mode auto|dh|pose] [--out FILE|DIR]
+                            [--force]
     sea-multilink excite CONFIG --out TRAJ.csv [--harmonics L] [--f0 HZ] [--seed S]
                          [--simulate LOG] [--simulate-stiffness LOG]
 
@@ -11,14 +12,22 @@ Errors of the project (SeaError subclasses) propagate to the main CLI, which pri
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from sea_multilink.calibration_files import DYNAMICS_FILE
+from sea_multilink.errors import IdentificationError, InputError
 from sea_multilink.identification.excitation import optimize_excitation
-from sea_multilink.identification.pipeline import calibrate_sensor, identify_dynamics
+from sea_multilink.identification.pipeline import (
+    calibrate_sensor,
+    fit_quality_error,
+    identify_dynamics,
+)
 from sea_multilink.identification.results import default_result_path
-from sea_multilink.log import read_log, write_log
+from sea_multilink.log import SeaLog, read_log, write_log
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
 from sea_multilink.viz.plots import (
@@ -67,31 +76,68 @@ def _identify(args: argparse.Namespace) -> int:
     return 0
 
 
-def _calibrate(args: argparse.Namespace) -> int:
-    robot = SeaRobot.from_yaml(args.config, calibrated=False)
-    log = read_log(args.log, robot)
-    est, res = calibrate_sensor(robot, log, args.sensor, mode=args.mode, source=str(args.log))
-    out = res.write(args.out or default_result_path(robot.config, f"{args.sensor}.yaml"))
+def _calibrate_one(robot: SeaRobot, log: SeaLog, sensor: str, args: argparse.Namespace,
+                   out_path: Path) -> str | None:  # fmt: skip
+    """Calibrate one sensor, print it, write its file and figure; the guard's error or None."""
+    est, res = calibrate_sensor(robot, log, sensor, mode=args.mode, source=str(args.log))
+    out = res.write(out_path)
+    print(f"accelerometer {sensor} (joint {est.joint}):")
     for i, n in enumerate(est.names):
         txt = (
             f"{est.value[i]:.6g} ± {est.std_error[i]:.2g}"
             if est.observable[i]
             else "unobservable (prior kept)"
         )
-        print(f"{n}: {txt}")
+        print(f"  {n}: {txt}")
+    left = ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in est.extra["left_out"].items() if v)  # type: ignore[attr-defined]
+    print(f"  samples: {est.n_used} used; left out: {left or 'none'}")
     print(
-        f"samples: {est.n_used} used, {est.n_saturated} saturated and {est.n_missing} missing "
-        "left out"
+        f"  residual RMS {np.array2string(est.rms_residual, precision=4)} m/s², "
+        f"{np.array2string(est.spec_ratio, precision=2)} x the spec's {est.spec_rms:.3g} m/s²; "
+        f"{est.extra['n_outliers']} outlier samples (> 5 x spec)"
     )
     for u in est.unobservable:
-        print(f"unobservable direction: {u}")
+        print(f"  unobservable direction: {u}")
+    for w in est.warnings:
+        print(f"  warning: {w}")
     if est.hint:
-        print(f"hint: {est.hint}")
-    print(f"wrote {out}")
+        print(f"  hint: {est.hint}")
+    print(f"  wrote {out}")
     if est.residuals is not None and est.residual_t is not None:
         fig = plot_calibration_residuals(est.residual_t, est.residuals, est.sensor)
         for path in save_figure(fig, out.with_name(f"{out.stem}_residuals")):
-            print(f"wrote {path}")
+            print(f"  wrote {path}")
+    return fit_quality_error(est)
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    robot = SeaRobot.from_yaml(args.config, calibrated=False)
+    log = read_log(args.log, robot)
+    if args.sensor == "all":
+        if args.out is not None and args.out.suffix in (".yaml", ".yml"):
+            raise InputError(
+                f"--out {args.out}: with --sensor all it is a directory (one <sensor>.yaml "
+                "each), not a file"
+            )
+        jobs = [
+            (
+                s,
+                args.out / f"{s}.yaml"
+                if args.out
+                else default_result_path(robot.config, f"{s}.yaml"),
+            )
+            for s in robot.sensor_names
+        ]
+    else:
+        jobs = [(args.sensor, args.out or default_result_path(robot.config, f"{args.sensor}.yaml"))]
+    failed = [e for s, path in jobs if (e := _calibrate_one(robot, log, s, args, path))]
+    for e in failed:
+        print(f"{'warning (--force)' if args.force else 'error'}: {e}", file=sys.stderr)
+    if failed and not args.force:
+        raise IdentificationError(
+            f"{len(failed)} of {len(jobs)} calibration(s) failed the fit-quality guard "
+            "(above); their files are written with fit_quality.passed: false"
+        )
     return 0
 
 
@@ -151,15 +197,21 @@ def register(subparsers: Any) -> None:
     )  # fmt: skip
     p.set_defaults(func=_identify)
 
-    p = subparsers.add_parser("calibrate", help="calibrate one accelerometer's mount and bias")
+    p = subparsers.add_parser("calibrate", help="calibrate accelerometers' mounts and biases")
     p.add_argument("config", help="robot YAML or bundled robot name")
     p.add_argument("log", type=Path, help="log in which the sensor's joint moves alone")
-    p.add_argument("--sensor", required=True, help="accelerometer name")
+    p.add_argument("--sensor", required=True, help="accelerometer name, or 'all' (a whole-arm run)")
     p.add_argument("--mode", choices=["auto", "dh", "pose"], default="auto")
     p.add_argument(
         "--out", type=Path, default=None,
-        help="result file (default: <sensor>.yaml in the config's calibration directory)",
+        help="result file (default: <sensor>.yaml in the config's calibration directory); "
+        "with --sensor all a directory (default: the calibration directory)",
     )  # fmt: skip
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="exit 0 even when the residual exceeds 3 x what the sensor's spec explains",
+    )
     p.set_defaults(func=_calibrate)
 
     p = subparsers.add_parser("excite", help="optimise an excitation trajectory, write CSV")

@@ -7,6 +7,8 @@ simulator under the motor-side position controller.
 - ``excitation``: a finite Fourier series on every joint, plates removed (identification).
 - ``calibration``: one joint at a time swings while the others stay at zero, plates removed
   (accelerometer calibration, section 3.3).
+- ``calibration-arm``: every joint moves at once between random poses (whole-arm
+  calibration: the upstream joints tilt each axis, so d_S becomes observable).
 """
 
 from __future__ import annotations
@@ -228,10 +230,40 @@ def calibration(
     )
 
 
+def calibration_arm(
+    robot: SeaRobot, *, duration: float = 16.0, amplitude: float = 0.8, seed: int = 0
+) -> Scenario:
+    """Every joint moves at once (whole-arm calibration, ``calibrate --sensor all``): minimum-
+    jerk moves every 1.2 s between random poses within ±``amplitude`` [rad] of home (clipped
+    to the limits), so that each joint axis is tilted and turned by the joints upstream and
+    the positions along the axes (d_S) become observable; plates removed. A real arm can
+    follow it: rest-to-rest moves of bounded speed."""
+    q_home = home_pose(robot)
+    rng = np.random.default_rng(seed)
+    lo, hi = robot.q_lower + 0.05, robot.q_upper - 0.05
+    step = 1.2
+    n_moves = max(2, int((duration - 2.0) / step))
+    times = [0.0, 0.5]
+    points = [q_home.copy(), q_home.copy()]
+    for i in range(n_moves):
+        q = q_home + rng.uniform(-amplitude, amplitude, robot.n)
+        points.append(np.clip(q, lo, hi) if i < n_moves - 1 else q_home.copy())
+        times.append(times[-1] + step)
+    return Scenario(
+        "calibration-arm",
+        MinJerkPath(np.array(times), np.array(points)),
+        q_home,
+        times[-1] + 0.5,
+        contacts=False,
+        info={"joints": list(robot.joint_names)},
+    )
+
+
 SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "seven-stage": seven_stage,
     "excitation": excitation,
     "calibration": calibration,
+    "calibration-arm": calibration_arm,
 }
 
 

@@ -99,6 +99,11 @@ FloatArray = NDArray[np.float64]
 
 CalibrationMode = Literal["auto", "dh", "pose"]
 
+#: Accuracy targets of a calibration (issue 11): a larger standard error is warned about.
+TARGET_POSITION = 0.5e-3  # [m]
+TARGET_ANGLE = math.radians(0.05)  # [rad]
+TARGET_BIAS = 0.002  # [m/s²]
+
 DH_PARAMS = ("theta_S", "d_S", "r_S", "alpha_S", "b_x", "b_y", "b_z")
 POSE_PARAMS = ("p_x", "p_y", "p_z", "phi_x", "phi_y", "phi_z", "b_x", "b_y", "b_z")
 
@@ -126,9 +131,9 @@ class MountEstimate:
     Attributes:
         sensor, joint: names. mode: "dh" or "pose". names: parameter names.
         value: MAP estimate (the prior's values in unobservable directions). std_error:
-            posterior standard error per parameter (NaN where unobservable). observable: per parameter, False when the parameter
-            has more than 1 % of its (squared, scaled) weight in an unobservable direction:
-            its value would otherwise depend on the prior.
+            posterior standard error per parameter (NaN where unobservable). observable:
+            per parameter, False when the parameter has more than 1 % of its (squared,
+            scaled) weight in an unobservable direction: its value is the prior's.
         unobservable: text of each unobservable direction. hint: which motion would help.
         p0 [m], R0: the mount in the joint's child frame; bias [m/s²].
         rms_residual: per axis [m/s²]. n_used, n_saturated, n_missing: sample counts.
@@ -271,7 +276,7 @@ class _Model:
             )
             meas, _, _ = zero_phase_states(filled, log.t, Ts, cutoff)
         # a run of missing samples longer than the sensor's own sample period is a dropout
-        per_sample = max(1, int(round(1.0 / (acc_cfg.rate * Ts))))
+        per_sample = max(1, round(1.0 / (acc_cfg.rate * Ts)))
         keep = usable_samples(
             log.t, Ts, settle, missing=missing, saturated=saturated, max_missing=per_sample
         )
@@ -343,7 +348,7 @@ def _axis_frame(robot: SeaRobot, k: int) -> pin.SE3:
     return pin.SE3(link.placement) * joint_axis_frame(axis_link)
 
 
-def _robust_loss(n_data: int, c: float):  # noqa: ANN202 (scipy's loss-callable protocol)
+def _robust_loss(n_data: int, c: float):
     """soft_l1 with threshold √c on the first ``n_data`` residuals, plain squares on the
     rest (the prior): least_squares' callable loss, z = f², returns (ρ, ρ', ρ'')."""
 
@@ -388,7 +393,8 @@ def calibrate_accelerometer(
             only, with window ``window_s`` [s] (docs/identification.md compares them).
         rank_tol: relative singular value (of the prior-scaled data Jacobian) below which a
             direction is unobservable (numerically zero).
-        warn_se: a posterior standard error above this fraction of the prior's is warned
+        warn_se: a posterior standard error above this fraction of the prior's, or above
+            the accuracy targets (TARGET_POSITION, TARGET_ANGLE, TARGET_BIAS), is warned
             about (the data barely determine that parameter).
         robust_sd: threshold of the soft_l1 loss, in standard deviations of the residual
             the spec explains.
@@ -492,11 +498,16 @@ def calibrate_accelerometer(
     for v in Vt[null]:
         order = np.argsort(-np.abs(v))
         unobs.append(" ".join(f"{v[i]:+.2f}·{names[i]}" for i in order if abs(v[i]) >= 0.1))
+    target = np.array(
+        [TARGET_ANGLE, TARGET_POSITION, TARGET_POSITION, TARGET_ANGLE] + [TARGET_BIAS] * 3
+        if mode == "dh"
+        else [TARGET_POSITION] * 3 + [TARGET_ANGLE] * 3 + [TARGET_BIAS] * 3
+    )
     warnings = tuple(
-        f"{names[i]} is weakly determined: standard error {se[i]:.3g} is "
-        f"{100 * se_z[i]:.0f} % of the prior's {scale[i]:.3g} (mount_uncertainty)"
+        f"{names[i]} is weakly determined by this motion: standard error {se[i]:.3g} "
+        f"({100 * se_z[i]:.0f} % of the prior's {scale[i]:.3g}, mount_uncertainty)"
         for i in range(len(names))
-        if observable[i] and se_z[i] > warn_se
+        if observable[i] and (se_z[i] > warn_se or se[i] > target[i])
     )
     rms = np.sqrt(np.mean(r**2, axis=0))
     n_outliers = int(np.count_nonzero(np.max(np.abs(r), axis=1) > 5.0 * model.spec))

@@ -18,6 +18,7 @@ filter each contiguous :func:`segments` separately and keep the samples
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -44,7 +45,7 @@ def segments(t: FloatArray, Ts: float) -> list[slice]:
     """Contiguous runs of ticks: split where t jumps by more than GAP_FACTOR · Ts."""
     cut = np.nonzero(np.diff(np.asarray(t, float)) > GAP_FACTOR * Ts)[0] + 1
     bounds = [0, *cut.tolist(), len(t)]
-    return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+    return [slice(a, b) for a, b in itertools.pairwise(bounds)]
 
 
 def _dilate(mask: BoolArray, k: int) -> BoolArray:
@@ -127,7 +128,7 @@ def usable_samples(
     saturated = (np.zeros(N, bool) if saturated is None else np.asarray(saturated, bool)) & (
         ~missing
     )
-    k = int(math.ceil(settle_s / Ts))
+    k = math.ceil(settle_s / Ts)
     edge = np.zeros(N, bool)
     segs = segments(t, Ts)
     for s in segs:

@@ -280,11 +280,41 @@ def calibration_result(
         bias_observable=bias_obs,
         unobservable=list(est.unobservable),
         hint=est.hint,
-        samples={"used": est.n_used, "saturated": est.n_saturated, "missing": est.n_missing},
+        samples={"used": est.n_used, **est.extra["left_out"]},  # type: ignore[dict-item]
         rms_residual=[float(v) for v in est.rms_residual],
         cond=est.cond,
         source=source,
         date=utc_now(),
+        fit_quality={
+            "spec_rms": float(est.spec_rms),
+            "ratio": [float(v) for v in est.spec_ratio],
+            "limit": FIT_QUALITY_LIMIT,
+            "passed": fit_quality_error(est) is None,
+            "n_outliers": int(est.extra.get("n_outliers", 0)),  # type: ignore[call-overload]
+        },
+        warnings=list(est.warnings),
+    )
+
+
+#: A calibration whose residual RMS exceeds this multiple of the spec's is refused.
+FIT_QUALITY_LIMIT = 3.0
+
+
+def fit_quality_error(est: MountEstimate, limit: float = FIT_QUALITY_LIMIT) -> str | None:
+    """None when the residual RMS of every axis is within ``limit`` x what the sensor's spec
+    explains, else the message naming the likely causes."""
+    ratio = np.asarray(est.spec_ratio, float)
+    if np.all(ratio <= limit):
+        return None
+    axes = ", ".join(f"{a} {r:.1f}x" for a, r in zip("xyz", ratio, strict=True))
+    return (
+        f"calibration of '{est.sensor}' does not fit: residual RMS per axis "
+        f"{np.array2string(est.rms_residual, precision=4)} m/s² is {axes} what the spec "
+        f"explains ({est.spec_rms:.3g} m/s²; limit {limit:g}x). Likely causes: a wrong "
+        "`link` or `joint` for the sensor in the config; a URDF frame that differs from the "
+        "real one; the sensor's filter (bandwidth) or latency differing from the config's; "
+        "timing between the encoder and the accelerometer. The result file records the "
+        "ratio; --force accepts the fit anyway"
     )
 
 

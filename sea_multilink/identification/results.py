@@ -135,7 +135,9 @@ class SensorCalibrationResult:
         sensor, joint, link: names. mode: "dh" or "pose". params: per parameter value,
         std_error, observable. mount_xyz [m], mount_rpy [rad]: in the link frame (URDF
         form, what the config takes). bias [m/s²]. unobservable: directions. hint: text.
-        samples: used / saturated / missing counts. rms_residual [m/s²] per axis.
+        samples: used and left-out counts by reason (:mod:`.edges`). rms_residual [m/s²] per
+        axis. fit_quality: the spec's residual [m/s²], the ratio per axis, the guard's limit
+        and whether the fit passed it, outliers. warnings: weakly determined parameters.
         source: the log. date: UTC.
     """
 
@@ -155,6 +157,8 @@ class SensorCalibrationResult:
     cond: float
     source: str
     date: str
+    fit_quality: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -173,6 +177,8 @@ class SensorCalibrationResult:
             "hint": self.hint,
             "samples": self.samples,
             "rms_residual": self.rms_residual,
+            "fit_quality": self.fit_quality,
+            "warnings": self.warnings,
             "cond": self.cond,
         }
 

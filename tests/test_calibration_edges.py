@@ -1,0 +1,208 @@
+"""Calibration on recordings as users bring them (issue 11): logs that start and stop
+mid-swing, a 0.3 s dropout, a URDF with a rotation in every joint origin and a tilted axis
+(tests/data/rotated3), the fit-quality guard, structural observability, whole-arm runs."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from sea_multilink.config import load_config
+from sea_multilink.errors import IdentificationError
+from sea_multilink.estimation.accel_model import SensorGeometry
+from sea_multilink.experiments.identification_runs import uncalibrated
+from sea_multilink.experiments.scenarios import calibration, calibration_arm, run_scenario
+from sea_multilink.identification import accel_calibration as ac
+from sea_multilink.identification.edges import settling_time, usable_samples
+from sea_multilink.log import SeaLog, read_log, write_log
+from sea_multilink.robot import SeaRobot
+
+ROTATED = str(Path(__file__).parent / "data" / "rotated3.yaml")
+
+
+def _errors(true: SeaRobot, est: ac.MountEstimate, k: int) -> tuple[float, float, float]:
+    """Position error off the joint axis [m], orientation error [deg], bias error [m/s²]."""
+    gt = SensorGeometry.from_robot(true)
+    u = gt.axis[k]
+    dp = est.p0 - gt.p0[k]
+    c = (np.trace(est.R0.T @ gt.R0[k]) - 1) / 2
+    ang = math.degrees(math.acos(min(1.0, max(-1.0, c))))
+    return (
+        float(np.linalg.norm(dp - u * (u @ dp))),
+        ang,
+        float(np.max(np.abs(est.bias - gt.bias[k]))),
+    )
+
+
+def _mid_swing(log: SeaLog, j: int) -> SeaLog:
+    """The log cut at the fastest tick of joint j in its first and last quarter: it starts
+    and stops in motion."""
+    v = np.abs(np.gradient(log.q[:, j], log.Ts))
+    n = log.n_ticks
+    i0 = int(np.argmax(v[n // 8 : n // 3])) + n // 8
+    i1 = int(np.argmax(v[2 * n // 3 : 7 * n // 8])) + 2 * n // 3
+    assert v[i0] > 0.3 and v[i1] > 0.3  # rad/s: in motion at both ends
+    return log.ticks(i0, i1 + 1)
+
+
+@pytest.fixture(scope="session")
+def rotated() -> tuple[SeaRobot, SeaRobot, SeaLog]:
+    """rotated3 (truth), its uncalibrated config, and a shoulder swing cut mid-swing."""
+    true = SeaRobot.from_yaml(ROTATED)
+    nominal = SeaRobot(uncalibrated(load_config(ROTATED)))
+    log = run_scenario(true, calibration(true, joint="shoulder", seconds_per_joint=14.0), seed=1)
+    return true, nominal, _mid_swing(log.log, 1)
+
+
+def test_usable_samples_counts_edges_gaps_and_saturation() -> None:
+    Ts = 0.002
+    t = np.concatenate([np.arange(2000), np.arange(2150, 5000)]) * Ts  # 0.3 s of rows gone
+    missing = np.zeros(len(t), bool)
+    missing[3000:3100] = True  # a dropout of the sensor
+    missing[3500] = True  # one missing sample: interpolated, not a dropout
+    sat = np.zeros(len(t), bool)
+    sat[4000:4003] = True
+    settle = settling_time(10.0, 4)
+    assert settle == pytest.approx(math.log(1e5) / (2 * math.pi * 10 * math.sin(math.pi / 8)))
+    k = math.ceil(settle / Ts)
+    u = usable_samples(t, Ts, settle, missing=missing, saturated=sat)
+    assert u.n_segments == 2
+    assert u.n_edge == 4 * k  # both ends of both segments
+    assert u.n_missing == 101 and u.n_saturated == 3
+    assert u.n_near_gap == 2 * k and u.n_near_saturation == 2 * k
+    assert int(u.use.sum()) + sum(u.counts().values()) == len(t)
+    assert not u.use[3100 + k - 1] and u.use[3100 + k + 1] and u.use[3501]
+
+
+def test_mid_swing_edges_reproduce_the_failure(rotated, monkeypatch) -> None:
+    """At the true mount, the samples near the ends of a log that stops in motion are far
+    off (the issue's failure: the filters ring there); the edge rule leaves them out."""
+    true, _, log = rotated
+    geom = SensorGeometry.from_robot(true)
+    k = 1
+
+    def rms_at_truth() -> tuple[float, float]:
+        m = ac._Model(true, log, k, 0.05, geom, 10.0)
+        r = m.predict(geom.p0[k], geom.R0[k], geom.bias[k]) - m.y
+        return float(np.max(np.sqrt(np.mean(r**2, axis=0)))), m.spec
+
+    kept, spec = rms_at_truth()
+    assert kept < 1.5 * spec
+    monkeypatch.setattr(ac, "settling_time", lambda *a, **kw: 0.0)
+    with_edges, _ = rms_at_truth()
+    assert with_edges > 10 * spec, (with_edges, spec)
+
+
+@pytest.mark.parametrize("dropout", ["none", "rows", "sensor"])
+def test_rotated_origins_mid_swing_and_dropout(rotated, dropout: str) -> None:
+    true, nominal, log = rotated
+    k = 1  # acc_link2, on the shoulder whose origin is rotated by (pi/2, 0, 0.2)
+    mid = log.n_ticks // 2
+    if dropout == "rows":  # 0.3 s of the recording lost: t jumps
+        keep = np.r_[0:mid, mid + 150 : log.n_ticks]
+        log = SeaLog(
+            log.t[keep], log.joint_names, log.sensor_names, log.q[keep], log.theta[keep],
+            log.tau_m[keep], log.acc[keep],
+        )  # fmt: skip
+    elif dropout == "sensor":  # the accelerometer silent for 0.3 s
+        acc = log.acc.copy()
+        acc[mid : mid + 150] = np.nan
+        log = replace(log, acc=acc)
+    est = ac.calibrate_accelerometer(nominal, log, "acc_link2")
+    dp, ang, db = _errors(true, est, k)
+    assert dp < 0.5e-3 and ang < 0.05 and db < 0.005, (dp, ang, db)
+    assert np.all(est.spec_ratio < 1.5), est.spec_ratio
+    left = est.extra["left_out"]
+    if dropout == "rows":
+        assert left["edge"] == 4 * math.ceil(est.extra["settle_s"] / log.Ts)  # type: ignore[index, operator]
+    if dropout == "sensor":
+        assert left["missing"] == 150 and left["near_gap"] > 0  # type: ignore[index]
+
+
+def test_horizontal_axis_rig_bias_recovered() -> None:
+    """The issue's single-joint rig case: gravity turns through the sensor frame, so the
+    bias is observable and recovered from a mid-swing log; d_S (fixed axis) is not."""
+    true = SeaRobot.from_yaml("paper_rig")
+    nominal = SeaRobot(uncalibrated(load_config("paper_rig")))
+    log = run_scenario(true, calibration(true, seconds_per_joint=12.0), seed=2).log
+    est = ac.calibrate_accelerometer(nominal, _mid_swing(log, 0), "acc")
+    obs = dict(zip(est.names, est.observable, strict=True))
+    assert not obs["d_S"] and all(obs[n] for n in est.names if n != "d_S")
+    cfg = true.config.accelerometers[0]
+    np.testing.assert_allclose(est.bias, cfg.bias, atol=0.002)
+    assert abs(math.degrees(est.value[0] - cfg.mount.theta_S)) < 0.05  # type: ignore[union-attr]
+    assert np.all(est.spec_ratio < 1.5)
+
+
+def _cli(argv: list[str]) -> int:
+    from sea_multilink.identification.cli import register
+
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return int(args.func(args))
+
+
+@pytest.fixture(scope="session")
+def arm_run(tmp_path_factory) -> tuple[Path, Path]:
+    """A whole-arm run of rotated3 (calibration-arm, cut mid-move) and its nominal config."""
+    d = tmp_path_factory.mktemp("arm")
+    true = SeaRobot.from_yaml(ROTATED)
+    log = run_scenario(true, calibration_arm(true), seed=3).log
+    log = log.window(1.9, log.t[-1] - 1.3)
+    write_log(d / "arm.csv", log)
+    raw = yaml.safe_load(Path(ROTATED).read_text())
+    raw["urdf"] = str(Path(ROTATED).with_name("rotated3.urdf"))
+    nominal = uncalibrated(load_config(ROTATED))
+    for a, acc in zip(raw["accelerometers"], nominal.accelerometers, strict=True):
+        m = acc.mount
+        a["mount"] = m.model_dump()
+        a["bias"] = [0.0, 0.0, 0.0]
+    (d / "nominal.yaml").write_text(yaml.safe_dump(raw))
+    return d / "nominal.yaml", d / "arm.csv"
+
+
+def test_whole_arm_calibration_all_sensors(arm_run, tmp_path, capsys) -> None:
+    from sea_multilink.identification.results import read_result
+
+    cfg, log = arm_run
+    out = tmp_path / "cal"
+    assert _cli(["calibrate", str(cfg), str(log), "--sensor", "all", "--out", str(out)]) == 0
+    true = SeaRobot.from_yaml(ROTATED)
+    gt = SensorGeometry.from_robot(true)
+    for k, s in enumerate(true.sensor_names):
+        data = read_result(out / f"{s}.yaml")
+        assert data["fit_quality"]["passed"] is True
+        assert max(data["fit_quality"]["ratio"]) < 1.5
+        if k > 0:  # an upstream joint tilts the axis: the position along it is recovered
+            assert data["unobservable"] == []
+            robot = SeaRobot(load_config(str(cfg)))
+            est = ac.calibrate_accelerometer(robot, read_log(log, robot), s)
+            assert np.max(np.abs(est.p0 - gt.p0[k])) < 1e-3
+    assert "accelerometer acc_link3" in capsys.readouterr().out
+
+
+def test_fit_quality_guard_wrong_link(arm_run, tmp_path, capsys) -> None:
+    """acc_link3 sits on the forearm; the config says the upper arm (link2, shoulder)."""
+    from sea_multilink.identification.results import read_result
+
+    cfg, log = arm_run
+    raw = yaml.safe_load(cfg.read_text())
+    raw["accelerometers"][2].update(link="link2", joint="shoulder")
+    bad = tmp_path / "wrong_link.yaml"
+    bad.write_text(yaml.safe_dump(raw))
+    out = tmp_path / "acc_link3.yaml"
+    argv = ["calibrate", str(bad), str(log), "--sensor", "acc_link3", "--out", str(out)]
+    with pytest.raises(IdentificationError, match="fit-quality guard"):
+        _cli(argv)
+    err = capsys.readouterr().err
+    assert "wrong `link` or `joint`" in err and "latency" in err
+    data = read_result(out)  # written either way, with the ratio
+    assert data["fit_quality"]["passed"] is False and max(data["fit_quality"]["ratio"]) > 3
+    assert _cli([*argv, "--force"]) == 0
