@@ -114,15 +114,15 @@ def id_states(
     :func:`.edges.settling_time`).
 
     Raises:
-        IdentificationError: fewer than 1 s of samples left after dropping the edges.
+        IdentificationError: fewer than 0.5 s of samples left after dropping the edges.
     """
     Ts = log.Ts
     settle = settling_time(cutoff, DEFAULT_ORDER) if edge_s is None else float(edge_s)
     keep = usable_samples(log.t, Ts, settle)
-    if np.count_nonzero(keep.use) < int(1.0 / Ts):
+    if np.count_nonzero(keep.use) < int(0.5 / Ts):
         raise IdentificationError(
             f"the log has {log.n_ticks} ticks ({log.duration:.2f} s, {keep.n_segments} "
-            f"contiguous stretch(es)); identification needs at least 1 s beyond {settle:.2f} s "
+            f"contiguous stretch(es)); identification needs at least 0.5 s beyond {settle:.2f} s "
             "at each end of every stretch"
         )
     q, dq, ddq = zero_phase_states(log.q, log.t, Ts, cutoff)
