@@ -2,15 +2,25 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from sea_multilink import SeaRobot
-from sea_multilink.estimation.accel_model import SensorGeometry, predict_specific_force
+from sea_multilink.estimation.accel_model import (
+    SensorGeometry,
+    affine_in_mount,
+    mount_jacobian,
+    predict_specific_force,
+)
 from sea_multilink.estimation.offsets import OffsetPropagator
 
+ROTATED = str(Path(__file__).parent / "data" / "rotated3.yaml")  # rpy on every joint origin
 
-@pytest.fixture(scope="module", params=["paper_rig", "arm3", "panda"])
+
+@pytest.fixture(scope="module", params=["paper_rig", "arm3", "panda", ROTATED])
 def robot(request):
     return SeaRobot.from_yaml(request.param, calibrated=False)
 
@@ -178,3 +188,37 @@ def test_branching_tree(tmp_path):
                 geom, np.column_stack([q, dq, ddq]), prop.w_P, prop.dw_P, prop.a_P
             )
             np.testing.assert_allclose(h, truth, atol=1e-9)
+
+
+def test_affine_in_mount_equals_pinocchio(robot):
+    """Calibration's form h = R0ᵀ (A + L p0) + b at random states equals Pinocchio's classical
+    acceleration of the sensor frame minus gravity, in the sensor frame, plus the bias; and
+    its mount Jacobians equal finite differences."""
+    geom = SensorGeometry.from_robot(robot)
+    prop = OffsetPropagator(robot, geom, "model")
+    rng = np.random.default_rng(7)
+    N, n = 5, robot.n
+    X, wP, dwP, aP = (np.empty((N, n, 3)) for _ in range(4))
+    truth = np.empty((N, len(geom.joint), 3))
+    for t in range(N):
+        q, dq, ddq = _random_state(robot, rng)
+        X[t] = np.column_stack([q, dq, ddq])
+        prop.update_from_states(X[t], None)
+        wP[t], dwP[t], aP[t] = prop.w_P, prop.dw_P, prop.a_P
+        truth[t] = robot.specific_force(q, dq, ddq) + geom.bias
+    for k in range(len(geom.joint)):
+        A, L = affine_in_mount(int(geom.joint[k]), geom.axis[k], X, wP, dwP, aP)
+        f, dp, dphi = mount_jacobian(A, L, geom.p0[k], geom.R0[k])
+        np.testing.assert_allclose(f + geom.bias[k], truth[:, k], atol=1e-9)
+        e = 1e-6
+        for i in range(3):
+            d = np.zeros(3)
+            d[i] = e
+            fp, _, _ = mount_jacobian(A, L, geom.p0[k] + d, geom.R0[k])
+            fm, _, _ = mount_jacobian(A, L, geom.p0[k] - d, geom.R0[k])
+            np.testing.assert_allclose((fp - fm) / (2 * e), dp[:, :, i], atol=1e-6)
+            Rp = geom.R0[k] @ Rotation.from_rotvec(d).as_matrix()
+            Rm = geom.R0[k] @ Rotation.from_rotvec(-d).as_matrix()
+            fp, _, _ = mount_jacobian(A, L, geom.p0[k], Rp)
+            fm, _, _ = mount_jacobian(A, L, geom.p0[k], Rm)
+            np.testing.assert_allclose((fp - fm) / (2 * e), dphi[:, :, i], atol=1e-5)

@@ -141,7 +141,7 @@ def test_horizontal_axis_rig_bias_recovered() -> None:
 
 
 def _cli(argv: list[str]) -> int:
-    from sea_multilink.identification.cli import register
+    from sea_multilink.cli.identification import register
 
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers(dest="command", required=True))

@@ -113,3 +113,53 @@ def predict_specific_force(
         w_P, dw_P, a_P, h, H, jacobian,
     )  # fmt: skip
     return h, (H if jacobian else None)
+
+
+def affine_in_mount(
+    joint: int, axis: FloatArray, x: FloatArray, w_P: FloatArray, dw_P: FloatArray, a_P: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """The model as an affine function of the mount, per sample, for calibration:
+    h = R0ᵀ (A + L p0) + b, A (N, 3) [m/s²], L (N, 3, 3) [1/s²] in the joint's child frame.
+
+    h is affine in p0 (a = a_P + ω̇ × p + ω × (ω × p) with p = R_u p0), so A and L are read off
+    the same compiled model as :func:`predict_specific_force` (kernels.specific_force, the one
+    implementation) at R0 = I, b = 0 and p0 = 0, e_x, e_y, e_z.
+
+    Args:
+        joint: index of the sensor's joint. axis: its axis u in the joint frame (3,).
+        x: joint states per sample (N, n, ≥3): q [rad], q̇ [rad/s], q̈ [rad/s²].
+        w_P, dw_P, a_P: every joint's parent-frame offsets per sample (N, n, 3).
+    """
+    N = len(x)
+    j4 = np.full(4, joint, dtype=np.int64)
+    ax4 = np.tile(np.asarray(axis, float), (4, 1))
+    p4 = np.vstack([np.zeros(3), np.eye(3)])
+    R4 = np.tile(np.eye(3), (4, 1, 1))
+    b4 = np.zeros((4, 3))
+    h, H = np.empty((4, 3)), np.empty((4, 3, 3))
+    A, L = np.empty((N, 3)), np.empty((N, 3, 3))
+    for t in range(N):
+        kernels.specific_force(
+            j4, ax4, p4, R4, b4, np.ascontiguousarray(x[t, :, :3]), w_P[t], dw_P[t], a_P[t],
+            h, H, False,
+        )  # fmt: skip
+        A[t] = h[0]
+        L[t] = (h[1:] - h[0]).T
+    return A, L
+
+
+def mount_jacobian(
+    A: FloatArray, L: FloatArray, p0: FloatArray, R0: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """h = R0ᵀ (A + L p0) + b and its Jacobians per sample with respect to the mount and bias:
+    ∂h/∂p0 = R0ᵀ L (N, 3, 3); ∂h/∂φ = [R0ᵀ (A + L p0)]× (N, 3, 3) for R0 → R0 exp([φ]×)
+    (a rotation φ [rad] of the sensor in its own frame); ∂h/∂b = I. Returns (h - b, ∂h/∂p0,
+    ∂h/∂φ)."""
+    a = A + L @ p0  # (N, 3) in the joint's child frame
+    f = a @ R0  # rows: R0ᵀ a
+    dp = np.einsum("ji,njk->nik", R0, L)
+    S = np.zeros((len(f), 3, 3))
+    S[:, 0, 1], S[:, 0, 2] = -f[:, 2], f[:, 1]
+    S[:, 1, 0], S[:, 1, 2] = f[:, 2], -f[:, 0]
+    S[:, 2, 0], S[:, 2, 1] = -f[:, 1], f[:, 0]
+    return f, dp, S

@@ -7,8 +7,10 @@ that joint i carries is calibrated by nonlinear least squares
 
     h = R0ᵀ R_u(q)ᵀ (a_P + ω̇ × p + ω × (ω × p)) + b,   p = R_u(q) p0
 
-In the joint's rotating frame this is h = R0ᵀ (A + L p0) + b, with A = R_uᵀ a_P,
-L = [ω̇']× + [ω']×², ω' = R_uᵀ ω, ω̇' = R_uᵀ ω̇: linear in p0 and b. q, q̇, q̈ of every joint
+It is affine in the mount position, h = R0ᵀ (A + L p0) + b; A and L per sample come from the
+model's one implementation (:func:`~sea_multilink.estimation.accel_model.affine_in_mount`),
+and so do the Jacobians with respect to p0, the orientation and b
+(:func:`~sea_multilink.estimation.accel_model.mount_jacobian`). q, q̇, q̈ of every joint
 come from offline zero-phase filtering and differentiation of the encoders (default: the
 10 Hz Butterworth of :mod:`.states`, applied to the accelerometer readings too, so both sides
 of the residual are filtered alike; ``cutoff=None``: the Savitzky–Golay
@@ -78,7 +80,7 @@ from scipy.spatial.transform import Rotation
 
 from sea_multilink.config import DhMount
 from sea_multilink.errors import IdentificationError
-from sea_multilink.estimation.accel_model import SensorGeometry
+from sea_multilink.estimation.accel_model import SensorGeometry, affine_in_mount, mount_jacobian
 from sea_multilink.estimation.differentiation import (
     DEFAULT_WINDOW_S,
     offline_smooth,
@@ -106,15 +108,6 @@ TARGET_BIAS = 0.002  # [m/s²]
 
 DH_PARAMS = ("theta_S", "d_S", "r_S", "alpha_S", "b_x", "b_y", "b_z")
 POSE_PARAMS = ("p_x", "p_y", "p_z", "phi_x", "phi_y", "phi_z", "b_x", "b_y", "b_z")
-
-
-def _skew(v: FloatArray) -> FloatArray:
-    """[v]× for rows of v (N, 3) -> (N, 3, 3)."""
-    S = np.zeros((*v.shape[:-1], 3, 3))
-    S[..., 0, 1], S[..., 0, 2] = -v[..., 2], v[..., 1]
-    S[..., 1, 0], S[..., 1, 2] = v[..., 2], -v[..., 0]
-    S[..., 2, 0], S[..., 2, 1] = -v[..., 1], v[..., 0]
-    return S
 
 
 def _lowpass(x: FloatArray, alpha: float) -> FloatArray:
@@ -281,23 +274,14 @@ class _Model:
             log.t, Ts, settle, missing=missing, saturated=saturated, max_missing=per_sample
         )
         prop = OffsetPropagator(robot, geom, "model")
-        N = log.n_ticks
-        wP, dwP, aP = np.empty((N, 3)), np.empty((N, 3)), np.empty((N, 3))
-        x = np.empty((robot.n, 3))
+        N, n = log.n_ticks, robot.n
+        X = np.stack([q, dq, ddq], axis=2)  # (N, n, 3)
+        wP, dwP, aP = np.empty((N, n, 3)), np.empty((N, n, 3)), np.empty((N, n, 3))
         for t in range(N):
-            x[:, 0], x[:, 1], x[:, 2] = q[t], dq[t], ddq[t]
-            prop.update_from_states(x, None)
-            wP[t], dwP[t], aP[t] = prop.w_P[j], prop.dw_P[j], prop.a_P[j]
+            prop.update_from_states(X[t], None)
+            wP[t], dwP[t], aP[t] = prop.w_P, prop.dw_P, prop.a_P
         u = geom.axis[k]
-        Ru = Rotation.from_rotvec(q[:, j, None] * u[None, :]).as_matrix()  # (N, 3, 3)
-        RuT = np.transpose(Ru, (0, 2, 1))
-        w = wP + u[None, :] * dq[:, j, None]
-        dw = dwP + u[None, :] * ddq[:, j, None] + np.cross(wP, u) * dq[:, j, None]
-        A = np.einsum("nij,nj->ni", RuT, aP)
-        W = np.einsum("nij,nj->ni", RuT, w)
-        dW = np.einsum("nij,nj->ni", RuT, dw)
-        Sw = _skew(W)
-        L = _skew(dW) + Sw @ Sw
+        A, L = affine_in_mount(j, u, X, wP, dwP, aP)
         alpha = math.exp(-2 * math.pi * acc_cfg.bandwidth * Ts)
         A, L = _lowpass(A, alpha), _lowpass(L, alpha)
         # whole ticks, as the simulator's channel rounds (np.rint); the ratio is rounded to 6
@@ -318,8 +302,8 @@ class _Model:
         self.joint, self.axis = j, u
 
     def predict(self, p0: FloatArray, R0: FloatArray, b: FloatArray) -> FloatArray:
-        a = self.A + self.L @ p0
-        return a @ R0 + b  # rows: R0ᵀ a + b
+        f, _, _ = mount_jacobian(self.A, self.L, p0, R0)
+        return f + b
 
 
 def _dh_to_mount(G: pin.SE3, th: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -461,10 +445,33 @@ def calibrate_accelerometer(
     def resid(z: FloatArray) -> FloatArray:
         return np.concatenate([resid_data(z), z])
 
+    def jac_data(z: FloatArray) -> FloatArray:
+        """∂(data residuals)/∂z: the model's mount Jacobian (:func:`mount_jacobian`) times
+        that of the parametrisation (p0, rotation φ, b)(x) (central differences, no data)."""
+        x = x_prior + z * scale
+        p0, R0, _ = mount_of(x)
+        _, dh_dp, dh_dphi = mount_jacobian(model.A, model.L, p0, R0)
+        M = np.empty((9, len(names)))  # ∂(p0, φ, b)/∂z
+        for i in range(len(names)):
+            dx = np.zeros(len(names))
+            dx[i] = 1e-7 * scale[i]
+            pp, Rp, bp = mount_of(x + dx)
+            pm, Rm, bm = mount_of(x - dx)
+            M[:3, i] = (pp - pm) / 2e-7
+            M[3:6, i] = Rotation.from_matrix(Rm.T @ Rp).as_rotvec() / 2e-7
+            M[6:, i] = (bp - bm) / 2e-7
+        J = np.einsum("nij,jk->nik", dh_dp, M[:3]) + np.einsum("nij,jk->nik", dh_dphi, M[3:6])
+        J += M[6:][None]
+        return J.reshape(n_data, len(names)) / unit
+
+    def jac(z: FloatArray) -> FloatArray:
+        return np.vstack([jac_data(z), np.eye(len(names))])
+
     f0 = robust_sd / math.sqrt(model.inflation)  # robust_sd spec std in residual units
     sol = least_squares(
         resid,
         np.zeros(len(names)),
+        jac=jac,
         method="trf",
         loss=_robust_loss(n_data, f0**2),
         x_scale=1.0,
@@ -476,12 +483,7 @@ def calibrate_accelerometer(
     x = x_prior + z * scale
     p0, R0, b = mount_of(x)
     r = model.predict(p0, R0, b) - model.y
-    # data Jacobian at the solution (central differences; columns in prior std units)
-    J = np.empty((n_data, len(names)))
-    for i in range(len(names)):
-        dz = np.zeros(len(names))
-        dz[i] = 1e-6
-        J[:, i] = (resid_data(z + dz) - resid_data(z - dz)) / 2e-6
+    J = jac_data(z)  # columns in prior standard deviations
     _, sv, Vt = np.linalg.svd(J, full_matrices=False)
     null = sv < rank_tol * sv[0]
     # residual variance beyond the spec's inflates the covariance (never deflates it)
