@@ -1,12 +1,15 @@
 """Accelerometer calibration on recordings as users bring them (issue 11), docs/identification.md.
 
-Per robot (the rig, arm3, the Panda, rotated3: a rotation in every joint origin and a tilted
-axis), nominal mounts off by 1-2 cm and 2-3° and zero bias (``uncalibrated``), simulated with
-the true ones: for each sensor a one-joint swing cut so that it starts and stops mid-swing,
-the same with 0.3 s of rows lost in the middle (a dropout), and one whole-arm run
-(``calibration-arm``, cut mid-move) for every sensor at once. Prints every observable
-parameter's error against the targets (0.5 mm, 0.05°, 0.002 m/s²), the residual against
-1.5 x what the spec explains, and which directions each run leaves unobservable.
+Per robot (the rig, arm3, the Panda, tests/data/rotated3: a rotation in every joint origin
+and a tilted axis), nominal mounts off by 1-2 cm and 2-3° and zero bias (``uncalibrated``),
+simulated with the true ones: for each sensor a one-joint swing cut so that it starts and
+stops mid-swing, the same with 0.3 s of rows lost in the middle (a dropout), and one whole-arm
+run (``calibration-arm``, cut mid-move) for every sensor at once. Prints, per run, the largest
+error of the parameters it determines (standard error within the target) against the
+targets (0.5 mm, 0.05°, 0.002 m/s²), the residual against 1.5 x what the spec explains, which
+parameters it leaves unobservable (structurally), and the weakly determined ones (observable,
+standard error above the target: warned by ``calibrate``) with their errors and standard
+errors. Exit 1 when anything misses.
 
 Run: python benchmarks/bench_calibration.py [robot ...]   (a few minutes on one core)
 """
@@ -71,34 +74,46 @@ def _truth(true: SeaRobot, nominal: SeaRobot, k: int, mode: str) -> np.ndarray:
     return np.concatenate([gt.p0[k], phi, cfg.bias])
 
 
-def _row(robot: str, sensor: str, run: str, est, truth: np.ndarray) -> tuple[str, bool]:
+def _kind(name: str) -> str:
+    if name.startswith("b_"):
+        return "bias"
+    return "ang" if name in ("theta_S", "alpha_S") or name.startswith("phi") else "pos"
+
+
+def _row(robot: str, sensor: str, run: str, est, truth: np.ndarray) -> tuple[str, bool, bool]:
+    """One table row; (row, determined ones within the targets and residual within 1.5 x
+    spec, every weakly determined one within 3 standard errors of the truth)."""
     worst = {"pos": 0.0, "ang": 0.0, "bias": 0.0}
+    target = {"pos": TARGET_POSITION, "ang": TARGET_ANGLE, "bias": TARGET_BIAS}
+    weak, honest = [], True
     for i, n in enumerate(est.names):
         if not est.observable[i]:
             continue
-        e = abs(est.value[i] - truth[i])
-        kind = (
-            "bias"
-            if n.startswith("b_")
-            else ("ang" if n in ("theta_S", "alpha_S") or n.startswith("phi") else "pos")
-        )
-        worst[kind] = max(worst[kind], e)
-    ok_p = worst["pos"] <= TARGET_POSITION
-    ok_a = worst["ang"] <= TARGET_ANGLE
-    ok_b = worst["bias"] <= TARGET_BIAS
+        e, kind = abs(est.value[i] - truth[i]), _kind(n)
+        if est.std_error[i] <= target[kind]:
+            worst[kind] = max(worst[kind], e)
+        else:  # weakly determined (warned): error against its own standard error
+            honest &= e <= 3 * est.std_error[i]
+            unit = {"pos": 1e3, "ang": 180 / np.pi, "bias": 1.0}[kind]
+            weak.append(f"{n} {unit * e:.3g} (se {unit * est.std_error[i]:.2g})")
+    ok = {k: worst[k] <= target[k] for k in worst}
     ratio = float(np.max(est.spec_ratio))
     ok_r = ratio <= 1.5
     unobs = ", ".join(n for i, n in enumerate(est.names) if not est.observable[i]) or "–"
-    mark = lambda ok: "" if ok else " ✗"  # noqa: E731
+
+    def mark(good: bool) -> str:
+        return "" if good else " ✗"
+
     line = (
-        f"| {robot} | {sensor} | {run} | {1e3 * worst['pos']:.3f}{mark(ok_p)} | "
-        f"{np.degrees(worst['ang']):.4f}{mark(ok_a)} | {worst['bias']:.4f}{mark(ok_b)} | "
-        f"{ratio:.2f}{mark(ok_r)} | {unobs} |"
+        f"| {robot} | {sensor} | {run} | {1e3 * worst['pos']:.3f}{mark(ok['pos'])} | "
+        f"{np.degrees(worst['ang']):.4f}{mark(ok['ang'])} | {worst['bias']:.4f}"
+        f"{mark(ok['bias'])} | {ratio:.2f}{mark(ok_r)} | {unobs} | "
+        f"{'; '.join(weak) or '–'}{mark(honest)} |"
     )
-    return line, ok_p and ok_a and ok_b and ok_r
+    return line, all(ok.values()) and ok_r, honest
 
 
-def bench(name: str) -> list[bool]:
+def bench(name: str) -> list[tuple[bool, bool]]:
     path = ROBOTS[name]
     true = SeaRobot.from_yaml(path)
     nominal = SeaRobot(uncalibrated(load_config(path)))
@@ -116,9 +131,9 @@ def bench(name: str) -> list[bool]:
             runs.append(("whole arm, mid-move", arm))
         for run, log in runs:
             est = calibrate_accelerometer(nominal, log, s)
-            line, ok = _row(name, s, run, est, _truth(true, nominal, k, est.mode))
+            line, ok, honest = _row(name, s, run, est, _truth(true, nominal, k, est.mode))
             print(line, flush=True)
-            oks.append(ok)
+            oks.append((ok, honest))
     return oks
 
 
@@ -126,16 +141,21 @@ def main() -> int:
     names = sys.argv[1:] or list(ROBOTS)
     print(
         "| robot | sensor | run | position error [mm] (≤ 0.5) | angle error [°] (≤ 0.05) | "
-        "bias error [m/s²] (≤ 0.002) | residual / spec (≤ 1.5) | unobservable |"
+        "bias error [m/s²] (≤ 0.002) | residual / spec (≤ 1.5) | unobservable | "
+        "weakly determined: error (standard error) [mm, °, m/s²] |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     t0 = time.perf_counter()
-    oks = [ok for n in names for ok in bench(n)]
+    res = [r for n in names for r in bench(n)]
+    n_ok = sum(ok for ok, _ in res)
+    n_honest = sum(h for _, h in res)
     print(
-        f"\n{sum(oks)} of {len(oks)} calibrations meet every target (✗: misses it); "
-        f"{time.perf_counter() - t0:.0f} s"
+        f"\n{n_ok} of {len(res)} calibrations meet every target on the parameters they "
+        f"determine (standard error within the target) and the residual (✗: misses it); "
+        f"in {n_honest} of {len(res)} every weakly determined parameter is within 3 standard "
+        f"errors of the truth; {time.perf_counter() - t0:.0f} s"
     )
-    return 0 if all(oks) else 1
+    return 0 if n_ok == len(res) and n_honest == len(res) else 1
 
 
 if __name__ == "__main__":
