@@ -115,7 +115,7 @@ def _row(robot: str, sensor: str, run: str, est, truth: np.ndarray) -> tuple[str
 
 def bench(name: str) -> list[tuple[bool, bool]]:
     path = ROBOTS[name]
-    true = SeaRobot.from_yaml(path)
+    true = SeaRobot.from_yaml(path, calibrated=False)
     nominal = SeaRobot(uncalibrated(load_config(path)))
     oks = []
     arm = None

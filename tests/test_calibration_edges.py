@@ -54,7 +54,7 @@ def _mid_swing(log: SeaLog, j: int) -> SeaLog:
 @pytest.fixture(scope="session")
 def rotated() -> tuple[SeaRobot, SeaRobot, SeaLog]:
     """rotated3 (truth), its uncalibrated config, and a shoulder swing cut mid-swing."""
-    true = SeaRobot.from_yaml(ROTATED)
+    true = SeaRobot.from_yaml(ROTATED, calibrated=False)
     nominal = SeaRobot(uncalibrated(load_config(ROTATED)))
     log = run_scenario(true, calibration(true, joint="shoulder", seconds_per_joint=14.0), seed=1)
     return true, nominal, _mid_swing(log.log, 1)
@@ -128,7 +128,7 @@ def test_rotated_origins_mid_swing_and_dropout(rotated, dropout: str) -> None:
 def test_horizontal_axis_rig_bias_recovered() -> None:
     """The issue's single-joint rig case: gravity turns through the sensor frame, so the
     bias is observable and recovered from a mid-swing log; d_S (fixed axis) is not."""
-    true = SeaRobot.from_yaml("paper_rig")
+    true = SeaRobot.from_yaml("paper_rig", calibrated=False)
     nominal = SeaRobot(uncalibrated(load_config("paper_rig")))
     log = run_scenario(true, calibration(true, seconds_per_joint=12.0), seed=2).log
     est = ac.calibrate_accelerometer(nominal, _mid_swing(log, 0), "acc")
@@ -153,7 +153,7 @@ def _cli(argv: list[str]) -> int:
 def arm_run(tmp_path_factory) -> tuple[Path, Path]:
     """A whole-arm run of rotated3 (calibration-arm, cut mid-move) and its nominal config."""
     d = tmp_path_factory.mktemp("arm")
-    true = SeaRobot.from_yaml(ROTATED)
+    true = SeaRobot.from_yaml(ROTATED, calibrated=False)
     log = run_scenario(true, calibration_arm(true), seed=3).log
     log = log.window(1.9, log.t[-1] - 1.3)
     write_log(d / "arm.csv", log)
@@ -174,7 +174,7 @@ def test_whole_arm_calibration_all_sensors(arm_run, tmp_path, capsys) -> None:
     cfg, log = arm_run
     out = tmp_path / "cal"
     assert _cli(["calibrate", str(cfg), str(log), "--sensor", "all", "--out", str(out)]) == 0
-    true = SeaRobot.from_yaml(ROTATED)
+    true = SeaRobot.from_yaml(ROTATED, calibrated=False)
     gt = SensorGeometry.from_robot(true)
     for k, s in enumerate(true.sensor_names):
         data = read_result(out / f"{s}.yaml")
