@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 from scipy import signal
 
 from sea_multilink.errors import IdentificationError
+from sea_multilink.identification import edges
 from sea_multilink.log import SeaLog
 
 FloatArray = NDArray[np.float64]
@@ -91,6 +92,25 @@ def zero_phase(x: FloatArray, Ts: float, cutoff: float, order: int = DEFAULT_ORD
         )
     b, a = signal.butter(order, cutoff, fs=1.0 / Ts)
     return np.asarray(signal.filtfilt(b, a, np.asarray(x, float), axis=0), dtype=np.float64)
+
+
+def zero_phase_states(
+    x: FloatArray, t: FloatArray, Ts: float, cutoff: float, order: int = DEFAULT_ORDER
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`zero_phase` of x (N, ...) and its first two central differences, each contiguous
+    segment of t (:func:`sea_multilink.identification.edges.segments`) on its own; a segment
+    too short to filter (at most 3 (order + 1) ticks, filtfilt's padding) is left as it is
+    (its ticks are edges). Used by the accelerometer calibration."""
+    x = np.asarray(x, float)
+    xf, dx, ddx = np.empty_like(x), np.zeros_like(x), np.zeros_like(x)
+    for s in edges.segments(t, Ts):
+        if s.stop - s.start <= 3 * (order + 1):
+            xf[s] = x[s]
+            continue
+        xf[s] = zero_phase(x[s], Ts, cutoff, order)
+        dx[s] = np.gradient(xf[s], Ts, axis=0)
+        ddx[s] = np.gradient(dx[s], Ts, axis=0)
+    return xf, dx, ddx
 
 
 def noise_gain(Ts: float, cutoff: float, order: int = DEFAULT_ORDER) -> float:

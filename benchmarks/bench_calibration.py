@@ -1,0 +1,162 @@
+"""Accelerometer calibration on recordings as users bring them (issue 11), docs/identification.md.
+
+Per robot (the rig, arm3, the Panda, tests/data/rotated3: a rotation in every joint origin
+and a tilted axis), nominal mounts off by 1-2 cm and 2-3° and zero bias (``uncalibrated``),
+simulated with the true ones: for each sensor a one-joint swing cut so that it starts and
+stops mid-swing, the same with 0.3 s of rows lost in the middle (a dropout), and one whole-arm
+run (``calibration-arm``, cut mid-move) for every sensor at once. Prints, per run, the largest
+error of the parameters it determines (standard error within the target) against the
+targets (0.5 mm, 0.05°, 0.002 m/s²), the residual against 1.5 x what the spec explains, which
+parameters it leaves unobservable (structurally), and the weakly determined ones (observable,
+standard error above the target: warned by ``calibrate``) with their errors and standard
+errors. Exit 1 when anything misses.
+
+Run: python benchmarks/bench_calibration.py [robot ...]   (a few minutes on one core)
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from sea_multilink.config import DhMount, load_config
+from sea_multilink.estimation.accel_model import SensorGeometry
+from sea_multilink.experiments.identification_runs import uncalibrated
+from sea_multilink.experiments.scenarios import calibration, calibration_arm, run_scenario
+from sea_multilink.identification.accel_calibration import (
+    TARGET_ANGLE,
+    TARGET_BIAS,
+    TARGET_POSITION,
+    calibrate_accelerometer,
+)
+from sea_multilink.log import SeaLog
+from sea_multilink.robot import SeaRobot
+
+ROBOTS = {
+    "paper_rig": "paper_rig",
+    "arm3": "arm3",
+    "panda": "panda",
+    "rotated3": str(Path(__file__).parents[1] / "tests" / "data" / "rotated3.yaml"),
+}
+
+
+def _mid_swing(log: SeaLog, j: int) -> SeaLog:
+    """Cut at the fastest tick of joint j in the first and the last quarter."""
+    v = np.abs(np.gradient(log.q[:, j], log.Ts))
+    n = log.n_ticks
+    i0 = int(np.argmax(v[n // 8 : n // 3])) + n // 8
+    i1 = int(np.argmax(v[2 * n // 3 : 7 * n // 8])) + 2 * n // 3
+    return log.ticks(i0, i1 + 1)
+
+
+def _dropout(log: SeaLog, seconds: float = 0.3) -> SeaLog:
+    """The rows of ``seconds`` in the middle removed (t jumps)."""
+    mid, k = log.n_ticks // 2, round(seconds / log.Ts)
+    keep = np.r_[0:mid, mid + k : log.n_ticks]
+    return SeaLog(
+        log.t[keep], log.joint_names, log.sensor_names, log.q[keep], log.theta[keep],
+        log.tau_m[keep], log.acc[keep],
+    )  # fmt: skip
+
+
+def _truth(true: SeaRobot, nominal: SeaRobot, k: int, mode: str) -> np.ndarray:
+    cfg = true.config.accelerometers[k]
+    gt, gn = SensorGeometry.from_robot(true), SensorGeometry.from_robot(nominal)
+    if mode == "dh":
+        m = cfg.mount
+        assert isinstance(m, DhMount)
+        return np.array([m.theta_S, m.d_S, m.r_S, m.alpha_S, *cfg.bias])
+    phi = Rotation.from_matrix(gn.R0[k].T @ gt.R0[k]).as_rotvec()
+    return np.concatenate([gt.p0[k], phi, cfg.bias])
+
+
+def _kind(name: str) -> str:
+    if name.startswith("b_"):
+        return "bias"
+    return "ang" if name in ("theta_S", "alpha_S") or name.startswith("phi") else "pos"
+
+
+def _row(robot: str, sensor: str, run: str, est, truth: np.ndarray) -> tuple[str, bool, bool]:
+    """One table row; (row, determined ones within the targets and residual within 1.5 x
+    spec, every weakly determined one within 3 standard errors of the truth)."""
+    worst = {"pos": 0.0, "ang": 0.0, "bias": 0.0}
+    target = {"pos": TARGET_POSITION, "ang": TARGET_ANGLE, "bias": TARGET_BIAS}
+    weak, honest = [], True
+    for i, n in enumerate(est.names):
+        if not est.observable[i]:
+            continue
+        e, kind = abs(est.value[i] - truth[i]), _kind(n)
+        if est.std_error[i] <= target[kind]:
+            worst[kind] = max(worst[kind], e)
+        else:  # weakly determined (warned): error against its own standard error
+            honest &= e <= 3 * est.std_error[i]
+            unit = {"pos": 1e3, "ang": 180 / np.pi, "bias": 1.0}[kind]
+            weak.append(f"{n} {unit * e:.3g} (se {unit * est.std_error[i]:.2g})")
+    ok = {k: worst[k] <= target[k] for k in worst}
+    ratio = float(np.max(est.spec_ratio))
+    ok_r = ratio <= 1.5
+    unobs = ", ".join(n for i, n in enumerate(est.names) if not est.observable[i]) or "–"
+
+    def mark(good: bool) -> str:
+        return "" if good else " ✗"
+
+    line = (
+        f"| {robot} | {sensor} | {run} | {1e3 * worst['pos']:.3f}{mark(ok['pos'])} | "
+        f"{np.degrees(worst['ang']):.4f}{mark(ok['ang'])} | {worst['bias']:.4f}"
+        f"{mark(ok['bias'])} | {ratio:.2f}{mark(ok_r)} | {unobs} | "
+        f"{'; '.join(weak) or '–'}{mark(honest)} |"
+    )
+    return line, all(ok.values()) and ok_r, honest
+
+
+def bench(name: str) -> list[tuple[bool, bool]]:
+    path = ROBOTS[name]
+    true = SeaRobot.from_yaml(path, calibrated=False)
+    nominal = SeaRobot(uncalibrated(load_config(path)))
+    oks = []
+    arm = None
+    if true.n > 1:
+        log = run_scenario(true, calibration_arm(true), seed=7).log
+        arm = log.window(1.9, log.t[-1] - 1.3)
+    for k, s in enumerate(true.sensor_names):
+        j = true.sensor_joint_index[k]
+        sc = calibration(true, joint=true.joint_names[j], seconds_per_joint=14.0)
+        one = _mid_swing(run_scenario(true, sc, seed=k).log, j)
+        runs = [("one joint, mid-swing", one), ("one joint, 0.3 s dropout", _dropout(one))]
+        if arm is not None:
+            runs.append(("whole arm, mid-move", arm))
+        for run, log in runs:
+            est = calibrate_accelerometer(nominal, log, s)
+            line, ok, honest = _row(name, s, run, est, _truth(true, nominal, k, est.mode))
+            print(line, flush=True)
+            oks.append((ok, honest))
+    return oks
+
+
+def main() -> int:
+    names = sys.argv[1:] or list(ROBOTS)
+    print(
+        "| robot | sensor | run | position error [mm] (≤ 0.5) | angle error [°] (≤ 0.05) | "
+        "bias error [m/s²] (≤ 0.002) | residual / spec (≤ 1.5) | unobservable | "
+        "weakly determined: error (standard error) [mm, °, m/s²] |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    t0 = time.perf_counter()
+    res = [r for n in names for r in bench(n)]
+    n_ok = sum(ok for ok, _ in res)
+    n_honest = sum(h for _, h in res)
+    print(
+        f"\n{n_ok} of {len(res)} calibrations meet every target on the parameters they "
+        f"determine (standard error within the target) and the residual (✗: misses it); "
+        f"in {n_honest} of {len(res)} every weakly determined parameter is within 3 standard "
+        f"errors of the truth; {time.perf_counter() - t0:.0f} s"
+    )
+    return 0 if n_ok == len(res) and n_honest == len(res) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
