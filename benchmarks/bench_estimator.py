@@ -1,5 +1,7 @@
 """Cost per tick of the whole online estimator (all joint EKFs with offset propagation, DE,
-MOB, RTOB and the differentiation baseline) for the bundled robots.
+MOB, RTOB and the differentiation baseline) for the bundled robots, and of the arm filter
+alone on each, split into prediction, kinematics + Jacobian and update, beside a Pinocchio
+pass (computeForwardKinematicsDerivatives, RNEA) timed in the same run as the anchor.
 
     python benchmarks/bench_estimator.py [--ticks 5000]
 
@@ -15,16 +17,19 @@ import argparse
 import statistics
 import time
 
+import numpy as np
+import pinocchio as pin
+
 from sea_multilink import SeaRobot
 from sea_multilink.estimation.estimator import EstimatorSettings, OnlineEstimator, measurements_of
 from sea_multilink.experiments.scenarios import excitation, run_scenario
 
 
-def bench(name: str, ticks: int, offset: str) -> tuple[float, int]:
+def bench(name: str, ticks: int, offset: str, kind: str = "joint") -> tuple[float, int]:
     robot = SeaRobot.from_yaml(name, calibrated=False)
     log = run_scenario(robot, excitation(robot, duration=ticks * robot.config.Ts)).log
     at = measurements_of(log)
-    settings = EstimatorSettings.from_config(robot, offset=offset)
+    settings = EstimatorSettings.from_config(robot, offset=offset, filter=kind)
     est = OnlineEstimator(robot, settings)
     for k in range(200):  # warm-up (compilation, caches)
         est.step(at(k))
@@ -38,16 +43,65 @@ def bench(name: str, ticks: int, offset: str) -> tuple[float, int]:
     return statistics.median(runs) * 1e6, robot.n
 
 
+def bench_arm_split(name: str, ticks: int) -> dict[str, float]:
+    """The arm filter's parts [µs per tick, median over ticks] and the Pinocchio anchors."""
+    robot = SeaRobot.from_yaml(name, calibrated=False)
+    log = run_scenario(robot, excitation(robot, duration=ticks * robot.config.Ts)).log
+    at = measurements_of(log)
+    est = OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="arm"))
+    arm = est.arm
+    assert arm is not None
+    parts: dict[str, list[float]] = {k: [] for k in ("predict", "kinematics", "update")}
+    anchors: dict[str, list[float]] = {"fk_derivatives": [], "rnea": []}
+    model, data = robot.model, robot.model.createData()
+    clock = time.perf_counter
+    est.step(at(0))
+    for k in range(1, log.n_ticks):
+        est._measurements(at(k))
+        t0 = clock()
+        arm.predict()
+        t1 = clock()
+        arm.measurement()
+        t2 = clock()
+        x, P = arm.update(est._z, est._used)
+        t3 = clock()
+        arm.commit(x, P)
+        q, dq, ddq = (np.ascontiguousarray(arm.x[:, c]) for c in range(3))
+        t4 = clock()
+        pin.computeForwardKinematicsDerivatives(model, data, q, dq, ddq)
+        t5 = clock()
+        pin.rnea(model, data, q, dq, ddq)
+        t6 = clock()
+        if k > 200:  # warm-up excluded
+            parts["predict"].append(t1 - t0)
+            parts["kinematics"].append(t2 - t1)
+            parts["update"].append(t3 - t2)
+            anchors["fk_derivatives"].append(t5 - t4)
+            anchors["rnea"].append(t6 - t5)
+    return {k: statistics.median(v) * 1e6 for k, v in {**parts, **anchors}.items()}
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--ticks", type=int, default=2000)
     args = p.parse_args()
-    print(f"{'robot':<10} {'joints':>6} {'offset':>9} {'us/tick':>9} {'x real time':>12}")
+    print("whole online estimator (filter, DE, MOB, RTOB, differentiation)")
+    print(
+        f"{'robot':<10} {'joints':>6} {'filter':>6} {'offset':>9} {'us/tick':>9} "
+        f"{'x real time':>12}"
+    )
     for name in ("paper_rig", "arm3", "panda"):
-        for offset in ("measured", "model"):
-            us, n = bench(name, args.ticks, offset)
-            Ts = SeaRobot.from_yaml(name, calibrated=False).config.Ts
-            print(f"{name:<10} {n:6d} {offset:>9} {us:9.1f} {Ts * 1e6 / us:11.1f}x")
+        Ts = SeaRobot.from_yaml(name, calibrated=False).config.Ts
+        for kind, offset in (("joint", "measured"), ("joint", "model"), ("arm", "model")):
+            us, n = bench(name, args.ticks, offset, kind)
+            print(f"{name:<10} {n:6d} {kind:>6} {offset:>9} {us:9.1f} {Ts * 1e6 / us:11.1f}x")
+    print("\narm filter alone, µs per tick (median over the ticks), and Pinocchio anchors")
+    head = ("predict", "kinematics", "update", "fk_derivatives", "rnea")
+    print(f"{'robot':<10} " + " ".join(f"{h:>14}" for h in head) + f" {'filter total':>13}")
+    for name in ("paper_rig", "arm3", "panda"):
+        r = bench_arm_split(name, args.ticks)
+        total = r["predict"] + r["kinematics"] + r["update"]
+        print(f"{name:<10} " + " ".join(f"{r[h]:14.1f}" for h in head) + f" {total:13.1f}")
 
 
 if __name__ == "__main__":

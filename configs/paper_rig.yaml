@@ -46,6 +46,8 @@ contacts:
 sim:
   substeps: 10                     # internal rate 5 kHz
   seed: 0
+estimation:
+  filter: joint                    # the paper's filter (on one joint the arm filter equals it)
 # Identified values the main job produced from simulated runs (sea-multilink run paper_rig);
 # every command that models the robot reads them (docs/identification.md).
 calibration: ../calibration/paper_rig

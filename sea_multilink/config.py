@@ -175,6 +175,12 @@ class EstimationConfig(_Frozen):
     """Estimator settings (docs/estimation.md). Per-joint values are a number for every joint
     or a list in the order of ``joints``."""
 
+    filter: Literal["joint", "arm"] = Field(
+        default="arm",
+        description="'arm' = one EKF over every joint and every link sensor (the default: it "
+        "measures best on arm3 and the Panda, docs/estimation.md); 'joint' = one EKF per joint "
+        "(the paper's bank, which the paper_rig config keeps)",
+    )
     offset: Literal["measured", "model"] = Field(
         default="measured",
         description="a_offset of Eq. 20: 'measured' = the upstream accelerometer carried to the "

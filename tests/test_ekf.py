@@ -103,11 +103,16 @@ def test_bank_equals_filterpy_filtering_base_to_tip(arm_log):
     robot, log = arm_log
     ticks = 300
     ref = _filterpy_reference(
-        robot, log, OnlineEstimator(robot, EstimatorSettings.from_config(robot, sweeps=3)), ticks
+        robot,
+        log,
+        OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="joint", sweeps=3)),
+        ticks,
     )
     at = measurements_of(log)
     for sweeps, tol in ((3, 1e-10), (2, None)):
-        est = OnlineEstimator(robot, EstimatorSettings.from_config(robot, sweeps=sweeps))
+        est = OnlineEstimator(
+            robot, EstimatorSettings.from_config(robot, filter="joint", sweeps=sweeps)
+        )
         got = np.array([est.step(at(k)) and est.ekf.x.copy() for k in range(ticks)])
         if tol is not None:
             np.testing.assert_allclose(got, ref, atol=tol, rtol=tol)
@@ -118,7 +123,7 @@ def test_bank_equals_filterpy_filtering_base_to_tip(arm_log):
 
 def test_missing_saturated_and_bad_samples_are_left_out(arm_log):
     robot, log = arm_log
-    est = OnlineEstimator(robot)
+    est = OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="joint"))
     at = measurements_of(log)
     est.step(at(0))
     full = est.out.n_used.copy()
@@ -147,7 +152,7 @@ def test_covariance_stays_symmetric_positive_definite(events):
     """Whatever mix of good, missing, non-finite, saturated and absurd samples arrives, the
     state stays finite and every P stays symmetric positive definite."""
     robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
-    est = OnlineEstimator(robot)
+    est = OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="joint"))
     rng = np.random.default_rng(len(events))
     from sea_multilink.measurement import Measurement
 

@@ -9,6 +9,7 @@ from typing import Any
 from sea_multilink.estimation.estimates_file import read_estimates, write_estimates
 from sea_multilink.estimation.estimator import EstimateSeries, EstimatorSettings, estimate_log
 from sea_multilink.estimation.metrics import evaluate, format_table
+from sea_multilink.estimation.tuning import with_matched_observers
 from sea_multilink.log import SeaLog, read_log, read_meta
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
@@ -17,6 +18,7 @@ from sea_multilink.robot import SeaRobot
 def overrides(args: argparse.Namespace) -> dict[str, object]:
     """The estimator settings given on the command line (None: the config's)."""
     return {
+        "filter": args.filter,
         "offset": args.offset,
         "jerk_psd": args.jerk_psd,
         "mob_gain": args.mob_gain,
@@ -36,7 +38,10 @@ def _estimate(
     update, close = progress_bar(not args.quiet, "estimate")
     start = time.perf_counter()
     try:
-        est = estimate_log(robot, log, _settings(robot, args), progress=update)
+        est = estimate_log(
+            robot, log, _settings(robot, args), smooth=getattr(args, "smooth", False),
+            progress=update,
+        )  # fmt: skip
     finally:
         close()
     return est, time.perf_counter() - start
@@ -47,13 +52,23 @@ def cmd_estimate(args: argparse.Namespace) -> int:
     if robot.calibration is not None:
         print(robot.calibration.describe())
     log = read_log(args.log, robot)
+    settings = _settings(robot, args)
     est, wall = _estimate(robot, log, args)
+    rule = (
+        f"MOB gain {settings.mob_gain.tolist()} 1/s, RTOB cutoff "
+        f"{settings.rtob_cutoff.tolist()} rad/s (as given)"
+    )
+    if args.mob_gain is None and args.rtob_cutoff is None:
+        # the main job's rule: the observer gains whose noise equals DE's on this log
+        est, rule = with_matched_observers(robot, log, est)
     path = write_estimates(args.out, est)
+    kind = settings.filter + (" + RTS smoother" if args.smooth else "")
     print(
-        f"{path}: {len(est.t)} ticks, {wall / len(est.t) * 1e6:.0f} µs per tick; "
+        f"{path}: {len(est.t)} ticks, filter {kind}, {wall / len(est.t) * 1e6:.0f} µs per tick; "
         f"inputs left out: {int(est.rejected.sum())} non-finite, {int(est.saturated.sum())} "
         "saturated accelerometer axes"
     )
+    print(rule)
     return 0
 
 
@@ -71,6 +86,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 def estimator_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("estimator settings (default: the config's estimation section)")
+    g.add_argument(
+        "--filter", choices=["joint", "arm"], default=None,
+        help="arm: one EKF over the whole arm; joint: one EKF per joint (the paper's)",
+    )  # fmt: skip
     g.add_argument("--offset", choices=["measured", "model"], default=None)
     g.add_argument("--jerk-psd", type=float, default=None, help="EKF jerk-rate density [rad²/s⁷]")
     g.add_argument("--mob-gain", type=float, default=None, help="momentum observer gain [1/s]")
@@ -88,6 +107,10 @@ def register(sub: Any) -> None:
     est.add_argument("log", help="log CSV")
     est.add_argument("--out", required=True, help="estimates CSV to write")
     est.add_argument("--quiet", action="store_true")
+    est.add_argument(
+        "--smooth", action="store_true",
+        help="offline: Rauch-Tung-Striebel smoothing of the arm filter (zero-lag q, dq, ddq, DE)",
+    )  # fmt: skip
     estimator_options(est)
     est.set_defaults(func=cmd_estimate)
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,6 +31,7 @@ from sea_multilink.config import EstimationConfig
 from sea_multilink.errors import InputError
 from sea_multilink.estimation import kernels
 from sea_multilink.estimation.accel_model import SensorGeometry
+from sea_multilink.estimation.arm_ekf import ArmEKF
 from sea_multilink.estimation.differentiation import (
     DEFAULT_WINDOW_S,
     DifferentiationFilter,
@@ -41,13 +43,17 @@ from sea_multilink.estimation.observers import (
     MomentumObserver,
     ReactionTorqueObserver,
     direct_estimate,
+    direct_estimate_batch,
 )
 from sea_multilink.estimation.offsets import OffsetMode, OffsetPropagator
+from sea_multilink.estimation.tree_model import TreeAccelModel
 from sea_multilink.log import SeaLog
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
 
 FloatArray = NDArray[np.float64]
+
+FilterKind = Literal["joint", "arm"]
 
 
 def _per_joint(value: float | list[float], n: int, name: str) -> FloatArray:
@@ -65,6 +71,7 @@ def _per_joint(value: float | list[float], n: int, name: str) -> FloatArray:
 class EstimatorSettings:
     """Resolved settings (arrays in joint order). Build with :meth:`from_config`."""
 
+    filter: FilterKind
     offset: OffsetMode
     jerk_psd: FloatArray
     mob_gain: FloatArray
@@ -87,6 +94,7 @@ class EstimatorSettings:
             ) from None
         n = robot.n
         return cls(
+            filter=cfg.filter,
             offset=cfg.offset,
             jerk_psd=_per_joint(cfg.jerk_psd, n, "jerk_psd"),
             mob_gain=_per_joint(cfg.mob_gain, n, "mob_gain"),
@@ -139,6 +147,7 @@ class OnlineEstimator:
             believes (give it a robot built from identified values to use those).
         settings: estimator settings (default: from the robot config).
         bias: accelerometer biases (n_sensors, 3) [m/s²] overriding the config's.
+        record: with the arm filter, keep its forward pass for :meth:`smooth` (offline).
     """
 
     def __init__(
@@ -146,6 +155,7 @@ class OnlineEstimator:
         robot: SeaRobot,
         settings: EstimatorSettings | None = None,
         bias: FloatArray | None = None,
+        record: bool = False,
     ):
         self.robot = robot
         self.settings = settings or EstimatorSettings.from_config(robot)
@@ -163,7 +173,8 @@ class OnlineEstimator:
         R = np.ones((n, self.m))  # unused slots: any positive variance
         R[:, 0] = robot.link_encoder_step**2 / 12.0
         acc_var = np.array([a.noise**2 + a.resolution**2 / 12.0 for a in accs])
-        if self.settings.offset == "measured":
+        arm = self.settings.filter == "arm"
+        if self.settings.offset == "measured" and not arm:
             # a_P then carries the upstream sensor's white noise into this joint's model
             # (isotropic, so rotations keep it): add it to the measurement's variance.
             up = self.offsets.upstream_sensor[self.geometry.joint]
@@ -177,6 +188,16 @@ class OnlineEstimator:
         self.ekf = JointEKFBank(
             robot.config.Ts, self.settings.jerk_psd, R, np.zeros((n, 4)), np.zeros((n, 4, 4))
         )
+        # the arm filter: the same layout of z, R and masks, one filter over all of it
+        self.arm: ArmEKF | None = None
+        if arm:
+            tree = TreeAccelModel(robot, self.geometry)
+            self.arm = ArmEKF(
+                robot.config.Ts, self.settings.jerk_psd, R, tree, self.geometry.joint,
+                self._col, record=record,
+            )  # fmt: skip
+        if record and self.arm is None:
+            raise InputError("smoothing needs the arm filter (estimation.filter: arm)")
         self._z = np.zeros((n, self.m))
         self._h = np.zeros((n, self.m))
         self._H = np.zeros((n, self.m, 4))
@@ -226,6 +247,8 @@ class OnlineEstimator:
         P0[:, 2, 2] = 10.0**2
         P0[:, 3, 3] = 1000.0**2
         self.ekf.x, self.ekf.P = x0, P0
+        if self.arm is not None:
+            self.arm.initialise(x0, P0)
         self._theta_last[:] = np.where(np.isfinite(meas.theta), meas.theta, x0[:, 0])
         self._started = True
 
@@ -239,9 +262,44 @@ class OnlineEstimator:
         """Process one tick; returns the (reused) :class:`Estimate`."""
         if not self._started:
             self._initialise(meas)
-        robot, ekf, out = self.robot, self.ekf, self.out
-        ekf.predict()
+        robot, out = self.robot, self.out
         self._measurements(meas)
+        x = self._step_arm() if self.arm is not None else self._step_bank(meas)
+        out.t = meas.t
+        out.q[:], out.dq[:], out.ddq[:] = x[:, 0], x[:, 1], x[:, 2]
+        theta = self._theta_last
+        np.copyto(theta, meas.theta, where=np.isfinite(meas.theta))  # hold the last good θ
+        direct_estimate(robot, out.q, out.dq, out.ddq, theta, out=out.tau_de)
+        q_enc = self._q_enc
+        np.copyto(q_enc, out.q)
+        np.copyto(q_enc, meas.q, where=np.isfinite(meas.q))  # the filter's q where none came
+        diff = self.diff
+        diff._step(q_enc)
+        out.dq_diff[:], out.ddq_diff[:] = diff._dq, diff._ddq
+        np.subtract(theta, q_enc, out=self._tau_sp)
+        self._tau_sp *= robot.K
+        out.tau_mob[:] = self.mob._step(q_enc, diff._dq, self._tau_sp)
+        out.tau_rtob[:] = self.rtob._step(q_enc, diff._dq, self._tau_sp)
+        return out
+
+    def _step_arm(self) -> FloatArray:
+        """Prediction and correction of the arm filter; its states (n, 4)."""
+        arm = self.arm
+        assert arm is not None
+        arm.predict()
+        x, P = arm.correct(self._z, self._used)
+        if np.isfinite(x).all() and np.isfinite(P).all():
+            arm.commit(x, P)
+        else:  # never let a non-finite number into the state: keep the prior
+            self.rejected += 1
+            arm.commit(arm.x.copy(), arm.P.copy())
+        self.out.nis[:], self.out.n_used[:] = arm.nis, arm.n_used
+        return arm.x
+
+    def _step_bank(self, meas: Measurement) -> FloatArray:
+        """Prediction and sweeps of corrections of the per-joint bank; its states (n, 4)."""
+        ekf = self.ekf
+        ekf.predict()
         prior = ekf.x
         states = prior
         x, P = prior, ekf.P
@@ -260,23 +318,8 @@ class OnlineEstimator:
             ekf.commit(x, P)
         else:  # never let a non-finite number into the state
             self.rejected += 1
-        out.t = meas.t
-        out.q[:], out.dq[:], out.ddq[:] = ekf.x[:, 0], ekf.x[:, 1], ekf.x[:, 2]
-        out.nis[:], out.n_used[:] = ekf.nis, ekf.n_used
-        theta = self._theta_last
-        np.copyto(theta, meas.theta, where=np.isfinite(meas.theta))  # hold the last good θ
-        direct_estimate(robot, out.q, out.dq, out.ddq, theta, out=out.tau_de)
-        q_enc = self._q_enc
-        np.copyto(q_enc, out.q)
-        np.copyto(q_enc, meas.q, where=np.isfinite(meas.q))  # the EKF's q where none came
-        diff = self.diff
-        diff._step(q_enc)
-        out.dq_diff[:], out.ddq_diff[:] = diff._dq, diff._ddq
-        np.subtract(theta, q_enc, out=self._tau_sp)
-        self._tau_sp *= robot.K
-        out.tau_mob[:] = self.mob._step(q_enc, diff._dq, self._tau_sp)
-        out.tau_rtob[:] = self.rtob._step(q_enc, diff._dq, self._tau_sp)
-        return out
+        self.out.nis[:], self.out.n_used[:] = ekf.nis, ekf.n_used
+        return ekf.x
 
 
 #: Per-tick outputs of the online estimator: (file column prefix, Estimate attribute).
@@ -311,6 +354,18 @@ class EstimateSeries:
         return self.series[name]
 
 
+def held_motor_angle(theta: FloatArray, first: FloatArray) -> FloatArray:
+    """θ (N, n) with every non-finite sample replaced by the last finite one before it, and
+    by ``first`` (n,) before the first finite one, as the online estimator holds it."""
+    out = np.array(theta, float)
+    if len(out):
+        out[0] = np.where(np.isfinite(out[0]), out[0], first)
+    for k in range(1, len(out)):
+        bad = ~np.isfinite(out[k])
+        out[k, bad] = out[k - 1, bad]
+    return out
+
+
 def measurements_of(log: SeaLog) -> Callable[[int], Measurement]:
     """A function giving the :class:`Measurement` of tick k of a log (one reused object)."""
     n = log.n_joints
@@ -335,9 +390,14 @@ def estimate_log(
     log: SeaLog,
     settings: EstimatorSettings | None = None,
     *,
+    smooth: bool = False,
     progress: Callable[[int, int], None] | None = None,
 ) -> EstimateSeries:
-    """Run the online estimator over a log (the same code as in a control loop)."""
+    """Run the online estimator over a log (the same code as in a control loop).
+
+    With ``smooth`` (arm filter only), q̂, q̇̂, q̈̂ are then replaced by the Rauch–Tung–Striebel
+    smoother's (zero lag, non-causal) and DE (Eq. 9) is recomputed from them; MOB, RTOB,
+    the baselines and the NIS stay those of the forward pass."""
     if tuple(log.joint_names) != tuple(robot.joint_names):
         raise InputError(
             f"the log's joints {list(log.joint_names)} are not the robot's "
@@ -348,7 +408,7 @@ def estimate_log(
             f"the log's accelerometers {list(log.sensor_names)} are not the robot's "
             f"{list(robot.sensor_names)}"
         )
-    est = OnlineEstimator(robot, settings)
+    est = OnlineEstimator(robot, settings, record=smooth)
     N, n = log.n_ticks, robot.n
     series = {attr: np.empty((N, n)) for _, attr in ONLINE_FIELDS}
     at = measurements_of(log)
@@ -358,6 +418,17 @@ def estimate_log(
             series[attr][k] = getattr(out, attr)
         if progress is not None and (k % 2000 == 1999 or k == N - 1):
             progress(k + 1, N)
+    if smooth and N:
+        assert est.arm is not None
+        xs = est.arm.smooth()
+        series["q"], series["dq"], series["ddq"] = xs[:, :, 0], xs[:, :, 1], xs[:, :, 2]
+        series["tau_de"] = direct_estimate_batch(
+            robot,
+            series["q"],
+            series["dq"],
+            series["ddq"],
+            held_motor_angle(log.theta, xs[0, :, 0]),
+        )
     window = savgol_window_length(DEFAULT_WINDOW_S, log.Ts)
     if window <= N and np.isfinite(log.q).all():
         _, series["dq_smooth"], series["ddq_smooth"] = offline_smooth(log.q, log.Ts)

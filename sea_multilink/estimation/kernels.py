@@ -325,3 +325,281 @@ def ekf_correct(x, P, z, h, H, used, R, x_out, P_out, nis, n_used):  # type: ign
                     Pi[a, b] = 0.5 * (Pn[a, b] + Pn[b, a]) + Kg[a] * R[i, e] * Kg[b]
         nis[i] = acc_nis
         n_used[i] = c
+
+
+@njit(cache=True)
+def _rigid_point(f, dw, w, p, out, tmp, tmp2):  # type: ignore[no-untyped-def]
+    """out = f + ω̇ × p + ω × (ω × p): specific force at p on a body whose origin has f."""
+    _cross(dw, p, tmp)
+    _cross(w, p, tmp2)
+    for r in range(3):
+        out[r] = f[r] + tmp[r]
+    _cross(w, tmp2, tmp)
+    for r in range(3):
+        out[r] += tmp[r]
+
+
+@njit(cache=True)
+def tree_specific_force(  # type: ignore[no-untyped-def]
+    parent, XR, Xt, axis, x, body_w, body_dw, body_f, w_P, joint, p0, R0, bias, h, H,
+):  # fmt: skip
+    """Every accelerometer as a function of every joint's state, and its Jacobian.
+
+    Needs the bodies' ω, ω̇ and origin specific force in their own frames (body_*, (n, 3))
+    and ω_P (n, 3) from :func:`offsets` in model mode on the same x (n, ≥3). Sensor k sits
+    on body joint[k] at p0[k] with orientation R0[k]:
+
+        h_k = R0ᵀ (f_B + ω̇_B × p0 + ω_B × (ω_B × p0)) + b_k
+
+    H (k, 3, 3, n): H[k, :, c, j] = ∂h_k/∂x_j,c (c = q, q̇, q̈), by forward-mode
+    differentiation of the recursion of :func:`offsets`, written out by hand: for each
+    variable, the tangents (δω, δω̇, δf) of body j are seeded from body j's own motion
+    (∂(R_u(q)ᵀ v)/∂q = (R_u(q)ᵀ v) × u; ∂ω_j/∂q̇_j = u; ∂ω̇_j/∂q̇_j = R_u(q)ᵀ (ω_P × u);
+    ∂ω̇_j/∂q̈_j = u) and carried to the bodies downstream by the linearised recursion; the
+    bodies upstream of j have zero tangents. Tested against finite differences and against
+    Pinocchio's kinematic derivatives (tests/test_tree_model.py).
+    """
+    n = len(parent)
+    m = len(joint)
+    dW = np.zeros((n, 3))
+    dDW = np.zeros((n, 3))
+    dF = np.zeros((n, 3))
+    active = np.zeros(n, dtype=np.bool_)
+    S = np.empty((8, 3))
+    fs, tmp, tmp2, a, b, c3, dwP, dfO = S[0], S[1], S[2], S[3], S[4], S[5], S[6], S[7]
+    R = np.empty((3, 3))
+    Rs = np.empty((n, 3, 3))
+    for i in range(n):
+        _axis_rotation(axis[i], x[i, 0], Rs[i])
+    for k in range(m):
+        i = joint[k]
+        _rigid_point(body_f[i], body_dw[i], body_w[i], p0[k], fs, tmp, tmp2)
+        _mtv(R0[k], fs, tmp)
+        for r in range(3):
+            h[k, r] = tmp[r] + bias[k, r]
+    H[:, :, :, :] = 0.0
+    for j in range(n):
+        u = axis[j]
+        for var in range(3):
+            active[:] = False
+            for i in range(j, n):
+                if i == j:
+                    active[i] = True
+                    if var == 0:  # q: the body frame turns about u
+                        _cross(body_w[i], u, dW[i])
+                        _cross(body_dw[i], u, dDW[i])
+                        _cross(body_f[i], u, dF[i])
+                    elif var == 1:  # q̇
+                        dW[i] = u
+                        _cross(w_P[i], u, tmp)
+                        _mtv(Rs[i], tmp, dDW[i])
+                        dF[i] = 0.0
+                    else:  # q̈
+                        dW[i] = 0.0
+                        dDW[i] = u
+                        dF[i] = 0.0
+                    continue
+                bp = parent[i]
+                if bp < 0 or not active[bp]:
+                    continue
+                active[i] = True
+                t = Xt[i]
+                # δf_O = δf_B + δω̇_B × t + δω_B × (ω_B × t) + ω_B × (δω_B × t)
+                _cross(dDW[bp], t, tmp)
+                for r in range(3):
+                    dfO[r] = dF[bp, r] + tmp[r]
+                _cross(body_w[bp], t, tmp)
+                _cross(dW[bp], tmp, tmp2)
+                for r in range(3):
+                    dfO[r] += tmp2[r]
+                _cross(dW[bp], t, tmp)
+                _cross(body_w[bp], tmp, tmp2)
+                for r in range(3):
+                    dfO[r] += tmp2[r]
+                _mtv(XR[i], dW[bp], a)  # δω_P
+                _mtv(XR[i], dDW[bp], dwP)  # δω̇_P
+                _mtv(XR[i], dfO, b)  # δa_P
+                R[:, :] = Rs[i]
+                _mtv(R, a, dW[i])
+                _cross(a, axis[i], tmp)
+                for r in range(3):
+                    c3[r] = dwP[r] + tmp[r] * x[i, 1]
+                _mtv(R, c3, dDW[i])
+                _mtv(R, b, dF[i])
+            for k in range(m):
+                i = joint[k]
+                if not active[i]:
+                    continue
+                # δf_s = δf + δω̇ × p + δω × (ω × p) + ω × (δω × p)
+                p = p0[k]
+                _cross(dDW[i], p, tmp)
+                for r in range(3):
+                    fs[r] = dF[i, r] + tmp[r]
+                _cross(body_w[i], p, tmp)
+                _cross(dW[i], tmp, tmp2)
+                for r in range(3):
+                    fs[r] += tmp2[r]
+                _cross(dW[i], p, tmp)
+                _cross(body_w[i], tmp, tmp2)
+                for r in range(3):
+                    fs[r] += tmp2[r]
+                _mtv(R0[k], fs, tmp)
+                for r in range(3):
+                    H[k, r, var, j] = tmp[r]
+
+
+@njit(cache=True)
+def grouped_nis(nu, S, group, n_groups, out):  # type: ignore[no-untyped-def]
+    """out[g] = ν_gᵀ S_gg⁻¹ ν_g for the entries e with group[e] == g (0 where none): the NIS
+    of each group of measurements with its marginal innovation covariance. By Cholesky of
+    the (small) block, S_gg = L Lᵀ, NIS = |L⁻¹ ν_g|²."""
+    M = len(nu)
+    idx = np.empty(M, dtype=np.int64)
+    L = np.empty((M, M))
+    y = np.empty(M)
+    for g in range(n_groups):
+        c = 0
+        for e in range(M):
+            if group[e] == g:
+                idx[c] = e
+                c += 1
+        out[g] = 0.0
+        for a in range(c):
+            for b in range(a + 1):
+                acc = S[idx[a], idx[b]]
+                for k in range(b):
+                    acc -= L[a, k] * L[b, k]
+                L[a, b] = np.sqrt(acc) if a == b else acc / L[b, b]
+        for a in range(c):
+            acc = nu[idx[a]]
+            for k in range(a):
+                acc -= L[a, k] * y[k]
+            y[a] = acc / L[a, a]
+            out[g] += y[a] * y[a]
+
+
+@njit(cache=True)
+def block_predict(A, Q, x, P):  # type: ignore[no-untyped-def]
+    """Arm filter prediction in place: x_i ← A_i x_i, P_ij ← A_i P_ij A_jᵀ (+ Q_i if i = j)
+    for the 4 x 4 blocks of a block-diagonal process model (A, Q: (n, 4, 4); x (n, 4);
+    P (4n, 4n)); P symmetrised. The same algebra as A P Aᵀ + Q with the zeros skipped."""
+    n = len(x)
+    xi = np.empty(4)
+    T = np.empty((4, 4))
+    for i in range(n):
+        _mv(A[i], x[i], xi)
+        x[i] = xi
+    for i in range(n):
+        for j in range(i, n):
+            blk = P[4 * i : 4 * i + 4, 4 * j : 4 * j + 4]
+            for a in range(4):
+                for b in range(4):
+                    acc = 0.0
+                    for c in range(4):
+                        acc += A[i, a, c] * blk[c, b]
+                    T[a, b] = acc
+            for a in range(4):
+                for b in range(4):
+                    acc = 0.0
+                    for c in range(4):
+                        acc += T[a, c] * A[j, b, c]
+                    if i == j:
+                        acc += Q[i, a, b]
+                    P[4 * i + a, 4 * j + b] = acc
+    for r in range(4 * n):
+        for c in range(r):
+            v = 0.5 * (P[r, c] + P[c, r]) if (r // 4) == (c // 4) else P[c, r]
+            P[r, c] = v
+            P[c, r] = v
+
+
+@njit(cache=True)
+def tree_rows(joint, col, h_tree, H_tree, x, h, H):  # type: ignore[no-untyped-def]
+    """The arm filter's layout: h (n, m), H (n, m, 4n) from the encoders (h = q, in H's
+    column 4j already) and the whole-tree model h_tree (k, 3), H_tree (k, 3, 3, n): sensor k
+    fills row joint[k], columns col[k]:col[k]+3; ∂/∂(q, q̇, q̈) of joint j go to 4j..4j+2."""
+    n = len(x)
+    for i in range(n):
+        h[i, 0] = x[i, 0]
+    for k in range(len(joint)):
+        j, c0 = joint[k], col[k]
+        for r in range(3):
+            h[j, c0 + r] = h_tree[k, r]
+            for i in range(n):
+                for c in range(3):
+                    H[j, c0 + r, 4 * i + c] = H_tree[k, r, c, i]
+
+
+@njit(cache=True)
+def joseph_update(  # type: ignore[no-untyped-def]
+    x, P, z, h, H, used, R, row_joint, group, n_groups, x_out, P_out, nis_joint, nis_group
+):
+    """One batch EKF update of the arm filter on the used entries (Joseph form).
+
+    x (N,), P (N, N) the prior; z, h, R (n, m) and used (n, m) in the layout of
+    :func:`assemble`; H (n, m, N). K = P Hᵀ S⁻¹ with S = H P Hᵀ + R by Cholesky;
+    x⁺ = x + K ν; P⁺ = (I - K H) P (I - K H)ᵀ + K R Kᵀ, symmetrised. Writes x_out, P_out and
+    the NIS of each joint's entries (row_joint) and of each sensor's (group), each with its
+    marginal innovation covariance (:func:`grouped_nis`). Returns the number of entries used.
+    """
+    n, m = z.shape
+    N = len(x)
+    M = 0
+    for i in range(n):
+        for e in range(m):
+            if used[i, e]:
+                M += 1
+    Hs = np.empty((M, N))
+    nu = np.empty(M)
+    r = np.empty(M)
+    rj = np.empty(M, dtype=np.int64)
+    gr = np.empty(M, dtype=np.int64)
+    c = 0
+    for i in range(n):
+        for e in range(m):
+            if used[i, e]:
+                Hs[c] = H[i, e]
+                nu[c] = z[i, e] - h[i, e]
+                r[c] = R[i, e]
+                rj[c] = row_joint[i * m + e]
+                gr[c] = group[i * m + e]
+                c += 1
+    PHt = np.dot(P, Hs.T)  # (N, M)
+    S = np.dot(Hs, PHt)
+    for a in range(M):
+        S[a, a] += r[a]
+    L = np.linalg.cholesky(S)
+    # K = PHt S⁻¹: solve L Lᵀ Kᵀ = PHtᵀ
+    Kt = np.empty((M, N))
+    for col_ in range(N):
+        for a in range(M):
+            acc = PHt[col_, a]
+            for b in range(a):
+                acc -= L[a, b] * Kt[b, col_]
+            Kt[a, col_] = acc / L[a, a]
+        for a in range(M - 1, -1, -1):
+            acc = Kt[a, col_]
+            for b in range(a + 1, M):
+                acc -= L[b, a] * Kt[b, col_]
+            Kt[a, col_] = acc / L[a, a]
+    K = Kt.T.copy()
+    for a in range(N):
+        acc = x[a]
+        for b in range(M):
+            acc += K[a, b] * nu[b]
+        x_out[a] = acc
+    IKH = -np.dot(K, Hs)
+    for a in range(N):
+        IKH[a, a] += 1.0
+    Pn = np.dot(np.dot(IKH, P), IKH.T)
+    KR = K.copy()
+    for a in range(N):
+        for b in range(M):
+            KR[a, b] *= r[b]
+    Pn += np.dot(KR, Kt)
+    for a in range(N):
+        for b in range(N):
+            P_out[a, b] = 0.5 * (Pn[a, b] + Pn[b, a])
+    grouped_nis(nu, S, rj, n, nis_joint)
+    grouped_nis(nu, S, gr, n_groups, nis_group)
+    return M

@@ -11,10 +11,12 @@ the differentiation + filtering velocity, exactly as the online estimator feeds 
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from numpy.typing import NDArray
 
-from sea_multilink.estimation.estimator import EstimateSeries
+from sea_multilink.estimation.estimator import EstimateSeries, held_motor_angle
 from sea_multilink.estimation.metrics import noise_rms
 from sea_multilink.estimation.observers import MomentumObserver, ReactionTorqueObserver
 from sea_multilink.log import SeaLog
@@ -57,3 +59,28 @@ def match_observer_gains(
             b = np.where(low, b, mid)
         gains.append(np.exp(0.5 * (a + b)))
     return gains[0], gains[1], target
+
+
+def with_matched_observers(
+    robot: SeaRobot, log: SeaLog, est: EstimateSeries
+) -> tuple[EstimateSeries, str]:
+    """``est`` with MOB and RTOB rerun at the gains of :func:`match_observer_gains`, and the
+    sentence that states the rule and the gains.
+
+    The observers see what the online estimator feeds them (the link encoder, the filter's q̂
+    where the encoder gave no sample, the held motor angle and the differentiation +
+    filtering velocity), so the result equals rerunning the estimator with those gains; the
+    filter itself is not rerun (its states do not depend on the observers)."""
+    k_o, g_r, noise = match_observer_gains(robot, log, est)
+    q_enc = np.where(np.isfinite(log.q), log.q, est["q"])
+    theta = held_motor_angle(log.theta, q_enc[0])
+    tau_sp = robot.K * (theta - q_enc)
+    series = dict(est.series)
+    series["tau_mob"] = MomentumObserver(robot, k_o).run(q_enc, est["dq_diff"], tau_sp)
+    series["tau_rtob"] = ReactionTorqueObserver(robot, g_r).run(q_enc, est["dq_diff"], tau_sp)
+    text = (
+        f"MOB gain {np.round(k_o, 1).tolist()} 1/s and RTOB cutoff "
+        f"{np.round(g_r, 1).tolist()} rad/s, matched to DE's noise "
+        f"{np.round(noise, 4).tolist()} N·m"
+    )
+    return replace(est, series=series), text

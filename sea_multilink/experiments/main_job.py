@@ -30,7 +30,7 @@ from sea_multilink.errors import SeaError
 from sea_multilink.estimation.estimates_file import write_estimates
 from sea_multilink.estimation.estimator import EstimateSeries, EstimatorSettings, estimate_log
 from sea_multilink.estimation.metrics import evaluate, format_table
-from sea_multilink.estimation.tuning import match_observer_gains
+from sea_multilink.estimation.tuning import with_matched_observers
 from sea_multilink.experiments.force_step import compare_controllers, force_step_series
 from sea_multilink.experiments.identification_runs import run_excitation, run_stiffness
 from sea_multilink.experiments.scenarios import calibration, run_scenario, seven_stage
@@ -118,14 +118,8 @@ def run_estimation(
     header = f"offset mode {offset}"
     if "mob_gain" not in overrides and "rtob_cutoff" not in overrides:
         # MOB and RTOB at the gains that give DE's noise level (estimation/tuning.py)
-        k_o, g_r, noise = match_observer_gains(nominal, result.log, est)
-        overrides = {**overrides, "mob_gain": k_o.tolist(), "rtob_cutoff": g_r.tolist()}
-        est = estimate_log(nominal, result.log, EstimatorSettings.from_config(nominal, **overrides))
-        header += (
-            f"; MOB gain {np.round(k_o, 1).tolist()} 1/s and RTOB cutoff "
-            f"{np.round(g_r, 1).tolist()} rad/s, matched to DE's noise "
-            f"{np.round(noise, 4).tolist()} N·m"
-        )
+        est, matched = with_matched_observers(nominal, result.log, est)
+        header += "; " + matched
     est_wall = time.perf_counter() - start
     write_estimates(run_dir / "estimates.csv", est)
     stages = result.meta.get("stages")

@@ -1,0 +1,177 @@
+"""One extended Kalman filter over every joint and every link sensor (the arm filter).
+
+State: x = [q, q̇, q̈, dq̈/dt] of every joint, 4n entries, joint after joint. Process model: the
+per-joint jerk-rate model of :mod:`sea_multilink.estimation.ekf` (Eq. 18) for each joint,
+independent across joints, so A and Q are block diagonal with the blocks of
+:func:`~sea_multilink.estimation.ekf.discretise` (exact: A = expm(F Ts), Van Loan Q, Eq. 23, 27).
+
+Measurements of one tick: every link encoder (h = q_j) and every accelerometer axis that
+delivered a usable sample, masked exactly as the per-joint bank masks them
+(:func:`~sea_multilink.estimation.kernels.assemble`: no sample, non-finite, saturated). The
+accelerometers' h(x) and H = ∂h/∂x are those of the whole tree
+(:mod:`sea_multilink.estimation.tree_model`): a sensor on link i also informs every joint
+upstream of i. Update: one batch update with Joseph's form,
+P = (I - K H) P (I - K H)ᵀ + K R Kᵀ, then symmetrised (P stays symmetric positive definite).
+
+Diagnostics of the last update: the innovation, the NIS per joint (over that joint's encoder
+and the sensors on its link, with the marginal innovation covariance of those entries: a χ²
+with ``n_used`` degrees of freedom, so the same figure as the bank's), and the NIS per sensor
+(``nis_encoder`` (n,), ``nis_accel`` (n_sensors,)).
+
+With ``record=True`` the forward pass keeps what Rauch–Tung–Striebel smoothing needs
+(:meth:`smooth`): the posterior mean, the next prior mean and the smoother gain
+C_k = P_k⁺ Aᵀ (P_{k+1}⁻)⁻¹ of every tick.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from sea_multilink.estimation import kernels
+from sea_multilink.estimation.ekf import discretise
+from sea_multilink.estimation.tree_model import TreeAccelModel
+
+FloatArray = NDArray[np.float64]
+
+
+class ArmEKF:
+    """The arm filter (4n states) in the measurement layout of the per-joint bank.
+
+    Args:
+        Ts: sample period [s].
+        jerk_psd: σ² per joint (n,) [rad²/s⁷].
+        R: measurement variances (n, m) in the bank's layout: column 0 the encoder of joint j,
+            columns col[k]:col[k]+3 of row joint[k] the axes of sensor k.
+        tree: the whole-tree accelerometer model.
+        joint, col: for each sensor, the row and first column of its axes in that layout.
+        record: keep the forward pass for :meth:`smooth`.
+    """
+
+    def __init__(
+        self,
+        Ts: float,
+        jerk_psd: FloatArray,
+        R: FloatArray,
+        tree: TreeAccelModel,
+        joint: NDArray[np.int64],
+        col: NDArray[np.int64],
+        record: bool = False,
+    ):
+        n, m = R.shape
+        self.n, self.m, N = n, m, 4 * n
+        self.A = np.zeros((N, N))
+        self.Q = np.zeros((N, N))
+        for i, s in enumerate(np.broadcast_to(jerk_psd, (n,))):
+            A, Q = discretise(Ts, float(s))
+            self.A[4 * i : 4 * i + 4, 4 * i : 4 * i + 4] = A
+            self.Q[4 * i : 4 * i + 4, 4 * i : 4 * i + 4] = Q
+        self._A_blocks = np.array([self.A[4 * i : 4 * i + 4, 4 * i : 4 * i + 4] for i in range(n)])
+        self._Q_blocks = np.array([self.Q[4 * i : 4 * i + 4, 4 * i : 4 * i + 4] for i in range(n)])
+        self._x_post = np.zeros(N)
+        self._P_post = np.zeros((N, N))
+        self.R = np.asarray(R, float)
+        self.tree = tree
+        self.joint, self.col = joint, col
+        self.x = np.zeros((n, 4))  # view: self._xf.reshape(n, 4)
+        self.P = np.zeros((N, N))
+        # measurement layout (n, m) -> state columns
+        self._h = np.zeros((n, m))
+        self._H = np.zeros((n, m, N))
+        for j in range(n):
+            self._H[j, 0, 4 * j] = 1.0
+        # entry -> sensor group: 0..n-1 encoders, n + k accelerometer k
+        group = np.full((n, m), -1, dtype=np.int64)
+        group[:, 0] = np.arange(n)
+        for k, (j, c) in enumerate(zip(joint, col, strict=True)):
+            group[j, c : c + 3] = n + k
+        self._group = group.ravel()
+        self._row_joint = np.repeat(np.arange(n), m)
+        self.innovation = np.zeros((n, m))
+        self.nis = np.zeros(n)
+        self.n_used = np.zeros(n, dtype=np.int64)
+        self.nis_encoder = np.zeros(n)
+        self.nis_accel = np.zeros(len(joint))
+        self._nis_groups = np.zeros(n + len(joint))
+        self.record = record
+        self._trace: list[tuple[FloatArray, FloatArray, FloatArray | None]] = []
+        self._prior_of_next: FloatArray | None = None
+
+    def initialise(self, x0: FloatArray, P0_blocks: FloatArray) -> None:
+        """x0 (n, 4); P0_blocks (n, 4, 4): block-diagonal initial covariance."""
+        self.x = np.array(x0, float).reshape(self.n, 4)
+        self.P = scipy.linalg.block_diag(*P0_blocks)
+        self._trace.clear()
+
+    def predict(self) -> None:
+        """x⁻ = A x, P⁻ = A P Aᵀ + Q (Eq. 22), block by block."""
+        kernels.block_predict(self._A_blocks, self._Q_blocks, self.x, self.P)
+
+    def measurement(self) -> None:
+        """h(x⁻) and H at the prior, in the bank's layout (n, m) and (n, m, 4n)."""
+        x = self.x
+        hs, Hs = self.tree.evaluate(x)
+        kernels.tree_rows(self.joint, self.col, hs, Hs, x, self._h, self._H)
+
+    def correct(self, z: FloatArray, used: NDArray[np.bool_]) -> tuple[FloatArray, FloatArray]:
+        """Posterior (x (n, 4), P (4n, 4n)) from the prior and the used entries of z (n, m);
+        the prior stays (commit with :meth:`commit`). Diagnostics are updated."""
+        self.measurement()
+        return self.update(z, used)
+
+    def update(self, z: FloatArray, used: NDArray[np.bool_]) -> tuple[FloatArray, FloatArray]:
+        """:meth:`correct` with h and H already evaluated by :meth:`measurement`."""
+        n = self.n
+        sel = used.ravel()
+        if not sel.any():  # nothing measured this tick: the posterior is the prior
+            self.innovation[:] = 0.0
+            self.nis[:], self.n_used[:] = 0.0, 0
+            self.nis_encoder[:], self.nis_accel[:] = 0.0, 0.0
+            return self.x.copy(), self.P.copy()
+        kernels.joseph_update(
+            self.x.ravel(), self.P, z, self._h, self._H, used, self.R, self._row_joint,
+            self._group, len(self._nis_groups), self._x_post, self._P_post, self.nis,
+            self._nis_groups,
+        )  # fmt: skip
+        np.subtract(z, self._h, out=self.innovation)
+        self.innovation[~used] = 0.0
+        self.n_used[:] = used.sum(axis=1)
+        self.nis_encoder[:] = self._nis_groups[:n]
+        self.nis_accel[:] = self._nis_groups[n:]
+        return self._x_post.reshape(n, 4), self._P_post
+
+    def commit(self, x: FloatArray, P: FloatArray) -> None:
+        """Accept a posterior from :meth:`correct` (recording it for the smoother)."""
+        if self.record:
+            self._record(x, P)
+        self.x[:] = x
+        self.P[:] = P
+
+    def _record(self, x: FloatArray, P: FloatArray) -> None:
+        # the prior of this tick completes the previous tick's smoother gain
+        if self._trace:
+            x_prev, P_prev, _ = self._trace[-1]
+            # Cᵀ = (P⁻)⁻¹ A P⁺, solved on P⁻ scaled to unit diagonal (its entries span
+            # 1e-9 rad² to 1e6 (rad/s³)²: unscaled it is numerically singular)
+            d = np.sqrt(np.diag(self.P))
+            cho = scipy.linalg.cho_factor(self.P / np.outer(d, d), check_finite=False)
+            C = (scipy.linalg.cho_solve(cho, (self.A @ P_prev) / d[:, None]) / d[:, None]).T
+            self._trace[-1] = (x_prev, self.x.ravel().copy(), C)
+        self._trace.append((x.ravel().copy(), P.copy(), None))
+
+    def smooth(self) -> FloatArray:
+        """Rauch–Tung–Striebel means of the recorded pass, (N, n, 4):
+        x̂_k^s = x_k⁺ + C_k (x̂_{k+1}^s - x_{k+1}⁻), C_k = P_k⁺ Aᵀ (P_{k+1}⁻)⁻¹."""
+        if not self.record:
+            raise RuntimeError("ArmEKF.smooth needs record=True")
+        N = len(self._trace)
+        out = np.empty((N, 4 * self.n))
+        if N == 0:
+            return out.reshape(0, self.n, 4)
+        out[-1] = self._trace[-1][0]
+        for k in range(N - 2, -1, -1):
+            x_post, x_prior_next, C = self._trace[k]
+            assert C is not None
+            out[k] = x_post + C @ (out[k + 1] - x_prior_next)
+        return out.reshape(N, self.n, 4)

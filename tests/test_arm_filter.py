@@ -1,0 +1,280 @@
+"""The arm filter: whole-tree measurement model, equality with the bank on one joint,
+masking, SPD covariance, NIS, the RTS smoother, settings and the command line."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from filterpy.kalman import rts_smoother
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sea_multilink import SeaRobot
+from sea_multilink.cli import main
+from sea_multilink.errors import InputError
+from sea_multilink.estimation.accel_model import SensorGeometry
+from sea_multilink.estimation.estimator import (
+    EstimatorSettings,
+    OnlineEstimator,
+    estimate_log,
+    measurements_of,
+)
+from sea_multilink.estimation.tree_model import TreeAccelModel
+from sea_multilink.estimation.tuning import with_matched_observers
+from sea_multilink.experiments.scenarios import excitation, run_scenario
+from sea_multilink.log import write_log
+
+ROBOTS = ("paper_rig", "arm3", "panda")
+_ARM3 = SeaRobot.from_yaml("arm3")
+
+
+def _skew(v):
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def _pinocchio_reference(robot: SeaRobot, x: np.ndarray, bias: np.ndarray):
+    """h and H of every sensor from Pinocchio's kinematic derivatives (LOCAL frame):
+    f = a + ω × v - Rᵀ g, ∂f/∂q̈ = J_v, ∂f/∂q̇ = ∂a/∂q̇ + [ω]× J_v - [v]× J_ω,
+    ∂f/∂q = ∂a/∂q + [ω]× ∂v/∂q - [v]× ∂ω/∂q - [Rᵀ g]× J_ω."""
+    model, data, n = robot.model, robot.model.createData(), robot.n
+    q, dq, ddq = (np.ascontiguousarray(x[:, c]) for c in range(3))
+    pin.computeForwardKinematicsDerivatives(model, data, q, dq, ddq)
+    g = model.gravity.linear
+    m = len(robot.sensor_frame_ids)
+    h, H = np.empty((m, 3)), np.empty((m, 3, 3, n))
+    for k, fid in enumerate(robot.sensor_frame_ids):
+        R = pin.updateFramePlacement(model, data, fid).rotation
+        vel = pin.getFrameVelocity(model, data, fid, pin.LOCAL)
+        v, w = vel.linear, vel.angular
+        a = pin.getFrameAcceleration(model, data, fid, pin.LOCAL).linear
+        h[k] = a + np.cross(w, v) - R.T @ g + bias[k]
+        dv_dq, da_dq, da_dv, J = (
+            np.reshape(M, (6, n))
+            for M in pin.getFrameAccelerationDerivatives(model, data, fid, pin.LOCAL)
+        )
+        H[k, :, 2] = J[:3]
+        H[k, :, 1] = da_dv[:3] + _skew(w) @ J[:3] - _skew(v) @ J[3:]
+        H[k, :, 0] = (
+            da_dq[:3] + _skew(w) @ dv_dq[:3] - _skew(v) @ dv_dq[3:] - _skew(R.T @ g) @ J[3:]
+        )
+    return h, H
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_tree_model_against_pinocchio_and_finite_differences(name):
+    """The compiled whole-tree model (value and Jacobian) equals Pinocchio's frame kinematics
+    and kinematic derivatives, and its Jacobian equals central differences of its value. The
+    Panda (example-robot-data's URDF) and arm3 have rotated joint origins."""
+    robot = SeaRobot.from_yaml(name, calibrated=False)
+    geom = SensorGeometry.from_robot(robot)
+    tree = TreeAccelModel(robot, geom)
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        x = rng.normal(size=(robot.n, 3)) * [1.0, 2.0, 5.0]
+        h, H = (a.copy() for a in tree.evaluate(x))
+        np.testing.assert_allclose(
+            h - geom.bias, robot.specific_force(x[:, 0], x[:, 1], x[:, 2]), atol=1e-12
+        )
+        h_ref, H_ref = _pinocchio_reference(robot, x, geom.bias)
+        np.testing.assert_allclose(h, h_ref, atol=1e-12)
+        np.testing.assert_allclose(H, H_ref, atol=1e-11)
+        eps = 1e-6
+        for j in range(robot.n):
+            for c in range(3):
+                xp, xm = x.copy(), x.copy()
+                xp[j, c] += eps
+                xm[j, c] -= eps
+                hp = tree.evaluate(xp)[0].copy()
+                fd = (hp - tree.evaluate(xm)[0]) / (2 * eps)
+                np.testing.assert_allclose(
+                    H[:, :, c, j], fd, atol=2e-7 * max(1.0, np.abs(fd).max())
+                )
+    # a joint does not move the sensors upstream of it
+    if name == "arm3":
+        assert np.all(H[0, :, :, 1:] == 0.0)
+        assert np.abs(H[2, :, :, 0]).max() > 0.1  # the elbow's sensor sees the base yaw
+
+
+@pytest.fixture(scope="module")
+def rig_log():
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
+    return robot, run_scenario(robot, excitation(robot, duration=1.0), seed=1).log
+
+
+def test_arm_filter_equals_the_bank_on_one_joint(rig_log):
+    """One joint: the arm filter is the paper's filter (to rounding)."""
+    robot, log = rig_log
+    bank = estimate_log(robot, log, EstimatorSettings.from_config(robot, filter="joint"))
+    arm = estimate_log(robot, log, EstimatorSettings.from_config(robot, filter="arm"))
+    for name in ("q", "dq", "ddq", "tau_de", "nis"):
+        scale = max(1.0, float(np.abs(bank[name]).max()))
+        np.testing.assert_allclose(arm[name], bank[name], rtol=0, atol=1e-10 * scale)
+    assert np.array_equal(arm.rejected, bank.rejected)
+
+
+@pytest.fixture(scope="module")
+def arm3_log():
+    robot = SeaRobot.from_yaml("arm3")
+    return robot, run_scenario(robot, excitation(robot, duration=0.6), seed=2).log
+
+
+def test_arm_filter_masks_as_the_bank(arm3_log):
+    """Missing, non-finite and saturated samples are left out and counted as by the bank;
+    a tick without any measurement keeps the prediction; the state stays finite."""
+    robot, log = arm3_log
+    counts = []
+    for kind in ("joint", "arm"):
+        est = OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter=kind))
+        at = measurements_of(log)
+        for k in range(200):
+            meas = at(k)
+            if k == 50:
+                meas.acc[0, 1] = np.inf
+                meas.acc[1, 2] = 1e3  # beyond the range: saturated
+                meas.q[2] = np.nan
+            est.step(meas)
+        counts.append((est.rejected.copy(), est.saturated.copy()))
+    np.testing.assert_array_equal(counts[0][0], counts[1][0])
+    np.testing.assert_array_equal(counts[0][1], counts[1][1])
+    assert counts[1][0].sum() == 2 and counts[1][1].sum() == 1
+    arm = est.arm
+    assert arm is not None
+    x_before = arm.x.copy()
+    meas = at(200)
+    meas.q[:], meas.acc[:] = np.nan, np.nan
+    est.step(meas)
+    np.testing.assert_allclose(
+        arm.x.ravel(), arm.A @ x_before.ravel(), rtol=1e-12, atol=1e-12
+    )  # prediction only
+    assert np.isfinite(arm.x).all() and np.isfinite(arm.P).all()
+
+
+@settings(max_examples=10, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    drop=st.floats(0.0, 0.9),
+    scale=st.floats(0.1, 10.0),
+)
+def test_arm_covariance_stays_symmetric_positive_definite(seed, drop, scale):
+    """Random readings (any scale) with random dropouts: P stays SPD, NIS ≥ 0."""
+    robot = _ARM3
+    est = OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="arm"))
+    rng = np.random.default_rng(seed)
+    from sea_multilink.measurement import Measurement
+
+    n, k = robot.n, len(robot.sensor_names)
+    for _ in range(20):
+        acc = rng.normal(scale=scale, size=(k, 3)) + np.array([0.0, 0.0, 9.81])
+        acc[rng.random(k) < drop] = np.nan
+        q = rng.normal(scale=0.01 * scale, size=n)
+        q[rng.random(n) < drop] = np.nan
+        est.step(Measurement(0.0, q, np.zeros(n), acc, np.zeros(n)))
+        P = est.arm.P
+        np.testing.assert_array_equal(P, P.T)
+        # positive definite (a property that diagonal scaling keeps): P spans 1e-9 rad² to
+        # 1e6 (rad/s³)², so judge it on the unit-diagonal scaling, as Cholesky does
+        d = np.sqrt(np.diag(P))
+        assert np.linalg.eigvalsh(P / np.outer(d, d)).min() > 1e-12
+        assert np.all(est.out.nis >= 0) and np.all(est.arm.nis_accel >= 0)
+
+
+def test_nis_per_sensor_and_per_joint(arm3_log):
+    """NIS of each group = νᵀ S_gg⁻¹ ν with S = H P⁻ Hᵀ + R recomputed here with numpy."""
+    robot, log = arm3_log
+    est = OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="arm"))
+    at = measurements_of(log)
+    for k in range(30):
+        est.step(at(k))
+    arm = est.arm
+    arm.predict()
+    est._measurements(at(30))
+    P_prior = arm.P.copy()
+    arm.correct(est._z, est._used)
+    used = est._used.ravel()
+    H = arm._H.reshape(-1, 4 * robot.n)[used]
+    S = H @ P_prior @ H.T + np.diag(arm.R.ravel()[used])
+    nu = (est._z - arm._h).ravel()[used]
+    joint_of = np.repeat(np.arange(robot.n), est.m)[used]
+    for j in range(robot.n):
+        e = joint_of == j
+        assert arm.nis[j] == pytest.approx(nu[e] @ np.linalg.solve(S[np.ix_(e, e)], nu[e]))
+    enc = np.zeros((robot.n, est.m), bool)
+    enc[:, 0] = True
+    e = enc.ravel()[used]
+    first = np.flatnonzero(e)[0]
+    assert arm.nis_encoder[0] == pytest.approx(nu[first] ** 2 / S[first, first])
+
+
+def test_rts_smoother_against_filterpy(rig_log):
+    """The smoother's means equal filterpy's rts_smoother over the same forward pass."""
+    robot, log = rig_log
+    est = OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="arm"), record=True)
+    arm = est.arm
+    xs, Ps = [], []
+    at = measurements_of(log)
+    for k in range(400):
+        est.step(at(k))
+        xs.append(arm.x.ravel().copy())
+        Ps.append(arm.P.copy())
+    N = len(xs)
+    ref, _, _, _ = rts_smoother(np.array(xs), np.array(Ps), [arm.A] * N, [arm.Q] * N)
+    got = arm.smooth().reshape(N, -1)
+    scale = np.abs(ref).max(axis=0)
+    np.testing.assert_allclose(got / scale, ref / scale, atol=1e-8)
+
+
+def test_smoothing_beats_the_forward_pass(arm3_log):
+    """Zero lag: the smoothed q̈ is closer to the truth than the causal one on every joint,
+    and so is DE on the base and the shoulder. (On this fast excitation the elbow's smoothed
+    q̇ and DE are worse than the causal ones: docs/estimation.md, what falls short.)"""
+    robot, log = arm3_log
+    s = EstimatorSettings.from_config(robot, filter="arm")
+    fwd = estimate_log(robot, log, s)
+    smo = estimate_log(robot, log, s, smooth=True)
+    truth = log.truth
+    for attr, ref in (("ddq", truth.ddq), ("tau_de", truth.tau_ext)):
+        e_f = np.sqrt(np.mean((fwd[attr] - ref) ** 2, axis=0))
+        e_s = np.sqrt(np.mean((smo[attr] - ref) ** 2, axis=0))
+        joints = slice(None) if attr == "ddq" else slice(0, 2)
+        assert np.all(e_s[joints] < 0.9 * e_f[joints]), (attr, e_f, e_s)
+    np.testing.assert_array_equal(smo["tau_mob"], fwd["tau_mob"])  # causal columns unchanged
+
+
+def test_matched_observers_equal_a_rerun(arm3_log):
+    """with_matched_observers gives the numbers of rerunning the estimator at those gains."""
+    robot, log = arm3_log
+    est = estimate_log(robot, log, EstimatorSettings.from_config(robot, filter="joint"))
+    matched, text = with_matched_observers(robot, log, est)
+    assert "matched to DE's noise" in text
+    gains = [float(v) for v in text.split("[")[1].split("]")[0].split(",")]
+    cut = [float(v) for v in text.split("[")[2].split("]")[0].split(",")]
+    rerun = estimate_log(
+        robot, log,
+        EstimatorSettings.from_config(robot, filter="joint", mob_gain=gains, rtob_cutoff=cut),
+    )  # fmt: skip
+    # the gains are printed rounded to 0.1: equal up to what that rounding changes
+    np.testing.assert_allclose(matched["tau_mob"], rerun["tau_mob"], atol=0.05)
+    np.testing.assert_array_equal(matched["tau_de"], est["tau_de"])
+
+
+def test_filter_setting_is_checked():
+    robot = SeaRobot.from_yaml("arm3")
+    with pytest.raises(InputError, match="filter"):
+        EstimatorSettings.from_config(robot, filter="kalman")
+    with pytest.raises(InputError, match="smoothing needs the arm filter"):
+        OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="joint"), record=True)
+
+
+def test_cli_estimate_with_the_arm_smoother(arm3_log, tmp_path, capsys):
+    _, log = arm3_log
+    log_path = tmp_path / "log.csv"
+    write_log(log_path, log, meta={"config": "arm3"})
+    out = tmp_path / "est.csv"
+    args = ["estimate", "arm3", str(log_path), "--out", str(out), "--quiet"]
+    assert main([*args, "--filter", "arm", "--smooth"]) == 0
+    text = capsys.readouterr().out
+    assert "filter arm + RTS smoother" in text and "matched to DE's noise" in text
+    assert main(["evaluate", str(out), str(log_path)]) == 0
+    assert main([*args, "--filter", "joint", "--smooth"]) != 0  # a clear error, not a crash
+    assert "smoothing needs the arm filter" in capsys.readouterr().err
