@@ -95,3 +95,8 @@ contacts:
 sim:
   substeps: 10                      # internal rate 5 kHz (see the header)
   seed: 0
+estimation:
+  # the arm filter (the default) with more jerk-rate noise than the default 2e5: the shoulder's
+  # DE max 0.41 -> 0.23 N·m and its stage-6 false torque 0.35 -> 0.21 N·m on the seven-stage
+  # run (docs/estimation.md; the bank's tables there give --jerk-psd 2e5 explicitly)
+  jerk_psd: 1.0e6            # [rad^2/s^7]
