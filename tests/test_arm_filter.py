@@ -225,9 +225,9 @@ def test_rts_smoother_against_filterpy(rig_log):
 
 
 def test_smoothing_beats_the_forward_pass(arm3_log):
-    """Zero lag: the smoothed q̈ is closer to the truth than the causal one on every joint,
-    and so is DE on the base and the shoulder. (On this fast excitation the elbow's smoothed
-    q̇ and DE are worse than the causal ones: docs/estimation.md, what falls short.)"""
+    """Zero lag: the smoothed q̈ and DE are closer to the truth than the causal ones on every
+    joint (arm3's config: jerk_psd 1e6; with 2e5 the elbow's smoothed DE was worse on this
+    fast excitation, docs/estimation.md)."""
     robot, log = arm3_log
     s = EstimatorSettings.from_config(robot, filter="arm")
     fwd = estimate_log(robot, log, s)
@@ -236,8 +236,7 @@ def test_smoothing_beats_the_forward_pass(arm3_log):
     for attr, ref in (("ddq", truth.ddq), ("tau_de", truth.tau_ext)):
         e_f = np.sqrt(np.mean((fwd[attr] - ref) ** 2, axis=0))
         e_s = np.sqrt(np.mean((smo[attr] - ref) ** 2, axis=0))
-        joints = slice(None) if attr == "ddq" else slice(0, 2)
-        assert np.all(e_s[joints] < 0.9 * e_f[joints]), (attr, e_f, e_s)
+        assert np.all(e_s < 0.9 * e_f), (attr, e_f, e_s)
     np.testing.assert_array_equal(smo["tau_mob"], fwd["tau_mob"])  # causal columns unchanged
 
 
