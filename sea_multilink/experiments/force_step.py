@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from sea_multilink.control.force import ForceController, ForceControlSettings, joint_env_stiffness
 from sea_multilink.control.position import DEFAULT_KP_OVER_K
 from sea_multilink.errors import InputError
-from sea_multilink.estimation.estimator import OnlineEstimator
+from sea_multilink.estimation.estimator import EstimatorSettings, OnlineEstimator
 from sea_multilink.experiments.scenarios import contact_angle
 from sea_multilink.motion.scenario import home_pose
 from sea_multilink.motion.trajectory import MinJerkPath
@@ -231,9 +231,16 @@ def force_step_controller(
 ) -> ForceController:
     """The force-step controller, on the simulator and on a rig: position control to the
     press, bump-free switch to force control on the force joint, the step, back; with its
-    own online estimator on ``robot``."""
+    own online estimator on ``robot``.
+
+    The estimator is the per-joint filter bank whatever the config's ``estimation.filter``:
+    the force loop's design and its linearisation (loop_analysis.py) are validated on it. With
+    the arm filter the linearised arm3 loop has a pole at s ≈ 0 (+5e-10 rad/s, marginal):
+    not yet analysed, so not used in force control.
+    """
+    estimator = OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="joint"))
     return ForceController(
-        robot, sc.q_ref(), sc.tau_ref, sc.force_mask, sc.K_env, OnlineEstimator(robot),
+        robot, sc.q_ref(), sc.tau_ref, sc.force_mask, sc.K_env, estimator,
         settings or ForceControlSettings(),
     )  # fmt: skip
 
