@@ -43,6 +43,7 @@ from sea_multilink.estimation.observers import (
     direct_estimate,
 )
 from sea_multilink.estimation.offsets import OffsetMode, OffsetPropagator
+from sea_multilink.inputs.gating import InputGate, saturation_threshold
 from sea_multilink.log import SeaLog
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
@@ -112,6 +113,7 @@ class Estimate:
     ddq_diff: FloatArray  # differentiation + filtering acceleration [rad/s²]
     nis: FloatArray  # normalised innovation squared of the last update
     n_used: NDArray[np.int64]  # measurement entries used per joint this tick
+    gated: FloatArray  # impossible inputs of each joint gated this tick (inputs/gating.py)
 
 
 def _sensor_slots(geom: SensorGeometry, n: int) -> tuple[NDArray[np.int64], int]:
@@ -169,10 +171,9 @@ class OnlineEstimator:
             up = self.offsets.upstream_sensor[self.geometry.joint]
             acc_var = acc_var + np.where(up >= 0, acc_var[np.maximum(up, 0)], 0.0)
         R[rows, cols] = np.repeat(acc_var, 3)
-        # an axis within half a resolution step of its range is saturated
-        self._sat = np.repeat(
-            np.array([a.range - 0.5 * a.resolution for a in accs], float), 3
-        ).reshape(k, 3)
+        # an axis within SATURATION_MARGIN of its range is saturated (inputs/gating.py)
+        self._sat = np.repeat(saturation_threshold(robot), 3).reshape(k, 3)
+        self.gate = InputGate(robot)
         self._R = R
         self.ekf = JointEKFBank(
             robot.config.Ts, self.settings.jerk_psd, R, np.zeros((n, 4)), np.zeros((n, 4, 4))
@@ -200,19 +201,27 @@ class OnlineEstimator:
             ddq_diff=np.zeros(n),
             nis=np.zeros(n),
             n_used=np.zeros(n, dtype=np.int64),
+            gated=np.zeros(n),
         )
         self.rejected = np.zeros(n, dtype=np.int64)  # non-finite inputs left out, per joint
         self.saturated = np.zeros(n, dtype=np.int64)  # saturated axes left out, per joint
+        self.restarts = 0  # restarts after a long gated stretch
         self._started = False
 
-    def reset(self) -> None:
-        """Forget every filter's state; the next ``step`` initialises from its encoders."""
+    def _restart(self) -> None:
         self._started = False
         self.mob.reset()
         self.rtob.reset()
         self.diff.reset()
+
+    def reset(self) -> None:
+        """Forget every filter's state and the counts; the next ``step`` initialises from its
+        encoders."""
+        self._restart()
+        self.gate.reset()
         self.rejected[:] = 0
         self.saturated[:] = 0
+        self.restarts = 0
 
     def _initialise(self, meas: Measurement) -> None:
         n = self.robot.n
@@ -236,12 +245,22 @@ class OnlineEstimator:
         )  # fmt: skip
 
     def step(self, meas: Measurement) -> Estimate:
-        """Process one tick; returns the (reused) :class:`Estimate`."""
+        """Process one tick; returns the (reused) :class:`Estimate`.
+
+        Impossible inputs are gated first (:class:`~sea_multilink.inputs.gating.InputGate`):
+        the filters predict through them as through a missing sample. When an encoder comes
+        back after a long gated stretch, every filter restarts from the encoders.
+        """
+        meas = self.gate.apply(meas)
+        if self.gate.restart and self._started:
+            self._restart()
+            self.restarts += 1
         if not self._started:
             self._initialise(meas)
         robot, ekf, out = self.robot, self.ekf, self.out
         ekf.predict()
         self._measurements(meas)
+        self.rejected -= self.gate.q_gated  # gated, not non-finite: counted by the gate
         prior = ekf.x
         states = prior
         x, P = prior, ekf.P
@@ -263,6 +282,7 @@ class OnlineEstimator:
         out.t = meas.t
         out.q[:], out.dq[:], out.ddq[:] = ekf.x[:, 0], ekf.x[:, 1], ekf.x[:, 2]
         out.nis[:], out.n_used[:] = ekf.nis, ekf.n_used
+        out.gated[:] = self.gate.gated
         theta = self._theta_last
         np.copyto(theta, meas.theta, where=np.isfinite(meas.theta))  # hold the last good θ
         direct_estimate(robot, out.q, out.dq, out.ddq, theta, out=out.tau_de)
@@ -290,6 +310,7 @@ ONLINE_FIELDS = (
     ("dq_diff", "dq_diff"),
     ("ddq_diff", "ddq_diff"),
     ("nis", "nis"),
+    ("gated", "gated"),
 )
 #: Offline only: the paper's "offline smooth" reference (zero-phase, non-causal, Figure 15).
 OFFLINE_FIELDS = (("dq_smooth", "dq_smooth"), ("ddq_smooth", "ddq_smooth"))
@@ -306,6 +327,14 @@ class EstimateSeries:
     series: dict[str, FloatArray]
     rejected: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     saturated: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    #: impossible samples gated, per log column (inputs/gating.py); samples per column
+    gated: dict[str, int] = field(default_factory=dict)
+    samples: dict[str, int] = field(default_factory=dict)
+    restarts: int = 0
+
+    def gated_fraction(self) -> dict[str, float]:
+        """Gated samples / samples present, per column with any gated."""
+        return {c: g / max(self.samples.get(c, 0), 1) for c, g in self.gated.items() if g}
 
     def __getitem__(self, name: str) -> FloatArray:
         return self.series[name]
@@ -364,6 +393,17 @@ def estimate_log(
     else:  # too short for the smoothing window, or gaps in the encoder
         series["dq_smooth"] = np.full((N, n), np.nan)
         series["ddq_smooth"] = np.full((N, n), np.nan)
+    present = np.concatenate(
+        [np.isfinite(log.q).sum(0), np.isfinite(log.theta).sum(0)]
+        + [np.isfinite(log.acc[:, s, :]).sum(0) for s in range(log.n_sensors)]
+    )
     return EstimateSeries(
-        log.t.copy(), robot.joint_names, series, est.rejected.copy(), est.saturated.copy()
+        log.t.copy(),
+        robot.joint_names,
+        series,
+        est.rejected.copy(),
+        est.saturated.copy(),
+        gated=dict(zip(est.gate.columns, (int(c) for c in est.gate.counts), strict=True)),
+        samples=dict(zip(est.gate.columns, (int(c) for c in present), strict=True)),
+        restarts=est.restarts,
     )

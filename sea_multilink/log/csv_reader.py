@@ -357,8 +357,8 @@ def read_log(
     if np.any(dt <= 0):
         k = int(np.argmax(dt <= 0))
         raise LogFormatError(
-            f"t is not strictly increasing: t = {t[k + 1]!r} s after t = {t[k]!r} s on line "
-            f"{k + 2}",
+            f"t is not strictly increasing: t = {float(t[k + 1])!r} s after "
+            f"t = {float(t[k])!r} s on line {k + 2}",
             file=file,
             row=k + 3,
             column="t",
@@ -370,8 +370,8 @@ def read_log(
             k = int(np.argmax(off))
             source = f"robot '{robot.config.name}'" if robot is not None else "the median spacing"
             raise LogFormatError(
-                f"tick spacing {dt[k]!r} s (from t = {t[k]!r} on line {k + 2} to t = "
-                f"{t[k + 1]!r}) differs from Ts = {Ts!r} s ({source}) by more than "
+                f"tick spacing {float(dt[k])!r} s (from t = {float(t[k])!r} on line {k + 2} to t = "
+                f"{float(t[k + 1])!r}) differs from Ts = {Ts!r} s ({source}) by more than "
                 f"{ts_tolerance:g}·Ts; {int(off.sum())} of {n - 1} spacings are off. A log has "
                 "one row per tick: log every tick, with empty cells for sensors without a sample",
                 file=file,

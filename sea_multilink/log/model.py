@@ -113,8 +113,8 @@ class SeaLog:
         if np.any(dt <= 0):
             (i,) = first_bad(dt <= 0)
             raise InputError(
-                f"SeaLog.t must be strictly increasing: t[{i + 1}] = {t[i + 1]!r} follows "
-                f"t[{i}] = {t[i]!r}"
+                f"SeaLog.t must be strictly increasing: t[{i + 1}] = {float(t[i + 1])!r} follows "
+                f"t[{i}] = {float(t[i])!r}"
             )
         N, n, m = t.shape[0], len(joints), len(sensors)
         where = f"(N = {N} ticks, joints {list(joints)}, sensors {list(sensors)})"
