@@ -15,6 +15,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from sea_multilink.cli.guards import check_outputs
 from sea_multilink.control.force import CONTROLLER_KINDS, ForceControlSettings
 from sea_multilink.control.resonance_ratio import PAPER_POLES
 from sea_multilink.experiments.force_step import (
@@ -63,6 +64,7 @@ def _header() -> str:
 
 
 def cmd_control(args: argparse.Namespace) -> int:
+    check_outputs([("--out", args.out)], [args.config, args.plant])
     robot = SeaRobot.from_yaml(args.config)  # the controllers' model: calibrated
     plant = SeaRobot.from_yaml(args.plant or args.config, calibrated=False)  # the simulated one
     if robot.calibration is not None:

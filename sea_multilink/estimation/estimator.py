@@ -381,15 +381,23 @@ def estimate_log(
     N, n = log.n_ticks, robot.n
     series = {attr: np.empty((N, n)) for _, attr in ONLINE_FIELDS}
     at = measurements_of(log)
+    q_gated = np.zeros((N, n), dtype=bool)
     for k in range(N):
         out = est.step(at(k))
         for _, attr in ONLINE_FIELDS:
             series[attr][k] = getattr(out, attr)
+        q_gated[k] = est.gate.q_gated
         if progress is not None and (k % 2000 == 1999 or k == N - 1):
             progress(k + 1, N)
     window = savgol_window_length(DEFAULT_WINDOW_S, log.Ts)
-    if window <= N and np.isfinite(log.q).all():
-        _, series["dq_smooth"], series["ddq_smooth"] = offline_smooth(log.q, log.Ts)
+    q = log.q
+    if q_gated.any():  # the smoother sees the gated samples interpolated, not the glitch
+        q = q.copy()
+        for j in np.flatnonzero(q_gated.any(axis=0)):
+            ok = ~q_gated[:, j]
+            q[:, j] = np.interp(log.t, log.t[ok], q[ok, j]) if ok.any() else np.nan
+    if window <= N and np.isfinite(q).all():
+        _, series["dq_smooth"], series["ddq_smooth"] = offline_smooth(q, log.Ts)
     else:  # too short for the smoothing window, or gaps in the encoder
         series["dq_smooth"] = np.full((N, n), np.nan)
         series["ddq_smooth"] = np.full((N, n), np.nan)

@@ -162,7 +162,8 @@ def _read_header(path: Path) -> list[str]:
     with f:
         try:
             first = f.readline()
-            more = bool(first) and bool(f.read(1))
+            second = f.readline()
+            more = bool(first) and bool(second)
         except UnicodeDecodeError as e:
             raise LogFormatError(f"not UTF-8 text ({e.reason})", file=path) from None
     if not first.strip():
@@ -184,9 +185,25 @@ def _read_header(path: Path) -> list[str]:
             file=path,
             row=1,
         )
+    cells2 = next(csv.reader([second])) if second.strip() else []
+    if len(header) > 1 and not header[-1] and all(header[:-1]):
+        every = " and on line 2" if cells2 and not cells2[-1].strip() else ""
+        raise LogFormatError(
+            f"trailing comma: the header ends with a comma{every}, which makes an empty last "
+            "column; remove the comma at the end of every line",
+            file=path,
+            row=1,
+        )
     for i, c in enumerate(header):
         if not c:
             raise LogFormatError(f"column {i + 1} of the header has no name", file=path, row=1)
+    if len(cells2) == len(header) + 1 and not cells2[-1].strip():
+        raise LogFormatError(
+            f"trailing comma: line 2 has {len(cells2)} cells for the header's {len(header)} "
+            "columns, the last one empty; remove the comma at the end of the data lines",
+            file=path,
+            row=2,
+        )
     first_pos: dict[str, int] = {}
     for i, c in enumerate(header):
         if c in first_pos:
