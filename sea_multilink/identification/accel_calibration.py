@@ -67,6 +67,7 @@ from sea_multilink.estimation.accel_model import SensorGeometry
 from sea_multilink.estimation.differentiation import DEFAULT_WINDOW_S, offline_smooth
 from sea_multilink.estimation.offsets import OffsetPropagator
 from sea_multilink.identification.states import DEFAULT_CUTOFF_HZ, zero_phase
+from sea_multilink.inputs.gating import saturation_threshold
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot, joint_axis_frame
 
@@ -184,7 +185,7 @@ class _Model:
         Ts = log.Ts
         meas = log.acc[:, k, :].copy()
         missing = ~np.all(np.isfinite(meas), axis=1)
-        lim = acc_cfg.range * (1 - 1e-9) - 0.5 * acc_cfg.resolution
+        lim = saturation_threshold(robot)[k]  # within SATURATION_MARGIN of the range
         saturated = ~missing & np.any(np.abs(np.nan_to_num(meas)) >= lim, axis=1)
         near = np.zeros_like(saturated)
         if cutoff is None:

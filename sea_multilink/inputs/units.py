@@ -65,7 +65,8 @@ def unit_mistakes(robot: SeaRobot, log: SeaLog) -> list[str]:
         full = np.isfinite(a).all(axis=1)
         if full.sum() < 10:
             continue
-        mag = float(np.median(np.linalg.norm(a[full], axis=1)))
+        with np.errstate(over="ignore"):
+            mag = float(np.median(np.linalg.norm(a[full], axis=1)))
         if G_RATIO[0] * g <= mag <= G_RATIO[1] * g:
             problems.append(
                 f"acc.{name}.x/y/z: the median magnitude is {mag:.3g} where about {g:.3g} "
@@ -131,10 +132,7 @@ def check_units(
     Returns the (possibly unwrapped) log and the wraps removed. Raises InputError naming the
     file, the columns and the likely unit.
     """
-    problems = unit_mistakes(robot, log)
-    if problems:
-        raise InputError(f"{file}: " + "; ".join(problems))
-    wraps = find_wraps(robot, log)
+    wraps = find_wraps(robot, log)  # first: a wrapped angle is also beyond the limits
     if wraps and not unwrap_jumps:
         shown = "; ".join(str(w) for w in wraps[:5])
         more = f" ({len(wraps)} in all)" if len(wraps) > 5 else ""
@@ -142,4 +140,8 @@ def check_units(
             f"{file}: encoder wrap: {shown}{more}. No joint turns 2π in one tick: the encoder "
             "wrapped; give --unwrap to remove each jump"
         )
-    return (unwrap(log, wraps) if wraps else log), wraps
+    out = unwrap(log, wraps) if wraps else log
+    problems = unit_mistakes(robot, out)
+    if problems:
+        raise InputError(f"{file}: " + "; ".join(problems))
+    return out, wraps
