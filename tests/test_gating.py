@@ -121,7 +121,7 @@ def test_each_physical_bound_gates(rig):
 
 
 def test_a_run_with_many_gated_samples_is_not_a_result(rig, tmp_path, capsys):
-    robot, log, _, _ = rig
+    _robot, log, _, _ = rig
     bad = {k: 1e4 for k in range(100, 1500, 50)}  # 28 of 1500 = 1.9 %
     path = write_log(tmp_path / "many.csv", damaged(log, q=bad))
     out = tmp_path / "est.csv"
@@ -155,13 +155,13 @@ def test_saturation_is_seen_a_little_under_the_configured_range():
     est.step(meas)
     assert est.saturated.sum() == 1 and est.rejected.sum() == 0
     rng = robot.config.accelerometers[0].range
-    assert 39.2 >= rng * (1 - SATURATION_MARGIN)
+    assert rng * (1 - SATURATION_MARGIN) <= 39.2
 
 
 def test_evaluate_refuses_an_rms_over_a_fraction_of_the_ticks(rig, tmp_path, capsys):
     """Issue: a MOB RMS computed over the 55 % of ticks that were not NaN was printed as a
     result. Now the coverage is printed and the RMS is not computed (exit 1)."""
-    robot, log, path, clean = rig
+    _robot, _log, path, clean = rig
     series = {k: v.copy() for k, v in clean.series.items()}
     series["tau_mob"][675:] = np.nan  # 55 % left
     est = dataclasses.replace(clean, series=series)
@@ -177,7 +177,7 @@ def test_evaluate_refuses_an_rms_over_a_fraction_of_the_ticks(rig, tmp_path, cap
 
 # ----------------------------------------------------------------- units and conventions
 def test_accelerations_in_g_are_refused(rig, tmp_path, capsys):
-    robot, log, _, _ = rig
+    _robot, log, _, _ = rig
     path = write_log(tmp_path / "g.csv", dataclasses.replace(log, acc=log.acc / 9.80665))
     out = tmp_path / "est.csv"
     assert main(["estimate", "paper_rig", str(path), "--out", str(out), "--quiet"]) == 2
@@ -187,7 +187,7 @@ def test_accelerations_in_g_are_refused(rig, tmp_path, capsys):
 
 
 def test_angles_in_degrees_are_refused(rig, tmp_path, capsys):
-    robot, log, _, _ = rig
+    _robot, log, _, _ = rig
     deg = dataclasses.replace(log, q=np.degrees(log.q), theta=np.degrees(log.theta))
     path = write_log(tmp_path / "deg.csv", deg)
     out = tmp_path / "est.csv"
@@ -301,7 +301,7 @@ def test_simulate_duration_must_be_finite_and_positive(value, tmp_path, capsys):
 
 
 def test_messages_print_numbers_not_numpy_reprs(rig, tmp_path):
-    _, log, path, _ = rig
+    _, _log, path, _ = rig
     lines = path.read_text().splitlines()
     lines[3] = lines[2]  # tick 2 repeats tick 1
     bad = tmp_path / "repeat.csv"
