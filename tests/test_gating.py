@@ -241,8 +241,9 @@ def test_an_unwritable_output_fails_before_computing(rig, tmp_path, capsys, monk
     monkeypatch.setattr(cli_estimate, "estimate_log", never)
     for out, msg in (
         (tmp_path, "is a directory; give a file path"),
-        (tmp_path / "missing" / "est.csv", "does not exist"),
+        (tmp_path / "afile" / "sub" / "est.csv", "afile is not a directory"),
     ):
+        (tmp_path / "afile").write_text("")
         assert main(["estimate", "paper_rig", str(path), "--out", str(out), "--quiet"]) == 2
         assert msg in capsys.readouterr().err
     if os.geteuid() != 0:  # root writes anywhere

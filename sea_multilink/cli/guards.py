@@ -39,6 +39,9 @@ def check_outputs(
     Args:
         outputs: (option name, path) of each file the command will write (None: not asked).
         inputs: the files it reads (None and bundled robot names are skipped).
+
+    Missing directories are created by the writers (io_utils), so the nearest existing one
+    must be a writable directory.
     """
     ins = [Path(p) for p in inputs if p is not None]
     ins += [meta_path(p) for p in ins]
@@ -55,8 +58,10 @@ def check_outputs(
         if p.is_dir():
             raise InputError(f"{option} {p} is a directory; give a file path")
         parent = p.parent if str(p.parent) else Path(".")
+        while not parent.exists() and parent != parent.parent:
+            parent = parent.parent
         if not parent.is_dir():
-            raise InputError(f"{option} {p}: the directory {parent} does not exist")
+            raise InputError(f"{option} {p}: {parent} is not a directory")
         if not os.access(parent, os.W_OK | os.X_OK):
             raise InputError(f"{option} {p}: the directory {parent} is not writable")
         if p.exists() and not os.access(p, os.W_OK):

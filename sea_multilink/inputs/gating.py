@@ -226,7 +226,8 @@ def _gate_tick(  # type: ignore[no-untyped-def]
     for k in range(acc.shape[0]):
         hit = False
         for r in range(3):
-            if abs(acc[k, r]) > acc_lim[k]:  # False for NaN
+            v = acc[k, r]
+            if np.isfinite(v) and abs(v) > acc_lim[k]:  # non-finite: counted as rejected
                 counts[2 * n + 3 * k + r] += 1
                 hit = True
         if hit:
