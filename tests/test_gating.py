@@ -198,7 +198,7 @@ def test_angles_in_degrees_are_refused(rig, tmp_path, capsys):
 
 
 def test_an_encoder_wrap_is_refused_or_unwrapped_and_reported(rig, tmp_path, capsys):
-    robot, log, _, clean = rig
+    robot, log, _, _ = rig
     q = log.q.copy()
     q[900:] += 2 * math.pi  # the link encoder wraps (the motor encoder does not)
     path = write_log(tmp_path / "wrap.csv", dataclasses.replace(log, q=q))
@@ -211,7 +211,10 @@ def test_an_encoder_wrap_is_refused_or_unwrapped_and_reported(rig, tmp_path, cap
     assert main(args) == 0
     assert "unwrapped: q.joint jumps by +6.28" in capsys.readouterr().out
     est = read_estimates(out, robot.joint_names)
-    assert np.max(np.abs(est["tau_de"] - clean["tau_de"])) < 1e-9
+    ref_out = tmp_path / "est_clean.csv"  # the CLI's robot is the calibrated one: compare alike
+    assert main(["estimate", "paper_rig", str(write_log(tmp_path / "clean.csv", log)), "--out",
+                 str(ref_out), "--quiet"]) == 0  # fmt: skip
+    np.testing.assert_allclose(est["tau_de"], read_estimates(ref_out)["tau_de"], atol=1e-9)
     unwrapped, wraps = check_units(robot, read_log(path, robot), "wrap.csv", unwrap_jumps=True)
     assert [w.tick for w in wraps] == [900]
     np.testing.assert_allclose(unwrapped.q, log.q, atol=1e-12)
