@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from sea_multilink.config import RobotConfig, XyzRpyMount
+from sea_multilink.config import RobotConfig, XyzRpyMount, safe_load_unique
 from sea_multilink.errors import IdentificationError
 
 DYNAMICS_FILE = "dynamics.yaml"
@@ -74,9 +74,11 @@ def read_result(path: str | Path) -> dict[str, Any]:
     """Read a result file back as a mapping."""
     p = Path(path)
     try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
+        data = safe_load_unique(p.read_text(encoding="utf-8"))
     except OSError as e:
         raise IdentificationError(f"{p}: cannot read the result file: {e.strerror}") from None
+    except UnicodeDecodeError as e:
+        raise IdentificationError(f"{p}: not UTF-8 text ({e.reason}); save it as UTF-8") from None
     except yaml.YAMLError as e:
         raise IdentificationError(f"{p}: not valid YAML: {e}") from None
     if not isinstance(data, dict) or "kind" not in data:

@@ -442,8 +442,49 @@ def load_config(path_or_name: str | Path) -> RobotConfig:
         text = p.read_text(encoding="utf-8")
     except OSError as e:
         raise ConfigError(f"cannot read the robot config: {e.strerror}", file=p) from None
+    except UnicodeDecodeError as e:
+        raise ConfigError(
+            f"not UTF-8 text: byte 0x{e.object[e.start]:02x} at offset {e.start} ({e.reason}); "
+            "save the file as UTF-8 (it looks like Latin-1 or another legacy encoding)",
+            file=p,
+        ) from None
     try:
-        data = yaml.safe_load(text)
+        data = safe_load_unique(text)
     except yaml.YAMLError as e:
         raise ConfigError(f"not valid YAML: {e}", file=p) from None
     return parse_config(data, p)
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's SafeLoader, except that a key given twice in one mapping is an error (PyYAML
+    silently keeps the last one: ``stiffness: 280`` then ``stiffness: 28`` would give 28)."""
+
+
+def _construct_unique_mapping(
+    loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False
+) -> dict[Any, Any]:
+    loader.flatten_mapping(node)
+    first_line: dict[Any, int] = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)  # type: ignore[no-untyped-call]
+        if key in first_line:
+            raise yaml.constructor.ConstructorError(
+                None,
+                None,
+                f"duplicate key {key!r} (first given on line {first_line[key]}); each key "
+                "appears once in a mapping",
+                key_node.start_mark,
+            )
+        first_line[key] = key_node.start_mark.line + 1
+    return yaml.SafeLoader.construct_mapping(loader, node, deep)
+
+
+_UniqueKeyLoader.add_constructor(
+    yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
+    _construct_unique_mapping,  # type: ignore[arg-type]
+)
+
+
+def safe_load_unique(text: str) -> Any:
+    """``yaml.safe_load`` that refuses duplicate keys (raises ``yaml.YAMLError``)."""
+    return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader subclass

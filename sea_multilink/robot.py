@@ -409,6 +409,14 @@ class SeaRobot:
                     key=key,
                 )
             jtype = urdf_joints[j.name].type
+            if jtype == "fixed":
+                raise ConfigError(
+                    f"joint '{j.name}' is fixed in the URDF: it does not move, so it is neither "
+                    f"an SEA joint nor a locked one; remove it from 'joints' (movable joints: "
+                    f"{movable})",
+                    file=path,
+                    key=key,
+                )
             if jtype not in ("revolute", "continuous"):
                 raise ConfigError(
                     f"joint '{j.name}' is {jtype} in the URDF; an SEA joint must be revolute or "

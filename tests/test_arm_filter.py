@@ -131,7 +131,8 @@ def test_arm_filter_masks_as_the_bank(arm3_log):
             meas = at(k)
             if k == 50:
                 meas.acc[0, 1] = np.inf
-                meas.acc[1, 2] = 1e3  # beyond the range: saturated
+                # at the range (saturated), not beyond 1.5 x range (that is gated)
+                meas.acc[1, 2] = 1.2 * robot.config.accelerometers[1].range
                 meas.q[2] = np.nan
             est.step(meas)
         counts.append((est.rejected.copy(), est.saturated.copy()))

@@ -158,12 +158,37 @@ def test_link_name_not_in_urdf_lists_the_valid_ones(tmp_path: Path, section: str
     assert_names(err, y, f"{section}[0].link", "'forearm'", "not in the URDF", "['base', 'link']")
 
 
-@pytest.mark.parametrize("jtype", ["prismatic", "fixed"])
-def test_non_revolute_joint_listed_as_sea(tmp_path: Path, jtype: str) -> None:
-    urdf = RIG_URDF.replace('type="revolute"', f'type="{jtype}"')
+def test_prismatic_joint_listed_as_sea(tmp_path: Path) -> None:
+    urdf = RIG_URDF.replace('type="revolute"', 'type="prismatic"')
     y, _ = write(tmp_path, urdf=urdf)
     err = refused(y)
-    assert_names(err, y, "joints[0].name", f"is {jtype}", "revolute or continuous")
+    assert_names(err, y, "joints[0].name", "is prismatic", "revolute or continuous")
+
+
+def test_fixed_joint_listed_as_sea_is_not_told_to_lock_it(tmp_path: Path) -> None:
+    """A fixed joint cannot be locked (it does not move): the message says to remove it."""
+    urdf = RIG_URDF.replace('type="revolute"', 'type="fixed"')
+    y, _ = write(tmp_path, urdf=urdf)
+    err = refused(y)
+    assert_names(err, y, "joints[0].name", "is fixed in the URDF", "remove it from 'joints'")
+    assert "locked_joints instead" not in str(err)
+
+
+def test_duplicate_yaml_key_is_refused(tmp_path: Path) -> None:
+    """PyYAML keeps the last of two equal keys (stiffness 280, then 28): refused instead."""
+    y, _ = write(tmp_path)
+    text = y.read_text()
+    assert "  stiffness: 280.0\n" in text
+    y.write_text(text.replace("  stiffness: 280.0\n", "  stiffness: 280.0\n  stiffness: 28.0\n"))
+    err = refused(y)
+    assert_names(err, y, None, "duplicate key 'stiffness'", "first given on line")
+
+
+def test_latin1_yaml_is_refused_with_the_encoding_named(tmp_path: Path) -> None:
+    y, _ = write(tmp_path)
+    y.write_bytes(("# Réglage du banc d'essai\n" + y.read_text()).encode("latin-1"))
+    err = refused(y)
+    assert_names(err, y, None, "not UTF-8 text", "byte 0xe9", "save the file as UTF-8")
 
 
 def test_movable_joint_neither_listed_nor_locked(tmp_path: Path) -> None:

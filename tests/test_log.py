@@ -552,3 +552,24 @@ def test_columns_for(robot):
     )
     with pytest.raises(InputError, match="not joints"):
         columns_for(["a"], with_ref=["z"])
+
+
+def test_log_package_does_not_import_the_robot_layer():
+    """Reading a CSV needs no Pinocchio: no module of sea_multilink/log/ imports robot or pin."""
+    import ast
+
+    import sea_multilink.log as pkg
+
+    root = Path(pkg.__file__).parent
+    files = sorted(root.glob("*.py"))
+    assert {f.name for f in files} >= {"model.py", "schema.py", "csv_reader.py", "csv_writer.py"}
+    for f in files:
+        for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                mods = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                mods = [node.module or ""]
+            else:
+                continue
+            for m in mods:
+                assert not m.startswith(("pinocchio", "sea_multilink.robot")), (f.name, m)

@@ -354,9 +354,10 @@ def test_cli_refuses_outputs_before_reading(tmp_path, small_recording, capsys):
         (str(small_recording), str(MAP_FILE), "would replace the input"),
         (str(small_recording), str(tmp_path), "is a directory"),
         # a garbage recording: the output is checked first, so this is the error
-        (str(tmp_path / "junk.mcap"), str(tmp_path / "no" / "log.csv"), "does not exist"),
+        (str(tmp_path / "junk.mcap"), str(tmp_path / "afile" / "log.csv"), "is not a directory"),
     ]
     (tmp_path / "junk.mcap").write_bytes(b"junk")
+    (tmp_path / "afile").write_text("")
     for rec, out, fragment in cases:
         assert main([*base, rec, "--out", out]) == 2
         err = capsys.readouterr().err
@@ -364,16 +365,16 @@ def test_cli_refuses_outputs_before_reading(tmp_path, small_recording, capsys):
     assert (small_recording / "metadata.yaml").read_text().startswith("rosbag2_bagfile_information")
 
 
-def test_check_output_path_refuses_a_hard_link(tmp_path):
-    from sea_multilink.cli.outputs import check_output_path
+def test_check_outputs_refuses_a_hard_link(tmp_path):
+    from sea_multilink.cli.guards import check_outputs
 
     src = tmp_path / "in.csv"
     src.write_text("x")
     link = tmp_path / "link.csv"
     link.hardlink_to(src)
     with pytest.raises(OutputError, match="would replace the input"):
-        check_output_path(link, [src])
-    assert check_output_path(tmp_path / "new.csv", [src]) == tmp_path / "new.csv"
+        check_outputs([("--out", link)], [src])
+    check_outputs([("--out", tmp_path / "new.csv")], [src])  # a new file next to it is fine
 
 
 def test_example_mapping_parses():
@@ -493,3 +494,14 @@ def test_nearest_tick_rule_at_half_a_period():
     col, stats = place(s, ch, Grid(base, 0.0, 2e6, 0, 5), hold=False)
     np.testing.assert_array_equal(col, [1.0, 2.0, np.nan, np.nan, 3.0, 4.0])
     assert stats.offset_max == pytest.approx(-0.001)  # the half-period one: 1 ms before tick 4
+
+
+def test_a_duplicate_key_in_a_mapping_is_refused(tmp_path):
+    """YAML's default keeps the last of two equal keys: a mapping that names a topic twice
+    would silently lose one. It is refused with both lines."""
+    text = MAP_FILE.read_text()
+    first = next(line for line in text.splitlines() if line and not line.startswith(("#", " ")))
+    bad = tmp_path / "dup.yaml"
+    bad.write_text(text + "\n" + first + "\n")
+    with pytest.raises(MappingError, match="duplicate key"):
+        load_mapping(bad)

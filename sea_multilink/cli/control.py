@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from sea_multilink.cli.guards import check_outputs
 from sea_multilink.control import resonance_ratio as rr
 from sea_multilink.control.force import CONTROLLER_KINDS, ForceControlSettings
 from sea_multilink.errors import InputError
@@ -158,6 +159,7 @@ def _finite(x: Any) -> Any:
 
 
 def cmd_control(args: argparse.Namespace) -> int:
+    check_outputs([("--out", args.out)], [args.config, args.plant])
     robot = SeaRobot.from_yaml(args.config)  # the controllers' model: calibrated
     plant = SeaRobot.from_yaml(args.plant or args.config, calibrated=False)  # the simulated one
     if robot.calibration is not None:

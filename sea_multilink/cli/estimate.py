@@ -3,12 +3,26 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from typing import Any
 
+import numpy as np
+
+from sea_multilink.cli.guards import (
+    EXIT_NOT_A_RESULT,
+    add_log_options,
+    check_outputs,
+    checked_log,
+)
 from sea_multilink.estimation.estimates_file import read_estimates, write_estimates
-from sea_multilink.estimation.estimator import EstimateSeries, EstimatorSettings, estimate_log
-from sea_multilink.estimation.metrics import evaluate, format_table
+from sea_multilink.estimation.estimator import (
+    ONLINE_FIELDS,
+    EstimateSeries,
+    EstimatorSettings,
+    estimate_log,
+)
+from sea_multilink.estimation.metrics import MIN_COVERAGE, evaluate, format_table, refused
 from sea_multilink.estimation.tuning import with_matched_observers
 from sea_multilink.log import SeaLog, read_log, read_meta
 from sea_multilink.progress import progress_bar
@@ -47,11 +61,25 @@ def _estimate(
     return est, time.perf_counter() - start
 
 
+def gated_lines(est: EstimateSeries) -> list[str]:
+    """One line per log column with gated samples (count, fraction), and the restarts."""
+    lines = []
+    for col, frac in est.gated_fraction().items():
+        lines.append(
+            f"gated {col}: {est.gated[col]} of {est.samples.get(col, 0)} samples "
+            f"({100 * frac:.3g} %) impossible for the robot, treated as missing"
+        )
+    if est.restarts:
+        lines.append(f"filters restarted {est.restarts} time(s) after a long gated stretch")
+    return lines
+
+
 def cmd_estimate(args: argparse.Namespace) -> int:
+    check_outputs([("--out", args.out)], [args.log])
     robot = SeaRobot.from_yaml(args.config)  # as believed: the config's calibration applied
     if robot.calibration is not None:
         print(robot.calibration.describe())
-    log = read_log(args.log, robot)
+    log = checked_log(robot, read_log(args.log, robot), args.log, args.unwrap)
     settings = _settings(robot, args)
     est, wall = _estimate(robot, log, args)
     rule = (
@@ -63,13 +91,29 @@ def cmd_estimate(args: argparse.Namespace) -> int:
         est, rule = with_matched_observers(robot, log, est)
     path = write_estimates(args.out, est)
     kind = settings.filter + (" + RTS smoother" if args.smooth else "")
+    n_gated = sum(est.gated.values())
     print(
         f"{path}: {len(est.t)} ticks, filter {kind}, {wall / len(est.t) * 1e6:.0f} µs per tick; "
         f"inputs left out: {int(est.rejected.sum())} non-finite, {int(est.saturated.sum())} "
-        "saturated accelerometer axes"
+        f"saturated accelerometer axes, {n_gated} gated (impossible)"
     )
     print(rule)
-    return 0
+    for line in gated_lines(est):
+        print(line)
+    status = 0
+    worst = max(est.gated_fraction().items(), key=lambda kv: kv[1], default=None)
+    if worst is not None and worst[1] > args.max_gated:
+        print(
+            f"sea-multilink: not a result: {100 * worst[1]:.3g} % of {worst[0]} is gated, more "
+            f"than --max-gated {args.max_gated:g}; repair the log or raise --max-gated",
+            file=sys.stderr,
+        )
+        status = EXIT_NOT_A_RESULT
+    bad = [c for c, attr in ONLINE_FIELDS if not np.isfinite(est[attr]).all()]
+    if bad:
+        print(f"sea-multilink: not a result: non-finite estimates in {bad}", file=sys.stderr)
+        status = EXIT_NOT_A_RESULT
+    return status
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
@@ -78,9 +122,29 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     est = read_estimates(args.estimates, log.joint_names)
     meta = read_meta(args.log) or {}
     stages = meta.get("stages")
-    print(format_table(evaluate(est, log, stages if isinstance(stages, list) else None)))
+    rows = evaluate(est, log, stages if isinstance(stages, list) else None)
+    print(format_table(rows))
     if not isinstance(stages, list):
         print("(no stage times in the log's metadata: lag and false torque not computed)")
+    if est.samples:
+        cover = ", ".join(
+            f"{c} {100 * (1 - est.gated.get(c, 0) / max(n, 1)):.4g} %"
+            for c, n in est.samples.items()
+        )
+        print(f"input coverage (samples present and not gated): {cover}")
+    for line in gated_lines(est):
+        print(line)
+    low = refused(rows)
+    if low:
+        shown = ", ".join(
+            f"{r.quantity} {r.method} {r.joint} ({100 * r.coverage:.3g} %)" for r in low
+        )
+        print(
+            f"sea-multilink: not a result: RMS and max over less than {100 * MIN_COVERAGE:g} % "
+            f"of the ticks are not computed: {shown}",
+            file=sys.stderr,
+        )
+        return EXIT_NOT_A_RESULT
     return 0
 
 
@@ -111,6 +175,7 @@ def register(sub: Any) -> None:
         "--smooth", action="store_true",
         help="offline: Rauch-Tung-Striebel smoothing of the arm filter (zero-lag q, dq, ddq, DE)",
     )  # fmt: skip
+    add_log_options(est, gated=True)
     estimator_options(est)
     est.set_defaults(func=cmd_estimate)
 

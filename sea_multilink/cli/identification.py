@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from sea_multilink.calibration_files import DYNAMICS_FILE
+from sea_multilink.cli.guards import add_log_options, check_outputs, checked_log
 from sea_multilink.errors import IdentificationError, InputError
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import (
@@ -27,6 +28,7 @@ from sea_multilink.identification.pipeline import (
     identify_dynamics,
 )
 from sea_multilink.identification.results import default_result_path
+from sea_multilink.inputs.gating import require_possible
 from sea_multilink.log import SeaLog, read_log, write_log
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
@@ -37,11 +39,22 @@ from sea_multilink.viz.plots import (
 )
 
 
+def _read_checked(robot: SeaRobot, path: Path, unwrap: bool, what: str) -> SeaLog:
+    """A log that identification can trust: units checked, no impossible sample."""
+    log = checked_log(robot, read_log(path, robot), path, unwrap)
+    require_possible(robot, log, f"{what} {path}")
+    return log
+
+
 def _identify(args: argparse.Namespace) -> int:
     robot = SeaRobot.from_yaml(args.config, calibrated=False)  # nominal values: the prior
-    log = read_log(args.log, robot)
-    val = read_log(args.validate, robot) if args.validate else None
-    stiff = read_log(args.stiffness, robot) if args.stiffness else None
+    out_path = args.out or default_result_path(robot.config, DYNAMICS_FILE)
+    check_outputs([("--out", out_path)], [args.config, args.log, args.validate, args.stiffness])
+    log = _read_checked(robot, args.log, args.unwrap, "identify")
+    val = _read_checked(robot, args.validate, args.unwrap, "--validate") if args.validate else None
+    stiff = (
+        _read_checked(robot, args.stiffness, args.unwrap, "--stiffness") if args.stiffness else None
+    )
     sources = {"log": str(args.log)}
     if args.validate:
         sources["validate"] = str(args.validate)
@@ -50,7 +63,7 @@ def _identify(args: argparse.Namespace) -> int:
     res = identify_dynamics(
         robot, log, validate=val, stiffness_log=stiff, cutoff=args.cutoff, sources=sources
     )
-    out = res.write(args.out or default_result_path(robot.config, DYNAMICS_FILE))
+    out = res.write(out_path)
     for j in res.joints:
         vals = ", ".join(f"{k} = {p.value:.5g} ± {p.std_error:.2g}" for k, p in j.params.items())
         print(f"{j.name}: {vals}")
@@ -121,7 +134,6 @@ def _calibrate_one(robot: SeaRobot, log: SeaLog, sensor: str, args: argparse.Nam
 
 def _calibrate(args: argparse.Namespace) -> int:
     robot = SeaRobot.from_yaml(args.config, calibrated=False)
-    log = read_log(args.log, robot)
     if args.sensor == "all":
         if args.out is not None and args.out.suffix in (".yaml", ".yml"):
             raise InputError(
@@ -139,6 +151,8 @@ def _calibrate(args: argparse.Namespace) -> int:
         ]
     else:
         jobs = [(args.sensor, args.out or default_result_path(robot.config, f"{args.sensor}.yaml"))]
+    check_outputs([("--out", path) for _, path in jobs], [args.config, args.log])
+    log = _read_checked(robot, args.log, args.unwrap, "calibrate")
     failed = [e for s, path in jobs if (e := _calibrate_one(robot, log, s, args, path))]
     for e in failed:
         print(f"{'warning (--force)' if args.force else 'error'}: {e}", file=sys.stderr)
@@ -151,6 +165,14 @@ def _calibrate(args: argparse.Namespace) -> int:
 
 
 def _excite(args: argparse.Namespace) -> int:
+    check_outputs(
+        [
+            ("--out", args.out),
+            ("--simulate", args.simulate),
+            ("--simulate-stiffness", args.simulate_stiffness),
+        ],
+        [args.config],
+    )
     robot = SeaRobot.from_yaml(args.config, calibrated=False)
     exc = optimize_excitation(
         robot,
@@ -204,6 +226,7 @@ def register(subparsers: Any) -> None:
         "--out", type=Path, default=None,
         help="result file (default: dynamics.yaml in the config's calibration directory)",
     )  # fmt: skip
+    add_log_options(p)
     p.set_defaults(func=_identify)
 
     p = subparsers.add_parser("calibrate", help="calibrate accelerometers' mounts and biases")
@@ -221,6 +244,7 @@ def register(subparsers: Any) -> None:
         action="store_true",
         help="exit 0 even when the residual exceeds 3 x what the sensor's spec explains",
     )
+    add_log_options(p)
     p.set_defaults(func=_calibrate)
 
     p = subparsers.add_parser("excite", help="optimise an excitation trajectory, write CSV")

@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from sea_multilink.cli.outputs import check_output_path
+from sea_multilink.cli.guards import check_outputs
 from sea_multilink.log import meta_path, write_log
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
@@ -21,9 +21,8 @@ def cmd_import(args: argparse.Namespace) -> int:
     if robot.config.path is not None:
         inputs.append(robot.config.path)
     inputs.append(robot.urdf_path)
-    # before reading a possibly long recording: the log and its sidecar can be written
-    check_output_path(args.out, inputs)
-    check_output_path(meta_path(args.out), inputs)
+    # before reading a possibly long recording: the log and its side file can be written
+    check_outputs([("--out", args.out)], inputs)
     update, close = progress_bar(not args.quiet, "import")
     try:
         result = import_recording(args.recording, robot, mapping, hold=args.hold, progress=update)

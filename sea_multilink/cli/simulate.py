@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from sea_multilink.cli.guards import check_outputs, finite_positive
 from sea_multilink.errors import InputError
 from sea_multilink.experiments.scenarios import SCENARIOS, STAGE_NAMES, run_scenario
 from sea_multilink.log import write_log
@@ -68,6 +69,7 @@ def summary(result: SimulationResult, wall: float, path: Path) -> str:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    check_outputs([("--out", args.out)], [args.config])
     robot = SeaRobot.from_yaml(args.config, calibrated=False)  # the plant: nominal values
     kw: dict[str, Any] = {"duration": args.duration} if args.duration is not None else {}
     if args.joint is not None:
@@ -85,7 +87,7 @@ def register(sub: Any) -> None:
     sim = sub.add_parser("simulate", help="simulate a scenario and write its log")
     sim.add_argument("config", help="robot YAML or bundled name (paper_rig, arm3, panda)")
     sim.add_argument("--scenario", choices=sorted(SCENARIOS), default="seven-stage")
-    sim.add_argument("--duration", type=float, default=None, help="[s] (excitation only)")
+    sim.add_argument("--duration", type=finite_positive, default=None, help="[s] (excitation only)")
     sim.add_argument("--seed", type=int, default=None)
     sim.add_argument(
         "--joint", default=None,

@@ -10,6 +10,7 @@ import sys
 import warnings
 from typing import Any
 
+from sea_multilink.cli.guards import check_outputs
 from sea_multilink.errors import InputError
 from sea_multilink.estimation.estimates_file import read_estimates
 from sea_multilink.log import read_log, read_meta
@@ -46,6 +47,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def _view(args: argparse.Namespace) -> int:
+    check_outputs([("--save", args.save)], [args.config, args.log, args.estimates])
     robot = SeaRobot.from_yaml(args.config)
     log = read_log(args.log, robot)
     est = read_estimates(args.estimates, robot.joint_names) if args.estimates else None

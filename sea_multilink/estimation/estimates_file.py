@@ -4,8 +4,10 @@ CSV, one row per log tick: ``t`` then, for every joint, ``q_hat.<joint>``,
 ``dq_hat.<joint>``, ``ddq_hat.<joint>``, ``tau_ext.de.<joint>``, ``tau_ext.mob.<joint>``,
 ``tau_ext.rtob.<joint>``, ``dq_diff.<joint>``, ``ddq_diff.<joint>`` (the differentiation +
 filtering baseline), ``nis.<joint>`` (the EKF's normalised innovation squared) and
+``gated.<joint>`` (the joint's impossible inputs gated that tick, docs/log-format.md) and
 ``dq_smooth.<joint>``, ``ddq_smooth.<joint>`` (offline zero-phase smoothing). SI units.
-Written atomically.
+Written atomically, with a side file ``<stem>.meta.json`` holding the gated samples per log
+column (``gated``), the samples present per column (``samples``) and the filter restarts.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import pandas as pd
 from sea_multilink.errors import LogFormatError
 from sea_multilink.estimation.estimator import ESTIMATE_FIELDS, EstimateSeries
 from sea_multilink.io_utils import atomic_write_csv
+from sea_multilink.log import read_meta, write_meta
 
 
 def estimate_columns(joint_names: tuple[str, ...]) -> list[str]:
@@ -26,9 +29,20 @@ def estimate_columns(joint_names: tuple[str, ...]) -> list[str]:
 
 
 def write_estimates(path: str | Path, est: EstimateSeries) -> Path:
-    """Write estimates as CSV atomically; returns the path."""
+    """Write estimates as CSV atomically, and their side file; returns the path."""
     table = np.column_stack([est.t] + [est[attr] for _, attr in ESTIMATE_FIELDS])
-    return atomic_write_csv(path, estimate_columns(est.joint_names), table)
+    out = atomic_write_csv(path, estimate_columns(est.joint_names), table)
+    write_meta(
+        out,
+        {
+            "kind": "estimates",
+            "ticks": len(est.t),
+            "gated": est.gated,
+            "samples": est.samples,
+            "restarts": est.restarts,
+        },
+    )
+    return out
 
 
 def read_estimates(path: str | Path, joint_names: tuple[str, ...] | None = None) -> EstimateSeries:
@@ -44,6 +58,10 @@ def read_estimates(path: str | Path, joint_names: tuple[str, ...] | None = None)
     if joint_names is None:
         joint_names = tuple(c.split(".", 1)[1] for c in names if c.startswith("q_hat."))
     expected = estimate_columns(joint_names)
+    if not any(c.startswith("gated.") for c in names):  # written before gating existed
+        for j in joint_names:
+            df[f"gated.{j}"] = 0.0
+        names = list(df.columns)
     missing = [c for c in expected if c not in names]
     unknown = [c for c in names if c not in expected]
     if missing or unknown:
@@ -57,4 +75,13 @@ def read_estimates(path: str | Path, joint_names: tuple[str, ...] | None = None)
         attr: df[[f"{prefix}.{j}" for j in joint_names]].to_numpy(dtype=float)
         for prefix, attr in ESTIMATE_FIELDS
     }
-    return EstimateSeries(df["t"].to_numpy(dtype=float), joint_names, series)
+    meta = read_meta(path) or {}
+    gated, samples = meta.get("gated"), meta.get("samples")
+    return EstimateSeries(
+        df["t"].to_numpy(dtype=float),
+        joint_names,
+        series,
+        gated={str(k): int(v) for k, v in gated.items()} if isinstance(gated, dict) else {},
+        samples={str(k): int(v) for k, v in samples.items()} if isinstance(samples, dict) else {},
+        restarts=int(meta.get("restarts", 0)),
+    )

@@ -47,6 +47,7 @@ from sea_multilink.estimation.observers import (
 )
 from sea_multilink.estimation.offsets import OffsetMode, OffsetPropagator
 from sea_multilink.estimation.tree_model import TreeAccelModel
+from sea_multilink.inputs.gating import InputGate, saturation_threshold
 from sea_multilink.log import SeaLog
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
@@ -120,6 +121,7 @@ class Estimate:
     ddq_diff: FloatArray  # differentiation + filtering acceleration [rad/s²]
     nis: FloatArray  # normalised innovation squared of the last update
     n_used: NDArray[np.int64]  # measurement entries used per joint this tick
+    gated: FloatArray  # impossible inputs of each joint gated this tick (inputs/gating.py)
 
 
 def _sensor_slots(geom: SensorGeometry, n: int) -> tuple[NDArray[np.int64], int]:
@@ -180,10 +182,9 @@ class OnlineEstimator:
             up = self.offsets.upstream_sensor[self.geometry.joint]
             acc_var = acc_var + np.where(up >= 0, acc_var[np.maximum(up, 0)], 0.0)
         R[rows, cols] = np.repeat(acc_var, 3)
-        # an axis within half a resolution step of its range is saturated
-        self._sat = np.repeat(
-            np.array([a.range - 0.5 * a.resolution for a in accs], float), 3
-        ).reshape(k, 3)
+        # an axis within SATURATION_MARGIN of its range is saturated (inputs/gating.py)
+        self._sat = np.repeat(saturation_threshold(robot), 3).reshape(k, 3)
+        self.gate = InputGate(robot)
         self._R = R
         self.ekf = JointEKFBank(
             robot.config.Ts, self.settings.jerk_psd, R, np.zeros((n, 4)), np.zeros((n, 4, 4))
@@ -221,19 +222,27 @@ class OnlineEstimator:
             ddq_diff=np.zeros(n),
             nis=np.zeros(n),
             n_used=np.zeros(n, dtype=np.int64),
+            gated=np.zeros(n),
         )
         self.rejected = np.zeros(n, dtype=np.int64)  # non-finite inputs left out, per joint
         self.saturated = np.zeros(n, dtype=np.int64)  # saturated axes left out, per joint
+        self.restarts = 0  # restarts after a long gated stretch
         self._started = False
 
-    def reset(self) -> None:
-        """Forget every filter's state; the next ``step`` initialises from its encoders."""
+    def _restart(self) -> None:
         self._started = False
         self.mob.reset()
         self.rtob.reset()
         self.diff.reset()
+
+    def reset(self) -> None:
+        """Forget every filter's state and the counts; the next ``step`` initialises from its
+        encoders."""
+        self._restart()
+        self.gate.reset()
         self.rejected[:] = 0
         self.saturated[:] = 0
+        self.restarts = 0
 
     def _initialise(self, meas: Measurement) -> None:
         n = self.robot.n
@@ -252,6 +261,18 @@ class OnlineEstimator:
         self._theta_last[:] = np.where(np.isfinite(meas.theta), meas.theta, x0[:, 0])
         self._started = True
 
+    @property
+    def observer_q(self) -> FloatArray:
+        """The link angle [rad] (n,) the last step fed MOB and RTOB: the encoder, or the
+        filter's q̂ where the encoder had no good sample."""
+        return self._q_enc
+
+    @property
+    def theta_held(self) -> FloatArray:
+        """The motor angle [rad] (n,) the last step used: the last good sample of each joint
+        (a missing or gated θ holds the previous one)."""
+        return self._theta_last
+
     def _measurements(self, meas: Measurement) -> None:
         kernels.assemble(
             meas.q, meas.acc, self.geometry.joint, self._col, self._sat, self._z, self._used,
@@ -259,13 +280,24 @@ class OnlineEstimator:
         )  # fmt: skip
 
     def step(self, meas: Measurement) -> Estimate:
-        """Process one tick; returns the (reused) :class:`Estimate`."""
+        """Process one tick; returns the (reused) :class:`Estimate`.
+
+        Impossible inputs are gated first (:class:`~sea_multilink.inputs.gating.InputGate`):
+        the filters predict through them as through a missing sample. When an encoder comes
+        back after a long gated stretch, every filter restarts from the encoders.
+        """
+        meas = self.gate.apply(meas)
+        if self.gate.restart and self._started:
+            self._restart()
+            self.restarts += 1
         if not self._started:
             self._initialise(meas)
         robot, out = self.robot, self.out
         self._measurements(meas)
+        self.rejected -= self.gate.q_gated  # gated, not non-finite: counted by the gate
         x = self._step_arm() if self.arm is not None else self._step_bank(meas)
         out.t = meas.t
+        out.gated[:] = self.gate.gated
         out.q[:], out.dq[:], out.ddq[:] = x[:, 0], x[:, 1], x[:, 2]
         theta = self._theta_last
         np.copyto(theta, meas.theta, where=np.isfinite(meas.theta))  # hold the last good θ
@@ -333,6 +365,7 @@ ONLINE_FIELDS = (
     ("dq_diff", "dq_diff"),
     ("ddq_diff", "ddq_diff"),
     ("nis", "nis"),
+    ("gated", "gated"),
 )
 #: Offline only: the paper's "offline smooth" reference (zero-phase, non-causal, Figure 15).
 OFFLINE_FIELDS = (("dq_smooth", "dq_smooth"), ("ddq_smooth", "ddq_smooth"))
@@ -349,6 +382,20 @@ class EstimateSeries:
     series: dict[str, FloatArray]
     rejected: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     saturated: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    #: impossible samples gated, per log column (inputs/gating.py); samples per column
+    gated: dict[str, int] = field(default_factory=dict)
+    samples: dict[str, int] = field(default_factory=dict)
+    restarts: int = 0
+    #: what MOB and RTOB were fed, (N, n) each (None for estimates read from a file): the
+    #: link encoder (the filter's q̂ where it had no good sample) [rad] and the held motor
+    #: angle [rad]; and the ticks at which the observers restarted after a gated stretch
+    observer_q: FloatArray | None = None
+    observer_theta: FloatArray | None = None
+    restart_ticks: tuple[int, ...] = ()
+
+    def gated_fraction(self) -> dict[str, float]:
+        """Gated samples / samples present, per column with any gated."""
+        return {c: g / max(self.samples.get(c, 0), 1) for c, g in self.gated.items() if g}
 
     def __getitem__(self, name: str) -> FloatArray:
         return self.series[name]
@@ -422,10 +469,18 @@ def estimate_log(
     N, n = log.n_ticks, robot.n
     series = {attr: np.empty((N, n)) for _, attr in ONLINE_FIELDS}
     at = measurements_of(log)
+    q_gated = np.zeros((N, n), dtype=bool)
+    q_obs, theta_held = np.empty((N, n)), np.empty((N, n))
+    restart_ticks: list[int] = []
     for k in range(N):
+        restarts = est.restarts
         out = est.step(at(k))
+        if est.restarts != restarts:
+            restart_ticks.append(k)
         for _, attr in ONLINE_FIELDS:
             series[attr][k] = getattr(out, attr)
+        q_gated[k] = est.gate.q_gated
+        q_obs[k], theta_held[k] = est.observer_q, est.theta_held
         if progress is not None and (k % 2000 == 1999 or k == N - 1):
             progress(k + 1, N)
     if smooth and N:
@@ -433,13 +488,29 @@ def estimate_log(
         xs = est.arm.smooth()
         series["q"], series["dq"], series["ddq"] = xs[:, :, 0], xs[:, :, 1], xs[:, :, 2]
         series["tau_de"] = direct_estimate_batch(
-            robot,
-            series["q"],
-            series["dq"],
-            series["ddq"],
-            held_motor_angle(log.theta, xs[0, :, 0]),
+            robot, series["q"], series["dq"], series["ddq"], theta_held
         )
-    series.update(offline_fields(log.q, log.Ts))
+    q = log.q
+    if q_gated.any():  # the smoother sees the gated samples interpolated, not the glitch
+        q = q.copy()
+        for j in np.flatnonzero(q_gated.any(axis=0)):
+            ok = ~q_gated[:, j]
+            q[:, j] = np.interp(log.t, log.t[ok], q[ok, j]) if ok.any() else np.nan
+    series.update(offline_fields(q, log.Ts))
+    present = np.concatenate(
+        [np.isfinite(log.q).sum(0), np.isfinite(log.theta).sum(0)]
+        + [np.isfinite(log.acc[:, s, :]).sum(0) for s in range(log.n_sensors)]
+    )
     return EstimateSeries(
-        log.t.copy(), robot.joint_names, series, est.rejected.copy(), est.saturated.copy()
+        log.t.copy(),
+        robot.joint_names,
+        series,
+        est.rejected.copy(),
+        est.saturated.copy(),
+        gated=dict(zip(est.gate.columns, (int(c) for c in est.gate.counts), strict=True)),
+        samples=dict(zip(est.gate.columns, (int(c) for c in present), strict=True)),
+        restarts=est.restarts,
+        observer_q=q_obs,
+        observer_theta=theta_held,
+        restart_ticks=tuple(restart_ticks),
     )

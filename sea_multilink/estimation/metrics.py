@@ -7,6 +7,9 @@ false torque, per method and joint (the figures of the estimation issue and of F
   correlation with the truth over the stage, refined below one tick by a parabola through
   the peak and its neighbours. Positive: the estimate is late.
 - False torque in stage 6 (free vibration, no contact): the largest |τ̂| there.
+- Coverage: the fraction of the comparable ticks (all ticks against the truth, the reference
+  sensor's samples against it) at which the estimate is finite. Below :data:`MIN_COVERAGE`
+  the RMS and max are not a result: they are NaN, and :func:`refused` lists the rows.
 """
 
 from __future__ import annotations
@@ -22,6 +25,9 @@ from sea_multilink.estimation.estimator import EstimateSeries
 from sea_multilink.log import SeaLog
 
 FloatArray = NDArray[np.float64]
+
+#: Smallest fraction of the comparable ticks an RMS or max is computed over to count.
+MIN_COVERAGE = 0.95
 
 TORQUE_METHODS = (("de", "tau_de"), ("mob", "tau_mob"), ("rtob", "tau_rtob"))
 STATE_METHODS = (
@@ -103,6 +109,7 @@ class Row:
     max_ref: float
     lag_stage3: float  # [s]
     false_stage6: float  # max |τ̂| in stage 6 [N·m] (torques only)
+    coverage: float = 1.0  # fraction of the comparable ticks with a finite estimate
 
 
 def _window(
@@ -127,51 +134,70 @@ def evaluate(
     press, free = _window(log.t, stages, 2), _window(log.t, stages, 5)
     rows: list[Row] = []
 
-    def stats(err: FloatArray) -> tuple[float, float]:
-        err = err[np.isfinite(err)]
-        if err.size == 0:
+    cover: list[float] = []
+
+    def stats(x: FloatArray, ref: FloatArray) -> tuple[float, float]:
+        comparable = np.isfinite(ref)
+        err = (x - ref)[comparable]
+        ok = np.isfinite(err)
+        if err.size:
+            cover.append(float(ok.mean()))
+        err = err[ok]
+        if err.size == 0 or ok.mean() < MIN_COVERAGE:
             return float("nan"), float("nan")
         return float(np.sqrt(np.mean(err**2))), float(np.max(np.abs(err)))
 
     for j, name in enumerate(log.joint_names):
         for method, attr in TORQUE_METHODS:
             x = est[attr][:, j]
+            cover.clear()
             rms_t = max_t = lag = float("nan")
             if truth is not None:
-                rms_t, max_t = stats(x - truth.tau_ext[:, j])
+                rms_t, max_t = stats(x, truth.tau_ext[:, j])
                 if press is not None and press.sum() > 4:
                     lag = lag_seconds(x, truth.tau_ext[:, j], press, Ts)
             rms_r = max_r = float("nan")
             if log.tau_ext_ref is not None:
-                rms_r, max_r = stats(x - log.tau_ext_ref[:, j])
+                rms_r, max_r = stats(x, log.tau_ext_ref[:, j])
             false = (
-                float(np.max(np.abs(x[free]))) if free is not None and free.any() else float("nan")
+                float(np.nanmax(np.abs(x[free])))
+                if free is not None and np.isfinite(x[free]).any()
+                else float("nan")
             )
-            rows.append(Row("tau_ext", method, name, rms_t, max_t, rms_r, max_r, lag, false))
+            c = min(cover, default=float(np.isfinite(x).mean()))
+            rows.append(Row("tau_ext", method, name, rms_t, max_t, rms_r, max_r, lag, false, c))
         if truth is None:
             continue
         for quantity, method, attr in STATE_METHODS:
             x = est[attr][:, j]
             ref = getattr(truth, quantity)[:, j]
-            rms_t, max_t = stats(x - ref)
+            cover.clear()
+            rms_t, max_t = stats(x, ref)
             lag = float("nan")
             if press is not None and press.sum() > 4:
                 lag = lag_seconds(x, ref, press, Ts)
             nan = float("nan")
-            rows.append(Row(quantity, method, name, rms_t, max_t, nan, nan, lag, nan))
+            c = min(cover, default=nan)
+            rows.append(Row(quantity, method, name, rms_t, max_t, nan, nan, lag, nan, c))
     return rows
+
+
+def refused(rows: list[Row]) -> list[Row]:
+    """The rows whose coverage is below :data:`MIN_COVERAGE` (their RMS and max are NaN)."""
+    return [r for r in rows if r.coverage < MIN_COVERAGE]
 
 
 def format_table(rows: list[Row]) -> str:
     """A plain-text table of :func:`evaluate`'s rows (lags in ms)."""
     head = (
         f"{'quantity':<8} {'method':<6} {'joint':<14} {'RMS(truth)':>11} {'max(truth)':>11} "
-        f"{'RMS(ref)':>10} {'max(ref)':>10} {'lag s3[ms]':>10} {'false s6':>9}"
+        f"{'RMS(ref)':>10} {'max(ref)':>10} {'lag s3[ms]':>10} {'false s6':>9} {'cover[%]':>8}"
     )
     lines = [head, "-" * len(head)]
     for r in rows:
         lines.append(
             f"{r.quantity:<8} {r.method:<6} {r.joint:<14} {r.rms_truth:11.4g} {r.max_truth:11.4g} "
-            f"{r.rms_ref:10.4g} {r.max_ref:10.4g} {r.lag_stage3 * 1e3:10.2f} {r.false_stage6:9.4g}"
+            f"{r.rms_ref:10.4g} {r.max_ref:10.4g} {r.lag_stage3 * 1e3:10.2f} {r.false_stage6:9.4g} "
+            f"{100 * r.coverage:8.1f}"
         )
     return "\n".join(lines)

@@ -12,6 +12,7 @@ the differentiation + filtering velocity, exactly as the online estimator feeds 
 from __future__ import annotations
 
 from dataclasses import replace
+from itertools import pairwise
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,6 +24,33 @@ from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
 
 FloatArray = NDArray[np.float64]
+
+
+def _observer_inputs(
+    robot: SeaRobot, log: SeaLog, est: EstimateSeries
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(q, q̇, τ_sp) as the online estimator fed the observers: its recorded inputs (gated
+    samples replaced), or, for estimates read from a file, the log's encoders with the
+    filter's q̂ where they had no sample and the motor angle held."""
+    if est.observer_q is not None and est.observer_theta is not None:
+        q, theta = est.observer_q, est.observer_theta
+    else:
+        q = np.where(np.isfinite(log.q), log.q, est["q"])
+        theta = held_motor_angle(log.theta, q[0])
+    return q, est["dq_diff"], robot.K * (theta - q)
+
+
+def _run(
+    observer: MomentumObserver | ReactionTorqueObserver,
+    est: EstimateSeries,
+    q: FloatArray,
+    dq: FloatArray,
+    tau_sp: FloatArray,
+) -> FloatArray:
+    """The observer over the log, restarted where the online estimator restarted it."""
+    edges = [0, *(k for k in est.restart_ticks if 0 < k < len(q)), len(q)]
+    parts = [observer.run(q[a:b], dq[a:b], tau_sp[a:b]) for a, b in pairwise(edges)]
+    return np.concatenate(parts) if parts else np.empty_like(q)
 
 
 def match_observer_gains(
@@ -44,16 +72,14 @@ def match_observer_gains(
     Ts = log.Ts
     hi = 0.5 / Ts if hi is None else hi
     target = noise_rms(est["tau_de"], Ts)
-    q = log.q
-    dq = est["dq_diff"]
-    tau_sp = robot.K * (log.theta - log.q)
+    q, dq, tau_sp = _observer_inputs(robot, log, est)
     gains = []
     for cls in (MomentumObserver, ReactionTorqueObserver):
         a = np.full(robot.n, np.log(lo))
         b = np.full(robot.n, np.log(hi))
         for _ in range(iterations):
             mid = 0.5 * (a + b)
-            noise = noise_rms(cls(robot, np.exp(mid)).run(q, dq, tau_sp), Ts)
+            noise = noise_rms(_run(cls(robot, np.exp(mid)), est, q, dq, tau_sp), Ts)
             low = noise < target
             a = np.where(low, mid, a)
             b = np.where(low, b, mid)
@@ -72,12 +98,10 @@ def with_matched_observers(
     filtering velocity), so the result equals rerunning the estimator with those gains; the
     filter itself is not rerun (its states do not depend on the observers)."""
     k_o, g_r, noise = match_observer_gains(robot, log, est)
-    q_enc = np.where(np.isfinite(log.q), log.q, est["q"])
-    theta = held_motor_angle(log.theta, q_enc[0])
-    tau_sp = robot.K * (theta - q_enc)
+    q, dq, tau_sp = _observer_inputs(robot, log, est)
     series = dict(est.series)
-    series["tau_mob"] = MomentumObserver(robot, k_o).run(q_enc, est["dq_diff"], tau_sp)
-    series["tau_rtob"] = ReactionTorqueObserver(robot, g_r).run(q_enc, est["dq_diff"], tau_sp)
+    series["tau_mob"] = _run(MomentumObserver(robot, k_o), est, q, dq, tau_sp)
+    series["tau_rtob"] = _run(ReactionTorqueObserver(robot, g_r), est, q, dq, tau_sp)
     text = (
         f"MOB gain {np.round(k_o, 1).tolist()} 1/s and RTOB cutoff "
         f"{np.round(g_r, 1).tolist()} rad/s, matched to DE's noise "

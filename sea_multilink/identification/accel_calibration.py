@@ -94,6 +94,7 @@ from sea_multilink.identification.states import (
     zero_phase,
     zero_phase_states,
 )
+from sea_multilink.inputs.gating import saturation_threshold
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot, joint_axis_frame
 
@@ -245,7 +246,7 @@ class _Model:
         Ts = log.Ts
         meas = log.acc[:, k, :].copy()
         missing = ~np.all(np.isfinite(meas), axis=1)
-        lim = acc_cfg.range * (1 - 1e-9) - 0.5 * acc_cfg.resolution
+        lim = saturation_threshold(robot)[k]  # within SATURATION_MARGIN of the range
         saturated = ~missing & np.any(np.abs(np.nan_to_num(meas)) >= lim, axis=1)
         good = ~missing & ~saturated
         if np.count_nonzero(good) < 2:

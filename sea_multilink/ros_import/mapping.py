@@ -32,6 +32,7 @@ from pydantic import (
     field_validator,
 )
 
+from sea_multilink.config import safe_load_unique
 from sea_multilink.errors import MappingError
 from sea_multilink.robot import SeaRobot
 
@@ -253,7 +254,7 @@ def load_mapping(path: str | Path) -> ImportMapping:
     except OSError as e:
         raise MappingError(f"cannot read the mapping file: {e.strerror}", file=p) from None
     try:
-        data = yaml.safe_load(text)
+        data = safe_load_unique(text)  # a duplicate key is an error, not the last one wins
     except yaml.YAMLError as e:
         raise MappingError(f"not valid YAML: {e}", file=p) from None
     return parse_mapping(data, p)

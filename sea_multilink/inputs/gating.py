@@ -1,0 +1,329 @@
+"""Gating: input samples that the robot cannot physically produce are treated as missing.
+
+A real recording holds glitches that no filter should believe: a link encoder cell of 1e4 rad
+(an int32 counter that wrapped), a motor encoder cell of 1e300, an accelerometer sample far
+beyond its range. Fed to the EKF and the observers, one such cell makes the estimates diverge
+for the rest of the log (DE at 2.6e263 N·m). Each input is checked against what the robot can
+do (docs/log-format.md, "Gating"); a sample that fails is *gated*: replaced by "no sample", so
+the filters predict through it, and counted per column.
+
+A sample is impossible when (the factors are :data:`SPEED_FACTOR`, ... below):
+
+- ``q.<joint>``: farther than :func:`limit_margin` outside the URDF limits, or a step from the
+  last accepted sample larger than SPEED_FACTOR × the URDF velocity limit × the time between
+  them, plus four encoder quanta;
+- ``theta.<joint>``: the same, with the limits widened by the largest spring deflection, or a
+  spring torque |K (θ - q)| beyond TORQUE_FACTOR × the joint's ``torque_limit``;
+- ``tau_m.<joint>`` (screened logs only: the estimator does not use it): |τ_m| beyond
+  TORQUE_FACTOR × ``torque_limit``;
+- ``acc.<sensor>.<axis>``: |a| beyond ACC_FACTOR × the sensor's ``range`` (a sensor cannot
+  read beyond its range; readings at the range are *saturated*, a different thing, see
+  :data:`SATURATION_MARGIN`). The whole sample of that sensor is gated.
+
+:class:`InputGate` does it tick by tick (the online estimator owns one); :func:`screen_log`
+does it over a whole log, vectorised, for the offline tools (identification, calibration)
+that need every tick and so refuse a log with impossible samples instead.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from sea_multilink.errors import InputError
+from sea_multilink.log import AXES, SeaLog
+from sea_multilink.measurement import Measurement
+from sea_multilink.robot import SeaRobot
+
+FloatArray = NDArray[np.float64]
+
+#: A step implies a speed beyond this multiple of the URDF velocity limit: impossible.
+SPEED_FACTOR = 2.0
+#: A spring or motor torque beyond this multiple of ``torque_limit``: impossible.
+TORQUE_FACTOR = 3.0
+#: An accelerometer reading beyond this multiple of its ``range``: impossible.
+ACC_FACTOR = 1.5
+#: Axes within this fraction of the range are saturated (left out, counted as saturated): a
+#: sensor whose real range is a little under the spec (39.2 against 39.2266 m/s²) still reads
+#: as saturated at its real range.
+SATURATION_MARGIN = 0.01
+#: A joint whose encoder was gated this long [s] restarts the filters when samples come back.
+RESET_AFTER_S = 0.1
+#: Default largest fraction of gated samples in any column for a run to count as a result.
+DEFAULT_MAX_GATED = 0.01
+#: Encoder quanta allowed on top of the speed bound (quantisation of both samples).
+_STEP_QUANTA = 4.0
+
+
+def limit_margin(lower: FloatArray, upper: FloatArray) -> FloatArray:
+    """How far [rad] outside the URDF limits a joint angle counts as impossible: 0.5 rad or a
+    tenth of the range, the larger (inf for an unbounded joint)."""
+    span = upper - lower
+    return np.where(np.isfinite(span), np.maximum(0.5, 0.1 * span), np.inf)
+
+
+def saturation_threshold(robot: SeaRobot) -> FloatArray:
+    """|a| at and above which an accelerometer axis is saturated, per sensor [m/s²]."""
+    return np.array(
+        [
+            a.range * (1.0 - SATURATION_MARGIN) - 0.5 * a.resolution
+            for a in robot.config.accelerometers
+        ],
+        float,
+    )
+
+
+@dataclass(frozen=True)
+class GateLimits:
+    """What the robot can physically produce, per joint (n,) or per sensor (k,).
+
+    Attributes:
+        q_lower, q_upper: the link angle's bounds [rad] (URDF limits ± :func:`limit_margin`).
+        theta_lower, theta_upper: the motor angle's, widened by the largest deflection [rad].
+        speed: largest believable speed [rad/s] (SPEED_FACTOR × URDF velocity limit; inf if
+            the URDF gives none).
+        q_slack, theta_slack: encoder quanta on top of a step's speed bound [rad].
+        K: stiffness [N·m/rad]. torque: largest believable spring or motor torque [N·m].
+        acc: largest believable |a| per sensor axis [m/s²].
+    """
+
+    q_lower: FloatArray
+    q_upper: FloatArray
+    theta_lower: FloatArray
+    theta_upper: FloatArray
+    speed: FloatArray
+    q_slack: FloatArray
+    theta_slack: FloatArray
+    K: FloatArray
+    torque: FloatArray
+    acc: FloatArray
+
+    @classmethod
+    def from_robot(cls, robot: SeaRobot) -> GateLimits:
+        lo = np.where(robot.q_lower > -1e10, robot.q_lower, -np.inf)
+        hi = np.where(robot.q_upper < 1e10, robot.q_upper, np.inf)
+        margin = limit_margin(lo, hi)
+        torque = TORQUE_FACTOR * robot.torque_limit
+        deflection = torque / robot.K
+        vel = np.asarray(robot.model.velocityLimit, float)
+        speed = np.where(np.isfinite(vel) & (vel > 0) & (vel < 1e10), SPEED_FACTOR * vel, np.inf)
+        return cls(
+            q_lower=lo - margin,
+            q_upper=hi + margin,
+            theta_lower=lo - margin - deflection,
+            theta_upper=hi + margin + deflection,
+            speed=speed,
+            q_slack=_STEP_QUANTA * robot.link_encoder_step,
+            theta_slack=_STEP_QUANTA * robot.motor_encoder_step,
+            K=robot.K.copy(),
+            torque=torque,
+            acc=np.array([ACC_FACTOR * a.range for a in robot.config.accelerometers], float),
+        )
+
+
+def gated_columns(robot: SeaRobot) -> tuple[str, ...]:
+    """The columns :class:`InputGate` counts, in its order: q.*, theta.*, acc.*.*."""
+    cols = [f"q.{j}" for j in robot.joint_names] + [f"theta.{j}" for j in robot.joint_names]
+    cols += [f"acc.{s}.{ax}" for s in robot.sensor_names for ax in AXES]
+    return tuple(cols)
+
+
+class InputGate:
+    """The per-tick gate in front of the online estimator.
+
+    ``apply(meas)`` returns a Measurement (its own buffer, reused) in which every impossible
+    entry is NaN ("no sample"), counts them in :attr:`counts` (per column of
+    :attr:`columns`) and :attr:`gated` (this tick, per joint), and sets :attr:`restart` when
+    a joint's encoder comes back after more than RESET_AFTER_S of gated samples.
+    """
+
+    def __init__(self, robot: SeaRobot, limits: GateLimits | None = None):
+        self.limits = limits or GateLimits.from_robot(robot)
+        n, k = robot.n, len(robot.sensor_names)
+        self.Ts = float(robot.config.Ts)
+        self.columns = gated_columns(robot)
+        self.counts = np.zeros(len(self.columns), dtype=np.int64)
+        self.gated = np.zeros(n, dtype=np.int64)
+        self.q_gated = np.zeros(n, dtype=bool)  # this tick
+        self.restart = False
+        self._sensor_joint = np.asarray(robot.sensor_joint_index, dtype=np.int64)
+        self._reset_ticks = max(1, math.ceil(RESET_AFTER_S / self.Ts))
+        self._n, self._k = n, k
+        self.out = Measurement(0.0, np.zeros(n), np.zeros(n), np.zeros((k, 3)), np.zeros(n))
+        self._last = np.full((2, n), np.nan)  # last accepted q, theta
+        self._since = np.zeros((2, n))  # ticks since then
+        self._run = np.zeros((2, n), dtype=np.int64)  # consecutive gated ticks
+
+    def reset(self) -> None:
+        """Forget the last accepted samples and the counts."""
+        self.counts[:] = 0
+        self._last[:] = np.nan
+        self._since[:] = 0
+        self._run[:] = 0
+
+    def apply(self, meas: Measurement) -> Measurement:
+        """The measurement with impossible entries set to NaN (see the module's rules)."""
+        lim, out = self.limits, self.out
+        out.t = meas.t
+        np.copyto(out.q, meas.q)
+        np.copyto(out.theta, meas.theta)
+        np.copyto(out.acc, meas.acc)
+        np.copyto(out.tau_ext_ref, meas.tau_ext_ref)
+        self.restart = _gate_tick(
+            out.q, out.theta, out.acc, self._last, self._since, self._run, lim.q_lower,
+            lim.q_upper, lim.theta_lower, lim.theta_upper, lim.speed * self.Ts, lim.q_slack,
+            lim.theta_slack, lim.K, lim.torque, lim.acc, self._sensor_joint, self._reset_ticks,
+            self.counts, self.gated, self.q_gated,
+        )  # fmt: skip
+        return out
+
+
+@njit(cache=True)
+def _gate_tick(  # type: ignore[no-untyped-def]
+    q, theta, acc, last, since, run, q_lo, q_hi, t_lo, t_hi, step, q_slack, t_slack, K,
+    torque, acc_lim, sensor_joint, reset_ticks, counts, gated, q_gated,
+):  # fmt: skip
+    """One tick of :class:`InputGate`, in place (compiled: it runs before every estimator
+    step). Row 0 of last/since/run is q, row 1 theta. Returns True when an encoder comes back
+    after more than ``reset_ticks`` gated ticks."""
+    n = len(q)
+    restart = False
+    for i in range(n):
+        gated[i] = 0
+        q_gated[i] = False
+        for row in range(2):
+            x = q[i] if row == 0 else theta[i]
+            since[row, i] += 1.0
+            if not np.isfinite(x):
+                continue
+            lo, hi = (q_lo[i], q_hi[i]) if row == 0 else (t_lo[i], t_hi[i])
+            slack = q_slack[i] if row == 0 else t_slack[i]
+            bad = x < lo or x > hi
+            if not bad and np.isfinite(last[row, i]):
+                bad = abs(x - last[row, i]) > step[i] * since[row, i] + slack
+            if not bad and row == 1:
+                q_ref = q[i] if np.isfinite(q[i]) else last[0, i]
+                bad = np.isfinite(q_ref) and abs(K[i] * (x - q_ref)) > torque[i]
+            if bad:
+                run[row, i] += 1
+                counts[row * n + i] += 1
+                gated[i] += 1
+                if row == 0:
+                    q[i] = np.nan
+                    q_gated[i] = True
+                else:
+                    theta[i] = np.nan
+            else:
+                if run[row, i] > reset_ticks:
+                    restart = True
+                run[row, i] = 0
+                last[row, i] = x
+                since[row, i] = 0.0
+    for k in range(acc.shape[0]):
+        hit = False
+        for r in range(3):
+            v = acc[k, r]
+            if np.isfinite(v) and abs(v) > acc_lim[k]:  # non-finite: counted as rejected
+                counts[2 * n + 3 * k + r] += 1
+                hit = True
+        if hit:
+            gated[sensor_joint[k]] += 1
+            for r in range(3):
+                acc[k, r] = np.nan
+    return restart
+
+
+@dataclass(frozen=True)
+class ScreenReport:
+    """Impossible samples of a whole log: count per column, and the first of each."""
+
+    n_ticks: int
+    counts: dict[str, int] = field(default_factory=dict)
+    first: dict[str, tuple[int, float, str]] = field(default_factory=dict)  # tick, value, why
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
+
+    def describe(self, log: SeaLog) -> str:
+        """One line per column with gated samples: count, first tick (time, value, reason)."""
+        lines = []
+        for col, c in self.counts.items():
+            k, v, why = self.first[col]
+            lines.append(
+                f"{col}: {c} impossible sample(s), the first at t = {float(log.t[k]):.4f} s "
+                f"(line {k + 2}): {v:.6g} ({why})"
+            )
+        return "; ".join(lines)
+
+
+def _steps(x: FloatArray, t: FloatArray, speed: FloatArray, slack: FloatArray) -> NDArray[np.bool_]:
+    """Samples whose step from the previous one is faster than ``speed`` allows."""
+    bad = np.zeros(x.shape, dtype=bool)
+    with np.errstate(invalid="ignore", over="ignore"):
+        bad[1:] = np.abs(np.diff(x, axis=0)) > speed * np.diff(t)[:, None] + slack
+    return bad
+
+
+def screen_log(robot: SeaRobot, log: SeaLog) -> ScreenReport:
+    """Find the impossible samples of a log (the rules of the module docstring, vectorised,
+    each step checked against the previous sample; tau_m included)."""
+    lim = GateLimits.from_robot(robot)
+    counts: dict[str, int] = {}
+    first: dict[str, tuple[int, float, str]] = {}
+
+    def note(
+        group: str,
+        names: tuple[str, ...],
+        x: FloatArray,
+        masks: list[tuple[NDArray[np.bool_], str]],
+    ) -> None:
+        for j, name in enumerate(names):
+            col = f"{group}.{name}"
+            hits = [(m[:, j], why) for m, why in masks]
+            any_hit = np.logical_or.reduce([h for h, _ in hits])
+            if any_hit.any():
+                counts[col] = int(any_hit.sum())
+                k = int(np.argmax(any_hit))
+                why = next(w for h, w in hits if h[k])
+                first[col] = (k, float(x[k, j]), why)
+
+    t = log.t
+    joints = log.joint_names
+    q, theta = log.q, log.theta
+    with np.errstate(invalid="ignore", over="ignore"):
+        note("q", joints, q, [
+            ((q < lim.q_lower) | (q > lim.q_upper), "far outside the URDF limits"),
+            (_steps(q, t, lim.speed, lim.q_slack), "a step beyond the joint's speed limit"),
+        ])  # fmt: skip
+        spring = np.abs(lim.K * (theta - q)) > lim.torque
+        note("theta", joints, theta, [
+            ((theta < lim.theta_lower) | (theta > lim.theta_upper), "far outside the URDF limits"),
+            (_steps(theta, t, lim.speed, lim.theta_slack), "a step beyond the joint's speed limit"),
+            (spring, f"a spring torque beyond {TORQUE_FACTOR:g} × torque_limit"),
+        ])  # fmt: skip
+        note("tau_m", joints, log.tau_m, [
+            (np.abs(log.tau_m) > lim.torque, f"beyond {TORQUE_FACTOR:g} × torque_limit"),
+        ])  # fmt: skip
+        for s, sensor in enumerate(log.sensor_names):
+            a = log.acc[:, s, :]
+            note("acc", tuple(f"{sensor}.{ax}" for ax in AXES), a, [
+                (np.abs(a) > lim.acc[s], f"beyond {ACC_FACTOR:g} × the sensor's range"),
+            ])  # fmt: skip
+    return ScreenReport(log.n_ticks, counts, first)
+
+
+def require_possible(robot: SeaRobot, log: SeaLog, what: str) -> None:
+    """Raise InputError naming each column with impossible samples (for tools that need
+    every tick: identification, calibration)."""
+    report = screen_log(robot, log)
+    if report.total:
+        raise InputError(
+            f"{what}: the log holds samples the robot cannot produce (docs/log-format.md, "
+            f"Gating): {report.describe(log)}. Repair or cut them out (`estimate` gates "
+            "them and predicts through)"
+        )

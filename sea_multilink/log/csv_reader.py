@@ -1,0 +1,442 @@
+"""Reading a log from CSV and checking it (docs/log-format.md).
+
+Vectorised (pandas' C parser, no Python loop over rows); a robot, when given, fixes the joint
+and sensor order and Ts. Problems raise :class:`~sea_multilink.errors.LogFormatError` with the
+line number (the header is line 1) and the column.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from sea_multilink.errors import InputError, LogFormatError
+from sea_multilink.log.model import FloatArray, SeaLog, TrueState
+from sea_multilink.log.schema import (
+    AXES,
+    JOINT_GROUPS,
+    PATTERNS,
+    TRUTH_GROUPS,
+    RobotLike,
+    columns_for,
+    parse_column,
+    short_list,
+)
+
+__all__ = ["DEFAULT_TS_TOLERANCE", "read_log"]
+
+#: Allowed relative deviation of a tick spacing from Ts.
+DEFAULT_TS_TOLERANCE = 0.01
+
+_NA_VALUES = ["", "nan", "NaN", "NAN"]  # read as "no sample"; nothing else is
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where each array's columns are in the file (indices into the header)."""
+
+    joints: tuple[str, ...]
+    sensors: tuple[str, ...]
+    t: int
+    groups: dict[str, list[int]]  # q, theta, tau_m, true.* -> one index per joint
+    acc: list[int]  # sensor-major, x y z
+    ref: dict[int, int]  # joint index -> column index
+    has_truth: bool
+    tau_d: dict[int, int]  # joint index -> column index
+    f_d: dict[str, int]  # contact name -> column index (file order)
+
+
+def _layout(header: list[str], robot: RobotLike | None, file: Path) -> _Layout:
+    parsed = {name: parse_column(name) for name in header}
+    pos = {name: i for i, name in enumerate(header)}
+    if robot is not None:
+        joints, sensors = tuple(robot.joint_names), tuple(robot.sensor_names)
+        jset, sset = set(joints), set(sensors)
+        unknown = [
+            n
+            for n, p in parsed.items()
+            if p is None
+            or (p[0] == "acc" and p[1] not in sset)
+            or (p[0] == "f_d" and p[1] not in robot.contact_names)
+            or (p[0] not in ("t", "acc", "f_d") and p[1] not in jset)
+        ]
+        required = columns_for(joints, sensors)
+        missing = [c for c in required if c not in pos]
+        if missing or unknown:
+            problems = []
+            if missing:
+                problems.append(f"missing columns {short_list(missing)}")
+            if unknown:
+                problems.append(f"unknown columns {short_list(unknown)}")
+            raise LogFormatError(
+                f"the columns do not match robot '{robot.config.name}' (joints {list(joints)}, "
+                f"sensors {list(sensors)}): {'; '.join(problems)}. Expected the columns "
+                f"{short_list(required, 40)}, then optionally tau_ext_ref.<joint> and "
+                f"tau_d.<joint> for any of these joints, f_d.<contact> for its contacts "
+                f"{list(robot.contact_names)}, "
+                f"and, for a simulated run, all of "
+                f"true.{{{','.join(TRUTH_GROUPS)}}}.<joint>",
+                file=file,
+                row=1,
+                column=(missing or unknown)[0],
+            )
+    else:
+        unknown = [n for n, p in parsed.items() if p is None]
+        if unknown:
+            raise LogFormatError(
+                f"unknown columns {short_list(unknown)}; the format's columns are {PATTERNS}",
+                file=file,
+                row=1,
+                column=unknown[0],
+            )
+        seen_j: dict[str, None] = {}
+        seen_s: dict[str, None] = {}
+        for p in parsed.values():
+            assert p is not None
+            if p[0] == "acc":
+                seen_s.setdefault(p[1])
+            elif p[0] not in ("t", "f_d"):
+                seen_j.setdefault(p[1])
+        joints, sensors = tuple(seen_j), tuple(seen_s)
+        if not joints:
+            raise LogFormatError(
+                "no joint columns: a log has q.<joint>, theta.<joint> and tau_m.<joint> for "
+                "each SEA joint",
+                file=file,
+                row=1,
+            )
+        missing = [c for c in columns_for(joints, sensors) if c not in pos]
+        if missing:
+            raise LogFormatError(
+                f"incomplete column groups, missing {short_list(missing)}: the joints in this "
+                f"header are {list(joints)} and the sensors {list(sensors)}; every joint needs "
+                "t, q.<joint>, theta.<joint>, tau_m.<joint>, every sensor acc.<sensor>.x/.y/.z",
+                file=file,
+                row=1,
+                column=missing[0],
+            )
+    truth_cols = [f"true.{g}.{j}" for g in TRUTH_GROUPS for j in joints]
+    present = [c for c in truth_cols if c in pos]
+    if present and len(present) != len(truth_cols):
+        absent = [c for c in truth_cols if c not in pos]
+        raise LogFormatError(
+            f"partial ground truth: {len(present)} of the {len(truth_cols)} true.* columns are "
+            f"present, missing {short_list(absent)}. A simulated run has all of "
+            f"true.{{{','.join(TRUTH_GROUPS)}}}.<joint> for every joint; a real run none",
+            file=file,
+            row=1,
+            column=absent[0],
+        )
+    groups = {g: [pos[f"{g}.{j}"] for j in joints] for g in JOINT_GROUPS}
+    if present:
+        groups.update({f"true.{g}": [pos[f"true.{g}.{j}"] for j in joints] for g in TRUTH_GROUPS})
+    return _Layout(
+        joints=joints,
+        sensors=sensors,
+        t=pos["t"],
+        groups=groups,
+        acc=[pos[f"acc.{s}.{ax}"] for s in sensors for ax in AXES],
+        ref={k: pos[f"tau_ext_ref.{j}"] for k, j in enumerate(joints) if f"tau_ext_ref.{j}" in pos},
+        has_truth=bool(present),
+        tau_d={k: pos[f"tau_d.{j}"] for k, j in enumerate(joints) if f"tau_d.{j}" in pos},
+        f_d={p[1]: i for i, p in ((pos[n], parsed[n]) for n in header) if p and p[0] == "f_d"},
+    )
+
+
+def _looks_numeric(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def _read_header(path: Path) -> list[str]:
+    try:
+        f = open(path, encoding="utf-8-sig", newline="")  # noqa: SIM115
+    except FileNotFoundError:
+        raise LogFormatError("log file not found", file=path) from None
+    except IsADirectoryError:
+        raise LogFormatError("this is a directory, not a log file", file=path) from None
+    except OSError as e:
+        raise LogFormatError(f"cannot read the log: {e.strerror}", file=path) from None
+    with f:
+        try:
+            first = f.readline()
+            second = f.readline()
+            more = bool(first) and bool(second)
+        except UnicodeDecodeError as e:
+            raise LogFormatError(f"not UTF-8 text ({e.reason})", file=path) from None
+    if not first.strip():
+        if not more:
+            raise LogFormatError(
+                "the file is empty; a log starts with a header line (t,q.<joint>,...)",
+                file=path,
+            )
+        raise LogFormatError(
+            "no header: line 1 is blank; it must name the columns (t,q.<joint>,...)",
+            file=path,
+            row=1,
+        )
+    header = [c.strip() for c in next(csv.reader([first]))]
+    if any(header) and all(_looks_numeric(c) for c in header if c):
+        raise LogFormatError(
+            f"no header: line 1 holds numbers ({first.strip()[:60]!r}); the first line must "
+            "name the columns (t,q.<joint>,theta.<joint>,...)",
+            file=path,
+            row=1,
+        )
+    cells2 = next(csv.reader([second])) if second.strip() else []
+    if len(header) > 1 and not header[-1] and all(header[:-1]):
+        every = " and on line 2" if cells2 and not cells2[-1].strip() else ""
+        raise LogFormatError(
+            f"trailing comma: the header ends with a comma{every}, which makes an empty last "
+            "column; remove the comma at the end of every line",
+            file=path,
+            row=1,
+        )
+    for i, c in enumerate(header):
+        if not c:
+            raise LogFormatError(f"column {i + 1} of the header has no name", file=path, row=1)
+    if len(cells2) == len(header) + 1 and not cells2[-1].strip():
+        raise LogFormatError(
+            f"trailing comma: line 2 has {len(cells2)} cells for the header's {len(header)} "
+            "columns, the last one empty; remove the comma at the end of the data lines",
+            file=path,
+            row=2,
+        )
+    first_pos: dict[str, int] = {}
+    for i, c in enumerate(header):
+        if c in first_pos:
+            raise LogFormatError(
+                f"duplicate column name (header positions {first_pos[c] + 1} and {i + 1}); "
+                "each column appears once",
+                file=path,
+                row=1,
+                column=c,
+            )
+        first_pos[c] = i
+    return header
+
+
+def _locate_non_numeric(path: Path, header: list[str]) -> LogFormatError | None:
+    """Slow path, only after the fast parser failed: find the first non-numeric cell."""
+    raw = pd.read_csv(
+        path,
+        header=None,
+        skiprows=1,
+        names=header,
+        dtype=str,
+        keep_default_na=False,
+        na_values=_NA_VALUES,
+        skip_blank_lines=False,
+        encoding="utf-8",
+    )
+    best: tuple[int, str, str] | None = None
+    for name in header:
+        col = raw[name]
+        bad = col.notna() & pd.to_numeric(col, errors="coerce").isna()
+        if bad.any():
+            k = int(np.argmax(bad.to_numpy()))
+            if best is None or k < best[0]:
+                best = (k, name, str(col.iloc[k]))
+    if best is None:
+        return None
+    k, name, cell = best
+    return LogFormatError(
+        f"non-numeric value {cell!r}; cells hold numbers in SI units, or nothing (no sample)",
+        file=path,
+        row=k + 2,
+        column=name,
+    )
+
+
+def _check_last_line(path: Path, n_cols: int, last_line: int) -> None:
+    """A logger killed mid-line leaves a short last line; pandas would pad it with NaN."""
+    with open(path, "rb") as f:
+        f.seek(0, 2)
+        size = f.tell()
+        f.seek(max(0, size - 65536))
+        tail = f.read().decode("utf-8", errors="replace")
+    lines = [ln for ln in tail.splitlines() if ln.strip()]
+    if not lines:
+        return
+    cells = len(next(csv.reader([lines[-1]])))
+    if cells < n_cols:
+        raise LogFormatError(
+            f"the last line has {cells} cells but the header has {n_cols}: the file looks "
+            "truncated (interrupted writer)",
+            file=path,
+            row=last_line,
+        )
+
+
+def read_log(
+    path: str | Path,
+    robot: RobotLike | None = None,
+    *,
+    ts_tolerance: float | None = DEFAULT_TS_TOLERANCE,
+) -> SeaLog:
+    """Read a log and check it; returns a SeaLog in the robot's joint and sensor order.
+
+    Args:
+        path: the CSV file.
+        robot: check the columns against ``robot.joint_names`` and ``robot.sensor_names``
+            (each joint needs q, theta, tau_m; each sensor x, y, z; tau_ext_ref is allowed for
+            any joint; nothing else), and the tick spacing against ``robot.config.Ts``. The
+            file's column order is free. Without a robot, joints and sensors are taken from the
+            header in order of first appearance, and the spacing is checked against the median
+            spacing.
+        ts_tolerance: allowed |Δt - Ts| / Ts for every tick (default 1 %); None skips the
+            spacing check (strictly increasing t is always checked).
+
+    Raises:
+        LogFormatError: file missing, unreadable or empty; no header; duplicate, missing,
+            unknown columns or incomplete groups; a row with more cells than the header, or a
+            short last line; a non-numeric or infinite cell; an empty cell in t, q.*, theta.*,
+            tau_m.* or true.*; t not strictly increasing; a tick spacing off Ts. The message
+            names the line (header = line 1) and the column.
+        InputError: ``ts_tolerance`` is not a positive number.
+    """
+    if ts_tolerance is not None and not (math.isfinite(ts_tolerance) and ts_tolerance > 0):
+        raise InputError(f"ts_tolerance must be a positive fraction of Ts, got {ts_tolerance}")
+    file = Path(path)
+    header = _read_header(file)
+    layout = _layout(header, robot, file)
+    try:
+        df = pd.read_csv(
+            file,
+            header=None,
+            skiprows=1,
+            names=header,
+            dtype=np.float64,
+            keep_default_na=False,
+            na_values=_NA_VALUES,
+            skip_blank_lines=False,
+            encoding="utf-8",
+            engine="c",
+        )
+    except pd.errors.ParserError as e:
+        m = re.search(r"Expected (\d+) fields in line (\d+), saw (\d+)", str(e))
+        if m:
+            raise LogFormatError(
+                f"{m.group(3)} cells where the header has {m.group(1)} columns",
+                file=file,
+                row=int(m.group(2)),
+            ) from None
+        raise LogFormatError(f"not a valid CSV file: {e}", file=file) from None
+    except UnicodeDecodeError as e:
+        raise LogFormatError(f"not UTF-8 text ({e.reason})", file=file) from None
+    except ValueError as e:
+        located = _locate_non_numeric(file, header)
+        if located is not None:
+            raise located from None
+        raise LogFormatError(f"cannot parse the numbers: {e}", file=file) from None
+    columns = [df[name].to_numpy(dtype=np.float64, copy=False) for name in header]
+    del df
+    n = len(columns[0])
+    while n > 0 and all(math.isnan(c[n - 1]) for c in columns):  # blank lines at the end
+        n -= 1
+    if n == 0:
+        raise LogFormatError("the log has a header but no data rows", file=file, row=2)
+    if n < len(columns[0]):
+        columns = [c[:n] for c in columns]
+    _check_last_line(file, len(header), n + 1)
+
+    for name, c in zip(header, columns, strict=True):
+        if np.isinf(c).any():
+            k = int(np.argmax(np.isinf(c)))
+            raise LogFormatError(
+                f"infinite value {c[k]}; cells hold finite numbers, or nothing (no sample)",
+                file=file,
+                row=k + 2,
+                column=name,
+            )
+    every_tick = [layout.t] + [i for idx in layout.groups.values() for i in idx]
+    first_empty: tuple[int, int] | None = None
+    for i in every_tick:
+        nan = np.isnan(columns[i])
+        if nan.any():
+            k = int(np.argmax(nan))
+            if first_empty is None or k < first_empty[0]:
+                first_empty = (k, i)
+    if first_empty is not None:
+        k, i = first_empty
+        raise LogFormatError(
+            "empty cell: t, q.*, theta.*, tau_m.* (and true.*) are sampled every tick and "
+            "must not be empty; only acc.*, tau_ext_ref.*, tau_d.* and f_d.* may be",
+            file=file,
+            row=k + 2,
+            column=header[i],
+        )
+
+    t = columns[layout.t]
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        k = int(np.argmax(dt <= 0))
+        raise LogFormatError(
+            f"t is not strictly increasing: t = {float(t[k + 1])!r} s after "
+            f"t = {float(t[k])!r} s on line {k + 2}",
+            file=file,
+            row=k + 3,
+            column="t",
+        )
+    if ts_tolerance is not None and n >= 2:
+        Ts = float(robot.config.Ts) if robot is not None else float(np.median(dt))
+        off = np.abs(dt - Ts) > ts_tolerance * Ts
+        if np.any(off):
+            k = int(np.argmax(off))
+            source = f"robot '{robot.config.name}'" if robot is not None else "the median spacing"
+            raise LogFormatError(
+                f"tick spacing {float(dt[k])!r} s (from t = {float(t[k])!r} on line {k + 2} to t = "
+                f"{float(t[k + 1])!r}) differs from Ts = {Ts!r} s ({source}) by more than "
+                f"{ts_tolerance:g}·Ts; {int(off.sum())} of {n - 1} spacings are off. A log has "
+                "one row per tick: log every tick, with empty cells for sensors without a sample",
+                file=file,
+                row=k + 3,
+                column="t",
+            )
+
+    def stack(idx: list[int]) -> FloatArray:
+        if not idx:
+            return np.empty((n, 0))
+        return np.stack([columns[i] for i in idx], axis=1)
+
+    nj, ns = len(layout.joints), len(layout.sensors)
+    acc = stack(layout.acc).reshape(n, ns, 3)
+    ref: FloatArray | None = None
+    if layout.ref:
+        ref = np.full((n, nj), np.nan)
+        for k, i in layout.ref.items():
+            ref[:, k] = columns[i]
+    tau_d: FloatArray | None = None
+    if layout.tau_d:
+        tau_d = np.full((n, nj), np.nan)
+        for k, i in layout.tau_d.items():
+            tau_d[:, k] = columns[i]
+    f_d = np.stack([columns[i] for i in layout.f_d.values()], axis=1) if layout.f_d else None
+    truth = (
+        TrueState(*(stack(layout.groups[f"true.{g}"]) for g in TRUTH_GROUPS))
+        if layout.has_truth
+        else None
+    )
+    return SeaLog(
+        t=t.copy(),
+        joint_names=layout.joints,
+        sensor_names=layout.sensors,
+        q=stack(layout.groups["q"]),
+        theta=stack(layout.groups["theta"]),
+        tau_m=stack(layout.groups["tau_m"]),
+        acc=acc,
+        tau_ext_ref=ref,
+        truth=truth,
+        tau_d=tau_d,
+        f_d=f_d,
+        contact_names=tuple(layout.f_d),
+    )

@@ -1,0 +1,378 @@
+"""Impossible samples are gated (inputs/gating.py), unit mistakes caught (inputs/units.py), and
+the commands fail with the project's error, never a traceback, never replacing an input.
+
+Each hostile case of issue #14 is reproduced on a short simulated run of the paper's rig, and
+the message the user sees is asserted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sea_multilink.cli import main
+from sea_multilink.errors import InputError, LogFormatError
+from sea_multilink.estimation.estimates_file import read_estimates, write_estimates
+from sea_multilink.estimation.estimator import (
+    ONLINE_FIELDS,
+    EstimatorSettings,
+    OnlineEstimator,
+    estimate_log,
+)
+from sea_multilink.estimation.tuning import match_observer_gains, with_matched_observers
+from sea_multilink.experiments.scenarios import excitation, run_scenario
+from sea_multilink.inputs.gating import (
+    ACC_FACTOR,
+    RESET_AFTER_S,
+    SATURATION_MARGIN,
+    TORQUE_FACTOR,
+    screen_log,
+)
+from sea_multilink.inputs.units import check_units
+from sea_multilink.log import SeaLog, read_log, write_log
+from sea_multilink.measurement import Measurement
+from sea_multilink.robot import SeaRobot
+
+
+@pytest.fixture(scope="module")
+def rig(tmp_path_factory: pytest.TempPathFactory) -> tuple[SeaRobot, SeaLog, Path, object]:
+    """The rig moving (3 s of excitation, 1500 ticks), its log file and clean estimates."""
+    robot = SeaRobot.from_yaml("paper_rig")
+    res = run_scenario(robot, excitation(robot, duration=3.0), seed=1)
+    path = write_log(tmp_path_factory.mktemp("rig") / "log.csv", res.log, meta=res.meta)
+    return robot, res.log, path, estimate_log(robot, res.log)
+
+
+def damaged(log: SeaLog, **cells: dict[int, float]) -> SeaLog:
+    """A copy of log with cells set: damaged(log, q={800: 1e4}) (joint 0; acc: sensor 0, x)."""
+    arrays = {name: getattr(log, name).copy() for name in ("q", "theta", "tau_m", "acc")}
+    for name, edits in cells.items():
+        for k, v in edits.items():
+            if name == "acc":
+                arrays["acc"][k, 0, 0] = v
+            else:
+                arrays[name][k, 0] = v
+    return dataclasses.replace(log, **arrays)
+
+
+def finite(est) -> bool:
+    return all(np.isfinite(est[attr]).all() for _, attr in ONLINE_FIELDS)
+
+
+# ----------------------------------------------------------------- the issue's measured cases
+def test_a_glitching_link_encoder_cell_is_gated_not_believed(rig):
+    """Issue: one q cell of 1e4 rad sent DE to 2.6e263 N·m at the end of the log. Gated, the
+    estimates stay within 0.05 N·m of the clean run's and the cell is counted."""
+    robot, log, _, clean = rig
+    est = estimate_log(robot, damaged(log, q={800: 1e4}))
+    assert finite(est)
+    assert est.gated["q.joint"] == 1 and sum(est.gated.values()) == 1
+    assert int(est.rejected.sum()) == 0  # gated, not "non-finite"
+    assert np.max(np.abs(est["tau_de"] - clean["tau_de"])) < 0.05
+    assert np.max(np.abs(est["tau_de"][-100:] - clean["tau_de"][-100:])) < 1e-6
+    assert est["gated"][800, 0] == 1 and est["gated"].sum() == 1
+
+
+def test_a_huge_motor_encoder_cell_is_gated_and_observers_stay_finite(rig):
+    """Issue: a 1e300 θ cell left MOB/RTOB at 4e266 N·m 11 s later with "0 non-finite"."""
+    robot, log, _, clean = rig
+    est = estimate_log(robot, damaged(log, theta={700: 1e300}))
+    assert finite(est)
+    assert est.gated["theta.joint"] == 1
+    for attr in ("tau_mob", "tau_rtob"):
+        assert np.max(np.abs(est[attr] - clean[attr])) < 0.05, attr
+    # DE holds the last θ for the gated tick only: off there by at most K·(θ's step), then exact
+    de = np.abs(est["tau_de"] - clean["tau_de"])[:, 0]
+    step = np.max(np.abs(np.diff(log.theta[:, 0])))
+    assert de[700] <= robot.K[0] * step * 1.01 and np.delete(de, 700).max() == 0.0
+
+
+def test_the_cli_counts_gated_samples_and_writes_them_in_the_estimates_file(rig, tmp_path, capsys):
+    robot, log, _, _ = rig
+    path = write_log(tmp_path / "glitch.csv", damaged(log, q={800: 1e4}, theta={900: 1e300}))
+    out = tmp_path / "est.csv"
+    assert main(["estimate", "paper_rig", str(path), "--out", str(out), "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "0 non-finite" in text and "2 gated (impossible)" in text
+    assert "gated q.joint: 1 of 1500 samples" in text
+    assert "gated theta.joint: 1 of 1500 samples" in text
+    back = read_estimates(out, robot.joint_names)
+    assert back.gated["q.joint"] == 1 and back.gated["theta.joint"] == 1
+    assert back.samples["q.joint"] == 1500
+    assert back["gated"][800, 0] == 1 and back["gated"][900, 0] == 1
+
+
+def test_each_physical_bound_gates(rig):
+    """Angle far outside the URDF limits, an accelerometer beyond ACC_FACTOR × its range, a
+    spring torque beyond TORQUE_FACTOR × torque_limit: each gated and counted per column."""
+    robot, log, _, _ = rig
+    acc_range = robot.config.accelerometers[0].range
+    est = estimate_log(robot, damaged(log, q={300: 5.0}, acc={400: 1.6 * acc_range}))
+    assert est.gated["q.joint"] == 1 and est.gated["acc.acc.x"] == 1
+    assert est.gated["acc.acc.y"] == 0
+    assert finite(est)
+    # the screen of a whole log names the reason
+    deflected = dataclasses.replace(log, theta=log.q + 1.0)  # 280 N·m of spring torque
+    report = screen_log(robot, deflected)
+    assert report.counts == {"theta.joint": 1500}
+    assert f"spring torque beyond {TORQUE_FACTOR:g} × torque_limit" in report.describe(log)
+    report = screen_log(robot, damaged(log, tau_m={5: 1e3}, acc={9: 1e3}))
+    assert report.counts == {"tau_m.joint": 1, "acc.acc.x": 1}
+    assert f"beyond {ACC_FACTOR:g} × the sensor's range" in report.describe(log)
+
+
+def test_a_run_with_many_gated_samples_is_not_a_result(rig, tmp_path, capsys):
+    _robot, log, _, _ = rig
+    bad = {k: 1e4 for k in range(100, 1500, 50)}  # 28 of 1500 = 1.9 %
+    path = write_log(tmp_path / "many.csv", damaged(log, q=bad))
+    out = tmp_path / "est.csv"
+    assert main(["estimate", "paper_rig", str(path), "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "not a result: 1.87 % of q.joint is gated, more than --max-gated 0.01" in err
+    args = ["estimate", "paper_rig", str(path), "--out", str(out), "--quiet", "--max-gated", "0.05"]
+    assert main(args) == 0
+
+
+def test_filters_restart_cleanly_after_a_long_gated_stretch(rig):
+    """0.4 s of a dead link encoder (a constant 1e4): the filters predict through it, restart
+    when it comes back, and are back on the clean estimate 0.3 s later."""
+    robot, log, _, clean = rig
+    stretch = range(500, 700)
+    assert len(stretch) * robot.config.Ts > RESET_AFTER_S
+    est = estimate_log(robot, damaged(log, q=dict.fromkeys(stretch, 1e4)))
+    assert est.restarts == 1 and est.gated["q.joint"] == len(stretch)
+    assert finite(est)
+    after = slice(850, None)
+    assert np.max(np.abs(est["tau_de"][after] - clean["tau_de"][after])) < 0.05
+    assert np.max(np.abs(est["q"][after] - clean["q"][after])) < 1e-3
+
+
+def test_saturation_is_seen_a_little_under_the_configured_range():
+    """A sensor whose real range is 39.2 m/s² against 39.2266 in the config: saturated."""
+    robot = SeaRobot.from_yaml("paper_rig")
+    est = OnlineEstimator(robot)
+    acc = np.array([[39.2, 0.0, -3.0]])
+    meas = Measurement(0.0, np.array([0.25]), np.array([0.25]), acc, np.array([np.nan]))
+    est.step(meas)
+    assert est.saturated.sum() == 1 and est.rejected.sum() == 0
+    rng = robot.config.accelerometers[0].range
+    assert rng * (1 - SATURATION_MARGIN) <= 39.2
+
+
+def test_evaluate_refuses_an_rms_over_a_fraction_of_the_ticks(rig, tmp_path, capsys):
+    """Issue: a MOB RMS computed over the 55 % of ticks that were not NaN was printed as a
+    result. Now the coverage is printed and the RMS is not computed (exit 1)."""
+    _robot, _log, path, clean = rig
+    series = {k: v.copy() for k, v in clean.series.items()}
+    series["tau_mob"][675:] = np.nan  # 55 % left
+    est = dataclasses.replace(clean, series=series)
+    out = write_estimates(tmp_path / "est.csv", est)
+    assert main(["evaluate", str(out), str(path)]) == 1
+    cap = capsys.readouterr()
+    assert "not a result: RMS and max over less than 95 % of the ticks" in cap.err
+    assert "tau_ext mob joint (45 %)" in cap.err
+    line = next(ln for ln in cap.out.splitlines() if ln.startswith("tau_ext  mob"))
+    assert line.split()[3] == "nan" and line.split()[-1] == "45.0"
+    assert "input coverage (samples present and not gated): q.joint 100 %" in cap.out
+
+
+# ----------------------------------------------------------------- units and conventions
+def test_accelerations_in_g_are_refused(rig, tmp_path, capsys):
+    _robot, log, _, _ = rig
+    path = write_log(tmp_path / "g.csv", dataclasses.replace(log, acc=log.acc / 9.80665))
+    out = tmp_path / "est.csv"
+    assert main(["estimate", "paper_rig", str(path), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "acc.acc.x/y/z: the median magnitude is 1" in err and "in g" in err
+    assert not out.exists()
+
+
+def test_angles_in_degrees_are_refused(rig, tmp_path, capsys):
+    _robot, log, _, _ = rig
+    deg = dataclasses.replace(log, q=np.degrees(log.q), theta=np.degrees(log.theta))
+    path = write_log(tmp_path / "deg.csv", deg)
+    out = tmp_path / "est.csv"
+    assert main(["estimate", "paper_rig", str(path), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "q.joint:" in err and "within them once divided by 57.3" in err
+    assert "in degrees; convert it to radians" in err and "theta.joint:" in err
+
+
+def test_an_encoder_wrap_is_refused_or_unwrapped_and_reported(rig, tmp_path, capsys):
+    robot, log, _, _ = rig
+    q = log.q.copy()
+    q[900:] += 2 * math.pi  # the link encoder wraps (the motor encoder does not)
+    path = write_log(tmp_path / "wrap.csv", dataclasses.replace(log, q=q))
+    out = tmp_path / "est.csv"
+    assert main(["estimate", "paper_rig", str(path), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "encoder wrap: q.joint jumps by +6.28" in err and "line 902" in err
+    assert "give --unwrap" in err
+    args = ["estimate", "paper_rig", str(path), "--out", str(out), "--quiet", "--unwrap"]
+    assert main(args) == 0
+    assert "unwrapped: q.joint jumps by +6.28" in capsys.readouterr().out
+    est = read_estimates(out, robot.joint_names)
+    ref_out = tmp_path / "est_clean.csv"  # the CLI's robot is the calibrated one: compare alike
+    assert main(["estimate", "paper_rig", str(write_log(tmp_path / "clean.csv", log)), "--out",
+                 str(ref_out), "--quiet"]) == 0  # fmt: skip
+    np.testing.assert_allclose(est["tau_de"], read_estimates(ref_out)["tau_de"], atol=1e-9)
+    unwrapped, wraps = check_units(robot, read_log(path, robot), "wrap.csv", unwrap_jumps=True)
+    assert [w.tick for w in wraps] == [900]
+    np.testing.assert_allclose(unwrapped.q, log.q, atol=1e-12)
+
+
+# ----------------------------------------------------------------- errors, not tracebacks
+def test_an_output_equal_to_the_input_is_refused(rig, tmp_path, capsys):
+    _, log, _, _ = rig
+    path = write_log(tmp_path / "raw.csv", log)
+    before = path.read_bytes()
+    assert main(["estimate", "paper_rig", str(path), "--out", str(path), "--quiet"]) == 2
+    assert "is an input of this command" in capsys.readouterr().err
+    assert path.read_bytes() == before
+    same = tmp_path / "sub" / ".." / "raw.csv"
+    (tmp_path / "sub").mkdir()
+    assert main(["estimate", "paper_rig", str(path), "--out", str(same), "--quiet"]) == 2
+    assert "would replace the input" in capsys.readouterr().err
+
+
+def test_an_unwritable_output_fails_before_computing(rig, tmp_path, capsys, monkeypatch):
+    _, _, path, _ = rig
+    import sea_multilink.cli.estimate as cli_estimate
+
+    def never(*a, **k):
+        raise AssertionError("computed before checking the output")
+
+    monkeypatch.setattr(cli_estimate, "estimate_log", never)
+    for out, msg in (
+        (tmp_path, "is a directory; give a file path"),
+        (tmp_path / "afile" / "sub" / "est.csv", "afile is not a directory"),
+    ):
+        (tmp_path / "afile").write_text("")
+        assert main(["estimate", "paper_rig", str(path), "--out", str(out), "--quiet"]) == 2
+        assert msg in capsys.readouterr().err
+    if os.geteuid() != 0:  # root writes anywhere
+        ro = tmp_path / "ro"
+        ro.mkdir()
+        ro.chmod(0o500)
+        try:
+            out = ro / "est.csv"
+            assert main(["estimate", "paper_rig", str(path), "--out", str(out), "--quiet"]) == 2
+            assert "is not writable" in capsys.readouterr().err
+        finally:
+            ro.chmod(0o700)
+
+
+def test_ctrl_c_prints_one_line_and_exits_130(rig, tmp_path, capsys, monkeypatch):
+    _, _, path, _ = rig
+    import sea_multilink.cli.estimate as cli_estimate
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli_estimate, "estimate_log", interrupted)
+    out = tmp_path / "est.csv"
+    assert main(["estimate", "paper_rig", str(path), "--out", str(out), "--quiet"]) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["sea-multilink: interrupted (no partial output written)"]
+    assert not out.exists()
+
+
+def test_identify_and_calibrate_refuse_impossible_samples(rig, tmp_path, capsys):
+    """Issue: identify on a log with an encoder glitch raised LinAlgError ("SVD did not
+    converge"), calibrate with a 1e300 cell a scipy ValueError."""
+    _, log, _, _ = rig
+    glitch = write_log(tmp_path / "glitch.csv", damaged(log, q={800: 1e4}))
+    out = tmp_path / "dyn.yaml"
+    assert main(["identify", "paper_rig", str(glitch), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "samples the robot cannot produce" in err
+    assert "q.joint: 2 impossible sample(s), the first at t = 1.6000 s (line 802): 10000" in err
+    huge = write_log(tmp_path / "huge.csv", damaged(log, acc={10: 1e300}))
+    out = tmp_path / "acc.yaml"
+    assert main(["calibrate", "paper_rig", str(huge), "--sensor", "acc", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "acc.acc.x: 1 impossible sample(s)" in err and "1e+300" in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-1"])
+def test_simulate_duration_must_be_finite_and_positive(value, tmp_path, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["simulate", "paper_rig", "--duration", value, "--out", str(tmp_path / "x.csv")])
+    assert info.value.code == 2
+    assert f"argument --duration: must be a finite number > 0, got {value}" in (
+        capsys.readouterr().err
+    )
+
+
+def test_messages_print_numbers_not_numpy_reprs(rig, tmp_path):
+    _, _log, path, _ = rig
+    lines = path.read_text().splitlines()
+    lines[3] = lines[2]  # tick 2 repeats tick 1
+    bad = tmp_path / "repeat.csv"
+    bad.write_text("\n".join(lines) + "\n")
+    with pytest.raises(LogFormatError) as info:
+        read_log(bad)
+    msg = str(info.value)
+    assert "np.float64" not in msg and "t = 0.002 s after t = 0.002 s" in msg
+
+
+def test_a_trailing_comma_on_every_line_is_named(rig, tmp_path):
+    _, _, path, _ = rig
+    lines = path.read_text().splitlines()
+    every = tmp_path / "every.csv"
+    every.write_text("".join(ln + ",\n" for ln in lines))
+    with pytest.raises(LogFormatError) as info:
+        read_log(every)
+    assert "trailing comma: the header ends with a comma and on line 2" in str(info.value)
+    data = tmp_path / "data.csv"
+    data.write_text(lines[0] + "\n" + "".join(ln + ",\n" for ln in lines[1:]))
+    with pytest.raises(LogFormatError) as info:
+        read_log(data)
+    assert "trailing comma: line 2 has 14 cells for the header's 13 columns" in str(info.value)
+    assert "empty cell" not in str(info.value)
+
+
+def test_check_units_passes_a_good_log(rig):
+    robot, log, _, _ = rig
+    out, wraps = check_units(robot, log, "log.csv")
+    assert out is log and wraps == []
+    assert screen_log(robot, log).total == 0
+    with pytest.raises(InputError, match="in g"):
+        check_units(robot, dataclasses.replace(log, acc=log.acc / 9.81), "g.csv")
+
+
+def test_matched_observers_see_what_the_online_observers_saw(rig):
+    """The observer gains matched after the run (estimate's default) replay the observers on
+    the inputs the online estimator fed them: a gated 1e300 θ cell and a restart after a dead
+    encoder stretch give the numbers of rerunning the estimator at those gains, not the
+    glitch (which, replayed from the raw log, made every MOB sample non-finite)."""
+    robot, log, _, _ = rig
+    bad = damaged(log, theta={300: 1e300}, q=dict.fromkeys(range(500, 700), 1e4))
+    est = estimate_log(robot, bad)
+    assert est.restarts == 1 and est.restart_ticks == (700,)
+    k_o, g_r, _ = match_observer_gains(robot, bad, est)
+    matched, _ = with_matched_observers(robot, bad, est)
+    rerun = estimate_log(
+        robot, bad, EstimatorSettings.from_config(robot, mob_gain=k_o, rtob_cutoff=g_r)
+    )
+    for attr in ("tau_mob", "tau_rtob"):
+        assert np.isfinite(matched[attr]).all(), attr
+        np.testing.assert_allclose(matched[attr], rerun[attr], rtol=0, atol=1e-9, err_msg=attr)
+
+
+def test_an_output_that_is_an_inputs_side_file_is_refused(rig, tmp_path, capsys):
+    """A log's side file (run.meta.json) is an input too and is never replaced."""
+    _, log, _, _ = rig
+    path = write_log(tmp_path / "run.csv", log, meta={"robot": "paper_rig"})
+    meta = path.with_name("run.meta.json")
+    before = meta.read_bytes()
+    args = ["estimate", "paper_rig", str(path), "--quiet", "--out"]
+    assert main([*args, str(meta)]) == 2
+    assert "would replace the input" in capsys.readouterr().err
+    assert meta.read_bytes() == before
