@@ -4,7 +4,7 @@
 
 For each bundled robot (paper_rig, arm3, panda) prints the cost in µs of one tick of DE
 (``direct_estimate`` with ``out=``), MOB and RTOB (``step`` with ``out=``, inputs checked,
-and ``_step``, unchecked) and ``DifferentiationFilter.step`` (with ``out=``), on a smooth
+and ``step_unchecked``) and ``DifferentiationFilter.step`` (with ``out=``), on a smooth
 random trajectory. Best of three repetitions. Not a test: nothing is asserted.
 """
 
@@ -55,11 +55,15 @@ def bench(name: str, ticks: int) -> dict[str, float]:
             lambda k: direct_estimate(robot, q[k], dq[k], ddq[k], theta[k], out), ticks
         ),
         "MOB": per_tick_us(lambda k: mob.step(q[k], dq[k], tau_sp[k], out), ticks),
-        "MOB _step": per_tick_us(lambda k: mob._step(q[k], dq[k], tau_sp[k]), ticks),
+        "MOB step_unchecked": per_tick_us(
+            lambda k: mob.step_unchecked(q[k], dq[k], tau_sp[k]), ticks
+        ),
         "RTOB": per_tick_us(lambda k: rtob.step(q[k], dq[k], tau_sp[k], out), ticks),
-        "RTOB _step": per_tick_us(lambda k: rtob._step(q[k], dq[k], tau_sp[k]), ticks),
+        "RTOB step_unchecked": per_tick_us(
+            lambda k: rtob.step_unchecked(q[k], dq[k], tau_sp[k]), ticks
+        ),
         "DiffFilter": per_tick_us(lambda k: diff.step(q[k], triple), ticks),
-        "DiffFilter _step": per_tick_us(lambda k: diff._step(q[k]), ticks),
+        "DiffFilter step_unchecked": per_tick_us(lambda k: diff.step_unchecked(q[k]), ticks),
     }
 
 

@@ -1,12 +1,12 @@
 #!/bin/sh
 # The whole test suite, as the README's quick start spells it: make a virtual environment,
-# install the project with its test tools, lint, format-check, type-check, check the import
+# install the project with its test and dev tools (extras test, dev), lint, format-check, type-check, check the import
 # layers and test.
 set -eu
 cd "$(dirname "$0")/.."
 python3 -m venv .venv
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -e '.[test]'
+.venv/bin/python -m pip install --quiet -e '.[test,dev]'
 .venv/bin/ruff check .
 .venv/bin/ruff format --check .
 .venv/bin/mypy

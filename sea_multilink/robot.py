@@ -9,8 +9,11 @@ the SEA parameters as arrays in joint order (Pinocchio's velocity order, ``joint
 Continuous URDF joints are loaded as unbounded revolute joints, so every SEA joint has one
 configuration coordinate q [rad] (Pinocchio would otherwise use a (cos q, sin q) pair).
 
-Passes run on ``self.data``: every method says which Pinocchio algorithm it calls. Methods
-whose name starts with ``_`` skip input checks and are meant for inner loops.
+The convenience methods (``mass_matrix``, ``frame_placement``, ...) run on ``self.data`` and
+return copies; each says which Pinocchio algorithm it calls. A consumer that runs Pinocchio
+passes itself in a loop (the simulator, the estimator's observers, a controller, a viewer)
+owns its Data (:meth:`SeaRobot.new_data`), so no result held in one Data is overwritten by
+another consumer's pass.
 """
 
 from __future__ import annotations
@@ -98,6 +101,20 @@ def joint_axis_frame(axis: FloatArray) -> pin.SE3:
         return pin.SE3(pin.utils.rotate("x", math.pi), np.zeros(3))
     R = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), z).matrix()
     return pin.SE3(R, np.zeros(3))
+
+
+def frame_jacobian(
+    model: pin.Model,
+    data: pin.Data,
+    q: FloatArray,
+    frame_id: int,
+    ref: pin.ReferenceFrame = pin.LOCAL_WORLD_ALIGNED,
+) -> FloatArray:
+    """6 x n Jacobian of a frame (``computeFrameJacobian``: linear rows first), always 2-D
+    (eigenpy returns a 1-D array when n = 1). No input checks: for inner loops with their own
+    ``data``."""
+    J = pin.computeFrameJacobian(model, data, q, frame_id, ref)
+    return np.asarray(J).reshape(6, model.nv)
 
 
 def joint_axis(model: pin.Model, jid: int) -> FloatArray:
@@ -542,17 +559,22 @@ class SeaRobot:
             joint_index.append(self.joint_names.index(a.joint))
         return tuple(frame_ids), tuple(joint_index)
 
-    def _axis_of_joint_id(self, jid: int) -> FloatArray:
-        return joint_axis(self.model, jid)
-
     def _axis_in_link(self, link: pin.Frame) -> FloatArray:
         """Axis of the joint carrying ``link``, in the link frame."""
-        return link.placement.rotation.T @ self._axis_of_joint_id(link.parentJoint)
+        return link.placement.rotation.T @ joint_axis(self.model, link.parentJoint)
+
+    def axis_in_link(self, link: str) -> FloatArray:
+        """Unit axis (3,) of the joint that carries URDF link ``link``, in that link's frame."""
+        return self._axis_in_link(self._link_frame(link))
 
     def joint_axis(self, j: int) -> FloatArray:
         """Unit axis of SEA joint ``j`` (index in ``joint_names``) in its joint frame (the same
         in the parent's placement frame and in the child frame: the joint rotates about it)."""
-        return self._axis_of_joint_id(j + 1)
+        return joint_axis(self.model, j + 1)
+
+    def new_data(self) -> pin.Data:
+        """A Pinocchio Data of its own for a consumer that runs passes in a loop."""
+        return self.model.createData()
 
     def _add_contact_frames(self) -> tuple[int, ...]:
         ids = []
@@ -575,7 +597,8 @@ class SeaRobot:
         return tuple(ids)
 
     # ----------------------------------------------------------------- inputs
-    def _vec(self, x: object, name: str) -> FloatArray:
+    def joint_vector(self, x: object, name: str) -> FloatArray:
+        """``x`` as a finite float array (n,) in joint order; InputError naming ``name``."""
         a = np.asarray(x, dtype=float)
         if a.shape != (self.n,):
             raise InputError(
@@ -589,37 +612,47 @@ class SeaRobot:
     # ----------------------------------------------------------------- dynamics
     def mass_matrix(self, q: object) -> FloatArray:
         """M(q) [kg·m²], (n, n), symmetric (Pinocchio ``crba``)."""
-        M = pin.crba(self.model, self.data, self._vec(q, "q"))
+        M = pin.crba(self.model, self.data, self.joint_vector(q, "q"))
         return np.triu(M) + np.triu(M, 1).T
 
     def coriolis_matrix(self, q: object, dq: object) -> FloatArray:
         """C(q, q̇) with Ṁ - 2C skew-symmetric [N·m·s/rad] (``computeCoriolisMatrix``)."""
         return pin.computeCoriolisMatrix(
-            self.model, self.data, self._vec(q, "q"), self._vec(dq, "dq")
+            self.model, self.data, self.joint_vector(q, "q"), self.joint_vector(dq, "dq")
         ).copy()
 
     def gravity_torque(self, q: object) -> FloatArray:
         """g(q) [N·m] (``computeGeneralizedGravity``)."""
-        return pin.computeGeneralizedGravity(self.model, self.data, self._vec(q, "q")).copy()
+        return pin.computeGeneralizedGravity(
+            self.model, self.data, self.joint_vector(q, "q")
+        ).copy()
 
     def inverse_dynamics(self, q: object, dq: object, ddq: object) -> FloatArray:
         """M q̈ + C q̇ + g [N·m] (``rnea``); the link viscous term C_link q̇ is not included."""
         return pin.rnea(
-            self.model, self.data, self._vec(q, "q"), self._vec(dq, "dq"), self._vec(ddq, "ddq")
+            self.model,
+            self.data,
+            self.joint_vector(q, "q"),
+            self.joint_vector(dq, "dq"),
+            self.joint_vector(ddq, "ddq"),
         ).copy()
 
     def forward_dynamics(self, q: object, dq: object, tau: object) -> FloatArray:
         """q̈ [rad/s²] from M q̈ + C q̇ + g = tau (``aba``)."""
         return pin.aba(
-            self.model, self.data, self._vec(q, "q"), self._vec(dq, "dq"), self._vec(tau, "tau")
+            self.model,
+            self.data,
+            self.joint_vector(q, "q"),
+            self.joint_vector(dq, "dq"),
+            self.joint_vector(tau, "tau"),
         ).copy()
 
     def energy(self, q: object, dq: object, theta: object, dtheta: object) -> float:
         """Total energy [J]: link kinetic + gravity potential + spring + motor kinetic.
 
         The gravity potential is Pinocchio's (zero at the world origin)."""
-        q, dq = self._vec(q, "q"), self._vec(dq, "dq")
-        theta, dtheta = self._vec(theta, "theta"), self._vec(dtheta, "dtheta")
+        q, dq = self.joint_vector(q, "q"), self.joint_vector(dq, "dq")
+        theta, dtheta = self.joint_vector(theta, "theta"), self.joint_vector(dtheta, "dtheta")
         link_kin = pin.computeKineticEnergy(self.model, self.data, q, dq)
         grav = pin.computePotentialEnergy(self.model, self.data, q)
         spring = 0.5 * float(np.sum(self.K * (theta - q) ** 2))
@@ -630,7 +663,7 @@ class SeaRobot:
     def frame_placement(self, q: object, frame: str | int) -> pin.SE3:
         """World placement of a frame (``framesForwardKinematics``); name or frame id."""
         fid = frame if isinstance(frame, int) else self.model.getFrameId(frame)
-        pin.framesForwardKinematics(self.model, self.data, self._vec(q, "q"))
+        pin.framesForwardKinematics(self.model, self.data, self.joint_vector(q, "q"))
         return pin.SE3(self.data.oMf[fid])
 
     def sensor_placement(self, q: object, sensor: str) -> pin.SE3:
@@ -645,7 +678,12 @@ class SeaRobot:
         sensor's up axis. Runs ``forwardKinematics(q, dq, ddq)``; no bias or noise.
         """
         out = np.empty((len(self.sensor_frame_ids), 3))
-        self._specific_force(self._vec(q, "q"), self._vec(dq, "dq"), self._vec(ddq, "ddq"), out)
+        self._specific_force(
+            self.joint_vector(q, "q"),
+            self.joint_vector(dq, "dq"),
+            self.joint_vector(ddq, "ddq"),
+            out,
+        )
         return out
 
     def _specific_force(
@@ -661,17 +699,17 @@ class SeaRobot:
         a_world -= model.gravity.linear
         np.einsum("kji,kj->ki", R, a_world, out=out)  # R_world_sensorᵀ (a - g), per sensor
 
-    def _frame_jacobian(self, q: FloatArray, fid: int, ref: pin.ReferenceFrame) -> FloatArray:
-        """6 x n frame Jacobian (``computeFrameJacobian``); always 2-D (eigenpy returns a
-        1-D array when n = 1)."""
-        return np.asarray(pin.computeFrameJacobian(self.model, self.data, q, fid, ref)).reshape(
-            6, self.n
-        )
+    def frame_jacobian(
+        self, q: object, frame: int, ref: pin.ReferenceFrame = pin.LOCAL_WORLD_ALIGNED
+    ) -> FloatArray:
+        """6 x n Jacobian of frame id ``frame`` at q, linear rows first (default
+        LOCAL_WORLD_ALIGNED: the frame's origin, world axes). ``computeFrameJacobian``."""
+        q = self.joint_vector(q, "q")
+        return frame_jacobian(self.model, self.data, q, frame, ref).copy()
 
     def contact_jacobian(self, q: object, contact: int) -> FloatArray:
         """Linear Jacobian (3, n) of a contact point, LOCAL_WORLD_ALIGNED (world axes)."""
-        fid = self.contact_frame_ids[contact]
-        return self._frame_jacobian(self._vec(q, "q"), fid, pin.LOCAL_WORLD_ALIGNED)[:3].copy()
+        return self.frame_jacobian(q, self.contact_frame_ids[contact])[:3]
 
     def geometry_model(
         self,

@@ -376,3 +376,13 @@ def test_an_output_that_is_an_inputs_side_file_is_refused(rig, tmp_path, capsys)
     assert main([*args, str(meta)]) == 2
     assert "would replace the input" in capsys.readouterr().err
     assert meta.read_bytes() == before
+
+
+def test_simulate_duration_of_a_fixed_length_scenario_is_refused(tmp_path, capsys):
+    """seven-stage has the paper's stage times: --duration used to end in a TypeError."""
+    out = tmp_path / "x.csv"
+    assert main(["simulate", "paper_rig", "--duration", "0.5", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--duration 0.5: the seven-stage scenario sets its own length" in err
+    assert "excitation, calibration-arm" in err and "Traceback" not in err
+    assert not out.exists()

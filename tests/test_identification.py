@@ -41,7 +41,9 @@ def test_regressor_times_parameters_is_rnea(name: str) -> None:
     for _ in range(5):
         q, dq, ddq = rng.normal(size=(3, robot.n))
         tau = robot.inverse_dynamics(q, dq, ddq) + robot.C_link * dq
-        np.testing.assert_allclose(ld.regressor(robot, q, dq, ddq) @ x, tau, atol=1e-10)
+        np.testing.assert_allclose(
+            ld.stacked_regressor(robot, q[None], dq[None], ddq[None]) @ x, tau, atol=1e-10
+        )
 
 
 def test_base_parameters_rank(rig: SeaRobot, arm3: SeaRobot) -> None:

@@ -40,7 +40,7 @@ from sea_multilink.experiments.loop_analysis import (
 )
 from sea_multilink.log import write_log
 from sea_multilink.robot import SeaRobot
-from sea_multilink.viz.plots import plot_force_steps, save_figure
+from sea_multilink.viz import require_viz
 
 #: Columns of the metrics table: (header, StepMetrics field, format).
 COLUMNS = (
@@ -200,6 +200,7 @@ def cmd_control(args: argparse.Namespace) -> int:
     if args.figure:
         if contact:
             raise InputError("--figure draws the torque step: use it with --scenario force-step")
+        require_viz("--figure")
         return _figure(robot, plant, args, base)
     settings = ForceControlSettings(kind=args.controller, J_link_scale=args.J_link_scale, **base)
     kw = {
@@ -243,6 +244,8 @@ def _figure(
     for kind, run in runs.items():
         m = run.metrics.as_dict()
         print("| " + " | ".join([kind] + [fmt.format(m[key]) for _, key, fmt in COLUMNS]) + " |")
+    from sea_multilink.viz.plots import plot_force_steps, save_figure
+
     for path in save_figure(plot_force_steps(*force_step_series(runs)), args.figure):
         print(f"wrote {path}")
     return 0

@@ -32,11 +32,7 @@ from sea_multilink.inputs.gating import require_possible
 from sea_multilink.log import SeaLog, read_log, write_log
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
-from sea_multilink.viz.plots import (
-    plot_calibration_residuals,
-    plot_torque_validation,
-    save_figure,
-)
+from sea_multilink.viz import missing_viz
 
 
 def _read_checked(robot: SeaRobot, path: Path, unwrap: bool, what: str) -> SeaLog:
@@ -44,6 +40,14 @@ def _read_checked(robot: SeaRobot, path: Path, unwrap: bool, what: str) -> SeaLo
     log = checked_log(robot, read_log(path, robot), path, unwrap)
     require_possible(robot, log, f"{what} {path}")
     return log
+
+
+def _can_draw(what: str) -> bool:
+    """True when the plotting packages are installed; else say that ``what`` is not drawn."""
+    missing = missing_viz()
+    if missing:
+        print(f"{what} not drawn: pip install 'sea-multilink[viz]' ({', '.join(missing)} missing)")
+    return not missing
 
 
 def _identify(args: argparse.Namespace) -> int:
@@ -87,7 +91,9 @@ def _identify(args: argparse.Namespace) -> int:
         )
     print(f"wrote {out}")
     series = res.validation_series
-    if series:  # Figure 14, next to the result file
+    if series and _can_draw("the validation figures (Figure 14)"):  # next to the result file
+        from sea_multilink.viz.plots import plot_torque_validation, save_figure
+
         for side in ("link", "motor"):
             fig = plot_torque_validation(
                 series["t"], series[side]["measured"], series[side]["predicted"],
@@ -125,7 +131,13 @@ def _calibrate_one(robot: SeaRobot, log: SeaLog, sensor: str, args: argparse.Nam
     if est.hint:
         print(f"  hint: {est.hint}")
     print(f"  wrote {out}")
-    if est.residuals is not None and est.residual_t is not None:
+    if (
+        est.residuals is not None
+        and est.residual_t is not None
+        and _can_draw("  the residual figure")
+    ):
+        from sea_multilink.viz.plots import plot_calibration_residuals, save_figure
+
         fig = plot_calibration_residuals(est.residual_t, est.residuals, est.sensor)
         for path in save_figure(fig, out.with_name(f"{out.stem}_residuals")):
             print(f"  wrote {path}")

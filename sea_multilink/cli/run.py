@@ -8,9 +8,8 @@ from typing import Any
 
 from sea_multilink.cli.estimate import estimator_options, overrides
 from sea_multilink.cli.simulate import summary
-from sea_multilink.experiments.main_job import run_main_job
 from sea_multilink.progress import progress_bar
-from sea_multilink.viz.report import write_report
+from sea_multilink.viz import require_viz
 
 
 def control_settings(args: argparse.Namespace) -> dict[str, Any]:
@@ -22,6 +21,10 @@ def control_settings(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    require_viz("sea-multilink run (its figures and report)")
+    from sea_multilink.experiments.main_job import run_main_job
+    from sea_multilink.viz.report import write_report
+
     update_sim, close_sim = progress_bar(not args.quiet, "seven-stage")
     update_est, close_est = progress_bar(not args.quiet, "estimate")
     try:
@@ -63,6 +66,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    require_viz("sea-multilink report")
+    from sea_multilink.viz.report import write_report
+
     print(write_report(args.run_dir, args.config))
     return 0
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import inspect
 import time
 from pathlib import Path
 from typing import Any
@@ -72,6 +73,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     check_outputs([("--out", args.out)], [args.config])
     robot = SeaRobot.from_yaml(args.config, calibrated=False)  # the plant: nominal values
     kw: dict[str, Any] = {"duration": args.duration} if args.duration is not None else {}
+    timed = [n for n, f in SCENARIOS.items() if "duration" in inspect.signature(f).parameters]
+    if kw and args.scenario not in timed:
+        raise InputError(
+            f"--duration {args.duration:g}: the {args.scenario} scenario sets its own length "
+            f"(docs/simulator.md); --duration applies to {', '.join(timed)}"
+        )
     if args.joint is not None:
         if args.scenario != "seven-stage":
             raise InputError("--joint chooses the pressing joint of the seven-stage scenario only")
@@ -87,7 +94,9 @@ def register(sub: Any) -> None:
     sim = sub.add_parser("simulate", help="simulate a scenario and write its log")
     sim.add_argument("config", help="robot YAML or bundled name (paper_rig, arm3, panda)")
     sim.add_argument("--scenario", choices=sorted(SCENARIOS), default="seven-stage")
-    sim.add_argument("--duration", type=finite_positive, default=None, help="[s] (excitation only)")
+    sim.add_argument(
+        "--duration", type=finite_positive, default=None, help="[s] (excitation, calibration-arm)"
+    )
     sim.add_argument("--seed", type=int, default=None)
     sim.add_argument(
         "--joint", default=None,

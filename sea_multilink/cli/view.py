@@ -13,26 +13,19 @@ from typing import Any
 from sea_multilink.cli.guards import check_outputs
 from sea_multilink.errors import InputError
 from sea_multilink.estimation.estimates_file import read_estimates
+from sea_multilink.estimation.torque_estimators import torque_keys
 from sea_multilink.log import read_log, read_meta
 from sea_multilink.robot import SeaRobot
-from sea_multilink.viz.meshcat_viewer import (
-    DEFAULT_FPS,
-    DEFAULT_TIMEOUT,
-    DEFAULT_TORQUE_SCALE,
-    METHODS,
-    MissingMeshWarning,
-    SeaViewer,
-    open_browser,
-)
+from sea_multilink.viz import DEFAULT_FPS, DEFAULT_TIMEOUT, DEFAULT_TORQUE_SCALE, require_viz
 
 
 def _methods(text: str) -> list[str]:
     names = [m.strip() for m in text.split(",") if m.strip()]
-    unknown = [m for m in names if m not in METHODS]
+    unknown = [m for m in names if m not in torque_keys()]
     if unknown or not names:
         raise argparse.ArgumentTypeError(
             f"unknown method(s) {unknown or [text]}; give a comma-separated list of "
-            f"{', '.join(sorted(METHODS))}"
+            f"{', '.join(torque_keys())}"
         )
     return names
 
@@ -47,6 +40,9 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def _view(args: argparse.Namespace) -> int:
+    require_viz("sea-multilink view")
+    from sea_multilink.viz.meshcat_viewer import MissingMeshWarning, SeaViewer, open_browser
+
     check_outputs([("--save", args.save)], [args.config, args.log, args.estimates])
     robot = SeaRobot.from_yaml(args.config)
     log = read_log(args.log, robot)
@@ -116,7 +112,8 @@ def register(subparsers: Any) -> None:
         "--methods",
         type=_methods,
         default=None,
-        help="estimators to draw, comma-separated: de, mob, rtob (default: de; needs --estimates)",
+        help=f"estimators to draw, comma-separated: {', '.join(torque_keys())} (default: de; "
+        "needs --estimates)",
     )
     p.add_argument(
         "--compare",

@@ -128,6 +128,7 @@ class ForceController:
         settings: ForceControlSettings | None = None,
     ):
         self.robot = robot
+        self._data = robot.new_data()
         self.settings = s = settings or ForceControlSettings()
         n, Ts = robot.n, robot.config.Ts
         self.K_env = np.broadcast_to(np.asarray(K_env, float), (n,)).copy()
@@ -168,7 +169,7 @@ class ForceController:
         self.tau_dis = self._tau_dis  # last τ_dis [N·m] (read-only view for logging)
 
     def _inertia(self, q: FloatArray) -> FloatArray:
-        M = pin.crba(self.robot.model, self.robot.data, q)
+        M = pin.crba(self.robot.model, self._data, q)
         return self.settings.J_link_scale * np.diag(M).copy()
 
     def memory(self) -> dict[str, FloatArray]:
@@ -215,7 +216,7 @@ class ForceController:
         tau_d = np.asarray(self.tau_ref(meas.t), float)
         out = self._tau_force
         if s.kind == "pd":
-            self._g[:] = pin.computeGeneralizedGravity(robot.model, robot.data, est.q)
+            self._g[:] = pin.computeGeneralizedGravity(robot.model, self._data, est.q)
             np.subtract(tau_sp, self._g, out=self._dtau)  # τ_out from the encoders
             out[:] = self._g + tau_d + s.pd_kp * (tau_d - self._dtau)
             out -= s.pd_kd * K * (dtheta - est.dq)  # d/dt τ_sp

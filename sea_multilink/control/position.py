@@ -58,6 +58,7 @@ class MotorPositionPD:
         velocity_cutoff: float = 60.0,
     ):
         self.robot = robot
+        self._data = robot.new_data()
         self.reference = reference
         self.kp = DEFAULT_KP_OVER_K * robot.K if kp is None else np.asarray(kp, float)
         if kd is None:
@@ -77,7 +78,7 @@ class MotorPositionPD:
     def __call__(self, meas: Measurement) -> FloatArray:
         robot = self.robot
         q_d = self.reference(meas.t)
-        g = pin.computeGeneralizedGravity(robot.model, robot.data, q_d)
+        g = pin.computeGeneralizedGravity(robot.model, self._data, q_d)
         theta_d = q_d + g / robot.K
         dtheta = self.motor_velocity(meas.theta)
         return g + self.kp * (theta_d - meas.theta) - self.kd * dtheta

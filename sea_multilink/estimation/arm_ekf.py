@@ -13,7 +13,7 @@ accelerometers' h(x) and H = ∂h/∂x are those of the whole tree
 upstream of i. Update: one batch update with Joseph's form,
 P = (I - K H) P (I - K H)ᵀ + K R Kᵀ, then symmetrised (P stays symmetric positive definite).
 
-Diagnostics of the last update: the innovation, the NIS per joint (over that joint's encoder
+Diagnostics of the last update: the NIS per joint (over that joint's encoder
 and the sensors on its link, with the marginal innovation covariance of those entries: a χ²
 with ``n_used`` degrees of freedom, so the same figure as the bank's), and the NIS per sensor
 (``nis_encoder`` (n,), ``nis_accel`` (n_sensors,)).
@@ -88,7 +88,6 @@ class ArmEKF:
             group[j, c : c + 3] = n + k
         self._group = group.ravel()
         self._row_joint = np.repeat(np.arange(n), m)
-        self.innovation = np.zeros((n, m))
         self.nis = np.zeros(n)
         self.n_used = np.zeros(n, dtype=np.int64)
         self.nis_encoder = np.zeros(n)
@@ -125,7 +124,6 @@ class ArmEKF:
         n = self.n
         sel = used.ravel()
         if not sel.any():  # nothing measured this tick: the posterior is the prior
-            self.innovation[:] = 0.0
             self.nis[:], self.n_used[:] = 0.0, 0
             self.nis_encoder[:], self.nis_accel[:] = 0.0, 0.0
             return self.x.copy(), self.P.copy()
@@ -134,8 +132,6 @@ class ArmEKF:
             self._group, len(self._nis_groups), self._x_post, self._P_post, self.nis,
             self._nis_groups,
         )  # fmt: skip
-        np.subtract(z, self._h, out=self.innovation)
-        self.innovation[~used] = 0.0
         self.n_used[:] = used.sum(axis=1)
         self.nis_encoder[:] = self._nis_groups[:n]
         self.nis_accel[:] = self._nis_groups[n:]

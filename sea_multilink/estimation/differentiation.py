@@ -209,14 +209,13 @@ class DifferentiationFilter:
             for o in out
         ):
             raise InputError(f"out must be three float64 arrays of shape ({self.n},)")
-        self._step(x)
-        np.copyto(out[0], self._q)
-        np.copyto(out[1], self._dq)
-        np.copyto(out[2], self._ddq)
+        for dst, src in zip(out, self.step_unchecked(x), strict=True):
+            np.copyto(dst, src)
         return out
 
-    def _step(self, q: FloatArray) -> None:
-        """:meth:`step` without checks; the result is in ``_q``, ``_dq``, ``_ddq``."""
+    def step_unchecked(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`step` without input checks, for inner loops (q: float64 (n,)); returns the
+        filter's own (q, q̇, q̈) buffers, overwritten at the next tick."""
         raw, diff = self._raw, self._diff
         if self._started:
             np.subtract(q, self._q, out=diff)
@@ -233,6 +232,7 @@ class DifferentiationFilter:
             raw[:] = 0.0
             self._started = True
         self._acceleration.step(raw, self._ddq)
+        return self._q, self._dq, self._ddq
 
 
 def differentiate_filter_batch(

@@ -69,9 +69,7 @@ class JointEKFBank:
         self.R = np.asarray(R, float)
         self.x = np.array(x0, float).reshape(n, 4)
         self.P = np.array(P0, float).reshape(n, 4, 4)
-        self._I = np.eye(4)
         # diagnostics of the last update
-        self.innovation = np.zeros((n, m))  # z - h(x⁻), zero where masked
         self.nis = np.zeros(n)  # νᵀ S⁻¹ ν over the entries used (χ² with n_used dof)
         self.n_used = np.zeros(n, dtype=np.int64)  # measurement entries used per joint
         self._x_post = np.zeros((n, 4))
@@ -97,8 +95,6 @@ class JointEKFBank:
             self.x, self.P, z, h, H, used, self.R, self._x_post, self._P_post, self.nis,
             self.n_used,
         )  # fmt: skip
-        np.subtract(z, h, out=self.innovation)
-        self.innovation[~used] = 0.0
         return self._x_post, self._P_post
 
     def commit(self, x: FloatArray, P: FloatArray) -> None:

@@ -46,6 +46,7 @@ from sea_multilink.estimation.observers import (
     direct_estimate_batch,
 )
 from sea_multilink.estimation.offsets import OffsetMode, OffsetPropagator
+from sea_multilink.estimation.torque_estimators import TORQUE_ESTIMATORS
 from sea_multilink.estimation.tree_model import TreeAccelModel
 from sea_multilink.inputs.gating import InputGate, saturation_threshold
 from sea_multilink.log import SeaLog
@@ -103,6 +104,13 @@ class EstimatorSettings:
             velocity_cutoff=cfg.velocity_cutoff,
             sweeps=cfg.sweeps,
         )
+
+
+#: Initial standard deviations of (q̇ [rad/s], q̈ [rad/s²], q⃛ [rad/s³]) when a filter starts
+#: (q̂ starts at the encoder, within one count; q̇, q̈, q⃛ at 0). The accelerometers dominate
+#: them within a few ticks: a log cut mid-swing (arm3 at 1.5 rad/s) has its q̇ error under
+#: 0.04 rad/s after 4 ticks, the same with a q̇ std of 10 rad/s (measured, issue #10 note).
+INITIAL_STD = (0.1, 10.0, 1000.0)
 
 
 @dataclass
@@ -207,6 +215,7 @@ class OnlineEstimator:
         self.mob = MomentumObserver(robot, self.settings.mob_gain)
         self.rtob = ReactionTorqueObserver(robot, self.settings.rtob_cutoff)
         self.diff = DifferentiationFilter(robot.config.Ts, self.settings.velocity_cutoff, n)
+        self._data = robot.new_data()  # DE's RNEA
         self._tau_sp = np.zeros(n)
         self._q_enc = np.zeros(n)
         self._theta_last = np.zeros(n)
@@ -248,13 +257,9 @@ class OnlineEstimator:
         n = self.robot.n
         x0 = np.zeros((n, 4))
         x0[:, 0] = np.where(np.isfinite(meas.q), meas.q, 0.0)
-        step = self.robot.link_encoder_step
-        # at rest within a few encoder counts; accelerations and jerks unknown but bounded
         P0 = np.zeros((n, 4, 4))
-        P0[:, 0, 0] = step**2
-        P0[:, 1, 1] = 0.1**2
-        P0[:, 2, 2] = 10.0**2
-        P0[:, 3, 3] = 1000.0**2
+        P0[:, 0, 0] = self.robot.link_encoder_step**2
+        P0[:, 1, 1], P0[:, 2, 2], P0[:, 3, 3] = np.square(INITIAL_STD)
         self.ekf.x, self.ekf.P = x0, P0
         if self.arm is not None:
             self.arm.initialise(x0, P0)
@@ -301,17 +306,16 @@ class OnlineEstimator:
         out.q[:], out.dq[:], out.ddq[:] = x[:, 0], x[:, 1], x[:, 2]
         theta = self._theta_last
         np.copyto(theta, meas.theta, where=np.isfinite(meas.theta))  # hold the last good θ
-        direct_estimate(robot, out.q, out.dq, out.ddq, theta, out=out.tau_de)
+        direct_estimate(robot, out.q, out.dq, out.ddq, theta, out=out.tau_de, data=self._data)
         q_enc = self._q_enc
         np.copyto(q_enc, out.q)
         np.copyto(q_enc, meas.q, where=np.isfinite(meas.q))  # the filter's q where none came
-        diff = self.diff
-        diff._step(q_enc)
-        out.dq_diff[:], out.ddq_diff[:] = diff._dq, diff._ddq
+        _, dq_diff, ddq_diff = self.diff.step_unchecked(q_enc)
+        out.dq_diff[:], out.ddq_diff[:] = dq_diff, ddq_diff
         np.subtract(theta, q_enc, out=self._tau_sp)
         self._tau_sp *= robot.K
-        out.tau_mob[:] = self.mob._step(q_enc, diff._dq, self._tau_sp)
-        out.tau_rtob[:] = self.rtob._step(q_enc, diff._dq, self._tau_sp)
+        out.tau_mob[:] = self.mob.step_unchecked(q_enc, dq_diff, self._tau_sp)
+        out.tau_rtob[:] = self.rtob.step_unchecked(q_enc, dq_diff, self._tau_sp)
         return out
 
     def _step_arm(self) -> FloatArray:
@@ -359,9 +363,7 @@ ONLINE_FIELDS = (
     ("q_hat", "q"),
     ("dq_hat", "dq"),
     ("ddq_hat", "ddq"),
-    ("tau_ext.de", "tau_de"),
-    ("tau_ext.mob", "tau_mob"),
-    ("tau_ext.rtob", "tau_rtob"),
+    *((e.column, e.field) for e in TORQUE_ESTIMATORS),
     ("dq_diff", "dq_diff"),
     ("ddq_diff", "ddq_diff"),
     ("nis", "nis"),

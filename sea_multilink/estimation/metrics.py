@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from sea_multilink.errors import InputError
 from sea_multilink.estimation.estimator import EstimateSeries
+from sea_multilink.estimation.torque_estimators import TORQUE_ESTIMATORS
 from sea_multilink.log import SeaLog
 
 FloatArray = NDArray[np.float64]
@@ -29,7 +30,8 @@ FloatArray = NDArray[np.float64]
 #: Smallest fraction of the comparable ticks an RMS or max is computed over to count.
 MIN_COVERAGE = 0.95
 
-TORQUE_METHODS = (("de", "tau_de"), ("mob", "tau_mob"), ("rtob", "tau_rtob"))
+#: (method, series) of each τ_ext estimator (the registry, torque_estimators.py)
+TORQUE_METHODS = tuple((e.key, e.field) for e in TORQUE_ESTIMATORS)
 STATE_METHODS = (
     ("q", "ekf", "q"),
     ("dq", "ekf", "dq"),

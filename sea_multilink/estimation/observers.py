@@ -223,12 +223,14 @@ def direct_estimate(
     ddq: object,
     theta: object,
     out: FloatArray | None = None,
+    data: pin.Data | None = None,
 ) -> FloatArray:
     """Direct model-based estimate (DE, Eq. 9 with link friction), one tick.
 
         τ̂_ext = K (θ - q) - RNEA(q, q̇, q̈) - C_link q̇,   RNEA = M q̈ + C q̇ + g
 
-    Runs ``pin.rnea`` on ``robot.data``.
+    Runs ``pin.rnea`` on ``data`` (a loop passes its own, :meth:`SeaRobot.new_data`;
+    default ``robot.data``).
 
     Args:
         robot: the robot (K, C_link and the Pinocchio model are read at each call).
@@ -236,25 +238,15 @@ def direct_estimate(
         ddq: link acceleration [rad/s²], (n,). theta: motor angle at the link side [rad], (n,).
         out: optional float64 array (n,) to write the result into (no allocation but the one
             Pinocchio's binding makes for its return value).
+        data: the Pinocchio Data to run ``rnea`` on (default ``robot.data``).
 
     Returns:
         τ̂_ext [N·m], (n,): ``out`` if given, else a new array.
     """
     q, dq = _vector(q, robot, "q"), _vector(dq, robot, "dq")
     ddq, theta = _vector(ddq, robot, "ddq"), _vector(theta, robot, "theta")
-    return _direct_estimate(robot, q, dq, ddq, theta, _out(out, robot))
-
-
-def _direct_estimate(
-    robot: SeaRobot,
-    q: FloatArray,
-    dq: FloatArray,
-    ddq: FloatArray,
-    theta: FloatArray,
-    out: FloatArray,
-) -> FloatArray:
-    """:func:`direct_estimate` without input checks."""
-    tau = pin.rnea(robot.model, robot.data, q, dq, ddq)  # a fresh array: used as scratch
+    out = _out(out, robot)
+    tau = pin.rnea(robot.model, robot.data if data is None else data, q, dq, ddq)  # as scratch
     np.multiply(robot.C_link, dq, out=out)
     tau += out  # RNEA + C_link q̇
     np.subtract(theta, q, out=out)
@@ -271,7 +263,7 @@ def direct_estimate_batch(
     N = Q.shape[0]
     DQ, DDQ = _rows(DQ, robot, "DQ", N), _rows(DDQ, robot, "DDQ", N)
     THETA = _rows(THETA, robot, "THETA", N)
-    model, data = robot.model, robot.data
+    model, data = robot.model, robot.new_data()
     tau_id = np.empty((N, robot.n))
     for k in range(N):
         tau_id[k] = pin.rnea(model, data, Q[k], DQ[k], DDQ[k])
@@ -301,6 +293,7 @@ class _Observer(ABC):
         self.method: LowpassMethod = method
         lowpass_coefficients(self.gain, self.Ts, method)  # check Ts and method early
         self.C_link = robot.C_link.copy()
+        self._data = robot.new_data()  # its own: results stay valid between passes
         n = robot.n
         self._M_T = np.empty((n, n))
         self._lower = np.tril(np.ones((n, n), dtype=bool), -1)
@@ -313,7 +306,7 @@ class _Observer(ABC):
     def _mass_matrix(self, q: FloatArray) -> FloatArray:
         """M(q) (``crba``), symmetrised from its upper triangle in place (Pinocchio 3 fills
         only the upper triangle; Pinocchio 4 both)."""
-        M = pin.crba(self.robot.model, self.robot.data, q)
+        M = pin.crba(self.robot.model, self._data, q)
         np.copyto(self._M_T, M.T)
         np.copyto(M, self._M_T, where=self._lower)
         return M
@@ -338,13 +331,14 @@ class _Observer(ABC):
         q, dq = _vector(q, self.robot, "q"), _vector(dq, self.robot, "dq")
         tau_sp = _vector(tau_sp, self.robot, "tau_sp")
         out = _out(out, self.robot)
-        np.copyto(out, self._step(q, dq, tau_sp))
+        np.copyto(out, self.step_unchecked(q, dq, tau_sp))
         return out
 
     @abstractmethod
-    def _step(self, q: FloatArray, dq: FloatArray, tau_sp: FloatArray) -> FloatArray:
-        """:meth:`step` without checks; returns the observer's own buffer (overwritten at the
-        next tick: copy it to keep it)."""
+    def step_unchecked(self, q: FloatArray, dq: FloatArray, tau_sp: FloatArray) -> FloatArray:
+        """:meth:`step` without input checks, for inner loops (float64 arrays (n,) in joint
+        order); returns the observer's own buffer (overwritten at the next tick: copy it to
+        keep it)."""
 
     def run(self, Q: object, DQ: object, TAU_SP: object) -> FloatArray:
         """Reset, then run over a log: Q [rad], DQ [rad/s], TAU_SP [N·m], each (N, n).
@@ -355,7 +349,7 @@ class _Observer(ABC):
         self.reset()
         out = np.empty((N, self.n))
         for k in range(N):
-            out[k] = self._step(Q[k], DQ[k], TAU_SP[k])
+            out[k] = self.step_unchecked(Q[k], DQ[k], TAU_SP[k])
         return out
 
 
@@ -376,7 +370,7 @@ class MomentumObserver(_Observer):
     which is discretised by :func:`lowpass_coefficients` (``method``, default the exact
     first-order-hold rule; ``"euler"`` reproduces the textbook rectangle-rule integral
     exactly). Per tick: ``crba`` (symmetrised), ``computeCoriolisMatrix``,
-    ``computeGeneralizedGravity`` on ``robot.data``.
+    ``computeGeneralizedGravity`` on the observer's own Data.
 
     Args:
         robot: the robot; C_link and Ts (``config.Ts``) are copied at construction.
@@ -405,8 +399,8 @@ class MomentumObserver(_Observer):
         """The last generalised momentum p = M(q) q̇ [kg·m²/s], (n,) (a copy)."""
         return self._p.copy()
 
-    def _step(self, q: FloatArray, dq: FloatArray, tau_sp: FloatArray) -> FloatArray:
-        model, data, u, t1, t2 = self.robot.model, self.robot.data, self._u, self._t1, self._t2
+    def step_unchecked(self, q: FloatArray, dq: FloatArray, tau_sp: FloatArray) -> FloatArray:
+        model, data, u, t1, t2 = self.robot.model, self._data, self._u, self._t1, self._t2
         M = self._mass_matrix(q)
         np.matmul(M, dq, out=self._p)
         np.multiply(self.gain, self._p, out=self._Kp)
@@ -440,7 +434,7 @@ class ReactionTorqueObserver(_Observer):
     g_r M q̇, which is the MOB with K_O = g_r written in its z-form: both give the same
     numbers. For a configuration-dependent M(q) it differs from LPF(τ_ext) by
     LPF(M q̈) - M LPF(q̈) (M taken out of the filter), which the MOB avoids. Per tick:
-    ``nonLinearEffects`` (C q̇ + g) and ``crba`` (symmetrised) on ``robot.data``.
+    ``nonLinearEffects`` (C q̇ + g) and ``crba`` (symmetrised) on the observer's own Data.
 
     Args:
         robot: the robot; C_link and Ts (``config.Ts``) are copied at construction.
@@ -466,9 +460,9 @@ class ReactionTorqueObserver(_Observer):
         self._D = np.zeros(n)  # filtered link acceleration [rad/s²]
         self._zero = np.zeros(n)
 
-    def _step(self, q: FloatArray, dq: FloatArray, tau_sp: FloatArray) -> FloatArray:
+    def step_unchecked(self, q: FloatArray, dq: FloatArray, tau_sp: FloatArray) -> FloatArray:
         u, D, t1, t2 = self._u, self._D, self._t1, self._t2
-        np.subtract(tau_sp, pin.nonLinearEffects(self.robot.model, self.robot.data, q, dq), out=t1)
+        np.subtract(tau_sp, pin.nonLinearEffects(self.robot.model, self._data, q, dq), out=t1)
         np.multiply(self.C_link, dq, out=t2)
         np.subtract(t1, t2, out=u)
         if self._started:

@@ -9,8 +9,10 @@
    a validation run simulated and identified, and each accelerometer calibrated from a
    one-joint-at-a-time run; ``calibration/`` (result files and Figure 14, residual figures)
    and ``identification.txt``;
-3. control (section 6.3): the same force step under PD, resonance ratio and resonance ratio
-   with compensation; ``figures/force_steps.*`` (Figure 18) and ``control.txt``.
+3. control (section 6.3): the poles designed on the linearised sampled loop (as ``control``
+   does; the paper's ω_link where it is stable), then the same force step under PD,
+   resonance ratio and resonance ratio with compensation; ``figures/force_steps.*``
+   (Figure 18) and ``control.txt``.
 
 A part that cannot be done for a robot (e.g. too little excitation, no contact for a force
 step) is reported in its text file with the reason, and the others go on. Everything is
@@ -19,6 +21,7 @@ saved before anything is printed.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,13 +29,15 @@ from typing import Any
 
 import numpy as np
 
-from sea_multilink.errors import SeaError
+from sea_multilink.control.force import ForceControlSettings
+from sea_multilink.errors import InputError, SeaError
 from sea_multilink.estimation.estimates_file import write_estimates
 from sea_multilink.estimation.estimator import EstimateSeries, EstimatorSettings, estimate_log
 from sea_multilink.estimation.metrics import evaluate, format_table
 from sea_multilink.estimation.tuning import with_matched_observers
 from sea_multilink.experiments.force_step import compare_controllers, force_step_series
 from sea_multilink.experiments.identification_runs import run_excitation, run_stiffness
+from sea_multilink.experiments.loop_analysis import design_poles
 from sea_multilink.experiments.scenarios import calibration, run_scenario, seven_stage
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import calibrate_sensor, identify_dynamics
@@ -217,8 +222,20 @@ def run_control(
     table (also written to ``run_dir/control.txt``). An rr+comp step beyond the bounds
     (RR_COMP_MAX_*) is appended to ``failures``."""
     failures = [] if failures is None else failures
+    settings = dict(settings or {})
+    design_line = (
+        f"poles {list(settings['poles'])} × ω_link (as given)" if "poles" in settings else ""
+    )
     try:
-        runs = compare_controllers(robot, seed=seed, plant=plant, **(settings or {}))
+        if "poles" not in settings:  # designed on the linearised sampled loop, as `control`
+            fields = {f.name for f in dataclasses.fields(ForceControlSettings)}
+            base = ForceControlSettings(**{k: v for k, v in settings.items() if k in fields})
+            design = design_poles(robot, settings=base, plant=plant)
+            design_line = "pole design: " + design.describe(robot.joint_names)
+            if design.poles is None:
+                raise InputError(f"{design_line}; give --poles to force one")
+            settings["poles"] = design.poles
+        runs = compare_controllers(robot, seed=seed, plant=plant, **settings)
     except SeaError as e:
         text = f"force control: not run: {e}"
         failures.append(text)
@@ -235,7 +252,7 @@ def run_control(
                 f"{kind:<10}  {m.overshoot:13.2f}  {m.settling_time:15.3f}  "
                 f"{m.steady_state_error:20.2f}  {m.oscillation:19.4f}"
             )
-        text = "\n".join([*rows, CONTROL_NOTES])
+        text = "\n".join([design_line, *rows, CONTROL_NOTES])
         m = runs["rr+comp"].metrics
         if not (
             m.overshoot <= RR_COMP_MAX_OVERSHOOT
@@ -246,8 +263,8 @@ def run_control(
                 f"force control: rr+comp missed its bounds: overshoot {m.overshoot:.1f} % (max "
                 f"{RR_COMP_MAX_OVERSHOOT:g}), steady-state error {m.steady_state_error:.1f} % "
                 f"(max {RR_COMP_MAX_STEADY_STATE_ERROR:g}), settling {m.settling_time:.3g} s. "
-                "The loop is unstable or poorly damped at these poles on this robot: try "
-                "`sea-multilink control ROBOT --poles 0.7 0.7 0.7 0.7` (docs/control.md)"
+                f"The loop is unstable or poorly damped at poles {list(settings['poles'])} on "
+                "this robot: see `sea-multilink control ROBOT` and docs/control.md"
             )
     atomic_write_text(run_dir / "control.txt", text + "\n")
     return text

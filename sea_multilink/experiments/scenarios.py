@@ -16,7 +16,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 from scipy.optimize import brentq
 
@@ -106,10 +105,9 @@ def seven_stage(
     j, q_touch = contact_angle(robot, contact, q_home, joint)
     side = 1.0 if q_touch > q_home[j] else -1.0
     # Series stiffness from θ_d to the plate: position loop K_p, spring K, plate.
-    fid = robot.contact_frame_ids[contact]
     q = q_home.copy()
     q[j] = q_touch
-    J = robot._frame_jacobian(q, fid, pin.LOCAL_WORLD_ALIGNED)[:3, j]
+    J = robot.contact_jacobian(q, contact)[:, j]
     plate = robot.config.contacts[contact]
     n = np.asarray(plate.plate.normal) / np.linalg.norm(plate.plate.normal)
     k_env = plate.stiffness * float(n @ J) ** 2

@@ -222,7 +222,7 @@ def spec_residual(
     acc = robot.config.accelerometers[k]
     g_acc, g_dd = _variance_gains(Ts, cutoff, window_s)
     var = g_acc * (acc.noise**2 + acc.resolution**2 / 12.0)
-    J = robot._frame_jacobian(q, robot.sensor_frame_ids[k], pin.LOCAL_WORLD_ALIGNED)[:3]
+    J = robot.frame_jacobian(q, robot.sensor_frame_ids[k])[:3]
     lever = np.linalg.norm(J, axis=0)
     var += float(np.sum((lever * robot.link_encoder_step) ** 2)) / 12.0 * g_dd
     return math.sqrt(var)
@@ -329,7 +329,7 @@ def _axis_frame(robot: SeaRobot, k: int) -> pin.SE3:
     """G = link placement in the joint frame · joint-axis frame (the DH form's reference)."""
     acc = robot.config.accelerometers[k]
     link = robot.model.frames[robot.model.getFrameId(acc.link)]
-    axis_link = link.placement.rotation.T @ robot._axis_of_joint_id(link.parentJoint)
+    axis_link = robot.axis_in_link(acc.link)
     return pin.SE3(link.placement) * joint_axis_frame(axis_link)
 
 

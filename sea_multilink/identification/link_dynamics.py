@@ -100,18 +100,19 @@ def fit_rig_link(
 
 
 # ----------------------------------------------------------------------------- multi-link
-def regressor(robot: SeaRobot, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
-    """[Y(q, q̇, q̈), diag(q̇)], (n, 11 n): link-side torque = this @ [π; C_link]
-    (``computeJointTorqueRegressor``; single state, inputs (n,))."""
-    Y = pin.computeJointTorqueRegressor(robot.model, robot.data, q, dq, ddq)
-    return np.hstack([np.asarray(Y).reshape(robot.n, 10 * robot.n), np.diag(dq)])
-
-
 def stacked_regressor(
     robot: SeaRobot, q: FloatArray, dq: FloatArray, ddq: FloatArray
 ) -> FloatArray:
-    """Regressors of N states (N, n) stacked sample-major, (N n, 11 n)."""
-    return np.vstack([regressor(robot, q[k], dq[k], ddq[k]) for k in range(len(q))])
+    """[Y(q, q̇, q̈), diag(q̇)] of N states (N, n), stacked sample-major, (N n, 11 n):
+    link-side torque = this @ [π; C_link] (``computeJointTorqueRegressor`` per state)."""
+    model, data, n = robot.model, robot.new_data(), robot.n
+    W = np.empty((len(q) * n, 11 * n))
+    for k in range(len(q)):
+        rows = W[k * n : (k + 1) * n]
+        Y = pin.computeJointTorqueRegressor(model, data, q[k], dq[k], ddq[k])
+        rows[:, : 10 * n] = np.asarray(Y).reshape(n, 10 * n)
+        rows[:, 10 * n :] = np.diag(dq[k])
+    return W
 
 
 def parameter_names(robot: SeaRobot) -> tuple[str, ...]:

@@ -216,7 +216,7 @@ def unloaded_reason(
     g = np.asarray(robot.config.gravity, float)
     g_hat = g / (np.linalg.norm(g) or 1.0)
     jid = robot.model.getJointId(name)
-    data = robot.model.createData()
+    data = robot.new_data()
     cos, tau_g = [], []
     for qk in samples.q:
         pin.forwardKinematics(robot.model, data, qk)

@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from sea_multilink.robot import SeaRobot
+from sea_multilink.robot import SeaRobot, frame_jacobian
 
 FloatArray = NDArray[np.float64]
 
@@ -24,6 +24,7 @@ class SpringPlates:
 
     def __init__(self, robot: SeaRobot):
         self.robot = robot
+        self._data = robot.new_data()
         cfgs = robot.config.contacts
         self.frame_ids = robot.contact_frame_ids
         self.position = np.array([c.plate.position for c in cfgs], dtype=float).reshape(-1, 3)
@@ -43,7 +44,7 @@ class SpringPlates:
 
     def penetration(self, q: FloatArray) -> FloatArray:
         """Penetration depth d [m] of every contact point at q (negative: clearance)."""
-        model, data = self.robot.model, self.robot.data
+        model, data = self.robot.model, self._data
         pin.framesForwardKinematics(model, data, np.asarray(q, float))
         p = np.array([data.oMf[f].translation for f in self.frame_ids]).reshape(-1, 3)
         return np.einsum("ij,ij->i", self.normal, self.position - p)
@@ -59,7 +60,7 @@ class SpringPlates:
         out[:] = 0.0
         if not self.frame_ids:
             return out
-        model, data = self.robot.model, self.robot.data
+        model, data = self.robot.model, self._data
         pin.forwardKinematics(model, data, q)
         with_velocity = False
         for c, fid in enumerate(self.frame_ids):
@@ -77,6 +78,6 @@ class SpringPlates:
             f = max(0.0, self._k[c] * depth - self._c[c] * (nx * v[0] + ny * v[1] + nz * v[2]))
             self.force[c] = f
             if f > 0.0:
-                J = self.robot._frame_jacobian(q, fid, pin.LOCAL_WORLD_ALIGNED)
+                J = frame_jacobian(model, data, q, fid)
                 out += J[:3].T @ (f * self.normal[c])
         return out

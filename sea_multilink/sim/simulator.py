@@ -81,6 +81,7 @@ class Simulator:
     ):
         cfg = robot.config
         self.robot = robot
+        self._data = robot.new_data()
         self.Ts = cfg.Ts
         self.substeps = cfg.sim.substeps if substeps is None else int(substeps)
         if self.substeps < 1:
@@ -152,17 +153,19 @@ class Simulator:
         By default q0 = 0 and everything is at rest, with θ0 in static equilibrium:
         K (θ0 - q0) = g(q0) + τ_ext(q0), τ_ext from the plates at q0."""
         robot = self.robot
-        self.q = robot._vec(np.zeros(robot.n) if q0 is None else q0, "q0").copy()
-        self.dq = robot._vec(np.zeros(robot.n) if dq0 is None else dq0, "dq0").copy()
+        self.q = robot.joint_vector(np.zeros(robot.n) if q0 is None else q0, "q0").copy()
+        self.dq = robot.joint_vector(np.zeros(robot.n) if dq0 is None else dq0, "dq0").copy()
         if theta0 is None:
             tau_env = np.zeros(robot.n)
             if self.plates is not None:
                 self.plates.generalized_force(self.q, np.zeros(robot.n), tau_env)
-            g = pin.computeGeneralizedGravity(robot.model, robot.data, self.q)
+            g = pin.computeGeneralizedGravity(robot.model, self._data, self.q)
             self.theta = self.q + (g - tau_env) / robot.K
         else:
-            self.theta = robot._vec(theta0, "theta0").copy()
-        self.dtheta = robot._vec(np.zeros(robot.n) if dtheta0 is None else dtheta0, "dtheta0")
+            self.theta = robot.joint_vector(theta0, "theta0").copy()
+        self.dtheta = robot.joint_vector(
+            np.zeros(robot.n) if dtheta0 is None else dtheta0, "dtheta0"
+        )
         self.dtheta = self.dtheta.copy()
         self._acc.reset()
         self._ref.reset()
@@ -176,8 +179,8 @@ class Simulator:
         kernels.link_torque(
             self.q, self.dq, self.theta, robot.K, robot.C_link, self._tau_env, self._tau_sp, tau
         )
-        # Copy: Pinocchio's result lives in robot.data, which a controller may reuse.
-        np.copyto(self._ddq, pin.aba(robot.model, robot.data, self.q, self.dq, tau))
+        # Copy: Pinocchio's result lives in the Data and is overwritten by the next pass.
+        np.copyto(self._ddq, pin.aba(robot.model, self._data, self.q, self.dq, tau))
         return self._ddq
 
     def _step_coefficients(self) -> None:

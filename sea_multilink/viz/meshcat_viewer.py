@@ -53,23 +53,23 @@ from pinocchio.visualize import MeshcatVisualizer
 
 from sea_multilink.errors import ConfigError, InputError, SeaError
 from sea_multilink.estimation.estimator import EstimateSeries
+from sea_multilink.estimation.torque_estimators import TORQUE_ESTIMATORS
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
+from sea_multilink.viz import DEFAULT_FPS, DEFAULT_TIMEOUT, DEFAULT_TORQUE_SCALE
 from sea_multilink.viz.fallback import fallback_shapes
 from sea_multilink.viz.page_panel import Curve, add_panel, panel_html
 from sea_multilink.viz.urdf_meshes import MissingMesh, VisualUrdf, package_roots, visual_urdf
 
 FloatArray = NDArray[np.float64]
 
-#: Estimator series that can be drawn, and their EstimateSeries field.
-METHODS = {"de": "tau_de", "mob": "tau_mob", "rtob": "tau_rtob"}
+#: Estimator series that can be drawn, and their EstimateSeries field (the registry).
+METHODS = {e.key: e.field for e in TORQUE_ESTIMATORS}
 #: Colours (0xRRGGBB) of the torque arrows per series.
-COLORS = {"truth": 0x808080, "ref": 0x808080, "de": 0xD62728, "mob": 0x1F77B4, "rtob": 0x2CA02C}
+COLORS = {"truth": 0x808080, "ref": 0x808080} | {e.key: e.color_int for e in TORQUE_ESTIMATORS}
 #: Legend labels of the estimators (in the saved page's panel).
-METHOD_LABELS = {"de": "DE (EKF)", "mob": "MOB", "rtob": "RTOB"}
-DEFAULT_TORQUE_SCALE = 20.0  # [N·m per m of arrow]
-DEFAULT_FPS = 30.0  # [frames/s] of an animation
-DEFAULT_TIMEOUT = 15.0  # [s] for the server to start and for each command to be answered
+METHOD_LABELS = {e.key: e.label for e in TORQUE_ESTIMATORS}
+_DASHED = {e.key for e in TORQUE_ESTIMATORS if e.dashed}
 
 _TRIAD_SIZE = 0.05  # [m]
 _PLATE_SIZE = (0.2, 0.2, 0.005)  # [m] in-plane, in-plane, thickness
@@ -721,7 +721,7 @@ class SeaViewer:
             idx = _nearest(np.asarray(estimates.t, dtype=float), t)
             for m in methods:
                 curves.append(
-                    Curve(m, METHOD_LABELS[m], _css(COLORS[m]), m == "rtob",
+                    Curve(m, METHOD_LABELS[m], _css(COLORS[m]), m in _DASHED,
                           np.asarray(estimates[METHODS[m]], dtype=float)[idx])
                 )  # fmt: skip
         return t, curves

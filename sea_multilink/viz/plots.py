@@ -26,17 +26,19 @@ from matplotlib.figure import Figure
 
 from sea_multilink.errors import InputError
 from sea_multilink.estimation.estimator import EstimateSeries
+from sea_multilink.estimation.torque_estimators import (
+    TORQUE_ESTIMATORS,
+    torque_estimator,
+    torque_keys,
+)
 from sea_multilink.io_utils import atomic_path
 from sea_multilink.log import SeaLog
 
 Stages = Sequence[Sequence[float]]
 
 _STAGE_COLOURS = ("#f2f2f2", "#e3ecf7")
-_METHOD_STYLE = {  # label, colour, line style (RTOB dashed: on one joint it equals MOB)
-    "de": ("DE (EKF)", "C0", "-"),
-    "mob": ("MOB", "C1", "-"),
-    "rtob": ("RTOB", "C2", "--"),
-}
+#: label, colour, line style of each τ_ext estimator (the registry, torque_estimators.py)
+_METHOD_STYLE = {e.key: (e.label, e.color, "--" if e.dashed else "-") for e in TORQUE_ESTIMATORS}
 
 
 _LABEL_GAP = 0.035  # [fraction of the axes' width] closest two stage numbers in one row
@@ -158,7 +160,7 @@ def plot_external_torque(
     est: EstimateSeries,
     stages: Stages | None = None,
     joint: str | None = None,
-    methods: Sequence[str] = ("de", "mob", "rtob"),
+    methods: Sequence[str] = torque_keys(),
 ) -> Figure:
     """Figures 16-17: τ_ext by each method against the reference sensor and the truth; the
     whole run on top, stage 3 (press) and stage 6 (free vibration) zoomed below."""
@@ -185,7 +187,8 @@ def plot_external_torque(
                     label="force sensor")  # fmt: skip
         for m, label in shown:
             _, colour, style = _METHOD_STYLE[m]
-            ax.plot(t, est[f"tau_{m}"][:, j], style, lw=0.9, color=colour, label=label)
+            ax.plot(t, est[torque_estimator(m).field][:, j], style, lw=0.9, color=colour,
+                    label=label)  # fmt: skip
         ax.set_ylabel("external torque τ_ext [N·m]")
         ax.set_xlabel("time t [s]")
         ax.grid(alpha=0.3)
@@ -194,7 +197,7 @@ def plot_external_torque(
             margin = 0.05 * (t1 - t0)
             ax.set_xlim(t0 - margin, t1 + margin)
             inside = (t >= t0) & (t <= t1)
-            values = [est[f"tau_{m}"][inside, j] for m in methods]
+            values = [est[torque_estimator(m).field][inside, j] for m in methods]
             if log.truth is not None:
                 values.append(log.truth.tau_ext[inside, j])
             lo, hi = (
@@ -227,9 +230,10 @@ def _distinct_methods(est: EstimateSeries, methods: Sequence[str], j: int) -> li
     the label giving the largest difference, "MOB ≈ RTOB (max |Δ| 0.0066 N·m)"."""
     shown: list[tuple[str, str]] = []
     for m in methods:
-        tau = est[f"tau_{m}"][:, j]
+        tau = est[torque_estimator(m).field][:, j]
         for k, (o, label) in enumerate(shown):
-            rel = _difference(est[f"tau_{o}"][:, j], tau)
+            tau_o = est[torque_estimator(o).field][:, j]
+            rel = _difference(tau_o, tau)
             if rel is None or rel > _NEAR:
                 continue
             name = _METHOD_STYLE[m][0]
@@ -237,7 +241,7 @@ def _distinct_methods(est: EstimateSeries, methods: Sequence[str], j: int) -> li
                 why = " (equal gains)" if {o, m} == {"mob", "rtob"} else " (identical)"
                 shown[k] = (o, f"{label} = {name}{why}")
             else:
-                delta = float(np.nanmax(np.abs(est[f"tau_{o}"][:, j] - tau)))
+                delta = float(np.nanmax(np.abs(tau_o - tau)))
                 shown[k] = (o, f"{label} ≈ {name} (max |Δ| {delta:.2g} N·m)")
             break
         else:
