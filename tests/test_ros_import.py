@@ -23,6 +23,7 @@ from ros_recordings import Message, rig_messages, write_recording
 from sea_multilink import SeaRobot
 from sea_multilink.cli import main
 from sea_multilink.errors import MappingError, MissingDependencyError, OutputError, RecordingError
+from sea_multilink.estimation.estimates_file import read_estimates
 from sea_multilink.estimation.estimator import EstimatorSettings, estimate_log
 from sea_multilink.experiments.scenarios import run_scenario, seven_stage
 from sea_multilink.log import SeaLog, read_log, read_meta
@@ -505,3 +506,38 @@ def test_a_duplicate_key_in_a_mapping_is_refused(tmp_path):
     bad.write_text(text + "\n" + first + "\n")
     with pytest.raises(MappingError, match="duplicate key"):
         load_mapping(bad)
+
+
+@pytest.mark.parametrize("form", ("sqlite3", "plain-mcap"))
+def test_a_glitch_and_a_unit_mistake_in_a_recording_reach_the_estimator_checks(
+    tmp_path, sim_log, form, capsys
+):
+    """Issue 14, parts 2-3, on real recordings: a link-encoder message of 1e4 rad (a wrapped
+    int32 counter) is imported as recorded and gated by `estimate` (counted, estimates finite,
+    exit 0); an IMU published in g while the mapping says m/s^2 is refused by `estimate`
+    naming the column and the likely unit."""
+    glitch = sim_log.q.copy()
+    glitch[800, 0] = 1e4
+    damaged = dataclasses.replace(sim_log, q=glitch)
+    rec = record(tmp_path, rig_messages(damaged), form)
+    log_csv, est_csv = tmp_path / "log.csv", tmp_path / "est.csv"
+    base = ["--config", "paper_rig", "--quiet"]
+    assert main(["import", str(rec), *base, "--map", str(MAP_FILE), "--out", str(log_csv)]) == 0
+    assert main(["estimate", "paper_rig", str(log_csv), "--out", str(est_csv), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "gated q.joint: 1 of 1500 samples" in out and "0 non-finite" in out
+    est = read_estimates(est_csv, ("joint",))
+    assert np.isfinite(est["tau_de"]).all() and est["gated"][800, 0] == 1
+
+    in_ms2 = copy.deepcopy(MAP)
+    in_ms2["accelerometers"]["acc"]["unit"] = "m/s^2"  # the recording holds g
+    wrong_map = tmp_path / "wrong_unit.yaml"
+    wrong_map.write_text(yaml.safe_dump(in_ms2))
+    (tmp_path / "clean").mkdir()
+    rec = record(tmp_path / "clean", rig_messages(sim_log), form)
+    log_g = tmp_path / "log_g.csv"
+    assert main(["import", str(rec), *base, "--map", str(wrong_map), "--out", str(log_g)]) == 0
+    assert main(["estimate", "paper_rig", str(log_g), "--out", str(est_csv), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "log_g.csv: acc.acc.x/y/z: the median magnitude is" in err
+    assert "look like they are in g; multiply them by 9.80665" in err
