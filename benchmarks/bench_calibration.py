@@ -24,7 +24,6 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from sea_multilink.config import DhMount, load_config
-from sea_multilink.estimation.accel_model import SensorGeometry
 from sea_multilink.experiments.identification_runs import uncalibrated
 from sea_multilink.experiments.scenarios import calibration, calibration_arm, run_scenario
 from sea_multilink.identification.accel_calibration import (
@@ -35,6 +34,7 @@ from sea_multilink.identification.accel_calibration import (
 )
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
+from sea_multilink.sensors.accel_model import SensorGeometry
 
 ROBOTS = {
     "paper_rig": "paper_rig",

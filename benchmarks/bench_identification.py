@@ -17,7 +17,6 @@ import numpy as np
 
 from sea_multilink.config import DhMount, load_config
 from sea_multilink.errors import IdentificationError
-from sea_multilink.estimation.accel_model import SensorGeometry
 from sea_multilink.experiments.identification_runs import (
     PAPER_RIG_TABLE4,
     as_recorded,
@@ -33,6 +32,7 @@ from sea_multilink.identification.states import id_states
 from sea_multilink.motion.scenario import Scenario
 from sea_multilink.motion.trajectory import FourierTrajectory
 from sea_multilink.robot import SeaRobot
+from sea_multilink.sensors.accel_model import SensorGeometry
 
 ARMS = Path(__file__).resolve().parents[1] / "tests" / "data" / "arms"
 

@@ -141,7 +141,10 @@ class AccelerometerConfig(_Frozen):
     range: PositiveFloat = Field(description="saturation at ±range per axis [m/s²]")
     resolution: NonNegativeFloat = Field(description="quantisation step [m/s²]")
     rate: PositiveFloat = Field(description="output rate [Hz]")
-    bandwidth: PositiveFloat = Field(description="first-order low-pass cutoff [Hz]")
+    bandwidth: PositiveFloat = Field(description="the sensor's low-pass cutoff [Hz]")
+    filter_order: Literal[1, 2] = Field(
+        1, description="Butterworth order of that low-pass (1: first-order, 2: second-order)"
+    )
     latency: NonNegativeFloat = Field(0.0, description="delay of the output [s]")
     mount_uncertainty: MountUncertainty = Field(
         default_factory=MountUncertainty,

@@ -349,8 +349,6 @@ class SeaRobot:
         self.sensor_frame_ids, self.sensor_joint_index = self._add_sensor_frames()
         self.contact_names = tuple(c.name for c in config.contacts)
         self.contact_frame_ids = self._add_contact_frames()
-        self._acc_world = np.zeros((len(self.sensor_frame_ids), 3))
-        self._R_world_sensor = np.zeros((len(self.sensor_frame_ids), 3, 3))
         self.data: pin.Data = self.model.createData()
         self.q_lower = self.model.lowerPositionLimit.copy()
         self.q_upper = self.model.upperPositionLimit.copy()
@@ -669,35 +667,6 @@ class SeaRobot:
     def sensor_placement(self, q: object, sensor: str) -> pin.SE3:
         """World placement of an accelerometer's frame."""
         return self.frame_placement(q, self.sensor_frame_ids[self.sensor_names.index(sensor)])
-
-    def specific_force(self, q: object, dq: object, ddq: object) -> FloatArray:
-        """Ideal accelerometer readings [m/s²], shape (n_sensors, 3), each in its sensor frame.
-
-        f_S = R_world_sensorᵀ (a_sensor,world - g_world): the classical (not spatial) linear
-        acceleration of the sensor origin minus gravity, so at rest it reads +|g| along the
-        sensor's up axis. Runs ``forwardKinematics(q, dq, ddq)``; no bias or noise.
-        """
-        out = np.empty((len(self.sensor_frame_ids), 3))
-        self._specific_force(
-            self.joint_vector(q, "q"),
-            self.joint_vector(dq, "dq"),
-            self.joint_vector(ddq, "ddq"),
-            out,
-        )
-        return out
-
-    def _specific_force(
-        self, q: FloatArray, dq: FloatArray, ddq: FloatArray, out: FloatArray
-    ) -> None:
-        model, data, a_world, R = self.model, self.data, self._acc_world, self._R_world_sensor
-        pin.forwardKinematics(model, data, q, dq, ddq)
-        for k, fid in enumerate(self.sensor_frame_ids):
-            a_world[k] = pin.getFrameClassicalAcceleration(
-                model, data, fid, pin.LOCAL_WORLD_ALIGNED
-            ).linear
-            R[k] = pin.updateFramePlacement(model, data, fid).rotation
-        a_world -= model.gravity.linear
-        np.einsum("kji,kj->ki", R, a_world, out=out)  # R_world_sensorᵀ (a - g), per sensor
 
     def frame_jacobian(
         self, q: object, frame: int, ref: pin.ReferenceFrame = pin.LOCAL_WORLD_ALIGNED

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from sea_multilink.config import load_config
-from sea_multilink.estimation.accel_model import SensorGeometry, predict_specific_force
 from sea_multilink.estimation.offsets import OffsetPropagator
 from sea_multilink.experiments.identification_runs import uncalibrated
 from sea_multilink.experiments.scenarios import calibration, run_scenario
@@ -18,6 +17,7 @@ from sea_multilink.identification.accel_calibration import _Model, calibrate_acc
 from sea_multilink.identification.pipeline import calibration_result
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
+from sea_multilink.sensors.accel_model import SensorGeometry, predict_specific_force
 
 
 def _errors(true: SeaRobot, est, k: int) -> tuple[float, float, float]:

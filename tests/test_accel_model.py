@@ -6,16 +6,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pinocchio_reference import specific_force as pinocchio_specific_force
 from scipy.spatial.transform import Rotation
 
 from sea_multilink import SeaRobot
-from sea_multilink.estimation.accel_model import (
+from sea_multilink.estimation.offsets import OffsetPropagator
+from sea_multilink.sensors.accel_model import (
     SensorGeometry,
     affine_in_mount,
     mount_jacobian,
     predict_specific_force,
 )
-from sea_multilink.estimation.offsets import OffsetPropagator
 
 ROTATED = str(Path(__file__).parent / "data" / "rotated3.yaml")  # rpy on every joint origin
 
@@ -42,7 +43,7 @@ def test_model_equals_pinocchio_specific_force(robot, mode):
     prop = OffsetPropagator(robot, geom, mode)
     for _ in range(5):
         q, dq, ddq = _random_state(robot, rng)
-        truth = robot.specific_force(q, dq, ddq) + geom.bias
+        truth = pinocchio_specific_force(robot, q, dq, ddq) + geom.bias
         prop.update(q, dq, ddq, truth)
         x = np.column_stack([q, dq, ddq])
         h, _ = predict_specific_force(geom, x, prop.w_P, prop.dw_P, prop.a_P)
@@ -63,7 +64,7 @@ def test_measured_mode_uses_the_upstream_sensor(name):
     rng = np.random.default_rng(4)
     geom = SensorGeometry.from_robot(robot)
     q, dq, ddq = _random_state(robot, rng)
-    readings = robot.specific_force(q, dq, ddq) + geom.bias
+    readings = pinocchio_specific_force(robot, q, dq, ddq) + geom.bias
     i = int(has_upstream[0])
     prop = OffsetPropagator(robot, geom, "measured")
     prop.update(q, dq, ddq, readings)
@@ -182,7 +183,7 @@ def test_branching_tree(tmp_path):
         assert list(prop.upstream_sensor) == [-1, 0, 0]
         for _ in range(4):
             q, dq, ddq = rng.uniform(-2, 2, 3), rng.normal(0, 2, 3), rng.normal(0, 20, 3)
-            truth = robot.specific_force(q, dq, ddq) + geom.bias
+            truth = pinocchio_specific_force(robot, q, dq, ddq) + geom.bias
             prop.update(q, dq, ddq, truth)
             h, _ = predict_specific_force(
                 geom, np.column_stack([q, dq, ddq]), prop.w_P, prop.dw_P, prop.a_P
@@ -205,7 +206,7 @@ def test_affine_in_mount_equals_pinocchio(robot):
         X[t] = np.column_stack([q, dq, ddq])
         prop.update_from_states(X[t], None)
         wP[t], dwP[t], aP[t] = prop.w_P, prop.dw_P, prop.a_P
-        truth[t] = robot.specific_force(q, dq, ddq) + geom.bias
+        truth[t] = pinocchio_specific_force(robot, q, dq, ddq) + geom.bias
     for k in range(len(geom.joint)):
         A, L = affine_in_mount(int(geom.joint[k]), geom.axis[k], X, wP, dwP, aP)
         f, dp, dphi = mount_jacobian(A, L, geom.p0[k], geom.R0[k])

@@ -9,21 +9,21 @@ import pytest
 from filterpy.kalman import rts_smoother
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pinocchio_reference import specific_force as pinocchio_specific_force
 
 from sea_multilink import SeaRobot
 from sea_multilink.cli import main
 from sea_multilink.errors import InputError
-from sea_multilink.estimation.accel_model import SensorGeometry
 from sea_multilink.estimation.estimator import (
     EstimatorSettings,
     OnlineEstimator,
     estimate_log,
     measurements_of,
 )
-from sea_multilink.estimation.tree_model import TreeAccelModel
 from sea_multilink.estimation.tuning import with_matched_observers
 from sea_multilink.experiments.scenarios import excitation, run_scenario
 from sea_multilink.log import write_log
+from sea_multilink.sensors.accel_model import SensorGeometry, TreeAccelModel
 
 ROBOTS = ("paper_rig", "arm3", "panda")
 _ARM3 = SeaRobot.from_yaml("arm3")
@@ -74,7 +74,7 @@ def test_tree_model_against_pinocchio_and_finite_differences(name):
         x = rng.normal(size=(robot.n, 3)) * [1.0, 2.0, 5.0]
         h, H = (a.copy() for a in tree.evaluate(x))
         np.testing.assert_allclose(
-            h - geom.bias, robot.specific_force(x[:, 0], x[:, 1], x[:, 2]), atol=1e-12
+            h - geom.bias, pinocchio_specific_force(robot, x[:, 0], x[:, 1], x[:, 2]), atol=1e-12
         )
         h_ref, H_ref = _pinocchio_reference(robot, x, geom.bias)
         np.testing.assert_allclose(h, h_ref, atol=1e-12)

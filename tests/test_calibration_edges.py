@@ -15,13 +15,13 @@ import yaml
 
 from sea_multilink.config import load_config
 from sea_multilink.errors import IdentificationError
-from sea_multilink.estimation.accel_model import SensorGeometry
 from sea_multilink.experiments.identification_runs import uncalibrated
 from sea_multilink.experiments.scenarios import calibration, calibration_arm, run_scenario
 from sea_multilink.identification import accel_calibration as ac
 from sea_multilink.identification.edges import settling_time, usable_samples
 from sea_multilink.log import SeaLog, read_log, write_log
 from sea_multilink.robot import SeaRobot
+from sea_multilink.sensors.accel_model import SensorGeometry
 
 ROTATED = str(Path(__file__).parent / "data" / "rotated3.yaml")
 

@@ -9,12 +9,13 @@ import scipy.linalg
 from filterpy.kalman import ExtendedKalmanFilter
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pinocchio_reference import specific_force as pinocchio_specific_force
 
 from sea_multilink import SeaRobot
-from sea_multilink.estimation.accel_model import predict_specific_force
 from sea_multilink.estimation.ekf import discretise
 from sea_multilink.estimation.estimator import EstimatorSettings, OnlineEstimator, measurements_of
 from sea_multilink.experiments.scenarios import excitation, run_scenario
+from sea_multilink.sensors.accel_model import predict_specific_force
 
 
 def test_discretisation_is_exact():
@@ -161,7 +162,7 @@ def test_covariance_stays_symmetric_positive_definite(events):
         meas.t = k * robot.config.Ts
         meas.q[:] = 0.1 + rng.normal(0, 1e-4)
         meas.theta[:] = meas.q + 0.01
-        meas.acc[:] = robot.specific_force(meas.q, [0.0], [0.0]) + rng.normal(0, 0.02, 3)
+        meas.acc[:] = pinocchio_specific_force(robot, meas.q, [0.0], [0.0]) + rng.normal(0, 0.02, 3)
         if ev == "nan":
             meas.acc[0, rng.integers(3)] = np.nan
         elif ev == "inf":

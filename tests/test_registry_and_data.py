@@ -80,7 +80,7 @@ def test_a_closed_loop_does_not_depend_on_robot_data():
                 q = rng.normal(size=robot.n)
                 robot.mass_matrix(q)
                 robot.inverse_dynamics(q, q, q)
-                robot.specific_force(q, q, q)
+                robot.frame_placement(q, robot.sensor_frame_ids[0])
                 robot.contact_jacobian(q, 0)
             return controller(meas)
 

@@ -3,7 +3,8 @@
 - the rig against the paper's Table 4 (Eq. 4) and its accelerometer against Eq. 11-16;
 - arm3 and the Panda: M symmetric positive definite, Ṁ - 2C skew-symmetric, RNEA = M q̈ + C q̇ + g,
   ABA inverts RNEA;
-- every accelerometer's specific force against second differences of its world position;
+- the accelerometer model (sea_multilink.sensors) on the robot's sensor frames against the
+  paper's Eq. 13-16 and second differences of each sensor's world position;
 - the bundled robots' design figures (highest elastic mode, unaligned elbow axis, plates).
 """
 
@@ -19,11 +20,19 @@ import scipy.linalg
 from sea_multilink import InputError, SeaRobot
 from sea_multilink.config import DhMount, XyzRpyMount
 from sea_multilink.robot import mount_placement
+from sea_multilink.sensors.accel_model import SensorGeometry, TreeAccelModel
 
 READY = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])  # the Panda's "ready" pose
 
 # Table 4 of the paper
 J_LINK, MGL_X, MGL_Y = 0.3867, 9.7868, -0.0341
+
+
+def model_specific_force(robot: SeaRobot, q: object, dq: object, ddq: object) -> np.ndarray:
+    """The library's accelerometer model (what the simulator's sensors read), without bias."""
+    geom = SensorGeometry.on_bodies(robot, bias=np.zeros((len(robot.sensor_names), 3)))
+    x = np.column_stack([np.asarray(v, float).reshape(robot.n) for v in (q, dq, ddq)])
+    return TreeAccelModel(robot, geom).evaluate(x, jacobian=False)[0].copy()
 
 
 @pytest.fixture(scope="module")
@@ -98,7 +107,7 @@ def test_rig_load_torque_at_90_degrees(rig: SeaRobot) -> None:
 
 def test_rig_sensor_at_rest_reads_g_along_up(rig: SeaRobot) -> None:
     q = np.zeros(1)
-    f = rig.specific_force(q, q, q)[0]
+    f = model_specific_force(rig, q, q, q)[0]
     assert np.linalg.norm(f) == pytest.approx(9.81, abs=1e-12)
     # Expressed in the world, the reading is +|g| straight up.
     R = rig.sensor_placement(q, "acc").rotation
@@ -160,7 +169,7 @@ def test_rig_specific_force_matches_the_papers_eq_13_to_16(rig: SeaRobot) -> Non
         J_S = np.array([-r * math.sin(qp), r * math.cos(qp), 0.0])  # Eq. 13
         a_S = J_S * ddq + np.array([-r * math.cos(qp), -r * math.sin(qp), 0.0]) * dq**2
         expected = R_S0.T @ rotz(q).T @ (a_S - R_w_fixed.T @ g_w)
-        got = rig.specific_force([q], [dq], [ddq])[0]
+        got = model_specific_force(rig, [q], [dq], [ddq])[0]
         assert got == pytest.approx(expected, abs=1e-10)
         # ... and the sensor origin sits at Rz(q) p_S0 in {i-1} (Eq. 13's position).
         p = joint_frame(rig, np.zeros(1), "joint").actInv(rig.sensor_placement([q], "acc"))
@@ -265,7 +274,7 @@ def test_specific_force_matches_second_differences_of_the_sensor_position(
     for t in rng.uniform(0.0, 3.0, 4):
         dq = A * w * np.cos(w * t + phi)
         ddq = -A * w**2 * np.sin(w * t + phi)
-        f = robot.specific_force(q_of(t), dq, ddq)
+        f = model_specific_force(robot, q_of(t), dq, ddq)
         for k, name in enumerate(robot.sensor_names):
             p = {s: robot.sensor_placement(q_of(t + s * h), name).translation for s in range(-2, 3)}
             acc_h = (p[1] - 2 * p[0] + p[-1]) / h**2
@@ -281,7 +290,7 @@ def test_specific_force_at_rest_is_minus_gravity_in_the_sensor_frame(any_robot: 
     rng = np.random.default_rng(8)
     q = random_q(any_robot, rng)
     z = np.zeros(any_robot.n)
-    f = any_robot.specific_force(q, z, z)
+    f = model_specific_force(any_robot, q, z, z)
     for k, name in enumerate(any_robot.sensor_names):
         R = any_robot.sensor_placement(q, name).rotation
         assert R @ f[k] == pytest.approx([0.0, 0.0, 9.81], abs=1e-12)

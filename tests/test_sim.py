@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from pinocchio_reference import specific_force as pinocchio_specific_force
 
 from sea_multilink import SeaRobot, SimulationError
 from sea_multilink.config import RobotConfig
@@ -186,7 +187,7 @@ def test_accelerometer_output_is_the_specific_force_plus_bias():
     tr = res.log.truth
     bias = np.array([a.bias for a in robot.config.accelerometers])
     for k in range(0, len(tr.q), 50):
-        expect = robot.specific_force(tr.q[k], tr.dq[k], tr.ddq[k]) + bias
+        expect = pinocchio_specific_force(robot, tr.q[k], tr.dq[k], tr.ddq[k]) + bias
         np.testing.assert_allclose(res.log.acc[k], expect, atol=1e-9)
 
 

@@ -41,9 +41,10 @@ GROUPS = (run, simulate, estimate, view, control, identification, ros_import, ri
 def compile_notice() -> str | None:
     """A one-line notice when the estimator's and simulator's kernels are not compiled yet."""
     from sea_multilink.estimation import kernels as est
+    from sea_multilink.sensors import kernels as sensors
     from sea_multilink.sim import kernels as sim
 
-    if kernels_cached(est.__file__) and kernels_cached(sim.__file__):
+    if all(kernels_cached(str(m.__file__)) for m in (est, sensors, sim)):
         return None
     return (
         "compiling the estimator's and simulator's kernels, once per install "

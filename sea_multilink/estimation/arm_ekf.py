@@ -9,7 +9,7 @@ Measurements of one tick: every link encoder (h = q_j) and every accelerometer a
 delivered a usable sample, masked exactly as the per-joint bank masks them
 (:func:`~sea_multilink.estimation.kernels.assemble`: no sample, non-finite, saturated). The
 accelerometers' h(x) and H = ∂h/∂x are those of the whole tree
-(:mod:`sea_multilink.estimation.tree_model`): a sensor on link i also informs every joint
+(:class:`sea_multilink.sensors.accel_model.TreeAccelModel`): a sensor on link i also informs every joint
 upstream of i. Update: one batch update with Joseph's form,
 P = (I - K H) P (I - K H)ᵀ + K R Kᵀ, then symmetrised (P stays symmetric positive definite).
 
@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from sea_multilink.estimation import kernels
 from sea_multilink.estimation.ekf import discretise
-from sea_multilink.estimation.tree_model import TreeAccelModel
+from sea_multilink.sensors.accel_model import TreeAccelModel
 
 FloatArray = NDArray[np.float64]
 

@@ -30,7 +30,6 @@ from pydantic import ValidationError
 from sea_multilink.config import EstimationConfig
 from sea_multilink.errors import InputError
 from sea_multilink.estimation import kernels
-from sea_multilink.estimation.accel_model import SensorGeometry
 from sea_multilink.estimation.arm_ekf import ArmEKF
 from sea_multilink.estimation.differentiation import (
     DEFAULT_WINDOW_S,
@@ -47,11 +46,11 @@ from sea_multilink.estimation.observers import (
 )
 from sea_multilink.estimation.offsets import OffsetMode, OffsetPropagator
 from sea_multilink.estimation.torque_estimators import TORQUE_ESTIMATORS
-from sea_multilink.estimation.tree_model import TreeAccelModel
 from sea_multilink.inputs.gating import InputGate, saturation_threshold
 from sea_multilink.log import SeaLog
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
+from sea_multilink.sensors.accel_model import SensorGeometry, TreeAccelModel
 
 FloatArray = NDArray[np.float64]
 

@@ -27,9 +27,9 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from sea_multilink.estimation import kernels
-from sea_multilink.estimation.accel_model import SensorGeometry
 from sea_multilink.robot import SeaRobot
+from sea_multilink.sensors import kernels
+from sea_multilink.sensors.accel_model import KinematicTree, SensorGeometry
 
 FloatArray = NDArray[np.float64]
 
@@ -39,7 +39,7 @@ OffsetMode = Literal["measured", "model"]
 class OffsetPropagator:
     """Compute (ω_P, ω̇_P, a_P) of every joint's parent frame, each in that frame.
 
-    The recursion is compiled (:func:`sea_multilink.estimation.kernels.offsets`); it is the
+    The recursion is compiled (:func:`sea_multilink.sensors.kernels.offsets`); it is the
     forward pass of Pinocchio's kinematics restricted to what the filters need, and the tests
     check it against Pinocchio's ``forwardKinematics`` and frame accelerations.
 
@@ -51,14 +51,11 @@ class OffsetPropagator:
 
     def __init__(self, robot: SeaRobot, geometry: SensorGeometry, mode: OffsetMode):
         self.robot, self.mode = robot, mode
-        model = robot.model
         n = robot.n
-        self.parent = np.array([model.parents[i + 1] - 1 for i in range(n)], dtype=np.int64)
-        X = [model.jointPlacements[i + 1] for i in range(n)]
-        self.XR = np.array([x.rotation for x in X], dtype=float).reshape(n, 3, 3)  # ᴮR_P
-        self.Xt = np.array([x.translation for x in X], dtype=float).reshape(n, 3)  # ᴮp_P
-        self.axis = np.array([robot.joint_axis(i) for i in range(n)], dtype=float).reshape(n, 3)
-        self.g = np.array(model.gravity.linear, dtype=float)
+        tree = KinematicTree.from_robot(robot)
+        self.parent, self.XR, self.Xt, self.axis, self.g = (
+            tree.parent, tree.XR, tree.Xt, tree.axis, tree.g
+        )  # fmt: skip
         # measured mode: the first accelerometer on each joint's parent body, if any
         self.upstream_sensor = np.full(n, -1, dtype=np.int64)
         self._R_B_S = np.zeros((n, 3, 3))

@@ -12,9 +12,11 @@ simulation is stable. What goes in is what the real loop has, each part from the
   plate's stiffness and damping, geometric terms included). Coulomb friction is left out (a
   constant in motion; the DOB cancels it).
 - **Sensors**: encoders exact (quantisation left out), accelerometers the linearised
-  specific force of :meth:`SeaRobot.specific_force` through their first-order low-pass
-  (``bandwidth``, a = exp(-2π f_c Ts), a state of its own). Latency and rates below 1/Ts are
-  not modelled (refused).
+  specific force of the one accelerometer model
+  (:class:`~sea_multilink.sensors.accel_model.TreeAccelModel`, bias included) through their
+  low-pass (``bandwidth`` and ``filter_order``, the simulator's discretisation
+  :func:`~sea_multilink.sensors.lowpass.discrete_lowpass`, one state per order and axis).
+  Latency and rates below 1/Ts are not modelled (refused).
 - **Controller with its estimator**: the real :class:`ForceController` (the EKF bank with its
   converged covariance, offset propagation and sweeps, DE, the motor velocity filter, the
   DOB, the disturbance filter, the gains recomputed from M(q̂)), linearised by central
@@ -24,7 +26,8 @@ simulation is stable. What goes in is what the real loop has, each part from the
   over [t_k, t_k + Ts); the DOB sees it at tick k + 1.
 
 The closed-loop transition matrix A acts on [q, q̇, θ, θ̇ (4n), accelerometer filters
-(3 n_s), controller memory]; the loop is predicted stable when its spectral radius is < 1.
+(filter_order states per axis), controller memory]; the loop is predicted stable when its
+spectral radius is < 1.
 Poles are reported as s = ln(z)/Ts [rad/s]; the dominant one (largest |z|) says which joint
 and which state carry it (its eigenvector's largest plant entries).
 """
@@ -49,6 +52,8 @@ from sea_multilink.experiments.force_step import (
 )
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
+from sea_multilink.sensors.accel_model import SensorGeometry, TreeAccelModel
+from sea_multilink.sensors.lowpass import discrete_lowpass
 from sea_multilink.sim.environment import SpringPlates
 
 FloatArray = NDArray[np.float64]
@@ -194,7 +199,7 @@ def linearise_loop(
             )
     q0 = np.asarray(q0, float)
     ns = len(accs)
-    bias = np.array([a.bias for a in accs], float).reshape(ns, 3)
+    acc_model = TreeAccelModel(plant, SensorGeometry.on_bodies(plant))
     # the operating point: static pose, spring torques that hold it (gravity, plate)
     plates = SpringPlates(plant)
     tau_env = plates.generalized_force(q0, np.zeros(n), np.zeros(n))
@@ -208,7 +213,8 @@ def linearise_loop(
         plates.generalized_force(q, dq, tau_env)
         tau = plant.K * (th - q) - plant.C_link * dq + tau_env
         a = plant.forward_dynamics(q, dq, tau)
-        return (plant.specific_force(q, dq, a) + bias).ravel()
+        h, _ = acc_model.evaluate(np.column_stack([q, dq, a]), jacobian=False)
+        return h.ravel().copy()
 
     p0 = np.concatenate([q0, np.zeros(n), theta0, np.zeros(n)])
     acc0 = specific(p0)
@@ -251,26 +257,33 @@ def linearise_loop(
 
     F, G = plant_matrices(plant, q0, theta0, coupled=coupled)
     Ad, Bd = _zoh(F, G, Ts)
-    alpha = np.repeat(
-        [np.exp(-2 * np.pi * a.bandwidth * Ts) if a.bandwidth else 0.0 for a in accs], 3
-    )
+    # the accelerometers' filters, channel by channel: y_k = Af y_{k-1} + Bf S p_k, and the
+    # reading is the first state of each channel's block (Cf)
+    blocks = [discrete_lowpass(a.bandwidth, a.filter_order, Ts) for a in accs for _ in range(3)]
+    ny = sum(f.order for f in blocks)
+    Af, Bf, Cf = np.zeros((ny, ny)), np.zeros((ny, 3 * ns)), np.zeros((3 * ns, ny))
+    i = 0
+    for c, f in enumerate(blocks):
+        r = f.order
+        Af[i : i + r, i : i + r], Bf[i : i + r, c], Cf[c, i] = f.A[:r, :r], f.B[:r], 1.0
+        i += r
     # μ_k = Cp p_k + Cy y_{k-1}: encoders, and the filtered accelerometers
     Cp = np.zeros((nm, 4 * n))
     Cp[:n, :n] = np.eye(n)
     Cp[n : 2 * n, 2 * n : 3 * n] = np.eye(n)
-    Cp[2 * n :] = (1.0 - alpha)[:, None] * S
-    Cy = np.zeros((nm, 3 * ns))
-    Cy[2 * n :] = np.diag(alpha)
-    npl, ny = 4 * n, 3 * ns
+    Cp[2 * n :] = Cf @ Bf @ S
+    Cy = np.zeros((nm, ny))
+    Cy[2 * n :] = Cf @ Af
+    npl = 4 * n
     N = npl + ny + d
     A = np.zeros((N, N))
     # plant
     A[:npl, :npl] = Ad + Bd @ Tu @ Cp
     A[:npl, npl : npl + ny] = Bd @ Tu @ Cy
     A[:npl, npl + ny :] = Bd @ Tm
-    # accelerometer filters: y_k = μ_acc,k
-    A[npl : npl + ny, :npl] = Cp[2 * n :]
-    A[npl : npl + ny, npl : npl + ny] = Cy[2 * n :]
+    # accelerometer filters' states
+    A[npl : npl + ny, :npl] = Bf @ S
+    A[npl : npl + ny, npl : npl + ny] = Af
     # controller memory
     A[npl + ny :, :npl] = Xu @ Cp
     A[npl + ny :, npl : npl + ny] = Xu @ Cy

@@ -3,14 +3,14 @@
 From a run in which one joint i moves and the others hold still, the sensor on the link
 that joint i carries is calibrated by nonlinear least squares
 (``scipy.optimize.least_squares``) of the measurement model of
-:mod:`sea_multilink.estimation.accel_model` (the paper's Eq. 13-17 in general form)::
+:mod:`sea_multilink.sensors.accel_model` (the paper's Eq. 13-17 in general form)::
 
     h = R0ᵀ R_u(q)ᵀ (a_P + ω̇ × p + ω × (ω × p)) + b,   p = R_u(q) p0
 
 It is affine in the mount position, h = R0ᵀ (A + L p0) + b; A and L per sample come from the
-model's one implementation (:func:`~sea_multilink.estimation.accel_model.affine_in_mount`),
+model's one implementation (:func:`~sea_multilink.sensors.accel_model.affine_in_mount`),
 and so do the Jacobians with respect to p0, the orientation and b
-(:func:`~sea_multilink.estimation.accel_model.mount_jacobian`). q, q̇, q̈ of every joint
+(:func:`~sea_multilink.sensors.accel_model.mount_jacobian`). q, q̇, q̈ of every joint
 come from offline zero-phase filtering and differentiation of the encoders (default: the
 10 Hz Butterworth of :mod:`.states`, applied to the accelerometer readings too, so both sides
 of the residual are filtered alike; ``cutoff=None``: the Savitzky–Golay
@@ -18,9 +18,10 @@ of the residual are filtered alike; ``cutoff=None``: the Savitzky–Golay
 leaves a 1 mm bias on the rig's r_S from the mismatch of its q̈ with the unfiltered readings).
 The parent frame's motion (ω_P, ω̇_P, a_P) comes from Pinocchio-equivalent kinematics of the
 other joints (:class:`~sea_multilink.estimation.offsets.OffsetPropagator`, "model" mode; it
-is gravity alone when they hold still). The sensor's own first-order low-pass (its
-bandwidth) and latency are applied to the prediction (both are linear, so they act on A and
-L), so the residual compares like with like.
+is gravity alone when they hold still). The sensor's own low-pass (its ``bandwidth`` and
+``filter_order``, the simulator's discretisation: :mod:`sea_multilink.sensors.lowpass`) and
+latency are applied to the prediction (both are linear, so they act on A and L), so the
+residual compares like with like.
 
 Parameters:
 
@@ -75,12 +76,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
-from scipy.signal import lfilter
 from scipy.spatial.transform import Rotation
 
 from sea_multilink.config import DhMount
 from sea_multilink.errors import IdentificationError
-from sea_multilink.estimation.accel_model import SensorGeometry, affine_in_mount, mount_jacobian
 from sea_multilink.estimation.differentiation import (
     DEFAULT_WINDOW_S,
     offline_smooth,
@@ -97,6 +96,8 @@ from sea_multilink.identification.states import (
 from sea_multilink.inputs.gating import saturation_threshold
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot, joint_axis_frame
+from sea_multilink.sensors.accel_model import SensorGeometry, affine_in_mount, mount_jacobian
+from sea_multilink.sensors.lowpass import discrete_lowpass, filter_settled
 
 FloatArray = NDArray[np.float64]
 
@@ -109,13 +110,6 @@ TARGET_BIAS = 0.002  # [m/s²]
 
 DH_PARAMS = ("theta_S", "d_S", "r_S", "alpha_S", "b_x", "b_y", "b_z")
 POSE_PARAMS = ("p_x", "p_y", "p_z", "phi_x", "phi_y", "phi_z", "b_x", "b_y", "b_z")
-
-
-def _lowpass(x: FloatArray, alpha: float) -> FloatArray:
-    """y_0 = x_0, y_k = a y_{k-1} + (1 - a) x_k along axis 0 (the sensor's filter)."""
-    flat = x.reshape(x.shape[0], -1)
-    y, _ = lfilter([1 - alpha], [1, -alpha], flat, axis=0, zi=alpha * flat[:1])
-    return np.asarray(y, dtype=np.float64).reshape(x.shape)
 
 
 @dataclass(frozen=True)
@@ -283,8 +277,8 @@ class _Model:
             wP[t], dwP[t], aP[t] = prop.w_P, prop.dw_P, prop.a_P
         u = geom.axis[k]
         A, L = affine_in_mount(j, u, X, wP, dwP, aP)
-        alpha = math.exp(-2 * math.pi * acc_cfg.bandwidth * Ts)
-        A, L = _lowpass(A, alpha), _lowpass(L, alpha)
+        lp = discrete_lowpass(acc_cfg.bandwidth, acc_cfg.filter_order, Ts)
+        A, L = filter_settled(A, lp), filter_settled(L, lp)
         # whole ticks, as the simulator's channel rounds (np.rint); the ratio is rounded to 6
         # decimals first, so that a half-tick latency does not flip with the log's median Ts
         d = int(np.rint(round(acc_cfg.latency / Ts, 6)))

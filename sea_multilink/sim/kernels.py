@@ -41,19 +41,24 @@ def semi_implicit_step(q, dq, theta, dtheta, ddq, tau_sp, tau_m, dt, keep, gain,
 
 @njit(cache=True)
 def channel_step(  # type: ignore[no-untyped-def]
-    t, x, noise, lp, lp_ready, alpha, step, range_, next_sample, period, eps, line, delay, k,
+    t, x, noise, lp, lp_ready, A, B, step, range_, next_sample, period, eps, line, delay, k,
     sample, out,
 ):  # fmt: skip
     """One tick of a :class:`~sea_multilink.sim.sensors.SampledChannel` (see its docstring):
-    low-pass, noise, quantisation, saturation, sample clock, delay line. In place."""
+    low-pass (s ← A s + B x, output s[0]; lp (m, 2), A (m, 2, 2), B (m, 2) from
+    :func:`sea_multilink.sensors.lowpass.discrete_lowpass`), noise, quantisation, saturation,
+    sample clock, delay line. In place."""
     depth = line.shape[0]
     row = k % depth
     for c in range(len(x)):
         if lp_ready:
-            lp[c] = alpha[c] * lp[c] + (1.0 - alpha[c]) * x[c]
-        else:
-            lp[c] = x[c]  # no filter, or the sensor has settled before the run starts
-        v = np.round((lp[c] + noise[c]) / step[c]) * step[c]
+            s0, s1 = lp[c, 0], lp[c, 1]
+            lp[c, 0] = A[c, 0, 0] * s0 + A[c, 0, 1] * s1 + B[c, 0] * x[c]
+            lp[c, 1] = A[c, 1, 0] * s0 + A[c, 1, 1] * s1 + B[c, 1] * x[c]
+        else:  # no filter, or the sensor has settled before the run starts
+            lp[c, 0] = x[c]
+            lp[c, 1] = 0.0
+        v = np.round((lp[c, 0] + noise[c]) / step[c]) * step[c]
         v = min(max(v, -range_[c]), range_[c])
         if t >= next_sample[c] - eps:
             next_sample[c] += period[c]

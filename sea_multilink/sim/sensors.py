@@ -6,8 +6,9 @@ encoders truncate, which is an offset of half a count that zeroing at start-up r
 the zero-mean quantiser is used.
 
 A :class:`SampledChannel` turns a true signal, evaluated once per control tick, into what a
-real sensor delivers: a first-order low-pass at its bandwidth (discretised exactly at the tick
-rate, y_k = a y_{k-1} + (1 - a) x_k with a = exp(-2π f_c Ts)), its own output rate (ticks
+real sensor delivers: a Butterworth low-pass of order 1 or 2 at its bandwidth, discretised
+exactly at the tick rate (:mod:`sea_multilink.sensors.lowpass`; order 1 is
+y_k = a y_{k-1} + (1 - a) x_k with a = exp(-2π f_c Ts)), its own output rate (ticks
 without a new sample give NaN), white noise, quantisation to its resolution, saturation at
 ±range, and its latency (rounded to whole ticks). The pipeline order is the electronics':
 filter → sample → noise → quantise → saturate → delay.
@@ -15,11 +16,10 @@ filter → sample → noise → quantise → saturate → delay.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import NDArray
 
+from sea_multilink.sensors.lowpass import N_STATES, discrete_lowpass
 from sea_multilink.sim import kernels
 
 FloatArray = NDArray[np.float64]
@@ -38,7 +38,8 @@ class SampledChannel:
         resolution: quantisation step per channel [unit] (0: none).
         range_: saturation at ±range per channel [unit].
         latency: output delay per channel [s], rounded to whole ticks.
-        bandwidth: first-order low-pass cutoff per channel [Hz], or None for no filter.
+        bandwidth: low-pass cutoff per channel [Hz], or None for no filter.
+        filter_order: Butterworth order of that low-pass per channel (1 or 2).
         rng: numpy Generator for the noise.
     """
 
@@ -53,6 +54,7 @@ class SampledChannel:
         latency: FloatArray,
         bandwidth: FloatArray | None,
         rng: np.random.Generator,
+        filter_order: NDArray[np.int64] | int = 1,
     ):
         self.m, self.Ts, self.rng = m, Ts, rng
         self.period = 1.0 / np.broadcast_to(np.asarray(rate, float), (m,))
@@ -62,15 +64,18 @@ class SampledChannel:
         self.delay_ticks = np.rint(np.broadcast_to(np.asarray(latency, float), (m,)) / Ts).astype(
             np.int64
         )
-        self.alpha = (
-            None
-            if bandwidth is None
-            else np.exp(-2 * math.pi * np.broadcast_to(np.asarray(bandwidth, float), (m,)) * Ts)
-        )
+        self.filtered = bandwidth is not None
+        self._A = np.zeros((m, N_STATES, N_STATES))
+        self._B = np.zeros((m, N_STATES))
+        if bandwidth is not None:
+            fc = np.broadcast_to(np.asarray(bandwidth, float), (m,))
+            order = np.broadcast_to(np.asarray(filter_order, np.int64), (m,))
+            for c in range(m):
+                f = discrete_lowpass(float(fc[c]), int(order[c]), Ts)
+                self._A[c], self._B[c] = f.A, f.B
         # A channel without quantisation rounds to 1e-12 [unit]: far below any sensor's noise,
         # and it keeps the per-tick path free of masks.
         self._step = np.where(self.resolution > 0, self.resolution, 1e-12)
-        self._alpha = np.zeros(m) if self.alpha is None else self.alpha
         depth = int(self.delay_ticks.max(initial=0)) + 1  # m may be 0 (no such sensor)
         self._line = np.full((depth, m), np.nan)  # ring buffer of per-tick outputs
         self._cols = np.arange(m)
@@ -78,7 +83,7 @@ class SampledChannel:
 
     def reset(self) -> None:
         """Forget the filter state, the sample clock and the delay line."""
-        self._lp = np.zeros(self.m)
+        self._lp = np.zeros((self.m, N_STATES))
         self._lp_ready = False
         self._next_sample = np.zeros(self.m)
         self._k = 0
@@ -97,9 +102,10 @@ class SampledChannel:
 
     def step(self, t: float, x_true: FloatArray, out: FloatArray) -> None:
         """Feed the true value at tick time ``t`` [s]; write this tick's output (NaN = none)."""
-        ready = self._lp_ready and self.alpha is not None
+        ready = self._lp_ready and self.filtered
         kernels.channel_step(
-            t, x_true, self._draw_noise(), self._lp, ready, self._alpha, self._step, self.range,
+            t, x_true, self._draw_noise(), self._lp, ready, self._A, self._B, self._step,
+            self.range,
             self._next_sample, self.period, 1e-9 * self.Ts, self._line, self.delay_ticks,
             self._k, self._sample, out,
         )  # fmt: skip

@@ -34,6 +34,7 @@ from sea_multilink.errors import InputError, SimulationError
 from sea_multilink.log import SeaLog, TrueState
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
+from sea_multilink.sensors.accel_model import SensorGeometry, TreeAccelModel
 from sea_multilink.sim import kernels
 from sea_multilink.sim.environment import SpringPlates
 from sea_multilink.sim.sensors import SampledChannel
@@ -119,8 +120,11 @@ class Simulator:
             latency=rep([a.latency for a in accs]),
             bandwidth=rep([a.bandwidth for a in accs]),
             rng=np.random.default_rng(rng.integers(2**63)),
+            filter_order=np.repeat(np.array([a.filter_order for a in accs], np.int64), 3),
         )
-        self._acc_bias = np.array([a.bias for a in accs], dtype=float).reshape(-1, 3)
+        # the one accelerometer model (the estimators' and calibration's), bias included
+        self._acc_model = TreeAccelModel(robot, SensorGeometry.on_bodies(robot))
+        self._x = np.zeros((robot.n, 3))  # (q, q̇, q̈) of every joint, the model's input
         sensors = [cfg.joint(name).torque_sensor for name in robot.joint_names]
         self._ref_joints = np.array([s is not None for s in sensors])
         ts = [s for s in sensors if s is not None]
@@ -136,7 +140,6 @@ class Simulator:
             rng=np.random.default_rng(rng.integers(2**63)),
         )
         self._torque_rng = np.random.default_rng(rng.integers(2**63))
-        self._f_true = np.empty((len(accs), 3))
         self._acc_out = np.empty(3 * len(accs))
         self._ref_out = np.empty(len(ts))
 
@@ -223,9 +226,10 @@ class Simulator:
         if tr.contact_force.shape[1]:
             tr.contact_force[k] = self.plates.force  # type: ignore[union-attr]
         if tr.macc.shape[1]:
-            robot._specific_force(self.q, self.dq, ddq, self._f_true)
-            self._f_true += self._acc_bias
-            self._acc.step(t, self._f_true.reshape(-1), self._acc_out)
+            x = self._x
+            x[:, 0], x[:, 1], x[:, 2] = self.q, self.dq, ddq
+            f_true, _ = self._acc_model.evaluate(x, jacobian=False)
+            self._acc.step(t, f_true.reshape(-1), self._acc_out)
             tr.macc[k] = self._acc_out.reshape(-1, 3)
         if self._ref_out.size:
             self._ref.step(t, tr.text[k, self._ref_joints], self._ref_out)

@@ -1,4 +1,5 @@
-"""Measurement model of a link accelerometer as a function of its joint's state (Eq. 19-21).
+"""The accelerometer model, h(q, q̇, q̈, mount, bias), and its Jacobians (Eq. 19-21): the one
+implementation that the simulator's sensors, the estimators and calibration use.
 
 For joint i with axis u (unit, in its joint frame) and a sensor fixed to the link it moves,
 at position p0 and orientation R0 in the joint (child) frame at q = 0, everything is written
@@ -18,6 +19,21 @@ leaves out and which matters as soon as the parent body rotates.
 
 The Jacobian with respect to (q, q̇, q̈) is analytic (tested against finite differences);
 the model is evaluated for all sensors of the robot at once (arrays of shape (m, 3)).
+
+Over the whole tree (:class:`TreeAccelModel`: the simulator's sensors and the arm filter) the
+offsets come from the same state by the forward kinematics of :class:`KinematicTree`, and
+sensor k on body B at p0 with orientation R0 (in B's frame) reads
+
+    h_k(x) = R0ᵀ (f_B + ω̇_B × p0 + ω_B × (ω_B × p0)) + b_k
+
+with ω_B, ω̇_B, f_B (specific force of B's origin) from that recursion; its Jacobian with
+respect to every joint's state is forward-mode differentiation of the recursion, compiled
+(:func:`sea_multilink.sensors.kernels.tree_specific_force`). Our own code rather than
+Pinocchio's ``getFrameAccelerationDerivatives`` for speed: a Python call per sensor costs
+more than the whole compiled kernel. Tested against Pinocchio's
+``getFrameClassicalAcceleration`` plus gravity rotated into the sensor frame, its kinematic
+derivatives and finite differences on URDFs with rotated joint origins
+(tests/test_accel_model.py, tests/test_tree_model.py).
 """
 
 from __future__ import annotations
@@ -28,8 +44,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sea_multilink.errors import ConfigError
-from sea_multilink.estimation import kernels
 from sea_multilink.robot import SeaRobot
+from sea_multilink.sensors import kernels
 
 FloatArray = NDArray[np.float64]
 
@@ -54,12 +70,16 @@ class SensorGeometry:
 
     @classmethod
     def from_robot(cls, robot: SeaRobot, bias: FloatArray | None = None) -> SensorGeometry:
-        """Geometry from the robot's sensor frames; ``bias`` overrides the config's (m, 3)."""
-        joints, axes, p0s, R0s = [], [], [], []
-        for k, fid in enumerate(robot.sensor_frame_ids):
-            frame = robot.model.frames[fid]
-            j = robot.sensor_joint_index[k]
-            if frame.parentJoint != robot.model.getJointId(robot.joint_names[j]):
+        """Geometry from the robot's sensor frames, each relative to its configured ``joint``
+        (the joint whose filter uses it); ``bias`` overrides the config's (m, 3).
+
+        Raises:
+            ConfigError: an accelerometer's ``joint`` is not the one that carries its link
+                directly (the per-joint filters need that; :meth:`on_bodies` does not).
+        """
+        geom = cls.on_bodies(robot, bias)
+        for k, j in enumerate(geom.joint):
+            if j != robot.sensor_joint_index[k]:
                 acc = robot.config.accelerometers[k]
                 raise ConfigError(
                     f"accelerometer '{acc.name}' is on link '{acc.link}', which joint "
@@ -68,6 +88,17 @@ class SensorGeometry:
                     file=robot.config.path,
                     key=f"accelerometers[{k}].joint",
                 )
+        return geom
+
+    @classmethod
+    def on_bodies(cls, robot: SeaRobot, bias: FloatArray | None = None) -> SensorGeometry:
+        """Geometry of every sensor relative to the joint that carries its link directly,
+        whatever joint the config pairs it with (the whole-tree model needs no pairing);
+        ``bias`` overrides the config's (m, 3)."""
+        joints, axes, p0s, R0s = [], [], [], []
+        for fid in robot.sensor_frame_ids:
+            frame = robot.model.frames[fid]
+            j = robot.joint_names.index(robot.model.names[frame.parentJoint])
             joints.append(j)
             axes.append(robot.joint_axis(j))
             p0s.append(np.array(frame.placement.translation))
@@ -163,3 +194,82 @@ def mount_jacobian(
     S[:, 1, 0], S[:, 1, 2] = f[:, 2], -f[:, 0]
     S[:, 2, 0], S[:, 2, 1] = -f[:, 1], f[:, 0]
     return f, dp, S
+
+
+@dataclass(frozen=True)
+class KinematicTree:
+    """The robot's tree as the compiled recursion reads it (read once from Pinocchio's model).
+
+    Attributes:
+        parent: index of each joint's parent body (-1: the fixed base), (n,).
+        XR, Xt: placement of joint i's parent frame P in its parent body's frame, ᴮR_P
+            (n, 3, 3) and ᴮp_P [m] (n, 3).
+        axis: unit joint axes in their joint frames, (n, 3).
+        g: gravity in the world frame [m/s²], (3,).
+    """
+
+    parent: NDArray[np.int64]
+    XR: FloatArray
+    Xt: FloatArray
+    axis: FloatArray
+    g: FloatArray
+
+    @classmethod
+    def from_robot(cls, robot: SeaRobot) -> KinematicTree:
+        model, n = robot.model, robot.n
+        X = [model.jointPlacements[i + 1] for i in range(n)]
+        return cls(
+            parent=np.array([model.parents[i + 1] - 1 for i in range(n)], dtype=np.int64),
+            XR=np.array([x.rotation for x in X], dtype=float).reshape(n, 3, 3),
+            Xt=np.array([x.translation for x in X], dtype=float).reshape(n, 3),
+            axis=np.array([robot.joint_axis(i) for i in range(n)], dtype=float).reshape(n, 3),
+            g=np.array(model.gravity.linear, dtype=float),
+        )
+
+
+class TreeAccelModel:
+    """h(x) and ∂h/∂(q, q̇, q̈) of every accelerometer over the whole kinematic tree: what the
+    simulator's sensors read (bias included, before their electronics) and what the arm filter
+    predicts.
+
+    Args:
+        robot: the robot (tree, placements, axes, gravity).
+        geometry: the sensors' geometry and biases, each relative to the joint carrying its
+            link (:meth:`SensorGeometry.on_bodies`; :meth:`SensorGeometry.from_robot` gives the
+            same where the config pairs each sensor with that joint).
+    """
+
+    def __init__(self, robot: SeaRobot, geometry: SensorGeometry):
+        self.geometry = geometry
+        self.tree = KinematicTree.from_robot(robot)
+        n, m = robot.n, len(geometry.joint)
+        self.n = n
+        self.h = np.zeros((m, 3))
+        self.H = np.zeros((m, 3, 3, n))
+        self._w_P, self._dw_P, self._a_P = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+        self._body = np.zeros((3, n, 3))
+        # the recursion's inputs for measured offsets, unused here (model mode)
+        self._none_i, self._none_33 = np.full(n, -1, dtype=np.int64), np.zeros((n, 3, 3))
+        self._none_3, self._no_acc = np.zeros((n, 3)), np.zeros((0, 3))
+
+    def evaluate(self, x: FloatArray, jacobian: bool = True) -> tuple[FloatArray, FloatArray]:
+        """Predicted readings and (if ``jacobian``) their Jacobian at the joint states x
+        (n, ≥3): columns q [rad], q̇ [rad/s], q̈ [rad/s²].
+
+        Returns (internal buffers, overwritten by the next call):
+            h: (n_sensors, 3) [m/s²] in the sensor frames, bias included;
+            H: (n_sensors, 3, 3, n): H[k, :, c, j] = ∂h_k/∂x_j,c for c = q, q̇, q̈ (not
+            updated when ``jacobian`` is False).
+        """
+        tr, g, body = self.tree, self.geometry, self._body
+        x = np.ascontiguousarray(x[:, :3])
+        kernels.offsets(
+            tr.parent, tr.XR, tr.Xt, tr.axis, tr.g, x, False, self._none_i, self._none_33,
+            self._none_3, self._none_3, self._no_acc, self._w_P, self._dw_P, self._a_P,
+            body[0], body[1], body[2],
+        )  # fmt: skip
+        kernels.tree_specific_force(
+            tr.parent, tr.XR, tr.Xt, tr.axis, x, body[0], body[1], body[2], self._w_P,
+            g.joint, g.p0, g.R0, g.bias, self.h, self.H, jacobian,
+        )  # fmt: skip
+        return self.h, self.H
