@@ -13,6 +13,7 @@ from sea_multilink import SeaRobot
 from sea_multilink.estimation.offsets import OffsetPropagator
 from sea_multilink.sensors.accel_model import (
     SensorGeometry,
+    TreeAccelModel,
     affine_in_mount,
     mount_jacobian,
     predict_specific_force,
@@ -50,6 +51,26 @@ def test_model_equals_pinocchio_specific_force(robot, mode):
         np.testing.assert_allclose(h, truth, atol=1e-9)
         if mode == "measured":
             assert prop.n_measured == int(np.sum(prop.upstream_sensor >= 0))
+
+
+def test_simulators_sensor_model_equals_pinocchio(robot):
+    """The whole-tree model as the simulator's sensors evaluate it (TreeAccelModel on
+    SensorGeometry.on_bodies, bias included, no Jacobian), and with its Jacobian as the arm
+    filter evaluates it, equals Pinocchio's getFrameClassicalAcceleration minus gravity
+    rotated into the sensor frame, plus bias, at random states: on the rig, arm3, the Panda
+    and rotated3 (a non-trivial rpy on every joint origin, a tilted axis, a sensor close to
+    its axis, URDF- and DH-form mounts)."""
+    rng = np.random.default_rng(11)
+    m = len(robot.sensor_names)
+    geom = SensorGeometry.on_bodies(robot, bias=rng.normal(0, 0.1, (m, 3)))
+    tree = TreeAccelModel(robot, geom)
+    for _ in range(8):
+        q, dq, ddq = _random_state(robot, rng)
+        truth = pinocchio_specific_force(robot, q, dq, ddq) + geom.bias
+        x = np.column_stack([q, dq, ddq])
+        np.testing.assert_allclose(tree.evaluate(x, jacobian=False)[0], truth, atol=1e-9)
+        np.testing.assert_allclose(tree.evaluate(x)[0], truth, atol=1e-9)
+    assert np.max(np.abs(truth)) > 1.0  # a state that moves every sensor
 
 
 @pytest.mark.parametrize("name", ["arm3", "panda"])  # the rig has no upstream sensor
