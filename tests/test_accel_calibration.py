@@ -201,3 +201,41 @@ def test_axis_position_observable_when_the_upstream_joint_moves() -> None:
     gt = SensorGeometry.from_robot(true)
     k = true.sensor_names.index("acc_link2")
     assert np.max(np.abs(est.p0 - gt.p0[k])) < 0.001  # all three components, incl. along u
+
+
+def test_the_sensors_filter_order_is_modelled() -> None:
+    """A sensor with a 20 Hz second-order Butterworth (filter_order: 2), simulated so and
+    calibrated with the same order, is calibrated as well as the first-order pair of the same
+    bandwidth; calibrating it as first-order (the wrong filter) is measurably worse: the
+    residual leaves the spec (the guard's ratio above 3) and the mount moves by millimetres."""
+
+    def cfg_with(order: int):
+        cfg = load_config("paper_rig")
+        accs = [
+            a.model_copy(update={"bandwidth": 20.0, "filter_order": order})
+            for a in cfg.accelerometers
+        ]
+        return cfg.model_copy(update={"accelerometers": accs})
+
+    res = {}
+    for sim_order, cal_order in [(1, 1), (2, 2), (2, 1)]:
+        true = SeaRobot(cfg_with(sim_order))
+        log = _run(true, "joint", seed=5)
+        est = calibrate_accelerometer(SeaRobot(uncalibrated(cfg_with(cal_order))), log, "acc")
+        res[sim_order, cal_order] = (*_errors(true, est, 0), float(np.max(est.spec_ratio)))
+        dp, ang, db, ratio = res[sim_order, cal_order]
+        print(
+            f"simulated with order {sim_order}, calibrated with {cal_order}: position "
+            f"{dp * 1e3:.2f} mm, angle {ang:.4f} deg, bias {db:.4f} m/s2, residual "
+            f"{ratio:.2f} x spec"
+        )
+    (dp1, ang1, db1, r1), (dp2, ang2, db2, r2) = res[1, 1], res[2, 2]
+    assert dp1 < 0.5e-3 and ang1 < 0.05 and db1 < 0.002 and r1 < 1.5, res[1, 1]
+    # as good as the first-order pair (to 20 % or the targets' tenth)
+    assert dp2 < 1.2 * dp1 + 0.05e-3, res
+    assert ang2 < 1.2 * ang1 + 0.005, res
+    assert db2 < 1.2 * db1 + 0.0002, res
+    assert r2 < 1.2 * r1, res
+    dpw, angw, dbw, rw = res[2, 1]
+    assert rw > 3.0 and rw > 3 * r2, res  # the residual says the model is wrong
+    assert dpw > 5 * dp2 and dpw > 0.5e-3, res  # and the mount is off the target
