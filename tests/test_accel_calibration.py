@@ -236,6 +236,6 @@ def test_the_sensors_filter_order_is_modelled() -> None:
     assert ang2 < 1.2 * ang1 + 0.005, res
     assert db2 < 1.2 * db1 + 0.0002, res
     assert r2 < 1.2 * r1, res
-    dpw, angw, dbw, rw = res[2, 1]
+    dpw, _, _, rw = res[2, 1]
     assert rw > 3.0 and rw > 3 * r2, res  # the residual says the model is wrong
     assert dpw > 5 * dp2 and dpw > 0.5e-3, res  # and the mount is off the target

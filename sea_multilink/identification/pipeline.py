@@ -375,7 +375,8 @@ def fit_quality_error(est: MountEstimate, limit: float = FIT_QUALITY_LIMIT) -> s
         f"{np.array2string(est.rms_residual, precision=4)} m/s² is {axes} what the spec "
         f"explains ({est.spec_rms:.3g} m/s²; limit {limit:g}x). Likely causes: a wrong "
         "`link` or `joint` for the sensor in the config; a URDF frame that differs from the "
-        "real one; the sensor's filter (bandwidth, filter_order) or latency differing from the config's; "
+        "real one; the sensor's filter (bandwidth, filter_order) or latency differing from "
+        "the config's; "
         "timing between the encoder and the accelerometer. The result file records the "
         "ratio; --force accepts the fit anyway"
     )
