@@ -395,7 +395,8 @@ def _config_text(
             "    range: 39.2266               # [m/s^2] = 4 g",
             "    resolution: 0.000196133      # [m/s^2]",
             "    rate: 500.0                  # [Hz]",
-            "    bandwidth: 250.0             # [Hz]",
+            "    bandwidth: 250.0             # [Hz] the low-pass cutoff",
+            "    filter_order: 1              # its Butterworth order (1 or 2): datasheet",
         ]
     c = contact
     lines += [
