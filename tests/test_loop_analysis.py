@@ -163,3 +163,24 @@ def test_contact_force_step_on_the_rig(tmp_path):
     back = read_log(write_log(tmp_path / "c.csv", log), robot=rig)
     assert back.contact_names == ("plate",) and back.f_d is not None
     np.testing.assert_array_equal(np.isnan(back.f_d), np.isnan(log.f_d))
+
+
+def test_a_second_order_sensor_filter_is_two_states_per_axis():
+    """With filter_order 2 the linearised loop carries two filter states per accelerometer
+    axis, whose block is the simulator's discretised Butterworth: its eigenvalues are
+    exp(s Ts) at the analogue poles s = ω_c (-1 ± j) / √2 (an independent computation)."""
+    cfg = _arm3().config
+    accs = [a.model_copy(update={"filter_order": 2}) for a in cfg.accelerometers]
+    robot2 = SeaRobot(cfg.model_copy(update={"accelerometers": accs}))
+    lin1 = linearise_force_step(_arm3(), settings=NOW)
+    lin2 = linearise_force_step(robot2, settings=NOW)
+    n, ns, Ts = robot2.n, len(accs), cfg.Ts
+    assert lin2.A.shape[0] == lin1.A.shape[0] + 3 * ns
+    npl, ny = 4 * n, 6 * ns
+    Af = lin2.A[npl : npl + ny, npl : npl + ny]
+    w = 2 * np.pi * accs[0].bandwidth
+    expect = np.exp(w * np.array([-1 + 1j, -1 - 1j]) / np.sqrt(2) * Ts)
+    got = np.linalg.eigvals(Af[:2, :2])
+    np.testing.assert_allclose(np.sort_complex(got), np.sort_complex(expect), rtol=1e-9)
+    assert np.allclose(Af[2:, :2], 0) and np.allclose(Af[:2, 2:], 0)  # one block per axis
+    assert lin2.stable  # 250 Hz, second order: still stable with the fixed loop
