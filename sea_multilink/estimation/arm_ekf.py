@@ -9,8 +9,8 @@ Measurements of one tick: every link encoder (h = q_j) and every accelerometer a
 delivered a usable sample, masked exactly as the per-joint bank masks them
 (:func:`~sea_multilink.estimation.kernels.assemble`: no sample, non-finite, saturated). The
 accelerometers' h(x) and H = ∂h/∂x are those of the whole tree
-(:class:`sea_multilink.sensors.accel_model.TreeAccelModel`): a sensor on link i also informs every joint
-upstream of i. Update: one batch update with Joseph's form,
+(:class:`sea_multilink.sensors.accel_model.TreeAccelModel`): a sensor on link i also
+informs every joint upstream of i. Update: one batch update with Joseph's form,
 P = (I - K H) P (I - K H)ᵀ + K R Kᵀ, then symmetrised (P stays symmetric positive definite).
 
 Diagnostics of the last update: the NIS per joint (over that joint's encoder

@@ -40,9 +40,9 @@ def _congruence(A, P, out):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def measurement_rows(joint, col, axis, p0, R0, bias, x, w_P, dw_P, a_P, h, H):  # type: ignore[no-untyped-def]
-    """As :func:`specific_force`, written straight into the filters' layout: sensor k fills
-    h[joint[k], col[k]:col[k] + 3] (n, m) and the first three columns of those rows of H
-    (n, m, 4); the encoder row (column 0) is set from the state."""
+    """As :func:`sea_multilink.sensors.kernels.specific_force`, written straight into the
+    filters' layout: sensor k fills h[joint[k], col[k]:col[k] + 3] (n, m) and the first three
+    columns of those rows of H (n, m, 4); the encoder row (column 0) is set from the state."""
     hk = np.empty(3)
     Hk = np.empty((3, 3))
     S, M = np.empty((11, 3)), np.empty((2, 3, 3))
