@@ -33,7 +33,7 @@ Pinocchio's ``getFrameAccelerationDerivatives`` for speed: a Python call per sen
 more than the whole compiled kernel. Tested against Pinocchio's
 ``getFrameClassicalAcceleration`` plus gravity rotated into the sensor frame, its kinematic
 derivatives and finite differences on URDFs with rotated joint origins
-(tests/test_accel_model.py, tests/test_tree_model.py).
+(tests/test_accel_model.py, tests/test_arm_filter.py).
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ Why our own code and not Pinocchio here: the per-tick work is a few hundred flop
 3-vectors, where every Python call into Pinocchio or numpy costs about 1 µs; the same algebra
 compiled costs a few µs for the whole robot, which is what a 1-2 ms control loop needs. Tested
 against Pinocchio's frame kinematics (``getFrameClassicalAcceleration``, kinematic
-derivatives) and finite differences (tests/test_accel_model.py, tests/test_tree_model.py).
+derivatives) and finite differences (tests/test_accel_model.py, tests/test_arm_filter.py).
 
 Conventions (see accel_model.py for the equations): joint i has parent body index
 parent[i] (-1: the fixed base), placement XR[i], Xt[i] of its parent frame P in the parent
@@ -223,7 +223,7 @@ def tree_specific_force(  # type: ignore[no-untyped-def]
     (∂(R_u(q)ᵀ v)/∂q = (R_u(q)ᵀ v) × u; ∂ω_j/∂q̇_j = u; ∂ω̇_j/∂q̇_j = R_u(q)ᵀ (ω_P × u);
     ∂ω̇_j/∂q̈_j = u) and carried to the bodies downstream by the linearised recursion; the
     bodies upstream of j have zero tangents. Tested against finite differences and against
-    Pinocchio's kinematic derivatives (tests/test_tree_model.py).
+    Pinocchio's kinematic derivatives (tests/test_arm_filter.py).
     """
     n = len(parent)
     m = len(joint)
