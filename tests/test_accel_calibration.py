@@ -153,9 +153,9 @@ def test_calibration_file_applies_to_config(tmp_path) -> None:
 def test_cli_calibrate(tmp_path, capsys) -> None:
     import argparse
 
-    from sea_multilink.calibration_files import read_result
     from sea_multilink.cli.identification import register
     from sea_multilink.log import write_log
+    from sea_multilink.robot.calibration import read_result
 
     robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     log = tmp_path / "cal.csv"

@@ -15,6 +15,7 @@ from sea_multilink.cli import estimate as cli_estimate
 from sea_multilink.cli import main
 from sea_multilink.cli import simulate as cli_simulate
 from sea_multilink.cli import view as cli_view
+from sea_multilink.viz import meshcat_viewer
 
 K_IDENTIFIED = 305.0  # the rig's nominal K is 280 N·m/rad
 BIAS_IDENTIFIED = [0.11, -0.12, 0.13]
@@ -68,7 +69,8 @@ def test_commands_use_the_calibrated_robot_and_a_nominal_plant(
         cli_control, "run_force_step", lambda robot, **k: stop("control", robot, plant=k["plant"])
     )
     monkeypatch.setattr(cli_view, "read_log", lambda *a, **k: None)
-    monkeypatch.setattr(cli_view, "SeaViewer", lambda robot, **k: stop("view", robot))
+    # view imports the viewer when it runs (the viz extra is optional): patch it at its home
+    monkeypatch.setattr(meshcat_viewer, "SeaViewer", lambda robot, **k: stop("view", robot))
     monkeypatch.setattr(cli_simulate, "_simulate", lambda robot, *a, **k: stop("simulate", robot))
     cfg = str(calibrated_rig)
     for argv in (

@@ -169,7 +169,7 @@ def arm_run(tmp_path_factory) -> tuple[Path, Path]:
 
 
 def test_whole_arm_calibration_all_sensors(arm_run, tmp_path, capsys) -> None:
-    from sea_multilink.calibration_files import read_result
+    from sea_multilink.robot.calibration import read_result
 
     cfg, log = arm_run
     out = tmp_path / "cal"
@@ -190,7 +190,7 @@ def test_whole_arm_calibration_all_sensors(arm_run, tmp_path, capsys) -> None:
 
 def test_fit_quality_guard_wrong_link(arm_run, tmp_path, capsys) -> None:
     """acc_link3 sits on the forearm; the config says the upper arm (link2, shoulder)."""
-    from sea_multilink.calibration_files import read_result
+    from sea_multilink.robot.calibration import read_result
 
     cfg, log = arm_run
     raw = yaml.safe_load(cfg.read_text())

@@ -7,7 +7,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sea_multilink.calibration_files import apply_calibration, read_result
 from sea_multilink.errors import IdentificationError
 from sea_multilink.experiments.identification_runs import (
     PAPER_RIG_TABLE4,
@@ -21,6 +20,7 @@ from sea_multilink.identification.stiffness import fit_stiffness, identify_stiff
 from sea_multilink.motion.scenario import Scenario
 from sea_multilink.motion.trajectory import FourierTrajectory
 from sea_multilink.robot import SeaRobot
+from sea_multilink.robot.calibration import apply_calibration, read_result
 
 
 @pytest.fixture(scope="module")

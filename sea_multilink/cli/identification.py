@@ -18,7 +18,6 @@ from typing import Any
 
 import numpy as np
 
-from sea_multilink.calibration_files import DYNAMICS_FILE
 from sea_multilink.cli.guards import add_log_options, check_outputs, checked_log
 from sea_multilink.errors import IdentificationError, InputError
 from sea_multilink.identification.excitation import optimize_excitation
@@ -32,6 +31,7 @@ from sea_multilink.inputs.gating import require_possible
 from sea_multilink.log import SeaLog, read_log, write_log
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
+from sea_multilink.robot.calibration import DYNAMICS_FILE
 from sea_multilink.viz import missing_viz
 
 

@@ -1,5 +1,5 @@
 """Result files of identification and calibration (written here; read and applied by
-:mod:`sea_multilink.calibration_files` when a config points to them).
+:mod:`sea_multilink.robot.calibration` when a config points to them).
 
 Files (YAML, written atomically with :func:`sea_multilink.io_utils.atomic_write_text`)::
 
@@ -22,10 +22,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-from sea_multilink.calibration_files import calibration_dir
 from sea_multilink.config import RobotConfig, is_bundled
 from sea_multilink.errors import InputError
 from sea_multilink.io_utils import atomic_write_text
+from sea_multilink.robot.calibration import calibration_dir
 
 
 def utc_now() -> str:

@@ -18,288 +18,34 @@ another consumer's pass.
 
 from __future__ import annotations
 
-import importlib.metadata
 import math
-import xml.etree.ElementTree as ET
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from sea_multilink.calibration_files import CalibrationInfo, apply_calibration
 from sea_multilink.config import (
-    EXAMPLE_ROBOT_DATA_PREFIX,
     AccelerometerConfig,
     ContactConfig,
-    DhMount,
     RobotConfig,
-    XyzRpyMount,
     load_config,
 )
 from sea_multilink.errors import ConfigError, IdentificationError, InputError, ModelError
+from sea_multilink.robot.calibration import CalibrationInfo, apply_calibration
+from sea_multilink.robot.frames import frame_jacobian, joint_axis, mount_placement
+from sea_multilink.robot.urdf import (
+    MOVABLE_JOINT_TYPES,
+    UrdfJoint,
+    build_models,
+    check_rotational_inertia,
+    check_urdf_inertials,
+    parse_urdf,
+    resolve_urdf,
+)
 
 FloatArray = NDArray[np.float64]
-
-_MOVABLE = {"revolute", "continuous", "prismatic", "floating", "planar"}
-_UNBOUNDED = 1e9  # [rad] position limit given to continuous joints loaded as revolute
-
-
-def resolve_urdf(cfg: RobotConfig) -> Path:
-    """The URDF file a config points to (relative to the YAML, or inside example-robot-data)."""
-    if cfg.urdf.startswith(EXAMPLE_ROBOT_DATA_PREFIX):
-        return example_robot_data_urdf(cfg.urdf, cfg.path)
-    return cfg.resolve(cfg.urdf)
-
-
-def example_robot_data_urdf(urdf: str, yaml_file: Path | None = None) -> Path:
-    """The file of ``example-robot-data:<robot>_description/urdf/<file>.urdf`` in the installed
-    example-robot-data package (never the network)."""
-    rel = urdf[len(EXAMPLE_ROBOT_DATA_PREFIX) :].lstrip("/")
-    try:
-        files = importlib.metadata.files("example-robot-data") or []
-    except importlib.metadata.PackageNotFoundError:
-        raise ConfigError(
-            "the URDF is taken from example-robot-data, which is not installed "
-            "(pip install example-robot-data)",
-            file=yaml_file,
-            key="urdf",
-        ) from None
-    suffix = "example-robot-data/robots/" + rel
-    for f in files:
-        if str(f).replace("\\", "/").endswith(suffix):
-            return Path(str(f.locate()))
-    raise ConfigError(
-        f"'{rel}' is not in the installed example-robot-data (looked for .../{suffix})",
-        file=yaml_file,
-        key="urdf",
-    )
-
-
-def mount_placement(mount: DhMount | XyzRpyMount, axis_in_link: FloatArray) -> pin.SE3:
-    """Placement of a sensor in its link frame, from either mount form.
-
-    The four-parameter form (Eq. 10-12) is relative to the link's joint-axis frame: the link
-    frame rotated so that its z axis is the joint axis (identity when the URDF axis is +z).
-    """
-    if isinstance(mount, XyzRpyMount):
-        return pin.SE3(pin.rpy.rpyToMatrix(*mount.rpy), np.array(mount.xyz, dtype=float))
-    t, d, r, a = mount.theta_S, mount.d_S, mount.r_S, mount.alpha_S
-    R = pin.utils.rotate("z", t) @ pin.utils.rotate("x", a)  # Eq. 11
-    p = np.array([r * math.cos(t), r * math.sin(t), d])  # Eq. 12
-    return joint_axis_frame(axis_in_link) * pin.SE3(R, p)
-
-
-def joint_axis_frame(axis: FloatArray) -> pin.SE3:
-    """Rotation taking the link frame to a frame whose z axis is ``axis`` (minimal rotation)."""
-    z = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-    if np.allclose(z, [0.0, 0.0, 1.0]):
-        return pin.SE3.Identity()
-    if np.allclose(z, [0.0, 0.0, -1.0]):
-        return pin.SE3(pin.utils.rotate("x", math.pi), np.zeros(3))
-    R = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), z).matrix()
-    return pin.SE3(R, np.zeros(3))
-
-
-def frame_jacobian(
-    model: pin.Model,
-    data: pin.Data,
-    q: FloatArray,
-    frame_id: int,
-    ref: pin.ReferenceFrame = pin.LOCAL_WORLD_ALIGNED,
-) -> FloatArray:
-    """6 x n Jacobian of a frame (``computeFrameJacobian``: linear rows first), always 2-D
-    (eigenpy returns a 1-D array when n = 1). No input checks: for inner loops with their own
-    ``data``."""
-    J = pin.computeFrameJacobian(model, data, q, frame_id, ref)
-    return np.asarray(J).reshape(6, model.nv)
-
-
-def joint_axis(model: pin.Model, jid: int) -> FloatArray:
-    """Unit axis of revolute joint ``jid`` in its own joint frame."""
-    S = model.joints[jid].shortname()
-    if S.endswith("X"):
-        return np.array([1.0, 0.0, 0.0])
-    if S.endswith("Y"):
-        return np.array([0.0, 1.0, 0.0])
-    if S.endswith("Z"):
-        return np.array([0.0, 0.0, 1.0])
-    axis = np.array(model.joints[jid].extract().axis, dtype=float)  # RevoluteUnaligned
-    return axis / np.linalg.norm(axis)
-
-
-@dataclass(frozen=True)
-class UrdfJoint:
-    """A joint as written in the URDF."""
-
-    name: str
-    type: str
-    parent: str
-    child: str
-
-
-def parse_urdf(
-    path: Path, cfg: RobotConfig | None = None
-) -> tuple[ET.ElementTree[ET.Element], dict[str, UrdfJoint], list[str]]:
-    yaml_file = cfg.path if cfg is not None else None
-    written = f"urdf: '{cfg.urdf}'" if cfg is not None else "the URDF path"
-    allowed = (
-        "give an existing URDF file, absolute or relative to the YAML file's directory, or "
-        f"'{EXAMPLE_ROBOT_DATA_PREFIX}<robot>_description/urdf/<file>.urdf'"
-    )
-    try:
-        # Bytes, not text: the XML parser honours the encoding declaration and reports bad
-        # bytes as a ParseError with a line and column (read_text would raise UnicodeError).
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise ConfigError(
-            f"URDF file not found: {written} resolves to {path}; {allowed}",
-            file=yaml_file,
-            key="urdf",
-        ) from None
-    except OSError as e:
-        raise ConfigError(
-            f"cannot read the URDF: {written} resolves to {path} ({e.strerror}); {allowed}",
-            file=yaml_file,
-            key="urdf",
-        ) from None
-    try:
-        root = ET.fromstring(raw)
-    except ET.ParseError as e:
-        raise ConfigError(
-            f"malformed URDF (XML parser: {e}); a URDF must be well-formed XML with a <robot> "
-            "root element",
-            file=path,
-        ) from None
-    if root.tag != "robot":
-        raise ConfigError(f"malformed URDF: root element is <{root.tag}>, not <robot>", file=path)
-    joints: dict[str, UrdfJoint] = {}
-    # Only <robot>'s own children: <transmission> and <gazebo> blocks hold <joint> elements too.
-    for j in root.findall("joint"):
-        parent, child = j.find("parent"), j.find("child")
-        if parent is None or child is None:
-            raise ConfigError(
-                f"malformed URDF: joint '{j.get('name')}' lacks <parent> or <child>", file=path
-            )
-        name = j.get("name", "")
-        joints[name] = UrdfJoint(
-            name, j.get("type", ""), parent.get("link", ""), child.get("link", "")
-        )
-    links = [link.get("name", "") for link in root.findall("link")]
-    return ET.ElementTree(root), joints, links
-
-
-def _check_urdf_inertials(tree: ET.ElementTree[ET.Element], path: Path) -> None:
-    """Refuse masses and inertias Pinocchio would accept silently (mass="abc" becomes 0)."""
-    for link in tree.getroot().findall("link"):
-        name = link.get("name")
-        inertial = link.find("inertial")
-        if inertial is None:
-            continue
-        mass_el = inertial.find("mass")
-        raw = mass_el.get("value") if mass_el is not None else None
-        try:
-            mass = float(raw) if raw is not None else float("nan")
-        except ValueError:
-            mass = float("nan")
-        if not math.isfinite(mass) or mass < 0:
-            raise ModelError(
-                f"link '{name}': mass value {raw!r} is not allowed; it must be a finite "
-                "number >= 0 (and > 0 for a link a joint moves)",
-                file=path,
-            )
-        inertia_el = inertial.find("inertia")
-        if inertia_el is None or mass == 0:
-            continue
-        try:
-            ixx, ixy, ixz, iyy, iyz, izz = (
-                float(inertia_el.get(k, "0")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-            )
-        except ValueError:
-            raise ModelError(
-                f"link '{name}': <inertia> has a non-numeric entry {dict(inertia_el.attrib)}",
-                file=path,
-            ) from None
-        check_rotational_inertia(
-            np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]),
-            f"link '{name}'",
-            path,
-            point_mass=True,  # a point mass (zero inertia) is a link; its body must not be one
-        )
-
-
-def check_rotational_inertia(
-    inertia: FloatArray, what: str, path: Path | None, *, point_mass: bool = False
-) -> None:
-    """Inertia about the COM must be positive definite (or zero, for a point mass when
-    ``point_mass``) and satisfy the triangle inequality."""
-    eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
-    if point_mass and np.all(eig == 0):
-        return
-    if not np.all(np.isfinite(eig)) or eig[0] <= 0:
-        raise ModelError(
-            f"{what}: rotational inertia about the COM is not positive definite "
-            f"(principal moments {eig.tolist()} kg·m²); all must be > 0",
-            file=path,
-        )
-    tol = 1e-9 * eig[-1]
-    if eig[0] + eig[1] < eig[2] - tol:
-        raise ModelError(
-            f"{what}: principal moments {eig.tolist()} kg·m² violate the triangle inequality "
-            "I1 + I2 >= I3 (no rigid body has them)",
-            file=path,
-        )
-
-
-def as_revolute_urdf(tree: ET.ElementTree[ET.Element]) -> str:
-    """URDF text with continuous joints turned into unbounded revolute joints (nq = nv = 1)."""
-    root = tree.getroot()
-    for j in root.findall("joint"):
-        if j.get("type") == "continuous":
-            j.set("type", "revolute")
-            limit = j.find("limit")
-            if limit is None:
-                limit = ET.SubElement(j, "limit", {"effort": "0", "velocity": "0"})
-            limit.set("lower", str(-_UNBOUNDED))
-            limit.set("upper", str(_UNBOUNDED))
-    return ET.tostring(root, encoding="unicode")
-
-
-def build_models(
-    tree: ET.ElementTree[ET.Element],
-    locked: dict[str, float],
-    path: Path,
-    gravity: Sequence[float] = (0.0, 0.0, -9.81),
-) -> tuple[pin.Model, pin.Model, list[int], FloatArray]:
-    """The full Pinocchio model of a parsed URDF and the reduced one with ``locked`` joints
-    held at their values; also the locked joint ids and the full configuration used.
-
-    A locked joint named like a link (the SO-100's joint and link 'gripper') makes Pinocchio's
-    reduction refuse ("several frames match"): such a joint is renamed in the XML first (it
-    disappears from the reduced model anyway).
-    """
-    links = {link.get("name") for link in tree.getroot().findall("link")}
-    renamed = {}
-    for j in tree.getroot().findall("joint"):
-        name = j.get("name", "")
-        if name in locked and name in links:
-            renamed[name] = f"{name}__locked"
-            j.set("name", renamed[name])
-    try:
-        full = pin.buildModelFromXML(as_revolute_urdf(tree))
-    except (RuntimeError, ValueError) as e:
-        raise ConfigError(f"Pinocchio cannot load the URDF: {e}", file=path) from None
-    full.gravity = pin.Motion(np.array(gravity, dtype=float), np.zeros(3))
-    q_ref = pin.neutral(full)
-    lock_ids = []
-    for name, value in locked.items():
-        jid = full.getJointId(renamed.get(name, name))
-        lock_ids.append(jid)
-        q_ref[full.joints[jid].idx_q] = value
-    reduced = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
-    return full, reduced, lock_ids, q_ref
 
 
 class SeaRobot:
@@ -324,7 +70,7 @@ class SeaRobot:
         self.urdf_path = resolve_urdf(config)
         tree, urdf_joints, urdf_links = parse_urdf(self.urdf_path, config)
         self._check_names(urdf_joints, urdf_links)
-        _check_urdf_inertials(tree, self.urdf_path)
+        check_urdf_inertials(tree, self.urdf_path)
         full, self.model, lock_ids, q_ref = build_models(
             tree, config.locked_joints, self.urdf_path, gravity=config.gravity
         )
@@ -371,7 +117,7 @@ class SeaRobot:
     @classmethod
     def calibrated(cls, config: RobotConfig) -> SeaRobot:
         """The robot of ``config`` with its ``calibration:`` results applied (the nominal robot
-        when the config has none; see :func:`sea_multilink.calibration_files.apply_calibration`).
+        when the config has none; see :func:`sea_multilink.robot.calibration.apply_calibration`).
 
         Raises:
             IdentificationError: a result file that cannot be read, or identified link
@@ -413,7 +159,7 @@ class SeaRobot:
     # ----------------------------------------------------------------- validation
     def _check_names(self, urdf_joints: dict[str, UrdfJoint], urdf_links: list[str]) -> None:
         cfg, path = self.config, self.config.path
-        movable = sorted(n for n, j in urdf_joints.items() if j.type in _MOVABLE)
+        movable = sorted(n for n, j in urdf_joints.items() if j.type in MOVABLE_JOINT_TYPES)
         for i, j in enumerate(cfg.joints):
             key = f"joints[{i}].name"
             if j.name not in urdf_joints:
@@ -440,7 +186,7 @@ class SeaRobot:
                     key=key,
                 )
         for name in cfg.locked_joints:
-            if name not in urdf_joints or urdf_joints[name].type not in _MOVABLE:
+            if name not in urdf_joints or urdf_joints[name].type not in MOVABLE_JOINT_TYPES:
                 raise ConfigError(
                     f"locked joint '{name}' is not a movable joint of the URDF; movable joints "
                     f"are {movable}",

@@ -7,9 +7,9 @@
 f_c, C_link) and accelerometer mounts (xyz + rpy in the link frame) and biases in place of the
 configured ones, and the identified link inertias (π, 10 per body, Pinocchio's order) that
 :meth:`sea_multilink.robot.SeaRobot.from_yaml` writes into its model. Values a file marks
-unobservable are not applied (the config's value stays). This module sits below the robot
-(it needs only the config); the identification layer writes the files
-(identification/results.py).
+unobservable are not applied (the config's value stays). This module sits below
+``SeaRobot`` inside the robot package (it needs only the config); the identification layer
+writes the files (identification/results.py).
 """
 
 from __future__ import annotations
