@@ -3,6 +3,7 @@ separate process on 127.0.0.1 (docs/rig.md)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -23,7 +24,8 @@ from udp_proxy import Proxy
 from sea_multilink.cli import main
 from sea_multilink.errors import InputError, RigConnectionError
 from sea_multilink.estimation.estimates_file import read_estimates
-from sea_multilink.estimation.estimator import estimate_log
+from sea_multilink.estimation.estimator import OnlineEstimator, estimate_log
+from sea_multilink.experiments.force_step import force_step_estimator
 from sea_multilink.experiments.plans import ExperimentPlan, plan
 from sea_multilink.log import read_log, read_meta
 from sea_multilink.measurement import Measurement
@@ -31,6 +33,7 @@ from sea_multilink.rig import timing
 from sea_multilink.rig.driver import DeviceDescription, Driver
 from sea_multilink.rig.protocol import COMMAND, MEASUREMENT, START, WireFormat, parse_address
 from sea_multilink.rig.runner import COMPLETED, RunnerSettings, run_experiment, side_path
+from sea_multilink.rig.safety import SafetyGuard, SafetyLimits
 from sea_multilink.rig.sim_driver import SimDriver
 from sea_multilink.rig.sim_server import SimServer
 from sea_multilink.rig.stream_log import partial_path
@@ -186,6 +189,42 @@ def test_sim_driver_equals_simulator_run(robot: SeaRobot, plant: SeaRobot, seven
     assert side_path(run.log, "timing").exists()
 
 
+def test_force_step_runs_one_estimator(robot: SeaRobot, plant: SeaRobot, tmp_path: Path) -> None:
+    """The force-step controller reads the estimator the runner records: one filter stepped
+    once per tick (not the controller's and the runner's), and the same commands as the
+    simulator's run of the same controller with its own estimator."""
+    base = plan(robot, "force-step")
+    stepped: list[OnlineEstimator] = []
+
+    def counted() -> OnlineEstimator:
+        est = base.make_estimator()  # type: ignore[misc]
+        step = est.step
+
+        def count(meas: Measurement):  # type: ignore[no-untyped-def]
+            stepped.append(est)
+            return step(meas)
+
+        est.step = count  # type: ignore[method-assign]
+        return est
+
+    exp = dataclasses.replace(base, make_estimator=counted)
+    settings = RunnerSettings(realtime=False, max_duration=0.4, watchdog=2.0)
+    run = run_experiment(robot, SimDriver(plant, exp.q0, contacts=True), exp,
+                         tmp_path / "log.csv", settings)  # fmt: skip
+    assert run.completed and run.ticks == 200
+    in_loop = [e for e in stepped if e is stepped[-1]]
+    assert len(in_loop) == 200  # one step per tick of the one estimator the loop built
+    log = read_log(run.log, robot)
+    est = read_estimates(run.estimates, robot.joint_names)  # type: ignore[arg-type]
+    offline = estimate_log(robot, log, force_step_estimator(robot).settings)
+    for key in ("q", "ddq", "tau_de", "tau_mob"):
+        np.testing.assert_array_equal(est[key], offline[key], err_msg=key)
+    sim = Simulator(plant, contacts=True)
+    sim.reset(q0=exp.q0)
+    result = sim.run(base.make_controller(), 0.4)
+    np.testing.assert_array_equal(log.tau_m, result.tau_m_applied)
+
+
 @pytest.mark.parametrize("name", ["force-step", "calibration", "excitation"])
 def test_every_experiment_runs_through_the_cli(
     name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
@@ -299,6 +338,45 @@ def test_start_pose_checked(robot: SeaRobot, seven: ExperimentPlan, tmp_path: Pa
     run = run_experiment(robot, drv, seven, tmp_path / "log.csv", FAST)
     assert run.stop_reason.startswith("start pose") and drv.commands[-1].tolist() == [0.0]
     assert run.ticks == 0
+
+
+def test_guard_first_pass_never_passes_a_fault(robot: SeaRobot, seven: ExperimentPlan) -> None:
+    """The plain-float first pass says "fine" exactly when the numpy checks find nothing,
+    over random faults: NaN, ±inf, joint limits, deflection, sensor ranges (also an infinite
+    limit: a joint without limits, a joint without torque sensor)."""
+    rng = np.random.default_rng(3)
+    lim = SafetyLimits.of(robot)
+    unlimited = SafetyLimits(np.full(robot.n, -np.inf), np.full(robot.n, np.inf),
+                             lim.max_deflection, lim.torque_limit, lim.acc_range,
+                             np.full(robot.n, np.inf))  # fmt: skip
+    values = [np.nan, np.inf, -np.inf, 0.0, 1.0, -1.0]
+    decided = {True: 0, False: 0}
+    for limits in (lim, unlimited):
+        guard = SafetyGuard(robot, limits)
+        for _ in range(3000):
+            m = _rest(robot, seven.q0, 0)
+            m.acc[:] = rng.normal(0, 10, m.acc.shape)
+            m.tau_ext_ref[:] = rng.normal(0, 10, robot.n)
+            for arr, scale in ((m.q, 3.0), (m.theta, 0.2), (m.acc, 50.0), (m.tau_ext_ref, 30.0)):
+                if rng.random() < 0.3:  # a fault in this array: a special value or a large one
+                    flat = arr.reshape(-1)
+                    i = rng.integers(flat.size)
+                    flat[i] = values[rng.integers(len(values))] if rng.random() < 0.5 else (
+                        flat[i] + rng.normal(0, scale))  # fmt: skip
+            fine = guard.plainly_fine(m)
+            assert fine == (guard.check_measurement(m) is None) == (_numpy_check(guard, m))
+            decided[fine] += 1
+    assert min(decided.values()) > 500  # both outcomes seen often
+
+
+def _numpy_check(guard: SafetyGuard, m: Measurement) -> bool:
+    """The numpy pass alone (check_measurement without the first pass): True = fine."""
+    fast = guard.plainly_fine
+    try:
+        guard.plainly_fine = lambda meas: False  # type: ignore[method-assign]
+        return guard.check_measurement(m) is None
+    finally:
+        guard.plainly_fine = fast  # type: ignore[method-assign]
 
 
 def test_deadlines_are_absolute(monkeypatch: pytest.MonkeyPatch) -> None:

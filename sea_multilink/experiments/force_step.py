@@ -226,19 +226,27 @@ class ForceStepRun:
     info: dict[str, object] = field(default_factory=dict)
 
 
+def force_step_estimator(robot: SeaRobot) -> OnlineEstimator:
+    """The online estimator the force-step controller reads: the per-joint filter bank
+    whatever the config's ``estimation.filter``. The force loop's design and its
+    linearisation (loop_analysis.py) are validated on it. With the arm filter the linearised
+    arm3 loop has a pole at s ≈ 0 (+5e-10 rad/s, marginal): not yet analysed, so not used in
+    force control."""
+    return OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="joint"))
+
+
 def force_step_controller(
-    robot: SeaRobot, sc: ForceStepScenario, settings: ForceControlSettings | None = None
+    robot: SeaRobot,
+    sc: ForceStepScenario,
+    settings: ForceControlSettings | None = None,
+    estimator: OnlineEstimator | None = None,
 ) -> ForceController:
     """The force-step controller, on the simulator and on a rig: position control to the
-    press, bump-free switch to force control on the force joint, the step, back; with its
-    own online estimator on ``robot``.
-
-    The estimator is the per-joint filter bank whatever the config's ``estimation.filter``:
-    the force loop's design and its linearisation (loop_analysis.py) are validated on it. With
-    the arm filter the linearised arm3 loop has a pole at s ≈ 0 (+5e-10 rad/s, marginal):
-    not yet analysed, so not used in force control.
+    press, bump-free switch to force control on the force joint, the step, back. It steps
+    ``estimator`` once per call (default: its own :func:`force_step_estimator` on
+    ``robot``; a rig runner gives it the one it records, so that one filter runs per tick).
     """
-    estimator = OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="joint"))
+    estimator = estimator if estimator is not None else force_step_estimator(robot)
     return ForceController(
         robot, sc.q_ref(), sc.tau_ref, sc.force_mask, sc.K_env, estimator,
         settings or ForceControlSettings(),

@@ -11,12 +11,18 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from sea_multilink.errors import InputError
-from sea_multilink.experiments.force_step import force_step_controller, force_step_scenario
+from sea_multilink.estimation.estimator import OnlineEstimator
+from sea_multilink.experiments.force_step import (
+    force_step_controller,
+    force_step_estimator,
+    force_step_scenario,
+)
 from sea_multilink.experiments.scenarios import SCENARIOS, scenario_controller
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
@@ -25,6 +31,16 @@ FloatArray = NDArray[np.float64]
 
 #: Experiments a rig can run (``sea-multilink rig run --experiment``).
 EXPERIMENTS = ("seven-stage", "force-step", "calibration", "excitation")
+
+Controller = Callable[[Measurement], FloatArray]
+
+
+class ControllerFactory(Protocol):
+    """Makes a fresh controller (``Measurement -> τ_m`` [N·m]). A controller that reads an
+    online estimator steps the one it is given (once per call), else builds its own; one
+    that reads none ignores the argument."""
+
+    def __call__(self, estimator: OnlineEstimator | None = None) -> Controller: ...
 
 
 @dataclass(frozen=True)
@@ -36,31 +52,45 @@ class ExperimentPlan:
         q0: start pose [rad] (n,): the rig must be there (at rest) when it starts.
         contacts: the plates are in place (False: remove them).
         duration: run time [s].
-        make_controller: a fresh controller (``Measurement -> τ_m`` [N·m]) per run.
+        make_controller: a fresh controller per run (:class:`ControllerFactory`).
         info: what the experiment planned (stage times, joint, ...), for the log's metadata.
+        make_estimator: for a controller that reads an online estimator, the estimator it
+            reads (None: the controller reads none). A runner that records estimates builds
+            this one, gives it to ``make_controller`` and records it, so that one estimator
+            runs per tick, not the controller's and the runner's.
     """
 
     name: str
     q0: FloatArray
     contacts: bool
     duration: float
-    make_controller: Callable[[], Callable[[Measurement], FloatArray]]
+    make_controller: ControllerFactory
     info: dict[str, object] = field(default_factory=dict)
+    make_estimator: Callable[[], OnlineEstimator] | None = None
 
 
 def plan(robot: SeaRobot, name: str, **kw: float) -> ExperimentPlan:
     """The plan of experiment ``name`` on ``robot`` (``kw``: the scenario's keywords)."""
     if name == "force-step":
         sc = force_step_scenario(robot, **kw)  # type: ignore[arg-type]
+
+        def force_controller(estimator: OnlineEstimator | None = None) -> Controller:
+            return force_step_controller(robot, sc, estimator=estimator)
+
         return ExperimentPlan(
-            name, sc.q_start.copy(), True, sc.duration, lambda: force_step_controller(robot, sc),
+            name, sc.q_start.copy(), True, sc.duration, force_controller,
             {"joint": robot.joint_names[sc.joint], "preload": sc.preload, "step": sc.step,
              "t_switch": sc.t_switch, "t_step": sc.t_step, "t_release": sc.t_release},
+            lambda: force_step_estimator(robot),
         )  # fmt: skip
     if name not in SCENARIOS:
         raise InputError(f"unknown experiment {name!r}; experiments are {list(EXPERIMENTS)}")
     scenario = SCENARIOS[name](robot, **kw)
+
+    def position_controller(estimator: OnlineEstimator | None = None) -> Controller:
+        return scenario_controller(robot, scenario)  # the motor PD reads no estimator
+
     return ExperimentPlan(
-        name, scenario.q0.copy(), scenario.contacts, scenario.duration,
-        lambda: scenario_controller(robot, scenario), dict(scenario.info),
+        name, scenario.q0.copy(), scenario.contacts, scenario.duration, position_controller,
+        dict(scenario.info),
     )  # fmt: skip

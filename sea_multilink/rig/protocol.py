@@ -33,6 +33,7 @@ the reason (counted by the drivers, never applied).
 
 from __future__ import annotations
 
+import math
 import struct
 import zlib
 from dataclasses import dataclass
@@ -91,6 +92,7 @@ class WireFormat:
         }
         self._bits_n = 1 << np.arange(n, dtype=np.int64)
         self._bits_s = 1 << np.arange(n_sensors, dtype=np.int64)
+        self._all_n, self._all_s = (1 << n) - 1, (1 << n_sensors) - 1  # masks: every sample
 
     # ------------------------------------------------------------------ encoding
     def _seal(self, kind: int, seq: int, t_ns: int, body: bytes, flags: int = 0) -> bytes:
@@ -100,19 +102,30 @@ class WireFormat:
 
     def measurement(self, seq: int, t_ns: int, meas: Measurement, flags: int = 0) -> bytes:
         """The measurement datagram of tick ``seq`` at device time ``t_ns`` [ns]."""
-        acc_ok = np.asarray(np.isfinite(meas.acc).reshape(self.ns, 3).all(axis=1), dtype=bool)
-        ref_ok = np.isfinite(meas.tau_ext_ref)
-        acc = np.where(acc_ok[:, None], meas.acc, 0.0).ravel()
-        ref = np.where(ref_ok, meas.tau_ext_ref, 0.0)
+        # plain floats into struct (a numpy array unpacked with * costs a numpy scalar each)
+        acc_rows = meas.acc.tolist()
+        ref = meas.tau_ext_ref.tolist()
+        acc: list[float] = []
+        acc_mask = ref_mask = 0
+        for i, row in enumerate(acc_rows):
+            if all(math.isfinite(a) for a in row):
+                acc += row
+                acc_mask |= 1 << i
+            else:
+                acc += (0.0, 0.0, 0.0)
+        for j, r in enumerate(ref):
+            if math.isfinite(r):
+                ref_mask |= 1 << j
+            else:
+                ref[j] = 0.0
         body = self._meas_body.pack(
-            *meas.q, *meas.theta, *acc, int(self._bits_s[acc_ok].sum()), *ref,
-            int(self._bits_n[ref_ok].sum()),
-        )  # fmt: skip
+            *meas.q.tolist(), *meas.theta.tolist(), *acc, acc_mask, *ref, ref_mask
+        )
         return self._seal(MEASUREMENT, seq, t_ns, body, flags)
 
     def command(self, seq: int, t_ns: int, tau_m: FloatArray) -> bytes:
         """The command datagram answering measurement ``seq`` (τ_m [N·m], (n,))."""
-        return self._seal(COMMAND, seq, t_ns, self._cmd_body.pack(*tau_m))
+        return self._seal(COMMAND, seq, t_ns, self._cmd_body.pack(*tau_m.tolist()))
 
     def control(self, kind: int, seq: int = 0) -> bytes:
         """A start or stop datagram."""
@@ -138,17 +151,21 @@ class WireFormat:
 
     def read_measurement(self, packet: Packet, meas: Measurement) -> None:
         """Fill ``meas`` from a measurement packet (NaN where the masks say no sample)."""
-        n, ns = self.n, self.ns
-        v = self._meas_body.unpack_from(packet.data, HEADER_SIZE)
+        n, ns, data = self.n, self.ns, packet.data
         meas.t = packet.t_ns * 1e-9
-        meas.q[:] = v[:n]
-        meas.theta[:] = v[n : 2 * n]
-        i = 2 * n + 3 * ns
-        acc_mask, ref_mask = int(v[i]), int(v[-1])
-        meas.acc[:] = np.reshape(v[2 * n : i], (ns, 3))
-        meas.acc[(acc_mask & self._bits_s) == 0] = np.nan
-        meas.tau_ext_ref[:] = v[i + 1 : i + 1 + n]
-        meas.tau_ext_ref[(ref_mask & self._bits_n) == 0] = np.nan
+        enc = np.frombuffer(data, "<f8", 2 * n, HEADER_SIZE)
+        meas.q[:] = enc[:n]
+        meas.theta[:] = enc[n:]
+        i = HEADER_SIZE + 16 * n  # accelerometers, then their mask, then τ_ext_ref and its mask
+        meas.acc[:] = np.frombuffer(data, "<f4", 3 * ns, i).reshape(ns, 3)
+        (acc_mask,) = _MASK.unpack_from(data, i + 12 * ns)
+        if acc_mask != self._all_s:
+            meas.acc[(acc_mask & self._bits_s) == 0] = np.nan
+        i += 12 * ns + 4
+        meas.tau_ext_ref[:] = np.frombuffer(data, "<f4", n, i)
+        (ref_mask,) = _MASK.unpack_from(data, i + 4 * n)
+        if ref_mask != self._all_n:
+            meas.tau_ext_ref[(ref_mask & self._bits_n) == 0] = np.nan
 
     def read_command(self, packet: Packet) -> FloatArray:
         """τ_m [N·m] (n,) of a command packet."""

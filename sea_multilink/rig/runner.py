@@ -137,13 +137,24 @@ def _check_device(robot: SeaRobot, desc: DeviceDescription) -> None:
         )
 
 
+def _estimator(robot: SeaRobot, experiment: ExperimentPlan) -> OnlineEstimator:
+    """The estimator a run records: the one the experiment's controller reads, if it reads
+    one, else the config's."""
+    make = experiment.make_estimator
+    return make() if make is not None else OnlineEstimator(robot)
+
+
 def warm_up(robot: SeaRobot, experiment: ExperimentPlan) -> None:
     """Run a throwaway controller and estimator once at the start pose, so that compiling
     or loading the kernels (seconds) happens before the clock starts, not in tick 0."""
     meas = DeviceDescription.of(robot).empty_measurement()
     meas.t, meas.q[:], meas.theta[:], meas.acc[:] = 0.0, experiment.q0, experiment.q0, 0.0
-    experiment.make_controller()(meas)
-    OnlineEstimator(robot).step(meas)
+    est = _estimator(robot, experiment)
+    if experiment.make_estimator is not None:
+        experiment.make_controller(est)(meas)  # steps est
+    else:
+        experiment.make_controller()(meas)
+        est.step(meas)
 
 
 def run_experiment(
@@ -168,8 +179,11 @@ def run_experiment(
     ref_idx = [
         robot.joint_names.index(c.split(".", 1)[1]) for c in header if c.startswith("tau_ext_ref.")
     ]
-    controller = experiment.make_controller()
-    est = OnlineEstimator(robot) if s.estimator else None
+    # one estimator per tick: the controller's, when it reads one (it steps it), else the
+    # runner's own; the runner steps either through lost ticks (prediction only)
+    shared = experiment.make_estimator is not None
+    est = _estimator(robot, experiment) if s.estimator or shared else None
+    controller = experiment.make_controller(est) if shared else experiment.make_controller()
     limits = SafetyLimits.of(
         robot, torque_limit=None if s.torque_limit is None else np.array(s.torque_limit)
     )
@@ -253,13 +267,13 @@ def run_experiment(
                 for lost in range(last_tick + 1, tick):  # lost on the wire: prediction only
                     gap.t = t_first + lost * Ts
                     e = est.step(gap)
-                    for _, attr in ONLINE_FIELDS:
-                        series[attr][lost] = getattr(e, attr)
-                    t_est[lost] = gap.t
-                e = est.step(meas)
-                for _, attr in ONLINE_FIELDS:
-                    series[attr][tick] = getattr(e, attr)
-            problem = guard.check_command(controller(meas), cmd)
+                    if s.estimator:
+                        for _, attr in ONLINE_FIELDS:
+                            series[attr][lost] = getattr(e, attr)
+                        t_est[lost] = gap.t
+                if not shared:
+                    est.step(meas)
+            problem = guard.check_command(controller(meas), cmd)  # steps a shared estimator
             if problem is not None:
                 reason = f"safety: {problem} at tick {tick}"
                 break
@@ -267,6 +281,10 @@ def run_experiment(
             sent = time.perf_counter_ns()
             cpu = (time.thread_time_ns() - got_cpu) * 1e-9
             # ---- bookkeeping after the command is out
+            if est is not None and s.estimator:
+                e = est.out
+                for _, attr in ONLINE_FIELDS:
+                    series[attr][tick] = getattr(e, attr)
             t_est[tick] = meas.t
             q_rec[tick] = meas.q
             deadline = clock.deadline_ns(tick) if s.realtime else wake
@@ -310,7 +328,7 @@ def run_experiment(
             timing_path = timing_file.finish()
             est_path = None
             filled = np.isfinite(t_est)
-            if est is not None and filled.any():
+            if s.estimator and est is not None and filled.any():
                 last = int(np.nonzero(filled)[0][-1]) + 1
                 sl = {a: v[:last] for a, v in series.items()}
                 sl.update(offline_fields(q_rec[:last], Ts))

@@ -5,10 +5,18 @@ zero torque and closes the log. Checked per measurement: encoders finite and wit
 joint limits (+ ``joint_margin``), spring deflection |θ - q| below ``max_deflection``,
 accelerometer and torque-sensor samples within their range (+ 1 %; NaN is "no sample", an
 infinity is a fault). Per command: finite; clipped to ±torque_limit per joint.
+
+Speed: the guard runs every tick, and a dozen numpy calls on vectors of a few elements cost
+more than the comparisons themselves (tens of µs on a busy machine). A first pass over plain
+Python floats (:meth:`SafetyGuard.plainly_fine`) decides the common case, everything fine;
+only when it finds anything at all does the numpy pass run, which decides and names the fault.
+The first pass never passes a measurement the second would stop (tested on random faults), so
+the decision is the second pass's.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -70,8 +78,34 @@ class SafetyGuard:
         self.sensors = robot.sensor_names
         self.limits = limits
         self.clipped = 0  # ticks with at least one command clipped
+        # the limits as plain floats for plainly_fine; an infinite limit becomes the largest
+        # float, so that an infinite reading still fails the comparison
+        big = float(np.finfo(float).max)
+
+        def floats(a: FloatArray) -> list[float]:
+            return np.clip(a, -big, big).tolist()  # type: ignore[no-any-return]
+
+        self._q_lo, self._q_hi = floats(limits.q_lower), floats(limits.q_upper)
+        self._defl = floats(limits.max_deflection)
+        self._acc = floats(np.repeat(limits.acc_range, 3))
+        self._ref = floats(limits.ref_range)
+        self._cmd_limit = limits.torque_limit.tolist()
+
+    def plainly_fine(self, meas: Measurement) -> bool:
+        """True when every check passes, on plain floats (a NaN fails ``lo <= x <= hi`` and
+        passes ``not abs(x) > r``: a missing encoder stops, a missing sensor sample does not).
+        False means "look closer" (:meth:`check_measurement`)."""
+        q, theta = meas.q.tolist(), meas.theta.tolist()
+        for x, th, lo, hi, d in zip(q, theta, self._q_lo, self._q_hi, self._defl, strict=True):
+            if not (lo <= x <= hi and abs(th - x) <= d):
+                return False
+        samples = meas.acc.ravel().tolist() + meas.tau_ext_ref.tolist()
+        return not any(abs(a) > r for a, r in zip(samples, self._acc + self._ref, strict=True))
 
     def check_measurement(self, meas: Measurement) -> str | None:
+        """The reason to stop (a sentence), or None when the measurement is fine."""
+        if self.plainly_fine(meas):
+            return None
         lim = self.limits
         q, theta = meas.q, meas.theta
         if not (np.isfinite(q).all() and np.isfinite(theta).all()):
@@ -112,9 +146,11 @@ class SafetyGuard:
     def check_command(self, tau_m: FloatArray, out: FloatArray) -> str | None:
         """Clip ``tau_m`` into ``out``; the reason to stop if it is not n finite numbers."""
         cmd = np.asarray(tau_m, dtype=float)
-        if cmd.shape != out.shape or not np.isfinite(cmd).all():
+        values = cmd.tolist()
+        if cmd.shape != out.shape or not all(math.isfinite(x) for x in values):
             return f"controller returned {cmd.tolist()}; expected {out.size} finite torques"
-        np.clip(cmd, -self.limits.torque_limit, self.limits.torque_limit, out=out)
-        if (out != cmd).any():
+        clipped = [min(max(x, -lim), lim) for x, lim in zip(values, self._cmd_limit, strict=True)]
+        out[:] = clipped
+        if clipped != values:
             self.clipped += 1
         return None
