@@ -2,7 +2,7 @@
 ``rig-sim`` running as a separate process on 127.0.0.1 (docs/rig.md).
 
     python benchmarks/bench_rig.py [--robot paper_rig] [--ticks 10000] [--spin 0]
-                                   [--rt-priority P] [--cpus 1]
+                                   [--rt-priority P] [--cpus 1] [--sim-cpus 0]
 
 The runner runs the excitation experiment in real time (absolute deadlines) for ``--ticks``
 ticks: every tick reads the measurement datagram, runs the estimator (EKF bank, DE, MOB,
@@ -43,11 +43,12 @@ ROOT = Path(__file__).resolve().parents[1]
 PCT = ("50", "90", "99", "99.9")
 
 
-def start_rig_sim(robot: str) -> tuple[subprocess.Popen[str], int]:
+def start_rig_sim(robot: str, cpus: str | None) -> tuple[subprocess.Popen[str], int]:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    pin = ["--cpus", cpus] if cpus else []
     proc = subprocess.Popen(
         [sys.executable, "-m", "sea_multilink", "rig-sim", robot, "--port", "0",
-         "--experiment", "excitation"],
+         "--experiment", "excitation", *pin],
         stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, env=env, text=True,
     )  # fmt: skip
     assert proc.stderr is not None
@@ -85,6 +86,7 @@ def main() -> None:
     p.add_argument("--spin", type=float, default=0.0, help="busy-wait before a deadline [s]")
     p.add_argument("--rt-priority", type=int, default=None)
     p.add_argument("--cpus", default=None, help="CPU affinity, e.g. 1")
+    p.add_argument("--sim-cpus", default=None, help="rig-sim's CPU affinity, e.g. 0")
     args = p.parse_args()
     robot = SeaRobot.from_yaml(args.robot)
     Ts = robot.config.Ts
@@ -95,7 +97,7 @@ def main() -> None:
         max_duration=args.ticks * Ts,
     )  # fmt: skip
     load0 = os.getloadavg()
-    proc, port = start_rig_sim(args.robot)
+    proc, port = start_rig_sim(args.robot, args.sim_cpus)
     try:
         with tempfile.TemporaryDirectory() as tmp:
             drv = UdpDriver(DeviceDescription.of(robot), f"udp://127.0.0.1:{port}",
@@ -130,7 +132,8 @@ def main() -> None:
     s = run.timing_summary
     print(
         f"robot {args.robot}, Ts = {Ts * 1e3:g} ms, {run.ticks} ticks ({run.stop_reason}), "
-        f"UDP to rig-sim on 127.0.0.1, full estimator, spin {args.spin * 1e6:.0f} µs"
+        f"UDP to rig-sim on 127.0.0.1, full estimator, spin {args.spin * 1e6:.0f} µs, "
+        f"runner CPUs {args.cpus or 'any'}, rig-sim CPUs {args.sim_cpus or 'any'}"
     )
     for note in run.notes:
         print(note)
@@ -155,7 +158,8 @@ def main() -> None:
     )
     print(
         f"anchor: Pinocchio RNEA {rnea_us:.1f} µs; estimator step alone "
-        f"{statistics.median(reps):.1f} µs (median of 3 passes over the run's ticks)"
+        f"{statistics.median(reps):.1f} µs (median of 3 passes over the run's ticks; filter "
+        f"{est.settings.filter}, offset {est.settings.offset}, sweeps {est.settings.sweeps})"
     )
     c = run.counters
     print(f"packets: accepted {c['accepted']}, lost {c['lost']}, dropped "

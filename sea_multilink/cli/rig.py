@@ -22,6 +22,7 @@ from sea_multilink.rig.driver import DeviceDescription, Driver
 from sea_multilink.rig.runner import COMPLETED, RunnerSettings, run_experiment
 from sea_multilink.rig.sim_driver import SimDriver
 from sea_multilink.rig.sim_server import SimServer
+from sea_multilink.rig.timing import realtime_setup
 from sea_multilink.rig.udp_driver import UdpDriver
 from sea_multilink.robot import SeaRobot
 
@@ -99,6 +100,8 @@ def cmd_rig_sim(args: argparse.Namespace) -> int:
         robot, q0=q0, contacts=contacts, seed=args.seed, host=args.host, port=args.port,
         allow=args.allow, command_timeout=args.command_timeout, idle_timeout=args.idle_timeout,
     )  # fmt: skip
+    for note in realtime_setup(None, set(args.cpus) if args.cpus else None):
+        print(f"rig-sim: {note}", file=sys.stderr)
     try:
         server.serve_forever()
     except KeyboardInterrupt:
@@ -138,4 +141,6 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     sim.add_argument("--seed", type=int, default=None)
     sim.add_argument("--command-timeout", type=float, default=0.02, help="[s] before holding")
     sim.add_argument("--idle-timeout", type=float, default=2.0, help="[s] to end a session")
+    sim.add_argument("--cpus", type=_cpus, default=None,
+                     help="CPU affinity, e.g. 0 (away from the runner's CPU)")  # fmt: skip
     sim.set_defaults(func=cmd_rig_sim)
