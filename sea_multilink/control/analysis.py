@@ -85,11 +85,9 @@ def linear_loop(
 
     def tick(x: FloatArray, tau_d: float = 0.0) -> FloatArray:
         filt = comp.DisturbanceFilter(dis_cutoff_ratio * wl, Ts, 1)
-        filt._started = True
-        filt.rest[0] = x[6]
+        filt.set_state(x[6:7])
         obs = MotorDisturbanceObserver(Jmv, dob_cutoff, Ts)
-        obs._started = True
-        obs.z[0] = x[4]
+        obs.set_state(x[4:5])
         q, dq, th, dth = x[:4]
         tau_sp = Kv * (th - q)
         ddq = (tau_sp - K_env * q) / J_link

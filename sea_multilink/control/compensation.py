@@ -111,6 +111,12 @@ class DisturbanceFilter:
         """The next ``step`` starts the filter on its input."""
         self._started = False
 
+    def set_state(self, rest: FloatArray) -> None:
+        """Continue from the filter state ``rest`` [N·m] (n,) (a linearisation's operating
+        point) instead of starting on the next input."""
+        self.rest[:] = rest
+        self._started = True
+
     def step(self, tau_dis: FloatArray, K_env: FloatArray, q: FloatArray) -> FloatArray:
         """Replace ``tau_dis`` [N·m] in place by the filtered split; returns it."""
         tmp = self._tmp

@@ -57,6 +57,12 @@ class MotorDisturbanceObserver:
         self._started = False
         self.d_hat[:] = 0.0
 
+    def set_state(self, z: FloatArray) -> None:
+        """Continue from the filter state ``z`` [N·m] (a linearisation's operating point)
+        instead of starting from d̂ = 0 at the next update."""
+        self.z[:] = z
+        self._started = True
+
     def update(self, tau_m: FloatArray, tau_sp: FloatArray, dtheta: FloatArray) -> FloatArray:
         """Advance one tick and return d̂ [N·m] (the array is reused).
 
