@@ -13,14 +13,22 @@ import pytest
 from sea_multilink.control import resonance_ratio as rr
 from sea_multilink.control.force import ForceController, ForceControlSettings
 from sea_multilink.errors import InputError
-from sea_multilink.estimation.estimator import OnlineEstimator
+from sea_multilink.estimation.estimator import EstimatorSettings, OnlineEstimator
 from sea_multilink.experiments.force_step import (
     UNSTABLE_OSCILLATION,
     ForceStepRun,
+    force_step_controller,
+    force_step_scenario,
     run_force_step,
+    sim_variant,
     simulated_stable,
 )
-from sea_multilink.experiments.loop_analysis import linearise_force_step, plant_matrices
+from sea_multilink.experiments.loop_analysis import (
+    linearise_force_step,
+    linearise_loop,
+    operating_pose,
+    plant_matrices,
+)
 from sea_multilink.log import read_log, write_log
 from sea_multilink.robot import SeaRobot
 
@@ -184,3 +192,23 @@ def test_a_second_order_sensor_filter_is_two_states_per_axis():
     np.testing.assert_allclose(np.sort_complex(got), np.sort_complex(expect), rtol=1e-9)
     assert np.allclose(Af[2:, :2], 0) and np.allclose(Af[:2, 2:], 0)  # one block per axis
     assert lin2.stable  # 250 Hz, second order: still stable with the fixed loop
+
+
+def test_the_arm_filter_is_linearised_with_its_own_state():
+    """ForceController.memory() holds the state of the filter the estimator runs. With the
+    arm filter (arm3's default) the linearised loop used to show modes at exactly z = 1: the
+    unused bank's state, held constant, while the arm filter's state was left out. Now no
+    mode sits at z = 1 and the dominant mode is the bank's within 1 %."""
+    robot = _arm3()
+    sc = force_step_scenario(robot)
+    dominant = {}
+    for kind in ("joint", "arm"):
+        est = OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter=kind))
+        controller = force_step_controller(robot, sc, NOW, estimator=est)
+        plant = sim_variant(robot)
+        t_op = 0.5 * (sc.t_step + sc.t_release)
+        lin = linearise_loop(controller, plant, operating_pose(plant, sc), t_op)
+        assert lin.stable, kind
+        assert np.min(np.abs(lin.z - 1.0)) > 1e-6, kind  # no held, uncoupled state
+        dominant[kind] = lin.s[np.argmax(lin.s.real)]
+    assert abs(dominant["arm"] - dominant["joint"]) < 0.01 * abs(dominant["joint"])

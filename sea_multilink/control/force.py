@@ -183,7 +183,7 @@ class ForceController:
         if pv.theta_prev is None or fv.theta_prev is None:
             raise InputError("ForceController.memory(): call the controller once first")
         return {
-            "ekf.x": self.estimator.ekf.x,
+            "filter.x": self.estimator.filter_state,
             "theta_prev": pv.theta_prev,
             "dtheta": pv.dtheta,
             "force.theta_prev": fv.theta_prev,

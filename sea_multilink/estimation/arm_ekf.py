@@ -74,7 +74,7 @@ class ArmEKF:
         self.R = np.asarray(R, float)
         self.tree = tree
         self.joint, self.col = joint, col
-        self.x = np.zeros((n, 4))  # view: self._xf.reshape(n, 4)
+        self.x = np.zeros((n, 4))  # (q, q̇, q̈, q⃛) per joint, always updated in place
         self.P = np.zeros((N, N))
         # measurement layout (n, m) -> state columns
         self._h = np.zeros((n, m))
@@ -99,7 +99,7 @@ class ArmEKF:
 
     def initialise(self, x0: FloatArray, P0_blocks: FloatArray) -> None:
         """x0 (n, 4); P0_blocks (n, 4, 4): block-diagonal initial covariance."""
-        self.x = np.array(x0, float).reshape(self.n, 4)
+        self.x[:] = np.asarray(x0, float).reshape(self.n, 4)
         self.P = scipy.linalg.block_diag(*P0_blocks)
         self._trace.clear()
 

@@ -259,11 +259,17 @@ class OnlineEstimator:
         P0 = np.zeros((n, 4, 4))
         P0[:, 0, 0] = self.robot.link_encoder_step**2
         P0[:, 1, 1], P0[:, 2, 2], P0[:, 3, 3] = np.square(INITIAL_STD)
-        self.ekf.x, self.ekf.P = x0, P0
+        self.ekf.x[:], self.ekf.P[:] = x0, P0  # in place: callers may hold views
         if self.arm is not None:
             self.arm.initialise(x0, P0)
         self._theta_last[:] = np.where(np.isfinite(meas.theta), meas.theta, x0[:, 0])
         self._started = True
+
+    @property
+    def filter_state(self) -> FloatArray:
+        """The state (q, q̇, q̈, q⃛) per joint, (n, 4), of the filter in use (the arm filter or
+        the per-joint bank): a view that the next step updates in place."""
+        return self.arm.x if self.arm is not None else self.ekf.x
 
     @property
     def observer_q(self) -> FloatArray:

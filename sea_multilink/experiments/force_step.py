@@ -228,10 +228,11 @@ class ForceStepRun:
 
 def force_step_estimator(robot: SeaRobot) -> OnlineEstimator:
     """The online estimator the force-step controller reads: the per-joint filter bank
-    whatever the config's ``estimation.filter``. The force loop's design and its
-    linearisation (loop_analysis.py) are validated on it. With the arm filter the linearised
-    arm3 loop has a pole at s ≈ 0 (+5e-10 rad/s, marginal): not yet analysed, so not used in
-    force control."""
+    whatever the config's ``estimation.filter``: the force loop's design, its tables in
+    docs/control.md and its simulated robustness grids are measured with it. (The arm filter
+    gives the same linearised loop on arm3, dominant mode at -12.9 rad/s:
+    tests/test_loop_analysis.py; the "marginal pole" noted before was the linearisation
+    holding the unused bank's state while the arm filter ran.)"""
     return OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="joint"))
 
 
