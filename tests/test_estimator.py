@@ -11,7 +11,6 @@ from sea_multilink.estimation.estimates_file import read_estimates, write_estima
 from sea_multilink.estimation.estimator import EstimatorSettings, estimate_log
 from sea_multilink.estimation.metrics import evaluate, lag_seconds, noise_rms
 from sea_multilink.estimation.tuning import match_observer_gains
-from sea_multilink.experiments.scenarios import run_scenario, seven_stage
 from sea_multilink.log import write_log
 
 
@@ -28,17 +27,18 @@ def test_lag_recovers_a_known_delay():
 
 
 @pytest.fixture(scope="module")
-def rig():
+def rig(rig_seven_stage, rig_seven_stage_estimates):
+    """The rig's seven-stage run (tests/conftest.py), the estimates with the observer gains
+    matched to DE's noise, the matching's noise target and the unmatched estimates."""
     robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
-    res = run_scenario(robot, seven_stage(robot))
-    est = estimate_log(robot, res.log)
+    res, est = rig_seven_stage, rig_seven_stage_estimates
     k_o, g_r, target = match_observer_gains(robot, res.log, est)
     matched = estimate_log(
         robot,
         res.log,
         EstimatorSettings.from_config(robot, mob_gain=k_o.tolist(), rtob_cutoff=g_r.tolist()),
     )
-    return robot, res, matched, target
+    return robot, res, matched, target, est
 
 
 def _row(rows, quantity, method):
@@ -49,7 +49,7 @@ def test_direct_estimate_meets_the_papers_figures(rig):
     """Paper rig, seven stages, the paper's sensor specs: DE with the EKF within ±0.16 N·m of
     the true τ_ext over all stages and no more than 2 ms behind it while pressing; MOB and
     RTOB at DE's noise level lag visibly and show false torque in free vibration (stage 6)."""
-    _, res, est, _ = rig
+    _, res, est, _, _ = rig
     rows = evaluate(est, res.log, res.meta["stages"])
     de, mob, rtob = (_row(rows, "tau_ext", m) for m in ("de", "mob", "rtob"))
     assert de.max_truth <= 0.16
@@ -62,15 +62,24 @@ def test_direct_estimate_meets_the_papers_figures(rig):
 
 
 def test_matched_gains_give_des_noise_level(rig):
-    _, res, est, target = rig
-    Ts = res.log.Ts
+    """The matching's target is DE's noise, measured independently of the smoother it uses:
+    in the two stationary stages (1 and 7, contact-free, past 0.2 s of settling) the truth is
+    known, so DE's error against it is its noise (and a constant bias, removed by the std).
+    MOB and RTOB, re-run by the online estimator at the matched gains, carry that noise."""
+    _, res, est, target, unmatched = rig
+    Ts, t, stages = res.log.Ts, res.log.t, res.meta["stages"]
+    err = est["tau_de"] - res.log.truth.tau_ext
+    for s in (0, 6):
+        still = (t > stages[s][0] + 0.2) & (t < stages[s][1])
+        np.testing.assert_allclose(np.std(err[still], axis=0), target, rtol=0.10)
     for attr in ("tau_mob", "tau_rtob"):
         np.testing.assert_allclose(noise_rms(est[attr], Ts), target, rtol=0.05)
-    np.testing.assert_allclose(noise_rms(est["tau_de"], Ts), target, rtol=1e-9)
+    # the observers' gains do not touch DE: the matched run's DE is the unmatched one
+    np.testing.assert_array_equal(est["tau_de"], unmatched["tau_de"])
 
 
 def test_estimates_file_round_trip(rig, tmp_path):
-    robot, _, est, _ = rig
+    robot, _, est, _, _ = rig
     path = write_estimates(tmp_path / "est.csv", est)
     back = read_estimates(path, robot.joint_names)
     np.testing.assert_array_equal(back.t, est.t)
@@ -78,9 +87,8 @@ def test_estimates_file_round_trip(rig, tmp_path):
         np.testing.assert_array_equal(back[name], arr)
 
 
-def test_cli_estimate_then_evaluate(tmp_path, capsys):
-    robot = SeaRobot.from_yaml("arm3", calibrated=False)
-    res = run_scenario(robot, seven_stage(robot))
+def test_cli_estimate_then_evaluate(tmp_path, capsys, arm3_seven_stage):
+    res = arm3_seven_stage
     log_path = write_log(tmp_path / "log.csv", res.log.ticks(0, 1500), meta=res.meta)
     out = tmp_path / "est.csv"
     assert (
@@ -96,14 +104,13 @@ def test_cli_estimate_then_evaluate(tmp_path, capsys):
     assert "sweeps" in capsys.readouterr().err
 
 
-def test_a_real_rigs_log_without_truth_or_reference(tmp_path, capsys):
+def test_a_real_rigs_log_without_truth_or_reference(tmp_path, capsys, rig_seven_stage):
     """What a real rig logs (no true.* columns, no reference sensor, sparse accelerometer
     samples) estimates and evaluates without the truth; metrics needing it are nan."""
     import dataclasses
 
     robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
-    res = run_scenario(robot, seven_stage(robot))
-    log = res.log.ticks(0, 1200)
+    log = rig_seven_stage.log.ticks(0, 1200)
     acc = log.acc.copy()
     acc[1::2] = np.nan  # a 250 Hz accelerometer on a 500 Hz loop
     rig_log = dataclasses.replace(log, acc=acc, truth=None, tau_ext_ref=None)
@@ -117,6 +124,7 @@ def test_a_real_rigs_log_without_truth_or_reference(tmp_path, capsys):
     assert "tau_ext  de     joint" in text and "no stage times" in text
 
 
+@pytest.mark.slow
 def test_the_main_job_writes_everything_and_the_report(tmp_path, capsys):
     """The README's first command (``sea-multilink run``) on the rig: estimation, identification
     and control parts, every file saved, the report holding all their sections."""

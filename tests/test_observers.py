@@ -33,7 +33,6 @@ from sea_multilink.estimation.observers import (
     direct_estimate_batch,
     lowpass_coefficients,
 )
-from sea_multilink.experiments.scenarios import run_scenario, seven_stage
 
 GAIN = 40.0  # [1/s] observer gain / cutoff used throughout (the config's default)
 ROBOTS = ("paper_rig", "arm3")
@@ -46,9 +45,9 @@ def robots() -> dict[str, SeaRobot]:
 
 
 @pytest.fixture(scope="module")
-def runs(robots):
-    """The seven-stage run of each robot (simulated once per module)."""
-    return {name: run_scenario(r, seven_stage(r)) for name, r in robots.items()}
+def runs(rig_seven_stage, arm3_seven_stage):
+    """The seven-stage run of each robot (tests/conftest.py: simulated once per session)."""
+    return {"paper_rig": rig_seven_stage, "arm3": arm3_seven_stage}
 
 
 def lowpass_reference(x, gain, Ts, method="foh"):

@@ -9,18 +9,16 @@ import pytest
 
 from sea_multilink import InputError, SeaRobot
 from sea_multilink.estimation.estimates_file import write_estimates
-from sea_multilink.estimation.estimator import estimate_log
-from sea_multilink.experiments.scenarios import run_scenario, seven_stage
 from sea_multilink.log import write_log
 from sea_multilink.viz.plots import plot_external_torque, plot_link_state, save_figure
 from sea_multilink.viz.report import write_report
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def run(tmp_path_factory, rig_seven_stage, rig_seven_stage_estimates):
+    """The rig's seven-stage run and its estimates (tests/conftest.py), and as files."""
     robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
-    res = run_scenario(robot, seven_stage(robot))
-    est = estimate_log(robot, res.log)
+    res, est = rig_seven_stage, rig_seven_stage_estimates
     run_dir = tmp_path_factory.mktemp("run")
     write_log(run_dir / "log.csv", res.log, meta={**res.meta, "config": "paper_rig"})
     write_estimates(run_dir / "estimates.csv", est)

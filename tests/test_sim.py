@@ -10,7 +10,7 @@ from pinocchio_reference import specific_force as pinocchio_specific_force
 from sea_multilink import SeaRobot, SimulationError
 from sea_multilink.config import RobotConfig
 from sea_multilink.control import MotorPositionPD
-from sea_multilink.experiments.scenarios import excitation, run_scenario, seven_stage
+from sea_multilink.experiments.scenarios import excitation, run_scenario
 from sea_multilink.sim import Measurement, Simulator, zero_torque
 
 
@@ -116,9 +116,9 @@ def test_coulomb_friction_sticks_without_chattering():
 
 
 @pytest.fixture(scope="module")
-def rig_run():
-    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
-    return robot, run_scenario(robot, seven_stage(robot))
+def rig_run(rig_seven_stage):
+    """The rig's seven-stage run (tests/conftest.py)."""
+    return SeaRobot.from_yaml("paper_rig", calibrated=False), rig_seven_stage
 
 
 def test_link_side_equation_holds_on_true_columns(rig_run):
