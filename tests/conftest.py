@@ -79,3 +79,28 @@ def rig_seven_stage_estimates(rig_seven_stage: SimulationResult) -> EstimateSeri
     """The online estimator (config defaults) over the rig's seven-stage run, read-only."""
     robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     return _read_only(estimate_log(robot, rig_seven_stage.log))  # type: ignore[no-any-return]
+
+
+def rig_table4() -> dict[str, float]:
+    """The paper's Table 4 (and K, section 5) as the bundled paper_rig config and URDF hold
+    them, their one home (tests/test_robot.py checks that home against the paper's numbers):
+    K, J_m, f_v, f_c, C_link from the config's joint; J_link = M(q) (constant: one joint
+    about a vertical-plane axis) and mgl_x, mgl_y from the URDF's gravity torque
+    g(q) = mgl_x sin q - mgl_y cos q (Eq. 6)."""
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
+    return {
+        "K": float(robot.K[0]),
+        "J_link": float(robot.mass_matrix([0.3])[0, 0]),
+        "mgl_x": float(robot.gravity_torque([np.pi / 2])[0]),
+        "mgl_y": float(-robot.gravity_torque([0.0])[0]),
+        "C_link": float(robot.C_link[0]),
+        "J_m": float(robot.J_m[0]),
+        "f_v": float(robot.f_v[0]),
+        "f_c": float(robot.f_c[0]),
+    }
+
+
+@pytest.fixture(scope="session")
+def table4() -> dict[str, float]:
+    """:func:`rig_table4`, read-only."""
+    return ReadOnlyDict(rig_table4())

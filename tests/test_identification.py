@@ -5,14 +5,11 @@ result files and apply_calibration."""
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from sea_multilink.errors import IdentificationError
-from sea_multilink.experiments.identification_runs import (
-    PAPER_RIG_TABLE4,
-    run_excitation,
-    run_stiffness,
-)
+from sea_multilink.experiments.identification_runs import run_excitation, run_stiffness
 from sea_multilink.identification import link_dynamics as ld
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import identify_dynamics
@@ -46,10 +43,28 @@ def test_regressor_times_parameters_is_rnea(name: str) -> None:
         )
 
 
+def pinocchio_base_rank(robot: SeaRobot, states: int = 40, seed: int = 5) -> int:
+    """The number of base parameters computed without link_dynamics: the rank (numpy SVD,
+    a gap of ~15 decades on the bundled robots) of Pinocchio's joint-torque regressor of a
+    model built afresh from the URDF, with one C_link column per joint (τ_j += C_link_j q̇_j),
+    stacked over random states."""
+    model = pin.buildModelFromUrdf(str(robot.urdf_path))
+    model.gravity.linear = np.asarray(robot.config.gravity, float)
+    data = model.createData()
+    rng = np.random.default_rng(seed)
+    rows = []
+    for _ in range(states):
+        q, v, a = rng.uniform(-np.pi, np.pi, (3, model.nv))
+        Y = np.atleast_2d(pin.computeJointTorqueRegressor(model, data, q, v, a))
+        rows.append(np.hstack([Y, np.diag(v)]))
+    s = np.linalg.svd(np.vstack(rows), compute_uv=False)
+    return int(np.sum(s > 1e-9 * s[0]))
+
+
 def test_base_parameters_rank(rig: SeaRobot, arm3: SeaRobot) -> None:
     # one revolute joint about a fixed axis: Izz, m c_x, m c_y (gravity) and C_link
     b1 = ld.base_parameters(rig)
-    assert b1.rank == 4
+    assert b1.rank == 4 == pinocchio_base_rank(rig)
     # the base regressor reproduces the full one: Y x = Y_I β(x) at fresh states
     b = ld.base_parameters(arm3)
     rng = np.random.default_rng(1)
@@ -115,9 +130,11 @@ def test_too_gentle_data_raises_naming_cond_and_parameters(arm3: SeaRobot) -> No
     assert len(fit.left_at_prior) >= 5 and all("URDF prior" in s for s in fit.left_at_prior)
 
 
-def test_too_gentle_rig_data_raises(rig: SeaRobot) -> None:
+def test_too_gentle_rig_data_raises(rig: SeaRobot, table4: dict[str, float]) -> None:
     q, dq, ddq = (a[:, 0] for a in _gentle_states(rig))
-    tau = ld.rig_regressor(q, dq, ddq) @ np.array([0.3867, 9.7868, -0.0341, 0.0161])
+    tau = ld.rig_regressor(q, dq, ddq) @ np.array(
+        [table4[k] for k in ("J_link", "mgl_x", "mgl_y", "C_link")]
+    )
     tau = tau + np.random.default_rng(0).normal(0, 0.02, tau.shape)
     with pytest.raises(IdentificationError) as e:
         ld.fit_rig_link(q, dq, ddq, tau)
@@ -146,9 +163,13 @@ def rig_logs(rig: SeaRobot) -> dict[str, object]:
     }
 
 
-def test_rig_parameters_recovered(rig: SeaRobot, rig_logs: dict[str, object]) -> None:
+def test_rig_parameters_recovered(
+    rig: SeaRobot, rig_logs: dict[str, object], table4: dict[str, float]
+) -> None:
+    """The simulated plant's own parameters (Table 4, from the config: tests/conftest.py)
+    recovered from an excitation log, validated on another (other trajectory and seed)."""
     stiff = identify_stiffness(rig_logs["stiffness"], 0)  # type: ignore[arg-type]
-    assert abs(stiff.K / 280.0 - 1) < 0.01
+    assert abs(stiff.K / table4["K"] - 1) < 0.01
     res = identify_dynamics(
         rig,
         rig_logs["excitation"],  # type: ignore[arg-type]
@@ -157,11 +178,11 @@ def test_rig_parameters_recovered(rig: SeaRobot, rig_logs: dict[str, object]) ->
     )
     p = res.joints[0].params
     for k in ("J_link", "mgl_x", "mgl_y"):
-        assert abs(p[k].value / PAPER_RIG_TABLE4[k] - 1) < 0.02, k
-    assert abs(p["C_link"].value / PAPER_RIG_TABLE4["C_link"] - 1) < 0.20
+        assert abs(p[k].value / table4[k] - 1) < 0.02, k
+    assert abs(p["C_link"].value / table4["C_link"] - 1) < 0.20
     for k in ("J_m", "f_v", "f_c"):
-        assert abs(p[k].value / PAPER_RIG_TABLE4[k] - 1) < 0.10, k
-    assert abs(p["K"].value / 280.0 - 1) < 0.01
+        assert abs(p[k].value / table4[k] - 1) < 0.10, k
+    assert abs(p["K"].value / table4["K"] - 1) < 0.01
     v = res.validation["joint"]
     assert v["link"]["relative_rms"] < 0.02
     assert res.link_parameters is not None
@@ -209,10 +230,15 @@ def test_result_file_and_apply_calibration(
     np.testing.assert_allclose(x, res.link_parameters[:10])  # type: ignore[index]
 
 
-def test_cli_excite_and_identify(tmp_path, capsys) -> None:
+def test_cli_excite_and_identify(
+    tmp_path, capsys, rig_logs: dict[str, object], table4: dict[str, float]
+) -> None:
+    """excite writes a trajectory and simulates it; identify fits it and validates on an
+    independent log (the module's validation run: another trajectory, another noise seed)."""
     import argparse
 
     from sea_multilink.cli.identification import register
+    from sea_multilink.log import write_log
 
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers(dest="command", required=True))
@@ -225,11 +251,12 @@ def test_cli_excite_and_identify(tmp_path, capsys) -> None:
     run("excite", "paper_rig", "--out", str(traj), "--maxiter", "3", "--simulate", str(log))
     header = traj.read_text().splitlines()[0]
     assert header == "t,q_d.joint,dq_d.joint,ddq_d.joint"
+    val = write_log(tmp_path / "val.csv", rig_logs["validation"])  # type: ignore[arg-type]
     out = tmp_path / "calibration" / "paper_rig" / "dynamics.yaml"
-    run("identify", "paper_rig", str(log), "--validate", str(log), "--out", str(out))
+    run("identify", "paper_rig", str(log), "--validate", str(val), "--out", str(out))
     data = read_result(out)
-    assert data["sources"]["log"] == str(log)
-    assert abs(data["joints"]["joint"]["J_link"]["value"] / PAPER_RIG_TABLE4["J_link"] - 1) < 0.02
+    assert data["sources"]["log"] == str(log) and data["sources"]["validate"] == str(val)
+    assert abs(data["joints"]["joint"]["J_link"]["value"] / table4["J_link"] - 1) < 0.02
     assert "wrote" in capsys.readouterr().out
     for side in ("link", "motor"):  # Figure 14 beside the result file
         assert (out.parent / f"dynamics_validation_{side}.png").stat().st_size > 10_000
@@ -242,7 +269,12 @@ def test_arm3_validation_error_below_2_percent(arm3: SeaRobot) -> None:
     L1 = run_excitation(arm3, e1.scenario(), seed=1).log
     L2 = run_excitation(arm3, e2.scenario(), seed=2).log
     res = identify_dynamics(arm3, L1, validate=L2)
-    assert res.base["rank"] == 18 and res.base["consistent"]
+    # base parameters, by count (Khalil-Gautier grouping): link 1 turns about a fixed
+    # vertical axis, only its Izz acts (1); links 2 and 3 each lose Iyy, m c_z and m, grouped
+    # into the links before them (10 - 3 = 7 each); one C_link per joint: 1 + 7 + 7 + 3 = 18,
+    # which Pinocchio's regressor rank confirms independently
+    assert res.base["rank"] == 1 + 7 + 7 + 3 == pinocchio_base_rank(arm3)
+    assert res.base["consistent"]
     for v in res.validation.values():
         assert v["link"]["relative_rms"] < 0.02
     for j, name in enumerate(arm3.joint_names):
