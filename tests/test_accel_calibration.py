@@ -32,6 +32,14 @@ def _errors(true: SeaRobot, est, k: int) -> tuple[float, float, float]:
     return float(np.linalg.norm(dp_obs)), ang, float(np.max(np.abs(est.bias - gt.bias[k])))
 
 
+def _edge_ticks(Ts: float) -> int:
+    """Ticks left out at each end of a log: the settling time of the calibration's zero-phase
+    filter, a 4th-order Butterworth at 10 Hz, whose slowest poles decay at
+    σ = 2π·10·sin(π/8) 1/s, to a residue of 1e-5: ln(1e5) / σ ≈ 0.479 s."""
+    sigma = 2 * math.pi * 10.0 * math.sin(math.pi / 8)
+    return math.ceil(math.log(1e5) / sigma / Ts)
+
+
 def _run(robot: SeaRobot, joint: str, seed: int) -> SeaLog:
     sc = calibration(robot, joint=joint, seconds_per_joint=10.0)
     return run_scenario(robot, sc, seed=seed).log
@@ -73,7 +81,9 @@ def test_mount_and_bias_within_tolerance(name: str, sensor: str) -> None:
     log = _run(true, true.joint_names[true.sensor_joint_index[k]], seed=5 + k)
     est = calibrate_accelerometer(nominal, log, sensor)
     dp, ang, db = _errors(true, est, k)
-    assert est.n_used >= 4900
+    # a clean run: all but the edges are used, and at most 1 % more (5σ outliers) left out
+    used_max = log.n_ticks - 2 * _edge_ticks(log.Ts)
+    assert used_max - 0.01 * log.n_ticks <= est.n_used <= used_max
     if sensor == "acc_link1":
         # vertical yaw axis, fixed in space: the heading about the axis (theta_S) and the
         # position along it (d_S) are structurally unobservable from yaw alone (reported, no
@@ -159,7 +169,8 @@ def test_cli_calibrate(tmp_path, capsys) -> None:
 
     robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     log = tmp_path / "cal.csv"
-    write_log(log, _run(robot, "joint", seed=4))
+    run = _run(robot, "joint", seed=4)
+    write_log(log, run)
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers(dest="command", required=True))
     out = tmp_path / "calibration" / "paper_rig" / "acc.yaml"
@@ -170,9 +181,9 @@ def test_cli_calibrate(tmp_path, capsys) -> None:
     data = read_result(out)
     assert data["kind"] == "sea_multilink.accelerometer"
     assert data["parameters"]["d_S"]["observable"] is False
-    settle = math.ceil(0.4788 / robot.config.Ts)  # the 10 Hz filter's settling time
-    assert data["samples"]["used"] == 5500 - 2 * settle
-    assert data["samples"]["edge"] == 2 * settle and data["samples"]["missing"] == 0
+    edge = 2 * _edge_ticks(robot.config.Ts)  # both ends
+    assert data["samples"]["used"] == run.n_ticks - edge
+    assert data["samples"]["edge"] == edge and data["samples"]["missing"] == 0
     assert "d_S: unobservable" in capsys.readouterr().out
     assert (out.parent / "acc_residuals.png").stat().st_size > 10_000  # residual figure
 

@@ -7,6 +7,7 @@ import functools
 
 import numpy as np
 import pytest
+from conftest import rig_table4
 from scipy import signal
 
 from sea_multilink.control import resonance_ratio as rr
@@ -18,7 +19,10 @@ from sea_multilink.estimation.estimator import OnlineEstimator
 from sea_multilink.experiments.force_step import ForceStepRun, run_force_step
 from sea_multilink.robot import SeaRobot
 
-RIG = dict(K=280.0, J_link=0.3867, J_m=0.3577, K_env=280.0)
+_T4 = rig_table4()  # Table 4 from its one home, the paper_rig config and URDF
+K, J_LINK = _T4["K"], _T4["J_link"]
+#: the rig's loop: plate stiffness k r² (the config's plate, touched 0.5 m from the axis)
+RIG = dict(K=K, J_link=J_LINK, J_m=_T4["J_m"], K_env=1120.0 * 0.5**2)
 
 
 @functools.cache
@@ -34,14 +38,14 @@ def _run(name: str = "paper_rig", friction: float = 1.0, **settings: object) -> 
 
 
 def test_paper_gains():
-    g = rr.design([280.0], [0.3867], [280.0])
-    w = np.sqrt(280.0 / 0.3867)
+    g = rr.design([K], [J_LINK], [RIG["K_env"]])
+    w = np.sqrt(K / J_LINK)
     np.testing.assert_allclose(g.omega_link, w)
-    np.testing.assert_allclose(g.K_P, w**2 / 280.0)
+    np.testing.assert_allclose(g.K_P, w**2 / K)
     np.testing.assert_allclose(g.K_D, 4 * w)
-    np.testing.assert_allclose(g.K_r, 5 / 0.3867)
+    np.testing.assert_allclose(g.K_r, 5 / J_LINK)
     np.testing.assert_allclose(g.K_q, 0.0, atol=1e-12)
-    np.testing.assert_allclose(rr.characteristic_polynomial(280.0, 0.3867, g), np.poly([-w] * 4))
+    np.testing.assert_allclose(rr.characteristic_polynomial(K, J_LINK, g), np.poly([-w] * 4))
 
 
 def _plant_poles(poles_design=rr.PAPER_POLES, Ts=2e-5):
@@ -81,7 +85,7 @@ def test_other_pole_location():
     p, w = _plant_poles(poles_design=(0.7, 0.7, 0.7, 0.7))
     ref = np.poly([-0.7 * w] * 4)
     assert np.abs(np.poly(p).real / ref - 1.0).max() < 0.02
-    g = rr.design([280.0], [0.3867], [280.0], (0.7,) * 4)
+    g = rr.design([K], [J_LINK], [RIG["K_env"]], (0.7,) * 4)
     assert g.K_q[0] != 0.0  # the fourth gain (link velocity) is needed off -ω_link
 
 
