@@ -14,8 +14,9 @@ from pinocchio_reference import specific_force as pinocchio_specific_force
 from sea_multilink import SeaRobot
 from sea_multilink.estimation.ekf import discretise
 from sea_multilink.estimation.estimator import EstimatorSettings, OnlineEstimator, measurements_of
+from sea_multilink.estimation.offsets import OffsetPropagator
 from sea_multilink.experiments.scenarios import excitation, run_scenario
-from sea_multilink.sensors.accel_model import predict_specific_force
+from sea_multilink.sensors.accel_model import SensorGeometry, predict_specific_force
 
 
 def test_discretisation_is_exact():
@@ -42,58 +43,69 @@ def arm_log():
     return robot, run_scenario(robot, excitation(robot, duration=1.0)).log
 
 
-def _filterpy_reference(robot, log, est: OnlineEstimator, ticks: int):
+def _filterpy_reference(robot, log, settings: EstimatorSettings, ticks: int):
     """Joints filtered one by one, base to tip, each by filterpy's ExtendedKalmanFilter,
-    each seeing its upstream joints' posteriors of this tick."""
-    n = robot.n
-    geom = est.geometry
-    bank = est.ekf
+    each seeing its upstream joints' posteriors of this tick. Built from public pieces only:
+    the model from the config (A, Q by :func:`discretise`; R from the encoder step and the
+    accelerometers' noise and resolution; z = [q_j, the specific force of each sensor on link
+    j]), h by :func:`predict_specific_force` with an :class:`OffsetPropagator` of its own.
+    With measured offsets, a sensor's variance adds its upstream sensor's (its a_P carries
+    that sensor's white noise). It starts where the online estimator stands after its first
+    tick (public ``ekf.x``, ``ekf.P``); returns the states of ticks 1 .. ticks-1."""
+    n, Ts = robot.n, robot.config.Ts
+    geom = SensorGeometry.from_robot(robot)
+    offsets = OffsetPropagator(robot, geom, settings.offset)
+    accs = robot.config.accelerometers
+    sensors = [np.nonzero(geom.joint == j)[0] for j in range(n)]  # each link's sensors
+    var = np.array([a.noise**2 + a.resolution**2 / 12.0 for a in accs])  # per axis
+    if settings.offset == "measured":  # a_P from the upstream sensor carries its noise too
+        up = offsets.upstream_sensor[geom.joint]
+        var = var + np.where(up >= 0, var[np.maximum(up, 0)], 0.0)
+    R = [
+        np.diag([robot.link_encoder_step[j] ** 2 / 12.0, *np.repeat(var[sj], 3)])
+        for j, sj in enumerate(sensors)
+    ]
+    at = measurements_of(log)
+    first = OnlineEstimator(robot, settings)
+    first.step(at(0))
     filters = []
     for j in range(n):
-        f = ExtendedKalmanFilter(dim_x=4, dim_z=est.m)
-        f.F, f.Q = bank.A[j].copy(), bank.Q[j].copy()
+        f = ExtendedKalmanFilter(dim_x=4, dim_z=1 + 3 * len(sensors[j]))
+        f.F, f.Q = discretise(Ts, float(settings.jerk_psd[j]))
+        f.x = first.ekf.x[j].reshape(4, 1).copy()
+        f.P = first.ekf.P[j].copy()
         filters.append(f)
-    at = measurements_of(log)
-    out = np.zeros((ticks, n, 4))
-    for k in range(ticks):
+    out = np.zeros((ticks - 1, n, 4))
+    for k in range(1, ticks):
         meas = at(k)
-        if k == 0:
-            est._initialise(meas)
-            for j, f in enumerate(filters):
-                f.x = est.ekf.x[j].reshape(4, 1).copy()
-                f.P = est.ekf.P[j].copy()
-        est._measurements(meas)  # the same z and mask as the bank
+        assert np.isfinite(meas.q).all() and np.isfinite(meas.acc).all()  # all rows used
         for f in filters:
             f.predict()
         X = np.array([f.x.ravel() for f in filters])
         for j, f in enumerate(filters):
-            est.offsets.update(X[:, 0], X[:, 1], X[:, 2], meas.acc)
-            off = est.offsets
+            offsets.update(X[:, 0], X[:, 1], X[:, 2], meas.acc)
+            w_P, dw_P, a_P = offsets.w_P.copy(), offsets.dw_P.copy(), offsets.a_P.copy()
             prior = X.copy()
-            prior[j] = f.x.ravel()
-            used = est._used[j]
-            sel = np.nonzero(used)[0]
 
-            def model(x, j=j, prior=prior, off=off, sel=sel):
+            def model(x, j=j, prior=prior, w_P=w_P, dw_P=dw_P, a_P=a_P):
                 xs = prior.copy()
                 xs[j] = x.ravel()
-                h_acc, H_acc = predict_specific_force(geom, xs, off.w_P, off.dw_P, off.a_P)
-                h = np.zeros(est.m)
-                H = np.zeros((est.m, 4))
-                h[0], H[0, 0] = x.ravel()[0], 1.0
-                for s in np.nonzero(geom.joint == j)[0]:
-                    c = slice(est._col[s], est._col[s] + 3)
-                    h[c], H[c, :3] = h_acc[s], H_acc[s]
-                return h[sel], H[sel]
+                h_acc, H_acc = predict_specific_force(geom, xs, w_P, dw_P, a_P)
+                h = np.concatenate([[x.ravel()[0]], *(h_acc[s] for s in sensors[j])])
+                H = np.vstack(
+                    [[1.0, 0, 0, 0], *(np.pad(H_acc[s], ((0, 0), (0, 1))) for s in sensors[j])]
+                )
+                return h, H
 
+            z = np.concatenate([[meas.q[j]], *(meas.acc[s] for s in sensors[j])])
             f.update(
-                est._z[j, sel].reshape(-1, 1),
+                z.reshape(-1, 1),
                 lambda x, model=model: model(x)[1],
                 lambda x, model=model: model(x)[0].reshape(-1, 1),
-                R=np.diag(est._R[j, sel]),
+                R=R[j],
             )
             X[j] = f.x.ravel()
-        out[k] = X
+        out[k - 1] = X
     return out
 
 
@@ -104,17 +116,14 @@ def test_bank_equals_filterpy_filtering_base_to_tip(arm_log):
     robot, log = arm_log
     ticks = 300
     ref = _filterpy_reference(
-        robot,
-        log,
-        OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="joint", sweeps=3)),
-        ticks,
+        robot, log, EstimatorSettings.from_config(robot, filter="joint", sweeps=3), ticks
     )
     at = measurements_of(log)
     for sweeps, tol in ((3, 1e-10), (2, None)):
         est = OnlineEstimator(
             robot, EstimatorSettings.from_config(robot, filter="joint", sweeps=sweeps)
         )
-        got = np.array([est.step(at(k)) and est.ekf.x.copy() for k in range(ticks)])
+        got = np.array([est.step(at(k)) and est.ekf.x.copy() for k in range(ticks)])[1:]
         if tol is not None:
             np.testing.assert_allclose(got, ref, atol=tol, rtol=tol)
         else:
