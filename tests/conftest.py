@@ -35,20 +35,20 @@ class ReadOnlyDict(dict[str, Any]):
     __ior__ = _refuse  # type: ignore[assignment]
 
 
-def _read_only(value: Any) -> Any:
+def read_only(value: Any) -> Any:
     """``value`` with its arrays read-only, its lists as tuples and its dicts read-only
     (:class:`ReadOnlyDict`), through dataclasses (frozen or not) and nested containers."""
     if isinstance(value, np.ndarray):
         value.setflags(write=False)
         return value
     if isinstance(value, list | tuple):
-        return tuple(_read_only(v) for v in value)
+        return tuple(read_only(v) for v in value)
     if isinstance(value, dict):
-        return ReadOnlyDict({k: _read_only(v) for k, v in value.items()})
+        return ReadOnlyDict({k: read_only(v) for k, v in value.items()})
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         for f in dataclasses.fields(value):
             v = getattr(value, f.name)
-            frozen = _read_only(v)
+            frozen = read_only(v)
             if frozen is not v:
                 object.__setattr__(value, f.name, frozen)
         return value
@@ -59,7 +59,7 @@ def _seven_stage(name: str) -> SimulationResult:
     """The seven-stage run of config ``name`` with the config's noise seed (as the CLI and
     every test that built it did: ``run_scenario(robot, seven_stage(robot))``)."""
     robot = SeaRobot.from_yaml(name, calibrated=False)
-    return _read_only(run_scenario(robot, seven_stage(robot)))  # type: ignore[no-any-return]
+    return read_only(run_scenario(robot, seven_stage(robot)))  # type: ignore[no-any-return]
 
 
 @pytest.fixture(scope="session")
@@ -78,7 +78,7 @@ def arm3_seven_stage() -> SimulationResult:
 def rig_seven_stage_estimates(rig_seven_stage: SimulationResult) -> EstimateSeries:
     """The online estimator (config defaults) over the rig's seven-stage run, read-only."""
     robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
-    return _read_only(estimate_log(robot, rig_seven_stage.log))  # type: ignore[no-any-return]
+    return read_only(estimate_log(robot, rig_seven_stage.log))  # type: ignore[no-any-return]
 
 
 def rig_table4() -> dict[str, float]:

@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import read_only
 
 from sea_multilink.config import load_config
 from sea_multilink.estimation.offsets import OffsetPropagator
@@ -43,6 +44,13 @@ def _edge_ticks(Ts: float) -> int:
 def _run(robot: SeaRobot, joint: str, seed: int) -> SeaLog:
     sc = calibration(robot, joint=joint, seconds_per_joint=10.0)
     return run_scenario(robot, sc, seed=seed).log
+
+
+@pytest.fixture(scope="module")
+def rig_log() -> SeaLog:
+    """The rig's calibration run (10 s of the joint moving), read-only: one log for the tests
+    whose claims (d_S unobservable, bad samples counted, the CLI's files) hold on any."""
+    return read_only(_run(SeaRobot.from_yaml("paper_rig", calibrated=False), "joint", seed=4))  # type: ignore[no-any-return]
 
 
 def test_model_matches_accel_model() -> None:
@@ -110,9 +118,9 @@ def test_mount_and_bias_within_tolerance(name: str, sensor: str) -> None:
     assert db < 0.005, db
 
 
-def test_d_S_unobservable_on_the_rig() -> None:
+def test_d_S_unobservable_on_the_rig(rig_log: SeaLog) -> None:
     robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
-    log = _run(robot, "joint", seed=1)
+    log = rig_log
     est = calibrate_accelerometer(robot, log, "acc", mode="dh")
     i = est.names.index("d_S")
     assert not est.observable[i] and np.isnan(est.std_error[i])
@@ -125,9 +133,9 @@ def test_d_S_unobservable_on_the_rig() -> None:
     assert not res.params["d_S"].observable
 
 
-def test_saturated_and_missing_samples_left_out_and_counted() -> None:
+def test_saturated_and_missing_samples_left_out_and_counted(rig_log: SeaLog) -> None:
     robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
-    log = _run(robot, "joint", seed=2)
+    log = rig_log
     acc = log.acc.copy()
     acc[100:150, 0, :] = np.nan  # dropout
     acc[3000:3010, 0, 1] = robot.config.accelerometers[0].range  # clipped at +range
@@ -160,7 +168,7 @@ def test_calibration_file_applies_to_config(tmp_path) -> None:
     np.testing.assert_allclose(geom.bias[k], est.bias, atol=1e-12)
 
 
-def test_cli_calibrate(tmp_path, capsys) -> None:
+def test_cli_calibrate(tmp_path, capsys, rig_log: SeaLog) -> None:
     import argparse
 
     from sea_multilink.cli.identification import register
@@ -169,7 +177,7 @@ def test_cli_calibrate(tmp_path, capsys) -> None:
 
     robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
     log = tmp_path / "cal.csv"
-    run = _run(robot, "joint", seed=4)
+    run = rig_log
     write_log(log, run)
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers(dest="command", required=True))

@@ -135,6 +135,7 @@ def test_init_user_urdf_layout_locking_and_refusals(tmp_path: Path) -> None:
         init_robot("../evil", urdf, tmp_path)
 
 
+@pytest.mark.slow
 def test_init_robot_runs_the_main_job(tmp_path: Path) -> None:
     urdf = tmp_path / "user_arm.urdf"
     urdf.write_text(USER_URDF)
@@ -147,6 +148,7 @@ def test_init_robot_runs_the_main_job(tmp_path: Path) -> None:
     assert (run_dir / "estimates.csv").is_file() and (run_dir / "report.html").is_file()
 
 
+@pytest.mark.slow
 def test_calibration_loop_closes_on_its_own_directory(tmp_path: Path) -> None:
     """init → simulate calibration → calibrate → simulate excitation → identify → estimate,
     no path edited: the results land in the config's calibration directory and the next
