@@ -39,6 +39,7 @@ def test_rr_comp_beyond_its_bounds_is_a_failure(
         SeaRobot.from_yaml("paper_rig", calibrated=False), tmp_path, failures=failures
     )
     assert "settling inf" in text and "rr without compensation" in text  # explained
+    assert "pole design: poles 1 × ω_link" in text  # designed on the linearised loop
     assert bool(failures) == failed
     if failed:
         assert "rr+comp missed its bounds" in failures[0] and "--poles" in failures[0]

@@ -264,7 +264,8 @@ def run_control(
                 f"{RR_COMP_MAX_OVERSHOOT:g}), steady-state error {m.steady_state_error:.1f} % "
                 f"(max {RR_COMP_MAX_STEADY_STATE_ERROR:g}), settling {m.settling_time:.3g} s. "
                 f"The loop is unstable or poorly damped at poles {list(settings['poles'])} on "
-                "this robot: see `sea-multilink control ROBOT` and docs/control.md"
+                "this robot: `sea-multilink control ROBOT` prints the pole design; try slower "
+                "poles with `sea-multilink run ROBOT --poles P P P P` (docs/control.md)"
             )
     atomic_write_text(run_dir / "control.txt", text + "\n")
     return text
