@@ -18,8 +18,8 @@ import numpy as np
 from sea_multilink.config import DhMount, load_config
 from sea_multilink.errors import IdentificationError
 from sea_multilink.experiments.identification_runs import (
-    PAPER_RIG_TABLE4,
     as_recorded,
+    rig_truth,
     run_excitation,
     run_stiffness,
     uncalibrated,
@@ -49,7 +49,7 @@ def rig_table() -> None:
     print("| parameter | truth | identified | std error | error | allowed |")
     print("|---|---|---|---|---|---|")
     allowed = {"K": 1, "J_link": 2, "mgl_x": 2, "mgl_y": 2, "C_link": 20}
-    for k, truth in PAPER_RIG_TABLE4.items():
+    for k, truth in rig_truth(rig).items():
         v = p[k]
         err = 100 * (v.value / truth - 1)
         print(

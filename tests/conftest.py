@@ -21,6 +21,7 @@ import pytest
 
 from sea_multilink import SeaRobot
 from sea_multilink.estimation.estimator import EstimateSeries, estimate_log
+from sea_multilink.experiments.identification_runs import rig_truth
 from sea_multilink.experiments.scenarios import run_scenario, seven_stage
 from sea_multilink.sim.simulator import SimulationResult
 
@@ -83,21 +84,8 @@ def rig_seven_stage_estimates(rig_seven_stage: SimulationResult) -> EstimateSeri
 
 def rig_table4() -> dict[str, float]:
     """The paper's Table 4 (and K, section 5) as the bundled paper_rig config and URDF hold
-    them, their one home (tests/test_robot.py checks that home against the paper's numbers):
-    K, J_m, f_v, f_c, C_link from the config's joint; J_link = M(q) (constant: one joint
-    about a vertical-plane axis) and mgl_x, mgl_y from the URDF's gravity torque
-    g(q) = mgl_x sin q - mgl_y cos q (Eq. 6)."""
-    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
-    return {
-        "K": float(robot.K[0]),
-        "J_link": float(robot.mass_matrix([0.3])[0, 0]),
-        "mgl_x": float(robot.gravity_torque([np.pi / 2])[0]),
-        "mgl_y": float(-robot.gravity_torque([0.0])[0]),
-        "C_link": float(robot.C_link[0]),
-        "J_m": float(robot.J_m[0]),
-        "f_v": float(robot.f_v[0]),
-        "f_c": float(robot.f_c[0]),
-    }
+    them, their one home (tests/test_robot.py checks that home against the paper's numbers)."""
+    return rig_truth(SeaRobot.from_yaml("paper_rig", calibrated=False))
 
 
 @pytest.fixture(scope="session")

@@ -7,14 +7,16 @@ trajectory (link and motor dynamics), both contact-free (τ_ext = 0).
   ±f_c that :mod:`sea_multilink.identification.stiffness` fits and removes).
 - :func:`run_excitation`: drive an :class:`~sea_multilink.identification.excitation.Excitation`
   (optimised Fourier series) under the motor-side PD.
-- :data:`PAPER_RIG_TABLE4` and :func:`uncalibrated`: the truth the rig's identification is
-  checked against, and a config as a user writes it before calibration (tests, benchmarks).
+- :func:`rig_truth` and :func:`uncalibrated`: the truth the rig's identification is
+  checked against (read from the robot the log was simulated with), and a config as a user
+  writes it before calibration (tests, benchmarks).
 - :func:`as_recorded`: a simulated log cut as real recordings are, started and stopped
   mid-motion, with a dropout (tests, benchmarks).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import replace
 
@@ -109,17 +111,26 @@ def run_excitation(
     return run_scenario(robot, scenario, seed=seed, progress=progress)
 
 
-#: The paper's rig: K (section 5) and Table 4, the values paper_rig.yaml / .urdf are built from.
-PAPER_RIG_TABLE4 = {
-    "K": 280.0,
-    "J_link": 0.3867,
-    "mgl_x": 9.7868,
-    "mgl_y": -0.0341,
-    "C_link": 0.0161,
-    "J_m": 0.3577,
-    "f_v": 3.7789,
-    "f_c": 3.6459,
-}
+def rig_truth(robot: SeaRobot) -> dict[str, float]:
+    """The single-joint rig's parameters in the paper's form (K, section 5; Table 4) as the
+    robot holds them, their one home (the bundled paper_rig's are Table 4: tests/test_robot.py
+    checks them against the paper): K, J_m, f_v, f_c, C_link from the config's joint; J_link =
+    M(q), constant for one joint; mgl_x, mgl_y from the URDF's gravity torque
+    g(q) = mgl_x sin q - mgl_y cos q (Eq. 6)."""
+    if robot.n != 1:
+        raise InputError(
+            f"rig_truth is for a single-joint rig; '{robot.config.name}' has {robot.n}"
+        )
+    return {
+        "K": float(robot.K[0]),
+        "J_link": float(robot.mass_matrix([0.3])[0, 0]),
+        "mgl_x": float(robot.gravity_torque([math.pi / 2])[0]),
+        "mgl_y": float(-robot.gravity_torque([0.0])[0]),
+        "C_link": float(robot.C_link[0]),
+        "J_m": float(robot.J_m[0]),
+        "f_v": float(robot.f_v[0]),
+        "f_c": float(robot.f_c[0]),
+    }
 
 
 def uncalibrated(cfg: RobotConfig) -> RobotConfig:
