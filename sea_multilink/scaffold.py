@@ -295,10 +295,12 @@ def _substeps(M: FloatArray, K: FloatArray, J_m: FloatArray, Ts: float) -> int:
 
 
 def _child_link(model: pin.Model, jid: int) -> tuple[str, pin.SE3]:
-    """The first body frame a joint carries (its child link) and its placement."""
+    """The first body frame a joint carries (its child link) and its placement (a copy: the
+    binding's ``f.placement`` points into ``model.frames``, which ``addFrame`` reallocates;
+    holding it across an ``addFrame`` read freed memory, NaN now and then)."""
     for f in model.frames:
         if f.parentJoint == jid and f.type == pin.FrameType.BODY:
-            return str(f.name), f.placement
+            return str(f.name), pin.SE3(f.placement)
     raise InputError(f"joint '{model.names[jid]}' carries no link")
 
 
@@ -338,7 +340,7 @@ def _sensors_and_contact(
     q_touch[press] += _TOUCH_ANGLE
     pin.framesForwardKinematics(model, data, q_touch)
     position = data.oMf[fid].translation.copy()
-    point_link = placement.actInv(model.frames[fid].placement.translation)
+    point_link = placement.actInv(np.array(model.frames[fid].placement.translation))
     contact = {
         "link": link,
         "point": point_link,

@@ -180,3 +180,24 @@ def test_identify_refuses_to_replace_a_bundled_robots_results(tmp_path: Path) ->
 
     with pytest.raises(InputError, match="init my_paper_rig --from paper_rig"):
         default_result_path(load_config("paper_rig"), "dynamics.yaml")
+
+
+def test_init_does_not_hold_frames_across_add_frame():
+    """Pinocchio's binding returns frames that point into model.frames; addFrame reallocates
+    it. init held a link placement across an addFrame and, now and then, wrote a contact
+    point of NaN (seen once in CI on TwoDofs). The placement init keeps survives 500 frames
+    added after it and fresh allocations (the former code failed 19 of 20 such trials)."""
+    import pinocchio as pin
+
+    from sea_multilink.scaffold import _child_link
+
+    for _ in range(5):
+        model = pin.buildSampleModelManipulator()
+        jid = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "extra")
+        model.addFrame(pin.Frame("b", jid, pin.SE3(np.eye(3), np.array([0.1, 0.2, 0.3])),
+                                 pin.FrameType.BODY), False)  # fmt: skip
+        _, placement = _child_link(model, jid)
+        for i in range(500):
+            model.addFrame(pin.Frame(f"x{i}", 1, pin.SE3.Random(), pin.FrameType.OP_FRAME))
+        _junk = [np.random.default_rng(i).random(100) for i in range(1000)]
+        np.testing.assert_array_equal(placement.translation, [0.1, 0.2, 0.3])

@@ -271,7 +271,9 @@ class SeaRobot:
         return chain
 
     def _link_frame(self, link: str) -> pin.Frame:
-        return self.model.frames[self.model.getFrameId(link)]
+        """A copy of link's frame: the binding's element points into ``model.frames``, which
+        ``addFrame`` reallocates (a held reference then reads freed memory)."""
+        return pin.Frame(self.model.frames[self.model.getFrameId(link)])
 
     def _add_sensor_frames(self) -> tuple[tuple[int, ...], tuple[int, ...]]:
         frame_ids, joint_index = [], []
