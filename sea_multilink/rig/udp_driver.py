@@ -75,6 +75,7 @@ class UdpDriver:
             "dropped_kind": 0,
             "dropped_sequence": 0,
             "sent": 0,
+            "send_failed": 0,
         }
 
     @property
@@ -113,8 +114,8 @@ class UdpDriver:
         try:
             self._sock.sendto(data, self.peer)
             self._counts["sent"] += 1
-        except OSError:  # e.g. ECONNREFUSED reported for an earlier datagram: keep going
-            pass
+        except OSError:  # e.g. ECONNREFUSED reported for an earlier datagram: keep going,
+            self._counts["send_failed"] += 1  # counted; the watchdog stops a dead link
 
     def _receive(self, timeout: float) -> Packet | None:
         """The next acceptable measurement packet within ``timeout`` [s], else None."""
