@@ -207,6 +207,37 @@ def test_nis_per_sensor_and_per_joint(arm3_log):
     assert arm.nis_encoder[0] == pytest.approx(nu[first] ** 2 / S[first, first])
 
 
+def test_joseph_update_against_numpy(arm3_log):
+    """x⁺ = x + K ν, P⁺ = (I - K H) P (I - K H)ᵀ + K R Kᵀ with K = P Hᵀ S⁻¹, recomputed
+    here with numpy's dense algebra, on a tick with every entry and one with a dropout."""
+    robot, log = arm3_log
+    est = OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="arm"))
+    at = measurements_of(log)
+    for k in range(40):
+        est.step(at(k))
+    arm = est.arm
+    for drop in (False, True):
+        meas = at(40 + drop)
+        if drop:
+            meas.acc[1] = np.nan
+        arm.predict()
+        est._measurements(meas)
+        x_prior, P_prior = arm.x.ravel().copy(), arm.P.copy()
+        x_post, P_post = arm.correct(est._z, est._used)
+        used = est._used.ravel()
+        H = arm._H.reshape(-1, 4 * robot.n)[used]
+        R = np.diag(arm.R.ravel()[used])
+        S = H @ P_prior @ H.T + R
+        K = np.linalg.solve(S, H @ P_prior).T
+        nu = (est._z - arm._h).ravel()[used]
+        IKH = np.eye(4 * robot.n) - K @ H
+        P_ref = IKH @ P_prior @ IKH.T + K @ R @ K.T
+        np.testing.assert_allclose(x_post.ravel(), x_prior + K @ nu, rtol=1e-9, atol=1e-12)
+        scale = np.sqrt(np.outer(np.diag(P_prior), np.diag(P_prior)))
+        np.testing.assert_allclose(P_post / scale, 0.5 * (P_ref + P_ref.T) / scale, atol=1e-9)
+        arm.commit(x_post, P_post)
+
+
 def test_rts_smoother_against_filterpy(rig_log):
     """The smoother's means equal filterpy's rts_smoother over the same forward pass."""
     robot, log = rig_log

@@ -74,6 +74,7 @@ class ArmEKF:
         self.R = np.asarray(R, float)
         self.tree = tree
         self.joint, self.col = joint, col
+        self._model = (*tree.kernel_args, col)  # arm_tick's model
         self.x = np.zeros((n, 4))  # (q, q̇, q̈, q⃛) per joint, always updated in place
         self.P = np.zeros((N, N))
         # measurement layout (n, m) -> state columns
@@ -90,9 +91,9 @@ class ArmEKF:
         self._row_joint = np.repeat(np.arange(n), m)
         self.nis = np.zeros(n)
         self.n_used = np.zeros(n, dtype=np.int64)
-        self.nis_encoder = np.zeros(n)
-        self.nis_accel = np.zeros(len(joint))
         self._nis_groups = np.zeros(n + len(joint))
+        self.nis_encoder = self._nis_groups[:n]  # views: the update writes _nis_groups
+        self.nis_accel = self._nis_groups[n:]
         self.record = record
         self._trace: list[tuple[FloatArray, FloatArray, FloatArray | None]] = []
         self._prior_of_next: FloatArray | None = None
@@ -125,7 +126,7 @@ class ArmEKF:
         sel = used.ravel()
         if not sel.any():  # nothing measured this tick: the posterior is the prior
             self.nis[:], self.n_used[:] = 0.0, 0
-            self.nis_encoder[:], self.nis_accel[:] = 0.0, 0.0
+            self._nis_groups[:] = 0.0
             return self.x.copy(), self.P.copy()
         kernels.joseph_update(
             self.x.ravel(), self.P, z, self._h, self._H, used, self.R, self._row_joint,
@@ -133,9 +134,29 @@ class ArmEKF:
             self._nis_groups,
         )  # fmt: skip
         self.n_used[:] = used.sum(axis=1)
-        self.nis_encoder[:] = self._nis_groups[:n]
-        self.nis_accel[:] = self._nis_groups[n:]
         return self._x_post.reshape(n, 4), self._P_post
+
+    def tick(self, z: FloatArray, used: NDArray[np.bool_]) -> bool:
+        """Prediction, correction on the used entries of z (n, m) and the commit of a finite
+        posterior; returns False (the prior kept) when the posterior had a non-finite entry.
+        Without ``record`` it is one compiled call
+        (:func:`~sea_multilink.estimation.kernels.arm_tick`); with it, the same steps through
+        :meth:`predict`, :meth:`correct` and :meth:`commit`, which records for the smoother."""
+        if not self.record:
+            committed = kernels.arm_tick(
+                self._A_blocks, self._Q_blocks, self.x, self.P, self._model, z, used, self.R,
+                self._row_joint, self._group, self._h, self._H, self._x_post, self._P_post,
+                self.nis, self._nis_groups, self.n_used,
+            )  # fmt: skip
+            return bool(committed)
+        self.predict()
+        x, P = self.correct(z, used)
+        finite = bool(np.isfinite(x).all() and np.isfinite(P).all())
+        if finite:
+            self.commit(x, P)
+        else:
+            self.commit(self.x.copy(), self.P.copy())
+        return finite
 
     def commit(self, x: FloatArray, P: FloatArray) -> None:
         """Accept a posterior from :meth:`correct` (recording it for the smoother)."""

@@ -46,6 +46,7 @@ from numpy.typing import NDArray
 from scipy import signal
 
 from sea_multilink.errors import InputError
+from sea_multilink.estimation import observer_kernels
 
 FloatArray = NDArray[np.float64]
 
@@ -114,38 +115,6 @@ def butterworth_lowpass(
     return np.asarray(b, dtype=np.float64), np.asarray(a, dtype=np.float64)
 
 
-class _Biquad:
-    """n parallel 2nd-order IIR sections in direct form II transposed (scipy's lfilter form):
-
-    y = b0 x + s1;   s1 ← b1 x - a1 y + s2;   s2 ← b2 x - a2 y
-    """
-
-    def __init__(self, b: FloatArray, a: FloatArray, n: int):
-        # Coefficients as (n,) arrays and no ufunc writing into one of its inputs: both are
-        # faster per call (numpy 2.4, size-1 arrays: 0.27 µs against 0.43 and 0.63 µs).
-        self.b0, self.b1, self.b2 = (np.full(n, v) for v in b / a[0])
-        self.a1, self.a2 = (np.full(n, v) for v in a[1:] / a[0])
-        self.s1, self.s2 = np.zeros(n), np.zeros(n)
-        self._t1, self._t2 = np.zeros(n), np.zeros(n)
-
-    def reset(self) -> None:
-        self.s1[:] = 0.0
-        self.s2[:] = 0.0
-
-    def step(self, x: FloatArray, y: FloatArray) -> None:
-        """Filter one sample x (n,) into y (n,) (y must not be x)."""
-        s1, s2, t1, t2 = self.s1, self.s2, self._t1, self._t2
-        np.multiply(self.b0, x, out=t1)
-        np.add(t1, s1, out=y)
-        np.multiply(self.b1, x, out=t1)
-        np.add(t1, s2, out=t2)
-        np.multiply(self.a1, y, out=t1)
-        np.subtract(t2, t1, out=s1)
-        np.multiply(self.b2, x, out=t1)
-        np.multiply(self.a2, y, out=t2)
-        np.subtract(t1, t2, out=s2)
-
-
 class DifferentiationFilter:
     """Online "differentiation + filtering" of the link encoder (Figure 15; module docstring).
 
@@ -166,24 +135,43 @@ class DifferentiationFilter:
         self.n = int(n)
         self.cutoff = float(cutoff)
         self.b, self.a = butterworth_lowpass(cutoff, self.Ts)
-        self._velocity = _Biquad(self.b, self.a, self.n)
-        self._acceleration = _Biquad(self.b, self.a, self.n)
-        self._Ts = np.full(self.n, self.Ts)
+        # (b0, b1, b2, a1, a2) / a0 and the biquads' states (s1, s2) per joint, (2, n)
+        self._bq = np.concatenate([self.b, self.a[1:]]) / self.a[0]
+        self._velocity = np.zeros((2, self.n))
+        self._acceleration = np.zeros((2, self.n))
         self._q = np.zeros(self.n)
         self._dq = np.zeros(self.n)
         self._ddq = np.zeros(self.n)
-        self._dq_prev = np.zeros(self.n)
-        self._raw = np.zeros(self.n)
-        self._diff = np.zeros(self.n)
-        self._started = False
+        self._started = np.zeros(1, dtype=np.bool_)
+
+    @property
+    def dq(self) -> FloatArray:
+        """The last q̇ [rad/s] (n,): the filter's own buffer, overwritten at the next tick."""
+        return self._dq
+
+    @property
+    def ddq(self) -> FloatArray:
+        """The last q̈ [rad/s²] (n,): the filter's own buffer, overwritten at the next tick."""
+        return self._ddq
+
+    @property
+    def kernel_state(self) -> tuple[object, ...]:
+        """The filter's coefficients and state in the argument order of
+        :func:`~sea_multilink.estimation.observer_kernels.differentiation_tick` after q:
+        (Ts, bq, s_velocity, s_acceleration, q, q̇, q̈, started), for compiled callers. The
+        arrays are the filter's own and are only ever updated in place."""
+        return (
+            self.Ts, self._bq, self._velocity, self._acceleration, self._q, self._dq,
+            self._ddq, self._started,
+        )  # fmt: skip
 
     def reset(self) -> None:
         """Forget the past: the next tick starts again at rest."""
-        self._velocity.reset()
-        self._acceleration.reset()
+        self._velocity[:] = 0.0
+        self._acceleration[:] = 0.0
         self._dq[:] = 0.0
         self._ddq[:] = 0.0
-        self._started = False
+        self._started[0] = False
 
     def step(
         self, q: object, out: tuple[FloatArray, FloatArray, FloatArray] | None = None
@@ -216,22 +204,7 @@ class DifferentiationFilter:
     def step_unchecked(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """:meth:`step` without input checks, for inner loops (q: float64 (n,)); returns the
         filter's own (q, q̇, q̈) buffers, overwritten at the next tick."""
-        raw, diff = self._raw, self._diff
-        if self._started:
-            np.subtract(q, self._q, out=diff)
-            np.divide(diff, self._Ts, out=raw)
-        else:
-            raw[:] = 0.0
-        np.copyto(self._q, q)
-        np.copyto(self._dq_prev, self._dq)
-        self._velocity.step(raw, self._dq)
-        if self._started:
-            np.subtract(self._dq, self._dq_prev, out=diff)
-            np.divide(diff, self._Ts, out=raw)
-        else:
-            raw[:] = 0.0
-            self._started = True
-        self._acceleration.step(raw, self._ddq)
+        observer_kernels.differentiation_tick(q, *self.kernel_state)
         return self._q, self._dq, self._ddq
 
 

@@ -97,6 +97,29 @@ class JointEKFBank:
         )  # fmt: skip
         return self._x_post, self._P_post
 
+    def tick(
+        self,
+        sweeps: int,
+        tree: tuple[object, ...],
+        geometry: tuple[object, ...],
+        acc: FloatArray,
+        z: FloatArray,
+        used: NDArray[np.bool_],
+        h: FloatArray,
+        H: FloatArray,
+    ) -> bool:
+        """Prediction, ``sweeps`` corrections with the offsets recomputed from the latest
+        states, and the commit of a finite posterior, in one compiled call
+        (:func:`~sea_multilink.estimation.kernels.bank_tick`: its arguments ``tree``,
+        ``geometry``; acc (n_sensors, 3) [m/s²] this tick's readings; z, used, h, H as in
+        :meth:`correction`). Returns False (the prior kept) when the posterior had a
+        non-finite entry."""
+        committed = kernels.bank_tick(
+            self.A, self.Q, self.x, self.P, sweeps, tree, geometry, acc, z, used, self.R, h,
+            H, self._x_post, self._P_post, self.nis, self.n_used,
+        )  # fmt: skip
+        return bool(committed)
+
     def commit(self, x: FloatArray, P: FloatArray) -> None:
         """Accept a posterior from :meth:`correction`."""
         self.x[:] = x

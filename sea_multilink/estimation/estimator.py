@@ -24,12 +24,13 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 from pydantic import ValidationError
 
 from sea_multilink.config import EstimationConfig
 from sea_multilink.errors import InputError
-from sea_multilink.estimation import kernels
+from sea_multilink.estimation import kernels, observer_kernels
 from sea_multilink.estimation.arm_ekf import ArmEKF
 from sea_multilink.estimation.differentiation import (
     DEFAULT_WINDOW_S,
@@ -41,8 +42,8 @@ from sea_multilink.estimation.ekf import JointEKFBank
 from sea_multilink.estimation.observers import (
     MomentumObserver,
     ReactionTorqueObserver,
-    direct_estimate,
     direct_estimate_batch,
+    link_model_terms,
 )
 from sea_multilink.estimation.offsets import OffsetMode, OffsetPropagator
 from sea_multilink.estimation.torque_estimators import TORQUE_ESTIMATORS
@@ -214,6 +215,11 @@ class OnlineEstimator:
         self.mob = MomentumObserver(robot, self.settings.mob_gain)
         self.rtob = ReactionTorqueObserver(robot, self.settings.rtob_cutoff)
         self.diff = DifferentiationFilter(robot.config.Ts, self.settings.velocity_cutoff, n)
+        # the compiled ticks' arguments (every array is updated in place, never replaced)
+        self._diff_state = self.diff.kernel_state
+        self._tree = self.offsets.kernel_args
+        g = self.geometry
+        self._geometry = (g.joint, self._col, g.axis, g.p0, g.R0, g.bias)
         self._data = robot.new_data()  # DE's RNEA
         self._tau_sp = np.zeros(n)
         self._q_enc = np.zeros(n)
@@ -308,57 +314,41 @@ class OnlineEstimator:
         x = self._step_arm() if self.arm is not None else self._step_bank(meas)
         out.t = meas.t
         out.gated[:] = self.gate.gated
-        out.q[:], out.dq[:], out.ddq[:] = x[:, 0], x[:, 1], x[:, 2]
-        theta = self._theta_last
-        np.copyto(theta, meas.theta, where=np.isfinite(meas.theta))  # hold the last good θ
-        direct_estimate(robot, out.q, out.dq, out.ddq, theta, out=out.tau_de, data=self._data)
-        q_enc = self._q_enc
-        np.copyto(q_enc, out.q)
-        np.copyto(q_enc, meas.q, where=np.isfinite(meas.q))  # the filter's q where none came
-        _, dq_diff, ddq_diff = self.diff.step_unchecked(q_enc)
-        out.dq_diff[:], out.ddq_diff[:] = dq_diff, ddq_diff
-        np.subtract(theta, q_enc, out=self._tau_sp)
-        self._tau_sp *= robot.K
-        out.tau_mob[:] = self.mob.step_unchecked(q_enc, dq_diff, self._tau_sp)
-        out.tau_rtob[:] = self.rtob.step_unchecked(q_enc, dq_diff, self._tau_sp)
+        # q̂, q̇̂, q̈̂; the last good θ held; the encoder (q̂ where none came) for MOB, RTOB
+        # and the differentiation filter; τ_sp
+        q_obs, tau_sp, diff = self._q_enc, self._tau_sp, self._diff_state
+        kernels.outputs_tick(
+            x, meas.q, meas.theta, robot.K, out.q, out.dq, out.ddq, self._theta_last, q_obs,
+            tau_sp, diff,
+        )  # fmt: skip
+        model, data, dq_diff = robot.model, self._data, self.diff.dq
+        tau_id = pin.rnea(model, data, out.q, out.dq, out.ddq)
+        observer_kernels.direct_estimate_tick(
+            robot.K, robot.C_link, self._theta_last, out.q, out.dq, tau_id, out.tau_de
+        )
+        out.dq_diff[:], out.ddq_diff[:] = dq_diff, self.diff.ddq
+        M, C, g = link_model_terms(model, data, q_obs, dq_diff)  # one pass for MOB and RTOB
+        out.tau_mob[:] = self.mob.step_model(M, C, g, dq_diff, tau_sp)
+        out.tau_rtob[:] = self.rtob.step_model(M, C, g, dq_diff, tau_sp)
         return out
 
     def _step_arm(self) -> FloatArray:
         """Prediction and correction of the arm filter; its states (n, 4)."""
         arm = self.arm
         assert arm is not None
-        arm.predict()
-        x, P = arm.correct(self._z, self._used)
-        if np.isfinite(x).all() and np.isfinite(P).all():
-            arm.commit(x, P)
-        else:  # never let a non-finite number into the state: keep the prior
-            self.rejected += 1
-            arm.commit(arm.x.copy(), arm.P.copy())
+        if not arm.tick(self._z, self._used):
+            self.rejected += 1  # never let a non-finite number into the state
         self.out.nis[:], self.out.n_used[:] = arm.nis, arm.n_used
         return arm.x
 
     def _step_bank(self, meas: Measurement) -> FloatArray:
         """Prediction and sweeps of corrections of the per-joint bank; its states (n, 4)."""
         ekf = self.ekf
-        ekf.predict()
-        prior = ekf.x
-        states = prior
-        x, P = prior, ekf.P
-        h, H = self._h, self._H
-        off, g = self.offsets, self.geometry
-        for _ in range(max(self.sweeps, 1)):
-            if len(self._col):
-                off.update_from_states(states, meas.acc)
-            kernels.measurement_rows(
-                g.joint, self._col, g.axis, g.p0, g.R0, g.bias, prior, off.w_P, off.dw_P,
-                off.a_P, h, H,
-            )  # fmt: skip
-            x, P = ekf.correction(self._z, h, H, self._used)
-            states = x
-        if np.isfinite(x).all() and np.isfinite(P).all():
-            ekf.commit(x, P)
-        else:  # never let a non-finite number into the state
-            self.rejected += 1
+        if not ekf.tick(
+            self.sweeps, self._tree, self._geometry, meas.acc, self._z, self._used, self._h,
+            self._H,
+        ):  # fmt: skip
+            self.rejected += 1  # never let a non-finite number into the state
         self.out.nis[:], self.out.n_used[:] = ekf.nis, ekf.n_used
         return ekf.x
 

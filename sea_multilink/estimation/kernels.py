@@ -17,7 +17,8 @@ import numpy as np
 from numba import njit
 
 import sea_multilink.compiled  # noqa: F401  (numba's cache directory, before any @njit)
-from sea_multilink.sensors.kernels import _mv, _one_sensor
+from sea_multilink.estimation.observer_kernels import differentiation_tick
+from sea_multilink.sensors.kernels import _mv, _one_sensor, offsets, tree_specific_force
 
 
 @njit(cache=True)
@@ -309,3 +310,108 @@ def joseph_update(  # type: ignore[no-untyped-def]
     grouped_nis(nu, S, rj, n, nis_joint)
     grouped_nis(nu, S, gr, n_groups, nis_group)
     return M
+
+
+@njit(cache=True)
+def bank_tick(  # type: ignore[no-untyped-def]
+    A, Q, x, P, sweeps, tree, geometry, acc, z, used, R, h, H, x_post, P_post, nis, n_used
+):
+    """One tick of the per-joint bank (estimator.OnlineEstimator, ``filter: joint``), in one
+    compiled call: :func:`ekf_predict`, then ``sweeps`` (≥ 1) passes of the offsets
+    (:func:`~sea_multilink.sensors.kernels.offsets`, from the latest states), the measurement
+    rows at the prior (:func:`measurement_rows`) and the correction (:func:`ekf_correct`);
+    the posterior is committed into x, P only if every entry is finite.
+
+    tree: the offsets' arguments (parent, XR, Xt, axis, g, measured, upstream sensor, R_B_S,
+    lever, upstream bias, w_P, dw_P, a_P, body ω, body ω̇, body f), as
+    :class:`~sea_multilink.estimation.offsets.OffsetPropagator` holds them; geometry: the
+    sensors' (joint, col, axis, p0, R0, bias). Returns True when the posterior was committed.
+    """
+    ekf_predict(A, Q, x, P)
+    parent, XR, Xt, axis_j, g, measured, up, R_BS, lever, up_bias = tree[:10]
+    w_P, dw_P, a_P, bw, bdw, bf = tree[10:]
+    joint, col, axis, p0, R0, bias = geometry
+    for sweep in range(max(sweeps, 1)):
+        if len(col):
+            states = x if sweep == 0 else x_post
+            offsets(
+                parent, XR, Xt, axis_j, g, states, measured, up, R_BS, lever, up_bias, acc,
+                w_P, dw_P, a_P, bw, bdw, bf,
+            )  # fmt: skip
+        measurement_rows(joint, col, axis, p0, R0, bias, x, w_P, dw_P, a_P, h, H)
+        ekf_correct(x, P, z, h, H, used, R, x_post, P_post, nis, n_used)
+    if not (np.isfinite(x_post).all() and np.isfinite(P_post).all()):
+        return False
+    x[:, :] = x_post
+    P[:, :, :] = P_post
+    return True
+
+
+@njit(cache=True)
+def outputs_tick(x, q_meas, theta_meas, K, q, dq, ddq, theta_held, q_obs, tau_sp, diff):  # type: ignore[no-untyped-def]
+    """What the online estimator derives from the filter's states x (n, 4) each tick, before
+    the torque estimators: q̂, q̇̂, q̈̂ (into q, dq, ddq); the motor angle held at its last
+    finite sample (theta_held); the observers' link angle q_obs (the encoder, or q̂ where
+    the encoder gave no finite sample); the differentiation filter's tick on q_obs
+    (:func:`~sea_multilink.estimation.observer_kernels.differentiation_tick`; diff: its
+    ``DifferentiationFilter.kernel_state``); τ_sp = K (θ - q_obs)."""
+    Ts, bq, s_v, s_a, d_q, d_dq, d_ddq, started = diff
+    for i in range(len(q)):
+        q[i], dq[i], ddq[i] = x[i, 0], x[i, 1], x[i, 2]
+        if np.isfinite(theta_meas[i]):
+            theta_held[i] = theta_meas[i]
+        q_obs[i] = q_meas[i] if np.isfinite(q_meas[i]) else x[i, 0]
+    differentiation_tick(q_obs, Ts, bq, s_v, s_a, d_q, d_dq, d_ddq, started)
+    for i in range(len(q)):
+        tau_sp[i] = K[i] * (theta_held[i] - q_obs[i])
+
+
+@njit(cache=True)
+def arm_tick(  # type: ignore[no-untyped-def]
+    A, Q, x, P, model, z, used, R, row_joint, group, h, H, x_post, P_post, nis, nis_groups,
+    n_used,
+):  # fmt: skip
+    """One tick of the arm filter (arm_ekf.ArmEKF, ``filter: arm``) in one compiled call:
+    :func:`block_predict`; the whole-tree accelerometer model and its Jacobian at the prior
+    (:func:`~sea_multilink.sensors.kernels.offsets` in model mode, then
+    :func:`~sea_multilink.sensors.kernels.tree_specific_force`, ``TreeAccelModel.evaluate``);
+    the filters' layout (:func:`tree_rows`); :func:`joseph_update` on the used entries; the
+    posterior committed into x (n, 4), P (4n, 4n) only if every entry is finite.
+
+    model: ``TreeAccelModel.kernel_args`` followed by the sensors' (col,). With no entry used
+    the prior stays and the NIS are 0. Returns True unless a non-finite posterior was refused.
+    """
+    block_predict(A, Q, x, P)
+    parent, XR, Xt, axis, g, none_i, none_33, none_3, no_acc = model[:9]
+    w_P, dw_P, a_P, bw, bdw, bf, joint, p0, R0, bias, h_tree, H_tree, col = model[9:]
+    n = len(x)
+    xs = x[:, :3].copy()
+    offsets(
+        parent, XR, Xt, axis, g, xs, False, none_i, none_33, none_3, none_3, no_acc, w_P,
+        dw_P, a_P, bw, bdw, bf,
+    )  # fmt: skip
+    tree_specific_force(
+        parent, XR, Xt, axis, xs, bw, bdw, bf, w_P, joint, p0, R0, bias, h_tree, H_tree, True
+    )
+    tree_rows(joint, col, h_tree, H_tree, x, h, H)
+    for i in range(n):
+        c = 0
+        for e in range(used.shape[1]):
+            if used[i, e]:
+                c += 1
+        n_used[i] = c
+    if n_used.sum() == 0:  # nothing measured this tick: the posterior is the prior
+        nis[:] = 0.0
+        nis_groups[:] = 0.0
+        return True
+    joseph_update(
+        x.reshape(4 * n), P, z, h, H, used, R, row_joint, group, len(nis_groups), x_post,
+        P_post, nis, nis_groups,
+    )  # fmt: skip
+    if not (np.isfinite(x_post).all() and np.isfinite(P_post).all()):
+        return False
+    for i in range(n):
+        for c in range(4):
+            x[i, c] = x_post[4 * i + c]
+    P[:, :] = P_post
+    return True

@@ -41,10 +41,12 @@ runs both stay within about 0.2 % of the peak τ_ext from the ideal low-pass at 
 Euler's half-tick lag on K_O p costs far more: 15 % on the test's arm3 motion (FOH: 0.2 %).
 Every observer starts from τ̂_ext = 0 at its first tick (r(0) = 0).
 
-Per tick, the observers preallocate their buffers and run numpy ufuncs with ``out=``; the
-only allocations left are the arrays Pinocchio's Python bindings return (they are copies of
-``data.M``, ``data.C``, ... in Pinocchio 3-4). ``step`` checks its inputs (shape, finite);
-``_step`` skips the checks for inner loops whose inputs are known good.
+Per tick, the arithmetic of DE, MOB and RTOB is one compiled call each
+(:mod:`sea_multilink.estimation.observer_kernels`) on preallocated buffers, after Pinocchio's
+passes (RNEA for DE; ``crba``, ``computeCoriolisMatrix`` and ``computeGeneralizedGravity``,
+:func:`link_model_terms`, for the observers, shared between them in the online estimator
+through ``step_model``). ``step`` checks its inputs (shape, finite); ``step_unchecked`` skips
+the checks for inner loops whose inputs are known good.
 """
 
 from __future__ import annotations
@@ -58,6 +60,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from sea_multilink.errors import InputError
+from sea_multilink.estimation import observer_kernels
 from sea_multilink.robot import SeaRobot
 
 FloatArray = NDArray[np.float64]
@@ -73,6 +76,7 @@ __all__ = [
     "ReactionTorqueObserver",
     "direct_estimate",
     "direct_estimate_batch",
+    "link_model_terms",
     "lowpass_coefficients",
 ]
 
@@ -189,32 +193,6 @@ def lowpass_coefficients(
     raise InputError(f"method must be one of {list(LOWPASS_METHODS)}, got {method!r}")
 
 
-class _LowpassBank:
-    """n first-order low-passes in parallel, y_k = α y_{k-1} + b0 u_k + b1 u_{k-1}."""
-
-    def __init__(self, gain: FloatArray, Ts: float, method: LowpassMethod):
-        self.alpha, self.b0, self.b1 = lowpass_coefficients(gain, Ts, method)
-        n = gain.shape[0]
-        self.y = np.zeros(n)
-        self._u_prev = np.zeros(n)
-        self._t1, self._t2, self._t3 = np.zeros(n), np.zeros(n), np.zeros(n)
-
-    def start(self, y0: FloatArray, u0: FloatArray) -> None:
-        """Set the output to y0 with u0 as the previous input."""
-        np.copyto(self.y, y0)
-        np.copyto(self._u_prev, u0)
-
-    def step(self, u: FloatArray) -> FloatArray:
-        t1, t2, t3 = self._t1, self._t2, self._t3
-        np.multiply(self.alpha, self.y, out=t1)
-        np.multiply(self.b1, self._u_prev, out=t2)
-        np.add(t1, t2, out=t3)
-        np.multiply(self.b0, u, out=t1)
-        np.add(t3, t1, out=self.y)
-        np.copyto(self._u_prev, u)
-        return self.y
-
-
 # ---------------------------------------------------------------------------- DE
 def direct_estimate(
     robot: SeaRobot,
@@ -246,12 +224,8 @@ def direct_estimate(
     q, dq = _vector(q, robot, "q"), _vector(dq, robot, "dq")
     ddq, theta = _vector(ddq, robot, "ddq"), _vector(theta, robot, "theta")
     out = _out(out, robot)
-    tau = pin.rnea(robot.model, robot.data if data is None else data, q, dq, ddq)  # as scratch
-    np.multiply(robot.C_link, dq, out=out)
-    tau += out  # RNEA + C_link q̇
-    np.subtract(theta, q, out=out)
-    out *= robot.K
-    out -= tau
+    tau_id = pin.rnea(robot.model, robot.data if data is None else data, q, dq, ddq)
+    observer_kernels.direct_estimate_tick(robot.K, robot.C_link, theta, q, dq, tau_id, out)
     return out
 
 
@@ -264,14 +238,24 @@ def direct_estimate_batch(
     DQ, DDQ = _rows(DQ, robot, "DQ", N), _rows(DDQ, robot, "DDQ", N)
     THETA = _rows(THETA, robot, "THETA", N)
     model, data = robot.model, robot.new_data()
-    tau_id = np.empty((N, robot.n))
+    K, C_link = robot.K, robot.C_link
+    out = np.empty((N, robot.n))
     for k in range(N):
-        tau_id[k] = pin.rnea(model, data, Q[k], DQ[k], DDQ[k])
-    out = THETA - Q
-    out *= robot.K
-    out -= tau_id
-    out -= robot.C_link * DQ
+        tau_id = pin.rnea(model, data, Q[k], DQ[k], DDQ[k])
+        observer_kernels.direct_estimate_tick(K, C_link, THETA[k], Q[k], DQ[k], tau_id, out[k])
     return out
+
+
+def link_model_terms(
+    model: pin.Model, data: pin.Data, q: FloatArray, dq: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """M(q) (``crba``; the observers read its upper triangle only), C(q, q̇)
+    (``computeCoriolisMatrix``) and g(q) (``computeGeneralizedGravity``) on ``data``: what one
+    tick of MOB or RTOB needs (:meth:`MomentumObserver.step_model`,
+    :meth:`ReactionTorqueObserver.step_model`). Units: kg·m², N·m·s/rad, N·m."""
+    M = pin.crba(model, data, q)
+    C = pin.computeCoriolisMatrix(model, data, q, dq)
+    return M, C, pin.computeGeneralizedGravity(model, data, q)
 
 
 # ---------------------------------------------------------------------------- observers
@@ -291,25 +275,12 @@ class _Observer(ABC):
         self.Ts = float(robot.config.Ts if Ts is None else Ts)
         self.gain = _per_joint(gain, robot, name, "rad/s")
         self.method: LowpassMethod = method
-        lowpass_coefficients(self.gain, self.Ts, method)  # check Ts and method early
+        # the low-pass's (α, b0, b1) per joint, (3, n) (observer_kernels' layout)
+        self._coef = np.vstack(lowpass_coefficients(self.gain, self.Ts, method))
         self.C_link = robot.C_link.copy()
         self._data = robot.new_data()  # its own: results stay valid between passes
-        n = robot.n
-        self._M_T = np.empty((n, n))
-        self._lower = np.tril(np.ones((n, n), dtype=bool), -1)
-        # Scratch buffers. Per-tick ufuncs never write in place into one of their inputs:
-        # numpy 2.4 takes 2.3x longer (0.63 vs 0.27 µs) for that on size-1 arrays (the rig).
-        self._t1, self._t2 = np.zeros(n), np.zeros(n)
-        self._tau = np.zeros(n)  # the last estimate
+        self._tau = np.zeros(robot.n)  # the last estimate
         self._started = False
-
-    def _mass_matrix(self, q: FloatArray) -> FloatArray:
-        """M(q) (``crba``), symmetrised from its upper triangle in place (Pinocchio 3 fills
-        only the upper triangle; Pinocchio 4 both)."""
-        M = pin.crba(self.robot.model, self._data, q)
-        np.copyto(self._M_T, M.T)
-        np.copyto(M, self._M_T, where=self._lower)
-        return M
 
     @property
     def tau_ext(self) -> FloatArray:
@@ -334,11 +305,21 @@ class _Observer(ABC):
         np.copyto(out, self.step_unchecked(q, dq, tau_sp))
         return out
 
-    @abstractmethod
     def step_unchecked(self, q: FloatArray, dq: FloatArray, tau_sp: FloatArray) -> FloatArray:
         """:meth:`step` without input checks, for inner loops (float64 arrays (n,) in joint
         order); returns the observer's own buffer (overwritten at the next tick: copy it to
         keep it)."""
+        M, C, g = link_model_terms(self.robot.model, self._data, q, dq)
+        return self.step_model(M, C, g, dq, tau_sp)
+
+    @abstractmethod
+    def step_model(
+        self, M: FloatArray, C: FloatArray, g: FloatArray, dq: FloatArray, tau_sp: FloatArray
+    ) -> FloatArray:
+        """One tick with the link model's terms at this tick's (q, q̇) given
+        (:func:`link_model_terms`: M [kg·m²] (n, n), upper triangle read; C [N·m·s/rad]
+        (n, n); g [N·m] (n,)), so that MOB and RTOB in one loop share one Pinocchio pass;
+        q̇ [rad/s] and τ_sp [N·m] (n,), unchecked. Returns the observer's own buffer."""
 
     def run(self, Q: object, DQ: object, TAU_SP: object) -> FloatArray:
         """Reset, then run over a log: Q [rad], DQ [rad/s], TAU_SP [N·m], each (N, n).
@@ -369,8 +350,8 @@ class MomentumObserver(_Observer):
 
     which is discretised by :func:`lowpass_coefficients` (``method``, default the exact
     first-order-hold rule; ``"euler"`` reproduces the textbook rectangle-rule integral
-    exactly). Per tick: ``crba`` (symmetrised), ``computeCoriolisMatrix``,
-    ``computeGeneralizedGravity`` on the observer's own Data.
+    exactly). Per tick: :func:`link_model_terms` on the observer's own Data, then one
+    compiled step (:func:`~sea_multilink.estimation.observer_kernels.momentum_tick`).
 
     Args:
         robot: the robot; C_link and Ts (``config.Ts``) are copied at construction.
@@ -388,37 +369,27 @@ class MomentumObserver(_Observer):
         Ts: float | None = None,
     ):
         super().__init__(robot, gain, "gain K_O", method, Ts)
-        n = robot.n
-        self._lowpass = _LowpassBank(self.gain, self.Ts, method)
-        self._p = np.zeros(n)  # generalised momentum p = M q̇ [kg·m²/s = N·m·s]
-        self._Kp = np.zeros(n)  # K_O p [N·m]
-        self._u = np.zeros(n)  # β + K_O p [N·m]
+        self._lowpass = np.zeros((2, robot.n))  # (z, u_prev) of the low-pass
+        self._p = np.zeros(robot.n)  # generalised momentum p = M q̇ [kg·m²/s = N·m·s]
+
+    def reset(self) -> None:
+        super().reset()
+        self._p[:] = 0.0
 
     @property
     def momentum(self) -> FloatArray:
         """The last generalised momentum p = M(q) q̇ [kg·m²/s], (n,) (a copy)."""
         return self._p.copy()
 
-    def step_unchecked(self, q: FloatArray, dq: FloatArray, tau_sp: FloatArray) -> FloatArray:
-        model, data, u, t1, t2 = self.robot.model, self._data, self._u, self._t1, self._t2
-        M = self._mass_matrix(q)
-        np.matmul(M, dq, out=self._p)
-        np.multiply(self.gain, self._p, out=self._Kp)
-        C = pin.computeCoriolisMatrix(model, data, q, dq)
-        np.matmul(dq, C, out=t1)  # Cᵀ q̇
-        np.add(t1, tau_sp, out=t2)
-        np.subtract(t2, pin.computeGeneralizedGravity(model, data, q), out=t1)
-        np.multiply(self.C_link, dq, out=t2)
-        np.subtract(t1, t2, out=u)  # β = τ_sp + Cᵀ q̇ - g - C_link q̇
-        np.add(u, self._Kp, out=t1)
-        np.copyto(u, t1)  # u = β + K_O p
-        if self._started:
-            z = self._lowpass.step(u)
-        else:  # r(0) = 0: z(0) = K_O p(0)
-            self._lowpass.start(self._Kp, u)
-            z = self._lowpass.y
-            self._started = True
-        return np.subtract(z, self._Kp, out=self._tau)
+    def step_model(
+        self, M: FloatArray, C: FloatArray, g: FloatArray, dq: FloatArray, tau_sp: FloatArray
+    ) -> FloatArray:
+        observer_kernels.momentum_tick(
+            M, C, g, dq, tau_sp, self.C_link, self.gain, self._coef, self._lowpass, self._p,
+            self._tau, self._started,
+        )  # fmt: skip
+        self._started = True
+        return self._tau
 
 
 class ReactionTorqueObserver(_Observer):
@@ -434,7 +405,8 @@ class ReactionTorqueObserver(_Observer):
     g_r M q̇, which is the MOB with K_O = g_r written in its z-form: both give the same
     numbers. For a configuration-dependent M(q) it differs from LPF(τ_ext) by
     LPF(M q̈) - M LPF(q̈) (M taken out of the filter), which the MOB avoids. Per tick:
-    ``nonLinearEffects`` (C q̇ + g) and ``crba`` (symmetrised) on the observer's own Data.
+    :func:`link_model_terms` on the observer's own Data (C q̇ + g formed from C and g), then
+    one compiled step (:func:`~sea_multilink.estimation.observer_kernels.reaction_torque_tick`).
 
     Args:
         robot: the robot; C_link and Ts (``config.Ts``) are copied at construction.
@@ -454,26 +426,16 @@ class ReactionTorqueObserver(_Observer):
         super().__init__(robot, cutoff, "cutoff g_r", method, Ts)
         n = robot.n
         self.cutoff = self.gain
-        self._torque_lowpass = _LowpassBank(self.gain, self.Ts, method)
-        self._velocity_lowpass = _LowpassBank(self.gain, self.Ts, method)
-        self._u = np.zeros(n)  # model torque τ_sp - C q̇ - g - C_link q̇ [N·m]
+        self._torque_lowpass = np.zeros((2, n))  # (y, u_prev) of LPF(model torque)
+        self._velocity_lowpass = np.zeros((2, n))  # (y, u_prev) of LPF(q̇)
         self._D = np.zeros(n)  # filtered link acceleration [rad/s²]
-        self._zero = np.zeros(n)
 
-    def step_unchecked(self, q: FloatArray, dq: FloatArray, tau_sp: FloatArray) -> FloatArray:
-        u, D, t1, t2 = self._u, self._D, self._t1, self._t2
-        np.subtract(tau_sp, pin.nonLinearEffects(self.robot.model, self._data, q, dq), out=t1)
-        np.multiply(self.C_link, dq, out=t2)
-        np.subtract(t1, t2, out=u)
-        if self._started:
-            y_tau = self._torque_lowpass.step(u)
-            y_dq = self._velocity_lowpass.step(dq)
-        else:  # τ̂(0) = 0: LPF(q̇) starts at q̇(0) (D = 0), LPF(model torque) at 0
-            self._torque_lowpass.start(self._zero, u)
-            self._velocity_lowpass.start(dq, dq)
-            y_tau, y_dq = self._torque_lowpass.y, self._velocity_lowpass.y
-            self._started = True
-        np.subtract(dq, y_dq, out=t1)
-        np.multiply(self.gain, t1, out=D)
-        np.matmul(self._mass_matrix(q), D, out=t1)
-        return np.subtract(y_tau, t1, out=self._tau)
+    def step_model(
+        self, M: FloatArray, C: FloatArray, g: FloatArray, dq: FloatArray, tau_sp: FloatArray
+    ) -> FloatArray:
+        observer_kernels.reaction_torque_tick(
+            M, C, g, dq, tau_sp, self.C_link, self.gain, self._coef, self._torque_lowpass,
+            self._velocity_lowpass, self._D, self._tau, self._started,
+        )  # fmt: skip
+        self._started = True
+        return self._tau

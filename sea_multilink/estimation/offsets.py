@@ -83,6 +83,17 @@ class OffsetPropagator:
         readings (n_sensors, 3) [m/s²] (NaN rows: no sample). Results in w_P, dw_P, a_P."""
         self.update_from_states(np.column_stack([q, dq, ddq]), acc)
 
+    @property
+    def kernel_args(self) -> tuple[object, ...]:
+        """The recursion's arguments but the states and the readings, in the order of
+        :func:`sea_multilink.estimation.kernels.bank_tick`'s ``tree`` (the propagator's own
+        arrays, only ever updated in place), for compiled callers."""
+        return (
+            self.parent, self.XR, self.Xt, self.axis, self.g, self.mode == "measured",
+            self.upstream_sensor, self._R_B_S, self._lever, self._bias, self.w_P, self.dw_P,
+            self.a_P, self._body[0], self._body[1], self._body[2],
+        )  # fmt: skip
+
     def update_from_states(self, x: FloatArray, acc: FloatArray | None) -> None:
         """As :meth:`update`, with the states as the first three columns of x (n, ≥3)."""
         measured = self.mode == "measured" and acc is not None

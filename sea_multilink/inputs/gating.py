@@ -34,6 +34,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+import sea_multilink.compiled  # noqa: F401  (numba's cache directory, before any @njit)
 from sea_multilink.errors import InputError
 from sea_multilink.log import AXES, SeaLog
 from sea_multilink.measurement import Measurement
@@ -154,6 +155,10 @@ class InputGate:
         self._reset_ticks = max(1, math.ceil(RESET_AFTER_S / self.Ts))
         self._n, self._k = n, k
         self.out = Measurement(0.0, np.zeros(n), np.zeros(n), np.zeros((k, 3)), np.zeros(n))
+        lim = self.limits
+        # the per-joint limits as rows of one array, in _gate_tick's order (one argument)
+        rows = (lim.q_lower, lim.q_upper, lim.theta_lower, lim.theta_upper, lim.speed * self.Ts)
+        self._bounds = np.vstack((*rows, lim.q_slack, lim.theta_slack, lim.K, lim.torque))
         self._last = np.full((2, n), np.nan)  # last accepted q, theta
         self._since = np.zeros((2, n))  # ticks since then
         self._run = np.zeros((2, n), dtype=np.int64)  # consecutive gated ticks
@@ -167,29 +172,30 @@ class InputGate:
 
     def apply(self, meas: Measurement) -> Measurement:
         """The measurement with impossible entries set to NaN (see the module's rules)."""
-        lim, out = self.limits, self.out
+        out = self.out
         out.t = meas.t
-        np.copyto(out.q, meas.q)
-        np.copyto(out.theta, meas.theta)
-        np.copyto(out.acc, meas.acc)
-        np.copyto(out.tau_ext_ref, meas.tau_ext_ref)
         self.restart = _gate_tick(
-            out.q, out.theta, out.acc, self._last, self._since, self._run, lim.q_lower,
-            lim.q_upper, lim.theta_lower, lim.theta_upper, lim.speed * self.Ts, lim.q_slack,
-            lim.theta_slack, lim.K, lim.torque, lim.acc, self._sensor_joint, self._reset_ticks,
-            self.counts, self.gated, self.q_gated,
+            meas.q, meas.theta, meas.acc, meas.tau_ext_ref, out.q, out.theta, out.acc,
+            out.tau_ext_ref, self._last, self._since, self._run, self._bounds, self.limits.acc,
+            self._sensor_joint, self._reset_ticks, self.counts, self.gated, self.q_gated,
         )  # fmt: skip
         return out
 
 
 @njit(cache=True)
 def _gate_tick(  # type: ignore[no-untyped-def]
-    q, theta, acc, last, since, run, q_lo, q_hi, t_lo, t_hi, step, q_slack, t_slack, K,
-    torque, acc_lim, sensor_joint, reset_ticks, counts, gated, q_gated,
+    q_in, theta_in, acc_in, ref_in, q, theta, acc, ref, last, since, run, bounds, acc_lim,
+    sensor_joint, reset_ticks, counts, gated, q_gated,
 ):  # fmt: skip
-    """One tick of :class:`InputGate`, in place (compiled: it runs before every estimator
-    step). Row 0 of last/since/run is q, row 1 theta. Returns True when an encoder comes back
-    after more than ``reset_ticks`` gated ticks."""
+    """One tick of :class:`InputGate` (compiled: it runs before every estimator step): the
+    inputs (q_in, theta_in, acc_in, ref_in) copied into the gate's measurement (q, theta,
+    acc, ref), impossible entries set to NaN there. Row 0 of last/since/run is q, row 1
+    theta; bounds (9, n) holds q_lo, q_hi, θ_lo, θ_hi, the largest step per tick, q's and θ's
+    slack, K and the torque limit. Returns True when an encoder comes back after more than
+    ``reset_ticks`` gated ticks."""
+    q[:], theta[:], acc[:, :], ref[:] = q_in, theta_in, acc_in, ref_in
+    q_lo, q_hi, t_lo, t_hi, step = bounds[0], bounds[1], bounds[2], bounds[3], bounds[4]
+    q_slack, t_slack, K, torque = bounds[5], bounds[6], bounds[7], bounds[8]
     n = len(q)
     restart = False
     for i in range(n):
