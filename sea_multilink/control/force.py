@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from sea_multilink.control import compensation as comp
 from sea_multilink.control import resonance_ratio as rr
@@ -123,7 +123,7 @@ class ForceController:
         q_ref: Callable[[float], FloatArray],
         tau_ref: Callable[[float], FloatArray],
         force_mask: Callable[[float], BoolArray],
-        K_env: object,
+        K_env: ArrayLike,
         estimator: OnlineEstimator,
         settings: ForceControlSettings | None = None,
     ):

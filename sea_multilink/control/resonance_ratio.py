@@ -30,7 +30,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from sea_multilink.errors import InputError
 
@@ -62,7 +62,7 @@ class ResonanceRatioGains:
     K_env: FloatArray
 
 
-def _positive(x: object, name: str, n: int | None = None) -> FloatArray:
+def _positive(x: ArrayLike, name: str, n: int | None = None) -> FloatArray:
     a = np.atleast_1d(np.asarray(x, float))
     if n is not None:
         a = np.broadcast_to(a, (n,)).copy()
@@ -72,7 +72,7 @@ def _positive(x: object, name: str, n: int | None = None) -> FloatArray:
 
 
 def design(
-    K: object, J_link: object, K_env: object, poles: object = PAPER_POLES
+    K: ArrayLike, J_link: ArrayLike, K_env: ArrayLike, poles: ArrayLike = PAPER_POLES
 ) -> ResonanceRatioGains:
     """Pole placement (Eq. 29-30), vectorised over joints.
 

@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy import signal
 
 from sea_multilink.errors import InputError
@@ -79,7 +79,7 @@ def _check_Ts(Ts: object) -> float:
     return value
 
 
-def _check_log(q: object, name: str = "q") -> FloatArray:
+def _check_log(q: ArrayLike, name: str = "q") -> FloatArray:
     """(N, n) finite float64."""
     try:
         a = np.asarray(q, dtype=np.float64)
@@ -174,7 +174,7 @@ class DifferentiationFilter:
         self._started[0] = False
 
     def step(
-        self, q: object, out: tuple[FloatArray, FloatArray, FloatArray] | None = None
+        self, q: ArrayLike, out: tuple[FloatArray, FloatArray, FloatArray] | None = None
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """One tick of the link encoder q [rad], (n,).
 
@@ -209,7 +209,7 @@ class DifferentiationFilter:
 
 
 def differentiate_filter_batch(
-    q: object, Ts: float, cutoff: float = DEFAULT_CUTOFF_HZ
+    q: ArrayLike, Ts: float, cutoff: float = DEFAULT_CUTOFF_HZ
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """:class:`DifferentiationFilter` over a whole log, vectorised (``scipy.signal.lfilter``).
 
@@ -251,7 +251,7 @@ def savgol_window_length(window_s: float, Ts: float, polyorder: int = 3) -> int:
 
 
 def offline_smooth(
-    q: object, Ts: float, window_s: float = DEFAULT_WINDOW_S, polyorder: int = 3
+    q: ArrayLike, Ts: float, window_s: float = DEFAULT_WINDOW_S, polyorder: int = 3
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """The paper's "offline smooth" (Figure 15): zero-phase Savitzky–Golay fits of the encoder.
 

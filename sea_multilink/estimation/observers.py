@@ -57,7 +57,7 @@ from typing import Literal
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from sea_multilink.errors import InputError
 from sea_multilink.estimation import observer_kernels
@@ -82,7 +82,7 @@ __all__ = [
 
 
 # ---------------------------------------------------------------------------- checks
-def _vector(x: object, robot: SeaRobot, name: str) -> FloatArray:
+def _vector(x: ArrayLike, robot: SeaRobot, name: str) -> FloatArray:
     """``x`` as a float64 array of shape (n,), finite (no copy when it already is one)."""
     try:
         a = np.asarray(x, dtype=np.float64)
@@ -99,7 +99,7 @@ def _vector(x: object, robot: SeaRobot, name: str) -> FloatArray:
     return a
 
 
-def _rows(x: object, robot: SeaRobot, name: str, N: int | None = None) -> FloatArray:
+def _rows(x: ArrayLike, robot: SeaRobot, name: str, N: int | None = None) -> FloatArray:
     """``x`` as a float64 array of shape (N, n), finite."""
     try:
         a = np.asarray(x, dtype=np.float64)
@@ -146,7 +146,7 @@ def _per_joint(value: object, robot: SeaRobot, name: str, unit: str) -> FloatArr
 
 # ---------------------------------------------------------------------------- low-pass
 def lowpass_coefficients(
-    gain: object, Ts: float, method: LowpassMethod = "foh"
+    gain: ArrayLike, Ts: float, method: LowpassMethod = "foh"
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Coefficients (α, b0, b1) of g/(s + g) discretised at Ts.
 
@@ -196,10 +196,10 @@ def lowpass_coefficients(
 # ---------------------------------------------------------------------------- DE
 def direct_estimate(
     robot: SeaRobot,
-    q: object,
-    dq: object,
-    ddq: object,
-    theta: object,
+    q: ArrayLike,
+    dq: ArrayLike,
+    ddq: ArrayLike,
+    theta: ArrayLike,
     out: FloatArray | None = None,
     data: pin.Data | None = None,
 ) -> FloatArray:
@@ -230,7 +230,7 @@ def direct_estimate(
 
 
 def direct_estimate_batch(
-    robot: SeaRobot, Q: object, DQ: object, DDQ: object, THETA: object
+    robot: SeaRobot, Q: ArrayLike, DQ: ArrayLike, DDQ: ArrayLike, THETA: ArrayLike
 ) -> FloatArray:
     """:func:`direct_estimate` (Eq. 9) over a log: every argument (N, n), result (N, n) [N·m]."""
     Q = _rows(Q, robot, "Q")
@@ -265,7 +265,7 @@ class _Observer(ABC):
     def __init__(
         self,
         robot: SeaRobot,
-        gain: object,
+        gain: ArrayLike,
         name: str,
         method: LowpassMethod,
         Ts: float | None,
@@ -293,7 +293,7 @@ class _Observer(ABC):
         self._tau[:] = 0.0
 
     def step(
-        self, q: object, dq: object, tau_sp: object, out: FloatArray | None = None
+        self, q: ArrayLike, dq: ArrayLike, tau_sp: ArrayLike, out: FloatArray | None = None
     ) -> FloatArray:
         """One tick: link angle q [rad], velocity q̇ [rad/s] and spring torque
         τ_sp = K (θ - q) [N·m], each (n,). Returns τ̂_ext [N·m], (n,): ``out`` if given (no
@@ -321,7 +321,7 @@ class _Observer(ABC):
         (n, n); g [N·m] (n,)), so that MOB and RTOB in one loop share one Pinocchio pass;
         q̇ [rad/s] and τ_sp [N·m] (n,), unchecked. Returns the observer's own buffer."""
 
-    def run(self, Q: object, DQ: object, TAU_SP: object) -> FloatArray:
+    def run(self, Q: ArrayLike, DQ: ArrayLike, TAU_SP: ArrayLike) -> FloatArray:
         """Reset, then run over a log: Q [rad], DQ [rad/s], TAU_SP [N·m], each (N, n).
         Returns τ̂_ext [N·m], (N, n)."""
         Q = _rows(Q, self.robot, "Q")
@@ -363,7 +363,7 @@ class MomentumObserver(_Observer):
     def __init__(
         self,
         robot: SeaRobot,
-        gain: object,
+        gain: ArrayLike,
         *,
         method: LowpassMethod = "foh",
         Ts: float | None = None,
@@ -418,7 +418,7 @@ class ReactionTorqueObserver(_Observer):
     def __init__(
         self,
         robot: SeaRobot,
-        cutoff: object,
+        cutoff: ArrayLike,
         *,
         method: LowpassMethod = "foh",
         Ts: float | None = None,

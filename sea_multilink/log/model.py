@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from sea_multilink.errors import InputError
 from sea_multilink.log.schema import AXES, JOINT_GROUPS, TRUTH_GROUPS, check_names, columns_for
@@ -16,7 +16,7 @@ __all__ = ["FloatArray", "SeaLog", "TrueState", "as_float_array", "first_bad"]
 FloatArray = NDArray[np.float64]
 
 
-def as_float_array(x: object, what: str) -> FloatArray:
+def as_float_array(x: ArrayLike, what: str) -> FloatArray:
     try:
         return np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as e:

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from sea_multilink.config import (
     AccelerometerConfig,
@@ -343,7 +343,7 @@ class SeaRobot:
         return tuple(ids)
 
     # ----------------------------------------------------------------- inputs
-    def joint_vector(self, x: object, name: str) -> FloatArray:
+    def joint_vector(self, x: ArrayLike, name: str) -> FloatArray:
         """``x`` as a finite float array (n,) in joint order; InputError naming ``name``."""
         a = np.asarray(x, dtype=float)
         if a.shape != (self.n,):
@@ -356,24 +356,24 @@ class SeaRobot:
         return a
 
     # ----------------------------------------------------------------- dynamics
-    def mass_matrix(self, q: object) -> FloatArray:
+    def mass_matrix(self, q: ArrayLike) -> FloatArray:
         """M(q) [kg·m²], (n, n), symmetric (Pinocchio ``crba``)."""
         M = pin.crba(self.model, self.data, self.joint_vector(q, "q"))
         return np.triu(M) + np.triu(M, 1).T
 
-    def coriolis_matrix(self, q: object, dq: object) -> FloatArray:
+    def coriolis_matrix(self, q: ArrayLike, dq: ArrayLike) -> FloatArray:
         """C(q, q̇) with Ṁ - 2C skew-symmetric [N·m·s/rad] (``computeCoriolisMatrix``)."""
         return pin.computeCoriolisMatrix(
             self.model, self.data, self.joint_vector(q, "q"), self.joint_vector(dq, "dq")
         ).copy()
 
-    def gravity_torque(self, q: object) -> FloatArray:
+    def gravity_torque(self, q: ArrayLike) -> FloatArray:
         """g(q) [N·m] (``computeGeneralizedGravity``)."""
         return pin.computeGeneralizedGravity(
             self.model, self.data, self.joint_vector(q, "q")
         ).copy()
 
-    def inverse_dynamics(self, q: object, dq: object, ddq: object) -> FloatArray:
+    def inverse_dynamics(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) -> FloatArray:
         """M q̈ + C q̇ + g [N·m] (``rnea``); the link viscous term C_link q̇ is not included."""
         return pin.rnea(
             self.model,
@@ -383,7 +383,7 @@ class SeaRobot:
             self.joint_vector(ddq, "ddq"),
         ).copy()
 
-    def forward_dynamics(self, q: object, dq: object, tau: object) -> FloatArray:
+    def forward_dynamics(self, q: ArrayLike, dq: ArrayLike, tau: ArrayLike) -> FloatArray:
         """q̈ [rad/s²] from M q̈ + C q̇ + g = tau (``aba``)."""
         return pin.aba(
             self.model,
@@ -393,7 +393,7 @@ class SeaRobot:
             self.joint_vector(tau, "tau"),
         ).copy()
 
-    def energy(self, q: object, dq: object, theta: object, dtheta: object) -> float:
+    def energy(self, q: ArrayLike, dq: ArrayLike, theta: ArrayLike, dtheta: ArrayLike) -> float:
         """Total energy [J]: link kinetic + gravity potential + spring + motor kinetic.
 
         The gravity potential is Pinocchio's (zero at the world origin)."""
@@ -406,25 +406,25 @@ class SeaRobot:
         return float(link_kin + grav + spring + motor)
 
     # ----------------------------------------------------------------- kinematics
-    def frame_placement(self, q: object, frame: str | int) -> pin.SE3:
+    def frame_placement(self, q: ArrayLike, frame: str | int) -> pin.SE3:
         """World placement of a frame (``framesForwardKinematics``); name or frame id."""
         fid = frame if isinstance(frame, int) else self.model.getFrameId(frame)
         pin.framesForwardKinematics(self.model, self.data, self.joint_vector(q, "q"))
         return pin.SE3(self.data.oMf[fid])
 
-    def sensor_placement(self, q: object, sensor: str) -> pin.SE3:
+    def sensor_placement(self, q: ArrayLike, sensor: str) -> pin.SE3:
         """World placement of an accelerometer's frame."""
         return self.frame_placement(q, self.sensor_frame_ids[self.sensor_names.index(sensor)])
 
     def frame_jacobian(
-        self, q: object, frame: int, ref: pin.ReferenceFrame = pin.LOCAL_WORLD_ALIGNED
+        self, q: ArrayLike, frame: int, ref: pin.ReferenceFrame = pin.LOCAL_WORLD_ALIGNED
     ) -> FloatArray:
         """6 x n Jacobian of frame id ``frame`` at q, linear rows first (default
         LOCAL_WORLD_ALIGNED: the frame's origin, world axes). ``computeFrameJacobian``."""
         q = self.joint_vector(q, "q")
         return frame_jacobian(self.model, self.data, q, frame, ref).copy()
 
-    def contact_jacobian(self, q: object, contact: int) -> FloatArray:
+    def contact_jacobian(self, q: ArrayLike, contact: int) -> FloatArray:
         """Linear Jacobian (3, n) of a contact point, LOCAL_WORLD_ALIGNED (world axes)."""
         return self.frame_jacobian(q, self.contact_frame_ids[contact])[:3]
 

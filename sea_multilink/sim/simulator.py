@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from sea_multilink.errors import InputError, SimulationError
 from sea_multilink.log import SeaLog, TrueState
@@ -146,10 +146,10 @@ class Simulator:
     # ----------------------------------------------------------------- state
     def reset(
         self,
-        q0: object | None = None,
-        dq0: object | None = None,
-        theta0: object | None = None,
-        dtheta0: object | None = None,
+        q0: ArrayLike | None = None,
+        dq0: ArrayLike | None = None,
+        theta0: ArrayLike | None = None,
+        dtheta0: ArrayLike | None = None,
     ) -> None:
         """Set the initial state [rad, rad/s] and restart the sensors.
 

@@ -48,7 +48,7 @@ import pinocchio as pin
 import umsgpack
 import zmq
 from meshcat.animation import Animation
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from pinocchio.visualize import MeshcatVisualizer
 
 from sea_multilink.errors import ConfigError, InputError, SeaError
@@ -531,7 +531,7 @@ class SeaViewer:
             1.0, tau
         )
 
-    def _check_q(self, q: object) -> FloatArray:
+    def _check_q(self, q: ArrayLike) -> FloatArray:
         a = np.asarray(q, dtype=float)
         if a.shape != (self.robot.model.nq,) or not np.all(np.isfinite(a)):
             raise InputError(
@@ -577,7 +577,7 @@ class SeaViewer:
                 pts += [oMe.translation + d, oMe.translation - d]
         return np.array(pts, dtype=float).reshape(-1, 3)
 
-    def look_at_robot(self, q: object | None = None) -> None:
+    def look_at_robot(self, q: ArrayLike | None = None) -> None:
         """Point the camera at the robot from the (0.7, 1, 0.5) direction, framing its
         bounding box (:meth:`extent`) and the plates: at q (n,), over the poses q (k, n) (a
         replay's frames: its workspace) or, by default, at :meth:`home`.
@@ -594,7 +594,7 @@ class SeaViewer:
         self.set_camera(target, target + distance * _VIEW_DIRECTION)
 
     # ----------------------------------------------------------------- live
-    def display(self, q: object, torques: Mapping[str, object] | None = None) -> None:
+    def display(self, q: ArrayLike, torques: Mapping[str, object] | None = None) -> None:
         """Show the robot at q [rad] and, optionally, torque arrows ``{series: tau (n,)}``.
 
         One meshcat round trip (~0.1 ms) per moving node: call it at a display rate."""
