@@ -1,7 +1,7 @@
 """Accelerometer calibration on recordings as users bring them (issue 11), docs/identification.md.
 
-Per robot (the rig, arm3, the Panda, tests/data/rotated3: a rotation in every joint origin
-and a tilted axis), nominal mounts off by 1-2 cm and 2-3° and zero bias (``uncalibrated``),
+Per bundled robot (the rig, arm3, the Panda, tilt3: a rotation in every joint origin, a tilted
+axis and a sensor 1.5 cm from the base axis; ``sea_multilink.bundled_names()``), nominal mounts off by 1-2 cm and 2-3° and zero bias (``uncalibrated``),
 simulated with the true ones: for each sensor a one-joint swing cut so that it starts and
 stops mid-swing, the same with 0.3 s of rows lost in the middle (a dropout), and one whole-arm
 run (``calibration-arm``, cut mid-move) for every sensor at once. Prints, per run, the largest
@@ -11,18 +11,19 @@ parameters it leaves unobservable (structurally), and the weakly determined ones
 standard error above the target: warned by ``calibrate``) with their errors and standard
 errors. Exit 1 when anything misses.
 
-Run: python benchmarks/bench_calibration.py [robot ...]   (a few minutes on one core)
+Run: python benchmarks/bench_calibration.py [robot ...]   (default: every bundled robot; a few
+minutes on one core)
 """
 
 from __future__ import annotations
 
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from sea_multilink import bundled_names
 from sea_multilink.config import DhMount, load_config
 from sea_multilink.experiments.identification_runs import uncalibrated
 from sea_multilink.experiments.scenarios import calibration, calibration_arm, run_scenario
@@ -35,14 +36,6 @@ from sea_multilink.identification.accel_calibration import (
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors.accel_model import SensorGeometry
-
-ROBOTS = {
-    "paper_rig": "paper_rig",
-    "arm3": "arm3",
-    "panda": "panda",
-    "rotated3": str(Path(__file__).parents[1] / "tests" / "data" / "rotated3.yaml"),
-}
-
 
 def _mid_swing(log: SeaLog, j: int) -> SeaLog:
     """Cut at the fastest tick of joint j in the first and the last quarter."""
@@ -114,9 +107,8 @@ def _row(robot: str, sensor: str, run: str, est, truth: np.ndarray) -> tuple[str
 
 
 def bench(name: str) -> list[tuple[bool, bool]]:
-    path = ROBOTS[name]
-    true = SeaRobot.from_yaml(path, calibrated=False)
-    nominal = SeaRobot(uncalibrated(load_config(path)))
+    true = SeaRobot.from_yaml(name, calibrated=False)
+    nominal = SeaRobot(uncalibrated(load_config(name)))
     oks = []
     arm = None
     if true.n > 1:
@@ -138,7 +130,7 @@ def bench(name: str) -> list[tuple[bool, bool]]:
 
 
 def main() -> int:
-    names = sys.argv[1:] or list(ROBOTS)
+    names = sys.argv[1:] or bundled_names()
     print(
         "| robot | sensor | run | position error [mm] (≤ 0.5) | angle error [°] (≤ 0.05) | "
         "bias error [m/s²] (≤ 0.002) | residual / spec (≤ 1.5) | unobservable | "

@@ -1,5 +1,5 @@
 """Cost per tick of the whole online estimator (all joint EKFs with offset propagation, DE,
-MOB, RTOB and the differentiation baseline) for the bundled robots, and of the arm filter
+MOB, RTOB and the differentiation baseline) for the bundled robots (``bundled_names()``), and of the arm filter
 alone on each, split into prediction, kinematics + Jacobian and update, beside a Pinocchio
 pass (computeForwardKinematicsDerivatives, RNEA) timed in the same run as the anchor.
 
@@ -20,7 +20,7 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from sea_multilink import SeaRobot
+from sea_multilink import SeaRobot, bundled_names
 from sea_multilink.estimation.estimator import EstimatorSettings, OnlineEstimator, measurements_of
 from sea_multilink.experiments.scenarios import excitation, run_scenario
 
@@ -90,7 +90,7 @@ def main() -> None:
         f"{'robot':<10} {'joints':>6} {'filter':>6} {'offset':>9} {'us/tick':>9} "
         f"{'x real time':>12}"
     )
-    for name in ("paper_rig", "arm3", "panda"):
+    for name in bundled_names():
         Ts = SeaRobot.from_yaml(name, calibrated=False).config.Ts
         for kind, offset in (("joint", "measured"), ("joint", "model"), ("arm", "model")):
             us, n = bench(name, args.ticks, offset, kind)
@@ -98,7 +98,7 @@ def main() -> None:
     print("\narm filter alone, µs per tick (median over the ticks), and Pinocchio anchors")
     head = ("predict", "kinematics", "update", "fk_derivatives", "rnea")
     print(f"{'robot':<10} " + " ".join(f"{h:>14}" for h in head) + f" {'filter total':>13}")
-    for name in ("paper_rig", "arm3", "panda"):
+    for name in bundled_names():
         r = bench_arm_split(name, args.ticks)
         total = r["predict"] + r["kinematics"] + r["update"]
         print(f"{name:<10} " + " ".join(f"{r[h]:14.1f}" for h in head) + f" {total:13.1f}")

@@ -243,6 +243,7 @@ if __name__ == "__main__":
             "double_pendulum_sea": lambda: real_arm_table("double_pendulum_sea", 3, stiffness=True),
             "rot3_sea": lambda: real_arm_table("rot3_sea", 3),
             "arm3": lambda: real_arm_table("arm3", 3, stiffness=True),
+            "tilt3": lambda: real_arm_table("tilt3", 3, stiffness=True),
         }
         good = [runs[k]() for k in (sys.argv[2:] or runs)]
         print(f"\n({time.perf_counter() - start:.0f} s)")

@@ -2,7 +2,7 @@
 
     python benchmarks/bench_observers.py [--ticks 20000]
 
-For each bundled robot (paper_rig, arm3, panda) prints the cost in µs of one tick of DE
+For each bundled robot (``bundled_names()``: paper_rig, arm3, panda, tilt3, ...) prints the cost in µs of one tick of DE
 (``direct_estimate`` with ``out=``), MOB and RTOB (``step`` with ``out=``, inputs checked,
 and ``step_unchecked``) and ``DifferentiationFilter.step`` (with ``out=``), on a smooth
 random trajectory. Best of three repetitions. Not a test: nothing is asserted.
@@ -16,7 +16,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from sea_multilink import SeaRobot
+from sea_multilink import SeaRobot, bundled_names
 from sea_multilink.estimation.differentiation import DifferentiationFilter
 from sea_multilink.estimation.observers import (
     MomentumObserver,
@@ -71,7 +71,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--ticks", type=int, default=20000, help="ticks per measurement")
     args = p.parse_args()
-    rows = {name: bench(name, args.ticks) for name in ("paper_rig", "arm3", "panda")}
+    rows = {name: bench(name, args.ticks) for name in bundled_names()}
     cols = list(next(iter(rows.values())))
     print(f"{'µs/tick':<10}" + "".join(f"{c:>18}" for c in cols))
     for name, r in rows.items():

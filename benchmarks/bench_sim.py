@@ -1,4 +1,5 @@
-"""Real-time factor of the simulator for the bundled robots at their default internal rate.
+"""Real-time factor of the simulator for the bundled robots (``bundled_names()``) at their
+default internal rate.
 
     python benchmarks/bench_sim.py [--seconds 5]
 
@@ -12,7 +13,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from sea_multilink import SeaRobot
+from sea_multilink import SeaRobot, bundled_names
 from sea_multilink.control import MotorPositionPD
 from sea_multilink.experiments.scenarios import excitation
 from sea_multilink.sim import Simulator
@@ -41,7 +42,7 @@ def main() -> None:
         f"{'robot':<10} {'Ts [ms]':>8} {'substeps':>8} {'real-time factor':>17} "
         f"{'us/tick':>9} {'us/step':>8}"
     )
-    for name in ("paper_rig", "arm3", "panda"):
+    for name in bundled_names():
         rtf, per_tick, per_step, sub = bench(name, args.seconds)
         Ts = SeaRobot.from_yaml(name).config.Ts
         print(f"{name:<10} {Ts * 1e3:8.1f} {sub:8d} {rtf:16.1f}x {per_tick:9.1f} {per_step:8.1f}")

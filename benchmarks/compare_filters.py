@@ -1,6 +1,6 @@
 """Per-joint bank, arm filter and RTS smoother on the seven-stage run of each robot.
 
-    python benchmarks/compare_filters.py [ROBOT ...]      (default: arm3 panda)
+    python benchmarks/compare_filters.py [ROBOT ...]      (default: every bundled arm)
 
 Prints, per robot, the table of docs/estimation.md (DE RMS / max, lag while pressing, false
 torque in free vibration, mean NIS against its 95 % band, wall time per tick) and the targets
@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import sys
 
-from sea_multilink import SeaRobot
+from sea_multilink import SeaRobot, bundled_names, load_config
 from sea_multilink.experiments.filter_comparison import compare_filters, format_rows, shortfalls
 
 
 def main(names: list[str]) -> int:
     missed = []
-    for name in names or ["arm3", "panda"]:
+    arms = [n for n in bundled_names() if len(load_config(n).joints) > 1]  # not the rig
+    for name in names or arms:
         rows = compare_filters(SeaRobot.from_yaml(name, calibrated=False))
         print(f"#### {name}, seven-stage, seed 0\n")
         print(format_rows(rows))

@@ -4,7 +4,7 @@ Start from :class:`SeaRobot` (a URDF plus a YAML of SEA parameters and sensors);
 with :class:`sea_multilink.sim.Simulator`; read and write logs with :mod:`sea_multilink.log`.
 """
 
-from sea_multilink.config import RobotConfig, load_config
+from sea_multilink.config import RobotConfig, bundled_names, load_config
 from sea_multilink.errors import (
     ConfigError,
     InputError,
@@ -24,6 +24,7 @@ __all__ = [
     "SeaError",
     "SeaRobot",
     "SimulationError",
+    "bundled_names",
     "load_config",
 ]
 __version__ = "0.1.0"

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from pinocchio_reference import specific_force as pinocchio_specific_force
@@ -19,10 +17,7 @@ from sea_multilink.sensors.accel_model import (
     predict_specific_force,
 )
 
-ROTATED = str(Path(__file__).parent / "data" / "rotated3.yaml")  # rpy on every joint origin
-
-
-@pytest.fixture(scope="module", params=["paper_rig", "arm3", "panda", ROTATED])
+@pytest.fixture(scope="module", params=["paper_rig", "arm3", "panda", "tilt3"])
 def robot(request):
     return SeaRobot.from_yaml(request.param, calibrated=False)
 
@@ -58,8 +53,8 @@ def test_simulators_sensor_model_equals_pinocchio(robot):
     SensorGeometry.on_bodies, bias included, no Jacobian), and with its Jacobian as the arm
     filter evaluates it, equals Pinocchio's getFrameClassicalAcceleration minus gravity
     rotated into the sensor frame, plus bias, at random states: on the rig, arm3, the Panda
-    and rotated3 (a non-trivial rpy on every joint origin, a tilted axis, a sensor close to
-    its axis, URDF- and DH-form mounts)."""
+    and tilt3 (a non-trivial rpy on every joint origin, a tilted axis, a sensor 1.5 cm from
+    the base axis, URDF- and DH-form mounts, a second-order sensor filter)."""
     rng = np.random.default_rng(11)
     m = len(robot.sensor_names)
     geom = SensorGeometry.on_bodies(robot, bias=rng.normal(0, 0.1, (m, 3)))

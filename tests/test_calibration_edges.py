@@ -1,6 +1,6 @@
 """Calibration on recordings as users bring them (issue 11): logs that start and stop
 mid-swing, a 0.3 s dropout, a URDF with a rotation in every joint origin and a tilted axis
-(tests/data/rotated3), the fit-quality guard, structural observability, whole-arm runs."""
+(the bundled tilt3), the fit-quality guard, structural observability, whole-arm runs."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
-from sea_multilink.config import load_config
+from sea_multilink.config import bundled_config_path, load_config
 from sea_multilink.errors import IdentificationError
 from sea_multilink.experiments.identification_runs import uncalibrated
 from sea_multilink.experiments.scenarios import calibration, calibration_arm, run_scenario
@@ -23,7 +23,7 @@ from sea_multilink.log import SeaLog, read_log, write_log
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors.accel_model import SensorGeometry
 
-ROTATED = str(Path(__file__).parent / "data" / "rotated3.yaml")
+TILT3 = "tilt3"  # a rotation in every joint origin, a tilted elbow axis
 
 
 def _errors(true: SeaRobot, est: ac.MountEstimate, k: int) -> tuple[float, float, float]:
@@ -53,9 +53,9 @@ def _mid_swing(log: SeaLog, j: int) -> SeaLog:
 
 @pytest.fixture(scope="session")
 def rotated() -> tuple[SeaRobot, SeaRobot, SeaLog]:
-    """rotated3 (truth), its uncalibrated config, and a shoulder swing cut mid-swing."""
-    true = SeaRobot.from_yaml(ROTATED, calibrated=False)
-    nominal = SeaRobot(uncalibrated(load_config(ROTATED)))
+    """tilt3 (truth), its uncalibrated config, and a shoulder swing cut mid-swing."""
+    true = SeaRobot.from_yaml(TILT3, calibrated=False)
+    nominal = SeaRobot(uncalibrated(load_config(TILT3)))
     log = run_scenario(true, calibration(true, joint="shoulder", seconds_per_joint=14.0), seed=1)
     return true, nominal, _mid_swing(log.log, 1)
 
@@ -102,7 +102,7 @@ def test_mid_swing_edges_reproduce_the_failure(rotated, monkeypatch) -> None:
 @pytest.mark.parametrize("dropout", ["none", "rows", "sensor"])
 def test_rotated_origins_mid_swing_and_dropout(rotated, dropout: str) -> None:
     true, nominal, log = rotated
-    k = 1  # acc_link2, on the shoulder whose origin is rotated by (pi/2, 0, 0.2)
+    k = 1  # acc_link2, on the shoulder whose origin is rotated by rpy (0.107, 0.334, 0.318)
     mid = log.n_ticks // 2
     if dropout == "rows":  # 0.3 s of the recording lost: t jumps
         keep = np.r_[0:mid, mid + 150 : log.n_ticks]
@@ -151,15 +151,16 @@ def _cli(argv: list[str]) -> int:
 
 @pytest.fixture(scope="session")
 def arm_run(tmp_path_factory) -> tuple[Path, Path]:
-    """A whole-arm run of rotated3 (calibration-arm, cut mid-move) and its nominal config."""
+    """A whole-arm run of tilt3 (calibration-arm, cut mid-move) and its nominal config."""
     d = tmp_path_factory.mktemp("arm")
-    true = SeaRobot.from_yaml(ROTATED, calibrated=False)
+    true = SeaRobot.from_yaml(TILT3, calibrated=False)
     log = run_scenario(true, calibration_arm(true), seed=3).log
     log = log.window(1.9, log.t[-1] - 1.3)
     write_log(d / "arm.csv", log)
-    raw = yaml.safe_load(Path(ROTATED).read_text())
-    raw["urdf"] = str(Path(ROTATED).with_name("rotated3.urdf"))
-    nominal = uncalibrated(load_config(ROTATED))
+    path = bundled_config_path(TILT3)
+    raw = yaml.safe_load(path.read_text())
+    raw["urdf"] = str((path.parent / raw["urdf"]).resolve())
+    nominal = uncalibrated(load_config(TILT3))
     for a, acc in zip(raw["accelerometers"], nominal.accelerometers, strict=True):
         m = acc.mount
         a["mount"] = m.model_dump()
@@ -174,7 +175,7 @@ def test_whole_arm_calibration_all_sensors(arm_run, tmp_path, capsys) -> None:
     cfg, log = arm_run
     out = tmp_path / "cal"
     assert _cli(["calibrate", str(cfg), str(log), "--sensor", "all", "--out", str(out)]) == 0
-    true = SeaRobot.from_yaml(ROTATED, calibrated=False)
+    true = SeaRobot.from_yaml(TILT3, calibrated=False)
     gt = SensorGeometry.from_robot(true)
     for k, s in enumerate(true.sensor_names):
         data = read_result(out / f"{s}.yaml")
