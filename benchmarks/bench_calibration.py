@@ -1,10 +1,11 @@
 """Accelerometer calibration on recordings as users bring them (issue 11), docs/identification.md.
 
-Per bundled robot (the rig, arm3, the Panda, tilt3: a rotation in every joint origin, a tilted
-axis and a sensor 1.5 cm from the base axis; ``sea_multilink.bundled_names()``), nominal mounts off by 1-2 cm and 2-3° and zero bias (``uncalibrated``),
-simulated with the true ones: for each sensor a one-joint swing cut so that it starts and
-stops mid-swing, the same with 0.3 s of rows lost in the middle (a dropout), and one whole-arm
-run (``calibration-arm``, cut mid-move) for every sensor at once. Prints, per run, the largest
+Per bundled robot (``sea_multilink.bundled_names()``: the rig, arm3, the Panda, tilt3 with a
+rotation in every joint origin, a tilted axis and a sensor 1.5 cm from the base axis), nominal
+mounts off by 1-2 cm and 2-3° and zero bias (``uncalibrated``), simulated with the true
+ones: for each sensor a one-joint swing cut so that it starts and stops mid-swing, the same
+with 0.3 s of rows lost in the middle (a dropout), and one whole-arm run
+(``calibration-arm``, cut mid-move) for every sensor at once. Prints, per run, the largest
 error of the parameters it determines (standard error within the target) against the
 targets (0.5 mm, 0.05°, 0.002 m/s²), the residual against 1.5 x what the spec explains, which
 parameters it leaves unobservable (structurally), and the weakly determined ones (observable,
@@ -36,6 +37,7 @@ from sea_multilink.identification.accel_calibration import (
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors.accel_model import SensorGeometry
+
 
 def _mid_swing(log: SeaLog, j: int) -> SeaLog:
     """Cut at the fastest tick of joint j in the first and the last quarter."""

@@ -1,7 +1,8 @@
 """Cost per tick of the whole online estimator (all joint EKFs with offset propagation, DE,
-MOB, RTOB and the differentiation baseline) for the bundled robots (``bundled_names()``), and of the arm filter
-alone on each, split into prediction, kinematics + Jacobian and update, beside a Pinocchio
-pass (computeForwardKinematicsDerivatives, RNEA) timed in the same run as the anchor.
+MOB, RTOB and the differentiation baseline) for the bundled robots (``bundled_names()``), and
+of the arm filter alone on each, split into prediction, kinematics + Jacobian and update,
+beside a Pinocchio pass (computeForwardKinematicsDerivatives, RNEA) timed in the same run as
+the anchor.
 
     python benchmarks/bench_estimator.py [--ticks 5000]
 

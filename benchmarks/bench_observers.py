@@ -2,10 +2,11 @@
 
     python benchmarks/bench_observers.py [--ticks 20000]
 
-For each bundled robot (``bundled_names()``: paper_rig, arm3, panda, tilt3, ...) prints the cost in µs of one tick of DE
-(``direct_estimate`` with ``out=``), MOB and RTOB (``step`` with ``out=``, inputs checked,
-and ``step_unchecked``) and ``DifferentiationFilter.step`` (with ``out=``), on a smooth
-random trajectory. Best of three repetitions. Not a test: nothing is asserted.
+For each bundled robot (``bundled_names()``: paper_rig, arm3, panda, tilt3, ...) prints the
+cost in µs of one tick of DE (``direct_estimate`` with ``out=``), MOB and RTOB (``step`` with
+``out=``, inputs checked, and ``step_unchecked``) and ``DifferentiationFilter.step`` (with
+``out=``), on a smooth random trajectory. Best of three repetitions. Not a test: nothing is
+asserted.
 """
 
 from __future__ import annotations

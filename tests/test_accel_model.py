@@ -17,6 +17,7 @@ from sea_multilink.sensors.accel_model import (
     predict_specific_force,
 )
 
+
 @pytest.fixture(scope="module", params=["paper_rig", "arm3", "panda", "tilt3"])
 def robot(request):
     return SeaRobot.from_yaml(request.param, calibrated=False)

@@ -8,6 +8,8 @@ and dumped with yaml.safe_dump; the URDF is the bundled text, mutated.
 from __future__ import annotations
 
 import copy
+import shutil
+import subprocess
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -15,8 +17,9 @@ from typing import Any
 import pytest
 import yaml
 
-from sea_multilink import ConfigError, ModelError, SeaRobot, load_config
+from sea_multilink import ConfigError, ModelError, SeaRobot, bundled_names, load_config
 from sea_multilink.config import bundled_config_path, parse_config
+from sea_multilink.robot import resolve_urdf
 
 ROOT = Path(__file__).resolve().parents[1]
 RIG_YAML = yaml.safe_load((ROOT / "configs" / "paper_rig.yaml").read_text())
@@ -81,11 +84,36 @@ def at(path: list[str | int], value: Any) -> Callable[[dict[str, Any]], None]:
 
 
 # --------------------------------------------------------------------- the bundled robots load
-@pytest.mark.parametrize("name", ["paper_rig", "arm3", "panda"])
+@pytest.mark.parametrize("name", bundled_names())
 def test_bundled_configs_validate(name: str) -> None:
     cfg = load_config(name)
     assert cfg.name == name
     assert cfg.path == bundled_config_path(name)
+
+
+def test_bundled_names_are_the_robots_that_load_by_name() -> None:
+    """``sea_multilink.bundled_names()``: sorted, the four robots of docs/robots.md at least,
+    and each one's config and URDF tracked by git in a source checkout (a configs/ or urdf/
+    file that .gitignore hides is bundled here and missing from every clone)."""
+    names = bundled_names()
+    assert names == sorted(names)
+    assert {"paper_rig", "arm3", "panda", "tilt3"} <= set(names)
+    files = [bundled_config_path(n) for n in names]
+    files += [
+        u.resolve()
+        for u in map(resolve_urdf, map(load_config, names))
+        if ROOT in u.resolve().parents
+    ]
+    assert all(f.is_file() for f in files)
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    ignored = subprocess.run(
+        ["git", "check-ignore", "--no-index", *map(str, files)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    ).stdout.split()
+    assert ignored == []
 
 
 def test_unknown_bundled_robot_lists_the_bundled_ones() -> None:

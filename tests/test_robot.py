@@ -1,8 +1,8 @@
 """Physics of SeaRobot, checked by identities and by independent computations.
 
 - the rig against the paper's Table 4 (Eq. 4) and its accelerometer against Eq. 11-16;
-- arm3 and the Panda: M symmetric positive definite, Ṁ - 2C skew-symmetric, RNEA = M q̈ + C q̇ + g,
-  ABA inverts RNEA;
+- arm3, tilt3 and the Panda: M symmetric positive definite, Ṁ - 2C skew-symmetric,
+  RNEA = M q̈ + C q̇ + g, ABA inverts RNEA;
 - the accelerometer model (sea_multilink.sensors) on the robot's sensor frames against the
   paper's Eq. 13-16 and second differences of each sensor's world position;
 - the bundled robots' design figures (highest elastic mode, unaligned elbow axis, plates).
@@ -46,16 +46,21 @@ def arm3() -> SeaRobot:
 
 
 @pytest.fixture(scope="module")
+def tilt3() -> SeaRobot:
+    return SeaRobot.from_yaml("tilt3", calibrated=False)
+
+
+@pytest.fixture(scope="module")
 def panda() -> SeaRobot:
     return SeaRobot.from_yaml("panda", calibrated=False)
 
 
-@pytest.fixture(params=["paper_rig", "arm3", "panda"])
+@pytest.fixture(params=["paper_rig", "arm3", "tilt3", "panda"])
 def any_robot(request: pytest.FixtureRequest) -> SeaRobot:
     return request.getfixturevalue({"paper_rig": "rig"}.get(request.param, request.param))
 
 
-@pytest.fixture(params=["arm3", "panda"])
+@pytest.fixture(params=["arm3", "tilt3", "panda"])
 def multi(request: pytest.FixtureRequest) -> SeaRobot:
     return request.getfixturevalue(request.param)
 
@@ -296,14 +301,26 @@ def test_specific_force_at_rest_is_minus_gravity_in_the_sensor_frame(any_robot: 
         assert R @ f[k] == pytest.approx([0.0, 0.0, 9.81], abs=1e-12)
 
 
-def test_arm3_dh_mount_on_the_tilted_elbow_axis(arm3: SeaRobot) -> None:
+@pytest.mark.parametrize(
+    ("name", "sensor", "joint", "axis"),
+    [
+        ("arm3", "acc_link3", "elbow", (0.0, math.cos(math.pi / 6), math.sin(math.pi / 6))),
+        ("tilt3", "acc_link3", "elbow", (0.0, 0.6, 0.8)),
+        ("tilt3", "acc_link1", "base_yaw", (0.0, 1.0, 0.0)),
+    ],
+)
+def test_dh_mount_on_a_tilted_axis(
+    name: str, sensor: str, joint: str, axis: tuple[float, ...], request: pytest.FixtureRequest
+) -> None:
     """The DH form is relative to the joint-axis frame: d_S along the axis, r_S from it, and the
-    sensor's z axis makes the angle alpha_S with the axis, whatever x axis that frame has."""
-    m = arm3.config.accelerometers[2].mount
+    sensor's z axis makes the angle alpha_S with the axis, whatever x axis that frame has (the
+    axis written in the URDF, in the joint's frame)."""
+    robot = request.getfixturevalue(name)
+    m = robot.config.accelerometers[robot.sensor_names.index(sensor)].mount
     assert isinstance(m, DhMount)
     q = np.zeros(3)
-    T = joint_frame(arm3, q, "elbow").actInv(arm3.sensor_placement(q, "acc_link3"))
-    axis = np.array([0.0, math.cos(math.pi / 6), math.sin(math.pi / 6)])
+    T = joint_frame(robot, q, joint).actInv(robot.sensor_placement(q, sensor))
+    axis = np.array(axis)
     p = T.translation
     assert p @ axis == pytest.approx(m.d_S, abs=1e-12)
     assert np.linalg.norm(p - (p @ axis) * axis) == pytest.approx(abs(m.r_S), abs=1e-12)
@@ -331,6 +348,43 @@ def test_arm3_highest_elastic_mode_and_substeps(arm3: SeaRobot) -> None:
     assert w * arm3.config.Ts / arm3.config.sim.substeps <= 0.05
 
 
+def test_tilt3_has_a_rotation_in_every_joint_origin_and_a_tilted_elbow(tilt3: SeaRobot) -> None:
+    """What tilt3 is for (docs/robots.md): every joint origin's rotation turns the joint's axis
+    (it is not a mere offset of q), the base axis is written as y, the elbow's is not a
+    coordinate axis (RevoluteUnaligned), a sensor 1-2 cm from the base axis, URDF- and
+    DH-form mounts, biases, a torque sensor and a plate."""
+    assert tilt3.joint_names == ("base_yaw", "shoulder", "elbow")
+    kinds = [tilt3.model.joints[j].shortname() for j in range(1, 4)]
+    assert kinds == ["JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"]
+    elbow_axis = np.array(tilt3.model.joints[3].extract().axis)
+    assert np.max(np.abs(elbow_axis)) < 0.9  # not a coordinate axis
+    for j, a in enumerate([np.eye(3)[1], np.eye(3)[2], elbow_axis], start=1):
+        R = tilt3.model.jointPlacements[j].rotation
+        assert np.linalg.norm(R @ a - a) > 0.3, (j, R)  # the origin turns the joint's axis
+    q = np.zeros(3)
+    world_z = np.array([0.0, 0.0, 1.0])
+    base_axis = joint_frame(tilt3, q, "base_yaw").rotation @ [0.0, 1.0, 0.0]
+    assert base_axis == pytest.approx(world_z, abs=1e-12)  # a vertical yaw axis written as y
+    shoulder = joint_frame(tilt3, q, "shoulder").rotation @ [0.0, 0.0, 1.0]
+    assert abs(shoulder @ world_z) < 1e-12  # horizontal
+    elbow = joint_frame(tilt3, q, "elbow").rotation @ elbow_axis
+    assert math.degrees(math.acos(shoulder @ elbow)) == pytest.approx(22.66, abs=0.01)
+    g = SensorGeometry.from_robot(tilt3)
+    u, p0 = g.axis[0], g.p0[0]
+    assert 0.01 <= np.linalg.norm(p0 - u * (u @ p0)) <= 0.02  # acc_link1 near the base axis
+    forms = [type(a.mount) for a in tilt3.config.accelerometers]
+    assert DhMount in forms and XyzRpyMount in forms
+    assert all(np.linalg.norm(a.bias) > 0 for a in tilt3.config.accelerometers)
+    assert tilt3.config.joints[2].torque_sensor is not None and tilt3.config.contacts
+
+
+def test_tilt3_highest_elastic_mode_and_substeps(tilt3: SeaRobot) -> None:
+    w = omega_max(tilt3, np.zeros(3))
+    assert w == pytest.approx(224.1, abs=0.05)  # the figure written in tilt3.yaml
+    assert w * tilt3.config.Ts / tilt3.config.sim.substeps == pytest.approx(0.045, abs=5e-4)
+    assert w * tilt3.config.Ts / 9 == pytest.approx(0.0498, abs=5e-5)  # the header's "9 would give"
+
+
 def test_panda_highest_elastic_mode_at_ready(panda: SeaRobot) -> None:
     assert panda.joint_names == tuple(f"panda_joint{i}" for i in range(1, 8))
     w = omega_max(panda, READY)
@@ -339,17 +393,19 @@ def test_panda_highest_elastic_mode_at_ready(panda: SeaRobot) -> None:
     assert panda.config.Ts == 0.002 and panda.config.sim.substeps == 4
 
 
-def test_arm3_plate_is_touched_at_elbow_0_4(arm3: SeaRobot) -> None:
-    plate = arm3.config.contacts[0].plate
+@pytest.mark.parametrize(("name", "lever"), [("arm3", 0.35), ("tilt3", 0.30)])
+def test_plate_is_touched_at_elbow_0_4(name: str, lever: float, request) -> None:
+    robot = request.getfixturevalue(name)
+    plate = robot.config.contacts[0].plate
     x0, nrm = np.array(plate.position), np.array(plate.normal)
-    fid = arm3.contact_frame_ids[0]
+    fid = robot.contact_frame_ids[0]
 
     def penetration(q3: float) -> float:  # > 0 inside the plate (sim/environment.py)
-        return float(nrm @ (x0 - arm3.frame_placement(np.array([0, 0, q3]), fid).translation))
+        return float(nrm @ (x0 - robot.frame_placement(np.array([0, 0, q3]), fid).translation))
 
     assert penetration(0.4) == pytest.approx(0.0, abs=1e-7)
-    assert penetration(0.3) < -0.03  # free before
-    assert penetration(0.45) == pytest.approx(0.35 * 0.05, rel=0.01)  # r * dq past contact
+    assert penetration(0.3) < -0.025  # free before
+    assert penetration(0.45) == pytest.approx(lever * 0.05, rel=0.01)  # r * dq past contact
     assert np.linalg.norm(nrm) == pytest.approx(1.0, abs=1e-7)
 
 
