@@ -1,26 +1,41 @@
 """Per-joint bank, arm filter and RTS smoother on the seven-stage run of each robot.
 
-    python benchmarks/compare_filters.py [ROBOT ...]      (default: every bundled arm)
+    python benchmarks/compare_filters.py [ROBOT ...] [--jerk-psd Q]   (default: every bundled arm)
 
 Prints, per robot, the table of docs/estimation.md (DE RMS / max, lag while pressing, false
 torque in free vibration, mean NIS against its 95 % band, wall time per tick) and the targets
 of the whole-arm estimation issue that the arm filter misses; exit code 1 if it misses any.
+``--jerk-psd`` replaces the config's ``estimation.jerk_psd`` [rad²/s⁷] for every joint.
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 
 from sea_multilink import SeaRobot, bundled_names, load_config
 from sea_multilink.experiments.filter_comparison import compare_filters, format_rows, shortfalls
 
 
-def main(names: list[str]) -> int:
-    missed = []
+def robot_of(name: str, jerk_psd: float | None) -> SeaRobot:
+    cfg = load_config(name)
+    if jerk_psd is not None:
+        est = cfg.estimation.model_copy(update={"jerk_psd": jerk_psd})
+        cfg = cfg.model_copy(update={"estimation": est})
+    return SeaRobot(cfg)  # nominal: no calibration applied
+
+
+def main(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("robots", nargs="*", help="bundled names or YAML files")
+    p.add_argument("--jerk-psd", type=float, default=None)
+    args = p.parse_args(argv)
     arms = [n for n in bundled_names() if len(load_config(n).joints) > 1]  # not the rig
-    for name in names or arms:
-        rows = compare_filters(SeaRobot.from_yaml(name, calibrated=False))
-        print(f"#### {name}, seven-stage, seed 0\n")
+    missed = []
+    for name in args.robots or arms:
+        rows = compare_filters(robot_of(name, args.jerk_psd))
+        psd = "" if args.jerk_psd is None else f", jerk_psd {args.jerk_psd:g}"
+        print(f"#### {name}, seven-stage, seed 0{psd}\n")
         print(format_rows(rows))
         short = shortfalls(rows)
         print("\narm filter against the targets: " + ("all met" if not short else ""))

@@ -98,3 +98,8 @@ contacts:
 sim:
   substeps: 10                      # internal rate 5 kHz (see the header)
   seed: 0
+estimation:
+  # the arm filter (the default) with arm3's jerk-rate noise instead of the default 2e5: on the
+  # seven-stage run the shoulder's DE max 0.604 -> 0.350 N·m, its stage-6 false torque
+  # 0.452 -> 0.256 N·m and its mean NIS 11.5 -> 5.9 (docs/estimation.md, both tables)
+  jerk_psd: 1.0e6            # [rad^2/s^7]

@@ -21,13 +21,15 @@ from sea_multilink.cli import (
     view,
 )
 from sea_multilink.compiled import CACHE_DIR, kernels_cached
+from sea_multilink.config import bundled_names
 from sea_multilink.errors import SeaError
 
-DESCRIPTION = """\
+DESCRIPTION = f"""\
 Robots whose joints are series elastic actuators: simulate them, estimate their joint states
 and external torques from encoders and link accelerometers (EKF + DE, MOB, RTOB), identify
 their dynamics, calibrate their accelerometers, close force loops and look at the results.
-Every command takes a robot config (a YAML file, or a bundled name: paper_rig, arm3, panda)."""
+Every command takes a robot config (a YAML file, or a bundled name: {", ".join(bundled_names())}).\
+"""
 
 #: Commands that run the simulator or the estimator (numba compiles their kernels on first use).
 COMPILING = frozenset(

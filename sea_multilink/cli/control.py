@@ -254,7 +254,7 @@ def _figure(
 def register(subparsers: Any) -> None:
     """Add the ``control`` subcommand to ``sea-multilink``'s subparsers."""
     p = subparsers.add_parser("control", help="closed-loop force control on the simulator")
-    p.add_argument("config", help="robot YAML or bundled name (paper_rig, arm3)")
+    p.add_argument("config", help="robot YAML or bundled name")
     p.add_argument(
         "--scenario", choices=["force-step", "force-step-contact"], default="force-step",
         help="force-step: a torque step on the force joint; force-step-contact: a step of the "

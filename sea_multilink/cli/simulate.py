@@ -92,7 +92,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 def register(sub: Any) -> None:
     """Add ``simulate``."""
     sim = sub.add_parser("simulate", help="simulate a scenario and write its log")
-    sim.add_argument("config", help="robot YAML or bundled name (paper_rig, arm3, panda)")
+    sim.add_argument("config", help="robot YAML or bundled name")
     sim.add_argument("--scenario", choices=sorted(SCENARIOS), default="seven-stage")
     sim.add_argument(
         "--duration", type=finite_positive, default=None, help="[s] (excitation, calibration-arm)"

@@ -105,7 +105,7 @@ def register(subparsers: Any) -> None:
         "(truth or reference, and the chosen estimators). Serves until Ctrl-C, or writes a "
         "static page with --save.",
     )
-    p.add_argument("config", help="robot YAML or bundled name (paper_rig, arm3, panda)")
+    p.add_argument("config", help="robot YAML or bundled name")
     p.add_argument("log", help="log CSV")
     p.add_argument("--estimates", default=None, help="estimates CSV (from estimate)")
     p.add_argument(
