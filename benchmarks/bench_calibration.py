@@ -12,13 +12,14 @@ parameters it leaves unobservable (structurally), and the weakly determined ones
 standard error above the target: warned by ``calibrate``) with their errors and standard
 errors. Exit 1 when anything misses.
 
-Run: python benchmarks/bench_calibration.py [robot ...]   (default: every bundled robot; a few
-minutes on one core)
+Run: python benchmarks/bench_calibration.py [robot ...] [--detail]   (default: every bundled
+robot; a few minutes on one core; ``--detail``: each parameter's error and standard error,
+SI units, under each row)
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
 import time
 
 import numpy as np
@@ -108,7 +109,7 @@ def _row(robot: str, sensor: str, run: str, est, truth: np.ndarray) -> tuple[str
     return line, all(ok.values()) and ok_r, honest
 
 
-def bench(name: str) -> list[tuple[bool, bool]]:
+def bench(name: str, detail: bool = False) -> list[tuple[bool, bool]]:
     true = SeaRobot.from_yaml(name, calibrated=False)
     nominal = SeaRobot(uncalibrated(load_config(name)))
     oks = []
@@ -125,14 +126,31 @@ def bench(name: str) -> list[tuple[bool, bool]]:
             runs.append(("whole arm, mid-move", arm))
         for run, log in runs:
             est = calibrate_accelerometer(nominal, log, s)
-            line, ok, honest = _row(name, s, run, est, _truth(true, nominal, k, est.mode))
+            truth = _truth(true, nominal, k, est.mode)
+            line, ok, honest = _row(name, s, run, est, truth)
             print(line, flush=True)
+            if detail:  # every parameter: error, standard error [SI units]
+                print(
+                    "    "
+                    + "; ".join(
+                        f"{n} {v - t:+.3g} (se {se:.2g})"
+                        for n, v, t, se in zip(
+                            est.names, est.value, truth, est.std_error, strict=True
+                        )
+                    )
+                )
             oks.append((ok, honest))
     return oks
 
 
 def main() -> int:
-    names = sys.argv[1:] or bundled_names()
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("robots", nargs="*", help="bundled names (default: all)")
+    p.add_argument(
+        "--detail", action="store_true", help="each parameter's error and standard error"
+    )
+    args = p.parse_args()
+    names = args.robots or bundled_names()
     print(
         "| robot | sensor | run | position error [mm] (≤ 0.5) | angle error [°] (≤ 0.05) | "
         "bias error [m/s²] (≤ 0.002) | residual / spec (≤ 1.5) | unobservable | "
@@ -140,7 +158,7 @@ def main() -> int:
     )
     print("|---|---|---|---|---|---|---|---|---|")
     t0 = time.perf_counter()
-    res = [r for n in names for r in bench(n)]
+    res = [r for n in names for r in bench(n, args.detail)]
     n_ok = sum(ok for ok, _ in res)
     n_honest = sum(h for _, h in res)
     print(
