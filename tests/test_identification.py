@@ -30,7 +30,7 @@ def arm3() -> SeaRobot:
     return SeaRobot.from_yaml("arm3", calibrated=False)
 
 
-@pytest.mark.parametrize("name", ["arm3", "panda"])
+@pytest.mark.parametrize("name", ["arm3", "tilt3", "panda"])  # tilt3: rotated origins
 def test_regressor_times_parameters_is_rnea(name: str) -> None:
     robot = SeaRobot.from_yaml(name, calibrated=False)
     x = ld.nominal_parameters(robot)
