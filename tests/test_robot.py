@@ -380,7 +380,15 @@ def test_tilt3_has_a_rotation_in_every_joint_origin_and_a_tilted_elbow(tilt3: Se
 
 def test_tilt3_highest_elastic_mode_and_substeps(tilt3: SeaRobot) -> None:
     w = omega_max(tilt3, np.zeros(3))
-    assert w == pytest.approx(224.1, abs=0.05)  # the figure written in tilt3.yaml
+    assert w == pytest.approx(224.1, abs=0.05)  # the figures written in tilt3.yaml
+    K = np.diag(tilt3.K)
+    lam = scipy.linalg.eigh(
+        np.block([[K, -K], [-K, K]]),
+        scipy.linalg.block_diag(tilt3.mass_matrix(np.zeros(3)), np.diag(tilt3.J_m)),
+        eigvals_only=True,
+    )
+    assert np.sqrt(np.sort(lam)[3:]) == pytest.approx([83.7, 87.1, 224.1], abs=0.05)
+    assert np.abs(lam[:3]).max() < 1e-6  # the three rigid modes
     assert w * tilt3.config.Ts / tilt3.config.sim.substeps == pytest.approx(0.045, abs=5e-4)
     assert w * tilt3.config.Ts / 9 == pytest.approx(0.0498, abs=5e-5)  # the header's "9 would give"
 
