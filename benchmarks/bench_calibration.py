@@ -1,28 +1,31 @@
 """Accelerometer calibration on recordings as users bring them (issue 11), docs/identification.md.
 
-Per robot (the rig, arm3, the Panda, tests/data/rotated3: a rotation in every joint origin
-and a tilted axis), nominal mounts off by 1-2 cm and 2-3° and zero bias (``uncalibrated``),
-simulated with the true ones: for each sensor a one-joint swing cut so that it starts and
-stops mid-swing, the same with 0.3 s of rows lost in the middle (a dropout), and one whole-arm
-run (``calibration-arm``, cut mid-move) for every sensor at once. Prints, per run, the largest
+Per bundled robot (``sea_multilink.bundled_names()``: the rig, arm3, the Panda, tilt3 with a
+rotation in every joint origin, a tilted axis and a sensor 1.5 cm from the base axis), nominal
+mounts off by 1-2 cm and 2-3° and zero bias (``uncalibrated``), simulated with the true
+ones: for each sensor a one-joint swing cut so that it starts and stops mid-swing, the same
+with 0.3 s of rows lost in the middle (a dropout), and one whole-arm run
+(``calibration-arm``, cut mid-move) for every sensor at once. Prints, per run, the largest
 error of the parameters it determines (standard error within the target) against the
 targets (0.5 mm, 0.05°, 0.002 m/s²), the residual against 1.5 x what the spec explains, which
 parameters it leaves unobservable (structurally), and the weakly determined ones (observable,
 standard error above the target: warned by ``calibrate``) with their errors and standard
 errors. Exit 1 when anything misses.
 
-Run: python benchmarks/bench_calibration.py [robot ...]   (a few minutes on one core)
+Run: python benchmarks/bench_calibration.py [robot ...] [--detail]   (default: every bundled
+robot; a few minutes on one core; ``--detail``: each parameter's error and standard error,
+SI units, under each row)
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
 import time
-from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from sea_multilink import bundled_names
 from sea_multilink.config import DhMount, load_config
 from sea_multilink.experiments.identification_runs import uncalibrated
 from sea_multilink.experiments.scenarios import calibration, calibration_arm, run_scenario
@@ -35,13 +38,6 @@ from sea_multilink.identification.accel_calibration import (
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors.accel_model import SensorGeometry
-
-ROBOTS = {
-    "paper_rig": "paper_rig",
-    "arm3": "arm3",
-    "panda": "panda",
-    "rotated3": str(Path(__file__).parents[1] / "tests" / "data" / "rotated3.yaml"),
-}
 
 
 def _mid_swing(log: SeaLog, j: int) -> SeaLog:
@@ -113,10 +109,9 @@ def _row(robot: str, sensor: str, run: str, est, truth: np.ndarray) -> tuple[str
     return line, all(ok.values()) and ok_r, honest
 
 
-def bench(name: str) -> list[tuple[bool, bool]]:
-    path = ROBOTS[name]
-    true = SeaRobot.from_yaml(path, calibrated=False)
-    nominal = SeaRobot(uncalibrated(load_config(path)))
+def bench(name: str, detail: bool = False) -> list[tuple[bool, bool]]:
+    true = SeaRobot.from_yaml(name, calibrated=False)
+    nominal = SeaRobot(uncalibrated(load_config(name)))
     oks = []
     arm = None
     if true.n > 1:
@@ -131,14 +126,31 @@ def bench(name: str) -> list[tuple[bool, bool]]:
             runs.append(("whole arm, mid-move", arm))
         for run, log in runs:
             est = calibrate_accelerometer(nominal, log, s)
-            line, ok, honest = _row(name, s, run, est, _truth(true, nominal, k, est.mode))
+            truth = _truth(true, nominal, k, est.mode)
+            line, ok, honest = _row(name, s, run, est, truth)
             print(line, flush=True)
+            if detail:  # every parameter: error, standard error [SI units]
+                print(
+                    "    "
+                    + "; ".join(
+                        f"{n} {v - t:+.3g} (se {se:.2g})"
+                        for n, v, t, se in zip(
+                            est.names, est.value, truth, est.std_error, strict=True
+                        )
+                    )
+                )
             oks.append((ok, honest))
     return oks
 
 
 def main() -> int:
-    names = sys.argv[1:] or list(ROBOTS)
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("robots", nargs="*", help="bundled names (default: all)")
+    p.add_argument(
+        "--detail", action="store_true", help="each parameter's error and standard error"
+    )
+    args = p.parse_args()
+    names = args.robots or bundled_names()
     print(
         "| robot | sensor | run | position error [mm] (≤ 0.5) | angle error [°] (≤ 0.05) | "
         "bias error [m/s²] (≤ 0.002) | residual / spec (≤ 1.5) | unobservable | "
@@ -146,7 +158,7 @@ def main() -> int:
     )
     print("|---|---|---|---|---|---|---|---|---|")
     t0 = time.perf_counter()
-    res = [r for n in names for r in bench(n)]
+    res = [r for n in names for r in bench(n, args.detail)]
     n_ok = sum(ok for ok, _ in res)
     n_honest = sum(h for _, h in res)
     print(
