@@ -14,7 +14,7 @@ from sea_multilink.config import load_config
 from sea_multilink.estimation.offsets import OffsetPropagator
 from sea_multilink.experiments.identification_runs import uncalibrated
 from sea_multilink.experiments.scenarios import calibration, run_scenario
-from sea_multilink.identification.accel_calibration import _Model, calibrate_accelerometer
+from sea_multilink.identification.accel_calibration import SensorRecord, calibrate_accelerometer
 from sea_multilink.identification.pipeline import calibration_result
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
@@ -67,7 +67,7 @@ def test_model_matches_accel_model() -> None:
     qs, dqs, ddqs = offline_smooth(q, robot.config.Ts)
     prop = OffsetPropagator(robot, geom, "model")
     for k in range(3):
-        model = _Model(robot, log, k, 0.05, geom, cutoff=None)
+        model = SensorRecord(robot, log, k, 0.05, geom, cutoff=None)
         pred = model.predict(geom.p0[k], geom.R0[k], geom.bias[k])
         for i in (100, 200, 300):
             x = np.column_stack([qs[i], dqs[i], ddqs[i]])

@@ -88,7 +88,7 @@ def test_mid_swing_edges_reproduce_the_failure(rotated, monkeypatch) -> None:
     k = 1
 
     def rms_at_truth() -> tuple[float, float]:
-        m = ac._Model(true, log, k, 0.05, geom, 10.0)
+        m = ac.SensorRecord(true, log, k, 0.05, geom, 10.0)
         r = m.predict(geom.p0[k], geom.R0[k], geom.bias[k]) - m.y
         return float(np.max(np.sqrt(np.mean(r**2, axis=0)))), m.spec
 

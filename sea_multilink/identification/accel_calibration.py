@@ -30,7 +30,7 @@ Parameters:
 - ``mode="pose"`` (any mount): the position p0 [m] (3), a rotation vector δφ [rad] (3)
   with R0 = R0_prior exp([δφ]×), and b (3).
 
-Fit: a MAP estimate. The residuals (model - readings, normalised, :class:`_Model`) go through
+Fit: a MAP estimate. The residuals (model - readings, normalised, :class:`SensorRecord`) go through
 a robust loss (``least_squares(loss="soft_l1")``, f_scale 3 standard deviations), so one bad
 stretch cannot move the result; samples beyond 5 standard deviations at the solution are
 counted as outliers. The prior is the config's mount and bias with the sensor's
@@ -222,9 +222,20 @@ def spec_residual(
     return math.sqrt(var)
 
 
-class _Model:
-    """Precomputed, filtered and delayed A (N, 3) and L (N, 3, 3) of one sensor, the readings
-    y, and which samples are used (:mod:`.edges`)."""
+class SensorRecord:
+    """One accelerometer's log prepared for its fit: the terms A (N, 3) and L (N, 3, 3) of
+    the model h = A + L p0 (in the joint's frame, from the encoders' zero-phase states,
+    through the sensor's own filter and latency), the readings y (N, 3) [m/s²] at the times t
+    [s] of the samples used (the edges, gaps and saturated stretches left out, :mod:`.edges`;
+    ``usable`` counts them), and ``spec``, the residual RMS per axis the sensor's spec
+    explains (:func:`spec_residual`). :meth:`predict` evaluates the model at a mount.
+
+    Args:
+        robot: the robot (its config's sensor k: rate, bandwidth, filter order, latency).
+        log: the recording. k: the sensor's index. window_s: the Savitzky–Golay window [s]
+            when ``cutoff`` is None, else the zero-phase Butterworth's cut-off [Hz].
+        geom: the sensors' geometry (the joint carrying sensor k, its axis).
+    """
 
     def __init__(
         self,
@@ -297,6 +308,8 @@ class _Model:
         self.joint, self.axis = j, u
 
     def predict(self, p0: FloatArray, R0: FloatArray, b: FloatArray) -> FloatArray:
+        """The readings [m/s²] (N, 3) the model predicts at mount (p0 [m] (3,), R0 (3, 3)) in
+        the joint's child frame and bias b [m/s²] (3,)."""
         f, _, _ = mount_jacobian(self.A, self.L, p0, R0)
         return f + b
 
@@ -394,7 +407,7 @@ def calibrate_accelerometer(
     if mode == "auto":
         mode = "dh" if isinstance(acc_cfg.mount, DhMount) else "pose"
     geom = SensorGeometry.from_robot(robot)
-    model = _Model(robot, log, k, window_s, geom, cutoff)
+    model = SensorRecord(robot, log, k, window_s, geom, cutoff)
     names = DH_PARAMS if mode == "dh" else POSE_PARAMS
     unc = acc_cfg.mount_uncertainty
     P, A_, B = unc.position, unc.angle, unc.bias
