@@ -256,6 +256,41 @@ def test_rts_smoother_against_filterpy(rig_log):
     np.testing.assert_allclose(got / scale, ref / scale, atol=1e-8)
 
 
+def test_checkpointed_smoother_equals_one_block_and_smooths_segments_apart(arm3_log):
+    """The smoother replays blocks from checkpoints: any block size gives the numbers of one
+    block over the whole pass (to rounding), keeps one checkpoint per block and no
+    covariance per tick, and a restart mid-log (encoders gated for > 0.1 s) starts a segment
+    smoothed on its own, so the output still has one row per tick."""
+    robot, log = arm3_log
+    at = measurements_of(log)
+    settings = EstimatorSettings.from_config(robot, filter="arm")
+    runs, forward = {}, []
+    for block in (37, 100_000):
+        est = OnlineEstimator(robot, settings, record=True)
+        est.arm.block = block
+        forward = []
+        for k in range(240):
+            meas = at(k)
+            if 100 <= k < 160:  # an encoder glitch of 0.12 s: gated, then a restart
+                meas.q[:] = 1e4
+            est.step(meas)
+            forward.append(est.arm.x.copy())
+        runs[block] = est.arm.smooth()
+        np.testing.assert_array_equal(est.arm.x, forward[-1])  # the state is restored
+        segments = est.arm._segments
+        lengths = np.diff([*segments, 240])
+        assert len(est.arm._checkpoints) == sum(-(-int(n) // block) for n in lengths)
+    assert est.restarts == 1 and len(segments) == 2
+    a, b = runs[37], runs[100_000]
+    assert a.shape == (240, robot.n, 4) and np.isfinite(a).all()
+    scale = np.abs(b).max(axis=0)
+    np.testing.assert_allclose(a / scale, b / scale, rtol=0, atol=1e-12)
+    restart = segments[1]
+    for k in (restart - 1, 239):  # the end of each segment: the forward posterior itself
+        np.testing.assert_allclose(a[k], forward[k], rtol=0, atol=1e-12)
+    assert np.abs(a[restart - 20] - forward[restart - 20]).max() > 1e-6  # smoothed inside
+
+
 def test_smoothing_beats_the_forward_pass(arm3_log):
     """Zero lag: the smoothed q̈ and DE are closer to the truth than the causal ones on every
     joint (arm3's config: jerk_psd 1e6; with 2e5 the elbow's smoothed DE was worse on this

@@ -19,8 +19,14 @@ with ``n_used`` degrees of freedom, so the same figure as the bank's), and the N
 (``nis_encoder`` (n,), ``nis_accel`` (n_sensors,)).
 
 With ``record=True`` the forward pass keeps what Rauch–Tung–Striebel smoothing needs
-(:meth:`smooth`): the posterior mean, the next prior mean and the smoother gain
-C_k = P_k⁺ Aᵀ (P_{k+1}⁻)⁻¹ of every tick.
+(:meth:`smooth`) in memory that grows with the log's length only by its measurements (z and
+the mask, 9 bytes per entry and tick: 0.25 kB per tick for the Panda, 0.45 GB for an hour at
+500 Hz) and a checkpoint of (x, P) every ``block`` ticks. :meth:`smooth` replays each block
+from its checkpoint (the same operations, so the same numbers as the forward pass), keeping
+its priors and posteriors, and runs the smoother back through it: memory O(block · (4n)²)
+instead of one (4n)² gain per tick (an hour-long Panda log at 500 Hz: 11 GB of gains), at
+the price of a second forward pass. A filter (re)initialised mid-log (the estimator's
+restart after a long gated stretch) starts a new segment, smoothed on its own.
 """
 
 from __future__ import annotations
@@ -47,6 +53,8 @@ class ArmEKF:
         tree: the whole-tree accelerometer model.
         joint, col: for each sensor, the row and first column of its axes in that layout.
         record: keep the forward pass for :meth:`smooth`.
+        block: ticks between the checkpoints of a recorded pass (memory against the block's
+            replay; module docstring).
     """
 
     def __init__(
@@ -58,6 +66,7 @@ class ArmEKF:
         joint: NDArray[np.int64],
         col: NDArray[np.int64],
         record: bool = False,
+        block: int = 1024,
     ):
         n, m = R.shape
         self.n, self.m, N = n, m, 4 * n
@@ -95,14 +104,21 @@ class ArmEKF:
         self.nis_encoder = self._nis_groups[:n]  # views: the update writes _nis_groups
         self.nis_accel = self._nis_groups[n:]
         self.record = record
-        self._trace: list[tuple[FloatArray, FloatArray, FloatArray | None]] = []
-        self._prior_of_next: FloatArray | None = None
+        self.block = int(block)
+        # the recorded pass: every tick's z and mask; (tick, x, P) before each block's first
+        # prediction; the ticks at which a segment (an initialisation) starts
+        self._n_recorded = 0
+        self._z_log = np.empty((0, n, m))  # grown by doubling
+        self._used_log = np.empty((0, n, m), dtype=bool)
+        self._checkpoints: list[tuple[int, FloatArray, FloatArray]] = []
+        self._segments: list[int] = []
 
     def initialise(self, x0: FloatArray, P0_blocks: FloatArray) -> None:
         """x0 (n, 4); P0_blocks (n, 4, 4): block-diagonal initial covariance."""
         self.x[:] = np.asarray(x0, float).reshape(self.n, 4)
-        self.P = scipy.linalg.block_diag(*P0_blocks)
-        self._trace.clear()
+        self.P[:] = scipy.linalg.block_diag(*P0_blocks)
+        if self.record:
+            self._segments.append(self._n_recorded)
 
     def predict(self) -> None:
         """x⁻ = A x, P⁻ = A P Aᵀ + Q (Eq. 22), block by block."""
@@ -141,7 +157,8 @@ class ArmEKF:
         posterior; returns False (the prior kept) when the posterior had a non-finite entry.
         Without ``record`` it is one compiled call
         (:func:`~sea_multilink.estimation.kernels.arm_tick`); with it, the same steps through
-        :meth:`predict`, :meth:`correct` and :meth:`commit`, which records for the smoother."""
+        :meth:`predict`, :meth:`correct` and :meth:`commit` (what :meth:`smooth` replays),
+        and the tick's measurements and checkpoints are kept."""
         if not self.record:
             committed = kernels.arm_tick(
                 self._A_blocks, self._Q_blocks, self.x, self.P, self._model, z, used, self.R,
@@ -149,46 +166,77 @@ class ArmEKF:
                 self.nis, self._nis_groups, self.n_used,
             )  # fmt: skip
             return bool(committed)
+        k = self._n_recorded
+        start = self._segments[-1] if self._segments else 0
+        if (k - start) % self.block == 0:
+            self._checkpoints.append((k, self.x.copy(), self.P.copy()))
+        if k == len(self._z_log):
+            grow = max(k, 1024)
+            self._z_log = np.concatenate([self._z_log, np.empty((grow, self.n, self.m))])
+            self._used_log = np.concatenate(
+                [self._used_log, np.zeros((grow, self.n, self.m), dtype=bool)]
+            )
+        self._z_log[k], self._used_log[k] = z, used
+        self._n_recorded = k + 1
         self.predict()
+        return self._correct_and_commit(z, used)
+
+    def _correct_and_commit(self, z: FloatArray, used: NDArray[np.bool_]) -> bool:
+        """After :meth:`predict`: correct, and commit the posterior if it is finite (else the
+        prior stays); True if committed."""
         x, P = self.correct(z, used)
         finite = bool(np.isfinite(x).all() and np.isfinite(P).all())
         if finite:
             self.commit(x, P)
-        else:
-            self.commit(self.x.copy(), self.P.copy())
         return finite
 
     def commit(self, x: FloatArray, P: FloatArray) -> None:
-        """Accept a posterior from :meth:`correct` (recording it for the smoother)."""
-        if self.record:
-            self._record(x, P)
+        """Accept a posterior from :meth:`correct`."""
         self.x[:] = x
         self.P[:] = P
 
-    def _record(self, x: FloatArray, P: FloatArray) -> None:
-        # the prior of this tick completes the previous tick's smoother gain
-        if self._trace:
-            x_prev, P_prev, _ = self._trace[-1]
-            # Cᵀ = (P⁻)⁻¹ A P⁺, solved on P⁻ scaled to unit diagonal (its entries span
-            # 1e-9 rad² to 1e6 (rad/s³)²: unscaled it is numerically singular)
-            d = np.sqrt(np.diag(self.P))
-            cho = scipy.linalg.cho_factor(self.P / np.outer(d, d), check_finite=False)
-            C = (scipy.linalg.cho_solve(cho, (self.A @ P_prev) / d[:, None]) / d[:, None]).T
-            self._trace[-1] = (x_prev, self.x.ravel().copy(), C)
-        self._trace.append((x.ravel().copy(), P.copy(), None))
+    def _gain(self, P_post: FloatArray, P_prior_next: FloatArray) -> FloatArray:
+        """The smoother gain C = P⁺ Aᵀ (P⁻_next)⁻¹, from Cᵀ = (P⁻)⁻¹ A P⁺ solved on P⁻ scaled
+        to unit diagonal (its entries span 1e-9 rad² to 1e6 (rad/s³)²: unscaled it is
+        numerically singular)."""
+        d = np.sqrt(np.diag(P_prior_next))
+        cho = scipy.linalg.cho_factor(P_prior_next / np.outer(d, d), check_finite=False)
+        return (scipy.linalg.cho_solve(cho, (self.A @ P_post) / d[:, None]) / d[:, None]).T
 
     def smooth(self) -> FloatArray:
         """Rauch–Tung–Striebel means of the recorded pass, (N, n, 4):
-        x̂_k^s = x_k⁺ + C_k (x̂_{k+1}^s - x_{k+1}⁻), C_k = P_k⁺ Aᵀ (P_{k+1}⁻)⁻¹."""
+        x̂_k^s = x_k⁺ + C_k (x̂_{k+1}^s - x_{k+1}⁻), C_k = P_k⁺ Aᵀ (P_{k+1}⁻)⁻¹, each segment
+        on its own, each block replayed from its checkpoint, last block first (module
+        docstring). The filter's state is restored afterwards."""
         if not self.record:
             raise RuntimeError("ArmEKF.smooth needs record=True")
-        N = len(self._trace)
+        N = self._n_recorded
         out = np.empty((N, 4 * self.n))
-        if N == 0:
-            return out.reshape(0, self.n, 4)
-        out[-1] = self._trace[-1][0]
-        for k in range(N - 2, -1, -1):
-            x_post, x_prior_next, C = self._trace[k]
-            assert C is not None
-            out[k] = x_post + C @ (out[k + 1] - x_prior_next)
+        saved = self.x.copy(), self.P.copy()
+        starts = set(self._segments)
+        # after tick k1 - 1 of a block: the next tick's smoothed mean and prior mean and
+        # covariance, None at the end of a segment
+        after: tuple[FloatArray, FloatArray, FloatArray] | None = None
+        bounds = [c[0] for c in self._checkpoints] + [N]
+        for c in range(len(self._checkpoints) - 1, -1, -1):
+            k0, x0, P0 = self._checkpoints[c]
+            k1 = bounds[c + 1]
+            if k1 in starts or k1 == N:
+                after = None  # the block ends its segment
+            self.x[:], self.P[:] = x0, P0
+            priors, posts = [], []
+            for k in range(k0, k1):
+                self.predict()
+                priors.append((self.x.ravel().copy(), self.P.copy()))
+                self._correct_and_commit(self._z_log[k], self._used_log[k])
+                posts.append((self.x.ravel().copy(), self.P.copy()))
+            for i in range(k1 - k0 - 1, -1, -1):
+                x_post, P_post = posts[i]
+                if after is None:
+                    out[k0 + i] = x_post
+                else:
+                    x_s, x_prior, P_prior = after
+                    out[k0 + i] = x_post + self._gain(P_post, P_prior) @ (x_s - x_prior)
+                after = (out[k0 + i], *priors[i])
+        self.x[:], self.P[:] = saved
         return out.reshape(N, self.n, 4)
