@@ -11,11 +11,13 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
 import scipy.linalg
+import yaml
 
 from sea_multilink import InputError, SeaRobot
 from sea_multilink.config import DhMount, XyzRpyMount
@@ -449,3 +451,31 @@ def test_contact_jacobian_matches_finite_differences() -> None:
             - robot.frame_placement(q - dq, fid).translation
         ) / (2 * eps)
         np.testing.assert_allclose(J[:, j], fd, atol=1e-8)
+
+
+def test_a_link_named_like_its_fixed_joint_carries_sensors_and_contacts(tmp_path: Path) -> None:
+    """The Z1's URDF has a fixed joint and its child link both called ``gripperStator``:
+    a frame lookup by name alone is ambiguous there (Pinocchio: "several frames match").
+    A contact and an accelerometer on such a link sit where the same point on its parent
+    puts them."""
+    root = Path(__file__).resolve().parents[1]
+    urdf = (root / "urdf" / "paper_rig.urdf").read_text().replace(
+        "</robot>",
+        '<joint name="tip" type="fixed"><parent link="link"/><child link="tip"/>'
+        '<origin xyz="0.5 0 0"/></joint><link name="tip"/></robot>',
+    )
+    data = yaml.safe_load((root / "configs" / "paper_rig.yaml").read_text())
+    data["urdf"] = "robot.urdf"
+    data.pop("calibration", None)
+    data["contacts"][0].update(link="tip", point=[0.0, 0.0, 0.0])
+    data["accelerometers"][0]["link"] = "tip"
+    data["accelerometers"][0]["mount"] = {"xyz": [-0.2, 0.0, 0.0]}
+    (tmp_path / "robot.urdf").write_text(urdf)
+    (tmp_path / "robot.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    robot = SeaRobot.from_yaml(tmp_path / "robot.yaml")
+    q = np.array([0.3])
+    link = robot.frame_placement(q, robot.link_frame_id("link"))
+    contact = robot.frame_placement(q, robot.contact_frame_ids[0]).translation
+    np.testing.assert_allclose(contact, link.act(np.array([0.5, 0.0, 0.0])), atol=1e-12)
+    sensor = robot.sensor_placement(q, "acc").translation
+    np.testing.assert_allclose(sensor, link.act(np.array([0.3, 0.0, 0.0])), atol=1e-12)

@@ -335,7 +335,7 @@ def _dh_from_mount(G: pin.SE3, p0: FloatArray, R0: FloatArray) -> FloatArray:
 def _axis_frame(robot: SeaRobot, k: int) -> pin.SE3:
     """G = link placement in the joint frame · joint-axis frame (the DH form's reference)."""
     acc = robot.config.accelerometers[k]
-    link = robot.model.frames[robot.model.getFrameId(acc.link)]
+    link = robot.model.frames[robot.link_frame_id(acc.link)]
     axis_link = robot.axis_in_link(acc.link)
     return pin.SE3(link.placement) * joint_axis_frame(axis_link)
 

@@ -324,7 +324,7 @@ def calibration_result(
     """A :class:`MountEstimate` as a result file: mount in the link frame (xyz + rpy)."""
     k = robot.sensor_names.index(est.sensor)
     acc = robot.config.accelerometers[k]
-    link = robot.model.frames[robot.model.getFrameId(acc.link)]
+    link = robot.model.frames[robot.link_frame_id(acc.link)]
     M = pin.SE3(link.placement).inverse() * pin.SE3(est.R0, est.p0)
     names = list(est.names)
     bias_obs = [bool(est.observable[names.index(f"b_{a}")]) for a in "xyz"]

@@ -270,10 +270,15 @@ class SeaRobot:
             joint_id = self.model.parents[joint_id]
         return chain
 
+    def link_frame_id(self, link: str) -> int:
+        """Id of the URDF link ``link``'s frame (a BODY frame: a fixed joint may carry the same
+        name, as the Z1's ``gripperStator`` does, and a lookup by name alone then refuses)."""
+        return int(self.model.getFrameId(link, pin.FrameType.BODY))
+
     def _link_frame(self, link: str) -> pin.Frame:
         """A copy of link's frame: the binding's element points into ``model.frames``, which
         ``addFrame`` reallocates (a held reference then reads freed memory)."""
-        return pin.Frame(self.model.frames[self.model.getFrameId(link)])
+        return pin.Frame(self.model.frames[self.link_frame_id(link)])
 
     def _add_sensor_frames(self) -> tuple[tuple[int, ...], tuple[int, ...]]:
         frame_ids, joint_index = [], []
