@@ -238,6 +238,8 @@ if __name__ == "__main__":
         raise SystemExit
     if sys.argv[1:2] == ["arms"]:
         runs = {
+            "ur5": lambda: real_arm_table("ur5", 3, stiffness=True),  # the bundled ones
+            "z1": lambda: real_arm_table("z1", 3, stiffness=True),
             "ur5_sea": lambda: real_arm_table("ur5_sea", 3, stiffness=True),
             "z1_sea": lambda: real_arm_table("z1_sea", 3),
             "double_pendulum_sea": lambda: real_arm_table("double_pendulum_sea", 3, stiffness=True),

@@ -5,9 +5,9 @@
 #
 # Highest elastic mode at the home pose q = [0, -1.2, 1.2, -pi/2, -pi/2, 0] (generalised
 # eigenvalues of [[K, -K], [-K, K]] against blkdiag(M(q), J_m), omega = sqrt(lambda)):
-# omega_max = OMEGA_MAX rad/s <= 250 rad/s, mostly the wrist roll (M_66 = 0.0171 kg m^2).
-# The six elastic modes are MODES rad/s. With Ts = 0.002 s and substeps = 9 the internal
-# step is 0.22 ms: omega_max * Ts / substeps = RATIO.
+# omega_max = 222.3 rad/s (35.4 Hz) <= 250 rad/s, the elbow's link swinging against wrist 1's.
+# The six elastic modes are 114.3, 120.7, 134.9, 147.6, 179.6 and 222.3 rad/s. With
+# Ts = 0.002 s and substeps = 9 the internal step is 0.22 ms: omega_max * Ts / substeps = 0.049.
 name: ur5
 urdf: example-robot-data:ur_description/urdf/ur5_robot.urdf
 Ts: 0.002                    # [s]
@@ -21,7 +21,7 @@ joints:
     link_viscous: 0.02         # C_link [N m s/rad]
     gear_ratio: 100.0
     motor_encoder_bits: 14
-    link_encoder_bits: 17
+    link_encoder_bits: 20
     torque_limit: 150.0        # [N m] the URDF effort limit
     motor_torque_noise: 0.02   # [N m] std
   - name: shoulder_lift_joint
@@ -32,7 +32,7 @@ joints:
     link_viscous: 0.02
     gear_ratio: 100.0
     motor_encoder_bits: 14
-    link_encoder_bits: 17
+    link_encoder_bits: 20
     torque_limit: 150.0
     motor_torque_noise: 0.02
     torque_sensor:           # reference joint-torque sensor on the joint that presses the table
@@ -49,7 +49,7 @@ joints:
     link_viscous: 0.02
     gear_ratio: 100.0
     motor_encoder_bits: 14
-    link_encoder_bits: 17
+    link_encoder_bits: 19
     torque_limit: 150.0
     motor_torque_noise: 0.02
   - name: wrist_1_joint
@@ -60,7 +60,7 @@ joints:
     link_viscous: 0.005
     gear_ratio: 100.0
     motor_encoder_bits: 14
-    link_encoder_bits: 17
+    link_encoder_bits: 19
     torque_limit: 28.0
     motor_torque_noise: 0.005
   - name: wrist_2_joint
@@ -71,7 +71,7 @@ joints:
     link_viscous: 0.005
     gear_ratio: 100.0
     motor_encoder_bits: 14
-    link_encoder_bits: 17
+    link_encoder_bits: 19
     torque_limit: 28.0
     motor_torque_noise: 0.005
   - name: wrist_3_joint

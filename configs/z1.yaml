@@ -3,11 +3,12 @@
 # side (masses, inertias, kinematics, limits) is the URDF's; the SEA side below is chosen
 # (see docs/robots.md, "z1"). SI units.
 #
-# Highest elastic mode at the home pose q = [0, 1.5, -1.0, 1.0708, 0, 0] (the gripper pointing
+# Highest elastic mode at the home pose q = [0, 2.0, -1.5, 1.0708, 0, 0] (the gripper pointing
 # down; generalised eigenvalues of [[K, -K], [-K, K]] against blkdiag(M(q), J_m),
-# omega = sqrt(lambda)): omega_max = OMEGA_MAX rad/s, mostly the wrist roll joint6
-# (M_66 = 0.0008 kg m^2 with the gripper). The six elastic modes are MODES rad/s. With
-# Ts = 0.002 s and substeps = SUB the internal step is STEP ms: omega_max * Ts / substeps = RATIO.
+# omega = sqrt(lambda)): omega_max = 259.4 rad/s (41.3 Hz), the wrist roll joint6 (M_66 =
+# 0.0008 kg m^2 with the gripper; K_6 = 50 puts its locked-motor mode at 256 rad/s). The six
+# elastic modes are 86.8, 87.0, 101.4, 148.5, 237.9 and 259.4 rad/s. With Ts = 0.002 s and
+# substeps = 12 the internal step is 0.17 ms: omega_max * Ts / substeps = 0.043.
 name: z1
 urdf: example-robot-data:z1_description/urdf/z1.urdf
 Ts: 0.002                    # [s]
@@ -22,7 +23,7 @@ joints:
     link_viscous: 0.01         # C_link [N m s/rad]
     gear_ratio: 100.0
     motor_encoder_bits: 14
-    link_encoder_bits: 17
+    link_encoder_bits: 19
     torque_limit: 30.0         # [N m] the URDF effort limit
     motor_torque_noise: 0.01   # [N m] std
   - name: joint2
@@ -33,9 +34,15 @@ joints:
     link_viscous: 0.01
     gear_ratio: 100.0
     motor_encoder_bits: 14
-    link_encoder_bits: 17
+    link_encoder_bits: 18
     torque_limit: 60.0
     motor_torque_noise: 0.01
+    torque_sensor:           # reference joint-torque sensor on the joint that presses the table
+      rate: 1000.0           # [Hz]
+      resolution: 0.005      # [N m]
+      range: 60.0            # [N m]
+      latency: 0.001         # [s]
+      noise: 0.01            # [N m]
   - name: joint3
     stiffness: 1500.0
     motor_inertia: 0.3
@@ -44,7 +51,7 @@ joints:
     link_viscous: 0.01
     gear_ratio: 100.0
     motor_encoder_bits: 14
-    link_encoder_bits: 17
+    link_encoder_bits: 19
     torque_limit: 30.0
     motor_torque_noise: 0.01
   - name: joint4
@@ -145,12 +152,12 @@ contacts:
   - name: table
     link: gripperStator
     point: [0.149, 0.0, 0.0]        # [m] the tip of the fixed jaw (the collision mesh's end)
-    plate:                          # horizontal table 3 cm below the jaw tip at home
-      position: [0.194, 0.0, 0.049]   # (tip at x = 0.194, z = 0.079 m there)
+    plate:                          # horizontal table 2 cm below the jaw tip at home
+      position: [0.364, 0.0, 0.028]   # (tip at x = 0.364, z = 0.048 m there)
       normal: [0.0, 0.0, 1.0]
     stiffness: 5000.0               # [N/m]
     damping: 5.0                    # [N s/m]
-home: [0.0, 1.5, -1.0, 1.0708, 0.0, 0.0]   # [rad] the gripper pointing down
+home: [0.0, 2.0, -1.5, 1.0708, 0.0, 0.0]   # [rad] the arm reaching forward, the gripper pointing down
 estimation:
   jerk_psd: 2.0e4            # [rad^2/s^7] as the Panda's (slow arm motions)
 identification:

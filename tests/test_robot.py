@@ -21,6 +21,7 @@ import yaml
 
 from sea_multilink import InputError, SeaRobot
 from sea_multilink.config import DhMount, XyzRpyMount
+from sea_multilink.experiments.scenarios import contact_angle
 from sea_multilink.robot import mount_placement
 from sea_multilink.sensors.accel_model import SensorGeometry, TreeAccelModel
 
@@ -401,6 +402,51 @@ def test_panda_highest_elastic_mode_at_ready(panda: SeaRobot) -> None:
     assert w == pytest.approx(221.1, abs=0.05)  # the figure written in panda.yaml
     assert w <= 250.0
     assert panda.config.Ts == 0.002 and panda.config.sim.substeps == 4
+
+
+UR5_HOME = np.array([0.0, -1.2, 1.2, -1.5708, -1.5708, 0.0])
+Z1_HOME = np.array([0.0, 2.0, -1.5, 1.0708, 0.0, 0.0])
+
+
+@pytest.mark.parametrize(
+    ("name", "home", "w_max", "substeps", "joint", "gap"),
+    [
+        ("ur5", UR5_HOME, 222.25, 9, "shoulder_lift_joint", 0.030),
+        ("z1", Z1_HOME, 259.37, 12, "joint2", 0.020),
+    ],
+)
+def test_real_arm_highest_elastic_mode_and_table(
+    name: str, home: np.ndarray, w_max: float, substeps: int, joint: str, gap: float
+) -> None:
+    """The UR5 and the Z1 of example-robot-data: the figures written in their YAML headers
+    (ω_max at home, substeps from ω_max·Ts ≤ 0.05), and a table the force joint reaches:
+    the contact point 3 cm above it at home, the joint that presses it is the one that
+    carries the reference torque sensor."""
+    robot = SeaRobot.from_yaml(name, calibrated=False)
+    assert robot.config.home == pytest.approx(home.tolist())
+    w = omega_max(robot, home)
+    assert w == pytest.approx(w_max, abs=0.01)
+    assert robot.config.sim.substeps == substeps
+    assert w * robot.config.Ts / substeps <= 0.05
+    c = robot.config.contacts[0]
+    p = robot.frame_placement(home, robot.contact_frame_ids[0]).translation
+    assert np.array(c.plate.normal) @ (p - np.array(c.plate.position)) == pytest.approx(gap, abs=1e-3)
+    j, q_touch = contact_angle(robot, 0, home)
+    assert robot.joint_names[j] == joint
+    assert abs(q_touch - home[j]) < 0.2  # reached well inside the joint's range
+    assert [jc.name for jc in robot.config.joints if jc.torque_sensor is not None] == [joint]
+    assert all(np.linalg.norm(a.bias) > 0 for a in robot.config.accelerometers)
+    assert len(robot.sensor_names) == robot.n
+    # the link encoder resolves the spring torque to 0.1 % of the torque limit (docs/robots.md)
+    bits = np.array([jc.link_encoder_bits for jc in robot.config.joints])
+    limit = np.array([jc.torque_limit for jc in robot.config.joints])
+    assert np.all(robot.K * 2 * math.pi / 2.0**bits <= 1e-3 * limit)
+
+
+def test_z1_gripper_is_locked() -> None:
+    robot = SeaRobot.from_yaml("z1", calibrated=False)
+    assert robot.joint_names == tuple(f"joint{i}" for i in range(1, 7))
+    assert robot.config.locked_joints == {"jointGripper": 0.0}
 
 
 @pytest.mark.parametrize(("name", "lever"), [("arm3", 0.35), ("tilt3", 0.30)])
