@@ -2,9 +2,10 @@
 
 Simulated data with the configs' sensor specs and noise (the paper's for the rig), seeded.
 Run: python benchmarks/bench_identification.py   (a few minutes on one core)
-     python benchmarks/bench_identification.py arms [NAME ...]   (issue 11: the UR5, the Z1
-         and the double pendulum of example-robot-data as SEA arms, and rot3, an arm with
-         rotated joint origins, all in tests/data/arms/; longer; exit 1 if one fails)
+     python benchmarks/bench_identification.py arms [NAME ...]   (issue 11: the bundled UR5 and
+         Z1 (ur5, z1), the SEA arms of tests/data/arms/ (ur5_sea, z1_sea, double_pendulum_sea:
+         example-robot-data URDFs without sensors; rot3_sea, an arm with rotated joint
+         origins) and arm3; longer; exit 1 if one fails)
 """
 
 from __future__ import annotations
