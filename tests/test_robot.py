@@ -430,7 +430,8 @@ def test_real_arm_highest_elastic_mode_and_table(
     assert w * robot.config.Ts / substeps <= 0.05
     c = robot.config.contacts[0]
     p = robot.frame_placement(home, robot.contact_frame_ids[0]).translation
-    assert np.array(c.plate.normal) @ (p - np.array(c.plate.position)) == pytest.approx(gap, abs=1e-3)
+    height = np.array(c.plate.normal) @ (p - np.array(c.plate.position))
+    assert height == pytest.approx(gap, abs=1e-3)
     j, q_touch = contact_angle(robot, 0, home)
     assert robot.joint_names[j] == joint
     assert abs(q_touch - home[j]) < 0.2  # reached well inside the joint's range
@@ -505,10 +506,14 @@ def test_a_link_named_like_its_fixed_joint_carries_sensors_and_contacts(tmp_path
     A contact and an accelerometer on such a link sit where the same point on its parent
     puts them."""
     root = Path(__file__).resolve().parents[1]
-    urdf = (root / "urdf" / "paper_rig.urdf").read_text().replace(
-        "</robot>",
-        '<joint name="tip" type="fixed"><parent link="link"/><child link="tip"/>'
-        '<origin xyz="0.5 0 0"/></joint><link name="tip"/></robot>',
+    urdf = (
+        (root / "urdf" / "paper_rig.urdf")
+        .read_text()
+        .replace(
+            "</robot>",
+            '<joint name="tip" type="fixed"><parent link="link"/><child link="tip"/>'
+            '<origin xyz="0.5 0 0"/></joint><link name="tip"/></robot>',
+        )
     )
     data = yaml.safe_load((root / "configs" / "paper_rig.yaml").read_text())
     data["urdf"] = "robot.urdf"
