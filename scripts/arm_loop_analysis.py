@@ -1,11 +1,14 @@
 """Which part of the sampled arm loop makes the paper's poles unstable (docs/control.md).
 
-    PYTHONPATH=. python scripts/arm_loop_analysis.py [ROBOT] [POLE]
+    PYTHONPATH=. python scripts/arm_loop_analysis.py [ROBOT] [POLE] [coupling]
 
 Prints the linearised loop's dominant pole (experiments/loop_analysis.py) for the force step of
 ROBOT (default arm3) at four equal poles POLE (default 1, the paper's), first as the loop is,
 then with one part changed at a time, and the single-joint loop with exact states
 (control/analysis.py) for comparison. A row is one linearisation (a few seconds each).
+The rows are those of arm3's 60 Hz study; with ``coupling`` they are the parts that matter on
+the Z1 (its held wrist's elastic mode: the inertial coupling, the compensation, the DOB, the
+position loops' velocity filter, the disturbance filter's cutoff), each changed alone.
 """
 
 from __future__ import annotations
@@ -57,6 +60,17 @@ def main() -> None:
         ("θ̇ filter 120 Hz", robot, rep(base, force_velocity_cutoff=120.0), True),
         ("θ̇ filter 240 Hz", robot, rep(base, force_velocity_cutoff=240.0), True),
     ]  # fmt: skip
+    if sys.argv[3:4] == ["coupling"]:
+        rows = [
+            ("the loop as simulated", robot, base, True),
+            ("M(q) diagonal in the plant (no inertial coupling)", robot, base, False),
+            ("no compensation (rr)", robot, rep(base, kind="rr"), True),
+            ("no DOB", robot, rep(base, dob=False), True),
+            ("position loops' θ̇ filter 200 Hz (60)", robot, rep(base, velocity_cutoff=200.0), True),
+            ("position loops' θ̇ filter 30 Hz (60)", robot, rep(base, velocity_cutoff=30.0), True),
+            ("disturbance filter 2 ω_link (20)", robot, rep(base, dis_cutoff_ratio=2.0), True),
+            ("disturbance filter 40 ω_link (20)", robot, rep(base, dis_cutoff_ratio=40.0), True),
+        ]  # fmt: skip
     print("| variant | dominant pole s [rad/s] | |z| | joint, state | predicted |")
     print("|---|---|---|---|---|")
     for label, r, s, coupled in rows:
