@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 from sea_multilink.config import EXAMPLE_ROBOT_DATA_PREFIX, bundled_config_path, load_config
 from sea_multilink.errors import ConfigError, InputError
 from sea_multilink.io_utils import atomic_write_text
+from sea_multilink.motion.scenario import home_pose
 from sea_multilink.robot import (
     SeaRobot,
     as_revolute_urdf,
@@ -469,9 +470,14 @@ def copy_bundled(
 
 
 def press_joint(robot: SeaRobot, contact: int = 0, q: FloatArray | None = None) -> int:
-    """Index of the joint that moves a contact point most at ``q`` (default: zeros)."""
-    J = robot.contact_jacobian(np.zeros(robot.n) if q is None else q, contact)
-    return int(np.argmax(np.linalg.norm(J, axis=0)))
+    """Index of the joint that the seven-stage experiment and the force steps press
+    ``contact`` with: the one that moves the contact point most along its plate's normal at
+    ``q`` (default: the config's home pose), the rule of
+    ``experiments.scenarios.contact_angle``."""
+    q = home_pose(robot) if q is None else q
+    normal = np.asarray(robot.config.contacts[contact].plate.normal, dtype=float)
+    n_J = (normal / np.linalg.norm(normal)) @ robot.contact_jacobian(q, contact)
+    return int(np.argmax(np.abs(n_J)))
 
 
 def _check_name(name: str) -> None:

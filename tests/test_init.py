@@ -201,3 +201,23 @@ def test_init_does_not_hold_frames_across_add_frame():
             model.addFrame(pin.Frame(f"x{i}", 1, pin.SE3.Random(), pin.FrameType.OP_FRAME))
         _junk = [np.random.default_rng(i).random(100) for i in range(1000)]
         np.testing.assert_array_equal(placement.translation, [0.1, 0.2, 0.3])
+
+
+def test_init_from_a_bundled_robot_names_the_joint_the_experiments_press_with(
+    tmp_path: Path,
+) -> None:
+    """``init --from`` prints the joint the seven-stage experiment and the force steps press
+    with: the one that moves the contact most along its plate's normal at home (the
+    scenarios' ``contact_angle``). It used the largest contact-Jacobian column at q = 0 and
+    named joint3 for the Z1, which presses its table with joint2."""
+    from sea_multilink import bundled_names
+    from sea_multilink.experiments.scenarios import contact_angle
+    from sea_multilink.motion.scenario import home_pose
+    from sea_multilink.scaffold import copy_bundled, press_joint
+
+    res = copy_bundled("my_z1", "z1", tmp_path)
+    assert res.press_joint == "joint2"
+    for name in bundled_names():
+        robot = SeaRobot.from_yaml(name, calibrated=False)
+        if robot.contact_names:
+            assert press_joint(robot) == contact_angle(robot, 0, home_pose(robot))[0], name
