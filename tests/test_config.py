@@ -102,7 +102,7 @@ def test_bundled_names_are_the_robots_that_load_by_name() -> None:
     files += [
         u.resolve()
         for u in map(resolve_urdf, map(load_config, names))
-        if ROOT in u.resolve().parents
+        if ROOT / "urdf" in u.resolve().parents  # not example-robot-data in a .venv here
     ]
     assert all(f.is_file() for f in files)
     if shutil.which("git") is None or not (ROOT / ".git").exists():
