@@ -291,6 +291,23 @@ def test_checkpointed_smoother_equals_one_block_and_smooths_segments_apart(arm3_
     assert np.abs(a[restart - 20] - forward[restart - 20]).max() > 1e-6  # smoothed inside
 
 
+def test_estimate_log_smooths_a_log_with_a_restart(arm3_log):
+    """A log whose encoders glitch long enough to restart the filter: every column keeps one
+    row per tick (the smoother used to return the last segment only, and DE's recomputation
+    refused the shapes)."""
+    robot, log = arm3_log
+    q = log.q.copy()
+    log.q[100:160] = 1e4
+    settings = EstimatorSettings.from_config(robot, filter="arm")
+    try:
+        s = estimate_log(robot, log, settings, smooth=True)
+    finally:
+        log.q[:] = q
+    assert s.restarts == 1
+    for name in ("q", "dq", "ddq", "tau_de", "tau_mob"):
+        assert s[name].shape == (log.n_ticks, robot.n) and np.isfinite(s[name]).all()
+
+
 def test_smoothing_beats_the_forward_pass(arm3_log):
     """Zero lag: the smoothed q̈ and DE are closer to the truth than the causal ones on every
     joint (arm3's config: jerk_psd 1e6; with 2e5 the elbow's smoothed DE was worse on this
