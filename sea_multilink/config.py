@@ -220,6 +220,12 @@ class EstimationConfig(_Frozen):
         default=2,
         description="passes of the joint filters per tick (offsets from the previous pass)",
     )
+    sensor_delay: bool = Field(
+        default=False,
+        description="arm filter: predict each accelerometer reading at the state its latency "
+        "and low-pass filter delay it to (docs/estimation.md, 'Sensor delay'); false: every "
+        "reading is taken as of now",
+    )
 
 
 class ExcitationConfig(_Frozen):

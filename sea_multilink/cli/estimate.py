@@ -27,6 +27,7 @@ from sea_multilink.estimation.tuning import with_matched_observers
 from sea_multilink.log import SeaLog, read_log, read_meta
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
+from sea_multilink.sensors.lowpass import reading_delay
 
 
 def overrides(args: argparse.Namespace) -> dict[str, object]:
@@ -39,6 +40,7 @@ def overrides(args: argparse.Namespace) -> dict[str, object]:
         "rtob_cutoff": args.rtob_cutoff,
         "velocity_cutoff": args.velocity_cutoff,
         "sweeps": args.sweeps,
+        "sensor_delay": getattr(args, "sensor_delay", None),
     }
 
 
@@ -61,6 +63,24 @@ def _estimate(
     return est, time.perf_counter() - start
 
 
+def delay_lines(robot: SeaRobot, settings: EstimatorSettings) -> list[str]:
+    """One line per accelerometer whose readings are more than half a tick late (latency and
+    filter, ``sensors.lowpass.reading_delay``) while the estimator takes them as of now."""
+    if settings.sensor_delay:
+        return []
+    Ts, lines = robot.config.Ts, []
+    for a in robot.config.accelerometers:
+        d = reading_delay(a.bandwidth, a.filter_order, a.latency, Ts)
+        if d > 0.5 * Ts:
+            lines.append(
+                f"note: {a.name}'s readings are {d * 1e3:.2g} ms late (latency "
+                f"{a.latency * 1e3:g} ms, {a.bandwidth:g} Hz filter of order {a.filter_order}) "
+                "and are taken as of now; --sensor-delay (estimation.sensor_delay: true, arm "
+                "filter) predicts them at that time (docs/estimation.md, 'Sensor delay')"
+            )
+    return lines
+
+
 def gated_lines(est: EstimateSeries) -> list[str]:
     """One line per log column with gated samples (count, fraction), and the restarts."""
     lines = []
@@ -81,6 +101,8 @@ def cmd_estimate(args: argparse.Namespace) -> int:
         print(robot.calibration.describe())
     log = checked_log(robot, read_log(args.log, robot), args.log, args.unwrap)
     settings = _settings(robot, args)
+    for line in delay_lines(robot, settings):
+        print(line)
     est, wall = _estimate(robot, log, args)
     rule = (
         f"MOB gain {settings.mob_gain.tolist()} 1/s, RTOB cutoff "
@@ -162,6 +184,12 @@ def estimator_options(p: argparse.ArgumentParser) -> None:
         "--velocity-cutoff", type=float, default=None, help="differentiation filter [Hz]"
     )
     g.add_argument("--sweeps", type=int, default=None, help="filter passes per tick")
+    g.add_argument(
+        "--sensor-delay", dest="sensor_delay", action=argparse.BooleanOptionalAction,
+        default=None,
+        help="arm filter: predict each accelerometer reading at the state its latency and "
+        "low-pass filter delay it to (default: the config's estimation.sensor_delay)",
+    )  # fmt: skip
 
 
 def register(sub: Any) -> None:

@@ -36,7 +36,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from sea_multilink.estimation import kernels
-from sea_multilink.estimation.ekf import discretise
+from sea_multilink.estimation.ekf import backshift, discretise
 from sea_multilink.sensors.accel_model import TreeAccelModel
 
 FloatArray = NDArray[np.float64]
@@ -53,6 +53,9 @@ class ArmEKF:
         tree: the whole-tree accelerometer model.
         joint, col: for each sensor, the row and first column of its axes in that layout.
         record: keep the forward pass for :meth:`smooth`.
+        delays: how late each sensor's reading is [s] (k,) (``sensors.lowpass.reading_delay``);
+            each is predicted at the state that long ago under the jerk model
+            (``ekf.backshift``). Default: none (every reading taken as of now).
         block: ticks between the checkpoints of a recorded pass (memory against the block's
             replay; module docstring).
     """
@@ -67,6 +70,7 @@ class ArmEKF:
         col: NDArray[np.int64],
         record: bool = False,
         block: int = 1024,
+        delays: FloatArray | None = None,
     ):
         n, m = R.shape
         self.n, self.m, N = n, m, 4 * n
@@ -83,7 +87,18 @@ class ArmEKF:
         self.R = np.asarray(R, float)
         self.tree = tree
         self.joint, self.col = joint, col
-        self._model = (*tree.kernel_args, col)  # arm_tick's model
+        # the sensors' delay groups: one tree evaluation per distinct delay (arm_measurement)
+        k = len(joint)
+        d = np.zeros(k) if delays is None else np.asarray(delays, dtype=float).reshape(k)
+        self.delays = d
+        unique, delay_group = np.unique(np.round(d, 12), return_inverse=True)
+        if len(unique) == 0:
+            unique = np.zeros(1)
+        Phi = np.array([backshift(float(v)) for v in unique])
+        self._model = (
+            *tree.kernel_args, col, Phi, delay_group.astype(np.int64), np.zeros_like(tree.h),
+            np.zeros_like(tree.H),
+        )  # fmt: skip
         self.x = np.zeros((n, 4))  # (q, q̇, q̈, q⃛) per joint, always updated in place
         self.P = np.zeros((N, N))
         # measurement layout (n, m) -> state columns
@@ -126,9 +141,13 @@ class ArmEKF:
 
     def measurement(self) -> None:
         """h(x⁻) and H at the prior, in the bank's layout (n, m) and (n, m, 4n)."""
-        x = self.x
-        hs, Hs = self.tree.evaluate(x)
-        kernels.tree_rows(self.joint, self.col, hs, Hs, x, self._h, self._H)
+        kernels.arm_measurement(self.x, self._model, self._h, self._H)
+
+    @property
+    def predicted(self) -> tuple[FloatArray, FloatArray]:
+        """h (n, m) and H = ∂h/∂x (n, m, 4n) of the last :meth:`measurement`, in the bank's
+        layout (the filter's own buffers)."""
+        return self._h, self._H
 
     def correct(self, z: FloatArray, used: NDArray[np.bool_]) -> tuple[FloatArray, FloatArray]:
         """Posterior (x (n, 4), P (4n, 4n)) from the prior and the used entries of z (n, m);

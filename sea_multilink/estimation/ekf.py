@@ -48,6 +48,20 @@ def discretise(Ts: float, jerk_psd: float) -> tuple[FloatArray, FloatArray]:
     return A, 0.5 * (Q + Q.T)
 
 
+def backshift(d: float) -> FloatArray:
+    """Φ(-d) = expm(-F d) of the 4-state jerk model (F the integrator chain, nilpotent, so the
+    series ends): the state d [s] earlier under the model's own assumption of a constant
+    jerk over d, x(t - d) = Φ(-d) x(t)."""
+    return np.array(
+        [
+            [1.0, -d, d * d / 2.0, -(d**3) / 6.0],
+            [0.0, 1.0, -d, d * d / 2.0],
+            [0.0, 0.0, 1.0, -d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
 class JointEKFBank:
     """n four-state EKFs (one per joint) with m measurements each.
 

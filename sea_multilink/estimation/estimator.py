@@ -52,6 +52,7 @@ from sea_multilink.log import SeaLog
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors.accel_model import SensorGeometry, TreeAccelModel
+from sea_multilink.sensors.lowpass import reading_delay
 
 FloatArray = NDArray[np.float64]
 
@@ -80,6 +81,7 @@ class EstimatorSettings:
     rtob_cutoff: FloatArray
     velocity_cutoff: float
     sweeps: int
+    sensor_delay: bool = False
 
     @classmethod
     def from_config(cls, robot: SeaRobot, **overrides: object) -> EstimatorSettings:
@@ -103,6 +105,7 @@ class EstimatorSettings:
             rtob_cutoff=_per_joint(cfg.rtob_cutoff, n, "rtob_cutoff"),
             velocity_cutoff=cfg.velocity_cutoff,
             sweeps=cfg.sweeps,
+            sensor_delay=cfg.sensor_delay,
         )
 
 
@@ -199,11 +202,22 @@ class OnlineEstimator:
         )
         # the arm filter: the same layout of z, R and masks, one filter over all of it
         self.arm: ArmEKF | None = None
+        if self.settings.sensor_delay and not arm:
+            raise InputError(
+                "estimation.sensor_delay is modelled by the arm filter only; set "
+                "estimation.filter: arm (or sensor_delay: false)"
+            )
         if arm:
             tree = TreeAccelModel(robot, self.geometry)
+            Ts = robot.config.Ts
+            delays = (
+                np.array([reading_delay(a.bandwidth, a.filter_order, a.latency, Ts) for a in accs])
+                if self.settings.sensor_delay
+                else None
+            )
             self.arm = ArmEKF(
-                robot.config.Ts, self.settings.jerk_psd, R, tree, self.geometry.joint,
-                self._col, record=record,
+                Ts, self.settings.jerk_psd, R, tree, self.geometry.joint, self._col,
+                record=record, delays=delays,
             )  # fmt: skip
         if record and self.arm is None:
             raise InputError("smoothing needs the arm filter (estimation.filter: arm)")

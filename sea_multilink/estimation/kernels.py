@@ -373,27 +373,15 @@ def arm_tick(  # type: ignore[no-untyped-def]
 ):  # fmt: skip
     """One tick of the arm filter (arm_ekf.ArmEKF, ``filter: arm``) in one compiled call:
     :func:`block_predict`; the whole-tree accelerometer model and its Jacobian at the prior
-    (:func:`~sea_multilink.sensors.kernels.offsets` in model mode, then
-    :func:`~sea_multilink.sensors.kernels.tree_specific_force`, ``TreeAccelModel.evaluate``);
-    the filters' layout (:func:`tree_rows`); :func:`joseph_update` on the used entries; the
+    (:func:`arm_measurement`); :func:`joseph_update` on the used entries; the
     posterior committed into x (n, 4), P (4n, 4n) only if every entry is finite.
 
-    model: ``TreeAccelModel.kernel_args`` followed by the sensors' (col,). With no entry used
-    the prior stays and the NIS are 0. Returns True unless a non-finite posterior was refused.
+    model: as :func:`arm_measurement`'s. With no entry used the prior stays and the NIS are 0.
+    Returns True unless a non-finite posterior was refused.
     """
     block_predict(A, Q, x, P)
-    parent, XR, Xt, axis, g, none_i, none_33, none_3, no_acc = model[:9]
-    w_P, dw_P, a_P, bw, bdw, bf, joint, p0, R0, bias, h_tree, H_tree, col = model[9:]
     n = len(x)
-    xs = x[:, :3].copy()
-    offsets(
-        parent, XR, Xt, axis, g, xs, False, none_i, none_33, none_3, none_3, no_acc, w_P,
-        dw_P, a_P, bw, bdw, bf,
-    )  # fmt: skip
-    tree_specific_force(
-        parent, XR, Xt, axis, xs, bw, bdw, bf, w_P, joint, p0, R0, bias, h_tree, H_tree, True
-    )
-    tree_rows(joint, col, h_tree, H_tree, x, h, H)
+    arm_measurement(x, model, h, H)
     for i in range(n):
         c = 0
         for e in range(used.shape[1]):
@@ -415,3 +403,58 @@ def arm_tick(  # type: ignore[no-untyped-def]
             x[i, c] = x_post[4 * i + c]
     P[:, :] = P_post
     return True
+
+
+@njit(cache=True)
+def arm_measurement(x, model, h, H):  # type: ignore[no-untyped-def]
+    """h (n, m) and H (n, m, 4n) of the arm filter at the prior x (n, 4), in the filters'
+    layout (:func:`tree_rows`): every accelerometer by the whole-tree model
+    (:func:`~sea_multilink.sensors.kernels.offsets` in model mode, then
+    :func:`~sea_multilink.sensors.kernels.tree_specific_force`, as
+    ``TreeAccelModel.evaluate``) at the time its reading describes, x̃ = Φ_g x with
+    Φ_g = ``ekf.backshift(d_g)`` for the sensor's delay group g (latency and filter,
+    ``sensors.lowpass.reading_delay``; Φ = I: no delay), and H = ∂h/∂x̃ Φ_g (the jerk column
+    then enters). The encoders are read now: h = q.
+
+    model: ``TreeAccelModel.kernel_args`` followed by (col, Φ (G, 4, 4), the sensors' delay
+    group (k,), h and H scratch like the tree model's own).
+    """
+    parent, XR, Xt, axis, g, none_i, none_33, none_3, no_acc = model[:9]
+    w_P, dw_P, a_P, bw, bdw, bf, joint, p0, R0, bias, h_tree, H_tree = model[9:21]
+    col, Phi, delay_group, h_g, H_g = model[21:]
+    n, k, G = len(x), len(joint), len(Phi)
+    xs = np.empty((n, 3))
+    for gi in range(G):
+        for i in range(n):
+            for c in range(3):
+                acc = 0.0
+                for c2 in range(4):
+                    acc += Phi[gi, c, c2] * x[i, c2]
+                xs[i, c] = acc
+        offsets(
+            parent, XR, Xt, axis, g, xs, False, none_i, none_33, none_3, none_3, no_acc, w_P,
+            dw_P, a_P, bw, bdw, bf,
+        )  # fmt: skip
+        if G == 1:
+            tree_specific_force(
+                parent, XR, Xt, axis, xs, bw, bdw, bf, w_P, joint, p0, R0, bias, h_tree,
+                H_tree, True,
+            )  # fmt: skip
+        else:
+            tree_specific_force(
+                parent, XR, Xt, axis, xs, bw, bdw, bf, w_P, joint, p0, R0, bias, h_g, H_g, True
+            )
+            for s in range(k):
+                if delay_group[s] == gi:
+                    h_tree[s] = h_g[s]
+                    H_tree[s] = H_g[s]
+    tree_rows(joint, col, h_tree, H_tree, x, h, H)
+    for s in range(k):  # the chain rule through Φ: ∂/∂(q, q̇, q̈) of x̃ to all four of x
+        F = Phi[delay_group[s]]
+        j, c0 = joint[s], col[s]
+        for r in range(3):
+            row = H[j, c0 + r]
+            for i in range(n):
+                v0, v1, v2 = row[4 * i], row[4 * i + 1], row[4 * i + 2]
+                for c2 in range(4):
+                    row[4 * i + c2] = v0 * F[0, c2] + v1 * F[1, c2] + v2 * F[2, c2]

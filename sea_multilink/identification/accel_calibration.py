@@ -97,7 +97,7 @@ from sea_multilink.inputs.gating import saturation_threshold
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot, joint_axis_frame
 from sea_multilink.sensors.accel_model import SensorGeometry, affine_in_mount, mount_jacobian
-from sea_multilink.sensors.lowpass import discrete_lowpass, filter_settled
+from sea_multilink.sensors.lowpass import discrete_lowpass, filter_settled, latency_ticks
 
 FloatArray = NDArray[np.float64]
 
@@ -290,9 +290,8 @@ class SensorRecord:
         A, L = affine_in_mount(j, u, X, wP, dwP, aP)
         lp = discrete_lowpass(acc_cfg.bandwidth, acc_cfg.filter_order, Ts)
         A, L = filter_settled(A, lp), filter_settled(L, lp)
-        # whole ticks, as the simulator's channel rounds (np.rint); the ratio is rounded to 6
-        # decimals first, so that a half-tick latency does not flip with the log's median Ts
-        d = int(np.rint(round(acc_cfg.latency / Ts, 6)))
+        # whole ticks, as the simulator's channel rounds (np.rint; sensors.lowpass)
+        d = latency_ticks(acc_cfg.latency, Ts)
         use = keep.use
         if d > 0:
             A, L, meas = A[:-d], L[:-d], meas[d:]

@@ -94,3 +94,21 @@ def filter_settled(x: FloatArray, f: DiscreteLowPass) -> FloatArray:
     zi = lfilter_zi(b, a)[:, None] * flat[:1]
     y, _ = lfilter(b, a, flat, axis=0, zi=zi)
     return np.asarray(y, dtype=np.float64).reshape(x.shape)
+
+
+def latency_ticks(latency: float, Ts: float) -> int:
+    """The latency [s] in whole ticks, as the simulator's channel delays a reading (``np.rint``;
+    the ratio rounded to 6 decimals first, so that a half-tick latency does not flip with the
+    last bits of Ts)."""
+    return int(np.rint(round(latency / Ts, 6)))
+
+
+def reading_delay(bandwidth: float, order: int, latency: float, Ts: float) -> float:
+    """How late a reading is [s] for signals slow against the filter: the latency in whole
+    ticks (:func:`latency_ticks`) plus the discrete filter's group delay at DC,
+    (Σ k b_k)/(Σ b_k) - (Σ k a_k)/(Σ a_k) ticks for y/x = Σ b_k z⁻ᵏ / Σ a_k z⁻ᵏ (exact at
+    DC; first order: α/(1 - α) ticks, α = e^{-2π f_c Ts})."""
+    b, a = discrete_lowpass(bandwidth, order, Ts).transfer_function()
+    k_b, k_a = np.arange(len(b)), np.arange(len(a))
+    group = float(k_b @ b / b.sum() - k_a @ a / a.sum())
+    return (latency_ticks(latency, Ts) + group) * Ts
