@@ -226,7 +226,8 @@ class ArmEKF:
         """Rauch–Tung–Striebel means of the recorded pass, (N, n, 4):
         x̂_k^s = x_k⁺ + C_k (x̂_{k+1}^s - x_{k+1}⁻), C_k = P_k⁺ Aᵀ (P_{k+1}⁻)⁻¹, each segment
         on its own, each block replayed from its checkpoint, last block first (module
-        docstring). The filter's state is restored afterwards."""
+        docstring). The filter's state (x, P) is restored afterwards; its diagnostics (NIS,
+        h, H) are those of the replay's last tick until the next :meth:`tick`."""
         if not self.record:
             raise RuntimeError("ArmEKF.smooth needs record=True")
         N = self._n_recorded
