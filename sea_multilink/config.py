@@ -222,9 +222,9 @@ class EstimationConfig(_Frozen):
     )
     sensor_delay: bool = Field(
         default=False,
-        description="arm filter: predict each accelerometer reading at the state its latency "
-        "and low-pass filter delay it to (docs/estimation.md, 'Sensor delay'); false: every "
-        "reading is taken as of now",
+        description="predict each accelerometer reading at the state its latency and low-pass "
+        "filter delay it to (docs/estimation.md, 'Sensor delay'); false: every reading is "
+        "taken as of now",
     )
 
 

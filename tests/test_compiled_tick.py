@@ -53,7 +53,11 @@ def test_bank_tick_equals_its_pieces(arm3_log):
     fused, ref = (JointEKFBank(robot.config.Ts, psd, R, x0, P0) for _ in range(2))
     off_fused, off_ref = (OffsetPropagator(robot, geom, "measured") for _ in range(2))
     tree = off_fused.kernel_args
-    geometry = (geom.joint, col, geom.axis, geom.p0, geom.R0, geom.bias)
+    Phi, group = np.eye(4)[None], np.zeros(k, dtype=np.int64)  # no delay
+    geometry = (
+        geom.joint, col, geom.axis, geom.p0, geom.R0, geom.bias, Phi, group,
+        np.zeros(n, dtype=np.int64), np.zeros((3, n, 3)),
+    )  # fmt: skip
     z, used = np.zeros((n, m)), np.zeros((n, m), dtype=bool)
     h1, H1, h2, H2 = np.zeros((n, m)), np.zeros((n, m, 4)), np.zeros((n, m)), np.zeros((n, m, 4))
     for H in (H1, H2):
@@ -70,7 +74,7 @@ def test_bank_tick_equals_its_pieces(arm3_log):
             off_ref.update_from_states(states, acc[t])
             kernels.measurement_rows(
                 geom.joint, col, geom.axis, geom.p0, geom.R0, geom.bias, prior, off_ref.w_P,
-                off_ref.dw_P, off_ref.a_P, h2, H2,
+                off_ref.dw_P, off_ref.a_P, h2, H2, Phi, group,
             )  # fmt: skip
             states, P = ref.correction(z, h2, H2, used)
         ref.commit(states, P)

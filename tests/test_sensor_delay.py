@@ -13,7 +13,6 @@ from scipy.signal import lfilter
 from sea_multilink import SeaRobot
 from sea_multilink.cli import main
 from sea_multilink.config import bundled_config_path
-from sea_multilink.errors import InputError
 from sea_multilink.estimation.arm_ekf import ArmEKF
 from sea_multilink.estimation.ekf import backshift
 from sea_multilink.estimation.estimator import EstimatorSettings, OnlineEstimator, estimate_log
@@ -123,28 +122,31 @@ def _slow_sensors(tmp_path: Path) -> SeaRobot:
     return SeaRobot.from_yaml(str(path), calibrated=False)
 
 
-def test_modelling_the_delay_of_slow_sensors(tmp_path):
-    """Measured on a free 2 s excitation (no contact: DE is the false torque): modelling the
-    readings' 12 ms delay lowers DE's error on every joint by at least 15 % and brings the
-    NIS from far above its degrees of freedom (4) to below it."""
+@pytest.mark.parametrize("kind", ["arm", "joint"])
+def test_modelling_the_delay_of_slow_sensors(tmp_path, kind):
+    """Measured on a free 2 s excitation (no contact: DE is the false torque). Arm filter:
+    modelling the readings' 12 ms delay lowers DE's error on every joint by at least 15 %
+    and brings the NIS from far above its degrees of freedom (4) to below 5. Bank (measured
+    offsets): the NIS of the downstream joints falls at least 2.5x (28 → 9, 45 → 14 when
+    measured) and DE improves on the base and the elbow, but the shoulder's rises (0.152 →
+    0.183 N·m measured; docs/estimation.md): bounded here at +25 %."""
     robot = _slow_sensors(tmp_path)
     log = run_scenario(robot, excitation(robot, duration=2.0), seed=1).log
     truth = log.truth
     assert truth is not None
     err, nis = {}, {}
     for on in (False, True):
-        s = estimate_log(robot, log, EstimatorSettings.from_config(robot, sensor_delay=on))
+        settings = EstimatorSettings.from_config(robot, filter=kind, sensor_delay=on)
+        s = estimate_log(robot, log, settings)
         err[on] = np.sqrt(np.mean((s["tau_de"][200:] - truth.tau_ext[200:]) ** 2, axis=0))
         nis[on] = s["nis"][200:].mean(axis=0)
-    assert np.all(err[True] < 0.85 * err[False]), (err[True], err[False])
-    assert np.all(nis[False] > 10) and np.all(nis[True] < 5), (nis[False], nis[True])
-
-
-def test_sensor_delay_needs_the_arm_filter():
-    robot = SeaRobot.from_yaml("arm3", calibrated=False)
-    settings = EstimatorSettings.from_config(robot, filter="joint", sensor_delay=True)
-    with pytest.raises(InputError, match="arm filter only"):
-        OnlineEstimator(robot, settings)
+    if kind == "arm":
+        assert np.all(err[True] < 0.85 * err[False]), (err[True], err[False])
+        assert np.all(nis[False] > 10) and np.all(nis[True] < 5), (nis[False], nis[True])
+    else:
+        assert np.all(nis[True][1:] < nis[False][1:] / 2.5), (nis[False], nis[True])
+        assert err[True][0] < err[False][0] and err[True][2] < 0.9 * err[False][2]
+        assert err[True][1] < 1.25 * err[False][1], (err[True], err[False])
 
 
 def test_cli_estimate_names_late_readings_and_takes_the_flag(tmp_path, capsys):

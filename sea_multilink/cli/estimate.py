@@ -75,8 +75,8 @@ def delay_lines(robot: SeaRobot, settings: EstimatorSettings) -> list[str]:
             lines.append(
                 f"note: {a.name}'s readings are {d * 1e3:.2g} ms late (latency "
                 f"{a.latency * 1e3:g} ms, {a.bandwidth:g} Hz filter of order {a.filter_order}) "
-                "and are taken as of now; --sensor-delay (estimation.sensor_delay: true, arm "
-                "filter) predicts them at that time (docs/estimation.md, 'Sensor delay')"
+                "and are taken as of now; --sensor-delay (estimation.sensor_delay: true) "
+                "predicts them at that time (docs/estimation.md, 'Sensor delay')"
             )
     return lines
 
@@ -187,8 +187,8 @@ def estimator_options(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--sensor-delay", dest="sensor_delay", action=argparse.BooleanOptionalAction,
         default=None,
-        help="arm filter: predict each accelerometer reading at the state its latency and "
-        "low-pass filter delay it to (default: the config's estimation.sensor_delay)",
+        help="predict each accelerometer reading at the state its latency and low-pass "
+        "filter delay it to (default: the config's estimation.sensor_delay)",
     )  # fmt: skip
 
 

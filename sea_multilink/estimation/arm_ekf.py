@@ -36,7 +36,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from sea_multilink.estimation import kernels
-from sea_multilink.estimation.ekf import backshift, discretise
+from sea_multilink.estimation.ekf import delay_groups, discretise
 from sea_multilink.sensors.accel_model import TreeAccelModel
 
 FloatArray = NDArray[np.float64]
@@ -89,16 +89,16 @@ class ArmEKF:
         self.joint, self.col = joint, col
         # the sensors' delay groups: one tree evaluation per distinct delay (arm_measurement)
         k = len(joint)
-        d = np.zeros(k) if delays is None else np.asarray(delays, dtype=float).reshape(k)
-        self.delays = d
-        unique, delay_group = np.unique(np.round(d, 12), return_inverse=True)
-        if len(unique) == 0:
-            unique = np.zeros(1)
-        Phi = np.array([backshift(float(v)) for v in unique])
+        self.delays = np.zeros(k) if delays is None else np.asarray(delays, float).reshape(k)
+        Phi, delay_group = delay_groups(self.delays)
         self._model = (
-            *tree.kernel_args, col, Phi, delay_group.astype(np.int64), np.zeros_like(tree.h),
+            *tree.kernel_args,
+            col,
+            Phi,
+            delay_group,
+            np.zeros_like(tree.h),
             np.zeros_like(tree.H),
-        )  # fmt: skip
+        )
         self.x = np.zeros((n, 4))  # (q, q̇, q̈, q⃛) per joint, always updated in place
         self.P = np.zeros((N, N))
         # measurement layout (n, m) -> state columns

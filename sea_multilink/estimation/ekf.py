@@ -62,6 +62,16 @@ def backshift(d: float) -> FloatArray:
     )
 
 
+def delay_groups(delays: FloatArray) -> tuple[FloatArray, NDArray[np.int64]]:
+    """The distinct delays [s] of the sensors as Φ = :func:`backshift` (G, 4, 4) (G ≥ 1: the
+    identity when there are no sensors) and each sensor's group (k,)."""
+    d = np.round(np.asarray(delays, dtype=float).reshape(-1), 12)
+    unique, group = np.unique(d, return_inverse=True)
+    if len(unique) == 0:
+        unique = np.zeros(1)
+    return np.array([backshift(float(v)) for v in unique]), group.astype(np.int64)
+
+
 class JointEKFBank:
     """n four-state EKFs (one per joint) with m measurements each.
 

@@ -38,7 +38,7 @@ from sea_multilink.estimation.differentiation import (
     offline_smooth,
     savgol_window_length,
 )
-from sea_multilink.estimation.ekf import JointEKFBank
+from sea_multilink.estimation.ekf import JointEKFBank, delay_groups
 from sea_multilink.estimation.observers import (
     MomentumObserver,
     ReactionTorqueObserver,
@@ -202,22 +202,18 @@ class OnlineEstimator:
         )
         # the arm filter: the same layout of z, R and masks, one filter over all of it
         self.arm: ArmEKF | None = None
-        if self.settings.sensor_delay and not arm:
-            raise InputError(
-                "estimation.sensor_delay is modelled by the arm filter only; set "
-                "estimation.filter: arm (or sensor_delay: false)"
-            )
+        Ts = robot.config.Ts
+        # how late each reading is [s], modelled or not (estimation.sensor_delay)
+        self.delays = np.array(
+            [reading_delay(a.bandwidth, a.filter_order, a.latency, Ts) for a in accs]
+            if self.settings.sensor_delay
+            else np.zeros(k)
+        )
         if arm:
             tree = TreeAccelModel(robot, self.geometry)
-            Ts = robot.config.Ts
-            delays = (
-                np.array([reading_delay(a.bandwidth, a.filter_order, a.latency, Ts) for a in accs])
-                if self.settings.sensor_delay
-                else None
-            )
             self.arm = ArmEKF(
                 Ts, self.settings.jerk_psd, R, tree, self.geometry.joint, self._col,
-                record=record, delays=delays,
+                record=record, delays=self.delays,
             )  # fmt: skip
         if record and self.arm is None:
             raise InputError("smoothing needs the arm filter (estimation.filter: arm)")
@@ -233,7 +229,14 @@ class OnlineEstimator:
         self._diff_state = self.diff.kernel_state
         self._tree = self.offsets.kernel_args
         g = self.geometry
-        self._geometry = (g.joint, self._col, g.axis, g.p0, g.R0, g.bias)
+        Phi, group = delay_groups(self.delays)
+        joint_group = np.zeros(n, dtype=np.int64)  # the group of the sensor on each link
+        for s in range(k - 1, -1, -1):  # (the first sensor of a joint wins)
+            joint_group[g.joint[s]] = group[s]
+        self._geometry = (
+            g.joint, self._col, g.axis, g.p0, g.R0, g.bias, Phi, group, joint_group,
+            np.zeros((3, n, 3)),
+        )  # fmt: skip
         self._data = robot.new_data()  # DE's RNEA
         self._tau_sp = np.zeros(n)
         self._q_enc = np.zeros(n)

@@ -40,25 +40,30 @@ def _congruence(A, P, out):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def measurement_rows(joint, col, axis, p0, R0, bias, x, w_P, dw_P, a_P, h, H):  # type: ignore[no-untyped-def]
+def measurement_rows(joint, col, axis, p0, R0, bias, x, w_P, dw_P, a_P, h, H, Phi, group):  # type: ignore[no-untyped-def]
     """As :func:`sea_multilink.sensors.kernels.specific_force`, written straight into the
-    filters' layout: sensor k fills h[joint[k], col[k]:col[k] + 3] (n, m) and the first three
-    columns of those rows of H (n, m, 4); the encoder row (column 0) is set from the state."""
+    filters' layout: sensor k fills h[joint[k], col[k]:col[k] + 3] (n, m) and those rows of
+    H (n, m, 4); the encoder row (column 0) is set from the state. Sensor k is evaluated at
+    its joint's state Φ x with Φ = Phi[group[k]] (its reading's delay, ``ekf.backshift``;
+    Φ = I: as of now) and H = ∂h/∂(q, q̇, q̈) · Φ[:3] (the jerk column is 0 for Φ = I)."""
     hk = np.empty(3)
     Hk = np.empty((3, 3))
+    xt = np.empty(4)
     S, M = np.empty((11, 3)), np.empty((2, 3, 3))
     for i in range(len(x)):
         h[i, 0] = x[i, 0]
     for k in range(len(joint)):
         j = joint[k]
+        F = Phi[group[k]]
+        _mv(F, x[j], xt)
         _one_sensor(
-            axis[k], p0[k], R0[k], bias[k], x[j, 0], x[j, 1], x[j, 2], w_P[j], dw_P[j], a_P[j],
+            axis[k], p0[k], R0[k], bias[k], xt[0], xt[1], xt[2], w_P[j], dw_P[j], a_P[j],
             hk, Hk, True, S, M,
         )  # fmt: skip
         for r in range(3):
             h[j, col[k] + r] = hk[r]
-            for c in range(3):
-                H[j, col[k] + r, c] = Hk[r, c]
+            for c in range(4):
+                H[j, col[k] + r, c] = Hk[r, 0] * F[0, c] + Hk[r, 1] * F[1, c] + Hk[r, 2] * F[2, c]
 
 
 @njit(cache=True)
@@ -325,20 +330,38 @@ def bank_tick(  # type: ignore[no-untyped-def]
     tree: the offsets' arguments (parent, XR, Xt, axis, g, measured, upstream sensor, R_B_S,
     lever, upstream bias, w_P, dw_P, a_P, body ω, body ω̇, body f), as
     :class:`~sea_multilink.estimation.offsets.OffsetPropagator` holds them; geometry: the
-    sensors' (joint, col, axis, p0, R0, bias). Returns True when the posterior was committed.
+    sensors' (joint, col, axis, p0, R0, bias), their readings' delays as Φ (G, 4, 4)
+    (``ekf.backshift``), each sensor's and each joint's delay group ((k,), (n,): the group of
+    the sensor on that joint's link) and a scratch (3, n, 3). With delays, each joint's
+    offsets are computed from the states Φ x of its sensor's group (one recursion per group).
+    Returns True when the posterior was committed.
     """
     ekf_predict(A, Q, x, P)
     parent, XR, Xt, axis_j, g, measured, up, R_BS, lever, up_bias = tree[:10]
     w_P, dw_P, a_P, bw, bdw, bf = tree[10:]
-    joint, col, axis, p0, R0, bias = geometry
+    joint, col, axis, p0, R0, bias, Phi, group, joint_group, scratch = geometry
+    n, G = len(x), len(Phi)
+    xs = np.empty((n, 4))
     for sweep in range(max(sweeps, 1)):
         if len(col):
             states = x if sweep == 0 else x_post
-            offsets(
-                parent, XR, Xt, axis_j, g, states, measured, up, R_BS, lever, up_bias, acc,
-                w_P, dw_P, a_P, bw, bdw, bf,
-            )  # fmt: skip
-        measurement_rows(joint, col, axis, p0, R0, bias, x, w_P, dw_P, a_P, h, H)
+            for gi in range(G):
+                for i in range(n):
+                    _mv(Phi[gi], states[i], xs[i])
+                if G == 1:
+                    offsets(
+                        parent, XR, Xt, axis_j, g, xs, measured, up, R_BS, lever, up_bias, acc,
+                        w_P, dw_P, a_P, bw, bdw, bf,
+                    )  # fmt: skip
+                    continue
+                offsets(
+                    parent, XR, Xt, axis_j, g, xs, measured, up, R_BS, lever, up_bias, acc,
+                    scratch[0], scratch[1], scratch[2], bw, bdw, bf,
+                )  # fmt: skip
+                for i in range(n):
+                    if joint_group[i] == gi:
+                        w_P[i], dw_P[i], a_P[i] = scratch[0, i], scratch[1, i], scratch[2, i]
+        measurement_rows(joint, col, axis, p0, R0, bias, x, w_P, dw_P, a_P, h, H, Phi, group)
         ekf_correct(x, P, z, h, H, used, R, x_post, P_post, nis, n_used)
     if not (np.isfinite(x_post).all() and np.isfinite(P_post).all()):
         return False
