@@ -1,11 +1,12 @@
 """What modelling the accelerometers' delay buys (``estimation.sensor_delay``, arm filter).
 
     python benchmarks/sensor_delay.py [--robot arm3] [--bandwidth 20] [--order 2]
-                                      [--latency 0.002] [--seconds 4]
+                                      [--latency 0.002] [--seconds 4] [--filter arm]
 
 Gives every accelerometer of the robot the same low-pass (``--bandwidth`` Hz, ``--order``) and
 latency, simulates a free excitation (no contact: DE's output is false torque), and estimates
-it with the arm filter taking the readings as of now and with the delay modelled. Prints, per
+it with the filter (``--filter``: arm, or the per-joint bank) taking the readings as of now
+and with the delay modelled. Prints, per
 joint, the RMS error of q̈ and of DE against the simulator's truth and the mean NIS (its
 degrees of freedom: 4), after the first 0.4 s. Not a test: nothing is asserted
 (tests/test_sensor_delay.py asserts the gain on a shorter run).
@@ -34,6 +35,7 @@ def main() -> None:
     p.add_argument("--order", type=int, default=2, choices=[1, 2])
     p.add_argument("--latency", type=float, default=0.002)
     p.add_argument("--seconds", type=float, default=4.0)
+    p.add_argument("--filter", default="arm", choices=["arm", "joint"])
     args = p.parse_args()
     src = bundled_config_path(args.robot)
     raw = yaml.safe_load(src.read_text())
@@ -52,12 +54,13 @@ def main() -> None:
     print(
         f"robot {args.robot}, accelerometers {args.bandwidth:g} Hz order {args.order}, latency "
         f"{args.latency * 1e3:g} ms: readings {delay * 1e3:.2f} ms late; {args.seconds:g} s free "
-        "excitation, arm filter"
+        f"excitation, filter {args.filter}"
     )
     print(f"{'joint':14s} {'sensor_delay':>12s} {'ddq rms':>9s} {'DE rms':>9s} {'mean NIS':>9s}")
     skip = round(0.4 / robot.config.Ts)
     for on in (False, True):
-        s = estimate_log(robot, log, EstimatorSettings.from_config(robot, sensor_delay=on))
+        settings = EstimatorSettings.from_config(robot, filter=args.filter, sensor_delay=on)
+        s = estimate_log(robot, log, settings)
         e_ddq = np.sqrt(np.mean((s["ddq"][skip:] - truth.ddq[skip:]) ** 2, axis=0))
         e_de = np.sqrt(np.mean((s["tau_de"][skip:] - truth.tau_ext[skip:]) ** 2, axis=0))
         nis = s["nis"][skip:].mean(axis=0)
