@@ -9,7 +9,9 @@ import functools
 
 import numpy as np
 import pytest
+import yaml
 
+from sea_multilink.config import bundled_config_path
 from sea_multilink.control import resonance_ratio as rr
 from sea_multilink.control.force import ForceController, ForceControlSettings
 from sea_multilink.errors import InputError
@@ -24,6 +26,8 @@ from sea_multilink.experiments.force_step import (
     simulated_stable,
 )
 from sea_multilink.experiments.loop_analysis import (
+    MIN_DELIVERED,
+    design_poles,
     linearise_force_step,
     linearise_loop,
     operating_pose,
@@ -212,3 +216,29 @@ def test_the_arm_filter_is_linearised_with_its_own_state():
         assert np.min(np.abs(lin.z - 1.0)) > 1e-6, kind  # no held, uncoupled state
         dominant[kind] = lin.s[np.argmax(lin.s.real)]
     assert abs(dominant["arm"] - dominant["joint"]) < 0.01 * abs(dominant["joint"])
+
+
+def test_design_refuses_a_linearisation_that_does_not_deliver_the_step(tmp_path):
+    """The rig believed with an identified K of 305 N·m/rad against the nominal plant's 280:
+    at poles 0.8-1.0 the linearised step response is identically 0 (stable, and it read
+    0 % overshoot), so the design took the paper's poles unchecked. Now such a response has
+    an infinite overshoot and the design takes the fastest poles whose loop delivers the
+    step (0.7 here, 92 % of it: the K error's steady-state error)."""
+    src = bundled_config_path("paper_rig")
+    raw = yaml.safe_load(src.read_text())
+    raw["urdf"] = str((src.parent / raw["urdf"]).resolve())
+    raw.pop("calibration", None)
+    raw["joints"][0]["stiffness"] = 305.0
+    path = tmp_path / "believed.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    believed = SeaRobot.from_yaml(str(path), calibrated=False)
+    plant = SeaRobot.from_yaml("paper_rig", calibrated=False)
+    fast = linearise_force_step(believed, settings=NOW, plant=plant)
+    assert fast.stable and np.all(fast.step_response(0, 2.0) == 0.0)
+    assert fast.step_overshoot(0) == float("inf")
+    design = design_poles(believed, plant=plant)
+    assert design.poles is not None and design.poles[0] < 0.8
+    chosen = linearise_force_step(
+        believed, settings=ForceControlSettings(poles=design.poles), plant=plant
+    )
+    assert chosen.step_response(0, 2.0)[-1] >= MIN_DELIVERED

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import cast
 
@@ -104,11 +105,17 @@ class LoopLinearisation:
         return out
 
     def step_overshoot(self, joint: int, duration: float = 2.0) -> float:
-        """Overshoot [%] of :meth:`step_response` over its final value (inf if unstable)."""
+        """Overshoot [%] of :meth:`step_response` over its final value: inf if the loop is
+        unstable, or if its final value is below :data:`MIN_DELIVERED` of the step (then an
+        overshoot cannot be judged: a response identically 0 would otherwise read 0 %, as it
+        did for a believed K 9 % off the plant's, tests/test_loop_analysis.py)."""
         if not self.stable:
             return float("inf")
         y = self.step_response(joint, duration)
-        return max(0.0, float(y.max() / y[-1] - 1.0) * 100.0)
+        final = float(y[-1])
+        if not (math.isfinite(final) and final >= MIN_DELIVERED):
+            return float("inf")
+        return max(0.0, (float(y.max()) / final - 1.0) * 100.0)
 
     @property
     def dominant_pole(self) -> complex:
@@ -362,6 +369,9 @@ def linearise_force_step(
     return linearise_loop(controller, plant, operating_pose(plant, sc), t_op, coupled=coupled)
 
 
+#: Share of a unit force step the linearised loop must deliver at its end for its overshoot to
+#: be judged (:meth:`LoopLinearisation.step_overshoot`).
+MIN_DELIVERED = 0.5
 #: Pole locations (units of ω_link) tried by :func:`design_poles`, fastest first: the paper's
 #: 1, then slower in steps of 0.1 down to 0.5 (above the bound 1/√6 ≈ 0.41 of K_r > 0).
 POLE_LADDER = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5)
@@ -429,6 +439,7 @@ def design_poles(
 
 __all__ = [
     "DESIGN_OVERSHOOT",
+    "MIN_DELIVERED",
     "POLE_LADDER",
     "LoopLinearisation",
     "PoleDesign",
