@@ -27,7 +27,7 @@ from sea_multilink.estimation.tuning import with_matched_observers
 from sea_multilink.log import SeaLog, read_log, read_meta
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
-from sea_multilink.sensors.lowpass import reading_delay
+from sea_multilink.sensors.lowpass import reading_delays
 
 
 def overrides(args: argparse.Namespace) -> dict[str, object]:
@@ -69,8 +69,8 @@ def delay_lines(robot: SeaRobot, settings: EstimatorSettings) -> list[str]:
     if settings.sensor_delay:
         return []
     Ts, lines = robot.config.Ts, []
-    for a in robot.config.accelerometers:
-        d = reading_delay(a.bandwidth, a.filter_order, a.latency, Ts)
+    accs = robot.config.accelerometers
+    for a, d in zip(accs, reading_delays(accs, Ts), strict=True):
         if d > 0.5 * Ts:
             lines.append(
                 f"note: {a.name}'s readings are {d * 1e3:.2g} ms late (latency "

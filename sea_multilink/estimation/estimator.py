@@ -52,7 +52,7 @@ from sea_multilink.log import SeaLog
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors.accel_model import SensorGeometry, TreeAccelModel
-from sea_multilink.sensors.lowpass import reading_delay
+from sea_multilink.sensors.lowpass import reading_delays
 
 FloatArray = NDArray[np.float64]
 
@@ -204,11 +204,7 @@ class OnlineEstimator:
         self.arm: ArmEKF | None = None
         Ts = robot.config.Ts
         # how late each reading is [s], modelled or not (estimation.sensor_delay)
-        self.delays = np.array(
-            [reading_delay(a.bandwidth, a.filter_order, a.latency, Ts) for a in accs]
-            if self.settings.sensor_delay
-            else np.zeros(k)
-        )
+        self.delays = reading_delays(accs, Ts) if self.settings.sensor_delay else np.zeros(k)
         if arm:
             tree = TreeAccelModel(robot, self.geometry)
             self.arm = ArmEKF(

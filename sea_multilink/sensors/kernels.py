@@ -206,6 +206,23 @@ def _rigid_point(f, dw, w, p, out, tmp, tmp2):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
+def _rigid_point_tangent(df, ddw, dw, w, p, out, tmp, tmp2):  # type: ignore[no-untyped-def]
+    """The tangent of :func:`_rigid_point`:
+    out = δf + δω̇ × p + δω × (ω × p) + ω × (δω × p)."""
+    _cross(ddw, p, tmp)
+    for r in range(3):
+        out[r] = df[r] + tmp[r]
+    _cross(w, p, tmp)
+    _cross(dw, tmp, tmp2)
+    for r in range(3):
+        out[r] += tmp2[r]
+    _cross(dw, p, tmp)
+    _cross(w, tmp, tmp2)
+    for r in range(3):
+        out[r] += tmp2[r]
+
+
+@njit(cache=True)
 def tree_specific_force(  # type: ignore[no-untyped-def]
     parent, XR, Xt, axis, x, body_w, body_dw, body_f, w_P, joint, p0, R0, bias, h, H, jacobian,
 ):  # fmt: skip
@@ -271,19 +288,8 @@ def tree_specific_force(  # type: ignore[no-untyped-def]
                 if bp < 0 or not active[bp]:
                     continue
                 active[i] = True
-                t = Xt[i]
-                # δf_O = δf_B + δω̇_B × t + δω_B × (ω_B × t) + ω_B × (δω_B × t)
-                _cross(dDW[bp], t, tmp)
-                for r in range(3):
-                    dfO[r] = dF[bp, r] + tmp[r]
-                _cross(body_w[bp], t, tmp)
-                _cross(dW[bp], tmp, tmp2)
-                for r in range(3):
-                    dfO[r] += tmp2[r]
-                _cross(dW[bp], t, tmp)
-                _cross(body_w[bp], tmp, tmp2)
-                for r in range(3):
-                    dfO[r] += tmp2[r]
+                # δf_O: the parent's tangent carried to this joint's origin Xt[i]
+                _rigid_point_tangent(dF[bp], dDW[bp], dW[bp], body_w[bp], Xt[i], dfO, tmp, tmp2)
                 _mtv(XR[i], dW[bp], a)  # δω_P
                 _mtv(XR[i], dDW[bp], dwP)  # δω̇_P
                 _mtv(XR[i], dfO, b)  # δa_P
@@ -298,19 +304,8 @@ def tree_specific_force(  # type: ignore[no-untyped-def]
                 i = joint[k]
                 if not active[i]:
                     continue
-                # δf_s = δf + δω̇ × p + δω × (ω × p) + ω × (δω × p)
-                p = p0[k]
-                _cross(dDW[i], p, tmp)
-                for r in range(3):
-                    fs[r] = dF[i, r] + tmp[r]
-                _cross(body_w[i], p, tmp)
-                _cross(dW[i], tmp, tmp2)
-                for r in range(3):
-                    fs[r] += tmp2[r]
-                _cross(dW[i], p, tmp)
-                _cross(body_w[i], tmp, tmp2)
-                for r in range(3):
-                    fs[r] += tmp2[r]
+                # δf_s: the body's tangent carried to the sensor at p0[k]
+                _rigid_point_tangent(dF[i], dDW[i], dW[i], body_w[i], p0[k], fs, tmp, tmp2)
                 _mtv(R0[k], fs, tmp)
                 for r in range(3):
                     H[k, r, var, j] = tmp[r]

@@ -19,12 +19,15 @@ Butterworth response (tests/test_sensors.py).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 from scipy.signal import lfilter, lfilter_zi
+
+from sea_multilink.config import AccelerometerConfig
 
 FloatArray = NDArray[np.float64]
 
@@ -112,3 +115,11 @@ def reading_delay(bandwidth: float, order: int, latency: float, Ts: float) -> fl
     k_b, k_a = np.arange(len(b)), np.arange(len(a))
     group = float(k_b @ b / b.sum() - k_a @ a / a.sum())
     return (latency_ticks(latency, Ts) + group) * Ts
+
+
+def reading_delays(accelerometers: Sequence[AccelerometerConfig], Ts: float) -> FloatArray:
+    """:func:`reading_delay` [s] of each accelerometer of a config, (k,)."""
+    return np.array(
+        [reading_delay(a.bandwidth, a.filter_order, a.latency, Ts) for a in accelerometers],
+        dtype=np.float64,
+    ).reshape(len(accelerometers))
