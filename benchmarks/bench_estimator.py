@@ -9,7 +9,11 @@ the anchor.
 Each robot runs its excitation scenario (all joints moving, all sensors); the estimator's
 ``step`` is timed over the log's ticks after a warm-up (numba compilation excluded). Prints
 µs per tick (median of 5 repetitions), the real-time factor at the robot's rate, and the
-offset mode. Not a test: nothing is asserted.
+offset mode. The arm filter's split also times its online path, ``ArmEKF.tick`` (the three
+parts in one compiled call), from the same prior. Times are the thread's CPU time
+(``time.thread_time``): on a shared machine the time the process waits for a core is not
+counted, while the anchors, timed with the same clock in the same loop, still carry what
+sharing the caches costs. Not a test: nothing is asserted.
 """
 
 from __future__ import annotations
@@ -37,10 +41,10 @@ def bench(name: str, ticks: int, offset: str, kind: str = "joint") -> tuple[floa
     runs = []
     for _ in range(5):
         est = OnlineEstimator(robot, settings)
-        start = time.perf_counter()
+        start = time.thread_time()
         for k in range(log.n_ticks):
             est.step(at(k))
-        runs.append((time.perf_counter() - start) / log.n_ticks)
+        runs.append((time.thread_time() - start) / log.n_ticks)
     return statistics.median(runs) * 1e6, robot.n
 
 
@@ -52,13 +56,18 @@ def bench_arm_split(name: str, ticks: int) -> dict[str, float]:
     est = OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="arm"))
     arm = est.arm
     assert arm is not None
-    parts: dict[str, list[float]] = {k: [] for k in ("predict", "kinematics", "update")}
+    parts: dict[str, list[float]] = {k: [] for k in ("predict", "kinematics", "update", "tick")}
     anchors: dict[str, list[float]] = {"fk_derivatives": [], "rnea": []}
     model, data = robot.model, robot.model.createData()
-    clock = time.perf_counter
+    clock = time.thread_time
     est.step(at(0))
     for k in range(1, log.n_ticks):
         est._measurements(at(k))
+        x_prior, P_prior = arm.x.copy(), arm.P.copy()
+        ta = clock()
+        arm.tick(est._z, est._used)
+        tb = clock()
+        arm.x[:], arm.P[:] = x_prior, P_prior
         t0 = clock()
         arm.predict()
         t1 = clock()
@@ -77,6 +86,7 @@ def bench_arm_split(name: str, ticks: int) -> dict[str, float]:
             parts["predict"].append(t1 - t0)
             parts["kinematics"].append(t2 - t1)
             parts["update"].append(t3 - t2)
+            parts["tick"].append(tb - ta)
             anchors["fk_derivatives"].append(t5 - t4)
             anchors["rnea"].append(t6 - t5)
     return {k: statistics.median(v) * 1e6 for k, v in {**parts, **anchors}.items()}
@@ -97,8 +107,8 @@ def main() -> None:
             us, n = bench(name, args.ticks, offset, kind)
             print(f"{name:<10} {n:6d} {kind:>6} {offset:>9} {us:9.1f} {Ts * 1e6 / us:11.1f}x")
     print("\narm filter alone, µs per tick (median over the ticks), and Pinocchio anchors")
-    head = ("predict", "kinematics", "update", "fk_derivatives", "rnea")
-    print(f"{'robot':<10} " + " ".join(f"{h:>14}" for h in head) + f" {'filter total':>13}")
+    head = ("predict", "kinematics", "update", "tick", "fk_derivatives", "rnea")
+    print(f"{'robot':<10} " + " ".join(f"{h:>14}" for h in head) + f" {'sum of parts':>13}")
     for name in bundled_names():
         r = bench_arm_split(name, args.ticks)
         total = r["predict"] + r["kinematics"] + r["update"]

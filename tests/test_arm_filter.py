@@ -14,6 +14,7 @@ from pinocchio_reference import specific_force as pinocchio_specific_force
 from sea_multilink import SeaRobot
 from sea_multilink.cli import main
 from sea_multilink.errors import InputError
+from sea_multilink.estimation import kernels
 from sea_multilink.estimation.estimator import (
     EstimatorSettings,
     OnlineEstimator,
@@ -205,6 +206,55 @@ def test_nis_per_sensor_and_per_joint(arm3_log):
     e = enc.ravel()[used]
     first = np.flatnonzero(e)[0]
     assert arm.nis_encoder[0] == pytest.approx(nu[first] ** 2 / S[first, first])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_sequential_joseph_update_equals_the_batch_form(seed):
+    """The kernel processes the entries one scalar Joseph step at a time; with a diagonal R
+    that equals the batch update K = P Hᵀ S⁻¹, P⁺ = (I - K H) P (I - K H)ᵀ + K R Kᵀ (numpy,
+    here) for any SPD P and any sparse H: a Panda-sized filter (7 joints, 28 states), an
+    encoder and a 3-axis sensor per joint whose rows see only the upstream joints' (q, q̇, q̈),
+    entries dropped at random, P spanning 12 orders of magnitude as the filter's does."""
+    rng = np.random.default_rng(seed)
+    n, m = 7, 4
+    N = 4 * n
+    scale = np.tile([1e-3, 1e-1, 1e1, 1e3], n)
+    B = rng.normal(size=(N, N))
+    P = np.outer(scale, scale) * (B @ B.T / N + 0.1 * np.eye(N))
+    H = np.zeros((n, m, N))
+    for j in range(n):
+        H[j, 0, 4 * j] = 1.0
+        for i in range(j + 1):
+            H[j, 1:, 4 * i : 4 * i + 3] = rng.normal(size=(3, 3)) / scale[4 * i : 4 * i + 3]
+    x = rng.normal(size=N) * scale
+    h = rng.normal(size=(n, m))
+    z = h + rng.normal(size=(n, m)) * 0.1
+    R = rng.uniform(1e-6, 1e-2, size=(n, m))
+    used = rng.random((n, m)) > 0.2
+    row_joint = np.repeat(np.arange(n), m)
+    group = np.full((n, m), -1, dtype=np.int64)
+    group[:, 0] = np.arange(n)
+    group[:, 1:] = (n + np.arange(n))[:, None]
+    x_out, P_out = np.zeros(N), np.zeros((N, N))
+    nis, nis_groups = np.zeros(n), np.zeros(2 * n)
+    n_entries = kernels.joseph_update(
+        x, P, z, h, H, used, R, row_joint, group.ravel(), 2 * n, x_out, P_out, nis, nis_groups
+    )
+    assert n_entries == used.sum()
+    Hs = H.reshape(-1, N)[used.ravel()]
+    Rs = np.diag(R.ravel()[used.ravel()])
+    S = Hs @ P @ Hs.T + Rs
+    K = np.linalg.solve(S, Hs @ P).T
+    nu = (z - h).ravel()[used.ravel()]
+    IKH = np.eye(N) - K @ Hs
+    P_ref = IKH @ P @ IKH.T + K @ Rs @ K.T
+    np.testing.assert_allclose(x_out / scale, (x + K @ nu) / scale, rtol=1e-8, atol=1e-9)
+    unit = np.outer(scale, scale)
+    np.testing.assert_allclose(P_out / unit, 0.5 * (P_ref + P_ref.T) / unit, atol=1e-9)
+    np.testing.assert_array_equal(P_out, P_out.T)
+    for j in range(n):
+        e = row_joint[used.ravel()] == j
+        assert nis[j] == pytest.approx(nu[e] @ np.linalg.solve(S[np.ix_(e, e)], nu[e]))
 
 
 def test_joseph_update_against_numpy(arm3_log):

@@ -21,7 +21,7 @@ from sea_multilink.estimation.observer_kernels import differentiation_tick
 from sea_multilink.sensors.kernels import _mv, _one_sensor, offsets, tree_specific_force
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _congruence(A, P, out):  # type: ignore[no-untyped-def]
     """out = A P Aᵀ for 4 x 4 matrices."""
     T = np.empty((4, 4))
@@ -246,13 +246,22 @@ def tree_rows(joint, col, h_tree, H_tree, x, h, H):  # type: ignore[no-untyped-d
 def joseph_update(  # type: ignore[no-untyped-def]
     x, P, z, h, H, used, R, row_joint, group, n_groups, x_out, P_out, nis_joint, nis_group
 ):
-    """One batch EKF update of the arm filter on the used entries (Joseph form).
+    """One EKF update of the arm filter on the used entries (Joseph form).
 
     x (N,), P (N, N) the prior; z, h, R (n, m) and used (n, m) in the layout of
-    :func:`assemble`; H (n, m, N). K = P Hᵀ S⁻¹ with S = H P Hᵀ + R by Cholesky;
-    x⁺ = x + K ν; P⁺ = (I - K H) P (I - K H)ᵀ + K R Kᵀ, symmetrised. Writes x_out, P_out and
-    the NIS of each joint's entries (row_joint) and of each sensor's (group), each with its
-    marginal innovation covariance (:func:`grouped_nis`). Returns the number of entries used.
+    :func:`assemble`; H (n, m, N). Writes x_out, P_out (the prior stays), and the NIS of
+    each joint's entries (row_joint) and of each sensor's (group), each with its marginal
+    innovation covariance S_gg = H_g P H_gᵀ + R_g at the prior (:func:`grouped_nis`).
+    Returns the number of entries used.
+
+    With a diagonal R the batch update (K = P Hᵀ S⁻¹ over every entry at once) equals
+    processing the entries one at a time, each a scalar update of the linearisation at the
+    prior (prediction h_e + H_e (x - x⁻)), as the bank's :func:`ekf_correct` does. Each step
+    is the Joseph form P ← (I - k hᵀ) P (I - k hᵀ)ᵀ + r k kᵀ, expanded (comment below), with
+    P h on H's nonzero columns only. Why not the batch form: on the Panda (28 states, 28
+    entries) this is about a third of the arithmetic and needs no matrix inverse (CPU time
+    per update 42 against 84 µs, measured with both kernels in one process);
+    tests/test_arm_filter.py checks it against numpy's batch Joseph form.
     """
     n, m = z.shape
     N = len(x)
@@ -261,6 +270,9 @@ def joseph_update(  # type: ignore[no-untyped-def]
         for e in range(m):
             if used[i, e]:
                 M += 1
+    # the used entries and their nonzero columns
+    nz = np.empty((M, N), dtype=np.int64)
+    n_nz = np.empty(M, dtype=np.int64)
     Hs = np.empty((M, N))
     nu = np.empty(M)
     r = np.empty(M)
@@ -269,51 +281,65 @@ def joseph_update(  # type: ignore[no-untyped-def]
     c = 0
     for i in range(n):
         for e in range(m):
-            if used[i, e]:
-                Hs[c] = H[i, e]
-                nu[c] = z[i, e] - h[i, e]
-                r[c] = R[i, e]
-                rj[c] = row_joint[i * m + e]
-                gr[c] = group[i * m + e]
-                c += 1
-    PHt = np.dot(P, Hs.T)  # (N, M)
-    S = np.dot(Hs, PHt)
+            if not used[i, e]:
+                continue
+            He = H[i, e]
+            t = 0
+            for a in range(N):
+                Hs[c, a] = He[a]
+                if He[a] != 0.0:
+                    nz[c, t] = a
+                    t += 1
+            n_nz[c] = t
+            nu[c] = z[i, e] - h[i, e]
+            r[c] = R[i, e]
+            rj[c] = row_joint[i * m + e]
+            gr[c] = group[i * m + e]
+            c += 1
+    S = np.dot(Hs, np.dot(P, Hs.T))  # at the prior
     for a in range(M):
         S[a, a] += r[a]
-    L = np.linalg.cholesky(S)
-    # K = PHt S⁻¹: solve L Lᵀ Kᵀ = PHtᵀ
-    Kt = np.empty((M, N))
-    for col_ in range(N):
-        for a in range(M):
-            acc = PHt[col_, a]
-            for b in range(a):
-                acc -= L[a, b] * Kt[b, col_]
-            Kt[a, col_] = acc / L[a, a]
-        for a in range(M - 1, -1, -1):
-            acc = Kt[a, col_]
-            for b in range(a + 1, M):
-                acc -= L[b, a] * Kt[b, col_]
-            Kt[a, col_] = acc / L[a, a]
-    K = Kt.T.copy()
-    for a in range(N):
-        acc = x[a]
-        for b in range(M):
-            acc += K[a, b] * nu[b]
-        x_out[a] = acc
-    IKH = -np.dot(K, Hs)
-    for a in range(N):
-        IKH[a, a] += 1.0
-    Pn = np.dot(np.dot(IKH, P), IKH.T)
-    KR = K.copy()
-    for a in range(N):
-        for b in range(M):
-            KR[a, b] *= r[b]
-    Pn += np.dot(KR, Kt)
-    for a in range(N):
-        for b in range(N):
-            P_out[a, b] = 0.5 * (Pn[a, b] + Pn[b, a])
     grouped_nis(nu, S, rj, n, nis_joint)
     grouped_nis(nu, S, gr, n_groups, nis_group)
+    # the scalar steps
+    ph = np.empty(N)
+    k = np.empty(N)
+    for a in range(N):
+        x_out[a] = x[a]
+        for b in range(N):
+            P_out[a, b] = P[a, b]
+    hv = np.empty(N)
+    for e in range(M):
+        idx, t = nz[e], n_nz[e]
+        for u in range(t):
+            hv[u] = Hs[e, idx[u]]
+        y = nu[e]  # innovation of the partly updated state, linearised at the prior
+        for u in range(t):
+            y -= hv[u] * (x_out[idx[u]] - x[idx[u]])
+        s = r[e]
+        for a in range(N):
+            acc = 0.0
+            for u in range(t):
+                acc += P_out[a, idx[u]] * hv[u]
+            ph[a] = acc
+        for u in range(t):
+            s += hv[u] * ph[idx[u]]
+        for a in range(N):
+            k[a] = ph[a] / s
+            x_out[a] += k[a] * y
+        # Joseph, (I - k hᵀ) P (I - k hᵀ)ᵀ + r k kᵀ = P - k (Ph)ᵀ - (Ph) kᵀ + s k kᵀ for any
+        # gain k (s = hᵀPh + r): symmetric term by term, and an error δk in the gain
+        # enters P only at second order, as in the factored form
+        for a in range(N):
+            ka, w = k[a], s * k[a] - ph[a]
+            row = P_out[a]
+            for b in range(N):
+                row[b] += w * k[b] - ka * ph[b]
+    for a in range(N):
+        for b in range(a):
+            v = 0.5 * (P_out[a, b] + P_out[b, a])
+            P_out[a, b] = v
+            P_out[b, a] = v
     return M
 
 

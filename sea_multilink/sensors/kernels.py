@@ -22,14 +22,14 @@ from numba import njit
 import sea_multilink.compiled  # noqa: F401  (numba's cache directory, before any @njit)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cross(a, b, out):  # type: ignore[no-untyped-def]
     out[0] = a[1] * b[2] - a[2] * b[1]
     out[1] = a[2] * b[0] - a[0] * b[2]
     out[2] = a[0] * b[1] - a[1] * b[0]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _mv(M, v, out):  # type: ignore[no-untyped-def]
     """out = M v for a small dense M (explicit loops: numba's @ calls BLAS, ~1 µs each)."""
     for a in range(M.shape[0]):
@@ -39,7 +39,7 @@ def _mv(M, v, out):  # type: ignore[no-untyped-def]
         out[a] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _mtv(M, v, out):  # type: ignore[no-untyped-def]
     """out = Mᵀ v."""
     for a in range(M.shape[1]):
@@ -49,7 +49,7 @@ def _mtv(M, v, out):  # type: ignore[no-untyped-def]
         out[a] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _axis_rotation(u, q, R):  # type: ignore[no-untyped-def]
     s, c = np.sin(q), np.cos(q)
     C = 1.0 - c
@@ -193,7 +193,7 @@ def specific_force(joint, axis, p0, R0, bias, x, w_P, dw_P, a_P, h, H, jacobian)
         )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rigid_point(f, dw, w, p, out, tmp, tmp2):  # type: ignore[no-untyped-def]
     """out = f + ω̇ × p + ω × (ω × p): specific force at p on a body whose origin has f."""
     _cross(dw, p, tmp)
@@ -205,7 +205,7 @@ def _rigid_point(f, dw, w, p, out, tmp, tmp2):  # type: ignore[no-untyped-def]
         out[r] += tmp[r]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rigid_point_tangent(df, ddw, dw, w, p, out, tmp, tmp2):  # type: ignore[no-untyped-def]
     """The tangent of :func:`_rigid_point`:
     out = δf + δω̇ × p + δω × (ω × p) + ω × (δω × p)."""
