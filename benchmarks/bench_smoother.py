@@ -10,7 +10,8 @@ checkpoint, then the backward pass). Prints µs per tick of each and the recordi
 smoothing), then the figures for an hour-long log at the robot's rate, extrapolated linearly
 (the cost per tick does not depend on the log's length: the per-tick memory is the log's
 measurements, the rest one block's replay). Beside it, as the anchor timed in the same run,
-one Pinocchio RNEA. Not a test: nothing is asserted.
+one Pinocchio RNEA. Times are the thread's CPU time (``time.thread_time``: the time spent
+waiting for a core of the shared machine is not counted). Not a test: nothing is asserted.
 """
 
 from __future__ import annotations
@@ -47,18 +48,18 @@ def main() -> None:
         est = OnlineEstimator(robot, settings, record=record)
         if est.arm is not None:
             est.arm.block = args.block
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         for k in range(N):
             est.step(at(k))
-        return est, (time.perf_counter() - t0) / N * 1e6
+        return est, (time.thread_time() - t0) / N * 1e6
 
     forward(False)  # warm-up: numba's kernels loaded
     _, fwd_us = forward(False)
     est, rec_us = forward(True)
     assert est.arm is not None
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     xs = est.arm.smooth()
-    smooth_us = (time.perf_counter() - t0) / N * 1e6
+    smooth_us = (time.thread_time() - t0) / N * 1e6
     assert xs.shape == (N, robot.n, 4) and np.isfinite(xs).all()
     del est
     tracemalloc.start()  # memory in a pass of its own (tracemalloc slows numpy down)
@@ -71,10 +72,10 @@ def main() -> None:
     tracemalloc.stop()
     model, data = robot.model, robot.model.createData()
     q = pin.neutral(model)
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     for _ in range(2000):
         pin.rnea(model, data, q, q * 0, q * 0)
-    rnea_us = (time.perf_counter() - t0) / 2000 * 1e6
+    rnea_us = (time.thread_time() - t0) / 2000 * 1e6
     hour = 3600.0 / robot.config.Ts
     print(f"robot {args.robot}, {N} ticks ({args.seconds:g} s), block {args.block}")
     print(f"{'':40s} {'µs/tick':>9s} {'1 h log':>10s}")

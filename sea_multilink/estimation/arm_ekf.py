@@ -10,8 +10,9 @@ delivered a usable sample, masked exactly as the per-joint bank masks them
 (:func:`~sea_multilink.estimation.kernels.assemble`: no sample, non-finite, saturated). The
 accelerometers' h(x) and H = ∂h/∂x are those of the whole tree
 (:class:`sea_multilink.sensors.accel_model.TreeAccelModel`): a sensor on link i also
-informs every joint upstream of i. Update: one batch update with Joseph's form,
-P = (I - K H) P (I - K H)ᵀ + K R Kᵀ, then symmetrised (P stays symmetric positive definite).
+informs every joint upstream of i. Update: Joseph's form, P = (I - K H) P (I - K H)ᵀ + K R Kᵀ,
+then symmetrised (P stays symmetric positive definite), taken as scalar steps, which with a
+diagonal R equal the batch update (:func:`~sea_multilink.estimation.kernels.joseph_update`).
 
 Diagnostics of the last update: the NIS per joint (over that joint's encoder
 and the sensors on its link, with the marginal innovation covariance of those entries: a χ²
@@ -22,14 +23,17 @@ With ``record=True`` the forward pass keeps what Rauch–Tung–Striebel smoothi
 (:meth:`smooth`) in memory that grows with the log's length only by its measurements (z and
 the mask, 9 bytes per entry and tick: 0.25 kB per tick for the Panda, 0.45 GB for an hour at
 500 Hz) and a checkpoint of (x, P) every ``block`` ticks. :meth:`smooth` replays each block
-from its checkpoint (the same operations, so the same numbers as the forward pass), keeping
-its priors and posteriors, and runs the smoother back through it: memory O(block · (4n)²)
+from its checkpoint (the same kernels, so the same numbers as the forward pass), keeping
+its priors and posteriors, and runs the smoother back through it (one compiled call per
+block, :func:`~sea_multilink.estimation.kernels.smooth_block`): memory O(block · (4n)²)
 instead of one (4n)² gain per tick (an hour-long Panda log at 500 Hz: 11 GB of gains), at
 the price of a second forward pass. A filter (re)initialised mid-log (the estimator's
 restart after a long gated stretch) starts a new segment, smoothed on its own.
 """
 
 from __future__ import annotations
+
+import itertools
 
 import numpy as np
 import scipy.linalg
@@ -173,90 +177,68 @@ class ArmEKF:
 
     def tick(self, z: FloatArray, used: NDArray[np.bool_]) -> bool:
         """Prediction, correction on the used entries of z (n, m) and the commit of a finite
-        posterior; returns False (the prior kept) when the posterior had a non-finite entry.
-        Without ``record`` it is one compiled call
-        (:func:`~sea_multilink.estimation.kernels.arm_tick`); with it, the same steps through
-        :meth:`predict`, :meth:`correct` and :meth:`commit` (what :meth:`smooth` replays),
-        and the tick's measurements and checkpoints are kept."""
-        if not self.record:
-            committed = kernels.arm_tick(
-                self._A_blocks, self._Q_blocks, self.x, self.P, self._model, z, used, self.R,
-                self._row_joint, self._group, self._h, self._H, self._x_post, self._P_post,
-                self.nis, self._nis_groups, self.n_used,
-            )  # fmt: skip
-            return bool(committed)
-        k = self._n_recorded
-        start = self._segments[-1] if self._segments else 0
-        if (k - start) % self.block == 0:
-            self._checkpoints.append((k, self.x.copy(), self.P.copy()))
-        if k == len(self._z_log):
-            grow = max(k, 1024)
-            self._z_log = np.concatenate([self._z_log, np.empty((grow, self.n, self.m))])
-            self._used_log = np.concatenate(
-                [self._used_log, np.zeros((grow, self.n, self.m), dtype=bool)]
-            )
-        self._z_log[k], self._used_log[k] = z, used
-        self._n_recorded = k + 1
-        self.predict()
-        return self._correct_and_commit(z, used)
-
-    def _correct_and_commit(self, z: FloatArray, used: NDArray[np.bool_]) -> bool:
-        """After :meth:`predict`: correct, and commit the posterior if it is finite (else the
-        prior stays); True if committed."""
-        x, P = self.correct(z, used)
-        finite = bool(np.isfinite(x).all() and np.isfinite(P).all())
-        if finite:
-            self.commit(x, P)
-        return finite
+        posterior, in one compiled call (:func:`~sea_multilink.estimation.kernels.arm_tick`);
+        returns False (the prior kept) when the posterior had a non-finite entry. With
+        ``record``, the tick's measurements and the block's checkpoint are kept first, for
+        :meth:`smooth` to replay with the same kernels."""
+        if self.record:
+            k = self._n_recorded
+            start = self._segments[-1] if self._segments else 0
+            if (k - start) % self.block == 0:
+                self._checkpoints.append((k, self.x.copy(), self.P.copy()))
+            if k == len(self._z_log):
+                grow = max(k, 1024)
+                self._z_log = np.concatenate([self._z_log, np.empty((grow, self.n, self.m))])
+                self._used_log = np.concatenate(
+                    [self._used_log, np.zeros((grow, self.n, self.m), dtype=bool)]
+                )
+            self._z_log[k], self._used_log[k] = z, used
+            self._n_recorded = k + 1
+        committed = kernels.arm_tick(
+            self._A_blocks, self._Q_blocks, self.x, self.P, self._model, z, used, self.R,
+            self._row_joint, self._group, self._h, self._H, self._x_post, self._P_post,
+            self.nis, self._nis_groups, self.n_used,
+        )  # fmt: skip
+        return bool(committed)
 
     def commit(self, x: FloatArray, P: FloatArray) -> None:
         """Accept a posterior from :meth:`correct`."""
         self.x[:] = x
         self.P[:] = P
 
-    def _gain(self, P_post: FloatArray, P_prior_next: FloatArray) -> FloatArray:
-        """The smoother gain C = P⁺ Aᵀ (P⁻_next)⁻¹, from Cᵀ = (P⁻)⁻¹ A P⁺ solved on P⁻ scaled
-        to unit diagonal (its entries span 1e-9 rad² to 1e6 (rad/s³)²: unscaled it is
-        numerically singular)."""
-        d = np.sqrt(np.diag(P_prior_next))
-        cho = scipy.linalg.cho_factor(P_prior_next / np.outer(d, d), check_finite=False)
-        return (scipy.linalg.cho_solve(cho, (self.A @ P_post) / d[:, None]) / d[:, None]).T
-
     def smooth(self) -> FloatArray:
         """Rauch–Tung–Striebel means of the recorded pass, (N, n, 4):
         x̂_k^s = x_k⁺ + C_k (x̂_{k+1}^s - x_{k+1}⁻), C_k = P_k⁺ Aᵀ (P_{k+1}⁻)⁻¹, each segment
         on its own, each block replayed from its checkpoint, last block first (module
-        docstring). The filter's state (x, P) is restored afterwards; its diagnostics (NIS,
-        h, H) are those of the replay's last tick until the next :meth:`tick`."""
+        docstring), one compiled call per block
+        (:func:`~sea_multilink.estimation.kernels.smooth_block`). The filter's state (x, P)
+        is restored afterwards; its diagnostics (NIS, h, H) are those of the replay's last
+        tick until the next :meth:`tick`."""
         if not self.record:
             raise RuntimeError("ArmEKF.smooth needs record=True")
-        N = self._n_recorded
-        out = np.empty((N, 4 * self.n))
+        N, S = self._n_recorded, 4 * self.n
+        out = np.empty((N, S))
         saved = self.x.copy(), self.P.copy()
         starts = set(self._segments)
-        # after tick k1 - 1 of a block: the next tick's smoothed mean and prior mean and
-        # covariance, None at the end of a segment
-        after: tuple[FloatArray, FloatArray, FloatArray] | None = None
         bounds = [c[0] for c in self._checkpoints] + [N]
+        longest = max((b - a for a, b in itertools.pairwise(bounds)), default=0)
+        priors_x, posts_x = np.empty((longest, S)), np.empty((longest, S))
+        priors_P, posts_P = np.empty((longest, S, S)), np.empty((longest, S, S))
+        after, after_P = np.zeros((2, S)), np.zeros((S, S))
+        has_after = False
         for c in range(len(self._checkpoints) - 1, -1, -1):
             k0, x0, P0 = self._checkpoints[c]
             k1 = bounds[c + 1]
             if k1 in starts or k1 == N:
-                after = None  # the block ends its segment
+                has_after = False  # the block ends its segment
             self.x[:], self.P[:] = x0, P0
-            priors, posts = [], []
-            for k in range(k0, k1):
-                self.predict()
-                priors.append((self.x.ravel().copy(), self.P.copy()))
-                self._correct_and_commit(self._z_log[k], self._used_log[k])
-                posts.append((self.x.ravel().copy(), self.P.copy()))
-            for i in range(k1 - k0 - 1, -1, -1):
-                x_post, P_post = posts[i]
-                if after is None:
-                    out[k0 + i] = x_post
-                else:
-                    x_s, x_prior, P_prior = after
-                    out[k0 + i] = x_post + self._gain(P_post, P_prior) @ (x_s - x_prior)
-                after = (out[k0 + i], *priors[i])
+            kernels.smooth_block(
+                self._A_blocks, self._Q_blocks, self.x, self.P, self._model,
+                self._z_log[k0:k1], self._used_log[k0:k1], self.R, self._row_joint,
+                self._group, self._h, self._H, self._x_post, self._P_post, self.nis,
+                self._nis_groups, self.n_used, priors_x, priors_P, posts_x, posts_P, after,
+                after_P, has_after, out[k0:k1],
+            )  # fmt: skip
+            has_after = True
         self.x[:], self.P[:] = saved
         return out.reshape(N, self.n, 4)

@@ -421,14 +421,24 @@ def arm_tick(  # type: ignore[no-untyped-def]
     n_used,
 ):  # fmt: skip
     """One tick of the arm filter (arm_ekf.ArmEKF, ``filter: arm``) in one compiled call:
-    :func:`block_predict`; the whole-tree accelerometer model and its Jacobian at the prior
-    (:func:`arm_measurement`); :func:`joseph_update` on the used entries; the
-    posterior committed into x (n, 4), P (4n, 4n) only if every entry is finite.
+    :func:`block_predict`, then :func:`arm_correct`. Returns True unless a non-finite
+    posterior was refused."""
+    block_predict(A, Q, x, P)
+    return arm_correct(
+        x, P, model, z, used, R, row_joint, group, h, H, x_post, P_post, nis, nis_groups, n_used
+    )
 
-    model: as :func:`arm_measurement`'s. With no entry used the prior stays and the NIS are 0.
+
+@njit(cache=True)
+def arm_correct(  # type: ignore[no-untyped-def]
+    x, P, model, z, used, R, row_joint, group, h, H, x_post, P_post, nis, nis_groups, n_used
+):
+    """The arm filter's correction of the prior x (n, 4), P (4n, 4n), in place: the whole-tree
+    accelerometer model and its Jacobian at the prior (:func:`arm_measurement`; model: its
+    argument); :func:`joseph_update` on the used entries; the posterior committed into x, P
+    only if every entry is finite. With no entry used the prior stays and the NIS are 0.
     Returns True unless a non-finite posterior was refused.
     """
-    block_predict(A, Q, x, P)
     n = len(x)
     arm_measurement(x, model, h, H)
     for i in range(n):
@@ -452,6 +462,98 @@ def arm_tick(  # type: ignore[no-untyped-def]
             x[i, c] = x_post[4 * i + c]
     P[:, :] = P_post
     return True
+
+
+@njit(cache=True)
+def _cholesky_solve_scaled(P, v, out):  # type: ignore[no-untyped-def]
+    """out = P⁻¹ v for a symmetric positive definite P whose diagonal spans many orders of
+    magnitude (the arm filter's: 1e-9 rad² to 1e6 (rad/s³)²): Cholesky of D⁻¹ P D⁻¹
+    (unit diagonal, D = diag(√P_ii)), so that it is not numerically singular."""
+    N = len(v)
+    d = np.empty(N)
+    for a in range(N):
+        d[a] = np.sqrt(P[a, a])
+    L = np.zeros((N, N))
+    for a in range(N):
+        for b in range(a + 1):
+            acc = P[a, b] / (d[a] * d[b])
+            for c in range(b):
+                acc -= L[a, c] * L[b, c]
+            L[a, b] = np.sqrt(acc) if a == b else acc / L[b, b]
+    y = np.empty(N)
+    for a in range(N):  # L y = D⁻¹ v
+        acc = v[a] / d[a]
+        for c in range(a):
+            acc -= L[a, c] * y[c]
+        y[a] = acc / L[a, a]
+    for a in range(N - 1, -1, -1):  # Lᵀ w = y; out = D⁻¹ w
+        acc = y[a]
+        for c in range(a + 1, N):
+            acc -= L[c, a] * out[c]
+        out[a] = acc / L[a, a]
+    for a in range(N):
+        out[a] /= d[a]
+
+
+@njit(cache=True)
+def smooth_block(  # type: ignore[no-untyped-def]
+    A, Q, x, P, model, z_log, used_log, R, row_joint, group, h, H, x_post, P_post, nis,
+    nis_groups, n_used, priors_x, priors_P, posts_x, posts_P, after, after_P, has_after, out,
+):  # fmt: skip
+    """One block of the Rauch–Tung–Striebel smoother (``ArmEKF.smooth``), in one call.
+
+    Replays the block's ticks from its checkpoint x (n, 4), P (4n, 4n) with the forward
+    pass's own kernels (:func:`block_predict`, :func:`arm_correct`), keeping each tick's
+    prior and posterior (priors_x, posts_x (B, 4n); priors_P, posts_P (B, 4n, 4n): scratch of
+    at least the block's length B = len(z_log)), then runs back through it:
+
+        x̂_k^s = x_k⁺ + C_k (x̂_{k+1}^s - x_{k+1}⁻),  C_k = P_k⁺ Aᵀ (P_{k+1}⁻)⁻¹,
+
+    C_k v computed as P_k⁺ (Aᵀ w) with P_{k+1}⁻ w = v (no gain matrix is formed). ``after``
+    (2, 4n) and after_P (4n, 4n) hold the tick after the block: its smoothed mean, its prior
+    mean and prior covariance; has_after False: the block ends its segment (x̂^s = x⁺
+    there). Writes the smoothed means into out (B, 4n) and leaves the block's first tick in
+    ``after``, after_P for the block before it. The filter's x, P end at the block's last
+    posterior.
+    """
+    B = len(z_log)
+    n = len(x)
+    N = 4 * n
+    for k in range(B):
+        block_predict(A, Q, x, P)
+        priors_x[k] = x.reshape(N)
+        priors_P[k] = P
+        arm_correct(
+            x, P, model, z_log[k], used_log[k], R, row_joint, group, h, H, x_post, P_post, nis,
+            nis_groups, n_used,
+        )  # fmt: skip
+        posts_x[k] = x.reshape(N)
+        posts_P[k] = P
+    v = np.empty(N)
+    w = np.empty(N)
+    Atw = np.empty(N)
+    for k in range(B - 1, -1, -1):
+        if not has_after:
+            out[k] = posts_x[k]
+            has_after = True
+        else:
+            for a in range(N):
+                v[a] = after[0, a] - after[1, a]
+            _cholesky_solve_scaled(after_P, v, w)
+            for i in range(n):  # Aᵀ w, block diagonal
+                for a in range(4):
+                    acc = 0.0
+                    for c in range(4):
+                        acc += A[i, c, a] * w[4 * i + c]
+                    Atw[4 * i + a] = acc
+            for a in range(N):
+                acc = posts_x[k, a]
+                for b in range(N):
+                    acc += posts_P[k, a, b] * Atw[b]
+                out[k, a] = acc
+        after[0] = out[k]
+        after[1] = priors_x[k]
+        after_P[:, :] = priors_P[k]
 
 
 @njit(cache=True)
