@@ -5,6 +5,7 @@ combinations left at the prior, and the reasons given for everything left out.""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -12,10 +13,11 @@ import pytest
 
 from sea_multilink.errors import IdentificationError
 from sea_multilink.experiments.identification_runs import as_recorded, run_excitation
+from sea_multilink.identification import edges
 from sea_multilink.identification import link_dynamics as ld
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import identify_dynamics
-from sea_multilink.identification.states import edge_mask, id_states, segments, time_gaps
+from sea_multilink.identification.states import id_states
 from sea_multilink.identification.stiffness import StaticSamples, unloaded_reason
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
@@ -37,18 +39,23 @@ def rot3_logs(rot3: SeaRobot) -> tuple[SeaLog, SeaLog]:
     return L1, L2
 
 
-def test_segments_edges_and_gaps() -> None:
-    valid = np.ones(30, bool)
-    valid[10:12] = False
-    breaks = np.zeros(30, bool)
-    breaks[20] = True
-    assert segments(valid, breaks) == [(0, 10), (12, 20), (20, 30)]
-    keep = edge_mask(valid, 2, breaks)
-    expected = [*range(2, 8), *range(14, 18), *range(22, 28)]
-    assert np.flatnonzero(keep).tolist() == expected
-    t = np.r_[np.arange(10), np.arange(13, 20)] * 0.002
-    gap, missing = time_gaps(t, 0.002)
-    assert np.flatnonzero(gap).tolist() == [10] and missing == 3
+def test_missing_ticks_in_gaps() -> None:
+    t = np.r_[np.arange(10), np.arange(13, 20), np.arange(30, 32)] * 0.002
+    assert edges.missing_ticks(t, 0.002) == 3 + 10
+    assert [(s.start, s.stop) for s in edges.segments(t, 0.002)] == [(0, 10), (10, 17), (17, 19)]
+
+
+def test_identification_edges_follow_the_filter_cutoff(rot3_logs: tuple[SeaLog, SeaLog]) -> None:
+    """The edge left out is the zero-phase filter's settling time (the calibration's rule,
+    edges.settling_time), so a lower cutoff, whose filter rings longer, leaves more out:
+    0.48 s at 10 Hz, 0.96 s at 5 Hz."""
+    L1, _ = rot3_logs
+    for cutoff in (10.0, 5.0):
+        S = id_states(L1, cutoff=cutoff)
+        settle = edges.settling_time(cutoff, 4)
+        assert settle == pytest.approx(0.479 * 10.0 / cutoff, rel=1e-3)
+        assert S.edge_s == settle
+        assert S.n_edge == 2 * math.ceil(settle / L1.Ts)
 
 
 def test_rotated_arm_cut_mid_motion_with_dropout(
@@ -62,7 +69,8 @@ def test_rotated_arm_cut_mid_motion_with_dropout(
     cut = as_recorded(L1, 2.0, L1.t[-1] - 2.0, dropout=(6.0, 6.3))
     S = id_states(cut)
     assert S.n_missing == 150
-    assert S.n_edge == 4 * 200  # 0.4 s at 2 ms at both ends of both stretches
+    k = math.ceil(edges.settling_time(10.0, 4) / cut.Ts)  # 0.48 s: 240 ticks at 2 ms
+    assert S.n_edge == 4 * k  # at both ends of both stretches
     res = identify_dynamics(rot3, cut, validate=L2)
     for j, jd in enumerate(res.joints):
         assert jd.diagnostics["stiffness"]["source"].startswith("dynamic"), jd.name

@@ -13,7 +13,9 @@ The ringing decays like the filter's slowest pole, exp(-σ t) with
 
 This module only decides; it filters nothing. Callers (calibration, identification states)
 filter each contiguous :func:`segments` separately and keep the samples
-:func:`usable_samples` returns, and report its counts.
+:func:`usable_samples` returns, and report its counts. Both take the settling time of their
+own filter (calibration's 2nd-order low-pass, identification's 4th-order zero-phase
+Butterworth at 10 Hz: 0.48 s), so a user's other cutoff moves the edges with it.
 """
 
 from __future__ import annotations
@@ -46,6 +48,12 @@ def segments(t: FloatArray, Ts: float) -> list[slice]:
     cut = np.nonzero(np.diff(np.asarray(t, float)) > GAP_FACTOR * Ts)[0] + 1
     bounds = [0, *cut.tolist(), len(t)]
     return [slice(a, b) for a, b in itertools.pairwise(bounds)]
+
+
+def missing_ticks(t: FloatArray, Ts: float) -> int:
+    """Ticks missing in the gaps of t (the steps larger than GAP_FACTOR · Ts), rounded."""
+    dt = np.diff(np.asarray(t, float))
+    return int(np.sum(np.round(dt[dt > GAP_FACTOR * Ts] / Ts) - 1))
 
 
 def _dilate(mask: BoolArray, k: int) -> BoolArray:

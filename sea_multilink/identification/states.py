@@ -23,14 +23,15 @@ the rig's link mode (4.3 Hz), below the arm modes.
 
 Edges and gaps (issue 11, part 0): a log that starts or stops in motion, or has a dropout
 (ticks missing from the log's times), makes the zero-phase filter and the two differentiations
-ring there. Each contiguous stretch of complete rows is filtered on its own, and the samples
-within ``edge_s`` of either end of a stretch are left out and counted (:func:`edge_mask`,
-``IdStates.n_edge``, ``IdStates.n_missing``). Default 0.4 s, measured on arm3 cut to start
-and end mid-swing (``benchmarks/bench_identification.py``, docs/identification.md): the
-error of q̈ against the uncut log's, as a share of q̈'s RMS, is up to 15 % at 0.2 s from a
-cut (the earlier fixed edge), 1.4 % at 0.3 s and 0.1 % at 0.4 s (it falls about 3.5x per
-50 ms, the 4th-order Butterworth's slowest pole, |Re p| = 24 1/s at 10 Hz, times the two
-differentiations).
+ring there. Each contiguous stretch of complete rows (:func:`edges.segments`) is filtered on
+its own, and the samples within the filter's settling time of either end of a stretch are
+left out and counted (:func:`edges.usable_samples`, the rule calibration uses too;
+``IdStates.n_edge``, ``IdStates.n_missing``): :func:`edges.settling_time` of the
+4th-order Butterworth, 0.48 s at 10 Hz (its slowest pole, |Re p| = 24 1/s, decayed to 1e-5).
+Measured on arm3 cut to start and end mid-swing (``benchmarks/bench_identification.py``,
+docs/identification.md): the error of q̈ against the uncut log's, as a share of q̈'s RMS, is
+up to 15 % at 0.2 s from a cut (the edge of version 0.1), 1.4 % at 0.3 s, 0.1 % at 0.4 s and
+0.008 % at 0.5 s (it falls about 3.5x per 50 ms).
 """
 
 from __future__ import annotations
@@ -49,7 +50,6 @@ FloatArray = NDArray[np.float64]
 
 DEFAULT_CUTOFF_HZ = 10.0
 DEFAULT_ORDER = 4
-DEFAULT_EDGE_S = 0.4
 
 
 @dataclass(frozen=True)
@@ -121,51 +121,11 @@ def noise_gain(Ts: float, cutoff: float, order: int = DEFAULT_ORDER) -> float:
     return float(np.linalg.norm(zero_phase(x, Ts, cutoff, order)))
 
 
-def segments(
-    valid: NDArray[np.bool_], breaks: NDArray[np.bool_] | None = None
-) -> list[tuple[int, int]]:
-    """[start, stop) of every contiguous run of True in ``valid`` (N,); a True in ``breaks``
-    (N,) starts a new run at that sample (a gap in time before it)."""
-    v = np.asarray(valid, bool)
-    start = v & ~np.concatenate([[False], v[:-1]])
-    if breaks is not None:
-        start |= v & np.asarray(breaks, bool)
-    a = np.flatnonzero(start)
-    out = []
-    for i, s in enumerate(a):
-        stop = a[i + 1] if i + 1 < len(a) else len(v)
-        invalid = np.flatnonzero(~v[s:stop])
-        out.append((int(s), int(s + invalid[0]) if len(invalid) else int(stop)))
-    return out
-
-
-def edge_mask(
-    valid: NDArray[np.bool_], edge: int, breaks: NDArray[np.bool_] | None = None
-) -> NDArray[np.bool_]:
-    """True where a sample is valid and at least ``edge`` ticks from both ends of its
-    contiguous stretch (:func:`segments`: the ends of the log, invalid samples, and the
-    time gaps marked in ``breaks``)."""
-    keep = np.zeros(len(valid), bool)
-    for a, b in segments(valid, breaks):
-        if b - a > 2 * edge:
-            keep[a + edge : b - edge] = True
-    return keep
-
-
-def time_gaps(t: FloatArray, Ts: float) -> tuple[NDArray[np.bool_], int]:
-    """Samples that follow a gap in time (more than 1.5 Ts since the previous one), (N,),
-    and the number of ticks missing in those gaps."""
-    dt = np.diff(np.asarray(t, float))
-    gap = np.concatenate([[False], dt > 1.5 * Ts])
-    missing = int(np.sum(np.round(dt[dt > 1.5 * Ts] / Ts) - 1))
-    return gap, missing
-
-
 def id_states(
     log: SeaLog,
     *,
     cutoff: float = DEFAULT_CUTOFF_HZ,
-    edge_s: float = DEFAULT_EDGE_S,
+    edge_s: float | None = None,
 ) -> IdStates:
     """Filtered q, q̇, q̈, θ, θ̇, θ̈ and τ_m of a log (see the module docstring).
 
@@ -173,16 +133,19 @@ def id_states(
     order hold); its value centred on t_k is (τ_m[k-1] + τ_m[k]) / 2, which is filtered.
     Gaps in time (ticks missing from ``log.t``) split the log into stretches,
     each filtered alone; samples within ``edge_s`` [s] of a stretch's ends are left out and
-    counted.
+    counted. Default ``edge_s``: the filter's settling time
+    (:func:`~sea_multilink.identification.edges.settling_time` at ``cutoff``).
 
     Raises:
         IdentificationError: fewer than 1 s of samples are left.
     """
     Ts = log.Ts
-    edge = round(edge_s / Ts)
-    ok = np.ones(log.n_ticks, bool)  # SeaLog's q, θ, τ_m are finite: a dropout is a time gap
-    gap, n_missing = time_gaps(log.t, Ts)
-    keep = edge_mask(ok, edge, gap)
+    if edge_s is None:
+        edge_s = edges.settling_time(cutoff, DEFAULT_ORDER)
+    # SeaLog's q, θ, τ_m are finite: a dropout is a time gap
+    usable = edges.usable_samples(log.t, Ts, edge_s)
+    keep = usable.use
+    n_missing = edges.missing_ticks(log.t, Ts)
     if np.count_nonzero(keep) < int(1.0 / Ts):
         raise IdentificationError(
             f"the log has {log.n_ticks} ticks ({log.duration:.2f} s, {n_missing} missing in "
@@ -191,8 +154,9 @@ def id_states(
         )
     n = log.q.shape[1]
     out = np.full((9, log.n_ticks, n), np.nan)
-    for a, b in segments(ok, gap):
-        if b - a <= 2 * edge:
+    for seg in edges.segments(log.t, Ts):
+        a, b = seg.start, seg.stop
+        if not keep[a:b].any():
             continue
         q = zero_phase(log.q[a:b], Ts, cutoff)
         th = zero_phase(log.theta[a:b], Ts, cutoff)
@@ -217,7 +181,7 @@ def id_states(
         o[6],
         o[7],
         cutoff=float(cutoff),
-        n_edge=int(np.count_nonzero(ok) - np.count_nonzero(keep)),
+        n_edge=usable.n_edge,
         n_missing=n_missing,
         edge_s=float(edge_s),
     )
