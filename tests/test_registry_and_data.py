@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from sea_multilink.errors import InputError
@@ -18,10 +19,16 @@ from sea_multilink.estimation.estimates_file import (
     read_estimates,
     write_estimates,
 )
-from sea_multilink.estimation.estimator import Estimate, estimate_log
+from sea_multilink.estimation.estimator import (
+    OnlineEstimator,
+    estimate_log,
+    measurements_of,
+)
 from sea_multilink.estimation.metrics import evaluate
 from sea_multilink.estimation.torque_estimators import (
     TORQUE_ESTIMATORS,
+    TorqueEstimatorInfo,
+    TorqueInputs,
     torque_estimator,
     torque_keys,
 )
@@ -41,7 +48,7 @@ def rig_run():
 
 def test_every_registered_estimator_reaches_every_consumer(rig_run, tmp_path):
     robot, log, est = rig_run
-    fields = set(Estimate.__dataclass_fields__)
+    fields = set(OnlineEstimator(robot).out.torque)
     cols = estimate_columns(robot.joint_names)
     back = read_estimates(write_estimates(tmp_path / "est.csv", est), robot.joint_names)
     methods = {r.method for r in evaluate(est, log)}
@@ -56,6 +63,50 @@ def test_every_registered_estimator_reaches_every_consumer(rig_run, tmp_path):
     labels = {line.get_label() for ax in fig.axes for line in ax.get_lines()}
     assert all(any(e.label in lab for lab in labels) for e in TORQUE_ESTIMATORS), labels
     assert set(torque_keys()) == set(meshcat_viewer.METHODS)
+
+
+class _StaticEstimator:
+    """A τ_ext estimator written against the protocol only: the static balance
+    K (θ - q_enc) - g(q_enc), exact at rest; counts its resets."""
+
+    def __init__(self, robot: SeaRobot):
+        self.robot, self.data, self.resets = robot, robot.new_data(), 0
+
+    def update(self, inputs: TorqueInputs, out: np.ndarray) -> None:
+        g = pin.computeGeneralizedGravity(self.robot.model, self.data, inputs.q_obs)
+        out[:] = inputs.tau_sp - g
+
+    def reset(self) -> None:
+        self.resets += 1
+
+
+def test_a_new_estimator_is_one_registry_entry():
+    """An entry with its own ``make`` runs in the online estimator beside the three, fills
+    its field every tick with what its formula gives on the inputs the estimator used, is
+    reset on a restart, and leaves DE, MOB and RTOB bit-identical."""
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
+    log = run_scenario(robot, excitation(robot, duration=0.4), seed=4).log
+    extra = TorqueEstimatorInfo(
+        "static", "tau_static", "tau_ext.static", "static", "#000000", False,
+        "K (θ - q) - g(q)", lambda r, s: _StaticEstimator(r), False,
+    )  # fmt: skip
+    plain = OnlineEstimator(robot)
+    both = OnlineEstimator(robot, estimators=(*TORQUE_ESTIMATORS, extra))
+    assert set(both.out.torque) == {e.field for e in TORQUE_ESTIMATORS} | {"tau_static"}
+    data = robot.model.createData()
+    at = measurements_of(log)
+    for k in range(log.n_ticks):
+        a = plain.step(at(k))
+        b = both.step(at(k))
+        for e in TORQUE_ESTIMATORS:
+            np.testing.assert_array_equal(getattr(a, e.field), getattr(b, e.field))
+        g = pin.computeGeneralizedGravity(robot.model, data, both.observer_q)
+        expected = robot.K * (both.theta_held - both.observer_q) - g
+        np.testing.assert_allclose(b.tau_static, expected, rtol=0, atol=1e-12)
+    both.reset()
+    assert both.estimators["static"].resets == 1
+    with pytest.raises(AttributeError, match="tau_nothing"):
+        b.tau_nothing  # noqa: B018
 
 
 def test_an_unknown_estimator_names_the_allowed_ones():

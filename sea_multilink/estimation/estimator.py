@@ -12,25 +12,26 @@ Per tick:
    sweeps the first s levels of the kinematic tree see exactly their upstream posteriors,
    i.e. the result equals filtering the joints one by one from base to tip when s is the
    depth of the tree (tested), and the bank still runs as one batched update per sweep.
-3. DE (Eq. 9): τ̂ = K(θ - q̂) - RNEA(q̂, q̇̂, q̈̂) - C_link q̇̂ on the EKF's states.
-4. MOB and RTOB on the link encoder with the velocity of "differentiation + filtering", as
-   in the paper's comparison (section 6.2).
+3. The τ_ext estimators of the registry (:mod:`.torque_estimators`), each on one
+   :class:`~.torque_estimators.TorqueInputs`: DE (Eq. 9), τ̂ = K(θ - q̂) - RNEA(q̂, q̇̂, q̈̂) -
+   C_link q̇̂ on the EKF's states; MOB and RTOB on the link encoder with the velocity of
+   "differentiation + filtering", as in the paper's comparison (section 6.2), on one shared
+   Pinocchio pass.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 from pydantic import ValidationError
 
 from sea_multilink.config import EstimationConfig
 from sea_multilink.errors import InputError
-from sea_multilink.estimation import kernels, observer_kernels
+from sea_multilink.estimation import kernels
 from sea_multilink.estimation.arm_ekf import ArmEKF
 from sea_multilink.estimation.differentiation import (
     DEFAULT_WINDOW_S,
@@ -39,14 +40,12 @@ from sea_multilink.estimation.differentiation import (
     savgol_window_length,
 )
 from sea_multilink.estimation.ekf import JointEKFBank, delay_groups
-from sea_multilink.estimation.observers import (
-    MomentumObserver,
-    ReactionTorqueObserver,
-    direct_estimate_batch,
-    link_model_terms,
-)
 from sea_multilink.estimation.offsets import OffsetMode, OffsetPropagator
-from sea_multilink.estimation.torque_estimators import TORQUE_ESTIMATORS
+from sea_multilink.estimation.torque_estimators import (
+    TORQUE_ESTIMATORS,
+    TorqueEstimatorInfo,
+    TorqueInputs,
+)
 from sea_multilink.inputs.gating import InputGate, saturation_threshold
 from sea_multilink.log import SeaLog
 from sea_multilink.measurement import Measurement
@@ -119,20 +118,26 @@ INITIAL_STD = (0.1, 10.0, 1000.0)
 @dataclass
 class Estimate:
     """The estimator's output for one tick (arrays (n,) in joint order, overwritten by the
-    next ``step``: copy to keep)."""
+    next ``step``: copy to keep). Each τ_ext estimator's output [N·m] is in ``torque`` by
+    its registry field and is read as an attribute too (``tau_de``, ``tau_mob``,
+    ``tau_rtob``: :data:`~.torque_estimators.TORQUE_ESTIMATORS`)."""
 
     t: float
     q: FloatArray  # EKF link angle [rad]
     dq: FloatArray  # EKF link velocity [rad/s]
     ddq: FloatArray  # EKF link acceleration [rad/s²]
-    tau_de: FloatArray  # direct estimate of τ_ext [N·m]
-    tau_mob: FloatArray  # momentum observer [N·m]
-    tau_rtob: FloatArray  # reaction torque observer [N·m]
     dq_diff: FloatArray  # differentiation + filtering velocity [rad/s]
     ddq_diff: FloatArray  # differentiation + filtering acceleration [rad/s²]
     nis: FloatArray  # normalised innovation squared of the last update
     n_used: NDArray[np.int64]  # measurement entries used per joint this tick
     gated: FloatArray  # impossible inputs of each joint gated this tick (inputs/gating.py)
+    torque: dict[str, FloatArray]  # τ̂_ext [N·m] per registry field
+
+    def __getattr__(self, name: str) -> FloatArray:
+        torque = self.__dict__.get("torque")
+        if torque is not None and name in torque:
+            return torque[name]
+        raise AttributeError(f"Estimate has no field {name!r}")
 
 
 def _sensor_slots(geom: SensorGeometry, n: int) -> tuple[NDArray[np.int64], int]:
@@ -153,7 +158,7 @@ def _tree_depth(robot: SeaRobot) -> int:
 
 
 class OnlineEstimator:
-    """All joint filters and the three external torque estimators of one robot.
+    """All joint filters and the external torque estimators of one robot.
 
     Args:
         robot: the nominal model: its URDF and SEA parameters are what the estimator
@@ -161,6 +166,8 @@ class OnlineEstimator:
         settings: estimator settings (default: from the robot config).
         bias: accelerometer biases (n_sensors, 3) [m/s²] overriding the config's.
         record: with the arm filter, keep its forward pass for :meth:`smooth` (offline).
+        estimators: the τ_ext estimators to run, each filling its field of
+            :attr:`Estimate.torque` (default: the registry, DE, MOB, RTOB).
     """
 
     def __init__(
@@ -169,6 +176,7 @@ class OnlineEstimator:
         settings: EstimatorSettings | None = None,
         bias: FloatArray | None = None,
         record: bool = False,
+        estimators: Sequence[TorqueEstimatorInfo] = TORQUE_ESTIMATORS,
     ):
         self.robot = robot
         self.settings = settings or EstimatorSettings.from_config(robot)
@@ -218,8 +226,6 @@ class OnlineEstimator:
         self._H = np.zeros((n, self.m, 4))
         self._H[:, 0, 0] = 1.0
         self._used = np.zeros((n, self.m), dtype=bool)
-        self.mob = MomentumObserver(robot, self.settings.mob_gain)
-        self.rtob = ReactionTorqueObserver(robot, self.settings.rtob_cutoff)
         self.diff = DifferentiationFilter(robot.config.Ts, self.settings.velocity_cutoff, n)
         # the compiled ticks' arguments (every array is updated in place, never replaced)
         self._diff_state = self.diff.kernel_state
@@ -233,24 +239,23 @@ class OnlineEstimator:
             g.joint, self._col, g.axis, g.p0, g.R0, g.bias, Phi, group, joint_group,
             np.zeros((3, n, 3)),
         )  # fmt: skip
-        self._data = robot.new_data()  # DE's RNEA
-        self._tau_sp = np.zeros(n)
-        self._q_enc = np.zeros(n)
-        self._theta_last = np.zeros(n)
+        # what the τ_ext estimators read: the Estimate's q, q̇, q̈ and q̇_diff are its arrays
+        self.inputs = inputs = TorqueInputs(robot)
         self.out = Estimate(
             t=0.0,
-            q=np.zeros(n),
-            dq=np.zeros(n),
-            ddq=np.zeros(n),
-            tau_de=np.zeros(n),
-            tau_mob=np.zeros(n),
-            tau_rtob=np.zeros(n),
-            dq_diff=np.zeros(n),
+            q=inputs.q,
+            dq=inputs.dq,
+            ddq=inputs.ddq,
+            dq_diff=inputs.dq_obs,
             ddq_diff=np.zeros(n),
             nis=np.zeros(n),
             n_used=np.zeros(n, dtype=np.int64),
             gated=np.zeros(n),
+            torque={e.field: np.zeros(n) for e in estimators},
         )
+        self.torque_estimators = tuple(estimators)
+        self.estimators = {e.key: e.make(robot, self.settings) for e in estimators}
+        self._torque = [(self.estimators[e.key], self.out.torque[e.field]) for e in estimators]
         self.rejected = np.zeros(n, dtype=np.int64)  # non-finite inputs left out, per joint
         self.saturated = np.zeros(n, dtype=np.int64)  # saturated axes left out, per joint
         self.restarts = 0  # restarts after a long gated stretch
@@ -258,8 +263,8 @@ class OnlineEstimator:
 
     def _restart(self) -> None:
         self._started = False
-        self.mob.reset()
-        self.rtob.reset()
+        for estimator in self.estimators.values():
+            estimator.reset()
         self.diff.reset()
 
     def reset(self) -> None:
@@ -281,7 +286,7 @@ class OnlineEstimator:
         self.ekf.x[:], self.ekf.P[:] = x0, P0  # in place: callers may hold views
         if self.arm is not None:
             self.arm.initialise(x0, P0)
-        self._theta_last[:] = np.where(np.isfinite(meas.theta), meas.theta, x0[:, 0])
+        self.inputs.theta[:] = np.where(np.isfinite(meas.theta), meas.theta, x0[:, 0])
         self._started = True
 
     @property
@@ -294,13 +299,13 @@ class OnlineEstimator:
     def observer_q(self) -> FloatArray:
         """The link angle [rad] (n,) the last step fed MOB and RTOB: the encoder, or the
         filter's q̂ where the encoder had no good sample."""
-        return self._q_enc
+        return self.inputs.q_obs
 
     @property
     def theta_held(self) -> FloatArray:
         """The motor angle [rad] (n,) the last step used: the last good sample of each joint
         (a missing or gated θ holds the previous one)."""
-        return self._theta_last
+        return self.inputs.theta
 
     def _measurements(self, meas: Measurement) -> None:
         kernels.assemble(
@@ -328,21 +333,16 @@ class OnlineEstimator:
         out.t = meas.t
         out.gated[:] = self.gate.gated
         # q̂, q̇̂, q̈̂; the last good θ held; the encoder (q̂ where none came) for MOB, RTOB
-        # and the differentiation filter; τ_sp
-        q_obs, tau_sp, diff = self._q_enc, self._tau_sp, self._diff_state
+        # and the differentiation filter; τ_sp: the τ_ext estimators' inputs
+        inputs = self.inputs
         kernels.outputs_tick(
-            x, meas.q, meas.theta, robot.K, out.q, out.dq, out.ddq, self._theta_last, q_obs,
-            tau_sp, diff,
+            x, meas.q, meas.theta, robot.K, out.q, out.dq, out.ddq, inputs.theta,
+            inputs.q_obs, inputs.tau_sp, self._diff_state,
         )  # fmt: skip
-        model, data, dq_diff = robot.model, self._data, self.diff.dq
-        tau_id = pin.rnea(model, data, out.q, out.dq, out.ddq)
-        observer_kernels.direct_estimate_tick(
-            robot.K, robot.C_link, self._theta_last, out.q, out.dq, tau_id, out.tau_de
-        )
-        out.dq_diff[:], out.ddq_diff[:] = dq_diff, self.diff.ddq
-        M, C, g = link_model_terms(model, data, q_obs, dq_diff)  # one pass for MOB and RTOB
-        out.tau_mob[:] = self.mob.step_model(M, C, g, dq_diff, tau_sp)
-        out.tau_rtob[:] = self.rtob.step_model(M, C, g, dq_diff, tau_sp)
+        out.dq_diff[:], out.ddq_diff[:] = self.diff.dq, self.diff.ddq
+        inputs.new_tick()
+        for estimator, tau in self._torque:
+            estimator.update(inputs, tau)
         return out
 
     def _step_arm(self) -> FloatArray:
@@ -463,8 +463,9 @@ def estimate_log(
     """Run the online estimator over a log (the same code as in a control loop).
 
     With ``smooth`` (arm filter only), q̂, q̇̂, q̈̂ are then replaced by the Rauch–Tung–Striebel
-    smoother's (zero lag, non-causal) and DE (Eq. 9) is recomputed from them; MOB, RTOB,
-    the baselines and the NIS stay those of the forward pass."""
+    smoother's (zero lag, non-causal) and the τ_ext estimators that read them
+    (``reads_filter``: DE, Eq. 9) are run again on them; MOB, RTOB, the baselines and the NIS
+    stay those of the forward pass."""
     if tuple(log.joint_names) != tuple(robot.joint_names):
         raise InputError(
             f"the log's joints {list(log.joint_names)} are not the robot's "
@@ -497,9 +498,19 @@ def estimate_log(
         assert est.arm is not None
         xs = est.arm.smooth()
         series["q"], series["dq"], series["ddq"] = xs[:, :, 0], xs[:, :, 1], xs[:, :, 2]
-        series["tau_de"] = direct_estimate_batch(
-            robot, series["q"], series["dq"], series["ddq"], theta_held
-        )
+        # the estimators that read the filter's states, again on the smoothed ones
+        inputs = TorqueInputs(robot)
+        for info in est.torque_estimators:
+            if not info.reads_filter:
+                continue
+            again, tau = info.make(robot, est.settings), series[info.field]
+            for k in range(N):
+                inputs.new_tick()
+                inputs.q[:], inputs.dq[:], inputs.ddq[:] = xs[k, :, 0], xs[k, :, 1], xs[k, :, 2]
+                inputs.theta[:], inputs.q_obs[:] = theta_held[k], q_obs[k]
+                inputs.dq_obs[:] = series["dq_diff"][k]
+                inputs.tau_sp[:] = robot.K * (theta_held[k] - q_obs[k])
+                again.update(inputs, tau[k])
     q = log.q
     if q_gated.any():  # the smoother sees the gated samples interpolated, not the glitch
         q = q.copy()
