@@ -1,12 +1,20 @@
 """Nonlinear link-side disturbance compensation (section 4.2.2, Figures 10-11, Eq. 31-32).
 
-Everything that acts on the link but its own inertia is the disturbance
+Everything that acts on the link but its own inertia and the inertial coupling is the
+disturbance
 
-    τ_dis = τ_sp - J_link q̈ = K (θ - q̂) - J_link q̈̂                               [N·m]
+    τ_dis,j = τ_sp,j - (M(q̂) q̈̂)_j = K (θ - q̂) - J_link q̈̂_j - Σ_{i≠j} M_ji q̈̂_i       [N·m]
 
-(gravity, Coriolis, coupling from the other joints, link friction and the environment's
-reaction: per joint i, τ_dis,i = τ̂_ext,i + g_i + (C q̇)_i + C_link,i q̇_i + Σ_{j≠i} M_ij q̈_j,
-i.e. the DE estimate of Eq. 9 plus the model terms that DE removes). The force reaction
+(gravity, Coriolis, link friction and the environment's reaction: τ_dis,j = τ̂_ext,j + g_j
++ (C q̇)_j + C_link,j q̇_j, the DE estimate of Eq. 9 plus the model terms that DE removes
+but the coupling). On one joint (the paper's rig) the coupling is empty and this is the
+paper's τ_dis = K (θ - q) - J q̈ exactly. Why the coupling is left out: the compensation
+below can only cancel its static part K_r τ_dis (its s and s² parts would need the other
+links' jerk and snap), and that partial cancellation feeds the held joints' elastic ringing,
+Σ M_ji q̈_i, into the force joint's motor, which drives the held links back through the same
+coupling: on the Z1 with the paper's poles the held wrist grew at +4.9 rad/s (docs/control.md,
+"The coupling left out of τ_dis"). The coupling is zero at rest, so the steady state is
+unchanged. The force reaction
 system of Eq. 32,
 
     τ_c = F(s) τ_dis,    F(s) = (s² + K_D s + K_r K) / (K_P K),
@@ -20,14 +28,14 @@ F(s) is improper. Its terms are realised causally, without differentiating a mea
 signal:
 
 - K_r τ_dis: τ_dis = K_env q̂ + LPF(τ̂_dis - K_env q̂), the estimate above (EKF's q̂, q̈̂)
-  split into the environment model's part, used as is, and the rest (gravity, coupling,
-  friction, contact offset and stiffness error), low-passed at ``cutoff`` (first order,
+  split into the environment model's part, used as is, and the rest (gravity, friction,
+  contact offset and stiffness error), low-passed at ``cutoff`` (first order,
   exact ZOH). At low frequency that is the full estimate; above the cutoff it does not
   cancel the loop's resonance-ratio feedback K_r K θ with the θ inside τ̂_dis, which would
   leave the motor mode to the EKF's q̈ (unstable on arm3, docs/control.md);
 - s τ_dis ≈ K_env q̇̂ and s² τ_dis ≈ K_env q̈̂: the derivatives of the environment's part
   (the plate's torque K_env (q - q_c), design K_env) with the EKF's q̇ and q̈ (Eq. 22-25).
-  The rest of τ_dis (gravity, Coriolis, coupling, friction) changes at the speed of the
+  The rest of τ_dis (gravity, Coriolis, friction) changes at the speed of the
   links and its derivative terms are left out.
 
 Why not the measured derivatives, s τ_dis = K (θ̇ - q̇) - J q⃛ and s² τ_dis = K (θ̈ - q̈) - J q⁗?
@@ -59,15 +67,19 @@ def disturbance(
     tau_dis: FloatArray,
     dtau_dis: FloatArray,
     ddtau_dis: FloatArray,
+    coupling: FloatArray | None = None,
 ) -> None:
     """τ_dis [N·m], s τ_dis [N·m/s] and s² τ_dis [N·m/s²] (module docstring) into the three
     output arrays.
 
-    Args: K, K_env [N·m/rad], J_link [kg·m²], θ, q [rad], q̇ [rad/s], q̈ [rad/s²] (EKF).
+    Args: K, K_env [N·m/rad], J_link [kg·m²], θ, q [rad], q̇ [rad/s], q̈ [rad/s²] (EKF);
+    coupling: Σ_{i≠j} M_ji q̈_i [N·m] per joint, subtracted (None: one joint, no coupling).
     """
     np.subtract(theta, q, out=tau_dis)
     tau_dis *= K
     tau_dis -= J_link * ddq
+    if coupling is not None:
+        tau_dis -= coupling
     np.multiply(K_env, dq, out=dtau_dis)
     np.multiply(K_env, ddq, out=ddtau_dis)
 

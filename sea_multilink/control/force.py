@@ -11,8 +11,9 @@ Each tick (one :class:`~sea_multilink.measurement.Measurement`):
    the two encoders.
 3. The effective link inertia of each joint is J_j = M_jj(q̂) (CRBA at q̂, every tick) times
    ``J_link_scale`` (1 = the model; other values emulate an inertia error); the gains of
-   Eq. 30 are recomputed from it (the design poles scale with ω_link(q)). Gravity, Coriolis
-   and the coupling through the off-diagonal M_ij q̈_j are part of τ_dis (compensation.py).
+   Eq. 30 are recomputed from it (the design poles scale with ω_link(q)). Gravity and
+   Coriolis are part of τ_dis, the inertial coupling Σ_{i≠j} M_ji q̈_i (off-diagonal M(q̂)
+   times the EKF's q̈̂) is taken out of it (compensation.py; ``coupling_in_disturbance``).
 4. Force law, by ``kind``:
    - ``"rr+comp"``: a = resonance-ratio law (Eq. 28 structure) + compensation (Eq. 32),
      τ_m = J_mn a + τ_sp + d̂ (DOB, or the nominal friction model when the DOB is off);
@@ -79,6 +80,11 @@ class ForceControlSettings:
             [Hz]. The K_D θ̇ damping of the motor mode comes through it: at 60 Hz its phase lag
             destabilised arm3's shoulder with the paper's poles (docs/control.md, "Why arm3
             was unstable"); 200 Hz keeps the motor mode damped on every bundled robot.
+        coupling_in_disturbance: keep the inertial coupling Σ_{i≠j} M_ji q̈̂_i in τ_dis, the
+            former design (τ_dis = K (θ - q̂) - J_link q̈̂). With it the Z1's held wrist is
+            unstable at the paper's poles and the UR5 overshoots 11.4 %; kept for the analysis
+            that shows it (scripts/arm_loop_analysis.py, docs/control.md). No effect on one
+            joint.
     """
 
     kind: str = "rr+comp"
@@ -93,6 +99,7 @@ class ForceControlSettings:
     switch_time_constant: float = 0.05
     velocity_cutoff: float = 60.0
     force_velocity_cutoff: float = 200.0
+    coupling_in_disturbance: bool = False
 
     def __post_init__(self) -> None:
         if self.kind not in CONTROLLER_KINDS:
@@ -151,10 +158,13 @@ class ForceController:
         self.position = MotorPositionPD(robot, q_ref, velocity_cutoff=s.velocity_cutoff)
         self.velocity = MotorVelocity(Ts, s.force_velocity_cutoff, n)
         self.dob = MotorDisturbanceObserver(robot.J_m, s.dob_cutoff, Ts)
-        self.gains = rr.design(robot.K, self._inertia(robot.neutral()), self.K_env, s.poles)
+        self._J = np.zeros(n)  # J_link per joint [kg·m²]
+        self._M_off = np.zeros((n, n))  # M(q̂) without its diagonal [kg·m²]
+        self._coupling = np.zeros(n)  # Σ_{i≠j} M_ji q̈̂_i [N·m]
+        self._inertia(robot.neutral())
+        self.gains = rr.design(robot.K, self._J, self.K_env, s.poles)
         self.dis_filter = comp.DisturbanceFilter(s.dis_cutoff_ratio * self.gains.omega_link, Ts, n)
         self.switch = BumplessTransfer(n, s.switch_time_constant)
-        self._J = np.zeros(n)
         self._J_started = False
         self._tau_prev = np.zeros(n)
         self._tau_sp = np.zeros(n)
@@ -168,9 +178,13 @@ class ForceController:
         self._dtau = np.zeros(n)
         self.tau_dis = self._tau_dis  # last τ_dis [N·m] (read-only view for logging)
 
-    def _inertia(self, q: FloatArray) -> FloatArray:
+    def _inertia(self, q: FloatArray) -> None:
+        """J_link = J_link_scale · M_jj(q) and the off-diagonal part of M(q) (symmetric;
+        Pinocchio's ``crba`` fills the upper triangle) into ``_J``, ``_M_off``."""
         M = pin.crba(self.robot.model, self._data, q)
-        return self.settings.J_link_scale * np.diag(M).copy()
+        np.multiply(self.settings.J_link_scale, np.diag(M), out=self._J)
+        upper = np.triu(M, 1)
+        np.add(upper, upper.T, out=self._M_off)
 
     def memory(self) -> dict[str, FloatArray]:
         """The arrays that carry the loop's state from one tick to the next (views, not copies):
@@ -203,13 +217,17 @@ class ForceController:
         np.subtract(meas.theta, meas.q, out=tau_sp)
         tau_sp *= K
         if s.online_inertia or not self._J_started:
-            self._J[:] = self._inertia(est.q)
+            self._inertia(est.q)
             self._J_started = True
             self.gains = rr.design(robot.K, self._J, self.K_env, s.poles)
-        # link-side disturbance: everything but the joint's own inertia (compensation.py)
+        # link-side disturbance: everything but the link's inertia row (compensation.py)
+        if s.coupling_in_disturbance:
+            self._coupling[:] = 0.0
+        else:
+            np.matmul(self._M_off, est.ddq, out=self._coupling)
         comp.disturbance(
             K, self._J, self.K_env, meas.theta, est.q, est.dq, est.ddq,
-            self._tau_dis, self._dtau_dis, self._ddtau_dis,
+            self._tau_dis, self._dtau_dis, self._ddtau_dis, self._coupling,
         )  # fmt: skip
         self.dis_filter.step(self._tau_dis, self.K_env, est.q)
         self.dob.update(self._tau_prev, tau_sp, dtheta)
