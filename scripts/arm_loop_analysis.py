@@ -7,8 +7,10 @@ ROBOT (default arm3) at four equal poles POLE (default 1, the paper's), first as
 then with one part changed at a time, and the single-joint loop with exact states
 (control/analysis.py) for comparison. A row is one linearisation (a few seconds each).
 The rows are those of arm3's 60 Hz study; with ``coupling`` they are the parts that matter on
-the Z1 (its held wrist's elastic mode: the inertial coupling, the compensation, the DOB, the
-position loops' velocity filter, the disturbance filter's cutoff), each changed alone.
+the Z1 (its held wrist's elastic mode): the loop as it is (the inertial coupling taken out of
+the compensation's τ_dis), the former design with the coupling in τ_dis, and, on that former
+design, the inertial coupling, the compensation, the DOB, the position loops' velocity filter
+and the disturbance filter's cutoff, each changed alone.
 """
 
 from __future__ import annotations
@@ -61,24 +63,34 @@ def main() -> None:
         ("θ̇ filter 240 Hz", robot, rep(base, force_velocity_cutoff=240.0), True),
     ]  # fmt: skip
     if sys.argv[3:4] == ["coupling"]:
+        former = rep(base, coupling_in_disturbance=True)
         rows = [
-            ("the loop as simulated", robot, base, True),
-            ("M(q) diagonal in the plant (no inertial coupling)", robot, base, False),
-            ("no compensation (rr)", robot, rep(base, kind="rr"), True),
-            ("no DOB", robot, rep(base, dob=False), True),
-            ("position loops' θ̇ filter 200 Hz (60)", robot, rep(base, velocity_cutoff=200.0), True),
-            ("position loops' θ̇ filter 30 Hz (60)", robot, rep(base, velocity_cutoff=30.0), True),
-            ("disturbance filter 2 ω_link (20)", robot, rep(base, dis_cutoff_ratio=2.0), True),
-            ("disturbance filter 40 ω_link (20)", robot, rep(base, dis_cutoff_ratio=40.0), True),
+            ("the loop as simulated (coupling out of τ_dis)", robot, base, True),
+            ("former design: coupling Σ M_ji q̈_i in τ_dis", robot, former, True),
+            ("former, M(q) diagonal in the plant (no inertial coupling)", robot, former, False),
+            ("former, no compensation (rr)", robot, rep(former, kind="rr"), True),
+            ("former, no DOB", robot, rep(former, dob=False), True),
+            ("former, position loops' θ̇ filter 200 Hz (60)", robot,
+             rep(former, velocity_cutoff=200.0), True),
+            ("former, position loops' θ̇ filter 30 Hz (60)", robot,
+             rep(former, velocity_cutoff=30.0), True),
+            ("former, disturbance filter 2 ω_link (20)", robot,
+             rep(former, dis_cutoff_ratio=2.0), True),
+            ("former, disturbance filter 40 ω_link (20)", robot,
+             rep(former, dis_cutoff_ratio=40.0), True),
+            ("M(q) diagonal in the plant", robot, base, False),
+            ("J_link x1.1 (design and τ_dis)", robot, rep(base, J_link_scale=1.1), True),
         ]  # fmt: skip
-    print("| variant | dominant pole s [rad/s] | |z| | joint, state | predicted |")
-    print("|---|---|---|---|---|")
+    print("| variant | dominant pole s [rad/s] | |z| | joint, state | predicted | "
+          "linearised overshoot [%] |")  # fmt: skip
+    print("|---|---|---|---|---|---|")
     for label, r, s, coupled in rows:
         lin = linearise_force_step(r, settings=s, coupled=coupled)
         d = lin.dominant_pole
         print(f"| {label} | {d.real:+.1f} {d.imag:+.1f}j | {lin.spectral_radius:.4f} | "
               f"{robot.joint_names[lin.dominant_joint]}, {lin.dominant_state} | "
-              f"{'stable' if lin.stable else 'UNSTABLE'} |", flush=True)  # fmt: skip
+              f"{'stable' if lin.stable else 'UNSTABLE'} | {lin.step_overshoot(j):.2f} |",
+              flush=True)  # fmt: skip
     for label, J in (("M_jj", M[j, j]), ("1/(M⁻¹)_jj", J_free)):
         loop = linear_loop(robot.K[j], J, robot.J_m[j], sc.K_env[j], robot.config.Ts,
                            poles=base.poles)  # fmt: skip
@@ -87,7 +99,7 @@ def main() -> None:
         print(f"| single joint, exact states, J_link = {label} | "
               f"{loop.all_poles[k].real:+.1f} {loop.all_poles[k].imag:+.1f}j | "
               f"{np.abs(z).max():.4f} | {robot.joint_names[j]} | "
-              f"{'stable' if np.abs(z).max() < 1 else 'UNSTABLE'} |")  # fmt: skip
+              f"{'stable' if np.abs(z).max() < 1 else 'UNSTABLE'} | |")  # fmt: skip
 
 
 if __name__ == "__main__":

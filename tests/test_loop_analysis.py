@@ -1,10 +1,13 @@
 """The linearised sampled arm loop (experiments/loop_analysis.py) predicts what the simulator
 does: arm3's shoulder with the paper's poles and the former 60 Hz motor velocity filter is
 unstable in both; with the force loop's 200 Hz filter (the fix) it is stable in both and meets
-the force-step bounds."""
+the force-step bounds. The Z1's held wrist, unstable at the paper's poles while the inertial
+coupling was inside the compensation's τ_dis, is stable with it taken out, and on one joint the
+change is none."""
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -19,6 +22,7 @@ from sea_multilink.estimation.estimator import EstimatorSettings, OnlineEstimato
 from sea_multilink.experiments.force_step import (
     UNSTABLE_OSCILLATION,
     ForceStepRun,
+    build_force_step,
     force_step_controller,
     force_step_scenario,
     run_force_step,
@@ -35,6 +39,7 @@ from sea_multilink.experiments.loop_analysis import (
 )
 from sea_multilink.log import read_log, write_log
 from sea_multilink.robot import SeaRobot
+from sea_multilink.sim import Simulator
 
 
 @functools.cache
@@ -45,6 +50,10 @@ def _arm3() -> SeaRobot:
 #: The loop as it was when arm3 failed: the force law's θ̇ through the 60 Hz filter.
 BEFORE = ForceControlSettings(poles=rr.PAPER_POLES, force_velocity_cutoff=60.0)
 NOW = ForceControlSettings(poles=rr.PAPER_POLES)
+
+
+#: The compensation before the coupling was taken out: τ_dis = K (θ - q̂) - M_jj q̈̂_j.
+COUPLING_IN = dataclasses.replace(NOW, coupling_in_disturbance=True)
 
 
 @functools.cache
@@ -242,3 +251,33 @@ def test_design_refuses_a_linearisation_that_does_not_deliver_the_step(tmp_path)
         believed, settings=ForceControlSettings(poles=design.poles), plant=plant
     )
     assert chosen.step_response(0, 2.0)[-1] >= MIN_DELIVERED
+
+
+def test_the_coupling_out_of_tau_dis_makes_the_paper_poles_stable_on_the_z1():
+    """Paper poles on the Z1 (joint2 on the table): with Σ_{i≠j} M_ji q̈_i inside τ_dis the
+    held wrist's elastic mode (joint4's link) grows; with it out every pole decays at the
+    design margin and the linearised step meets the design's overshoot (docs/control.md)."""
+    z1 = SeaRobot.from_yaml("z1")
+    j = force_step_scenario(z1).joint
+    before = linearise_force_step(z1, settings=COUPLING_IN)
+    assert not before.stable and before.dominant_pole.real > 2.0
+    assert (z1.joint_names[before.dominant_joint], before.dominant_state) == ("joint4", "q")
+    after = linearise_force_step(z1, settings=NOW)
+    assert after.stable and after.dominant_pole.real < -2.0
+    assert after.step_overshoot(j) <= 0.5
+
+
+def test_on_one_joint_the_coupling_change_is_none():
+    """The paper's rig: τ_dis is Eq. 31's K (θ - q̂) - J q̈̂ either way, so the closed loop
+    through the switch to force control and the step is the same to the bit."""
+    rig = SeaRobot.from_yaml("paper_rig")
+    logs = []
+    for settings in (NOW, COUPLING_IN):
+        sc, controller, plant = build_force_step(rig, settings=settings)
+        sim = Simulator(plant, seed=0)
+        sim.reset(q0=sc.q_start)
+        log = sim.run(controller, sc.t_step + 0.3).log
+        logs.append(log)
+    assert np.any(logs[0].t > sc.t_step)
+    np.testing.assert_array_equal(logs[0].tau_m, logs[1].tau_m)
+    np.testing.assert_array_equal(logs[0].q, logs[1].q)
