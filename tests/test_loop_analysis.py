@@ -47,8 +47,11 @@ def _arm3() -> SeaRobot:
     return SeaRobot.from_yaml("arm3")
 
 
-#: The loop as it was when arm3 failed: the force law's θ̇ through the 60 Hz filter.
-BEFORE = ForceControlSettings(poles=rr.PAPER_POLES, force_velocity_cutoff=60.0)
+#: The loop as it was when arm3 failed: the force law's θ̇ through the 60 Hz filter, the
+#: inertial coupling inside τ_dis.
+BEFORE = ForceControlSettings(
+    poles=rr.PAPER_POLES, force_velocity_cutoff=60.0, coupling_in_disturbance=True
+)
 NOW = ForceControlSettings(poles=rr.PAPER_POLES)
 
 
@@ -265,6 +268,17 @@ def test_the_coupling_out_of_tau_dis_makes_the_paper_poles_stable_on_the_z1():
     after = linearise_force_step(z1, settings=NOW)
     assert after.stable and after.dominant_pole.real < -2.0
     assert after.step_overshoot(j) <= 0.5
+
+
+def test_either_fix_alone_holds_arm3s_motor_mode():
+    """arm3, paper's poles: the 60 Hz θ̇ filter with the coupling out of τ_dis, and the 200 Hz
+    filter with the coupling in, are each linearised stable (together: BEFORE, unstable)."""
+    for settings in (
+        dataclasses.replace(NOW, force_velocity_cutoff=60.0),
+        dataclasses.replace(NOW, coupling_in_disturbance=True),
+    ):
+        lin = linearise_force_step(_arm3(), settings=settings)
+        assert lin.stable and lin.dominant_pole.real < -2.0
 
 
 def test_on_one_joint_the_coupling_change_is_none():

@@ -2,7 +2,7 @@
 
     sea-multilink control CONFIG --scenario force-step --controller {pd,rr,rr+comp}
         [--env-scale X] [--friction-scale X] [--J-link-scale X] [--poles P P P P] [--no-dob]
-        [--step N·m] [--preload N·m] [--seed N] [--out LOG.csv]
+        [--force-velocity-cutoff HZ] [--coupling-in-disturbance] [--step N·m] [--preload N·m] [--seed N] [--out LOG.csv]
     sea-multilink control CONFIG --table     (the robustness table of docs/control.md)
     sea-multilink control CONFIG --figure STEM   (Figure 18: pd, rr, rr+comp on one step)
 
@@ -167,6 +167,7 @@ def cmd_control(args: argparse.Namespace) -> int:
     base: dict[str, Any] = {
         "dob": not args.no_dob,
         "force_velocity_cutoff": args.force_velocity_cutoff,
+        "coupling_in_disturbance": args.coupling_in_disturbance,
     }
     base["poles"] = _poles(robot, plant, args, base)
     contact = args.scenario == "force-step-contact"
@@ -278,6 +279,11 @@ def register(subparsers: Any) -> None:
         "--force-velocity-cutoff", type=float, default=200.0, metavar="HZ",
         help="low-pass cutoff of the force loop's motor velocity estimate (default 200 Hz; "
         "60 Hz reproduces arm3's instability, docs/control.md)",
+    )  # fmt: skip
+    p.add_argument(
+        "--coupling-in-disturbance", action="store_true",
+        help="the former compensation: the inertial coupling Σ_(i≠j) M_ji q̈_i left in τ_dis "
+        "(the Z1 unstable at the paper's poles, docs/control.md)",
     )  # fmt: skip
     p.add_argument(
         "--figure", type=Path, default=None, metavar="STEM",
