@@ -9,10 +9,11 @@ then with one part changed at a time, and the single-joint loop with exact state
 The rows are those of arm3's 60 Hz study (the force law's motor velocity filter, 60 Hz before
 the fix, and the inertial coupling in the compensation's τ_dis, before the second fix, each
 alone and together, then the parts of the loop before both fixes); with ``coupling`` they
-are the parts that matter on the Z1 (its held wrist's elastic mode): the loop as it is (the inertial coupling taken out of
-the compensation's τ_dis), the former design with the coupling in τ_dis, and, on that former
-design, the inertial coupling, the compensation, the DOB, the position loops' velocity filter
-and the disturbance filter's cutoff, each changed alone.
+are the parts that matter on the Z1 (its held wrist's elastic mode): the loop as it is (the
+inertial coupling taken out of the compensation's τ_dis), the former design with the coupling
+in τ_dis, and, on that former design, the inertial coupling, the compensation, the DOB, the
+position loops' velocity filter and the disturbance filter's cutoff, each changed alone; then
+the dynamic stiffness the force joint sees through the plate and the held joints.
 """
 
 from __future__ import annotations

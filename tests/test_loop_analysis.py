@@ -30,7 +30,9 @@ from sea_multilink.experiments.force_step import (
     simulated_stable,
 )
 from sea_multilink.experiments.loop_analysis import (
+    DESIGN_OVERSHOOT,
     MIN_DELIVERED,
+    ROBUST_OVERSHOOT,
     design_poles,
     linearise_force_step,
     linearise_loop,
@@ -250,6 +252,7 @@ def test_design_refuses_a_linearisation_that_does_not_deliver_the_step(tmp_path)
     assert fast.step_overshoot(0) == float("inf")
     design = design_poles(believed, plant=plant)
     assert design.poles is not None and design.poles[0] < 0.8
+    assert not design.robust  # none of its rungs holds the plate x0.5 and x2 (K 9 % off)
     chosen = linearise_force_step(
         believed, settings=ForceControlSettings(poles=design.poles), plant=plant
     )
@@ -295,3 +298,16 @@ def test_on_one_joint_the_coupling_change_is_none():
     assert np.any(logs[0].t > sc.t_step)
     np.testing.assert_array_equal(logs[0].tau_m, logs[1].tau_m)
     np.testing.assert_array_equal(logs[0].q, logs[1].q)
+
+
+def test_the_design_holds_the_grids_plates_on_the_ur5():
+    """The UR5's nominal loop admits 0.8 ω_link (with the coupling out of τ_dis), but then its
+    step on the plate × 2 overshoots 18 % linearised (21 % simulated): the design also asks for
+    the grid's plates × 0.5 and × 2 within the grid's bound, and takes 0.6."""
+    ur5 = SeaRobot.from_yaml("ur5")
+    design = design_poles(ur5)
+    rung = {t[0]: t for t in design.tried}
+    assert rung[0.8][3] <= DESIGN_OVERSHOOT < rung[0.9][3]
+    assert rung[0.8][4] > ROBUST_OVERSHOOT
+    assert design.poles == (0.6, 0.6, 0.6, 0.6) and design.robust
+    assert rung[0.6][4] <= ROBUST_OVERSHOOT

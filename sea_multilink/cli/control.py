@@ -2,7 +2,8 @@
 
     sea-multilink control CONFIG --scenario force-step --controller {pd,rr,rr+comp}
         [--env-scale X] [--friction-scale X] [--J-link-scale X] [--poles P P P P] [--no-dob]
-        [--force-velocity-cutoff HZ] [--coupling-in-disturbance] [--step N·m] [--preload N·m] [--seed N] [--out LOG.csv]
+        [--force-velocity-cutoff HZ] [--coupling-in-disturbance] [--step N·m] [--preload N·m]
+        [--seed N] [--out LOG.csv]
     sea-multilink control CONFIG --table     (the robustness table of docs/control.md)
     sea-multilink control CONFIG --figure STEM   (Figure 18: pd, rr, rr+comp on one step)
 

@@ -384,6 +384,14 @@ DECAY_MARGIN = 2.0
 #: 1.2 points of the step on the Panda (0.83 % linear, 2.06 % simulated at p = 0.9), so the
 #: 2 % bound of the simulated step is kept with 0.5 % on the linear one.
 DESIGN_OVERSHOOT = 0.5
+#: Plate stiffness factors of the robustness grid (``control --table``) a design must also hold:
+#: the linearised loop stable and its step's overshoot at most :data:`ROBUST_OVERSHOOT` [%] on a
+#: plate this much softer and stiffer than designed. The UR5 designed on the nominal plate alone
+#: got 0.8 ω_link (with the coupling out of τ_dis) and overshot 21.3 % at K_env × 2 (linearised
+#: 18.2 %); the rig's paper poles give 8.6 % (linearised) at × 0.5 (docs/control.md).
+ROBUST_ENV_SCALES = (2.0, 0.5)
+#: Largest linearised overshoot [%] at :data:`ROBUST_ENV_SCALES`: the grid's bound (issue 13).
+ROBUST_OVERSHOOT = 10.0
 
 
 @dataclass(frozen=True)
@@ -393,21 +401,32 @@ class PoleDesign:
     Attributes:
         poles: the chosen four poles (units of ω_link), or None if no rung passed.
         tried: (p, largest Re s [rad/s] of the linearised loop, its joint, the linearised
-            step's overshoot [%]) per rung tried.
+            step's overshoot [%], the largest linearised overshoot [%] at
+            :data:`ROBUST_ENV_SCALES`, nan where not evaluated) per rung tried.
+        robust: whether the chosen poles also hold :data:`ROBUST_ENV_SCALES` (False: no rung
+            did, and the poles are the fastest that meet the nominal requirements).
     """
 
     poles: tuple[float, float, float, float] | None
-    tried: tuple[tuple[float, float, int, float], ...]
+    tried: tuple[tuple[float, float, int, float, float], ...]
+    robust: bool = True
 
     def describe(self, joint_names: tuple[str, ...]) -> str:
         rungs = ", ".join(
             f"p = {p:g}: max Re s = {re:+.1f} rad/s ({joint_names[j]}), overshoot {os:.2f} %"
-            for p, re, j, os in self.tried
+            + ("" if math.isnan(rob) else f" (K_env x0.5/x2: {rob:.2f} %)")
+            for p, re, j, os, rob in self.tried
         )
         chosen = f"poles {self.poles[0]:g} × ω_link" if self.poles else "NO admissible poles"
+        if self.poles and not self.robust:
+            chosen += (
+                f" (the fastest nominal rung: NONE holds the plate x0.5 and x2 within "
+                f"{ROBUST_OVERSHOOT:g} %)"
+            )
         return (
             f"{chosen} (linearised sampled loop; {rungs}; required max Re s ≤ "
-            f"-{DECAY_MARGIN:g} rad/s and overshoot ≤ {DESIGN_OVERSHOOT:g} %)"
+            f"-{DECAY_MARGIN:g} rad/s and overshoot ≤ {DESIGN_OVERSHOOT:g} %, ≤ "
+            f"{ROBUST_OVERSHOOT:g} % with the plate x0.5 and x2)"
         )
 
 
@@ -419,28 +438,44 @@ def design_poles(
     plant: SeaRobot | None = None,
 ) -> PoleDesign:
     """The fastest four equal poles on :data:`POLE_LADDER` whose linearised force-step loop
-    (:func:`linearise_force_step`, nominal plant) decays at least at :data:`DECAY_MARGIN` and
-    whose linearised step overshoots by at most :data:`DESIGN_OVERSHOOT`:
-    the paper's ω_link where the sampled, coupled loop allows it, slower where it does not
-    (docs/control.md, "Why arm3 was unstable")."""
+    (:func:`linearise_force_step`, nominal plant) decays at least at :data:`DECAY_MARGIN`,
+    whose linearised step overshoots by at most :data:`DESIGN_OVERSHOOT`, and which stays
+    stable with at most :data:`ROBUST_OVERSHOOT` on the plate scaled by
+    :data:`ROBUST_ENV_SCALES`: the paper's ω_link where the sampled, coupled loop allows it,
+    slower where it does not (docs/control.md, "Why arm3 was unstable"). If no rung holds the
+    scaled plates, the fastest rung that meets the nominal requirements, marked not robust."""
     base = settings or ForceControlSettings()
+    j = force_step_scenario(robot, contact=contact).joint
     tried = []
+    nominal: tuple[float, float, float, float] | None = None
     for p in POLE_LADDER:
         s = dataclasses.replace(base, poles=(p, p, p, p))
         lin = linearise_force_step(robot, settings=s, contact=contact, plant=plant)
         re = float(lin.dominant_pole.real)
-        j = force_step_scenario(robot, contact=contact).joint
         os = lin.step_overshoot(j)
-        tried.append((p, re, lin.dominant_joint, os))
+        robust = math.nan
         if re <= -DECAY_MARGIN and os <= DESIGN_OVERSHOOT:
+            nominal = nominal or (p, p, p, p)
+            robust = 0.0
+            for scale in ROBUST_ENV_SCALES:
+                other = linearise_force_step(
+                    robot, settings=s, contact=contact, plant=plant, env_scale=scale
+                )
+                robust = max(robust, other.step_overshoot(j))
+                if robust > ROBUST_OVERSHOOT:
+                    break
+        tried.append((p, re, lin.dominant_joint, os, robust))
+        if robust <= ROBUST_OVERSHOOT:
             return PoleDesign((p, p, p, p), tuple(tried))
-    return PoleDesign(None, tuple(tried))
+    return PoleDesign(nominal, tuple(tried), robust=nominal is None)
 
 
 __all__ = [
     "DESIGN_OVERSHOOT",
     "MIN_DELIVERED",
     "POLE_LADDER",
+    "ROBUST_ENV_SCALES",
+    "ROBUST_OVERSHOOT",
     "LoopLinearisation",
     "PoleDesign",
     "design_poles",
