@@ -25,6 +25,7 @@ from pydantic import (
     ValidationError,
     ValidationInfo,
     field_validator,
+    model_validator,
 )
 
 from sea_multilink.errors import ConfigError
@@ -129,8 +130,25 @@ class MountUncertainty(_Frozen):
     bias: PositiveFloat = 0.5
 
 
+class GyroConfig(_Frozen):
+    """A 3-axis gyroscope beside an accelerometer (a 6-axis IMU): it shares the
+    accelerometer's mount (same sensor frame) and reads the link's angular velocity in that
+    frame plus its bias (docs/config.md, "Gyroscopes"). ``rate``, ``bandwidth``,
+    ``filter_order`` and ``latency`` left out are the accelerometer's."""
+
+    noise: NonNegativeFloat = Field(description="white-noise std per axis per sample [rad/s]")
+    bias: Vec3 = (0.0, 0.0, 0.0)
+    range: PositiveFloat = Field(description="saturation at ±range per axis [rad/s]")
+    resolution: NonNegativeFloat = Field(0.0, description="quantisation step [rad/s]")
+    rate: PositiveFloat | None = Field(None, description="output rate [Hz]")
+    bandwidth: PositiveFloat | None = Field(None, description="low-pass cutoff [Hz]")
+    filter_order: Literal[1, 2] | None = Field(None, description="Butterworth order (1 or 2)")
+    latency: NonNegativeFloat | None = Field(None, description="delay of the output [s]")
+
+
 class AccelerometerConfig(_Frozen):
-    """A 3-axis accelerometer fixed to a link (Table 2 of the paper)."""
+    """A 3-axis accelerometer fixed to a link (Table 2 of the paper), optionally with a
+    gyroscope on the same mount (``gyro``)."""
 
     name: str
     link: str = Field(description="URDF link the sensor is fixed to")
@@ -150,6 +168,24 @@ class AccelerometerConfig(_Frozen):
         default_factory=MountUncertainty,
         description="prior std of the mount and bias for calibration",
     )
+    gyro: GyroConfig | None = Field(
+        None, description="a gyroscope sharing this mount (a 6-axis IMU); None: none"
+    )
+
+    @model_validator(mode="after")
+    def _gyro_defaults(self) -> AccelerometerConfig:
+        """A gyro's rate, bandwidth, filter order and latency default to the accelerometer's
+        (one IMU, one sampling clock and one filter setting, unless given)."""
+        g = self.gyro
+        if g is not None:
+            fill = {
+                k: getattr(self, k)
+                for k in ("rate", "bandwidth", "filter_order", "latency")
+                if getattr(g, k) is None
+            }
+            if fill:
+                object.__setattr__(self, "gyro", g.model_copy(update=fill))
+        return self
 
 
 class PlateConfig(_Frozen):
@@ -316,6 +352,29 @@ class RobotConfig(_Frozen):
             if j.name == name:
                 return j
         raise KeyError(name)
+
+
+def with_gyros(cfg: RobotConfig, gyro: dict[str, Any], bias: Any = None) -> RobotConfig:
+    """``cfg`` with a gyroscope of spec ``gyro`` (the keys of :class:`GyroConfig`) on every
+    accelerometer, validated as if written in the YAML; ``bias`` (n_sensors, 3) [rad/s], if
+    given, sets each one's bias. For benchmarks and tests that add gyros to a bundled robot.
+
+    Raises:
+        ConfigError: the spec is not a valid ``gyro:`` block.
+    """
+    accs = []
+    for k, a in enumerate(cfg.accelerometers):
+        spec = dict(gyro)
+        if bias is not None:
+            spec["bias"] = tuple(float(v) for v in np.asarray(bias, float).reshape(-1, 3)[k])
+        data = a.model_dump(mode="python")
+        data["gyro"] = spec
+        try:
+            accs.append(AccelerometerConfig.model_validate(data))
+        except ValidationError as e:
+            key, msg = _format_pydantic(e, data)
+            raise ConfigError(msg, file=cfg.path, key=f"accelerometers[{k}].{key}") from None
+    return cfg.model_copy(update={"accelerometers": accs})
 
 
 def _key(loc: tuple[Any, ...]) -> str:

@@ -309,3 +309,61 @@ def tree_specific_force(  # type: ignore[no-untyped-def]
                 _mtv(R0[k], fs, tmp)
                 for r in range(3):
                     H[k, r, var, j] = tmp[r]
+
+
+@njit(cache=True)
+def tree_angular_velocity(parent, XR, axis, x, body_w, joint, R0, bias, h, H, jacobian):  # type: ignore[no-untyped-def]
+    """Every gyroscope as a function of every joint's state, and its Jacobian.
+
+    Needs the bodies' ω in their own frames (body_w, (n, 3)) from :func:`offsets` on the
+    same x (n, ≥3). Gyro k sits on body joint[k] with orientation R0[k] and reads
+
+        h_k = R0ᵀ ω_B + b_k,    ω_B = Σ_{j upstream of B, B included} ᴮR_j u_j q̇_j   [rad/s]
+
+    If ``jacobian``, H (m, 3, 3, n): H[k, :, c, j] = ∂h_k/∂x_j,c (c = q, q̇, q̈): the ω part of
+    :func:`tree_specific_force`'s forward-mode recursion, seeded at body j with
+    ∂ω_j/∂q_j = ω_j × u_j and ∂ω_j/∂q̇_j = u_j and carried downstream by δω_i = R_u(q_i)ᵀ
+    XR_iᵀ δω_parent; the q̇ columns are the joint axes rotated into the sensor frame (h is
+    linear in q̇), the q̈ columns are zero. Tested against Pinocchio's ``getFrameVelocity``
+    (LOCAL) and finite differences (tests/test_gyro_model.py).
+    """
+    n = len(parent)
+    m = len(joint)
+    tmp = np.empty(3)
+    a = np.empty(3)
+    for k in range(m):
+        _mtv(R0[k], body_w[joint[k]], tmp)
+        for r in range(3):
+            h[k, r] = tmp[r] + bias[k, r]
+    if not jacobian:
+        return
+    H[:, :, :, :] = 0.0
+    dW = np.zeros((n, 3))
+    active = np.zeros(n, dtype=np.bool_)
+    R = np.empty((3, 3))
+    for j in range(n):
+        u = axis[j]
+        for var in range(2):
+            active[:] = False
+            for i in range(j, n):
+                if i == j:
+                    active[i] = True
+                    if var == 0:
+                        _cross(body_w[i], u, dW[i])
+                    else:
+                        dW[i] = u
+                    continue
+                bp = parent[i]
+                if bp < 0 or not active[bp]:
+                    continue
+                active[i] = True
+                _mtv(XR[i], dW[bp], a)
+                _axis_rotation(axis[i], x[i, 0], R)
+                _mtv(R, a, dW[i])
+            for k in range(m):
+                i = joint[k]
+                if not active[i]:
+                    continue
+                _mtv(R0[k], dW[i], tmp)
+                for r in range(3):
+                    H[k, r, var, j] = tmp[r]
