@@ -22,6 +22,9 @@ class Measurement:
         acc: accelerometer outputs in their sensor frames [m/s²], (n_sensors, 3); NaN rows
             where the sensor delivered no new sample this tick.
         tau_ext_ref: reference torque sensors [N·m], (n,); NaN where none or no new sample.
+        gyro: gyroscope outputs in their sensor frames [rad/s], (n_sensors, 3) in the
+            accelerometers' order; NaN rows where a sensor has no gyro or no new sample;
+            None: no gyros at all.
     """
 
     t: float
@@ -29,3 +32,4 @@ class Measurement:
     theta: FloatArray
     acc: FloatArray
     tau_ext_ref: FloatArray
+    gyro: FloatArray | None = None

@@ -12,6 +12,7 @@ Errors of the project (SeaError subclasses) propagate to the main CLI, which pri
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,7 @@ from sea_multilink.errors import IdentificationError, InputError
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import (
     calibrate_sensor,
+    gyro_fit_error,
     fit_quality_error,
     identify_dynamics,
 )
@@ -107,7 +109,7 @@ def _identify(args: argparse.Namespace) -> int:
 def _calibrate_one(robot: SeaRobot, log: SeaLog, sensor: str, args: argparse.Namespace,
                    out_path: Path) -> str | None:  # fmt: skip
     """Calibrate one sensor, print it, write its file and figure; the guard's error or None."""
-    est, res = calibrate_sensor(robot, log, sensor, mode=args.mode, source=str(args.log))
+    est, res, gyro = calibrate_sensor(robot, log, sensor, mode=args.mode, source=str(args.log))
     out = res.write(out_path)
     print(f"accelerometer {sensor} (joint {est.joint}):")
     for i, n in enumerate(est.names):
@@ -130,6 +132,19 @@ def _calibrate_one(robot: SeaRobot, log: SeaLog, sensor: str, args: argparse.Nam
         print(f"  warning: {w}")
     if est.hint:
         print(f"  hint: {est.hint}")
+    if gyro is not None:
+        rot = ", ".join(
+            "unseen" if not np.isfinite(v) else f"{math.degrees(v):.2f} ± {math.degrees(e):.2f}"
+            for v, e in zip(gyro.rotation_offset, gyro.rotation_offset_se, strict=True)
+        )
+        print(
+            f"  gyro bias {np.array2string(gyro.bias, precision=5)} ± "
+            f"{np.array2string(gyro.std_error, precision=2)} rad/s; residual RMS "
+            f"{np.array2string(gyro.rms_residual, precision=4)} rad/s, "
+            f"{np.array2string(gyro.spec_ratio, precision=2)} x the spec's "
+            f"{gyro.spec_rms:.3g} rad/s with the accelerometer's mount rotation; the rotation "
+            f"the gyro alone prefers [deg]: {rot}"
+        )
     print(f"  wrote {out}")
     if (
         est.residuals is not None
@@ -141,7 +156,9 @@ def _calibrate_one(robot: SeaRobot, log: SeaLog, sensor: str, args: argparse.Nam
         fig = plot_calibration_residuals(est.residual_t, est.residuals, est.sensor)
         for path in save_figure(fig, out.with_name(f"{out.stem}_residuals")):
             print(f"  wrote {path}")
-    return fit_quality_error(est)
+    checks = (fit_quality_error(est), None if gyro is None else gyro_fit_error(gyro))
+    errors = [e for e in checks if e]
+    return "; ".join(errors) if errors else None
 
 
 def _calibrate(args: argparse.Namespace) -> int:

@@ -185,7 +185,7 @@ def run_identification(
         cal = run_scenario(robot, calibration(robot), seed=seed).log
         for sensor in robot.sensor_names:
             try:
-                est, result = calibrate_sensor(
+                est, result, _ = calibrate_sensor(
                     robot, cal, sensor, source="simulated calibration run"
                 )
             except SeaError as e:

@@ -93,10 +93,11 @@ from sea_multilink.identification.states import (
     zero_phase,
     zero_phase_states,
 )
-from sea_multilink.inputs.gating import saturation_threshold
+from sea_multilink.inputs.gating import SATURATION_MARGIN, saturation_threshold
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot, joint_axis_frame
 from sea_multilink.sensors.accel_model import SensorGeometry, affine_in_mount, mount_jacobian
+from sea_multilink.sensors.gyro_model import GyroGeometry, TreeGyroModel
 from sea_multilink.sensors.lowpass import discrete_lowpass, filter_settled, latency_ticks
 
 FloatArray = NDArray[np.float64]
@@ -551,3 +552,187 @@ def calibrate_accelerometer(
         residuals=-r,
         residual_t=model.t,
     )
+
+
+@dataclass(frozen=True)
+class GyroEstimate:
+    """Result of one gyroscope's bias calibration (:func:`calibrate_gyro`).
+
+    Attributes:
+        sensor, joint: names (the IMU's accelerometer and the joint carrying its link).
+        bias: gyro bias in the sensor frame [rad/s], (3,); std_error: its standard error
+            [rad/s] (3,), from the residuals, counting one independent sample per filter
+            length.
+        R0: the mount rotation used (the accelerometer's calibrated one when given).
+        rotation_offset: the small rotation δφ [rad] (3,) of the gyro's own frame against
+            R0 that the gyro's readings prefer (R_gyro = R0 exp([δφ]×), least squares
+            together with the bias); NaN in directions this motion cannot see (a rotation
+            about the only axis the link turned about). Its norm is the disagreement between
+            the gyro and its accelerometer's mount: it should be within its standard error
+            (rotation_offset_se) for a gyro on the same die.
+        rms_residual: per axis [rad/s], readings - model at the fitted bias. spec_rms: the
+            RMS the spec explains (noise and resolution through the readings' filter, the
+            link encoders' quantisation differentiated once); spec_ratio: their ratio.
+        n_used: samples used; left_out: counts by reason (:mod:`.edges`).
+    """
+
+    sensor: str
+    joint: str
+    bias: FloatArray
+    std_error: FloatArray
+    R0: FloatArray
+    rotation_offset: FloatArray
+    rotation_offset_se: FloatArray
+    rms_residual: FloatArray
+    spec_rms: float
+    spec_ratio: FloatArray
+    n_used: int
+    left_out: dict[str, int] = field(default_factory=dict)
+
+
+def calibrate_gyro(
+    robot: SeaRobot,
+    log: SeaLog,
+    sensor: str,
+    *,
+    R0: FloatArray | None = None,
+    cutoff: float = DEFAULT_CUTOFF_HZ,
+    rank_tol: float = 1e-3,
+) -> GyroEstimate:
+    """Estimate a gyroscope's bias with its accelerometer's mount rotation, and check that
+    rotation against the gyro's own readings.
+
+    The model (:mod:`sea_multilink.sensors.gyro_model`) is h = R0ᵀ ω_B(q, q̇) + b, ω_B the
+    link's angular velocity in its joint's child frame from the encoders' zero-phase states
+    (the same filter as the accelerometer's calibration, applied to the gyro readings too),
+    through the gyro's own low-pass and latency. Linear in b: b is the mean residual over the
+    usable samples (edges of the log, of gaps, dropouts and saturated samples left out,
+    :mod:`.edges`: a log that starts or stops in motion rings there). The rotation check
+    fits (δφ, b) to h ≈ R0ᵀ ω + [R0ᵀ ω]× δφ + b (first order in δφ) by least squares,
+    directions with singular value below ``rank_tol`` of the largest left out (NaN).
+
+    Args:
+        robot: kinematics and the gyro's spec (the config's ``gyro`` block of ``sensor``).
+        log: a run with gyro columns in which the sensor's link turns.
+        sensor: the IMU's name (its accelerometer's). R0: mount rotation in the joint's
+            child frame (default: the robot's, e.g. ``MountEstimate.R0`` of that sensor's
+            accelerometer calibration). cutoff: the zero-phase filter's cutoff [Hz].
+
+    Raises:
+        IdentificationError: unknown sensor, no gyro in its config or in the log, too few
+            usable samples.
+    """
+    if sensor not in robot.sensor_names:
+        raise IdentificationError(
+            f"no IMU '{sensor}' on robot '{robot.config.name}'; its sensors are "
+            f"{list(robot.sensor_names)}"
+        )
+    k = robot.sensor_names.index(sensor)
+    g_cfg = robot.config.accelerometers[k].gyro
+    if g_cfg is None:
+        raise IdentificationError(
+            f"sensor '{sensor}' has no gyro in the config ({robot.config.path}, "
+            f"accelerometers[{k}].gyro); add a gyro: block (docs/config.md, 'Gyroscopes')"
+        )
+    if log.gyro is None or not np.isfinite(log.gyro[:, k]).any():
+        raise IdentificationError(
+            f"the log has no gyro.{sensor}.x/y/z samples (gyros in it: {list(log.gyro_sensors)})"
+        )
+    Ts = log.Ts
+    geom = SensorGeometry.on_bodies(robot)
+    j = int(geom.joint[k])
+    R = geom.R0[k] if R0 is None else np.asarray(R0, float).reshape(3, 3)
+    meas = log.gyro[:, k, :].copy()
+    missing = ~np.all(np.isfinite(meas), axis=1)
+    lim = g_cfg.range * (1.0 - SATURATION_MARGIN) - 0.5 * g_cfg.resolution
+    saturated = ~missing & np.any(np.abs(np.nan_to_num(meas)) >= lim, axis=1)
+    good = ~missing & ~saturated
+    if np.count_nonzero(good) < 2:
+        raise IdentificationError(f"gyro '{sensor}' has no usable samples in the log")
+    q, dq, _ = zero_phase_states(log.q, log.t, Ts, cutoff)
+    idx = np.nonzero(good)[0]
+    filled = np.column_stack([np.interp(np.arange(len(meas)), idx, meas[idx, c]) for c in range(3)])
+    y, _, _ = zero_phase_states(filled, log.t, Ts, cutoff)
+    assert g_cfg.rate is not None and g_cfg.bandwidth is not None  # filled by the config
+    assert g_cfg.filter_order is not None and g_cfg.latency is not None
+    keep = usable_samples(
+        log.t,
+        Ts,
+        settling_time(cutoff, DEFAULT_ORDER),
+        missing=missing,
+        saturated=saturated,
+        max_missing=max(1, round(1.0 / (g_cfg.rate * Ts))),
+    )
+    one = GyroGeometry(
+        sensor=np.array([k], np.int64), joint=np.array([j], np.int64),
+        R0=np.eye(3)[None].copy(), bias=np.zeros((1, 3)),
+    )  # fmt: skip
+    model = TreeGyroModel(robot, one)
+    X = np.stack([q, dq], axis=2)
+    w_body = np.array([model.evaluate(x, jacobian=False)[0][0].copy() for x in X])  # (N, 3)
+    w_body = filter_settled(
+        w_body, discrete_lowpass(g_cfg.bandwidth, g_cfg.filter_order, Ts)
+    )
+    d = latency_ticks(g_cfg.latency, Ts)
+    use = keep.use
+    if d > 0:
+        w_body, y = w_body[:-d], y[d:]
+        use = use[d:] & use[:-d]
+    w_s, y = w_body[use] @ R, y[use]  # rows: R0ᵀ ω
+    N = len(y)
+    if N < 60:
+        raise IdentificationError(
+            f"gyro calibration of '{sensor}': {N} usable samples of {log.n_ticks}; at least "
+            "60 needed"
+        )
+    r0 = y - w_s
+    b = r0.mean(axis=0)
+    r = r0 - b
+    g_read, g_d = _variance_gains_first(Ts, cutoff)
+    n_eff = N * g_read  # one independent sample per 1 / g_read ticks
+    se = r.std(axis=0) / math.sqrt(n_eff)
+    # rotation check: y - R0ᵀω ≈ [R0ᵀω]× δφ + b  (the cross-product matrix of -δφ × f)
+    S = np.zeros((N, 3, 6))
+    S[:, 0, 1], S[:, 0, 2] = -w_s[:, 2], w_s[:, 1]
+    S[:, 1, 0], S[:, 1, 2] = w_s[:, 2], -w_s[:, 0]
+    S[:, 2, 0], S[:, 2, 1] = -w_s[:, 1], w_s[:, 0]
+    S[:, :, 3:] = np.eye(3)
+    J = S.reshape(3 * N, 6)
+    U, sv, Vt = np.linalg.svd(J, full_matrices=False)
+    keep_dir = sv > rank_tol * sv[0]
+    coef = Vt[keep_dir].T @ ((U[:, keep_dir].T @ r0.ravel()) / sv[keep_dir])
+    cov = Vt[keep_dir].T @ np.diag(1.0 / sv[keep_dir] ** 2) @ Vt[keep_dir]
+    s2 = float(np.mean(r**2)) / g_read
+    phi, phi_se = coef[:3].copy(), np.sqrt(np.maximum(np.diag(cov)[:3] * s2, 0.0))
+    blind = np.sum(Vt[~keep_dir][:, :3] ** 2, axis=0) > 0.01 if (~keep_dir).any() else []
+    phi[blind], phi_se[blind] = np.nan, np.nan
+    # every joint's rate error reaches each axis at most in full (an upper bound)
+    spec = math.sqrt(
+        g_read * (g_cfg.noise**2 + g_cfg.resolution**2 / 12.0)
+        + g_d * float(np.sum(robot.link_encoder_step**2)) / 12.0
+    )
+    rms = np.sqrt(np.mean(r**2, axis=0))
+    return GyroEstimate(
+        sensor=sensor,
+        joint=robot.joint_names[j],
+        bias=b,
+        std_error=se,
+        R0=R,
+        rotation_offset=phi,
+        rotation_offset_se=phi_se,
+        rms_residual=rms,
+        spec_rms=spec,
+        spec_ratio=rms / spec,
+        n_used=N,
+        left_out=keep.counts(),
+    )
+
+
+def _variance_gains_first(Ts: float, cutoff: float) -> tuple[float, float]:
+    """Variance gains for white noise of the zero-phase filter, and of the filter followed by
+    one central difference [1, 1/s²]: sums of squared impulse responses."""
+    n = 4001
+    delta = np.zeros(n)
+    delta[n // 2] = 1.0
+    x = zero_phase(delta, Ts, cutoff)
+    return float(np.sum(x**2)), float(np.sum(np.gradient(x, Ts) ** 2))

@@ -21,7 +21,12 @@ from numpy.typing import NDArray
 
 from sea_multilink.errors import IdentificationError
 from sea_multilink.identification import link_dynamics as ld
-from sea_multilink.identification.accel_calibration import MountEstimate, calibrate_accelerometer
+from sea_multilink.identification.accel_calibration import (
+    GyroEstimate,
+    MountEstimate,
+    calibrate_accelerometer,
+    calibrate_gyro,
+)
 from sea_multilink.identification.lsq import DEFAULT_MAX_COND, DEFAULT_MAX_REL_SE
 from sea_multilink.identification.motor_dynamics import (
     DEFAULT_MIN_SPEED,
@@ -382,9 +387,59 @@ def fit_quality_error(est: MountEstimate, limit: float = FIT_QUALITY_LIMIT) -> s
     )
 
 
+def gyro_result(est: GyroEstimate, limit: float = FIT_QUALITY_LIMIT) -> dict[str, Any]:
+    """The ``gyro`` section of a sensor's result file: the bias [rad/s] with its standard
+    error, the residual against the spec with the accelerometer's mount rotation (``passed``:
+    every axis within ``limit`` x the spec), and the rotation the gyro alone would prefer
+    [rad] (None where this motion cannot see it)."""
+
+    def floats(v: FloatArray) -> list[float | None]:
+        return [float(x) if np.isfinite(x) else None for x in v]
+
+    return {
+        "bias": [float(v) for v in est.bias],
+        "std_error": [float(v) for v in est.std_error],
+        "rms_residual": [float(v) for v in est.rms_residual],
+        "fit_quality": {
+            "spec_rms": float(est.spec_rms),
+            "ratio": [float(v) for v in est.spec_ratio],
+            "limit": limit,
+            "passed": bool(np.all(est.spec_ratio <= limit)),
+        },
+        "rotation_offset": floats(est.rotation_offset),
+        "rotation_offset_std_error": floats(est.rotation_offset_se),
+        "samples": {"used": est.n_used, **est.left_out},
+    }
+
+
+def gyro_fit_error(est: GyroEstimate, limit: float = FIT_QUALITY_LIMIT) -> str | None:
+    """None when the gyro's residual with its accelerometer's mount rotation is within
+    ``limit`` x its spec on every axis, else the message naming the likely causes."""
+    ratio = np.asarray(est.spec_ratio, float)
+    if np.all(ratio <= limit):
+        return None
+    axes = ", ".join(f"{a} {r:.1f}x" for a, r in zip("xyz", ratio, strict=True))
+    return (
+        f"gyro of '{est.sensor}' does not fit its accelerometer's mount: residual RMS per axis "
+        f"{np.array2string(est.rms_residual, precision=4)} rad/s is {axes} what the spec "
+        f"explains ({est.spec_rms:.3g} rad/s; limit {limit:g}x). Likely causes: the gyro's "
+        "axes are not the accelerometer's (another orientation on the board: rotation the "
+        f"gyro prefers {np.array2string(np.degrees(est.rotation_offset), precision=2)} deg), "
+        "its units (deg/s logged as rad/s), its filter or latency differing from the config's"
+    )
+
+
 def calibrate_sensor(
     robot: SeaRobot, log: SeaLog, sensor: str, *, source: str = "", **kw: Any
-) -> tuple[MountEstimate, SensorCalibrationResult]:
-    """:func:`calibrate_accelerometer` and its result file contents."""
+) -> tuple[MountEstimate, SensorCalibrationResult, GyroEstimate | None]:
+    """:func:`calibrate_accelerometer` and its result file contents; for an IMU with a gyro
+    and gyro columns in the log, :func:`calibrate_gyro` too, with the accelerometer's
+    calibrated mount rotation (the result's ``gyro`` section)."""
     est = calibrate_accelerometer(robot, log, sensor, **kw)
-    return est, calibration_result(robot, est, source=source)
+    res = calibration_result(robot, est, source=source)
+    k = robot.sensor_names.index(sensor)
+    has_gyro = robot.config.accelerometers[k].gyro is not None
+    if not (has_gyro and log.gyro is not None and np.isfinite(log.gyro[:, k]).any()):
+        return est, res, None
+    g = calibrate_gyro(robot, log, sensor, R0=est.R0)
+    return est, replace(res, gyro=gyro_result(g)), g

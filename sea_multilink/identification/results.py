@@ -144,7 +144,8 @@ class SensorCalibrationResult:
         samples: used and left-out counts by reason (:mod:`.edges`). rms_residual [m/s²] per
         axis. fit_quality: the spec's residual [m/s²], the ratio per axis, the guard's limit
         and whether the fit passed it, outliers. warnings: weakly determined parameters.
-        source: the log. date: UTC.
+        source: the log. date: UTC. gyro: the IMU's gyro bias calibration
+        (:func:`~sea_multilink.identification.pipeline.gyro_result`), None without a gyro.
     """
 
     sensor: str
@@ -165,9 +166,10 @@ class SensorCalibrationResult:
     date: str
     fit_quality: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    gyro: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out = {
             "kind": "sea_multilink.accelerometer",
             "sensor": self.sensor,
             "joint": self.joint,
@@ -187,6 +189,9 @@ class SensorCalibrationResult:
             "warnings": self.warnings,
             "cond": self.cond,
         }
+        if self.gyro is not None:
+            out["gyro"] = self.gyro
+        return out
 
     def write(self, path: str | Path) -> Path:
         return write_result(path, self.to_dict())

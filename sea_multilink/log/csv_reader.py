@@ -46,6 +46,7 @@ class _Layout:
     t: int
     groups: dict[str, list[int]]  # q, theta, tau_m, true.* -> one index per joint
     acc: list[int]  # sensor-major, x y z
+    gyro: dict[int, list[int]]  # sensor index -> its x y z column indices
     ref: dict[int, int]  # joint index -> column index
     has_truth: bool
     tau_d: dict[int, int]  # joint index -> column index
@@ -62,9 +63,9 @@ def _layout(header: list[str], robot: RobotLike | None, file: Path) -> _Layout:
             n
             for n, p in parsed.items()
             if p is None
-            or (p[0] == "acc" and p[1] not in sset)
+            or (p[0] in ("acc", "gyro") and p[1] not in sset)
             or (p[0] == "f_d" and p[1] not in robot.contact_names)
-            or (p[0] not in ("t", "acc", "f_d") and p[1] not in jset)
+            or (p[0] not in ("t", "acc", "gyro", "f_d") and p[1] not in jset)
         ]
         required = columns_for(joints, sensors)
         missing = [c for c in required if c not in pos]
@@ -77,7 +78,8 @@ def _layout(header: list[str], robot: RobotLike | None, file: Path) -> _Layout:
             raise LogFormatError(
                 f"the columns do not match robot '{robot.config.name}' (joints {list(joints)}, "
                 f"sensors {list(sensors)}): {'; '.join(problems)}. Expected the columns "
-                f"{short_list(required, 40)}, then optionally tau_ext_ref.<joint> and "
+                f"{short_list(required, 40)}, then optionally gyro.<sensor>.x/.y/.z for any of "
+                f"these sensors, tau_ext_ref.<joint> and "
                 f"tau_d.<joint> for any of these joints, f_d.<contact> for its contacts "
                 f"{list(robot.contact_names)}, "
                 f"and, for a simulated run, all of "
@@ -101,7 +103,7 @@ def _layout(header: list[str], robot: RobotLike | None, file: Path) -> _Layout:
             assert p is not None
             if p[0] == "acc":
                 seen_s.setdefault(p[1])
-            elif p[0] not in ("t", "f_d"):
+            elif p[0] not in ("t", "f_d", "gyro"):
                 seen_j.setdefault(p[1])
         joints, sensors = tuple(seen_j), tuple(seen_s)
         if not joints:
@@ -121,6 +123,30 @@ def _layout(header: list[str], robot: RobotLike | None, file: Path) -> _Layout:
                 row=1,
                 column=missing[0],
             )
+        orphan = [n for n, p in parsed.items() if p and p[0] == "gyro" and p[1] not in seen_s]
+        if orphan:
+            raise LogFormatError(
+                f"gyro columns {short_list(orphan)} name no sensor of this log; a gyro shares "
+                f"its accelerometer's name, and the sensors here are {list(sensors)}",
+                file=file,
+                row=1,
+                column=orphan[0],
+            )
+    gyro: dict[int, list[int]] = {}
+    for k, s in enumerate(sensors):
+        cols = [f"gyro.{s}.{ax}" for ax in AXES]
+        have = [c for c in cols if c in pos]
+        if have and len(have) != 3:
+            absent = [c for c in cols if c not in pos]
+            raise LogFormatError(
+                f"incomplete gyro: {have} without {absent}; a gyro has all three of "
+                f"gyro.{s}.x/.y/.z or none",
+                file=file,
+                row=1,
+                column=absent[0],
+            )
+        if have:
+            gyro[k] = [pos[c] for c in cols]
     truth_cols = [f"true.{g}.{j}" for g in TRUTH_GROUPS for j in joints]
     present = [c for c in truth_cols if c in pos]
     if present and len(present) != len(truth_cols):
@@ -142,6 +168,7 @@ def _layout(header: list[str], robot: RobotLike | None, file: Path) -> _Layout:
         t=pos["t"],
         groups=groups,
         acc=[pos[f"acc.{s}.{ax}"] for s in sensors for ax in AXES],
+        gyro=gyro,
         ref={k: pos[f"tau_ext_ref.{j}"] for k, j in enumerate(joints) if f"tau_ext_ref.{j}" in pos},
         has_truth=bool(present),
         tau_d={k: pos[f"tau_d.{j}"] for k, j in enumerate(joints) if f"tau_d.{j}" in pos},
@@ -288,8 +315,8 @@ def read_log(
     Args:
         path: the CSV file.
         robot: check the columns against ``robot.joint_names`` and ``robot.sensor_names``
-            (each joint needs q, theta, tau_m; each sensor x, y, z; tau_ext_ref is allowed for
-            any joint; nothing else), and the tick spacing against ``robot.config.Ts``. The
+            (each joint needs q, theta, tau_m; each sensor x, y, z; gyro x, y, z are allowed
+            for any sensor, tau_ext_ref for any joint; nothing else), and the tick spacing against ``robot.config.Ts``. The
             file's column order is free. Without a robot, joints and sensors are taken from the
             header in order of first appearance, and the spacing is checked against the median
             spacing.
@@ -370,7 +397,7 @@ def read_log(
         k, i = first_empty
         raise LogFormatError(
             "empty cell: t, q.*, theta.*, tau_m.* (and true.*) are sampled every tick and "
-            "must not be empty; only acc.*, tau_ext_ref.*, tau_d.* and f_d.* may be",
+            "must not be empty; only acc.*, gyro.*, tau_ext_ref.*, tau_d.* and f_d.* may be",
             file=file,
             row=k + 2,
             column=header[i],
@@ -410,6 +437,11 @@ def read_log(
 
     nj, ns = len(layout.joints), len(layout.sensors)
     acc = stack(layout.acc).reshape(n, ns, 3)
+    gyro: FloatArray | None = None
+    if layout.gyro:
+        gyro = np.full((n, ns, 3), np.nan)
+        for k, idx in layout.gyro.items():
+            gyro[:, k] = stack(idx)
     ref: FloatArray | None = None
     if layout.ref:
         ref = np.full((n, nj), np.nan)
@@ -439,4 +471,5 @@ def read_log(
         tau_d=tau_d,
         f_d=f_d,
         contact_names=tuple(layout.f_d),
+        gyro=gyro,
     )

@@ -73,7 +73,7 @@ class SeaLog:
 
     Arrays are converted to float64 (not copied when they already are). NaN marks "no new
     sample in this tick" (or, in ``tau_d`` and ``f_d``, "not under force control") and is
-    allowed only in ``acc``, ``tau_ext_ref``, ``tau_d`` and ``f_d``.
+    allowed only in ``acc``, ``gyro``, ``tau_ext_ref``, ``tau_d`` and ``f_d``.
 
     Attributes:
         t: tick times [s], (N,), finite and strictly increasing, N >= 1.
@@ -91,6 +91,9 @@ class SeaLog:
         f_d: commanded normal force per contact [N], (N, len(contact_names)), NaN where not
             force controlled; None for none.
         contact_names: the contacts of ``f_d``'s columns.
+        gyro: gyroscope outputs, angular velocity in each sensor's frame [rad/s],
+            (N, n_sensors, 3) in ``sensor_names`` order (a gyro shares its accelerometer's
+            name and frame), all-NaN rows for a sensor without a gyro; None if there is none.
     """
 
     t: FloatArray
@@ -105,6 +108,7 @@ class SeaLog:
     tau_d: FloatArray | None = None
     f_d: FloatArray | None = None
     contact_names: tuple[str, ...] = ()
+    gyro: FloatArray | None = None
 
     def __post_init__(self) -> None:
         joints = check_names(self.joint_names, "SeaLog.joint_names")
@@ -134,13 +138,14 @@ class SeaLog:
             ("theta", (N, n), False),
             ("tau_m", (N, n), False),
             ("acc", (N, m, 3), True),
+            ("gyro", (N, m, 3), True),
             ("tau_ext_ref", (N, n), True),
             ("tau_d", (N, n), True),
             ("f_d", (N, len(contacts)), True),
         ):
             value = getattr(self, name)
             if value is None:
-                if name not in ("tau_ext_ref", "tau_d", "f_d"):
+                if name not in ("gyro", "tau_ext_ref", "tau_d", "f_d"):
                     raise InputError(f"SeaLog.{name} is required, got None")
                 continue
             a = as_float_array(value, f"SeaLog.{name}")
@@ -201,6 +206,14 @@ class SeaLog:
         return tuple(j for j, h in zip(self.joint_names, has, strict=True) if h)
 
     @property
+    def gyro_sensors(self) -> tuple[str, ...]:
+        """Sensors whose ``gyro`` columns hold at least one sample (the ones written)."""
+        if self.gyro is None:
+            return ()
+        has = ~np.all(np.isnan(self.gyro), axis=(0, 2))
+        return tuple(s for s, h in zip(self.sensor_names, has, strict=True) if h)
+
+    @property
     def tau_d_joints(self) -> tuple[str, ...]:
         """Joints whose ``tau_d`` column holds at least one value (the ones written)."""
         if self.tau_d is None:
@@ -223,6 +236,7 @@ class SeaLog:
             self.joint_names,
             self.sensor_names,
             with_ref=self.ref_joints,
+            with_gyro=self.gyro_sensors,
             with_truth=self.truth is not None,
             with_tau_d=self.tau_d_joints,
         ) + [f"f_d.{c}" for c in self.f_d_contacts]
@@ -260,6 +274,7 @@ class SeaLog:
             tau_d=None if self.tau_d is None else self.tau_d[sl],
             f_d=None if self.f_d is None else self.f_d[sl],
             contact_names=self.contact_names,
+            gyro=None if self.gyro is None else self.gyro[sl],
         )
 
     def window(self, t0: float, t1: float) -> SeaLog:
@@ -291,6 +306,13 @@ class SeaLog:
             cols += [(f"{g}.{j}", a[:, k]) for k, j in enumerate(self.joint_names)]
         for s, name in enumerate(self.sensor_names):
             cols += [(f"acc.{name}.{ax}", self.acc[:, s, i]) for i, ax in enumerate(AXES)]
+        if self.gyro is not None:
+            has_g = set(self.gyro_sensors)
+            for s, name in enumerate(self.sensor_names):
+                if name in has_g:
+                    cols += [
+                        (f"gyro.{name}.{ax}", self.gyro[:, s, i]) for i, ax in enumerate(AXES)
+                    ]
         if self.tau_ext_ref is not None:
             ref = set(self.ref_joints)
             cols += [
@@ -322,6 +344,6 @@ class SeaLog:
         span = f"[{self.t[0]:.6g}, {self.t[-1]:.6g}] s"
         return (
             f"SeaLog(n_ticks={self.n_ticks}, t={span}, joints={list(self.joint_names)}, "
-            f"sensors={list(self.sensor_names)}, ref_joints={list(self.ref_joints)}, "
+            f"sensors={list(self.sensor_names)}, gyros={list(self.gyro_sensors)}, ref_joints={list(self.ref_joints)}, "
             f"truth={self.truth is not None})"
         )

@@ -81,6 +81,7 @@ def columns_for(
     sensors: Sequence[str] | None = None,
     *,
     with_ref: bool | Iterable[str] = False,
+    with_gyro: bool | Iterable[str] = False,
     with_truth: bool = False,
     with_tau_d: Iterable[str] = (),
 ) -> list[str]:
@@ -92,10 +93,13 @@ def columns_for(
         with_ref: ``tau_ext_ref.<joint>`` columns: False for none; True for the joints with a
             ``torque_sensor`` in the robot's config (all joints when given names); or the
             names of the joints (written in joint order).
+        with_gyro: ``gyro.<sensor>.{x,y,z}`` columns: False for none; True for the sensors
+            with a ``gyro`` in the robot's config (all sensors when given names); or the
+            names of the sensors (written in sensor order).
         with_truth: add the five ``true.*`` groups for every joint.
         with_tau_d: the joints with a ``tau_d.<joint>`` column (written in joint order).
 
-    Order: t, q.*, theta.*, tau_m.*, acc.<sensor>.{x,y,z}, tau_ext_ref.*, tau_d.*, true.q.*,
+    Order: t, q.*, theta.*, tau_m.*, acc.<sensor>.{x,y,z}, gyro.<sensor>.{x,y,z}, tau_ext_ref.*, tau_d.*, true.q.*,
     true.dq.*, true.ddq.*, true.theta.*, true.tau_ext.* (joints and sensors in their order).
     """
     if isinstance(robot_or_joints, RobotLike):
@@ -104,10 +108,22 @@ def columns_for(
         robot = robot_or_joints
         joints, sens = tuple(robot.joint_names), tuple(robot.sensor_names)
         sensor_joints = {j.name for j in robot.config.joints if j.torque_sensor is not None}
+        gyro_sensors = {a.name for a in robot.config.accelerometers if a.gyro is not None}
     else:
         joints = check_names(robot_or_joints, "joint names")
         sens = check_names(sensors if sensors is not None else (), "sensor names")
         sensor_joints = set(joints)
+        gyro_sensors = set(sens)
+    if with_gyro is True:
+        gyros = [s for s in sens if s in gyro_sensors]
+    elif with_gyro is False:
+        gyros = []
+    else:
+        wanted_g = check_names(with_gyro, "with_gyro")
+        unknown_g = [s for s in wanted_g if s not in sens]
+        if unknown_g:
+            raise InputError(f"with_gyro names {unknown_g}, which are not sensors {list(sens)}")
+        gyros = [s for s in sens if s in wanted_g]
     if with_ref is True:
         ref = [j for j in joints if j in sensor_joints]
     elif with_ref is False:
@@ -123,6 +139,8 @@ def columns_for(
         cols += [f"{g}.{j}" for j in joints]
     for s in sens:
         cols += [f"acc.{s}.{ax}" for ax in AXES]
+    for s in gyros:
+        cols += [f"gyro.{s}.{ax}" for ax in AXES]
     cols += [f"tau_ext_ref.{j}" for j in ref]
     wanted_d = set(check_names(tuple(with_tau_d), "with_tau_d")) if with_tau_d else set()
     unknown_d = sorted(wanted_d - set(joints))
@@ -138,7 +156,7 @@ def columns_for(
 def parse_column(name: str) -> tuple[str, str, int] | None:
     """Header name -> (group, joint or sensor, axis index or -1), None if not in the format.
 
-    Groups: "t", "q", "theta", "tau_m", "acc", "tau_ext_ref", "tau_d", "f_d", "true.q", ...,
+    Groups: "t", "q", "theta", "tau_m", "acc", "gyro", "tau_ext_ref", "tau_d", "f_d", "true.q", ...,
     "true.tau_ext".
     """
     if name == "t":
@@ -152,10 +170,11 @@ def parse_column(name: str) -> tuple[str, str, int] | None:
                 break
     elif name.startswith("f_d."):
         out = ("f_d", name[4:], -1)
-    elif name.startswith("acc."):
-        sensor, _, axis = name[4:].rpartition(".")
+    elif name.startswith(("acc.", "gyro.")):
+        group, _, rest = name.partition(".")
+        sensor, _, axis = rest.rpartition(".")
         if axis in AXES:
-            out = ("acc", sensor, AXES.index(axis))
+            out = (group, sensor, AXES.index(axis))
     else:
         for g in (*JOINT_GROUPS, "tau_ext_ref", "tau_d"):
             if name.startswith(g + "."):
@@ -165,7 +184,8 @@ def parse_column(name: str) -> tuple[str, str, int] | None:
 
 
 PATTERNS = (
-    "t, q.<joint>, theta.<joint>, tau_m.<joint>, acc.<sensor>.{x,y,z}, tau_ext_ref.<joint>, "
+    "t, q.<joint>, theta.<joint>, tau_m.<joint>, acc.<sensor>.{x,y,z}, gyro.<sensor>.{x,y,z}, "
+    "tau_ext_ref.<joint>, "
     "tau_d.<joint>, f_d.<contact>, "
     "true.{q,dq,ddq,theta,tau_ext}.<joint>"
 )

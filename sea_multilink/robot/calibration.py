@@ -125,7 +125,8 @@ def apply_calibration(
     (None when the config has no ``calibration:``).
 
     Per joint: K, J_m, f_v, f_c, C_link (where observable and physically valid: > 0, or
-    >= 0 for friction). Per accelerometer: mount as xyz + rpy in the link frame, and bias.
+    >= 0 for friction). Per accelerometer: mount as xyz + rpy in the link frame, and bias;
+    the bias of its gyro, where the file has one (``gyro.bias``).
     """
     d = calibration_dir(config)
     if d is None:
@@ -154,7 +155,13 @@ def apply_calibration(
         mount = XyzRpyMount(xyz=tuple(s["mount"]["xyz"]), rpy=tuple(s["mount"]["rpy"]))
         obs = s.get("bias_observable", [True] * 3)
         bias = tuple(float(s["bias"][i]) if obs[i] else float(a.bias[i]) for i in range(3))
-        accs.append(a.model_copy(update={"mount": mount, "bias": bias}))
+        update: dict[str, object] = {"mount": mount, "bias": bias}
+        g = s.get("gyro")
+        if a.gyro is not None and isinstance(g, dict) and "bias" in g:
+            update["gyro"] = a.gyro.model_copy(
+                update={"bias": tuple(float(v) for v in g["bias"])}
+            )
+        accs.append(a.model_copy(update=update))
     link = dyn.get("link_parameters") if dyn else None
     pi = np.asarray(link, float) if link else None
     info = CalibrationInfo(

@@ -35,6 +35,7 @@ from sea_multilink.log import SeaLog, TrueState
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors.accel_model import SensorGeometry, TreeAccelModel
+from sea_multilink.sensors.gyro_model import GyroGeometry, TreeGyroModel
 from sea_multilink.sim import kernels
 from sea_multilink.sim.environment import SpringPlates
 from sea_multilink.sim.sensors import SampledChannel
@@ -140,6 +141,23 @@ class Simulator:
             rng=np.random.default_rng(rng.integers(2**63)),
         )
         self._torque_rng = np.random.default_rng(rng.integers(2**63))
+        # gyroscopes: a generator of their own, drawn last, so that a config without gyros
+        # simulates bit-identically to before they existed
+        gyros = [a.gyro for a in accs if a.gyro is not None]
+        self._gyro_model = TreeGyroModel(robot, GyroGeometry.from_robot(robot))
+        self._gyro = SampledChannel(
+            3 * len(gyros),
+            self.Ts,
+            rate=rep([g.rate for g in gyros]),  # type: ignore[misc]
+            noise=rep([g.noise for g in gyros]),
+            resolution=rep([g.resolution for g in gyros]),
+            range_=rep([g.range for g in gyros]),
+            latency=rep([g.latency for g in gyros]),  # type: ignore[misc]
+            bandwidth=rep([g.bandwidth for g in gyros]),  # type: ignore[misc]
+            rng=np.random.default_rng(rng.integers(2**63)),
+            filter_order=np.repeat(np.array([g.filter_order for g in gyros], np.int64), 3),
+        )
+        self._gyro_out = np.empty(3 * len(gyros))
         self._acc_out = np.empty(3 * len(accs))
         self._ref_out = np.empty(len(ts))
 
@@ -171,6 +189,7 @@ class Simulator:
         )
         self.dtheta = self.dtheta.copy()
         self._acc.reset()
+        self._gyro.reset()
         self._ref.reset()
 
     def _link_acceleration(self) -> FloatArray:
@@ -231,6 +250,10 @@ class Simulator:
             f_true, _ = self._acc_model.evaluate(x, jacobian=False)
             self._acc.step(t, f_true.reshape(-1), self._acc_out)
             tr.macc[k] = self._acc_out.reshape(-1, 3)
+        if self._gyro_out.size:
+            w_true, _ = self._gyro_model.evaluate(self._x, jacobian=False)
+            self._gyro.step(t, w_true.reshape(-1), self._gyro_out)
+            tr.mgyro[k, self._gyro_model.geometry.sensor] = self._gyro_out.reshape(-1, 3)
         if self._ref_out.size:
             self._ref.step(t, tr.text[k, self._ref_joints], self._ref_out)
             tr.mref[k, self._ref_joints] = self._ref_out
@@ -241,6 +264,8 @@ class Simulator:
             tr.macc[k],
             tr.mref[k],
         )
+        if meas.gyro is not None:
+            meas.gyro[:] = tr.mgyro[k]
 
     def advance(self, k: int, t: float, tr: SimTrace, command: FloatArray) -> None:
         """Apply the motor torque ``command`` [N·m] (n,) over [t, t + Ts) after the
@@ -276,7 +301,10 @@ class Simulator:
     def new_measurement(self) -> Measurement:
         """An empty :class:`Measurement` shaped for this robot."""
         n, ns = self.robot.n, len(self.robot.sensor_names)
-        return Measurement(0.0, np.empty(n), np.empty(n), np.empty((ns, 3)), np.full(n, np.nan))
+        gyro = np.full((ns, 3), np.nan) if self._gyro_out.size else None
+        return Measurement(
+            0.0, np.empty(n), np.empty(n), np.empty((ns, 3)), np.full(n, np.nan), gyro
+        )
 
     def run(
         self,
@@ -322,6 +350,7 @@ class Simulator:
             acc=tr.macc,
             tau_ext_ref=tr.mref if self._ref_joints.any() else None,
             truth=TrueState(q=tr.tq, dq=tr.tdq, ddq=tr.tddq, theta=tr.ttheta, tau_ext=tr.text),
+            gyro=tr.mgyro if self._gyro_out.size else None,
         )
         meta: dict[str, object] = {
             "robot": robot.config.name,
@@ -341,6 +370,7 @@ class SimTrace:
         self.ttheta, self.tdtheta, self.text = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
         self.mq, self.mtheta, self.mtau = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
         self.macc = np.empty((N, ns, 3))
+        self.mgyro = np.full((N, ns, 3), np.nan)  # rows of sensors without a gyro stay NaN
         self.mref = np.full((N, n), np.nan)
         self.applied = np.empty((N, n))
         self.contact_force = np.zeros((N, n_contacts))
