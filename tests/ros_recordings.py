@@ -62,6 +62,9 @@ def rig_messages(
             its own header stamp: out-of-order stamps, as a recorder with two queues makes).
         duplicate_imu: tick indices whose Imu message is recorded twice.
         joint_every: publish /joint_states every n-th tick.
+
+    A log with gyro columns puts them in the Imu's ``angular_velocity`` in deg/s (zeros
+    otherwise).
     """
     drop = drop or {}
     stamps = [BASE_NS + round(t * 1e9) for t in log.t]
@@ -93,12 +96,13 @@ def rig_messages(
                 })
             )  # fmt: skip
         a = log.acc[k, 0]
+        w = np.degrees(log.gyro[k, 0]) if log.gyro is not None else np.zeros(3)
         if np.all(np.isfinite(a)) and k % imu_every == 0 and alive("/imu", k):
             imu = Message("/imu", "sensor_msgs/msg/Imu", imu_log_time[k], {
                 "header": _header(ns, "acc"),
                 "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
                 "orientation_covariance": [-1.0] + [0.0] * 8,
-                "angular_velocity": {"x": 0.0, "y": 0.0, "z": 0.0},
+                "angular_velocity": {"x": w[0], "y": w[1], "z": w[2]},
                 "angular_velocity_covariance": [0.0] * 9,
                 "linear_acceleration": {"x": a[0] / G0, "y": a[1] / G0, "z": a[2] / G0},
                 "linear_acceleration_covariance": [0.0] * 9,

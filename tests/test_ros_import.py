@@ -541,3 +541,28 @@ def test_a_glitch_and_a_unit_mistake_in_a_recording_reach_the_estimator_checks(
     err = capsys.readouterr().err
     assert "log_g.csv: acc.acc.x/y/z: the median magnitude is" in err
     assert "look like they are in g; multiply them by 9.80665" in err
+
+
+def test_imu_angular_velocity_to_gyro_columns(tmp_path):
+    """sensor_msgs/Imu angular_velocity (recorded in deg/s) → gyro.<sensor>.x|y|z with a
+    ``gyros:`` entry in the mapping; without one the log has no gyro columns."""
+    from sea_multilink.config import load_config, with_gyros
+
+    robot = SeaRobot(with_gyros(load_config("paper_rig"), {"noise": 0.01, "range": 35.0}))
+    sc = dataclasses.replace(seven_stage(robot), duration=3.0)
+    log = run_scenario(robot, sc, seed=2).log
+    assert log.gyro is not None and np.nanmax(np.abs(log.gyro)) > 0.1  # it moves
+    rec = record(tmp_path, rig_messages(log))
+    mapping = copy.deepcopy(MAP)
+    mapping["gyros"] = {"acc": {"topic": "/imu", "frame_id": "acc", "unit": "deg/s"}}
+    path = tmp_path / "map.yaml"
+    path.write_text(yaml.safe_dump(mapping))
+    got = import_recording(rec, robot, path).log
+    assert got.gyro is not None
+    np.testing.assert_array_equal(np.isnan(got.gyro), np.isnan(log.gyro))
+    np.testing.assert_allclose(got.gyro, log.gyro, rtol=1e-14, atol=1e-14)
+    assert import_recording(rec, robot, MAP_FILE).log.gyro is None
+    mapping["gyros"] = {"imu9": {"topic": "/imu"}}
+    path.write_text(yaml.safe_dump(mapping))
+    with pytest.raises(MappingError, match=r"imu9.*not in the robot"):
+        import_recording(rec, robot, path)

@@ -187,12 +187,17 @@ def import_recording(
     J, S = robot.n, len(robot.sensor_names)
     q, theta, tau_m = (np.empty((N, J)) for _ in range(3))
     acc = np.full((N, S, 3), np.nan)
+    gyro = np.full((N, S, 3), np.nan)
+    has_gyro = False
     ref_arr = np.full((N, J), np.nan)
     has_ref = False
     for ch in channels:
         a = arrays[ch.column]
         if ch.kind == "acc":
             acc[:, ch.index] = a
+        elif ch.kind == "gyro":
+            gyro[:, ch.index] = a
+            has_gyro = True
         elif ch.kind == "tau_ext_ref":
             ref_arr[:, ch.index] = a
             has_ref = True
@@ -207,6 +212,7 @@ def import_recording(
         tau_m=tau_m,
         acc=acc,
         tau_ext_ref=ref_arr if has_ref else None,
+        gyro=gyro if has_gyro else None,
     )
     k0 = min(a for a, _ in ends.values())
     k1 = max(b for _, b in ends.values())

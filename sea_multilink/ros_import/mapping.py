@@ -42,6 +42,7 @@ __all__ = ["G0", "Channel", "ImportMapping", "load_mapping", "parse_mapping", "r
 G0 = 9.80665
 _ANGLE_UNITS = {"rad": 1.0, "deg": 3.141592653589793 / 180.0}
 _ACC_UNITS = {"m/s^2": 1.0, "g": G0}
+_GYRO_UNITS = {"rad/s": 1.0, "deg/s": 3.141592653589793 / 180.0}
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 
 
@@ -123,6 +124,12 @@ class AccSource(_Source):
     unit: Literal["m/s^2", "g"] = "m/s^2"
 
 
+class GyroSource(_Source):
+    """A gyroscope: a 3-vector field (default ``angular_velocity`` of an Imu)."""
+
+    unit: Literal["rad/s", "deg/s"] = "rad/s"
+
+
 def _form(value: Any) -> str | None:
     """A joint group is one source for every joint (it has a ``topic``) or one per joint."""
     if isinstance(value, dict):
@@ -159,6 +166,9 @@ class ImportMapping(_Frozen):
     theta: AngleSpec = Field(description="motor encoders")
     tau_m: TorqueSpec = Field(description="motor torques")
     accelerometers: dict[str, AccSource] = Field(default_factory=dict)
+    gyros: dict[str, GyroSource] = Field(
+        default_factory=dict, description="optional: the gyro of an IMU, by its sensor name"
+    )
     tau_ext_ref: dict[str, RefSource] = Field(default_factory=dict)
     path: Path | None = Field(None, exclude=True)
 
@@ -268,7 +278,7 @@ class Channel:
     Attributes:
         column: the log column (``q.joint``) or, for an accelerometer, its prefix
             (``acc.acc``: the columns are ``.x``, ``.y``, ``.z``).
-        kind: ``q``, ``theta``, ``tau_m``, ``tau_ext_ref`` or ``acc``.
+        kind: ``q``, ``theta``, ``tau_m``, ``tau_ext_ref``, ``acc`` or ``gyro``.
         index: the joint's (or sensor's) index in the robot's order.
         key: the mapping key that defines it (for messages), e.g. ``theta.joint``.
         topic, field, frame_id, stamp: as in the mapping (field None: the type's default).
@@ -375,6 +385,12 @@ def resolve_channels(m: ImportMapping, robot: SeaRobot) -> list[Channel]:
         channels.append(
             _channel(m, f"acc.{s}", "acc", i, f"accelerometers.{s}", a, None, None, factor)
         )
+    _unknown(m, "gyros", m.gyros, sensors, "accelerometer")
+    for i, s in enumerate(sensors):
+        if s in m.gyros:
+            g = m.gyros[s]
+            factor = g.scale * _GYRO_UNITS[g.unit]
+            channels.append(_channel(m, f"gyro.{s}", "gyro", i, f"gyros.{s}", g, None, None, factor))
     _unknown(m, "tau_ext_ref", m.tau_ext_ref, joints, "joint")
     for i, j in enumerate(joints):
         if j in m.tau_ext_ref:

@@ -5,7 +5,7 @@ sqlite3 ``.db3`` or ``.mcap`` storage) and a plain ``.mcap`` file (ROS 2 ``ros2m
 ``ros2idl`` schemas, CDR messages; what ``ros2 bag record -s mcap``, Foxglove and
 ``mcap-ros2-support`` write). Messages are deserialised once per message; each channel then
 takes its number from the message (a dotted field; a JointState element by name, an array
-element by index; an Imu's ``linear_acceleration`` as three numbers).
+element by index; an Imu's ``linear_acceleration`` or ``angular_velocity`` as three numbers).
 
 Time of a sample: ``header.stamp`` [ns] (``stamp: header``) or the recording's log time [ns]
 (``stamp: log``, for messages without a header such as Float64MultiArray).
@@ -37,7 +37,7 @@ _VECTOR3 = "geometry_msgs/msg/Vector3"
 _HEADER = "std_msgs/msg/Header"
 _DEFAULT_FIELD = {
     "sensor_msgs/msg/JointState": {"q": "position", "theta": "position", "tau_m": "effort"},
-    "sensor_msgs/msg/Imu": {"acc": "linear_acceleration"},
+    "sensor_msgs/msg/Imu": {"acc": "linear_acceleration", "gyro": "angular_velocity"},
 }
 
 
@@ -115,16 +115,17 @@ def _extractor(
     """A function message -> raw number(s) for ``ch`` (None when the message lacks the
     element); MappingError when the message type has no such field."""
     fields = _fields(fielddefs, msgtype, Nodetype)
-    want = "vector3" if ch.kind == "acc" else ("scalar", "sequence")
+    vector = ch.kind in ("acc", "gyro")
+    want = "vector3" if vector else ("scalar", "sequence")
     usable = sorted(p for p, s in fields.items() if s in want)
     path = ch.field or _DEFAULT_FIELD.get(msgtype, {}).get(ch.kind)
     if path is None:
         scalars = sorted(p for p, s in fields.items() if s == "scalar")
-        if ch.kind != "acc" and "data" in fields:
+        if not vector and "data" in fields:
             path = "data"
-        elif ch.kind != "acc" and len(scalars) == 1:
+        elif not vector and len(scalars) == 1:
             path = scalars[0]
-    what = "a 3-vector (x, y, z)" if ch.kind == "acc" else "a number or an array of numbers"
+    what = "a 3-vector (x, y, z)" if vector else "a number or an array of numbers"
     if path is None or fields.get(path) not in want:
         given = f"value {path!r} is not {what} of {msgtype}" if path else "no field given and "
         if not path:
@@ -346,7 +347,7 @@ def _read(
         s = streams[key]
         vals = raw[ch.column]
         n_missing = sum(v is None for v in vals)
-        width = 3 if ch.kind == "acc" else None
+        width = 3 if ch.kind in ("acc", "gyro") else None
         nan = (np.nan,) * 3 if width else np.nan
         arr = np.array([nan if v is None else v for v in vals], dtype=np.float64)
         arr = arr.reshape(len(vals), 3) if width else arr.reshape(len(vals))
