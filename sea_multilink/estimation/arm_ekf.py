@@ -10,14 +10,17 @@ delivered a usable sample, masked exactly as the per-joint bank masks them
 (:func:`~sea_multilink.estimation.kernels.assemble`: no sample, non-finite, saturated). The
 accelerometers' h(x) and H = ∂h/∂x are those of the whole tree
 (:class:`sea_multilink.sensors.accel_model.TreeAccelModel`): a sensor on link i also
-informs every joint upstream of i. Update: Joseph's form, P = (I - K H) P (I - K H)ᵀ + K R Kᵀ,
+informs every joint upstream of i. Gyroscopes, where the robot has them, add three rows
+each (:class:`sea_multilink.sensors.gyro_model.TreeGyroModel`: h = R_Sᵀ ω_link + b, H on
+the upstream joints' q and q̇), masked the same way and read as of now (the delay model,
+``delays``, is the accelerometers' only). Update: Joseph's form, P = (I - K H) P (I - K H)ᵀ + K R Kᵀ,
 then symmetrised (P stays symmetric positive definite), taken as scalar steps, which with a
 diagonal R equal the batch update (:func:`~sea_multilink.estimation.kernels.joseph_update`).
 
 Diagnostics of the last update: the NIS per joint (over that joint's encoder
 and the sensors on its link, with the marginal innovation covariance of those entries: a χ²
 with ``n_used`` degrees of freedom, so the same figure as the bank's), and the NIS per sensor
-(``nis_encoder`` (n,), ``nis_accel`` (n_sensors,)).
+(``nis_encoder`` (n,), ``nis_accel`` (n_sensors,), ``nis_gyro`` (n_gyros,)).
 
 With ``record=True`` the forward pass keeps what Rauch–Tung–Striebel smoothing needs
 (:meth:`smooth`) in memory that grows with the log's length only by its measurements (z and
@@ -42,6 +45,7 @@ from numpy.typing import NDArray
 from sea_multilink.estimation import kernels
 from sea_multilink.estimation.ekf import delay_groups, discretise
 from sea_multilink.sensors.accel_model import TreeAccelModel
+from sea_multilink.sensors.gyro_model import TreeGyroModel
 
 FloatArray = NDArray[np.float64]
 
@@ -62,6 +66,9 @@ class ArmEKF:
             (``ekf.backshift``). Default: none (every reading taken as of now).
         block: ticks between the checkpoints of a recorded pass (memory against the block's
             replay; module docstring).
+        gyro: the whole-tree gyro model, or None (no gyros: the filter is exactly the
+            accelerometer-only one). gyro_row, gyro_col: each gyro's row and first column of
+            its axes in the layout (columns the accelerometers do not use).
     """
 
     def __init__(
@@ -75,6 +82,9 @@ class ArmEKF:
         record: bool = False,
         block: int = 1024,
         delays: FloatArray | None = None,
+        gyro: TreeGyroModel | None = None,
+        gyro_row: NDArray[np.int64] | None = None,
+        gyro_col: NDArray[np.int64] | None = None,
     ):
         n, m = R.shape
         self.n, self.m, N = n, m, 4 * n
@@ -95,6 +105,17 @@ class ArmEKF:
         k = len(joint)
         self.delays = np.zeros(k) if delays is None else np.asarray(delays, float).reshape(k)
         Phi, delay_group = delay_groups(self.delays)
+        self.gyro = gyro
+        if gyro is not None:
+            assert gyro_row is not None and gyro_col is not None
+            gyro_args = (*gyro.kernel_args, gyro_row, gyro_col)
+        else:  # no gyros: empty arrays of the kernel's types (gyro_rows returns at once)
+            none_i = np.zeros(0, dtype=np.int64)
+            gyro_row = gyro_col = none_i
+            gyro_args = (
+                *tree.kernel_args[:15], none_i, np.zeros((0, 3, 3)), np.zeros((0, 3)),
+                np.zeros((0, 3)), np.zeros((0, 3, 3, n)), none_i, none_i,
+            )  # fmt: skip
         self._model = (
             *tree.kernel_args,
             col,
@@ -102,6 +123,7 @@ class ArmEKF:
             delay_group,
             np.zeros_like(tree.h),
             np.zeros_like(tree.H),
+            gyro_args,
         )
         self.x = np.zeros((n, 4))  # (q, q̇, q̈, q⃛) per joint, always updated in place
         self.P = np.zeros((N, N))
@@ -110,18 +132,21 @@ class ArmEKF:
         self._H = np.zeros((n, m, N))
         for j in range(n):
             self._H[j, 0, 4 * j] = 1.0
-        # entry -> sensor group: 0..n-1 encoders, n + k accelerometer k
+        # entry -> sensor group: 0..n-1 encoders, n + k accelerometer k, n + k_acc + s gyro s
         group = np.full((n, m), -1, dtype=np.int64)
         group[:, 0] = np.arange(n)
         for k, (j, c) in enumerate(zip(joint, col, strict=True)):
             group[j, c : c + 3] = n + k
+        for s, (j, c) in enumerate(zip(gyro_row, gyro_col, strict=True)):
+            group[j, c : c + 3] = n + len(joint) + s
         self._group = group.ravel()
         self._row_joint = np.repeat(np.arange(n), m)
         self.nis = np.zeros(n)
         self.n_used = np.zeros(n, dtype=np.int64)
-        self._nis_groups = np.zeros(n + len(joint))
+        self._nis_groups = np.zeros(n + len(joint) + len(gyro_row))
         self.nis_encoder = self._nis_groups[:n]  # views: the update writes _nis_groups
-        self.nis_accel = self._nis_groups[n:]
+        self.nis_accel = self._nis_groups[n : n + len(joint)]
+        self.nis_gyro = self._nis_groups[n + len(joint) :]
         self.record = record
         self.block = int(block)
         # the recorded pass: every tick's z and mask; (tick, x, P) before each block's first

@@ -46,11 +46,12 @@ from sea_multilink.estimation.torque_estimators import (
     TorqueEstimatorInfo,
     TorqueInputs,
 )
-from sea_multilink.inputs.gating import InputGate, saturation_threshold
+from sea_multilink.inputs.gating import SATURATION_MARGIN, InputGate, saturation_threshold
 from sea_multilink.log import SeaLog
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors.accel_model import SensorGeometry, TreeAccelModel
+from sea_multilink.sensors.gyro_model import GyroGeometry, TreeGyroModel
 from sea_multilink.sensors.lowpass import reading_delays
 
 FloatArray = NDArray[np.float64]
@@ -191,16 +192,39 @@ class OnlineEstimator:
         cols = (self._col[:, None] + np.arange(3)).ravel()
         self.sweeps = min(self.settings.sweeps, _tree_depth(robot))
         accs = robot.config.accelerometers
+        arm = self.settings.filter == "arm"
+        # the gyros (arm filter only; the bank reads the accelerometers alone): three more
+        # columns each on the row of its IMU's joint, after that row's accelerometer columns
+        gyro_geom = GyroGeometry.from_robot(robot)
+        if not arm:
+            gyro_geom = GyroGeometry(
+                gyro_geom.sensor[:0], gyro_geom.joint[:0], gyro_geom.R0[:0], gyro_geom.bias[:0]
+            )
+        self._gyro_sensor = gyro_geom.sensor
+        self._gyro_row = self.geometry.joint[gyro_geom.sensor]
+        g_slots = np.zeros(len(self._gyro_row), dtype=np.int64)
+        g_count = np.zeros(n, dtype=np.int64)
+        for s, j in enumerate(self._gyro_row):
+            g_slots[s], g_count[j] = g_count[j], g_count[j] + 1
+        self._gyro_col = self.m + 3 * g_slots
+        self.m += 3 * int(g_count.max(initial=0))
+        gyros = [accs[k].gyro for k in gyro_geom.sensor]
+        self._gyro_sat = np.repeat(
+            [g.range * (1.0 - SATURATION_MARGIN) - 0.5 * g.resolution for g in gyros if g], 3
+        ).reshape(len(gyros), 3)
         R = np.ones((n, self.m))  # unused slots: any positive variance
         R[:, 0] = robot.link_encoder_step**2 / 12.0
         acc_var = np.array([a.noise**2 + a.resolution**2 / 12.0 for a in accs])
-        arm = self.settings.filter == "arm"
         if self.settings.offset == "measured" and not arm:
             # a_P then carries the upstream sensor's white noise into this joint's model
             # (isotropic, so rotations keep it): add it to the measurement's variance.
             up = self.offsets.upstream_sensor[self.geometry.joint]
             acc_var = acc_var + np.where(up >= 0, acc_var[np.maximum(up, 0)], 0.0)
         R[rows, cols] = np.repeat(acc_var, 3)
+        gyro_var = np.array([g.noise**2 + g.resolution**2 / 12.0 for g in gyros if g])
+        R[np.repeat(self._gyro_row, 3), (self._gyro_col[:, None] + np.arange(3)).ravel()] = (
+            np.repeat(gyro_var, 3)
+        )
         # an axis within SATURATION_MARGIN of its range is saturated (inputs/gating.py)
         self._sat = np.repeat(saturation_threshold(robot), 3).reshape(k, 3)
         self.gate = InputGate(robot)
@@ -215,9 +239,11 @@ class OnlineEstimator:
         self.delays = reading_delays(accs, Ts) if self.settings.sensor_delay else np.zeros(k)
         if arm:
             tree = TreeAccelModel(robot, self.geometry)
+            gyro = TreeGyroModel(robot, gyro_geom) if len(gyro_geom.sensor) else None
             self.arm = ArmEKF(
                 Ts, self.settings.jerk_psd, R, tree, self.geometry.joint, self._col,
-                record=record, delays=self.delays,
+                record=record, delays=self.delays, gyro=gyro, gyro_row=self._gyro_row,
+                gyro_col=self._gyro_col,
             )  # fmt: skip
         if record and self.arm is None:
             raise InputError("smoothing needs the arm filter (estimation.filter: arm)")
@@ -307,19 +333,27 @@ class OnlineEstimator:
         (a missing or gated θ holds the previous one)."""
         return self.inputs.theta
 
-    def _measurements(self, meas: Measurement) -> None:
+    def _measurements(self, meas: Measurement, gyro: FloatArray | None) -> None:
         kernels.assemble(
             meas.q, meas.acc, self.geometry.joint, self._col, self._sat, self._z, self._used,
             self.rejected, self.saturated,
         )  # fmt: skip
+        if gyro is not None and len(self._gyro_sensor):
+            kernels.gyro_entries(
+                gyro, self._gyro_sensor, self._gyro_row, self._gyro_col, self._gyro_sat,
+                self._z, self._used, self.rejected, self.saturated,
+            )  # fmt: skip
 
     def step(self, meas: Measurement) -> Estimate:
         """Process one tick; returns the (reused) :class:`Estimate`.
 
         Impossible inputs are gated first (:class:`~sea_multilink.inputs.gating.InputGate`):
         the filters predict through them as through a missing sample. When an encoder comes
-        back after a long gated stretch, every filter restarts from the encoders.
+        back after a long gated stretch, every filter restarts from the encoders. The gyros
+        (``meas.gyro``, arm filter only) are not gated: their saturated and non-finite axes
+        are left out as the accelerometers' are.
         """
+        gyro = meas.gyro
         meas = self.gate.apply(meas)
         if self.gate.restart and self._started:
             self._restart()
@@ -327,7 +361,7 @@ class OnlineEstimator:
         if not self._started:
             self._initialise(meas)
         robot, out = self.robot, self.out
-        self._measurements(meas)
+        self._measurements(meas, gyro)
         self.rejected -= self.gate.q_gated  # gated, not non-finite: counted by the gate
         x = self._step_arm() if self.arm is not None else self._step_bank(meas)
         out.t = meas.t
@@ -427,7 +461,10 @@ def measurements_of(log: SeaLog) -> Callable[[int], Measurement]:
     """A function giving the :class:`Measurement` of tick k of a log (one reused object)."""
     n = log.n_joints
     ref = log.tau_ext_ref if log.tau_ext_ref is not None else np.full((log.n_ticks, n), np.nan)
-    meas = Measurement(0.0, np.zeros(n), np.zeros(n), np.zeros((log.n_sensors, 3)), np.zeros(n))
+    gyro = None if log.gyro is None else np.zeros((log.n_sensors, 3))
+    meas = Measurement(
+        0.0, np.zeros(n), np.zeros(n), np.zeros((log.n_sensors, 3)), np.zeros(n), gyro
+    )
 
     def at(k: int) -> Measurement:
         meas.t = float(log.t[k])
@@ -437,6 +474,8 @@ def measurements_of(log: SeaLog) -> Callable[[int], Measurement]:
             log.acc[k],
             ref[k],
         )
+        if meas.gyro is not None:
+            meas.gyro[:] = log.gyro[k]  # type: ignore[index]
         return meas
 
     return at

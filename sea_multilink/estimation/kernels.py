@@ -18,7 +18,13 @@ from numba import njit
 
 import sea_multilink.compiled  # noqa: F401  (numba's cache directory, before any @njit)
 from sea_multilink.estimation.observer_kernels import differentiation_tick
-from sea_multilink.sensors.kernels import _mv, _one_sensor, offsets, tree_specific_force
+from sea_multilink.sensors.kernels import (
+    _mv,
+    _one_sensor,
+    offsets,
+    tree_angular_velocity,
+    tree_specific_force,
+)
 
 
 @njit(cache=True, inline="always")
@@ -79,13 +85,22 @@ def assemble(q, acc, joint, col, sat, z, used, rejected, saturated):  # type: ig
             used[i, 0] = True
         else:
             rejected[i] += 1
-    for k in range(len(joint)):
-        j = joint[k]
-        if np.isnan(acc[k, 0]) and np.isnan(acc[k, 1]) and np.isnan(acc[k, 2]):
+    sensor_entries(acc, joint, col, sat, z, used, rejected, saturated)
+
+
+@njit(cache=True)
+def sensor_entries(readings, row, col, sat, z, used, rejected, saturated):  # type: ignore[no-untyped-def]
+    """The 3-axis readings (k, 3) into z (n, m) at row[k], columns col[k]:col[k]+3, and their
+    mask: a NaN row is "no sample" (not counted); a non-finite axis is left out and counted
+    in ``rejected``, an axis at |v| >= sat[k] in ``saturated`` (per row). The accelerometers'
+    (:func:`assemble`) and the gyros' (:func:`gyro_entries`) masking, one implementation."""
+    for k in range(len(row)):
+        j = row[k]
+        if np.isnan(readings[k, 0]) and np.isnan(readings[k, 1]) and np.isnan(readings[k, 2]):
             continue  # no new sample this tick
         bad = False
         for r in range(3):
-            v = acc[k, r]
+            v = readings[k, r]
             z[j, col[k] + r] = v
             if not np.isfinite(v):
                 bad = True
@@ -565,14 +580,15 @@ def arm_measurement(x, model, h, H):  # type: ignore[no-untyped-def]
     ``TreeAccelModel.evaluate``) at the time its reading describes, x̃ = Φ_g x with
     Φ_g = ``ekf.backshift(d_g)`` for the sensor's delay group g (latency and filter,
     ``sensors.lowpass.reading_delay``; Φ = I: no delay), and H = ∂h/∂x̃ Φ_g (the jerk column
-    then enters). The encoders are read now: h = q.
+    then enters). The encoders are read now: h = q. Then the gyros' rows (:func:`gyro_rows`,
+    as of now; none when the robot has no gyros).
 
     model: ``TreeAccelModel.kernel_args`` followed by (col, Φ (G, 4, 4), the sensors' delay
-    group (k,), h and H scratch like the tree model's own).
+    group (k,), h and H scratch like the tree model's own, :func:`gyro_rows`'s model).
     """
     parent, XR, Xt, axis, g, none_i, none_33, none_3, no_acc = model[:9]
     w_P, dw_P, a_P, bw, bdw, bf, joint, p0, R0, bias, h_tree, H_tree = model[9:21]
-    col, Phi, delay_group, h_g, H_g = model[21:]
+    col, Phi, delay_group, h_g, H_g, gyro = model[21:]
     n, k, G = len(x), len(joint), len(Phi)
     xs = np.empty((n, 3))
     for gi in range(G):
@@ -609,3 +625,51 @@ def arm_measurement(x, model, h, H):  # type: ignore[no-untyped-def]
                 v0, v1, v2 = row[4 * i], row[4 * i + 1], row[4 * i + 2]
                 for c2 in range(4):
                     row[4 * i + c2] = v0 * F[0, c2] + v1 * F[1, c2] + v2 * F[2, c2]
+    gyro_rows(x, gyro, h, H)
+
+
+@njit(cache=True)
+def gyro_entries(gyro, sensor, row, col, sat, z, used, rejected, saturated):  # type: ignore[no-untyped-def]
+    """The gyros' readings into the arm filter's z and mask (after :func:`assemble`): gyro s
+    reads row sensor[s] of ``gyro`` (n_sensors, 3) [rad/s] and fills row[s], columns
+    col[s]:col[s]+3, masked as the accelerometers are (:func:`sensor_entries`)."""
+    readings = np.empty((len(sensor), 3))
+    for s in range(len(sensor)):
+        readings[s] = gyro[sensor[s]]
+    sensor_entries(readings, row, col, sat, z, used, rejected, saturated)
+
+
+@njit(cache=True)
+def gyro_rows(x, model, h, H):  # type: ignore[no-untyped-def]
+    """The gyros' h and H = ∂h/∂x in the arm filter's layout, at the prior x (n, 4): the
+    whole-tree gyro model (:func:`~sea_multilink.sensors.kernels.offsets` in model mode,
+    then :func:`~sea_multilink.sensors.kernels.tree_angular_velocity`, as
+    ``TreeGyroModel.evaluate``) read as of now (no delay model); gyro s fills row[s],
+    columns col[s]:col[s]+3 of h (n, m) and H (n, m, 4n), its ∂/∂(q, q̇) of joint i at
+    4i, 4i+1 (the q̈ and jerk columns 0).
+
+    model: (parent, XR, Xt, axis, g, none_i, none_33, none_3, no_acc, w_P, dw_P, a_P,
+    body ω, ω̇, f, the gyros' body joint, R0, bias, h_g (s, 3), H_g (s, 3, 3, n), row, col).
+    """
+    parent, XR, Xt, axis, g, none_i, none_33, none_3, no_acc = model[:9]
+    w_P, dw_P, a_P, bw, bdw, bf, joint, R0, bias, h_g, H_g, row, col = model[9:]
+    if len(joint) == 0:
+        return
+    n = len(x)
+    xs = np.empty((n, 3))
+    for i in range(n):
+        for c in range(3):
+            xs[i, c] = x[i, c]
+    offsets(
+        parent, XR, Xt, axis, g, xs, False, none_i, none_33, none_3, none_3, no_acc, w_P,
+        dw_P, a_P, bw, bdw, bf,
+    )  # fmt: skip
+    tree_angular_velocity(parent, XR, axis, xs, bw, joint, R0, bias, h_g, H_g, True)
+    for s in range(len(joint)):
+        j, c0 = row[s], col[s]
+        for r in range(3):
+            h[j, c0 + r] = h_g[s, r]
+            for i in range(n):
+                for c in range(3):
+                    H[j, c0 + r, 4 * i + c] = H_g[s, r, c, i]
+                H[j, c0 + r, 4 * i + 3] = 0.0

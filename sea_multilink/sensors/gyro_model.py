@@ -85,6 +85,18 @@ class TreeGyroModel:
         self._none_i, self._none_33 = np.full(n, -1, dtype=np.int64), np.zeros((n, 3, 3))
         self._none_3, self._no_acc = np.zeros((n, 3)), np.zeros((0, 3))
 
+    @property
+    def kernel_args(self) -> tuple[object, ...]:
+        """What :meth:`evaluate` passes the kernels besides x, in the order of
+        :func:`sea_multilink.estimation.kernels.gyro_rows`'s ``model`` (the model's own
+        arrays, only ever updated in place; h and H last), for compiled callers."""
+        tr, g, body = self.tree, self.geometry, self._body
+        return (
+            tr.parent, tr.XR, tr.Xt, tr.axis, tr.g, self._none_i, self._none_33, self._none_3,
+            self._no_acc, self._w_P, self._dw_P, self._a_P, body[0], body[1], body[2], g.joint,
+            g.R0, g.bias, self.h, self.H,
+        )  # fmt: skip
+
     def evaluate(self, x: FloatArray, jacobian: bool = True) -> tuple[FloatArray, FloatArray]:
         """Predicted readings and (if ``jacobian``) their Jacobian at the joint states x
         (n, ≥2): columns q [rad], q̇ [rad/s] (a q̈ column is ignored).
