@@ -41,7 +41,7 @@ def test_gyro_bias_recovered_mid_motion(swing, sensor):
     err = np.abs(est.bias - BIAS[k])
     assert np.all(err < 4 * est.std_error + 1e-3), (err, est.std_error)
     assert np.all(est.std_error < 0.004)
-    assert np.all((0.8 < est.spec_ratio) & (est.spec_ratio < 1.3)), est.spec_ratio
+    assert np.all((est.spec_ratio > 0.8) & (est.spec_ratio < 1.3)), est.spec_ratio
     assert est.left_out["edge"] > 0 and est.n_used > 1000
     assert gyro_fit_error(est) is None
 

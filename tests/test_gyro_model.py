@@ -40,12 +40,17 @@ def test_model_equals_pinocchio_frame_velocity(robot):
     for _ in range(8):
         q, dq = _random_state(robot, rng)
         pin.forwardKinematics(robot.model, data, q, dq)
-        truth = np.array(
-            [
-                pin.getFrameVelocity(robot.model, data, robot.sensor_frame_ids[k], pin.LOCAL).angular
-                for k in geom.sensor
-            ]
-        ) + geom.bias
+        truth = (
+            np.array(
+                [
+                    pin.getFrameVelocity(
+                        robot.model, data, robot.sensor_frame_ids[k], pin.LOCAL
+                    ).angular
+                    for k in geom.sensor
+                ]
+            )
+            + geom.bias
+        )
         h, _ = model.evaluate(np.column_stack([q, dq]), jacobian=False)
         np.testing.assert_allclose(h, truth, atol=1e-12)
         np.testing.assert_allclose(model.evaluate(np.column_stack([q, dq]))[0], truth, atol=1e-12)

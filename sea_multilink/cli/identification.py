@@ -24,8 +24,8 @@ from sea_multilink.errors import IdentificationError, InputError
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import (
     calibrate_sensor,
-    gyro_fit_error,
     fit_quality_error,
+    gyro_fit_error,
     identify_dynamics,
 )
 from sea_multilink.identification.results import default_result_path

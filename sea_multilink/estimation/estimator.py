@@ -333,7 +333,7 @@ class OnlineEstimator:
         (a missing or gated θ holds the previous one)."""
         return self.inputs.theta
 
-    def _measurements(self, meas: Measurement, gyro: FloatArray | None) -> None:
+    def _measurements(self, meas: Measurement, gyro: FloatArray | None = None) -> None:
         kernels.assemble(
             meas.q, meas.acc, self.geometry.joint, self._col, self._sat, self._z, self._used,
             self.rejected, self.saturated,

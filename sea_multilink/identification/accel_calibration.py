@@ -670,9 +670,7 @@ def calibrate_gyro(
     model = TreeGyroModel(robot, one)
     X = np.stack([q, dq], axis=2)
     w_body = np.array([model.evaluate(x, jacobian=False)[0][0].copy() for x in X])  # (N, 3)
-    w_body = filter_settled(
-        w_body, discrete_lowpass(g_cfg.bandwidth, g_cfg.filter_order, Ts)
-    )
+    w_body = filter_settled(w_body, discrete_lowpass(g_cfg.bandwidth, g_cfg.filter_order, Ts))
     d = latency_ticks(g_cfg.latency, Ts)
     use = keep.use
     if d > 0:

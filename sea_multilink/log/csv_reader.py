@@ -316,7 +316,8 @@ def read_log(
         path: the CSV file.
         robot: check the columns against ``robot.joint_names`` and ``robot.sensor_names``
             (each joint needs q, theta, tau_m; each sensor x, y, z; gyro x, y, z are allowed
-            for any sensor, tau_ext_ref for any joint; nothing else), and the tick spacing against ``robot.config.Ts``. The
+            for any sensor, tau_ext_ref for any joint; nothing else), and the tick spacing
+            against ``robot.config.Ts``. The
             file's column order is free. Without a robot, joints and sensors are taken from the
             header in order of first appearance, and the spacing is checked against the median
             spacing.

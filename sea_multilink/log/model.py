@@ -310,9 +310,7 @@ class SeaLog:
             has_g = set(self.gyro_sensors)
             for s, name in enumerate(self.sensor_names):
                 if name in has_g:
-                    cols += [
-                        (f"gyro.{name}.{ax}", self.gyro[:, s, i]) for i, ax in enumerate(AXES)
-                    ]
+                    cols += [(f"gyro.{name}.{ax}", self.gyro[:, s, i]) for i, ax in enumerate(AXES)]
         if self.tau_ext_ref is not None:
             ref = set(self.ref_joints)
             cols += [
@@ -344,6 +342,7 @@ class SeaLog:
         span = f"[{self.t[0]:.6g}, {self.t[-1]:.6g}] s"
         return (
             f"SeaLog(n_ticks={self.n_ticks}, t={span}, joints={list(self.joint_names)}, "
-            f"sensors={list(self.sensor_names)}, gyros={list(self.gyro_sensors)}, ref_joints={list(self.ref_joints)}, "
+            f"sensors={list(self.sensor_names)}, gyros={list(self.gyro_sensors)}, "
+            f"ref_joints={list(self.ref_joints)}, "
             f"truth={self.truth is not None})"
         )

@@ -99,8 +99,9 @@ def columns_for(
         with_truth: add the five ``true.*`` groups for every joint.
         with_tau_d: the joints with a ``tau_d.<joint>`` column (written in joint order).
 
-    Order: t, q.*, theta.*, tau_m.*, acc.<sensor>.{x,y,z}, gyro.<sensor>.{x,y,z}, tau_ext_ref.*, tau_d.*, true.q.*,
-    true.dq.*, true.ddq.*, true.theta.*, true.tau_ext.* (joints and sensors in their order).
+    Order: t, q.*, theta.*, tau_m.*, acc.<sensor>.{x,y,z}, gyro.<sensor>.{x,y,z},
+    tau_ext_ref.*, tau_d.*, true.q.*, true.dq.*, true.ddq.*, true.theta.*, true.tau_ext.*
+    (joints and sensors in their order).
     """
     if isinstance(robot_or_joints, RobotLike):
         if sensors is not None:

@@ -155,13 +155,12 @@ def apply_calibration(
         mount = XyzRpyMount(xyz=tuple(s["mount"]["xyz"]), rpy=tuple(s["mount"]["rpy"]))
         obs = s.get("bias_observable", [True] * 3)
         bias = tuple(float(s["bias"][i]) if obs[i] else float(a.bias[i]) for i in range(3))
-        update: dict[str, object] = {"mount": mount, "bias": bias}
+        acc_update: dict[str, object] = {"mount": mount, "bias": bias}
         g = s.get("gyro")
         if a.gyro is not None and isinstance(g, dict) and "bias" in g:
-            update["gyro"] = a.gyro.model_copy(
-                update={"bias": tuple(float(v) for v in g["bias"])}
-            )
-        accs.append(a.model_copy(update=update))
+            g_bias = tuple(float(v) for v in g["bias"])
+            acc_update["gyro"] = a.gyro.model_copy(update={"bias": g_bias})
+        accs.append(a.model_copy(update=acc_update))
     link = dyn.get("link_parameters") if dyn else None
     pi = np.asarray(link, float) if link else None
     info = CalibrationInfo(

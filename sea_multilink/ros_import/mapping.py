@@ -390,7 +390,9 @@ def resolve_channels(m: ImportMapping, robot: SeaRobot) -> list[Channel]:
         if s in m.gyros:
             g = m.gyros[s]
             factor = g.scale * _GYRO_UNITS[g.unit]
-            channels.append(_channel(m, f"gyro.{s}", "gyro", i, f"gyros.{s}", g, None, None, factor))
+            channels.append(
+                _channel(m, f"gyro.{s}", "gyro", i, f"gyros.{s}", g, None, None, factor)
+            )
     _unknown(m, "tau_ext_ref", m.tau_ext_ref, joints, "joint")
     for i, j in enumerate(joints):
         if j in m.tau_ext_ref:
