@@ -1,27 +1,42 @@
 """Per-joint bank, arm filter and RTS smoother on the seven-stage run of each robot.
 
-    python benchmarks/compare_filters.py [ROBOT ...] [--jerk-psd Q]   (default: every bundled arm)
+    python benchmarks/compare_filters.py [ROBOT ...] [--jerk-psd Q] [--gyro-density D]
+                                         (default: every bundled arm)
 
 Prints, per robot, the table of docs/estimation.md (DE RMS / max, lag while pressing, false
 torque in free vibration, mean NIS against its 95 % band, wall time per tick) and the targets
 of the whole-arm estimation issue that the arm filter misses; exit code 1 if it misses any.
 ``--jerk-psd`` replaces the config's ``estimation.jerk_psd`` [rad²/s⁷] for every joint.
+``--gyro-density`` puts a gyro of that noise density [rad/s/√Hz] beside every accelerometer
+(std per sample D √(π f_c / 2) through its filter, bias ±``--gyro-bias`` rad/s per axis with
+random signs, seed 0; ±35 rad/s; the accelerometer's rate): the bank ignores it, the arm
+filter and the smoother read it.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
+import numpy as np
+
 from sea_multilink import SeaRobot, bundled_names, load_config
+from sea_multilink.config import with_gyros
 from sea_multilink.experiments.filter_comparison import compare_filters, format_rows, shortfalls
 
 
-def robot_of(name: str, jerk_psd: float | None) -> SeaRobot:
+def robot_of(
+    name: str, jerk_psd: float | None, gyro_density: float | None = None, gyro_bias: float = 0.01
+) -> SeaRobot:
     cfg = load_config(name)
     if jerk_psd is not None:
         est = cfg.estimation.model_copy(update={"jerk_psd": jerk_psd})
         cfg = cfg.model_copy(update={"estimation": est})
+    if gyro_density is not None and cfg.accelerometers:
+        std = gyro_density * math.sqrt(math.pi * cfg.accelerometers[0].bandwidth / 2.0)
+        signs = np.random.default_rng(0).choice([-1.0, 1.0], (len(cfg.accelerometers), 3))
+        cfg = with_gyros(cfg, {"noise": std, "range": 35.0}, bias=gyro_bias * signs)
     return SeaRobot(cfg)  # nominal: no calibration applied
 
 
@@ -29,12 +44,16 @@ def main(argv: list[str]) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("robots", nargs="*", help="bundled names or YAML files")
     p.add_argument("--jerk-psd", type=float, default=None)
+    p.add_argument("--gyro-density", type=float, default=None, help="[rad/s/√Hz]")
+    p.add_argument("--gyro-bias", type=float, default=0.01, help="[rad/s] per axis")
     args = p.parse_args(argv)
     arms = [n for n in bundled_names() if len(load_config(n).joints) > 1]  # not the rig
     missed = []
     for name in args.robots or arms:
-        rows = compare_filters(robot_of(name, args.jerk_psd))
+        rows = compare_filters(robot_of(name, args.jerk_psd, args.gyro_density, args.gyro_bias))
         psd = "" if args.jerk_psd is None else f", jerk_psd {args.jerk_psd:g}"
+        if args.gyro_density is not None:
+            psd += f", gyros {args.gyro_density:g} rad/s/√Hz, bias ±{args.gyro_bias:g} rad/s"
         print(f"#### {name}, seven-stage, seed 0{psd}\n")
         print(format_rows(rows))
         short = shortfalls(rows)

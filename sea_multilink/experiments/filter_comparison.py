@@ -62,8 +62,8 @@ def compare_filters(robot: SeaRobot, *, seed: int = 0) -> list[FilterRow]:
         est = estimate_log(robot, log, settings, smooth=name == "smoother")
         wall = (time.perf_counter() - start) / log.n_ticks
         # entries used per tick and joint (the NIS's degrees of freedom): the encoder and
-        # every finite accelerometer axis of that joint's sensors
-        n_used = _entries_used(robot, log)
+        # every finite accelerometer (and, for the arm filter, gyro) axis of its sensors
+        n_used = _entries_used(robot, log, gyros=kind == "arm")
         metrics = [r for r in evaluate(est, log, stages) if r.quantity == "tau_ext"]
         for j, joint in enumerate(robot.joint_names):
             r = next(m for m in metrics if m.joint == joint and m.method == "de")
@@ -85,11 +85,15 @@ def compare_filters(robot: SeaRobot, *, seed: int = 0) -> list[FilterRow]:
     return rows
 
 
-def _entries_used(robot: SeaRobot, log) -> np.ndarray:  # type: ignore[no-untyped-def]
-    """(N, n): encoder + finite accelerometer axes of each joint's own sensors, per tick."""
+def _entries_used(robot: SeaRobot, log, gyros: bool = False) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """(N, n): encoder + finite accelerometer axes of each joint's own sensors, per tick;
+    with ``gyros``, their configured gyros' finite axes too (the arm filter reads them)."""
     used = np.isfinite(log.q).astype(np.int64)
+    accs = robot.config.accelerometers
     for k, j in enumerate(robot.sensor_joint_index):
         used[:, j] += np.isfinite(log.acc[:, k, :]).sum(axis=1)
+        if gyros and log.gyro is not None and accs[k].gyro is not None:
+            used[:, j] += np.isfinite(log.gyro[:, k, :]).sum(axis=1)
     return used
 
 
