@@ -13,9 +13,10 @@ accelerometers' h(x) and H = ∂h/∂x are those of the whole tree
 informs every joint upstream of i. Gyroscopes, where the robot has them, add three rows
 each (:class:`sea_multilink.sensors.gyro_model.TreeGyroModel`: h = R_Sᵀ ω_link + b, H on
 the upstream joints' q and q̇), masked the same way and read as of now (the delay model,
-``delays``, is the accelerometers' only). Update: Joseph's form, P = (I - K H) P (I - K H)ᵀ + K R Kᵀ,
-then symmetrised (P stays symmetric positive definite), taken as scalar steps, which with a
-diagonal R equal the batch update (:func:`~sea_multilink.estimation.kernels.joseph_update`).
+``delays``, is the accelerometers' only). Update: Joseph's form,
+P = (I - K H) P (I - K H)ᵀ + K R Kᵀ, then symmetrised (P stays symmetric positive definite),
+taken as scalar steps, which with a diagonal R equal the batch update
+(:func:`~sea_multilink.estimation.kernels.joseph_update`).
 
 Diagnostics of the last update: the NIS per joint (over that joint's encoder
 and the sensors on its link, with the marginal innovation covariance of those entries: a χ²
