@@ -79,3 +79,55 @@ def test_gyro_bias_in_the_result_file_is_applied(swing, tmp_path):
     applied, _, _ = apply_calibration(cfg)
     assert applied.accelerometers[1].gyro.bias == tuple(res.gyro["bias"])
     assert applied.accelerometers[0].gyro.bias == (0.0, 0.0, 0.0)  # no file for it
+
+
+def test_cli_calibrate_prints_the_gyro_and_refuses_swapped_axes(swing, tmp_path, capsys):
+    """`sea-multilink calibrate` on a config with gyros: prints the gyro bias and its
+    residual against the spec, writes the gyro section; a log whose gyro axes are swapped
+    (x and y: a gyro mounted otherwise than its accelerometer) fails the guard."""
+    import argparse
+
+    import yaml
+
+    from sea_multilink.cli.identification import register
+    from sea_multilink.config import bundled_config_path
+    from sea_multilink.errors import IdentificationError
+    from sea_multilink.log import write_log
+    from sea_multilink.robot.calibration import read_result
+
+    _, log = swing
+    src = bundled_config_path("arm3")
+    raw = yaml.safe_load(src.read_text())
+    raw["urdf"] = str((src.parent / raw["urdf"]).resolve())
+    raw.pop("calibration", None)
+    for a in raw["accelerometers"]:
+        a["gyro"] = dict(SPEC)
+    cfg = tmp_path / "arm3_gyro.yaml"
+    cfg.write_text(yaml.safe_dump(raw))
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers(dest="command", required=True))
+    good, bad = tmp_path / "good.csv", tmp_path / "bad.csv"
+    write_log(good, log)
+    g = log.gyro.copy()
+    g[:, 1, [0, 1]] = g[:, 1, [1, 0]]
+    write_log(
+        bad, type(log)(**{**{f: getattr(log, f) for f in log.__dataclass_fields__}, "gyro": g})
+    )
+    out = tmp_path / "cal" / "acc_link2.yaml"
+    args = parser.parse_args(
+        ["calibrate", str(cfg), str(good), "--sensor", "acc_link2", "--out", str(out)]
+    )
+    assert args.func(args) == 0
+    text = capsys.readouterr().out
+    assert "gyro bias" in text and "x the spec's" in text and "rad/s" in text
+    data = read_result(out)
+    np.testing.assert_allclose(data["gyro"]["bias"], BIAS[1], atol=0.01)
+    assert data["gyro"]["fit_quality"]["passed"] is True
+    out2 = tmp_path / "cal2" / "acc_link2.yaml"
+    args = parser.parse_args(
+        ["calibrate", str(cfg), str(bad), "--sensor", "acc_link2", "--out", str(out2)]
+    )
+    with pytest.raises(IdentificationError, match="failed the fit-quality guard"):
+        args.func(args)
+    assert "gyro of 'acc_link2' does not fit its accelerometer's mount" in capsys.readouterr().err
+    assert read_result(out2)["gyro"]["fit_quality"]["passed"] is False
