@@ -107,15 +107,17 @@ class ArmEKF:
         self.delays = np.zeros(k) if delays is None else np.asarray(delays, float).reshape(k)
         Phi, delay_group = delay_groups(self.delays)
         self.gyro = gyro
+        # the gyros' own arrays only: the kinematic recursion's are the accelerometers'
+        # (model[:15] of arm_measurement), so a robot without gyros passes 7 empty arrays
         if gyro is not None:
             assert gyro_row is not None and gyro_col is not None
-            gyro_args = (*gyro.kernel_args, gyro_row, gyro_col)
+            gyro_args = (*gyro.kernel_args[15:], gyro_row, gyro_col)
         else:  # no gyros: empty arrays of the kernel's types (gyro_rows returns at once)
             none_i = np.zeros(0, dtype=np.int64)
             gyro_row = gyro_col = none_i
             gyro_args = (
-                *tree.kernel_args[:15], none_i, np.zeros((0, 3, 3)), np.zeros((0, 3)),
-                np.zeros((0, 3)), np.zeros((0, 3, 3, n)), none_i, none_i,
+                none_i, np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((0, 3)),
+                np.zeros((0, 3, 3, n)), none_i, none_i,
             )  # fmt: skip
         self._model = (
             *tree.kernel_args,

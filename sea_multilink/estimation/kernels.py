@@ -584,7 +584,7 @@ def arm_measurement(x, model, h, H):  # type: ignore[no-untyped-def]
     as of now; none when the robot has no gyros).
 
     model: ``TreeAccelModel.kernel_args`` followed by (col, Φ (G, 4, 4), the sensors' delay
-    group (k,), h and H scratch like the tree model's own, :func:`gyro_rows`'s model).
+    group (k,), h and H scratch like the tree model's own, :func:`gyro_rows`'s ``gyro``).
     """
     parent, XR, Xt, axis, g, none_i, none_33, none_3, no_acc = model[:9]
     w_P, dw_P, a_P, bw, bdw, bf, joint, p0, R0, bias, h_tree, H_tree = model[9:21]
@@ -625,7 +625,7 @@ def arm_measurement(x, model, h, H):  # type: ignore[no-untyped-def]
                 v0, v1, v2 = row[4 * i], row[4 * i + 1], row[4 * i + 2]
                 for c2 in range(4):
                     row[4 * i + c2] = v0 * F[0, c2] + v1 * F[1, c2] + v2 * F[2, c2]
-    gyro_rows(x, gyro, h, H)
+    gyro_rows(x, model[:15], gyro, h, H)
 
 
 @njit(cache=True)
@@ -640,7 +640,7 @@ def gyro_entries(gyro, sensor, row, col, sat, z, used, rejected, saturated):  # 
 
 
 @njit(cache=True)
-def gyro_rows(x, model, h, H):  # type: ignore[no-untyped-def]
+def gyro_rows(x, tree, gyro, h, H):  # type: ignore[no-untyped-def]
     """The gyros' h and H = ∂h/∂x in the arm filter's layout, at the prior x (n, 4): the
     whole-tree gyro model (:func:`~sea_multilink.sensors.kernels.offsets` in model mode,
     then :func:`~sea_multilink.sensors.kernels.tree_angular_velocity`, as
@@ -648,11 +648,14 @@ def gyro_rows(x, model, h, H):  # type: ignore[no-untyped-def]
     columns col[s]:col[s]+3 of h (n, m) and H (n, m, 4n), its ∂/∂(q, q̇) of joint i at
     4i, 4i+1 (the q̈ and jerk columns 0).
 
-    model: (parent, XR, Xt, axis, g, none_i, none_33, none_3, no_acc, w_P, dw_P, a_P,
-    body ω, ω̇, f, the gyros' body joint, R0, bias, h_g (s, 3), H_g (s, 3, 3, n), row, col).
+    tree: the kinematic recursion's arguments and scratch, shared with the accelerometers
+    (parent, XR, Xt, axis, g, none_i, none_33, none_3, no_acc, w_P, dw_P, a_P, body ω, ω̇,
+    f: ``TreeAccelModel.kernel_args[:15]``); gyro: the gyros' body joint, R0, bias,
+    h_g (s, 3), H_g (s, 3, 3, n), row, col.
     """
-    parent, XR, Xt, axis, g, none_i, none_33, none_3, no_acc = model[:9]
-    w_P, dw_P, a_P, bw, bdw, bf, joint, R0, bias, h_g, H_g, row, col = model[9:]
+    parent, XR, Xt, axis, g, none_i, none_33, none_3, no_acc = tree[:9]
+    w_P, dw_P, a_P, bw, bdw, bf = tree[9:]
+    joint, R0, bias, h_g, H_g, row, col = gyro
     if len(joint) == 0:
         return
     n = len(x)

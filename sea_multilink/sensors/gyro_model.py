@@ -87,9 +87,11 @@ class TreeGyroModel:
 
     @property
     def kernel_args(self) -> tuple[object, ...]:
-        """What :meth:`evaluate` passes the kernels besides x, in the order of
-        :func:`sea_multilink.estimation.kernels.gyro_rows`'s ``model`` (the model's own
-        arrays, only ever updated in place; h and H last), for compiled callers."""
+        """What :meth:`evaluate` passes the kernels besides x (the model's own arrays, only
+        ever updated in place; h and H last), for compiled callers: the first 15 are the
+        kinematic recursion's (as ``TreeAccelModel.kernel_args[:15]``), the rest the gyros'
+        own (:func:`sea_multilink.estimation.kernels.gyro_rows`'s ``gyro`` without its row
+        and col)."""
         tr, g, body = self.tree, self.geometry, self._body
         return (
             tr.parent, tr.XR, tr.Xt, tr.axis, tr.g, self._none_i, self._none_33, self._none_3,
