@@ -311,3 +311,18 @@ def test_the_design_holds_the_grids_plates_on_the_ur5():
     assert rung[0.8][4] > ROBUST_OVERSHOOT
     assert design.poles == (0.6, 0.6, 0.6, 0.6) and design.robust
     assert rung[0.6][4] <= ROBUST_OVERSHOOT
+
+
+def test_a_saturated_operating_point_is_reported_not_predicted():
+    """Without compensation the resonance-ratio loop cannot hold arm3's plate force at the
+    operating pose: its force joint winds up to the torque limit during the warm-up, so the
+    linearisation is of the clipped loop (no response to the reference). It says so
+    (``saturated``, not ``valid``, overshoot not judged); with compensation it is valid."""
+    robot = _arm3()
+    j = force_step_scenario(robot).joint
+    rr_only = linearise_force_step(robot, settings=dataclasses.replace(NOW, kind="rr"))
+    assert rr_only.saturated == (j,) and not rr_only.valid
+    assert not np.any(rr_only.B)  # a clipped command does not move with the reference
+    assert rr_only.step_overshoot(j) == float("inf")
+    full = linearise_force_step(robot, settings=NOW)
+    assert full.valid and full.saturated == () and np.any(full.B)

@@ -118,11 +118,13 @@ def _case(
     )  # fmt: skip
     m = run.metrics.as_dict()
     cells = [label] + [fmt.format(m[key]) for _, key, fmt in COLUMNS]
+    # a saturated operating point (no equilibrium) linearises the clipped loop: no prediction
+    predicted = ("stable" if lin.stable else "UNSTABLE") if lin.valid else "saturated"
     cells += [
         f"{lin.dominant_pole.real:+.1f}",
-        "stable" if lin.stable else "UNSTABLE",
+        predicted,
         "stable" if sim_ok else "UNSTABLE",
-        "yes" if lin.stable == sim_ok else "NO",
+        ("yes" if lin.stable == sim_ok else "NO") if lin.valid else "n/a",
     ]
     if isinstance(run, ContactForceStepRun):
         t, sc = run.result.log.t, run.scenario
@@ -132,7 +134,7 @@ def _case(
             f"{np.linalg.norm(run.plan.J_n):.4f}",
             f"{float(run.residual[last].mean()):.3f}",
         ]
-    failed = not (sim_ok and lin.stable and np.isfinite(run.metrics.settling_time))
+    failed = not (sim_ok and lin.stable and lin.valid and np.isfinite(run.metrics.settling_time))
     return "| " + " | ".join(cells) + " |", run, failed
 
 

@@ -80,6 +80,11 @@ class LoopLinearisation:
         q0: operating pose [rad]. Ts: period [s].
         B: the state's response to a unit change of τ_d along the reference direction [1/N·m].
         C: true τ_ext (n) [N·m] = C x.
+        saturated: the joints whose motor command sits at its torque limit at the operating
+            point after the warm-up: the loop has no equilibrium there (it winds up to the
+            limit: the resonance-ratio law without compensation on arm3, whose force joint
+            reached 60 N·m), so this linearises the clipped loop, whose eigenvalues and step
+            response say nothing about the real one (:attr:`valid` False).
     """
 
     A: FloatArray
@@ -93,6 +98,12 @@ class LoopLinearisation:
     Ts: float
     B: FloatArray
     C: FloatArray
+    saturated: tuple[int, ...] = ()
+
+    @property
+    def valid(self) -> bool:
+        """False when the operating point is saturated (:attr:`saturated`)."""
+        return not self.saturated
 
     def step_response(self, joint: int, duration: float) -> FloatArray:
         """τ_ext of ``joint`` [N·m per N·m of step] over ``duration`` [s] after a unit step of
@@ -108,8 +119,9 @@ class LoopLinearisation:
         """Overshoot [%] of :meth:`step_response` over its final value: inf if the loop is
         unstable, or if its final value is below :data:`MIN_DELIVERED` of the step (then an
         overshoot cannot be judged: a response identically 0 would otherwise read 0 %, as it
-        did for a believed K 9 % off the plant's, tests/test_loop_analysis.py)."""
-        if not self.stable:
+        did for a believed K 9 % off the plant's, tests/test_loop_analysis.py), or if the
+        operating point is saturated (not :attr:`valid`)."""
+        if not (self.stable and self.valid):
             return float("inf")
         y = self.step_response(joint, duration)
         final = float(y[-1])
@@ -231,7 +243,9 @@ def linearise_loop(
     ctrl = copy.deepcopy(controller)
     for _ in range(WARMUP_TICKS):
         meas.t = t_op
-        ctrl(meas)
+        tau_op = ctrl(meas)
+    limit = np.asarray(ctrl.robot.torque_limit, float)
+    saturated = tuple(int(j) for j in np.flatnonzero(np.abs(tau_op) >= limit * (1.0 - 1e-9)))
     names = list(ctrl.memory())
     sizes = [ctrl.memory()[k].size for k in names]
     m0 = np.concatenate([ctrl.memory()[k].ravel() for k in names])
@@ -315,7 +329,18 @@ def linearise_loop(
     state, joint = np.unravel_index(int(np.argmax(v0)), v0.shape)
     rho = float(np.abs(z[0]))
     return LoopLinearisation(
-        A, z, s, rho, rho < 1.0, int(joint), ("q", "dq", "theta", "dtheta")[state], q0, Ts, B, C
+        A,
+        z,
+        s,
+        rho,
+        rho < 1.0,
+        int(joint),
+        ("q", "dq", "theta", "dtheta")[state],
+        q0,
+        Ts,
+        B,
+        C,
+        saturated,
     )
 
 
