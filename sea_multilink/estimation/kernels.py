@@ -243,18 +243,26 @@ def block_predict(A, Q, x, P):  # type: ignore[no-untyped-def]
 @njit(cache=True)
 def tree_rows(joint, col, h_tree, H_tree, x, h, H):  # type: ignore[no-untyped-def]
     """The arm filter's layout: h (n, m), H (n, m, 4n) from the encoders (h = q, in H's
-    column 4j already) and the whole-tree model h_tree (k, 3), H_tree (k, 3, 3, n): sensor k
-    fills row joint[k], columns col[k]:col[k]+3; ∂/∂(q, q̇, q̈) of joint j go to 4j..4j+2."""
-    n = len(x)
-    for i in range(n):
+    column 4j already) and the whole-tree model h_tree (k, 3), H_tree (k, 3, 3, n)
+    (:func:`_sensor_rows`)."""
+    for i in range(len(x)):
         h[i, 0] = x[i, 0]
-    for k in range(len(joint)):
-        j, c0 = joint[k], col[k]
+    _sensor_rows(joint, col, h_tree, H_tree, h, H)
+
+
+@njit(cache=True, inline="always")
+def _sensor_rows(row, col, h_s, H_s, h, H):  # type: ignore[no-untyped-def]
+    """Sensor k of a whole-tree model (h_s (k, 3), H_s (k, 3, 3, n)) into the arm filter's
+    layout: row row[k], columns col[k]:col[k]+3 of h (n, m) and H (n, m, 4n); ∂/∂(q, q̇, q̈)
+    of joint i go to columns 4i..4i+2 (the jerk column is not written)."""
+    n = H_s.shape[3]
+    for k in range(len(row)):
+        j, c0 = row[k], col[k]
         for r in range(3):
-            h[j, c0 + r] = h_tree[k, r]
+            h[j, c0 + r] = h_s[k, r]
             for i in range(n):
                 for c in range(3):
-                    H[j, c0 + r, 4 * i + c] = H_tree[k, r, c, i]
+                    H[j, c0 + r, 4 * i + c] = H_s[k, r, c, i]
 
 
 @njit(cache=True)
@@ -668,11 +676,5 @@ def gyro_rows(x, tree, gyro, h, H):  # type: ignore[no-untyped-def]
         dw_P, a_P, bw, bdw, bf,
     )  # fmt: skip
     tree_angular_velocity(parent, XR, axis, xs, bw, joint, R0, bias, h_g, H_g, True)
-    for s in range(len(joint)):
-        j, c0 = row[s], col[s]
-        for r in range(3):
-            h[j, c0 + r] = h_g[s, r]
-            for i in range(n):
-                for c in range(3):
-                    H[j, c0 + r, 4 * i + c] = H_g[s, r, c, i]
-                H[j, c0 + r, 4 * i + 3] = 0.0
+    # the jerk columns of these rows stay 0: nothing else writes them (ArmEKF's H starts at 0)
+    _sensor_rows(row, col, h_g, H_g, h, H)

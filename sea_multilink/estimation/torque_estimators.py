@@ -102,7 +102,7 @@ class DirectEstimator:
         )
 
     def reset(self) -> None:
-        pass
+        """Nothing to forget: DE keeps no state from one tick to the next."""
 
 
 class ObserverEstimator:

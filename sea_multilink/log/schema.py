@@ -76,6 +76,22 @@ def check_names(names: object, what: str) -> tuple[str, ...]:
     return tuple(out)
 
 
+def _selected(
+    value: bool | Iterable[str], field: str, names: Sequence[str], default: set[str], kind: str
+) -> list[str]:
+    """The names (in ``names``' order) an optional column group covers: True the ``default``
+    ones, False none, or the names given (each must be one of ``names``: InputError)."""
+    if value is True:
+        return [x for x in names if x in default]
+    if value is False:
+        return []
+    wanted = check_names(value, field)
+    unknown = [x for x in wanted if x not in names]
+    if unknown:
+        raise InputError(f"{field} names {unknown}, which are not {kind} {list(names)}")
+    return [x for x in names if x in wanted]
+
+
 def columns_for(
     robot_or_joints: RobotLike | Sequence[str],
     sensors: Sequence[str] | None = None,
@@ -115,26 +131,8 @@ def columns_for(
         sens = check_names(sensors if sensors is not None else (), "sensor names")
         sensor_joints = set(joints)
         gyro_sensors = set(sens)
-    if with_gyro is True:
-        gyros = [s for s in sens if s in gyro_sensors]
-    elif with_gyro is False:
-        gyros = []
-    else:
-        wanted_g = check_names(with_gyro, "with_gyro")
-        unknown_g = [s for s in wanted_g if s not in sens]
-        if unknown_g:
-            raise InputError(f"with_gyro names {unknown_g}, which are not sensors {list(sens)}")
-        gyros = [s for s in sens if s in wanted_g]
-    if with_ref is True:
-        ref = [j for j in joints if j in sensor_joints]
-    elif with_ref is False:
-        ref = []
-    else:
-        wanted = check_names(with_ref, "with_ref")
-        unknown = [j for j in wanted if j not in joints]
-        if unknown:
-            raise InputError(f"with_ref names {unknown}, which are not joints {list(joints)}")
-        ref = [j for j in joints if j in wanted]
+    gyros = _selected(with_gyro, "with_gyro", sens, gyro_sensors, "sensors")
+    ref = _selected(with_ref, "with_ref", joints, sensor_joints, "joints")
     cols = ["t"]
     for g in JOINT_GROUPS:
         cols += [f"{g}.{j}" for j in joints]

@@ -227,6 +227,45 @@ class KinematicTree:
         )
 
 
+class TreeRecursion:
+    """The whole-tree kinematic recursion in model mode (:func:`~.kernels.offsets` from the
+    joint states alone) with its scratch: every body's ω, ω̇ and origin specific force, in
+    place. The one recursion that :class:`TreeAccelModel` and the gyro model
+    (:class:`~.gyro_model.TreeGyroModel`) evaluate their sensors on.
+
+    Args:
+        robot: the robot (tree, placements, axes, gravity).
+    """
+
+    def __init__(self, robot: SeaRobot):
+        self.tree = KinematicTree.from_robot(robot)
+        n = robot.n
+        self.w_P, self.dw_P, self.a_P = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+        self.body = np.zeros((3, n, 3))  # ω, ω̇, origin specific force of each body
+        # the recursion's inputs for measured offsets, unused here (model mode)
+        self._none_i, self._none_33 = np.full(n, -1, dtype=np.int64), np.zeros((n, 3, 3))
+        self._none_3, self._no_acc = np.zeros((n, 3)), np.zeros((0, 3))
+
+    @property
+    def kernel_args(self) -> tuple[object, ...]:
+        """The recursion's 15 arguments besides x, as compiled callers pass them: (parent, XR,
+        Xt, axis, g, none_i, none_33, none_3, no_acc, w_P, dw_P, a_P, body ω, ω̇, f)."""
+        tr, body = self.tree, self.body
+        return (
+            tr.parent, tr.XR, tr.Xt, tr.axis, tr.g, self._none_i, self._none_33, self._none_3,
+            self._no_acc, self.w_P, self.dw_P, self.a_P, body[0], body[1], body[2],
+        )  # fmt: skip
+
+    def run(self, x: FloatArray) -> None:
+        """The recursion at the joint states x (n, 3) [rad, rad/s, rad/s²], into the scratch."""
+        tr, body = self.tree, self.body
+        kernels.offsets(
+            tr.parent, tr.XR, tr.Xt, tr.axis, tr.g, x, False, self._none_i, self._none_33,
+            self._none_3, self._none_3, self._no_acc, self.w_P, self.dw_P, self.a_P,
+            body[0], body[1], body[2],
+        )  # fmt: skip
+
+
 class TreeAccelModel:
     """h(x) and ∂h/∂(q, q̇, q̈) of every accelerometer over the whole kinematic tree: what the
     simulator's sensors read (bias included, before their electronics) and what the arm filter
@@ -241,28 +280,21 @@ class TreeAccelModel:
 
     def __init__(self, robot: SeaRobot, geometry: SensorGeometry):
         self.geometry = geometry
-        self.tree = KinematicTree.from_robot(robot)
+        self.recursion = TreeRecursion(robot)
+        self.tree = self.recursion.tree
         n, m = robot.n, len(geometry.joint)
         self.n = n
         self.h = np.zeros((m, 3))
         self.H = np.zeros((m, 3, 3, n))
-        self._w_P, self._dw_P, self._a_P = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
-        self._body = np.zeros((3, n, 3))
-        # the recursion's inputs for measured offsets, unused here (model mode)
-        self._none_i, self._none_33 = np.full(n, -1, dtype=np.int64), np.zeros((n, 3, 3))
-        self._none_3, self._no_acc = np.zeros((n, 3)), np.zeros((0, 3))
 
     @property
     def kernel_args(self) -> tuple[object, ...]:
         """What :meth:`evaluate` passes the kernels besides x, in the order of
         :func:`sea_multilink.estimation.kernels.arm_tick`'s ``model`` (the model's own arrays,
-        only ever updated in place; h and H last), for compiled callers."""
-        tr, g, body = self.tree, self.geometry, self._body
-        return (
-            tr.parent, tr.XR, tr.Xt, tr.axis, tr.g, self._none_i, self._none_33, self._none_3,
-            self._no_acc, self._w_P, self._dw_P, self._a_P, body[0], body[1], body[2], g.joint,
-            g.p0, g.R0, g.bias, self.h, self.H,
-        )  # fmt: skip
+        only ever updated in place; h and H last), for compiled callers: the recursion's 15
+        (:attr:`TreeRecursion.kernel_args`), then the sensors'."""
+        g = self.geometry
+        return (*self.recursion.kernel_args, g.joint, g.p0, g.R0, g.bias, self.h, self.H)
 
     def evaluate(self, x: FloatArray, jacobian: bool = True) -> tuple[FloatArray, FloatArray]:
         """Predicted readings and (if ``jacobian``) their Jacobian at the joint states x
@@ -273,15 +305,12 @@ class TreeAccelModel:
             H: (n_sensors, 3, 3, n): H[k, :, c, j] = ∂h_k/∂x_j,c for c = q, q̇, q̈ (not
             updated when ``jacobian`` is False).
         """
-        tr, g, body = self.tree, self.geometry, self._body
+        rec, tr, g = self.recursion, self.tree, self.geometry
         x = np.ascontiguousarray(x[:, :3])
-        kernels.offsets(
-            tr.parent, tr.XR, tr.Xt, tr.axis, tr.g, x, False, self._none_i, self._none_33,
-            self._none_3, self._none_3, self._no_acc, self._w_P, self._dw_P, self._a_P,
-            body[0], body[1], body[2],
-        )  # fmt: skip
+        rec.run(x)
+        body = rec.body
         kernels.tree_specific_force(
-            tr.parent, tr.XR, tr.Xt, tr.axis, x, body[0], body[1], body[2], self._w_P,
+            tr.parent, tr.XR, tr.Xt, tr.axis, x, body[0], body[1], body[2], rec.w_P,
             g.joint, g.p0, g.R0, g.bias, self.h, self.H, jacobian,
         )  # fmt: skip
         return self.h, self.H

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors import kernels
-from sea_multilink.sensors.accel_model import KinematicTree, SensorGeometry
+from sea_multilink.sensors.accel_model import SensorGeometry, TreeRecursion
 
 FloatArray = NDArray[np.float64]
 
@@ -75,29 +75,22 @@ class TreeGyroModel:
 
     def __init__(self, robot: SeaRobot, geometry: GyroGeometry):
         self.geometry = geometry
-        self.tree = KinematicTree.from_robot(robot)
+        self.recursion = TreeRecursion(robot)
+        self.tree = self.recursion.tree
         n, m = robot.n, len(geometry.joint)
         self.n = n
         self.h = np.zeros((m, 3))
         self.H = np.zeros((m, 3, 3, n))
-        self._w_P, self._dw_P, self._a_P = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
-        self._body = np.zeros((3, n, 3))
-        self._none_i, self._none_33 = np.full(n, -1, dtype=np.int64), np.zeros((n, 3, 3))
-        self._none_3, self._no_acc = np.zeros((n, 3)), np.zeros((0, 3))
 
     @property
     def kernel_args(self) -> tuple[object, ...]:
         """What :meth:`evaluate` passes the kernels besides x (the model's own arrays, only
-        ever updated in place; h and H last), for compiled callers: the first 15 are the
-        kinematic recursion's (as ``TreeAccelModel.kernel_args[:15]``), the rest the gyros'
-        own (:func:`sea_multilink.estimation.kernels.gyro_rows`'s ``gyro`` without its row
-        and col)."""
-        tr, g, body = self.tree, self.geometry, self._body
-        return (
-            tr.parent, tr.XR, tr.Xt, tr.axis, tr.g, self._none_i, self._none_33, self._none_3,
-            self._no_acc, self._w_P, self._dw_P, self._a_P, body[0], body[1], body[2], g.joint,
-            g.R0, g.bias, self.h, self.H,
-        )  # fmt: skip
+        ever updated in place; h and H last), for compiled callers: the recursion's 15
+        (:attr:`~.accel_model.TreeRecursion.kernel_args`), then the gyros' own
+        (:func:`sea_multilink.estimation.kernels.gyro_rows`'s ``gyro`` without its row and
+        col)."""
+        g = self.geometry
+        return (*self.recursion.kernel_args, g.joint, g.R0, g.bias, self.h, self.H)
 
     def evaluate(self, x: FloatArray, jacobian: bool = True) -> tuple[FloatArray, FloatArray]:
         """Predicted readings and (if ``jacobian``) their Jacobian at the joint states x
@@ -108,16 +101,12 @@ class TreeGyroModel:
             H: (n_gyros, 3, 3, n): H[k, :, c, j] = ∂h_k/∂x_j,c for c = q, q̇, q̈ (the q̈
             columns are zero; not updated when ``jacobian`` is False).
         """
-        tr, g, body = self.tree, self.geometry, self._body
+        rec, tr, g = self.recursion, self.tree, self.geometry
         xx = np.zeros((self.n, 3))
         xx[:, :2] = x[:, :2]
-        kernels.offsets(
-            tr.parent, tr.XR, tr.Xt, tr.axis, tr.g, xx, False, self._none_i, self._none_33,
-            self._none_3, self._none_3, self._no_acc, self._w_P, self._dw_P, self._a_P,
-            body[0], body[1], body[2],
-        )  # fmt: skip
+        rec.run(xx)
         kernels.tree_angular_velocity(
-            tr.parent, tr.XR, tr.axis, xx, body[0], g.joint, g.R0, g.bias, self.h, self.H,
+            tr.parent, tr.XR, tr.axis, xx, rec.body[0], g.joint, g.R0, g.bias, self.h, self.H,
             jacobian,
         )  # fmt: skip
         return self.h, self.H
