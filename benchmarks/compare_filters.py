@@ -1,7 +1,8 @@
-"""Per-joint bank, arm filter and RTS smoother on the seven-stage run of each robot.
+"""Per-joint bank, arm filter, model-based arm filter and RTS smoother on the seven-stage run
+of each robot.
 
     python benchmarks/compare_filters.py [ROBOT ...] [--jerk-psd Q] [--gyro-density D]
-                                         (default: every bundled arm)
+                                         [--inertia-error E] (default: every bundled arm)
 
 Prints, per robot, the table of docs/estimation.md (DE RMS / max, lag while pressing, false
 torque in free vibration, mean NIS against its 95 % band, wall time per tick) and the targets
@@ -10,7 +11,8 @@ of the whole-arm estimation issue that the arm filter misses; exit code 1 if it 
 ``--gyro-density`` puts a gyro of that noise density [rad/s/√Hz] beside every accelerometer
 (std per sample D √(π f_c / 2) through its filter, bias ±``--gyro-bias`` rad/s per axis with
 random signs, seed 0; ±35 rad/s; the accelerometer's rate): the bank ignores it, the arm
-filter and the smoother read it.
+filters and the smoother read it. ``--inertia-error E``: the estimators believe every link
+(1 + E) times as heavy as the simulated plant (``SeaRobot.with_scaled_links``).
 """
 
 from __future__ import annotations
@@ -46,18 +48,23 @@ def main(argv: list[str]) -> int:
     p.add_argument("--jerk-psd", type=float, default=None)
     p.add_argument("--gyro-density", type=float, default=None, help="[rad/s/√Hz]")
     p.add_argument("--gyro-bias", type=float, default=0.01, help="[rad/s] per axis")
+    p.add_argument("--inertia-error", type=float, default=0.0, help="believed links' π / true - 1")
     args = p.parse_args(argv)
     arms = [n for n in bundled_names() if len(load_config(n).joints) > 1]  # not the rig
     missed = []
     for name in args.robots or arms:
-        rows = compare_filters(robot_of(name, args.jerk_psd, args.gyro_density, args.gyro_bias))
+        plant = robot_of(name, args.jerk_psd, args.gyro_density, args.gyro_bias)
+        believed = plant.with_scaled_links(1.0 + args.inertia_error) if args.inertia_error else None
+        rows = compare_filters(plant, believed=believed)
         psd = "" if args.jerk_psd is None else f", jerk_psd {args.jerk_psd:g}"
+        if args.inertia_error:
+            psd += f", links believed {args.inertia_error:+.0%} heavy"
         if args.gyro_density is not None:
             psd += f", gyros {args.gyro_density:g} rad/s/√Hz, bias ±{args.gyro_bias:g} rad/s"
         print(f"#### {name}, seven-stage, seed 0{psd}\n")
         print(format_rows(rows))
         short = shortfalls(rows)
-        print("\narm filter against the targets: " + ("all met" if not short else ""))
+        print("\narm filters against the targets: " + ("all met" if not short else ""))
         for line in short:
             print(f"- {line}")
         print()

@@ -227,11 +227,22 @@ class EstimationConfig(_Frozen):
     """Estimator settings (docs/estimation.md). Per-joint values are a number for every joint
     or a list in the order of ``joints``."""
 
-    filter: Literal["joint", "arm"] = Field(
+    filter: Literal["joint", "arm", "arm-dynamics"] = Field(
         default="arm",
         description="'arm' = one EKF over every joint and every link sensor (the default: it "
         "measures best on arm3 and the Panda, docs/estimation.md); 'joint' = one EKF per joint "
-        "(the paper's bank, which the paper_rig config keeps)",
+        "(the paper's bank, which the paper_rig config keeps); 'arm-dynamics' = the arm "
+        "filter with the link-side dynamics as its process model and τ_ext as random-walk "
+        "states (a Kalman-filter disturbance observer)",
+    )
+    tau_ext_psd: PositiveFloat | list[PositiveFloat] = Field(
+        default=1.0,
+        description="arm-dynamics: spectral density σ_τ² of τ_ext's random walk [N²m²/s]",
+    )
+    model_torque_psd: PositiveFloat | list[PositiveFloat] = Field(
+        default=1.0e-6,
+        description="arm-dynamics: spectral density σ_u² of the white generalised force the "
+        "link model leaves out [N²m²·s]",
     )
     offset: Literal["measured", "model"] = Field(
         default="measured",

@@ -41,6 +41,8 @@ def overrides(args: argparse.Namespace) -> dict[str, object]:
         "velocity_cutoff": args.velocity_cutoff,
         "sweeps": args.sweeps,
         "sensor_delay": getattr(args, "sensor_delay", None),
+        "tau_ext_psd": getattr(args, "tau_ext_psd", None),
+        "model_torque_psd": getattr(args, "model_torque_psd", None),
     }
 
 
@@ -173,8 +175,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def estimator_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("estimator settings (default: the config's estimation section)")
     g.add_argument(
-        "--filter", choices=["joint", "arm"], default=None,
-        help="arm: one EKF over the whole arm; joint: one EKF per joint (the paper's)",
+        "--filter", choices=["joint", "arm", "arm-dynamics"], default=None,
+        help="arm: one EKF over the whole arm; joint: one EKF per joint (the paper's); "
+        "arm-dynamics: the arm filter on the link-side dynamics with τ_ext as states",
     )  # fmt: skip
     g.add_argument("--offset", choices=["measured", "model"], default=None)
     g.add_argument("--jerk-psd", type=float, default=None, help="EKF jerk-rate density [rad²/s⁷]")
@@ -184,6 +187,14 @@ def estimator_options(p: argparse.ArgumentParser) -> None:
         "--velocity-cutoff", type=float, default=None, help="differentiation filter [Hz]"
     )
     g.add_argument("--sweeps", type=int, default=None, help="filter passes per tick")
+    g.add_argument(
+        "--tau-ext-psd", type=float, default=None,
+        help="arm-dynamics: τ_ext random-walk density [N²m²/s]",
+    )  # fmt: skip
+    g.add_argument(
+        "--model-torque-psd", type=float, default=None,
+        help="arm-dynamics: model-error generalised-force density [N²m²·s]",
+    )  # fmt: skip
     g.add_argument(
         "--sensor-delay", dest="sensor_delay", action=argparse.BooleanOptionalAction,
         default=None,

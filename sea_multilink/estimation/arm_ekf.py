@@ -189,19 +189,35 @@ class ArmEKF:
 
     def update(self, z: FloatArray, used: NDArray[np.bool_]) -> tuple[FloatArray, FloatArray]:
         """:meth:`correct` with h and H already evaluated by :meth:`measurement`."""
-        n = self.n
-        sel = used.ravel()
-        if not sel.any():  # nothing measured this tick: the posterior is the prior
-            self.nis[:], self.n_used[:] = 0.0, 0
-            self._nis_groups[:] = 0.0
-            return self.x.copy(), self.P.copy()
-        kernels.joseph_update(
-            self.x.ravel(), self.P, z, self._h, self._H, used, self.R, self._row_joint,
-            self._group, len(self._nis_groups), self._x_post, self._P_post, self.nis,
-            self._nis_groups,
-        )  # fmt: skip
+        self.joseph(self.x.ravel(), self.P, self._H, z, used, self._x_post, self._P_post)
+        return self._x_post.reshape(self.n, 4), self._P_post
+
+    def joseph(
+        self,
+        x: FloatArray,
+        P: FloatArray,
+        H: FloatArray,
+        z: FloatArray,
+        used: NDArray[np.bool_],
+        x_out: FloatArray,
+        P_out: FloatArray,
+    ) -> None:
+        """The Joseph update (:func:`~sea_multilink.estimation.kernels.joseph_update`) of a
+        prior x (S,), P (S, S) whose measurement Jacobian in this filter's layout is H
+        (n, m, S), with this filter's last h (:meth:`measurement`), R and entry groups; the
+        posterior into x_out, P_out, the NIS into this filter's diagnostics. S = 4n for this
+        filter; the model-based arm filter (:mod:`.arm_dynamics_ekf`) updates its own state
+        through it."""
         self.n_used[:] = used.sum(axis=1)
-        return self._x_post.reshape(n, 4), self._P_post
+        if not used.any():  # nothing measured this tick: the posterior is the prior
+            self.nis[:] = 0.0
+            self._nis_groups[:] = 0.0
+            x_out[:], P_out[:] = x, P
+            return
+        kernels.joseph_update(
+            x, P, z, self._h, H, used, self.R, self._row_joint, self._group,
+            len(self._nis_groups), x_out, P_out, self.nis, self._nis_groups,
+        )  # fmt: skip
 
     def tick(self, z: FloatArray, used: NDArray[np.bool_]) -> bool:
         """Prediction, correction on the used entries of z (n, m) and the commit of a finite

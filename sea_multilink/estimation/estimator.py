@@ -32,6 +32,7 @@ from pydantic import ValidationError
 from sea_multilink.config import EstimationConfig
 from sea_multilink.errors import InputError
 from sea_multilink.estimation import kernels
+from sea_multilink.estimation.arm_dynamics_ekf import ArmDynamicsEKF
 from sea_multilink.estimation.arm_ekf import ArmEKF
 from sea_multilink.estimation.differentiation import (
     DEFAULT_WINDOW_S,
@@ -56,7 +57,7 @@ from sea_multilink.sensors.lowpass import reading_delays
 
 FloatArray = NDArray[np.float64]
 
-FilterKind = Literal["joint", "arm"]
+FilterKind = Literal["joint", "arm", "arm-dynamics"]
 
 
 def _per_joint(value: float | list[float], n: int, name: str) -> FloatArray:
@@ -82,6 +83,8 @@ class EstimatorSettings:
     velocity_cutoff: float
     sweeps: int
     sensor_delay: bool = False
+    tau_ext_psd: FloatArray | None = None  # arm-dynamics [N²m²/s] (n,)
+    model_torque_psd: FloatArray | None = None  # arm-dynamics [N²m²·s] (n,)
 
     @classmethod
     def from_config(cls, robot: SeaRobot, **overrides: object) -> EstimatorSettings:
@@ -106,6 +109,8 @@ class EstimatorSettings:
             velocity_cutoff=cfg.velocity_cutoff,
             sweeps=cfg.sweeps,
             sensor_delay=cfg.sensor_delay,
+            tau_ext_psd=_per_joint(cfg.tau_ext_psd, n, "tau_ext_psd"),
+            model_torque_psd=_per_joint(cfg.model_torque_psd, n, "model_torque_psd"),
         )
 
 
@@ -114,6 +119,10 @@ class EstimatorSettings:
 #: them within a few ticks: a log cut mid-swing (arm3 at 1.5 rad/s) has its q̇ error under
 #: 0.04 rad/s after 4 ticks, the same with a q̇ std of 10 rad/s (measured, issue #10 note).
 INITIAL_STD = (0.1, 10.0, 1000.0)
+#: The arm-dynamics filter's initial τ_ext std, as a fraction of each joint's torque limit
+#: (it starts at the static balance K(θ - q) - g(q), wrong by the inertial torque of a log
+#: that starts in motion).
+INITIAL_TAU_STD_OF_LIMIT = 0.2
 
 
 @dataclass
@@ -192,7 +201,8 @@ class OnlineEstimator:
         cols = (self._col[:, None] + np.arange(3)).ravel()
         self.sweeps = min(self.settings.sweeps, _tree_depth(robot))
         accs = robot.config.accelerometers
-        arm = self.settings.filter == "arm"
+        dynamics = self.settings.filter == "arm-dynamics"
+        arm = self.settings.filter == "arm" or dynamics  # the kinematic arm filter's layout
         # the gyros (arm filter only; the bank reads the accelerometers alone): three more
         # columns each on the row of its IMU's joint, after that row's accelerometer columns
         gyro_geom = GyroGeometry.from_robot(robot)
@@ -237,16 +247,33 @@ class OnlineEstimator:
         Ts = robot.config.Ts
         # how late each reading is [s], modelled or not (estimation.sensor_delay)
         self.delays = reading_delays(accs, Ts) if self.settings.sensor_delay else np.zeros(k)
+        self.dynamics: ArmDynamicsEKF | None = None
+        if dynamics and self.settings.sensor_delay:
+            raise InputError(
+                "estimation.sensor_delay = true is not modelled by the arm-dynamics filter "
+                "(it has no jerk state to predict a late reading from); allowed with filter "
+                "'joint' or 'arm'"
+            )
         if arm:
             tree = TreeAccelModel(robot, self.geometry)
             gyro = TreeGyroModel(robot, gyro_geom) if len(gyro_geom.sensor) else None
             self.arm = ArmEKF(
                 Ts, self.settings.jerk_psd, R, tree, self.geometry.joint, self._col,
-                record=record, delays=self.delays, gyro=gyro, gyro_row=self._gyro_row,
-                gyro_col=self._gyro_col,
+                record=record and not dynamics, delays=self.delays, gyro=gyro,
+                gyro_row=self._gyro_row, gyro_col=self._gyro_col,
             )  # fmt: skip
+        if dynamics:
+            assert self.arm is not None and self.settings.tau_ext_psd is not None
+            assert self.settings.model_torque_psd is not None
+            self.dynamics = ArmDynamicsEKF(
+                robot, self.arm, self.settings.tau_ext_psd, self.settings.model_torque_psd
+            )
+            self.arm = None  # its state is not the filter's: only its measurement model is
         if record and self.arm is None:
-            raise InputError("smoothing needs the arm filter (estimation.filter: arm)")
+            raise InputError(
+                f"smoothing needs the arm filter (estimation.filter: arm), not "
+                f"{self.settings.filter!r}"
+            )
         self._z = np.zeros((n, self.m))
         self._h = np.zeros((n, self.m))
         self._H = np.zeros((n, self.m, 4))
@@ -312,6 +339,12 @@ class OnlineEstimator:
         self.ekf.x[:], self.ekf.P[:] = x0, P0  # in place: callers may hold views
         if self.arm is not None:
             self.arm.initialise(x0, P0)
+        if self.dynamics is not None:
+            theta = np.where(np.isfinite(meas.theta), meas.theta, x0[:, 0])
+            self.dynamics.initialise(
+                x0[:, 0], theta, self.robot.link_encoder_step, INITIAL_STD[0],
+                INITIAL_TAU_STD_OF_LIMIT * self.robot.torque_limit,
+            )  # fmt: skip
         self.inputs.theta[:] = np.where(np.isfinite(meas.theta), meas.theta, x0[:, 0])
         self._started = True
 
@@ -319,6 +352,8 @@ class OnlineEstimator:
     def filter_state(self) -> FloatArray:
         """The state (q, q̇, q̈, q⃛) per joint, (n, 4), of the filter in use (the arm filter or
         the per-joint bank): a view that the next step updates in place."""
+        if self.dynamics is not None:
+            return self.dynamics.x
         return self.arm.x if self.arm is not None else self.ekf.x
 
     @property
@@ -363,7 +398,10 @@ class OnlineEstimator:
         robot, out = self.robot, self.out
         self._measurements(meas, gyro)
         self.rejected -= self.gate.q_gated  # gated, not non-finite: counted by the gate
-        x = self._step_arm() if self.arm is not None else self._step_bank(meas)
+        if self.dynamics is not None:
+            x = self._step_dynamics(meas)
+        else:
+            x = self._step_arm() if self.arm is not None else self._step_bank(meas)
         out.t = meas.t
         out.gated[:] = self.gate.gated
         # q̂, q̇̂, q̈̂; the last good θ held; the encoder (q̂ where none came) for MOB, RTOB
@@ -387,6 +425,17 @@ class OnlineEstimator:
             self.rejected += 1  # never let a non-finite number into the state
         self.out.nis[:], self.out.n_used[:] = arm.nis, arm.n_used
         return arm.x
+
+    def _step_dynamics(self, meas: Measurement) -> FloatArray:
+        """Prediction to this tick's motor angle (the last good one held) and correction of
+        the model-based arm filter; its kinematic view (n, 4)."""
+        dyn = self.dynamics
+        assert dyn is not None
+        theta = np.where(np.isfinite(meas.theta), meas.theta, dyn.theta)
+        if not dyn.tick(self._z, self._used, theta):
+            self.rejected += 1  # never let a non-finite number into the state
+        self.out.nis[:], self.out.n_used[:] = dyn.nis, dyn.n_used
+        return dyn.x
 
     def _step_bank(self, meas: Measurement) -> FloatArray:
         """Prediction and sweeps of corrections of the per-joint bank; its states (n, 4)."""

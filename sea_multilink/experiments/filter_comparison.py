@@ -1,9 +1,12 @@
-"""The per-joint bank, the arm filter and its RTS smoother on the same seven-stage log.
+"""The per-joint bank, the arm filter, the model-based arm filter and the arm filter's RTS
+smoother on the same seven-stage log.
 
 For each joint and filter: DE's RMS and max error against the true τ_ext, its lag while
 pressing (stage 3), its largest |τ̂| in free vibration (stage 6, false torque), and the mean
 NIS per tick against its two-sided 95 % band, with the targets of the whole-arm estimation
 issue (docs/estimation.md). The smoother's NIS is that of its forward pass (not repeated).
+The estimators may believe a robot other than the simulated plant (``believed``: a model
+error of known size, e.g. :meth:`SeaRobot.with_scaled_links`).
 """
 
 from __future__ import annotations
@@ -20,7 +23,11 @@ from sea_multilink.robot import SeaRobot
 
 #: Targets of the arm filter online [N·m, N·m, s, N·m]: RMS, max, |lag|, false torque.
 TARGETS = {"rms": 0.05, "max": 0.4, "lag": 0.002, "false": 0.15}
-FILTERS = ("bank", "arm", "smoother")
+FILTERS = ("bank", "arm", "arm-dynamics", "smoother")
+#: The estimator setting of each row: (estimation.filter, smoothed)
+_KIND = {"bank": "joint", "arm": "arm", "arm-dynamics": "arm-dynamics", "smoother": "arm"}
+#: The online arm filters, held to the issue's targets
+ONLINE_ARM = ("arm", "arm-dynamics")
 
 
 @dataclass(frozen=True)
@@ -29,7 +36,7 @@ class FilterRow:
 
     robot: str
     joint: str
-    filter: str  # "bank", "arm", "smoother"
+    filter: str  # one of FILTERS
     rms: float  # DE error against the truth [N·m]
     max: float  # [N·m]
     lag: float  # stage 3 [s]
@@ -46,24 +53,32 @@ def _nis_band(est: EstimateSeries, n_used: np.ndarray, j: int) -> tuple[float, f
     return float(lo / N), float(hi / N)
 
 
-def compare_filters(robot: SeaRobot, *, seed: int = 0) -> list[FilterRow]:
-    """Seven stages simulated once (``seed``), then estimated by the three filters."""
+def compare_filters(
+    robot: SeaRobot,
+    *,
+    seed: int = 0,
+    believed: SeaRobot | None = None,
+    filters: tuple[str, ...] = FILTERS,
+) -> list[FilterRow]:
+    """Seven stages simulated once on ``robot`` (``seed``), then estimated by each of
+    ``filters`` believing ``believed`` (default: the plant itself)."""
     import time
 
+    model = believed or robot
     result = run_scenario(robot, seven_stage(robot), seed=seed)
     log = result.log
     stages = result.meta.get("stages")
     stages = stages if isinstance(stages, list) else None
     rows: list[FilterRow] = []
-    for name in FILTERS:
-        kind = "joint" if name == "bank" else "arm"
-        settings = EstimatorSettings.from_config(robot, filter=kind)
+    for name in filters:
+        kind = _KIND[name]
+        settings = EstimatorSettings.from_config(model, filter=kind)
         start = time.perf_counter()
-        est = estimate_log(robot, log, settings, smooth=name == "smoother")
+        est = estimate_log(model, log, settings, smooth=name == "smoother")
         wall = (time.perf_counter() - start) / log.n_ticks
         # entries used per tick and joint (the NIS's degrees of freedom): the encoder and
         # every finite accelerometer (and, for the arm filter, gyro) axis of its sensors
-        n_used = _entries_used(robot, log, gyros=kind == "arm")
+        n_used = _entries_used(robot, log, gyros=kind != "joint")
         metrics = [r for r in evaluate(est, log, stages) if r.quantity == "tau_ext"]
         for j, joint in enumerate(robot.joint_names):
             r = next(m for m in metrics if m.joint == joint and m.method == "de")
@@ -98,14 +113,15 @@ def _entries_used(robot: SeaRobot, log, gyros: bool = False) -> np.ndarray:  # t
 
 
 def shortfalls(rows: list[FilterRow]) -> list[str]:
-    """Where the arm filter (online) misses a target of the issue, one sentence each."""
+    """Where an online arm filter (:data:`ONLINE_ARM`) misses a target of the issue, one
+    sentence each."""
     out = []
     by = {(r.joint, r.filter): r for r in rows}
     for r in rows:
-        if r.filter != "arm":
+        if r.filter not in ONLINE_ARM:
             continue
-        bank = by[(r.joint, "bank")]
-        where = f"{r.robot} {r.joint}"
+        bank = by.get((r.joint, "bank"))
+        where = f"{r.robot} {r.joint} ({r.filter})"
         if r.rms > TARGETS["rms"]:
             out.append(f"{where}: RMS {r.rms:.3f} > {TARGETS['rms']} N·m")
         if r.max > TARGETS["max"]:
@@ -119,7 +135,7 @@ def shortfalls(rows: list[FilterRow]) -> list[str]:
                 f"{where}: mean NIS {r.nis:.2f} outside [{r.nis_band[0]:.2f}, {r.nis_band[1]:.2f}]"
             )
         for key in ("rms", "max"):
-            if getattr(r, key) > 1.1 * getattr(bank, key):
+            if bank is not None and getattr(r, key) > 1.1 * getattr(bank, key):
                 out.append(
                     f"{where}: {key} {getattr(r, key):.3f} more than 10 % above the bank's "
                     f"{getattr(bank, key):.3f}"

@@ -130,6 +130,21 @@ class SeaRobot:
         robot.calibration = info
         return robot
 
+    def with_scaled_links(self, factor: float) -> SeaRobot:
+        """This robot rebuilt with every body's inertial parameters π (mass, first and second
+        moments: Pinocchio's ``toDynamicParameters``) times ``factor``, centres of mass kept:
+        a model error of known size (a robot believed ``factor - 1`` too heavy), for
+        studies of the estimators' and controllers' robustness."""
+        if not factor > 0:
+            raise InputError(f"link inertia factor {factor} is not allowed: give a number > 0")
+        pi = np.concatenate(
+            [self.model.inertias[b + 1].toDynamicParameters() for b in range(self.n)]
+        )
+        robot = SeaRobot(self.config)
+        robot._set_link_parameters(factor * pi, None)
+        robot.calibration = self.calibration
+        return robot
+
     def _set_link_parameters(self, pi: FloatArray, source: Path | None) -> None:
         """Write π (10 per body, Pinocchio's order) into the model's inertias, after checking
         that every body is physically consistent (mass > 0, inertia about the COM positive
