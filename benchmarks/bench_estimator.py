@@ -1,10 +1,11 @@
-"""Cost per tick of the whole online estimator (all joint EKFs with offset propagation, DE,
-MOB, RTOB and the differentiation baseline) for the bundled robots (``bundled_names()``), and
+"""Cost per tick of the whole online estimator (the joint filters: the bank, the arm filter or
+the model-based arm filter; DE, MOB, RTOB and the differentiation baseline) for the bundled
+robots (``bundled_names()``), and
 of the arm filter alone on each, split into prediction, kinematics + Jacobian and update,
 beside a Pinocchio pass (computeForwardKinematicsDerivatives, RNEA) timed in the same run as
 the anchor.
 
-    python benchmarks/bench_estimator.py [--ticks 5000]
+    python benchmarks/bench_estimator.py [ROBOT ...] [--ticks 5000]   (default: every robot)
 
 Each robot runs its excitation scenario (all joints moving, all sensors); the estimator's
 ``step`` is timed over the log's ticks after a warm-up (numba compilation excluded). Prints
@@ -94,22 +95,25 @@ def bench_arm_split(name: str, ticks: int) -> dict[str, float]:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("robots", nargs="*", help="bundled names (default: all)")
     p.add_argument("--ticks", type=int, default=2000)
     args = p.parse_args()
+    robots = args.robots or bundled_names()
     print("whole online estimator (filter, DE, MOB, RTOB, differentiation)")
     print(
-        f"{'robot':<10} {'joints':>6} {'filter':>6} {'offset':>9} {'us/tick':>9} "
+        f"{'robot':<10} {'joints':>6} {'filter':>12} {'offset':>9} {'us/tick':>9} "
         f"{'x real time':>12}"
     )
-    for name in bundled_names():
+    kinds = (("joint", "measured"), ("joint", "model"), ("arm", "model"), ("arm-dynamics", "model"))
+    for name in robots:
         Ts = SeaRobot.from_yaml(name, calibrated=False).config.Ts
-        for kind, offset in (("joint", "measured"), ("joint", "model"), ("arm", "model")):
+        for kind, offset in kinds:
             us, n = bench(name, args.ticks, offset, kind)
-            print(f"{name:<10} {n:6d} {kind:>6} {offset:>9} {us:9.1f} {Ts * 1e6 / us:11.1f}x")
+            print(f"{name:<10} {n:6d} {kind:>12} {offset:>9} {us:9.1f} {Ts * 1e6 / us:11.1f}x")
     print("\narm filter alone, µs per tick (median over the ticks), and Pinocchio anchors")
     head = ("predict", "kinematics", "update", "tick", "fk_derivatives", "rnea")
     print(f"{'robot':<10} " + " ".join(f"{h:>14}" for h in head) + f" {'sum of parts':>13}")
-    for name in bundled_names():
+    for name in robots:
         r = bench_arm_split(name, args.ticks)
         total = r["predict"] + r["kinematics"] + r["update"]
         print(f"{name:<10} " + " ".join(f"{r[h]:14.1f}" for h in head) + f" {total:13.1f}")

@@ -7,7 +7,8 @@ of each robot.
 Prints, per robot, the table of docs/estimation.md (DE RMS / max, lag while pressing, false
 torque in free vibration, mean NIS against its 95 % band, wall time per tick) and the targets
 of the whole-arm estimation issue that the arm filter misses; exit code 1 if it misses any.
-``--jerk-psd`` replaces the config's ``estimation.jerk_psd`` [rad²/s⁷] for every joint.
+``--jerk-psd`` replaces the config's ``estimation.jerk_psd`` [rad²/s⁷] for every joint;
+``--tau-ext-psd`` and ``--model-torque-psd`` the arm-dynamics filter's densities.
 ``--gyro-density`` puts a gyro of that noise density [rad/s/√Hz] beside every accelerometer
 (std per sample D √(π f_c / 2) through its filter, bias ±``--gyro-bias`` rad/s per axis with
 random signs, seed 0; ±35 rad/s; the accelerometer's rate): the bank ignores it, the arm
@@ -29,11 +30,16 @@ from sea_multilink.experiments.filter_comparison import compare_filters, format_
 
 
 def robot_of(
-    name: str, jerk_psd: float | None, gyro_density: float | None = None, gyro_bias: float = 0.01
+    name: str,
+    jerk_psd: float | None,
+    gyro_density: float | None = None,
+    gyro_bias: float = 0.01,
+    **estimation: float | None,
 ) -> SeaRobot:
     cfg = load_config(name)
-    if jerk_psd is not None:
-        est = cfg.estimation.model_copy(update={"jerk_psd": jerk_psd})
+    update = {k: v for k, v in {"jerk_psd": jerk_psd, **estimation}.items() if v is not None}
+    if update:
+        est = cfg.estimation.model_copy(update=update)
         cfg = cfg.model_copy(update={"estimation": est})
     if gyro_density is not None and cfg.accelerometers:
         std = gyro_density * math.sqrt(math.pi * cfg.accelerometers[0].bandwidth / 2.0)
@@ -49,11 +55,16 @@ def main(argv: list[str]) -> int:
     p.add_argument("--gyro-density", type=float, default=None, help="[rad/s/√Hz]")
     p.add_argument("--gyro-bias", type=float, default=0.01, help="[rad/s] per axis")
     p.add_argument("--inertia-error", type=float, default=0.0, help="believed links' π / true - 1")
+    p.add_argument("--tau-ext-psd", type=float, default=None, help="arm-dynamics [N²m²/s]")
+    p.add_argument("--model-torque-psd", type=float, default=None, help="arm-dynamics [N²m²·s]")
     args = p.parse_args(argv)
     arms = [n for n in bundled_names() if len(load_config(n).joints) > 1]  # not the rig
     missed = []
     for name in args.robots or arms:
-        plant = robot_of(name, args.jerk_psd, args.gyro_density, args.gyro_bias)
+        plant = robot_of(
+            name, args.jerk_psd, args.gyro_density, args.gyro_bias,
+            tau_ext_psd=args.tau_ext_psd, model_torque_psd=args.model_torque_psd,
+        )  # fmt: skip
         believed = plant.with_scaled_links(1.0 + args.inertia_error) if args.inertia_error else None
         rows = compare_filters(plant, believed=believed)
         psd = "" if args.jerk_psd is None else f", jerk_psd {args.jerk_psd:g}"

@@ -12,7 +12,7 @@ import scipy.linalg
 
 from sea_multilink import SeaRobot
 from sea_multilink.errors import InputError
-from sea_multilink.estimation.arm_dynamics_ekf import expm_small
+from sea_multilink.estimation.dynamics_kernels import expm_taylor
 from sea_multilink.estimation.estimator import (
     EstimatorSettings,
     OnlineEstimator,
@@ -29,12 +29,12 @@ def _filter(robot: SeaRobot) -> OnlineEstimator:
 
 
 @pytest.mark.parametrize("scale", [1e-3, 0.3, 5.0, 80.0])
-def test_expm_small_equals_scipy(scale):
+def test_expm_taylor_equals_scipy(scale):
     rng = np.random.default_rng(int(scale * 10))
     for size in (3, 11, 23):
         Z = rng.normal(size=(size, size)) * scale / size
         ref = scipy.linalg.expm(Z)
-        np.testing.assert_allclose(expm_small(Z), ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+        np.testing.assert_allclose(expm_taylor(Z), ref, rtol=0, atol=1e-12 * np.abs(ref).max())
 
 
 def _state(robot: SeaRobot, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -181,7 +181,7 @@ def test_refusals():
     settings = EstimatorSettings.from_config(_ARM3, filter="arm-dynamics", sensor_delay=True)
     with pytest.raises(InputError, match="sensor_delay"):
         OnlineEstimator(_ARM3, settings)
-    with pytest.raises(InputError, match="smoothing needs the arm filter .* not .arm-dynamics"):
+    with pytest.raises(InputError, match=r"smoothing needs the arm filter .* not .arm-dynamics"):
         OnlineEstimator(
             _ARM3, EstimatorSettings.from_config(_ARM3, filter="arm-dynamics"), record=True
         )
@@ -198,3 +198,26 @@ def test_scaled_links_scale_the_dynamics_exactly():
     )
     with pytest.raises(InputError, match="> 0"):
         _ARM3.with_scaled_links(0.0)
+
+
+def test_cli_estimate_with_the_model_based_filter(arm3_seven_stage, tmp_path, capsys):
+    """`estimate --filter arm-dynamics` with its densities on the command line writes the
+    estimates file that `evaluate` reads; a density ≤ 0 is refused naming the setting."""
+    from sea_multilink.cli import main
+    from sea_multilink.log import read_log, write_log
+
+    log_path = tmp_path / "log.csv"
+    short = arm3_seven_stage.log.window(0.0, 1.2)
+    n_ticks = short.n_ticks
+    write_log(log_path, short, meta={"config": "arm3"})
+    out = tmp_path / "est.csv"
+    args = ["estimate", "arm3", str(log_path), "--out", str(out), "--quiet"]
+    assert main([*args, "--filter", "arm-dynamics", "--tau-ext-psd", "2", "--model-torque-psd",
+                 "1e-5"]) == 0  # fmt: skip
+    assert "filter arm-dynamics" in capsys.readouterr().out
+    assert main(["evaluate", str(out), str(log_path)]) == 0
+    assert read_log(log_path).n_ticks == n_ticks  # the input is untouched
+    bad = ["estimate", "arm3", str(log_path), "--out", str(tmp_path / "b.csv"), "--quiet"]
+    assert main([*bad, "--filter", "arm-dynamics", "--tau-ext-psd", "-1"]) != 0
+    assert not (tmp_path / "b.csv").exists()
+    assert "tau_ext_psd" in capsys.readouterr().err

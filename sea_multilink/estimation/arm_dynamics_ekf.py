@@ -15,9 +15,9 @@ Prediction over one tick (θ taken as a ramp from the last tick's to this tick's
 the linearisation F = ∂f/∂x at the posterior (Pinocchio's ABA derivatives: ∂q̈/∂q, ∂q̈/∂q̇,
 M⁻¹) integrated exactly for the affine forcing, x⁻ = x + ∫₀^Ts e^{F s} ds f(x) + the ramp's
 term, by one matrix exponential of the augmented (3n + 2) system; A = e^{F Ts}; Q by Van
-Loan's method, as the kinematic filters' (:func:`~.ekf.discretise`). An exponential
-integrator, not Euler: light, stiff joints have ω Ts up to ~0.5 (issue #13), where Euler's
-step grows the oscillation.
+Loan's method, as the kinematic filters' (:func:`~.ekf.discretise`); compiled
+(:func:`~.dynamics_kernels.dynamics_predict`). An exponential integrator, not Euler: light,
+stiff joints have ω Ts up to ~0.5 (issue #13), where Euler's step grows the oscillation.
 
 Measurements: exactly those of the kinematic arm filter (:class:`~.arm_ekf.ArmEKF`, whose
 layout, masks, R, NIS and whole-tree accelerometer and gyro models this filter uses): h at
@@ -36,6 +36,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from sea_multilink.estimation import dynamics_kernels
 from sea_multilink.estimation.arm_ekf import ArmEKF
 from sea_multilink.robot import SeaRobot
 
@@ -71,6 +72,8 @@ class ArmDynamicsEKF:
         self._x_post, self._P_post = np.zeros(S), np.zeros((S, S))
         self._H = np.zeros((n, kinematic.m, S))
         self.theta = np.zeros(n)  # the motor angle of the last tick [rad]
+        # the model at the last linearisation point: q̈, ∂q̈/∂x, M⁻¹
+        self._ddq, self._J, self._Minv = np.zeros(n), np.zeros((n, S)), np.zeros((n, n))
         # diagnostics: the kinematic filter's arrays (its joseph writes them)
         self.nis, self.n_used = kinematic.nis, kinematic.n_used
         self.nis_encoder, self.nis_accel = kinematic.nis_encoder, kinematic.nis_accel
@@ -117,9 +120,12 @@ class ArmDynamicsEKF:
         q, dq, tau = x[:n], x[n : 2 * n], x[2 * n :]
         u = self.K * (theta - q) - self.C_link * dq - tau
         d_dq, d_dv, Minv = pin.computeABADerivatives(self._model, self._data, q, dq, u)
-        self._ddq, self._Minv = self._data.ddq.copy(), Minv
+        self._ddq[:], self._Minv[:] = self._data.ddq, Minv
         # u depends on the state too: ∂u/∂q = -K, ∂u/∂q̇ = -C_link, ∂u/∂τ_ext = -I
-        self._J = np.hstack([d_dq - Minv * self.K, d_dv - Minv * self.C_link, -Minv])
+        J = self._J
+        J[:, :n] = d_dq - Minv * self.K
+        J[:, n : 2 * n] = d_dv - Minv * self.C_link
+        J[:, 2 * n :] = -Minv
 
     def _at_posterior(self) -> None:
         """The model at the posterior and the last θ (the next prediction linearises there),
@@ -130,44 +136,12 @@ class ArmDynamicsEKF:
         v[:, 0], v[:, 1], v[:, 2], v[:, 3] = self.xd[:n], self.xd[n : 2 * n], self._ddq, 0.0
 
     def predict(self, theta: FloatArray) -> None:
-        """x⁻, P⁻ over one tick with θ going from the last tick's to ``theta`` (n,) [rad]."""
-        n, S, Ts = self.n, 3 * self.n, self.Ts
-        F = np.zeros((S, S))  # at the posterior (_at_posterior)
-        F[:n, n : 2 * n] = np.eye(n)
-        F[n : 2 * n] = self._J
-        f0 = np.concatenate([self.xd[n : 2 * n], self._ddq, np.zeros(n)])
-        Minv = self._Minv
-        B = np.zeros((S, n))  # ∂f/∂θ
-        B[n : 2 * n] = Minv * self.K
-        # augmented [y; σ; μ]: y' = F y + (b/α) σ + (f0/β) μ, σ' = (α/β) μ, with σ = α t,
-        # μ = β constant, so y(Ts) = E[:S, S+1] β is the exact linearised step for the forcing
-        # f0 + B Δθ t / Ts. α and β bring the forcing columns to F's size: expm's scaling and
-        # squaring follows the matrix's norm, which large columns would inflate for nothing
-        b = B @ (theta - self.theta) / Ts
-        nF = _norm1(F) or 1.0 / Ts
-        alpha = _norm1(b) / nF or 1.0
-        beta = max(_norm1(f0) / nF, alpha / nF)
-        Z = np.zeros((S + 2, S + 2))
-        Z[:S, :S] = F
-        Z[:S, S] = b / alpha
-        Z[:S, S + 1] = f0 / beta
-        Z[S, S + 1] = alpha / beta
-        E = expm_small(Z * Ts)
-        A = E[:S, :S]
-        self.xd += E[:S, S + 1] * beta
-        # Van Loan: continuous Q_c (w_u through M⁻¹ on q̈, w_τ on τ_ext), scaled likewise
-        Qc = np.zeros((S, S))
-        Qc[n : 2 * n, n : 2 * n] = (Minv * self.torque_psd) @ Minv.T
-        Qc[2 * n :, 2 * n :] = np.diag(self.tau_psd)
-        sq = _norm1(Qc) / nF or 1.0
-        V = np.zeros((2 * S, 2 * S))
-        V[:S, :S], V[:S, S:], V[S:, S:] = -F, Qc / sq, F.T
-        EV = expm_small(V * Ts)
-        Q = A @ EV[:S, S:] * sq
-        # the motor encoder's quantisation, white per tick, through K and M⁻¹ (first order)
-        G = Ts * B
-        Q += (G * self.theta_var) @ G.T
-        self.Pd[:] = A @ self.Pd @ A.T + 0.5 * (Q + Q.T)
+        """x⁻, P⁻ over one tick with θ going from the last tick's to ``theta`` (n,) [rad]
+        (:func:`~.dynamics_kernels.dynamics_predict`, from the model at the posterior)."""
+        dynamics_kernels.dynamics_predict(
+            self.xd, self.Pd, self._J, self._ddq, self._Minv, self.K, theta - self.theta,
+            self.Ts, self.tau_psd, self.torque_psd, self.theta_var,
+        )  # fmt: skip
         self.theta[:] = theta
 
     def correct(self, z: FloatArray, used: NDArray[np.bool_]) -> bool:
@@ -180,13 +154,8 @@ class ArmDynamicsEKF:
             self.xd[:n], self.xd[n : 2 * n], self._ddq, 0.0
         )  # fmt: skip
         kin.measurement()
-        H4 = kin.predicted[1]
-        # chain rule: the kinematic H's q̈ columns through f, plus its q and q̇ columns
-        H = self._H
-        np.matmul(H4[:, :, 2::4], self._J, out=H)
-        H[:, :, :n] += H4[:, :, 0::4]
-        H[:, :, n : 2 * n] += H4[:, :, 1::4]
-        kin.joseph(self.xd, self.Pd, H, z, used, self._x_post, self._P_post)
+        dynamics_kernels.chain_rule(kin.predicted[1], self._J, self._H)
+        kin.joseph(self.xd, self.Pd, self._H, z, used, self._x_post, self._P_post)
         ok = bool(np.isfinite(self._x_post).all() and np.isfinite(self._P_post).all())
         if ok:
             self.xd[:], self.Pd[:] = self._x_post, self._P_post
@@ -197,34 +166,3 @@ class ArmDynamicsEKF:
         """:meth:`predict` to this tick's motor angle θ (n,) [rad], then :meth:`correct`."""
         self.predict(theta)
         return self.correct(z, used)
-
-
-def _norm1(a: FloatArray) -> float:
-    """The 1-norm (largest column sum of |a|; of a vector, the sum of |a|)."""
-    return float(np.abs(a).sum(axis=0).max())
-
-
-#: Taylor terms of :func:`expm_small` after scaling to a 1-norm of at most 1/2: the
-#: remainder is below 0.5¹³/13! ≈ 2e-14 of the scaled matrix's exponential.
-_TAYLOR_TERMS = 12
-
-
-def expm_small(Z: FloatArray) -> FloatArray:
-    """e^Z of a small square matrix by scaling and squaring a Taylor series (matrix products
-    only).
-
-    Why not ``scipy.linalg.expm``: its Padé form solves a linear system, and on this
-    machine's threaded LAPACK that costs 1.6 ms for an 11 x 11 matrix under load (45 µs
-    single-threaded); products of these sizes stay at 2-7 µs. tests/test_arm_dynamics.py
-    checks it against scipy's.
-    """
-    nZ = _norm1(Z)
-    s = max(0, int(np.ceil(np.log2(nZ / 0.5)))) if nZ > 0.5 else 0
-    Y = Z / 2.0**s
-    eye = np.eye(len(Z))
-    E = eye + Y / _TAYLOR_TERMS
-    for k in range(_TAYLOR_TERMS - 1, 0, -1):  # Horner: I + Y (I + Y/2 (I + ...))
-        E = eye + (Y @ E) / k
-    for _ in range(s):
-        E = E @ E
-    return E
