@@ -23,6 +23,7 @@ from sea_multilink.estimation.estimator import (
     EstimatorSettings,
     OnlineEstimator,
     estimate_log,
+    measurements_of,
 )
 from sea_multilink.estimation.tuning import match_observer_gains, with_matched_observers
 from sea_multilink.experiments.scenarios import excitation, run_scenario
@@ -386,3 +387,29 @@ def test_simulate_duration_of_a_fixed_length_scenario_is_refused(tmp_path, capsy
     assert "--duration 0.5: the seven-stage scenario sets its own length" in err
     assert "excitation, calibration-arm" in err and "Traceback" not in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("kind", ["arm", "arm-dynamics"])
+def test_an_encoder_outage_in_a_fast_swing_does_not_restart_the_filters(arm3_seven_stage, kind):
+    """Every link encoder silent (NaN) for 0.5 s from just before arm3's fastest moment: θ is
+    not gated against the stale q (the spring-torque bound widens with the time since), so
+    nothing restarts, and the arm filters, which keep reading the accelerometers, carry q̇
+    through the outage and after it within 0.02 rad/s of the truth (measured 0.001-0.02; a
+    restart from the encoders with q̇ = 0 made it 0.019 after and cut the model-based
+    filter's motor-angle input during it: 0.66)."""
+    log = arm3_seven_stage.log
+    robot = SeaRobot.from_yaml("arm3", calibrated=False)
+    speed = np.abs(np.gradient(log.q, log.t, axis=0)).max(axis=1)
+    k0 = int(np.argmax(speed)) - 100
+    at = measurements_of(log)
+    est = OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter=kind))
+    err = np.empty((k0 + 400, robot.n))
+    for k in range(k0 + 400):
+        m = at(k)
+        if k0 <= k < k0 + 250:
+            m.q[:] = np.nan
+        out = est.step(m)
+        err[k] = np.abs(out.dq - log.truth.dq[k])
+    assert est.restarts == 0
+    assert est.gate.counts.sum() == 0
+    assert err[k0:].max() < 0.02, err[k0:].max(axis=0)

@@ -13,7 +13,9 @@ A sample is impossible when (the factors are :data:`SPEED_FACTOR`, ... below):
   last accepted sample larger than SPEED_FACTOR × the URDF velocity limit × the time between
   them, plus four encoder quanta;
 - ``theta.<joint>``: the same, with the limits widened by the largest spring deflection, or a
-  spring torque |K (θ - q)| beyond TORQUE_FACTOR × the joint's ``torque_limit``;
+  spring torque |K (θ - q)| beyond TORQUE_FACTOR × the joint's ``torque_limit`` (online, when
+  this tick's q is missing or gated: against the last accepted q, the bound widened by K times
+  the largest step the link can have made since);
 - ``tau_m.<joint>`` (screened logs only: the estimator does not use it): |τ_m| beyond
   TORQUE_FACTOR × ``torque_limit``;
 - ``acc.<sensor>.<axis>``: |a| beyond ACC_FACTOR × the sensor's ``range`` (a sensor cannot
@@ -212,8 +214,12 @@ def _gate_tick(  # type: ignore[no-untyped-def]
             if not bad and np.isfinite(last[row, i]):
                 bad = abs(x - last[row, i]) > step[i] * since[row, i] + slack
             if not bad and row == 1:
+                # the spring torque against this tick's q, or against the last accepted one
+                # widened by how far the link may have moved since (an encoder outage must
+                # not gate θ, and with it restart the filters, while the arm moves)
                 q_ref = q[i] if np.isfinite(q[i]) else last[0, i]
-                bad = np.isfinite(q_ref) and abs(K[i] * (x - q_ref)) > torque[i]
+                moved = 0.0 if np.isfinite(q[i]) else K[i] * step[i] * since[0, i]
+                bad = np.isfinite(q_ref) and abs(K[i] * (x - q_ref)) > torque[i] + moved
             if bad:
                 run[row, i] += 1
                 counts[row * n + i] += 1
