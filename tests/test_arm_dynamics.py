@@ -90,7 +90,6 @@ def test_prediction_against_an_ode_solver():
         theta1 = theta0 + rng.uniform(-1.0, 1.0, n) / robot.K
         dyn.xd[:], dyn.theta[:] = x, theta0
         dyn.Pd[:] = np.eye(3 * n)
-        dyn._at_posterior()
         dyn.predict(theta1)
 
         def rhs(t, y, theta0=theta0, theta1=theta1):
@@ -221,3 +220,38 @@ def test_cli_estimate_with_the_model_based_filter(arm3_seven_stage, tmp_path, ca
     assert main([*bad, "--filter", "arm-dynamics", "--tau-ext-psd", "-1"]) != 0
     assert not (tmp_path / "b.csv").exists()
     assert "tau_ext_psd" in capsys.readouterr().err
+
+
+def test_the_closed_loop_is_linearised_with_its_own_state():
+    """A force controller reading the model-based filter: ForceController.memory() holds that
+    filter's (q, q̇, τ_ext) and last motor angle (not the kinematic view it derives), and the
+    linearised torque step on arm3 with the paper's poles is stable with its dominant mode
+    within 1 % of the bank's (measured -11.77 rad/s for both; the simulated step settles at
+    the same torque)."""
+    from sea_multilink.control import resonance_ratio as rr
+    from sea_multilink.control.force import ForceControlSettings
+    from sea_multilink.experiments.force_step import (
+        force_step_controller,
+        force_step_scenario,
+        sim_variant,
+    )
+    from sea_multilink.experiments.loop_analysis import linearise_loop, operating_pose
+
+    robot = SeaRobot.from_yaml("arm3")
+    sc = force_step_scenario(robot)
+    settings = ForceControlSettings(poles=rr.PAPER_POLES)
+    plant = sim_variant(robot)
+    t_op = 0.5 * (sc.t_step + sc.t_release)
+    dominant = {}
+    for kind in ("joint", "arm-dynamics"):
+        est = OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter=kind))
+        controller = force_step_controller(robot, sc, settings, estimator=est)
+        lin = linearise_loop(controller, plant, operating_pose(plant, sc), t_op)
+        assert lin.stable, kind
+        assert np.min(np.abs(lin.z - 1.0)) > 1e-6, kind  # no held, uncoupled state
+        dominant[kind] = lin.s[np.argmax(lin.s.real)]
+        if kind == "arm-dynamics":  # what ForceController.memory() holds of the filter
+            memory = est.filter_memory()
+            assert memory["filter.x"] is est.dynamics.xd
+            assert memory["filter.theta"] is est.dynamics.theta
+    assert abs(dominant["arm-dynamics"] - dominant["joint"]) < 0.01 * abs(dominant["joint"])

@@ -197,7 +197,7 @@ class ForceController:
         if pv.theta_prev is None or fv.theta_prev is None:
             raise InputError("ForceController.memory(): call the controller once first")
         return {
-            "filter.x": self.estimator.filter_state,
+            **self.estimator.filter_memory(),
             "theta_prev": pv.theta_prev,
             "dtheta": pv.dtheta,
             "force.theta_prev": fv.theta_prev,

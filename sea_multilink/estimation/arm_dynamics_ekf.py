@@ -72,7 +72,7 @@ class ArmDynamicsEKF:
         self._x_post, self._P_post = np.zeros(S), np.zeros((S, S))
         self._H = np.zeros((n, kinematic.m, S))
         self.theta = np.zeros(n)  # the motor angle of the last tick [rad]
-        # the model at the last linearisation point: q̈, ∂q̈/∂x, M⁻¹
+        # the model at the last linearisation point (:meth:`_jacobians`): q̈, ∂q̈/∂x, M⁻¹
         self._ddq, self._J, self._Minv = np.zeros(n), np.zeros((n, S)), np.zeros((n, n))
         # diagnostics: the kinematic filter's arrays (its joseph writes them)
         self.nis, self.n_used = kinematic.nis, kinematic.n_used
@@ -128,16 +128,19 @@ class ArmDynamicsEKF:
         J[:, 2 * n :] = -Minv
 
     def _at_posterior(self) -> None:
-        """The model at the posterior and the last θ (the next prediction linearises there),
-        and the kinematic view (q, q̇, f(x; θ), 0) into ``x``."""
+        """The kinematic view (q, q̇, f(x; θ), 0) of the state and the last θ into ``x``."""
         n = self.n
-        self._jacobians(self.theta)
+        q, dq, tau = self.xd[:n], self.xd[n : 2 * n], self.xd[2 * n :]
+        u = self.K * (self.theta - q) - self.C_link * dq - tau
         v = self.kin.x
-        v[:, 0], v[:, 1], v[:, 2], v[:, 3] = self.xd[:n], self.xd[n : 2 * n], self._ddq, 0.0
+        v[:, 0], v[:, 1], v[:, 3] = q, dq, 0.0
+        v[:, 2] = pin.aba(self._model, self._data, q, dq, u)
 
     def predict(self, theta: FloatArray) -> None:
         """x⁻, P⁻ over one tick with θ going from the last tick's to ``theta`` (n,) [rad]
-        (:func:`~.dynamics_kernels.dynamics_predict`, from the model at the posterior)."""
+        (:func:`~.dynamics_kernels.dynamics_predict`, from the model linearised at the
+        posterior: its state and last θ, nothing cached, so a caller may set them)."""
+        self._jacobians(self.theta)
         dynamics_kernels.dynamics_predict(
             self.xd, self.Pd, self._J, self._ddq, self._Minv, self.K, theta - self.theta,
             self.Ts, self.tau_psd, self.torque_psd, self.theta_var,

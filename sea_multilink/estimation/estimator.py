@@ -356,6 +356,15 @@ class OnlineEstimator:
             return self.dynamics.x
         return self.arm.x if self.arm is not None else self.ekf.x
 
+    def filter_memory(self) -> dict[str, FloatArray]:
+        """The arrays that carry the filter in use from one tick to the next (views): its state
+        (the kinematic filters' (n, 4); the model-based filter's (q, q̇, τ_ext) (3n,) and the
+        last motor angle it integrated to). Its covariance is left out (constant in steady
+        state). For linearising a closed loop around the estimator."""
+        if self.dynamics is not None:
+            return {"filter.x": self.dynamics.xd, "filter.theta": self.dynamics.theta}
+        return {"filter.x": self.filter_state}
+
     @property
     def observer_q(self) -> FloatArray:
         """The link angle [rad] (n,) the last step fed MOB and RTOB: the encoder, or the
