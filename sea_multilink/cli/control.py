@@ -4,6 +4,9 @@
         [--env-scale X] [--friction-scale X] [--J-link-scale X] [--poles P P P P] [--no-dob]
         [--force-velocity-cutoff HZ] [--coupling-in-disturbance] [--step N·m] [--preload N·m]
         [--seed N] [--out LOG.csv]
+    sea-multilink control CONFIG --scenario force-step-contact
+        [--contact-joints single|auto|all|NAME,NAME] [--contact-joint-ratio R]
+        [--contact-jacobian planned|estimated]   (and the options above)
     sea-multilink control CONFIG --table     (the robustness table of docs/control.md)
     sea-multilink control CONFIG --figure STEM   (Figure 18: pd, rr, rr+comp on one step)
 
@@ -20,6 +23,7 @@ import numpy as np
 
 from sea_multilink.cli.guards import check_outputs
 from sea_multilink.control import resonance_ratio as rr
+from sea_multilink.control.contact_force import AUTO_RATIO, FORCE_JOINT_RULES, JACOBIAN_POSES
 from sea_multilink.control.force import CONTROLLER_KINDS, ForceControlSettings
 from sea_multilink.errors import InputError
 from sea_multilink.experiments.contact_force_step import (
@@ -37,6 +41,7 @@ from sea_multilink.experiments.force_step import (
 from sea_multilink.experiments.loop_analysis import (
     POLE_LADDER,
     design_poles,
+    linearise_contact_force_step,
     linearise_force_step,
 )
 from sea_multilink.log import write_log
@@ -72,7 +77,25 @@ TABLE_CASES: tuple[tuple[str, dict[str, Any], dict[str, float]], ...] = (
 
 
 #: Extra columns of the contact-force step.
-CONTACT_COLUMNS = ("f̂ - f at the end [% of step]", "‖J_n‖ [m]", "LS residual [N·m]")
+CONTACT_COLUMNS = (
+    "f̂ - f at the end [% of step]",
+    "‖J_n‖ [m]",
+    "LS residual [N·m]",
+    "force joints",
+    "null-space posture err [rad]",
+)
+#: ``--contact-joints`` value of the one-force-joint mode (the default).
+SINGLE = "single"
+
+
+def _contact_joints(args: argparse.Namespace) -> str | None:
+    """The ``joints`` argument of the contact-force step: None for the one-joint mode."""
+    value = args.contact_joints
+    if args.scenario != "force-step-contact":
+        if value != SINGLE:
+            raise InputError(f"--contact-joints {value!r} needs --scenario force-step-contact")
+        return None
+    return None if value == SINGLE else value
 
 
 def _header(contact: bool = False) -> str:
@@ -96,12 +119,21 @@ def _case(
     noise = kw.get("noise_scale", 1.0)
     run: ForceStepRun | ContactForceStepRun
     if args.scenario == "force-step-contact":
+        joints = _contact_joints(args)
+        contact_kw: dict[str, Any] = {
+            "joints": joints, "joint_ratio": args.contact_joint_ratio,
+            "jacobian": args.contact_jacobian,
+        }  # fmt: skip
         run = run_contact_force_step(
             robot, settings=settings, step=args.step, preload=args.preload, seed=args.seed,
-            env_scale=env, friction_scale=fric, noise_scale=noise, plant=plant,
+            env_scale=env, friction_scale=fric, noise_scale=noise, plant=plant, **contact_kw,
         )  # fmt: skip
-        step, preload = run.plan.torque_step, run.plan.torque_preload
         sim_ok = run.stable
+        # one force joint: the torque step of its force joint through J_n (the same loop)
+        lin = linearise_contact_force_step(
+            robot, settings=settings, step=args.step, preload=args.preload, env_scale=env,
+            friction_scale=fric, plant=plant, **contact_kw,
+        )  # fmt: skip
     else:
         step = 5.0 if args.step is None else args.step
         preload = 0.5 if args.preload is None else args.preload
@@ -110,12 +142,11 @@ def _case(
             env_scale=env, friction_scale=fric, noise_scale=noise, plant=plant,
         )  # fmt: skip
         sim_ok = simulated_stable(run)
-    # sensor noise has no effect on the linearised loop; the contact step is the torque step
-    # of its force joint through J_n (the same loop)
-    lin = linearise_force_step(
-        robot, settings=settings, step=step, preload=preload, env_scale=env,
-        friction_scale=fric, plant=plant,
-    )  # fmt: skip
+        # sensor noise has no effect on the linearised loop
+        lin = linearise_force_step(
+            robot, settings=settings, step=step, preload=preload, env_scale=env,
+            friction_scale=fric, plant=plant,
+        )  # fmt: skip
     m = run.metrics.as_dict()
     cells = [label] + [fmt.format(m[key]) for _, key, fmt in COLUMNS]
     # a saturated operating point (no equilibrium) linearises the clipped loop: no prediction
@@ -133,6 +164,8 @@ def _case(
             f"{run.estimate_error():.2f}",
             f"{np.linalg.norm(run.plan.J_n):.4f}",
             f"{float(run.residual[last].mean()):.3f}",
+            "+".join(robot.joint_names[i] for i in run.joints),
+            f"{run.posture_error:.4f}",
         ]
     failed = not (sim_ok and lin.stable and lin.valid and np.isfinite(run.metrics.settling_time))
     return "| " + " | ".join(cells) + " |", run, failed
@@ -144,7 +177,14 @@ def _poles(
     if args.poles is not None:
         rr.design(robot.K, np.ones(robot.n), np.ones(robot.n), tuple(args.poles))  # bound check
         return tuple(args.poles)
-    design = design_poles(robot, settings=ForceControlSettings(**base), plant=plant)
+    contact_kw: dict[str, Any] = {}
+    joints = _contact_joints(args)
+    if joints is not None:  # the multi-joint contact loop is designed on its own linearisation
+        contact_kw = {
+            "contact_joints": joints, "joint_ratio": args.contact_joint_ratio,
+            "jacobian": args.contact_jacobian,
+        }  # fmt: skip
+    design = design_poles(robot, settings=ForceControlSettings(**base), plant=plant, **contact_kw)
     print("design:", design.describe(robot.joint_names), flush=True)
     if design.poles is None:
         raise InputError(
@@ -163,6 +203,7 @@ def _finite(x: Any) -> Any:
 
 def cmd_control(args: argparse.Namespace) -> int:
     check_outputs([("--out", args.out)], [args.config, args.plant])
+    _contact_joints(args)  # --contact-joints only with the contact scenario
     robot = SeaRobot.from_yaml(args.config)  # the controllers' model: calibrated
     plant = SeaRobot.from_yaml(args.plant or args.config, calibrated=False)  # the simulated one
     if robot.calibration is not None:
@@ -182,6 +223,11 @@ def cmd_control(args: argparse.Namespace) -> int:
             f"{plan.torque_step:.4g} N·m from {plan.torque_preload:.4g} N·m), metrics on the "
             "true normal force"
         )
+        if _contact_joints(args) is not None:
+            what += (
+                f"; force joints '{args.contact_joints}' (ratio {args.contact_joint_ratio:g}), "
+                f"J_n at the {args.contact_jacobian} pose, posture held on the null space"
+            )
     else:
         what = (
             f"force step {5.0 if args.step is None else args.step} N·m from "
@@ -301,6 +347,23 @@ def register(subparsers: Any) -> None:
         "--preload", type=float, default=None,
         help="before the step: torque [N·m] (default 0.5), or normal force [N] (default: the "
         "force giving 0.5 N·m)",
+    )  # fmt: skip
+    p.add_argument(
+        "--contact-joints", default=SINGLE, metavar="WHICH",
+        help="force-step-contact: which joints regulate the force (docs/control.md): "
+        f"'{SINGLE}' (default) the one that best moves the point, the others held; "
+        f"'{FORCE_JOINT_RULES[0]}' those with |J_n,j| >= --contact-joint-ratio x max |J_n|; "
+        f"'{FORCE_JOINT_RULES[1]}' every joint that moves the point; or joint names, "
+        "comma-separated; several force joints hold their posture on the null space of J_n",
+    )  # fmt: skip
+    p.add_argument(
+        "--contact-joint-ratio", type=float, default=AUTO_RATIO, metavar="R",
+        help=f"the 'auto' rule's R (default {AUTO_RATIO})",
+    )  # fmt: skip
+    p.add_argument(
+        "--contact-jacobian", choices=JACOBIAN_POSES, default=JACOBIAN_POSES[0],
+        help="several force joints: J_n of τ_d = -J_n f_d at the planned pose (default) or at "
+        "the estimated one, every tick",
     )  # fmt: skip
     p.add_argument("--seed", type=int, default=None)
     p.add_argument(

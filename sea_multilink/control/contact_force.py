@@ -18,17 +18,38 @@ residual ‖τ̂_ext + J_nᵀ f̂‖ [N·m], what of τ̂_ext a force along n at
 
 The commanded joint torques of a force f_d are τ_d = -J_nᵀ f_d; a force-controlled joint j
 regulates its τ_ext,j to -J_n,j f_d with its own resonance-ratio loop (``force.py``).
+
+Several force joints S (:func:`select_force_joints`, :class:`ContactForceReference`): each
+j ∈ S regulates τ̂_ext,j to
+
+    τ_d,S = -J_n,S f_d + N_Sᵀ K_post (q_post - q̂)_S,    N_S = I - J_n,Sᵀ J_n,S / ‖J_n,S‖²    [N·m]
+
+N_S the projector onto the null space of J_n,S (plain pseudo-inverse J_n,S⁺ = J_n,Sᵀ/‖J_n,S‖²):
+J_n,S N_Sᵀ = 0, so the posture term leaves the commanded force (f̂ of τ_d) unchanged. A torque
+along the null space cannot be met by the plate, so the loops turn it into motion: without the
+term the arm drifts along the null space; with it the null space is held at q_post. Why the
+plain pseudo-inverse and K_post = K_env (the design stiffness of every j ∈ S, the same for all):
+the S-block then sees the environment k J_n,Sᵀ J_n,S along the normal plus K_env N_S on the null
+space, which is K_env I when K_env = k ‖J_n,S‖²: every joint's loop sees exactly the stiffness
+K_env its gains are designed on (``resonance_ratio.design``), in every direction. A dynamically
+consistent pseudo-inverse (M⁻¹-weighted) would not give that isotropy; it matters for a
+torque-controlled arm whose τ is an acceleration command, while here τ_d is the reference of
+loops that each close on their own τ̂_ext,j.
+In steady state every j ∈ S has τ̂_ext,j = τ_d,j, so with DE errors δ (n,) the force error is
+f - f_d = J_n,S δ_S / ‖J_n,S‖² (the least-squares projection of the force joints' errors) and
+the posture error N_S (q - q_post) = -N_S δ_S / K_post.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from sea_multilink.errors import InputError
-from sea_multilink.robot import SeaRobot
+from sea_multilink.robot import SeaRobot, frame_jacobian
 
 FloatArray = NDArray[np.float64]
 
@@ -68,4 +89,154 @@ def estimate_normal_force(J_n: FloatArray, tau_ext: FloatArray) -> ContactForceE
     return ContactForceEstimate(f, float(np.sqrt(norm2)), float(np.linalg.norm(tau + J_n * f)))
 
 
-__all__ = ["ContactForceEstimate", "estimate_normal_force", "normal_jacobian"]
+#: A joint with |J_n,j| below this fraction of max |J_n| does not move the point along the
+#: normal (J_n,j ≈ 0): it cannot be a force joint (refused when named, left out of "all").
+NEGLIGIBLE_RATIO = 0.01
+#: Default of the ``"auto"`` rule: the joints with |J_n,j| >= this fraction of max |J_n|.
+AUTO_RATIO = 0.25
+#: The rules :func:`select_force_joints` takes besides joint names.
+FORCE_JOINT_RULES = ("auto", "all")
+#: Where J_n of :class:`ContactForceReference` is evaluated.
+JACOBIAN_POSES = ("planned", "estimated")
+
+
+def select_force_joints(
+    robot: SeaRobot, J_n: FloatArray, spec: str | Sequence[str], ratio: float = AUTO_RATIO
+) -> tuple[int, ...]:
+    """The force joints S (indices, ascending) for J_n [m] (n,):
+
+    - ``"auto"``: |J_n,j| >= ``ratio`` max |J_n|;
+    - ``"all"``: every joint with |J_n,j| >= :data:`NEGLIGIBLE_RATIO` max |J_n|;
+    - joint names (a sequence, or one string with commas): those, each of which must move the
+      point (|J_n,j| >= :data:`NEGLIGIBLE_RATIO` max |J_n|).
+
+    Raises InputError naming the value and what is allowed."""
+    J = np.abs(np.asarray(J_n, float))
+    top = float(J.max()) if J.size else 0.0
+    names = robot.joint_names
+    if not top > 0:
+        raise InputError(f"contact Jacobian along the normal is {J.tolist()} m: no joint moves it")
+    floor = NEGLIGIBLE_RATIO * top
+    if isinstance(spec, str) and spec in FORCE_JOINT_RULES:
+        if spec == "auto":
+            if not (np.isfinite(ratio) and 0 < ratio <= 1):
+                raise InputError(f"contact-joint ratio must be in (0, 1], got {ratio}")
+            return tuple(int(i) for i in np.flatnonzero(ratio * top <= J))
+        return tuple(int(i) for i in np.flatnonzero(floor <= J))
+    wanted = [w.strip() for w in spec.split(",")] if isinstance(spec, str) else list(spec)
+    allowed = f"{list(FORCE_JOINT_RULES)} or joint names of {list(names)} (comma-separated)"
+    if not wanted or any(not w for w in wanted):
+        raise InputError(f"contact joints {spec!r}: give {allowed}")
+    out = set()
+    for w in wanted:
+        if w not in names:
+            raise InputError(f"contact joint {w!r} is not an SEA joint; use {allowed}")
+        j = names.index(w)
+        if J[j] < floor:
+            moving = [names[i] for i in np.flatnonzero(floor <= J)]
+            raise InputError(
+                f"contact joint {w!r} has J_n = {J_n[j]:.3g} m (≈ 0, below "
+                f"{NEGLIGIBLE_RATIO:g} of max |J_n| = {top:.3g} m): it does not move the contact "
+                f"point along the normal; joints that do: {moving}"
+            )
+        out.add(j)
+    return tuple(sorted(out))
+
+
+class ContactForceReference:
+    """τ_d (n,) [N·m] of several force joints for a normal force f_d (module docstring):
+    -J_n,S f_d + N_Sᵀ K_post (q_post - q̂)_S on the joints S, 0 elsewhere.
+
+    Args:
+        robot: the robot (its model; this object owns its own ``pin.Data``).
+        contact: index of the contact in the config.
+        joints: the force joints S (indices).
+        force_ref: t [s] -> f_d [N].
+        q_posture: the posture q_post [rad] (n,) held on the null space.
+        K_posture: K_post [N·m/rad], scalar or (n,) (>= 0; 0 switches the posture term off).
+        J_n_planned: J_n [m] (n,) at the planned pose.
+        jacobian: ``"planned"`` (J_n_planned throughout) or ``"estimated"`` (J_n(q̂) each call).
+    """
+
+    def __init__(
+        self,
+        robot: SeaRobot,
+        contact: int,
+        joints: Sequence[int],
+        force_ref: Callable[[float], float],
+        q_posture: ArrayLike,
+        K_posture: ArrayLike,
+        J_n_planned: ArrayLike,
+        jacobian: str = "planned",
+    ):
+        n = robot.n
+        if jacobian not in JACOBIAN_POSES:
+            raise InputError(f"contact Jacobian pose {jacobian!r} unknown; use {JACOBIAN_POSES}")
+        self.mask = np.zeros(n, bool)
+        self.mask[list(joints)] = True
+        if not self.mask.any():
+            raise InputError("ContactForceReference: no force joints given")
+        self.robot, self.contact, self.force_ref, self.jacobian = (
+            robot,
+            contact,
+            force_ref,
+            jacobian,
+        )
+        self.q_posture = np.asarray(q_posture, float).copy()
+        self.K_posture = np.broadcast_to(np.asarray(K_posture, float), (n,)).copy()
+        if self.q_posture.shape != (n,) or not np.all(self.K_posture >= 0):
+            raise InputError(
+                f"posture: q_post must be ({n},) and K_post >= 0, got shape "
+                f"{self.q_posture.shape}, K_post {self.K_posture.tolist()}"
+            )
+        self.J_n_planned = np.asarray(J_n_planned, float).copy()
+        self._data = robot.new_data()
+        self._normal = np.asarray(robot.config.contacts[contact].plate.normal, float)
+        self._normal = self._normal / np.linalg.norm(self._normal)
+        self._frame = robot.contact_frame_ids[contact]
+        self.out = np.zeros(n)  # the last τ_d [N·m]
+
+    def normal_jacobian(self, q: FloatArray) -> FloatArray:
+        """J_n [m] (n,) the reference uses at q̂ [rad]: planned, or at q̂."""
+        if self.jacobian == "planned":
+            return self.J_n_planned
+        J = frame_jacobian(self.robot.model, self._data, q, self._frame)[:3]
+        return self._normal @ J
+
+    def null_projector(self, q: FloatArray) -> FloatArray:
+        """N_S (|S|, |S|) at q̂ [rad] (module docstring; symmetric)."""
+        Js = self.normal_jacobian(q)[self.mask]
+        return np.eye(Js.size) - np.outer(Js, Js) / float(Js @ Js)
+
+    def environment_projector(self) -> FloatArray:
+        """P (n, n): ĵ ĵᵀ on S (ĵ = J_n,S / ‖J_n,S‖ at the planned pose), the identity on the
+        other joints: the directions in which the plate pushes, for the compensation's
+        environment model (``ForceController(env_projector=...)``)."""
+        n, m = self.robot.n, self.mask
+        P = np.eye(n)
+        Js = self.J_n_planned[m]
+        P[np.ix_(m, m)] = np.outer(Js, Js) / float(Js @ Js)
+        return P
+
+    def __call__(self, t: float, q: FloatArray) -> FloatArray:
+        J = self.normal_jacobian(q)
+        m, out = self.mask, self.out
+        out[:] = 0.0
+        out[m] = -J[m] * float(self.force_ref(t))
+        post = self.K_posture[m] * (self.q_posture[m] - q[m])
+        Js = J[m]
+        out[m] += post - Js * (float(Js @ post) / float(Js @ Js))  # N_Sᵀ post
+        return out.copy()
+
+
+__all__ = [
+    "AUTO_RATIO",
+    "FORCE_JOINT_RULES",
+    "JACOBIAN_POSES",
+    "NEGLIGIBLE_RATIO",
+    "ContactForceEstimate",
+    "ContactForceReference",
+    "estimate_normal_force",
+    "normal_jacobian",
+    "select_force_joints",
+]

@@ -122,6 +122,20 @@ class ForceController:
         estimator: the online estimator the loop reads (q̂, q̇̂, q̈̂, τ̂_ext); it must be built on
             a robot with the same joints. The controller steps it once per tick.
         settings: :class:`ForceControlSettings`.
+        pose_term: optional (t, q̂) -> (n,) [N·m] added to ``tau_ref(t)``: a reference that
+            depends on the estimated pose q̂ [rad] (the contact-force reference of several
+            force joints with its posture term, ``contact_force.ContactForceReference``).
+
+        env_projector: optional (n, n) projector P [-]: the compensation's environment model
+            (compensation.py: K_env q̂ in τ_dis, K_env q̇̂ and K_env q̈̂ for s τ_dis and s² τ_dis)
+            becomes K_env ⊙ (P q̂) and its derivatives (default: P = I, every joint its own
+            plate). Several force joints on one contact need it: the plate pushes only along
+            J_n, and on the null space of J_n the model's stiffness is a plate that is not
+            there, whose s-term is a negative damping: (c₂ - K_env/K) q̈ + (c₃ - c₁ K_env/K)
+            ω_l q̇ = K_P (τ_d - τ_out) in free space, unstable once K_env > (c₃/c₁) K (arm3's
+            elbow, K_env 1003 against K = 600 N·m/rad; docs/control.md).
+
+    ``tau_d`` holds the last τ_d [N·m] (n,) (what the log's ``tau_d.<joint>`` records).
     """
 
     def __init__(
@@ -133,8 +147,21 @@ class ForceController:
         K_env: ArrayLike,
         estimator: OnlineEstimator,
         settings: ForceControlSettings | None = None,
+        pose_term: Callable[[float, FloatArray], FloatArray] | None = None,
+        env_projector: ArrayLike | None = None,
     ):
         self.robot = robot
+        self.pose_term = pose_term
+        n = robot.n
+        self.env_projector: FloatArray | None = None
+        if env_projector is not None:
+            P = np.asarray(env_projector, float)
+            if P.shape != (n, n) or not np.allclose(P @ P, P, atol=1e-9):
+                raise InputError(
+                    f"env_projector must be an ({n}, {n}) projector (P P = P), got shape {P.shape}"
+                )
+            self.env_projector = P.copy()
+        self._q_env = np.zeros(n)
         self._data = robot.new_data()
         self.settings = s = settings or ForceControlSettings()
         n, Ts = robot.n, robot.config.Ts
@@ -177,6 +204,7 @@ class ForceController:
         self._g = np.zeros(n)
         self._dtau = np.zeros(n)
         self.tau_dis = self._tau_dis  # last τ_dis [N·m] (read-only view for logging)
+        self.tau_d = np.zeros(n)  # last τ_d [N·m]
 
     def _inertia(self, q: FloatArray) -> None:
         """J_link = J_link_scale · M_jj(q) and the off-diagonal part of M(q) (symmetric;
@@ -229,9 +257,19 @@ class ForceController:
             K, self._J, self.K_env, meas.theta, est.q, est.dq, est.ddq,
             self._tau_dis, self._dtau_dis, self._ddtau_dis, self._coupling,
         )  # fmt: skip
-        self.dis_filter.step(self._tau_dis, self.K_env, est.q)
+        q_env = est.q
+        P = self.env_projector
+        if P is not None:  # the environment model along P only (env_projector)
+            q_env = self._q_env
+            np.matmul(P, est.q, out=q_env)
+            np.multiply(self.K_env, P @ est.dq, out=self._dtau_dis)
+            np.multiply(self.K_env, P @ est.ddq, out=self._ddtau_dis)
+        self.dis_filter.step(self._tau_dis, self.K_env, q_env)
         self.dob.update(self._tau_prev, tau_sp, dtheta)
-        tau_d = np.asarray(self.tau_ref(meas.t), float)
+        tau_d = self.tau_d
+        tau_d[:] = self.tau_ref(meas.t)
+        if self.pose_term is not None:
+            tau_d += self.pose_term(meas.t, est.q)
         out = self._tau_force
         if s.kind == "pd":
             self._g[:] = pin.computeGeneralizedGravity(robot.model, self._data, est.q)

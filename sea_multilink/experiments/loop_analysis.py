@@ -37,6 +37,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import cast
 
@@ -44,8 +45,10 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
 
+from sea_multilink.control.contact_force import AUTO_RATIO
 from sea_multilink.control.force import ForceController, ForceControlSettings
 from sea_multilink.errors import InputError
+from sea_multilink.experiments.contact_force_step import ContactForceSetup, build_contact_force_step
 from sea_multilink.experiments.force_step import (
     ForceStepScenario,
     build_force_step,
@@ -394,6 +397,84 @@ def linearise_force_step(
     return linearise_loop(controller, plant, operating_pose(plant, sc), t_op, coupled=coupled)
 
 
+def contact_operating_pose(setup: ContactForceSetup, iterations: int = 20) -> FloatArray:
+    """The static pose at the end of a multi-joint contact-force step [rad]: the held joints
+    at their reference, the force joints S at q_post + α J_n,S (planned J_n: no null-space
+    posture error) with α such that the plate's normal force is f_d (Newton)."""
+    plan, sc, plant = setup.plan, setup.scenario, setup.plant
+    plates = SpringPlates(plant)
+    d = np.zeros(plant.n)
+    d[list(setup.joints)] = plan.J_n[list(setup.joints)]
+    target, buf = plan.preload + plan.step, np.zeros(plant.n)
+
+    def force(a: float) -> float:
+        plates.generalized_force(sc.q_press + a * d, np.zeros(plant.n), buf)
+        return float(plates.force[plan.contact])
+
+    # pressing deeper is -J_n (the depth grows along -J_n δq: τ_ext = -J_nᵀ f, Eq. 1)
+    a = 0.0
+    for _ in range(iterations):
+        h = 1e-7
+        k = (force(a + h) - force(a - h)) / (2 * h)
+        if k == 0:
+            raise InputError("contact operating pose: the force joints do not press the plate")
+        da = (target - force(a)) / k
+        a += da
+        if abs(da) < 1e-14:
+            break
+    return sc.q_press + a * d
+
+
+def linearise_contact_force_step(
+    robot: SeaRobot,
+    *,
+    settings: ForceControlSettings | None = None,
+    env_scale: float = 1.0,
+    friction_scale: float = 1.0,
+    step: float | None = None,
+    preload: float | None = None,
+    contact: int = 0,
+    plant: SeaRobot | None = None,
+    joints: str | Sequence[str] | None = None,
+    joint_ratio: float = AUTO_RATIO,
+    jacobian: str = "planned",
+) -> LoopLinearisation:
+    """:func:`linearise_loop` of the contact-force step ``run_contact_force_step`` simulates
+    with the same arguments. One force joint (``joints`` None): the torque step of its force
+    joint (:func:`linearise_force_step`, the same loop). Several: about
+    :func:`contact_operating_pose`, ``B`` the response to a change of f_d, scaled so that the
+    force joint j of the plan gets a unit change of τ_d,j (``step_response(j)`` reads as the
+    torque step's)."""
+    setup = build_contact_force_step(
+        robot, settings=settings, env_scale=env_scale, friction_scale=friction_scale,
+        step=step, preload=preload, contact=contact, plant=plant, joints=joints,
+        joint_ratio=joint_ratio, jacobian=jacobian,
+    )  # fmt: skip
+    plan, sc = setup.plan, setup.scenario
+    if setup.reference is None:
+        return linearise_force_step(
+            robot, settings=settings, env_scale=env_scale, friction_scale=friction_scale,
+            step=plan.torque_step, preload=plan.torque_preload, contact=contact, plant=plant,
+        )  # fmt: skip
+    main = contact_main_joint(setup)
+    direction = np.zeros(robot.n)
+    S = list(setup.joints)
+    direction[S] = plan.J_n[S] / plan.J_n[main]  # τ_d,S per unit of τ_d,main
+    t_op = 0.5 * (sc.t_step + sc.t_release)
+    return linearise_loop(
+        setup.controller, setup.plant, contact_operating_pose(setup), t_op, reference=direction
+    )
+
+
+def contact_main_joint(setup: ContactForceSetup) -> int:
+    """The force joint whose τ_ext the linearised contact step reports: the plan's force joint
+    if it is in S, else the joint of S with the largest |J_n,j|."""
+    S = list(setup.joints)
+    if setup.plan.joint in S:
+        return setup.plan.joint
+    return S[int(np.argmax(np.abs(setup.plan.J_n[S])))]
+
+
 #: Share of a unit force step the linearised loop must deliver at its end for its overshoot to
 #: be judged (:meth:`LoopLinearisation.step_overshoot`).
 MIN_DELIVERED = 0.5
@@ -461,6 +542,9 @@ def design_poles(
     contact: int = 0,
     settings: ForceControlSettings | None = None,
     plant: SeaRobot | None = None,
+    contact_joints: str | Sequence[str] | None = None,
+    joint_ratio: float = AUTO_RATIO,
+    jacobian: str = "planned",
 ) -> PoleDesign:
     """The fastest four equal poles on :data:`POLE_LADDER` whose linearised force-step loop
     (:func:`linearise_force_step`, nominal plant) decays at least at :data:`DECAY_MARGIN`,
@@ -468,14 +552,34 @@ def design_poles(
     stable with at most :data:`ROBUST_OVERSHOOT` on the plate scaled by
     :data:`ROBUST_ENV_SCALES`: the paper's ω_link where the sampled, coupled loop allows it,
     slower where it does not (docs/control.md, "Why arm3 was unstable"). If no rung holds the
-    scaled plates, the fastest rung that meets the nominal requirements, marked not robust."""
+    scaled plates, the fastest rung that meets the nominal requirements, marked not robust.
+
+    ``contact_joints`` (not None): the same on the multi-joint contact-force step
+    (:func:`linearise_contact_force_step` with ``joint_ratio`` and ``jacobian``)."""
     base = settings or ForceControlSettings()
-    j = force_step_scenario(robot, contact=contact).joint
+
+    def linearise(s: ForceControlSettings, env_scale: float = 1.0) -> LoopLinearisation:
+        if contact_joints is None:
+            return linearise_force_step(
+                robot, settings=s, contact=contact, plant=plant, env_scale=env_scale
+            )
+        return linearise_contact_force_step(
+            robot, settings=s, contact=contact, plant=plant, env_scale=env_scale,
+            joints=contact_joints, joint_ratio=joint_ratio, jacobian=jacobian,
+        )  # fmt: skip
+
+    if contact_joints is None:
+        j = force_step_scenario(robot, contact=contact).joint
+    else:
+        setup = build_contact_force_step(
+            robot, contact=contact, joints=contact_joints, joint_ratio=joint_ratio
+        )
+        j = contact_main_joint(setup)
     tried = []
     nominal: tuple[float, float, float, float] | None = None
     for p in POLE_LADDER:
         s = dataclasses.replace(base, poles=(p, p, p, p))
-        lin = linearise_force_step(robot, settings=s, contact=contact, plant=plant)
+        lin = linearise(s)
         re = float(lin.dominant_pole.real)
         os = lin.step_overshoot(j)
         robust = math.nan
@@ -483,9 +587,7 @@ def design_poles(
             nominal = nominal or (p, p, p, p)
             robust = 0.0
             for scale in ROBUST_ENV_SCALES:
-                other = linearise_force_step(
-                    robot, settings=s, contact=contact, plant=plant, env_scale=scale
-                )
+                other = linearise(s, scale)
                 robust = max(robust, other.step_overshoot(j))
                 if robust > ROBUST_OVERSHOOT:
                     break
@@ -503,7 +605,10 @@ __all__ = [
     "ROBUST_OVERSHOOT",
     "LoopLinearisation",
     "PoleDesign",
+    "contact_main_joint",
+    "contact_operating_pose",
     "design_poles",
+    "linearise_contact_force_step",
     "linearise_force_step",
     "linearise_loop",
     "operating_pose",
