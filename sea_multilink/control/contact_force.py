@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from sea_multilink.control.position import DEFAULT_KP_OVER_K
 from sea_multilink.errors import InputError
 from sea_multilink.robot import SeaRobot, frame_jacobian
 
@@ -94,18 +95,52 @@ def estimate_normal_force(J_n: FloatArray, tau_ext: FloatArray) -> ContactForceE
 NEGLIGIBLE_RATIO = 0.01
 #: Default of the ``"auto"`` rule: the joints with |J_n,j| >= this fraction of max |J_n|.
 AUTO_RATIO = 0.25
+#: The ``"auto"`` rule keeps a joint only if the shared design K_env of S with it
+#: (:func:`multi_joint_K_env`) stays within this factor of every force joint's spring K. Why:
+#: the compensation's environment terms (compensation.py, K_D K_env q̇ / K in the motor
+#: command) are met by the plate's reaction only if the plate is as stiff as designed; with a
+#: plate s times as stiff the rest acts as a damping (c₃ - c₁ (1 - s) K_env / K) ω_l, negative
+#: once (1 - s) K_env / K > c₃/c₁ = p² (four equal poles p). The grid's plate x0.5 at the paper's
+#: p = 1 gives K_env <= 2 K. Measured: arm3's shoulder+elbow (K_env 1003, elbow K = 600) holds
+#: the grid; tilt3's shoulder+elbow (1575 against 500) is unstable at p = 1 and not robust at
+#: any rung; arm3's three joints (2599 against 600) unstable at the plate x0.5 (docs/control.md).
+MAX_ENV_OVER_K = 2.0
 #: The rules :func:`select_force_joints` takes besides joint names.
 FORCE_JOINT_RULES = ("auto", "all")
 #: Where J_n of :class:`ContactForceReference` is evaluated.
 JACOBIAN_POSES = ("planned", "estimated")
 
 
+def multi_joint_K_env(
+    robot: SeaRobot, contact: int, J_n: FloatArray, joints: Sequence[int]
+) -> float:
+    """Design K_env [N·m/rad] shared by the force joints S (module docstring): the plate's
+    k ‖J_n,S‖² in series with the compliance the held joints add at the contact point (K in
+    series with the position loop's K_p = DEFAULT_KP_OVER_K K),
+    1/K_env = (1/k_S)(1 + Σ_{i∉S} k J_n,i² / k_held,i); for S = {j} this is the force joint's
+    K_eff of ``experiments/force_step.force_step_scenario``."""
+    k = robot.config.contacts[contact].stiffness
+    J = np.asarray(J_n, float)
+    S = np.zeros(robot.n, bool)
+    S[list(joints)] = True
+    k_S = k * float(J[S] @ J[S])
+    k_held = 1.0 / (1.0 / (DEFAULT_KP_OVER_K * robot.K) + 1.0 / robot.K)
+    return k_S / (1.0 + float(np.sum(k * J[~S] ** 2 / k_held[~S])))
+
+
 def select_force_joints(
-    robot: SeaRobot, J_n: FloatArray, spec: str | Sequence[str], ratio: float = AUTO_RATIO
+    robot: SeaRobot,
+    J_n: FloatArray,
+    spec: str | Sequence[str],
+    ratio: float = AUTO_RATIO,
+    contact: int = 0,
 ) -> tuple[int, ...]:
     """The force joints S (indices, ascending) for J_n [m] (n,):
 
-    - ``"auto"``: |J_n,j| >= ``ratio`` max |J_n|;
+    - ``"auto"``: the joints with |J_n,j| >= ``ratio`` max |J_n|, taken by decreasing |J_n,j|,
+      each kept only if the shared design K_env of S with it (:func:`multi_joint_K_env`, plate
+      ``contact``) is at most :data:`MAX_ENV_OVER_K` times every kept joint's K (the joint of
+      largest |J_n,j| is always kept);
     - ``"all"``: every joint with |J_n,j| >= :data:`NEGLIGIBLE_RATIO` max |J_n|;
     - joint names (a sequence, or one string with commas): those, each of which must move the
       point (|J_n,j| >= :data:`NEGLIGIBLE_RATIO` max |J_n|).
@@ -121,7 +156,13 @@ def select_force_joints(
         if spec == "auto":
             if not (np.isfinite(ratio) and 0 < ratio <= 1):
                 raise InputError(f"contact-joint ratio must be in (0, 1], got {ratio}")
-            return tuple(int(i) for i in np.flatnonzero(ratio * top <= J))
+            kept: list[int] = []
+            for i in sorted(np.flatnonzero(ratio * top <= J), key=lambda i: -J[i]):
+                trial = [*kept, int(i)]
+                K_env = multi_joint_K_env(robot, contact, J_n, trial)
+                if not kept or K_env <= MAX_ENV_OVER_K * float(robot.K[trial].min()):
+                    kept = trial
+            return tuple(sorted(kept))
         return tuple(int(i) for i in np.flatnonzero(floor <= J))
     wanted = [w.strip() for w in spec.split(",")] if isinstance(spec, str) else list(spec)
     allowed = f"{list(FORCE_JOINT_RULES)} or joint names of {list(names)} (comma-separated)"
@@ -233,10 +274,12 @@ __all__ = [
     "AUTO_RATIO",
     "FORCE_JOINT_RULES",
     "JACOBIAN_POSES",
+    "MAX_ENV_OVER_K",
     "NEGLIGIBLE_RATIO",
     "ContactForceEstimate",
     "ContactForceReference",
     "estimate_normal_force",
+    "multi_joint_K_env",
     "normal_jacobian",
     "select_force_joints",
 ]

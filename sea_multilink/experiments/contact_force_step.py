@@ -16,7 +16,7 @@ with compensation on τ_d,S = -J_n,S f_d + N_Sᵀ K_post (q_post - q̂)_S
 (``contact_force.ContactForceReference``: J_n at the planned pose or at q̂, the posture q_post the
 planned press pose, K_post = K_env), the joints outside S hold their pose. Every j ∈ S is
 designed on the same K_env: the plate's k ‖J_n,S‖² in series with the compliance the held
-joints add at the contact point (:func:`multi_joint_K_env`). Then the S-block sees K_env I
+joints add at the contact point (``contact_force.multi_joint_K_env``). Then the S-block sees K_env I
 (contact_force.py's docstring) and the force loop's gain is that of one joint designed on the
 contact's stiffness: with each joint designed on its own k J_n,j² the loop gain would be |S|
 times that (measured in docs/control.md). ``max_other_position_error`` is then over the held
@@ -37,11 +37,11 @@ from sea_multilink.control.contact_force import (
     AUTO_RATIO,
     ContactForceReference,
     estimate_normal_force,
+    multi_joint_K_env,
     normal_jacobian,
     select_force_joints,
 )
 from sea_multilink.control.force import ForceController, ForceControlSettings
-from sea_multilink.control.position import DEFAULT_KP_OVER_K
 from sea_multilink.errors import InputError
 from sea_multilink.experiments.force_step import (
     UNSTABLE_OSCILLATION,
@@ -113,19 +113,6 @@ def plan_contact_force(
     return ContactForcePlan(contact, J_n, j, lever * f_pre, lever * f_step, f_pre, f_step)
 
 
-def multi_joint_K_env(robot: SeaRobot, plan: ContactForcePlan, joints: tuple[int, ...]) -> float:
-    """Design K_env [N·m/rad] of every force joint of the multi-joint mode: k ‖J_n,S‖² in
-    series with the compliance of the held joints (K in series with the position loop's
-    K_p = DEFAULT_KP_OVER_K K), 1/K_env = (1/k_S)(1 + Σ_{i∉S} k J_n,i² / k_held,i); for
-    S = {j} this is ``force_step_scenario``'s K_eff of the force joint."""
-    k = robot.config.contacts[plan.contact].stiffness
-    S = np.zeros(robot.n, bool)
-    S[list(joints)] = True
-    k_S = k * float(plan.J_n[S] @ plan.J_n[S])
-    k_held = 1.0 / (1.0 / (DEFAULT_KP_OVER_K * robot.K) + 1.0 / robot.K)
-    return k_S / (1.0 + float(np.sum(k * plan.J_n[~S] ** 2 / k_held[~S])))
-
-
 @dataclass(frozen=True)
 class ContactForceSetup:
     """What a contact-force step runs: the plan, the torque-step scenario whose phases and
@@ -166,12 +153,12 @@ def build_contact_force_step(
             step=plan.torque_step, preload=plan.torque_preload, contact=contact, plant=plant,
         )  # fmt: skip
         return ContactForceSetup(plan, sc, controller, simulated, (plan.joint,), None)
-    S = select_force_joints(robot, plan.J_n, joints, joint_ratio)
+    S = select_force_joints(robot, plan.J_n, joints, joint_ratio, contact)
     sc = force_step_scenario(
         robot, contact=contact, step=plan.torque_step, preload=plan.torque_preload
     )
     K_env = sc.K_env.copy()
-    K_env[list(S)] = multi_joint_K_env(robot, plan, S)
+    K_env[list(S)] = multi_joint_K_env(robot, contact, plan.J_n, S)
     t_step, f0, f1 = sc.t_step, plan.preload, plan.preload + plan.step
     reference = ContactForceReference(
         robot, contact, S, lambda t: f1 if t >= t_step else f0, sc.q_press, K_env,
@@ -337,7 +324,6 @@ __all__ = [
     "ContactForceSetup",
     "ContactForceStepRun",
     "build_contact_force_step",
-    "multi_joint_K_env",
     "plan_contact_force",
     "run_contact_force_step",
 ]
