@@ -13,8 +13,11 @@ import pytest
 
 from sea_multilink.cli import main as cli_main
 from sea_multilink.control.contact_force import (
+    MAX_ENV_OVER_K,
     NEGLIGIBLE_RATIO,
     ContactForceReference,
+    multi_joint_K_env,
+    normal_jacobian,
     select_force_joints,
 )
 from sea_multilink.errors import InputError
@@ -33,7 +36,7 @@ from sea_multilink.log import read_log, write_log
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sim.environment import SpringPlates
 
-#: arm3's force joints in the tests: the two that move the point most (docs/control.md).
+#: arm3's force joints in the tests: the two that move the point most, what "auto" picks.
 ARM3_JOINTS = "shoulder,elbow"
 
 
@@ -71,13 +74,16 @@ def test_the_posture_term_does_not_change_the_commanded_force():
     """J_n,S N_Sᵀ = 0: the least-squares force of τ_d is f_d whatever the posture error."""
     arm = _arm3()
     plan = plan_contact_force(arm)
-    ref = ContactForceReference(
-        arm, 0, (0, 1, 2), lambda t: 7.0, np.zeros(3), [300.0, 200.0, 100.0], plan.J_n
-    )
     q = np.array([0.05, -0.1, 0.2])
-    tau = ref(0.0, q)
-    assert -plan.J_n @ tau / (plan.J_n @ plan.J_n) == pytest.approx(7.0, rel=1e-12)
-    assert np.linalg.norm(tau + plan.J_n * 7.0) > 1.0  # the posture term is there
+    for pose in ("planned", "estimated"):
+        ref = ContactForceReference(
+            arm, 0, (0, 1, 2), lambda t: 7.0, np.zeros(3), [300.0, 200.0, 100.0], plan.J_n, pose
+        )
+        tau = ref(0.0, q)
+        J = plan.J_n if pose == "planned" else normal_jacobian(arm, q, 0)
+        np.testing.assert_allclose(ref.normal_jacobian(q), J, atol=1e-12)
+        assert -J @ tau / (J @ J) == pytest.approx(7.0, rel=1e-12)
+        assert np.linalg.norm(tau + J * 7.0) > 1.0  # the posture term is there
     P = ref.environment_projector()
     np.testing.assert_allclose(P @ P, P, atol=1e-12)
     np.testing.assert_allclose(P + ref.null_projector(q), np.eye(3), atol=1e-12)
@@ -127,6 +133,21 @@ def test_on_one_joint_the_multi_joint_mode_is_the_single_joint_one():
     np.testing.assert_allclose(many.result.log.tau_d, one.result.log.tau_d, atol=1e-12)
 
 
+def test_auto_keeps_the_shared_stiffness_within_twice_every_spring_and_why():
+    """arm3: base_yaw moves the point (|J_n| 0.52 of the largest) but with it the shared K_env
+    (2599 N·m/rad) exceeds 2 K of the elbow (600): "auto" leaves it out, and the linearised
+    loop says why: with all three the plate at half its stiffness is unstable, with the two
+    it is stable."""
+    arm = _arm3()
+    J = plan_contact_force(arm).J_n
+    assert select_force_joints(arm, J, "auto") == (1, 2)
+    assert select_force_joints(arm, J, "all") == (0, 1, 2)
+    assert multi_joint_K_env(arm, 0, J, (0, 1, 2)) > MAX_ENV_OVER_K * arm.K[2]
+    assert multi_joint_K_env(arm, 0, J, (1, 2)) <= MAX_ENV_OVER_K * arm.K[2]
+    assert not linearise_contact_force_step(arm, joints="all", env_scale=0.5).stable
+    assert linearise_contact_force_step(arm, joints="auto", env_scale=0.5).stable
+
+
 def test_force_joint_selection_rules_and_their_errors():
     z1 = SeaRobot.from_yaml("z1")
     J = plan_contact_force(z1).J_n  # joint1 (the base) does not move the point: J_n = 0
@@ -168,10 +189,11 @@ def test_the_multi_joint_log_carries_tau_d_of_every_force_joint_and_reads_back(t
     assert np.all(np.isfinite(log.tau_d[active][:, [1, 2]]))
     assert np.all(np.isnan(log.tau_d[:, 0]))  # base_yaw is held
     assert np.all(np.isnan(log.tau_d[~active]))
-    # the posture term is orthogonal to J_n: τ_d's least-squares force is f_d
+    # the posture term is orthogonal to J_n(q̂): τ_d's least-squares force through the planned
+    # J_n is f_d but for J_n's change over the press (the pose moves by mrad)
     J = run.plan.J_n
     f_of_tau = -log.tau_d[active][:, [1, 2]] @ J[[1, 2]] / (J[[1, 2]] @ J[[1, 2]])
-    np.testing.assert_allclose(f_of_tau, log.f_d[active, 0], rtol=1e-9)
+    np.testing.assert_allclose(f_of_tau, log.f_d[active, 0], rtol=1e-2)
     back = read_log(write_log(tmp_path / "m.csv", log), robot=_arm3())
     assert back.tau_d is not None and back.f_d is not None
     np.testing.assert_array_equal(np.isnan(back.tau_d), np.isnan(log.tau_d))

@@ -6,7 +6,7 @@
         [--seed N] [--out LOG.csv]
     sea-multilink control CONFIG --scenario force-step-contact
         [--contact-joints single|auto|all|NAME,NAME] [--contact-joint-ratio R]
-        [--contact-jacobian planned|estimated]   (and the options above)
+        [--contact-jacobian estimated|planned]   (and the options above)
     sea-multilink control CONFIG --table     (the robustness table of docs/control.md)
     sea-multilink control CONFIG --figure STEM   (Figure 18: pd, rr, rr+comp on one step)
 
@@ -361,9 +361,9 @@ def register(subparsers: Any) -> None:
         help=f"the 'auto' rule's R (default {AUTO_RATIO})",
     )  # fmt: skip
     p.add_argument(
-        "--contact-jacobian", choices=JACOBIAN_POSES, default=JACOBIAN_POSES[0],
-        help="several force joints: J_n of τ_d = -J_n f_d at the planned pose (default) or at "
-        "the estimated one, every tick",
+        "--contact-jacobian", choices=JACOBIAN_POSES, default="estimated",
+        help="several force joints: J_n of τ_d = -J_n f_d at the estimated pose q̂, every tick "
+        "(default), or at the planned one (docs/control.md)",
     )  # fmt: skip
     p.add_argument("--seed", type=int, default=None)
     p.add_argument(

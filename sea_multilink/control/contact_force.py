@@ -196,7 +196,10 @@ class ContactForceReference:
         q_posture: the posture q_post [rad] (n,) held on the null space.
         K_posture: K_post [N·m/rad], scalar or (n,) (>= 0; 0 switches the posture term off).
         J_n_planned: J_n [m] (n,) at the planned pose.
-        jacobian: ``"planned"`` (J_n_planned throughout) or ``"estimated"`` (J_n(q̂) each call).
+        jacobian: ``"estimated"`` (J_n(q̂) each call) or ``"planned"`` (J_n_planned
+            throughout). The force the loops settle on is f_d ‖J_n‖²/(J_nᵀ J_n(q)) with J_n the
+            one used, q the true pose: first order in the pose change while pressing; at q̂ it
+            is exact but for the estimate's error (the steady-state errors in docs/control.md).
     """
 
     def __init__(
@@ -208,7 +211,7 @@ class ContactForceReference:
         q_posture: ArrayLike,
         K_posture: ArrayLike,
         J_n_planned: ArrayLike,
-        jacobian: str = "planned",
+        jacobian: str = "estimated",
     ):
         n = robot.n
         if jacobian not in JACOBIAN_POSES:

@@ -13,8 +13,8 @@ squares, f̂ = -J_n τ̂_ext / ‖J_n‖², with ‖J_n‖ and the residual repo
 Multi-joint mode (``joints`` = ``"auto"``, ``"all"`` or joint names,
 ``contact_force.select_force_joints``): every force joint j ∈ S runs its resonance-ratio loop
 with compensation on τ_d,S = -J_n,S f_d + N_Sᵀ K_post (q_post - q̂)_S
-(``contact_force.ContactForceReference``: J_n at the planned pose or at q̂, the posture q_post the
-planned press pose, K_post = K_env), the joints outside S hold their pose. Every j ∈ S is
+(``contact_force.ContactForceReference``: J_n at q̂ (default) or at the planned pose, the posture
+q_post the planned press pose, K_post = K_env), the joints outside S hold their pose. Every j ∈ S is
 designed on the same K_env: the plate's k ‖J_n,S‖² in series with the compliance the held
 joints add at the contact point (``contact_force.multi_joint_K_env``). Then the S-block sees K_env I
 (contact_force.py's docstring) and the force loop's gain is that of one joint designed on the
@@ -139,13 +139,13 @@ def build_contact_force_step(
     plant: SeaRobot | None = None,
     joints: str | Sequence[str] | None = None,
     joint_ratio: float = AUTO_RATIO,
-    jacobian: str = "planned",
+    jacobian: str = "estimated",
 ) -> ContactForceSetup:
     """The contact-force step :func:`run_contact_force_step` simulates and
     ``loop_analysis.linearise_contact_force_step`` linearises. ``joints`` None: the force
     joint alone (the torque step's loop through J_n); else the multi-joint mode (module
     docstring) on ``select_force_joints(robot, J_n, joints, joint_ratio)``; ``jacobian``:
-    where the multi-joint reference takes J_n (``"planned"`` or ``"estimated"``)."""
+    where the multi-joint reference takes J_n (``"estimated"``: at q̂, or ``"planned"``)."""
     plan = plan_contact_force(robot, contact=contact, step=step, preload=preload)
     if joints is None:
         sc, controller, simulated = build_force_step(
@@ -221,7 +221,7 @@ def run_contact_force_step(
     plant: SeaRobot | None = None,
     joints: str | Sequence[str] | None = None,
     joint_ratio: float = AUTO_RATIO,
-    jacobian: str = "planned",
+    jacobian: str = "estimated",
 ) -> ContactForceStepRun:
     """Plan (:func:`plan_contact_force`) and simulate a contact-force step
     (:func:`build_contact_force_step`: ``joints`` None, one force joint; else several)."""

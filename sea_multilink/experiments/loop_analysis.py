@@ -399,8 +399,9 @@ def linearise_force_step(
 
 def contact_operating_pose(setup: ContactForceSetup, iterations: int = 20) -> FloatArray:
     """The static pose at the end of a multi-joint contact-force step [rad]: the held joints
-    at their reference, the force joints S at q_post + α J_n,S (planned J_n: no null-space
-    posture error) with α such that the plate's normal force is f_d (Newton)."""
+    at their reference, the force joints S at q_post + α J_n,S (J_n at the planned pose: no
+    null-space posture error with the planned J_n; with J_n at q̂ the error is of second order
+    in α) with α such that the plate's normal force is f_d (Newton)."""
     plan, sc, plant = setup.plan, setup.scenario, setup.plant
     plates = SpringPlates(plant)
     d = np.zeros(plant.n)
@@ -437,7 +438,7 @@ def linearise_contact_force_step(
     plant: SeaRobot | None = None,
     joints: str | Sequence[str] | None = None,
     joint_ratio: float = AUTO_RATIO,
-    jacobian: str = "planned",
+    jacobian: str = "estimated",
 ) -> LoopLinearisation:
     """:func:`linearise_loop` of the contact-force step ``run_contact_force_step`` simulates
     with the same arguments. One force joint (``joints`` None): the torque step of its force
@@ -544,7 +545,7 @@ def design_poles(
     plant: SeaRobot | None = None,
     contact_joints: str | Sequence[str] | None = None,
     joint_ratio: float = AUTO_RATIO,
-    jacobian: str = "planned",
+    jacobian: str = "estimated",
 ) -> PoleDesign:
     """The fastest four equal poles on :data:`POLE_LADDER` whose linearised force-step loop
     (:func:`linearise_force_step`, nominal plant) decays at least at :data:`DECAY_MARGIN`,
