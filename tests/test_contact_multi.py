@@ -84,9 +84,10 @@ def test_the_posture_term_does_not_change_the_commanded_force():
         np.testing.assert_allclose(ref.normal_jacobian(q), J, atol=1e-12)
         assert -J @ tau / (J @ J) == pytest.approx(7.0, rel=1e-12)
         assert np.linalg.norm(tau + J * 7.0) > 1.0  # the posture term is there
-    P = ref.environment_projector()
+    P = ref.environment_projector()  # at the planned pose
     np.testing.assert_allclose(P @ P, P, atol=1e-12)
-    np.testing.assert_allclose(P + ref.null_projector(q), np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(P @ plan.J_n, plan.J_n, atol=1e-12)
+    np.testing.assert_allclose(ref.null_projector(q) @ J, 0.0, atol=1e-12)
 
 
 def test_the_linearised_multi_joint_loop_agrees_with_a_noise_free_simulation():
@@ -110,7 +111,7 @@ def test_the_linearised_multi_joint_loop_agrees_with_a_noise_free_simulation():
 
 
 def test_the_operating_pose_presses_with_the_target_force():
-    setup = build_contact_force_step(_arm3(), joints=ARM3_JOINTS)
+    setup = build_contact_force_step(_arm3(), joints=ARM3_JOINTS, jacobian="planned")
     q = contact_operating_pose(setup)
     plates = SpringPlates(setup.plant)
     plates.generalized_force(q, np.zeros(3), np.zeros(3))
@@ -123,11 +124,11 @@ def test_the_operating_pose_presses_with_the_target_force():
 
 
 def test_on_one_joint_the_multi_joint_mode_is_the_single_joint_one():
-    """On the rig S = {joint}: the same design K_env, no null space, the same loop tick for
-    tick (the true force identical)."""
+    """On the rig S = {joint}: the same design K_env, no null space, with J_n at the planned
+    pose the same loop tick for tick (the true force identical)."""
     rig = SeaRobot.from_yaml("paper_rig")
     one = run_contact_force_step(rig, seed=2)
-    many = run_contact_force_step(rig, joints="all", seed=2)
+    many = run_contact_force_step(rig, joints="all", seed=2, jacobian="planned")
     assert many.joints == (0,)
     np.testing.assert_allclose(many.result.contact_force, one.result.contact_force, atol=1e-9)
     np.testing.assert_allclose(many.result.log.tau_d, one.result.log.tau_d, atol=1e-12)
