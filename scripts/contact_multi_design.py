@@ -9,7 +9,8 @@ series with the held joints, ``contact_force.multi_joint_K_env``) and for each j
 its own plate stiffness k J_n,j² (the posture gain likewise): the design K_env of S, the
 linearised loop's
 dominant pole and the simulated step's metrics on the true plate force (one run each, the
-default seed, the paper's poles).
+default seed, the paper's poles); then the design as built without the compensation's plate model
+projected on J_n (``ForceController.env_projector`` None: every joint its own plate).
 """
 
 from __future__ import annotations
@@ -55,12 +56,14 @@ def report(label: str, setup: ContactForceSetup) -> None:
     sim.reset(q0=sc.q_start)
     result = sim.run(setup.controller, sc.duration)
     m = step_metrics(result, sc, result.contact_force[:, plan.contact], plan.preload, plan.step)
+    peak = float(np.abs(result.tau_m_applied[:, S]).max())
     print(
         f"{label}: K_env of S {np.round(setup.controller.K_env[S], 1).tolist()} N·m/rad; "
         f"linearised dominant pole {lin.dominant_pole.real:+.1f} {lin.dominant_pole.imag:+.1f}j "
         f"rad/s ({'stable' if lin.stable else 'UNSTABLE'}); simulated overshoot "
         f"{m.overshoot:.2f} %, settling {m.settling_time:.3f} s, steady-state error "
-        f"{m.steady_state_error:.2f} %, residual oscillation {m.oscillation:.4f} N"
+        f"{m.steady_state_error:.2f} %, residual oscillation {m.oscillation:.4f} N, largest "
+        f"|τ_m| of S {peak:.1f} N·m"
     )
 
 
@@ -72,6 +75,9 @@ def main() -> None:
     setup = build_contact_force_step(robot, joints=joints)
     own_stiffness(setup)
     report("each joint on its own k J_n,j²", setup)
+    setup = build_contact_force_step(robot, joints=joints)
+    setup.controller.env_projector = None
+    report("without the plate model's projection on J_n", setup)
 
 
 if __name__ == "__main__":
