@@ -20,7 +20,9 @@ from sea_multilink.control.contact_force import (
     normal_jacobian,
     select_force_joints,
 )
+from sea_multilink.control.force import ForceController
 from sea_multilink.errors import InputError
+from sea_multilink.estimation.estimator import OnlineEstimator
 from sea_multilink.experiments.contact_force_step import (
     ContactForceStepRun,
     build_contact_force_step,
@@ -170,6 +172,13 @@ def test_force_joint_selection_rules_and_their_errors():
         select_force_joints(z1, J, "")
     with pytest.raises(InputError, match="Jacobian pose 'now'"):
         run_contact_force_step(z1, joints="auto", jacobian="now")
+    rig = SeaRobot.from_yaml("paper_rig")
+    zero = lambda t: np.zeros(1)  # noqa: E731
+    with pytest.raises(InputError, match=r"env_projector must be an \(1, 1\) projector"):
+        ForceController(
+            rig, zero, zero, lambda t: np.ones(1, bool), [280.0], OnlineEstimator(rig),
+            env_projector=[[2.0]],
+        )  # fmt: skip
 
 
 def test_the_cli_refuses_contact_joints_without_the_contact_scenario(capsys):

@@ -125,7 +125,6 @@ class ForceController:
         pose_term: optional (t, q̂) -> (n,) [N·m] added to ``tau_ref(t)``: a reference that
             depends on the estimated pose q̂ [rad] (the contact-force reference of several
             force joints with its posture term, ``contact_force.ContactForceReference``).
-
         env_projector: optional (n, n) projector P [-]: the compensation's environment model
             (compensation.py: K_env q̂ in τ_dis, K_env q̇̂ and K_env q̈̂ for s τ_dis and s² τ_dis)
             becomes K_env ⊙ (P q̂) and its derivatives (default: P = I, every joint its own
