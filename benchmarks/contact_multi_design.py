@@ -1,7 +1,7 @@
 """Why every force joint of the multi-joint contact-force mode is designed on one shared K_env
 (docs/control.md, "Several force joints").
 
-    PYTHONPATH=. python scripts/contact_multi_design.py [ROBOT] [JOINTS]
+    PYTHONPATH=. python benchmarks/contact_multi_design.py [ROBOT] [JOINTS]
 
 For ROBOT (default arm3) and the force joints JOINTS (default shoulder,elbow; as
 ``--contact-joints``) prints, for the design as built (every j ∈ S on K_env = k ‖J_n,S‖² in
