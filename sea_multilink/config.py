@@ -235,9 +235,12 @@ class EstimationConfig(_Frozen):
         "filter with the link-side dynamics as its process model and τ_ext as random-walk "
         "states (a Kalman-filter disturbance observer)",
     )
-    tau_ext_psd: PositiveFloat | list[PositiveFloat] = Field(
-        default=1.0,
-        description="arm-dynamics: spectral density σ_τ² of τ_ext's random walk [N²m²/s]",
+    tau_ext_psd: PositiveFloat | list[PositiveFloat] | None = Field(
+        default=None,
+        description="arm-dynamics: spectral density σ_τ² of τ_ext's random walk [N²m²/s]; "
+        "None: per joint 3 N²/s × ℓ_j², ℓ_j the joint's lever (the largest distance from its "
+        "axis to a centre of mass it moves, at least 5 cm, at the home pose): a force random "
+        "walk at the links",
     )
     model_torque_psd: PositiveFloat | list[PositiveFloat] = Field(
         default=1.0e-6,

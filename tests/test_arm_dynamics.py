@@ -255,3 +255,38 @@ def test_the_closed_loop_is_linearised_with_its_own_state():
             assert memory["filter.x"] is est.dynamics.xd
             assert memory["filter.theta"] is est.dynamics.theta
     assert abs(dominant["arm-dynamics"] - dominant["joint"]) < 0.01 * abs(dominant["joint"])
+
+
+@pytest.mark.parametrize("name", ["tilt3", "panda", "ur5"])
+def test_joint_levers_are_distances_from_the_axes(name):
+    """ℓ_j from the centre-of-mass Jacobians equals the largest |a_j × (c_b − o_j)| over the
+    bodies b that joint j moves (a_j its world axis, o_j its origin, c_b the body's centre of
+    mass), from the placements alone; the default τ_ext density follows it (UR5 wrists: the
+    5 cm floor)."""
+    from sea_multilink.estimation.arm_dynamics_ekf import (
+        MIN_LEVER,
+        TAU_EXT_FORCE_PSD,
+        default_tau_ext_psd,
+        joint_levers,
+    )
+    from sea_multilink.motion.scenario import home_pose
+
+    robot = SeaRobot.from_yaml(name, calibrated=False)
+    model, data = robot.model, robot.model.createData()
+    q = home_pose(robot) + 0.2
+    pin.forwardKinematics(model, data, q)
+    expected = np.zeros(robot.n)
+    for j in range(robot.n):
+        a = data.oMi[j + 1].rotation @ robot.joint_axis(j)
+        o = data.oMi[j + 1].translation
+        for b in range(1, model.njoints):
+            chain, i = [], b
+            while i > 0:
+                chain.append(i)
+                i = model.parents[i]
+            if j + 1 in chain:
+                c = data.oMi[b].act(model.inertias[b].lever)
+                expected[j] = max(expected[j], np.linalg.norm(np.cross(a, c - o)))
+    np.testing.assert_allclose(joint_levers(robot, q), expected, atol=1e-12)
+    lever = np.maximum(joint_levers(robot, home_pose(robot)), MIN_LEVER)
+    np.testing.assert_allclose(default_tau_ext_psd(robot), TAU_EXT_FORCE_PSD * lever**2)

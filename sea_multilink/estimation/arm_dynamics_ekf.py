@@ -38,9 +38,41 @@ from numpy.typing import NDArray
 
 from sea_multilink.estimation import dynamics_kernels
 from sea_multilink.estimation.arm_ekf import ArmEKF
+from sea_multilink.motion.scenario import home_pose
 from sea_multilink.robot import SeaRobot
 
 FloatArray = NDArray[np.float64]
+
+#: The default random walk of τ_ext, as a force at the links [N²/s]: σ_τ,j² =
+#: TAU_EXT_FORCE_PSD · ℓ_j², with ℓ_j the lever of joint j (:func:`joint_levers`): a contact
+#: force moves each joint's torque by its lever, so a wrist roll's τ_ext moves little and a
+#: shoulder's a lot. Chosen on arm3 (its proximal joints at about 1 N²m²/s; docs/estimation.md,
+#: "The model-based arm filter").
+TAU_EXT_FORCE_PSD = 3.0
+#: The smallest lever [m] (a joint whose downstream bodies' centres of mass sit on its axis,
+#: a wrist roll, still feels forces at a tool's size).
+MIN_LEVER = 0.05
+
+
+def joint_levers(robot: SeaRobot, q: FloatArray) -> FloatArray:
+    """ℓ_j [m] (n,): the largest distance from joint j's axis to the centre of mass of a body
+    it moves, at q [rad], i.e. the largest norm of column j of a body's centre-of-mass linear
+    Jacobian (v_c = v_o + ω × r, so J_c = J_v − [r]× J_ω, LOCAL_WORLD_ALIGNED)."""
+    model, data = robot.model, robot.new_data()
+    pin.computeJointJacobians(model, data, q)
+    lever = np.zeros(robot.n)
+    for b in range(1, model.njoints):
+        J = pin.getJointJacobian(model, data, b, pin.LOCAL_WORLD_ALIGNED)
+        r = data.oMi[b].rotation @ model.inertias[b].lever
+        Jc = J[:3] - np.cross(r, J[3:].T).T  # ω × r = −r × ω per column
+        lever = np.maximum(lever, np.linalg.norm(Jc, axis=0))
+    return lever
+
+
+def default_tau_ext_psd(robot: SeaRobot) -> FloatArray:
+    """σ_τ² per joint [N²m²/s] (n,): TAU_EXT_FORCE_PSD · max(ℓ_j, MIN_LEVER)² at the home
+    pose."""
+    return TAU_EXT_FORCE_PSD * np.maximum(joint_levers(robot, home_pose(robot)), MIN_LEVER) ** 2
 
 
 class ArmDynamicsEKF:

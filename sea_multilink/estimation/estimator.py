@@ -32,7 +32,7 @@ from pydantic import ValidationError
 from sea_multilink.config import EstimationConfig
 from sea_multilink.errors import InputError
 from sea_multilink.estimation import kernels
-from sea_multilink.estimation.arm_dynamics_ekf import ArmDynamicsEKF
+from sea_multilink.estimation.arm_dynamics_ekf import ArmDynamicsEKF, default_tau_ext_psd
 from sea_multilink.estimation.arm_ekf import ArmEKF
 from sea_multilink.estimation.differentiation import (
     DEFAULT_WINDOW_S,
@@ -109,7 +109,11 @@ class EstimatorSettings:
             velocity_cutoff=cfg.velocity_cutoff,
             sweeps=cfg.sweeps,
             sensor_delay=cfg.sensor_delay,
-            tau_ext_psd=_per_joint(cfg.tau_ext_psd, n, "tau_ext_psd"),
+            tau_ext_psd=(
+                default_tau_ext_psd(robot)
+                if cfg.tau_ext_psd is None
+                else _per_joint(cfg.tau_ext_psd, n, "tau_ext_psd")
+            ),
             model_torque_psd=_per_joint(cfg.model_torque_psd, n, "model_torque_psd"),
         )
 
