@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from sea_multilink.cli import main
+
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
@@ -27,13 +29,24 @@ def test_the_block_is_there_and_covers_the_calibration_loop() -> None:
 
 
 @pytest.mark.slow
-def test_readme_commands_run_top_to_bottom(tmp_path: Path) -> None:
-    for line in readme_commands():
-        argv = [sys.executable, "-m", "sea_multilink", *shlex.split(line, comments=True)[1:]]
-        if "run" in argv[3:4]:
+def test_readme_commands_run_top_to_bottom(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The first command runs as its own process (the entry point, its exit status); the
+    others through the same ``main(argv)`` in this process (a fresh process per command cost
+    ~5 s of imports and cache loads each, ~90 s of the suite; the files each command writes
+    and the next one reads are the same)."""
+    monkeypatch.chdir(tmp_path)
+    first, *rest = (shlex.split(line, comments=True)[1:] for line in readme_commands())
+    done = subprocess.run([sys.executable, "-m", "sea_multilink", *first], capture_output=True,
+                          text=True, timeout=900)  # fmt: skip
+    assert done.returncode == 0, f"{first}\n{done.stdout[-2000:]}\n{done.stderr[-2000:]}"
+    for argv in rest:
+        if argv[0] == "run":
             argv.append("--quiet")
-        done = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=900)
-        assert done.returncode == 0, f"{line}\n{done.stdout[-2000:]}\n{done.stderr[-2000:]}"
+        code = main(argv)
+        printed = capsys.readouterr()
+        assert code == 0, f"{argv}\n{printed.out[-2000:]}\n{printed.err[-2000:]}"
     assert (tmp_path / "calibration" / "my_rig" / "acc.yaml").is_file()
     assert (tmp_path / "calibration" / "my_rig" / "dynamics.yaml").is_file()
     assert (tmp_path / "rig.html").is_file()
