@@ -13,4 +13,7 @@ python3 -m venv .venv
 # The import layers of docs/architecture.md (pyproject.toml, [tool.importlinter]).
 .venv/bin/lint-imports --no-cache
 # pytest exits with 5 when it collects nothing: that is a failure here too (set -e).
-.venv/bin/pytest
+# One worker per core (pytest-xdist), each test module on one worker (--dist loadscope: a
+# module's fixtures are built once). numba's on-disk cache is safe for workers compiling the
+# same kernels at once: it writes each file to a unique temporary name and renames it into place.
+.venv/bin/pytest -n auto --dist loadscope
