@@ -280,7 +280,8 @@ def test_cli_view_serves_until_ctrl_c(run, tmp_path):
         assert http_get(url)[0] == 200
         assert any("no browser" in x for x in lines)
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=15)
+        # a hang still fails; 15 s ran out once with the suite on both cores of a shared machine
+        out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
