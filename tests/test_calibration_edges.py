@@ -19,7 +19,7 @@ from sea_multilink.experiments.identification_runs import uncalibrated
 from sea_multilink.experiments.scenarios import calibration, calibration_arm, run_scenario
 from sea_multilink.identification import accel_calibration as ac
 from sea_multilink.identification.edges import settling_time, usable_samples
-from sea_multilink.log import SeaLog, read_log, write_log
+from sea_multilink.log import SeaLog, write_log
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors.accel_model import SensorGeometry
 
@@ -177,15 +177,18 @@ def test_whole_arm_calibration_all_sensors(arm_run, tmp_path, capsys) -> None:
     assert _cli(["calibrate", str(cfg), str(log), "--sensor", "all", "--out", str(out)]) == 0
     true = SeaRobot.from_yaml(TILT3, calibrated=False)
     gt = SensorGeometry.from_robot(true)
+    # the written files, applied as a config's `calibration:` (what every command then uses)
+    raw = yaml.safe_load(cfg.read_text())
+    raw["calibration"] = str(out)
+    (tmp_path / "calibrated.yaml").write_text(yaml.safe_dump(raw))
+    applied = SensorGeometry.from_robot(SeaRobot.from_yaml(tmp_path / "calibrated.yaml"))
     for k, s in enumerate(true.sensor_names):
         data = read_result(out / f"{s}.yaml")
         assert data["fit_quality"]["passed"] is True
         assert max(data["fit_quality"]["ratio"]) < 1.5
         if k > 0:  # an upstream joint tilts the axis: the position along it is recovered
             assert data["unobservable"] == []
-            robot = SeaRobot(load_config(str(cfg)))
-            est = ac.calibrate_accelerometer(robot, read_log(log, robot), s)
-            assert np.max(np.abs(est.p0 - gt.p0[k])) < 1e-3
+            assert np.max(np.abs(applied.p0[k] - gt.p0[k])) < 1e-3
     assert "accelerometer acc_link3" in capsys.readouterr().out
 
 
