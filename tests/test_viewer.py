@@ -254,7 +254,10 @@ def test_cli_view_save_writes_a_static_page(run, tmp_path, capsys):
 def test_cli_view_serves_until_ctrl_c(run, tmp_path):
     _, _, d = run
     code = (
-        "import argparse, sys\n"
+        # Ctrl-C as a terminal's foreground job gets it: the test may run where SIGINT is
+        # ignored (under /usr/bin/time, a shell's `&`), which a child would inherit
+        "import argparse, signal, sys\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "from sea_multilink.cli.view import register\n"
         "p = argparse.ArgumentParser(); register(p.add_subparsers())\n"
         "a = p.parse_args(sys.argv[1:]); sys.exit(a.func(a))\n"
@@ -280,8 +283,7 @@ def test_cli_view_serves_until_ctrl_c(run, tmp_path):
         assert http_get(url)[0] == 200
         assert any("no browser" in x for x in lines)
         proc.send_signal(signal.SIGINT)
-        # a hang still fails; 15 s ran out once with the suite on both cores of a shared machine
-        out, err = proc.communicate(timeout=60)
+        out, err = proc.communicate(timeout=15)
     finally:
         if proc.poll() is None:
             proc.kill()
