@@ -148,32 +148,6 @@ def test_init_robot_runs_the_main_job(tmp_path: Path) -> None:
     assert (run_dir / "estimates.csv").is_file() and (run_dir / "report.html").is_file()
 
 
-@pytest.mark.slow
-def test_calibration_loop_closes_on_its_own_directory(tmp_path: Path) -> None:
-    """init → simulate calibration → calibrate → simulate excitation → identify → estimate,
-    no path edited: the results land in the config's calibration directory and the next
-    command reads them."""
-    assert main(["init", "myrig", "--from", "paper_rig", "--dir", str(tmp_path)]) == 0
-    cfg = tmp_path / "configs" / "myrig.yaml"
-    cal = tmp_path / "calibration" / "myrig"
-    c, e, s = (tmp_path / f"{n}.csv" for n in ("cal", "exc", "seven"))
-    sim = ["simulate", str(cfg), "--quiet", "--out"]
-    assert main([*sim, str(c), "--scenario", "calibration"]) == 0
-    assert main(["calibrate", str(cfg), str(c), "--sensor", "acc"]) == 0
-    assert (cal / "acc.yaml").is_file()
-    assert main([*sim, str(e), "--scenario", "excitation", "--duration", "20"]) == 0
-    assert main(["identify", str(cfg), str(e)]) == 0
-    assert (cal / "dynamics.yaml").is_file()
-    robot = SeaRobot.from_yaml(cfg)  # calibrated by default
-    dynamics = yaml.safe_load((cal / "dynamics.yaml").read_text())
-    assert robot.J_m[0] == pytest.approx(dynamics["joints"]["joint"]["J_m"]["value"])  # in use
-    assert robot.calibration is not None and len(robot.calibration.files) == 2
-    acc = yaml.safe_load((cal / "acc.yaml").read_text())
-    assert robot.config.accelerometers[0].bias[0] == pytest.approx(acc["bias"][0])
-    assert main([*sim, str(s)]) == 0
-    assert main(["estimate", str(cfg), str(s), "--out", str(tmp_path / "est.csv"), "--quiet"]) == 0
-
-
 def test_identify_refuses_to_replace_a_bundled_robots_results(tmp_path: Path) -> None:
     from sea_multilink.config import load_config
     from sea_multilink.identification.results import default_result_path

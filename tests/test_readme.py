@@ -8,7 +8,9 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
+from sea_multilink import SeaRobot
 from sea_multilink.cli import main
 
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -35,7 +37,10 @@ def test_readme_commands_run_top_to_bottom(
     """The first command runs as its own process (the entry point, its exit status); the
     others through the same ``main(argv)`` in this process (a fresh process per command cost
     ~5 s of imports and cache loads each, ~90 s of the suite; the files each command writes
-    and the next one reads are the same)."""
+    and the next one reads are the same).
+
+    The calibration loop closes on its own directory, no path edited: calibrate and identify
+    write into the config's calibration directory and the config then loads their values."""
     monkeypatch.chdir(tmp_path)
     first, *rest = (shlex.split(line, comments=True)[1:] for line in readme_commands())
     done = subprocess.run([sys.executable, "-m", "sea_multilink", *first], capture_output=True,
@@ -47,6 +52,12 @@ def test_readme_commands_run_top_to_bottom(
         code = main(argv)
         printed = capsys.readouterr()
         assert code == 0, f"{argv}\n{printed.out[-2000:]}\n{printed.err[-2000:]}"
-    assert (tmp_path / "calibration" / "my_rig" / "acc.yaml").is_file()
-    assert (tmp_path / "calibration" / "my_rig" / "dynamics.yaml").is_file()
+    cal = tmp_path / "calibration" / "my_rig"
+    assert (cal / "acc.yaml").is_file() and (cal / "dynamics.yaml").is_file()
     assert (tmp_path / "rig.html").is_file()
+    robot = SeaRobot.from_yaml(tmp_path / "configs" / "my_rig.yaml")  # calibrated by default
+    dynamics = yaml.safe_load((cal / "dynamics.yaml").read_text())
+    assert robot.J_m[0] == pytest.approx(dynamics["joints"]["joint"]["J_m"]["value"])  # in use
+    assert robot.calibration is not None and len(robot.calibration.files) == 2
+    acc = yaml.safe_load((cal / "acc.yaml").read_text())
+    assert robot.config.accelerometers[0].bias[0] == pytest.approx(acc["bias"][0])
