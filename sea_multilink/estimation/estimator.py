@@ -1,10 +1,12 @@
-"""The online estimator: per-joint EKFs with offset propagation, then DE, MOB and RTOB.
+"""The online estimator: the joint filters (the per-joint EKF bank with offset propagation,
+the arm filter, or the model-based arm filter), then DE, MOB and RTOB.
 
 One object serves a control loop (``step`` once per tick with that tick's
 :class:`~sea_multilink.measurement.Measurement`) and the offline path (``estimate_log`` runs
 the same ``step`` over a log), so both give the same numbers.
 
-Per tick:
+Per tick (the bank; the arm filters, :mod:`.arm_ekf` and :mod:`.arm_dynamics_ekf`, do 1-2 as
+one filter over the whole tree):
 1. EKF prediction for every joint (Eq. 22).
 2. Offsets of every joint's parent frame from the upstream estimates (Eq. 20-21), then the
    accelerometer model linearised at the prior, then the correction (Eq. 24-25). With
@@ -355,7 +357,8 @@ class OnlineEstimator:
     @property
     def filter_state(self) -> FloatArray:
         """The state (q, q̇, q̈, q⃛) per joint, (n, 4), of the filter in use (the arm filter or
-        the per-joint bank): a view that the next step updates in place."""
+        the per-joint bank; of the model-based filter its kinematic view (q, q̇, q̈, 0), whose
+        own state is :meth:`filter_memory`'s): a view that the next step updates in place."""
         if self.dynamics is not None:
             return self.dynamics.x
         return self.arm.x if self.arm is not None else self.ekf.x
