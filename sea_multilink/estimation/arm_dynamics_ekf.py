@@ -144,13 +144,23 @@ class ArmDynamicsEKF:
         )
         self._at_posterior()
 
+    def _link_force(self, theta: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """q, q̇ (views of the state) and the generalised force on the links,
+        u = K (θ - q) - C_link q̇ - τ_ext [N·m] (n,), at motor angle θ."""
+        n, x = self.n, self.xd
+        q, dq, tau = x[:n], x[n : 2 * n], x[2 * n :]
+        return q, dq, self.K * (theta - q) - self.C_link * dq - tau
+
+    def _set_view(self, ddq: FloatArray) -> None:
+        """The kinematic view (q, q̇, q̈, 0) of the state, with q̈ = ``ddq``, into ``x``."""
+        n, v = self.n, self.kin.x
+        v[:, 0], v[:, 1], v[:, 2], v[:, 3] = self.xd[:n], self.xd[n : 2 * n], ddq, 0.0
+
     def _jacobians(self, theta: FloatArray) -> None:
         """q̈ = f(x; θ) (n,), J = ∂f/∂[q, q̇, τ_ext] (n, 3n) and M⁻¹ at the state ``xd``,
         into ``_ddq``, ``_J``, ``_Minv``."""
         n = self.n
-        x = self.xd
-        q, dq, tau = x[:n], x[n : 2 * n], x[2 * n :]
-        u = self.K * (theta - q) - self.C_link * dq - tau
+        q, dq, u = self._link_force(theta)
         d_dq, d_dv, Minv = pin.computeABADerivatives(self._model, self._data, q, dq, u)
         self._ddq[:], self._Minv[:] = self._data.ddq, Minv
         # u depends on the state too: ∂u/∂q = -K, ∂u/∂q̇ = -C_link, ∂u/∂τ_ext = -I
@@ -161,12 +171,8 @@ class ArmDynamicsEKF:
 
     def _at_posterior(self) -> None:
         """The kinematic view (q, q̇, f(x; θ), 0) of the state and the last θ into ``x``."""
-        n = self.n
-        q, dq, tau = self.xd[:n], self.xd[n : 2 * n], self.xd[2 * n :]
-        u = self.K * (self.theta - q) - self.C_link * dq - tau
-        v = self.kin.x
-        v[:, 0], v[:, 1], v[:, 3] = q, dq, 0.0
-        v[:, 2] = pin.aba(self._model, self._data, q, dq, u)
+        q, dq, u = self._link_force(self.theta)
+        self._set_view(pin.aba(self._model, self._data, q, dq, u))
 
     def predict(self, theta: FloatArray) -> None:
         """x⁻, P⁻ over one tick with θ going from the last tick's to ``theta`` (n,) [rad]
@@ -182,12 +188,9 @@ class ArmDynamicsEKF:
     def correct(self, z: FloatArray, used: NDArray[np.bool_]) -> bool:
         """Update on the used entries of z (n, m) (the kinematic filter's layout); returns
         False (the prior kept) when the posterior had a non-finite entry."""
-        n = self.n
         self._jacobians(self.theta)  # at the prior
+        self._set_view(self._ddq)
         kin = self.kin
-        kin.x[:, 0], kin.x[:, 1], kin.x[:, 2], kin.x[:, 3] = (
-            self.xd[:n], self.xd[n : 2 * n], self._ddq, 0.0
-        )  # fmt: skip
         kin.measurement()
         dynamics_kernels.chain_rule(kin.predicted[1], self._J, self._H)
         kin.joseph(self.xd, self.Pd, self._H, z, used, self._x_post, self._P_post)

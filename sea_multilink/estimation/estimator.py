@@ -112,9 +112,11 @@ class EstimatorSettings:
             sweeps=cfg.sweeps,
             sensor_delay=cfg.sensor_delay,
             tau_ext_psd=(
-                default_tau_ext_psd(robot)
-                if cfg.tau_ext_psd is None
-                else _per_joint(cfg.tau_ext_psd, n, "tau_ext_psd")
+                _per_joint(cfg.tau_ext_psd, n, "tau_ext_psd")
+                if cfg.tau_ext_psd is not None
+                else default_tau_ext_psd(robot)  # a Pinocchio pass: only where it is used
+                if cfg.filter == "arm-dynamics"
+                else None
             ),
             model_torque_psd=_per_joint(cfg.model_torque_psd, n, "model_torque_psd"),
         )
