@@ -32,6 +32,7 @@ from sea_multilink.estimation.observers import (
     direct_estimate,
     direct_estimate_batch,
     lowpass_coefficients,
+    observer_signals,
 )
 
 GAIN = 40.0  # [1/s] observer gain / cutoff used throughout (the config's default)
@@ -285,6 +286,33 @@ def test_step_matches_run_and_reset_restarts(robots):
         assert np.array_equal(obs.tau_ext, batch[-1])
         obs.reset()
         assert np.array_equal(obs.step(q[50], dq[50], tau_sp[50]), np.zeros(robot.n))
+
+
+def test_runs_over_gain_independent_signals_equal_the_ticks_on_seven_joints():
+    """run (ObserverSignals built once, then a compiled recursion per gain, what the gain
+    search uses) gives the numbers of step tick by tick on a 7-joint arm with a different
+    gain per joint and mid-motion inputs; the signals' packed M is the crba's upper
+    triangle."""
+    robot = SeaRobot.from_yaml("panda", calibrated=False)
+    rng = np.random.default_rng(3)
+    t = np.arange(80)[:, None] * robot.config.Ts
+    w, ph = rng.uniform(2.0, 9.0, robot.n), rng.uniform(0.0, 6.0, robot.n)
+    q, dq = 0.6 * np.sin(w * t + ph), 0.6 * w * np.cos(w * t + ph)
+    tau_sp = rng.normal(0.0, 5.0, (len(t), robot.n))
+    gains = np.linspace(5.0, 80.0, robot.n)
+    signals = observer_signals(robot, q, dq, tau_sp)
+    n = robot.n
+    M = pin.crba(robot.model, robot.new_data(), q[7])
+    assert np.array_equal(signals.M_upper[7], M[np.triu_indices(n)])
+    for cls in (MomentumObserver, ReactionTorqueObserver):
+        obs = cls(robot, gains)
+        batch = obs.run_signals(signals)
+        for k in range(len(q)):
+            assert np.array_equal(obs.step(q[k], dq[k], tau_sp[k]), batch[k])
+        assert np.array_equal(
+            obs.run_signals(signals.rows(20, 60)),
+            cls(robot, gains).run(q[20:60], dq[20:60], tau_sp[20:60]),
+        )
 
 
 # ---------------------------------------------------------------------------- differentiation

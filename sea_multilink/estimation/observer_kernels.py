@@ -26,6 +26,7 @@ Layouts (n joints):
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 import sea_multilink.compiled  # noqa: F401  (numba's cache directory, before any @njit)
@@ -53,14 +54,10 @@ def direct_estimate_tick(K, C_link, theta, q, dq, tau_id, out):  # type: ignore[
         out[i] = K[i] * (theta[i] - q[i]) - (tau_id[i] + C_link[i] * dq[i])
 
 
-@njit(cache=True)
-def momentum_tick(M, C, g, dq, tau_sp, C_link, gain, coef, lp, p, tau, started):  # type: ignore[no-untyped-def]
-    """One tick of the momentum observer in its z-form (observers.MomentumObserver):
-
-        p = M q̇,  u = τ_sp + Cᵀ q̇ - g - C_link q̇ + K_O p,  z = LPF(u),  r = z - K_O p
-
-    writing p and r (into ``tau``). At the first tick (``started`` False) the low-pass starts
-    at z = K_O p with u as its previous input, so r = 0."""
+@njit(cache=True, inline="always")
+def _momentum_signals(M, C, g, dq, tau_sp, C_link, p, beta):  # type: ignore[no-untyped-def]
+    """The MOB's gain-independent terms of one tick: p = M q̇ and
+    β = τ_sp + Cᵀ q̇ - g - C_link q̇, (n,) each."""
     n = len(dq)
     for i in range(n):
         acc = 0.0
@@ -71,8 +68,16 @@ def momentum_tick(M, C, g, dq, tau_sp, C_link, gain, coef, lp, p, tau, started):
         ctq = 0.0
         for j in range(n):
             ctq += dq[j] * C[j, i]  # (Cᵀ q̇)_i
+        beta[i] = ((ctq + tau_sp[i]) - g[i]) - C_link[i] * dq[i]
+
+
+@njit(cache=True, inline="always")
+def _momentum_output(p, beta, gain, coef, lp, tau, started):  # type: ignore[no-untyped-def]
+    """u = β + K_O p, z = LPF(u), r = z - K_O p into ``tau``; at the first tick (``started``
+    False) the low-pass starts at z = K_O p with u as its previous input, so r = 0."""
+    for i in range(len(p)):
         kp = gain[i] * p[i]
-        u = ((ctq + tau_sp[i]) - g[i]) - C_link[i] * dq[i] + kp
+        u = beta[i] + kp
         if started:
             z = _lowpass(coef, lp, u, i)
         else:
@@ -80,6 +85,56 @@ def momentum_tick(M, C, g, dq, tau_sp, C_link, gain, coef, lp, p, tau, started):
             lp[1, i] = u
             z = kp
         tau[i] = z - kp
+
+
+@njit(cache=True)
+def momentum_tick(M, C, g, dq, tau_sp, C_link, gain, coef, lp, p, tau, started):  # type: ignore[no-untyped-def]
+    """One tick of the momentum observer in its z-form (observers.MomentumObserver):
+
+        p = M q̇,  u = τ_sp + Cᵀ q̇ - g - C_link q̇ + K_O p,  z = LPF(u),  r = z - K_O p
+
+    writing p and r (into ``tau``). At the first tick (``started`` False) the low-pass starts
+    at z = K_O p with u as its previous input, so r = 0."""
+    beta = np.empty(len(dq))
+    _momentum_signals(M, C, g, dq, tau_sp, C_link, p, beta)
+    _momentum_output(p, beta, gain, coef, lp, tau, started)
+
+
+@njit(cache=True)
+def momentum_run(p, beta, gain, coef, out):  # type: ignore[no-untyped-def]
+    """:func:`momentum_tick` over a log from its gain-independent terms p, β (N, n)
+    (:func:`observer_signals_tick`), started at the first row; τ̂_ext into out (N, n). The
+    same arithmetic as the ticks, so the same numbers."""
+    lp = np.zeros((2, p.shape[1]))
+    for k in range(len(p)):
+        _momentum_output(p[k], beta[k], gain, coef, lp, out[k], k > 0)
+
+
+@njit(cache=True, inline="always")
+def _reaction_signals(C, g, dq, tau_sp, C_link, u):  # type: ignore[no-untyped-def]
+    """The RTOB's gain-independent input u = τ_sp - (C q̇ + g) - C_link q̇, (n,)."""
+    n = len(dq)
+    for i in range(n):
+        nle = 0.0
+        for j in range(n):
+            nle += C[i, j] * dq[j]
+        u[i] = (tau_sp[i] - (nle + g[i])) - C_link[i] * dq[i]
+
+
+@njit(cache=True, inline="always")
+def _reaction_filters(u, dq, gain, coef, lp_torque, lp_velocity, D, tau, started):  # type: ignore[no-untyped-def]
+    """D = g_r (q̇ - LPF(q̇)) and LPF(u) (into ``tau``, before - M D); at the first tick
+    LPF(u) starts at 0 and LPF(q̇) at q̇."""
+    for i in range(len(dq)):
+        if started:
+            y_tau = _lowpass(coef, lp_torque, u[i], i)
+            y_dq = _lowpass(coef, lp_velocity, dq[i], i)
+        else:
+            lp_torque[0, i], lp_torque[1, i] = 0.0, u[i]
+            lp_velocity[0, i], lp_velocity[1, i] = dq[i], dq[i]
+            y_tau, y_dq = 0.0, dq[i]
+        D[i] = gain[i] * (dq[i] - y_dq)
+        tau[i] = y_tau
 
 
 @njit(cache=True)
@@ -92,25 +147,49 @@ def reaction_torque_tick(  # type: ignore[no-untyped-def]
 
     writing D and τ̂ (into ``tau``). At the first tick LPF(u) starts at 0 and LPF(q̇) at q̇."""
     n = len(dq)
-    for i in range(n):
-        nle = 0.0
-        for j in range(n):
-            nle += C[i, j] * dq[j]
-        u = (tau_sp[i] - (nle + g[i])) - C_link[i] * dq[i]
-        if started:
-            y_tau = _lowpass(coef, lp_torque, u, i)
-            y_dq = _lowpass(coef, lp_velocity, dq[i], i)
-        else:
-            lp_torque[0, i], lp_torque[1, i] = 0.0, u
-            lp_velocity[0, i], lp_velocity[1, i] = dq[i], dq[i]
-            y_tau, y_dq = 0.0, dq[i]
-        D[i] = gain[i] * (dq[i] - y_dq)
-        tau[i] = y_tau
+    u = np.empty(n)
+    _reaction_signals(C, g, dq, tau_sp, C_link, u)
+    _reaction_filters(u, dq, gain, coef, lp_torque, lp_velocity, D, tau, started)
     for i in range(n):
         acc = 0.0
         for j in range(n):
             acc += _upper(M, i, j) * D[j]
         tau[i] -= acc
+
+
+@njit(cache=True)
+def reaction_torque_run(M_upper, u, dq, gain, coef, out):  # type: ignore[no-untyped-def]
+    """:func:`reaction_torque_tick` over a log from its gain-independent terms
+    (:func:`observer_signals_tick`): M's upper triangle packed row by row, (N, n(n+1)/2),
+    u and q̇ (N, n); started at the first row; τ̂_ext into out (N, n). The same arithmetic
+    as the ticks, so the same numbers."""
+    n = u.shape[1]
+    lp_torque, lp_velocity, D = np.zeros((2, n)), np.zeros((2, n)), np.empty(n)
+    for k in range(len(u)):
+        tau = out[k]
+        _reaction_filters(u[k], dq[k], gain, coef, lp_torque, lp_velocity, D, tau, k > 0)
+        Mk = M_upper[k]
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                a, b = (i, j) if i <= j else (j, i)
+                acc += Mk[a * n - a * (a - 1) // 2 + (b - a)] * D[j]
+            tau[i] -= acc
+
+
+@njit(cache=True)
+def observer_signals_tick(M, C, g, dq, tau_sp, C_link, p, beta, u, M_upper):  # type: ignore[no-untyped-def]
+    """One tick's gain-independent terms of both observers, from the link model's M (upper
+    triangle), C, g at (q, q̇): MOB's p, β and RTOB's u (n,) each, and M's upper triangle
+    packed row by row (n(n+1)/2,), for :func:`momentum_run` and
+    :func:`reaction_torque_run`."""
+    _momentum_signals(M, C, g, dq, tau_sp, C_link, p, beta)
+    _reaction_signals(C, g, dq, tau_sp, C_link, u)
+    n, c = len(dq), 0
+    for i in range(n):
+        for j in range(i, n):
+            M_upper[c] = M[i, j]
+            c += 1
 
 
 @njit(cache=True)

@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -73,11 +74,13 @@ __all__ = [
     "LOWPASS_METHODS",
     "LowpassMethod",
     "MomentumObserver",
+    "ObserverSignals",
     "ReactionTorqueObserver",
     "direct_estimate",
     "direct_estimate_batch",
     "link_model_terms",
     "lowpass_coefficients",
+    "observer_signals",
 ]
 
 
@@ -258,6 +261,51 @@ def link_model_terms(
     return M, C, pin.computeGeneralizedGravity(model, data, q)
 
 
+@dataclass(frozen=True)
+class ObserverSignals:
+    """What MOB and RTOB read from a log that does not depend on their gains, (N, ·) per tick:
+    MOB's p = M q̇ [N·m·s] and β = τ_sp + Cᵀ q̇ - g - C_link q̇ [N·m], RTOB's
+    u = τ_sp - (C q̇ + g) - C_link q̇ [N·m], M's upper triangle packed row by row
+    (N, n(n+1)/2) [kg·m²] and q̇ [rad/s]. Built once (:func:`observer_signals`, one Pinocchio
+    pass per tick), an observer then runs over it at any gain for a few flops per tick
+    (:meth:`MomentumObserver.run_signals`, :meth:`ReactionTorqueObserver.run_signals`): what
+    the gain search of ``estimation.tuning`` needs, which runs each observer 18 times."""
+
+    p: FloatArray
+    beta: FloatArray
+    u: FloatArray
+    M_upper: FloatArray
+    dq: FloatArray
+
+    def __len__(self) -> int:
+        return len(self.dq)
+
+    def rows(self, start: int, stop: int) -> ObserverSignals:
+        """Ticks start:stop (views)."""
+        sl = slice(start, stop)
+        return ObserverSignals(self.p[sl], self.beta[sl], self.u[sl], self.M_upper[sl], self.dq[sl])
+
+
+def observer_signals(
+    robot: SeaRobot, Q: ArrayLike, DQ: ArrayLike, TAU_SP: ArrayLike
+) -> ObserverSignals:
+    """:class:`ObserverSignals` of a log: Q [rad], DQ [rad/s], TAU_SP [N·m], each (N, n);
+    per tick :func:`link_model_terms` (the observers' own Pinocchio pass) and
+    :func:`~sea_multilink.estimation.observer_kernels.observer_signals_tick`."""
+    Q = _rows(Q, robot, "Q")
+    N, n = Q.shape
+    DQ, TAU_SP = _rows(DQ, robot, "DQ", N), _rows(TAU_SP, robot, "TAU_SP", N)
+    model, data, C_link = robot.model, robot.new_data(), robot.C_link
+    p, beta, u = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
+    M_upper = np.empty((N, n * (n + 1) // 2))
+    for k in range(N):
+        M, C, g = link_model_terms(model, data, Q[k], DQ[k])
+        observer_kernels.observer_signals_tick(
+            M, C, g, DQ[k], TAU_SP[k], C_link, p[k], beta[k], u[k], M_upper[k]
+        )
+    return ObserverSignals(p, beta, u, M_upper, DQ)
+
+
 # ---------------------------------------------------------------------------- observers
 class _Observer(ABC):
     """Common part of MOB and RTOB: inputs, gain, start-up, batch run."""
@@ -322,16 +370,16 @@ class _Observer(ABC):
         q̇ [rad/s] and τ_sp [N·m] (n,), unchecked. Returns the observer's own buffer."""
 
     def run(self, Q: ArrayLike, DQ: ArrayLike, TAU_SP: ArrayLike) -> FloatArray:
-        """Reset, then run over a log: Q [rad], DQ [rad/s], TAU_SP [N·m], each (N, n).
-        Returns τ̂_ext [N·m], (N, n)."""
-        Q = _rows(Q, self.robot, "Q")
-        N = Q.shape[0]
-        DQ, TAU_SP = _rows(DQ, self.robot, "DQ", N), _rows(TAU_SP, self.robot, "TAU_SP", N)
-        self.reset()
-        out = np.empty((N, self.n))
-        for k in range(N):
-            out[k] = self.step_unchecked(Q[k], DQ[k], TAU_SP[k])
-        return out
+        """Run over a log from its start (as after :meth:`reset`): Q [rad], DQ [rad/s],
+        TAU_SP [N·m], each (N, n). Returns τ̂_ext [N·m], (N, n); the same numbers as
+        :meth:`step` tick by tick (:meth:`run_signals` on :func:`observer_signals`). The
+        observer's own state is not touched."""
+        return self.run_signals(observer_signals(self.robot, Q, DQ, TAU_SP))
+
+    @abstractmethod
+    def run_signals(self, signals: ObserverSignals) -> FloatArray:
+        """τ̂_ext [N·m], (N, n) over a log's :class:`ObserverSignals`, started at its first
+        tick; the observer's own state is not touched."""
 
 
 class MomentumObserver(_Observer):
@@ -391,6 +439,11 @@ class MomentumObserver(_Observer):
         self._started = True
         return self._tau
 
+    def run_signals(self, signals: ObserverSignals) -> FloatArray:
+        out = np.empty_like(signals.p)
+        observer_kernels.momentum_run(signals.p, signals.beta, self.gain, self._coef, out)
+        return out
+
 
 class ReactionTorqueObserver(_Observer):
     """Ohnishi's reaction torque observer (RTOB, Figure 4b), generalised to n joints.
@@ -439,3 +492,10 @@ class ReactionTorqueObserver(_Observer):
         )  # fmt: skip
         self._started = True
         return self._tau
+
+    def run_signals(self, signals: ObserverSignals) -> FloatArray:
+        out = np.empty_like(signals.u)
+        observer_kernels.reaction_torque_run(
+            signals.M_upper, signals.u, signals.dq, self.gain, self._coef, out
+        )
+        return out

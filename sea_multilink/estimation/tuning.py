@@ -6,7 +6,9 @@ smoother (Savitzky–Golay, 50 ms, cubic) removes from it: the high-frequency pa
 the estimate's lag or bias. For each joint, the MOB gain K_O and the RTOB cutoff g_r are
 found by bisection (in log scale; the noise grows with the gain) so that their noise equals
 DE's on the same log. Each trial runs the observer over the whole log with the encoders and
-the differentiation + filtering velocity, exactly as the online estimator feeds it.
+the differentiation + filtering velocity, exactly as the online estimator feeds it: the
+link model's terms are computed once (``observers.ObserverSignals``: one Pinocchio pass per
+tick), each trial is then a compiled recursion over them.
 """
 
 from __future__ import annotations
@@ -19,7 +21,12 @@ from numpy.typing import NDArray
 
 from sea_multilink.estimation.estimator import EstimateSeries, held_motor_angle
 from sea_multilink.estimation.metrics import noise_rms
-from sea_multilink.estimation.observers import MomentumObserver, ReactionTorqueObserver
+from sea_multilink.estimation.observers import (
+    MomentumObserver,
+    ObserverSignals,
+    ReactionTorqueObserver,
+    observer_signals,
+)
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
 
@@ -43,14 +50,18 @@ def _observer_inputs(
 def _run(
     observer: MomentumObserver | ReactionTorqueObserver,
     est: EstimateSeries,
-    q: FloatArray,
-    dq: FloatArray,
-    tau_sp: FloatArray,
+    signals: ObserverSignals,
 ) -> FloatArray:
     """The observer over the log, restarted where the online estimator restarted it."""
-    edges = [0, *(k for k in est.restart_ticks if 0 < k < len(q)), len(q)]
-    parts = [observer.run(q[a:b], dq[a:b], tau_sp[a:b]) for a, b in pairwise(edges)]
-    return np.concatenate(parts) if parts else np.empty_like(q)
+    N = len(signals)
+    edges = [0, *(k for k in est.restart_ticks if 0 < k < N), N]
+    parts = [observer.run_signals(signals.rows(a, b)) for a, b in pairwise(edges)]
+    return np.concatenate(parts) if parts else np.empty_like(signals.dq)
+
+
+def _signals(robot: SeaRobot, log: SeaLog, est: EstimateSeries) -> ObserverSignals:
+    """The observers' gain-independent terms of the log, as the online estimator fed them."""
+    return observer_signals(robot, *_observer_inputs(robot, log, est))
 
 
 def match_observer_gains(
@@ -61,6 +72,7 @@ def match_observer_gains(
     lo: float = 1.0,
     hi: float | None = None,
     iterations: int = 18,
+    signals: ObserverSignals | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(K_O, g_r, target) per joint: MOB gain and RTOB cutoff [1/s] whose noise equals DE's.
 
@@ -68,18 +80,20 @@ def match_observer_gains(
         robot, log: the robot and the log the estimates ``est`` came from.
         lo, hi: search interval [1/s] (default hi: 0.5 / Ts). Where even ``hi`` stays below
             DE's noise, ``hi`` is returned (the observer cannot be made as noisy as DE).
+        signals: the log's :class:`ObserverSignals` if already built (one Pinocchio pass
+            per tick; every trial then costs a few flops per tick).
     """
     Ts = log.Ts
     hi = 0.5 / Ts if hi is None else hi
     target = noise_rms(est["tau_de"], Ts)
-    q, dq, tau_sp = _observer_inputs(robot, log, est)
+    signals = _signals(robot, log, est) if signals is None else signals
     gains = []
     for cls in (MomentumObserver, ReactionTorqueObserver):
         a = np.full(robot.n, np.log(lo))
         b = np.full(robot.n, np.log(hi))
         for _ in range(iterations):
             mid = 0.5 * (a + b)
-            noise = noise_rms(_run(cls(robot, np.exp(mid)), est, q, dq, tau_sp), Ts)
+            noise = noise_rms(_run(cls(robot, np.exp(mid)), est, signals), Ts)
             low = noise < target
             a = np.where(low, mid, a)
             b = np.where(low, b, mid)
@@ -97,11 +111,11 @@ def with_matched_observers(
     where the encoder gave no sample, the held motor angle and the differentiation +
     filtering velocity), so the result equals rerunning the estimator with those gains; the
     filter itself is not rerun (its states do not depend on the observers)."""
-    k_o, g_r, noise = match_observer_gains(robot, log, est)
-    q, dq, tau_sp = _observer_inputs(robot, log, est)
+    signals = _signals(robot, log, est)
+    k_o, g_r, noise = match_observer_gains(robot, log, est, signals=signals)
     series = dict(est.series)
-    series["tau_mob"] = _run(MomentumObserver(robot, k_o), est, q, dq, tau_sp)
-    series["tau_rtob"] = _run(ReactionTorqueObserver(robot, g_r), est, q, dq, tau_sp)
+    series["tau_mob"] = _run(MomentumObserver(robot, k_o), est, signals)
+    series["tau_rtob"] = _run(ReactionTorqueObserver(robot, g_r), est, signals)
     text = (
         f"MOB gain {np.round(k_o, 1).tolist()} 1/s and RTOB cutoff "
         f"{np.round(g_r, 1).tolist()} rad/s, matched to DE's noise "
