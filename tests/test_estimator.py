@@ -7,6 +7,7 @@ import pytest
 
 from sea_multilink import SeaRobot
 from sea_multilink.cli import main
+from sea_multilink.errors import LogFormatError
 from sea_multilink.estimation.estimates_file import read_estimates, write_estimates
 from sea_multilink.estimation.estimator import EstimatorSettings, estimate_log
 from sea_multilink.estimation.metrics import evaluate, lag_seconds, noise_rms
@@ -78,13 +79,34 @@ def test_matched_gains_give_des_noise_level(rig):
     np.testing.assert_array_equal(est["tau_de"], unmatched["tau_de"])
 
 
-def test_estimates_file_round_trip(rig, tmp_path):
+@pytest.mark.parametrize("suffix", [".csv", ".npz"])
+def test_estimates_file_round_trip(rig, tmp_path, suffix):
     robot, _, est, _, _ = rig
-    path = write_estimates(tmp_path / "est.csv", est)
+    path = write_estimates(tmp_path / f"est{suffix}", est)
     back = read_estimates(path, robot.joint_names)
     np.testing.assert_array_equal(back.t, est.t)
     for name, arr in est.series.items():
         np.testing.assert_array_equal(back[name], arr)
+    assert back.gated == est.gated and back.samples == est.samples
+
+
+def test_a_bad_estimates_archive_is_refused(rig, tmp_path):
+    """An .npz that is not a zip, holds a 2-D or a non-numeric (pickled) entry, or lacks a
+    column gets the project's LogFormatError naming the file."""
+    robot, _, est, _, _ = rig
+    good = np.load(write_estimates(tmp_path / "est.npz", est))
+    columns = {k: good[k] for k in good.files}
+    (tmp_path / "text.npz").write_text("t,q\n0,1\n")
+    np.savez(tmp_path / "twod.npz", **{**columns, "t": np.zeros((len(est.t), 2))})
+    np.savez(tmp_path / "obj.npz", **{**columns, "t": np.array(["a"] * len(est.t), object)})
+    np.savez(tmp_path / "short.npz", **{k: v for k, v in columns.items() if k != "t"})
+    for name, match in [
+        ("text", "not an estimates .npz"), ("twod", "1-D arrays"), ("obj", "not an estimates"),
+        ("short", "missing \\['t'\\]"),
+    ]:  # fmt: skip
+        with pytest.raises(LogFormatError, match=match) as info:
+            read_estimates(tmp_path / f"{name}.npz", robot.joint_names)
+        assert f"{name}.npz" in str(info.value)
 
 
 def test_cli_estimate_then_evaluate(tmp_path, capsys, arm3_seven_stage):

@@ -14,6 +14,8 @@ from sea_multilink.cli.guards import (
     add_log_options,
     check_outputs,
     checked_log,
+    finite_positive,
+    non_negative_int,
 )
 from sea_multilink.estimation.estimates_file import read_estimates, write_estimates
 from sea_multilink.estimation.estimator import (
@@ -23,6 +25,7 @@ from sea_multilink.estimation.estimator import (
     estimate_log,
 )
 from sea_multilink.estimation.metrics import MIN_COVERAGE, evaluate, format_table, refused
+from sea_multilink.estimation.parallel import DEFAULT_WINDOW_S, estimate_log_parallel
 from sea_multilink.estimation.tuning import with_matched_observers
 from sea_multilink.log import SeaLog, read_log, read_meta
 from sea_multilink.progress import progress_bar
@@ -55,11 +58,15 @@ def _estimate(
 ) -> tuple[EstimateSeries, float]:
     update, close = progress_bar(not args.quiet, "estimate")
     start = time.perf_counter()
+    smooth, jobs = getattr(args, "smooth", False), getattr(args, "jobs", None)
     try:
-        est = estimate_log(
-            robot, log, _settings(robot, args), smooth=getattr(args, "smooth", False),
-            progress=update,
-        )  # fmt: skip
+        if jobs is None:
+            est = estimate_log(robot, log, _settings(robot, args), smooth=smooth, progress=update)
+        else:
+            est = estimate_log_parallel(
+                robot, log, _settings(robot, args), smooth=smooth, jobs=jobs or None,
+                window=args.window, progress=update,
+            )  # fmt: skip
     finally:
         close()
     return est, time.perf_counter() - start
@@ -208,11 +215,24 @@ def register(sub: Any) -> None:
     est = sub.add_parser("estimate", help="run the estimators over a log")
     est.add_argument("config", help="robot YAML or bundled name")
     est.add_argument("log", help="log CSV")
-    est.add_argument("--out", required=True, help="estimates CSV to write")
+    est.add_argument(
+        "--out", required=True,
+        help="estimates file to write: .csv, or .npz (the same columns, binary: for long logs)",
+    )  # fmt: skip
     est.add_argument("--quiet", action="store_true")
     est.add_argument(
         "--smooth", action="store_true",
         help="offline: Rauch-Tung-Striebel smoothing of the arm filter (zero-lag q, dq, ddq, DE)",
+    )  # fmt: skip
+    est.add_argument(
+        "--jobs", type=non_negative_int, default=None,
+        help="run the log in windows on this many worker processes (0: every core); the "
+        "windows' results differ from one pass at rounding level (docs/estimation.md, "
+        "'Long logs'). Default: one pass, the online loop's numbers",
+    )  # fmt: skip
+    est.add_argument(
+        "--window", type=finite_positive, default=DEFAULT_WINDOW_S,
+        help="[s] log per window with --jobs (each also runs a warm-up on either side)",
     )  # fmt: skip
     add_log_options(est, gated=True)
     estimator_options(est)

@@ -104,6 +104,17 @@ def finite_positive(text: str) -> float:
     return x
 
 
+def non_negative_int(text: str) -> int:
+    """argparse type: a whole number >= 0."""
+    try:
+        x = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if x < 0:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text}")
+    return x
+
+
 def fraction(text: str) -> float:
     """argparse type: a fraction in [0, 1]."""
     try:

@@ -49,7 +49,12 @@ from sea_multilink.estimation.torque_estimators import (
     TorqueEstimatorInfo,
     TorqueInputs,
 )
-from sea_multilink.inputs.gating import SATURATION_MARGIN, InputGate, saturation_threshold
+from sea_multilink.inputs.gating import (
+    SATURATION_MARGIN,
+    InputGate,
+    gated_columns,
+    saturation_threshold,
+)
 from sea_multilink.log import SeaLog
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
@@ -558,20 +563,50 @@ def offline_fields(q: FloatArray, Ts: float) -> dict[str, FloatArray]:
     return {"dq_smooth": np.full((N, n), np.nan), "ddq_smooth": np.full((N, n), np.nan)}
 
 
-def estimate_log(
-    robot: SeaRobot,
-    log: SeaLog,
-    settings: EstimatorSettings | None = None,
-    *,
-    smooth: bool = False,
-    progress: Callable[[int, int], None] | None = None,
-) -> EstimateSeries:
-    """Run the online estimator over a log (the same code as in a control loop).
+@dataclass
+class EstimatorRun:
+    """What a pass of the online estimator over (a window of) a log leaves, before the
+    offline fields: the per-tick series of :data:`ONLINE_FIELDS` and the observers' inputs
+    (N, n), the gated link-encoder samples (N, n) bool, and the counters over the counted
+    ticks (:func:`run_estimator`)."""
 
-    With ``smooth`` (arm filter only), q̂, q̇̂, q̈̂ are then replaced by the Rauch–Tung–Striebel
-    smoother's (zero lag, non-causal) and the τ_ext estimators that read them
-    (``reads_filter``: DE, Eq. 9) are run again on them; MOB, RTOB, the baselines and the NIS
-    stay those of the forward pass."""
+    series: dict[str, FloatArray]
+    q_gated: NDArray[np.bool_]
+    observer_q: FloatArray
+    observer_theta: FloatArray
+    rejected: NDArray[np.int64]
+    saturated: NDArray[np.int64]
+    gated: NDArray[np.int64]  # per column of gating.gated_columns
+    restart_ticks: list[int]
+
+    def rows(self, start: int, stop: int) -> EstimatorRun:
+        """Ticks start:stop; the counters are kept as they are (they count what
+        :func:`run_estimator` was told to count)."""
+        sl = slice(start, stop)
+        return EstimatorRun(
+            {k: v[sl] for k, v in self.series.items()}, self.q_gated[sl],
+            self.observer_q[sl], self.observer_theta[sl], self.rejected, self.saturated,
+            self.gated, [k - start for k in self.restart_ticks if start <= k < stop],
+        )  # fmt: skip
+
+    @staticmethod
+    def concatenate(parts: Sequence[EstimatorRun]) -> EstimatorRun:
+        """Consecutive runs as one: series stacked, counters summed, restart ticks shifted."""
+        offsets = np.cumsum([0] + [len(p.q_gated) for p in parts])
+        return EstimatorRun(
+            {k: np.concatenate([p.series[k] for p in parts]) for k in parts[0].series},
+            np.concatenate([p.q_gated for p in parts]),
+            np.concatenate([p.observer_q for p in parts]),
+            np.concatenate([p.observer_theta for p in parts]),
+            sum((p.rejected for p in parts), np.zeros_like(parts[0].rejected)),
+            sum((p.saturated for p in parts), np.zeros_like(parts[0].saturated)),
+            sum((p.gated for p in parts), np.zeros_like(parts[0].gated)),
+            [int(k + o) for p, o in zip(parts, offsets, strict=False) for k in p.restart_ticks],
+        )
+
+
+def check_log(robot: SeaRobot, log: SeaLog) -> None:
+    """InputError unless the log's joints and accelerometers are the robot's, in its order."""
     if tuple(log.joint_names) != tuple(robot.joint_names):
         raise InputError(
             f"the log's joints {list(log.joint_names)} are not the robot's "
@@ -582,22 +617,47 @@ def estimate_log(
             f"the log's accelerometers {list(log.sensor_names)} are not the robot's "
             f"{list(robot.sensor_names)}"
         )
+
+
+def run_estimator(
+    robot: SeaRobot,
+    log: SeaLog,
+    settings: EstimatorSettings | None = None,
+    *,
+    smooth: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+    counted: tuple[int, int] | None = None,
+) -> EstimatorRun:
+    """The online estimator's pass over a log (:func:`estimate_log` without the offline
+    fields); the counters (non-finite, saturated and gated inputs, restarts) count the
+    ticks ``counted`` = (start, stop) only (default: all), so that a window of a longer log
+    with warm-up ticks on either side counts its own ticks (:mod:`.parallel`)."""
     est = OnlineEstimator(robot, settings, record=smooth)
     N, n = log.n_ticks, robot.n
+    c0, c1 = (0, N) if counted is None else counted
     series = {attr: np.empty((N, n)) for _, attr in ONLINE_FIELDS}
     at = measurements_of(log)
     q_gated = np.zeros((N, n), dtype=bool)
     q_obs, theta_held = np.empty((N, n)), np.empty((N, n))
     restart_ticks: list[int] = []
+
+    def counters() -> tuple[NDArray[np.int64], ...]:
+        return est.rejected.copy(), est.saturated.copy(), est.gate.counts.copy()
+
+    start = end = counters()
     for k in range(N):
+        if k == c0:
+            start = counters()
         restarts = est.restarts
         out = est.step(at(k))
-        if est.restarts != restarts:
+        if est.restarts != restarts and c0 <= k < c1:
             restart_ticks.append(k)
         for _, attr in ONLINE_FIELDS:
             series[attr][k] = getattr(out, attr)
         q_gated[k] = est.gate.q_gated
         q_obs[k], theta_held[k] = est.observer_q, est.theta_held
+        if k == c1 - 1:
+            end = counters()
         if progress is not None and (k % 2000 == 1999 or k == N - 1):
             progress(k + 1, N)
     if smooth and N:
@@ -617,27 +677,58 @@ def estimate_log(
                 inputs.dq_obs[:] = series["dq_diff"][k]
                 inputs.tau_sp[:] = robot.K * (theta_held[k] - q_obs[k])
                 again.update(inputs, tau[k])
+    rejected, saturated, gated = (b - a for a, b in zip(start, end, strict=True))
+    return EstimatorRun(
+        series, q_gated, q_obs, theta_held, rejected, saturated, gated, restart_ticks
+    )
+
+
+def estimates_of_run(robot: SeaRobot, log: SeaLog, run: EstimatorRun) -> EstimateSeries:
+    """The :class:`EstimateSeries` of a pass over the whole log: its series with the
+    offline fields (the zero-phase smoothing of the encoders, gated samples interpolated)."""
     q = log.q
-    if q_gated.any():  # the smoother sees the gated samples interpolated, not the glitch
+    if run.q_gated.any():  # the smoother sees the gated samples interpolated, not the glitch
         q = q.copy()
-        for j in np.flatnonzero(q_gated.any(axis=0)):
-            ok = ~q_gated[:, j]
+        for j in np.flatnonzero(run.q_gated.any(axis=0)):
+            ok = ~run.q_gated[:, j]
             q[:, j] = np.interp(log.t, log.t[ok], q[ok, j]) if ok.any() else np.nan
+    series = dict(run.series)
     series.update(offline_fields(q, log.Ts))
     present = np.concatenate(
         [np.isfinite(log.q).sum(0), np.isfinite(log.theta).sum(0)]
         + [np.isfinite(log.acc[:, s, :]).sum(0) for s in range(log.n_sensors)]
     )
+    columns = gated_columns(robot)
     return EstimateSeries(
         log.t.copy(),
         robot.joint_names,
         series,
-        est.rejected.copy(),
-        est.saturated.copy(),
-        gated=dict(zip(est.gate.columns, (int(c) for c in est.gate.counts), strict=True)),
-        samples=dict(zip(est.gate.columns, (int(c) for c in present), strict=True)),
-        restarts=est.restarts,
-        observer_q=q_obs,
-        observer_theta=theta_held,
-        restart_ticks=tuple(restart_ticks),
+        run.rejected.copy(),
+        run.saturated.copy(),
+        gated=dict(zip(columns, (int(c) for c in run.gated), strict=True)),
+        samples=dict(zip(columns, (int(c) for c in present), strict=True)),
+        restarts=len(run.restart_ticks),
+        observer_q=run.observer_q,
+        observer_theta=run.observer_theta,
+        restart_ticks=tuple(run.restart_ticks),
     )
+
+
+def estimate_log(
+    robot: SeaRobot,
+    log: SeaLog,
+    settings: EstimatorSettings | None = None,
+    *,
+    smooth: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> EstimateSeries:
+    """Run the online estimator over a log (the same code as in a control loop).
+
+    With ``smooth`` (arm filter only), q̂, q̇̂, q̈̂ are then replaced by the Rauch–Tung–Striebel
+    smoother's (zero lag, non-causal) and the τ_ext estimators that read them
+    (``reads_filter``: DE, Eq. 9) are run again on them; MOB, RTOB, the baselines and the NIS
+    stay those of the forward pass. :func:`~.parallel.estimate_log_parallel` runs a long log
+    in windows on several cores."""
+    check_log(robot, log)
+    run = run_estimator(robot, log, settings, smooth=smooth, progress=progress)
+    return estimates_of_run(robot, log, run)
