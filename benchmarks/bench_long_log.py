@@ -8,7 +8,8 @@ then times what ``estimate`` does with it: reading the log; the estimator with t
 filter and the RTS smoother in one pass (``estimate_log``) and in windows on ``--jobs``
 worker processes (``estimate_log_parallel``, default every core, windows of ``--window``
 seconds, default the log split in one window per job); the observers' gain matching and
-rerun (``with_matched_observers``); writing the estimates as CSV and as ``.npz``. Each
+rerun (``with_matched_observers``, from the observers' terms the pass recorded, as
+``estimate`` does); writing the estimates as CSV and as ``.npz``. Each
 phase's wall time and the CPU time it used (this process's, plus the workers' for the
 windows), per tick and extrapolated linearly to an hour-long log at the robot's rate (every
 phase's cost per tick does not depend on the log's length). Then the largest difference
@@ -73,11 +74,13 @@ def main() -> None:
         log, wall, cpu = _timed(lambda: read_log(path, robot))
         rows.append(("read the log (CSV)", wall, cpu))
         N = log.n_ticks
-        one, wall, cpu = _timed(lambda: estimate_log(robot, log, settings, smooth=True))
+        one, wall, cpu = _timed(
+            lambda: estimate_log(robot, log, settings, smooth=True, signals=True)
+        )
         rows.append(("estimator + smoother, one pass", wall, cpu))
         cut, wall, cpu = _timed(
             lambda: estimate_log_parallel(
-                robot, log, settings, smooth=True, jobs=jobs, window=window
+                robot, log, settings, smooth=True, jobs=jobs, window=window, signals=True
             )
         )
         rows.append((f"... in windows, {jobs} jobs", wall, cpu))

@@ -11,12 +11,14 @@ process.
 from __future__ import annotations
 
 import itertools
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from sea_multilink import InputError, SeaRobot
 from sea_multilink.cli import main
+from sea_multilink.estimation import tuning
 from sea_multilink.estimation.estimates_file import read_estimates
 from sea_multilink.estimation.estimator import EstimatorSettings, estimate_log
 from sea_multilink.estimation.parallel import default_overlap, estimate_log_parallel, windows
@@ -95,3 +97,23 @@ def test_cli_estimate_jobs(arm3_log, tmp_path):
     np.testing.assert_array_equal(read_estimates(out)["q"], ref["q"])
     with pytest.raises(SystemExit):
         main([*args, "--jobs", "-1"])
+
+
+def test_recorded_observer_signals_equal_built_ones(arm3_log):
+    """The observers' terms the pass records (signals=True, one pass and windows) are the
+    ones the gain search would build from the pass's observer inputs (gated samples
+    replaced); the matched observers then come out the same."""
+    robot, log = arm3_log
+    settings = EstimatorSettings.from_config(robot, filter="arm")
+    one = estimate_log(robot, log, settings, signals=True)
+    built = tuning._signals(robot, log, replace(one, observer_signals=None))
+    cut = estimate_log_parallel(robot, log, settings, jobs=1, window=1.5, signals=True)
+    for name in ("p", "beta", "u", "M_upper", "dq"):
+        np.testing.assert_array_equal(getattr(one.observer_signals, name), getattr(built, name))
+        np.testing.assert_allclose(
+            getattr(cut.observer_signals, name), getattr(built, name), rtol=0, atol=1e-9
+        )
+    recorded, _ = tuning.with_matched_observers(robot, log, one)
+    rebuilt, _ = tuning.with_matched_observers(robot, log, replace(one, observer_signals=None))
+    np.testing.assert_array_equal(recorded["tau_mob"], rebuilt["tau_mob"])
+    np.testing.assert_array_equal(recorded["tau_rtob"], rebuilt["tau_rtob"])

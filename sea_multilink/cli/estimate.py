@@ -59,13 +59,18 @@ def _estimate(
     update, close = progress_bar(not args.quiet, "estimate")
     start = time.perf_counter()
     smooth, jobs = getattr(args, "smooth", False), getattr(args, "jobs", None)
+    # the observers' gain search reads their terms from the pass instead of its own pass
+    signals = args.mob_gain is None and args.rtob_cutoff is None
     try:
         if jobs is None:
-            est = estimate_log(robot, log, _settings(robot, args), smooth=smooth, progress=update)
+            est = estimate_log(
+                robot, log, _settings(robot, args), smooth=smooth, progress=update,
+                signals=signals,
+            )  # fmt: skip
         else:
             est = estimate_log_parallel(
                 robot, log, _settings(robot, args), smooth=smooth, jobs=jobs or None,
-                window=args.window, progress=update,
+                window=args.window, progress=update, signals=signals,
             )  # fmt: skip
     finally:
         close()

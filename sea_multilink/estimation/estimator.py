@@ -43,6 +43,7 @@ from sea_multilink.estimation.differentiation import (
     savgol_window_length,
 )
 from sea_multilink.estimation.ekf import JointEKFBank, delay_groups
+from sea_multilink.estimation.observers import ObserverSignals
 from sea_multilink.estimation.offsets import OffsetMode, OffsetPropagator
 from sea_multilink.estimation.torque_estimators import (
     TORQUE_ESTIMATORS,
@@ -508,6 +509,9 @@ class EstimateSeries:
     observer_q: FloatArray | None = None
     observer_theta: FloatArray | None = None
     restart_ticks: tuple[int, ...] = ()
+    #: the observers' gain-independent terms per tick, recorded by the pass (``signals``) for
+    #: the gain search of :mod:`.tuning` (None: not recorded, it builds them itself)
+    observer_signals: ObserverSignals | None = None
 
     def gated_fraction(self) -> dict[str, float]:
         """Gated samples / samples present, per column with any gated."""
@@ -578,6 +582,7 @@ class EstimatorRun:
     saturated: NDArray[np.int64]
     gated: NDArray[np.int64]  # per column of gating.gated_columns
     restart_ticks: list[int]
+    signals: ObserverSignals | None = None
 
     def rows(self, start: int, stop: int) -> EstimatorRun:
         """Ticks start:stop; the counters are kept as they are (they count what
@@ -587,6 +592,7 @@ class EstimatorRun:
             {k: v[sl] for k, v in self.series.items()}, self.q_gated[sl],
             self.observer_q[sl], self.observer_theta[sl], self.rejected, self.saturated,
             self.gated, [k - start for k in self.restart_ticks if start <= k < stop],
+            None if self.signals is None else self.signals.rows(start, stop),
         )  # fmt: skip
 
     @staticmethod
@@ -602,6 +608,9 @@ class EstimatorRun:
             sum((p.saturated for p in parts), np.zeros_like(parts[0].saturated)),
             sum((p.gated for p in parts), np.zeros_like(parts[0].gated)),
             [int(k + o) for p, o in zip(parts, offsets, strict=False) for k in p.restart_ticks],
+            None
+            if any(p.signals is None for p in parts)
+            else ObserverSignals.concatenate([p.signals for p in parts if p.signals]),
         )
 
 
@@ -627,13 +636,18 @@ def run_estimator(
     smooth: bool = False,
     progress: Callable[[int, int], None] | None = None,
     counted: tuple[int, int] | None = None,
+    signals: bool = False,
 ) -> EstimatorRun:
     """The online estimator's pass over a log (:func:`estimate_log` without the offline
     fields); the counters (non-finite, saturated and gated inputs, restarts) count the
     ticks ``counted`` = (start, stop) only (default: all), so that a window of a longer log
-    with warm-up ticks on either side counts its own ticks (:mod:`.parallel`)."""
+    with warm-up ticks on either side counts its own ticks (:mod:`.parallel`). With
+    ``signals``, the observers' gain-independent terms of every tick are recorded from the
+    pass's own model terms (what the gain search needs, without a Pinocchio pass of its
+    own)."""
     est = OnlineEstimator(robot, settings, record=smooth)
     N, n = log.n_ticks, robot.n
+    rec = ObserverSignals.empty(N, n) if signals else None
     c0, c1 = (0, N) if counted is None else counted
     series = {attr: np.empty((N, n)) for _, attr in ONLINE_FIELDS}
     at = measurements_of(log)
@@ -656,6 +670,8 @@ def run_estimator(
             series[attr][k] = getattr(out, attr)
         q_gated[k] = est.gate.q_gated
         q_obs[k], theta_held[k] = est.observer_q, est.theta_held
+        if rec is not None:
+            rec.record(k, *est.inputs.link_terms(), est.inputs.dq_obs, est.inputs.tau_sp, robot)
         if k == c1 - 1:
             end = counters()
         if progress is not None and (k % 2000 == 1999 or k == N - 1):
@@ -679,7 +695,7 @@ def run_estimator(
                 again.update(inputs, tau[k])
     rejected, saturated, gated = (b - a for a, b in zip(start, end, strict=True))
     return EstimatorRun(
-        series, q_gated, q_obs, theta_held, rejected, saturated, gated, restart_ticks
+        series, q_gated, q_obs, theta_held, rejected, saturated, gated, restart_ticks, rec
     )
 
 
@@ -711,6 +727,7 @@ def estimates_of_run(robot: SeaRobot, log: SeaLog, run: EstimatorRun) -> Estimat
         observer_q=run.observer_q,
         observer_theta=run.observer_theta,
         restart_ticks=tuple(run.restart_ticks),
+        observer_signals=run.signals,
     )
 
 
@@ -721,14 +738,16 @@ def estimate_log(
     *,
     smooth: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    signals: bool = False,
 ) -> EstimateSeries:
     """Run the online estimator over a log (the same code as in a control loop).
 
     With ``smooth`` (arm filter only), q̂, q̇̂, q̈̂ are then replaced by the Rauch–Tung–Striebel
     smoother's (zero lag, non-causal) and the τ_ext estimators that read them
     (``reads_filter``: DE, Eq. 9) are run again on them; MOB, RTOB, the baselines and the NIS
-    stay those of the forward pass. :func:`~.parallel.estimate_log_parallel` runs a long log
-    in windows on several cores."""
+    stay those of the forward pass. With ``signals`` the observers' gain-independent terms
+    are kept (``EstimateSeries.observer_signals``, :func:`run_estimator`).
+    :func:`~.parallel.estimate_log_parallel` runs a long log in windows on several cores."""
     check_log(robot, log)
-    run = run_estimator(robot, log, settings, smooth=smooth, progress=progress)
+    run = run_estimator(robot, log, settings, smooth=smooth, progress=progress, signals=signals)
     return estimates_of_run(robot, log, run)

@@ -285,6 +285,42 @@ class ObserverSignals:
         sl = slice(start, stop)
         return ObserverSignals(self.p[sl], self.beta[sl], self.u[sl], self.M_upper[sl], self.dq[sl])
 
+    @staticmethod
+    def empty(N: int, n: int) -> ObserverSignals:
+        """Room for N ticks of n joints, filled by :meth:`record`."""
+        return ObserverSignals(
+            np.empty((N, n)), np.empty((N, n)), np.empty((N, n)),
+            np.empty((N, n * (n + 1) // 2)), np.empty((N, n)),
+        )  # fmt: skip
+
+    def record(
+        self,
+        k: int,
+        M: FloatArray,
+        C: FloatArray,
+        g: FloatArray,
+        dq: FloatArray,
+        tau_sp: FloatArray,
+        robot: SeaRobot,
+    ) -> None:
+        """Tick k's terms from the link model's M, C, g at (q, q̇) (:func:`link_model_terms`),
+        q̇ [rad/s] and τ_sp [N·m]."""
+        observer_kernels.observer_signals_tick(
+            M, C, g, dq, tau_sp, robot.C_link, self.p[k], self.beta[k], self.u[k],
+            self.M_upper[k],
+        )  # fmt: skip
+        self.dq[k] = dq
+
+    @staticmethod
+    def concatenate(parts: list[ObserverSignals]) -> ObserverSignals:
+        """Consecutive stretches as one."""
+        return ObserverSignals(
+            *(
+                np.concatenate([getattr(p, f) for p in parts])
+                for f in ("p", "beta", "u", "M_upper", "dq")
+            )
+        )
+
 
 def observer_signals(
     robot: SeaRobot, Q: ArrayLike, DQ: ArrayLike, TAU_SP: ArrayLike
@@ -295,15 +331,11 @@ def observer_signals(
     Q = _rows(Q, robot, "Q")
     N, n = Q.shape
     DQ, TAU_SP = _rows(DQ, robot, "DQ", N), _rows(TAU_SP, robot, "TAU_SP", N)
-    model, data, C_link = robot.model, robot.new_data(), robot.C_link
-    p, beta, u = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
-    M_upper = np.empty((N, n * (n + 1) // 2))
+    model, data = robot.model, robot.new_data()
+    out = ObserverSignals.empty(N, n)
     for k in range(N):
-        M, C, g = link_model_terms(model, data, Q[k], DQ[k])
-        observer_kernels.observer_signals_tick(
-            M, C, g, DQ[k], TAU_SP[k], C_link, p[k], beta[k], u[k], M_upper[k]
-        )
-    return ObserverSignals(p, beta, u, M_upper, DQ)
+        out.record(k, *link_model_terms(model, data, Q[k], DQ[k]), DQ[k], TAU_SP[k], robot)
+    return out
 
 
 # ---------------------------------------------------------------------------- observers

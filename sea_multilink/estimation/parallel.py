@@ -91,9 +91,10 @@ def _run_window(
     settings: EstimatorSettings | None,
     smooth: bool,
     own: tuple[int, int],
+    signals: bool,
 ) -> EstimatorRun:
     """One window: the estimator over its run range (``log``), its own ticks kept."""
-    run = run_estimator(robot, log, settings, smooth=smooth, counted=own)
+    run = run_estimator(robot, log, settings, smooth=smooth, counted=own, signals=signals)
     return run.rows(*own)
 
 
@@ -107,13 +108,14 @@ def estimate_log_parallel(
     window: float = DEFAULT_WINDOW_S,
     overlap: float | None = None,
     progress: Callable[[int, int], None] | None = None,
+    signals: bool = False,
 ) -> EstimateSeries:
     """:func:`.estimator.estimate_log` of a long log, in windows of ``window`` [s] with
     ``overlap`` [s] of warm-up on either side (default :func:`default_overlap`), on
     ``jobs`` worker processes (default: every core this process may use). The result
     depends on the windows only, not on ``jobs`` (jobs = 1 runs the same windows one after
     the other in this process). ``progress(ticks done, ticks)`` is called as windows
-    finish."""
+    finish. ``signals``: as for :func:`.estimator.estimate_log`."""
     check_log(robot, log)
     settings = EstimatorSettings.from_config(robot) if settings is None else settings
     overlap = default_overlap(settings) if overlap is None else overlap
@@ -123,12 +125,12 @@ def estimate_log_parallel(
     N = log.n_ticks
     plan = windows(N, log.Ts, window, overlap)
     if jobs == 1 or len(plan) == 1:  # the same windows, here
-        tasks = [_run_window(robot, log.ticks(r0, r1), settings, smooth, (a - r0, b - r0))
+        tasks = [_run_window(robot, log.ticks(r0, r1), settings, smooth, (a - r0, b - r0), signals)
                  for r0, a, b, r1 in plan]  # fmt: skip
         return estimates_of_run(robot, log, EstimatorRun.concatenate(tasks))
     delayed = dask.delayed(_run_window, pure=False)
     tasks = [
-        delayed(robot, log.ticks(r0, r1), settings, smooth, (a - r0, b - r0))
+        delayed(robot, log.ticks(r0, r1), settings, smooth, (a - r0, b - r0), signals)
         for r0, a, b, r1 in plan
     ]
     done = [0]

@@ -60,7 +60,10 @@ def _run(
 
 
 def _signals(robot: SeaRobot, log: SeaLog, est: EstimateSeries) -> ObserverSignals:
-    """The observers' gain-independent terms of the log, as the online estimator fed them."""
+    """The observers' gain-independent terms of the log, as the online estimator fed them:
+    recorded by its pass (``estimate_log(..., signals=True)``), or built here."""
+    if est.observer_signals is not None and len(est.observer_signals) == len(est.t):
+        return est.observer_signals
     return observer_signals(robot, *_observer_inputs(robot, log, est))
 
 
