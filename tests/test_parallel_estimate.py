@@ -97,6 +97,13 @@ def test_cli_estimate_jobs(arm3_log, tmp_path):
     np.testing.assert_array_equal(read_estimates(out)["q"], ref["q"])
     with pytest.raises(SystemExit):
         main([*args, "--jobs", "-1"])
+    # settings a worker would refuse are refused before any worker starts, in one line
+    with pytest.raises(InputError, match="smoothing needs the arm filter") as info:
+        estimate_log_parallel(
+            SeaRobot.from_yaml("arm3"), log, EstimatorSettings.from_config(
+                SeaRobot.from_yaml("arm3"), filter="joint"), smooth=True, jobs=2, window=1.5,
+        )  # fmt: skip
+    assert "Traceback" not in str(info.value)
 
 
 def test_recorded_observer_signals_equal_built_ones(arm3_log):

@@ -37,6 +37,7 @@ from sea_multilink.estimation.estimator import (
     EstimateSeries,
     EstimatorRun,
     EstimatorSettings,
+    OnlineEstimator,
     check_log,
     estimates_of_run,
     run_estimator,
@@ -119,6 +120,7 @@ def estimate_log_parallel(
     check_log(robot, log)
     settings = EstimatorSettings.from_config(robot) if settings is None else settings
     overlap = default_overlap(settings) if overlap is None else overlap
+    OnlineEstimator(robot, settings, record=smooth)  # bad settings refused here, not in a worker
     jobs = available_cores() if jobs is None else int(jobs)
     if jobs < 1:
         raise InputError(f"jobs must be at least 1, got {jobs}")
