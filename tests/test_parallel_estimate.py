@@ -10,14 +10,17 @@ process.
 
 from __future__ import annotations
 
+import argparse
 import itertools
 from dataclasses import replace
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from sea_multilink import InputError, SeaRobot
 from sea_multilink.cli import main
+from sea_multilink.cli.estimate import long_log_lines
 from sea_multilink.estimation import tuning
 from sea_multilink.estimation.estimates_file import read_estimates
 from sea_multilink.estimation.estimator import EstimatorSettings, estimate_log
@@ -124,3 +127,13 @@ def test_recorded_observer_signals_equal_built_ones(arm3_log):
     rebuilt, _ = tuning.with_matched_observers(robot, log, replace(one, observer_signals=None))
     np.testing.assert_array_equal(recorded["tau_mob"], rebuilt["tau_mob"])
     np.testing.assert_array_equal(recorded["tau_rtob"], rebuilt["tau_rtob"])
+
+
+def test_a_long_log_gets_the_notes_of_the_faster_options(arm3_log):
+    _, log = arm3_log
+    args = argparse.Namespace(jobs=None, out="est.csv")
+    assert long_log_lines(log, args) == []  # 5 s
+    hour = SimpleNamespace(n_ticks=1_800_000, Ts=0.002)
+    notes = long_log_lines(hour, args)
+    assert "60 min" in notes[0] and "--jobs 0" in notes[0] and ".npz" in notes[1]
+    assert long_log_lines(hour, argparse.Namespace(jobs=2, out="est.npz")) == []

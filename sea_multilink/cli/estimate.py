@@ -95,6 +95,25 @@ def delay_lines(robot: SeaRobot, settings: EstimatorSettings) -> list[str]:
     return lines
 
 
+LONG_LOG_S = 600.0  # [s] a log this long gets the notes of long_log_lines
+
+
+def long_log_lines(log: SeaLog, args: argparse.Namespace) -> list[str]:
+    """Notes for a log of more than 10 minutes: the options that make it faster."""
+    seconds = log.n_ticks * log.Ts
+    if seconds <= LONG_LOG_S:
+        return []
+    lines = []
+    if getattr(args, "jobs", None) is None:
+        lines.append(
+            f"note: a long log ({seconds / 60:.0f} min) in one pass; --jobs 0 runs it in windows "
+            "on every core (docs/estimation.md, 'Long logs')"
+        )
+    if not str(args.out).lower().endswith(".npz"):
+        lines.append("note: --out EST.npz writes the same columns about 50 times faster than CSV")
+    return lines
+
+
 def gated_lines(est: EstimateSeries) -> list[str]:
     """One line per log column with gated samples (count, fraction), and the restarts."""
     lines = []
@@ -116,6 +135,8 @@ def cmd_estimate(args: argparse.Namespace) -> int:
     log = checked_log(robot, read_log(args.log, robot), args.log, args.unwrap)
     settings = _settings(robot, args)
     for line in delay_lines(robot, settings):
+        print(line)
+    for line in long_log_lines(log, args):
         print(line)
     est, wall = _estimate(robot, log, args)
     rule = (
