@@ -115,13 +115,14 @@ def run_estimation(
     nominal = SeaRobot.calibrated(robot.config)
     overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
     start = time.perf_counter()
+    match = "mob_gain" not in overrides and "rtob_cutoff" not in overrides
     est = estimate_log(
         nominal, result.log, EstimatorSettings.from_config(nominal, **overrides),
-        progress=progress_est,
+        progress=progress_est, signals=match,
     )  # fmt: skip
     offset = overrides.get("offset", robot.config.estimation.offset)
     header = f"offset mode {offset}"
-    if "mob_gain" not in overrides and "rtob_cutoff" not in overrides:
+    if match:
         # MOB and RTOB at the gains that give DE's noise level (estimation/tuning.py)
         est, matched = with_matched_observers(nominal, result.log, est)
         header += "; " + matched
