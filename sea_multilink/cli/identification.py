@@ -130,6 +130,14 @@ def _calibrate_one(robot: SeaRobot, log: SeaLog, sensor: str, args: argparse.Nam
         print(f"  unobservable direction: {u}")
     for w in est.warnings:
         print(f"  warning: {w}")
+    needed: dict[str, float] = est.extra.get("needed_duration_s", {})  # type: ignore[assignment]
+    if needed:
+        lengths = ", ".join(f"{n} {v:.3g} s" for n, v in needed.items())
+        print(
+            f"  guidance: record the same motion for about {max(needed.values()):.3g} s to "
+            f"bring every weakly determined parameter within its target ({lengths}; the "
+            "standard error falls as 1/√T)"
+        )
     if est.hint:
         print(f"  hint: {est.hint}")
     if gyro is not None:

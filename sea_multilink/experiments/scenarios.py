@@ -7,8 +7,9 @@ simulator under the motor-side position controller.
 - ``excitation``: a finite Fourier series on every joint, plates removed (identification).
 - ``calibration``: one joint at a time swings while the others stay at zero, plates removed
   (accelerometer calibration, section 3.3).
-- ``calibration-arm``: every joint moves at once between random poses (whole-arm
-  calibration: the upstream joints tilt each axis, so d_S becomes observable).
+- ``calibration-arm``: every joint moves at once (whole-arm calibration: the upstream joints
+  tilt each axis, so d_S becomes observable), between poses designed for the calibration
+  information (:mod:`sea_multilink.identification.calibration_design`), or random ones.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from scipy.optimize import brentq
 
 from sea_multilink.control.position import DEFAULT_KP_OVER_K, MotorPositionPD
 from sea_multilink.errors import InputError
+from sea_multilink.identification.calibration_design import design_calibration_path
 from sea_multilink.motion.scenario import Scenario, home_pose
 from sea_multilink.motion.trajectory import FourierTrajectory, MinJerkPath
 from sea_multilink.robot import SeaRobot
@@ -229,14 +231,50 @@ def calibration(
 
 
 def calibration_arm(
-    robot: SeaRobot, *, duration: float = 16.0, amplitude: float = 0.8, seed: int = 0
+    robot: SeaRobot,
+    *,
+    duration: float = 16.0,
+    amplitude: float = 0.8,
+    seed: int = 0,
+    design: str = "information",
+    v_max: float | None = None,
+    a_max: float | None = None,
 ) -> Scenario:
-    """Every joint moves at once (whole-arm calibration, ``calibrate --sensor all``): minimum-
-    jerk moves every 1.2 s between random poses within ±``amplitude`` [rad] of home (clipped
-    to the limits), so that each joint axis is tilted and turned by the joints upstream and
-    the positions along the axes (d_S) become observable; plates removed. A real arm can
-    follow it: rest-to-rest moves of bounded speed."""
+    """Every joint moves at once (whole-arm calibration, ``calibrate --sensor all``), so that
+    each joint axis is tilted and turned by the joints upstream and the positions along the
+    axes (d_S) become observable; plates removed. Rest-to-rest minimum-jerk moves between
+    poses within ±``amplitude`` [rad] of home (and 0.05 rad inside the limits), from home back
+    to it, ``duration`` [s] long: a path a real arm can follow.
+
+    ``design="information"`` (default): the poses and move times of
+    :func:`~sea_multilink.identification.calibration_design.design_calibration_path`, chosen
+    (seeded) for the calibration information of every sensor, each move as fast as the
+    config's ``identification.excitation`` caps (v_max, a_max) and 80 % of the torque limits
+    allow (``v_max`` [rad/s], ``a_max`` [rad/s²] override those caps). ``design="random"``:
+    the earlier path, moves every 1.2 s between random poses (speeds up to 15/8 ·
+    2·amplitude / 1.2 s, not capped).
+    """
     q_home = home_pose(robot)
+    if design == "information":
+        d = design_calibration_path(
+            robot, duration=duration, amplitude=amplitude, seed=seed, v_max=v_max, a_max=a_max
+        )
+        return Scenario(
+            "calibration-arm",
+            d.path,
+            q_home,
+            d.duration,
+            contacts=False,
+            info={
+                "joints": list(robot.joint_names),
+                "design": "information",
+                "predicted_worst_se_over_target": d.worst,
+            },
+        )
+    if design != "random":
+        raise InputError(
+            f"calibration-arm design must be 'information' or 'random', got {design!r}"
+        )
     rng = np.random.default_rng(seed)
     lo, hi = robot.q_lower + 0.05, robot.q_upper - 0.05
     step = 1.2
@@ -253,7 +291,7 @@ def calibration_arm(
         q_home,
         times[-1] + 0.5,
         contacts=False,
-        info={"joints": list(robot.joint_names)},
+        info={"joints": list(robot.joint_names), "design": "random"},
     )
 
 

@@ -75,7 +75,7 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
+from scipy.optimize import brentq, least_squares
 from scipy.spatial.transform import Rotation
 
 from sea_multilink.config import DhMount
@@ -132,7 +132,10 @@ class MountEstimate:
             (:func:`spec_residual`); spec_ratio: rms_residual / spec_rms per axis.
         warnings: weakly determined parameters (large posterior standard errors).
         extra: ``left_out`` (counts by reason, :mod:`.edges`), ``n_outliers`` (samples
-            beyond 5 spec standard deviations), ``settle_s``.
+            beyond 5 spec standard deviations), ``settle_s``, ``needed_duration_s``: per
+            parameter whose standard error is above its target, the length [s] of a
+            recording of the same motion that would bring it within (the usable time scaled
+            by :func:`information_factor`, plus the edges left out).
     """
 
     sensor: str
@@ -221,6 +224,16 @@ def spec_residual(
     lever = np.linalg.norm(J, axis=0)
     var += float(np.sum((lever * robot.link_encoder_step) ** 2)) / 12.0 * g_dd
     return math.sqrt(var)
+
+
+def residual_unit(
+    robot: SeaRobot, k: int, Ts: float, q: FloatArray, cutoff: float = DEFAULT_CUTOFF_HZ
+) -> float:
+    """The standard deviation [m/s²] of one *independent* filtered residual of sensor k, the
+    unit the fit divides its residuals by: the spec's residual (:func:`spec_residual` at pose
+    q) times √(the ticks per independent sample of the zero-phase filter at ``cutoff`` [Hz])."""
+    g_acc, _ = _variance_gains(Ts, cutoff, DEFAULT_WINDOW_S)
+    return spec_residual(robot, k, Ts, cutoff, DEFAULT_WINDOW_S, q) / math.sqrt(g_acc)
 
 
 class SensorRecord:
@@ -340,6 +353,91 @@ def _axis_frame(robot: SeaRobot, k: int) -> pin.SE3:
     return pin.SE3(link.placement) * joint_axis_frame(axis_link)
 
 
+@dataclass(frozen=True)
+class MountParameters:
+    """The parameters one accelerometer's fit estimates and their prior (the config's mount
+    and bias, ``mount_uncertainty``): ``mode`` "dh" (θ_S, d_S, r_S, α_S, b) or "pose" (p0, a
+    rotation vector δφ with R0 = R0_prior exp([δφ]×), b). names; x_prior; scale: the prior's
+    standard deviations [rad, m, m/s²]; target: the accuracy targets per parameter; G: the
+    DH form's reference frame in the joint's child frame (:func:`_axis_frame`); R_prior."""
+
+    mode: str
+    names: tuple[str, ...]
+    x_prior: FloatArray
+    scale: FloatArray
+    target: FloatArray
+    G: pin.SE3
+    R_prior: FloatArray
+
+    @classmethod
+    def of(cls, robot: SeaRobot, k: int, mode: str) -> MountParameters:
+        """Sensor k's parameters in ``mode`` ("dh" or "pose") at the robot's mount."""
+        acc_cfg = robot.config.accelerometers[k]
+        geom = SensorGeometry.from_robot(robot)
+        unc = acc_cfg.mount_uncertainty
+        P, A_, B = unc.position, unc.angle, unc.bias
+        G = _axis_frame(robot, k)
+        p_prior, R_prior, b_prior = geom.p0[k], geom.R0[k], geom.bias[k]
+        mount = acc_cfg.mount
+        if mode == "dh":
+            dh0 = (
+                np.array([mount.theta_S, mount.d_S, mount.r_S, mount.alpha_S])
+                if isinstance(mount, DhMount)
+                else _dh_from_mount(G, p_prior, R_prior)
+            )
+            return cls(
+                mode, DH_PARAMS, np.concatenate([dh0, b_prior]),
+                np.array([A_, P, P, A_, B, B, B], float),
+                np.array([TARGET_ANGLE, TARGET_POSITION, TARGET_POSITION, TARGET_ANGLE]
+                         + [TARGET_BIAS] * 3),
+                G, R_prior,
+            )  # fmt: skip
+        return cls(
+            mode, POSE_PARAMS, np.concatenate([p_prior, np.zeros(3), b_prior]),
+            np.array([P, P, P, A_, A_, A_, B, B, B], float),
+            np.array([TARGET_POSITION] * 3 + [TARGET_ANGLE] * 3 + [TARGET_BIAS] * 3),
+            G, R_prior,
+        )  # fmt: skip
+
+    def mount(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(p0 [m], R0, b [m/s²]) in the joint's child frame at parameters x."""
+        if self.mode == "dh":
+            p0, R0 = _dh_to_mount(self.G, x[:4])
+            return p0, R0, x[4:7]
+        return x[:3], self.R_prior @ Rotation.from_rotvec(x[3:6]).as_matrix(), x[6:9]
+
+    def parametrisation_jacobian(self, x: FloatArray) -> FloatArray:
+        """∂(p0, φ, b)/∂z (9, p) at parameters x (central differences), z = (x - x_prior) /
+        scale, φ the rotation vector of a small rotation of R0 in its own frame."""
+        n_p = len(self.names)
+        M = np.empty((9, n_p))
+        for i in range(n_p):
+            dx = np.zeros(n_p)
+            dx[i] = 1e-7 * self.scale[i]
+            pp, Rp, bp = self.mount(x + dx)
+            pm, Rm, bm = self.mount(x - dx)
+            M[:3, i] = (pp - pm) / 2e-7
+            M[3:6, i] = Rotation.from_matrix(Rm.T @ Rp).as_rotvec() / 2e-7
+            M[6:, i] = (bp - bm) / 2e-7
+        return M
+
+    def jacobian(
+        self, A: FloatArray, L: FloatArray, x: FloatArray, M: FloatArray | None = None
+    ) -> FloatArray:
+        """∂h/∂z (N, 3, p) [m/s² per prior standard deviation] at parameters x, for the model
+        terms A (N, 3), L (N, 3, 3) of
+        :func:`~sea_multilink.sensors.accel_model.affine_in_mount`: the model's mount Jacobian
+        (:func:`mount_jacobian`) times that of the parametrisation, M
+        (:meth:`parametrisation_jacobian` at x, computed when not given)."""
+        p0, R0, _ = self.mount(x)
+        _, dh_dp, dh_dphi = mount_jacobian(A, L, p0, R0)
+        if M is None:
+            M = self.parametrisation_jacobian(x)
+        J = np.einsum("nij,jk->nik", dh_dp, M[:3]) + np.einsum("nij,jk->nik", dh_dphi, M[3:6])
+        J += M[6:][None]
+        return J  # type: ignore[no-any-return]
+
+
 def _robust_loss(n_data: int, c: float):
     """soft_l1 with threshold √c on the first ``n_data`` residuals, plain squares on the
     rest (the prior): least_squares' callable loss, z = f², returns (ρ, ρ', ρ'')."""
@@ -355,6 +453,29 @@ def _robust_loss(n_data: int, c: float):
         return out
 
     return loss
+
+
+def information_factor(H: FloatArray, i: int, target_z: float) -> float:
+    """How many times the data information H (p, p) (in prior standard deviations; the
+    posterior covariance is (H + I)⁻¹) must grow for parameter i's posterior standard error
+    to reach ``target_z`` (prior standard deviations): c with ((c H + I)⁻¹)_ii = target_z².
+
+    For the same motion recorded c times as long, H grows c times (independent samples; the
+    prior stays), so the standard error falls as 1/√c once the data dominate the prior.
+    Returns 1.0 when it already meets the target, inf when no c < 1e12 reaches it (a
+    direction the motion cannot see).
+    """
+    n = len(H)
+
+    def excess(log_c: float) -> float:
+        cov = np.linalg.inv(math.exp(log_c) * H + np.eye(n))
+        return math.log(math.sqrt(max(cov[i, i], 1e-300))) - math.log(target_z)
+
+    if excess(0.0) <= 0.0:
+        return 1.0
+    if excess(math.log(1e12)) > 0.0:
+        return float("inf")
+    return math.exp(brentq(excess, 0.0, math.log(1e12), xtol=1e-6))
 
 
 def calibrate_accelerometer(
@@ -408,12 +529,8 @@ def calibrate_accelerometer(
         mode = "dh" if isinstance(acc_cfg.mount, DhMount) else "pose"
     geom = SensorGeometry.from_robot(robot)
     model = SensorRecord(robot, log, k, window_s, geom, cutoff)
-    names = DH_PARAMS if mode == "dh" else POSE_PARAMS
-    unc = acc_cfg.mount_uncertainty
-    P, A_, B = unc.position, unc.angle, unc.bias
-    scale = np.array(
-        [A_, P, P, A_, B, B, B] if mode == "dh" else [P, P, P, A_, A_, A_, B, B, B], float
-    )
+    par = MountParameters.of(robot, k, mode)
+    names, scale, x_prior, mount_of = par.names, par.scale, par.x_prior, par.mount
     counts = model.usable.counts()
     if len(model.y) < 10 * len(names):
         left = ", ".join(f"{v} {n}" for n, v in counts.items() if v)
@@ -421,24 +538,6 @@ def calibrate_accelerometer(
             f"calibration of '{sensor}': {len(model.y)} usable samples of {log.n_ticks} "
             f"(left out: {left}); at least {10 * len(names)} needed"
         )
-    G = _axis_frame(robot, k)
-    p_prior, R_prior, b_prior = geom.p0[k], geom.R0[k], geom.bias[k]
-    mount = acc_cfg.mount
-    if mode == "dh":
-        dh0 = (
-            np.array([mount.theta_S, mount.d_S, mount.r_S, mount.alpha_S])
-            if isinstance(mount, DhMount)
-            else _dh_from_mount(G, p_prior, R_prior)
-        )
-        x_prior = np.concatenate([dh0, b_prior])
-    else:
-        x_prior = np.concatenate([p_prior, np.zeros(3), b_prior])
-
-    def mount_of(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        if mode == "dh":
-            p0, R0 = _dh_to_mount(G, x[:4])
-            return p0, R0, x[4:7]
-        return x[:3], R_prior @ Rotation.from_rotvec(x[3:6]).as_matrix(), x[6:9]
 
     # data residuals in units of the spec's standard deviation, divided by √inflation so
     # that their sum of squares counts independent samples only (the filtered residuals
@@ -454,22 +553,7 @@ def calibrate_accelerometer(
         return np.concatenate([resid_data(z), z])
 
     def jac_data(z: FloatArray) -> FloatArray:
-        """∂(data residuals)/∂z: the model's mount Jacobian (:func:`mount_jacobian`) times
-        that of the parametrisation (p0, rotation φ, b)(x) (central differences, no data)."""
-        x = x_prior + z * scale
-        p0, R0, _ = mount_of(x)
-        _, dh_dp, dh_dphi = mount_jacobian(model.A, model.L, p0, R0)
-        M = np.empty((9, len(names)))  # ∂(p0, φ, b)/∂z
-        for i in range(len(names)):
-            dx = np.zeros(len(names))
-            dx[i] = 1e-7 * scale[i]
-            pp, Rp, bp = mount_of(x + dx)
-            pm, Rm, bm = mount_of(x - dx)
-            M[:3, i] = (pp - pm) / 2e-7
-            M[3:6, i] = Rotation.from_matrix(Rm.T @ Rp).as_rotvec() / 2e-7
-            M[6:, i] = (bp - bm) / 2e-7
-        J = np.einsum("nij,jk->nik", dh_dp, M[:3]) + np.einsum("nij,jk->nik", dh_dphi, M[3:6])
-        J += M[6:][None]
+        J = par.jacobian(model.A, model.L, x_prior + z * scale)
         return J.reshape(n_data, len(names)) / unit
 
     def jac(z: FloatArray) -> FloatArray:
@@ -508,14 +592,29 @@ def calibrate_accelerometer(
     for v in Vt[null]:
         order = np.argsort(-np.abs(v))
         unobs.append(" ".join(f"{v[i]:+.2f}·{names[i]}" for i in order if abs(v[i]) >= 0.1))
-    target = np.array(
-        [TARGET_ANGLE, TARGET_POSITION, TARGET_POSITION, TARGET_ANGLE] + [TARGET_BIAS] * 3
-        if mode == "dh"
-        else [TARGET_POSITION] * 3 + [TARGET_ANGLE] * 3 + [TARGET_BIAS] * 3
-    )
+    target = par.target
+    # guidance: the recording of the same motion that would bring each weakly determined
+    # parameter within its target (the data's information grows ∝ the usable time, the prior
+    # and the samples left out at the edges stay)
+    t_used = len(model.y) * log.Ts
+    t_edges = counts.get("edge", 0) * log.Ts
+    needed = {
+        names[i]: t_used * information_factor(J.T @ J / s2, i, target[i] / scale[i]) + t_edges
+        for i in range(len(names))
+        if observable[i] and se[i] > target[i]
+    }
+
+    def guidance(i: int) -> str:
+        if names[i] not in needed:
+            return ""
+        return (
+            f"; about {needed[names[i]]:.3g} s of the same motion (this one: {t_used:.3g} s "
+            f"used) would bring it within its target {target[i]:.3g}"
+        )
+
     warnings = tuple(
         f"{names[i]} is weakly determined by this motion: standard error {se[i]:.3g} "
-        f"({100 * se_z[i]:.0f} % of the prior's {scale[i]:.3g}, mount_uncertainty)"
+        f"({100 * se_z[i]:.0f} % of the prior's {scale[i]:.3g}, mount_uncertainty)" + guidance(i)
         for i in range(len(names))
         if observable[i] and (se_z[i] > warn_se or se[i] > target[i])
     )
@@ -543,6 +642,7 @@ def calibrate_accelerometer(
             "n_near_saturation": model.usable.n_near_saturation,
             "n_outliers": n_outliers,
             "settle_s": model.usable.settle_s,
+            "needed_duration_s": needed,
         },
         singular_values=sv,
         cond=float(sv[0] / sv[~null][-1]) if (~null).any() else float("inf"),

@@ -361,6 +361,10 @@ def calibration_result(
             "n_outliers": int(est.extra.get("n_outliers", 0)),  # type: ignore[call-overload]
         },
         warnings=list(est.warnings),
+        needed_duration_s={
+            n: float(v)
+            for n, v in est.extra.get("needed_duration_s", {}).items()  # type: ignore[attr-defined]
+        },
     )
 
 

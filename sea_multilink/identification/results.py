@@ -144,7 +144,10 @@ class SensorCalibrationResult:
         samples: used and left-out counts by reason (:mod:`.edges`). rms_residual [m/s²] per
         axis. fit_quality: the spec's residual [m/s²], the ratio per axis, the guard's limit
         and whether the fit passed it, outliers. warnings: weakly determined parameters.
-        source: the log. date: UTC. gyro: the IMU's gyro bias calibration
+        needed_duration_s: per parameter whose standard error is above its target, the
+        recording length [s] of the same motion that would bring it within (the standard
+        error falls as 1/√T, the prior unchanged). source: the log. date: UTC. gyro: the
+        IMU's gyro bias calibration
         (:func:`~sea_multilink.identification.pipeline.gyro_result`), None without a gyro.
     """
 
@@ -166,6 +169,7 @@ class SensorCalibrationResult:
     date: str
     fit_quality: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    needed_duration_s: dict[str, float] = field(default_factory=dict)
     gyro: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
@@ -187,6 +191,7 @@ class SensorCalibrationResult:
             "rms_residual": self.rms_residual,
             "fit_quality": self.fit_quality,
             "warnings": self.warnings,
+            "needed_duration_s": self.needed_duration_s,
             "cond": self.cond,
         }
         if self.gyro is not None:

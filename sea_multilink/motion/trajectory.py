@@ -40,6 +40,28 @@ class MinJerkPath:
         """Time of the last via point [s]."""
         return self.times[-1]
 
+    def states(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """q_d [rad], q̇_d [rad/s], q̈_d [rad/s²] at the times t [s] (m,), each (m, n), from
+        the polynomial itself: q̇ = Δq s'(τ)/T, q̈ = Δq s''(τ)/T² (T the segment's duration;
+        |s'| peaks at 15/8, |s''| at 10/√3)."""
+        t = np.asarray(t, float)
+        times = np.asarray(self.times)
+        i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, max(len(times) - 2, 0))
+        if len(times) < 2:
+            q = np.broadcast_to(self.points[0], (len(t), self.points.shape[1])).copy()
+            return q, np.zeros_like(q), np.zeros_like(q)
+        T = times[i + 1] - times[i]
+        tau = np.clip((t - times[i]) / T, 0.0, 1.0)[:, None]
+        dq_seg = self.points[i + 1] - self.points[i]
+        s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+        ds = 30.0 * tau**2 * (1.0 - tau) ** 2
+        dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
+        return (
+            self.points[i] + dq_seg * s,
+            dq_seg * ds / T[:, None],
+            dq_seg * dds / (T**2)[:, None],
+        )
+
     def __call__(self, t: float) -> FloatArray:
         """q_d(t) [rad], (n,). The returned array is reused by the next call."""
         i = bisect.bisect_right(self.times, t) - 1
