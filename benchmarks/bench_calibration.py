@@ -4,13 +4,15 @@ Per bundled robot (``sea_multilink.bundled_names()``: the rig, arm3, the Panda, 
 rotation in every joint origin, a tilted axis and a sensor 1.5 cm from the base axis), nominal
 mounts off by 1-2 cm and 2-3° and zero bias (``uncalibrated``), simulated with the true
 ones: for each sensor a one-joint swing cut so that it starts and stops mid-swing, the same
-with 0.3 s of rows lost in the middle (a dropout), and one whole-arm run
-(``calibration-arm``, cut mid-move) for every sensor at once. Prints, per run, the largest
+with 0.3 s of rows lost in the middle (a dropout), and the whole-arm runs
+(``calibration-arm``, cut mid-move) for every sensor at once: the path designed for
+calibration information (also with the dropout) and the random one it replaced. Prints, per run, the largest
 error of the parameters it determines (standard error within the target) against the
 targets (0.5 mm, 0.05°, 0.002 m/s²), the residual against 1.5 x what the spec explains, which
 parameters it leaves unobservable (structurally), and the weakly determined ones (observable,
-standard error above the target: warned by ``calibrate``) with their errors and standard
-errors. Exit 1 when anything misses.
+standard error above the target: warned by ``calibrate``) with their errors, standard
+errors and the recording length of the same motion that ``calibrate`` says would bring them
+within the target. Exit 1 when anything misses.
 
 Run: python benchmarks/bench_calibration.py [robot ...] [--detail]   (default: every bundled
 robot; a few minutes on one core; ``--detail``: each parameter's error and standard error,
@@ -91,7 +93,12 @@ def _row(robot: str, sensor: str, run: str, est, truth: np.ndarray) -> tuple[str
         else:  # weakly determined (warned): error against its own standard error
             honest &= e <= 3 * est.std_error[i]
             unit = {"pos": 1e3, "ang": 180 / np.pi, "bias": 1.0}[kind]
-            weak.append(f"{n} {unit * e:.3g} (se {unit * est.std_error[i]:.2g})")
+            need = est.extra.get("needed_duration_s", {}).get(n)
+            weak.append(
+                f"{n} {unit * e:.3g} (se {unit * est.std_error[i]:.2g}"
+                + (f"; {need:.3g} s" if need is not None else "")
+                + ")"
+            )
     ok = {k: worst[k] <= target[k] for k in worst}
     ratio = float(np.max(est.spec_ratio))
     ok_r = ratio <= 1.5
@@ -113,17 +120,21 @@ def bench(name: str, detail: bool = False) -> list[tuple[bool, bool]]:
     true = SeaRobot.from_yaml(name, calibrated=False)
     nominal = SeaRobot(uncalibrated(load_config(name)))
     oks = []
-    arm = None
+    arm = []
     if true.n > 1:
-        log = run_scenario(true, calibration_arm(true), seed=7).log
-        arm = log.window(1.9, log.t[-1] - 1.3)
+        for design in ("information", "random"):
+            log = run_scenario(true, calibration_arm(true, design=design), seed=7).log
+            cut = log.window(1.9, log.t[-1] - 1.3)
+            label = "designed" if design == "information" else "random"
+            arm.append((f"whole arm, {label}, mid-move", cut))
+            if design == "information":
+                arm.append((f"whole arm, {label}, 0.3 s dropout", _dropout(cut)))
     for k, s in enumerate(true.sensor_names):
         j = true.sensor_joint_index[k]
         sc = calibration(true, joint=true.joint_names[j], seconds_per_joint=14.0)
         one = _mid_swing(run_scenario(true, sc, seed=k).log, j)
         runs = [("one joint, mid-swing", one), ("one joint, 0.3 s dropout", _dropout(one))]
-        if arm is not None:
-            runs.append(("whole arm, mid-move", arm))
+        runs += arm
         for run, log in runs:
             est = calibrate_accelerometer(nominal, log, s)
             truth = _truth(true, nominal, k, est.mode)
@@ -154,7 +165,8 @@ def main() -> int:
     print(
         "| robot | sensor | run | position error [mm] (≤ 0.5) | angle error [°] (≤ 0.05) | "
         "bias error [m/s²] (≤ 0.002) | residual / spec (≤ 1.5) | unobservable | "
-        "weakly determined: error (standard error) [mm, °, m/s²] |"
+        "weakly determined: error (standard error; recording length that would determine it) "
+        "[mm, °, m/s², s] |"
     )
     print("|---|---|---|---|---|---|---|---|---|")
     t0 = time.perf_counter()

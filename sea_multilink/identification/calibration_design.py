@@ -198,9 +198,17 @@ class CalibrationDesign:
 
 
 def _score(ratios: list[FloatArray], mask: list[NDArray[np.bool_]]) -> float:
-    """Soft maximum (8-norm) of the target-scaled standard errors of the determinable ones."""
-    r = np.concatenate([x[m] for x, m in zip(ratios, mask, strict=True)])
-    return float(np.sum(r**8) ** 0.125) if r.size else 0.0
+    """Σ over sensors of log(soft maximum (8-norm) of the sensor's target-scaled standard
+    errors over its determinable parameters): the worst-determined parameter of every
+    sensor, each sensor's improvement counted relatively (so a sensor that cannot reach its
+    target in the time does not take all the motion)."""
+    return float(
+        sum(
+            math.log(float(np.sum(x[m] ** 8)) ** 0.125)
+            for x, m in zip(ratios, mask, strict=True)
+            if m.any()
+        )
+    )
 
 
 def _worst(ratios: list[FloatArray], mask: list[NDArray[np.bool_]]) -> float:
