@@ -8,11 +8,11 @@ with 0.3 s of rows lost in the middle (a dropout), and the whole-arm runs
 (``calibration-arm``, cut mid-move) for every sensor at once: the path designed for
 calibration information (also with the dropout) and the random one it replaced. Prints,
 per run, the largest error of the parameters it determines (standard error within the
-target) against the targets (0.5 mm, 0.05°, 0.002 m/s²), the residual against 1.5 x what the spec explains, which
-parameters it leaves unobservable (structurally), and the weakly determined ones (observable,
-standard error above the target: warned by ``calibrate``) with their errors, standard
-errors and the recording length of the same motion that ``calibrate`` says would bring them
-within the target. Exit 1 when anything misses.
+target) against the targets (0.5 mm, 0.05°, 0.002 m/s²), the residual against 1.5 x what
+the spec explains, which parameters it leaves unobservable (structurally), and the weakly
+determined ones (observable, standard error above the target: warned by ``calibrate``)
+with their errors, standard errors and the recording length of the same motion that
+``calibrate`` says would bring them within the target. Exit 1 when anything misses.
 
 Run: python benchmarks/bench_calibration.py [robot ...] [--detail]   (default: every bundled
 robot; a few minutes on one core; ``--detail``: each parameter's error and standard error,
