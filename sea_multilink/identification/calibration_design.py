@@ -227,12 +227,12 @@ def _torque_ok(robot: SeaRobot, data: pin.Data, path: MinJerkPath, t: FloatArray
 
 
 def evaluate_path(
-    robot: SeaRobot, path: MinJerkPath, duration: float, *, dt: float = 0.02
+    robot: SeaRobot, path: MinJerkPath, t1: float, *, t0: float = 0.0, dt: float = 0.02
 ) -> tuple[list[FloatArray], list[NDArray[np.bool_]]]:
     """Predicted standard error / target per parameter and the determinable mask, per sensor,
-    of a path over [0, duration] [s] (its planned states, the config's mounts)."""
+    of a path's samples in [t0, t1) [s] (its planned states, the config's mounts)."""
     info = CalibrationInformation(robot, home_pose(robot), dt)
-    H = info.of_path(path, 0.0, duration)
+    H = info.of_path(path, t0, t1)
     return info.ratios(H), info.determinable(H)
 
 
