@@ -6,7 +6,8 @@ mounts off by 1-2 cm and 2-3° and zero bias (``uncalibrated``), simulated with 
 ones: for each sensor a one-joint swing cut so that it starts and stops mid-swing, the same
 with 0.3 s of rows lost in the middle (a dropout), and the whole-arm runs
 (``calibration-arm``, cut mid-move) for every sensor at once: the path designed for
-calibration information (also with the dropout) and the random one it replaced. Prints,
+calibration information (16 s, also with the dropout, and ``--long`` s), and the random one
+it replaced (16 s). Prints,
 per run, the largest error of the parameters it determines (standard error within the
 target) against the targets (0.5 mm, 0.05°, 0.002 m/s²), the residual against 1.5 x what
 the spec explains, which parameters it leaves unobservable (structurally), and the weakly
@@ -78,18 +79,21 @@ def _kind(name: str) -> str:
     return "ang" if name in ("theta_S", "alpha_S") or name.startswith("phi") else "pos"
 
 
-def _row(robot: str, sensor: str, run: str, est, truth: np.ndarray) -> tuple[str, bool, bool]:
+def _row(robot: str, sensor: str, run: str, est, truth: np.ndarray) -> tuple[str, bool, bool, bool]:
     """One table row; (row, determined ones within the targets and residual within 1.5 x
-    spec, every weakly determined one within 3 standard errors of the truth)."""
+    spec, every weakly determined one within 3 standard errors of the truth, the ones
+    determined to half the target within it)."""
     worst = {"pos": 0.0, "ang": 0.0, "bias": 0.0}
     target = {"pos": TARGET_POSITION, "ang": TARGET_ANGLE, "bias": TARGET_BIAS}
-    weak, honest = [], True
+    weak, honest, sure = [], True, True
     for i, n in enumerate(est.names):
         if not est.observable[i]:
             continue
         e, kind = abs(est.value[i] - truth[i]), _kind(n)
         if est.std_error[i] <= target[kind]:
             worst[kind] = max(worst[kind], e)
+            if est.std_error[i] <= target[kind] / 2:
+                sure &= e <= target[kind]
         else:  # weakly determined (warned): error against its own standard error
             honest &= e <= 3 * est.std_error[i]
             unit = {"pos": 1e3, "ang": 180 / np.pi, "bias": 1.0}[kind]
@@ -113,21 +117,23 @@ def _row(robot: str, sensor: str, run: str, est, truth: np.ndarray) -> tuple[str
         f"{mark(ok['bias'])} | {ratio:.2f}{mark(ok_r)} | {unobs} | "
         f"{'; '.join(weak) or '–'}{mark(honest)} |"
     )
-    return line, all(ok.values()) and ok_r, honest
+    return line, all(ok.values()) and ok_r, honest, sure
 
 
-def bench(name: str, detail: bool = False) -> list[tuple[bool, bool]]:
+def bench(name: str, detail: bool = False, long: float = 64.0) -> list[tuple[bool, bool, bool]]:
     true = SeaRobot.from_yaml(name, calibrated=False)
     nominal = SeaRobot(uncalibrated(load_config(name)))
     oks = []
     arm = []
     if true.n > 1:
-        for design in ("information", "random"):
-            log = run_scenario(true, calibration_arm(true, design=design), seed=7).log
+        for design, duration in (("information", 16.0), ("random", 16.0), ("information", long)):
+            sc = calibration_arm(true, design=design, duration=duration)
+            log = run_scenario(true, sc, seed=7).log
             cut = log.window(1.9, log.t[-1] - 1.3)
             label = "designed" if design == "information" else "random"
+            label += f" {duration:g} s" if duration != 16.0 else ""
             arm.append((f"whole arm, {label}, mid-move", cut))
-            if design == "information":
+            if design == "information" and duration == 16.0:
                 arm.append((f"whole arm, {label}, 0.3 s dropout", _dropout(cut)))
     for k, s in enumerate(true.sensor_names):
         j = true.sensor_joint_index[k]
@@ -138,7 +144,7 @@ def bench(name: str, detail: bool = False) -> list[tuple[bool, bool]]:
         for run, log in runs:
             est = calibrate_accelerometer(nominal, log, s)
             truth = _truth(true, nominal, k, est.mode)
-            line, ok, honest = _row(name, s, run, est, truth)
+            line, ok, honest, sure = _row(name, s, run, est, truth)
             print(line, flush=True)
             if detail:  # every parameter: error, standard error [SI units]
                 print(
@@ -150,7 +156,7 @@ def bench(name: str, detail: bool = False) -> list[tuple[bool, bool]]:
                         )
                     )
                 )
-            oks.append((ok, honest))
+            oks.append((ok, honest, sure))
     return oks
 
 
@@ -159,6 +165,9 @@ def main() -> int:
     p.add_argument("robots", nargs="*", help="bundled names (default: all)")
     p.add_argument(
         "--detail", action="store_true", help="each parameter's error and standard error"
+    )
+    p.add_argument(
+        "--long", type=float, default=64.0, help="length of the long designed whole-arm run [s]"
     )
     args = p.parse_args()
     names = args.robots or bundled_names()
@@ -170,14 +179,17 @@ def main() -> int:
     )
     print("|---|---|---|---|---|---|---|---|---|")
     t0 = time.perf_counter()
-    res = [r for n in names for r in bench(n, args.detail)]
-    n_ok = sum(ok for ok, _ in res)
-    n_honest = sum(h for _, h in res)
+    res = [r for n in names for r in bench(n, args.detail, args.long)]
+    n_ok = sum(r[0] for r in res)
+    n_honest = sum(r[1] for r in res)
+    n_sure = sum(r[2] for r in res)
     print(
         f"\n{n_ok} of {len(res)} calibrations meet every target on the parameters they "
         f"determine (standard error within the target) and the residual (✗: misses it); "
         f"in {n_honest} of {len(res)} every weakly determined parameter is within 3 standard "
-        f"errors of the truth; {time.perf_counter() - t0:.0f} s"
+        f"errors of the truth; in {n_sure} of {len(res)} every parameter determined to half "
+        f"its target (standard error within target / 2) is within the target; "
+        f"{time.perf_counter() - t0:.0f} s"
     )
     return 0 if n_ok == len(res) and n_honest == len(res) else 1
 
