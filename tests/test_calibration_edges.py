@@ -189,7 +189,13 @@ def test_whole_arm_calibration_all_sensors(arm_run, tmp_path, capsys) -> None:
         if k > 0:  # an upstream joint tilts the axis: the position along it is recovered
             assert data["unobservable"] == []
             assert np.max(np.abs(applied.p0[k] - gt.p0[k])) < 1e-3
-    assert "accelerometer acc_link3" in capsys.readouterr().out
+    # acc_link1, 1.5 cm from the vertical base axis: its tilt and biases stay weakly
+    # determined in 12.8 s; the file records, and the console prints, how long to record
+    need = read_result(out / "acc_link1.yaml")["needed_duration_s"]
+    assert set(need) >= {"alpha_S", "b_y"} and min(need.values()) > 20.0, need
+    printed = capsys.readouterr().out
+    assert "accelerometer acc_link3" in printed
+    assert f"guidance: record the same motion for about {max(need.values()):.3g} s" in printed
 
 
 def test_fit_quality_guard_wrong_link(arm_run, tmp_path, capsys) -> None:
