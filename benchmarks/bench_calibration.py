@@ -36,6 +36,7 @@ from sea_multilink.identification.accel_calibration import (
     TARGET_ANGLE,
     TARGET_BIAS,
     TARGET_POSITION,
+    MountParameters,
     calibrate_accelerometer,
 )
 from sea_multilink.log import SeaLog
@@ -125,6 +126,7 @@ def bench(name: str, detail: bool = False, long: float = 64.0) -> list[tuple[boo
     nominal = SeaRobot(uncalibrated(load_config(name)))
     oks = []
     arm = []
+    worst: dict[str, list[str]] = {}
     if true.n > 1:
         for design, duration in (("information", 16.0), ("random", 16.0), ("information", long)):
             sc = calibration_arm(true, design=design, duration=duration)
@@ -133,6 +135,7 @@ def bench(name: str, detail: bool = False, long: float = 64.0) -> list[tuple[boo
             label = "designed" if design == "information" else "random"
             label += f" {duration:g} s" if duration != 16.0 else ""
             arm.append((f"whole arm, {label}, mid-move", cut))
+            worst[f"whole arm, {label}, mid-move"] = []
             if design == "information" and duration == 16.0:
                 arm.append((f"whole arm, {label}, 0.3 s dropout", _dropout(cut)))
     for k, s in enumerate(true.sensor_names):
@@ -157,6 +160,12 @@ def bench(name: str, detail: bool = False, long: float = 64.0) -> list[tuple[boo
                     )
                 )
             oks.append((ok, honest, sure))
+            if run.startswith("whole arm") and "dropout" not in run:
+                par = MountParameters.of(nominal, k, est.mode)
+                ratio = est.std_error / par.target
+                worst[run].append(f"{s} {np.nanmax(np.where(est.observable, ratio, np.nan)):.2f}")
+    for run, items in worst.items():
+        print(f"{name}, {run}: worst standard error / target per sensor: {', '.join(items)}")
     return oks
 
 
