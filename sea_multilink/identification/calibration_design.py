@@ -17,13 +17,19 @@ standard deviations (:meth:`~.accel_calibration.MountParameters.jacobian` of the
 of :func:`~sea_multilink.sensors.accel_model.affine_in_mount`), divided by the residual's
 unit (:func:`~.accel_calibration.residual_unit`), each design sample counting for the log
 ticks it stands for. The predicted posterior standard errors are √diag((H + I)⁻¹) times the
-prior's. The score is the worst of them against its target (0.5 mm, 0.05°, 0.002 m/s²) over
-every sensor's determinable parameters (E-optimal on the target-scaled covariance), as a
-soft maximum (the 8-norm) so that the others count too, at the information rate of the path
-so far (scaled to the whole duration, so a move is not preferred for being long). The
-determinable parameters are those a rich motion determines: the structurally unobservable
-ones (θ_S and d_S about a base axis fixed in space) are left out of the score, decided on the
-information of all first-move candidates together.
+prior's. The score is, per sensor, the worst of them against its target (0.5 mm, 0.05°,
+0.002 m/s²) over the sensor's determinable parameters (E-optimal on the target-scaled
+covariance; a soft maximum, the 8-norm, so that the others count too), summed over the
+sensors as logarithms (each sensor's improvement counted relatively, so that a sensor that
+cannot reach its target in the time does not take all the motion), at the information rate
+of the path so far (scaled to the whole duration, so a move is not preferred for being
+long). The determinable parameters are those a rich motion determines: the structurally
+unobservable ones (θ_S and d_S about a base axis fixed in space) are left out of the score,
+decided on the information of all first-move candidates together.
+
+The sensors' own low-pass filters and the calibration's 10 Hz zero-phase filter are left out
+of the prediction (the planned motion is slower than both); tests/test_calibration_design.py
+checks the predicted standard errors against the fit's on a simulated run (within 25 %).
 
 Why greedy and not a smooth optimiser: the information is additive over moves and each move's
 duration follows from its pose, so a candidate search over the next pose is exact, cheap and
