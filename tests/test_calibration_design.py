@@ -150,8 +150,8 @@ def test_designed_beats_random_and_recovers_the_truth(robots, fits) -> None:
     sensor, by 20 % at least; from it every parameter determined to half its target (a miss
     would be a 2-standard-error event) is within the target of the truth, every other
     parameter with a standard error within the target within 3 standard errors, and every
-    residual within 1.5 x the spec. (arm3's acc_link1 α_S: standard error 0.84 x its target,
-    error 1.7 standard errors on this seed: docs/identification.md.)"""
+    residual within 1.5 x the spec. (arm3's acc_link1 α_S: standard error 0.91 x its target,
+    error 1.6 standard errors on this seed: docs/identification.md.)"""
     true, nominal = robots
     for k, (des, ran) in enumerate(zip(fits["information"], fits["random"], strict=True)):
         assert _worst_ratio(true, k, des) < 0.8 * _worst_ratio(true, k, ran), des.sensor
