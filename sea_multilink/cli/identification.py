@@ -132,11 +132,19 @@ def _calibrate_one(robot: SeaRobot, log: SeaLog, sensor: str, args: argparse.Nam
         print(f"  warning: {w}")
     needed: dict[str, float] = est.extra.get("needed_duration_s", {})  # type: ignore[assignment]
     if needed:
-        lengths = ", ".join(f"{n} {v:.3g} s" for n, v in needed.items())
+        lengths = ", ".join(
+            f"{n} {v:.3g} s" if math.isfinite(v) else f"{n}: no length" for n, v in needed.items()
+        )
+        longest = max(needed.values())
         print(
-            f"  guidance: record the same motion for about {max(needed.values()):.3g} s to "
-            f"bring every weakly determined parameter within its target ({lengths}; the "
-            "standard error falls as 1/√T)"
+            (
+                f"  guidance: record the same motion for about {longest:.3g} s to bring every "
+                "weakly determined parameter within its target"
+                if math.isfinite(longest)
+                else "  guidance: this motion cannot bring every weakly determined parameter "
+                "within its target"
+            )
+            + f" ({lengths}; the standard error falls as 1/√T)"
         )
     if est.hint:
         print(f"  hint: {est.hint}")

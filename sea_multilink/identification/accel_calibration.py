@@ -607,6 +607,8 @@ def calibrate_accelerometer(
     def guidance(i: int) -> str:
         if names[i] not in needed:
             return ""
+        if not math.isfinite(needed[names[i]]):
+            return "; no length of this motion would bring it within its target: change the motion"
         return (
             f"; about {needed[names[i]]:.3g} s of the same motion (this one: {t_used:.3g} s "
             f"used) would bring it within its target {target[i]:.3g}"
