@@ -223,3 +223,21 @@ def test_guidance_length_is_what_a_longer_run_needs(robots) -> None:
         i = est.names.index(n)
         target = ac.MountParameters.of(true, k, est.mode).target[i]
         assert est.std_error[i] == pytest.approx(target, rel=0.3), (s, n, v)
+
+
+def test_information_factor_closed_form() -> None:
+    """For a diagonal information H, ((c H + I)⁻¹)_ii = 1 / (c h_i + 1): the factor that
+    brings parameter i to target_z is (1 / target_z² - 1) / h_i; 1 when it is already there;
+    inf along a direction the data do not see."""
+    H = np.diag([4.0, 0.25, 0.0])
+    for i, tz in [(0, 0.1), (1, 0.3)]:
+        assert ac.information_factor(H, i, tz) == pytest.approx((1 / tz**2 - 1) / H[i, i], 1e-5)
+    assert ac.information_factor(H, 0, 0.9) == 1.0
+    assert ac.information_factor(H, 2, 0.5) == math.inf
+    # coupled: the factor from the full inverse, checked by substitution
+    rng = np.random.default_rng(0)
+    B = rng.normal(size=(5, 3))
+    Hc = B.T @ B
+    c = ac.information_factor(Hc, 1, 0.05)
+    cov = np.linalg.inv(c * Hc + np.eye(3))
+    assert math.sqrt(cov[1, 1]) == pytest.approx(0.05, rel=1e-4)
