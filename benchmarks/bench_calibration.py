@@ -4,13 +4,16 @@ Per bundled robot (``sea_multilink.bundled_names()``: the rig, arm3, the Panda, 
 rotation in every joint origin, a tilted axis and a sensor 1.5 cm from the base axis), nominal
 mounts off by 1-2 cm and 2-3° and zero bias (``uncalibrated``), simulated with the true
 ones: for each sensor a one-joint swing cut so that it starts and stops mid-swing, the same
-with 0.3 s of rows lost in the middle (a dropout), and one whole-arm run
-(``calibration-arm``, cut mid-move) for every sensor at once. Prints, per run, the largest
-error of the parameters it determines (standard error within the target) against the
-targets (0.5 mm, 0.05°, 0.002 m/s²), the residual against 1.5 x what the spec explains, which
-parameters it leaves unobservable (structurally), and the weakly determined ones (observable,
-standard error above the target: warned by ``calibrate``) with their errors and standard
-errors. Exit 1 when anything misses.
+with 0.3 s of rows lost in the middle (a dropout), and the whole-arm runs
+(``calibration-arm``, cut mid-move) for every sensor at once: the path designed for
+calibration information (16 s, also with the dropout, and ``--long`` s), and the random one
+it replaced (16 s). Prints,
+per run, the largest error of the parameters it determines (standard error within the
+target) against the targets (0.5 mm, 0.05°, 0.002 m/s²), the residual against 1.5 x what
+the spec explains, which parameters it leaves unobservable (structurally), and the weakly
+determined ones (observable, standard error above the target: warned by ``calibrate``)
+with their errors, standard errors and the recording length of the same motion that
+``calibrate`` says would bring them within the target. Exit 1 when anything misses.
 
 Run: python benchmarks/bench_calibration.py [robot ...] [--detail]   (default: every bundled
 robot; a few minutes on one core; ``--detail``: each parameter's error and standard error,
@@ -33,6 +36,7 @@ from sea_multilink.identification.accel_calibration import (
     TARGET_ANGLE,
     TARGET_BIAS,
     TARGET_POSITION,
+    MountParameters,
     calibrate_accelerometer,
 )
 from sea_multilink.log import SeaLog
@@ -76,22 +80,30 @@ def _kind(name: str) -> str:
     return "ang" if name in ("theta_S", "alpha_S") or name.startswith("phi") else "pos"
 
 
-def _row(robot: str, sensor: str, run: str, est, truth: np.ndarray) -> tuple[str, bool, bool]:
+def _row(robot: str, sensor: str, run: str, est, truth: np.ndarray) -> tuple[str, bool, bool, bool]:
     """One table row; (row, determined ones within the targets and residual within 1.5 x
-    spec, every weakly determined one within 3 standard errors of the truth)."""
+    spec, every weakly determined one within 3 standard errors of the truth, the ones
+    determined to half the target within it)."""
     worst = {"pos": 0.0, "ang": 0.0, "bias": 0.0}
     target = {"pos": TARGET_POSITION, "ang": TARGET_ANGLE, "bias": TARGET_BIAS}
-    weak, honest = [], True
+    weak, honest, sure = [], True, True
     for i, n in enumerate(est.names):
         if not est.observable[i]:
             continue
         e, kind = abs(est.value[i] - truth[i]), _kind(n)
         if est.std_error[i] <= target[kind]:
             worst[kind] = max(worst[kind], e)
+            if est.std_error[i] <= target[kind] / 2:
+                sure &= e <= target[kind]
         else:  # weakly determined (warned): error against its own standard error
             honest &= e <= 3 * est.std_error[i]
             unit = {"pos": 1e3, "ang": 180 / np.pi, "bias": 1.0}[kind]
-            weak.append(f"{n} {unit * e:.3g} (se {unit * est.std_error[i]:.2g})")
+            need = est.extra.get("needed_duration_s", {}).get(n)
+            weak.append(
+                f"{n} {unit * e:.3g} (se {unit * est.std_error[i]:.2g}"
+                + (f"; {need:.3g} s" if need is not None else "")
+                + ")"
+            )
     ok = {k: worst[k] <= target[k] for k in worst}
     ratio = float(np.max(est.spec_ratio))
     ok_r = ratio <= 1.5
@@ -106,28 +118,36 @@ def _row(robot: str, sensor: str, run: str, est, truth: np.ndarray) -> tuple[str
         f"{mark(ok['bias'])} | {ratio:.2f}{mark(ok_r)} | {unobs} | "
         f"{'; '.join(weak) or '–'}{mark(honest)} |"
     )
-    return line, all(ok.values()) and ok_r, honest
+    return line, all(ok.values()) and ok_r, honest, sure
 
 
-def bench(name: str, detail: bool = False) -> list[tuple[bool, bool]]:
+def bench(name: str, detail: bool = False, long: float = 64.0) -> list[tuple[bool, bool, bool]]:
     true = SeaRobot.from_yaml(name, calibrated=False)
     nominal = SeaRobot(uncalibrated(load_config(name)))
     oks = []
-    arm = None
+    arm = []
+    worst: dict[str, list[str]] = {}
     if true.n > 1:
-        log = run_scenario(true, calibration_arm(true), seed=7).log
-        arm = log.window(1.9, log.t[-1] - 1.3)
+        for design, duration in (("information", 16.0), ("random", 16.0), ("information", long)):
+            sc = calibration_arm(true, design=design, duration=duration)
+            log = run_scenario(true, sc, seed=7).log
+            cut = log.window(1.9, log.t[-1] - 1.3)
+            label = "designed" if design == "information" else "random"
+            label += f" {duration:g} s" if duration != 16.0 else ""
+            arm.append((f"whole arm, {label}, mid-move", cut))
+            worst[f"whole arm, {label}, mid-move"] = []
+            if design == "information" and duration == 16.0:
+                arm.append((f"whole arm, {label}, 0.3 s dropout", _dropout(cut)))
     for k, s in enumerate(true.sensor_names):
         j = true.sensor_joint_index[k]
         sc = calibration(true, joint=true.joint_names[j], seconds_per_joint=14.0)
         one = _mid_swing(run_scenario(true, sc, seed=k).log, j)
         runs = [("one joint, mid-swing", one), ("one joint, 0.3 s dropout", _dropout(one))]
-        if arm is not None:
-            runs.append(("whole arm, mid-move", arm))
+        runs += arm
         for run, log in runs:
             est = calibrate_accelerometer(nominal, log, s)
             truth = _truth(true, nominal, k, est.mode)
-            line, ok, honest = _row(name, s, run, est, truth)
+            line, ok, honest, sure = _row(name, s, run, est, truth)
             print(line, flush=True)
             if detail:  # every parameter: error, standard error [SI units]
                 print(
@@ -139,7 +159,13 @@ def bench(name: str, detail: bool = False) -> list[tuple[bool, bool]]:
                         )
                     )
                 )
-            oks.append((ok, honest))
+            oks.append((ok, honest, sure))
+            if run.startswith("whole arm") and "dropout" not in run:
+                par = MountParameters.of(nominal, k, est.mode)
+                ratio = est.std_error / par.target
+                worst[run].append(f"{s} {np.nanmax(np.where(est.observable, ratio, np.nan)):.2f}")
+    for run, items in worst.items():
+        print(f"{name}, {run}: worst standard error / target per sensor: {', '.join(items)}")
     return oks
 
 
@@ -149,23 +175,30 @@ def main() -> int:
     p.add_argument(
         "--detail", action="store_true", help="each parameter's error and standard error"
     )
+    p.add_argument(
+        "--long", type=float, default=64.0, help="length of the long designed whole-arm run [s]"
+    )
     args = p.parse_args()
     names = args.robots or bundled_names()
     print(
         "| robot | sensor | run | position error [mm] (≤ 0.5) | angle error [°] (≤ 0.05) | "
         "bias error [m/s²] (≤ 0.002) | residual / spec (≤ 1.5) | unobservable | "
-        "weakly determined: error (standard error) [mm, °, m/s²] |"
+        "weakly determined: error (standard error; recording length that would determine it) "
+        "[mm, °, m/s², s] |"
     )
     print("|---|---|---|---|---|---|---|---|---|")
     t0 = time.perf_counter()
-    res = [r for n in names for r in bench(n, args.detail)]
-    n_ok = sum(ok for ok, _ in res)
-    n_honest = sum(h for _, h in res)
+    res = [r for n in names for r in bench(n, args.detail, args.long)]
+    n_ok = sum(r[0] for r in res)
+    n_honest = sum(r[1] for r in res)
+    n_sure = sum(r[2] for r in res)
     print(
         f"\n{n_ok} of {len(res)} calibrations meet every target on the parameters they "
         f"determine (standard error within the target) and the residual (✗: misses it); "
         f"in {n_honest} of {len(res)} every weakly determined parameter is within 3 standard "
-        f"errors of the truth; {time.perf_counter() - t0:.0f} s"
+        f"errors of the truth; in {n_sure} of {len(res)} every parameter determined to half "
+        f"its target (standard error within target / 2) is within the target; "
+        f"{time.perf_counter() - t0:.0f} s"
     )
     return 0 if n_ok == len(res) and n_honest == len(res) else 1
 
