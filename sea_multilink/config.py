@@ -10,7 +10,7 @@ Units are SI throughout: rad, rad/s, m, m/s², N·m, kg·m², s, Hz.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args, get_origin
 
 import numpy as np
 import yaml
@@ -38,8 +38,35 @@ FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 EXAMPLE_ROBOT_DATA_PREFIX = "example-robot-data:"
 
 
+def _allows_bool(annotation: Any) -> bool:
+    """Whether a field's type admits a boolean (``bool`` itself or a union/container of it)."""
+    return annotation is bool or any(_allows_bool(a) for a in get_args(annotation))
+
+
 class _Frozen(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_boolean_number(cls, value: Any, info: ValidationInfo) -> Any:
+        """Refuse a boolean where a number is expected: YAML reads true/false/yes/no/on/off
+        as booleans, which pydantic would otherwise take as 1 and 0 (``stiffness: yes``
+        would load as K = 1 N·m/rad)."""
+        field = cls.model_fields.get(info.field_name or "")
+        if field is None or _allows_bool(field.annotation):
+            return value
+        if isinstance(value, dict) and get_origin(field.annotation) is dict:
+            items = list(value.values())
+        elif isinstance(value, (list, tuple)):
+            items = list(value)
+        else:
+            items = [value]
+        if any(isinstance(v, bool) for v in items):
+            raise ValueError(
+                f"value {value!r} is not allowed: a boolean (YAML reads true/false/yes/no/on/off "
+                "as one) where this key takes a number (docs/config.md)"
+            )
+        return value
 
 
 class TorqueSensorConfig(_Frozen):

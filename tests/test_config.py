@@ -279,6 +279,31 @@ def test_non_numeric_value(tmp_path: Path) -> None:
     assert_names(refused(y), y, "joints[0].stiffness", "'stiff'", "valid number")
 
 
+BOOLEAN_NUMBERS = [
+    (["joints", 0, "stiffness"], True, "joints[0].stiffness"),
+    (["joints", 0, "motor_encoder_bits"], True, "joints[0].motor_encoder_bits"),
+    (["accelerometers", 0, "bias"], [True, 0.0, 0.0], "accelerometers[0].bias"),
+    (["sim", "seed"], False, "sim.seed"),
+    (["home"], [True], "home"),
+]
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "key"), BOOLEAN_NUMBERS, ids=[k for *_, k in BOOLEAN_NUMBERS]
+)
+def test_a_yaml_boolean_is_not_a_number(
+    tmp_path: Path, path: list[str | int], value: Any, key: str
+):
+    """``stiffness: yes`` is a YAML boolean; pydantic alone would load it as K = 1 N·m/rad."""
+    y, _ = write(tmp_path, at(path, value))
+    assert_names(refused(y), y, key, "is not allowed", "boolean")
+
+
+def test_a_boolean_key_still_takes_a_boolean(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["estimation", "sensor_delay"], True))
+    assert SeaRobot.from_yaml(y).config.estimation.sensor_delay is True
+
+
 def test_substeps_below_two(tmp_path: Path) -> None:
     y, _ = write(tmp_path, at(["sim", "substeps"], 1))
     assert_names(refused(y), y, "sim.substeps", "value 1", "greater than or equal to 2")
