@@ -205,6 +205,25 @@ def test_excitation_lowers_condition_number_and_respects_limits(arm3: SeaRobot) 
     assert np.abs(ddq).max() <= 6.0 + 1e-3
 
 
+def test_excitation_from_a_home_pose_at_a_joint_limit() -> None:
+    """init's home moves a joint whose range does not contain 0 just 0.05 rad inside it (the
+    Talos arm's shoulder, [0, 2.88] rad): the excitation must still move that joint, inside
+    its limits, instead of refusing with 'no room to move'."""
+    from sea_multilink import load_config
+
+    cfg = load_config("arm3")
+    order = [j.name for j in cfg.joints]
+    home = [0.0] * len(order)
+    home[order.index("shoulder")] = -1.95  # 0.05 rad inside the shoulder's -2.0 rad limit
+    robot = SeaRobot(cfg.model_copy(update={"home": tuple(home)}))
+    exc = optimize_excitation(robot, maxiter=2, seed=0)
+    _, q, _, _ = exc.sample(1e-3)
+    j = robot.joint_names.index("shoulder")
+    assert np.all(q >= robot.q_lower) and np.all(q <= robot.q_upper)
+    assert np.ptp(q[:, j]) > 0.2  # it moves: the range's tenth each way, from the moved centre
+    assert exc.q0[j] > -1.95
+
+
 def test_result_file_and_apply_calibration(
     tmp_path, rig: SeaRobot, rig_logs: dict[str, object]
 ) -> None:

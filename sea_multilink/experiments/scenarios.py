@@ -21,7 +21,7 @@ from scipy.optimize import brentq
 
 from sea_multilink.control.position import DEFAULT_KP_OVER_K, MotorPositionPD
 from sea_multilink.errors import InputError
-from sea_multilink.motion.scenario import Scenario, home_pose
+from sea_multilink.motion.scenario import Scenario, home_pose, pose_with_room
 from sea_multilink.motion.trajectory import FourierTrajectory, MinJerkPath
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sim import SimulationResult, Simulator
@@ -168,7 +168,7 @@ def excitation(
     condition number.
     """
     rng = np.random.default_rng(seed)
-    q0 = home_pose(robot)
+    q0 = pose_with_room(robot, home_pose(robot))
     f0 = 0.1
     a = rng.uniform(-1, 1, (robot.n, harmonics))
     b = rng.uniform(-1, 1, (robot.n, harmonics))

@@ -33,7 +33,7 @@ from sea_multilink.identification.link_dynamics import (
     stacked_regressor,
 )
 from sea_multilink.io_utils import atomic_write_text
-from sea_multilink.motion.scenario import Scenario, home_pose
+from sea_multilink.motion.scenario import Scenario, home_pose, pose_with_room
 from sea_multilink.motion.trajectory import FourierTrajectory
 from sea_multilink.robot import SeaRobot
 
@@ -181,6 +181,8 @@ def optimize_excitation(
             robot config's ``identification.excitation`` (defaults 5, 0.1 Hz, 2 rad/s,
             10 rad/s²).
         n_points: instants of the period the regressor is evaluated at.
+        q0: the centre [rad] (n,); None: the home pose, moved inside the limits where a
+            joint has too little room to swing (:func:`.scenario.pose_with_room`).
     """
     defaults = robot.config.identification.excitation
     harmonics = defaults.harmonics if harmonics is None else harmonics
@@ -188,7 +190,7 @@ def optimize_excitation(
     v_max = defaults.v_max if v_max is None else v_max
     a_max = defaults.a_max if a_max is None else a_max
     n = robot.n
-    q0 = home_pose(robot) if q0 is None else np.asarray(q0, float)
+    q0 = pose_with_room(robot, home_pose(robot)) if q0 is None else np.asarray(q0, float)
     lim = joint_limits(robot, q0, v_max=v_max, a_max=a_max)
     duration = 1.0 / f0 + 2 * ramp if duration is None else float(duration)
     w = np.asarray(2 * math.pi * f0 * np.arange(1, harmonics + 1), dtype=np.float64)

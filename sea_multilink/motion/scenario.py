@@ -39,3 +39,24 @@ def home_pose(robot: SeaRobot, margin: float = 0.05) -> FloatArray:
             q[robot.joint_names.index(name)] = value
         return q
     return np.clip(np.zeros(robot.n), robot.q_lower + margin, robot.q_upper - margin)
+
+
+def pose_with_room(
+    robot: SeaRobot,
+    q: FloatArray,
+    *,
+    margin: float = 0.1,
+    fraction: float = 0.1,
+    max_room: float = 1.5,
+) -> FloatArray:
+    """``q`` [rad] moved, joint by joint, just far enough inside the joint limits that each
+    joint can swing by min(``max_room``, ``fraction`` x its range) [rad] either way and still
+    stay ``margin`` [rad] inside them: the centre of an excitation. A home pose that sits at a
+    limit (as one moved inside a range that does not contain 0 does: Talos' elbow, range
+    [-2.36, 0]) leaves an excitation centred there no room on that side. A joint whose range is
+    too short for that is put at the middle of its range."""
+    lower, upper = robot.q_lower, robot.q_upper
+    room = np.minimum(max_room, fraction * (upper - lower))
+    lo, hi = lower + margin + room, upper - margin - room
+    middle = np.where(np.isfinite(lower + upper), 0.5 * (lower + upper), 0.0)
+    return np.where(lo <= hi, np.clip(np.asarray(q, float), lo, hi), middle)
