@@ -195,3 +195,15 @@ def test_init_from_a_bundled_robot_names_the_joint_the_experiments_press_with(
         robot = SeaRobot.from_yaml(name, calibrated=False)
         if robot.contact_names:
             assert press_joint(robot) == contact_angle(robot, 0, home_pose(robot))[0], name
+
+
+@pytest.mark.parametrize("option", [["--Ts", "0.005"], ["--copy-urdf"]])
+def test_init_from_refuses_the_options_it_would_ignore(
+    option: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``init NAME --from paper_rig --Ts 0.005`` wrote the rig's Ts = 0.002 s and said nothing:
+    a user asking for a 200 Hz loop got a 500 Hz config. It is refused, and nothing written."""
+    code = main(["init", "mine", "--from", "paper_rig", "--dir", str(tmp_path), *option])
+    assert code == 2
+    assert f"{option[0]} apply to --urdf only" in capsys.readouterr().err
+    assert not (tmp_path / "configs" / "mine.yaml").exists()

@@ -13,15 +13,26 @@ from sea_multilink.log import read_log, read_meta
 from sea_multilink.robot import SeaRobot
 from sea_multilink.scaffold import copy_bundled, init_robot, placeholders
 
+#: init's control period when --Ts is not given [s] (the paper's rig, section 5).
+DEFAULT_TS = 0.002
+
 
 def cmd_init(args: argparse.Namespace) -> int:
     if (args.urdf is None) == (args.source is None):
         raise InputError("init: give exactly one of --urdf PATH and --from BUNDLED_ROBOT")
     if args.source is not None:
+        given = [o for o, v in (("--Ts", args.Ts), ("--copy-urdf", args.copy_urdf or None)) if v]
+        if given:  # copy_bundled copies the config as it is: the option would be ignored
+            raise InputError(
+                f"init --from {args.source}: {' and '.join(given)} apply to --urdf only; the copy "
+                f"keeps {args.source}'s values (Ts, substeps, sensor rates chosen together): edit "
+                "them in the copy"
+            )
         res = copy_bundled(args.name, args.source, args.dir, force=args.force)
     else:
+        Ts = DEFAULT_TS if args.Ts is None else args.Ts
         res = init_robot(
-            args.name, args.urdf, args.dir, copy_urdf=args.copy_urdf, Ts=args.Ts, force=args.force
+            args.name, args.urdf, args.dir, copy_urdf=args.copy_urdf, Ts=Ts, force=args.force
         )
     print(f"wrote {res.config} (URDF {res.urdf})")
     print(f"  SEA joints {list(res.sea_joints)}; locked {list(res.locked_joints) or 'none'}")
@@ -97,7 +108,12 @@ def register(sub: Any) -> None:
     init.add_argument(
         "--copy-urdf", action="store_true", help="copy the URDF to DIR/urdf/ (default: refer to it)"
     )
-    init.add_argument("--Ts", type=float, default=0.002, help="control period [s]")
+    init.add_argument(
+        "--Ts",
+        type=float,
+        default=None,
+        help=f"control period [s] (default {DEFAULT_TS}; --urdf only)",
+    )
     init.add_argument("--force", action="store_true", help="replace an existing config")
     init.set_defaults(func=cmd_init)
 
