@@ -379,6 +379,22 @@ def test_an_output_that_is_an_inputs_side_file_is_refused(rig, tmp_path, capsys)
     assert meta.read_bytes() == before
 
 
+def test_a_log_named_like_its_config_is_not_an_input(tmp_path):
+    """A YAML config has no side file: ``simulate arm.yaml --out arm.csv`` in the config's
+    directory was refused because arm.meta.json counted as the config's. A log's own side
+    file still counts."""
+    from sea_multilink.cli.guards import check_outputs
+    from sea_multilink.errors import OutputError
+
+    cfg = tmp_path / "arm.yaml"
+    cfg.write_text("name: arm\n")
+    check_outputs([("--out", tmp_path / "arm.csv")], [cfg])
+    log = tmp_path / "run.csv"
+    log.write_text("t\n")
+    with pytest.raises(OutputError, match="would replace the input"):
+        check_outputs([("--out", tmp_path / "run.meta.json")], [log])
+
+
 def test_simulate_duration_of_a_fixed_length_scenario_is_refused(tmp_path, capsys):
     """seven-stage has the paper's stage times: --duration used to end in a TypeError."""
     out = tmp_path / "x.csv"

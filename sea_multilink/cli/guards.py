@@ -40,6 +40,10 @@ def _probe(directory: Path) -> None:
     probe.unlink()
 
 
+#: Suffixes of the YAML inputs (configs, mappings), which have no metadata side file.
+YAML = (".yaml", ".yml")
+
+
 def check_outputs(
     outputs: Iterable[tuple[str, str | Path | None]],
     inputs: Iterable[str | Path | None],
@@ -60,7 +64,9 @@ def check_outputs(
             directories are fine: the writers (io_utils) create them.
     """
     ins = [Path(p) for p in inputs if p is not None]
-    ins += [meta_path(p) for p in ins if not p.is_dir()]
+    # a log's side file (run.csv -> run.meta.json); a YAML config or mapping has none, so
+    # `simulate arm.yaml --out arm.csv` (side file arm.meta.json) is not refused
+    ins += [meta_path(p) for p in ins if not p.is_dir() and p.suffix.lower() not in YAML]
     for option, out in outputs:
         if out is None:
             continue
