@@ -279,3 +279,29 @@ def test_a_robot_without_accelerometers_or_torque_sensors():
     est = estimate_log(robot, log)
     assert np.isfinite(est["tau_de"]).all()
     assert np.abs(est["q"] - log.truth.q).max() < 1e-3
+
+
+def test_a_seven_stage_run_that_never_touches_its_plate_fails_loudly(rig_run, tmp_path):
+    """A joint held by a Coulomb friction its loop cannot overcome (init's Solo leg: f_c =
+    20 N·m from the URDF's placeholder effort of 1000 N·m) never reaches the plate: simulate
+    printed seven stages of zeros and exited 0. It now exits 1, saying how far the joint got,
+    and writes the log for inspection."""
+    import yaml
+
+    from sea_multilink.cli import main
+    from sea_multilink.config import bundled_config_path
+    from sea_multilink.experiments.scenarios import seven_stage_failure
+
+    _, res = rig_run
+    assert seven_stage_failure(res, res.meta) is None
+    data = yaml.safe_load(bundled_config_path("paper_rig").read_text())
+    data["urdf"] = str(bundled_config_path("paper_rig").parent.parent / "urdf" / "paper_rig.urdf")
+    data.pop("calibration", None)
+    data["joints"][0]["motor_coulomb"] = 100.0  # > torque_limit 40 N·m: the motor never moves
+    cfg = tmp_path / "stuck.yaml"
+    cfg.write_text(yaml.safe_dump(data))
+    out = tmp_path / "stuck.csv"
+    assert (
+        main(["simulate", str(cfg), "--scenario", "seven-stage", "--out", str(out), "--quiet"]) == 1
+    )
+    assert out.is_file()

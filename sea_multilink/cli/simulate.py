@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import inspect
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -12,7 +13,12 @@ import numpy as np
 
 from sea_multilink.cli.guards import check_outputs, finite_positive
 from sea_multilink.errors import InputError
-from sea_multilink.experiments.scenarios import SCENARIOS, STAGE_NAMES, run_scenario
+from sea_multilink.experiments.scenarios import (
+    SCENARIOS,
+    STAGE_NAMES,
+    run_scenario,
+    seven_stage_failure,
+)
 from sea_multilink.log import write_log
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
@@ -86,6 +92,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     result, wall = _simulate(robot, args.scenario, args.seed, args.quiet, **kw)
     path = _save(result, Path(args.out), args.config)
     print(summary(result, wall, path))
+    failure = seven_stage_failure(result, result.meta) if args.scenario == "seven-stage" else None
+    if failure is not None:
+        print(f"FAILED: {failure} (the log is written for inspection)", file=sys.stderr)
+        return 1
     return 0
 
 

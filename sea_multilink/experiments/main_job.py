@@ -38,7 +38,12 @@ from sea_multilink.estimation.tuning import with_matched_observers
 from sea_multilink.experiments.force_step import compare_controllers, force_step_series
 from sea_multilink.experiments.identification_runs import run_excitation, run_stiffness
 from sea_multilink.experiments.loop_analysis import design_poles
-from sea_multilink.experiments.scenarios import calibration, run_scenario, seven_stage
+from sea_multilink.experiments.scenarios import (
+    calibration,
+    run_scenario,
+    seven_stage,
+    seven_stage_failure,
+)
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import calibrate_sensor, identify_dynamics
 from sea_multilink.io_utils import atomic_write_text
@@ -296,6 +301,9 @@ def run_main_job(
         progress_sim=progress_sim, progress_est=progress_est,
     )  # fmt: skip
     job = MainJobResult(run_dir, study)
+    failure = seven_stage_failure(study.result, study.result.meta)
+    if failure is not None:
+        job.failures.append(f"estimation: {failure}")
     if identification:
         job.identification = run_identification(
             robot, run_dir, seed=seed or 0, failures=job.failures

@@ -139,6 +139,30 @@ def seven_stage(
     )
 
 
+def seven_stage_failure(result: SimulationResult, info: dict[str, object]) -> str | None:
+    """Why a simulated seven-stage run is not one (None: its press touched the plate).
+
+    A run whose contact never touches its plate has no press, hold or leave stage: every
+    external-torque figure estimated from it is meaningless. The message says how far the
+    pressing joint got towards the contact angle, and the usual causes.
+    """
+    if np.any(result.contact_force[:, 0] > 0):
+        return None
+    log, truth = result.log, result.log.truth
+    assert truth is not None
+    j = list(log.joint_names).index(str(info["joint"]))
+    q_touch = float(info["q_touch"])  # type: ignore[arg-type]
+    q0 = float(truth.q[0, j])
+    reached = float(np.max(np.abs(truth.q[:, j] - q0)))
+    return (
+        f"seven-stage: contact '{info['contact']}' never touched its plate: joint "
+        f"'{info['joint']}' moved at most {reached:.3g} rad of the {abs(q_touch - q0):.3g} rad "
+        f"to the contact angle {q_touch:.4g} rad. Check that joint's motor_coulomb and "
+        "torque_limit (a Coulomb friction the loop cannot overcome holds it still; init "
+        "derives both from the URDF's effort limit) and the plate's position"
+    )
+
+
 def seven_stage_boundaries(result: SimulationResult, info: dict[str, object]) -> list[list[float]]:
     """Stage intervals [t0, t1) [s] of a seven-stage run, contact events from the truth."""
     t = result.log.t
