@@ -56,6 +56,11 @@ _OMEGA_STEP = 0.05
 _MIN_LEVER = 0.05
 #: Angle [rad] of the pressing joint, from home, at which the plate is touched.
 _TOUCH_ANGLE = 0.1
+#: A URDF effort limit above this multiple of the torque the joint needs (2 x its largest
+#: gravity load + 1 N·m + M_jj x 10 rad/s²) is a placeholder, not the actuator's: solo12.urdf
+#: has effort="1000" on 0.3 kg legs (about 700x), which made f_c = 20 N·m and held the legs
+#: still; the arms example-robot-data ships are at most 37x.
+_EFFORT_PLACEHOLDER_RATIO = 100.0
 
 
 @dataclass(frozen=True)
@@ -69,6 +74,8 @@ class InitResult:
     locked_joints: tuple[str, ...]
     press_joint: str
     substeps: int
+    #: What init did not take from the URDF, and why (printed by the CLI).
+    notes: tuple[str, ...] = ()
 
 
 def _sig(x: float, digits: int = 2) -> float:
@@ -107,7 +114,9 @@ def _lever_point(p: FloatArray, axis: FloatArray) -> FloatArray:
     return p + (_MIN_LEVER - r) * radial / r if r > 0 else p
 
 
-def _joint_lines(name: str, K: float, J_m: float, limit: float, sensor: bool) -> list[str]:
+def _joint_lines(
+    name: str, K: float, J_m: float, limit: float, sensor: bool, limit_note: str = ""
+) -> list[str]:
     lines = [
         f"  - name: {name}",
         f"    stiffness: {_num(K)}          # K [N m/rad]  {PLACEHOLDER}: the spring's measured K",
@@ -119,7 +128,7 @@ def _joint_lines(name: str, K: float, J_m: float, limit: float, sensor: bool) ->
         "    motor_encoder_bits: 14       # counts per motor revolution, before the gear  "
         f"{PLACEHOLDER}",
         f"    link_encoder_bits: 17        # {PLACEHOLDER}",
-        f"    torque_limit: {_num(limit)}   # [N m] at the link side",
+        f"    torque_limit: {_num(limit)}   # [N m] at the link side{limit_note}",
         f"    motor_torque_noise: {_num(_sig(0.001 * limit))}   # [N m] std  {PLACEHOLDER}",
     ]
     if sensor:
@@ -194,7 +203,15 @@ def init_robot(
     M = pin.crba(model, data, home)
     M = np.triu(M) + np.triu(M, 1).T
     gravity_load = _max_gravity_torque(model, data, lower, upper)
-    effort = model.effortLimit
+    effort = np.asarray(model.effortLimit, float)
+    need = 2.0 * gravity_load + 1.0 + 10.0 * np.diag(M)  # [N·m]
+    distrusted = effort > _EFFORT_PLACEHOLDER_RATIO * need
+    notes = tuple(
+        f"joint '{order[i]}': the URDF's effort limit {effort[i]:g} N·m is "
+        f"{effort[i] / need[i]:.0f}x the {need[i]:.2g} N·m it needs (a placeholder?): "
+        "torque_limit and the friction and noise placeholders come from its gravity load"
+        for i in np.nonzero(distrusted)[0]
+    )
 
     K = np.array(
         [max(50.0, _sig((2 * math.pi * _LINK_MODE_HZ) ** 2 * M[i, i])) for i in range(len(order))]
@@ -202,7 +219,9 @@ def init_robot(
     J_m = np.array([max(0.01, _sig(0.5 * M[i, i])) for i in range(len(order))])
     limit = np.array(
         [
-            _sig(effort[i]) if effort[i] > 0 else max(10.0, _sig(3.0 * gravity_load[i]))
+            _sig(effort[i])
+            if effort[i] > 0 and not distrusted[i]
+            else max(10.0, _sig(3.0 * gravity_load[i]))
             for i in range(len(order))
         ]
     )
@@ -227,9 +246,16 @@ def init_robot(
 
     sensors, contact, press = _sensors_and_contact(model, data, home, order, K)
     cal_dir = root / "calibration" / name
+    limit_notes = [
+        f"  {PLACEHOLDER}: the URDF's effort {effort[i]:g} looks like a placeholder"
+        if distrusted[i]
+        else ""
+        for i in range(len(order))
+    ]
     text = _config_text(
         name, urdf_ref, Ts, order, K, J_m, limit, press, lock_values, sensors, contact, home,
         substeps, Path(os.path.relpath(cal_dir.resolve(), config_dir.resolve())).as_posix(),
+        limit_notes,
     )  # fmt: skip
     atomic_write_text(config_path, text)
     try:
@@ -246,6 +272,7 @@ def init_robot(
         locked_joints=tuple(locked),
         press_joint=order[press],
         substeps=substeps,
+        notes=notes,
     )
 
 
@@ -368,6 +395,7 @@ def _config_text(
     home: FloatArray,
     substeps: int,
     calibration: str,
+    limit_notes: list[str],
 ) -> str:
     lines = [
         f"# {name}: written by `sea-multilink init` from {urdf_ref}.",
@@ -381,7 +409,9 @@ def _config_text(
         "joints:",
     ]
     for i, jn in enumerate(order):
-        lines += _joint_lines(jn, float(K[i]), float(J_m[i]), float(limit[i]), i == press)
+        lines += _joint_lines(
+            jn, float(K[i]), float(J_m[i]), float(limit[i]), i == press, limit_notes[i]
+        )
     if locked:
         lines.append("locked_joints:                # held at these values [rad or m]")
         lines += [f"  {jn}: {_num(v)}" for jn, v in locked.items()]

@@ -207,3 +207,24 @@ def test_init_from_refuses_the_options_it_would_ignore(
     assert code == 2
     assert f"{option[0]} apply to --urdf only" in capsys.readouterr().err
     assert not (tmp_path / "configs" / "mine.yaml").exists()
+
+
+def test_init_does_not_take_a_placeholder_effort_limit_for_the_actuators(tmp_path: Path) -> None:
+    """solo12.urdf gives every joint effort="1000" (N·m, on 0.3 kg legs): init made that the
+    torque limit and derived f_c = 20 N·m from it, which held the legs still (the seven-stage
+    run never touched its plate). An effort far above what the joint needs is now replaced,
+    marked PLACEHOLDER and reported; the UR5's real efforts are kept."""
+    solo, ur5 = "solo_description/robots/solo12.urdf", "ur_description/urdf/ur5_robot.urdf"
+    if not (_erd_available(solo) and _erd_available(ur5)):
+        pytest.skip("example-robot-data without Solo or the UR5")
+    res = init_robot("solo", f"example-robot-data:{solo}", tmp_path)
+    robot = SeaRobot.from_yaml(res.config)
+    assert len(res.notes) == robot.n == 12 and "1000 N·m" in res.notes[0]
+    assert robot.torque_limit.max() <= 10.0 and robot.f_c.max() <= 0.2
+    text = res.config.read_text()
+    assert text.count("the URDF's effort 1000 looks like a placeholder") == 12
+    assert sum(t.startswith("torque_limit:") for _, t in placeholders(res.config)) == 12
+    res = init_robot("ur5", f"example-robot-data:{ur5}", tmp_path)
+    assert res.notes == ()
+    limits = SeaRobot.from_yaml(res.config).torque_limit
+    np.testing.assert_allclose(limits, [150, 150, 150, 28, 28, 28])

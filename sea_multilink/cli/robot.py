@@ -38,6 +38,8 @@ def cmd_init(args: argparse.Namespace) -> int:
     print(f"  SEA joints {list(res.sea_joints)}; locked {list(res.locked_joints) or 'none'}")
     print(f"  seven-stage presses with joint '{res.press_joint}'; substeps {res.substeps}")
     print(f"  identify and calibrate write to {res.calibration_dir}/, which the config reads")
+    for note in res.notes:
+        print(f"  note: {note}")
     left = placeholders(res.config)
     if left:
         print(f"  {len(left)} values are PLACEHOLDERs: replace them with your robot's own")
