@@ -224,6 +224,23 @@ def test_excitation_from_a_home_pose_at_a_joint_limit() -> None:
     assert exc.q0[j] > -1.95
 
 
+def test_the_stiffness_run_keeps_to_the_urdf_velocity_limits(arm3: SeaRobot) -> None:
+    """The move from one joint's last pose to the next joint's first carried both by the
+    full amplitude in 0.5 s (4.5 rad/s at the peak): on the Talos arm (wrist limits
+    1.76-1.95 rad/s) the simulated log held samples `identify --stiffness` refused as beyond
+    the joint's speed limit. Every move now keeps the reference within the URDF limits."""
+    from sea_multilink.experiments.identification_runs import stiffness_steps
+
+    sc, holds = stiffness_steps(arm3)
+    Ts = 2e-3
+    q = np.array([np.array(sc.reference(t), copy=True) for t in np.arange(0, sc.duration, Ts)])
+    peak = np.abs(np.diff(q, axis=0)).max(axis=0) / Ts
+    limit = np.asarray(arm3.model.velocityLimit, float)
+    assert np.all(peak <= limit * (1 + 1e-3)), (peak, limit)
+    assert np.any(peak > 0.9 * limit)  # the transitions still move at the limit, not slower
+    assert len(holds) == 3 * 17
+
+
 def test_result_file_and_apply_calibration(
     tmp_path, rig: SeaRobot, rig_logs: dict[str, object]
 ) -> None:

@@ -34,6 +34,9 @@ from sea_multilink.sim import SimulationResult
 
 FloatArray = NDArray[np.float64]
 
+#: Peak speed of a minimum-jerk move over its mean speed (15/8).
+MIN_JERK_PEAK = 1.875
+
 
 def stiffness_steps(
     robot: SeaRobot,
@@ -49,8 +52,11 @@ def stiffness_steps(
     Joint ``joint`` (default: each in turn) visits ``poses`` angles evenly spread over
     home ± ``amplitude`` [rad] (clipped to its limits) going up, then the same angles going
     down (so every torque is reached from both sides and the friction's hysteresis can be
-    fitted), ``move_s`` [s] moves and ``hold_s`` [s] holds; the other joints stay at the
-    home pose."""
+    fitted), moves of at least ``move_s`` [s] (longer where the URDF velocity limit needs it:
+    the move from one joint's last pose to the next joint's first carries both by
+    ``amplitude``, 4.5 rad/s at 0.5 s, beyond the Talos wrist's 1.76 rad/s, whose log then
+    held "impossible" samples) and ``hold_s`` [s] holds; the other joints stay at the home
+    pose."""
     q_home = home_pose(robot)
     names = list(robot.joint_names) if joint is None else [joint]
     for name in names:
@@ -58,6 +64,8 @@ def stiffness_steps(
             raise InputError(
                 f"joint '{name}' is not an SEA joint; SEA joints are {list(robot.joint_names)}"
             )
+    vel = np.asarray(robot.model.velocityLimit, float)
+    vel = np.where(np.isfinite(vel) & (vel > 0), vel, np.inf)
     times, points, holds, t = [0.0], [q_home.copy()], [], 0.5
     times.append(t)
     points.append(q_home.copy())
@@ -68,7 +76,7 @@ def stiffness_steps(
         for x in np.concatenate([up, up[-2::-1]]):
             q = q_home.copy()
             q[j] = np.clip(q_home[j] + x, lo, hi)
-            t += move_s
+            t += max(move_s, MIN_JERK_PEAK * float(np.max(np.abs(q - points[-1]) / vel)))
             times.append(t)
             points.append(q)
             holds.append((t + 0.2 * hold_s, t + hold_s))
