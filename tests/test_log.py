@@ -352,6 +352,14 @@ def test_empty_cell_in_a_column_sampled_every_tick(written, robot, col, line):
     assert (err.row, err.column) == (line, header[col]) and "empty" in str(err)
 
 
+def test_a_nan_text_in_a_column_sampled_every_tick_is_named_as_such(written, robot):
+    """A logger that writes 'nan' for a missing encoder sample was told of an "empty cell"
+    that the user could not find in the file: the message says nan is read as one."""
+    edit_lines(written, lambda rows: rows[9].__setitem__(1, "nan"))
+    err = read_error(written, robot)
+    assert err.row == 10 and "empty cell (or nan, read as one)" in str(err)
+
+
 def test_row_with_too_many_cells(written, robot):
     edit_lines(written, lambda rows: rows[7].append("1"))
     err = read_error(written, robot)

@@ -397,8 +397,9 @@ def read_log(
     if first_empty is not None:
         k, i = first_empty
         raise LogFormatError(
-            "empty cell: t, q.*, theta.*, tau_m.* (and true.*) are sampled every tick and "
-            "must not be empty; only acc.*, gyro.*, tau_ext_ref.*, tau_d.* and f_d.* may be",
+            "empty cell (or nan, read as one): t, q.*, theta.*, tau_m.* (and true.*) are sampled "
+            "every tick and must not be empty; only acc.*, gyro.*, tau_ext_ref.*, tau_d.* and "
+            "f_d.* may be",
             file=file,
             row=k + 2,
             column=header[i],
