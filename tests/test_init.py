@@ -30,6 +30,7 @@ ARM_URDFS = (
     "double_pendulum_description/urdf/double_pendulum.urdf",
     "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
     "asr_twodof_description/urdf/TwoDofs.urdf",
+    "talos_data/robots/talos_left_arm.urdf",
 )
 
 #: A user's arm as CAD exports write them: rotations in every joint origin, a tilted axis, a
@@ -228,3 +229,18 @@ def test_init_does_not_take_a_placeholder_effort_limit_for_the_actuators(tmp_pat
     assert res.notes == ()
     limits = SeaRobot.from_yaml(res.config).torque_limit
     np.testing.assert_allclose(limits, [150, 150, 150, 28, 28, 28])
+
+
+def test_init_on_the_talos_arm_gives_a_config_excite_can_plan_for(tmp_path: Path) -> None:
+    """The Talos arm's shoulder ([0, 2.88] rad) and elbow ([-2.36, 0] rad) have home 0.05 rad
+    inside a limit: `excite` (and so `identify` and `run`) refused with 'no room to move'."""
+    from sea_multilink.identification.excitation import optimize_excitation
+
+    rel = "talos_data/robots/talos_left_arm.urdf"
+    if not _erd_available(rel):
+        pytest.skip("example-robot-data without the Talos arm")
+    robot = SeaRobot.from_yaml(init_robot("talos", f"example-robot-data:{rel}", tmp_path).config)
+    exc = optimize_excitation(robot, maxiter=1)
+    _, q, _, _ = exc.sample(2e-3)
+    assert np.all(q >= robot.q_lower) and np.all(q <= robot.q_upper)
+    assert np.all(np.ptp(q, axis=0) > 0.1)  # every joint moves
