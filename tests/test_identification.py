@@ -205,6 +205,42 @@ def test_excitation_lowers_condition_number_and_respects_limits(arm3: SeaRobot) 
     assert np.abs(ddq).max() <= 6.0 + 1e-3
 
 
+def test_excitation_from_a_home_pose_at_a_joint_limit() -> None:
+    """init's home moves a joint whose range does not contain 0 just 0.05 rad inside it (the
+    Talos arm's shoulder, [0, 2.88] rad): the excitation must still move that joint, inside
+    its limits, instead of refusing with 'no room to move'."""
+    from sea_multilink import load_config
+
+    cfg = load_config("arm3")
+    order = [j.name for j in cfg.joints]
+    home = [0.0] * len(order)
+    home[order.index("shoulder")] = -1.95  # 0.05 rad inside the shoulder's -2.0 rad limit
+    robot = SeaRobot(cfg.model_copy(update={"home": tuple(home)}))
+    exc = optimize_excitation(robot, maxiter=2, seed=0)
+    _, q, _, _ = exc.sample(1e-3)
+    j = robot.joint_names.index("shoulder")
+    assert np.all(q >= robot.q_lower) and np.all(q <= robot.q_upper)
+    assert np.ptp(q[:, j]) > 0.2  # it moves: the range's tenth each way, from the moved centre
+    assert exc.q0[j] > -1.95
+
+
+def test_the_stiffness_run_keeps_to_the_urdf_velocity_limits(arm3: SeaRobot) -> None:
+    """The move from one joint's last pose to the next joint's first carried both by the
+    full amplitude in 0.5 s (4.5 rad/s at the peak): on the Talos arm (wrist limits
+    1.76-1.95 rad/s) the simulated log held samples `identify --stiffness` refused as beyond
+    the joint's speed limit. Every move now keeps the reference within the URDF limits."""
+    from sea_multilink.experiments.identification_runs import stiffness_steps
+
+    sc, holds = stiffness_steps(arm3)
+    Ts = 2e-3
+    q = np.array([np.array(sc.reference(t), copy=True) for t in np.arange(0, sc.duration, Ts)])
+    peak = np.abs(np.diff(q, axis=0)).max(axis=0) / Ts
+    limit = np.asarray(arm3.model.velocityLimit, float)
+    assert np.all(peak <= limit * (1 + 1e-3)), (peak, limit)
+    assert np.any(peak > 0.9 * limit)  # the transitions still move at the limit, not slower
+    assert len(holds) == 3 * 17
+
+
 def test_result_file_and_apply_calibration(
     tmp_path, rig: SeaRobot, rig_logs: dict[str, object]
 ) -> None:

@@ -30,6 +30,7 @@ ARM_URDFS = (
     "double_pendulum_description/urdf/double_pendulum.urdf",
     "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
     "asr_twodof_description/urdf/TwoDofs.urdf",
+    "talos_data/robots/talos_left_arm.urdf",
 )
 
 #: A user's arm as CAD exports write them: rotations in every joint origin, a tilted axis, a
@@ -195,3 +196,51 @@ def test_init_from_a_bundled_robot_names_the_joint_the_experiments_press_with(
         robot = SeaRobot.from_yaml(name, calibrated=False)
         if robot.contact_names:
             assert press_joint(robot) == contact_angle(robot, 0, home_pose(robot))[0], name
+
+
+@pytest.mark.parametrize("option", [["--Ts", "0.005"], ["--copy-urdf"]])
+def test_init_from_refuses_the_options_it_would_ignore(
+    option: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``init NAME --from paper_rig --Ts 0.005`` wrote the rig's Ts = 0.002 s and said nothing:
+    a user asking for a 200 Hz loop got a 500 Hz config. It is refused, and nothing written."""
+    code = main(["init", "mine", "--from", "paper_rig", "--dir", str(tmp_path), *option])
+    assert code == 2
+    assert f"{option[0]} apply to --urdf only" in capsys.readouterr().err
+    assert not (tmp_path / "configs" / "mine.yaml").exists()
+
+
+def test_init_does_not_take_a_placeholder_effort_limit_for_the_actuators(tmp_path: Path) -> None:
+    """solo12.urdf gives every joint effort="1000" (N·m, on 0.3 kg legs): init made that the
+    torque limit and derived f_c = 20 N·m from it, which held the legs still (the seven-stage
+    run never touched its plate). An effort far above what the joint needs is now replaced,
+    marked PLACEHOLDER and reported; the UR5's real efforts are kept."""
+    solo, ur5 = "solo_description/robots/solo12.urdf", "ur_description/urdf/ur5_robot.urdf"
+    if not (_erd_available(solo) and _erd_available(ur5)):
+        pytest.skip("example-robot-data without Solo or the UR5")
+    res = init_robot("solo", f"example-robot-data:{solo}", tmp_path)
+    robot = SeaRobot.from_yaml(res.config)
+    assert len(res.notes) == robot.n == 12 and "1000 N·m" in res.notes[0]
+    assert robot.torque_limit.max() <= 10.0 and robot.f_c.max() <= 0.2
+    text = res.config.read_text()
+    assert text.count("the URDF's effort 1000 looks like a placeholder") == 12
+    assert sum(t.startswith("torque_limit:") for _, t in placeholders(res.config)) == 12
+    res = init_robot("ur5", f"example-robot-data:{ur5}", tmp_path)
+    assert res.notes == ()
+    limits = SeaRobot.from_yaml(res.config).torque_limit
+    np.testing.assert_allclose(limits, [150, 150, 150, 28, 28, 28])
+
+
+def test_init_on_the_talos_arm_gives_a_config_excite_can_plan_for(tmp_path: Path) -> None:
+    """The Talos arm's shoulder ([0, 2.88] rad) and elbow ([-2.36, 0] rad) have home 0.05 rad
+    inside a limit: `excite` (and so `identify` and `run`) refused with 'no room to move'."""
+    from sea_multilink.identification.excitation import optimize_excitation
+
+    rel = "talos_data/robots/talos_left_arm.urdf"
+    if not _erd_available(rel):
+        pytest.skip("example-robot-data without the Talos arm")
+    robot = SeaRobot.from_yaml(init_robot("talos", f"example-robot-data:{rel}", tmp_path).config)
+    exc = optimize_excitation(robot, maxiter=1)
+    _, q, _, _ = exc.sample(2e-3)
+    assert np.all(q >= robot.q_lower) and np.all(q <= robot.q_upper)
+    assert np.all(np.ptp(q, axis=0) > 0.1)  # every joint moves
