@@ -413,7 +413,7 @@ def with_gyros(cfg: RobotConfig, gyro: dict[str, Any], bias: Any = None) -> Robo
         try:
             accs.append(AccelerometerConfig.model_validate(data))
         except ValidationError as e:
-            key, msg = _format_pydantic(e, data)
+            key, msg = format_validation_error(e, data)
             raise ConfigError(msg, file=cfg.path, key=f"accelerometers[{k}].{key}") from None
     return cfg.model_copy(update={"accelerometers": accs})
 
@@ -428,20 +428,29 @@ def _key(loc: tuple[Any, ...]) -> str:
     return out
 
 
-def _format_pydantic(err: ValidationError, data: Any) -> tuple[str, str]:
-    """Turn the first pydantic error into (key, message with the value and what is allowed)."""
-    first = err.errors()[0]
-    raw = tuple(first["loc"])
-    # The mount union's tags ("dh", "xyz_rpy") follow "mount" in loc; keep them for _model_at
-    # but drop them from the key.
-    # pydantic also puts the union members it tried in loc ("constrained-float",
-    # "list[constrained-float]"): no YAML key looks like that.
-    loc = tuple(
+def _user_loc(raw: tuple[Any, ...]) -> tuple[Any, ...]:
+    """A pydantic error location as the user's keys.
+
+    The mount union's tags ("dh", "xyz_rpy") follow "mount" in loc (kept for _model_at, not
+    in the key); pydantic also puts the union members it tried in loc ("constrained-float",
+    "list[constrained-float]"): no YAML key looks like that."""
+    return tuple(
         p
         for i, p in enumerate(raw)
         if not (i > 0 and raw[i - 1] == "mount" and p in _MOUNT_FORMS)
         and not (isinstance(p, str) and ("-" in p or "[" in p))
     )
+
+
+def format_validation_error(
+    err: ValidationError, data: Any, where: str = "in this file"
+) -> tuple[str, str]:
+    """Turn the first pydantic error into (key, message with the value and what is allowed);
+    the other keys with a problem are counted (``where``: where they are), not the union
+    members pydantic tried for the same key."""
+    first = err.errors()[0]
+    raw = tuple(first["loc"])
+    loc = _user_loc(raw)
     key = _key(loc)
     msg = first["msg"]
     if first["type"] == "extra_forbidden":
@@ -460,9 +469,9 @@ def _format_pydantic(err: ValidationError, data: Any) -> tuple[str, str]:
         msg = msg.removeprefix("Value error, ")
     else:
         msg = f"value {first.get('input')!r} is not allowed: {msg}"
-    more = len(err.errors()) - 1
+    more = len({_key(_user_loc(tuple(e["loc"]))) for e in err.errors()} - {key})
     if more:
-        msg += f" (and {more} more problem{'s' if more > 1 else ''} in this file)"
+        msg += f" (and {more} more problem{'s' if more > 1 else ''} {where})"
     return key, msg
 
 
@@ -500,7 +509,7 @@ def parse_config(data: Any, path: str | Path | None = None) -> RobotConfig:
     try:
         cfg = RobotConfig.model_validate(data)
     except ValidationError as e:
-        key, msg = _format_pydantic(e, data)
+        key, msg = format_validation_error(e, data)
         raise ConfigError(msg, file=path, key=key) from None
     return cfg.model_copy(update={"path": Path(path).resolve() if path is not None else None})
 

@@ -395,6 +395,10 @@ def test_filter_setting_is_checked():
     robot = SeaRobot.from_yaml("arm3")
     with pytest.raises(InputError, match="filter"):
         EstimatorSettings.from_config(robot, filter="kalman")
+    # the key as the user wrote it, not pydantic's union member ("jerk_psd.constrained-float")
+    with pytest.raises(InputError, match=r"^estimation setting jerk_psd: value -1.0 is not") as e:
+        EstimatorSettings.from_config(robot, jerk_psd=-1.0)
+    assert "constrained" not in str(e.value) and "more problem" not in str(e.value)
     with pytest.raises(InputError, match="smoothing needs the arm filter"):
         OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="joint"), record=True)
 

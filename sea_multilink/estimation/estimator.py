@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import ValidationError
 
-from sea_multilink.config import EstimationConfig
+from sea_multilink.config import EstimationConfig, format_validation_error
 from sea_multilink.errors import InputError
 from sea_multilink.estimation import kernels
 from sea_multilink.estimation.arm_dynamics_ekf import ArmDynamicsEKF, default_tau_ext_psd
@@ -102,11 +102,8 @@ class EstimatorSettings:
         try:
             cfg = EstimationConfig.model_validate(data)
         except ValidationError as e:
-            first = e.errors()[0]
-            key = ".".join(str(p) for p in first["loc"])
-            raise InputError(
-                f"estimation setting {key} = {first.get('input')!r} is not allowed: {first['msg']}"
-            ) from None
+            key, msg = format_validation_error(e, data, where="in these settings")
+            raise InputError(f"estimation setting {key}: {msg}") from None
         n = robot.n
         return cls(
             filter=cfg.filter,
