@@ -32,6 +32,8 @@ from sea_multilink.inputs.gating import (
     RESET_AFTER_S,
     SATURATION_MARGIN,
     TORQUE_FACTOR,
+    GateLimits,
+    _stuck_ticks,
     screen_log,
 )
 from sea_multilink.inputs.units import check_units
@@ -433,3 +435,36 @@ def test_an_encoder_outage_in_a_fast_swing_does_not_restart_the_filters(arm3_sev
     during = {"arm": 0.02, "arm-dynamics": 0.2}[kind]
     assert err[k0 : k0 + 250].max() < during, err[k0 : k0 + 250].max(axis=0)
     assert err[k0 + 250 :].max() < 0.02, err[k0 + 250 :].max(axis=0)
+
+
+def test_a_dead_accelerometer_is_gated_as_stuck_not_believed(rig, tmp_path, capsys):
+    """A new user's case: the rig's accelerometer reading 0, 0, 0 from t = 1.5 s on gave DE
+    errors of 5 N·m with "0 inputs left out" and exit 0. A live sensor whose noise is at
+    least its step cannot repeat its whole sample N times in a row (N = 2 for the rig's
+    σ = 100 r): from the N-th repeat on its samples are gated (the filter falls back to the
+    encoders, as with no samples at all), the estimate says so and exits 1; calibration
+    refuses the log; the clean log has no stuck sample."""
+    robot, log, _, clean = rig
+    N = _stuck_ticks(0.02, 0.000196133, 500.0, 0.002)
+    assert N == 2 and GateLimits.from_robot(robot).acc_stuck.tolist() == [N]
+    k0 = 750
+    acc, missing = log.acc.copy(), log.acc.copy()
+    acc[k0:], missing[k0:] = 0.0, np.nan
+    dead = dataclasses.replace(log, acc=acc)
+    est = estimate_log(robot, dead)
+    n_stuck = log.n_ticks - k0 - N
+    assert [est.gated[f"acc.acc.{ax}"] for ax in "xyz"] == [n_stuck] * 3
+    assert sum(clean.gated.values()) == 0 and not screen_log(robot, log).total
+    # as if the sensor had given nothing from then on, once the N believed zeros are forgotten
+    gone = estimate_log(robot, dataclasses.replace(log, acc=missing))
+    late = slice(k0 + 200, None)
+    np.testing.assert_allclose(est["tau_de"][late], gone["tau_de"][late], atol=1e-6)
+    report = screen_log(robot, dead)
+    assert report.counts["acc.acc.x"] == n_stuck and "stuck" in report.first["acc.acc.x"][2]
+    path = write_log(tmp_path / "dead.csv", dead)
+    assert main(["estimate", "paper_rig", str(path), "--out", str(tmp_path / "e.csv")]) == 1
+    assert "gated acc.acc.x" in capsys.readouterr().out
+    # at σ = r a live sensor repeats more often: more repeats are needed; quieter: unchecked
+    assert _stuck_ticks(1e-3, 1e-3, None, 0.002) == 8
+    assert _stuck_ticks(1e-5, 1e-3, None, 0.002) == 0
+    assert _stuck_ticks(0.02, 2e-4, 250.0, 0.002) == 2 * N  # a logger holding each sample

@@ -20,7 +20,16 @@ A sample is impossible when (the factors are :data:`SPEED_FACTOR`, ... below):
   TORQUE_FACTOR × ``torque_limit``;
 - ``acc.<sensor>.<axis>``: |a| beyond ACC_FACTOR × the sensor's ``range`` (a sensor cannot
   read beyond its range; readings at the range are *saturated*, a different thing, see
-  :data:`SATURATION_MARGIN`). The whole sample of that sensor is gated.
+  :data:`SATURATION_MARGIN`). The whole sample of that sensor is gated. And a *stuck*
+  sensor: its 3-axis sample equal, to the last bit, to the one before it N times in a row,
+  for a sensor whose white noise σ is at least its quantisation step r. Two readings of such
+  a live sensor at rest fall in the same step with probability p ≈ r / (2√π σ) ≤ 0.28 per
+  axis, so a whole sample repeats with probability p³, and N is the fewest repeats in a row
+  whose probability p³ᴺ is below STUCK_FALSE_ALARM (1e-12 per sample: once in 3·10⁵ hours
+  of a 1 kHz sensor), at least 2: N = 8 at σ = r, 2 for the bundled sensors' σ = 100 r. A dead part reading 0, 0, 0 or its last value repeats for ever. Every sample
+  from the N-th repeat on is gated until the reading changes (the first N are believed). A
+  log that holds each sensor sample over several ticks (a logger's zero-order hold) repeats
+  it 1/(rate Ts) times by itself: N is then that many times longer.
 
 :class:`InputGate` does it tick by tick (the online estimator owns one); :func:`screen_log`
 does it over a whole log, vectorised, for the offline tools (identification, calibration)
@@ -54,6 +63,8 @@ ACC_FACTOR = 1.5
 #: sensor whose real range is a little under the spec (39.2 against 39.2266 m/s²) still reads
 #: as saturated at its real range.
 SATURATION_MARGIN = 0.01
+#: The largest probability per sample that a live sensor is taken for a stuck one.
+STUCK_FALSE_ALARM = 1e-12
 #: A joint whose encoder was gated this long [s] restarts the filters when samples come back.
 RESET_AFTER_S = 0.1
 #: Default largest fraction of gated samples in any column for a run to count as a result.
@@ -104,6 +115,8 @@ class GateLimits:
     K: FloatArray
     torque: FloatArray
     acc: FloatArray
+    #: per accelerometer, the repeats in a row [ticks] that make it stuck (0: not checked)
+    acc_stuck: NDArray[np.int64]
 
     @classmethod
     def from_robot(cls, robot: SeaRobot) -> GateLimits:
@@ -125,7 +138,31 @@ class GateLimits:
             K=robot.K.copy(),
             torque=torque,
             acc=np.array([ACC_FACTOR * a.range for a in robot.config.accelerometers], float),
+            acc_stuck=np.array(
+                [
+                    _stuck_ticks(a.noise, a.resolution, a.rate, robot.config.Ts)
+                    for a in robot.config.accelerometers
+                ],
+                dtype=np.int64,
+            ),
         )
+
+
+def _stuck_ticks(noise: float, resolution: float, rate: float | None, Ts: float) -> int:
+    """Repeats in a row after which a sensor is stuck (module docstring: the fewest whose
+    probability for a live sensor is below :data:`STUCK_FALSE_ALARM`, at least 2, times the
+    ticks a sample may be held over, 1/(rate Ts)); 0 when its noise is below its quantisation
+    step (a quiet live sensor may then repeat its reading)."""
+    if noise <= 0.0 or noise < resolution:
+        return 0
+    p_sample = min(1.0, resolution / (2.0 * math.sqrt(math.pi) * noise)) ** 3
+    n = (
+        2
+        if p_sample <= 0.0
+        else max(2, math.ceil(math.log(STUCK_FALSE_ALARM) / math.log(p_sample)))
+    )
+    held = 1 if rate is None else max(1, math.ceil(1.0 / (rate * Ts) - 1e-9))
+    return n * held
 
 
 def gated_columns(robot: SeaRobot) -> tuple[str, ...]:
@@ -164,6 +201,8 @@ class InputGate:
         self._last = np.full((2, n), np.nan)  # last accepted q, theta
         self._since = np.zeros((2, n))  # ticks since then
         self._run = np.zeros((2, n), dtype=np.int64)  # consecutive gated ticks
+        self._acc_last = np.full((k, 3), np.nan)  # each accelerometer's last sample
+        self._acc_repeats = np.zeros(k, dtype=np.int64)  # how often in a row it repeated
 
     def reset(self) -> None:
         """Forget the last accepted samples and the counts."""
@@ -171,6 +210,8 @@ class InputGate:
         self._last[:] = np.nan
         self._since[:] = 0
         self._run[:] = 0
+        self._acc_last[:] = np.nan
+        self._acc_repeats[:] = 0
 
     def apply(self, meas: Measurement) -> Measurement:
         """The measurement with impossible entries set to NaN (see the module's rules)."""
@@ -179,7 +220,8 @@ class InputGate:
         self.restart = _gate_tick(
             meas.q, meas.theta, meas.acc, meas.tau_ext_ref, out.q, out.theta, out.acc,
             out.tau_ext_ref, self._last, self._since, self._run, self._bounds, self.limits.acc,
-            self._sensor_joint, self._reset_ticks, self.counts, self.gated, self.q_gated,
+            self.limits.acc_stuck, self._acc_last, self._acc_repeats, self._sensor_joint,
+            self._reset_ticks, self.counts, self.gated, self.q_gated,
         )  # fmt: skip
         return out
 
@@ -187,7 +229,7 @@ class InputGate:
 @njit(cache=True)
 def _gate_tick(  # type: ignore[no-untyped-def]
     q_in, theta_in, acc_in, ref_in, q, theta, acc, ref, last, since, run, bounds, acc_lim,
-    sensor_joint, reset_ticks, counts, gated, q_gated,
+    acc_stuck, acc_last, acc_repeats, sensor_joint, reset_ticks, counts, gated, q_gated,
 ):  # fmt: skip
     """One tick of :class:`InputGate` (compiled: it runs before every estimator step): the
     inputs (q_in, theta_in, acc_in, ref_in) copied into the gate's measurement (q, theta,
@@ -242,6 +284,16 @@ def _gate_tick(  # type: ignore[no-untyped-def]
             if np.isfinite(v) and abs(v) > acc_lim[k]:  # non-finite: counted as rejected
                 counts[2 * n + 3 * k + r] += 1
                 hit = True
+        if not hit and np.isfinite(acc[k]).all():  # stuck: the same sample again and again
+            same = True
+            for r in range(3):
+                same = same and acc[k, r] == acc_last[k, r]
+            acc_repeats[k] = acc_repeats[k] + 1 if same else 0
+            acc_last[k] = acc[k]
+            if acc_stuck[k] > 0 and acc_repeats[k] >= acc_stuck[k]:
+                for r in range(3):
+                    counts[2 * n + 3 * k + r] += 1
+                hit = True
         if hit:
             gated[sensor_joint[k]] += 1
             for r in range(3):
@@ -279,6 +331,24 @@ def _steps(x: FloatArray, t: FloatArray, speed: FloatArray, slack: FloatArray) -
     with np.errstate(invalid="ignore", over="ignore"):
         bad[1:] = np.abs(np.diff(x, axis=0)) > speed * np.diff(t)[:, None] + slack
     return bad
+
+
+def _stuck(a: FloatArray, after: int) -> NDArray[np.bool_]:
+    """(N,) the samples of a sensor's readings a (N, 3) that repeat the previous finite
+    sample ``after`` or more times in a row, as :class:`InputGate` gates them (0: none)."""
+    out = np.zeros(len(a), dtype=bool)
+    if after <= 0:
+        return out
+    ok = np.flatnonzero(np.isfinite(a).all(axis=1))
+    if len(ok) < 2:
+        return out
+    same = np.zeros(len(ok), dtype=bool)
+    same[1:] = (a[ok[1:]] == a[ok[:-1]]).all(axis=1)
+    run = np.zeros(len(ok), dtype=np.int64)  # repeats in a row at each finite sample
+    for i in range(1, len(ok)):
+        run[i] = run[i - 1] + 1 if same[i] else 0
+    out[ok[run >= after]] = True
+    return out
 
 
 def screen_log(robot: SeaRobot, log: SeaLog) -> ScreenReport:
@@ -323,8 +393,10 @@ def screen_log(robot: SeaRobot, log: SeaLog) -> ScreenReport:
         ])  # fmt: skip
         for s, sensor in enumerate(log.sensor_names):
             a = log.acc[:, s, :]
+            stuck = np.repeat(_stuck(a, int(lim.acc_stuck[s]))[:, None], 3, axis=1)
             note("acc", tuple(f"{sensor}.{ax}" for ax in AXES), a, [
                 (np.abs(a) > lim.acc[s], f"beyond {ACC_FACTOR:g} × the sensor's range"),
+                (stuck, f"stuck: the same sample repeated {lim.acc_stuck[s]} times in a row"),
             ])  # fmt: skip
     return ScreenReport(log.n_ticks, counts, first)
 
