@@ -198,6 +198,7 @@ class OnlineEstimator:
         bias: FloatArray | None = None,
         record: bool = False,
         estimators: Sequence[TorqueEstimatorInfo] = TORQUE_ESTIMATORS,
+        stuck_sensors: bool = False,
     ):
         self.robot = robot
         self.settings = settings or EstimatorSettings.from_config(robot)
@@ -248,7 +249,7 @@ class OnlineEstimator:
         )
         # an axis within SATURATION_MARGIN of its range is saturated (inputs/gating.py)
         self._sat = np.repeat(saturation_threshold(robot), 3).reshape(k, 3)
-        self.gate = InputGate(robot)
+        self.gate = InputGate(robot, stuck=stuck_sensors)
         self._R = R
         self.ekf = JointEKFBank(
             robot.config.Ts, self.settings.jerk_psd, R, np.zeros((n, 4)), np.zeros((n, 4, 4))
@@ -642,7 +643,7 @@ def run_estimator(
     ``signals``, the observers' gain-independent terms of every tick are recorded from the
     pass's own model terms (what the gain search needs, without a Pinocchio pass of its
     own)."""
-    est = OnlineEstimator(robot, settings, record=smooth)
+    est = OnlineEstimator(robot, settings, record=smooth, stuck_sensors=True)
     N, n = log.n_ticks, robot.n
     rec = ObserverSignals.empty(N, n) if signals else None
     c0, c1 = (0, N) if counted is None else counted

@@ -26,10 +26,14 @@ A sample is impossible when (the factors are :data:`SPEED_FACTOR`, ... below):
   a live sensor at rest fall in the same step with probability p ≈ r / (2√π σ) ≤ 0.28 per
   axis, so a whole sample repeats with probability p³, and N is the fewest repeats in a row
   whose probability p³ᴺ is below STUCK_FALSE_ALARM (1e-12 per sample: once in 3·10⁵ hours
-  of a 1 kHz sensor), at least 2: N = 8 at σ = r, 2 for the bundled sensors' σ = 100 r. A dead part reading 0, 0, 0 or its last value repeats for ever. Every sample
-  from the N-th repeat on is gated until the reading changes (the first N are believed). A
-  log that holds each sensor sample over several ticks (a logger's zero-order hold) repeats
-  it 1/(rate Ts) times by itself: N is then that many times longer.
+  of a 1 kHz sensor), at least 2: N = 8 at σ = r, 2 for the bundled sensors' σ = 100 r. A
+  dead part reading 0, 0, 0 or its last value repeats for ever. Every sample from the N-th
+  repeat on is gated until the reading changes (the first N are believed). A log that holds
+  each sensor sample over several ticks (a logger's zero-order hold) repeats it 1/(rate Ts)
+  times by itself: N is then that many times longer. The rule applies to recorded and rig
+  data (``estimate``, ``run``, the rig runner, :func:`screen_log`), not to the simulated
+  controllers and the loop analysis, whose sensors may be noise-free by construction
+  (``InputGate(stuck=False)``, the default).
 
 :class:`InputGate` does it tick by tick (the online estimator owns one); :func:`screen_log`
 does it over a whole log, vectorised, for the offline tools (identification, calibration)
@@ -181,8 +185,12 @@ class InputGate:
     a joint's encoder comes back after more than RESET_AFTER_S of gated samples.
     """
 
-    def __init__(self, robot: SeaRobot, limits: GateLimits | None = None):
+    def __init__(self, robot: SeaRobot, limits: GateLimits | None = None, stuck: bool = False):
         self.limits = limits or GateLimits.from_robot(robot)
+        # the stuck-sensor rule needs a live sensor's noise: on for recorded and rig data
+        # (estimate, run, the rig runner), off for the simulated controllers and the loop
+        # analysis, whose measurements may be noise-free by construction
+        self._acc_stuck = self.limits.acc_stuck if stuck else np.zeros_like(self.limits.acc_stuck)
         n, k = robot.n, len(robot.sensor_names)
         self.Ts = float(robot.config.Ts)
         self.columns = gated_columns(robot)
@@ -220,7 +228,7 @@ class InputGate:
         self.restart = _gate_tick(
             meas.q, meas.theta, meas.acc, meas.tau_ext_ref, out.q, out.theta, out.acc,
             out.tau_ext_ref, self._last, self._since, self._run, self._bounds, self.limits.acc,
-            self.limits.acc_stuck, self._acc_last, self._acc_repeats, self._sensor_joint,
+            self._acc_stuck, self._acc_last, self._acc_repeats, self._sensor_joint,
             self._reset_ticks, self.counts, self.gated, self.q_gated,
         )  # fmt: skip
         return out
