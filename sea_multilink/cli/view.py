@@ -87,8 +87,8 @@ def _view(args: argparse.Namespace) -> int:
         print(f"meshcat: {viewer.url} (web port {viewer.port}, zmq port {viewer.zmq_port})")
         if args.open and not open_browser(viewer.url):
             print("(no browser found: open the URL yourself)")
-        print("serving; press Ctrl-C to stop", flush=True)
-        try:
+        try:  # the line inside: a Ctrl-C right after it (as soon as a user sees it) stops
+            print("serving; press Ctrl-C to stop", flush=True)
             viewer.serve_forever()
         except KeyboardInterrupt:
             print("stopped")
