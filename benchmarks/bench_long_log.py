@@ -9,14 +9,14 @@ filter and the RTS smoother in one pass (``estimate_log``) and in windows on ``-
 worker processes (``estimate_log_parallel``, default every core, windows of ``--window``
 seconds, default the log split in one window per job); the observers' gain matching and
 rerun (``with_matched_observers``, from the observers' terms the pass recorded, as
-``estimate`` does); writing the estimates as CSV and as ``.npz``. Each
-phase's wall time and the CPU time it used (this process's, plus the workers' for the
-windows), per tick and extrapolated linearly to an hour-long log at the robot's rate (every
-phase's cost per tick does not depend on the log's length). Then the largest difference
-between the windows' estimates and the one pass's, per field. Beside it, as the anchor timed
-in the same run, one Pinocchio RNEA; and the machine's load average before the run (on a
-shared machine the wall time of the windows needs free cores). Not a test: nothing is
-asserted.
+``estimate`` does); writing the estimates as CSV and as ``.npz``. Each phase's wall time
+and the CPU time it used (this process's; n/a for the windows, whose worker processes are
+not yet reaped when the phase ends), per tick and extrapolated linearly to an hour-long log
+at the robot's rate (every phase's cost per tick does not depend on the log's length).
+Then the largest difference between the windows' estimates and the one pass's, per
+field. Beside it, as the anchor timed in the same run, one Pinocchio RNEA; and the machine's
+load average before the run (on a shared machine the wall time of the windows needs free
+cores). Not a test: nothing is asserted.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ from sea_multilink.log import read_log, write_log
 
 
 def _cpu() -> float:
-    """CPU seconds of this process and of its finished children (the worker processes)."""
+    """CPU seconds of this process and of its finished, reaped children."""
     own = resource.getrusage(resource.RUSAGE_SELF)
     kids = resource.getrusage(resource.RUSAGE_CHILDREN)
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
@@ -83,7 +83,7 @@ def main() -> None:
                 robot, log, settings, smooth=True, jobs=jobs, window=window, signals=True
             )
         )
-        rows.append((f"... in windows, {jobs} jobs", wall, cpu))
+        rows.append((f"... in windows, {jobs} jobs", wall, float("nan")))  # workers: not reaped
         matched, wall, cpu = _timed(lambda: with_matched_observers(robot, log, one))
         rows.append(("observer gains matched, rerun", wall, cpu))
         _, wall, cpu = _timed(lambda: write_estimates(Path(tmp) / "est.csv", matched[0]))

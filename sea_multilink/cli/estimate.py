@@ -110,7 +110,7 @@ def long_log_lines(log: SeaLog, args: argparse.Namespace) -> list[str]:
             "on every core (docs/estimation.md, 'Long logs')"
         )
     if not str(args.out).lower().endswith(".npz"):
-        lines.append("note: --out EST.npz writes the same columns about 50 times faster than CSV")
+        lines.append("note: --out EST.npz writes the same columns about 30 times faster than CSV")
     return lines
 
 
