@@ -1,9 +1,10 @@
 """The estimates file (``sea-multilink estimate ... --out EST.csv``), docs/estimation.md.
 
 CSV (or, for a path ending in ``.npz``, numpy's uncompressed archive with one float64 array
-per column: the same columns and numbers, written 30 times faster (0.6 against 18.8 s for
-4 minutes of the Panda, benchmarks/bench_long_log.py), for hour-long logs), one row per log tick: ``t`` then, for every joint, ``q_hat.<joint>``,
-``dq_hat.<joint>``, ``ddq_hat.<joint>``, ``tau_ext.de.<joint>``, ``tau_ext.mob.<joint>``,
+per column: the same columns and numbers, written 30 times faster (0.6 against 18.8 s for 4
+minutes of the Panda, benchmarks/bench_long_log.py), for hour-long logs), one row per log
+tick: ``t`` then, for every joint, ``q_hat.<joint>``, ``dq_hat.<joint>``,
+``ddq_hat.<joint>``, ``tau_ext.de.<joint>``, ``tau_ext.mob.<joint>``,
 ``tau_ext.rtob.<joint>``, ``dq_diff.<joint>``, ``ddq_diff.<joint>`` (the differentiation +
 filtering baseline), ``nis.<joint>`` (the EKF's normalised innovation squared) and
 ``gated.<joint>`` (the joint's impossible inputs gated that tick, docs/log-format.md) and
