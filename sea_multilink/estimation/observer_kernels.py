@@ -55,36 +55,38 @@ def direct_estimate_tick(K, C_link, theta, q, dq, tau_id, out):  # type: ignore[
 
 
 @njit(cache=True, inline="always")
-def _momentum_signals(M, C, g, dq, tau_sp, C_link, p, beta):  # type: ignore[no-untyped-def]
-    """The MOB's gain-independent terms of one tick: p = M q̇ and
-    β = τ_sp + Cᵀ q̇ - g - C_link q̇, (n,) each."""
+def _momentum(M, dq, p):  # type: ignore[no-untyped-def]
+    """p = M q̇ into ``p`` (n,): the generalised momentum, gain-independent."""
     n = len(dq)
     for i in range(n):
         acc = 0.0
         for j in range(n):
             acc += _upper(M, i, j) * dq[j]
         p[i] = acc
-    for i in range(n):
-        ctq = 0.0
-        for j in range(n):
-            ctq += dq[j] * C[j, i]  # (Cᵀ q̇)_i
-        beta[i] = ((ctq + tau_sp[i]) - g[i]) - C_link[i] * dq[i]
 
 
 @njit(cache=True, inline="always")
-def _momentum_output(p, beta, gain, coef, lp, tau, started):  # type: ignore[no-untyped-def]
-    """u = β + K_O p, z = LPF(u), r = z - K_O p into ``tau``; at the first tick (``started``
+def _momentum_beta(C, g, dq, tau_sp, C_link, i):  # type: ignore[no-untyped-def]
+    """β_i = τ_sp + Cᵀ q̇ - g - C_link q̇ of joint i: the MOB's gain-independent input."""
+    ctq = 0.0
+    for j in range(len(dq)):
+        ctq += dq[j] * C[j, i]  # (Cᵀ q̇)_i
+    return ((ctq + tau_sp[i]) - g[i]) - C_link[i] * dq[i]
+
+
+@njit(cache=True, inline="always")
+def _momentum_joint(p_i, beta_i, gain, coef, lp, i, started):  # type: ignore[no-untyped-def]
+    """Joint i's r: u = β + K_O p, z = LPF(u), r = z - K_O p; at the first tick (``started``
     False) the low-pass starts at z = K_O p with u as its previous input, so r = 0."""
-    for i in range(len(p)):
-        kp = gain[i] * p[i]
-        u = beta[i] + kp
-        if started:
-            z = _lowpass(coef, lp, u, i)
-        else:
-            lp[0, i] = kp
-            lp[1, i] = u
-            z = kp
-        tau[i] = z - kp
+    kp = gain[i] * p_i
+    u = beta_i + kp
+    if started:
+        z = _lowpass(coef, lp, u, i)
+    else:
+        lp[0, i] = kp
+        lp[1, i] = u
+        z = kp
+    return z - kp
 
 
 @njit(cache=True)
@@ -95,9 +97,10 @@ def momentum_tick(M, C, g, dq, tau_sp, C_link, gain, coef, lp, p, tau, started):
 
     writing p and r (into ``tau``). At the first tick (``started`` False) the low-pass starts
     at z = K_O p with u as its previous input, so r = 0."""
-    beta = np.empty(len(dq))
-    _momentum_signals(M, C, g, dq, tau_sp, C_link, p, beta)
-    _momentum_output(p, beta, gain, coef, lp, tau, started)
+    _momentum(M, dq, p)
+    for i in range(len(dq)):
+        beta_i = _momentum_beta(C, g, dq, tau_sp, C_link, i)
+        tau[i] = _momentum_joint(p[i], beta_i, gain, coef, lp, i, started)
 
 
 @njit(cache=True)
@@ -107,34 +110,32 @@ def momentum_run(p, beta, gain, coef, out):  # type: ignore[no-untyped-def]
     same arithmetic as the ticks, so the same numbers."""
     lp = np.zeros((2, p.shape[1]))
     for k in range(len(p)):
-        _momentum_output(p[k], beta[k], gain, coef, lp, out[k], k > 0)
+        for i in range(p.shape[1]):
+            out[k, i] = _momentum_joint(p[k, i], beta[k, i], gain, coef, lp, i, k > 0)
 
 
 @njit(cache=True, inline="always")
-def _reaction_signals(C, g, dq, tau_sp, C_link, u):  # type: ignore[no-untyped-def]
-    """The RTOB's gain-independent input u = τ_sp - (C q̇ + g) - C_link q̇, (n,)."""
-    n = len(dq)
-    for i in range(n):
-        nle = 0.0
-        for j in range(n):
-            nle += C[i, j] * dq[j]
-        u[i] = (tau_sp[i] - (nle + g[i])) - C_link[i] * dq[i]
+def _reaction_u(C, g, dq, tau_sp, C_link, i):  # type: ignore[no-untyped-def]
+    """u_i = τ_sp - (C q̇ + g) - C_link q̇ of joint i: the RTOB's gain-independent input."""
+    nle = 0.0
+    for j in range(len(dq)):
+        nle += C[i, j] * dq[j]
+    return (tau_sp[i] - (nle + g[i])) - C_link[i] * dq[i]
 
 
 @njit(cache=True, inline="always")
-def _reaction_filters(u, dq, gain, coef, lp_torque, lp_velocity, D, tau, started):  # type: ignore[no-untyped-def]
-    """D = g_r (q̇ - LPF(q̇)) and LPF(u) (into ``tau``, before - M D); at the first tick
-    LPF(u) starts at 0 and LPF(q̇) at q̇."""
-    for i in range(len(dq)):
-        if started:
-            y_tau = _lowpass(coef, lp_torque, u[i], i)
-            y_dq = _lowpass(coef, lp_velocity, dq[i], i)
-        else:
-            lp_torque[0, i], lp_torque[1, i] = 0.0, u[i]
-            lp_velocity[0, i], lp_velocity[1, i] = dq[i], dq[i]
-            y_tau, y_dq = 0.0, dq[i]
-        D[i] = gain[i] * (dq[i] - y_dq)
-        tau[i] = y_tau
+def _reaction_joint(u_i, dq_i, gain, coef, lp_torque, lp_velocity, D, i, started):  # type: ignore[no-untyped-def]
+    """Joint i's D_i = g_r (q̇ - LPF(q̇)) (into ``D``) and LPF(u) (returned; τ̂ before - M D);
+    at the first tick LPF(u) starts at 0 and LPF(q̇) at q̇."""
+    if started:
+        y_tau = _lowpass(coef, lp_torque, u_i, i)
+        y_dq = _lowpass(coef, lp_velocity, dq_i, i)
+    else:
+        lp_torque[0, i], lp_torque[1, i] = 0.0, u_i
+        lp_velocity[0, i], lp_velocity[1, i] = dq_i, dq_i
+        y_tau, y_dq = 0.0, dq_i
+    D[i] = gain[i] * (dq_i - y_dq)
+    return y_tau
 
 
 @njit(cache=True)
@@ -147,9 +148,9 @@ def reaction_torque_tick(  # type: ignore[no-untyped-def]
 
     writing D and τ̂ (into ``tau``). At the first tick LPF(u) starts at 0 and LPF(q̇) at q̇."""
     n = len(dq)
-    u = np.empty(n)
-    _reaction_signals(C, g, dq, tau_sp, C_link, u)
-    _reaction_filters(u, dq, gain, coef, lp_torque, lp_velocity, D, tau, started)
+    for i in range(n):
+        u_i = _reaction_u(C, g, dq, tau_sp, C_link, i)
+        tau[i] = _reaction_joint(u_i, dq[i], gain, coef, lp_torque, lp_velocity, D, i, started)
     for i in range(n):
         acc = 0.0
         for j in range(n):
@@ -167,7 +168,10 @@ def reaction_torque_run(M_upper, u, dq, gain, coef, out):  # type: ignore[no-unt
     lp_torque, lp_velocity, D = np.zeros((2, n)), np.zeros((2, n)), np.empty(n)
     for k in range(len(u)):
         tau = out[k]
-        _reaction_filters(u[k], dq[k], gain, coef, lp_torque, lp_velocity, D, tau, k > 0)
+        for i in range(n):
+            tau[i] = _reaction_joint(
+                u[k, i], dq[k, i], gain, coef, lp_torque, lp_velocity, D, i, k > 0
+            )
         Mk = M_upper[k]
         for i in range(n):
             acc = 0.0
@@ -183,9 +187,11 @@ def observer_signals_tick(M, C, g, dq, tau_sp, C_link, p, beta, u, M_upper):  # 
     triangle), C, g at (q, q̇): MOB's p, β and RTOB's u (n,) each, and M's upper triangle
     packed row by row (n(n+1)/2,), for :func:`momentum_run` and
     :func:`reaction_torque_run`."""
-    _momentum_signals(M, C, g, dq, tau_sp, C_link, p, beta)
-    _reaction_signals(C, g, dq, tau_sp, C_link, u)
+    _momentum(M, dq, p)
     n, c = len(dq), 0
+    for i in range(n):
+        beta[i] = _momentum_beta(C, g, dq, tau_sp, C_link, i)
+        u[i] = _reaction_u(C, g, dq, tau_sp, C_link, i)
     for i in range(n):
         for j in range(i, n):
             M_upper[c] = M[i, j]
