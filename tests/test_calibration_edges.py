@@ -18,6 +18,7 @@ from sea_multilink.errors import IdentificationError
 from sea_multilink.experiments.identification_runs import uncalibrated
 from sea_multilink.experiments.scenarios import calibration, calibration_arm, run_scenario
 from sea_multilink.identification import accel_calibration as ac
+from sea_multilink.identification import edges
 from sea_multilink.identification.edges import settling_time, usable_samples
 from sea_multilink.log import SeaLog, write_log
 from sea_multilink.robot import SeaRobot
@@ -123,6 +124,97 @@ def test_rotated_origins_mid_swing_and_dropout(rotated, dropout: str) -> None:
         assert left["edge"] == 4 * math.ceil(est.extra["settle_s"] / log.Ts)  # type: ignore[index, operator]
     if dropout == "sensor":
         assert left["missing"] == 150 and left["near_gap"] > 0  # type: ignore[index]
+
+
+def _smooth_fast(n: int, Ts: float = 1e-3) -> np.ndarray:
+    """A signal faster than any the bundled runs record: 5 at 3 Hz plus 2 at 40 Hz."""
+    t = np.arange(n) * Ts
+    return 5.0 * np.sin(2 * np.pi * 3 * t) + 2.0 * np.sin(2 * np.pi * 40 * t)
+
+
+def test_spikes_found_exactly_steps_left_in() -> None:
+    """One-, two- and three-sample spikes are found exactly (not their neighbours, which a
+    spike pulls: the greedy worst-first choice took the neighbour of a two-sample spike),
+    a 10-sample step is left in (a feature, not a spike), and fast smooth motion with
+    white noise at the spec gives no spike in 400 000 samples."""
+    rng = np.random.default_rng(0)
+    x = _smooth_fast(400_000) + rng.normal(0.0, 0.01, 400_000)
+    assert not edges.find_spikes(x, noise=0.01).any()
+    y = x.copy()
+    y[5000] += 30.0
+    y[9000] += 0.2  # 20 sigma
+    y[12000:12002] += 1.0
+    y[20000:20003] -= 0.5
+    y[15000:15010] += 3.0  # a step of 10 samples: a feature
+    found = np.nonzero(edges.find_spikes(y, noise=0.01))[0].tolist()
+    assert found == [5000, 9000, 12000, 12001, 20000, 20001, 20002]
+
+
+def test_spike_false_alarm_rate_is_the_gaussian_one(monkeypatch) -> None:
+    """The threshold is the two-sided Gaussian quantile of SPIKE_FALSE_ALARM on the
+    prediction's noise (1 + w·w times a sample's): at 1e-3 on white noise of the spec's
+    level the rate is within [p/3, p]; with a spec 2x too low the local noise takes over,
+    within 2p. A wrong gain (or quantile) moves it by orders of magnitude."""
+    monkeypatch.setattr(edges, "SPIKE_FALSE_ALARM", 1e-3)
+    x = np.random.default_rng(1).normal(0.0, 1.0, 1_000_000)
+    assert 1e-3 / 3 < edges.find_spikes(x, noise=1.0).mean() <= 1e-3
+    assert edges.find_spikes(x, noise=0.5).mean() < 2e-3
+
+
+def test_no_spikes_in_quantised_or_slow_sensors() -> None:
+    """A quantised encoder (17 bits) moving fast and at rest, and a sensor at a quarter of
+    the tick rate (NaN between its samples) with a dropout: no false spike; a 3-count
+    glitch of the encoder is found, and a spike of the slow sensor at its own tick."""
+    step = 2 * np.pi / 2**17
+    n = 100_000
+    t = np.arange(n) * 1e-3
+    stop = np.clip((t - 50.0) / 2.0, 0.0, 1.0)  # comes to rest smoothly from 50 s to 52 s
+    q = (0.5 * np.sin(2 * np.pi * t) + np.sin(2 * np.pi * 7 * t)) * 0.5 * (1 + np.cos(np.pi * stop))
+    q = np.round(q / step) * step
+    assert not edges.find_spikes(q, noise=0.0, resolution=step).any()
+    q[30_000] += 0.05
+    q[70_000] += 3 * step
+    assert np.nonzero(edges.find_spikes(q, noise=0.0, resolution=step))[0].tolist() == [
+        30_000,
+        70_000,
+    ]
+    acc = np.full((n, 3), np.nan)
+    rng = np.random.default_rng(2)
+    t4 = t[::4]
+    slow = 5.0 * np.sin(2 * np.pi * 3 * t4) + 0.5 * np.sin(2 * np.pi * 15 * t4)
+    acc[::4] = slow[:, None] + rng.normal(0.0, 0.01, (n // 4, 3))
+    acc[40_000:40_400] = np.nan  # a dropout
+    assert not edges.spikes_in_log(t, acc, 1e-3, noise=0.01, per_sample=4).any()
+    acc[20_004, 1] += 5.0
+    found = edges.spikes_in_log(t, acc, 1e-3, noise=0.01, per_sample=4)
+    assert np.nonzero(found)[0].tolist() == [20_004]
+
+
+@pytest.mark.parametrize("glitch", ["accelerometer", "encoder"])
+def test_one_spike_moves_nothing(rotated, glitch: str) -> None:
+    """One +30 m/s² accelerometer sample (within the range) or one 0.05 rad encoder glitch
+    in the middle of the mid-swing log: the fit equals the clean one (within a tenth of
+    each standard error), the residual stays at the spec (before: 18.6x and 10.9x, 130 and 148
+    outlier samples, a failed guard) and the spike is counted."""
+    _, nominal, log = rotated
+    clean = ac.calibrate_accelerometer(nominal, log, "acc_link2")
+    i = log.n_ticks // 2
+    if glitch == "accelerometer":
+        i = int(np.nonzero(np.isfinite(log.acc[i:, 1, 0]))[0][0]) + i
+        acc = log.acc.copy()
+        acc[i, 1, 0] += 30.0
+        log = replace(log, acc=acc)
+    else:
+        q = log.q.copy()
+        q[i, 1] += 0.05
+        log = replace(log, q=q)
+    est = ac.calibrate_accelerometer(nominal, log, "acc_link2")
+    assert est.extra["left_out"]["spike"] == 1  # type: ignore[index]
+    assert est.extra["n_outliers"] == 0
+    assert np.all(est.spec_ratio < 1.5), est.spec_ratio
+    # one sample of 6000 out: each parameter moves by a small part of its standard error
+    moved = np.abs(est.value - clean.value) / clean.std_error
+    assert np.all(moved[clean.observable] < 0.1), dict(zip(est.names, moved, strict=True))
 
 
 def test_horizontal_axis_rig_bias_recovered() -> None:

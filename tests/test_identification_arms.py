@@ -6,6 +6,7 @@ combinations left at the prior, and the reasons given for everything left out.""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -159,3 +160,26 @@ def test_too_little_load_keeps_the_config_k_and_says_why(
     assert len([s for s in res.left_out if ".K: not identified" in s]) == 3
     assert all("the motion loads it with" in s and "too little" in s for s in res.left_out)
     assert all("K" not in jd.params for jd in res.joints)
+
+
+def test_one_encoder_glitch_moves_nothing(rot3: SeaRobot, rot3_logs: tuple[SeaLog, SeaLog]) -> None:
+    """One 0.05 rad glitch of a link encoder and one of a motor encoder: the glitching ticks
+    are found, interpolated through and counted, and every identified parameter moves by
+    less than 5 % of its standard error from the clean log's (unfiltered, the glitch moved
+    the shoulder's J_m by 4 % and left base_yaw's K unidentified)."""
+    L1, _ = rot3_logs
+    clean = identify_dynamics(rot3, L1)
+    i = L1.n_ticks // 2
+    q, th = L1.q.copy(), L1.theta.copy()
+    q[i, 1] += 0.05
+    th[i + 500, 0] += 0.05
+    glitched = replace(L1, q=q, theta=th)
+    steps = (rot3.link_encoder_step, rot3.motor_encoder_step)
+    assert id_states(glitched, encoder_steps=steps).n_spike == 2
+    assert id_states(L1, encoder_steps=steps).n_spike == 0
+    res = identify_dynamics(rot3, glitched)
+    assert res.samples["training_spike"] == 2
+    assert res.left_out == clean.left_out
+    for a, b in zip(res.joints, clean.joints, strict=True):
+        for p, v in b.params.items():
+            assert abs(a.params[p].value - v.value) < 0.05 * v.std_error, (a.name, p)

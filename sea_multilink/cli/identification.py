@@ -81,6 +81,11 @@ def _identify(args: argparse.Namespace) -> int:
             f"{res.samples['training_edge']} (ticks missing in gaps: "
             f"{res.samples['training_missing']})"
         )
+        if res.samples.get("training_spike"):
+            print(
+                f"encoder spikes (a glitching sample, interpolated through and left out): "
+                f"{res.samples['training_spike']} ticks"
+            )
     for t in res.left_out:
         print(f"left out: {t}")
     for name, v in res.validation.items():

@@ -86,7 +86,14 @@ from sea_multilink.estimation.differentiation import (
     savgol_window_length,
 )
 from sea_multilink.estimation.offsets import OffsetPropagator
-from sea_multilink.identification.edges import segments, settling_time, usable_samples
+from sea_multilink.identification.edges import (
+    UsableSamples,
+    interpolate_over,
+    segments,
+    settling_time,
+    spikes_in_log,
+    usable_samples,
+)
 from sea_multilink.identification.states import (
     DEFAULT_CUTOFF_HZ,
     DEFAULT_ORDER,
@@ -101,6 +108,7 @@ from sea_multilink.sensors.gyro_model import GyroGeometry, TreeGyroModel
 from sea_multilink.sensors.lowpass import discrete_lowpass, filter_settled, latency_ticks
 
 FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
 
 CalibrationMode = Literal["auto", "dh", "pose"]
 
@@ -236,6 +244,81 @@ def residual_unit(
     return spec_residual(robot, k, Ts, cutoff, DEFAULT_WINDOW_S, q) / math.sqrt(g_acc)
 
 
+def despiked_encoders(robot: SeaRobot, log: SeaLog) -> tuple[FloatArray, BoolArray]:
+    """The link encoders' angles (N, n) [rad] with their spikes (a glitching sample,
+    :func:`.edges.find_spikes` at each encoder's step) interpolated through, and the (N,)
+    ticks at which any encoder had one (left out of the fits: the sample is a guess)."""
+    spike = spikes_in_log(log.t, log.q, log.Ts, noise=0.0, resolution=robot.link_encoder_step)
+    return interpolate_over(log.q, spike), spike
+
+
+@dataclass(frozen=True)
+class Readings:
+    """One 3-axis sensor's readings prepared for a fit (:meth:`of`): ``filtered`` (N, 3), the
+    readings through the zero-phase filter of the encoders' states (:mod:`.states`; the raw
+    readings when ``cutoff`` is None), filtered through short gaps, clipped samples and
+    spikes by linear interpolation; the (N,) masks ``missing`` (NaN), ``saturated`` and
+    ``spike`` (:func:`.edges.find_spikes` on the raw readings, before the filter spreads a
+    spike over its settling time); ``per_sample``: ticks per sample of the sensor."""
+
+    t: FloatArray
+    Ts: float
+    filtered: FloatArray
+    missing: BoolArray
+    saturated: BoolArray
+    spike: BoolArray
+    per_sample: int
+
+    @classmethod
+    def of(
+        cls,
+        log: SeaLog,
+        raw: FloatArray,
+        limit: float,
+        *,
+        noise: float,
+        resolution: float,
+        rate: float,
+        cutoff: float | None,
+        what: str,
+    ) -> Readings:
+        """``raw`` (N, 3) from ``log``; ``limit``: the magnitude from which an axis counts
+        as saturated; noise, resolution, rate [Hz]: the sensor's spec; ``what``: its name
+        (for the error).
+
+        Raises:
+            IdentificationError: fewer than two usable samples.
+        """
+        Ts = log.Ts
+        meas = np.array(raw, float)
+        missing = ~np.all(np.isfinite(meas), axis=1)
+        saturated = ~missing & np.any(np.abs(np.nan_to_num(meas)) >= limit, axis=1)
+        per_sample = max(1, round(1.0 / (rate * Ts)))  # a longer run missing: a dropout
+        spike = spikes_in_log(
+            log.t, meas, Ts, noise=noise, resolution=resolution, per_sample=per_sample,
+            valid=~saturated,
+        )  # fmt: skip
+        good = ~missing & ~saturated & ~spike
+        if np.count_nonzero(good) < 2:
+            raise IdentificationError(f"sensor '{what}' has no usable samples in the log")
+        if cutoff is not None:
+            # the samples near long gaps and clipping are left out (:meth:`usable`)
+            idx = np.nonzero(good)[0]
+            filled = np.column_stack(
+                [np.interp(np.arange(len(meas)), idx, meas[idx, c]) for c in range(3)]
+            )
+            meas, _, _ = zero_phase_states(filled, log.t, Ts, cutoff)
+        return cls(log.t, Ts, meas, missing, saturated, spike, per_sample)
+
+    def usable(self, settle_s: float, spike_encoders: BoolArray) -> UsableSamples:
+        """The ticks a filter of settling time ``settle_s`` [s] estimates well
+        (:func:`.edges.usable_samples`), the encoders' spikes left out too."""
+        return usable_samples(
+            self.t, self.Ts, settle_s, missing=self.missing, saturated=self.saturated,
+            spike=self.spike | spike_encoders, max_missing=self.per_sample,
+        )  # fmt: skip
+
+
 class SensorRecord:
     """One accelerometer's log prepared for its fit: the terms A (N, 3) and L (N, 3, 3) of
     the model h = A + L p0 (in the joint's frame, from the encoders' zero-phase states,
@@ -263,36 +346,24 @@ class SensorRecord:
         acc_cfg = robot.config.accelerometers[k]
         j = int(geom.joint[k])
         Ts = log.Ts
-        meas = log.acc[:, k, :].copy()
-        missing = ~np.all(np.isfinite(meas), axis=1)
-        lim = saturation_threshold(robot)[k]  # within SATURATION_MARGIN of the range
-        saturated = ~missing & np.any(np.abs(np.nan_to_num(meas)) >= lim, axis=1)
-        good = ~missing & ~saturated
-        if np.count_nonzero(good) < 2:
-            raise IdentificationError(f"sensor '{acc_cfg.name}' has no samples in the log")
+        q_log, spike_enc = despiked_encoders(robot, log)
+        r = Readings.of(
+            log, log.acc[:, k, :], saturation_threshold(robot)[k], noise=acc_cfg.noise,
+            resolution=acc_cfg.resolution, rate=acc_cfg.rate, cutoff=cutoff, what=acc_cfg.name,
+        )  # fmt: skip
+        meas = r.filtered
         if cutoff is None:
             settle = window_s
-            q, dq, ddq = np.empty_like(log.q), np.empty_like(log.q), np.empty_like(log.q)
+            q, dq, ddq = np.empty_like(q_log), np.empty_like(q_log), np.empty_like(q_log)
             for sl in segments(log.t, Ts):
                 if sl.stop - sl.start > savgol_window_length(window_s, Ts):
-                    q[sl], dq[sl], ddq[sl] = offline_smooth(log.q[sl], Ts, window_s=window_s)
+                    q[sl], dq[sl], ddq[sl] = offline_smooth(q_log[sl], Ts, window_s=window_s)
                 else:
-                    q[sl], dq[sl], ddq[sl] = log.q[sl], 0.0, 0.0
+                    q[sl], dq[sl], ddq[sl] = q_log[sl], 0.0, 0.0
         else:
             settle = settling_time(cutoff, DEFAULT_ORDER)
-            q, dq, ddq = zero_phase_states(log.q, log.t, Ts, cutoff)
-            # filter the readings through short gaps and clipped samples (linear
-            # interpolation); the samples near long gaps and clipping are left out below
-            idx = np.nonzero(good)[0]
-            filled = np.column_stack(
-                [np.interp(np.arange(len(meas)), idx, meas[idx, c]) for c in range(3)]
-            )
-            meas, _, _ = zero_phase_states(filled, log.t, Ts, cutoff)
-        # a run of missing samples longer than the sensor's own sample period is a dropout
-        per_sample = max(1, round(1.0 / (acc_cfg.rate * Ts)))
-        keep = usable_samples(
-            log.t, Ts, settle, missing=missing, saturated=saturated, max_missing=per_sample
-        )
+            q, dq, ddq = zero_phase_states(q_log, log.t, Ts, cutoff)
+        keep = r.usable(settle, spike_enc)
         prop = OffsetPropagator(robot, geom, "model")
         N, n = log.n_ticks, robot.n
         X = np.stack([q, dq, ddq], axis=2)  # (N, n, 3)
@@ -744,27 +815,17 @@ def calibrate_gyro(
     geom = SensorGeometry.on_bodies(robot)
     j = int(geom.joint[k])
     R = geom.R0[k] if R0 is None else np.asarray(R0, float).reshape(3, 3)
-    meas = log.gyro[:, k, :].copy()
-    missing = ~np.all(np.isfinite(meas), axis=1)
-    lim = g_cfg.range * (1.0 - SATURATION_MARGIN) - 0.5 * g_cfg.resolution
-    saturated = ~missing & np.any(np.abs(np.nan_to_num(meas)) >= lim, axis=1)
-    good = ~missing & ~saturated
-    if np.count_nonzero(good) < 2:
-        raise IdentificationError(f"gyro '{sensor}' has no usable samples in the log")
-    q, dq, _ = zero_phase_states(log.q, log.t, Ts, cutoff)
-    idx = np.nonzero(good)[0]
-    filled = np.column_stack([np.interp(np.arange(len(meas)), idx, meas[idx, c]) for c in range(3)])
-    y, _, _ = zero_phase_states(filled, log.t, Ts, cutoff)
     assert g_cfg.rate is not None and g_cfg.bandwidth is not None  # filled by the config
     assert g_cfg.filter_order is not None and g_cfg.latency is not None
-    keep = usable_samples(
-        log.t,
-        Ts,
-        settling_time(cutoff, DEFAULT_ORDER),
-        missing=missing,
-        saturated=saturated,
-        max_missing=max(1, round(1.0 / (g_cfg.rate * Ts))),
-    )
+    q_log, spike_enc = despiked_encoders(robot, log)
+    rd = Readings.of(
+        log, log.gyro[:, k, :], g_cfg.range * (1.0 - SATURATION_MARGIN) - 0.5 * g_cfg.resolution,
+        noise=g_cfg.noise, resolution=g_cfg.resolution, rate=g_cfg.rate, cutoff=cutoff,
+        what=f"{sensor}'s gyro",
+    )  # fmt: skip
+    q, dq, _ = zero_phase_states(q_log, log.t, Ts, cutoff)
+    y = rd.filtered
+    keep = rd.usable(settling_time(cutoff, DEFAULT_ORDER), spike_enc)
     one = GyroGeometry(
         sensor=np.array([k], np.int64), joint=np.array([j], np.int64),
         R0=np.eye(3)[None].copy(), bias=np.zeros((1, 3)),

@@ -137,7 +137,8 @@ def identify_dynamics(
                 if n == 1 and not dynamic_stiffness:
                     raise
                 why_not[j].append(f"static holds: {unloaded_reason(robot, sm, j)} ({e})")
-    S = id_states(log, cutoff=cutoff)
+    steps = (robot.link_encoder_step, robot.motor_encoder_step)
+    S = id_states(log, cutoff=cutoff, encoder_steps=steps)
     Ts = log.Ts
     motors: list[MotorFit] = []
     k_dyn: dict[int, ParameterValue] = {}
@@ -250,7 +251,7 @@ def identify_dynamics(
     validation: dict[str, Any] = {}
     series: dict[str, Any] = {}
     if validate is not None:
-        V = id_states(validate, cutoff=cutoff)
+        V = id_states(validate, cutoff=cutoff, encoder_steps=steps)
         truth = None
         if validate.truth is not None:  # simulated: also against the true spring torque
             T = validate.truth
@@ -266,7 +267,12 @@ def identify_dynamics(
         validation=validation,
         validation_series=series,
         left_out=left_out,
-        samples={"training_edge": S.n_edge, "training_missing": S.n_missing, "edge_s": S.edge_s},
+        samples={
+            "training_edge": S.n_edge,
+            "training_missing": S.n_missing,
+            "training_spike": S.n_spike,
+            "edge_s": S.edge_s,
+        },
     )
 
 

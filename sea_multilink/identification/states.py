@@ -62,7 +62,8 @@ class IdStates:
         ticks, see :func:`id_states`); sgn_dtheta: sign(θ̇) through the same filter (the
         Coulomb column of Eq. 7, :mod:`.motor_dynamics`); cutoff: the filter's cutoff [Hz];
         n_edge: rows left out within ``edge_s`` of an end of the log or of a gap;
-        n_missing: ticks missing in the log's time gaps; edge_s: [s].
+        n_missing: ticks missing in the log's time gaps; n_spike: ticks left out for a
+        spike of an encoder (``encoder_steps`` of :func:`id_states`); edge_s: [s].
     """
 
     t: FloatArray
@@ -77,6 +78,7 @@ class IdStates:
     cutoff: float
     n_edge: int = 0
     n_missing: int = 0
+    n_spike: int = 0
     edge_s: float = 0.0
 
     def tau_sp(self, K: FloatArray) -> FloatArray:
@@ -126,6 +128,7 @@ def id_states(
     *,
     cutoff: float = DEFAULT_CUTOFF_HZ,
     edge_s: float | None = None,
+    encoder_steps: tuple[FloatArray, FloatArray] | None = None,
 ) -> IdStates:
     """Filtered q, q̇, q̈, θ, θ̇, θ̈ and τ_m of a log (see the module docstring).
 
@@ -136,6 +139,13 @@ def id_states(
     counted. Default ``edge_s``: the filter's settling time
     (:func:`~sea_multilink.identification.edges.settling_time` at ``cutoff``).
 
+    ``encoder_steps``: the (link, motor) encoders' quantisation steps [rad], (n,) each. Given,
+    a spike of either encoder (a glitching sample, :func:`.edges.find_spikes`) is
+    interpolated through before filtering, and that tick is left out and counted
+    (``n_spike``): unfiltered, one 0.05 rad glitch moved a J_m of rot3 by 4 % and made a K
+    unidentifiable. None: no spike search (without the steps the quantisation would pass
+    for spikes).
+
     Raises:
         IdentificationError: fewer than 1 s of samples are left.
     """
@@ -143,7 +153,16 @@ def id_states(
     if edge_s is None:
         edge_s = edges.settling_time(cutoff, DEFAULT_ORDER)
     # SeaLog's q, θ, τ_m are finite: a dropout is a time gap
-    usable = edges.usable_samples(log.t, Ts, edge_s)
+    q_log, th_log = log.q, log.theta
+    spike = np.zeros(log.n_ticks, bool)
+    if encoder_steps is not None:
+        link_step, motor_step = encoder_steps
+        spike_q = edges.spikes_in_log(log.t, q_log, Ts, noise=0.0, resolution=link_step)
+        spike_th = edges.spikes_in_log(log.t, th_log, Ts, noise=0.0, resolution=motor_step)
+        q_log = edges.interpolate_over(q_log, spike_q)
+        th_log = edges.interpolate_over(th_log, spike_th)
+        spike = spike_q | spike_th
+    usable = edges.usable_samples(log.t, Ts, edge_s, spike=spike)
     keep = usable.use
     n_missing = edges.missing_ticks(log.t, Ts)
     if np.count_nonzero(keep) < int(1.0 / Ts):
@@ -158,8 +177,8 @@ def id_states(
         a, b = seg.start, seg.stop
         if not keep[a:b].any():
             continue
-        q = zero_phase(log.q[a:b], Ts, cutoff)
-        th = zero_phase(log.theta[a:b], Ts, cutoff)
+        q = zero_phase(q_log[a:b], Ts, cutoff)
+        th = zero_phase(th_log[a:b], Ts, cutoff)
         tau_c = log.tau_m[a:b].copy()
         tau_c[1:] = 0.5 * (log.tau_m[a + 1 : b] + log.tau_m[a : b - 1])
         dq = np.gradient(q, Ts, axis=0)
@@ -183,5 +202,6 @@ def id_states(
         cutoff=float(cutoff),
         n_edge=usable.n_edge,
         n_missing=n_missing,
+        n_spike=usable.n_spike,
         edge_s=float(edge_s),
     )
