@@ -246,7 +246,7 @@ def arm_run(tmp_path_factory) -> tuple[Path, Path]:
     """A whole-arm run of tilt3 (calibration-arm, cut mid-move) and its nominal config."""
     d = tmp_path_factory.mktemp("arm")
     true = SeaRobot.from_yaml(TILT3, calibrated=False)
-    log = run_scenario(true, calibration_arm(true), seed=3).log
+    log = run_scenario(true, calibration_arm(true, duration=16.0), seed=3).log
     log = log.window(1.9, log.t[-1] - 1.3)
     write_log(d / "arm.csv", log)
     path = bundled_config_path(TILT3)

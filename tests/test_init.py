@@ -4,6 +4,8 @@ that closes on its own directory (init → simulate → calibrate → identify �
 from __future__ import annotations
 
 import importlib.metadata
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -244,3 +246,13 @@ def test_init_on_the_talos_arm_gives_a_config_excite_can_plan_for(tmp_path: Path
     _, q, _, _ = exc.sample(2e-3)
     assert np.all(q >= robot.q_lower) and np.all(q <= robot.q_upper)
     assert np.all(np.ptp(q, axis=0) > 0.1)  # every joint moves
+
+
+def test_output_into_a_closed_pipe_stops_quietly() -> None:
+    """``sea-multilink check panda | true``: the reader is gone before the first line; the
+    command stops with 141 (128 + SIGPIPE), as shell tools do, and no traceback (it printed
+    one: BrokenPipeError, found with ``evaluate ... | head``)."""
+    cmd = f"{sys.executable} -m sea_multilink check panda | true; exit ${{PIPESTATUS[0]}}"
+    done = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 141, done.stderr
+    assert "Traceback" not in done.stderr and "BrokenPipe" not in done.stderr

@@ -6,6 +6,8 @@ The commands parse their arguments, call the library and print; the library has 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
 from collections.abc import Sequence
 
@@ -81,6 +83,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         # Files are written atomically: an interrupted command leaves no partial output.
         print("sea-multilink: interrupted (no partial output written)", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader of the output left (``... | head``): stop quietly, as shell tools do
+        # (128 + SIGPIPE); stdout goes to /dev/null so that the exit's flush does not fail too
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -17,6 +18,7 @@ from sea_multilink.cli.guards import (
     finite_positive,
     non_negative_int,
 )
+from sea_multilink.errors import InputError
 from sea_multilink.estimation.estimates_file import read_estimates, write_estimates
 from sea_multilink.estimation.estimator import (
     ONLINE_FIELDS,
@@ -24,12 +26,14 @@ from sea_multilink.estimation.estimator import (
     EstimatorSettings,
     estimate_log,
 )
+from sea_multilink.estimation.health import HEALTH_WINDOW_S, NIS_FAULT_LIMIT, inconsistent_stretches
 from sea_multilink.estimation.metrics import MIN_COVERAGE, evaluate, format_table, refused
 from sea_multilink.estimation.parallel import DEFAULT_WINDOW_S, estimate_log_parallel
 from sea_multilink.estimation.tuning import with_matched_observers
 from sea_multilink.log import SeaLog, read_log, read_meta
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
+from sea_multilink.sensors.accel_model import SensorGeometry
 from sea_multilink.sensors.lowpass import reading_delays
 
 
@@ -127,12 +131,67 @@ def gated_lines(est: EstimateSeries) -> list[str]:
     return lines
 
 
+def without_sensors(robot: SeaRobot, log: SeaLog, names: list[str]) -> SeaLog:
+    """The log with the readings (accelerometer and gyro) of the sensors ``names`` removed
+    (NaN: the filters take them as missing). Raises InputError for a name not in the log."""
+    acc, gyro = log.acc.copy(), None if log.gyro is None else log.gyro.copy()
+    for name in names:
+        if name not in log.sensor_names:
+            raise InputError(
+                f"--drop-sensor {name}: robot '{robot.config.name}' ({robot.config.path}) has "
+                f"no accelerometer '{name}'; its accelerometers are {list(log.sensor_names)}"
+            )
+        k = log.sensor_names.index(name)
+        acc[:, k] = np.nan
+        if gyro is not None:
+            gyro[:, k] = np.nan
+    return replace(log, acc=acc, gyro=gyro)
+
+
+def health_lines(robot: SeaRobot, est: EstimateSeries, limit: float) -> list[str]:
+    """The error lines of :func:`~sea_multilink.estimation.health.inconsistent_stretches`
+    (empty when every joint's NIS is consistent): each stretch, the sensors on the worst
+    joint's link, the likely causes and what to do."""
+    found = inconsistent_stretches(est.t, est["nis"], robot.joint_names, limit=limit)
+    if not found:
+        return []
+    lines = [
+        f"sea-multilink: not a result: the filter's innovations say a sensor is faulty (a "
+        f"joint's NIS median over {HEALTH_WINDOW_S:g} s blocks above --nis-limit {limit:g}; "
+        "working sensors stay below 34 on the bundled robots):"
+    ]
+    for s in found:
+        lines.append(
+            f"  joint {s.name}: {s.t0:.3f}-{s.t1:.3f} s, NIS median {s.median:.3g} "
+            f"(largest 1 s median {s.peak:.3g})"
+        )
+    worst = max(found, key=lambda s: s.median)
+    geom = SensorGeometry.from_robot(robot)
+    on_link = [robot.sensor_names[k] for k in np.nonzero(geom.joint == worst.joint)[0]]
+    where = (
+        f"the sensors on {worst.name}'s link: {', '.join(on_link)}"
+        if on_link
+        else f"{worst.name}'s link has no sensor: look upstream"
+    )
+    lines.append(
+        f"  likeliest at the joint of the largest NIS ({where}). A sensor reads something "
+        "other than the config describes: dead or disconnected (noise around 0), on another "
+        "link, in g instead of m/s², axes swapped, a mount far off, or readings late that "
+        "the filter takes as of now (see the notes above, --sensor-delay). Check it with "
+        "`sea-multilink calibrate`, or estimate without it: --drop-sensor NAME"
+    )
+    return lines
+
+
 def cmd_estimate(args: argparse.Namespace) -> int:
     check_outputs([("--out", args.out)], [args.log])
     robot = SeaRobot.from_yaml(args.config)  # as believed: the config's calibration applied
     if robot.calibration is not None:
         print(robot.calibration.describe())
     log = checked_log(robot, read_log(args.log, robot), args.log, args.unwrap)
+    if args.drop_sensor:
+        log = without_sensors(robot, log, args.drop_sensor)
+        print(f"readings of {', '.join(args.drop_sensor)} left out (--drop-sensor)")
     settings = _settings(robot, args)
     for line in delay_lines(robot, settings):
         print(line)
@@ -169,6 +228,11 @@ def cmd_estimate(args: argparse.Namespace) -> int:
     bad = [c for c, attr in ONLINE_FIELDS if not np.isfinite(est[attr]).all()]
     if bad:
         print(f"sea-multilink: not a result: non-finite estimates in {bad}", file=sys.stderr)
+        status = EXIT_NOT_A_RESULT
+    unhealthy = health_lines(robot, est, args.nis_limit)
+    for line in unhealthy:
+        print(line, file=sys.stderr)
+    if unhealthy:
         status = EXIT_NOT_A_RESULT
     return status
 
@@ -259,6 +323,17 @@ def register(sub: Any) -> None:
     est.add_argument(
         "--window", type=finite_positive, default=DEFAULT_WINDOW_S,
         help="[s] log per window with --jobs (each also runs a warm-up on either side)",
+    )  # fmt: skip
+    est.add_argument(
+        "--drop-sensor", action="append", default=[], metavar="NAME",
+        help="leave this accelerometer's (and its gyro's) readings out (repeatable): a "
+        "sensor the NIS check found faulty",
+    )  # fmt: skip
+    est.add_argument(
+        "--nis-limit", type=finite_positive, default=NIS_FAULT_LIMIT,
+        help=f"a joint's NIS median over {HEALTH_WINDOW_S:g} s above this is a faulty sensor: "
+        f"not a result, exit 1 (default {NIS_FAULT_LIMIT:g}; docs/estimation.md, "
+        "'Sensor health')",
     )  # fmt: skip
     add_log_options(est, gated=True)
     estimator_options(est)

@@ -257,7 +257,7 @@ def calibration(
 def calibration_arm(
     robot: SeaRobot,
     *,
-    duration: float = 16.0,
+    duration: float = 64.0,
     amplitude: float = 0.8,
     seed: int = 0,
     design: str = "information",
@@ -268,7 +268,10 @@ def calibration_arm(
     each joint axis is tilted and turned by the joints upstream and the positions along the
     axes (d_S) become observable; plates removed. Rest-to-rest minimum-jerk moves between
     poses within ±``amplitude`` [rad] of home (and 0.05 rad inside the limits), from home back
-    to it, ``duration`` [s] long: a path a real arm can follow.
+    to it, ``duration`` [s] long: a path a real arm can follow. Default 64 s: the designed
+    path's length at which every parameter the arm's motion determines met its target on
+    arm3, tilt3 and the Panda; at 16 s about one in three of those determined only to about
+    their target missed it (docs/identification.md, ``benchmarks/bench_calibration.py``).
 
     ``design="information"`` (default): the poses and move times of
     :func:`~sea_multilink.identification.calibration_design.design_calibration_path`, chosen

@@ -1,0 +1,105 @@
+"""The NIS check (estimation/health.py): a sensor that reads something other than the config
+describes is found from the filter's innovations, named, and can be left out."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sea_multilink.cli import main
+from sea_multilink.estimation.estimator import EstimatorSettings, estimate_log
+from sea_multilink.estimation.health import NIS_FAULT_LIMIT, inconsistent_stretches
+from sea_multilink.experiments.scenarios import excitation, run_scenario
+from sea_multilink.log import SeaLog, write_log
+from sea_multilink.robot import SeaRobot
+
+
+def test_stretches_follow_the_block_medians() -> None:
+    """χ²(4) NIS throughout with a fault (1e4) from 3.0 s to 5.0 s on joint b: one stretch on
+    b over exactly the blocks of the fault; a 0.2 s burst of 1e5 (an impact) and a whole
+    block at 900 (below the limit) are no fault; the short last block is left out."""
+    Ts = 0.002
+    t = np.arange(int(8.3 / Ts)) * Ts
+    nis = np.random.default_rng(0).chisquare(4, (len(t), 2))
+    nis[(t >= 3.0) & (t < 5.0), 1] = 1e4
+    nis[(t >= 6.0) & (t < 6.2), 0] = 1e5
+    nis[(t >= 7.0) & (t < 8.0), 0] = 900.0
+    nis[(t >= 8.0), 0] = 1e6  # 0.3 s: shorter than half a block
+    found = inconsistent_stretches(t, nis, ("a", "b"))
+    assert len(found) == 1
+    s = found[0]
+    assert (s.joint, s.name) == (1, "b")
+    assert s.t0 == pytest.approx(3.0) and s.t1 == pytest.approx(5.0 - Ts)
+    assert s.median == pytest.approx(1e4) and s.peak == pytest.approx(1e4)
+    assert inconsistent_stretches(t, nis, ("a", "b"), limit=800.0)[0].name == "a"
+    # less than half a block: not checked (a transient, not a fault)
+    assert inconsistent_stretches(t[:200], np.full((200, 2), 1e6), ("a", "b")) == []
+
+
+@pytest.fixture(scope="module")
+def arm3_dead(tmp_path_factory) -> tuple[SeaRobot, SeaLog, SeaLog, Path, Path]:
+    """arm3's 6 s excitation, and the same log with the shoulder's sensor dead (its noise
+    around zero), both written as CSV."""
+    r = SeaRobot.from_yaml("arm3")
+    log = run_scenario(r, excitation(r, duration=6.0, seed=2), seed=1).log
+    acc = log.acc.copy()
+    fin = np.isfinite(acc[:, 1, 0])
+    acc[fin, 1] = np.random.default_rng(0).normal(0.0, 0.01, (int(fin.sum()), 3))
+    dead = replace(log, acc=acc)
+    d = tmp_path_factory.mktemp("health")
+    write_log(d / "clean.csv", log)
+    write_log(d / "dead.csv", dead)
+    return r, log, dead, d / "clean.csv", d / "dead.csv"
+
+
+def test_a_dead_sensor_is_found_and_dropping_it_restores_the_estimate(arm3_dead) -> None:
+    """With the shoulder's accelerometer dead the arm filter's DE is wrong by newton-metres
+    and the NIS medians are far above the limit on every joint (the filter couples them);
+    left out, the NIS is consistent again and DE is within 3x its clean error (it lost a
+    sensor) and far from the faulty one. The clean log has no stretch."""
+    r, log, dead, _, _ = arm3_dead
+    st = EstimatorSettings.from_config(r, filter="arm")
+    assert log.truth is not None
+
+    def run(lg: SeaLog):
+        e = estimate_log(r, lg, st)
+        err = np.sqrt(np.mean((e["tau_de"] - log.truth.tau_ext) ** 2, axis=0))
+        return err, inconsistent_stretches(e.t, e["nis"], r.joint_names)
+
+    err_clean, found = run(log)
+    assert found == []
+    err_dead, found = run(dead)
+    assert {s.name for s in found} == set(r.joint_names)
+    assert max(s.median for s in found) > 10 * NIS_FAULT_LIMIT
+    assert np.all(err_dead > 20 * err_clean), (err_dead, err_clean)
+    acc = dead.acc.copy()
+    acc[:, 1] = np.nan
+    err_drop, found = run(replace(dead, acc=acc))
+    assert found == []
+    assert np.all(err_drop < 3 * err_clean) and np.all(err_drop < 0.1 * err_dead)
+
+
+def test_cli_estimate_refuses_a_faulty_sensor_and_drops_it(arm3_dead, tmp_path, capsys) -> None:
+    """``estimate`` exits 1 with the stretches, the sensor on the worst joint's link and the
+    way out; ``--drop-sensor acc_link2`` exits 0; an unknown name is refused (2) naming the
+    sensors; the clean log exits 0 without the message."""
+    _, _, _, clean, dead = arm3_dead
+    out = tmp_path / "e.csv"
+    assert main(["estimate", "arm3", str(dead), "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "a sensor is faulty" in err and "joint shoulder" in err
+    assert "the sensors on shoulder's link: acc_link2" in err and "--drop-sensor" in err
+    assert out.exists()  # written: the estimates are what one diagnoses with
+    out2 = tmp_path / "e2.csv"
+    cmd = ["estimate", "arm3", str(dead), "--out", str(out2), "--quiet"]
+    assert main([*cmd, "--drop-sensor", "acc_link2"]) == 0
+    assert "readings of acc_link2 left out" in capsys.readouterr().out
+    out3 = tmp_path / "e3.csv"
+    bad = ["estimate", "arm3", str(dead), "--out", str(out3), "--drop-sensor", "acc_link9"]
+    assert main(bad) == 2
+    assert "no accelerometer 'acc_link9'" in capsys.readouterr().err and not out3.exists()
+    assert main(["estimate", "arm3", str(clean), "--out", str(out3), "--quiet"]) == 0
+    assert "faulty" not in capsys.readouterr().err
