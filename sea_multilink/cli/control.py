@@ -39,10 +39,15 @@ from sea_multilink.experiments.force_step import (
     simulated_stable,
 )
 from sea_multilink.experiments.loop_analysis import (
+    NOISE_BOUND,
     POLE_LADDER,
     design_poles,
     linearise_contact_force_step,
     linearise_force_step,
+)
+from sea_multilink.experiments.main_job import (
+    RR_COMP_MAX_OVERSHOOT,
+    RR_COMP_MAX_STEADY_STATE_ERROR,
 )
 from sea_multilink.log import write_log
 from sea_multilink.robot import SeaRobot
@@ -168,7 +173,23 @@ def _case(
             f"{run.posture_error:.4f}",
         ]
     failed = not (sim_ok and lin.stable and lin.valid and np.isfinite(run.metrics.settling_time))
-    return "| " + " | ".join(cells) + " |", run, failed
+    note = ""
+    if isinstance(run, ForceStepRun):
+        j, sc = run.scenario.joint, run.scenario
+        t = run.result.log.t
+        truth = run.result.log.truth
+        assert truth is not None
+        last = (t >= sc.t_release - 0.5) & (t < sc.t_release)
+        sim_sigma = float(np.std(truth.tau_ext[last, j]))
+        lin_sigma = lin.noise_rms(j)
+        note = (
+            f"sensor noise and encoder quantisation through the linearised loop: σ(τ_ext) = "
+            f"{lin_sigma:.4f} N·m ({100 * lin_sigma / abs(sc.step):.2f} % of the step, the "
+            f"design's bound {NOISE_BOUND * 100:g} %); simulated σ over the last 0.5 s of the hold "
+            f"{sim_sigma:.4f} N·m (the linearisation takes the quantisers as white noise and "
+            "leaves Coulomb friction out)"
+        )
+    return "| " + " | ".join(cells) + " |", run, failed, note
 
 
 def _poles(
@@ -239,7 +260,7 @@ def cmd_control(args: argparse.Namespace) -> int:
         failed = []
         for label, overrides, kw in TABLE_CASES:
             s = ForceControlSettings(**{**base, **overrides})
-            row, _, bad = _case(robot, plant, label, s, kw, args)
+            row, _, bad, _ = _case(robot, plant, label, s, kw, args)
             print(row, flush=True)
             if bad and s.kind == "rr+comp":
                 failed.append(label)
@@ -260,8 +281,10 @@ def cmd_control(args: argparse.Namespace) -> int:
     }
     label = f"{args.controller}" + ("" if settings.dob else " no DOB")
     print(_header(contact))
-    row, run, bad = _case(robot, plant, label, settings, kw, args)
+    row, run, bad, note = _case(robot, plant, label, settings, kw, args)
     print(row)
+    if note:
+        print(note)
     if args.out:
         metrics = {k: _finite(v) for k, v in run.metrics.as_dict().items()}
         meta = {**run.result.meta, "metrics": metrics, "failed": bad}
@@ -274,6 +297,17 @@ def cmd_control(args: argparse.Namespace) -> int:
             f"{'N' if contact else 'N·m'}); the log is written for inspection"
             if args.out
             else "FAILED: see above",
+        )
+        return 1
+    m = run.metrics
+    if settings.kind == "rr+comp" and not (
+        m.overshoot <= RR_COMP_MAX_OVERSHOOT
+        and m.steady_state_error <= RR_COMP_MAX_STEADY_STATE_ERROR
+    ):
+        print(
+            f"FAILED: rr+comp missed the step's bars: overshoot {m.overshoot:.2f} % (max "
+            f"{RR_COMP_MAX_OVERSHOOT:g}), steady-state error {m.steady_state_error:.2f} % (max "
+            f"{RR_COMP_MAX_STEADY_STATE_ERROR:g})"
         )
         return 1
     return 0

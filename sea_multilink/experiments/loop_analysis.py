@@ -37,13 +37,13 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import expm
+from scipy.linalg import expm, solve_discrete_lyapunov
 
 from sea_multilink.control.contact_force import AUTO_RATIO
 from sea_multilink.control.force import ForceController, ForceControlSettings
@@ -88,6 +88,11 @@ class LoopLinearisation:
             limit: the resonance-ratio law without compensation on arm3, whose force joint
             reached 60 N·m), so this linearises the clipped loop, whose eigenvalues and step
             response say nothing about the real one (:attr:`valid` False).
+        W: the state's response to a unit error of each measured channel at one tick
+            (N, n_meas), channels [link encoders, motor encoders, accelerometer axes].
+        noise_std: the standard deviation of each channel's error per tick (n_meas,):
+            the encoders' quantisation step / √12 (the additive-noise model of a mid-tread
+            quantiser), the accelerometers' noise and resolution / √12 (:meth:`noise_rms`).
     """
 
     A: FloatArray
@@ -102,6 +107,8 @@ class LoopLinearisation:
     B: FloatArray
     C: FloatArray
     saturated: tuple[int, ...] = ()
+    W: FloatArray | None = None
+    noise_std: FloatArray | None = None
 
     @property
     def valid(self) -> bool:
@@ -131,6 +138,27 @@ class LoopLinearisation:
         if not (math.isfinite(final) and final >= MIN_DELIVERED):
             return float("inf")
         return max(0.0, (float(y.max()) / final - 1.0) * 100.0)
+
+    def noise_variances(self, joint: int) -> FloatArray:
+        """Share of each measured channel in the stationary variance [N·m²] of the true τ_ext
+        of ``joint`` (n_meas,), the channels' errors :attr:`noise_std` white and independent
+        per tick: σ_i² w_iᵀ Q w_i, with Q = Aᵀ Q A + cᵀ c (the output's discrete Lyapunov
+        equation, one solve for every channel), w_i the column of :attr:`W`, c the row of
+        :attr:`C`. Their sum is cᵀ P c with P = A P Aᵀ + W Σ Wᵀ (tested). inf if the loop is
+        unstable or saturated."""
+        if self.W is None or self.noise_std is None:
+            raise InputError("this linearisation carries no measurement-noise model")
+        if not (self.stable and self.valid):
+            return np.full(self.noise_std.size, np.inf)
+        c = self.C[joint]
+        Q = solve_discrete_lyapunov(self.A.T, np.outer(c, c))
+        return cast(FloatArray, np.einsum("ij,ik,kj->j", self.W, Q, self.W) * self.noise_std**2)
+
+    def noise_rms(self, joint: int) -> float:
+        """Stationary standard deviation [N·m] of the true τ_ext of ``joint`` that the
+        sensors' noise and the encoders' quantisation drive through the linearised loop
+        (:meth:`noise_variances`; inf if unstable or saturated)."""
+        return float(np.sqrt(max(0.0, float(np.sum(self.noise_variances(joint))))))
 
     @property
     def dominant_pole(self) -> complex:
@@ -315,6 +343,17 @@ def linearise_loop(
     B = np.zeros(N)
     B[:npl] = Bd @ Tr
     B[npl + ny :] = Xr
+    # a measurement error w_k (encoders, accelerometer readings) enters like μ_k
+    W = np.zeros((N, nm))
+    W[:npl] = Bd @ Tu
+    W[npl + ny :] = Xu
+    noise_std = np.concatenate(
+        [
+            plant.link_encoder_step / math.sqrt(12.0),
+            plant.motor_encoder_step / math.sqrt(12.0),
+            np.repeat([math.hypot(a.noise, a.resolution / math.sqrt(12.0)) for a in accs], 3),
+        ]
+    )
     # the true τ_ext (Eq. 1: minus the plate's generalised force on the links)
     env = _jacobian(
         lambda v: -plates.generalized_force(v[:n], v[n:], np.zeros(n)),
@@ -344,6 +383,8 @@ def linearise_loop(
         B,
         C,
         saturated,
+        W,
+        noise_std,
     )
 
 
@@ -501,6 +542,137 @@ ROBUST_ENV_SCALES = (2.0, 0.5)
 ROBUST_OVERSHOOT = 10.0
 
 
+#: Largest standard deviation of the true τ_ext, as a fraction of the step, that the sensors'
+#: noise and the encoders' quantisation may drive through the linearised loop of a design
+#: (:meth:`LoopLinearisation.noise_rms`): two σ inside the 2 % settling band of the step.
+#: The bundled robots' designs are at 0.06-0.61 % (the UR5's, from its accelerometers); the
+#: Talos left arm as ``init`` configures it at 1.10 %, 69 % of the variance from the 17-bit
+#: link encoder of its force joint (K Δq = 0.575 N·m, 11.5 % of the step; docs/control.md).
+NOISE_BOUND = 0.01
+#: Most extra encoder bits :func:`sensor_limit` tries before it gives up.
+MAX_EXTRA_BITS = 8
+
+
+def noise_channels(robot: SeaRobot) -> tuple[str, ...]:
+    """Names of the measured channels of :attr:`LoopLinearisation.noise_std`, in order."""
+    return (
+        *(f"link encoder of {j}" for j in robot.joint_names),
+        *(f"motor encoder of {j}" for j in robot.joint_names),
+        *(f"accelerometer {a} {ax}" for a in robot.sensor_names for ax in "xyz"),
+    )
+
+
+def with_encoder_bits(robot: SeaRobot, joint: int, kind: str, bits: int) -> SeaRobot:
+    """A copy of ``robot`` (its calibration kept) whose ``kind`` ("link" or "motor") encoder
+    on ``joint`` has ``bits`` bits per revolution; ``robot`` is left unchanged."""
+    if kind not in ("link", "motor"):
+        raise InputError(f"encoder kind must be 'link' or 'motor', got {kind!r}")
+    name = robot.joint_names[joint]
+    joints = [
+        j.model_copy(update={f"{kind}_encoder_bits": bits}) if j.name == name else j
+        for j in robot.config.joints
+    ]
+    out = copy.copy(robot)
+    out.config = robot.config.model_copy(update={"joints": joints})
+    step = 2 * math.pi / 2**bits / (robot.gear_ratio[joint] if kind == "motor" else 1.0)
+    attr = f"{kind}_encoder_step"
+    setattr(out, attr, getattr(robot, attr).copy())
+    getattr(out, attr)[joint] = step
+    return out
+
+
+@dataclass(frozen=True)
+class SensorLimit:
+    """What bounds the sensor-driven residual of a design (:func:`sensor_limit`).
+
+    Attributes:
+        channel: the measured channel with the largest share of the variance
+            (:func:`noise_channels`). share: that share [-].
+        sigma: the linearised σ of the true τ_ext [% of the step].
+        resolution: for an encoder, K Δq of its joint [N·m] (the spring torque one count
+            stands for; nan for an accelerometer) and ``resolution_pct`` the same [% of step].
+        bits, bits_needed: the encoder's bits and the fewest that bring σ within
+            :data:`NOISE_BOUND` (re-linearised with them; None: not an encoder, or not within
+            :data:`MAX_EXTRA_BITS` more). sigma_needed: σ [% of the step] with ``bits_needed``.
+    """
+
+    channel: str
+    share: float
+    sigma: float
+    resolution: float
+    resolution_pct: float
+    bits: int | None
+    bits_needed: int | None
+    sigma_needed: float
+
+    def describe(self) -> str:
+        what = f"{self.share * 100:.0f} % of its variance from the {self.channel}" + (
+            ""
+            if math.isnan(self.resolution)
+            else f" (K Δq = {self.resolution:.3g} N·m, {self.resolution_pct:.1f} % of the step, "
+            f"{self.bits} bits)"
+        )
+        fix = (
+            f"a {self.channel.split(' of ')[0]} of {self.bits_needed} bits would give "
+            f"{self.sigma_needed:.2f} % (linearised)"
+            if self.bits_needed is not None
+            else f"no finer encoder within {MAX_EXTRA_BITS} bits brings it there"
+        )
+        return (
+            f"the sensors drive σ(τ_ext) = {self.sigma:.2f} % of the step through the loop "
+            f"(bound {NOISE_BOUND * 100:g} %), {what}: no pole location fixes a sensor's "
+            f"resolution; {fix}"
+        )
+
+
+def sensor_limit(
+    lin: LoopLinearisation,
+    joint: int,
+    step: float,
+    relinearise: Callable[[SeaRobot, SeaRobot], LoopLinearisation],
+    robot: SeaRobot,
+    plant: SeaRobot,
+) -> SensorLimit:
+    """The channel that dominates ``lin``'s sensor-driven σ of τ_ext on ``joint`` (step
+    ``step`` [N·m]) and, when it is an encoder, the fewest bits that bring σ within
+    :data:`NOISE_BOUND`: first estimated from the quantisation variance's 4^-bits scaling, then
+    checked by ``relinearise(robot', plant')`` with that encoder on both robots (the estimator's
+    encoder variance changes with it), one bit more at a time."""
+    var = lin.noise_variances(joint)
+    step = abs(step)
+    k = int(np.argmax(var))
+    names = noise_channels(plant)
+    sigma = 100.0 * math.sqrt(float(var.sum())) / step
+    n = plant.n
+    if k >= 2 * n:
+        return SensorLimit(names[k], float(var[k] / var.sum()), sigma, math.nan, math.nan,
+                           None, None, math.nan)  # fmt: skip
+    kind, i = ("link", k) if k < n else ("motor", k - n)
+    bits = int(getattr(plant.config.joint(plant.joint_names[i]), f"{kind}_encoder_bits"))
+    q_step = float(getattr(plant, f"{kind}_encoder_step")[i])
+    resolution = float(plant.K[i]) * q_step
+    bound2 = (NOISE_BOUND * step) ** 2
+    rest = float(var.sum() - var[k])
+    extra = 1
+    if rest < bound2:
+        extra = max(1, math.ceil(0.5 * math.log2(float(var[k]) / (bound2 - rest))))
+    needed, sigma_needed = None, math.nan
+    while extra <= MAX_EXTRA_BITS:
+        b = bits + extra
+        finer = relinearise(
+            with_encoder_bits(robot, i, kind, b), with_encoder_bits(plant, i, kind, b)
+        )
+        sigma_b = 100.0 * finer.noise_rms(joint) / step
+        if sigma_b <= NOISE_BOUND * 100.0:
+            needed, sigma_needed = b, sigma_b
+            break
+        extra += 1
+    return SensorLimit(
+        names[k], float(var[k] / var.sum()), sigma, resolution, 100.0 * resolution / step,
+        bits, needed, sigma_needed,
+    )  # fmt: skip
+
+
 @dataclass(frozen=True)
 class PoleDesign:
     """Outcome of :func:`design_poles`.
@@ -509,20 +681,27 @@ class PoleDesign:
         poles: the chosen four poles (units of ω_link), or None if no rung passed.
         tried: (p, largest Re s [rad/s] of the linearised loop, its joint, the linearised
             step's overshoot [%], the largest linearised overshoot [%] at
-            :data:`ROBUST_ENV_SCALES`, nan where not evaluated) per rung tried.
+            :data:`ROBUST_ENV_SCALES` (nan where not evaluated), the sensor-driven σ of τ_ext
+            [% of the step]) per rung tried.
         robust: whether the chosen poles also hold :data:`ROBUST_ENV_SCALES` (False: no rung
             did, and the poles are the fastest that meet the nominal requirements).
+        quiet: whether the chosen poles keep the sensor-driven σ within :data:`NOISE_BOUND`
+            (False: no rung does; ``limit`` says which sensor sets it).
+        limit: :class:`SensorLimit` of the chosen rung when not ``quiet``.
     """
 
     poles: tuple[float, float, float, float] | None
-    tried: tuple[tuple[float, float, int, float, float], ...]
+    tried: tuple[tuple[float, float, int, float, float, float], ...]
     robust: bool = True
+    quiet: bool = True
+    limit: SensorLimit | None = None
 
     def describe(self, joint_names: tuple[str, ...]) -> str:
         rungs = ", ".join(
             f"p = {p:g}: max Re s = {re:+.1f} rad/s ({joint_names[j]}), overshoot {os:.2f} %"
             + ("" if math.isnan(rob) else f" (K_env x0.5/x2: {rob:.2f} %)")
-            for p, re, j, os, rob in self.tried
+            + ("" if math.isnan(sig) else f", sensor σ {sig:.2f} %")
+            for p, re, j, os, rob, sig in self.tried
         )
         chosen = f"poles {self.poles[0]:g} × ω_link" if self.poles else "NO admissible poles"
         if self.poles and not self.robust:
@@ -530,11 +709,20 @@ class PoleDesign:
                 f" (the fastest nominal rung: NONE holds the plate x0.5 and x2 within "
                 f"{ROBUST_OVERSHOOT:g} %)"
             )
-        return (
+        out = (
             f"{chosen} (linearised sampled loop; {rungs}; required max Re s ≤ "
             f"-{DECAY_MARGIN:g} rad/s and overshoot ≤ {DESIGN_OVERSHOOT:g} %, ≤ "
-            f"{ROBUST_OVERSHOOT:g} % with the plate x0.5 and x2)"
+            f"{ROBUST_OVERSHOOT:g} % with the plate x0.5 and x2, sensor σ ≤ "
+            f"{NOISE_BOUND * 100:g} % of the step)"
         )
+        if self.poles and not self.quiet:
+            out += (
+                "\nWARNING: NO pole location keeps the sensor-driven residual within "
+                f"{NOISE_BOUND * 100:g} % of the step"
+                + (f": {self.limit.describe()}" if self.limit else "")
+                + "; the step is expected to miss its 2 % band"
+            )
+        return out
 
 
 def design_poles(
@@ -549,40 +737,54 @@ def design_poles(
 ) -> PoleDesign:
     """The fastest four equal poles on :data:`POLE_LADDER` whose linearised force-step loop
     (:func:`linearise_force_step`, nominal plant) decays at least at :data:`DECAY_MARGIN`,
-    whose linearised step overshoots by at most :data:`DESIGN_OVERSHOOT`, and which stays
+    whose linearised step overshoots by at most :data:`DESIGN_OVERSHOOT`, which stays
     stable with at most :data:`ROBUST_OVERSHOOT` on the plate scaled by
-    :data:`ROBUST_ENV_SCALES`: the paper's ω_link where the sampled, coupled loop allows it,
-    slower where it does not (docs/control.md, "Why arm3 was unstable"). If no rung holds the
-    scaled plates, the fastest rung that meets the nominal requirements, marked not robust.
+    :data:`ROBUST_ENV_SCALES`, and whose sensor-driven σ of τ_ext stays within
+    :data:`NOISE_BOUND` of the step: the paper's ω_link where the sampled, coupled loop allows
+    it, slower where it does not (docs/control.md, "Why arm3 was unstable"). If no rung is
+    quiet enough, the fastest that meets the rest, marked not ``quiet``, with the
+    :class:`SensorLimit` that sets the residual (docs/control.md, "The Talos left arm"); if
+    no rung holds the scaled plates, the fastest rung that meets the nominal requirements,
+    marked not robust.
 
     ``contact_joints`` (not None): the same on the multi-joint contact-force step
     (:func:`linearise_contact_force_step` with ``joint_ratio`` and ``jacobian``)."""
     base = settings or ForceControlSettings()
+    simulated = plant or robot
 
-    def linearise(s: ForceControlSettings, env_scale: float = 1.0) -> LoopLinearisation:
+    def linearise(
+        s: ForceControlSettings,
+        env_scale: float = 1.0,
+        believed: SeaRobot = robot,
+        sim: SeaRobot = simulated,
+    ) -> LoopLinearisation:
         if contact_joints is None:
             return linearise_force_step(
-                robot, settings=s, contact=contact, plant=plant, env_scale=env_scale
+                believed, settings=s, contact=contact, plant=sim, env_scale=env_scale
             )
         return linearise_contact_force_step(
-            robot, settings=s, contact=contact, plant=plant, env_scale=env_scale,
+            believed, settings=s, contact=contact, plant=sim, env_scale=env_scale,
             joints=contact_joints, joint_ratio=joint_ratio, jacobian=jacobian,
         )  # fmt: skip
 
     if contact_joints is None:
-        j = force_step_scenario(robot, contact=contact).joint
+        sc = force_step_scenario(robot, contact=contact)
+        j, step = sc.joint, abs(sc.step)
     else:
         setup = build_contact_force_step(
             robot, contact=contact, joints=contact_joints, joint_ratio=joint_ratio
         )
         j = contact_main_joint(setup)
+        step = abs(setup.plan.J_n[j] * setup.plan.step)
     tried = []
     nominal: tuple[float, float, float, float] | None = None
+    noisy: tuple[tuple[float, float, float, float], LoopLinearisation] | None = None
     for p in POLE_LADDER:
         s = dataclasses.replace(base, poles=(p, p, p, p))
         lin = linearise(s)
         re = float(lin.dominant_pole.real)
         os = lin.step_overshoot(j)
+        sigma = 100.0 * lin.noise_rms(j) / step
         robust = math.nan
         if re <= -DECAY_MARGIN and os <= DESIGN_OVERSHOOT:
             nominal = nominal or (p, p, p, p)
@@ -592,26 +794,44 @@ def design_poles(
                 robust = max(robust, other.step_overshoot(j))
                 if robust > ROBUST_OVERSHOOT:
                     break
-        tried.append((p, re, lin.dominant_joint, os, robust))
+        tried.append((p, re, lin.dominant_joint, os, robust, sigma))
         if robust <= ROBUST_OVERSHOOT:
-            return PoleDesign((p, p, p, p), tuple(tried))
-    return PoleDesign(nominal, tuple(tried), robust=nominal is None)
+            if sigma <= NOISE_BOUND * 100.0:
+                return PoleDesign((p, p, p, p), tuple(tried))
+            noisy = noisy or ((p, p, p, p), lin)
+    if noisy is not None:
+        poles, lin = noisy
+        chosen = dataclasses.replace(base, poles=poles)
+        limit = sensor_limit(
+            lin, j, step, lambda b, sim: linearise(chosen, believed=b, sim=sim), robot,
+            simulated,
+        )  # fmt: skip
+        return PoleDesign(poles, tuple(tried), quiet=False, limit=limit)
+    sig = {t[0]: t[5] for t in tried}
+    quiet = nominal is None or sig[nominal[0]] <= NOISE_BOUND * 100.0
+    return PoleDesign(nominal, tuple(tried), robust=nominal is None, quiet=quiet)
 
 
 __all__ = [
     "DESIGN_OVERSHOOT",
+    "MAX_EXTRA_BITS",
     "MIN_DELIVERED",
+    "NOISE_BOUND",
     "POLE_LADDER",
     "ROBUST_ENV_SCALES",
     "ROBUST_OVERSHOOT",
     "LoopLinearisation",
     "PoleDesign",
+    "SensorLimit",
     "contact_main_joint",
     "contact_operating_pose",
     "design_poles",
     "linearise_contact_force_step",
     "linearise_force_step",
     "linearise_loop",
+    "noise_channels",
     "operating_pose",
     "plant_matrices",
+    "sensor_limit",
+    "with_encoder_bits",
 ]
