@@ -118,8 +118,9 @@ def _case(
     settings: ForceControlSettings,
     kw: dict[str, float],
     args: argparse.Namespace,
-) -> tuple[str, ForceStepRun | ContactForceStepRun, bool]:
-    """Simulate one case and linearise it; (table row, run, failed)."""
+) -> tuple[str, ForceStepRun | ContactForceStepRun, bool, str]:
+    """Simulate one case and linearise it; (table row, run, failed, the torque step's line
+    comparing the linearised and the simulated sensor-driven σ of τ_ext ("" otherwise))."""
     env, fric = kw.get("env_scale", 1.0), kw.get("friction_scale", 1.0)
     noise = kw.get("noise_scale", 1.0)
     run: ForceStepRun | ContactForceStepRun
