@@ -562,22 +562,27 @@ def noise_channels(robot: SeaRobot) -> tuple[str, ...]:
     )
 
 
-def with_encoder_bits(robot: SeaRobot, joint: int, kind: str, bits: int) -> SeaRobot:
-    """A copy of ``robot`` (its calibration kept) whose ``kind`` ("link" or "motor") encoder
-    on ``joint`` has ``bits`` bits per revolution; ``robot`` is left unchanged."""
+def with_encoder_bits(
+    robot: SeaRobot, kind: str, bits: int, joints: Sequence[int] | None = None
+) -> SeaRobot:
+    """A copy of ``robot`` (its calibration kept) whose ``kind`` ("link" or "motor") encoders
+    on ``joints`` (default: every joint) have ``bits`` bits per revolution; ``robot`` is left
+    unchanged."""
     if kind not in ("link", "motor"):
         raise InputError(f"encoder kind must be 'link' or 'motor', got {kind!r}")
-    name = robot.joint_names[joint]
-    joints = [
-        j.model_copy(update={f"{kind}_encoder_bits": bits}) if j.name == name else j
+    which = range(robot.n) if joints is None else joints
+    names = {robot.joint_names[i] for i in which}
+    cfg_joints = [
+        j.model_copy(update={f"{kind}_encoder_bits": bits}) if j.name in names else j
         for j in robot.config.joints
     ]
     out = copy.copy(robot)
-    out.config = robot.config.model_copy(update={"joints": joints})
-    step = 2 * math.pi / 2**bits / (robot.gear_ratio[joint] if kind == "motor" else 1.0)
+    out.config = robot.config.model_copy(update={"joints": cfg_joints})
     attr = f"{kind}_encoder_step"
-    setattr(out, attr, getattr(robot, attr).copy())
-    getattr(out, attr)[joint] = step
+    step = getattr(robot, attr).copy()
+    for i in which:
+        step[i] = 2 * math.pi / 2**bits / (robot.gear_ratio[i] if kind == "motor" else 1.0)
+    setattr(out, attr, step)
     return out
 
 
@@ -591,9 +596,13 @@ class SensorLimit:
         sigma: the linearised σ of the true τ_ext [% of the step].
         resolution: for an encoder, K Δq of its joint [N·m] (the spring torque one count
             stands for; nan for an accelerometer) and ``resolution_pct`` the same [% of step].
-        bits, bits_needed: the encoder's bits and the fewest that bring σ within
-            :data:`NOISE_BOUND` (re-linearised with them; None: not an encoder, or not within
-            :data:`MAX_EXTRA_BITS` more). sigma_needed: σ [% of the step] with ``bits_needed``.
+        bits, bits_needed: the encoder's bits and the fewest that, on every joint's encoder of
+            that kind, bring σ within :data:`NOISE_BOUND` (re-linearised with them; None: not an
+            encoder, or not within :data:`MAX_EXTRA_BITS` more). sigma_needed: σ [% of the
+            step] with ``bits_needed``. Every joint's, not only the dominant one's: the
+            quantisers of the held joints add little to the linearised σ, but in the
+            simulation of the Talos arm each of them alone left at 17 bits, the others at 18,
+            keeps the step above its bars (2.3-2.5 % overshoot; docs/control.md).
     """
 
     channel: str
@@ -613,8 +622,8 @@ class SensorLimit:
             f"{self.bits} bits)"
         )
         fix = (
-            f"a {self.channel.split(' of ')[0]} of {self.bits_needed} bits would give "
-            f"{self.sigma_needed:.2f} % (linearised)"
+            f"{self.channel.split(' of ')[0]}s of {self.bits_needed} bits on every joint would "
+            f"give {self.sigma_needed:.2f} % (linearised)"
             if self.bits_needed is not None
             else f"no finer encoder within {MAX_EXTRA_BITS} bits brings it there"
         )
@@ -635,9 +644,10 @@ def sensor_limit(
 ) -> SensorLimit:
     """The channel that dominates ``lin``'s sensor-driven σ of τ_ext on ``joint`` (step
     ``step`` [N·m]) and, when it is an encoder, the fewest bits that bring σ within
-    :data:`NOISE_BOUND`: first estimated from the quantisation variance's 4^-bits scaling, then
-    checked by ``relinearise(robot', plant')`` with that encoder on both robots (the estimator's
-    encoder variance changes with it), one bit more at a time."""
+    :data:`NOISE_BOUND` with every joint's encoder of that kind at those bits
+    (:attr:`SensorLimit.bits_needed`): first estimated from the quantisation variance's
+    4^-bits scaling, then checked by ``relinearise(robot', plant')`` with those encoders on both
+    robots (the estimator's encoder variance changes with them), one bit more at a time."""
     var = lin.noise_variances(joint)
     step = abs(step)
     k = int(np.argmax(var))
@@ -659,9 +669,7 @@ def sensor_limit(
     needed, sigma_needed = None, math.nan
     while extra <= MAX_EXTRA_BITS:
         b = bits + extra
-        finer = relinearise(
-            with_encoder_bits(robot, i, kind, b), with_encoder_bits(plant, i, kind, b)
-        )
+        finer = relinearise(with_encoder_bits(robot, kind, b), with_encoder_bits(plant, kind, b))
         sigma_b = 100.0 * finer.noise_rms(joint) / step
         if sigma_b <= NOISE_BOUND * 100.0:
             needed, sigma_needed = b, sigma_b

@@ -1,0 +1,153 @@
+"""Force control on an arm we did not design: the Talos left arm as ``sea-multilink init``
+configures it (tests/data/arms/talos_sea.yaml, docs/control.md "The Talos left arm").
+
+Its torque step misses the bars in the simulation (3.20 % overshoot, 0.21 N·m residual at the
+designed 0.9 ω_link) while the linearised step does not overshoot: what the step response of
+the linearisation leaves out is the sensors. The force joint's 17-bit link encoder on a
+12000 N·m/rad spring resolves K Δq = 0.575 N·m, 11.5 % of the step. These tests check the
+linearised loop's sensor-noise propagation against an independent computation and against
+the simulation, and that the prescription the design derives from it (one more bit) meets the
+bars in the simulation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.linalg import solve_discrete_lyapunov
+
+from sea_multilink.cli import control as cli_control
+from sea_multilink.cli import main as cli_main
+from sea_multilink.control.force import ForceControlSettings
+from sea_multilink.experiments.force_step import force_step_scenario, run_force_step
+from sea_multilink.experiments.loop_analysis import (
+    NOISE_BOUND,
+    PoleDesign,
+    SensorLimit,
+    linearise_force_step,
+    noise_channels,
+    sensor_limit,
+    with_encoder_bits,
+)
+from sea_multilink.experiments.main_job import RR_COMP_MAX_OVERSHOOT
+from sea_multilink.robot import SeaRobot
+
+TALOS = Path(__file__).parent / "data" / "arms" / "talos_sea.yaml"
+#: The poles the design gives the Talos arm (the fastest rung that meets every condition but
+#: the sensor-noise bound, which none meets).
+DESIGNED = ForceControlSettings(poles=(0.9, 0.9, 0.9, 0.9))
+
+
+@pytest.fixture(scope="module")
+def talos() -> SeaRobot:
+    return SeaRobot.from_yaml(TALOS)
+
+
+@pytest.fixture(scope="module")
+def joint(talos: SeaRobot) -> int:
+    return force_step_scenario(talos).joint
+
+
+@pytest.fixture(scope="module")
+def lin17(talos: SeaRobot):  # type: ignore[no-untyped-def]
+    return linearise_force_step(talos, settings=DESIGNED)
+
+
+def _hold_sigma(run) -> float:  # type: ignore[no-untyped-def]
+    """σ [N·m] of the true τ_ext of the force joint over the last 0.5 s of the hold."""
+    sc, log = run.scenario, run.result.log
+    last = (log.t >= sc.t_release - 0.5) & (log.t < sc.t_release)
+    return float(np.std(log.truth.tau_ext[last, sc.joint]))
+
+
+def test_noise_variances_sum_to_the_state_covariance_and_to_a_monte_carlo(lin17, joint):
+    """Σ_i σ_i² w_iᵀ Q w_i (the output Lyapunov equation) equals cᵀ P c with P the state
+    covariance (the state Lyapunov equation), and a simulation of the linear loop driven by
+    white noise of those σ gives the same σ (10 %)."""
+    var = lin17.noise_variances(joint)
+    Wn = lin17.W * lin17.noise_std
+    P = solve_discrete_lyapunov(lin17.A, Wn @ Wn.T)
+    c = lin17.C[joint]
+    assert float(var.sum()) == pytest.approx(float(c @ P @ c), rel=1e-8)
+    rng = np.random.default_rng(0)
+    x = np.zeros(lin17.A.shape[0])
+    y = np.empty(60000)
+    for k in range(y.size):
+        x = lin17.A @ x + Wn @ rng.standard_normal(Wn.shape[1])
+        y[k] = c @ x
+    assert float(np.std(y[2000:])) == pytest.approx(lin17.noise_rms(joint), rel=0.1)
+
+
+def test_the_force_joints_link_encoder_dominates_the_talos_residual(talos, lin17, joint):
+    var = lin17.noise_variances(joint)
+    names = noise_channels(talos)
+    assert names[int(np.argmax(var))] == "link encoder of arm_left_2_joint"
+    assert var.max() / var.sum() > 0.5
+    assert lin17.noise_rms(joint) > NOISE_BOUND * abs(force_step_scenario(talos).step)
+
+
+def test_the_linearised_sensor_residual_agrees_with_the_simulation_on_talos(talos, lin17, joint):
+    """Coulomb friction, which the linearisation leaves out, set to zero in the simulated plant.
+    With a 24-bit link encoder on the force joint the residual is the accelerometers' white
+    noise, the linearisation's own model: within 15 % (measured 0.0041 against 0.0043 N·m).
+    With its 17-bit encoder the quantiser's error is not white (the link crosses few levels at
+    rest): the simulation shows 1.7 times the linearised σ (0.093 against 0.055 N·m)."""
+    fine = with_encoder_bits(talos, "link", 24, [joint])
+    lin24 = linearise_force_step(fine, settings=DESIGNED)
+    run24 = run_force_step(fine, settings=DESIGNED, seed=0, friction_scale=0.0)
+    assert _hold_sigma(run24) == pytest.approx(lin24.noise_rms(joint), rel=0.15)
+    run17 = run_force_step(talos, settings=DESIGNED, seed=0, friction_scale=0.0)
+    ratio = _hold_sigma(run17) / lin17.noise_rms(joint)
+    assert 1.0 < ratio < 2.5
+    assert lin24.noise_rms(joint) < 0.2 * lin17.noise_rms(joint)
+
+
+def test_the_encoder_the_design_prescribes_meets_the_bars_in_the_simulation(talos, lin17, joint):
+    """sensor_limit names the force joint's link encoder and one more bit (18, on every joint's
+    link encoder) as the fewest that bring the linearised σ within the bound; the simulated
+    step with them meets the step's bars (measured: 1.56 % overshoot, 0.57 % error, settling
+    0.22 s), the 17-bit one does not (3.20 %, 0.68 %, 1.96 s), nor 18 bits on the force joint
+    alone, which the linearised σ cannot tell from 18 everywhere (docs/control.md)."""
+    step = force_step_scenario(talos).step
+
+    def relinearise(believed: SeaRobot, sim: SeaRobot):  # type: ignore[no-untyped-def]
+        return linearise_force_step(believed, settings=DESIGNED, plant=sim)
+
+    limit = sensor_limit(lin17, joint, step, relinearise, talos, talos)
+    assert limit.channel == "link encoder of arm_left_2_joint"
+    assert limit.bits == 17 and limit.bits_needed == 18
+    assert limit.resolution == pytest.approx(12000.0 * 2 * np.pi / 2**17)
+    assert limit.sigma > NOISE_BOUND * 100 >= limit.sigma_needed
+    m = run_force_step(with_encoder_bits(talos, "link", 18), settings=DESIGNED, seed=0).metrics
+    assert m.overshoot <= RR_COMP_MAX_OVERSHOOT and m.steady_state_error <= 1.0
+    assert m.settling_time < 0.5
+    # the force joint's alone is not enough in the simulation (measured: 2.68 %, 1.83 s)
+    m1 = run_force_step(
+        with_encoder_bits(talos, "link", 18, [joint]), settings=DESIGNED, seed=0
+    ).metrics
+    assert m1.overshoot > RR_COMP_MAX_OVERSHOOT and m1.settling_time > 1.0
+
+
+def test_a_design_that_no_rung_makes_quiet_says_so_and_names_the_sensor():
+    limit = SensorLimit("link encoder of j2", 0.69, 1.10, 0.575, 11.5, 17, 18, 0.61)
+    design = PoleDesign((0.9,) * 4, ((0.9, -16.5, 0, 0.0, 0.12, 1.10),), quiet=False, limit=limit)
+    text = design.describe(("j2",))
+    assert "WARNING: NO pole location keeps the sensor-driven residual" in text
+    assert "link encoder of j2" in text and "18 bits" in text and "0.575 N·m" in text
+    assert "WARNING" not in dataclasses.replace(design, quiet=True).describe(("j2",))
+
+
+def test_control_exits_1_when_rr_comp_misses_the_bars(monkeypatch, capsys):
+    """A stable, settled step that overshoots by more than the bar fails the command."""
+    metrics = types.SimpleNamespace(
+        overshoot=3.2, steady_state_error=0.68, settling_time=1.96, oscillation=0.2,
+        as_dict=lambda: {},
+    )  # fmt: skip
+    run = types.SimpleNamespace(metrics=metrics)
+    monkeypatch.setattr(cli_control, "_case", lambda *a, **k: ("| row |", run, False, ""))
+    assert cli_main(["control", "paper_rig", "--poles", "1", "1", "1", "1"]) == 1
+    assert "FAILED: rr+comp missed the step's bars: overshoot 3.20 %" in capsys.readouterr().out
