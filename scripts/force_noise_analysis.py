@@ -9,7 +9,8 @@ design K_env, the gravity torque and K Δq of the link encoder; the largest shar
 linearised sensor-driven variance of τ_ext (experiments/loop_analysis.py, ``noise_variances``);
 then one row per variant (the config as is, Coulomb and viscous motor friction off, link encoders
 of more bits on the force joint or on every joint): the linearised step's overshoot and
-sensor-driven σ, and the simulated step's metrics and σ over the last 0.5 s of the hold (seed 0).
+sensor-driven σ, and the simulated step's metrics, σ over the last 0.5 s of the hold and the largest
+motor torque over the run as a share of its joint's limit (seed 0).
 A variant is a linearisation and a simulation (~20 s each on a 6-joint arm).
 """
 
@@ -69,9 +70,10 @@ def main() -> None:
         ("24-bit link encoder on the force joint, friction off",
          with_encoder_bits(robot, "link", 24, [j]), 0.0),
     ]  # fmt: skip
-    print("| variant | lin. overshoot [%] | lin. σ [N·m] | sim. overshoot [%] | settling 2% [s] | "
-          "steady-state err [%] | residual osc. [N·m] | sim. σ [N·m] |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|")
+    print("| variant | lin. overshoot [%] | lin. σ [N·m] | sim. overshoot [%] | settling 2% [s] "
+          "| steady-state err [%] | residual osc. [N·m] | sim. σ [N·m] "
+          "| max ‖τ_m‖ / limit |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|")
     for label, r, friction in variants:
         lv = linearise_force_step(r, settings=settings, friction_scale=friction)
         run = run_force_step(r, settings=settings, seed=0, friction_scale=friction)
@@ -79,9 +81,11 @@ def main() -> None:
         assert log.truth is not None
         last = (log.t >= sc.t_release - 0.5) & (log.t < sc.t_release)
         sim_sigma = float(np.std(log.truth.tau_ext[last, j]))
+        use = np.abs(run.result.tau_m_applied).max(axis=0) / r.torque_limit
         print(f"| {label} | {lv.step_overshoot(j):.2f} | {lv.noise_rms(j):.4f} | "
               f"{m.overshoot:.2f} | {m.settling_time:.3f} | {m.steady_state_error:.2f} | "
-              f"{m.oscillation:.4f} | {sim_sigma:.4f} |", flush=True)  # fmt: skip
+              f"{m.oscillation:.4f} | {sim_sigma:.4f} | {use.max():.2f} "
+              f"({r.joint_names[int(np.argmax(use))]}) |", flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":
