@@ -151,3 +151,44 @@ def test_control_exits_1_when_rr_comp_misses_the_bars(monkeypatch, capsys):
     monkeypatch.setattr(cli_control, "_case", lambda *a, **k: ("| row |", run, False, ""))
     assert cli_main(["control", "paper_rig", "--poles", "1", "1", "1", "1"]) == 1
     assert "FAILED: rr+comp missed the step's bars: overshoot 3.20 %" in capsys.readouterr().out
+
+
+def test_the_design_prefers_a_quiet_rung_and_otherwise_says_which_sensor(monkeypatch):
+    """design_poles' decision with stub linearisations (the real ones are above): a rung that
+    meets every condition but the noise bound is passed over for a slower quiet one; when no
+    rung is quiet, the fastest that meets the rest is kept, not quiet, with the SensorLimit of
+    that rung."""
+    from sea_multilink.experiments import loop_analysis as la
+
+    robot = SeaRobot.from_yaml("paper_rig")
+    step = abs(force_step_scenario(robot).step)
+
+    def stub(sigmas):  # type: ignore[no-untyped-def]
+        def linearise(robot, *, settings, env_scale=1.0, **kw):  # type: ignore[no-untyped-def]
+            p = settings.poles[0]
+            return types.SimpleNamespace(
+                dominant_pole=complex(-10.0, 0.0), dominant_joint=0,
+                step_overshoot=lambda j: 0.0,
+                noise_rms=lambda j, p=p: sigmas.get(p, 0.001) * step,
+            )  # fmt: skip
+
+        return linearise
+
+    monkeypatch.setattr(la, "linearise_force_step", stub({1.0: 0.02, 0.9: 0.005}))
+    design = la.design_poles(robot)
+    assert design.poles == (0.9,) * 4 and design.quiet and design.limit is None
+    assert [t[0] for t in design.tried] == [1.0, 0.9]
+    assert design.tried[0][5] == pytest.approx(2.0)
+
+    seen = {}
+
+    def limit(lin, joint, step_, relinearise, believed, plant):  # type: ignore[no-untyped-def]
+        seen["sigma"] = lin.noise_rms(joint) / step_
+        return SensorLimit("link encoder of joint", 1.0, 2.0, 0.1, 2.0, 16, 17, 0.5)
+
+    monkeypatch.setattr(la, "sensor_limit", limit)
+    monkeypatch.setattr(la, "linearise_force_step", stub(dict.fromkeys(la.POLE_LADDER, 0.02)))
+    design = la.design_poles(robot)
+    assert design.poles == (1.0,) * 4 and design.robust and not design.quiet
+    assert design.limit is not None and seen["sigma"] == pytest.approx(0.02)
+    assert len(design.tried) == len(la.POLE_LADDER)
