@@ -30,6 +30,12 @@ The closed-loop transition matrix A acts on [q, q̇, θ, θ̇ (4n), acceleromete
 spectral radius is < 1.
 Poles are reported as s = ln(z)/Ts [rad/s]; the dominant one (largest |z|) says which joint
 and which state carry it (its eigenvector's largest plant entries).
+
+The sensors' errors enter as inputs of the same loop (``W``, ``noise_std``): the encoders'
+quantisation as white noise of step/√12, the accelerometers' noise and resolution; the
+stationary σ of the true τ_ext they drive (:meth:`LoopLinearisation.noise_rms`) is what
+:func:`design_poles` bounds (:data:`NOISE_BOUND`), and :func:`sensor_limit` names the sensor
+that sets it (docs/control.md, "The Talos left arm").
 """
 
 from __future__ import annotations
