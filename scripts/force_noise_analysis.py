@@ -5,7 +5,8 @@
 
 CONFIG (default tests/data/arms/talos_sea.yaml) at four equal poles POLE (default 0.9, the Talos
 design). Prints, per joint at the operating pose of the torque step: K, M_jj, ω_link Ts, the
-design K_env, the gravity torque and K Δq of the link encoder; the largest shares of the
+design K_env, the gravity torque and K Δq of the link encoder; the linearised loop's slowest
+poles with the joint and state that carry them; the largest shares of the
 linearised sensor-driven variance of τ_ext (experiments/loop_analysis.py, ``noise_variances``);
 then one row per variant (the config as is, Coulomb and viscous motor friction off, link encoders
 of more bits on the force joint or on every joint): the linearised step's overshoot and
@@ -53,6 +54,17 @@ def main() -> None:
         print(f"| {name} | {robot.K[i]:g} | {M[i, i]:.4g} | {wl_Ts:.3f} | {sc.K_env[i]:.4g} "
               f"| {g[i]:+.3f} | {res:.4f} | {bits} |")  # fmt: skip
     lin = linearise_force_step(robot, settings=settings)
+    z, V = np.linalg.eig(lin.A)
+    slow = [k for k in np.argsort(-np.abs(z)) if z[k].imag >= 0][:6]
+    cells = []
+    for k in slow:
+        s = np.log(complex(z[k])) / Ts
+        v = np.abs(V[: 4 * robot.n, k]).reshape(4, robot.n) * np.array([1, Ts, 1, Ts])[:, None]
+        state, jj = np.unravel_index(int(np.argmax(v)), v.shape)
+        cells.append(f"{s.real:.1f}{s.imag:+.1f}j ({robot.joint_names[jj]}, "
+                     f"{('q', 'dq', 'theta', 'dtheta')[state]})")  # fmt: skip
+    print("linearised loop, slowest poles s [rad/s] (joint, state of their eigenvector): "
+          + ", ".join(cells))  # fmt: skip
     var = lin.noise_variances(j)
     names = noise_channels(robot)
     print(f"linearised sensor-driven σ(τ_ext) = {np.sqrt(var.sum()):.4f} N·m; largest shares: "
