@@ -23,7 +23,11 @@ from scipy.linalg import solve_discrete_lyapunov
 from sea_multilink.cli import control as cli_control
 from sea_multilink.cli import main as cli_main
 from sea_multilink.control.force import ForceControlSettings
-from sea_multilink.experiments.force_step import force_step_scenario, run_force_step
+from sea_multilink.experiments.force_step import (
+    RR_COMP_MAX_OVERSHOOT,
+    force_step_scenario,
+    run_force_step,
+)
 from sea_multilink.experiments.loop_analysis import (
     NOISE_BOUND,
     PoleDesign,
@@ -33,7 +37,6 @@ from sea_multilink.experiments.loop_analysis import (
     sensor_limit,
     with_encoder_bits,
 )
-from sea_multilink.experiments.main_job import RR_COMP_MAX_OVERSHOOT
 from sea_multilink.robot import SeaRobot
 
 TALOS = Path(__file__).parent / "data" / "arms" / "talos_sea.yaml"
@@ -192,3 +195,26 @@ def test_the_design_prefers_a_quiet_rung_and_otherwise_says_which_sensor(monkeyp
     assert design.poles == (1.0,) * 4 and design.robust and not design.quiet
     assert design.limit is not None and seen["sigma"] == pytest.approx(0.02)
     assert len(design.tried) == len(la.POLE_LADDER)
+
+
+def test_run_names_the_sensor_limit_instead_of_slower_poles(monkeypatch, tmp_path):
+    """The main job's failure line: with a design whose residual a sensor sets, it says the
+    sensors limit it (with the design's SensorLimit) instead of advising slower poles."""
+    from sea_multilink.experiments import main_job
+
+    limit = SensorLimit("link encoder of joint", 0.69, 1.10, 0.575, 11.5, 17, 18, 0.61)
+    design = PoleDesign((0.9,) * 4, ((0.9, -16.5, 0, 0.0, 0.12, 1.10),), quiet=False, limit=limit)
+    metrics = types.SimpleNamespace(
+        overshoot=3.2, steady_state_error=0.68, settling_time=1.96, oscillation=0.2
+    )
+    runs = {k: types.SimpleNamespace(metrics=metrics) for k in ("pd", "rr", "rr+comp")}
+    monkeypatch.setattr(main_job, "design_poles", lambda *a, **k: design)
+    monkeypatch.setattr(main_job, "compare_controllers", lambda *a, **k: runs)
+    monkeypatch.setattr(main_job, "force_step_series", lambda runs: ())
+    monkeypatch.setattr(main_job, "plot_force_steps", lambda *a: None)
+    monkeypatch.setattr(main_job, "save_figure", lambda *a, **k: [])
+    failures: list[str] = []
+    main_job.run_control(SeaRobot.from_yaml("paper_rig"), tmp_path, failures=failures)
+    assert len(failures) == 1
+    assert "The sensors limit it, not the poles" in failures[0] and "18 bits" in failures[0]
+    assert "try slower poles" not in failures[0]

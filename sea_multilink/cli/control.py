@@ -32,6 +32,8 @@ from sea_multilink.experiments.contact_force_step import (
     run_contact_force_step,
 )
 from sea_multilink.experiments.force_step import (
+    RR_COMP_MAX_OVERSHOOT,
+    RR_COMP_MAX_STEADY_STATE_ERROR,
     ForceStepRun,
     compare_controllers,
     force_step_series,
@@ -44,10 +46,6 @@ from sea_multilink.experiments.loop_analysis import (
     design_poles,
     linearise_contact_force_step,
     linearise_force_step,
-)
-from sea_multilink.experiments.main_job import (
-    RR_COMP_MAX_OVERSHOOT,
-    RR_COMP_MAX_STEADY_STATE_ERROR,
 )
 from sea_multilink.log import write_log
 from sea_multilink.robot import SeaRobot

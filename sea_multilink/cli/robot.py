@@ -67,7 +67,10 @@ def cmd_check(args: argparse.Namespace) -> int:
     for i, name in enumerate(robot.joint_names):
         print(
             f"  {name}: K={robot.K[i]:g} N·m/rad J_m={robot.J_m[i]:g} kg·m² f_v={robot.f_v[i]:g} "
-            f"f_c={robot.f_c[i]:g} C_link={robot.C_link[i]:g} gear={robot.gear_ratio[i]:g}"
+            f"f_c={robot.f_c[i]:g} C_link={robot.C_link[i]:g} gear={robot.gear_ratio[i]:g}; "
+            f"one link-encoder count stands for {robot.K[i] * robot.link_encoder_step[i]:.3g} "
+            "N·m of spring torque (K Δq; a force loop on this joint is quantised at about "
+            "that level: docs/control.md, 'The Talos left arm')"
         )
     return 0
 

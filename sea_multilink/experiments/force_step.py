@@ -325,6 +325,11 @@ def run_force_step(
     return ForceStepRun(result, step_metrics(result, sc), sc, controller, info)
 
 
+#: The force step with rr+comp passes at these bounds (the paper's rig: section 6.3); the
+#: main job and ``control`` both hold every robot to them.
+RR_COMP_MAX_OVERSHOOT = 2.0  # [%]
+RR_COMP_MAX_STEADY_STATE_ERROR = 1.0  # [%]
+
 #: A simulated step counts as unstable when its residual oscillation (half peak-to-peak over
 #: the last 0.5 s of the hold) exceeds this fraction of the step: a growing or limit-cycling
 #: loop; friction's stick-slip on a stable loop stays below it (the rig's plain PD: 3.8 %).

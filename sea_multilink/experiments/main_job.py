@@ -35,7 +35,12 @@ from sea_multilink.estimation.estimates_file import write_estimates
 from sea_multilink.estimation.estimator import EstimateSeries, EstimatorSettings, estimate_log
 from sea_multilink.estimation.metrics import evaluate, format_table
 from sea_multilink.estimation.tuning import with_matched_observers
-from sea_multilink.experiments.force_step import compare_controllers, force_step_series
+from sea_multilink.experiments.force_step import (
+    RR_COMP_MAX_OVERSHOOT,
+    RR_COMP_MAX_STEADY_STATE_ERROR,
+    compare_controllers,
+    force_step_series,
+)
 from sea_multilink.experiments.identification_runs import run_excitation, run_stiffness
 from sea_multilink.experiments.loop_analysis import design_poles
 from sea_multilink.experiments.scenarios import (
@@ -84,10 +89,6 @@ class MainJobResult:
     #: Results that missed their bounds or were left out, each with what to do about it.
     failures: list[str] = field(default_factory=list)
 
-
-#: The force step with rr+comp passes at these bounds (the paper's rig: section 6.3).
-RR_COMP_MAX_OVERSHOOT = 2.0  # [%]
-RR_COMP_MAX_STEADY_STATE_ERROR = 1.0  # [%]
 
 #: Footnotes of the control table: what the figures that look like failures mean.
 CONTROL_NOTES = (
@@ -232,6 +233,7 @@ def run_control(
     design_line = (
         f"poles {list(settings['poles'])} × ω_link (as given)" if "poles" in settings else ""
     )
+    limit = None  # the design's SensorLimit: a residual no pole location fixes
     try:
         if "poles" not in settings:  # designed on the linearised sampled loop, as `control`
             fields = {f.name for f in dataclasses.fields(ForceControlSettings)}
@@ -241,6 +243,7 @@ def run_control(
             if design.poles is None:
                 raise InputError(f"{design_line}; give --poles to force one")
             settings["poles"] = design.poles
+            limit = design.limit
         runs = compare_controllers(robot, seed=seed, plant=plant, **settings)
     except SeaError as e:
         text = f"force control: not run: {e}"
@@ -265,13 +268,19 @@ def run_control(
             and m.steady_state_error <= RR_COMP_MAX_STEADY_STATE_ERROR
             and np.isfinite(m.settling_time)
         ):
+            why = (
+                f"The sensors limit it, not the poles: {limit.describe()} (docs/control.md, "
+                "'The Talos left arm')"
+                if limit is not None
+                else f"The loop is unstable or poorly damped at poles {list(settings['poles'])} "
+                "on this robot: `sea-multilink control ROBOT` prints the pole design; try "
+                "slower poles with `sea-multilink run ROBOT --poles P P P P` (docs/control.md)"
+            )
             failures.append(
                 f"force control: rr+comp missed its bounds: overshoot {m.overshoot:.1f} % (max "
                 f"{RR_COMP_MAX_OVERSHOOT:g}), steady-state error {m.steady_state_error:.1f} % "
                 f"(max {RR_COMP_MAX_STEADY_STATE_ERROR:g}), settling {m.settling_time:.3g} s. "
-                f"The loop is unstable or poorly damped at poles {list(settings['poles'])} on "
-                "this robot: `sea-multilink control ROBOT` prints the pole design; try slower "
-                "poles with `sea-multilink run ROBOT --poles P P P P` (docs/control.md)"
+                + why
             )
     atomic_write_text(run_dir / "control.txt", text + "\n")
     return text
