@@ -226,6 +226,56 @@ def test_frame_id_selects_the_sensor(tmp_path, robot, short_log):
     assert {s.topic: s for s in res.report.streams}["/imu"].skipped == len(other)
 
 
+def _imu_changed(msgs: list[Message], change: Any) -> list[Message]:
+    return [
+        Message(m.topic, m.msgtype, m.log_time, change(copy.deepcopy(m.fields)))
+        if m.topic == "/imu"
+        else m
+        for m in msgs
+    ]
+
+
+def test_imu_with_another_frame_id_names_the_frame_ids_it_has(tmp_path, robot, short_log):
+    """The IMU driver publishes frame_id 'imu_link' where the mapping says 'acc': the error
+    names the mapping key, the value and the frame_ids the topic does carry."""
+
+    def rename(f: dict[str, Any]) -> dict[str, Any]:
+        f["header"]["frame_id"] = "imu_link"
+        return f
+
+    rec = record(tmp_path, _imu_changed(rig_messages(short_log), rename))
+    with pytest.raises(RecordingError) as e:
+        import_recording(rec, robot, MAP_FILE)
+    msg = str(e.value)
+    assert "acc.acc (topic '/imu', 0 samples in all)" in msg
+    assert f"frame_id 'acc' (mapping key 'accelerometers.acc.frame_id' in {MAP_FILE})" in msg
+    assert "the frame_ids on the topic: 'imu_link' (600 messages)" in msg
+
+
+def test_imu_stamped_by_another_clock_says_so(tmp_path, robot, short_log):
+    """The IMU's header stamps count from its boot (0.12 s) while the encoders carry wall-clock
+    stamps: the error gives both ranges and the way out (stamp: log)."""
+
+    def boot_clock(f: dict[str, Any]) -> dict[str, Any]:
+        f["header"]["stamp"]["sec"] -= 1_765_000_000
+        return f
+
+    rec = record(tmp_path, _imu_changed(rig_messages(short_log), boot_clock))
+    with pytest.raises(RecordingError) as e:
+        import_recording(rec, robot, MAP_FILE)
+    msg = str(e.value)
+    assert "acc.acc (topic '/imu', 600 samples in all): every stamp (stamp: header" in msg
+    assert "they run from 0.123456789 to 1.321456789 s, the log from 1765000000.123456789" in msg
+    assert "needs stamp: log" in msg
+    # and the way out works: the receive times put the samples on their ticks
+    mapping = copy.deepcopy(MAP)
+    mapping["accelerometers"]["acc"]["stamp"] = "log"
+    path = tmp_path / "map_log.yaml"
+    path.write_text(yaml.safe_dump(mapping))
+    res = import_recording(rec, robot, path)
+    np.testing.assert_allclose(res.log.acc, short_log.acc, rtol=1e-14, atol=1e-14)
+
+
 # ---------------------------------------------------------------------------- mappings
 def mapping_with(tmp_path: Path, change: Any) -> Path:
     data = copy.deepcopy(MAP)

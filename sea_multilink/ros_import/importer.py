@@ -15,14 +15,20 @@ from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
 from sea_multilink.ros_import.grid import (
     ColumnStats,
+    Grid,
     StreamStats,
     grid_phase,
     place,
     span,
     stream_stats,
 )
-from sea_multilink.ros_import.mapping import ImportMapping, load_mapping, resolve_channels
-from sea_multilink.ros_import.recording import read_channels
+from sea_multilink.ros_import.mapping import (
+    Channel,
+    ImportMapping,
+    load_mapping,
+    resolve_channels,
+)
+from sea_multilink.ros_import.recording import StreamSamples, read_channels
 
 __all__ = ["ImportReport", "ImportResult", "import_recording"]
 
@@ -175,15 +181,16 @@ def import_recording(
             f"'{robot.config.name}'): record them every tick, or pass hold=True (--hold) to "
             "repeat the previous value in such ticks (counted)"
         )
-    empty = [c for c in stats if c.ticks == 0]
+    empty = [
+        _why_empty(ch, st, streams[ch.stream], grid, m.path)
+        for ch, st in zip(channels, stats, strict=True)
+        if st.ticks == 0
+    ]
     if empty:
         raise RecordingError(
-            "no sample in the log's span for "
-            + ", ".join(
-                f"{c.column} (topic '{c.topic}', {c.samples} samples in all)" for c in empty
-            )
+            "no sample in the log's span for " + "; ".join(empty)
             + "; check the topic, frame_id and stamp in the mapping"
-        )
+        )  # fmt: skip
     J, S = robot.n, len(robot.sensor_names)
     q, theta, tau_m = (np.empty((N, J)) for _ in range(3))
     acc = np.full((N, S, 3), np.nan)
@@ -229,3 +236,36 @@ def import_recording(
         columns=tuple(stats),
     )  # fmt: skip
     return ImportResult(log, report)
+
+
+def _stamp_s(ns: int) -> str:
+    return f"{ns // 10**9}.{ns % 10**9:09d}"
+
+
+def _why_empty(
+    ch: Channel, st: ColumnStats, s: StreamSamples, grid: Grid, mapping_file: Path | None
+) -> str:
+    """Why a mapped sensor has no sample in the log's span, with the values that show it: the
+    frame_ids the topic does carry, or its stamps' range against the log's (another clock)."""
+    what = f"{ch.column} (topic '{ch.topic}', {st.samples} samples in all"
+    where = (
+        f"mapping key '{ch.key}.%s' in {mapping_file}"
+        if mapping_file
+        else f"mapping key '{ch.key}.%s'"
+    )
+    if st.samples == 0 and ch.frame_id is not None and s.other_frame_ids:
+        seen = ", ".join(f"'{f}' ({n} messages)" for f, n in sorted(s.other_frame_ids.items()))
+        return (
+            f"{what}): frame_id '{ch.frame_id}' ({where % 'frame_id'}) is on none of its "
+            f"messages; the frame_ids on the topic: {seen}"
+        )
+    if st.samples and st.outside == st.samples:
+        end_ns = grid.start_stamp_ns + round((grid.n_ticks - 1) * grid.Ts_ns)
+        return (
+            f"{what}): every stamp (stamp: {ch.stamp}, {where % 'stamp'}) lies outside the "
+            f"log's span: they run from {_stamp_s(int(s.stamps.min()))} to "
+            f"{_stamp_s(int(s.stamps.max()))} s, the log from {_stamp_s(grid.start_stamp_ns)} to "
+            f"{_stamp_s(end_ns)} s; a sensor whose header stamps use another clock than the "
+            "encoders' (its boot time, not the wall clock) needs stamp: log or a synchronised clock"
+        )
+    return f"{what})"

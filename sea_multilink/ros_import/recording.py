@@ -53,6 +53,8 @@ class StreamSamples:
             NaN where the message lacked the element (``missing``) or held a non-finite number.
         missing: per column, messages without the element (JointState name, array index).
         skipped: messages of the topic with another frame_id.
+        other_frame_ids: those messages' frame_ids, with their counts (to name them when no
+            message matched).
     """
 
     topic: str
@@ -63,6 +65,7 @@ class StreamSamples:
     values: dict[str, np.ndarray]
     missing: dict[str, int] = field(default_factory=dict)
     skipped: int = 0
+    other_frame_ids: dict[str, int] = field(default_factory=dict)
 
 
 def _rosbags() -> Any:
@@ -296,9 +299,11 @@ def _read(
     stamps: dict[Any, list[int]] = {}
     raw: dict[str, list[Any]] = {ch.column: [] for ch in channels}
     skipped: dict[Any, int] = {}
+    other_frame_ids: dict[Any, dict[str, int]] = {}
     for ch in channels:
         stamps.setdefault(ch.stream, [])
         skipped.setdefault(ch.stream, 0)
+        other_frame_ids.setdefault(ch.stream, {})
     wanted = [c for t in by_topic for c in conns[t]]
     total = sum(c.msgcount for c in wanted)
     for done, (conn, log_time, data) in enumerate(reader.messages(connections=wanted)):
@@ -316,6 +321,8 @@ def _read(
             if ch.frame_id is not None and header.frame_id != ch.frame_id:
                 if key not in seen:
                     skipped[key] += 1
+                    others = other_frame_ids[key]
+                    others[header.frame_id] = others.get(header.frame_id, 0) + 1
                     seen.add(key)
                 continue
             if key not in seen:
@@ -343,6 +350,7 @@ def _read(
                 stamps=np.asarray(stamps[key], dtype=np.int64),
                 values={},
                 skipped=skipped[key],
+                other_frame_ids=other_frame_ids[key],
             )
         s = streams[key]
         vals = raw[ch.column]
