@@ -68,6 +68,44 @@ class StreamSamples:
     other_frame_ids: dict[str, int] = field(default_factory=dict)
 
 
+class _StreamBuffer:
+    """The samples of one stream while a recording is read: stamps [ns] and per column its
+    values (NaN where the message lacked the element), in preallocated arrays."""
+
+    def __init__(self, capacity: int) -> None:
+        self.n = 0
+        self.stamps = np.empty(max(capacity, 1), dtype=np.int64)
+        self.values: dict[str, np.ndarray] = {}
+        self.missing: dict[str, int] = {}
+        self.skipped = 0
+        self.other_frame_ids: dict[str, int] = {}
+
+    def add(self, ch: Channel) -> None:
+        width = (3,) if ch.kind in ("acc", "gyro") else ()
+        self.values[ch.column] = np.full((self.stamps.size, *width), np.nan)
+        self.missing[ch.column] = 0
+
+    def skip(self, frame_id: str) -> None:
+        self.skipped += 1
+        self.other_frame_ids[frame_id] = self.other_frame_ids.get(frame_id, 0) + 1
+
+    def row(self, stamp_ns: int) -> int:
+        """A new sample at ``stamp_ns``: its row (the arrays double when full)."""
+        if self.n == self.stamps.size:
+            self.stamps = np.concatenate((self.stamps, np.empty_like(self.stamps)))
+            for c, a in self.values.items():
+                self.values[c] = np.concatenate((a, np.full_like(a, np.nan)))
+        self.stamps[self.n] = stamp_ns
+        self.n += 1
+        return self.n - 1
+
+    def put(self, column: str, row: int, value: Any) -> None:
+        if value is None:
+            self.missing[column] += 1
+        else:
+            self.values[column][row] = value
+
+
 def _rosbags() -> Any:
     try:
         from rosbags.highlevel import AnyReader
@@ -295,15 +333,13 @@ def _read(
         get = _extractor(ch, msgtype, fielddefs, Nodetype, mapping_file)
         by_topic.setdefault(ch.topic, []).append((ch, get))
 
-    # per stream: stamps and per-column raw values, appended message by message
-    stamps: dict[Any, list[int]] = {}
-    raw: dict[str, list[Any]] = {ch.column: [] for ch in channels}
-    skipped: dict[Any, int] = {}
-    other_frame_ids: dict[Any, dict[str, int]] = {}
+    # Per stream its stamps and per column its values, in float64 arrays sized by the topic's
+    # message count (grown if a recording holds more): an hour-long bag is millions of
+    # messages, which Python lists of floats and tuples would hold at ~4-18x the memory.
+    cap = {ch.stream: sum(c.msgcount for c in conns[ch.topic]) for ch in channels}
+    bufs: dict[Any, _StreamBuffer] = {}
     for ch in channels:
-        stamps.setdefault(ch.stream, [])
-        skipped.setdefault(ch.stream, 0)
-        other_frame_ids.setdefault(ch.stream, {})
+        bufs.setdefault(ch.stream, _StreamBuffer(cap[ch.stream])).add(ch)
     wanted = [c for t in by_topic for c in conns[t]]
     total = sum(c.msgcount for c in wanted)
     for done, (conn, log_time, data) in enumerate(reader.messages(connections=wanted)):
@@ -315,23 +351,22 @@ def _read(
                 f"deserialised: {e}"
             ) from None
         header: Any = getattr(msg, "header", None)
-        seen: set[Any] = set()
+        rows: dict[Any, int] = {}
         for ch, get in by_topic[conn.topic]:
             key = ch.stream
+            buf = bufs[key]
             if ch.frame_id is not None and header.frame_id != ch.frame_id:
-                if key not in seen:
-                    skipped[key] += 1
-                    others = other_frame_ids[key]
-                    others[header.frame_id] = others.get(header.frame_id, 0) + 1
-                    seen.add(key)
+                if key not in rows:
+                    buf.skip(header.frame_id)
+                    rows[key] = -1
                 continue
-            if key not in seen:
-                seen.add(key)
-                if ch.stamp == "header":
-                    stamps[key].append(header.stamp.sec * 1_000_000_000 + header.stamp.nanosec)
-                else:
-                    stamps[key].append(int(log_time))
-            raw[ch.column].append(get(msg))
+            if key not in rows:
+                rows[key] = buf.row(
+                    header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+                    if ch.stamp == "header"
+                    else int(log_time)
+                )
+            buf.put(ch.column, rows[key], get(msg))
         if progress is not None and done % 4096 == 0:
             progress(done, total)
     if progress is not None:
@@ -340,25 +375,22 @@ def _read(
     streams: dict[tuple[str, str | None, str], StreamSamples] = {}
     for ch in channels:
         key = ch.stream
+        buf = bufs[key]
         if key not in streams:
-            msgtype = info["topics"][ch.topic]["type"]
             streams[key] = StreamSamples(
                 topic=ch.topic,
                 frame_id=ch.frame_id,
                 stamp=ch.stamp,
-                msgtype=msgtype,
-                stamps=np.asarray(stamps[key], dtype=np.int64),
+                msgtype=info["topics"][ch.topic]["type"],
+                stamps=buf.stamps[: buf.n].copy(),
                 values={},
-                skipped=skipped[key],
-                other_frame_ids=other_frame_ids[key],
+                skipped=buf.skipped,
+                other_frame_ids=buf.other_frame_ids,
             )
         s = streams[key]
-        vals = raw[ch.column]
-        n_missing = sum(v is None for v in vals)
-        width = 3 if ch.kind in ("acc", "gyro") else None
-        nan = (np.nan,) * 3 if width else np.nan
-        arr = np.array([nan if v is None else v for v in vals], dtype=np.float64)
-        arr = arr.reshape(len(vals), 3) if width else arr.reshape(len(vals))
-        s.values[ch.column] = arr * ch.factor + ch.offset
-        s.missing[ch.column] = n_missing
+        arr = buf.values.pop(ch.column)[: buf.n]
+        arr *= ch.factor
+        arr += ch.offset
+        s.values[ch.column] = arr
+        s.missing[ch.column] = buf.missing[ch.column]
     return streams, info
