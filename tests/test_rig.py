@@ -240,6 +240,35 @@ def test_every_experiment_runs_through_the_cli(
     assert read_log(out, SeaRobot.from_yaml("paper_rig")).n_ticks == 150
 
 
+def test_a_run_never_replaces_an_earlier_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The same `rig run` twice: the second refuses (exit 2) and leaves the first run's files
+    as they were; so does a partial log an interrupted run left; --force replaces on purpose."""
+    out = tmp_path / "run.csv"
+    cmd = ["rig", "run", "paper_rig", "--driver", "sim", "--experiment", "force-step",
+           "--out", str(out), "--fast", "--duration", "0.1"]  # fmt: skip
+    assert main(cmd) == 0
+    before = {f: f.read_bytes() for f in tmp_path.iterdir()}
+    assert len(before) == 5  # log, its metadata, timing, estimates and their metadata
+    capsys.readouterr()
+    assert main(cmd) == 2
+    err = capsys.readouterr().err
+    assert f"{out}: a rig run never replaces the files of an earlier one" in err
+    assert f"{out}, {out.with_suffix('.meta.json')}" in err and "--force" in err
+    assert {f: f.read_bytes() for f in tmp_path.iterdir()} == before
+
+    crashed = tmp_path / "crashed.csv"
+    partial = partial_path(crashed)
+    partial.write_text("t,q.joint\n0.0,0.1\n")
+    assert main([*cmd[:-4], str(crashed), *cmd[-3:]]) == 2
+    assert f"{partial} is what an interrupted run left" in capsys.readouterr().err
+    assert partial.read_text() == "t,q.joint\n0.0,0.1\n" and not crashed.exists()
+
+    assert main([*cmd, "--force"]) == 0
+    assert read_log(out, SeaRobot.from_yaml("paper_rig")).n_ticks == 50
+
+
 class ScriptedDriver:
     """Replays measurements (one per read), records every command."""
 

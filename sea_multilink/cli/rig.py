@@ -16,10 +16,17 @@ from __future__ import annotations
 import argparse
 import sys
 
+from sea_multilink.cli.guards import check_outputs
 from sea_multilink.errors import InputError
 from sea_multilink.experiments.plans import EXPERIMENTS, plan
 from sea_multilink.rig.driver import DeviceDescription, Driver
-from sea_multilink.rig.runner import COMPLETED, RunnerSettings, run_experiment
+from sea_multilink.rig.runner import (
+    COMPLETED,
+    RunnerSettings,
+    refuse_earlier_run,
+    run_experiment,
+    run_files,
+)
 from sea_multilink.rig.sim_driver import SimDriver
 from sea_multilink.rig.sim_server import SimServer
 from sea_multilink.rig.timing import realtime_setup
@@ -36,6 +43,10 @@ def _cpus(text: str) -> frozenset[int]:
 
 def cmd_rig_run(args: argparse.Namespace) -> int:
     robot = SeaRobot.from_yaml(args.config)  # the controller's and estimator's model: calibrated
+    # before the device is touched: the files can be written and replace no input, no earlier run
+    check_outputs([("--out", f) for f in run_files(args.out)], [robot.config.path, robot.urdf_path])
+    if not args.force:
+        refuse_earlier_run(args.out)
     experiment = plan(robot, args.experiment)
     driver: Driver
     if args.driver == "sim":
@@ -54,6 +65,7 @@ def cmd_rig_run(args: argparse.Namespace) -> int:
         torque_limit=tuple(args.torque_limit) if args.torque_limit else None,
         estimator=not args.no_estimator,
         max_duration=args.duration,
+        replace=args.force,
     )
     if not experiment.contacts:
         print(f"{args.experiment}: runs without the plates (remove them on a real rig)")
@@ -128,6 +140,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     run.add_argument("--bind", default=None, help="local HOST:PORT (default 127.0.0.1:any)")
     run.add_argument("--seed", type=int, default=None, help="noise seed (--driver sim)")
     run.add_argument("--no-estimator", action="store_true", help="controller only")
+    run.add_argument(
+        "--force", action="store_true", help="replace the files of an earlier run at --out"
+    )
     run.set_defaults(func=cmd_rig_run)
 
     sim = sub.add_parser("rig-sim", help="serve the simulator over the rig's UDP protocol")

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from sea_multilink.errors import InputError
+from sea_multilink.errors import InputError, OutputError
 from sea_multilink.estimation.estimates_file import write_estimates
 from sea_multilink.estimation.estimator import (
     ONLINE_FIELDS,
@@ -42,10 +42,10 @@ from sea_multilink.estimation.estimator import (
     offline_fields,
 )
 from sea_multilink.experiments.plans import ExperimentPlan
-from sea_multilink.log import columns_for, write_meta
+from sea_multilink.log import columns_for, meta_path, write_meta
 from sea_multilink.rig.driver import DeviceDescription, Driver
 from sea_multilink.rig.safety import SafetyGuard, SafetyLimits
-from sea_multilink.rig.stream_log import StreamingCsv
+from sea_multilink.rig.stream_log import StreamingCsv, partial_path
 from sea_multilink.rig.timing import TIMING_COLUMNS, DeadlineClock, realtime_setup, timing_summary
 from sea_multilink.robot import SeaRobot
 
@@ -70,6 +70,9 @@ class RunnerSettings:
         gc_off: no garbage collection during the loop (a collection costs milliseconds).
         max_duration: stop (completed) after this long [s] if the experiment is longer
             (trying a setup, tests); None: the experiment's duration.
+        replace: replace the files of an earlier run at the same ``out`` (False: refuse
+            them; a run on hardware cannot be repeated, and a partial file is all that an
+            interrupted one left).
     """
 
     realtime: bool = True
@@ -82,6 +85,7 @@ class RunnerSettings:
     estimator: bool = True
     gc_off: bool = True
     max_duration: float | None = None
+    replace: bool = False
 
 
 @dataclass(frozen=True)
@@ -107,6 +111,34 @@ def side_path(out: str | Path, kind: str) -> Path:
     """``run.csv`` -> ``run.<kind>.csv`` (timing, estimates)."""
     p = Path(out)
     return p.with_name(f"{p.stem}.{kind}.csv")
+
+
+def run_files(out: str | Path) -> list[Path]:
+    """Every file a run at ``out`` writes: the log, the timing and estimates files, their
+    metadata, and the partial files the log and the timing are streamed to."""
+    p = Path(out)
+    timing, estimates = side_path(p, "timing"), side_path(p, "estimates")
+    return [p, partial_path(p), meta_path(p), timing, partial_path(timing), estimates,
+            meta_path(estimates)]  # fmt: skip
+
+
+def refuse_earlier_run(out: str | Path) -> None:
+    """OutputError if a run's files at ``out`` exist (before a new run would replace them)."""
+    found = [f for f in run_files(out) if f.exists()]
+    if not found:
+        return
+    partial = [f for f in found if f.name.endswith(".partial.csv")]
+    raise OutputError(
+        f"{out}: a rig run never replaces the files of an earlier one, and these exist: "
+        + ", ".join(map(str, found))
+        + (
+            f"; {partial[0]} is what an interrupted run left (read_log(path, robot, "
+            "ts_tolerance=None) reads it up to its last complete tick)"
+            if partial
+            else ""
+        )
+        + "; give another --out, move them away, or replace them on purpose with --force"
+    )
 
 
 class _Interrupt:
@@ -175,6 +207,8 @@ def run_experiment(
         duration = min(duration, s.max_duration)
     N = max(round(duration / Ts), 1)
     out = Path(out)
+    if not s.replace:
+        refuse_earlier_run(out)
     header = columns_for(robot, with_ref=True)
     ref_idx = [
         robot.joint_names.index(c.split(".", 1)[1]) for c in header if c.startswith("tau_ext_ref.")
