@@ -144,6 +144,11 @@ def test_a_real_rigs_log_without_truth_or_reference(tmp_path, capsys, rig_seven_
     assert main(["evaluate", str(out), str(path)]) == 0
     text = capsys.readouterr().out
     assert "tau_ext  de     joint" in text and "no stage times" in text
+    # the two files the other way round: said so, with the command to run
+    assert main(["evaluate", str(path), str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"the arguments look swapped: {path} is a log" in err
+    assert f"`sea-multilink evaluate {out} {path}`" in err
 
 
 @pytest.mark.slow

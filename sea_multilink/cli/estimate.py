@@ -237,7 +237,28 @@ def cmd_estimate(args: argparse.Namespace) -> int:
     return status
 
 
+def _csv_columns(path: str) -> list[str]:
+    """The header of a CSV file ([] for anything else or an unreadable file)."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            return f.readline().strip().split(",") if path.endswith(".csv") else []
+    except (OSError, UnicodeDecodeError):
+        return []
+
+
+def _refuse_swapped(estimates: str, log: str) -> None:
+    """InputError when ``evaluate``'s two files were given the other way round."""
+    est_cols, log_cols = _csv_columns(estimates), _csv_columns(log)
+    if any(c.startswith("q_hat.") for c in log_cols) and any(c.startswith("q.") for c in est_cols):
+        raise InputError(
+            f"evaluate ESTIMATES LOG: the arguments look swapped: {estimates} is a log "
+            f"(columns q.*, theta.*) and {log} an estimates file (columns q_hat.*); run "
+            f"`sea-multilink evaluate {log} {estimates}`"
+        )
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
+    _refuse_swapped(args.estimates, args.log)
     robot = SeaRobot.from_yaml(args.config, calibrated=False) if args.config else None
     log = read_log(args.log, robot)
     est = read_estimates(args.estimates, log.joint_names)
