@@ -395,6 +395,24 @@ class RobotConfig(_Frozen):
         raise KeyError(name)
 
 
+def faster_than_the_loop(cfg: RobotConfig) -> list[tuple[str, float]]:
+    """The sensors whose ``rate`` is above the control rate 1/Ts, as (config key, rate [Hz]):
+    a log holds at most one sample per tick (docs/log-format.md), so such a sensor is logged
+    and simulated at 1/Ts, not at its rate."""
+    limit = 1.0 / cfg.Ts * (1 + 1e-9)
+    out = [
+        (f"joints[{i}].torque_sensor.rate", j.torque_sensor.rate)
+        for i, j in enumerate(cfg.joints)
+        if j.torque_sensor is not None and j.torque_sensor.rate > limit
+    ]
+    for k, a in enumerate(cfg.accelerometers):
+        if a.rate > limit:
+            out.append((f"accelerometers[{k}].rate", a.rate))
+        if a.gyro is not None and a.gyro.rate is not None and a.gyro.rate > limit:
+            out.append((f"accelerometers[{k}].gyro.rate", a.gyro.rate))
+    return out
+
+
 def with_gyros(cfg: RobotConfig, gyro: dict[str, Any], bias: Any = None) -> RobotConfig:
     """``cfg`` with a gyroscope of spec ``gyro`` (the keys of :class:`GyroConfig`) on every
     accelerometer, validated as if written in the YAML; ``bias`` (n_sensors, 3) [rad/s], if

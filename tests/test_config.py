@@ -14,6 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import yaml
 
@@ -494,3 +495,30 @@ def test_bad_estimation_settings(tmp_path: Path, key: str, value: Any, fragments
 def test_home_needs_one_angle_per_joint(tmp_path: Path) -> None:
     path, _ = write(tmp_path, at(["home"], [0.1, 0.2]))
     assert_names(refused(path), path, "home", "2 values", "one angle [rad] per joint (1)")
+
+
+def test_a_sensor_faster_than_the_control_rate_is_named(capsys: pytest.CaptureFixture[str]) -> None:
+    """A rate above 1/Ts cannot be logged (one sample per tick at most): `check` names the key,
+    the rate and what is logged; the simulator indeed delivers one sample per tick."""
+    import dataclasses
+
+    from sea_multilink.cli import main
+    from sea_multilink.config import faster_than_the_loop
+    from sea_multilink.experiments.scenarios import run_scenario, seven_stage
+
+    assert faster_than_the_loop(load_config("paper_rig")) == []
+    assert faster_than_the_loop(load_config("panda")) == [("joints[3].torque_sensor.rate", 1000.0)]
+    cfg = load_config("paper_rig")
+    fast = cfg.model_copy(
+        update={"accelerometers": [cfg.accelerometers[0].model_copy(update={"rate": 1000.0})]}
+    )
+    assert faster_than_the_loop(fast) == [("accelerometers[0].rate", 1000.0)]
+    robot = SeaRobot(fast)
+    log = run_scenario(robot, dataclasses.replace(seven_stage(robot), duration=0.2)).log
+    assert int(np.isfinite(log.acc[:, 0, 0]).sum()) == log.n_ticks  # 500 samples/s, not 1000
+    assert main(["check", "panda"]) == 0
+    err = capsys.readouterr().err
+    assert (
+        "key 'joints[3].torque_sensor.rate': 1000 Hz is above the control rate 1/Ts = 500 Hz" in err
+    )
+    assert "logged at 500 samples/s" in err

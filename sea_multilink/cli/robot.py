@@ -7,7 +7,7 @@ import argparse
 import sys
 from typing import Any
 
-from sea_multilink.config import bundled_names
+from sea_multilink.config import bundled_names, faster_than_the_loop
 from sea_multilink.errors import InputError
 from sea_multilink.log import read_log, read_meta
 from sea_multilink.robot import SeaRobot
@@ -63,6 +63,14 @@ def cmd_check(args: argparse.Namespace) -> int:
             print(f"  line {line}: {text}", file=sys.stderr)
     print(f"URDF: {robot.urdf_path}")
     Ts = robot.config.Ts
+    for key, rate in faster_than_the_loop(robot.config):
+        print(
+            f"warning: {robot.config.path or robot.config.name}, key '{key}': {rate:g} Hz is "
+            f"above the control rate 1/Ts = {1 / Ts:g} Hz; a log holds at most one sample per "
+            f"tick, so this sensor is simulated and logged at {1 / Ts:g} samples/s (give its "
+            "rate as logged, at most 1/Ts, or a smaller Ts)",
+            file=sys.stderr,
+        )
     print(f"Ts = {Ts} s, internal step {Ts / robot.config.sim.substeps:.3g} s")
     for i, name in enumerate(robot.joint_names):
         print(
