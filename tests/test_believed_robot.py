@@ -87,3 +87,30 @@ def test_commands_use_the_calibrated_robot_and_a_nominal_plant(
         assert list(seen[believed].config.accelerometers[0].bias) == BIAS_IDENTIFIED
     assert seen["control.plant"].K[0] == 280.0  # the simulated plant: the nominal config
     assert seen["simulate"].K[0] == 280.0
+
+
+@pytest.mark.parametrize("forced", [False, True])
+def test_a_calibration_that_failed_its_guard_is_applied_only_when_forced(
+    tmp_path: Path, forced: bool
+) -> None:
+    """calibrate writes the file of a fit that failed the fit-quality guard (with passed:
+    false); the commands that read the config leave it out, and say so, unless calibrate's
+    --force accepted it (forced: true)."""
+    assert main(["init", "myrig", "--from", "paper_rig", "--dir", str(tmp_path)]) == 0
+    acc = {"kind": "sea_multilink.accelerometer", "bias": BIAS_IDENTIFIED,
+           "mount": {"xyz": [0.28, 0.02, 0.03], "rpy": [0.1, 0.0, 0.05]},
+           "fit_quality": {"ratio": [1.0, 5.4, 1.2], "limit": 3.0, "passed": False,
+                           "forced": forced}}  # fmt: skip
+    (tmp_path / "calibration" / "myrig" / "acc.yaml").write_text(yaml.safe_dump(acc))
+    robot = SeaRobot.from_yaml(tmp_path / "configs" / "myrig.yaml")
+    nominal = SeaRobot.from_yaml(tmp_path / "configs" / "myrig.yaml", calibrated=False)
+    assert robot.calibration is not None
+    text = robot.calibration.describe()
+    if forced:
+        assert list(robot.config.accelerometers[0].bias) == BIAS_IDENTIFIED
+        assert "mount and bias of acc" in text and "not applied" not in text
+    else:
+        assert robot.config.accelerometers[0] == nominal.config.accelerometers[0]
+        assert "warning: acc not applied (config's mount and bias used)" in text
+        assert "failed the fit-quality guard (residual up to 5.4 x what the spec explains" in text
+        assert "--force" in text

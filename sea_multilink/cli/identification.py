@@ -12,6 +12,7 @@ Errors of the project (SeaError subclasses) propagate to the main CLI, which pri
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 from pathlib import Path
@@ -115,6 +116,10 @@ def _calibrate_one(robot: SeaRobot, log: SeaLog, sensor: str, args: argparse.Nam
                    out_path: Path) -> str | None:  # fmt: skip
     """Calibrate one sensor, print it, write its file and figure; the guard's error or None."""
     est, res, gyro = calibrate_sensor(robot, log, sensor, mode=args.mode, source=str(args.log))
+    # a fit that failed the guard is applied by the commands that read the config only when
+    # --force accepted it (robot/calibration.py)
+    forced = bool(args.force) and not res.fit_quality.get("passed", True)
+    res = dataclasses.replace(res, fit_quality={**res.fit_quality, "forced": forced})
     out = res.write(out_path)
     print(f"accelerometer {sensor} (joint {est.joint}):")
     for i, n in enumerate(est.names):

@@ -53,6 +53,7 @@ class CalibrationInfo:
     joints: dict[str, dict[str, float]] = field(default_factory=dict)
     sensors: tuple[str, ...] = ()
     link_parameters: bool = False
+    not_applied: dict[str, str] = field(default_factory=dict)
 
     def describe(self) -> str:
         """One line for the console: what was applied, from where."""
@@ -67,7 +68,10 @@ class CalibrationInfo:
         if self.sensors:
             parts.append(f"mount and bias of {', '.join(self.sensors)}")
         files = ", ".join(f.name for f in self.files)
-        return f"calibrated from {self.directory} ({files}): {'; '.join(parts) or 'nothing'}"
+        line = f"calibrated from {self.directory} ({files}): {'; '.join(parts) or 'nothing'}"
+        for name, why in self.not_applied.items():
+            line += f"\nwarning: {name} not applied (config's mount and bias used): {why}"
+        return line
 
 
 def read_result(path: str | Path) -> dict[str, Any]:
@@ -146,9 +150,18 @@ def apply_calibration(
         joints.append(j.model_copy(update=update) if update else j)
         if update:
             applied[j.name] = {k: update[f] for k, f in _JOINT_KEYS.items() if f in update}
-    accs = []
+    accs, not_applied = [], {}
     for a in config.accelerometers:
         s = sensors.get(a.name)
+        fq = (s or {}).get("fit_quality") or {}
+        if s is not None and fq.get("passed") is False and not fq.get("forced", False):
+            ratio = max(float(r) for r in fq.get("ratio", [float("nan")]))
+            not_applied[a.name] = (
+                f"{d / (a.name + '.yaml')} failed the fit-quality guard (residual up to "
+                f"{ratio:.3g} x what the spec explains, limit {fq.get('limit')}); recalibrate, "
+                "or accept it with `sea-multilink calibrate ... --force`"
+            )
+            s = None
         if s is None:
             accs.append(a)
             continue
@@ -167,7 +180,8 @@ def apply_calibration(
         directory=d,
         files=tuple(files),
         joints=applied,
-        sensors=tuple(sensors),
+        sensors=tuple(n for n in sensors if n not in not_applied),
         link_parameters=pi is not None,
+        not_applied=not_applied,
     )
     return config.model_copy(update={"joints": joints, "accelerometers": accs}), pi, info
