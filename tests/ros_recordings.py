@@ -183,10 +183,33 @@ def write_plain_mcap(path: Path, messages: list[Message]) -> Path:
     return path
 
 
+def write_rosbag1(path: Path, messages: list[Message]) -> Path:
+    """A ROS 1 bag (rosbags' rosbag1 writer, ROS 1 Noetic message definitions; a ROS 1
+    header has a ``seq``, set to 0)."""
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS1_NOETIC)
+    with Writer(path) as w:
+        conns: dict[str, Any] = {}
+        for m in messages:
+            fields = dict(m.fields)
+            if "header" in fields:
+                fields["header"] = {**fields["header"], "seq": 0}
+            if m.topic not in conns:
+                conns[m.topic] = w.add_connection(m.topic, m.msgtype, typestore=ts)
+            data = ts.serialize_ros1(_to_rosbags(ts, m.msgtype, fields), m.msgtype)
+            w.write(conns[m.topic], m.log_time, data)
+    return path
+
+
 def write_recording(path: Path, messages: list[Message], form: str) -> Path:
-    """``form``: 'sqlite3', 'mcap' (rosbag2 directories) or 'plain-mcap' (a .mcap file)."""
+    """``form``: 'sqlite3', 'mcap' (rosbag2 directories), 'plain-mcap' (a .mcap file) or
+    'ros1' (a ROS 1 .bag file)."""
     if form == "plain-mcap":
         return write_plain_mcap(path.with_suffix(".mcap"), messages)
+    if form == "ros1":
+        return write_rosbag1(path.with_suffix(".bag"), messages)
     return write_rosbag2(path, messages, form)
 
 

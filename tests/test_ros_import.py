@@ -89,6 +89,13 @@ def test_round_trip_every_form(tmp_path, robot, sim_log, form):
     assert "/torque_sensor" in text and "geometry_msgs/msg/WrenchStamped" in text
 
 
+def test_round_trip_ros1_bag(tmp_path, robot, sim_log):
+    """A ROS 1 bag (rosbags reads those too): the same log as the ROS 2 forms."""
+    res = import_recording(record(tmp_path, rig_messages(sim_log), "ros1"), robot, MAP_FILE)
+    assert_same_log(res.log, sim_log)
+    assert res.report.recording["form"] == ".bag file"
+
+
 def test_cli_import_then_estimate(tmp_path, robot, sim_log, capsys):
     rec = record(tmp_path, rig_messages(sim_log), "sqlite3")
     out = tmp_path / "imported.csv"

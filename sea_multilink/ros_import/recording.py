@@ -214,7 +214,7 @@ def _open(p: Path) -> Any:
     except (AnyReaderError, ReaderError, OSError, ValueError, KeyError) as e:
         raise RecordingError(
             f"{p}: cannot be read as a ROS 2 recording ({e}); give a rosbag2 directory "
-            "(with metadata.yaml), a .mcap or a .db3 file"
+            "(with metadata.yaml), a .mcap or a .db3 file, or a ROS 1 .bag file"
         ) from None
     return reader
 
