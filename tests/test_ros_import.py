@@ -283,6 +283,22 @@ def test_imu_stamped_by_another_clock_says_so(tmp_path, robot, short_log):
     np.testing.assert_allclose(res.log.acc, short_log.acc, rtol=1e-14, atol=1e-14)
 
 
+def test_encoders_and_torque_on_two_clocks_say_so(tmp_path, robot, short_log):
+    """The motor torques' receive times count from the recorder's boot while the encoders'
+    header stamps carry the wall clock: no overlap, the error gives both spans in seconds."""
+    msgs = [
+        Message(m.topic, m.msgtype, m.log_time - 1_765_000_000 * 10**9, m.fields)
+        if m.topic == "/motor_torque"
+        else m
+        for m in rig_messages(short_log)
+    ]
+    with pytest.raises(RecordingError) as e:
+        import_recording(record(tmp_path, sorted(msgs, key=lambda m: m.log_time)), robot, MAP_FILE)
+    msg = str(e.value)
+    assert "q, theta and tau_m do not overlap in time: q.joint from 0.000 to 1.198 s" in msg
+    assert "tau_m.joint from -1765000000.000 to" in msg and "stamp: log per source" in msg
+
+
 # ---------------------------------------------------------------------------- mappings
 def mapping_with(tmp_path: Path, change: Any) -> Path:
     data = copy.deepcopy(MAP)
@@ -379,6 +395,12 @@ def test_missing_topic_lists_the_recording(tmp_path, robot, small_recording):
 def test_jointstate_without_the_name(tmp_path, robot, small_recording):
     path = mapping_with(tmp_path, lambda d: d["theta"].update(prefix="motor_"))
     with pytest.raises(RecordingError, match=r"theta\.joint: no finite sample on topic"):
+        import_recording(small_recording, robot, path)
+    with pytest.raises(
+        RecordingError,
+        match=r"none of its 50 messages has the element named "
+        r"'motor_joint' \(`sea-multilink recording-info` lists",
+    ):
         import_recording(small_recording, robot, path)
 
 

@@ -184,8 +184,16 @@ def span(
         s = streams[ch.stream]
         ok = _valid(s.values[ch.column])
         if not ok.any():
+            what = (
+                f"none of its {s.missing[ch.column]} messages has the element "
+                + (f"named '{ch.name}'" if ch.name is not None else f"[{ch.element}]")
+                + " (`sea-multilink recording-info` lists the names of its first message)"
+                if s.missing[ch.column]
+                else f"its {len(s.stamps)} values are all NaN or infinite"
+            )
             raise RecordingError(
-                f"{ch.column}: no finite sample on topic '{ch.topic}' (mapping key '{ch.key}')"
+                f"{ch.column}: no finite sample on topic '{ch.topic}' (mapping key "
+                f"'{ch.key}'): {what}"
             )
         k, _ = g.tick(s.stamps[ok])
         ends[ch.column] = (int(k.min()), int(k.max()))
@@ -194,7 +202,10 @@ def span(
     if k_end < k_start:
         raise RecordingError(
             "q, theta and tau_m do not overlap in time: "
-            + ", ".join(f"{c} ticks {a}..{b}" for c, (a, b) in ends.items())
+            + ", ".join(f"{c} from {a * Ts:.3f} to {b * Ts:.3f} s" for c, (a, b) in ends.items())
+            + " from the first link-encoder stamp: stamps from different clocks (a device's "
+            "boot time against the wall clock)? Every source's stamp must be on one clock: "
+            "choose stamp: header or stamp: log per source so that they are"
         )
     return Grid(*base_phase, Ts * 1e9, k_start, k_end), {
         c: (a * Ts, b * Ts) for c, (a, b) in ends.items()
