@@ -413,6 +413,20 @@ def test_not_a_recording(tmp_path, robot):
         import_recording(tmp_path / "absent", robot, MAP_FILE)
 
 
+@pytest.mark.parametrize("form", ["mcap", "plain-mcap"])
+def test_a_truncated_mcap_says_so_and_how_to_recover_it(tmp_path, robot, short_log, form):
+    """A recording whose recorder was killed ends without MCAP's footer: said so, with the
+    mcap CLI's recover command, for a bag directory's .mcap and a plain .mcap alike."""
+    rec = record(tmp_path, rig_messages(short_log), form)
+    f = rec if rec.is_file() else next(rec.glob("*.mcap"))
+    with open(f, "r+b") as fh:
+        fh.truncate(int(f.stat().st_size * 0.6))
+    with pytest.raises(RecordingError) as e:
+        import_recording(rec, robot, MAP_FILE)
+    assert str(e.value).startswith(f"{f}: the MCAP file is truncated")
+    assert f"`mcap recover -o recovered.mcap {f}`" in str(e.value)
+
+
 def test_without_rosbags_the_error_names_the_pip_command(monkeypatch, robot, small_recording):
     real_import = builtins.__import__
 

@@ -212,11 +212,42 @@ def _open(p: Path) -> Any:
         reader = AnyReader([p], default_typestore=get_typestore(Stores.LATEST))
         reader.open()
     except (AnyReaderError, ReaderError, OSError, ValueError, KeyError) as e:
+        cut = _truncated_mcap(p)
+        if cut is not None:
+            raise RecordingError(
+                f"{cut}: the MCAP file is truncated: it does not end with MCAP's end magic "
+                "(a recorder that was killed, or a copy cut short), so its index is missing; "
+                f"the mcap CLI rebuilds it: `mcap recover -o recovered.mcap {cut}`, then import "
+                "recovered.mcap"
+            ) from None
         raise RecordingError(
             f"{p}: cannot be read as a ROS 2 recording ({e}); give a rosbag2 directory "
             "(with metadata.yaml), a .mcap or a .db3 file, or a ROS 1 .bag file"
         ) from None
     return reader
+
+
+_MCAP_MAGIC = b"\x89MCAP0\r\n"  # the MCAP format's first and last 8 bytes
+
+
+def _truncated_mcap(p: Path) -> Path | None:
+    """The MCAP file of ``p`` (the file, or one in a rosbag2 directory) that starts as an
+    MCAP file does (the magic, then a Header record: opcode 0x01) but does not end with the
+    magic, if any."""
+    files = sorted(p.glob("*.mcap")) if p.is_dir() else [p]
+    for f in files:
+        try:
+            with open(f, "rb") as fh:
+                head = fh.read(9)
+                fh.seek(0, 2)
+                size = fh.tell()
+                fh.seek(max(size - 8, 0))
+                tail = fh.read(8)
+        except OSError:
+            continue
+        if head == _MCAP_MAGIC + b"\x01" and (size < 17 or tail != _MCAP_MAGIC):
+            return f
+    return None
 
 
 def describe_recording(path: str | Path) -> dict[str, Any]:
