@@ -89,6 +89,13 @@ def test_round_trip_every_form(tmp_path, robot, sim_log, form):
     assert "/torque_sensor" in text and "geometry_msgs/msg/WrenchStamped" in text
 
 
+def test_round_trip_ros1_bag(tmp_path, robot, sim_log):
+    """A ROS 1 bag (rosbags reads those too): the same log as the ROS 2 forms."""
+    res = import_recording(record(tmp_path, rig_messages(sim_log), "ros1"), robot, MAP_FILE)
+    assert_same_log(res.log, sim_log)
+    assert res.report.recording["form"] == ".bag file"
+
+
 def test_cli_import_then_estimate(tmp_path, robot, sim_log, capsys):
     rec = record(tmp_path, rig_messages(sim_log), "sqlite3")
     out = tmp_path / "imported.csv"
@@ -226,6 +233,72 @@ def test_frame_id_selects_the_sensor(tmp_path, robot, short_log):
     assert {s.topic: s for s in res.report.streams}["/imu"].skipped == len(other)
 
 
+def _imu_changed(msgs: list[Message], change: Any) -> list[Message]:
+    return [
+        Message(m.topic, m.msgtype, m.log_time, change(copy.deepcopy(m.fields)))
+        if m.topic == "/imu"
+        else m
+        for m in msgs
+    ]
+
+
+def test_imu_with_another_frame_id_names_the_frame_ids_it_has(tmp_path, robot, short_log):
+    """The IMU driver publishes frame_id 'imu_link' where the mapping says 'acc': the error
+    names the mapping key, the value and the frame_ids the topic does carry."""
+
+    def rename(f: dict[str, Any]) -> dict[str, Any]:
+        f["header"]["frame_id"] = "imu_link"
+        return f
+
+    rec = record(tmp_path, _imu_changed(rig_messages(short_log), rename))
+    with pytest.raises(RecordingError) as e:
+        import_recording(rec, robot, MAP_FILE)
+    msg = str(e.value)
+    assert "acc.acc (topic '/imu', 0 samples in all)" in msg
+    assert f"frame_id 'acc' (mapping key 'accelerometers.acc.frame_id' in {MAP_FILE})" in msg
+    assert "the frame_ids on the topic: 'imu_link' (600 messages)" in msg
+
+
+def test_imu_stamped_by_another_clock_says_so(tmp_path, robot, short_log):
+    """The IMU's header stamps count from its boot (0.12 s) while the encoders carry wall-clock
+    stamps: the error gives both ranges and the way out (stamp: log)."""
+
+    def boot_clock(f: dict[str, Any]) -> dict[str, Any]:
+        f["header"]["stamp"]["sec"] -= 1_765_000_000
+        return f
+
+    rec = record(tmp_path, _imu_changed(rig_messages(short_log), boot_clock))
+    with pytest.raises(RecordingError) as e:
+        import_recording(rec, robot, MAP_FILE)
+    msg = str(e.value)
+    assert "acc.acc (topic '/imu', 600 samples in all): every stamp (stamp: header" in msg
+    assert "they run from 0.123456789 to 1.321456789 s, the log from 1765000000.123456789" in msg
+    assert "needs stamp: log" in msg
+    # and the way out works: the receive times put the samples on their ticks
+    mapping = copy.deepcopy(MAP)
+    mapping["accelerometers"]["acc"]["stamp"] = "log"
+    path = tmp_path / "map_log.yaml"
+    path.write_text(yaml.safe_dump(mapping))
+    res = import_recording(rec, robot, path)
+    np.testing.assert_allclose(res.log.acc, short_log.acc, rtol=1e-14, atol=1e-14)
+
+
+def test_encoders_and_torque_on_two_clocks_say_so(tmp_path, robot, short_log):
+    """The motor torques' receive times count from the recorder's boot while the encoders'
+    header stamps carry the wall clock: no overlap, the error gives both spans in seconds."""
+    msgs = [
+        Message(m.topic, m.msgtype, m.log_time - 1_765_000_000 * 10**9, m.fields)
+        if m.topic == "/motor_torque"
+        else m
+        for m in rig_messages(short_log)
+    ]
+    with pytest.raises(RecordingError) as e:
+        import_recording(record(tmp_path, sorted(msgs, key=lambda m: m.log_time)), robot, MAP_FILE)
+    msg = str(e.value)
+    assert "q, theta and tau_m do not overlap in time: q.joint from 0.000 to 1.198 s" in msg
+    assert "tau_m.joint from -1765000000.000 to" in msg and "stamp: log per source" in msg
+
+
 # ---------------------------------------------------------------------------- mappings
 def mapping_with(tmp_path: Path, change: Any) -> Path:
     data = copy.deepcopy(MAP)
@@ -323,6 +396,12 @@ def test_jointstate_without_the_name(tmp_path, robot, small_recording):
     path = mapping_with(tmp_path, lambda d: d["theta"].update(prefix="motor_"))
     with pytest.raises(RecordingError, match=r"theta\.joint: no finite sample on topic"):
         import_recording(small_recording, robot, path)
+    with pytest.raises(
+        RecordingError,
+        match=r"none of its 50 messages has the element named "
+        r"'motor_joint' \(`sea-multilink recording-info` lists",
+    ):
+        import_recording(small_recording, robot, path)
 
 
 def test_not_a_recording(tmp_path, robot):
@@ -332,6 +411,20 @@ def test_not_a_recording(tmp_path, robot):
         import_recording(junk, robot, MAP_FILE)
     with pytest.raises(RecordingError, match="recording not found"):
         import_recording(tmp_path / "absent", robot, MAP_FILE)
+
+
+@pytest.mark.parametrize("form", ["mcap", "plain-mcap"])
+def test_a_truncated_mcap_says_so_and_how_to_recover_it(tmp_path, robot, short_log, form):
+    """A recording whose recorder was killed ends without MCAP's footer: said so, with the
+    mcap CLI's recover command, for a bag directory's .mcap and a plain .mcap alike."""
+    rec = record(tmp_path, rig_messages(short_log), form)
+    f = rec if rec.is_file() else next(rec.glob("*.mcap"))
+    with open(f, "r+b") as fh:
+        fh.truncate(int(f.stat().st_size * 0.6))
+    with pytest.raises(RecordingError) as e:
+        import_recording(rec, robot, MAP_FILE)
+    assert str(e.value).startswith(f"{f}: the MCAP file is truncated")
+    assert f"`mcap recover -o recovered.mcap {f}`" in str(e.value)
 
 
 def test_without_rosbags_the_error_names_the_pip_command(monkeypatch, robot, small_recording):

@@ -53,6 +53,8 @@ class StreamSamples:
             NaN where the message lacked the element (``missing``) or held a non-finite number.
         missing: per column, messages without the element (JointState name, array index).
         skipped: messages of the topic with another frame_id.
+        other_frame_ids: those messages' frame_ids, with their counts (to name them when no
+            message matched).
     """
 
     topic: str
@@ -63,6 +65,45 @@ class StreamSamples:
     values: dict[str, np.ndarray]
     missing: dict[str, int] = field(default_factory=dict)
     skipped: int = 0
+    other_frame_ids: dict[str, int] = field(default_factory=dict)
+
+
+class _StreamBuffer:
+    """The samples of one stream while a recording is read: stamps [ns] and per column its
+    values (NaN where the message lacked the element), in preallocated arrays."""
+
+    def __init__(self, capacity: int) -> None:
+        self.n = 0
+        self.stamps = np.empty(max(capacity, 1), dtype=np.int64)
+        self.values: dict[str, np.ndarray] = {}
+        self.missing: dict[str, int] = {}
+        self.skipped = 0
+        self.other_frame_ids: dict[str, int] = {}
+
+    def add(self, ch: Channel) -> None:
+        width = (3,) if ch.kind in ("acc", "gyro") else ()
+        self.values[ch.column] = np.full((self.stamps.size, *width), np.nan)
+        self.missing[ch.column] = 0
+
+    def skip(self, frame_id: str) -> None:
+        self.skipped += 1
+        self.other_frame_ids[frame_id] = self.other_frame_ids.get(frame_id, 0) + 1
+
+    def row(self, stamp_ns: int) -> int:
+        """A new sample at ``stamp_ns``: its row (the arrays double when full)."""
+        if self.n == self.stamps.size:
+            self.stamps = np.concatenate((self.stamps, np.empty_like(self.stamps)))
+            for c, a in self.values.items():
+                self.values[c] = np.concatenate((a, np.full_like(a, np.nan)))
+        self.stamps[self.n] = stamp_ns
+        self.n += 1
+        return self.n - 1
+
+    def put(self, column: str, row: int, value: Any) -> None:
+        if value is None:
+            self.missing[column] += 1
+        else:
+            self.values[column][row] = value
 
 
 def _rosbags() -> Any:
@@ -171,11 +212,42 @@ def _open(p: Path) -> Any:
         reader = AnyReader([p], default_typestore=get_typestore(Stores.LATEST))
         reader.open()
     except (AnyReaderError, ReaderError, OSError, ValueError, KeyError) as e:
+        cut = _truncated_mcap(p)
+        if cut is not None:
+            raise RecordingError(
+                f"{cut}: the MCAP file is truncated: it does not end with MCAP's end magic "
+                "(a recorder that was killed, or a copy cut short), so its index is missing; "
+                f"the mcap CLI rebuilds it: `mcap recover -o recovered.mcap {cut}`, then import "
+                "recovered.mcap"
+            ) from None
         raise RecordingError(
             f"{p}: cannot be read as a ROS 2 recording ({e}); give a rosbag2 directory "
-            "(with metadata.yaml), a .mcap or a .db3 file"
+            "(with metadata.yaml), a .mcap or a .db3 file, or a ROS 1 .bag file"
         ) from None
     return reader
+
+
+_MCAP_MAGIC = b"\x89MCAP0\r\n"  # the MCAP format's first and last 8 bytes
+
+
+def _truncated_mcap(p: Path) -> Path | None:
+    """The MCAP file of ``p`` (the file, or one in a rosbag2 directory) that starts as an
+    MCAP file does (the magic, then a Header record: opcode 0x01) but does not end with the
+    magic, if any."""
+    files = sorted(p.glob("*.mcap")) if p.is_dir() else [p]
+    for f in files:
+        try:
+            with open(f, "rb") as fh:
+                head = fh.read(9)
+                fh.seek(0, 2)
+                size = fh.tell()
+                fh.seek(max(size - 8, 0))
+                tail = fh.read(8)
+        except OSError:
+            continue
+        if head == _MCAP_MAGIC + b"\x01" and (size < 17 or tail != _MCAP_MAGIC):
+            return f
+    return None
 
 
 def describe_recording(path: str | Path) -> dict[str, Any]:
@@ -292,13 +364,13 @@ def _read(
         get = _extractor(ch, msgtype, fielddefs, Nodetype, mapping_file)
         by_topic.setdefault(ch.topic, []).append((ch, get))
 
-    # per stream: stamps and per-column raw values, appended message by message
-    stamps: dict[Any, list[int]] = {}
-    raw: dict[str, list[Any]] = {ch.column: [] for ch in channels}
-    skipped: dict[Any, int] = {}
+    # Per stream its stamps and per column its values, in float64 arrays sized by the topic's
+    # message count (grown if a recording holds more): an hour-long bag is millions of
+    # messages, which Python lists of floats and tuples would hold at ~4-18x the memory.
+    cap = {ch.stream: sum(c.msgcount for c in conns[ch.topic]) for ch in channels}
+    bufs: dict[Any, _StreamBuffer] = {}
     for ch in channels:
-        stamps.setdefault(ch.stream, [])
-        skipped.setdefault(ch.stream, 0)
+        bufs.setdefault(ch.stream, _StreamBuffer(cap[ch.stream])).add(ch)
     wanted = [c for t in by_topic for c in conns[t]]
     total = sum(c.msgcount for c in wanted)
     for done, (conn, log_time, data) in enumerate(reader.messages(connections=wanted)):
@@ -310,21 +382,22 @@ def _read(
                 f"deserialised: {e}"
             ) from None
         header: Any = getattr(msg, "header", None)
-        seen: set[Any] = set()
+        rows: dict[Any, int] = {}
         for ch, get in by_topic[conn.topic]:
             key = ch.stream
+            buf = bufs[key]
             if ch.frame_id is not None and header.frame_id != ch.frame_id:
-                if key not in seen:
-                    skipped[key] += 1
-                    seen.add(key)
+                if key not in rows:
+                    buf.skip(header.frame_id)
+                    rows[key] = -1
                 continue
-            if key not in seen:
-                seen.add(key)
-                if ch.stamp == "header":
-                    stamps[key].append(header.stamp.sec * 1_000_000_000 + header.stamp.nanosec)
-                else:
-                    stamps[key].append(int(log_time))
-            raw[ch.column].append(get(msg))
+            if key not in rows:
+                rows[key] = buf.row(
+                    header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+                    if ch.stamp == "header"
+                    else int(log_time)
+                )
+            buf.put(ch.column, rows[key], get(msg))
         if progress is not None and done % 4096 == 0:
             progress(done, total)
     if progress is not None:
@@ -333,24 +406,22 @@ def _read(
     streams: dict[tuple[str, str | None, str], StreamSamples] = {}
     for ch in channels:
         key = ch.stream
+        buf = bufs[key]
         if key not in streams:
-            msgtype = info["topics"][ch.topic]["type"]
             streams[key] = StreamSamples(
                 topic=ch.topic,
                 frame_id=ch.frame_id,
                 stamp=ch.stamp,
-                msgtype=msgtype,
-                stamps=np.asarray(stamps[key], dtype=np.int64),
+                msgtype=info["topics"][ch.topic]["type"],
+                stamps=buf.stamps[: buf.n].copy(),
                 values={},
-                skipped=skipped[key],
+                skipped=buf.skipped,
+                other_frame_ids=buf.other_frame_ids,
             )
         s = streams[key]
-        vals = raw[ch.column]
-        n_missing = sum(v is None for v in vals)
-        width = 3 if ch.kind in ("acc", "gyro") else None
-        nan = (np.nan,) * 3 if width else np.nan
-        arr = np.array([nan if v is None else v for v in vals], dtype=np.float64)
-        arr = arr.reshape(len(vals), 3) if width else arr.reshape(len(vals))
-        s.values[ch.column] = arr * ch.factor + ch.offset
-        s.missing[ch.column] = n_missing
+        arr = buf.values.pop(ch.column)[: buf.n]
+        arr *= ch.factor
+        arr += ch.offset
+        s.values[ch.column] = arr
+        s.missing[ch.column] = buf.missing[ch.column]
     return streams, info
