@@ -96,25 +96,21 @@ def find_spikes(
     *,
     noise: float,
     resolution: float = 0.0,
-    testable: BoolArray | None = None,
 ) -> BoolArray:
     """The spikes of one signal's consecutive samples x (N,) (module docstring).
 
     Args:
-        x: the samples, evenly spaced (a caller with gaps or a sensor slower than the tick
-            passes each run of consecutive samples on its own, or marks the samples whose
-            neighbourhood crosses a gap untestable).
+        x: the samples, evenly spaced (:func:`spikes_in_log` passes each run of a sensor's
+            consecutive samples on its own); a NaN is neither tested nor predicted from.
         noise: the spec's white-noise standard deviation of a sample. resolution: its
             quantisation step (the thresholds add the worst quantisation error).
-        testable: (N,) False for samples never to flag nor to predict from (NaN, saturated,
-            across a gap); default: the finite samples.
 
     Returns:
         (N,) True at the spikes.
     """
     x = np.asarray(x, float)
     N, m = len(x), SPIKE_HALF_WIDTH
-    ok = np.isfinite(x) if testable is None else np.asarray(testable, bool) & np.isfinite(x)
+    ok = np.isfinite(x)
     spike = np.zeros(N, bool)
     # the samples whose whole neighbourhood (m on each side) is usable are tested
     full = np.convolve(ok.astype(float), np.ones(2 * m + 1), "same") > 2 * m + 0.5
