@@ -667,3 +667,21 @@ def test_crashed_runner_leaves_readable_partial_log(robot: SeaRobot, rig_sim,
     assert not out.exists()
     log = read_log(partial_path(out), robot)  # up to the last complete tick
     assert log.n_ticks >= 300
+
+
+def test_the_rig_force_step_runs_the_designed_poles_and_refuses_none(
+    robot: SeaRobot, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The rig's force step runs the poles `control` designs (it ran the default settings,
+    the paper's poles, whatever the robot: on an arm whose design found no admissible poles
+    the rig drove a joint into its limit), and a design that finds none is refused before
+    any device is touched."""
+    from sea_multilink.experiments import plans
+    from sea_multilink.experiments.loop_analysis import PoleDesign, design_poles
+
+    exp = plan(robot, "force-step")
+    assert exp.info["poles"] == list(design_poles(robot).poles)  # type: ignore[arg-type]
+    assert "poles" in str(exp.info["pole_design"])
+    monkeypatch.setattr(plans, "design_poles", lambda *a, **k: PoleDesign(None, ()))
+    with pytest.raises(InputError, match="does not run a force loop the design refuses"):
+        plan(robot, "force-step")

@@ -48,6 +48,8 @@ def cmd_rig_run(args: argparse.Namespace) -> int:
     if not args.force:
         refuse_earlier_run(args.out)
     experiment = plan(robot, args.experiment)
+    if "pole_design" in experiment.info:
+        print(f"pole design: {experiment.info['pole_design']}")
     driver: Driver
     if args.driver == "sim":
         plant = SeaRobot.from_yaml(args.config, calibrated=False)  # the simulated one: nominal

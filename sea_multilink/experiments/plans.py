@@ -16,6 +16,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from sea_multilink.control.force import ForceControlSettings
 from sea_multilink.errors import InputError
 from sea_multilink.estimation.estimator import OnlineEstimator
 from sea_multilink.experiments.force_step import (
@@ -23,6 +24,7 @@ from sea_multilink.experiments.force_step import (
     force_step_estimator,
     force_step_scenario,
 )
+from sea_multilink.experiments.loop_analysis import design_poles
 from sea_multilink.experiments.scenarios import SCENARIOS, scenario_controller
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
@@ -73,14 +75,27 @@ def plan(robot: SeaRobot, name: str, **kw: float) -> ExperimentPlan:
     """The plan of experiment ``name`` on ``robot`` (``kw``: the scenario's keywords)."""
     if name == "force-step":
         sc = force_step_scenario(robot, **kw)  # type: ignore[arg-type]
+        # the poles `control` and the main job design on the linearised sampled loop: a rig
+        # must never run a force loop the design refuses (at the paper's poles, arm3's loop
+        # was unstable and the iiwa's drove a joint into its limit)
+        design = design_poles(robot, contact=int(kw.get("contact", 0)))
+        line = design.describe(robot.joint_names)
+        if design.poles is None:
+            raise InputError(
+                f"force-step on '{robot.config.name}': the pole design found {line}; a rig "
+                "does not run a force loop the design refuses (`sea-multilink control "
+                "CONFIG` prints the design; docs/control.md)"
+            )
+        settings = ForceControlSettings(poles=design.poles)
 
         def force_controller(estimator: OnlineEstimator | None = None) -> Controller:
-            return force_step_controller(robot, sc, estimator=estimator)
+            return force_step_controller(robot, sc, settings, estimator=estimator)
 
         return ExperimentPlan(
             name, sc.q_start.copy(), True, sc.duration, force_controller,
             {"joint": robot.joint_names[sc.joint], "preload": sc.preload, "step": sc.step,
-             "t_switch": sc.t_switch, "t_step": sc.t_step, "t_release": sc.t_release},
+             "t_switch": sc.t_switch, "t_step": sc.t_step, "t_release": sc.t_release,
+             "poles": list(design.poles), "pole_design": line},
             lambda: force_step_estimator(robot),
         )  # fmt: skip
     if name not in SCENARIOS:
