@@ -10,8 +10,14 @@ import numpy as np
 import pytest
 
 from sea_multilink.cli import main
+from sea_multilink.errors import InputError
 from sea_multilink.estimation.estimator import EstimatorSettings, estimate_log
-from sea_multilink.estimation.health import NIS_FAULT_LIMIT, inconsistent_stretches
+from sea_multilink.estimation.health import (
+    NIS_FAULT_LIMIT,
+    inconsistent_stretches,
+    isolate_fault,
+    without_sensors,
+)
 from sea_multilink.experiments.scenarios import excitation, run_scenario
 from sea_multilink.log import SeaLog, write_log
 from sea_multilink.robot import SeaRobot
@@ -83,7 +89,7 @@ def test_a_dead_sensor_is_found_and_dropping_it_restores_the_estimate(arm3_dead)
 
 
 def test_cli_estimate_refuses_a_faulty_sensor_and_drops_it(arm3_dead, tmp_path, capsys) -> None:
-    """``estimate`` exits 1 with the stretches, the sensor on the worst joint's link and the
+    """``estimate`` exits 1 with the stretches, the sensor whose removal clears them and the
     way out; ``--drop-sensor acc_link2`` exits 0; an unknown name is refused (2) naming the
     sensors; the clean log exits 0 without the message."""
     _, _, _, clean, dead = arm3_dead
@@ -91,7 +97,8 @@ def test_cli_estimate_refuses_a_faulty_sensor_and_drops_it(arm3_dead, tmp_path, 
     assert main(["estimate", "arm3", str(dead), "--out", str(out), "--quiet"]) == 1
     err = capsys.readouterr().err
     assert "a sensor is faulty" in err and "joint shoulder" in err
-    assert "the sensors on shoulder's link: acc_link2" in err and "--drop-sensor" in err
+    assert "without acc_link2 every joint is consistent again" in err
+    assert "--drop-sensor acc_link2" in err
     assert out.exists()  # written: the estimates are what one diagnoses with
     out2 = tmp_path / "e2.csv"
     cmd = ["estimate", "arm3", str(dead), "--out", str(out2), "--quiet"]
@@ -103,3 +110,22 @@ def test_cli_estimate_refuses_a_faulty_sensor_and_drops_it(arm3_dead, tmp_path, 
     assert "no accelerometer 'acc_link9'" in capsys.readouterr().err and not out3.exists()
     assert main(["estimate", "arm3", str(clean), "--out", str(out3), "--quiet"]) == 0
     assert "faulty" not in capsys.readouterr().err
+
+
+def test_the_faulty_sensor_is_isolated_where_the_largest_nis_points_elsewhere(arm3_dead) -> None:
+    """With the bank, arm3's dead shoulder sensor gives the *elbow* the largest NIS (its
+    measured offsets carry the shoulder's readings there), so the largest NIS would name the
+    wrong sensor; estimating again without each sensor in turn names acc_link2 alone, with
+    the bank and with the arm filter."""
+    r, _, dead, _, _ = arm3_dead
+    for kind in ("joint", "arm"):
+        st = EstimatorSettings.from_config(r, filter=kind)
+        e = estimate_log(r, dead, st)
+        found = inconsistent_stretches(e.t, e["nis"], r.joint_names)
+        worst = max(found, key=lambda s: s.median)
+        if kind == "joint":
+            assert worst.name == "elbow"  # the largest NIS is not on the faulty link
+        left = isolate_fault(r, dead, st, worst)
+        assert [n for n, v in left.items() if v <= NIS_FAULT_LIMIT] == ["acc_link2"], left
+    with pytest.raises(InputError, match="no accelerometer 'acc_x'"):
+        without_sensors(dead, ["acc_x"])

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -26,14 +25,20 @@ from sea_multilink.estimation.estimator import (
     EstimatorSettings,
     estimate_log,
 )
-from sea_multilink.estimation.health import HEALTH_WINDOW_S, NIS_FAULT_LIMIT, inconsistent_stretches
+from sea_multilink.estimation.health import (
+    HEALTH_WINDOW_S,
+    ISOLATION_S,
+    NIS_FAULT_LIMIT,
+    inconsistent_stretches,
+    isolate_fault,
+    without_sensors,
+)
 from sea_multilink.estimation.metrics import MIN_COVERAGE, evaluate, format_table, refused
 from sea_multilink.estimation.parallel import DEFAULT_WINDOW_S, estimate_log_parallel
 from sea_multilink.estimation.tuning import with_matched_observers
 from sea_multilink.log import SeaLog, read_log, read_meta
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
-from sea_multilink.sensors.accel_model import SensorGeometry
 from sea_multilink.sensors.lowpass import reading_delays
 
 
@@ -131,27 +136,13 @@ def gated_lines(est: EstimateSeries) -> list[str]:
     return lines
 
 
-def without_sensors(robot: SeaRobot, log: SeaLog, names: list[str]) -> SeaLog:
-    """The log with the readings (accelerometer and gyro) of the sensors ``names`` removed
-    (NaN: the filters take them as missing). Raises InputError for a name not in the log."""
-    acc, gyro = log.acc.copy(), None if log.gyro is None else log.gyro.copy()
-    for name in names:
-        if name not in log.sensor_names:
-            raise InputError(
-                f"--drop-sensor {name}: robot '{robot.config.name}' ({robot.config.path}) has "
-                f"no accelerometer '{name}'; its accelerometers are {list(log.sensor_names)}"
-            )
-        k = log.sensor_names.index(name)
-        acc[:, k] = np.nan
-        if gyro is not None:
-            gyro[:, k] = np.nan
-    return replace(log, acc=acc, gyro=gyro)
-
-
-def health_lines(robot: SeaRobot, est: EstimateSeries, limit: float) -> list[str]:
+def health_lines(
+    robot: SeaRobot, log: SeaLog, settings: EstimatorSettings, est: EstimateSeries, limit: float
+) -> list[str]:
     """The error lines of :func:`~sea_multilink.estimation.health.inconsistent_stretches`
-    (empty when every joint's NIS is consistent): each stretch, the sensors on the worst
-    joint's link, the likely causes and what to do."""
+    (empty when every joint's NIS is consistent): each stretch, then the sensor whose removal
+    clears the worst one (:func:`~sea_multilink.estimation.health.isolate_fault`), the likely
+    causes and what to do."""
     found = inconsistent_stretches(est.t, est["nis"], robot.joint_names, limit=limit)
     if not found:
         return []
@@ -166,20 +157,27 @@ def health_lines(robot: SeaRobot, est: EstimateSeries, limit: float) -> list[str
             f"(largest 1 s median {s.peak:.3g})"
         )
     worst = max(found, key=lambda s: s.median)
-    geom = SensorGeometry.from_robot(robot)
-    on_link = [robot.sensor_names[k] for k in np.nonzero(geom.joint == worst.joint)[0]]
-    where = (
-        f"the sensors on {worst.name}'s link: {', '.join(on_link)}"
-        if on_link
-        else f"{worst.name}'s link has no sensor: look upstream"
+    left = isolate_fault(robot, log, settings, worst)
+    shown = ", ".join(f"{n} {v:.3g}" for n, v in sorted(left.items(), key=lambda kv: kv[1]))
+    clears = [n for n, v in left.items() if v <= limit]
+    how = (
+        f"  isolated ({ISOLATION_S:g} s from {worst.t0:.3f} s estimated again without each "
+        f"accelerometer in turn; the largest 1 s median NIS left: {shown}): "
     )
-    lines.append(
-        f"  likeliest at the joint of the largest NIS ({where}). A sensor reads something "
-        "other than the config describes: dead or disconnected (noise around 0), on another "
-        "link, in g instead of m/s², axes swapped, a mount far off, or readings late that "
-        "the filter takes as of now (see the notes above, --sensor-delay). Check it with "
-        "`sea-multilink calibrate`, or estimate without it: --drop-sensor NAME"
-    )
+    if clears:
+        lines.append(
+            how + f"without {' or '.join(clears)} every joint is consistent again. That sensor "
+            "reads something other than the config describes: dead or disconnected (noise "
+            "around 0), on another link, in g instead of m/s², axes swapped, a mount far off, "
+            "or readings late that the filter takes as of now (see the notes above, "
+            f"--sensor-delay). Check it with `sea-multilink calibrate`, or estimate without "
+            f"it: --drop-sensor {clears[0]}"
+        )
+    else:
+        lines.append(
+            how + "no single accelerometer left out clears it: several sensors, an encoder, "
+            "or the model (the config's stiffness, inertias, URDF) disagree with the recording"
+        )
     return lines
 
 
@@ -190,7 +188,10 @@ def cmd_estimate(args: argparse.Namespace) -> int:
         print(robot.calibration.describe())
     log = checked_log(robot, read_log(args.log, robot), args.log, args.unwrap)
     if args.drop_sensor:
-        log = without_sensors(robot, log, args.drop_sensor)
+        try:
+            log = without_sensors(log, args.drop_sensor)
+        except InputError as e:
+            raise InputError(f"--drop-sensor ({robot.config.path}): {e}") from None
         print(f"readings of {', '.join(args.drop_sensor)} left out (--drop-sensor)")
     settings = _settings(robot, args)
     for line in delay_lines(robot, settings):
@@ -229,7 +230,7 @@ def cmd_estimate(args: argparse.Namespace) -> int:
     if bad:
         print(f"sea-multilink: not a result: non-finite estimates in {bad}", file=sys.stderr)
         status = EXIT_NOT_A_RESULT
-    unhealthy = health_lines(robot, est, args.nis_limit)
+    unhealthy = health_lines(robot, log, settings, est, args.nis_limit)
     for line in unhealthy:
         print(line, file=sys.stderr)
     if unhealthy:

@@ -24,18 +24,26 @@ arm filter; a dead sensor, one read in g, one with x and y swapped and one on th
 (noise 2x: 8.8 on arm3): this finds faults, not a poor calibration (that is the calibration's
 fit-quality guard).
 
-The NIS of a joint names the link, not the sensor: with the arm filter (or the bank's measured
-offsets, which carry each link's readings to the next) a fault on one link pulls the others'
-NIS up too; :func:`inconsistent_stretches` reports every joint, the caller names the sensors on
-the worst one's link, and ``estimate --drop-sensor NAME`` runs the log without one.
+The NIS of a joint names a link, not the sensor: a fault on one link pulls the others' NIS up
+too, and not always the most: with arm3's shoulder sensor dead, the arm filter's largest NIS is
+the shoulder's (1.3e5), but the bank's is the elbow's (9.2e5 against 1.2e5: its measured offsets
+carry the shoulder's readings to the elbow's filter). So :func:`isolate_fault` estimates a
+stretch of the log again without each accelerometer in turn: the one whose removal brings every
+joint back under the limit is the faulty one (``estimate`` prints it; ``--drop-sensor NAME``
+runs the whole log without it).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
+
+from sea_multilink.errors import InputError
+from sea_multilink.estimation.estimator import EstimateSeries, EstimatorSettings, estimate_log
+from sea_multilink.log import SeaLog
+from sea_multilink.robot import SeaRobot
 
 FloatArray = NDArray[np.float64]
 
@@ -108,3 +116,58 @@ def inconsistent_stretches(
                 )
             )
     return out
+
+
+#: Length [s] of the stretch :func:`isolate_fault` estimates again per sensor left out.
+ISOLATION_S = 5.0
+
+
+def without_sensors(log: SeaLog, names: list[str] | tuple[str, ...]) -> SeaLog:
+    """The log with the readings (accelerometer and gyro) of the sensors ``names`` removed
+    (NaN: the filters take them as missing).
+
+    Raises:
+        InputError: a name that is not one of the log's accelerometers.
+    """
+    acc, gyro = log.acc.copy(), None if log.gyro is None else log.gyro.copy()
+    for name in names:
+        if name not in log.sensor_names:
+            raise InputError(
+                f"no accelerometer '{name}' in the log; its accelerometers are "
+                f"{list(log.sensor_names)}"
+            )
+        k = log.sensor_names.index(name)
+        acc[:, k] = np.nan
+        if gyro is not None:
+            gyro[:, k] = np.nan
+    return replace(log, acc=acc, gyro=gyro)
+
+
+def isolate_fault(
+    robot: SeaRobot,
+    log: SeaLog,
+    settings: EstimatorSettings,
+    stretch: Stretch,
+    *,
+    seconds: float = ISOLATION_S,
+) -> dict[str, float]:
+    """For each accelerometer, the largest block median NIS over every joint when ``seconds``
+    of the log from the start of ``stretch`` are estimated again without that sensor's
+    readings (module docstring): a value at or below the fault limit clears it."""
+    i0 = int(np.searchsorted(log.t, stretch.t0))
+    n = max(round(seconds / log.Ts), round(HEALTH_WINDOW_S / log.Ts))
+    part = log.ticks(i0, min(log.n_ticks, i0 + n))
+    out = {}
+    for name in log.sensor_names:
+        est = estimate_log(robot, without_sensors(part, [name]), settings)
+        out[name] = _largest_block_median(est)
+    return out
+
+
+def _largest_block_median(est: EstimateSeries) -> float:
+    """The largest block median NIS over the joints of an estimate (whole blocks)."""
+    nis = np.asarray(est["nis"], float)
+    Ts = float(np.median(np.diff(est.t))) if len(est.t) > 1 else 1.0
+    w = max(1, round(HEALTH_WINDOW_S / Ts))
+    nb = max(1, len(nis) // w)
+    return float(np.max([np.nanmedian(nis[b * w : (b + 1) * w], axis=0) for b in range(nb)]))
