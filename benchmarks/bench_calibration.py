@@ -30,7 +30,7 @@ from scipy.spatial.transform import Rotation
 
 from sea_multilink import bundled_names
 from sea_multilink.config import DhMount, load_config
-from sea_multilink.experiments.identification_runs import uncalibrated
+from sea_multilink.experiments.identification_runs import mid_swing, uncalibrated
 from sea_multilink.experiments.scenarios import calibration, calibration_arm, run_scenario
 from sea_multilink.identification.accel_calibration import (
     TARGET_ANGLE,
@@ -42,15 +42,6 @@ from sea_multilink.identification.accel_calibration import (
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors.accel_model import SensorGeometry
-
-
-def _mid_swing(log: SeaLog, j: int) -> SeaLog:
-    """Cut at the fastest tick of joint j in the first and the last quarter."""
-    v = np.abs(np.gradient(log.q[:, j], log.Ts))
-    n = log.n_ticks
-    i0 = int(np.argmax(v[n // 8 : n // 3])) + n // 8
-    i1 = int(np.argmax(v[2 * n // 3 : 7 * n // 8])) + 2 * n // 3
-    return log.ticks(i0, i1 + 1)
 
 
 def _dropout(log: SeaLog, seconds: float = 0.3) -> SeaLog:
@@ -141,7 +132,7 @@ def bench(name: str, detail: bool = False, long: float = 64.0) -> list[tuple[boo
     for k, s in enumerate(true.sensor_names):
         j = true.sensor_joint_index[k]
         sc = calibration(true, joint=true.joint_names[j], seconds_per_joint=14.0)
-        one = _mid_swing(run_scenario(true, sc, seed=k).log, j)
+        one = mid_swing(run_scenario(true, sc, seed=k).log, j)
         runs = [("one joint, mid-swing", one), ("one joint, 0.3 s dropout", _dropout(one))]
         runs += arm
         for run, log in runs:

@@ -26,17 +26,20 @@ import numpy as np
 from sea_multilink import SeaRobot
 from sea_multilink.config import bundled_names
 from sea_multilink.estimation.estimator import EstimatorSettings, estimate_log
-from sea_multilink.estimation.health import HEALTH_WINDOW_S, NIS_FAULT_LIMIT, inconsistent_stretches
+from sea_multilink.estimation.health import (
+    HEALTH_WINDOW_S,
+    NIS_FAULT_LIMIT,
+    block_medians,
+    inconsistent_stretches,
+)
 from sea_multilink.experiments.scenarios import excitation, run_scenario, seven_stage
 from sea_multilink.log import SeaLog
 
 
-def _block_medians(est, Ts: float) -> np.ndarray:
-    """Each joint's largest median NIS over blocks of HEALTH_WINDOW_S."""
-    nis = est["nis"]
-    w = max(1, round(HEALTH_WINDOW_S / Ts))
-    nb = max(1, len(nis) // w)
-    return np.max([np.median(nis[b * w : (b + 1) * w], axis=0) for b in range(nb)], axis=0)
+def _block_medians(est) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """Each joint's largest median NIS over blocks of HEALTH_WINDOW_S (the check's blocks)."""
+    meds, _ = block_medians(est.t, est["nis"])
+    return np.max(meds, axis=0)
 
 
 def healthy(robots: list[str]) -> None:
@@ -49,7 +52,7 @@ def healthy(robots: list[str]) -> None:
             log = run_scenario(r, sc, seed=1).log
             for filt in ("joint", "arm"):
                 est = estimate_log(r, log, EstimatorSettings.from_config(r, filter=filt))
-                med = _block_medians(est, log.Ts)
+                med = _block_medians(est)
                 worst[filt] = max(worst[filt], float(med.max()))
                 print(
                     f"{name:10s} {tag:12s} {filt:6s} medians {np.array2string(med, precision=1)}"
@@ -82,7 +85,7 @@ def _faulty(r: SeaRobot, log: SeaLog, k: int, kind: str, rng: np.random.Generato
 def _row(r: SeaRobot, st: EstimatorSettings, lg: SeaLog, truth, k: int, tag: str) -> None:
     est = estimate_log(r, lg, st)
     err = np.sqrt(np.mean((est["tau_de"] - truth.tau_ext) ** 2, axis=0))
-    med = _block_medians(est, lg.Ts)
+    med = _block_medians(est)
     trips = bool(inconsistent_stretches(est.t, est["nis"], r.joint_names))
     print(
         f"{r.config.name:8s} {r.sensor_names[k]:10s} {tag:18s} NIS median {med.max():10.3g}  "

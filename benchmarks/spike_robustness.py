@@ -25,13 +25,12 @@ from unittest import mock
 import numpy as np
 
 from sea_multilink.config import load_config
-from sea_multilink.experiments.identification_runs import run_excitation, uncalibrated
+from sea_multilink.experiments.identification_runs import mid_swing, run_excitation, uncalibrated
 from sea_multilink.experiments.scenarios import calibration, run_scenario
 from sea_multilink.identification import accel_calibration as ac
 from sea_multilink.identification import edges
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import identify_dynamics
-from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
 
 ROT3 = Path(__file__).resolve().parents[1] / "tests" / "data" / "arms" / "rot3_sea.yaml"
@@ -39,14 +38,6 @@ ROT3 = Path(__file__).resolve().parents[1] / "tests" / "data" / "arms" / "rot3_s
 
 def _no_spikes(t, x, Ts, **_):  # the search switched off
     return np.zeros(len(t), bool)
-
-
-def _mid_swing(log: SeaLog, j: int) -> SeaLog:
-    v = np.abs(np.gradient(log.q[:, j], log.Ts))
-    n = log.n_ticks
-    i0 = int(np.argmax(v[n // 8 : n // 3])) + n // 8
-    i1 = int(np.argmax(v[2 * n // 3 : 7 * n // 8])) + 2 * n // 3
-    return log.ticks(i0, i1 + 1)
 
 
 def _moved(names, value, clean_value, clean_se, observable) -> str:
@@ -62,7 +53,7 @@ def calibration_rows(args: argparse.Namespace) -> None:
     run = run_scenario(
         true, calibration(true, joint="shoulder", seconds_per_joint=14.0), seed=args.seed
     )
-    log = _mid_swing(run.log, 1)
+    log = mid_swing(run.log, 1)
     i = log.n_ticks // 2
     i = int(np.nonzero(np.isfinite(log.acc[i:, 1, 0]))[0][0]) + i
     acc = log.acc.copy()

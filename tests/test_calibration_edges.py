@@ -15,7 +15,7 @@ import yaml
 
 from sea_multilink.config import bundled_config_path, load_config
 from sea_multilink.errors import IdentificationError
-from sea_multilink.experiments.identification_runs import uncalibrated
+from sea_multilink.experiments.identification_runs import mid_swing, uncalibrated
 from sea_multilink.experiments.scenarios import calibration, calibration_arm, run_scenario
 from sea_multilink.identification import accel_calibration as ac
 from sea_multilink.identification import edges
@@ -42,14 +42,13 @@ def _errors(true: SeaRobot, est: ac.MountEstimate, k: int) -> tuple[float, float
 
 
 def _mid_swing(log: SeaLog, j: int) -> SeaLog:
-    """The log cut at the fastest tick of joint j in its first and last quarter: it starts
-    and stops in motion."""
+    """The log cut at the fastest tick of joint j in its first and last quarter
+    (identification_runs.mid_swing): it starts and stops in motion."""
+    cut = mid_swing(log, j)
     v = np.abs(np.gradient(log.q[:, j], log.Ts))
-    n = log.n_ticks
-    i0 = int(np.argmax(v[n // 8 : n // 3])) + n // 8
-    i1 = int(np.argmax(v[2 * n // 3 : 7 * n // 8])) + 2 * n // 3
+    i0, i1 = np.searchsorted(log.t, [cut.t[0], cut.t[-1]])
     assert v[i0] > 0.3 and v[i1] > 0.3  # rad/s: in motion at both ends
-    return log.ticks(i0, i1 + 1)
+    return cut
 
 
 @pytest.fixture(scope="session")

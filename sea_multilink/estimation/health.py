@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sea_multilink.errors import InputError
-from sea_multilink.estimation.estimator import EstimateSeries, EstimatorSettings, estimate_log
+from sea_multilink.estimation.estimator import EstimatorSettings, estimate_log
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
 
@@ -67,6 +67,24 @@ class Stretch:
     median: float
 
 
+def block_medians(
+    t: FloatArray, nis: FloatArray, window_s: float = HEALTH_WINDOW_S
+) -> tuple[FloatArray, int]:
+    """Each joint's median NIS over consecutive blocks of ``window_s`` [s]: (n_blocks, n),
+    and the block length in ticks. Whole blocks, and a last one of at least half a block: a
+    shorter stretch (a log of less than half a block: no block) is too short to tell a fault
+    from a transient."""
+    t = np.asarray(t, float)
+    nis = np.asarray(nis, float).reshape(len(t), -1)
+    N = len(t)
+    if N < 2:
+        return np.zeros((0, nis.shape[1])), 1
+    w = max(1, round(window_s / float(np.median(np.diff(t)))))
+    n_blocks = N // w + (1 if N % w >= w / 2 else 0)
+    meds = [np.nanmedian(nis[b * w : (b + 1) * w], axis=0) for b in range(n_blocks)]
+    return np.array(meds).reshape(n_blocks, nis.shape[1]), w
+
+
 def inconsistent_stretches(
     t: FloatArray,
     nis: FloatArray,
@@ -89,16 +107,10 @@ def inconsistent_stretches(
     t = np.asarray(t, float)
     nis = np.asarray(nis, float).reshape(len(t), -1)
     N = len(t)
-    if N < 2:
-        return []
-    Ts = float(np.median(np.diff(t)))
-    w = max(1, round(window_s / Ts))
-    # whole blocks, and a last one of at least half a block: a shorter stretch (a log of
-    # less than half a block) is too short to tell a fault from a transient
-    n_blocks = N // w + (1 if N % w >= w / 2 else 0)
+    meds, w = block_medians(t, nis, window_s)
     out: list[Stretch] = []
     for j, name in enumerate(joint_names):
-        med = np.array([np.nanmedian(nis[b * w : (b + 1) * w, j]) for b in range(n_blocks)])
+        med = meds[:, j]
         bad = np.nan_to_num(med, nan=0.0) > limit
         d = np.diff(np.concatenate([[0], bad.astype(np.int8), [0]]))
         for a_, b_ in zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0], strict=True):
@@ -160,14 +172,6 @@ def isolate_fault(
     out = {}
     for name in log.sensor_names:
         est = estimate_log(robot, without_sensors(part, [name]), settings)
-        out[name] = _largest_block_median(est)
+        meds, _ = block_medians(est.t, est["nis"])
+        out[name] = float(np.nanmax(meds))
     return out
-
-
-def _largest_block_median(est: EstimateSeries) -> float:
-    """The largest block median NIS over the joints of an estimate (whole blocks)."""
-    nis = np.asarray(est["nis"], float)
-    Ts = float(np.median(np.diff(est.t))) if len(est.t) > 1 else 1.0
-    w = max(1, round(HEALTH_WINDOW_S / Ts))
-    nb = max(1, len(nis) // w)
-    return float(np.max([np.nanmedian(nis[b * w : (b + 1) * w], axis=0) for b in range(nb)]))

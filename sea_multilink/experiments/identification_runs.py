@@ -160,6 +160,17 @@ def uncalibrated(cfg: RobotConfig) -> RobotConfig:
     return cfg.model_copy(update={"accelerometers": accs})
 
 
+def mid_swing(log: SeaLog, joint: int) -> SeaLog:
+    """The ticks of ``log`` between the fastest tick of ``joint`` in its first quarter (from
+    1/8 to 1/3 of the log) and the fastest in its last (from 2/3 to 7/8): a recording that
+    starts and stops in motion, as someone who stops it by hand leaves it."""
+    v = np.abs(np.gradient(log.q[:, joint], log.Ts))
+    n = log.n_ticks
+    i0 = int(np.argmax(v[n // 8 : n // 3])) + n // 8
+    i1 = int(np.argmax(v[2 * n // 3 : 7 * n // 8])) + 2 * n // 3
+    return log.ticks(i0, i1 + 1)
+
+
 def as_recorded(
     log: SeaLog, start_s: float, stop_s: float, dropout: tuple[float, float] | None = None
 ) -> SeaLog:
