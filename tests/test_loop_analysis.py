@@ -326,3 +326,67 @@ def test_a_saturated_operating_point_is_reported_not_predicted():
     assert rr_only.step_overshoot(j) == float("inf")
     full = linearise_force_step(robot, settings=NOW)
     assert full.valid and full.saturated == () and np.any(full.B)
+
+
+def _soft_environment_script():  # type: ignore[no-untyped-def]
+    """scripts/soft_environment.py as a module (its rig variants)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "soft_environment.py"
+    spec = importlib.util.spec_from_file_location("soft_environment", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_environment_a_force_joint_sees_is_the_schur_complement_of_the_held_arm():
+    """SeenEnvironment's K_env (the series formula) against an independent computation: the
+    static joint-space stiffness of the plate (k J_nᵀ J_n) with every held joint a spring
+    k_held = K K_p / (K + K_p), condensed onto the force joint (Schur complement)."""
+    from sea_multilink.control.force import joint_env_stiffness
+    from sea_multilink.control.position import DEFAULT_KP_OVER_K
+    from sea_multilink.experiments.scenarios import contact_angle
+    from sea_multilink.motion.scenario import home_pose
+
+    for name in ("arm3", "tilt3"):
+        robot = SeaRobot.from_yaml(name)
+        sc = force_step_scenario(robot)
+        j, n = sc.joint, robot.n
+        q_c = home_pose(robot)
+        q_c[j] = contact_angle(robot, 0, q_c)[1]  # the touch pose, as force_step_scenario
+        plate = robot.config.contacts[0]
+        nrm = np.asarray(plate.plate.normal) / np.linalg.norm(plate.plate.normal)
+        v = nrm @ robot.contact_jacobian(q_c, 0)
+        k_held = DEFAULT_KP_OVER_K * robot.K / (1.0 + DEFAULT_KP_OVER_K)
+        S = plate.stiffness * np.outer(v, v) + np.diag(np.where(np.arange(n) != j, k_held, 0.0))
+        r = [i for i in range(n) if i != j]
+        schur = S[j, j] - S[j, r] @ np.linalg.solve(S[np.ix_(r, r)], S[r, j])
+        assert sc.seen.K_env == pytest.approx(schur, rel=1e-9)
+        assert sc.seen.K_env == pytest.approx(sc.K_env[j], rel=1e-12)
+        assert sc.seen.plate_share + sc.seen.held_shares.sum() == pytest.approx(1.0, abs=1e-12)
+        assert sc.seen.held_shares[j] == 0.0
+        k_plate = joint_env_stiffness(robot, 0, q_c)[j]
+        assert k_plate == pytest.approx(sc.seen.K_env / sc.seen.plate_share, rel=1e-12)
+    rig = SeaRobot.from_yaml("paper_rig")
+    assert force_step_scenario(rig).seen.plate_share == 1.0
+
+
+def test_no_admissible_poles_names_the_soft_environment_and_a_stiffer_one_is_stable():
+    """The paper's rig with ω_link Ts = 0.3: against a plate 360 times softer than its spring
+    no rung of the ladder is stable (the design says so and why); against one 5 times softer
+    0.8 ω_link gives a stable loop (scripts/soft_environment.py, docs/control.md "Soft
+    environments")."""
+    soft = _soft_environment_script()
+    rig = SeaRobot.from_yaml("paper_rig")
+    design = design_poles(soft.variant(rig, 0.3, 360.0))
+    assert design.poles is None
+    text = design.describe(("joint",))
+    assert "K/K_env = 360" in text and "the plate is 100 %" in text
+    assert "ω_link Ts = 0.3" in text
+    assert all(re > 0 for _, re, *_ in design.tried)
+    stiff = linearise_force_step(
+        soft.variant(rig, 0.3, 5.0), settings=ForceControlSettings(poles=(0.8, 0.8, 0.8, 0.8))
+    )
+    assert stiff.dominant_pole.real < -2.0

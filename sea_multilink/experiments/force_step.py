@@ -39,6 +39,42 @@ FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
+class SeenEnvironment:
+    """The environment a force joint j sees at the contact pose: the plate in series with the
+    compliance that the position-held joints add at the contact point, each held joint a
+    spring K_i in series with its position loop's K_p = DEFAULT_KP_OVER_K K_i (k_held,i):
+    1/K_env = (1/k_j)(1 + Σ_{i≠j} k_i/k_held,i), k_i = the plate's K_env of joint i alone
+    (``joint_env_stiffness``).
+
+    Attributes:
+        joint: j. K_env: the stiffness j sees [N·m/rad]. plate_share: the plate's part of
+        1/K_env [-]. held_shares: each held joint's part (n,) (0 at j); the shares sum to 1.
+    """
+
+    joint: int
+    K_env: float
+    plate_share: float
+    held_shares: FloatArray
+
+    def describe(self, robot: SeaRobot, most: int = 2) -> str:
+        """One line: K/K_env and where the compliance is (the ``most`` largest held shares)."""
+        j = self.joint
+        order = [int(i) for i in np.argsort(-self.held_shares)[:most] if self.held_shares[i] > 0]
+        held = ", ".join(
+            f"{robot.joint_names[i]} (K = {robot.K[i]:.4g} N·m/rad) "
+            f"{100 * self.held_shares[i]:.0f} %"
+            for i in order
+        )
+        return (
+            f"{robot.joint_names[j]} presses an environment of K_env = {self.K_env:.4g} N·m/rad "
+            f"through its spring of K = {robot.K[j]:.4g} N·m/rad (K/K_env = "
+            f"{robot.K[j] / self.K_env:.3g}); of the environment's compliance the plate is "
+            f"{100 * self.plate_share:.0f} %"
+            + (f", the held joints' springs {held}" if held else "")
+        )
+
+
+@dataclass(frozen=True)
 class ForceStepScenario:
     """The planned force step (times [s], angles [rad], torques [N·m])."""
 
@@ -48,6 +84,7 @@ class ForceStepScenario:
     K_env: FloatArray  # design environment stiffness per joint [N·m/rad] (n,)
     preload: float
     step: float
+    seen: SeenEnvironment  # what the force joint presses, at the touch pose
     t_touch: float = 1.0
     t_switch: float = 1.2
     t_step: float = 1.5
@@ -72,6 +109,15 @@ class ForceStepScenario:
         return m
 
 
+def seen_environment(robot: SeaRobot, joint: int, k_env: FloatArray) -> SeenEnvironment:
+    """:class:`SeenEnvironment` of ``joint`` from the plate's per-joint stiffness ``k_env``
+    [N·m/rad] (n,) (``joint_env_stiffness`` at the contact pose)."""
+    k_held = 1.0 / (1.0 / (DEFAULT_KP_OVER_K * robot.K) + 1.0 / robot.K)
+    terms = np.where(np.arange(robot.n) != joint, k_env / k_held, 0.0)
+    total = 1.0 + float(np.sum(terms))
+    return SeenEnvironment(joint, float(k_env[joint]) / total, 1.0 / total, terms / total)
+
+
 def force_step_scenario(
     robot: SeaRobot,
     *,
@@ -91,6 +137,7 @@ def force_step_scenario(
     q_c = q_home.copy()
     q_c[j] = q_touch
     k_env = joint_env_stiffness(robot, contact, q_c)
+    seen = seen_environment(robot, j, k_env)
     K = robot.K[j]
     k_series = 1.0 / (1.0 / (DEFAULT_KP_OVER_K * K) + 1.0 / K + 1.0 / k_env[j])
     q_start, q_press = q_home.copy(), q_home.copy()
@@ -98,16 +145,10 @@ def force_step_scenario(
     # the position loop stops within its Coulomb deadband f_c / K_p short of its target
     deadband = robot.f_c[j] / (DEFAULT_KP_OVER_K * K)
     q_press[j] = q_touch + side * (preload / k_series + deadband)
-    # The environment the force joint sees: the plate in series with the compliance that
-    # the position-held joints add at the contact point (spring K in series with the
-    # position loop's K_p = DEFAULT_KP_OVER_K K): 1/k_eff = (1/k)(1 + Σ_{i≠j} k_env_i/k_i).
-    k_held = 1.0 / (1.0 / (DEFAULT_KP_OVER_K * robot.K) + 1.0 / robot.K)
-    others = np.arange(robot.n) != j
-    k_eff = k_env[j] / (1.0 + float(np.sum(k_env[others] / k_held[others])))
-    K_env = np.where(k_env > 1e-9, k_env, k_eff)
-    K_env[j] = k_eff
+    K_env = np.where(k_env > 1e-9, k_env, seen.K_env)
+    K_env[j] = seen.K_env
     sign = side  # pressing in +q gives τ_ext > 0 (Eq. 1)
-    return ForceStepScenario(j, q_start, q_press, K_env, sign * preload, sign * step)
+    return ForceStepScenario(j, q_start, q_press, K_env, sign * preload, sign * step, seen)
 
 
 def sim_variant(

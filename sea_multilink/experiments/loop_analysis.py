@@ -702,6 +702,8 @@ class PoleDesign:
         quiet: whether the chosen poles keep the sensor-driven σ within :data:`NOISE_BOUND`
             (False: no rung does; ``limit`` says which sensor sets it).
         limit: :class:`SensorLimit` of the chosen rung when not ``quiet``.
+        environment: when no rung is stable, what the force joint presses (the force step:
+            :meth:`SeenEnvironment.describe` and ω_link Ts), else None.
     """
 
     poles: tuple[float, float, float, float] | None
@@ -709,6 +711,7 @@ class PoleDesign:
     robust: bool = True
     quiet: bool = True
     limit: SensorLimit | None = None
+    environment: str | None = None
 
     def describe(self, joint_names: tuple[str, ...]) -> str:
         rungs = ", ".join(
@@ -729,6 +732,13 @@ class PoleDesign:
             f"{ROBUST_OVERSHOOT:g} % with the plate x0.5 and x2, sensor σ ≤ "
             f"{NOISE_BOUND * 100:g} % of the step)"
         )
+        if self.environment:
+            out += (
+                f"\nwhy: {self.environment}. The softer the environment is against the spring "
+                "and the larger ω_link Ts, the slower the fastest stable poles (one joint: "
+                'docs/control.md, "Soft environments"); what helps: a stiffer plate or '
+                "stiffer held joints, a shorter Ts"
+            )
         if self.poles and not self.quiet:
             out += (
                 "\nWARNING: NO pole location keeps the sensor-driven residual within "
@@ -823,7 +833,13 @@ def design_poles(
         return PoleDesign(poles, tuple(tried), quiet=False, limit=limit)
     sig = {t[0]: t[5] for t in tried}
     quiet = nominal is None or sig[nominal[0]] <= NOISE_BOUND * 100.0
-    return PoleDesign(nominal, tuple(tried), robust=nominal is None, quiet=quiet)
+    environment = None
+    if nominal is None and contact_joints is None:
+        omega_ts = math.sqrt(robot.K[j] / robot.mass_matrix(sc.q_press)[j, j]) * robot.config.Ts
+        environment = f"{sc.seen.describe(robot)}; ω_link Ts = {omega_ts:.3g}"
+    return PoleDesign(
+        nominal, tuple(tried), robust=nominal is None, quiet=quiet, environment=environment
+    )
 
 
 __all__ = [
