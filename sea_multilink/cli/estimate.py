@@ -36,7 +36,8 @@ from sea_multilink.estimation.health import (
 from sea_multilink.estimation.metrics import MIN_COVERAGE, evaluate, format_table, refused
 from sea_multilink.estimation.parallel import DEFAULT_WINDOW_S, estimate_log_parallel
 from sea_multilink.estimation.tuning import with_matched_observers
-from sea_multilink.log import SeaLog, read_log, read_meta
+from sea_multilink.estimation.torque_estimators import TORQUE_ESTIMATORS
+from sea_multilink.log import DEFAULT_MAX_GAP_S, SeaLog, gap_report, read_log, read_meta
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors.lowpass import reading_delays
@@ -217,15 +218,30 @@ def cmd_estimate(args: argparse.Namespace) -> int:
     path = write_estimates(args.out, est)
     kind = settings.filter + (" + RTS smoother" if args.smooth else "")
     n_gated = sum(est.gated.values())
+    gaps = gap_report(log)
+    empty_q = int(np.isnan(log.q).sum())  # counted by the filters among the non-finite
+    empty_theta = int(np.isnan(log.theta).sum())
     print(
         f"{path}: {len(est.t)} ticks, filter {kind}, {wall / len(est.t) * 1e6:.0f} µs per tick; "
-        f"inputs left out: {int(est.rejected.sum())} non-finite, {int(est.saturated.sum())} "
-        f"saturated accelerometer axes, {n_gated} gated (impossible)"
+        f"inputs left out: {empty_q} empty q cells (predicted through), {empty_theta} empty "
+        f"theta cells (no τ_ext estimate there), {int(est.rejected.sum()) - empty_q} "
+        f"non-finite, {int(est.saturated.sum())} saturated accelerometer axes, {n_gated} "
+        "gated (impossible)"
     )
     print(rule)
+    for line in gaps.lines():
+        print(line)
     for line in gated_lines(est):
         print(line)
     status = 0
+    for s in gaps.too_long(args.max_gap):
+        print(
+            f"sea-multilink: not a result: {s.describe()}, longer than --max-gap "
+            f"{args.max_gap:g} s (the filters predict that stretch without its encoder); cut "
+            "the log there or raise --max-gap",
+            file=sys.stderr,
+        )
+        status = EXIT_NOT_A_RESULT
     worst = max(est.gated_fraction().items(), key=lambda kv: kv[1], default=None)
     if worst is not None and worst[1] > args.max_gated:
         print(
@@ -234,7 +250,13 @@ def cmd_estimate(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         status = EXIT_NOT_A_RESULT
-    bad = [c for c, attr in ONLINE_FIELDS if not np.isfinite(est[attr]).all()]
+    no_theta = np.isnan(log.theta)  # the τ_ext estimates are NaN there on purpose
+    torque = {info.field for info in TORQUE_ESTIMATORS}
+    bad = [
+        c
+        for c, attr in ONLINE_FIELDS
+        if not (np.isfinite(est[attr]) | (no_theta if attr in torque else False)).all()
+    ]
     if bad:
         print(f"sea-multilink: not a result: non-finite estimates in {bad}", file=sys.stderr)
         status = EXIT_NOT_A_RESULT
@@ -278,11 +300,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if not isinstance(stages, list):
         print("(no stage times in the log's metadata: lag and false torque not computed)")
     if est.samples:
+        ticks = max(len(est.t), 1)  # of the log's ticks: an empty cell is not covered
         cover = ", ".join(
-            f"{c} {100 * (1 - est.gated.get(c, 0) / max(n, 1)):.4g} %"
-            for c, n in est.samples.items()
+            f"{c} {100 * (n - est.gated.get(c, 0)) / ticks:.4g} %" for c, n in est.samples.items()
         )
         print(f"input coverage (samples present and not gated): {cover}")
+    for line in gap_report(log).lines():
+        print(line)
     for line in gated_lines(est):
         print(line)
     low = refused(rows)
@@ -364,6 +388,12 @@ def register(sub: Any) -> None:
         help=f"a joint's NIS median over {HEALTH_WINDOW_S:g} s above this is a faulty sensor: "
         f"not a result, exit 1 (default {NIS_FAULT_LIMIT:g}; docs/estimation.md, "
         "'Sensor health')",
+    )  # fmt: skip
+    est.add_argument(
+        "--max-gap", type=finite_positive, default=DEFAULT_MAX_GAP_S, metavar="S",
+        help="a q.* or theta.* column without a sample for longer than this [s] makes the run "
+        f"not a result, exit 1 (default {DEFAULT_MAX_GAP_S:g}; docs/log-format.md, "
+        "'Empty cells')",
     )  # fmt: skip
     add_log_options(est, gated=True)
     estimator_options(est)

@@ -9,7 +9,7 @@ from typing import Any
 
 from sea_multilink.config import bundled_names, faster_than_the_loop
 from sea_multilink.errors import InputError
-from sea_multilink.log import read_log, read_meta
+from sea_multilink.log import gap_report, read_log, read_meta
 from sea_multilink.robot import SeaRobot
 from sea_multilink.scaffold import copy_bundled, init_robot, placeholders
 
@@ -92,6 +92,11 @@ def cmd_log_info(args: argparse.Namespace) -> int:
         f"reference torque {'yes' if log.tau_ext_ref is not None else 'no'}, "
         f"ground truth {'yes' if log.truth is not None else 'no'}"
     )
+    gaps = gap_report(log)
+    for line in gaps.lines():
+        print(line)
+    if not gaps.lost and not gaps.missing:
+        print("every tick has its q, theta and tau_m samples")
     meta = read_meta(args.log)
     if meta:
         print(f"metadata: scenario {meta.get('scenario')}, seed {meta.get('seed')}")

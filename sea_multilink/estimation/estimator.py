@@ -555,14 +555,43 @@ def measurements_of(log: SeaLog) -> Callable[[int], Measurement]:
     return at
 
 
-def offline_fields(q: FloatArray, Ts: float) -> dict[str, FloatArray]:
+def offline_fields(
+    q: FloatArray, Ts: float, gated: NDArray[np.bool_] | None = None
+) -> dict[str, FloatArray]:
     """The :data:`OFFLINE_FIELDS` of an encoder record q [rad] (N, n): the zero-phase
-    smoothing's q̇ and q̈, NaN where the record is too short for its window or has gaps."""
+    smoothing's q̇ and q̈, NaN where the record is too short for its window. The smoothing
+    sees the record interpolated across its empty cells and its ``gated`` samples (N, n);
+    at the empty cells (no sample: nothing to smooth) its q̇ and q̈ are NaN."""
     N, n = q.shape
-    if N and savgol_window_length(DEFAULT_WINDOW_S, Ts) <= N and np.isfinite(q).all():
-        _, dq, ddq = offline_smooth(q, Ts)
-        return {"dq_smooth": dq, "ddq_smooth": ddq}
-    return {"dq_smooth": np.full((N, n), np.nan), "ddq_smooth": np.full((N, n), np.nan)}
+    nan = {"dq_smooth": np.full((N, n), np.nan), "ddq_smooth": np.full((N, n), np.nan)}
+    if not N or savgol_window_length(DEFAULT_WINDOW_S, Ts) > N:
+        return nan
+    missing = ~np.isfinite(q)
+    holes = missing if gated is None else missing | gated
+    x = q
+    if holes.any():
+        x = np.array(q, float)
+        k = np.arange(N, dtype=np.float64)
+        for j in np.flatnonzero(holes.any(axis=0)):
+            ok = ~holes[:, j]
+            x[:, j] = np.interp(k, k[ok], q[ok, j]) if ok.any() else 0.0
+    _, dq, ddq = offline_smooth(x, Ts)
+    empty = missing | ~(~holes).any(axis=0)  # and the columns without a single sample
+    dq[empty], ddq[empty] = np.nan, np.nan
+    return {"dq_smooth": dq, "ddq_smooth": ddq}
+
+
+def without_motor_angle(series: dict[str, FloatArray], theta_missing: NDArray[np.bool_]) -> None:
+    """In place: every τ_ext estimate (the registry's fields in ``series``, (N, n)) NaN at the
+    ticks whose motor angle had no sample (``theta_missing`` (N, n)). The estimators carry
+    the last θ through such a tick for their recursions (:attr:`OnlineEstimator.theta_held`),
+    but a torque from a held θ is K·Δθ off (0.56 N·m on the rig per tick at 1 rad/s): it is
+    not presented as an estimate (docs/estimation.md, "Missing samples")."""
+    if not theta_missing.any():
+        return
+    for info in TORQUE_ESTIMATORS:
+        if info.field in series:
+            series[info.field] = np.where(theta_missing, np.nan, series[info.field])
 
 
 @dataclass
@@ -699,15 +728,12 @@ def run_estimator(
 
 def estimates_of_run(robot: SeaRobot, log: SeaLog, run: EstimatorRun) -> EstimateSeries:
     """The :class:`EstimateSeries` of a pass over the whole log: its series with the
-    offline fields (the zero-phase smoothing of the encoders, gated samples interpolated)."""
-    q = log.q
-    if run.q_gated.any():  # the smoother sees the gated samples interpolated, not the glitch
-        q = q.copy()
-        for j in np.flatnonzero(run.q_gated.any(axis=0)):
-            ok = ~run.q_gated[:, j]
-            q[:, j] = np.interp(log.t, log.t[ok], q[ok, j]) if ok.any() else np.nan
+    offline fields (the zero-phase smoothing of the encoders, gated samples interpolated),
+    the τ_ext estimates NaN where θ had no sample (:func:`without_motor_angle`)."""
     series = dict(run.series)
-    series.update(offline_fields(q, log.Ts))
+    without_motor_angle(series, ~np.isfinite(log.theta))
+    # the smoother sees the gated samples interpolated, not the glitch
+    series.update(offline_fields(log.q, log.Ts, run.q_gated))
     present = np.concatenate(
         [np.isfinite(log.q).sum(0), np.isfinite(log.theta).sum(0)]
         + [np.isfinite(log.acc[:, s, :]).sum(0) for s in range(log.n_sensors)]

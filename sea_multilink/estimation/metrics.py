@@ -90,12 +90,24 @@ def lag_seconds(
 def noise_rms(x: FloatArray, Ts: float, window_s: float = 0.05) -> FloatArray:
     """Noise of each column of x (N, n): the RMS of what a zero-phase smoother (cubic
     Savitzky–Golay over ``window_s``) removes, i.e. its high-frequency part, whatever its lag
-    or bias. For fewer samples than the window, the whole window shrinks to fit."""
+    or bias. For fewer samples than the window, the whole window shrinks to fit. NaN entries
+    (an estimate not made at a tick) are interpolated for the smoother and left out of the
+    RMS."""
     length = min(max(5, round(window_s / Ts) | 1), len(x) - (1 - len(x) % 2))
     if length < 5:
         return np.full(x.shape[1], np.nan)
+    ok = np.isfinite(x)
+    if not ok.all():
+        x = np.array(x, float)
+        k = np.arange(len(x), dtype=np.float64)
+        for j in np.flatnonzero(~ok.all(axis=0)):
+            x[:, j] = np.interp(k, k[ok[:, j]], x[ok[:, j], j]) if ok[:, j].any() else np.nan
     smooth = scipy.signal.savgol_filter(x, length, 3, axis=0, mode="interp")
-    return np.sqrt(np.mean((x - smooth) ** 2, axis=0))
+    if ok.all():
+        return np.sqrt(np.mean((x - smooth) ** 2, axis=0))
+    count = ok.sum(axis=0)
+    total = np.where(ok, x - smooth, 0.0) ** 2
+    return np.where(count > 0, np.sqrt(total.sum(axis=0) / np.maximum(count, 1)), np.nan)
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,11 @@ from itertools import pairwise
 import numpy as np
 from numpy.typing import NDArray
 
-from sea_multilink.estimation.estimator import EstimateSeries, held_motor_angle
+from sea_multilink.estimation.estimator import (
+    EstimateSeries,
+    held_motor_angle,
+    without_motor_angle,
+)
 from sea_multilink.estimation.metrics import noise_rms
 from sea_multilink.estimation.observers import (
     MomentumObserver,
@@ -119,6 +123,7 @@ def with_matched_observers(
     series = dict(est.series)
     series["tau_mob"] = _run(MomentumObserver(robot, k_o), est, signals)
     series["tau_rtob"] = _run(ReactionTorqueObserver(robot, g_r), est, signals)
+    without_motor_angle(series, ~np.isfinite(log.theta))  # as estimate_log leaves them
     text = (
         f"MOB gain {np.round(k_o, 1).tolist()} 1/s and RTOB cutoff "
         f"{np.round(g_r, 1).tolist()} rad/s, matched to DE's noise "

@@ -14,8 +14,10 @@ One row per control tick of period Ts, SI units, one column per signal::
                                          last; empty where the contact is not force controlled)
     true.{q,dq,ddq,theta,tau_ext}.<joint>  ground truth of simulated runs (all or none)
 
-An empty cell (NaN in memory) means that the sensor had no new sample in that tick; ``t``,
-``q.*``, ``theta.*``, ``tau_m.*`` and ``true.*`` are never empty. τ_ext is the torque the link
+An empty cell (NaN in memory) means that the sensor had no new sample in that tick (an encoder
+too: a skipped frame, a tick whose measurement never arrived); ``t`` and ``true.*`` are never
+empty, and a spacing of k whole ticks is read as k - 1 rows without a measurement
+(:mod:`~sea_multilink.log.gaps` counts them). τ_ext is the torque the link
 exerts on its environment (the paper's Eq. 1). Floats are written as Python's ``repr``, the
 shortest text that reads back as the same float64.
 
@@ -26,7 +28,8 @@ Reading and writing need no Pinocchio: the package never imports :mod:`sea_multi
 
 Modules: :mod:`~sea_multilink.log.model` (SeaLog, TrueState), :mod:`~sea_multilink.log.schema`
 (column names), :mod:`~sea_multilink.log.csv_reader`, :mod:`~sea_multilink.log.csv_writer`,
-:mod:`~sea_multilink.log.meta` (the side file).
+:mod:`~sea_multilink.log.meta` (the side file), :mod:`~sea_multilink.log.gaps` (empty
+encoder cells and lost ticks, counted).
 Problems in a file raise :class:`~sea_multilink.errors.LogFormatError` with the line number
 (the header is line 1) and the column; a malformed in-memory :class:`SeaLog` raises
 :class:`~sea_multilink.errors.InputError`.
@@ -34,18 +37,23 @@ Problems in a file raise :class:`~sea_multilink.errors.LogFormatError` with the 
 
 from sea_multilink.log.csv_reader import DEFAULT_TS_TOLERANCE, read_log
 from sea_multilink.log.csv_writer import write_log
+from sea_multilink.log.gaps import DEFAULT_MAX_GAP_S, GapReport, Stretch, gap_report
 from sea_multilink.log.meta import META_SUFFIX, meta_path, read_meta, write_meta
 from sea_multilink.log.model import SeaLog, TrueState
 from sea_multilink.log.schema import AXES, TRUTH_GROUPS, columns_for
 
 __all__ = [
     "AXES",
+    "DEFAULT_MAX_GAP_S",
     "DEFAULT_TS_TOLERANCE",
+    "GapReport",
     "META_SUFFIX",
     "TRUTH_GROUPS",
     "SeaLog",
+    "Stretch",
     "TrueState",
     "columns_for",
+    "gap_report",
     "meta_path",
     "read_log",
     "read_meta",

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from numpy.typing import NDArray
 
 from sea_multilink.errors import InputError, LogFormatError
 from sea_multilink.log.model import FloatArray, SeaLog, TrueState
@@ -304,6 +305,35 @@ def _check_last_line(path: Path, n_cols: int, last_line: int) -> None:
         )
 
 
+def _reinsert_missing_ticks(
+    columns: list[FloatArray], steps: NDArray[np.int64], layout: _Layout, file: Path
+) -> tuple[list[FloatArray], int]:
+    """The columns with a row for every tick: a spacing of k ticks gets k - 1 rows in
+    between, every cell but t empty, t evenly spaced across the gap (docs/log-format.md,
+    "Timing")."""
+    if layout.has_truth:
+        k = int(np.argmax(steps > 1))
+        raise LogFormatError(
+            f"a gap of {int(steps[k])} ticks after line {k + 2} in a log with ground truth "
+            "(true.*): a simulated run has a row for every tick, so the ticks in between "
+            "cannot be reinserted",
+            file=file,
+            row=k + 3,
+            column="t",
+        )
+    where = np.concatenate([[0], np.cumsum(steps)])  # the tick of each row of the file
+    n = int(where[-1]) + 1
+    out = []
+    for i, c in enumerate(columns):
+        if i == layout.t:
+            out.append(np.interp(np.arange(n, dtype=np.float64), where.astype(np.float64), c))
+        else:
+            full = np.full(n, np.nan)
+            full[where] = c
+            out.append(full)
+    return out, n
+
+
 def read_log(
     path: str | Path,
     robot: RobotLike | None = None,
@@ -321,15 +351,18 @@ def read_log(
             file's column order is free. Without a robot, joints and sensors are taken from the
             header in order of first appearance, and the spacing is checked against the median
             spacing.
-        ts_tolerance: allowed |Δt - Ts| / Ts for every tick (default 1 %); None skips the
-            spacing check (strictly increasing t is always checked).
+        ts_tolerance: allowed |Δt - k·Ts| / Ts for every spacing of k whole ticks (default
+            1 %); a spacing of k > 1 ticks is read as k - 1 ticks without a measurement,
+            reinserted as rows whose cells are all empty but t. None skips the spacing check
+            and reinserts nothing (strictly increasing t is always checked).
 
     Raises:
         LogFormatError: file missing, unreadable or empty; no header; duplicate, missing,
             unknown columns or incomplete groups; a row with more cells than the header, or a
-            short last line; a non-numeric or infinite cell; an empty cell in t, q.*, theta.*,
-            tau_m.* or true.*; t not strictly increasing; a tick spacing off Ts. The message
-            names the line (header = line 1) and the column.
+            short last line; a non-numeric or infinite cell; an empty cell in t or true.*;
+            t not strictly increasing; a tick spacing that is not a whole number of ticks; a
+            gap of whole ticks in a log with ground truth. The message names the line
+            (header = line 1) and the column.
         InputError: ``ts_tolerance`` is not a positive number.
     """
     if ts_tolerance is not None and not (math.isfinite(ts_tolerance) and ts_tolerance > 0):
@@ -386,7 +419,9 @@ def read_log(
                 row=k + 2,
                 column=name,
             )
-    every_tick = [layout.t] + [i for idx in layout.groups.values() for i in idx]
+    every_tick = [layout.t] + [
+        i for g, idx in layout.groups.items() if g.startswith("true.") for i in idx
+    ]
     first_empty: tuple[int, int] | None = None
     for i in every_tick:
         nan = np.isnan(columns[i])
@@ -397,9 +432,9 @@ def read_log(
     if first_empty is not None:
         k, i = first_empty
         raise LogFormatError(
-            "empty cell (or nan, read as one): t, q.*, theta.*, tau_m.* (and true.*) are sampled "
-            "every tick and must not be empty; only acc.*, gyro.*, tau_ext_ref.*, tau_d.* and "
-            "f_d.* may be",
+            "empty cell (or nan, read as one): t and true.* have a value in every row (ground "
+            "truth exists at every tick); the measurement columns (q.*, theta.*, tau_m.*, "
+            "acc.*, ...) may be empty",
             file=file,
             row=k + 2,
             column=header[i],
@@ -418,19 +453,25 @@ def read_log(
         )
     if ts_tolerance is not None and n >= 2:
         Ts = float(robot.config.Ts) if robot is not None else float(np.median(dt))
-        off = np.abs(dt - Ts) > ts_tolerance * Ts
+        steps = np.rint(dt / Ts)
+        off = (steps < 1) | (np.abs(dt - steps * Ts) > ts_tolerance * Ts)
         if np.any(off):
             k = int(np.argmax(off))
             source = f"robot '{robot.config.name}'" if robot is not None else "the median spacing"
             raise LogFormatError(
                 f"tick spacing {float(dt[k])!r} s (from t = {float(t[k])!r} on line {k + 2} to t = "
-                f"{float(t[k + 1])!r}) differs from Ts = {Ts!r} s ({source}) by more than "
-                f"{ts_tolerance:g}·Ts; {int(off.sum())} of {n - 1} spacings are off. A log has "
-                "one row per tick: log every tick, with empty cells for sensors without a sample",
+                f"{float(t[k + 1])!r}) is {float(dt[k]) / Ts:.4g} Ts, not a whole number of ticks "
+                f"of Ts = {Ts!r} s ({source}) within {ts_tolerance:g}·Ts; {int(off.sum())} of "
+                f"{n - 1} spacings are off. A log has one row per tick (empty cells where a "
+                "sensor had no sample); a gap of exactly k ticks is read as k - 1 ticks without "
+                "a measurement",
                 file=file,
                 row=k + 3,
                 column="t",
             )
+        if np.any(steps > 1):
+            columns, n = _reinsert_missing_ticks(columns, steps.astype(np.int64), layout, file)
+            t = columns[layout.t]
 
     def stack(idx: list[int]) -> FloatArray:
         if not idx:

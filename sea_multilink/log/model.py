@@ -73,14 +73,17 @@ class SeaLog:
 
     Arrays are converted to float64 (not copied when they already are). NaN marks "no new
     sample in this tick" (or, in ``tau_d`` and ``f_d``, "not under force control") and is
-    allowed only in ``acc``, ``gyro``, ``tau_ext_ref``, ``tau_d`` and ``f_d``.
+    allowed in every array but ``t`` and ``truth``: an encoder that skipped a frame, a tick
+    whose measurement never arrived (docs/log-format.md, "Empty cells").
 
     Attributes:
         t: tick times [s], (N,), finite and strictly increasing, N >= 1.
         joint_names, sensor_names: SEA joints and accelerometers.
-        q: link encoder [rad], (N, n_joints).
-        theta: motor angle reflected to the link side [rad], (N, n_joints).
-        tau_m: motor torque at the link side [N·m], (N, n_joints).
+        q: link encoder [rad], (N, n_joints), NaN where it had no sample.
+        theta: motor angle reflected to the link side [rad], (N, n_joints), NaN where it had
+            no sample.
+        tau_m: motor torque at the link side [N·m], (N, n_joints), NaN where unknown (a
+            tick missing from a third-party log).
         acc: specific force in each sensor's frame [m/s²], (N, n_sensors, 3); at rest it reads
             +9.81 along the sensor's up axis.
         tau_ext_ref: reference sensor's external torque (Eq. 1 sign) [N·m], (N, n_joints), an
@@ -133,15 +136,15 @@ class SeaLog:
         object.__setattr__(self, "contact_names", contacts)
         N, n, m = t.shape[0], len(joints), len(sensors)
         where = f"(N = {N} ticks, joints {list(joints)}, sensors {list(sensors)})"
-        for name, shape, nan_ok in (
-            ("q", (N, n), False),
-            ("theta", (N, n), False),
-            ("tau_m", (N, n), False),
-            ("acc", (N, m, 3), True),
-            ("gyro", (N, m, 3), True),
-            ("tau_ext_ref", (N, n), True),
-            ("tau_d", (N, n), True),
-            ("f_d", (N, len(contacts)), True),
+        for name, shape in (
+            ("q", (N, n)),
+            ("theta", (N, n)),
+            ("tau_m", (N, n)),
+            ("acc", (N, m, 3)),
+            ("gyro", (N, m, 3)),
+            ("tau_ext_ref", (N, n)),
+            ("tau_d", (N, n)),
+            ("f_d", (N, len(contacts))),
         ):
             value = getattr(self, name)
             if value is None:
@@ -152,12 +155,11 @@ class SeaLog:
             object.__setattr__(self, name, a)
             if a.shape != shape:
                 raise InputError(f"SeaLog.{name} must have shape {shape} {where}, got {a.shape}")
-            bad = np.isinf(a) if nan_ok else ~np.isfinite(a)
-            if np.any(bad):
-                idx = first_bad(bad)
-                allowed = "NaN (no sample) is allowed, ±inf is not" if nan_ok else "no NaN/inf"
+            if np.any(np.isinf(a)):
+                idx = first_bad(np.isinf(a))
                 raise InputError(
-                    f"SeaLog.{name}{list(idx)} = {a[idx]} at t = {t[idx[0]]} s: {allowed}"
+                    f"SeaLog.{name}{list(idx)} = {a[idx]} at t = {t[idx[0]]} s: NaN (no sample) "
+                    "is allowed, ±inf is not"
                 )
         if self.truth is not None:
             if not isinstance(self.truth, TrueState):

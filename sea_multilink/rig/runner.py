@@ -5,8 +5,10 @@ Per tick k (deadline t_0 + k·Ts, absolute: :class:`~sea_multilink.rig.timing.De
 sleep until the deadline, read the measurement, check it (safety), step the estimator, run
 the controller, check and clip the command, write it, then stream the log row and the timing
 row to disk. The tick index comes from the device's timestamp, so a tick lost on the wire
-leaves a gap in the log instead of shifting the schedule; the estimator steps through it on
-its prediction alone (a measurement of NaN), so its estimates have a row for every tick.
+does not shift the schedule: the estimator steps through it on its prediction alone (a
+measurement of NaN), and the log has a row for it with the command the device held over it
+(the last one sent) and every measurement cell empty, which ``estimate`` steps through the
+same way (docs/log-format.md, "Empty cells").
 
 The run stops, always with zero torque commanded and the driver closed, on: the end of the
 experiment; a safety guard (:mod:`sea_multilink.rig.safety`); the watchdog (no valid
@@ -40,6 +42,7 @@ from sea_multilink.estimation.estimator import (
     EstimateSeries,
     OnlineEstimator,
     offline_fields,
+    without_motor_angle,
 )
 from sea_multilink.experiments.plans import ExperimentPlan
 from sea_multilink.log import columns_for, meta_path, write_meta
@@ -227,7 +230,9 @@ def run_experiment(
     q_rec = np.full((N, n), np.nan)
     row = np.empty(len(header))
     trow = np.empty(len(TIMING_COLUMNS))
-    cmd, zero = np.zeros(n), np.zeros(n)
+    cmd, zero, held = np.zeros(n), np.zeros(n), np.zeros(n)
+    lost_row = np.full(len(header), np.nan)
+    theta_missing = np.zeros((N, n), dtype=bool)  # the lost ticks, whose θ is not known
     gap = DeviceDescription.of(robot).empty_measurement()  # a lost tick: nothing measured
     misses: list[int] = []
     periods, computes, cpus = np.full(N, np.nan), np.full(N, np.nan), np.full(N, np.nan)
@@ -297,6 +302,7 @@ def run_experiment(
             if problem is not None:
                 reason = f"safety: {problem} at tick {tick}"
                 break
+            held[:] = cmd  # what the device applied over a lost tick (it holds the last)
             if est is not None:
                 for lost in range(last_tick + 1, tick):  # lost on the wire: prediction only
                     gap.t = t_first + lost * Ts
@@ -328,6 +334,11 @@ def run_experiment(
             period = (wake - prev_wake) * 1e-9 if ticks else np.nan
             periods[tick], computes[tick], miss_flags[tick] = period, (sent - got) * 1e-9, miss
             cpus[tick] = cpu
+            for lost in range(last_tick + 1, tick):  # a row for each lost tick: the command
+                lost_row[0] = t_first + lost * Ts  # held, every measurement cell empty
+                lost_row[1 + 2 * n : 1 + 3 * n] = held
+                log_file.write_row(lost_row)
+                theta_missing[lost] = True
             row[0] = meas.t
             row[1 : 1 + n], row[1 + n : 1 + 2 * n], row[1 + 2 * n : 1 + 3 * n] = (
                 meas.q, meas.theta, cmd,
@@ -365,6 +376,7 @@ def run_experiment(
             if s.estimator and est is not None and filled.any():
                 last = int(np.nonzero(filled)[0][-1]) + 1
                 sl = {a: v[:last] for a, v in series.items()}
+                without_motor_angle(sl, theta_missing[:last])
                 sl.update(offline_fields(q_rec[:last], Ts))
                 est_path = write_estimates(
                     side_path(out, "estimates"),
