@@ -22,6 +22,7 @@ from sea_multilink.log import (
     SeaLog,
     TrueState,
     columns_for,
+    gap_report,
     meta_path,
     read_log,
     read_meta,
@@ -344,20 +345,71 @@ def test_infinite_cell(written, robot):
     assert (err.row, err.column) == (6, "acc.acc.x") and "infinite" in str(err)
 
 
-@pytest.mark.parametrize(("col", "line"), [(0, 9), (1, 4), (3, 30), (8, 2)])
-def test_empty_cell_in_a_column_sampled_every_tick(written, robot, col, line):
+@pytest.mark.parametrize(("col", "line"), [(0, 9), (8, 2), (12, 17)])
+def test_empty_cell_in_t_or_the_truth_is_refused(written, robot, col, line):
     edit_lines(written, lambda rows: rows[line - 1].__setitem__(col, ""))
     err = read_error(written, robot)
     header = written.read_text().splitlines()[0].split(",")
     assert (err.row, err.column) == (line, header[col]) and "empty" in str(err)
 
 
-def test_a_nan_text_in_a_column_sampled_every_tick_is_named_as_such(written, robot):
-    """A logger that writes 'nan' for a missing encoder sample was told of an "empty cell"
-    that the user could not find in the file: the message says nan is read as one."""
-    edit_lines(written, lambda rows: rows[9].__setitem__(1, "nan"))
+@pytest.mark.parametrize(("col", "line", "text"), [(1, 4, ""), (2, 10, "nan"), (3, 30, "")])
+def test_an_empty_encoder_or_torque_cell_is_no_sample(written, robot, col, line, text):
+    """An encoder that skipped a frame (issue: the log was refused with no way on): the cell
+    reads as NaN, "no sample", the rest of the row as written."""
+    edit_lines(written, lambda rows: rows[line - 1].__setitem__(col, text))
+    log = read_log(written, robot)
+    x = (log.q, log.theta, log.tau_m)[col - 1][:, 0]
+    assert np.isnan(x[line - 2]) and np.isfinite(np.delete(x, line - 2)).all()
+    assert log.n_ticks == 30
+    gaps = gap_report(log)
+    name = ("q", "theta", "tau_m")[col - 1] + ".joint"
+    assert gaps.missing == {name: 1} and gaps.lost == 0
+    assert gaps.longest[name].start == line - 2
+
+
+def test_a_nan_text_in_t_is_named_as_such(written, robot):
+    """A logger that writes 'nan' for a missing sample was told of an "empty cell" that the
+    user could not find in the file: the message says nan is read as one."""
+    edit_lines(written, lambda rows: rows[9].__setitem__(0, "nan"))
     err = read_error(written, robot)
     assert err.row == 10 and "empty cell (or nan, read as one)" in str(err)
+
+
+def test_whole_missing_ticks_are_reinserted_empty_and_counted(tmp_path, robot):
+    """A spacing of exactly k·Ts (an older rig log without the rows of its lost ticks, a
+    third-party logger) is read as k - 1 ticks without a measurement."""
+    log = make_log(np.random.default_rng(21), n=40, truth=False)
+    keep = np.r_[0:10, 11:20, 23:40]  # one tick lost at 10, three at 20..22
+    cut = log._take(keep)  # type: ignore[arg-type]
+    back = read_log(write_log(tmp_path / "cut.csv", cut), robot)
+    assert back.n_ticks == 40
+    np.testing.assert_allclose(back.t, log.t, rtol=0, atol=1e-15)
+    gone = np.setdiff1d(np.arange(40), keep)
+    for a in (back.q, back.theta, back.tau_m, back.acc, back.tau_ext_ref):
+        assert np.isnan(a[gone]).all()
+    np.testing.assert_array_equal(back.q[keep], log.q[keep])
+    gaps = gap_report(back)
+    assert gaps.lost == 4 and gaps.longest_lost is not None
+    assert (gaps.longest_lost.start, gaps.longest_lost.ticks) == (20, 3)
+    assert gaps.lines()[0].startswith("ticks lost (no measurement at all): 4 of 40, longest gap 3")
+    # switched off, the rows are the file's
+    assert read_log(tmp_path / "cut.csv", robot, ts_tolerance=None).n_ticks == 36
+    # a simulated run has every tick: a gap there is refused
+    with pytest.raises(LogFormatError, match="ground truth"):
+        read_log(write_log(tmp_path / "t.csv", make_log(np.random.default_rng(3))._take(keep)))  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("ratio", [1.5, 0.5, 2.02])
+def test_a_gap_that_is_not_a_whole_number_of_ticks_is_refused(written, robot, ratio):
+    def gap(rows):
+        for r in rows[11:]:
+            r[0] = repr(float(r[0]) + (ratio - 1) * TS)
+
+    edit_lines(written, gap)
+    err = read_error(written, robot)
+    assert err.row == 12 and err.column == "t" and "line 12" in str(err)
+    assert f"is {ratio:.4g} Ts, not a whole number of ticks" in str(err)
 
 
 def test_row_with_too_many_cells(written, robot):
@@ -510,8 +562,9 @@ def test_sealog_checks_shapes_and_values():
         SeaLog(**{**fields, "q": np.zeros((10, 2))})
     with pytest.raises(InputError, match=r"acc must have shape \(10, 1, 3\)"):
         SeaLog(**{**fields, "acc": np.zeros((10, 3))})
-    with pytest.raises(InputError, match="no NaN"):
-        SeaLog(**{**fields, "tau_m": np.full((10, 1), np.nan)})
+    SeaLog(**{**fields, "q": np.full((10, 1), np.nan)})  # no encoder sample: allowed
+    with pytest.raises(InputError, match="±inf is not"):
+        SeaLog(**{**fields, "tau_m": np.full((10, 1), np.inf)})
     with pytest.raises(InputError, match="strictly increasing"):
         SeaLog(**{**fields, "t": np.r_[0.0, 0.0, np.arange(2, 10) * TS]})
     with pytest.raises(InputError, match="inf"):

@@ -24,7 +24,7 @@ from udp_proxy import Proxy
 from sea_multilink.cli import main
 from sea_multilink.errors import InputError, RigConnectionError
 from sea_multilink.estimation.estimates_file import read_estimates
-from sea_multilink.estimation.estimator import OnlineEstimator, estimate_log
+from sea_multilink.estimation.estimator import ONLINE_FIELDS, OnlineEstimator, estimate_log
 from sea_multilink.experiments.force_step import force_step_estimator
 from sea_multilink.experiments.plans import ExperimentPlan, plan
 from sea_multilink.log import read_log, read_meta
@@ -558,12 +558,38 @@ def test_udp_survives_drops_reordering_and_garbage(robot: SeaRobot, seven: Exper
     assert proxy.counts["held"] >= 2 and proxy.counts["dropped"] >= 4
     assert c["dropped_sequence"] >= 1 + proxy.counts["held"] - 1  # late packets and the replay
     assert c["lost"] >= 2 and c["device_held"] >= 2  # dropped commands were held
-    log = read_log(run.log, robot, ts_tolerance=None)  # lost ticks are gaps
+    # a lost tick has its row: the command the device held, every measurement cell empty
+    log = read_log(run.log, robot)
     ticks = np.rint(log.t / robot.config.Ts).astype(int)
-    assert np.all(np.diff(ticks) >= 1) and ticks[-1] == round(RIG_S / robot.config.Ts) - 1
-    assert log.n_ticks == ticks[-1] + 1 - c["lost"]
-    est = read_estimates(run.estimates, robot.joint_names)  # type: ignore[arg-type]
-    assert len(est.t) == ticks[-1] + 1 and np.isfinite(est["tau_de"]).all()  # lost: predicted
+    np.testing.assert_array_equal(ticks, np.arange(round(RIG_S / robot.config.Ts)))
+    lost = np.isnan(log.q[:, 0])
+    assert lost.sum() == c["lost"] and not lost[0]
+    assert np.isnan(log.theta[lost]).all() and np.isnan(log.acc[lost]).all()
+    k = np.flatnonzero(lost)
+    np.testing.assert_array_equal(log.tau_m[k], log.tau_m[k - 1])  # held (no lost pairs here)
+    # the online estimates: predicted through the lost ticks, no τ_ext there (θ unknown)
+    online = read_estimates(run.estimates, robot.joint_names)  # type: ignore[arg-type]
+    assert len(online.t) == log.n_ticks and np.isfinite(online["q"]).all()
+    np.testing.assert_array_equal(np.isnan(online["tau_de"][:, 0]), lost)
+    # "estimate recomputes a crashed run's estimates": the same numbers offline
+    offline = estimate_log(robot, log)
+    for _, attr in ONLINE_FIELDS:
+        np.testing.assert_allclose(offline[attr], online[attr], rtol=0, atol=1e-12, err_msg=attr)
+    _commands_read_a_log_with_lost_ticks(run.log, tmp_path, int(c["lost"]))
+
+
+def _commands_read_a_log_with_lost_ticks(log: Path, tmp_path: Path, lost: int) -> None:
+    """log-info counts the lost ticks; estimate and evaluate read the log and run."""
+    out = subprocess.run(
+        [sys.executable, "-m", "sea_multilink", "log-info", str(log), "--config", "paper_rig"],
+        env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True, text=True,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert f"ticks lost (no measurement at all): {lost} of 1300" in out.stdout
+    est = tmp_path / "est.csv"
+    code = main(["estimate", "paper_rig", str(log), "--out", str(est), "--quiet"])
+    assert code == 0
+    assert main(["evaluate", str(est), str(log), "--config", "paper_rig"]) == 0
 
 
 def _last_command(proxy: Proxy, robot: SeaRobot) -> np.ndarray:
