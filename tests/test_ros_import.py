@@ -131,13 +131,21 @@ def test_rate_mismatch_slow_accelerometer(tmp_path, robot, short_log):
     assert {s.topic: round(s.rate) for s in res.report.streams}["/imu"] == 250
 
 
-def test_rate_mismatch_slow_encoders_refused_or_held(tmp_path, robot, short_log):
+def test_rate_mismatch_slow_encoders_empty_or_held(tmp_path, robot, short_log):
+    """Encoders at 250 Hz on the 500 Hz grid: every other q and theta cell empty and counted
+    (it was refused); with hold, each repeats the one before (counted as held)."""
     rec = record(tmp_path, rig_messages(short_log, joint_every=2))
-    with pytest.raises(RecordingError) as info:
-        import_recording(rec, robot, MAP_FILE)
-    msg = str(info.value)
-    assert "q.joint from '/joint_states' (250.0 Hz) has none in 299 of 599 ticks" in msg
-    assert "control rate is 500 Hz" in msg and "--hold" in msg
+    res = import_recording(rec, robot, MAP_FILE)
+    q = res.log.q[:, 0]
+    assert np.isnan(q[1::2]).all() and np.isnan(res.log.theta[1::2]).all()
+    np.testing.assert_array_equal(q[::2], short_log.q[:-1:2, 0])
+    cols = {c.column: c for c in res.report.columns}
+    assert cols["q.joint"].ticks == 300 and cols["q.joint"].held == 0
+    text = res.report.format()
+    assert (
+        "q.joint: no sample in 299 of 599 ticks: empty cells, which the estimators predict "
+        "through (--hold repeats the previous value instead)" in text
+    )
     res = import_recording(rec, robot, MAP_FILE, hold=True)
     cols = {c.column: c for c in res.report.columns}
     assert cols["q.joint"].held == 299 and cols["theta.joint"].held == 299

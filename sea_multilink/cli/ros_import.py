@@ -76,7 +76,8 @@ def register(sub: Any) -> None:
         "--hold",
         action="store_true",
         help="a tick without a q, theta or tau_m sample repeats the previous value (counted) "
-        "instead of failing",
+        "instead of an empty cell (the default: no sample, counted; the estimators predict "
+        "through it)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_import)

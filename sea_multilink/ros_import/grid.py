@@ -8,9 +8,9 @@ counted. The grid's phase t_0 comes from the link encoder of the first joint (th
 of its stamps' offsets from the grid), so that a stream published every tick lands one sample per
 tick however its stamps jitter below Ts/2.
 
-q, theta and tau_m have a sample in every tick of a log. The log spans the ticks where all of
-them have started and none has ended yet (what is cut is reported); a tick inside it where one
-of them has no sample is an error, or with ``hold`` repeats the previous tick's value (counted).
+The log spans the ticks where q, theta and tau_m have all started and none has ended yet (what
+is cut is reported); a tick inside it where one of them has no sample is an empty cell, as for
+any sensor, or with ``hold`` repeats the previous tick's value (counted).
 Stamps are sorted first (out-of-order stamps are counted); a stamp equal to an earlier one of the
 same stream is a duplicate: the first is kept and the others counted.
 """

@@ -1,5 +1,6 @@
 """A ROS 2 recording (rosbag2 or MCAP) to a log: read the mapped channels, put them on the Ts
-grid, check that q, theta and tau_m fill every tick, and say what was found (docs/import.md)."""
+grid (an empty cell where a column has no sample in a tick, q, theta and tau_m included, or
+the previous value with ``hold``), and say what was found (docs/import.md)."""
 
 from __future__ import annotations
 
@@ -103,6 +104,12 @@ class ImportReport:
                 f"{c.offset_median * 1e3:>8.3f} / {c.offset_max * 1e3:.3f}"
             )
             notes = []
+            if c.column.split(".", 1)[0] in ("q", "theta", "tau_m") and c.ticks + c.held < c.n_ticks:
+                notes.append(
+                    f"no sample in {c.n_ticks - c.ticks - c.held} of {c.n_ticks} ticks: empty "
+                    "cells, which the estimators predict through (--hold repeats the previous "
+                    "value instead)"
+                )
             if c.missing:
                 notes.append(f"{c.missing} messages without its element")
             if c.non_finite:
@@ -139,14 +146,14 @@ def import_recording(
         robot: gives Ts, the joints and accelerometers, the gear ratios.
         mapping: an :class:`ImportMapping` or the path of its YAML file.
         hold: a tick where q, theta or tau_m has no sample repeats the previous tick's value
-            (counted as ``held``) instead of failing.
+            (counted as ``held``) instead of leaving its cell empty (the default: "no sample",
+            counted in the report's ``ticks with a sample``, docs/log-format.md).
         progress: called with (messages read, total).
 
     Raises:
         MappingError: the mapping is invalid or does not fit the robot or the recording.
         RecordingError: unreadable recording, a mapped topic missing, no overlap of q, theta
-            and tau_m, or (without ``hold``) a tick without one of them; a mapped sensor
-            without a single sample in the log's span.
+            and tau_m; a mapped column without a single sample in the log's span.
         MissingDependencyError: rosbags is not installed.
     """
     m = mapping if isinstance(mapping, ImportMapping) else load_mapping(mapping)
@@ -162,25 +169,6 @@ def import_recording(
     for ch in channels:
         arrays[ch.column], st = place(streams[ch.stream], ch, grid, hold=hold)
         stats.append(st)
-    short = [
-        st
-        for ch, st in zip(channels, stats, strict=True)
-        if ch.every_tick and st.ticks + st.held < st.n_ticks
-    ]
-    if short:
-        rates = {s.topic: s for s in map(stream_stats, streams.values())}
-        raise RecordingError(
-            "q, theta and tau_m need a sample in every tick (docs/log-format.md), but "
-            + "; ".join(
-                f"{c.column} from '{c.topic}' ({rates[c.topic].rate:.1f} Hz) has none in "
-                f"{c.n_ticks - c.ticks} of {c.n_ticks} ticks (longest gap {c.longest_gap:.3f} s "
-                f"at t = {c.longest_gap_at:.3f} s)"
-                for c in short
-            )
-            + f". The control rate is {1 / Ts:g} Hz (Ts = {Ts:g} s of robot "
-            f"'{robot.config.name}'): record them every tick, or pass hold=True (--hold) to "
-            "repeat the previous value in such ticks (counted)"
-        )
     empty = [
         _why_empty(ch, st, streams[ch.stream], grid, m.path)
         for ch, st in zip(channels, stats, strict=True)
