@@ -18,7 +18,7 @@ from sea_multilink.estimation.estimator import (
     estimate_log,
 )
 from sea_multilink.experiments.scenarios import excitation, run_scenario
-from sea_multilink.log import SeaLog, gap_report, read_log, write_log
+from sea_multilink.log import SeaLog, read_log, write_log
 from sea_multilink.robot import SeaRobot
 
 START = 1000  # the dropout's first tick (t = 2.0 s, mid-swing)
@@ -74,7 +74,9 @@ def test_an_encoder_dropout_mid_swing_is_predicted_through(rig, tmp_path, ticks,
 def test_the_smoother_steps_through_a_dropout(rig):
     robot, log, _ = rig
     outside = np.r_[200:START, START + 50 + SETTLE : log.n_ticks - 200]
-    clean = estimate_log(robot, log, EstimatorSettings.from_config(robot, filter="arm"), smooth=True)
+    clean = estimate_log(
+        robot, log, EstimatorSettings.from_config(robot, filter="arm"), smooth=True
+    )
     est = estimate_log(
         robot, without(log, "q", 50), EstimatorSettings.from_config(robot, filter="arm"),
         smooth=True,

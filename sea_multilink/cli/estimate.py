@@ -35,8 +35,8 @@ from sea_multilink.estimation.health import (
 )
 from sea_multilink.estimation.metrics import MIN_COVERAGE, evaluate, format_table, refused
 from sea_multilink.estimation.parallel import DEFAULT_WINDOW_S, estimate_log_parallel
-from sea_multilink.estimation.tuning import with_matched_observers
 from sea_multilink.estimation.torque_estimators import TORQUE_ESTIMATORS
+from sea_multilink.estimation.tuning import with_matched_observers
 from sea_multilink.log import DEFAULT_MAX_GAP_S, SeaLog, gap_report, read_log, read_meta
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot

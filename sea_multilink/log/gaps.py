@@ -126,6 +126,6 @@ def gap_report(log: SeaLog) -> GapReport:
                 col = f"{group}.{joint}"
                 missing[col] = int(empty.sum())
                 runs[col] = longest(col, empty)
-    no_meas = np.isnan(log.q).all(axis=1) & np.isnan(log.theta).all(axis=1)
+    no_meas = np.asarray(np.isnan(log.q).all(axis=1) & np.isnan(log.theta).all(axis=1))
     lost = int(no_meas.sum())
     return GapReport(N, lost, longest("ticks", no_meas) if lost else None, missing, runs)

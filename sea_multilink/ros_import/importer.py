@@ -104,7 +104,10 @@ class ImportReport:
                 f"{c.offset_median * 1e3:>8.3f} / {c.offset_max * 1e3:.3f}"
             )
             notes = []
-            if c.column.split(".", 1)[0] in ("q", "theta", "tau_m") and c.ticks + c.held < c.n_ticks:
+            if (
+                c.column.split(".", 1)[0] in ("q", "theta", "tau_m")
+                and c.ticks + c.held < c.n_ticks
+            ):
                 notes.append(
                     f"no sample in {c.n_ticks - c.ticks - c.held} of {c.n_ticks} ticks: empty "
                     "cells, which the estimators predict through (--hold repeats the previous "
