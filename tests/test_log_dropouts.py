@@ -49,7 +49,7 @@ def errors(robot: SeaRobot, log: SeaLog, attr: str, sl: np.ndarray, **kw: object
 
 
 @pytest.mark.parametrize("ticks", [1, 50])
-@pytest.mark.parametrize("kw", [{"filter": "joint"}, {"filter": "arm-dynamics"}])
+@pytest.mark.parametrize("kw", [{"filter": "joint"}, {"filter": "arm"}, {"filter": "arm-dynamics"}])
 def test_an_encoder_dropout_mid_swing_is_predicted_through(rig, tmp_path, ticks, kw):
     """1 and 50 ticks without a link-encoder sample, mid-swing: read from the CSV, the filter
     predicts through them on its accelerometer, and outside the dropout (after SETTLE ticks)
@@ -128,7 +128,7 @@ def test_the_cli_counts_the_dropout_and_refuses_a_long_one(rig, tmp_path, capsys
     err = capsys.readouterr().err
     assert (
         "not a result: q.joint: no sample for 150 tick(s) (0.3 s), t = 2.0000..2.2980 s "
-        "(ticks 1000-1149), longer than --max-gap 0.2 s" in err
+        "(ticks 1000-1149), longer than --max-gap 0.1 s" in err
     )
     assert main(["estimate", "paper_rig", str(long), "--out", str(out), "--quiet",
                  "--max-gap", "0.5"]) == 0  # fmt: skip

@@ -27,7 +27,7 @@ from sea_multilink.estimation.estimates_file import read_estimates
 from sea_multilink.estimation.estimator import ONLINE_FIELDS, OnlineEstimator, estimate_log
 from sea_multilink.experiments.force_step import force_step_estimator
 from sea_multilink.experiments.plans import ExperimentPlan, plan
-from sea_multilink.log import read_log, read_meta
+from sea_multilink.log import read_log, read_meta, write_log
 from sea_multilink.measurement import Measurement
 from sea_multilink.rig import timing
 from sea_multilink.rig.driver import DeviceDescription, Driver
@@ -575,6 +575,13 @@ def test_udp_survives_drops_reordering_and_garbage(robot: SeaRobot, seven: Exper
     offline = estimate_log(robot, log)
     for _, attr in ONLINE_FIELDS:
         np.testing.assert_allclose(offline[attr], online[attr], rtol=0, atol=1e-12, err_msg=attr)
+    # the format before 2026-12-16 (no row for a lost tick): the spacing of k·Ts is read as
+    # k - 1 ticks without a measurement, and estimated as the runner did
+    old = read_log(write_log(tmp_path / "old.csv", log._take(~lost)), robot)  # type: ignore[arg-type]
+    assert old.n_ticks == log.n_ticks and np.isnan(old.tau_m[lost]).all()
+    again = estimate_log(robot, old)
+    for _, attr in ONLINE_FIELDS:
+        np.testing.assert_allclose(again[attr], online[attr], rtol=0, atol=1e-12, err_msg=attr)
     _commands_read_a_log_with_lost_ticks(run.log, tmp_path, int(c["lost"]))
 
 

@@ -23,7 +23,7 @@ __all__ = ["DEFAULT_MAX_GAP_S", "GapReport", "Stretch", "empty_runs", "gap_repor
 
 #: A stretch of a q.* or theta.* column without a sample longer than this [s] makes a run
 #: "not a result" in ``estimate`` (``--max-gap``): docs/log-format.md, "Empty cells".
-DEFAULT_MAX_GAP_S = 0.2
+DEFAULT_MAX_GAP_S = 0.1
 
 
 def empty_runs(missing: NDArray[np.bool_]) -> list[tuple[int, int]]:
