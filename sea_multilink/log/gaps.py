@@ -101,9 +101,12 @@ class GapReport:
         return out
 
     def too_long(self, max_s: float, groups: tuple[str, ...] = ("q", "theta")) -> list[Stretch]:
-        """The longest stretch of each column of ``groups`` that lasts more than max_s [s]."""
+        """The longest stretch of each column of ``groups`` that lasts more than max_s [s]
+        (by half a tick or more: 50 ticks of 2 ms are not longer than 0.1 s)."""
         return [
-            s for c, s in self.longest.items() if c.split(".", 1)[0] in groups and s.seconds > max_s
+            s
+            for c, s in self.longest.items()
+            if c.split(".", 1)[0] in groups and s.seconds > max_s + 0.5 * s.Ts
         ]
 
 
