@@ -149,3 +149,21 @@ def test_identify_and_calibrate_leave_an_empty_encoder_cell_out(rig, tmp_path, c
     args = ["--sensor", "acc"] if command == "calibrate" else []
     out = tmp_path / "result.yaml"
     assert main([command, "paper_rig", str(path), "--out", str(out), *args]) == 0
+
+
+@pytest.mark.parametrize("command", ["identify", "calibrate"])
+def test_identify_and_calibrate_refuse_an_empty_encoder_cell_by_name(
+    rig, tmp_path, capsys, command
+):
+    """Until they leave empty cells out, they say so, naming the column and the stretch
+    (identify said "0 usable samples ... record a longer run", calibrate "q has non-finite
+    entries")."""
+    _robot, log, _ = rig
+    path = write_log(tmp_path / "drop.csv", without(log, "q", 3))
+    args = ["--sensor", "acc"] if command == "calibrate" else []
+    out = tmp_path / "result.yaml"
+    assert main([command, "paper_rig", str(path), "--out", str(out), *args]) == 2
+    err = capsys.readouterr().err
+    assert "empty encoder or torque cells, which identification and calibration do not" in err
+    assert "q.joint: no sample for 3 tick(s) (0.006 s), t = 2.0000..2.0040 s" in err
+    assert not out.exists()

@@ -31,7 +31,7 @@ from sea_multilink.identification.pipeline import (
 )
 from sea_multilink.identification.results import default_result_path
 from sea_multilink.inputs.gating import require_possible
-from sea_multilink.log import SeaLog, read_log, write_log
+from sea_multilink.log import SeaLog, gap_report, read_log, write_log
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
 from sea_multilink.robot.calibration import DYNAMICS_FILE
@@ -39,9 +39,19 @@ from sea_multilink.viz import missing_viz
 
 
 def _read_checked(robot: SeaRobot, path: Path, unwrap: bool, what: str) -> SeaLog:
-    """A log that identification can trust: units checked, no impossible sample."""
+    """A log that identification can trust: units checked, no impossible sample, no empty
+    encoder or torque cell (identification's zero-phase filters run over the whole record
+    and do not leave them out yet: refused with each column's longest stretch)."""
     log = checked_log(robot, read_log(path, robot), path, unwrap)
     require_possible(robot, log, f"{what} {path}")
+    gaps = gap_report(log)
+    if gaps.missing:
+        raise InputError(
+            f"{what} {path}: the log has empty encoder or torque cells, which identification "
+            "and calibration do not leave out yet (docs/log-format.md, 'Not yet'): "
+            + "; ".join(s.describe() for s in gaps.longest.values())
+            + ". Give them a stretch of the log without empty cells"
+        )
     return log
 
 
