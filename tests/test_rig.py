@@ -673,7 +673,7 @@ def test_sigint_in_real_time_stops_with_zero_torque(robot: SeaRobot, rig_sim,
     assert proc.returncode == 130, text
     assert "STOPPED: interrupted (SIGINT)" in text and "deadline misses" in text
     np.testing.assert_array_equal(_last_command(proxy, robot), np.zeros(robot.n))
-    log = read_log(out, robot, ts_tolerance=None)
+    log = read_log(out, robot)
     assert log.n_ticks >= 250 and not partial_path(out).exists()
     meta = read_meta(out)
     assert meta is not None and meta["stop_reason"] == "interrupted (SIGINT)"

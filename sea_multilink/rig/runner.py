@@ -135,8 +135,8 @@ def refuse_earlier_run(out: str | Path) -> None:
         f"{out}: a rig run never replaces the files of an earlier one, and these exist: "
         + ", ".join(map(str, found))
         + (
-            f"; {partial[0]} is what an interrupted run left (read_log(path, robot, "
-            "ts_tolerance=None) reads it up to its last complete tick)"
+            f"; {partial[0]} is what an interrupted run left (read_log(path, robot) and "
+            "`sea-multilink estimate` read it up to its last complete tick)"
             if partial
             else ""
         )
