@@ -167,3 +167,26 @@ def test_identify_and_calibrate_refuse_an_empty_encoder_cell_by_name(
     assert "empty encoder or torque cells, which identification and calibration do not" in err
     assert "q.joint: no sample for 3 tick(s) (0.006 s), t = 2.0000..2.0040 s" in err
     assert not out.exists()
+
+
+def test_a_bus_error_on_an_arm_is_predicted_through_by_the_arm_filter():
+    """arm3 (a base yaw whose axis is vertical: its accelerometer says nothing of its angle),
+    every link encoder missing for 50 ticks mid-swing: the arm filter keeps q̂ within a few
+    encoder steps on the other links' sensors, DE inside the dropout within twice its healthy
+    error, and outside it the clean run's errors (benchmarks/encoder_dropout.py --robot arm3
+    prints the table for longer dropouts)."""
+    robot = SeaRobot.from_yaml("arm3")
+    log = run_scenario(robot, excitation(robot, duration=3.0), seed=1).log
+    assert log.truth is not None
+    damaged = without(log, "q", 50)
+    settings = EstimatorSettings.from_config(robot, filter="arm")
+    clean, est = estimate_log(robot, log, settings), estimate_log(robot, damaged, settings)
+    outside = np.r_[200:START, START + 50 + SETTLE : log.n_ticks]
+    inside = slice(START, START + 50)
+    for attr, truth in (("tau_de", log.truth.tau_ext), ("q", log.truth.q), ("ddq", log.truth.ddq)):
+        healthy = np.max(np.abs(clean[attr] - truth)[outside])
+        assert np.max(np.abs(est[attr] - truth)[outside]) <= 1.02 * healthy + 1e-9, attr
+    q_steps = np.abs(est["q"] - log.truth.q)[inside] / robot.link_encoder_step
+    assert q_steps.max() < 5.0
+    de_healthy = np.max(np.abs(clean["tau_de"] - log.truth.tau_ext)[outside])
+    assert np.max(np.abs(est["tau_de"] - log.truth.tau_ext)[inside]) < 2 * de_healthy
