@@ -40,6 +40,7 @@ from sea_multilink.rig.stream_log import partial_path
 from sea_multilink.rig.udp_driver import UdpDriver
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sim import Simulator
+from sea_multilink.viz import missing_viz
 
 RIG_S = 2.6  # [s] of the seven-stage run: rest, approach, contact and the start of the press
 # a generous watchdog: the test machine is shared, a process may wait for a CPU for a while
@@ -586,7 +587,7 @@ def test_udp_survives_drops_reordering_and_garbage(robot: SeaRobot, seven: Exper
 
 
 def _commands_read_a_log_with_lost_ticks(log: Path, tmp_path: Path, lost: int) -> None:
-    """log-info counts the lost ticks; estimate and evaluate read the log and run."""
+    """log-info counts the lost ticks; estimate, evaluate and view read the log and run."""
     out = subprocess.run(
         [sys.executable, "-m", "sea_multilink", "log-info", str(log), "--config", "paper_rig"],
         env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True, text=True,
@@ -597,6 +598,12 @@ def _commands_read_a_log_with_lost_ticks(log: Path, tmp_path: Path, lost: int) -
     code = main(["estimate", "paper_rig", str(log), "--out", str(est), "--quiet"])
     assert code == 0
     assert main(["evaluate", str(est), str(log), "--config", "paper_rig"]) == 0
+    if not missing_viz():
+        page = tmp_path / "view.html"
+        assert (
+            main(["view", "paper_rig", str(log), "--estimates", str(est), "--save", str(page)]) == 0
+        )
+        assert page.stat().st_size > 0
 
 
 def _last_command(proxy: Proxy, robot: SeaRobot) -> np.ndarray:
