@@ -136,9 +136,10 @@ def test_the_cli_counts_the_dropout_and_refuses_a_long_one(rig, tmp_path, capsys
 
 @pytest.mark.xfail(
     strict=True,
-    reason="identification/states.py zero-phase filters the whole record: one empty q cell "
-    "leaves the motor side 0 usable samples (exit 2), calibrate refuses 'q has non-finite "
-    "entries'; an empty cell should be a gap with its edges left out (iiwacal's area)",
+    reason="identification/states.py zero-phase filters the whole record (one empty q cell "
+    "left the motor side 0 usable samples; calibrate: 'q has non-finite entries'), so "
+    "cli/identification.py refuses empty cells by name; an empty cell should be a gap with "
+    "its edges left out (identification's owner), then this passes",
 )
 @pytest.mark.parametrize("command", ["identify", "calibrate"])
 def test_identify_and_calibrate_leave_an_empty_encoder_cell_out(rig, tmp_path, capsys, command):
