@@ -24,10 +24,10 @@ from udp_proxy import Proxy
 from sea_multilink.cli import main
 from sea_multilink.errors import InputError, RigConnectionError
 from sea_multilink.estimation.estimates_file import read_estimates
-from sea_multilink.estimation.estimator import OnlineEstimator, estimate_log
+from sea_multilink.estimation.estimator import ONLINE_FIELDS, OnlineEstimator, estimate_log
 from sea_multilink.experiments.force_step import force_step_estimator
 from sea_multilink.experiments.plans import ExperimentPlan, plan
-from sea_multilink.log import read_log, read_meta
+from sea_multilink.log import read_log, read_meta, write_log
 from sea_multilink.measurement import Measurement
 from sea_multilink.rig import timing
 from sea_multilink.rig.driver import DeviceDescription, Driver
@@ -40,6 +40,7 @@ from sea_multilink.rig.stream_log import partial_path
 from sea_multilink.rig.udp_driver import UdpDriver
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sim import Simulator
+from sea_multilink.viz import missing_viz
 
 RIG_S = 2.6  # [s] of the seven-stage run: rest, approach, contact and the start of the press
 # a generous watchdog: the test machine is shared, a process may wait for a CPU for a while
@@ -558,12 +559,51 @@ def test_udp_survives_drops_reordering_and_garbage(robot: SeaRobot, seven: Exper
     assert proxy.counts["held"] >= 2 and proxy.counts["dropped"] >= 4
     assert c["dropped_sequence"] >= 1 + proxy.counts["held"] - 1  # late packets and the replay
     assert c["lost"] >= 2 and c["device_held"] >= 2  # dropped commands were held
-    log = read_log(run.log, robot, ts_tolerance=None)  # lost ticks are gaps
+    # a lost tick has its row: the command the device held, every measurement cell empty
+    log = read_log(run.log, robot)
     ticks = np.rint(log.t / robot.config.Ts).astype(int)
-    assert np.all(np.diff(ticks) >= 1) and ticks[-1] == round(RIG_S / robot.config.Ts) - 1
-    assert log.n_ticks == ticks[-1] + 1 - c["lost"]
-    est = read_estimates(run.estimates, robot.joint_names)  # type: ignore[arg-type]
-    assert len(est.t) == ticks[-1] + 1 and np.isfinite(est["tau_de"]).all()  # lost: predicted
+    np.testing.assert_array_equal(ticks, np.arange(round(RIG_S / robot.config.Ts)))
+    lost = np.isnan(log.q[:, 0])
+    assert lost.sum() == c["lost"] and not lost[0]
+    assert np.isnan(log.theta[lost]).all() and np.isnan(log.acc[lost]).all()
+    k = np.flatnonzero(lost)
+    np.testing.assert_array_equal(log.tau_m[k], log.tau_m[k - 1])  # held (no lost pairs here)
+    # the online estimates: predicted through the lost ticks, no τ_ext there (θ unknown)
+    online = read_estimates(run.estimates, robot.joint_names)  # type: ignore[arg-type]
+    assert len(online.t) == log.n_ticks and np.isfinite(online["q"]).all()
+    np.testing.assert_array_equal(np.isnan(online["tau_de"][:, 0]), lost)
+    # "estimate recomputes a crashed run's estimates": the same numbers offline
+    offline = estimate_log(robot, log)
+    for _, attr in ONLINE_FIELDS:
+        np.testing.assert_allclose(offline[attr], online[attr], rtol=0, atol=1e-12, err_msg=attr)
+    # the format before 2026-12-16 (no row for a lost tick): the spacing of k·Ts is read as
+    # k - 1 ticks without a measurement, and estimated as the runner did
+    old = read_log(write_log(tmp_path / "old.csv", log._take(~lost)), robot)  # type: ignore[arg-type]
+    assert old.n_ticks == log.n_ticks and np.isnan(old.tau_m[lost]).all()
+    again = estimate_log(robot, old)
+    for _, attr in ONLINE_FIELDS:
+        np.testing.assert_allclose(again[attr], online[attr], rtol=0, atol=1e-12, err_msg=attr)
+    _commands_read_a_log_with_lost_ticks(run.log, tmp_path, int(c["lost"]))
+
+
+def _commands_read_a_log_with_lost_ticks(log: Path, tmp_path: Path, lost: int) -> None:
+    """log-info counts the lost ticks; estimate, evaluate and view read the log and run."""
+    out = subprocess.run(
+        [sys.executable, "-m", "sea_multilink", "log-info", str(log), "--config", "paper_rig"],
+        env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True, text=True,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert f"ticks lost (no measurement at all): {lost} of 1300" in out.stdout
+    est = tmp_path / "est.csv"
+    code = main(["estimate", "paper_rig", str(log), "--out", str(est), "--quiet"])
+    assert code == 0
+    assert main(["evaluate", str(est), str(log), "--config", "paper_rig"]) == 0
+    if not missing_viz():
+        page = tmp_path / "view.html"
+        assert (
+            main(["view", "paper_rig", str(log), "--estimates", str(est), "--save", str(page)]) == 0
+        )
+        assert page.stat().st_size > 0
 
 
 def _last_command(proxy: Proxy, robot: SeaRobot) -> np.ndarray:
@@ -640,7 +680,7 @@ def test_sigint_in_real_time_stops_with_zero_torque(robot: SeaRobot, rig_sim,
     assert proc.returncode == 130, text
     assert "STOPPED: interrupted (SIGINT)" in text and "deadline misses" in text
     np.testing.assert_array_equal(_last_command(proxy, robot), np.zeros(robot.n))
-    log = read_log(out, robot, ts_tolerance=None)
+    log = read_log(out, robot)
     assert log.n_ticks >= 250 and not partial_path(out).exists()
     meta = read_meta(out)
     assert meta is not None and meta["stop_reason"] == "interrupted (SIGINT)"
