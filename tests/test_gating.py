@@ -33,6 +33,7 @@ from sea_multilink.inputs.gating import (
     SATURATION_MARGIN,
     TORQUE_FACTOR,
     GateLimits,
+    InputGate,
     _stuck_ticks,
     screen_log,
 )
@@ -468,3 +469,117 @@ def test_a_dead_accelerometer_is_gated_as_stuck_not_believed(rig, tmp_path, caps
     assert _stuck_ticks(1e-3, 1e-3, None, 0.002) == 8
     assert _stuck_ticks(1e-5, 1e-3, None, 0.002) == 0
     assert _stuck_ticks(0.02, 2e-4, 250.0, 0.002) == 2 * N  # a logger holding each sample
+
+
+# ----------------------------------------------- link-encoder glitches (the glitch rule)
+@pytest.fixture(scope="module")
+def arm3_swing() -> tuple[SeaRobot, SeaLog]:
+    """arm3 moving (2 s of excitation, 1000 ticks): every joint in motion."""
+    robot = SeaRobot.from_yaml("arm3")
+    return robot, run_scenario(robot, excitation(robot, duration=2.0), seed=3).log
+
+
+def _glitched(log: SeaLog, ticks: range | list[int], j: int, dq: float) -> SeaLog:
+    q = log.q.copy()
+    q[list(ticks), j] += dq
+    return dataclasses.replace(log, q=q)
+
+
+def _rule_off():  # type: ignore[no-untyped-def]
+    from unittest import mock
+
+    from sea_multilink.inputs import gating
+
+    return mock.patch.object(gating, "GLITCH_COUNTS", np.inf)
+
+
+@pytest.mark.parametrize("kind", ["joint", "arm", "arm-dynamics"])
+def test_a_link_encoder_glitch_under_the_speed_bound_is_gated_for_every_filter(arm3_swing, kind):
+    """0.005 rad on one shoulder sample (104 counts, inside the speed rule's bound) moved DE by
+    over 0.5 N·m for tens of ms; the glitch rule gates it (counted), DE stays within 0.01 N·m
+    of the clean run's, and nothing in the clean swing is gated."""
+    robot, log = arm3_swing
+    s = EstimatorSettings.from_config(robot, filter=kind)
+    clean = estimate_log(robot, log, s)
+    assert sum(clean.gated.values()) == 0
+    bad = _glitched(log, [600], 1, 0.005)
+    with _rule_off():
+        off = estimate_log(robot, bad, s)
+    assert off.gated["q.shoulder"] == 0
+    assert np.max(np.abs(off["tau_de"] - clean["tau_de"])) > 0.5
+    on = estimate_log(robot, bad, s)
+    assert on.gated["q.shoulder"] == 1 and sum(on.gated.values()) == 1
+    assert on["gated"][600, 1] == 1
+    assert np.max(np.abs(on["tau_de"] - clean["tau_de"])) < 0.01
+
+
+def test_a_burst_of_two_is_gated_and_a_glitch_under_the_threshold_is_believed(arm3_swing):
+    """Two glitching samples in a row: both gated (the second against the extrapolation two
+    ticks ahead). 10 counts (under GLITCH_COUNTS): believed, and the good samples after it,
+    which an extrapolation through it would put 30 counts off, are not gated either."""
+    robot, log = arm3_swing
+    step = robot.link_encoder_step[1]
+    est = estimate_log(robot, _glitched(log, range(600, 602), 1, 0.005))
+    assert est.gated["q.shoulder"] == 2
+    clean = estimate_log(robot, log)
+    assert np.max(np.abs(est["tau_de"] - clean["tau_de"])) < 0.01
+    small = estimate_log(robot, _glitched(log, [600], 1, 10 * step))
+    assert sum(small.gated.values()) == 0
+
+
+def test_a_lasting_jump_of_the_encoder_is_taken_from_its_third_sample(arm3_swing):
+    """A re-homed encoder (+0.01 rad from tick 600 on) is not a glitch: two samples gated,
+    then the readings are taken and q̂ follows them within 20 ms; the rule resumes after."""
+    robot, log = arm3_swing
+    q = log.q.copy()
+    q[600:, 1] += 0.01
+    est = estimate_log(robot, dataclasses.replace(log, q=q))
+    assert est.gated["q.shoulder"] == 2 and est["gated"][600:602, 1].all()
+    assert np.all(np.abs(est["q"][610:, 1] - q[610:, 1]) < 2e-3)
+    again = _glitched(dataclasses.replace(log, q=q), [800], 1, 0.005)
+    assert estimate_log(robot, again).gated["q.shoulder"] == 3
+
+
+def test_the_smoother_does_not_see_a_gated_glitch(arm3_swing):
+    robot, log = arm3_swing
+    s = EstimatorSettings.from_config(robot, filter="arm")
+    clean = estimate_log(robot, log, s, smooth=True)
+    on = estimate_log(robot, _glitched(log, [600], 1, 0.005), s, smooth=True)
+    assert on.gated["q.shoulder"] == 1
+    assert np.max(np.abs(on["tau_de"] - clean["tau_de"])) < 0.01
+    assert np.max(np.abs(on["dq_smooth"] - clean["dq_smooth"])) < 0.01  # interpolated over
+
+
+def _parabola_gate(robot: SeaRobot, live: bool, displaced: dict[int, float]) -> list[bool]:
+    """Feed InputGate 12 ticks of q = 0.2 + 0.3 t − 4 t² [rad] (which the extrapolation
+    3 q₁ − 3 q₂ + q₃ continues exactly), sample k displaced by displaced[k] encoder counts;
+    returns which ticks it gated."""
+    Ts, step = robot.config.Ts, float(robot.link_encoder_step[0])
+    gate = InputGate(robot, live=live)
+    hits = []
+    for k in range(12):
+        t = k * Ts
+        q = 0.2 + 0.3 * t - 4.0 * t**2 + displaced.get(k, 0.0) * step
+        gate.apply(
+            Measurement(t, np.array([q]), np.array([q]), np.zeros((1, 3)), np.full(1, np.nan))
+        )
+        hits.append(bool(gate.q_gated[0]))
+    return hits
+
+
+def test_the_glitch_rule_against_an_exact_extrapolation(rig):
+    """On a parabola the extrapolation is exact, so the rule's decision is the displacement
+    against GLITCH_COUNTS: one sample 16.5 counts off is gated, 15.5 is not; two in a row
+    are both gated (the second two ticks ahead); one 0.9 × GLITCH_COUNTS off is believed and
+    does not make the rule gate the exact samples after it (an extrapolation through it is
+    2.7 × GLITCH_COUNTS off them); without ``live`` nothing is gated."""
+    from sea_multilink.inputs.gating import GLITCH_COUNTS
+
+    robot = rig[0]
+    G = GLITCH_COUNTS
+    assert _parabola_gate(robot, True, {}) == [False] * 12
+    assert _parabola_gate(robot, True, {6: G + 0.5}) == [k == 6 for k in range(12)]
+    assert not any(_parabola_gate(robot, True, {6: G - 0.5}))
+    assert _parabola_gate(robot, True, {6: G + 0.5, 7: G + 0.5}) == [k in (6, 7) for k in range(12)]
+    assert not any(_parabola_gate(robot, True, {6: 0.9 * G}))
+    assert not any(_parabola_gate(robot, False, {6: 10 * G}))

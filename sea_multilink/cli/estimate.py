@@ -226,7 +226,7 @@ def cmd_estimate(args: argparse.Namespace) -> int:
         f"inputs left out: {empty_q} empty q cells (predicted through), {empty_theta} empty "
         f"theta cells (no τ_ext estimate there), {int(est.rejected.sum()) - empty_q} "
         f"non-finite, {int(est.saturated.sum())} saturated accelerometer axes, {n_gated} "
-        "gated (impossible)"
+        "gated (impossible, or a link-encoder glitch)"
     )
     print(rule)
     for line in gaps.lines():

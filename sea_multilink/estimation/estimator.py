@@ -189,6 +189,9 @@ class OnlineEstimator:
         record: with the arm filter, keep its forward pass for :meth:`smooth` (offline).
         estimators: the τ_ext estimators to run, each filling its field of
             :attr:`Estimate.torque` (default: the registry, DE, MOB, RTOB).
+        live_sensors: the input gate's rules for live data too, stuck accelerometers and
+            link-encoder glitches (inputs/gating.py): recorded and rig data, not simulated
+            controllers.
     """
 
     def __init__(
@@ -198,7 +201,7 @@ class OnlineEstimator:
         bias: FloatArray | None = None,
         record: bool = False,
         estimators: Sequence[TorqueEstimatorInfo] = TORQUE_ESTIMATORS,
-        stuck_sensors: bool = False,
+        live_sensors: bool = False,
     ):
         self.robot = robot
         self.settings = settings or EstimatorSettings.from_config(robot)
@@ -249,7 +252,7 @@ class OnlineEstimator:
         )
         # an axis within SATURATION_MARGIN of its range is saturated (inputs/gating.py)
         self._sat = np.repeat(saturation_threshold(robot), 3).reshape(k, 3)
-        self.gate = InputGate(robot, stuck=stuck_sensors)
+        self.gate = InputGate(robot, live=live_sensors)
         self._R = R
         self.ekf = JointEKFBank(
             robot.config.Ts, self.settings.jerk_psd, R, np.zeros((n, 4)), np.zeros((n, 4, 4))
@@ -672,7 +675,7 @@ def run_estimator(
     ``signals``, the observers' gain-independent terms of every tick are recorded from the
     pass's own model terms (what the gain search needs, without a Pinocchio pass of its
     own)."""
-    est = OnlineEstimator(robot, settings, record=smooth, stuck_sensors=True)
+    est = OnlineEstimator(robot, settings, record=smooth, live_sensors=True)
     N, n = log.n_ticks, robot.n
     rec = ObserverSignals.empty(N, n) if signals else None
     c0, c1 = (0, N) if counted is None else counted

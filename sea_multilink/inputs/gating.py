@@ -33,7 +33,24 @@ A sample is impossible when (the factors are :data:`SPEED_FACTOR`, ... below):
   times by itself: N is then that many times longer. The rule applies to recorded and rig
   data (``estimate``, ``run``, the rig runner, :func:`screen_log`), not to the simulated
   controllers and the loop analysis, whose sensors may be noise-free by construction
-  (``InputGate(stuck=False)``, the default).
+  (``InputGate(live=False)``, the default).
+
+A link-encoder sample is also gated as a *glitch* (a flipped bit of the count, a bad frame:
+possible, but not what the link did) when it lies :data:`GLITCH_COUNTS` encoder counts or more
+from the quadratic through the last three accepted samples, extrapolated to this tick: 3 q₁ −
+3 q₂ + q₃ when the last one was accepted, two ticks ahead after one sample gated or missing. A
+link moves smoothly between ticks: the extrapolation's error is about q⃛ Ts³ plus its
+quantisation (σ = 1.29 counts one tick ahead, 3.0 two ticks ahead); the largest departure of
+working encoders over the seven-stage and excitation runs of the six bundled robots is 4.0
+counts one tick ahead and 9.0 two ticks ahead (benchmarks/encoder_glitch.py). The rule tests a
+sample only when the last four accepted came at consecutive ticks and the newest of them lay
+within GLITCH_COUNTS/3 of its own extrapolation: a smaller glitch, which is believed, then
+cannot make the rule gate the good samples after it. Below the speed bound, one glitching
+sample moved DE by up to 69 N·m for 0.14 s before (the UR5's shoulder lift, arm filter; 0.41
+N·m for 0.1 s on arm3 at 32 counts). A departure that lasts (a re-homed encoder) is taken from
+its third sample on, and the rule resumes once four samples at consecutive ticks refill the
+history. The rule is for live data (``live``) and online only: the offline tools find spikes
+with both neighbours (identification/edges.py).
 
 :class:`InputGate` does it tick by tick (the online estimator owns one); :func:`screen_log`
 does it over a whole log, vectorised, for the offline tools (identification, calibration)
@@ -75,6 +92,9 @@ RESET_AFTER_S = 0.1
 DEFAULT_MAX_GATED = 0.01
 #: Encoder quanta allowed on top of the speed bound (quantisation of both samples).
 _STEP_QUANTA = 4.0
+#: A link-encoder sample this many counts or more off the extrapolation of the last three
+#: is a glitch (module docstring).
+GLITCH_COUNTS = 16.0
 
 
 def limit_margin(lower: FloatArray, upper: FloatArray) -> FloatArray:
@@ -185,12 +205,13 @@ class InputGate:
     a joint's encoder comes back after more than RESET_AFTER_S of gated samples.
     """
 
-    def __init__(self, robot: SeaRobot, limits: GateLimits | None = None, stuck: bool = False):
+    def __init__(self, robot: SeaRobot, limits: GateLimits | None = None, live: bool = False):
         self.limits = limits or GateLimits.from_robot(robot)
-        # the stuck-sensor rule needs a live sensor's noise: on for recorded and rig data
+        # the stuck-sensor and glitch rules are for live data: on for recorded and rig data
         # (estimate, run, the rig runner), off for the simulated controllers and the loop
         # analysis, whose measurements may be noise-free by construction
-        self._acc_stuck = self.limits.acc_stuck if stuck else np.zeros_like(self.limits.acc_stuck)
+        self._acc_stuck = self.limits.acc_stuck if live else np.zeros_like(self.limits.acc_stuck)
+        self._glitch = GLITCH_COUNTS * robot.link_encoder_step if live else np.full(robot.n, np.inf)
         n, k = robot.n, len(robot.sensor_names)
         self.Ts = float(robot.config.Ts)
         self.columns = gated_columns(robot)
@@ -209,6 +230,10 @@ class InputGate:
         self._last = np.full((2, n), np.nan)  # last accepted q, theta
         self._since = np.zeros((2, n))  # ticks since then
         self._run = np.zeros((2, n), dtype=np.int64)  # consecutive gated ticks
+        # the glitch rule: the last four accepted q (newest first) and how many accepted
+        # samples in a row came at consecutive ticks
+        self._hist = np.full((4, n), np.nan)
+        self._consecutive = np.zeros(n, dtype=np.int64)
         self._acc_last = np.full((k, 3), np.nan)  # each accelerometer's last sample
         self._acc_repeats = np.zeros(k, dtype=np.int64)  # how often in a row it repeated
 
@@ -218,6 +243,8 @@ class InputGate:
         self._last[:] = np.nan
         self._since[:] = 0
         self._run[:] = 0
+        self._hist[:] = np.nan
+        self._consecutive[:] = 0
         self._acc_last[:] = np.nan
         self._acc_repeats[:] = 0
 
@@ -229,22 +256,47 @@ class InputGate:
             meas.q, meas.theta, meas.acc, meas.tau_ext_ref, out.q, out.theta, out.acc,
             out.tau_ext_ref, self._last, self._since, self._run, self._bounds, self.limits.acc,
             self._acc_stuck, self._acc_last, self._acc_repeats, self._sensor_joint,
-            self._reset_ticks, self.counts, self.gated, self.q_gated,
+            self._reset_ticks, self.counts, self.gated, self.q_gated, self._glitch,
+            self._hist, self._consecutive,
         )  # fmt: skip
         return out
+
+
+@njit(cache=True, inline="always")
+def _glitch_tick(i, x, since, glitch, hist, consecutive):  # type: ignore[no-untyped-def]
+    """Whether joint i's encoder sample x [rad] is a glitch (module docstring): at least
+    glitch[i] [rad] from the quadratic through the last three accepted samples hist[:3, i]
+    (newest first), extrapolated to ``since`` (1 or 2) ticks after the newest. Tested only
+    when the last four accepted samples came at consecutive ticks (``consecutive[i]`` ≥ 4)
+    and the newest lies within glitch[i]/3 of the extrapolation through the three before it:
+    a departure under that cannot put the extrapolation GLITCH_COUNTS off a good sample."""
+    if consecutive[i] < 4 or since > 2.0:
+        return False
+    newest = 3.0 * hist[1, i] - 3.0 * hist[2, i] + hist[3, i]
+    if abs(hist[0, i] - newest) >= glitch[i] / 3.0:
+        return False
+    s = since  # Lagrange weights of the points at 0, -1, -2 ticks, at s: (3, -3, 1) at s = 1
+    predicted = (
+        0.5 * (s + 1.0) * (s + 2.0) * hist[0, i]
+        - s * (s + 2.0) * hist[1, i]
+        + 0.5 * s * (s + 1.0) * hist[2, i]
+    )
+    return abs(x - predicted) >= glitch[i]
 
 
 @njit(cache=True)
 def _gate_tick(  # type: ignore[no-untyped-def]
     q_in, theta_in, acc_in, ref_in, q, theta, acc, ref, last, since, run, bounds, acc_lim,
     acc_stuck, acc_last, acc_repeats, sensor_joint, reset_ticks, counts, gated, q_gated,
+    glitch, hist, consecutive,
 ):  # fmt: skip
     """One tick of :class:`InputGate` (compiled: it runs before every estimator step): the
     inputs (q_in, theta_in, acc_in, ref_in) copied into the gate's measurement (q, theta,
     acc, ref), impossible entries set to NaN there. Row 0 of last/since/run is q, row 1
     theta; bounds (9, n) holds q_lo, q_hi, θ_lo, θ_hi, the largest step per tick, q's and θ's
-    slack, K and the torque limit. Returns True when an encoder comes back after more than
-    ``reset_ticks`` gated ticks."""
+    slack, K and the torque limit. glitch (n,): the glitch rule's distance [rad] (inf: off);
+    hist (4, n) and consecutive (n,) its memory (:func:`_glitch_tick`). Returns True when an
+    encoder comes back after more than ``reset_ticks`` gated ticks."""
     q[:], theta[:], acc[:, :], ref[:] = q_in, theta_in, acc_in, ref_in
     q_lo, q_hi, t_lo, t_hi, step = bounds[0], bounds[1], bounds[2], bounds[3], bounds[4]
     q_slack, t_slack, K, torque = bounds[5], bounds[6], bounds[7], bounds[8]
@@ -263,6 +315,8 @@ def _gate_tick(  # type: ignore[no-untyped-def]
             bad = x < lo or x > hi
             if not bad and np.isfinite(last[row, i]):
                 bad = abs(x - last[row, i]) > step[i] * since[row, i] + slack
+            if not bad and row == 0:
+                bad = _glitch_tick(i, x, since[0, i], glitch, hist, consecutive)
             if not bad and row == 1:
                 # the spring torque against this tick's q, or against the last accepted one
                 # widened by how far the link may have moved since (an encoder outage must
@@ -283,6 +337,10 @@ def _gate_tick(  # type: ignore[no-untyped-def]
                 if run[row, i] > reset_ticks:
                     restart = True
                 run[row, i] = 0
+                if row == 0:  # the glitch rule's history
+                    hist[1:, i] = hist[:-1, i].copy()
+                    hist[0, i] = x
+                    consecutive[i] = consecutive[i] + 1 if since[0, i] == 1.0 else 1
                 last[row, i] = x
                 since[row, i] = 0.0
     for k in range(acc.shape[0]):

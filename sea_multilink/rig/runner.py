@@ -176,7 +176,7 @@ def _estimator(robot: SeaRobot, experiment: ExperimentPlan) -> OnlineEstimator:
     """The estimator a run records: the one the experiment's controller reads, if it reads
     one, else the config's."""
     make = experiment.make_estimator
-    return make() if make is not None else OnlineEstimator(robot, stuck_sensors=True)
+    return make() if make is not None else OnlineEstimator(robot, live_sensors=True)
 
 
 def warm_up(robot: SeaRobot, experiment: ExperimentPlan) -> None:
