@@ -97,8 +97,9 @@ from sea_multilink.identification.edges import (
 from sea_multilink.identification.states import (
     DEFAULT_CUTOFF_HZ,
     DEFAULT_ORDER,
+    wideband_states,
     zero_phase,
-    zero_phase_states,
+    zero_phase_segments,
 )
 from sea_multilink.inputs.gating import SATURATION_MARGIN, saturation_threshold
 from sea_multilink.log import SeaLog
@@ -307,7 +308,7 @@ class Readings:
             filled = np.column_stack(
                 [np.interp(np.arange(len(meas)), idx, meas[idx, c]) for c in range(3)]
             )
-            meas, _, _ = zero_phase_states(filled, log.t, Ts, cutoff)
+            meas = zero_phase_segments(filled, log.t, Ts, cutoff)
         return cls(log.t, Ts, meas, missing, saturated, spike, per_sample)
 
     def usable(self, settle_s: float, spike_encoders: BoolArray) -> UsableSamples:
@@ -362,7 +363,8 @@ class SensorRecord:
                     q[sl], dq[sl], ddq[sl] = q_log[sl], 0.0, 0.0
         else:
             settle = settling_time(cutoff, DEFAULT_ORDER)
-            q, dq, ddq = zero_phase_states(q_log, log.t, Ts, cutoff)
+            # the model on the unfiltered states, the zero-phase filter after it (below)
+            q, dq, ddq = wideband_states(q_log, log.t, Ts)
         keep = r.usable(settle, spike_enc)
         prop = OffsetPropagator(robot, geom, "model")
         N, n = log.n_ticks, robot.n
@@ -375,6 +377,9 @@ class SensorRecord:
         A, L = affine_in_mount(j, u, X, wP, dwP, aP)
         lp = discrete_lowpass(acc_cfg.bandwidth, acc_cfg.filter_order, Ts)
         A, L = filter_settled(A, lp), filter_settled(L, lp)
+        if cutoff is not None:  # the readings' zero-phase filter, on the model's terms
+            A = zero_phase_segments(A, log.t, Ts, cutoff)
+            L = zero_phase_segments(L, log.t, Ts, cutoff)
         # whole ticks, as the simulator's channel rounds (np.rint; sensors.lowpass)
         d = latency_ticks(acc_cfg.latency, Ts)
         use = keep.use
@@ -823,7 +828,7 @@ def calibrate_gyro(
         noise=g_cfg.noise, resolution=g_cfg.resolution, rate=g_cfg.rate, cutoff=cutoff,
         what=f"{sensor}'s gyro",
     )  # fmt: skip
-    q, dq, _ = zero_phase_states(q_log, log.t, Ts, cutoff)
+    q, dq, _ = wideband_states(q_log, log.t, Ts)  # the filter goes after the model (below)
     y = rd.filtered
     keep = rd.usable(settling_time(cutoff, DEFAULT_ORDER), spike_enc)
     one = GyroGeometry(
@@ -834,6 +839,7 @@ def calibrate_gyro(
     X = np.stack([q, dq], axis=2)
     w_body = np.array([model.evaluate(x, jacobian=False)[0][0].copy() for x in X])  # (N, 3)
     w_body = filter_settled(w_body, discrete_lowpass(g_cfg.bandwidth, g_cfg.filter_order, Ts))
+    w_body = zero_phase_segments(w_body, log.t, Ts, cutoff)
     d = latency_ticks(g_cfg.latency, Ts)
     use = keep.use
     if d > 0:

@@ -96,23 +96,56 @@ def zero_phase(x: FloatArray, Ts: float, cutoff: float, order: int = DEFAULT_ORD
     return np.asarray(signal.filtfilt(b, a, np.asarray(x, float), axis=0), dtype=np.float64)
 
 
+def zero_phase_segments(
+    x: FloatArray, t: FloatArray, Ts: float, cutoff: float, order: int = DEFAULT_ORDER
+) -> FloatArray:
+    """:func:`zero_phase` of x (N, ...) along axis 0, each contiguous segment of t
+    (:func:`sea_multilink.identification.edges.segments`) on its own; a segment too short to
+    filter (at most 3 (order + 1) ticks, filtfilt's padding) is left as it is (its ticks are
+    edges)."""
+    x = np.asarray(x, float)
+    xf = x.copy()
+    for s in edges.segments(t, Ts):
+        if s.stop - s.start > 3 * (order + 1):
+            xf[s] = zero_phase(x[s], Ts, cutoff, order)
+    return xf
+
+
 def zero_phase_states(
     x: FloatArray, t: FloatArray, Ts: float, cutoff: float, order: int = DEFAULT_ORDER
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """:func:`zero_phase` of x (N, ...) and its first two central differences, each contiguous
-    segment of t (:func:`sea_multilink.identification.edges.segments`) on its own; a segment
-    too short to filter (at most 3 (order + 1) ticks, filtfilt's padding) is left as it is
-    (its ticks are edges). Used by the accelerometer calibration."""
-    x = np.asarray(x, float)
-    xf, dx, ddx = np.empty_like(x), np.zeros_like(x), np.zeros_like(x)
+    """:func:`zero_phase_segments` of x (N, ...) and its first two central differences, each
+    contiguous segment on its own (a segment too short to filter keeps zero derivatives)."""
+    xf = zero_phase_segments(x, t, Ts, cutoff, order)
+    dx, ddx = np.zeros_like(xf), np.zeros_like(xf)
     for s in edges.segments(t, Ts):
-        if s.stop - s.start <= 3 * (order + 1):
-            xf[s] = x[s]
-            continue
-        xf[s] = zero_phase(x[s], Ts, cutoff, order)
-        dx[s] = np.gradient(xf[s], Ts, axis=0)
-        ddx[s] = np.gradient(dx[s], Ts, axis=0)
+        if s.stop - s.start > 3 * (order + 1):
+            dx[s] = np.gradient(xf[s], Ts, axis=0)
+            ddx[s] = np.gradient(dx[s], Ts, axis=0)
     return xf, dx, ddx
+
+
+def wideband_states(
+    x: FloatArray, t: FloatArray, Ts: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """x (N, ...) and its first two central differences (``numpy.gradient``), unfiltered,
+    each contiguous segment of t on its own (a segment of fewer than 3 ticks keeps zero
+    derivatives). For a model that is *nonlinear* in the states (the accelerometer's
+    ω × (ω × p), R(q)ᵀ g): evaluated on these and filtered afterwards by :func:`zero_phase`,
+    as the readings are, the model output and the readings go through the same linear
+    filter; the model evaluated on zero-phase *filtered* states is not the filtered model
+    (filter(h(x)) ≠ h(filter(x)) wherever x carries content near or above the cutoff, e.g.
+    elastic modes), docs/identification.md, "The filter goes after the model". The encoders'
+    quantisation then enters linearly through q̈ and is filtered alike: the second
+    difference of the filtered angle and the filtered second difference are the same linear
+    operator (away from the edges)."""
+    x = np.asarray(x, float)
+    dx, ddx = np.zeros_like(x), np.zeros_like(x)
+    for s in edges.segments(t, Ts):
+        if s.stop - s.start >= 3:
+            dx[s] = np.gradient(x[s], Ts, axis=0)
+            ddx[s] = np.gradient(dx[s], Ts, axis=0)
+    return x.copy(), dx, ddx
 
 
 def noise_gain(Ts: float, cutoff: float, order: int = DEFAULT_ORDER) -> float:
