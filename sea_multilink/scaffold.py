@@ -48,7 +48,8 @@ FloatArray = NDArray[np.float64]
 PLACEHOLDER = "PLACEHOLDER"
 #: Joint names that are grippers or fingers: locked, not SEA joints.
 _GRIPPER = re.compile(r"finger|gripper|jaw|hand", re.IGNORECASE)
-#: Target of the placeholder stiffness: the locked-motor link mode at this frequency [Hz].
+#: Target of the placeholder stiffness: the locked-motor link mode at this frequency [Hz] at
+#: the joint's largest inertia over the workspace (the mode's lowest value).
 _LINK_MODE_HZ = 15.0
 #: ω_max · (Ts / substeps) at or below this keeps the integrator accurate (docs/config.md).
 _OMEGA_STEP = 0.05
@@ -200,11 +201,11 @@ def init_robot(
     lower, upper = model.lowerPositionLimit, model.upperPositionLimit
     home = np.where((lower <= 0) & (upper >= 0), 0.0, 0.5 * (lower + upper))
     home = np.clip(home, lower + 0.05, upper - 0.05) if np.all(upper - lower > 0.1) else home
-    M = pin.crba(model, data, home)
-    M = np.triu(M) + np.triu(M, 1).T
-    gravity_load = _max_gravity_torque(model, data, lower, upper)
+    poses = workspace_poses(lower, upper)
+    gravity_load = _max_gravity_torque(model, data, poses)
+    M_max = _max_inertia(model, data, [home, *poses])  # each joint's largest M_jj [kg·m²]
     effort = np.asarray(model.effortLimit, float)
-    need = 2.0 * gravity_load + 1.0 + 10.0 * np.diag(M)  # [N·m]
+    need = 2.0 * gravity_load + 1.0 + 10.0 * M_max  # [N·m]
     distrusted = effort > _EFFORT_PLACEHOLDER_RATIO * need
     notes = tuple(
         f"joint '{order[i]}': the URDF's effort limit {effort[i]:g} N·m is "
@@ -213,10 +214,13 @@ def init_robot(
         for i in np.nonzero(distrusted)[0]
     )
 
+    # K and J_m from each joint's largest inertia over the workspace, not at home: the iiwa's
+    # base joint has M_11 = 0.10 kg·m² at home (arm upright) and 5.2 over its workspace, so
+    # K from home (910 N·m/rad against 46 000 on joint 2) put its mode at 2.1 Hz there
     K = np.array(
-        [max(50.0, _sig((2 * math.pi * _LINK_MODE_HZ) ** 2 * M[i, i])) for i in range(len(order))]
+        [max(50.0, _sig((2 * math.pi * _LINK_MODE_HZ) ** 2 * M_max[i])) for i in range(len(order))]
     )
-    J_m = np.array([max(0.01, _sig(0.5 * M[i, i])) for i in range(len(order))])
+    J_m = np.array([max(0.01, _sig(0.5 * M_max[i])) for i in range(len(order))])
     limit = np.array(
         [
             _sig(effort[i])
@@ -226,7 +230,7 @@ def init_robot(
         ]
     )
     limit = np.maximum(limit, [_sig(2.0 * g + 1.0) for g in gravity_load])
-    substeps = _substeps(M, K, J_m, Ts)
+    substeps = max(_substeps(_mass(model, data, q), K, J_m, Ts) for q in [home, *poses])
 
     config_dir = config_path.parent
     config_dir.mkdir(parents=True, exist_ok=True)
@@ -297,17 +301,83 @@ def _classify(full: pin.Model, source: Path) -> tuple[list[str], list[str]]:
     return sea, locked
 
 
-def _max_gravity_torque(
-    model: pin.Model, data: pin.Data, lower: FloatArray, upper: FloatArray
-) -> FloatArray:
-    """Largest |g(q)| per joint over a few poses inside the limits [N·m]."""
+def workspace_poses(lower: FloatArray, upper: FloatArray, n: int = 64) -> list[FloatArray]:
+    """``n`` seeded random poses [rad] inside the limits (each clipped to ±π): the sample of
+    the workspace the placeholders and ``check``'s plausibility warnings use."""
     rng = np.random.default_rng(0)
     lo = np.maximum(lower, -math.pi)
     hi = np.minimum(upper, math.pi)
+    return [lo + (hi - lo) * rng.random(len(lo)) for _ in range(n)]
+
+
+def _max_gravity_torque(model: pin.Model, data: pin.Data, poses: list[FloatArray]) -> FloatArray:
+    """Largest |g(q)| per joint over the poses [N·m]."""
     out = np.zeros(model.nv)
-    for _ in range(64):
-        q = lo + (hi - lo) * rng.random(model.nq)
+    for q in poses:
         out = np.maximum(out, np.abs(pin.computeGeneralizedGravity(model, data, q)))
+    return out
+
+
+def _mass(model: pin.Model, data: pin.Data, q: FloatArray) -> FloatArray:
+    M = pin.crba(model, data, q)
+    return np.asarray(np.triu(M) + np.triu(M, 1).T, float)
+
+
+def _max_inertia(model: pin.Model, data: pin.Data, poses: list[FloatArray]) -> FloatArray:
+    """Largest diagonal M_jj(q) per joint over the poses [kg·m²]: the inertia joint j's
+    spring carries when the motor is held (the other joints locked)."""
+    return np.max([np.diag(_mass(model, data, q)) for q in poses], axis=0)
+
+
+def implausible_values(
+    robot: SeaRobot, *, mode_ratio: float = 3.0, min_accel: float = 5.0
+) -> list[str]:
+    """Warnings for SEA values a real robot is unlikely to have (``sea-multilink check``):
+
+    - a joint whose lowest locked-motor link mode over the workspace, sqrt(K_j / max_q
+      M_jj(q)), is more than ``mode_ratio`` times below the median of the joints' (a K
+      derived from one pose, e.g. an upright arm's base joint);
+    - a torque limit below the largest gravity torque over the workspace (the joint cannot
+      hold the arm everywhere), or one that leaves less than ``min_accel`` [rad/s²] for
+      accelerating the joint's largest inertia on top of it.
+
+    The workspace is :func:`workspace_poses` within the URDF limits, plus home."""
+    model = robot.model
+    data = model.createData()
+    lo = np.where(robot.q_lower > -1e10, robot.q_lower, -math.pi)
+    hi = np.where(robot.q_upper < 1e10, robot.q_upper, math.pi)
+    poses = [np.asarray(home_pose(robot), float), *workspace_poses(lo, hi)]
+    M_max = _max_inertia(model, data, poses)
+    gravity = _max_gravity_torque(model, data, poses)
+    mode_hz = np.sqrt(robot.K / M_max) / (2 * math.pi)
+    out = []
+    if robot.n > 1:
+        median = float(np.median(mode_hz))
+        for j in np.nonzero(mode_hz < median / mode_ratio)[0]:
+            K_median = (2 * math.pi * median) ** 2 * M_max[j]
+            out.append(
+                f"joint '{robot.joint_names[j]}': K = {robot.K[j]:g} N·m/rad puts its link mode "
+                f"at {mode_hz[j]:.2g} Hz where its inertia is largest ({M_max[j]:.3g} kg·m²), "
+                f"{median / mode_hz[j]:.1f}x below the joints' median {median:.2g} Hz "
+                f"(K = {K_median:.2g} N·m/rad would put it there): a spring that soft rings "
+                "within the 10 Hz band the identification and calibration filters keep"
+            )
+    for j in range(robot.n):
+        if robot.torque_limit[j] < gravity[j]:
+            out.append(
+                f"joint '{robot.joint_names[j]}': torque_limit {robot.torque_limit[j]:g} N·m is "
+                f"below its largest gravity torque over the workspace, {gravity[j]:.3g} N·m: "
+                "the joint cannot hold the arm at every pose"
+            )
+            continue
+        accel = (robot.torque_limit[j] - gravity[j]) / M_max[j]
+        if accel < min_accel:
+            out.append(
+                f"joint '{robot.joint_names[j]}': torque_limit {robot.torque_limit[j]:g} N·m "
+                f"leaves {accel:.2g} rad/s² to accelerate its largest inertia "
+                f"({M_max[j]:.3g} kg·m², gravity {gravity[j]:.2f} N·m) (< {min_accel:g}): the "
+                "excitation and calibration runs (up to 10 rad/s²) saturate its motor"
+            )
     return out
 
 

@@ -99,6 +99,12 @@ def _identify(args: argparse.Namespace) -> int:
             )
     for t in res.left_out:
         print(f"left out: {t}")
+    if res.left_out:
+        print(
+            f"warning: {len(res.left_out)} item(s) not identified (the 'left out' lines above): "
+            f"{out_path} holds the others, and the config's values stand for these",
+            file=sys.stderr,
+        )
     for name, v in res.validation.items():
         print(
             f"validation {name}: link RMS {v['link']['rms_error']:.4g} N·m "

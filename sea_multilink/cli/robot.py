@@ -11,7 +11,7 @@ from sea_multilink.config import bundled_names, faster_than_the_loop
 from sea_multilink.errors import InputError
 from sea_multilink.log import gap_report, read_log, read_meta
 from sea_multilink.robot import SeaRobot
-from sea_multilink.scaffold import copy_bundled, init_robot, placeholders
+from sea_multilink.scaffold import copy_bundled, implausible_values, init_robot, placeholders
 
 #: init's control period when --Ts is not given [s] (the paper's rig, section 5).
 DEFAULT_TS = 0.002
@@ -61,6 +61,8 @@ def cmd_check(args: argparse.Namespace) -> int:
         )
         for line, text in left:
             print(f"  line {line}: {text}", file=sys.stderr)
+    for w in implausible_values(robot):
+        print(f"warning: {robot.config.path or robot.config.name}, {w}", file=sys.stderr)
     print(f"URDF: {robot.urdf_path}")
     Ts = robot.config.Ts
     for key, rate in faster_than_the_loop(robot.config):

@@ -13,9 +13,11 @@ makes it independent of the parameters' units). The data are *undetermined* when
   standard error exceeds ``max_param_rel_se`` times its value: a small term, such as the
   link's viscous friction in a run that hardly moves, that the data do not pin down.
 
-Then :class:`~sea_multilink.errors.IdentificationError` names the condition number and the
-parameters (or the combination along the weakest singular direction) the data leave open,
-instead of returning a number for them.
+Then :class:`~sea_multilink.errors.IdentificationError` names the rule that failed with the
+figures that decide it: the condition number when it is too large ("too little excitation",
+with the combination along the weakest singular direction), else, for a well-conditioned
+regressor, each undetermined parameter with its value, standard error, the share the rule
+allows and the share of the torque its term carries, instead of returning a number for it.
 
 Standard errors are those of the unconstrained linear fit, σ̂² (ψᵀψ)⁻¹ with
 σ̂² = ‖r‖² / (N - p): valid where no bound is active; a parameter on its bound is flagged.
@@ -114,20 +116,38 @@ def check_excitation(
     se = np.sqrt(np.maximum(np.diag(cov), 0.0))
     y_norm = float(np.linalg.norm(y)) or 1.0
     share = se * norms / y_norm
-    loose = [f"{names[i]} (±{se[i]:.3g})" for i in range(p) if share[i] > max_rel_se]
+    # the torque each term carries, as a share of the measured torque's RMS
+    carried = np.abs(beta) * norms / y_norm
+    loose = [
+        f"{names[i]} (±{se[i]:.3g}: one standard error moves {100 * share[i]:.2g} % of the "
+        f"torque's norm, allowed <= {100 * max_rel_se:g} %)"
+        for i in range(p)
+        if share[i] > max_rel_se
+    ]
     if max_param_rel_se is not None:
         loose += [
-            f"{names[i]} = {beta[i]:.3g} ± {se[i]:.3g}"
+            f"{names[i]} = {beta[i]:.3g} ± {se[i]:.3g} (the standard error is "
+            f"{100 * se[i] / abs(beta[i]) if beta[i] != 0 else float('inf'):.3g} % of the "
+            f"value, allowed <= {100 * max_param_rel_se:g} %; its term carries "
+            f"{100 * carried[i]:.2g} % of the torque)"
             for i in range(p)
             if share[i] <= max_rel_se and se[i] > max_param_rel_se * abs(beta[i])
         ]
-    if cond > max_cond or loose:
+    if cond > max_cond:
         raise IdentificationError(
             f"{what}: too little excitation: condition number of the column-scaled regressor "
             f"{cond:.3g} (allowed <= {max_cond:g}); undetermined: "
             f"{', '.join(loose) if loose else 'none singly'}; weakest combination "
             f"{weakest_direction(psi, names)}. Record a longer run with larger, faster and "
             "reversing motion (sea-multilink excite)"
+        )
+    if loose:
+        raise IdentificationError(
+            f"{what}: the regressor is well conditioned (condition number {cond:.3g} of the "
+            f"column-scaled regressor, allowed <= {max_cond:g}), but undetermined: "
+            f"{', '.join(loose)}: the motion moves that term too little against the rest of "
+            "the torque (friction, noise, the other terms); excite it more (faster reversals "
+            "for an inertia) or record longer"
         )
     return cond, se
 

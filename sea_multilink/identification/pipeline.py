@@ -117,9 +117,11 @@ def identify_dynamics(
         sources: recorded in the result file (log paths).
 
     Raises:
-        IdentificationError: too little excitation for the single-joint link side or a
-            motor side (naming the condition number and the undetermined parameters); for
-            a single joint, a stiffness log that cannot determine K.
+        IdentificationError: too little excitation for the single-joint link side or for
+            the motor side of every joint (naming the rule that failed and its figures); for
+            a single joint, a stiffness log that cannot determine K. A motor side that fails
+            on some joints only is left out for them (their config values are kept and
+            ``left_out`` says why); the other joints' results stand.
     """
     n = robot.n
     K = robot.K.copy()
@@ -140,7 +142,8 @@ def identify_dynamics(
     steps = (robot.link_encoder_step, robot.motor_encoder_step)
     S = id_states(log, cutoff=cutoff, encoder_steps=steps)
     Ts = log.Ts
-    motors: list[MotorFit] = []
+    motors: list[MotorFit | None] = []
+    motor_failed: dict[int, str] = {}
     k_dyn: dict[int, ParameterValue] = {}
     for j, name in enumerate(robot.joint_names):
         kw: dict[str, Any] = dict(joint=name, Ts=Ts, min_speed=min_speed, max_cond=max_cond,
@@ -163,7 +166,13 @@ def identify_dynamics(
                     f"K = {k:.4g} ± {se:.2g} N·m/rad ({100 * se / abs(k):.2g} % > "
                     f"{100 * max_k_rel_se:g} %)"
                 )
-        motors.append(fit_motor(S, K, j, **kw))
+        try:
+            motors.append(fit_motor(S, K, j, **kw))
+        except IdentificationError as e:
+            motors.append(None)
+            motor_failed[j] = str(e)
+    if len(motor_failed) == n:  # nothing identified on any joint: the data are the problem
+        raise IdentificationError("; ".join(motor_failed.values()))
     sl = slice(0, None, max(int(subsample), 1))
     per_independent = 1.0 / (2.0 * cutoff * Ts)  # filtered samples are correlated
     joints: list[JointDynamics] = []
@@ -173,6 +182,12 @@ def identify_dynamics(
     multi = None
     left_out: list[str] = []
     for j, name in enumerate(robot.joint_names):
+        if j in motor_failed:
+            left_out.append(
+                f"{name}.J_m, {name}.f_v, {name}.f_c: not identified, the config's "
+                f"J_m = {robot.J_m[j]:g} kg·m², f_v = {robot.f_v[j]:g} N·m·s/rad, "
+                f"f_c = {robot.f_c[j]:g} N·m are used: {motor_failed[j]}"
+            )
         if stiff[j] is None and j not in k_dyn:
             reasons = why_not[j] or ["no stiffness log, and dynamic_stiffness=False"]
             left_out.append(
@@ -236,17 +251,21 @@ def identify_dynamics(
             ci = list(multi.base.independent).index(10 * n + j)
             params["C_link"] = ParameterValue(float(c), float(multi.base_std_error[ci]))
             diag["link"] = {"cond": multi.cond, "rms_residual": float(multi.rms_residual[j])}
-        mf = motors[j].fit
-        for i, p in enumerate(mf.names[:3]):
-            params[p] = ParameterValue(float(mf.value[i]), float(mf.std_error[i]))
-        diag["motor"] = {
-            "cond": mf.cond,
-            "rms_residual": mf.rms_residual,
-            "n_samples": mf.n_samples,
-            "n_excluded_slow": motors[j].n_excluded_slow,
-            "min_speed": min_speed,
-            "active_bounds": list(mf.active_bounds),
-        }
+        mj = motors[j]
+        if mj is None:
+            diag["motor"] = f"not identified, the config's values are used ({motor_failed[j]})"
+        else:
+            mf = mj.fit
+            for i, p in enumerate(mf.names[:3]):
+                params[p] = ParameterValue(float(mf.value[i]), float(mf.std_error[i]))
+            diag["motor"] = {
+                "cond": mf.cond,
+                "rms_residual": mf.rms_residual,
+                "n_samples": mf.n_samples,
+                "n_excluded_slow": mj.n_excluded_slow,
+                "min_speed": min_speed,
+                "active_bounds": list(mf.active_bounds),
+            }
         joints.append(JointDynamics(name, params, diag))
     validation: dict[str, Any] = {}
     series: dict[str, Any] = {}
@@ -256,7 +275,11 @@ def identify_dynamics(
         if validate.truth is not None:  # simulated: also against the true spring torque
             T = validate.truth
             truth = id_states(replace(validate, q=T.q, theta=T.theta), cutoff=cutoff)
-        validation = validate_dynamics(robot, V, K, x_link, rig_fit, motors, truth, series)
+        config_motor = np.column_stack([robot.J_m, robot.f_v, robot.f_c])
+        motor_beta = [
+            m.fit.value[:3] if m is not None else config_motor[j] for j, m in enumerate(motors)
+        ]
+        validation = validate_dynamics(robot, V, K, x_link, rig_fit, motor_beta, truth, series)
     return DynamicsResult(
         robot=robot.config.name,
         joints=joints,
@@ -296,11 +319,13 @@ def validate_dynamics(
     K: FloatArray,
     x_link: FloatArray | None,
     rig_fit: ld.LinearFit | None,
-    motors: list[MotorFit],
+    motor_beta: list[FloatArray],
     truth: IdStates | None = None,
     series: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Per joint: link side (predicted vs measured τ_sp) and motor side (τ_m) errors; with
+    """Per joint: link side (predicted vs measured τ_sp) and motor side (τ_m, from
+    ``motor_beta[j]`` = (J_m, f_v, f_c): the fit's, or the config's where it was left out)
+    errors; with
     ``truth`` (states of a simulated log's true angles) also the link side against the true
     τ_sp ("link_vs_truth"), which separates model error from the encoders' noise in the
     measured torque. With ``series``, the predicted and measured torques are stored in it
@@ -315,7 +340,7 @@ def validate_dynamics(
     motor_pred = np.empty_like(tau_sp)
     floor = measured_torque_noise(robot, K, V.cutoff, float(np.median(np.diff(V.t))))
     for j, name in enumerate(robot.joint_names):
-        pm = predict_motor_torque(V, K, j, motors[j].fit.value)
+        pm = predict_motor_torque(V, K, j, motor_beta[j])
         motor_pred[:, j] = pm
         link = _errors(pred[:, j], tau_sp[:, j])
         link["noise_floor"] = float(floor[j])

@@ -128,23 +128,40 @@ def zero_phase_states(
 def wideband_states(
     x: FloatArray, t: FloatArray, Ts: float
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """x (N, ...) and its first two central differences (``numpy.gradient``), unfiltered,
-    each contiguous segment of t on its own (a segment of fewer than 3 ticks keeps zero
-    derivatives). For a model that is *nonlinear* in the states (the accelerometer's
-    ω × (ω × p), R(q)ᵀ g): evaluated on these and filtered afterwards by :func:`zero_phase`,
-    as the readings are, the model output and the readings go through the same linear
-    filter; the model evaluated on zero-phase *filtered* states is not the filtered model
-    (filter(h(x)) ≠ h(filter(x)) wherever x carries content near or above the cutoff, e.g.
-    elastic modes), docs/identification.md, "The filter goes after the model". The encoders'
-    quantisation then enters linearly through q̈ and is filtered alike: the second
-    difference of the filtered angle and the filtered second difference are the same linear
-    operator (away from the edges)."""
+    """x (N, ...) and its first two derivatives by five-point central differences (fourth
+    order: (x[k-2] - 8 x[k-1] + 8 x[k+1] - x[k+2]) / (12 Ts) and (-x[k-2] + 16 x[k-1]
+    - 30 x[k] + 16 x[k+1] - x[k+2]) / (12 Ts²); three-point ones next to the ends, the end
+    ticks repeat their neighbour's), unfiltered, each contiguous segment of t on its own (a
+    segment of fewer than 5 ticks keeps zero derivatives).
+
+    For a model that is *nonlinear* in the states (the accelerometer's ω × (ω × p),
+    R(q)ᵀ g): evaluated on these and filtered afterwards by :func:`zero_phase`, as the
+    readings are, the model output and the readings go through the same linear filter;
+    the model evaluated on zero-phase *filtered* states is not the filtered model
+    (filter(h(x)) ≠ h(filter(x)) wherever x carries content near or above the cutoff, the
+    springs' ringing; docs/identification.md, "The filter goes after the model"). The
+    differences must then be accurate in the elastic modes' band, since the outer sensors
+    see the upstream joints' q̈ through lever arms of up to a metre: the gain of the
+    five-point second difference is within 6e-6 of ω² at 12 Hz and 2 ms (``numpy.gradient``
+    applied twice: 0.8 % off, 0.2 % for the three-point difference), and what it
+    amplifies more (the encoders' quantisation at high frequency) the filter after it
+    removes: below the cutoff every second difference has the gain ω²."""
     x = np.asarray(x, float)
     dx, ddx = np.zeros_like(x), np.zeros_like(x)
     for s in edges.segments(t, Ts):
-        if s.stop - s.start >= 3:
-            dx[s] = np.gradient(x[s], Ts, axis=0)
-            ddx[s] = np.gradient(dx[s], Ts, axis=0)
+        if s.stop - s.start < 5:
+            continue
+        v = x[s]
+        d1, d2 = np.empty_like(v), np.empty_like(v)
+        d1[2:-2] = (v[:-4] - 8.0 * v[1:-3] + 8.0 * v[3:-1] - v[4:]) / (12.0 * Ts)
+        d2[2:-2] = (-v[:-4] + 16.0 * v[1:-3] - 30.0 * v[2:-2] + 16.0 * v[3:-1] - v[4:]) / (
+            12.0 * Ts**2
+        )
+        for k in (1, len(v) - 2):
+            d1[k] = (v[k + 1] - v[k - 1]) / (2.0 * Ts)
+            d2[k] = (v[k + 1] - 2.0 * v[k] + v[k - 1]) / Ts**2
+        d1[0], d1[-1], d2[0], d2[-1] = d1[1], d1[-2], d2[1], d2[-2]
+        dx[s], ddx[s] = d1, d2
     return x.copy(), dx, ddx
 
 
