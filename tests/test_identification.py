@@ -317,3 +317,27 @@ def test_arm3_validation_error_below_2_percent(arm3: SeaRobot) -> None:
         p = res.joints[j].params
         assert abs(p["J_m"].value / arm3.J_m[j] - 1) < 0.10, name
         assert abs(p["f_c"].value / arm3.f_c[j] - 1) < 0.10, name
+
+
+def test_a_well_conditioned_but_undetermined_term_is_named_with_its_figures() -> None:
+    """The user's iiwa joint 3 (J_m 0.021 kg·m² against f_c 3.6 N·m): the message said 'too
+    little excitation: condition number 4.06 (allowed <= 1000)', which contradicted itself.
+    Now a well-conditioned regressor names the 25 % rule, the value, its standard error and
+    the share of the torque its term carries; a large condition number still says so."""
+    from sea_multilink.identification.lsq import check_excitation
+
+    rng = np.random.default_rng(0)
+    t = np.arange(6000) * 0.002
+    dq = np.sin(2 * np.pi * 0.3 * t)
+    ddq = 2 * np.pi * 0.3 * np.cos(2 * np.pi * 0.3 * t)
+    psi = np.column_stack([ddq, dq, np.sign(dq)])
+    y = psi @ [0.021, 0.084, 3.6] + rng.normal(0.0, 0.3, len(t))
+    with pytest.raises(IdentificationError) as e:
+        check_excitation(psi, y, ["J_m", "f_v", "f_c"], what="m", max_param_rel_se=0.25,
+                         samples_per_independent=25.0)  # fmt: skip
+    msg = str(e.value)
+    assert "well conditioned (condition number" in msg and "too little excitation" not in msg
+    assert "J_m = " in msg and "the standard error is" in msg and "allowed <= 25 %" in msg
+    assert "of the torque)" in msg
+    with pytest.raises(IdentificationError, match="too little excitation: condition number"):
+        check_excitation(np.column_stack([dq, dq + 1e-6 * ddq]), dq, ["a", "b"], what="m")

@@ -183,3 +183,29 @@ def test_one_encoder_glitch_moves_nothing(rot3: SeaRobot, rot3_logs: tuple[SeaLo
     for a, b in zip(res.joints, clean.joints, strict=True):
         for p, v in b.params.items():
             assert abs(a.params[p].value - v.value) < 0.05 * v.std_error, (a.name, p)
+
+
+def test_an_undetermined_motor_side_is_left_out_and_the_other_joints_stand(
+    rot3: SeaRobot, rot3_logs: tuple[SeaLog, SeaLog]
+) -> None:
+    """The user's iiwa: joint 3's motor side (J_m = 0.021 kg·m² against f_c = 3.6 N·m) failed
+    the 25 % rule with a message about a condition number of 4.06 'allowed <= 1000' and
+    identify stopped, losing every joint. Here the elbow's motor torque carries 1 N·m of extra
+    noise (its J_m θ̈ is about 0.1 N·m RMS): its J_m, f_v, f_c are left out, the message names
+    the rule and its figures, and the other joints keep their identified values."""
+    L1, L2 = rot3_logs
+    rng = np.random.default_rng(0)
+    tau = L1.tau_m.copy()
+    tau[:, 2] += rng.normal(0.0, 1.0, L1.n_ticks)
+    res = identify_dynamics(rot3, replace(L1, tau_m=tau), validate=L2)
+    motor = [s for s in res.left_out if s.startswith("elbow.J_m, elbow.f_v, elbow.f_c")]
+    assert len(motor) == 1, res.left_out
+    assert "the regressor is well conditioned (condition number" in motor[0]
+    assert "one standard error moves" in motor[0] and "allowed <= 1 %" in motor[0]
+    assert "too little excitation" not in motor[0]
+    elbow = res.joints[2]
+    assert not {"J_m", "f_v", "f_c"} & set(elbow.params) and "C_link" in elbow.params
+    for jd in res.joints[:2]:
+        assert {"J_m", "f_v", "f_c", "K"} <= set(jd.params), jd.name
+    # validated with the config's motor values for the elbow
+    assert res.validation["elbow"]["motor"]["relative_rms"] < 0.05

@@ -256,3 +256,55 @@ def test_output_into_a_closed_pipe_stops_quietly() -> None:
     done = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=300)
     assert done.returncode == 141, done.stderr
     assert "Traceback" not in done.stderr and "BrokenPipe" not in done.stderr
+
+
+ARMS = Path(__file__).parent / "data" / "arms"
+
+
+@pytest.mark.parametrize(
+    "rel",
+    [
+        "ur_description/urdf/ur5_robot.urdf",
+        "panda_description/urdf/panda.urdf",
+        "talos_data/robots/talos_left_arm.urdf",
+        str(ARMS / "iiwa14.urdf"),
+    ],
+)
+def test_init_placeholders_are_plausible_over_the_workspace(rel: str, tmp_path: Path) -> None:
+    """K and J_m come from each joint's largest inertia over the workspace, not the home pose:
+    on the user's iiwa14 (upright at home) joint 1 had K = 910 N·m/rad against joint 2's
+    46 000 (its mode 2.2 Hz where its inertia is largest) and a torque limit of 10 N·m (the
+    URDF's 320 taken for a placeholder: no gravity load, a tiny inertia at home). Now check
+    finds nothing implausible in what init writes, every joint's lowest locked-motor mode is
+    at 15 Hz (above 50 N·m/rad), and the iiwa keeps its URDF efforts."""
+    from sea_multilink.scaffold import _max_inertia, implausible_values, workspace_poses
+
+    urdf = rel if rel.startswith("/") else f"example-robot-data:{rel}"
+    if not rel.startswith("/") and not _erd_available(rel):
+        pytest.skip(f"example-robot-data without {rel}")
+    robot = SeaRobot.from_yaml(init_robot("arm", urdf, tmp_path).config)
+    assert implausible_values(robot) == []
+    data = robot.model.createData()
+    lo = np.maximum(robot.q_lower, -np.pi)
+    hi = np.minimum(robot.q_upper, np.pi)
+    M_max = _max_inertia(robot.model, data, [np.array(robot.config.home), *workspace_poses(lo, hi)])
+    mode = np.sqrt(robot.K / M_max) / (2 * np.pi)
+    np.testing.assert_allclose(mode[robot.K > 50.0], 15.0, rtol=0.06)  # 2 significant digits
+    if "iiwa" in rel:
+        assert robot.K[1] / robot.K[0] < 1.5  # was 46 000 / 910 = 51
+        np.testing.assert_allclose(robot.torque_limit, [320, 320, 180, 180, 110, 40, 40])
+
+
+def test_check_warns_about_implausible_k_and_torque_limits(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The config init wrote for the iiwa before (tests/data/arms/iiwa_init.yaml): check
+    names joints 1 and 3, whose modes sit 7 and 4.5 x below the others' 15 Hz, and joint 1's
+    10 N·m limit, which leaves 2 rad/s² for its 5 kg·m²."""
+    assert main(["check", str(ARMS / "iiwa_init.yaml")]) == 0
+    err = capsys.readouterr().err
+    k_lines = [ln for ln in err.splitlines() if "puts its link mode at" in ln]
+    assert len(k_lines) == 2 and "'iiwa_joint_1'" in k_lines[0] and "'iiwa_joint_3'" in k_lines[1]
+    assert "2.2 Hz" in k_lines[0] and "7.0x below" in k_lines[0]
+    limit = [ln for ln in err.splitlines() if "torque_limit 10 N·m leaves" in ln]
+    assert len(limit) == 1 and "'iiwa_joint_1'" in limit[0]

@@ -22,7 +22,7 @@ import numpy as np
 
 from sea_multilink.cli.guards import add_log_options, check_outputs, checked_log
 from sea_multilink.errors import IdentificationError, InputError
-from sea_multilink.identification.excitation import optimize_excitation
+from sea_multilink.identification.excitation import motor_side_outlook, optimize_excitation
 from sea_multilink.identification.pipeline import (
     calibrate_sensor,
     fit_quality_error,
@@ -259,6 +259,8 @@ def _excite(args: argparse.Namespace) -> int:
         f"condition number {exc.cond:.4g} (random start {exc.cond_start:.4g}); "
         f"{exc.duration:.1f} s; wrote {out}"
     )
+    for line in motor_side_outlook(robot, exc, a_max=args.a_max):
+        print(f"warning: {line}", file=sys.stderr)
     if args.simulate_stiffness:
         from sea_multilink.experiments.identification_runs import run_stiffness
 

@@ -32,6 +32,7 @@ from sea_multilink.identification.link_dynamics import (
     rig_regressor,
     stacked_regressor,
 )
+from sea_multilink.identification.states import noise_gain
 from sea_multilink.io_utils import atomic_write_text
 from sea_multilink.motion.scenario import Scenario, home_pose, pose_with_room
 from sea_multilink.motion.trajectory import FourierTrajectory
@@ -232,3 +233,77 @@ def optimize_excitation(
             robot.joint_names,
         )  # fmt: skip
     return exc
+
+
+#: The motor side's residual beyond the current noise, as a share of f_c: the filtered
+#: Coulomb step at the reversals (measured on the user's iiwa14, 12 s optimised excitation:
+#: the motor fit's residual RMS was 1-5 % of f_c on its seven joints; docs/identification.md).
+FRICTION_RESIDUAL = 0.03
+#: The largest standard error / value identify accepts for a motor parameter (lsq's rule).
+MAX_PARAM_REL_SE = 0.25
+
+
+def motor_side_outlook(
+    robot: SeaRobot,
+    exc: Excitation,
+    *,
+    cutoff: float = 10.0,
+    min_speed: float = 0.05,
+    a_max: float | None = None,
+) -> list[str]:
+    """What the planned motion lets identify determine on each joint's motor side (Eq. 7):
+    the standard errors of (J_m, f_v, f_c) predicted from the planned q̈, q̇, sign q̇ (the
+    motor follows the link within the spring's deflection), the samples slower than
+    ``min_speed`` left out as identify does, a residual of the motor torque noise through the
+    ``cutoff`` filter plus :data:`FRICTION_RESIDUAL` f_c, one independent sample per
+    1/(2 cutoff Ts). Returns one line per joint whose predicted standard error of a parameter
+    exceeds :data:`MAX_PARAM_REL_SE` of the config's value (identify would leave it out),
+    with the torque the term carries, the q̈ (or q̇) RMS that would determine it and whether
+    the acceleration cap ``a_max`` [rad/s²] (default: the config's) allows it."""
+    Ts = robot.config.Ts
+    a_cap = robot.config.identification.excitation.a_max if a_max is None else a_max
+    _, _, dq, ddq = exc.sample(Ts)
+    per_independent = 1.0 / (2.0 * cutoff * Ts)
+    out = []
+    for j, name in enumerate(robot.joint_names):
+        fast = np.abs(dq[:, j]) >= min_speed
+        psi = np.column_stack([ddq[fast, j], dq[fast, j], np.sign(dq[fast, j])])
+        value = np.array([robot.J_m[j], robot.f_v[j], robot.f_c[j]])
+        sigma = math.hypot(
+            robot.config.joints[j].motor_torque_noise * noise_gain(Ts, cutoff),
+            FRICTION_RESIDUAL * robot.f_c[j],
+        )
+        if len(psi) <= 3:
+            out.append(f"'{name}' motor side: the motion never moves the joint faster than "
+                       f"{min_speed:g} rad/s: J_m, f_v, f_c cannot be identified")  # fmt: skip
+            continue
+        cov = np.linalg.pinv(psi.T @ psi) * sigma**2 * per_independent
+        rel = np.sqrt(np.maximum(np.diag(cov), 0.0)) / np.where(value > 0, value, np.nan)
+        rms = np.sqrt(np.mean(psi[:, :2] ** 2, axis=0))  # q̈, q̇ RMS over the samples used
+        parts = []
+        for i, (p, unit, col) in enumerate((("J_m", "rad/s²", 0), ("f_v", "rad/s", 1))):
+            if not rel[i] > MAX_PARAM_REL_SE:
+                continue
+            need = rms[col] * rel[i] / MAX_PARAM_REL_SE  # the standard error ∝ 1 / RMS
+            term = value[i] * rms[col]
+            txt = (
+                f"{p} = {value[i]:.3g}: predicted standard error {100 * rel[i]:.0f} % of it "
+                f"(> {100 * MAX_PARAM_REL_SE:g} %); its term carries {term:.2g} N·m RMS "
+                f"against f_c = {robot.f_c[j]:.3g} N·m and a residual of about {sigma:.2g} "
+                f"N·m; q̈ RMS {rms[col]:.2g} {unit} here, about {need:.2g} {unit} needed"
+                if p == "J_m"
+                else f"{p} = {value[i]:.3g}: predicted standard error {100 * rel[i]:.0f} % "
+                f"of it (> {100 * MAX_PARAM_REL_SE:g} %); q̇ RMS {rms[col]:.2g} {unit} here, "
+                f"about {need:.2g} {unit} needed"
+            )
+            if p == "J_m":
+                txt += (
+                    f" ({'beyond' if need > a_cap / math.sqrt(2) else 'within'} what the cap "
+                    f"of {a_cap:g} rad/s² allows, about {a_cap / math.sqrt(2):.2g} RMS)"
+                )
+            parts.append(txt)
+        if parts:
+            out.append(
+                f"'{name}' motor side: identify is likely to leave it out: " + "; ".join(parts)
+            )
+    return out
