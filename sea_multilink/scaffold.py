@@ -109,10 +109,12 @@ def _lever_point(p: FloatArray, axis: FloatArray) -> FloatArray:
     if r >= _MIN_LEVER:
         return p
     if r < 1e-6:  # on the axis: pick the link-frame direction most perpendicular to it
+        # (this used to move the point by _MIN_LEVER - 1 m along it: the user's iiwa14 got
+        # its link-7 sensor and its contact at x = -0.95 m, for a COM on the axis)
         e = np.eye(3)[int(np.argmin(np.abs(u)))]
         radial = e - (e @ u) * u
-        r = float(np.linalg.norm(radial))
-    return p + (_MIN_LEVER - r) * radial / r if r > 0 else p
+        return p + _MIN_LEVER * radial / float(np.linalg.norm(radial))
+    return p + (_MIN_LEVER - r) * radial / r
 
 
 def _joint_lines(

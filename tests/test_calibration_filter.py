@@ -71,8 +71,8 @@ def _model_on_filtered_states(robot: SeaRobot, log: SeaLog, k: int) -> np.ndarra
 @pytest.mark.parametrize("k", [3, 5])
 def test_filter_after_the_model_matches_ideal_readings(ringing, k: int) -> None:
     """At the true mount, the filtered readings of an ideal sensor and the prediction agree to
-    1 % of the spec's residual (they were 1.3-9 x the spec apart with the model on filtered
-    states, asserted below), on links whose sensors sit 0.05-0.07 m from their axes."""
+    1 % of the spec's residual (0.2 % measured; with the model on filtered states, as before,
+    19 and 43 x the spec apart on the worst axis, asserted below)."""
     robot, log, _ = ringing
     geom = SensorGeometry.from_robot(robot)
     rec = ac.SensorRecord(robot, log, k, 0.05, geom, 10.0)
@@ -82,4 +82,4 @@ def test_filter_after_the_model_matches_ideal_readings(ringing, k: int) -> None:
     # the former way, on the same samples: far above the spec
     ti = np.rint((rec.t - log.t[0]) / log.Ts).astype(int)
     old = _model_on_filtered_states(robot, log, k)[ti] - rec.y
-    assert np.max(np.sqrt(np.mean(old**2, axis=0))) > 1.0 * rec.spec
+    assert np.max(np.sqrt(np.mean(old**2, axis=0))) > 10.0 * rec.spec

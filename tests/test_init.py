@@ -290,6 +290,12 @@ def test_init_placeholders_are_plausible_over_the_workspace(rel: str, tmp_path: 
     M_max = _max_inertia(robot.model, data, [np.array(robot.config.home), *workspace_poses(lo, hi)])
     mode = np.sqrt(robot.K / M_max) / (2 * np.pi)
     np.testing.assert_allclose(mode[robot.K > 50.0], 15.0, rtol=0.06)  # 2 significant digits
+    # each sensor sits at its link's COM, moved at most 5 cm off (to 5 cm from the axis):
+    # a COM on the axis (the iiwa's link 7) put the sensor and the contact 0.95 m away
+    for fid in robot.sensor_frame_ids:
+        f = robot.model.frames[fid]
+        com = robot.model.inertias[f.parentJoint].lever
+        assert np.linalg.norm(f.placement.translation - com) <= 0.05 + 1e-9
     if "iiwa" in rel:
         assert robot.K[1] / robot.K[0] < 1.5  # was 46 000 / 910 = 51
         np.testing.assert_allclose(robot.torque_limit, [320, 320, 180, 180, 110, 40, 40])
