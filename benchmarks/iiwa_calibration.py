@@ -2,7 +2,7 @@
 
     python benchmarks/iiwa_calibration.py [--log cal.csv] [--duration 64] [--seed 0]
 
-The robot is tests/data/arms/iiwa_init.yaml (the Drake-style iiwa14 a user configured with
+The robot is tests/data/arms/iiwa_sea.yaml (the Drake-style iiwa14 a user configured with
 ``sea-multilink init`` before its placeholders were derived over the workspace: joint 1's
 spring 910 N·m/rad, its torque limit 10 N·m). Without ``--log`` the ``calibration-arm``
 scenario is simulated with the exact config (as ``sea-multilink simulate CONFIG --scenario
@@ -32,7 +32,7 @@ from sea_multilink.log import read_log
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors.accel_model import SensorGeometry
 
-CONFIG = Path(__file__).resolve().parents[1] / "tests" / "data" / "arms" / "iiwa_init.yaml"
+CONFIG = Path(__file__).resolve().parents[1] / "tests" / "data" / "arms" / "iiwa_sea.yaml"
 
 
 def main() -> None:

@@ -1,6 +1,6 @@
 """The accelerometer calibration's filter goes after the model, as it does on the readings.
 
-Found on a user's iiwa14 (tests/data/arms/iiwa_init.yaml: init's placeholders, joint 1's
+Found on a user's iiwa14 (tests/data/arms/iiwa_sea.yaml: init's placeholders, joint 1's
 spring at 910 N·m/rad, modes of 2-15 Hz): the whole-arm calibration of the exact config's
 simulated run failed the fit-quality guard on links 3-7 (up to 7.4 x the spec). The model was
 exact (1e-14 m/s² against Pinocchio) but evaluated on zero-phase *filtered* states, while the
@@ -33,7 +33,7 @@ def ringing() -> tuple[SeaRobot, SeaLog, np.ndarray]:
     """The iiwa swinging every joint (0.3-0.4 Hz, up to 1.3 rad/s) with a 12 Hz ringing of
     3 mrad on top (an elastic mode near the filter's cutoff); ideal readings from Pinocchio
     (no noise, no quantisation) through each sensor's own low-pass; 4 s at 2 ms."""
-    robot = SeaRobot.from_yaml(ARMS / "iiwa_init.yaml", calibrated=False)
+    robot = SeaRobot.from_yaml(ARMS / "iiwa_sea.yaml", calibrated=False)
     Ts, n = robot.config.Ts, robot.n
     t = np.arange(2000) * Ts
     f = 0.3 + 0.1 * np.arange(n) / n

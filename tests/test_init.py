@@ -304,10 +304,10 @@ def test_init_placeholders_are_plausible_over_the_workspace(rel: str, tmp_path: 
 def test_check_warns_about_implausible_k_and_torque_limits(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    """The config init wrote for the iiwa before (tests/data/arms/iiwa_init.yaml): check
+    """The config init wrote for the iiwa before (tests/data/arms/iiwa_sea.yaml): check
     names joints 1 and 3, whose modes sit 7 and 4.5 x below the others' 15 Hz, and joint 1's
     10 N·m limit, which leaves 2 rad/s² for its 5 kg·m²."""
-    assert main(["check", str(ARMS / "iiwa_init.yaml")]) == 0
+    assert main(["check", str(ARMS / "iiwa_sea.yaml")]) == 0
     err = capsys.readouterr().err
     k_lines = [ln for ln in err.splitlines() if "puts its link mode at" in ln]
     assert len(k_lines) == 2 and "'iiwa_joint_1'" in k_lines[0] and "'iiwa_joint_3'" in k_lines[1]
