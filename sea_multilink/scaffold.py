@@ -355,7 +355,7 @@ def implausible_values(
     out = []
     if robot.n > 1:
         median = float(np.median(mode_hz))
-        for j in np.nonzero(mode_hz < median / mode_ratio)[0]:
+        for j in (int(i) for i in np.nonzero(mode_hz < median / mode_ratio)[0]):
             K_median = (2 * math.pi * median) ** 2 * M_max[j]
             out.append(
                 f"joint '{robot.joint_names[j]}': K = {robot.K[j]:g} N·m/rad puts its link mode "

@@ -215,7 +215,7 @@ def _variance_gains(Ts: float, cutoff: float | None, window_s: float) -> tuple[f
         _, _, dd = offline_smooth(delta[:, None], Ts, window_s=window_s)
         return 1.0, float(np.sum(dd**2))
     # the encoders' second difference, then the readings' filter (:class:`SensorRecord`)
-    _, _, dd = wideband_states(delta, np.arange(n) * Ts, Ts)
+    _, _, dd = wideband_states(delta, np.arange(n, dtype=np.float64) * Ts, Ts)
     dd = zero_phase(dd, Ts, cutoff)
     x = zero_phase(delta, Ts, cutoff)
     return float(np.sum(x**2)), float(np.sum(dd**2))
