@@ -18,7 +18,7 @@ import pytest
 
 from sea_multilink.estimation.offsets import OffsetPropagator
 from sea_multilink.identification import accel_calibration as ac
-from sea_multilink.identification.states import zero_phase_states
+from sea_multilink.identification.states import zero_phase_segments
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors.accel_model import SensorGeometry, affine_in_mount, mount_jacobian
@@ -52,9 +52,12 @@ def ringing() -> tuple[SeaRobot, SeaLog, np.ndarray]:
 
 
 def _model_on_filtered_states(robot: SeaRobot, log: SeaLog, k: int) -> np.ndarray:
-    """The former prediction: the model evaluated on the 10 Hz zero-phase states."""
+    """The former prediction: the model evaluated on the 10 Hz zero-phase states (the filtered
+    angles and their central differences)."""
     geom = SensorGeometry.from_robot(robot)
-    q, dq, ddq = zero_phase_states(log.q, log.t, log.Ts, 10.0)
+    q = zero_phase_segments(log.q, log.t, log.Ts, 10.0)
+    dq = np.gradient(q, log.Ts, axis=0)
+    ddq = np.gradient(dq, log.Ts, axis=0)
     X = np.stack([q, dq, ddq], axis=2)
     prop = OffsetPropagator(robot, geom, "model")
     N, n = X.shape[:2]

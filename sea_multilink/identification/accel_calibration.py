@@ -10,10 +10,13 @@ that joint i carries is calibrated by nonlinear least squares
 It is affine in the mount position, h = R0ᵀ (A + L p0) + b; A and L per sample come from the
 model's one implementation (:func:`~sea_multilink.sensors.accel_model.affine_in_mount`),
 and so do the Jacobians with respect to p0, the orientation and b
-(:func:`~sea_multilink.sensors.accel_model.mount_jacobian`). q, q̇, q̈ of every joint
-come from offline zero-phase filtering and differentiation of the encoders (default: the
-10 Hz Butterworth of :mod:`.states`, applied to the accelerometer readings too, so both sides
-of the residual are filtered alike; ``cutoff=None``: the Savitzky–Golay
+(:func:`~sea_multilink.sensors.accel_model.mount_jacobian`). The model is evaluated on the
+encoders' unfiltered states (five-point differences, :func:`.states.wideband_states`) and its
+terms A, L then go through the zero-phase filter the readings go through (default: the 10 Hz
+Butterworth of :mod:`.states`), so both sides of the residual are the same linear filter of
+the same physical signal; the model on *filtered* states is not the filtered model where the
+springs ring near the cutoff (the user's iiwa14: 1.4-7.4 x the spec at the true mount,
+docs/identification.md). ``cutoff=None``: the Savitzky–Golay
 :func:`sea_multilink.estimation.differentiation.offline_smooth` of the encoders alone, which
 leaves a 1 mm bias on the rig's r_S from the mismatch of its q̈ with the unfiltered readings).
 The parent frame's motion (ω_P, ω̇_P, a_P) comes from Pinocchio-equivalent kinematics of the

@@ -111,20 +111,6 @@ def zero_phase_segments(
     return xf
 
 
-def zero_phase_states(
-    x: FloatArray, t: FloatArray, Ts: float, cutoff: float, order: int = DEFAULT_ORDER
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """:func:`zero_phase_segments` of x (N, ...) and its first two central differences, each
-    contiguous segment on its own (a segment too short to filter keeps zero derivatives)."""
-    xf = zero_phase_segments(x, t, Ts, cutoff, order)
-    dx, ddx = np.zeros_like(xf), np.zeros_like(xf)
-    for s in edges.segments(t, Ts):
-        if s.stop - s.start > 3 * (order + 1):
-            dx[s] = np.gradient(xf[s], Ts, axis=0)
-            ddx[s] = np.gradient(dx[s], Ts, axis=0)
-    return xf, dx, ddx
-
-
 def wideband_states(
     x: FloatArray, t: FloatArray, Ts: float
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
