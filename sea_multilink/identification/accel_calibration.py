@@ -10,10 +10,13 @@ that joint i carries is calibrated by nonlinear least squares
 It is affine in the mount position, h = R0ᵀ (A + L p0) + b; A and L per sample come from the
 model's one implementation (:func:`~sea_multilink.sensors.accel_model.affine_in_mount`),
 and so do the Jacobians with respect to p0, the orientation and b
-(:func:`~sea_multilink.sensors.accel_model.mount_jacobian`). q, q̇, q̈ of every joint
-come from offline zero-phase filtering and differentiation of the encoders (default: the
-10 Hz Butterworth of :mod:`.states`, applied to the accelerometer readings too, so both sides
-of the residual are filtered alike; ``cutoff=None``: the Savitzky–Golay
+(:func:`~sea_multilink.sensors.accel_model.mount_jacobian`). The model is evaluated on the
+encoders' unfiltered states (five-point differences, :func:`.states.wideband_states`) and its
+terms A, L then go through the zero-phase filter the readings go through (default: the 10 Hz
+Butterworth of :mod:`.states`), so both sides of the residual are the same linear filter of
+the same physical signal; the model on *filtered* states is not the filtered model where the
+springs ring near the cutoff (the user's iiwa14: 1.4-7.4 x the spec at the true mount,
+docs/identification.md). ``cutoff=None``: the Savitzky–Golay
 :func:`sea_multilink.estimation.differentiation.offline_smooth` of the encoders alone, which
 leaves a 1 mm bias on the rig's r_S from the mismatch of its q̈ with the unfiltered readings).
 The parent frame's motion (ω_P, ω̇_P, a_P) comes from Pinocchio-equivalent kinematics of the
@@ -97,8 +100,9 @@ from sea_multilink.identification.edges import (
 from sea_multilink.identification.states import (
     DEFAULT_CUTOFF_HZ,
     DEFAULT_ORDER,
+    wideband_states,
     zero_phase,
-    zero_phase_states,
+    zero_phase_segments,
 )
 from sea_multilink.inputs.gating import SATURATION_MARGIN, saturation_threshold
 from sea_multilink.log import SeaLog
@@ -213,8 +217,10 @@ def _variance_gains(Ts: float, cutoff: float | None, window_s: float) -> tuple[f
     if cutoff is None:
         _, _, dd = offline_smooth(delta[:, None], Ts, window_s=window_s)
         return 1.0, float(np.sum(dd**2))
+    # the encoders' second difference, then the readings' filter (:class:`SensorRecord`)
+    _, _, dd = wideband_states(delta, np.arange(n, dtype=np.float64) * Ts, Ts)
+    dd = zero_phase(dd, Ts, cutoff)
     x = zero_phase(delta, Ts, cutoff)
-    dd = np.gradient(np.gradient(x, Ts), Ts)
     return float(np.sum(x**2)), float(np.sum(dd**2))
 
 
@@ -307,7 +313,7 @@ class Readings:
             filled = np.column_stack(
                 [np.interp(np.arange(len(meas)), idx, meas[idx, c]) for c in range(3)]
             )
-            meas, _, _ = zero_phase_states(filled, log.t, Ts, cutoff)
+            meas = zero_phase_segments(filled, log.t, Ts, cutoff)
         return cls(log.t, Ts, meas, missing, saturated, spike, per_sample)
 
     def usable(self, settle_s: float, spike_encoders: BoolArray) -> UsableSamples:
@@ -362,7 +368,8 @@ class SensorRecord:
                     q[sl], dq[sl], ddq[sl] = q_log[sl], 0.0, 0.0
         else:
             settle = settling_time(cutoff, DEFAULT_ORDER)
-            q, dq, ddq = zero_phase_states(q_log, log.t, Ts, cutoff)
+            # the model on the unfiltered states, the zero-phase filter after it (below)
+            q, dq, ddq = wideband_states(q_log, log.t, Ts)
         keep = r.usable(settle, spike_enc)
         prop = OffsetPropagator(robot, geom, "model")
         N, n = log.n_ticks, robot.n
@@ -375,6 +382,9 @@ class SensorRecord:
         A, L = affine_in_mount(j, u, X, wP, dwP, aP)
         lp = discrete_lowpass(acc_cfg.bandwidth, acc_cfg.filter_order, Ts)
         A, L = filter_settled(A, lp), filter_settled(L, lp)
+        if cutoff is not None:  # the readings' zero-phase filter, on the model's terms
+            A = zero_phase_segments(A, log.t, Ts, cutoff)
+            L = zero_phase_segments(L, log.t, Ts, cutoff)
         # whole ticks, as the simulator's channel rounds (np.rint; sensors.lowpass)
         d = latency_ticks(acc_cfg.latency, Ts)
         use = keep.use
@@ -823,7 +833,7 @@ def calibrate_gyro(
         noise=g_cfg.noise, resolution=g_cfg.resolution, rate=g_cfg.rate, cutoff=cutoff,
         what=f"{sensor}'s gyro",
     )  # fmt: skip
-    q, dq, _ = zero_phase_states(q_log, log.t, Ts, cutoff)
+    q, dq, _ = wideband_states(q_log, log.t, Ts)  # the filter goes after the model (below)
     y = rd.filtered
     keep = rd.usable(settling_time(cutoff, DEFAULT_ORDER), spike_enc)
     one = GyroGeometry(
@@ -834,6 +844,7 @@ def calibrate_gyro(
     X = np.stack([q, dq], axis=2)
     w_body = np.array([model.evaluate(x, jacobian=False)[0][0].copy() for x in X])  # (N, 3)
     w_body = filter_settled(w_body, discrete_lowpass(g_cfg.bandwidth, g_cfg.filter_order, Ts))
+    w_body = zero_phase_segments(w_body, log.t, Ts, cutoff)
     d = latency_ticks(g_cfg.latency, Ts)
     use = keep.use
     if d > 0:

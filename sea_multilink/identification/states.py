@@ -96,23 +96,59 @@ def zero_phase(x: FloatArray, Ts: float, cutoff: float, order: int = DEFAULT_ORD
     return np.asarray(signal.filtfilt(b, a, np.asarray(x, float), axis=0), dtype=np.float64)
 
 
-def zero_phase_states(
+def zero_phase_segments(
     x: FloatArray, t: FloatArray, Ts: float, cutoff: float, order: int = DEFAULT_ORDER
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """:func:`zero_phase` of x (N, ...) and its first two central differences, each contiguous
-    segment of t (:func:`sea_multilink.identification.edges.segments`) on its own; a segment
-    too short to filter (at most 3 (order + 1) ticks, filtfilt's padding) is left as it is
-    (its ticks are edges). Used by the accelerometer calibration."""
+) -> FloatArray:
+    """:func:`zero_phase` of x (N, ...) along axis 0, each contiguous segment of t
+    (:func:`sea_multilink.identification.edges.segments`) on its own; a segment too short to
+    filter (at most 3 (order + 1) ticks, filtfilt's padding) is left as it is (its ticks are
+    edges)."""
     x = np.asarray(x, float)
-    xf, dx, ddx = np.empty_like(x), np.zeros_like(x), np.zeros_like(x)
+    xf = x.copy()
     for s in edges.segments(t, Ts):
-        if s.stop - s.start <= 3 * (order + 1):
-            xf[s] = x[s]
+        if s.stop - s.start > 3 * (order + 1):
+            xf[s] = zero_phase(x[s], Ts, cutoff, order)
+    return xf
+
+
+def wideband_states(
+    x: FloatArray, t: FloatArray, Ts: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """x (N, ...) and its first two derivatives by five-point central differences (fourth
+    order: (x[k-2] - 8 x[k-1] + 8 x[k+1] - x[k+2]) / (12 Ts) and (-x[k-2] + 16 x[k-1]
+    - 30 x[k] + 16 x[k+1] - x[k+2]) / (12 Ts²); three-point ones next to the ends, the end
+    ticks repeat their neighbour's), unfiltered, each contiguous segment of t on its own (a
+    segment of fewer than 5 ticks keeps zero derivatives).
+
+    For a model that is *nonlinear* in the states (the accelerometer's ω × (ω × p),
+    R(q)ᵀ g): evaluated on these and filtered afterwards by :func:`zero_phase`, as the
+    readings are, the model output and the readings go through the same linear filter;
+    the model evaluated on zero-phase *filtered* states is not the filtered model
+    (filter(h(x)) ≠ h(filter(x)) wherever x carries content near or above the cutoff, the
+    springs' ringing; docs/identification.md, "The filter goes after the model"). The
+    differences must then be accurate in the elastic modes' band, since the outer sensors
+    see the upstream joints' q̈ through lever arms of up to a metre: the gain of the
+    five-point second difference is within 6e-6 of ω² at 12 Hz and 2 ms (``numpy.gradient``
+    applied twice: 0.8 % off, 0.2 % for the three-point difference), and what it
+    amplifies more (the encoders' quantisation at high frequency) the filter after it
+    removes: below the cutoff every second difference has the gain ω²."""
+    x = np.asarray(x, float)
+    dx, ddx = np.zeros_like(x), np.zeros_like(x)
+    for s in edges.segments(t, Ts):
+        if s.stop - s.start < 5:
             continue
-        xf[s] = zero_phase(x[s], Ts, cutoff, order)
-        dx[s] = np.gradient(xf[s], Ts, axis=0)
-        ddx[s] = np.gradient(dx[s], Ts, axis=0)
-    return xf, dx, ddx
+        v = x[s]
+        d1, d2 = np.empty_like(v), np.empty_like(v)
+        d1[2:-2] = (v[:-4] - 8.0 * v[1:-3] + 8.0 * v[3:-1] - v[4:]) / (12.0 * Ts)
+        d2[2:-2] = (-v[:-4] + 16.0 * v[1:-3] - 30.0 * v[2:-2] + 16.0 * v[3:-1] - v[4:]) / (
+            12.0 * Ts**2
+        )
+        for k in (1, len(v) - 2):
+            d1[k] = (v[k + 1] - v[k - 1]) / (2.0 * Ts)
+            d2[k] = (v[k + 1] - 2.0 * v[k] + v[k - 1]) / Ts**2
+        d1[0], d1[-1], d2[0], d2[-1] = d1[1], d1[-2], d2[1], d2[-2]
+        dx[s], ddx[s] = d1, d2
+    return x.copy(), dx, ddx
 
 
 def noise_gain(Ts: float, cutoff: float, order: int = DEFAULT_ORDER) -> float:
