@@ -138,7 +138,7 @@ def gated_lines(est: EstimateSeries) -> list[str]:
     for col, frac in est.gated_fraction().items():
         lines.append(
             f"gated {col}: {est.gated[col]} of {est.samples.get(col, 0)} samples "
-            f"({100 * frac:.3g} %) impossible for the robot, treated as missing"
+            f"({100 * frac:.3g} %) impossible for the robot or a glitch, treated as missing"
         )
     if est.restarts:
         lines.append(f"filters restarted {est.restarts} time(s) after a long gated stretch")

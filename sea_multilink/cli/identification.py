@@ -102,7 +102,7 @@ def _identify(args: argparse.Namespace) -> int:
     if res.left_out:
         print(
             f"warning: {len(res.left_out)} item(s) not identified (the 'left out' lines above): "
-            f"{out_path} holds the others, and the config's values stand for these",
+            f"{out_path} holds the others, and the config's values stand for these (exit 1)",
             file=sys.stderr,
         )
     for name, v in res.validation.items():
@@ -125,7 +125,7 @@ def _identify(args: argparse.Namespace) -> int:
             )  # fmt: skip
             for path in save_figure(fig, out.with_name(f"{out.stem}_validation_{side}")):
                 print(f"wrote {path}")
-    return 0
+    return 1 if res.left_out else 0  # an identification that left a value out says so
 
 
 def _calibrate_one(robot: SeaRobot, log: SeaLog, sensor: str, args: argparse.Namespace,
