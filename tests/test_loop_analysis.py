@@ -390,3 +390,17 @@ def test_no_admissible_poles_names_the_soft_environment_and_a_stiffer_one_is_sta
         soft.variant(rig, 0.3, 5.0), settings=ForceControlSettings(poles=(0.8, 0.8, 0.8, 0.8))
     )
     assert stiff.dominant_pole.real < -2.0
+
+
+def test_a_held_joints_growing_mode_is_named_as_such():
+    """init's iiwa14 (workspace placeholders): K/K_env = 16.9, inside what one joint holds, yet
+    no rung is stable: the growing mode is on the held wrist and elbow at every rung, and the
+    design says so instead of blaming the environment."""
+    from pathlib import Path
+
+    robot = SeaRobot.from_yaml(Path(__file__).parent / "data" / "arms" / "iiwa_workspace_sea.yaml")
+    design = design_poles(robot)
+    assert design.poles is None
+    text = design.describe(robot.joint_names)
+    assert "the growing mode is on the held joint(s)" in text and "iiwa_joint_6" in text
+    assert "K/K_env = 16.9" in text and "The softer the environment" not in text

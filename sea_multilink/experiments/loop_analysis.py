@@ -702,8 +702,9 @@ class PoleDesign:
         quiet: whether the chosen poles keep the sensor-driven σ within :data:`NOISE_BOUND`
             (False: no rung does; ``limit`` says which sensor sets it).
         limit: :class:`SensorLimit` of the chosen rung when not ``quiet``.
-        environment: when no rung is stable, what the force joint presses (the force step:
-            :meth:`SeenEnvironment.describe` and ω_link Ts), else None.
+        environment: when no rung is stable (the force step), why: the held joints that carry
+            the growing mode, or what the force joint presses (:meth:`SeenEnvironment.describe`
+            and ω_link Ts); else None.
     """
 
     poles: tuple[float, float, float, float] | None
@@ -733,12 +734,7 @@ class PoleDesign:
             f"{NOISE_BOUND * 100:g} % of the step)"
         )
         if self.environment:
-            out += (
-                f"\nwhy: {self.environment}. The softer the environment is against the spring "
-                "and the larger ω_link Ts, the slower the fastest stable poles (one joint: "
-                'docs/control.md, "Soft environments"); what helps: a stiffer plate or '
-                "stiffer held joints, a shorter Ts"
-            )
+            out += f"\nwhy: {self.environment}"
         if self.poles and not self.quiet:
             out += (
                 "\nWARNING: NO pole location keeps the sensor-driven residual within "
@@ -836,7 +832,25 @@ def design_poles(
     environment = None
     if nominal is None and contact_joints is None:
         omega_ts = math.sqrt(robot.K[j] / robot.mass_matrix(sc.q_press)[j, j]) * robot.config.Ts
-        environment = f"{sc.seen.describe(robot)}; ω_link Ts = {omega_ts:.3g}"
+        seen = f"{sc.seen.describe(robot)}; ω_link Ts = {omega_ts:.3g}"
+        environment = (
+            f"{seen}. The softer the environment is against the spring and the larger "
+            "ω_link Ts, the slower the fastest stable poles (one joint: docs/control.md, "
+            '"Soft environments"); what helps: a stiffer plate or stiffer held joints, a '
+            "shorter Ts"
+        )
+        held = sorted({int(t[2]) for t in tried if t[1] > -DECAY_MARGIN and int(t[2]) != j})
+        if held:  # the growing mode is a held joint's on some rung: not the soft environment
+            slowest = tried[-1]
+            environment = (
+                f"the growing mode is on the held joint(s) "
+                f"{', '.join(robot.joint_names[i] for i in held)} at "
+                f"{sum(int(t[2]) != j for t in tried)} of {len(tried)} rungs (at p = "
+                f"{slowest[0]:g}: {slowest[1]:+.1f} rad/s on {robot.joint_names[slowest[2]]}): "
+                f"the force loop drives the position-held joints through the coupling "
+                f'(docs/control.md, "The UR5 and the Z1", "Soft environments"); {seen}; what '
+                "helps: stiffer held joints, poles slower than the ladder's"
+            )
     return PoleDesign(
         nominal, tuple(tried), robust=nominal is None, quiet=quiet, environment=environment
     )

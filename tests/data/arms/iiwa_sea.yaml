@@ -1,9 +1,9 @@
 # A Drake-style KUKA iiwa14 (a 7-joint URDF written by a new user, rotated joint origins;
-# example-robot-data 6.0.0 ships none) as `sea-multilink init` configures it, unchanged but
-# for this header, the name, the URDF path and the calibration line left out:
-#     sea-multilink init iiwa --urdf iiwa14.urdf
-# Every SEA value is init's PLACEHOLDER (from the URDF's inertias at the init pose): an arm
-# we did not design. Not a bundled robot: docs/control.md "Soft environments" uses it.
+# example-robot-data 6.0.0 ships none) as `sea-multilink init` configured it until
+# 2026-12-16 (K and J_m from the inertias at the init pose, a contact point 0.95 m out on the
+# flange; iiwa_workspace_sea.yaml is what init writes now), unchanged but for this header, the
+# name, the URDF path and the calibration line left out. Every SEA value is a PLACEHOLDER:
+# an arm we did not design. Not a bundled robot: docs/control.md "Soft environments" uses it.
 name: iiwa_sea
 urdf: iiwa14.urdf
 Ts: 0.002                    # [s] control period
