@@ -392,15 +392,16 @@ def test_no_admissible_poles_names_the_soft_environment_and_a_stiffer_one_is_sta
     assert stiff.dominant_pole.real < -2.0
 
 
-def test_a_held_joints_growing_mode_is_named_as_such():
+def test_an_arm_unstable_under_position_control_alone_is_named_as_such():
     """init's iiwa14 (workspace placeholders): K/K_env = 16.9, inside what one joint holds, yet
-    no rung is stable: the growing mode is on the held wrist and elbow at every rung, and the
-    design says so instead of blaming the environment."""
+    no rung is stable, because the loop grows before any force control (every joint
+    position-held: +0.75 rad/s at 118 Hz on joint 3); the design says so instead of blaming
+    the environment or the poles."""
     from pathlib import Path
 
     robot = SeaRobot.from_yaml(Path(__file__).parent / "data" / "arms" / "iiwa_workspace_sea.yaml")
     design = design_poles(robot)
     assert design.poles is None
     text = design.describe(robot.joint_names)
-    assert "the growing mode is on the held joint(s)" in text and "iiwa_joint_6" in text
+    assert "under position control alone" in text and "on iiwa_joint_3's dq" in text
     assert "K/K_env = 16.9" in text and "The softer the environment" not in text

@@ -53,6 +53,7 @@ from scipy.linalg import expm, solve_discrete_lyapunov
 
 from sea_multilink.control.contact_force import AUTO_RATIO
 from sea_multilink.control.force import ForceController, ForceControlSettings
+from sea_multilink.control.position import DEFAULT_KP_OVER_K
 from sea_multilink.errors import InputError
 from sea_multilink.experiments.contact_force_step import ContactForceSetup, build_contact_force_step
 from sea_multilink.experiments.force_step import (
@@ -702,9 +703,10 @@ class PoleDesign:
         quiet: whether the chosen poles keep the sensor-driven σ within :data:`NOISE_BOUND`
             (False: no rung does; ``limit`` says which sensor sets it).
         limit: :class:`SensorLimit` of the chosen rung when not ``quiet``.
-        environment: when no rung is stable (the force step), why: the held joints that carry
-            the growing mode, or what the force joint presses (:meth:`SeenEnvironment.describe`
-            and ω_link Ts); else None.
+        environment: when no rung is stable (the force step), why: the loop unstable already
+            under position control alone, or the held joints that carry the growing mode, or
+            what the force joint presses (:meth:`SeenEnvironment.describe` and ω_link Ts);
+            else None.
     """
 
     poles: tuple[float, float, float, float] | None
@@ -840,7 +842,22 @@ def design_poles(
             "shorter Ts"
         )
         held = sorted({int(t[2]) for t in tried if t[1] > -DECAY_MARGIN and int(t[2]) != j})
-        if held:  # the growing mode is a held joint's on some rung: not the soft environment
+        # the same loop before the switch to force control: every joint position-held
+        _, ctrl, sim = build_force_step(robot, settings=base, contact=contact, plant=simulated)
+        t_held = 0.5 * (sc.t_touch + sc.t_switch)
+        alone = linearise_loop(ctrl, sim, operating_pose(sim, sc), t_held)
+        if not alone.dominant_pole.real < 0.0:
+            environment = (
+                f"under position control alone (every joint held, before the switch to force "
+                "control) the linearised loop already grows at "
+                f"{alone.dominant_pole.real:+.2f} rad/s "
+                f"({abs(alone.dominant_pole.imag) / (2 * math.pi):.0f} Hz) on "
+                f"{robot.joint_names[alone.dominant_joint]}'s {alone.dominant_state}: no pole of "
+                "the force loop fixes that; the held joints' position loops (K_p = "
+                f"{DEFAULT_KP_OVER_K:g} K on the motor angle) are unstable with these joint "
+                f"values ({seen})"
+            )
+        elif held:  # the growing mode is a held joint's on some rung: not the soft environment
             slowest = tried[-1]
             environment = (
                 f"the growing mode is on the held joint(s) "
