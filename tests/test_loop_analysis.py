@@ -405,3 +405,30 @@ def test_an_arm_unstable_under_position_control_alone_is_named_as_such():
     text = design.describe(robot.joint_names)
     assert "under position control alone" in text and "on iiwa_joint_3's dq" in text
     assert "K/K_env = 16.9" in text and "The softer the environment" not in text
+
+
+def test_the_reason_for_no_poles_follows_where_the_growing_mode_is():
+    """no_poles_reason's three cases on arm3's force step, from synthetic rungs (p, max Re s,
+    its joint, ...) and a synthetic position-held loop: unstable alone first, then a held
+    joint's mode on some rung, else the environment."""
+    from types import SimpleNamespace
+
+    from sea_multilink.experiments.loop_analysis import no_poles_reason
+
+    robot = _arm3()
+    sc = force_step_scenario(robot)
+    j = sc.joint  # the shoulder
+    nan = float("nan")
+    own = tuple((p, 5.0, j, nan, nan, nan) for p in (1.0, 0.5))
+    mixed = ((1.0, 5.0, j, nan, nan, nan), (0.5, 2.0, 0, nan, nan, nan))
+    stable_alone = SimpleNamespace(dominant_pole=complex(-3.0, 10.0), dominant_joint=0,
+                                   dominant_state="q")  # fmt: skip
+    growing_alone = SimpleNamespace(dominant_pole=complex(0.5, 600.0), dominant_joint=2,
+                                    dominant_state="dq")  # fmt: skip
+    text = no_poles_reason(robot, sc, own, growing_alone)  # type: ignore[arg-type]
+    assert text.startswith("under position control alone") and "on elbow's dq" in text
+    assert "(95 Hz)" in text
+    text = no_poles_reason(robot, sc, mixed, stable_alone)  # type: ignore[arg-type]
+    assert text.startswith("the growing mode is on the held joint(s) base_yaw at 1 of 2 rungs")
+    text = no_poles_reason(robot, sc, own, stable_alone)  # type: ignore[arg-type]
+    assert text.startswith("shoulder presses an environment of K_env") and "softer" in text

@@ -747,6 +747,50 @@ class PoleDesign:
         return out
 
 
+def no_poles_reason(
+    robot: SeaRobot,
+    sc: ForceStepScenario,
+    tried: tuple[tuple[float, float, int, float, float, float], ...],
+    alone: LoopLinearisation,
+) -> str:
+    """Why no rung of the force step's design is stable (:attr:`PoleDesign.environment`), from
+    the rungs ``tried`` and ``alone``, the same loop linearised before the switch to force
+    control (every joint position-held), in this order: the arm unstable under position
+    control alone (no pole of the force loop fixes it); the growing mode on held joints at
+    some rung (the force loop drives them through the coupling); else what the force joint
+    presses (:class:`~sea_multilink.experiments.force_step.SeenEnvironment`: a soft
+    environment, docs/control.md "Soft environments")."""
+    j = sc.joint
+    omega_ts = math.sqrt(robot.K[j] / robot.mass_matrix(sc.q_press)[j, j]) * robot.config.Ts
+    seen = f"{sc.seen.describe(robot)}; ω_link Ts = {omega_ts:.3g}"
+    if not alone.dominant_pole.real < 0.0:
+        return (
+            "under position control alone (every joint held, before the switch to force "
+            f"control) the linearised loop already grows at {alone.dominant_pole.real:+.2f} "
+            f"rad/s ({abs(alone.dominant_pole.imag) / (2 * math.pi):.0f} Hz) on "
+            f"{robot.joint_names[alone.dominant_joint]}'s {alone.dominant_state}: no pole of the "
+            f"force loop fixes that; the held joints' position loops (K_p = {DEFAULT_KP_OVER_K:g} "
+            f"K on the motor angle) are unstable with these joint values ({seen})"
+        )
+    held = sorted({int(t[2]) for t in tried if t[1] > -DECAY_MARGIN and int(t[2]) != j})
+    if held:
+        p, re, k = tried[-1][:3]
+        return (
+            f"the growing mode is on the held joint(s) "
+            f"{', '.join(robot.joint_names[i] for i in held)} at "
+            f"{sum(int(t[2]) != j for t in tried)} of {len(tried)} rungs (at p = {p:g}: "
+            f"{re:+.1f} rad/s on {robot.joint_names[k]}): the force loop drives the "
+            'position-held joints through the coupling (docs/control.md, "The UR5 and the '
+            f'Z1", "Soft environments"); {seen}; what helps: stiffer held joints, poles '
+            "slower than the ladder's"
+        )
+    return (
+        f"{seen}. The softer the environment is against the spring and the larger ω_link Ts, "
+        'the slower the fastest stable poles (one joint: docs/control.md, "Soft '
+        'environments"); what helps: a stiffer plate or stiffer held joints, a shorter Ts'
+    )
+
+
 def design_poles(
     robot: SeaRobot,
     *,
@@ -833,41 +877,10 @@ def design_poles(
     quiet = nominal is None or sig[nominal[0]] <= NOISE_BOUND * 100.0
     environment = None
     if nominal is None and contact_joints is None:
-        omega_ts = math.sqrt(robot.K[j] / robot.mass_matrix(sc.q_press)[j, j]) * robot.config.Ts
-        seen = f"{sc.seen.describe(robot)}; ω_link Ts = {omega_ts:.3g}"
-        environment = (
-            f"{seen}. The softer the environment is against the spring and the larger "
-            "ω_link Ts, the slower the fastest stable poles (one joint: docs/control.md, "
-            '"Soft environments"); what helps: a stiffer plate or stiffer held joints, a '
-            "shorter Ts"
-        )
-        held = sorted({int(t[2]) for t in tried if t[1] > -DECAY_MARGIN and int(t[2]) != j})
         # the same loop before the switch to force control: every joint position-held
         _, ctrl, sim = build_force_step(robot, settings=base, contact=contact, plant=simulated)
-        t_held = 0.5 * (sc.t_touch + sc.t_switch)
-        alone = linearise_loop(ctrl, sim, operating_pose(sim, sc), t_held)
-        if not alone.dominant_pole.real < 0.0:
-            environment = (
-                f"under position control alone (every joint held, before the switch to force "
-                "control) the linearised loop already grows at "
-                f"{alone.dominant_pole.real:+.2f} rad/s "
-                f"({abs(alone.dominant_pole.imag) / (2 * math.pi):.0f} Hz) on "
-                f"{robot.joint_names[alone.dominant_joint]}'s {alone.dominant_state}: no pole of "
-                "the force loop fixes that; the held joints' position loops (K_p = "
-                f"{DEFAULT_KP_OVER_K:g} K on the motor angle) are unstable with these joint "
-                f"values ({seen})"
-            )
-        elif held:  # the growing mode is a held joint's on some rung: not the soft environment
-            slowest = tried[-1]
-            environment = (
-                f"the growing mode is on the held joint(s) "
-                f"{', '.join(robot.joint_names[i] for i in held)} at "
-                f"{sum(int(t[2]) != j for t in tried)} of {len(tried)} rungs (at p = "
-                f"{slowest[0]:g}: {slowest[1]:+.1f} rad/s on {robot.joint_names[slowest[2]]}): "
-                f"the force loop drives the position-held joints through the coupling "
-                f'(docs/control.md, "The UR5 and the Z1", "Soft environments"); {seen}; what '
-                "helps: stiffer held joints, poles slower than the ladder's"
-            )
+        alone = linearise_loop(ctrl, sim, operating_pose(sim, sc), 0.5 * (sc.t_touch + sc.t_switch))
+        environment = no_poles_reason(robot, sc, tuple(tried), alone)
     return PoleDesign(
         nominal, tuple(tried), robust=nominal is None, quiet=quiet, environment=environment
     )
@@ -890,6 +903,7 @@ __all__ = [
     "linearise_contact_force_step",
     "linearise_force_step",
     "linearise_loop",
+    "no_poles_reason",
     "noise_channels",
     "operating_pose",
     "plant_matrices",
