@@ -725,3 +725,45 @@ def test_the_rig_force_step_runs_the_designed_poles_and_refuses_none(
     monkeypatch.setattr(plans, "design_poles", lambda *a, **k: PoleDesign(None, ()))
     with pytest.raises(InputError, match="does not run a force loop the design refuses"):
         plan(robot, "force-step")
+
+
+class DeadSensorDriver(SimDriver):
+    """The simulated rig whose accelerometer died after ``after`` s: it reads its noise
+    around zero (the fault estimation/health.py finds from the filter's innovations)."""
+
+    def __init__(self, *args, after: float = 0.5, **kwargs):  # type: ignore[no-untyped-def]
+        super().__init__(*args, **kwargs)
+        self._after = after
+        self._rng = np.random.default_rng(0)
+
+    def read(self, timeout: float = 0.0) -> Measurement:
+        meas = super().read(timeout)
+        if meas.t >= self._after:
+            meas.acc[:] = self._rng.normal(0.0, 0.02, meas.acc.shape)
+        return meas
+
+
+def test_a_run_with_a_dead_sensor_says_so_and_exits_1(
+    robot: SeaRobot, plant: SeaRobot, seven: ExperimentPlan, tmp_path: Path,
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+) -> None:  # fmt: skip
+    """The rig runner checks the online estimates' NIS as `estimate` does: a dead accelerometer
+    is reported in the run's meta and on the console, and the CLI exits 1 although the run
+    completed; a healthy run reports nothing."""
+    out = tmp_path / "dead.csv"
+    run = run_experiment(robot, DeadSensorDriver(plant, seven.q0, contacts=True), seven, out, FAST)
+    assert run.completed and run.unhealthy
+    assert {u.name for u in run.unhealthy} == {"joint"} and run.unhealthy[0].median > 1000
+    meta = read_meta(out)
+    assert meta is not None and meta["sensor_health"][0]["name"] == "joint"
+    healthy = run_experiment(robot, SimDriver(plant, seven.q0, contacts=True), seven,
+                             tmp_path / "ok.csv", FAST)  # fmt: skip
+    assert healthy.completed and healthy.unhealthy == ()
+    assert read_meta(tmp_path / "ok.csv")["sensor_health"] == []  # type: ignore[index]
+    from sea_multilink.cli import rig as cli_rig
+
+    monkeypatch.setattr(cli_rig, "SimDriver", lambda *a, **k: DeadSensorDriver(*a, **k))
+    rc = main(["rig", "run", "paper_rig", "--driver", "sim", "--experiment", "seven-stage",
+               "--out", str(tmp_path / "cli.csv"), "--fast", "--duration", str(RIG_S)])  # fmt: skip
+    err = capsys.readouterr().err
+    assert rc == 1 and "sensor health: joint joint" in err and "sea-multilink estimate" in err

@@ -98,8 +98,16 @@ def cmd_rig_run(args: argparse.Namespace) -> int:
             "machine (timing per tick in the timing file; docs/rig.md)",
             file=sys.stderr,
         )
+    for u in run.unhealthy:
+        print(
+            f"sea-multilink rig: WARNING: sensor health: joint {u.name}: {u.t0:.3f}-{u.t1:.3f} s, "
+            f"NIS median {u.median:.3g} (largest 1 s median {u.peak:.3g}; working sensors stay "
+            "below 34 on the bundled robots): a sensor reads something other than the config "
+            f"describes; `sea-multilink estimate {args.config} {run.log}` names it",
+            file=sys.stderr,
+        )
     if run.stop_reason == COMPLETED:
-        return 0
+        return 1 if run.unhealthy else 0
     print(f"sea-multilink rig: STOPPED: {run.stop_reason}", file=sys.stderr)
     return 130 if run.stop_reason.startswith("interrupted") else 1
 

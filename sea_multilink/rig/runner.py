@@ -24,6 +24,7 @@ the files are closed). Files (``LOG`` = the ``out`` path):
 
 from __future__ import annotations
 
+import dataclasses
 import gc
 import signal
 import threading
@@ -44,6 +45,7 @@ from sea_multilink.estimation.estimator import (
     offline_fields,
     without_motor_angle,
 )
+from sea_multilink.estimation.health import Stretch, inconsistent_stretches
 from sea_multilink.experiments.plans import ExperimentPlan
 from sea_multilink.log import columns_for, meta_path, write_meta
 from sea_multilink.rig.driver import DeviceDescription, Driver
@@ -104,6 +106,9 @@ class RigRun:
     counters: dict[str, int]
     timing_summary: dict[str, Any]
     notes: list[str] = field(default_factory=list)
+    #: stretches in which a joint's NIS says a sensor is faulty (estimation/health.py), from
+    #: the online estimates; empty without the estimator or when every joint is consistent
+    unhealthy: tuple[Stretch, ...] = ()
 
     @property
     def completed(self) -> bool:
@@ -372,6 +377,7 @@ def run_experiment(
             log_path = log_file.finish()
             timing_path = timing_file.finish()
             est_path = None
+            unhealthy: tuple[Stretch, ...] = ()
             filled = np.isfinite(t_est)
             if s.estimator and est is not None and filled.any():
                 last = int(np.nonzero(filled)[0][-1]) + 1
@@ -381,6 +387,10 @@ def run_experiment(
                 est_path = write_estimates(
                     side_path(out, "estimates"),
                     EstimateSeries(t_est[:last], robot.joint_names, sl),
+                )
+                # the filter's own consistency, as `estimate` checks it: a faulty sensor
+                unhealthy = tuple(
+                    inconsistent_stretches(t_est[:last], sl["nis"], robot.joint_names)
                 )
             used = np.isfinite(computes)
             summary = timing_summary(
@@ -404,7 +414,10 @@ def run_experiment(
                 "deadline_miss_ticks": misses[:1000],
                 "notes": notes,
                 "final_command": zero.tolist(),
+                "sensor_health": [dataclasses.asdict(u) for u in unhealthy],
             }
             write_meta(log_path, meta)
     assert reason is not None
-    return RigRun(log_path, timing_path, est_path, reason, ticks, misses, counters, summary, notes)
+    return RigRun(
+        log_path, timing_path, est_path, reason, ticks, misses, counters, summary, notes, unhealthy
+    )
