@@ -338,7 +338,7 @@ def _gate_tick(  # type: ignore[no-untyped-def]
                     restart = True
                 run[row, i] = 0
                 if row == 0:  # the glitch rule's history
-                    hist[1:, i] = hist[:-1, i].copy()
+                    hist[3, i], hist[2, i], hist[1, i] = hist[2, i], hist[1, i], hist[0, i]
                     hist[0, i] = x
                     consecutive[i] = consecutive[i] + 1 if since[0, i] == 1.0 else 1
                 last[row, i] = x
