@@ -62,7 +62,6 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
     names = args.robots or list(bundled_names())
-    rows = []
     print("| robot | departure one tick ahead [counts] | two ticks ahead [counts] |")
     print("|---|---|---|")
     logs = {}
@@ -82,12 +81,9 @@ def main() -> None:
         k = round(GLITCH_T / log.Ts)
         step = float(robot.link_encoder_step[j])
         bound = 0.9 * gating.GateLimits.from_robot(robot).speed[j] * log.Ts
-        bad = {}
-        for label, size in {"10": 10, "2^5": 32, "2^8": 256}.items():
-            bad[label] = size * step
-        bad["bound"] = bound
+        sizes = {"10": 10 * step, "2^5": 32 * step, "2^8": 256 * step, "bound": bound}
         glitched = {}
-        for label, size in bad.items():
+        for label, size in sizes.items():
             g = copy.deepcopy(log)
             g.q[k, j] += size
             glitched[label] = g
@@ -99,14 +95,11 @@ def main() -> None:
                 left = sum(clean.gated.get(f"q.{q}", 0) for q in robot.joint_names)
                 change, _ = _effect(clean, off, log.Ts)
                 cells = []
-                for label in bad:
-                    m, span = _effect(estimate(robot, glitched[label], s, rule), clean, log.Ts)
+                for g in glitched.values():
+                    m, span = _effect(estimate(robot, g, s, rule), clean, log.Ts)
                     cells.append(f"{m:.3f} N·m, {span:.0f} ms")
-                rows.append(
-                    f"| {name} | {kind} | {'on' if rule else 'off'} | {left}, {change:.4f} | "
-                    + " | ".join(cells) + " |"
-                )  # fmt: skip
-                print(rows[-1], flush=True)
+                print(f"| {name} | {kind} | {'on' if rule else 'off'} | {left}, {change:.4f} | "
+                      + " | ".join(cells) + " |", flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":

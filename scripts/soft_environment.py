@@ -1,6 +1,6 @@
 """How soft an environment the resonance-ratio loop with DE can press, one joint (docs/control.md).
 
-    PYTHONPATH=. python scripts/soft_environment.py
+    PYTHONPATH=. python scripts/soft_environment.py [--bundled]
 
 The paper's rig (configs/paper_rig.yaml: its link, motor, friction, sensors and estimator)
 with its spring stiffened to put ω_link Ts at each column's value and its plate softened to
@@ -10,10 +10,16 @@ design's ladder ``loop_analysis.POLE_LADDER``) whose linearised sampled loop of 
 the paper's p = 1; "none" where no rung does. The step is 5 N·m from 0.5 N·m (the force
 step's), smaller on the softest plates (0.05 rad × K_env) so that the plate's penetration stays
 small; a cell whose operating point saturates the motor would say nothing and is refused.
+First (alone with ``--bundled``), where each bundled robot's force step sits: its force joint's
+K/K_env (the design's, ``force_step.SeenEnvironment``) and ω_link Ts at the pressing pose.
 """
 
 from __future__ import annotations
 
+import math
+import sys
+
+from sea_multilink.config import bundled_names
 from sea_multilink.control.force import ForceControlSettings
 from sea_multilink.experiments.force_step import force_step_scenario
 from sea_multilink.experiments.loop_analysis import (
@@ -58,7 +64,22 @@ def fastest_stable(robot: SeaRobot, step: float) -> tuple[str, float]:
     return best, re1
 
 
+def bundled_positions() -> None:
+    print("| robot | force joint | K/K_env | ω_link Ts |")
+    print("|---|---|---|---|")
+    for name in bundled_names():
+        robot = SeaRobot.from_yaml(name)
+        sc = force_step_scenario(robot)
+        j = sc.joint
+        w = math.sqrt(robot.K[j] / robot.mass_matrix(sc.q_press)[j, j]) * robot.config.Ts
+        print(f"| {name} | {robot.joint_names[j]} | {robot.K[j] / sc.seen.K_env:.3g} | {w:.3g} |")
+
+
 def main() -> None:
+    bundled_positions()
+    if "--bundled" in sys.argv[1:]:
+        return
+    print()
     rig = SeaRobot.from_yaml("paper_rig")
     print("| K/K_env | " + " | ".join(f"ω_l Ts = {w:g}" for w in OMEGA_TS) + " |")
     print("|---|" + "---|" * len(OMEGA_TS))
