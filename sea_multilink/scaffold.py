@@ -51,6 +51,10 @@ _GRIPPER = re.compile(r"finger|gripper|jaw|hand", re.IGNORECASE)
 #: Target of the placeholder stiffness: the locked-motor link mode at this frequency [Hz] at
 #: the joint's largest inertia over the workspace (the mode's lowest value).
 _LINK_MODE_HZ = 15.0
+#: Damping ratio of the placeholder link_viscous at that mode (C_link = 2 ζ √(K max M_jj)), so
+#: at least this on every pose: with init's former 0.01 J_m (ζ ≈ 1e-4) the user's iiwa14 held
+#: by its motor PD grew at 118 Hz on joint 3 (docs/control.md, "Soft environments").
+_LINK_DAMPING = 0.01
 #: ω_max · (Ts / substeps) at or below this keeps the integrator accurate (docs/config.md).
 _OMEGA_STEP = 0.05
 #: Accelerometer and contact points closer than this to their joint axis are moved out [m].
@@ -118,15 +122,16 @@ def _lever_point(p: FloatArray, axis: FloatArray) -> FloatArray:
 
 
 def _joint_lines(
-    name: str, K: float, J_m: float, limit: float, sensor: bool, limit_note: str = ""
-) -> list[str]:
+    name: str, K: float, J_m: float, C_link: float, limit: float, sensor: bool,
+    limit_note: str = "",
+) -> list[str]:  # fmt: skip
     lines = [
         f"  - name: {name}",
         f"    stiffness: {_num(K)}          # K [N m/rad]  {PLACEHOLDER}: the spring's measured K",
         f"    motor_inertia: {_num(J_m)}    # J_m at the link side [kg m^2]  {PLACEHOLDER}",
         f"    motor_viscous: {_num(_sig(4 * J_m))}    # f_v [N m s/rad]  {PLACEHOLDER}",
         f"    motor_coulomb: {_num(_sig(0.02 * limit))}    # f_c [N m]  {PLACEHOLDER}",
-        f"    link_viscous: {_num(_sig(0.01 * J_m))}     # C_link [N m s/rad]  {PLACEHOLDER}",
+        f"    link_viscous: {_num(C_link)}     # C_link [N m s/rad]  {PLACEHOLDER}",
         f"    gear_ratio: 100.0            # {PLACEHOLDER}",
         "    motor_encoder_bits: 14       # counts per motor revolution, before the gear  "
         f"{PLACEHOLDER}",
@@ -223,6 +228,9 @@ def init_robot(
         [max(50.0, _sig((2 * math.pi * _LINK_MODE_HZ) ** 2 * M_max[i])) for i in range(len(order))]
     )
     J_m = np.array([max(0.01, _sig(0.5 * M_max[i])) for i in range(len(order))])
+    C_link = np.array(
+        [_sig(2.0 * _LINK_DAMPING * math.sqrt(K[i] * M_max[i])) for i in range(len(order))]
+    )
     limit = np.array(
         [
             _sig(effort[i])
@@ -259,8 +267,8 @@ def init_robot(
         for i in range(len(order))
     ]
     text = _config_text(
-        name, urdf_ref, Ts, order, K, J_m, limit, press, lock_values, sensors, contact, home,
-        substeps, Path(os.path.relpath(cal_dir.resolve(), config_dir.resolve())).as_posix(),
+        name, urdf_ref, Ts, order, K, J_m, C_link, limit, press, lock_values, sensors, contact,
+        home, substeps, Path(os.path.relpath(cal_dir.resolve(), config_dir.resolve())).as_posix(),
         limit_notes,
     )  # fmt: skip
     atomic_write_text(config_path, text)
@@ -459,6 +467,7 @@ def _config_text(
     order: list[str],
     K: FloatArray,
     J_m: FloatArray,
+    C_link: FloatArray,
     limit: FloatArray,
     press: int,
     locked: dict[str, float],
@@ -482,7 +491,13 @@ def _config_text(
     ]
     for i, jn in enumerate(order):
         lines += _joint_lines(
-            jn, float(K[i]), float(J_m[i]), float(limit[i]), i == press, limit_notes[i]
+            jn,
+            float(K[i]),
+            float(J_m[i]),
+            float(C_link[i]),
+            float(limit[i]),
+            i == press,
+            limit_notes[i],
         )
     if locked:
         lines.append("locked_joints:                # held at these values [rad or m]")

@@ -276,7 +276,7 @@ def test_init_placeholders_are_plausible_over_the_workspace(rel: str, tmp_path: 
     46 000 (its mode 2.2 Hz where its inertia is largest) and a torque limit of 10 N·m (the
     URDF's 320 taken for a placeholder: no gravity load, a tiny inertia at home). Now check
     finds nothing implausible in what init writes, every joint's lowest locked-motor mode is
-    at 15 Hz (above 50 N·m/rad), and the iiwa keeps its URDF efforts."""
+    at 15 Hz (above 50 N·m/rad) and damped by 1 %, and the iiwa keeps its URDF efforts."""
     from sea_multilink.scaffold import _max_inertia, implausible_values, workspace_poses
 
     urdf = rel if rel.startswith("/") else f"example-robot-data:{rel}"
@@ -290,6 +290,10 @@ def test_init_placeholders_are_plausible_over_the_workspace(rel: str, tmp_path: 
     M_max = _max_inertia(robot.model, data, [np.array(robot.config.home), *workspace_poses(lo, hi)])
     mode = np.sqrt(robot.K / M_max) / (2 * np.pi)
     np.testing.assert_allclose(mode[robot.K > 50.0], 15.0, rtol=0.06)  # 2 significant digits
+    # link_viscous damps that mode by 1 % (at least 1 % at every other pose): with 0.01 J_m
+    # (ζ ≈ 1e-4) the iiwa held by its motor PD grew at 118 Hz (test_loop_analysis.py)
+    zeta = robot.C_link / (2 * np.sqrt(robot.K * M_max))
+    np.testing.assert_allclose(zeta, 0.01, rtol=0.08)  # 2 significant digits of C and K
     # each sensor sits at its link's COM, moved at most 5 cm off (to 5 cm from the axis):
     # a COM on the axis (the iiwa's link 7) put the sensor and the contact 0.95 m away
     for fid in robot.sensor_frame_ids:

@@ -31,8 +31,10 @@ from sea_multilink.experiments.force_step import (
 )
 from sea_multilink.experiments.loop_analysis import (
     DESIGN_OVERSHOOT,
+    HELD_DAMPING_LADDER,
     MIN_DELIVERED,
     ROBUST_OVERSHOOT,
+    HeldLoop,
     design_poles,
     linearise_force_step,
     linearise_loop,
@@ -393,18 +395,65 @@ def test_no_admissible_poles_names_the_soft_environment_and_a_stiffer_one_is_sta
 
 
 def test_an_arm_unstable_under_position_control_alone_is_named_as_such():
-    """init's iiwa14 (workspace placeholders): K/K_env = 16.9, inside what one joint holds, yet
-    no rung is stable, because the loop grows before any force control (every joint
-    position-held: +0.75 rad/s at 118 Hz on joint 3); the design says so instead of blaming
-    the environment or the poles."""
+    """init's iiwa14 as it was on 2026-12-16 (workspace placeholders, link_viscous = 0.01 J_m):
+    K/K_env = 16.9, inside what one joint holds, yet no rung is stable, because the loop grows
+    before any force control (every joint position-held: +0.75 rad/s at 118 Hz on joint 3); the
+    design says so instead of blaming the environment or the poles, names the mode (a link
+    ringing on its spring, in which the motor barely moves), and the link damping that holds
+    it."""
     from pathlib import Path
+
+    from sea_multilink.control.position import DEFAULT_KP_OVER_K
 
     robot = SeaRobot.from_yaml(Path(__file__).parent / "data" / "arms" / "iiwa_workspace_sea.yaml")
     design = design_poles(robot)
     assert design.poles is None
     text = design.describe(robot.joint_names)
     assert "under position control alone" in text and "on iiwa_joint_3's dq" in text
+    assert "(118 Hz, ω Ts = 1.48)" in text and "the motor moves 3.9 % of the link" in text
+    assert "locked-motor link mode ζ = 0.00012 at this pose" in text
+    assert "ζ ≥ 0.1 %: -0.16 rad/s, ζ ≥ 0.3 %: -2.27 rad/s: it holds from ζ = 0.3 %" in text
     assert "K/K_env = 16.9" in text and "The softer the environment" not in text
+    # the motor's share, independently: joint 3's motor on its spring and PD, driven by the
+    # link at the mode's ω (the velocity term left out: it shifts the share by ~10 %)
+    j, w = 2, 2 * np.pi * 118.2
+    share = robot.K[j] / abs(robot.K[j] * (1 + DEFAULT_KP_OVER_K) - robot.J_m[j] * w**2)
+    assert share == pytest.approx(0.039, rel=0.25)
+
+
+def test_with_link_damping_raises_each_joint_to_the_damping_ratio_asked():
+    """with_link_damping: C_link,j = max(C_link,j, 2 ζ √(K_j M_jj(q))), so that
+    link_damping_ratio gives at least ζ on every joint, the robot given unchanged."""
+    from sea_multilink.experiments.loop_analysis import link_damping_ratio, with_link_damping
+
+    robot = _arm3()
+    q = np.array([0.3, -0.4, 0.8])
+    before = robot.C_link.copy()
+    zeta = link_damping_ratio(robot, q)
+    M = robot.mass_matrix(q)
+    np.testing.assert_allclose(zeta, before / (2 * np.sqrt(robot.K * np.diag(M))), rtol=1e-12)
+    damped = with_link_damping(robot, 0.01, q)
+    np.testing.assert_allclose(link_damping_ratio(damped, q), np.maximum(zeta, 0.01), rtol=1e-12)
+    np.testing.assert_array_equal(robot.C_link, before)
+    # a joint damped above ζ already keeps its value
+    strong = with_link_damping(robot, 1e-9, q)
+    np.testing.assert_array_equal(strong.C_link, before)
+
+
+def test_inits_iiwa_holds_under_position_control(tmp_path):
+    """What init writes for the iiwa14 now (link_viscous at 1 % of each joint's lowest
+    locked-motor link mode): the position-held loop decays at the design's margin, and the
+    held-loop analysis raises nothing."""
+    from pathlib import Path
+
+    from sea_multilink.experiments.loop_analysis import DECAY_MARGIN, held_loop
+    from sea_multilink.scaffold import init_robot
+
+    urdf = Path(__file__).parent / "data" / "arms" / "iiwa14.urdf"
+    robot = SeaRobot.from_yaml(init_robot("iiwa", str(urdf), tmp_path).config)
+    held = held_loop(robot, force_step_scenario(robot), settings=ForceControlSettings())
+    assert held.loop.dominant_pole.real <= -DECAY_MARGIN
+    assert held.tried == () and held.holds_from is None
 
 
 def test_the_reason_for_no_poles_follows_where_the_growing_mode_is():
@@ -421,14 +470,50 @@ def test_the_reason_for_no_poles_follows_where_the_growing_mode_is():
     nan = float("nan")
     own = tuple((p, 5.0, j, nan, nan, nan) for p in (1.0, 0.5))
     mixed = ((1.0, 5.0, j, nan, nan, nan), (0.5, 2.0, 0, nan, nan, nan))
-    stable_alone = SimpleNamespace(dominant_pole=complex(-3.0, 10.0), dominant_joint=0,
-                                   dominant_state="q")  # fmt: skip
-    growing_alone = SimpleNamespace(dominant_pole=complex(0.5, 600.0), dominant_joint=2,
-                                    dominant_state="dq")  # fmt: skip
-    text = no_poles_reason(robot, sc, own, growing_alone)  # type: ignore[arg-type]
+
+    def held(pole: complex, joint: int, state: str, tried=()) -> HeldLoop:  # type: ignore[no-untyped-def]
+        loop = SimpleNamespace(dominant_pole=pole, dominant_joint=joint, dominant_state=state,
+                               q0=sc.q_press)  # fmt: skip
+        return HeldLoop(loop, np.full(3, 2e-4), 0.05, tried)  # type: ignore[arg-type]
+
+    stable_alone = held(complex(-3.0, 10.0), 0, "q")
+    growing_alone = held(complex(0.5, 600.0), 2, "dq", ((0.001, 1.0), (0.003, -3.0)))
+    text = no_poles_reason(robot, sc, own, growing_alone)
     assert text.startswith("under position control alone") and "on elbow's dq" in text
-    assert "(95 Hz)" in text
-    text = no_poles_reason(robot, sc, mixed, stable_alone)  # type: ignore[arg-type]
+    assert "(95 Hz, ω Ts = 1.20)" in text and "the motor moves 5 % of the link" in text
+    assert "ζ ≥ 0.1 %: +1.00 rad/s, ζ ≥ 0.3 %: -3.00 rad/s: it holds from ζ = 0.3 %" in text
+    C_ok = 2 * 0.003 * np.sqrt(robot.K[2] * robot.mass_matrix(sc.q_press)[2, 2])
+    assert f"elbow's link_viscous {max(C_ok, robot.C_link[2]):.3g} N·m·s/rad" in text
+    nothing = held(complex(0.5, 600.0), 2, "dq", tuple((z, 1.0) for z in HELD_DAMPING_LADDER))
+    assert "no link damping up to 3 % holds it" in no_poles_reason(robot, sc, own, nothing)
+    text = no_poles_reason(robot, sc, mixed, stable_alone)
     assert text.startswith("the growing mode is on the held joint(s) base_yaw at 1 of 2 rungs")
-    text = no_poles_reason(robot, sc, own, stable_alone)  # type: ignore[arg-type]
+    text = no_poles_reason(robot, sc, own, stable_alone)
     assert text.startswith("shoulder presses an environment of K_env") and "softer" in text
+
+
+def test_a_residual_the_sensors_explain_is_noise_not_instability():
+    """residual_is_noise: a residual oscillation over the instability criterion (5 % of the
+    step) is the sensors' noise when the linearised loop is stable and the residual is within
+    NOISE_PEAK σ of the σ it predicts (times the run's noise scale); never when the linearised
+    loop is unstable or saturated, nor when the simulation is stable anyway."""
+    from types import SimpleNamespace
+
+    from sea_multilink.experiments.loop_analysis import NOISE_PEAK, residual_is_noise
+
+    def run(osc: float):  # type: ignore[no-untyped-def]
+        return SimpleNamespace(
+            metrics=SimpleNamespace(oscillation=osc), scenario=SimpleNamespace(step=5.0, joint=0)
+        )
+
+    def lin(sigma: float, stable: bool = True, valid: bool = True):  # type: ignore[no-untyped-def]
+        return SimpleNamespace(stable=stable, valid=valid, W=np.zeros((1, 1)),
+                               noise_rms=lambda j: sigma)  # fmt: skip
+
+    over = 0.3  # > 0.05 x 5 N·m
+    assert residual_is_noise(run(over), lin(over / NOISE_PEAK * 1.01))  # type: ignore[arg-type]
+    assert not residual_is_noise(run(over), lin(over / NOISE_PEAK * 0.99))  # type: ignore[arg-type]
+    assert residual_is_noise(run(over), lin(over / NOISE_PEAK * 0.6), 2.0)  # type: ignore[arg-type]
+    assert not residual_is_noise(run(over), lin(1.0, stable=False))  # type: ignore[arg-type]
+    assert not residual_is_noise(run(over), lin(1.0, valid=False))  # type: ignore[arg-type]
+    assert not residual_is_noise(run(0.1), lin(1.0))  # type: ignore[arg-type]

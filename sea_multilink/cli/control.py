@@ -34,6 +34,7 @@ from sea_multilink.experiments.contact_force_step import (
 from sea_multilink.experiments.force_step import (
     RR_COMP_MAX_OVERSHOOT,
     RR_COMP_MAX_STEADY_STATE_ERROR,
+    UNSTABLE_OSCILLATION,
     ForceStepRun,
     compare_controllers,
     force_step_series,
@@ -42,10 +43,12 @@ from sea_multilink.experiments.force_step import (
 )
 from sea_multilink.experiments.loop_analysis import (
     NOISE_BOUND,
+    NOISE_PEAK,
     POLE_LADDER,
     design_poles,
     linearise_contact_force_step,
     linearise_force_step,
+    residual_is_noise,
 )
 from sea_multilink.log import write_log
 from sea_multilink.robot import SeaRobot
@@ -132,7 +135,7 @@ def _case(
             robot, settings=settings, step=args.step, preload=args.preload, seed=args.seed,
             env_scale=env, friction_scale=fric, noise_scale=noise, plant=plant, **contact_kw,
         )  # fmt: skip
-        sim_ok = run.stable
+        sim_ok, noisy = run.stable, False
         # one force joint: the torque step of its force joint through J_n (the same loop)
         lin = linearise_contact_force_step(
             robot, settings=settings, step=args.step, preload=args.preload, env_scale=env,
@@ -145,12 +148,13 @@ def _case(
             robot, settings=settings, step=step, preload=preload, seed=args.seed,
             env_scale=env, friction_scale=fric, noise_scale=noise, plant=plant,
         )  # fmt: skip
-        sim_ok = simulated_stable(run)
         # sensor noise has no effect on the linearised loop
         lin = linearise_force_step(
             robot, settings=settings, step=step, preload=preload, env_scale=env,
             friction_scale=fric, plant=plant,
         )  # fmt: skip
+        noisy = residual_is_noise(run, lin, noise)
+        sim_ok = simulated_stable(run) or noisy
     m = run.metrics.as_dict()
     cells = [label] + [fmt.format(m[key]) for _, key, fmt in COLUMNS]
     # a saturated operating point (no equilibrium) linearises the clipped loop: no prediction
@@ -158,7 +162,7 @@ def _case(
     cells += [
         f"{lin.dominant_pole.real:+.1f}",
         predicted,
-        "stable" if sim_ok else "UNSTABLE",
+        ("noise" if noisy else "stable") if sim_ok else "UNSTABLE",
         ("yes" if lin.stable == sim_ok else "NO") if lin.valid else "n/a",
     ]
     if isinstance(run, ContactForceStepRun):
@@ -188,6 +192,13 @@ def _case(
             f"{sim_sigma:.4f} N·m (the linearisation takes the quantisers as white noise and "
             "leaves Coulomb friction out)"
         )
+        if noisy:
+            note += (
+                f"\nsimulated 'noise': the residual oscillation {run.metrics.oscillation:.4f} N·m "
+                f"is over the instability criterion ({UNSTABLE_OSCILLATION * 100:g} % of the "
+                f"step) but within {NOISE_PEAK:g} σ of the sensor-driven σ the linearised loop "
+                "predicts: the sensors' noise, not a growing mode"
+            )
     return "| " + " | ".join(cells) + " |", run, failed, note
 
 

@@ -57,9 +57,11 @@ from sea_multilink.control.position import DEFAULT_KP_OVER_K
 from sea_multilink.errors import InputError
 from sea_multilink.experiments.contact_force_step import ContactForceSetup, build_contact_force_step
 from sea_multilink.experiments.force_step import (
+    ForceStepRun,
     ForceStepScenario,
     build_force_step,
     force_step_scenario,
+    simulated_stable,
 )
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
@@ -747,37 +749,156 @@ class PoleDesign:
         return out
 
 
+#: The largest excursion, in σ, that the sensors' noise explains in the residual oscillation
+#: (half peak-to-peak over the last 0.5 s of the hold, 250 ticks): Gaussian noise's expected
+#: half peak-to-peak over 250 samples is 2.8 σ; 3.5 leaves room for the linearised σ being
+#: short of the simulated one (docs/control.md, "Limitations").
+NOISE_PEAK = 3.5
+
+
+def residual_is_noise(run: ForceStepRun, lin: LoopLinearisation, noise_scale: float = 1.0) -> bool:
+    """Whether a simulated force step whose residual oscillation exceeds the instability
+    criterion (:func:`~sea_multilink.experiments.force_step.simulated_stable`) is the sensors'
+    noise instead: the linearised loop ``lin`` is valid and stable and the residual is within
+    :data:`NOISE_PEAK` σ of the sensor-driven σ of τ_ext it predicts
+    (:meth:`LoopLinearisation.noise_rms`, times max(1, ``noise_scale``), the run's sensor noise
+    against the nominal: a bound, the quantisers are not scaled). A noise-limited arm (the
+    iiwa14 as init configures it: σ 4.6 % of the step) is then not reported as unstable."""
+    if simulated_stable(run) or not (lin.valid and lin.stable) or lin.W is None:
+        return False
+    sigma = lin.noise_rms(run.scenario.joint) * max(1.0, noise_scale)
+    return bool(math.isfinite(sigma) and run.metrics.oscillation <= NOISE_PEAK * sigma)
+
+
+#: Damping ratios of every joint's locked-motor link mode (at the operating pose) tried, in
+#: this order, when the position-held loop grows (:func:`held_loop`): which link-side damping
+#: would hold it.
+HELD_DAMPING_LADDER = (0.001, 0.003, 0.01, 0.03)
+
+
+def link_damping_ratio(robot: SeaRobot, q: FloatArray) -> FloatArray:
+    """ζ_j = C_link,j / (2 √(K_j M_jj(q))) (n,): the damping ratio ``link_viscous`` gives joint
+    j's locked-motor link mode at pose q [rad] (the link on its spring, the motor and the other
+    joints held)."""
+    return robot.C_link / (2.0 * np.sqrt(robot.K * np.diag(robot.mass_matrix(q))))
+
+
+def with_link_damping(robot: SeaRobot, zeta: float, q: FloatArray) -> SeaRobot:
+    """``robot`` with each joint's ``link_viscous`` raised to at least ``zeta`` of its
+    locked-motor link mode at pose q (:func:`link_damping_ratio`); ``robot`` is unchanged."""
+    C = np.maximum(robot.C_link, 2.0 * zeta * np.sqrt(robot.K * np.diag(robot.mass_matrix(q))))
+    cfg = robot.config
+    joints = [
+        j.model_copy(update={"link_viscous": float(c)}) for j, c in zip(cfg.joints, C, strict=True)
+    ]
+    return SeaRobot(cfg.model_copy(update={"joints": joints}))
+
+
+@dataclass(frozen=True)
+class HeldLoop:
+    """The force step's loop before the switch to force control (every joint position-held by
+    the motor PD) and, when it grows, what link-side damping would hold it.
+
+    Attributes:
+        loop: its linearisation (:func:`linearise_loop`).
+        zeta: each joint's :func:`link_damping_ratio` at the operating pose (n,).
+        motor_share: |δθ_j| / |δq_j| in the dominant mode's eigenvector, j its joint: how much
+            the motor moves in it against the link (a motor that barely moves cannot damp it).
+        tried: (ζ, max Re s [rad/s]) per rung of :data:`HELD_DAMPING_LADDER`, every joint's
+            ``link_viscous`` raised to that ζ, up to the first that decays at
+            :data:`DECAY_MARGIN` (empty when the loop does not grow).
+    """
+
+    loop: LoopLinearisation
+    zeta: FloatArray
+    motor_share: float
+    tried: tuple[tuple[float, float], ...] = ()
+
+    @property
+    def holds_from(self) -> float | None:
+        """The smallest ζ tried that decays at :data:`DECAY_MARGIN`, or None."""
+        ok = [z for z, re in self.tried if re <= -DECAY_MARGIN]
+        return ok[0] if ok else None
+
+
+def held_loop(robot: SeaRobot, sc: ForceStepScenario, *, settings: ForceControlSettings,
+              contact: int = 0, plant: SeaRobot | None = None) -> HeldLoop:  # fmt: skip
+    """Linearise the force step's loop at its operating pose before the switch (every joint
+    under :class:`~sea_multilink.control.position.MotorPositionPD`) and, when it grows, the
+    same loop with every joint's link damping raised along :data:`HELD_DAMPING_LADDER`."""
+
+    def alone(sim_robot: SeaRobot) -> LoopLinearisation:
+        _, ctrl, sim = build_force_step(robot, settings=settings, contact=contact, plant=sim_robot)
+        return linearise_loop(ctrl, sim, q0, 0.5 * (sc.t_touch + sc.t_switch))
+
+    base = plant or robot
+    q0 = operating_pose(base, sc)
+    loop = alone(base)
+    n, j = robot.n, loop.dominant_joint
+    z, V = np.linalg.eig(loop.A)
+    v = V[:, int(np.argmax(np.abs(z)))]
+    share = float(abs(v[2 * n + j]) / max(abs(v[j]), 1e-300))
+    tried: list[tuple[float, float]] = []
+    if not loop.dominant_pole.real < 0.0:
+        for zeta in HELD_DAMPING_LADDER:
+            re = float(alone(with_link_damping(base, zeta, q0)).dominant_pole.real)
+            tried.append((zeta, re))
+            if re <= -DECAY_MARGIN:
+                break
+    return HeldLoop(loop, link_damping_ratio(base, q0), share, tuple(tried))
+
+
 def no_poles_reason(
     robot: SeaRobot,
     sc: ForceStepScenario,
     tried: tuple[tuple[float, float, int, float, float, float], ...],
-    alone: LoopLinearisation,
+    held: HeldLoop,
 ) -> str:
     """Why no rung of the force step's design is stable (:attr:`PoleDesign.environment`), from
-    the rungs ``tried`` and ``alone``, the same loop linearised before the switch to force
-    control (every joint position-held), in this order: the arm unstable under position
-    control alone (no pole of the force loop fixes it); the growing mode on held joints at
-    some rung (the force loop drives them through the coupling); else what the force joint
-    presses (:class:`~sea_multilink.experiments.force_step.SeenEnvironment`: a soft
-    environment, docs/control.md "Soft environments")."""
+    the rungs ``tried`` and ``held``, the same loop before the switch to force control (every
+    joint position-held), in this order: the arm unstable under position control alone (no
+    pole of the force loop fixes it; the mode, how much the motor moves in it, the link damping
+    that would hold it); the growing mode on held joints at some rung (the force loop drives
+    them through the coupling); else what the force joint presses
+    (:class:`~sea_multilink.experiments.force_step.SeenEnvironment`: a soft environment,
+    docs/control.md "Soft environments")."""
     j = sc.joint
-    omega_ts = math.sqrt(robot.K[j] / robot.mass_matrix(sc.q_press)[j, j]) * robot.config.Ts
+    Ts = robot.config.Ts
+    omega_ts = math.sqrt(robot.K[j] / robot.mass_matrix(sc.q_press)[j, j]) * Ts
     seen = f"{sc.seen.describe(robot)}; ω_link Ts = {omega_ts:.3g}"
+    alone = held.loop
     if not alone.dominant_pole.real < 0.0:
+        k = alone.dominant_joint
+        name, w = robot.joint_names[k], abs(alone.dominant_pole.imag)
+        rungs = ", ".join(f"ζ ≥ {z * 100:g} %: {re:+.2f} rad/s" for z, re in held.tried)
+        z_ok = held.holds_from
+        if z_ok is None:
+            remedy = f"no link damping up to {HELD_DAMPING_LADDER[-1] * 100:g} % holds it"
+        else:
+            C_ok = 2.0 * z_ok * math.sqrt(robot.K[k] * robot.mass_matrix(alone.q0)[k, k])
+            remedy = (
+                f"it holds from ζ = {z_ok * 100:g} % ({name}'s link_viscous "
+                f"{max(C_ok, robot.C_link[k]):.3g} N·m·s/rad)"
+            )
         return (
             "under position control alone (every joint held, before the switch to force "
             f"control) the linearised loop already grows at {alone.dominant_pole.real:+.2f} "
-            f"rad/s ({abs(alone.dominant_pole.imag) / (2 * math.pi):.0f} Hz) on "
-            f"{robot.joint_names[alone.dominant_joint]}'s {alone.dominant_state}: no pole of the "
-            f"force loop fixes that; the held joints' position loops (K_p = {DEFAULT_KP_OVER_K:g} "
-            f"K on the motor angle) are unstable with these joint values ({seen})"
+            f"rad/s ({w / (2 * math.pi):.0f} Hz, ω Ts = {w * Ts:.2f}) on {name}'s "
+            f"{alone.dominant_state}: no pole of the force loop fixes that. In that mode the "
+            f"motor moves {held.motor_share * 100:.2g} % of the link: the held joints' motor PD "
+            f"(K_p = {DEFAULT_KP_OVER_K:g} K on the motor angle, sampled at Ts = {Ts:g} s) feeds "
+            f"it faster than the link's damping takes it out (link_viscous = "
+            f"{robot.C_link[k]:.3g} N·m·s/rad gives {name}'s locked-motor link mode ζ = "
+            f"{held.zeta[k]:.2g} at this pose). With every joint's link damping raised to "
+            f"{rungs}: {remedy}. Measure link_viscous (sea-multilink identify) rather than keep "
+            f"a placeholder, or shorten Ts ({seen})"
         )
-    held = sorted({int(t[2]) for t in tried if t[1] > -DECAY_MARGIN and int(t[2]) != j})
-    if held:
+    held_joints = sorted({int(t[2]) for t in tried if t[1] > -DECAY_MARGIN and int(t[2]) != j})
+    if held_joints:
         p, re, k = tried[-1][:3]
         return (
             f"the growing mode is on the held joint(s) "
-            f"{', '.join(robot.joint_names[i] for i in held)} at "
+            f"{', '.join(robot.joint_names[i] for i in held_joints)} at "
             f"{sum(int(t[2]) != j for t in tried)} of {len(tried)} rungs (at p = {p:g}: "
             f"{re:+.1f} rad/s on {robot.joint_names[k]}): the force loop drives the "
             'position-held joints through the coupling (docs/control.md, "The UR5 and the '
@@ -878,9 +999,8 @@ def design_poles(
     environment = None
     if nominal is None and contact_joints is None:
         # the same loop before the switch to force control: every joint position-held
-        _, ctrl, sim = build_force_step(robot, settings=base, contact=contact, plant=simulated)
-        alone = linearise_loop(ctrl, sim, operating_pose(sim, sc), 0.5 * (sc.t_touch + sc.t_switch))
-        environment = no_poles_reason(robot, sc, tuple(tried), alone)
+        held = held_loop(robot, sc, settings=base, contact=contact, plant=simulated)
+        environment = no_poles_reason(robot, sc, tuple(tried), held)
     return PoleDesign(
         nominal, tuple(tried), robust=nominal is None, quiet=quiet, environment=environment
     )
@@ -888,25 +1008,32 @@ def design_poles(
 
 __all__ = [
     "DESIGN_OVERSHOOT",
+    "HELD_DAMPING_LADDER",
     "MAX_EXTRA_BITS",
     "MIN_DELIVERED",
     "NOISE_BOUND",
+    "NOISE_PEAK",
     "POLE_LADDER",
     "ROBUST_ENV_SCALES",
     "ROBUST_OVERSHOOT",
+    "HeldLoop",
     "LoopLinearisation",
     "PoleDesign",
     "SensorLimit",
     "contact_main_joint",
     "contact_operating_pose",
     "design_poles",
+    "held_loop",
     "linearise_contact_force_step",
     "linearise_force_step",
     "linearise_loop",
+    "link_damping_ratio",
     "no_poles_reason",
     "noise_channels",
     "operating_pose",
     "plant_matrices",
+    "residual_is_noise",
     "sensor_limit",
     "with_encoder_bits",
+    "with_link_damping",
 ]
