@@ -347,6 +347,8 @@ def implausible_values(
     - a joint whose lowest locked-motor link mode over the workspace, sqrt(K_j / max_q
       M_jj(q)), is more than ``mode_ratio`` times below the median of the joints' (a K
       derived from one pose, e.g. an upright arm's base joint);
+    - a joint whose URDF limits leave it less than twice the force step's touch angle of
+      motion (double_pendulum.urdf of example-robot-data: lower = upper = 0);
     - a torque limit below the largest gravity torque over the workspace (the joint cannot
       hold the arm everywhere), or one that leaves less than ``min_accel`` [rad/s²] for
       accelerating the joint's largest inertia on top of it.
@@ -360,7 +362,14 @@ def implausible_values(
     M_max = _max_inertia(model, data, poses)
     gravity = _max_gravity_torque(model, data, poses)
     mode_hz = np.sqrt(robot.K / M_max) / (2 * math.pi)
-    out = []
+    out = [
+        f"joint '{robot.joint_names[j]}': the URDF's limits [{robot.q_lower[j]:g}, "
+        f"{robot.q_upper[j]:g}] rad leave it {robot.q_upper[j] - robot.q_lower[j]:.3g} rad of "
+        f"motion (placeholder limits?): no experiment can move it (the force step presses by "
+        f"turning a joint {_TOUCH_ANGLE:g} rad); give the joint's real <limit> in the URDF"
+        for j in range(robot.n)
+        if robot.q_upper[j] - robot.q_lower[j] < 2 * _TOUCH_ANGLE
+    ]
     if robot.n > 1:
         median = float(np.median(mode_hz))
         for j in (int(i) for i in np.nonzero(mode_hz < median / mode_ratio)[0]):
@@ -443,9 +452,12 @@ def _sensors_and_contact(
     J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
     press = int(np.argmax(np.linalg.norm(J, axis=0)))
     lever = float(np.linalg.norm(J[:, press]))
-    normal = -J[:, press] / lever
+    # towards the plate within the joint's range: the Z1's joint3 is at home 0.05 rad below
+    # its upper limit, and a plate touched at +0.1 rad could never be reached
+    side = 1.0 if home[press] + _TOUCH_ANGLE <= model.upperPositionLimit[press] else -1.0
+    normal = -side * J[:, press] / lever
     q_touch = home.copy()
-    q_touch[press] += _TOUCH_ANGLE
+    q_touch[press] += side * _TOUCH_ANGLE
     pin.framesForwardKinematics(model, data, q_touch)
     position = data.oMf[fid].translation.copy()
     point_link = placement.actInv(np.array(model.frames[fid].placement.translation))

@@ -15,7 +15,8 @@ import yaml
 from sea_multilink import SeaRobot
 from sea_multilink.cli import main
 from sea_multilink.errors import InputError
-from sea_multilink.scaffold import init_robot, placeholders
+from sea_multilink.experiments.force_step import force_step_scenario
+from sea_multilink.scaffold import implausible_values, init_robot, placeholders
 
 #: Every fixed-base arm URDF example-robot-data ships (the starting points docs/config.md lists).
 ARM_URDFS = (
@@ -99,6 +100,15 @@ def test_init_then_check_loads_every_example_robot_data_arm(rel: str, tmp_path: 
     mass = np.block([[M, np.zeros((n, n))], [np.zeros((n, n)), np.diag(robot.J_m)]])
     w_max = np.sqrt(np.linalg.eigvals(np.linalg.solve(mass, stiff)).real.max())
     assert w_max * robot.config.Ts / res.substeps <= 0.05 + 1e-12
+    # the force step reaches init's plate within the joint limits: on the Z1, whose joint3 sits
+    # at home 0.05 rad below its upper limit, init put the plate 0.1 rad beyond it
+    # (double_pendulum.urdf's joints have lower = upper = 0: check says so, no step can run)
+    if np.any(robot.q_upper - robot.q_lower < 0.2):
+        assert any("leave it 0 rad of motion" in w for w in implausible_values(robot))
+        return
+    assert implausible_values(robot) == []
+    sc = force_step_scenario(robot)
+    assert np.all(sc.q_press >= robot.q_lower) and np.all(sc.q_press <= robot.q_upper)
 
 
 def test_check_warns_about_placeholders(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

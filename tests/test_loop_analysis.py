@@ -480,12 +480,17 @@ def test_the_reason_for_no_poles_follows_where_the_growing_mode_is():
     growing_alone = held(complex(0.5, 600.0), 2, "dq", ((0.001, 1.0), (0.003, -3.0)))
     text = no_poles_reason(robot, sc, own, growing_alone)
     assert text.startswith("under position control alone") and "on elbow's dq" in text
-    assert "(95 Hz, ω Ts = 1.20)" in text and "the motor moves 5 % of the link" in text
+    assert "(95 Hz, ω Ts = 1.20)" in text and "the motor moves 5.0 % of the link: the" in text
     assert "ζ ≥ 0.1 %: +1.00 rad/s, ζ ≥ 0.3 %: -3.00 rad/s: it holds from ζ = 0.3 %" in text
     C_ok = 2 * 0.003 * np.sqrt(robot.K[2] * robot.mass_matrix(sc.q_press)[2, 2])
     assert f"elbow's link_viscous {max(C_ok, robot.C_link[2]):.3g} N·m·s/rad" in text
     nothing = held(complex(0.5, 600.0), 2, "dq", tuple((z, 1.0) for z in HELD_DAMPING_LADDER))
     assert "no link damping up to 3 % holds it" in no_poles_reason(robot, sc, own, nothing)
+    # a real mode, or one the motor moves in as much as the link: no claim about the PD feeding it
+    real = HeldLoop(held(complex(0.5, 0.0), 2, "q").loop, np.full(3, 2e-4), 1.0, ((0.03, 1.0),))
+    text = no_poles_reason(robot, sc, own, real)
+    assert "(0 Hz, ω Ts = 0.00)" in text and "the motor moves 100.0 % of the link (" in text
+    assert "feeds it" not in text
     text = no_poles_reason(robot, sc, mixed, stable_alone)
     assert text.startswith("the growing mode is on the held joint(s) base_yaw at 1 of 2 rungs")
     text = no_poles_reason(robot, sc, own, stable_alone)

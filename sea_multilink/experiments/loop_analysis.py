@@ -880,18 +880,21 @@ def no_poles_reason(
                 f"it holds from ζ = {z_ok * 100:g} % ({name}'s link_viscous "
                 f"{max(C_ok, robot.C_link[k]):.3g} N·m·s/rad)"
             )
+        share = f"In that mode the motor moves {held.motor_share * 100:.1f} % of the link"
+        if w > 0.0 and held.motor_share < 0.5:  # a link ringing the motor barely takes part in
+            share += (
+                f": the held joints' motor PD (K_p = {DEFAULT_KP_OVER_K:g} K on the motor angle, "
+                f"sampled at Ts = {Ts:g} s) feeds it faster than the link's damping takes it out"
+            )
         return (
             "under position control alone (every joint held, before the switch to force "
             f"control) the linearised loop already grows at {alone.dominant_pole.real:+.2f} "
             f"rad/s ({w / (2 * math.pi):.0f} Hz, ω Ts = {w * Ts:.2f}) on {name}'s "
-            f"{alone.dominant_state}: no pole of the force loop fixes that. In that mode the "
-            f"motor moves {held.motor_share * 100:.2g} % of the link: the held joints' motor PD "
-            f"(K_p = {DEFAULT_KP_OVER_K:g} K on the motor angle, sampled at Ts = {Ts:g} s) feeds "
-            f"it faster than the link's damping takes it out (link_viscous = "
-            f"{robot.C_link[k]:.3g} N·m·s/rad gives {name}'s locked-motor link mode ζ = "
-            f"{held.zeta[k]:.2g} at this pose). With every joint's link damping raised to "
-            f"{rungs}: {remedy}. Measure link_viscous (sea-multilink identify) rather than keep "
-            f"a placeholder, or shorten Ts ({seen})"
+            f"{alone.dominant_state}: no pole of the force loop fixes that. {share} "
+            f"(link_viscous = {robot.C_link[k]:.3g} N·m·s/rad gives {name}'s locked-motor link "
+            f"mode ζ = {held.zeta[k]:.2g} at this pose). With every joint's link damping raised "
+            f"to {rungs}: {remedy}. Measure link_viscous (sea-multilink identify) rather than "
+            f"keep a placeholder, or shorten Ts ({seen})"
         )
     held_joints = sorted({int(t[2]) for t in tried if t[1] > -DECAY_MARGIN and int(t[2]) != j})
     if held_joints:
