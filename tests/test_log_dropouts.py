@@ -34,6 +34,13 @@ def rig(tmp_path_factory: pytest.TempPathFactory) -> tuple[SeaRobot, SeaLog, Pat
     return robot, res.log, path
 
 
+@pytest.fixture(scope="module")
+def rig_long() -> SeaLog:
+    """The rig moving for 8 s (identification leaves 0.48 s at each end and around a gap)."""
+    robot = SeaRobot.from_yaml("paper_rig")
+    return run_scenario(robot, excitation(robot, duration=8.0), seed=1).log
+
+
 def without(log: SeaLog, group: str, ticks: int) -> SeaLog:
     """The log with ``ticks`` empty cells of ``group`` (q or theta) from START."""
     x = getattr(log, group).copy()
@@ -134,39 +141,41 @@ def test_the_cli_counts_the_dropout_and_refuses_a_long_one(rig, tmp_path, capsys
                  "--max-gap", "0.5"]) == 0  # fmt: skip
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="identification/states.py zero-phase filters the whole record (one empty q cell "
-    "left the motor side 0 usable samples; calibrate: 'q has non-finite entries'), so "
-    "cli/identification.py refuses empty cells by name; an empty cell should be a gap with "
-    "its edges left out (identification's owner), then this passes",
-)
 @pytest.mark.parametrize("command", ["identify", "calibrate"])
-def test_identify_and_calibrate_leave_an_empty_encoder_cell_out(rig, tmp_path, capsys, command):
-    """identification/edges.py leaves the samples around a gap out and counts them: an empty
-    q cell should go the same way."""
-    _robot, log, _ = rig
+def test_identify_and_calibrate_leave_an_empty_encoder_cell_out(
+    rig_long, tmp_path, capsys, command
+):
+    """An empty q cell is a gap: the CLI names the column, and the samples within the filter's
+    settling time of it are left out and counted (identification/edges.py)."""
+    log = rig_long
     path = write_log(tmp_path / "drop.csv", without(log, "q", 1))
     args = ["--sensor", "acc"] if command == "calibrate" else []
     out = tmp_path / "result.yaml"
-    assert main([command, "paper_rig", str(path), "--out", str(out), *args]) == 0
+    assert main([command, "paper_rig", str(path), "--out", str(out), *args]) in (0, 1)
+    text = capsys.readouterr().out
+    assert "empty q.joint: 1 of 4000 ticks" in text
+    assert out.exists()
+    if command == "identify":
+        assert "for empty q cells: 1 empty, 480 within that of one" in text
+    else:
+        assert "1 empty, 480 near empty" in text
 
 
-@pytest.mark.parametrize("command", ["identify", "calibrate"])
-def test_identify_and_calibrate_refuse_an_empty_encoder_cell_by_name(
-    rig, tmp_path, capsys, command
-):
-    """Until they leave empty cells out, they say so, naming the column and the stretch
-    (identify said "0 usable samples ... record a longer run", calibrate "q has non-finite
-    entries")."""
+def test_identify_says_how_little_is_left_by_column_and_stretch(rig, tmp_path, capsys):
+    """Empty q cells that leave less than 1 s to fit: exit 2, naming the column, the stretch
+    and how much usable log remains (3 s of log, q empty for ticks 600-749: 0.48 s (240
+    ticks) left out at each end and on each side of the gap leaves ticks 240-359 and
+    990-1259, 0.78 s)."""
     _robot, log, _ = rig
-    path = write_log(tmp_path / "drop.csv", without(log, "q", 3))
-    args = ["--sensor", "acc"] if command == "calibrate" else []
+    q = log.q.copy()
+    q[600:750] = np.nan
+    path = write_log(tmp_path / "drop.csv", dataclasses.replace(log, q=q))
     out = tmp_path / "result.yaml"
-    assert main([command, "paper_rig", str(path), "--out", str(out), *args]) == 2
+    assert main(["identify", "paper_rig", str(path), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "empty encoder or torque cells, which identification and calibration do not" in err
-    assert "q.joint: no sample for 3 tick(s) (0.006 s), t = 2.0000..2.0040 s" in err
+    assert "150 with an empty q cell" in err
+    assert "usable: 0.78 s" in err
+    assert "q.joint: no sample for 150 tick(s) (0.3 s), t = 1.2000..1.4980 s" in err
     assert not out.exists()
 
 

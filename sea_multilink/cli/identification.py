@@ -39,19 +39,13 @@ from sea_multilink.viz import missing_viz
 
 
 def _read_checked(robot: SeaRobot, path: Path, unwrap: bool, what: str) -> SeaLog:
-    """A log that identification can trust: units checked, no impossible sample, no empty
-    encoder or torque cell (identification's zero-phase filters run over the whole record
-    and do not leave them out yet: refused with each column's longest stretch)."""
+    """A log that identification can trust: units checked, no impossible sample. Empty
+    encoder and torque cells are gaps there (the fits leave the samples near them out and
+    count them); each column with empty cells is named with its longest stretch."""
     log = checked_log(robot, read_log(path, robot), path, unwrap)
     require_possible(robot, log, f"{what} {path}")
-    gaps = gap_report(log)
-    if gaps.missing:
-        raise InputError(
-            f"{what} {path}: the log has empty encoder or torque cells, which identification "
-            "and calibration do not leave out yet (docs/log-format.md, 'Not yet'): "
-            + "; ".join(s.describe() for s in gaps.longest.values())
-            + ". Give them a stretch of the log without empty cells"
-        )
+    for line in gap_report(log).lines():
+        print(f"{what} {path}: {line} (gaps: the samples near them are left out)")
     return log
 
 
@@ -87,11 +81,20 @@ def _identify(args: argparse.Namespace) -> int:
     if "cond" in res.base:
         print(f"link side: condition number {res.base['cond']:.3g}")
     if res.samples:
+        sm = res.samples
         print(
-            f"samples left out within {res.samples['edge_s']:g} s of the log's ends and gaps: "
-            f"{res.samples['training_edge']} (ticks missing in gaps: "
-            f"{res.samples['training_missing']})"
+            f"samples left out within {sm['edge_s']:g} s of the log's ends and gaps: "
+            f"{sm['training_edge']} (ticks missing in gaps: {sm['training_missing']}); "
+            f"for empty q cells: {sm['training_empty']} empty, {sm['training_near_empty']} "
+            "within that of one"
         )
+        joints = {k: v for k, v in sm["training_left_out_joint"].items() if v}
+        if joints:
+            print(
+                "left out of one joint's motor side and link row only, for its empty theta "
+                "or tau_m cells (and within the settling time of one): "
+                + ", ".join(f"{k} {v}" for k, v in joints.items())
+            )
         if res.samples.get("training_spike"):
             print(
                 f"encoder spikes (a glitching sample, interpolated through and left out): "

@@ -91,8 +91,9 @@ from sea_multilink.estimation.differentiation import (
 from sea_multilink.estimation.offsets import OffsetPropagator
 from sea_multilink.identification.edges import (
     UsableSamples,
+    index_runs,
     interpolate_over,
-    segments,
+    runs,
     settling_time,
     spikes_in_log,
     usable_samples,
@@ -109,7 +110,12 @@ from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot, joint_axis_frame
 from sea_multilink.sensors.accel_model import SensorGeometry, affine_in_mount, mount_jacobian
 from sea_multilink.sensors.gyro_model import GyroGeometry, TreeGyroModel
-from sea_multilink.sensors.lowpass import discrete_lowpass, filter_settled, latency_ticks
+from sea_multilink.sensors.lowpass import (
+    DiscreteLowPass,
+    discrete_lowpass,
+    filter_settled,
+    latency_ticks,
+)
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -316,13 +322,30 @@ class Readings:
             meas = zero_phase_segments(filled, log.t, Ts, cutoff)
         return cls(log.t, Ts, meas, missing, saturated, spike, per_sample)
 
-    def usable(self, settle_s: float, spike_encoders: BoolArray) -> UsableSamples:
+    def usable(
+        self, settle_s: float, spike_encoders: BoolArray, empty: BoolArray | None = None
+    ) -> UsableSamples:
         """The ticks a filter of settling time ``settle_s`` [s] estimates well
-        (:func:`.edges.usable_samples`), the encoders' spikes left out too."""
+        (:func:`.edges.usable_samples`), the encoders' spikes left out too, and the ticks at
+        which the model has no value (``empty``: an empty cell of an encoder it needs) as gaps
+        however short."""
         return usable_samples(
             self.t, self.Ts, settle_s, missing=self.missing, saturated=self.saturated,
-            spike=self.spike | spike_encoders, max_missing=self.per_sample,
+            spike=self.spike | spike_encoders, max_missing=self.per_sample, empty=empty,
         )  # fmt: skip
+
+
+def _lowpass_runs(x: FloatArray, lp: DiscreteLowPass) -> FloatArray:
+    """:func:`filter_settled` along axis 0 of x (N, ...) over each run of ticks at which x is
+    finite (an empty encoder cell leaves the model without a value: the sensor's filter is
+    restarted after it, within the settling time the fit leaves out); NaN stays NaN."""
+    finite = np.all(np.isfinite(x.reshape(len(x), -1)), axis=1)
+    if finite.all():
+        return filter_settled(x, lp)
+    out = np.full_like(x, np.nan)
+    for s in index_runs(finite):
+        out[s] = filter_settled(x[s], lp)
+    return out
 
 
 class SensorRecord:
@@ -360,8 +383,8 @@ class SensorRecord:
         meas = r.filtered
         if cutoff is None:
             settle = window_s
-            q, dq, ddq = np.empty_like(q_log), np.empty_like(q_log), np.empty_like(q_log)
-            for sl in segments(log.t, Ts):
+            q, dq, ddq = (np.full_like(q_log, np.nan) for _ in range(3))
+            for sl in runs(log.t, Ts, np.all(np.isfinite(q_log), axis=1)):
                 if sl.stop - sl.start > savgol_window_length(window_s, Ts):
                     q[sl], dq[sl], ddq[sl] = offline_smooth(q_log[sl], Ts, window_s=window_s)
                 else:
@@ -370,7 +393,6 @@ class SensorRecord:
             settle = settling_time(cutoff, DEFAULT_ORDER)
             # the model on the unfiltered states, the zero-phase filter after it (below)
             q, dq, ddq = wideband_states(q_log, log.t, Ts)
-        keep = r.usable(settle, spike_enc)
         prop = OffsetPropagator(robot, geom, "model")
         N, n = log.n_ticks, robot.n
         X = np.stack([q, dq, ddq], axis=2)  # (N, n, 3)
@@ -381,7 +403,11 @@ class SensorRecord:
         u = geom.axis[k]
         A, L = affine_in_mount(j, u, X, wP, dwP, aP)
         lp = discrete_lowpass(acc_cfg.bandwidth, acc_cfg.filter_order, Ts)
-        A, L = filter_settled(A, lp), filter_settled(L, lp)
+        # an empty cell of an encoder this sensor's model needs (its joint's or an upstream
+        # one's: the recursion runs outwards) leaves it without a value there: a gap
+        empty = ~(np.all(np.isfinite(A), axis=1) & np.all(np.isfinite(L), axis=(1, 2)))
+        keep = r.usable(settle, spike_enc, empty)
+        A, L = _lowpass_runs(A, lp), _lowpass_runs(L, lp)
         if cutoff is not None:  # the readings' zero-phase filter, on the model's terms
             A = zero_phase_segments(A, log.t, Ts, cutoff)
             L = zero_phase_segments(L, log.t, Ts, cutoff)
@@ -395,7 +421,7 @@ class SensorRecord:
         self.usable = keep
         self.n_missing, self.n_saturated = keep.n_missing, keep.n_saturated
         self.A, self.L, self.y = A[use], L[use], meas[use]
-        self.spec = spec_residual(robot, k, Ts, cutoff, window_s, np.median(log.q, axis=0))
+        self.spec = spec_residual(robot, k, Ts, cutoff, window_s, np.nanmedian(log.q, axis=0))
         g_acc, _ = _variance_gains(Ts, cutoff, window_s)
         #: the filtered residuals are correlated: one independent sample per 1 / g_acc ticks
         self.inflation = 1.0 / g_acc
@@ -835,7 +861,6 @@ def calibrate_gyro(
     )  # fmt: skip
     q, dq, _ = wideband_states(q_log, log.t, Ts)  # the filter goes after the model (below)
     y = rd.filtered
-    keep = rd.usable(settling_time(cutoff, DEFAULT_ORDER), spike_enc)
     one = GyroGeometry(
         sensor=np.array([k], np.int64), joint=np.array([j], np.int64),
         R0=np.eye(3)[None].copy(), bias=np.zeros((1, 3)),
@@ -843,7 +868,9 @@ def calibrate_gyro(
     model = TreeGyroModel(robot, one)
     X = np.stack([q, dq], axis=2)
     w_body = np.array([model.evaluate(x, jacobian=False)[0][0].copy() for x in X])  # (N, 3)
-    w_body = filter_settled(w_body, discrete_lowpass(g_cfg.bandwidth, g_cfg.filter_order, Ts))
+    empty = ~np.all(np.isfinite(w_body), axis=1)  # an empty cell of an encoder it needs
+    keep = rd.usable(settling_time(cutoff, DEFAULT_ORDER), spike_enc, empty)
+    w_body = _lowpass_runs(w_body, discrete_lowpass(g_cfg.bandwidth, g_cfg.filter_order, Ts))
     w_body = zero_phase_segments(w_body, log.t, Ts, cutoff)
     d = latency_ticks(g_cfg.latency, Ts)
     use = keep.use

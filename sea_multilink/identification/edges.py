@@ -77,6 +77,16 @@ def segments(t: FloatArray, Ts: float) -> list[slice]:
     return [slice(a, b) for a, b in itertools.pairwise(bounds)]
 
 
+def runs(t: FloatArray, Ts: float, finite: BoolArray) -> list[slice]:
+    """Contiguous runs of ticks at which a signal has a sample (``finite`` (N,) True): the
+    :func:`segments` of t split further at every tick without one (an empty cell is a gap,
+    however short; those ticks belong to no run)."""
+    out = []
+    for s in segments(t, Ts):
+        out += [slice(s.start + r.start, s.start + r.stop) for r in _runs(finite[s])]
+    return out
+
+
 def missing_ticks(t: FloatArray, Ts: float) -> int:
     """Ticks missing in the gaps of t (the steps larger than GAP_FACTOR · Ts), rounded."""
     dt = np.diff(np.asarray(t, float))
@@ -239,6 +249,11 @@ def interpolate_over(x: FloatArray, bad: BoolArray) -> FloatArray:
     return x
 
 
+def index_runs(mask: BoolArray) -> list[slice]:
+    """The runs of consecutive True samples of ``mask`` (N,), whatever the times."""
+    return _runs(mask)
+
+
 def _runs(mask: BoolArray) -> list[slice]:
     """The runs of True samples of ``mask``."""
     d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
@@ -279,6 +294,10 @@ class UsableSamples:
         n_near_gap: ticks within the settling time of a dropout (a run of missing samples
             longer than ``max_missing`` ticks).
         n_near_saturation: ticks within the settling time of a saturated sample.
+        n_empty: ticks at which a signal the fit needs besides the sensor (an encoder, the
+            motor torque) has an empty cell: a gap however short (the caller's filters split
+            there, :func:`runs`).
+        n_near_empty: ticks within the settling time of an empty cell.
         n_segments: contiguous runs of ticks (1 + the number of gaps in t).
         settle_s: the settling time used [s].
     """
@@ -292,6 +311,8 @@ class UsableSamples:
     n_near_saturation: int
     n_segments: int
     settle_s: float
+    n_empty: int = 0
+    n_near_empty: int = 0
 
     def counts(self) -> dict[str, int]:
         """Counts of the ticks left out, by reason (for reports and result files)."""
@@ -302,6 +323,8 @@ class UsableSamples:
             "edge": self.n_edge,
             "near_gap": self.n_near_gap,
             "near_saturation": self.n_near_saturation,
+            "empty": self.n_empty,
+            "near_empty": self.n_near_empty,
         }
 
 
@@ -314,6 +337,7 @@ def usable_samples(
     saturated: BoolArray | None = None,
     spike: BoolArray | None = None,
     max_missing: int = 1,
+    empty: BoolArray | None = None,
 ) -> UsableSamples:
     """The ticks a zero-phase filter of settling time ``settle_s`` [s] estimates well.
 
@@ -322,14 +346,18 @@ def usable_samples(
     within ``settle_s`` of either end of a contiguous segment (:func:`segments`), within
     ``settle_s`` of a dropout (more than ``max_missing`` consecutive missing samples; shorter
     runs, e.g. a sensor slower than the tick, are interpolated by the caller), and within
-    ``settle_s`` of a saturated sample.
+    ``settle_s`` of a saturated sample. ``empty`` (ticks at which another signal the fit
+    needs has no sample: an empty encoder or torque cell) is a gap however short: those ticks
+    and the ones within ``settle_s`` of them are left out and counted apart (``n_empty``,
+    ``n_near_empty``; after the sensor's own reasons, before the edges).
 
     Args:
         t: tick times [s], (N,). Ts: the nominal tick period [s].
-        missing, saturated, spike: (N,) masks (default: none).
+        missing, saturated, spike, empty: (N,) masks (default: none).
     """
     N = len(t)
     missing = np.zeros(N, bool) if missing is None else np.asarray(missing, bool)
+    empty = (np.zeros(N, bool) if empty is None else np.asarray(empty, bool)) & ~missing
     saturated = (np.zeros(N, bool) if saturated is None else np.asarray(saturated, bool)) & (
         ~missing
     )
@@ -340,14 +368,16 @@ def usable_samples(
         a, b = s.start, s.stop
         edge[a : min(b, a + k)] = True
         edge[max(a, b - k) : b] = True
+    saturated &= ~empty
     spike = (np.zeros(N, bool) if spike is None else np.asarray(spike, bool)) & ~(
-        missing | saturated
+        missing | saturated | empty
     )
-    bad = missing | saturated | spike
+    bad = missing | empty | saturated | spike
     edge &= ~bad
     near_gap = _dilate(_long_runs(missing, max_missing + 1), k) & ~bad & ~edge
-    near_sat = _dilate(saturated, k) & ~bad & ~edge & ~near_gap
-    use = ~(bad | edge | near_gap | near_sat)
+    near_empty = _dilate(empty, k) & ~bad & ~edge & ~near_gap
+    near_sat = _dilate(saturated, k) & ~bad & ~edge & ~near_gap & ~near_empty
+    use = ~(bad | edge | near_gap | near_empty | near_sat)
     return UsableSamples(
         use=use,
         n_missing=int(missing.sum()),
@@ -358,4 +388,6 @@ def usable_samples(
         n_near_saturation=int(near_sat.sum()),
         n_segments=len(segs),
         settle_s=float(settle_s),
+        n_empty=int(empty.sum()),
+        n_near_empty=int(near_empty.sum()),
     )

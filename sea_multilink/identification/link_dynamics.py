@@ -86,7 +86,25 @@ def fit_rig_link(
 ) -> LinearFit:
     """(J_link [kg·m²], mgl_x [N·m], mgl_y [N·m], C_link [N·m·s/rad]) by bounded least
     squares (J_link, C_link >= 0) from states (N,) and τ_sp [N·m] (N,) (Eq. 6, 8)."""
-    psi = rig_regressor(q, dq, ddq)
+    return fit_rig_regressor(
+        rig_regressor(q, dq, ddq), tau_sp, max_cond=max_cond, max_rel_se=max_rel_se,
+        samples_per_independent=samples_per_independent,
+    )  # fmt: skip
+
+
+def fit_rig_regressor(
+    psi: FloatArray,
+    tau_sp: FloatArray,
+    *,
+    max_cond: float = DEFAULT_MAX_COND,
+    max_rel_se: float = DEFAULT_MAX_REL_SE,
+    samples_per_independent: float = 1.0,
+) -> LinearFit:
+    """:func:`fit_rig_link` from the regressor ψ (N, 4) of :func:`rig_regressor` (e.g.
+    evaluated on wideband states and filtered, :func:`.states.id_states`); rows where τ_sp
+    is NaN (an empty cell near) are left out."""
+    ok = np.isfinite(tau_sp) & np.all(np.isfinite(psi), axis=1)
+    psi, tau_sp = psi[ok], tau_sp[ok]
     return bounded_fit(
         psi,
         tau_sp,
@@ -321,7 +339,33 @@ def fit_multilink(
     samples_per_independent: float = 1.0,
     undetermined: str = "prior",
 ) -> MultiLinkFit:
-    """Identify [π; C_link] from states (N, n) and spring torques τ_sp (N, n) [N·m].
+    """Identify [π; C_link] from states (N, n) and spring torques τ_sp (N, n) [N·m]
+    (:func:`fit_multilink_regressor` of their :func:`stacked_regressor`)."""
+    return fit_multilink_regressor(
+        robot, stacked_regressor(robot, q, dq, ddq), tau_sp, prior=prior, physical=physical,
+        prior_weight=prior_weight, max_cond=max_cond, max_rel_se=max_rel_se, base=base,
+        samples_per_independent=samples_per_independent, undetermined=undetermined,
+    )  # fmt: skip
+
+
+def fit_multilink_regressor(
+    robot: SeaRobot,
+    W: FloatArray,
+    tau_sp: FloatArray,
+    *,
+    prior: FloatArray | None = None,
+    physical: bool = True,
+    prior_weight: float = 1e-3,
+    max_cond: float = DEFAULT_MAX_COND,
+    max_rel_se: float = DEFAULT_MAX_REL_SE,
+    base: BaseParameters | None = None,
+    samples_per_independent: float = 1.0,
+    undetermined: str = "prior",
+) -> MultiLinkFit:
+    """Identify [π; C_link] from the stacked regressor W (N n, 11 n) of N states
+    (:func:`stacked_regressor`, or its columns evaluated on wideband states and filtered,
+    :func:`.states.id_states`) and spring torques τ_sp (N, n) [N·m]. A row whose τ_sp is NaN
+    (joint j's θ left out near an empty cell) is left out of the fit alone.
 
     Args:
         prior: x the fit falls back on where the data say nothing (default: the URDF's
@@ -338,12 +382,15 @@ def fit_multilink(
     """
     n = robot.n
     base = base_parameters(robot) if base is None else base
-    W = stacked_regressor(robot, q, dq, ddq)
-    y = np.asarray(tau_sp, float).reshape(-1)
+    tau_sp = np.asarray(tau_sp, float)
+    n_states = len(tau_sp)
+    y_all = tau_sp.reshape(-1)
+    known = np.isfinite(y_all) & np.all(np.isfinite(W), axis=1)
     # Per-joint weights: every joint's torque counts equally.
-    scale = np.sqrt(np.mean(np.asarray(tau_sp) ** 2, axis=0)) + 1e-6
-    w = np.tile(1.0 / scale, len(q))
-    Ww, yw = W * w[:, None], y * w
+    scale = np.sqrt(np.nanmean(tau_sp**2, axis=0)) + 1e-6
+    w = np.tile(1.0 / scale, n_states)[known]
+    y = y_all[known]
+    Ww, yw = W[known] * w[:, None], y * w
     Yb = base.columns(Ww)
     what = f"link side of '{robot.config.name}' ({base.rank} base parameters)"
     if undetermined == "raise":
@@ -433,7 +480,8 @@ def fit_multilink(
                 f"link side of '{robot.config.name}': the physically consistent fit diverged "
                 f"({sol.message}); check the data, or use physical=False"
             )
-    res = (W @ x - y).reshape(len(q), n)
+    res = np.full(len(y_all), np.nan)
+    res[known] = W[known] @ x - y
     return MultiLinkFit(
         names=names,
         value=x,
@@ -441,8 +489,8 @@ def fit_multilink(
         base_value=beta,
         base_std_error=se_b,
         cond=cond,
-        n_samples=len(q),
-        rms_residual=np.sqrt(np.mean(res**2, axis=0)),
+        n_samples=n_states,
+        rms_residual=np.sqrt(np.nanmean(res.reshape(n_states, n) ** 2, axis=0)),
         consistent=is_physically_consistent(x[: 10 * n]),
         left_at_prior=tuple(left),
     )

@@ -89,7 +89,9 @@ def fit_motor(
         y = states.tau_m[:, j]
     else:
         y = states.tau_m[:, j] - states.tau_sp(K)[:, j]
-    fast = np.abs(states.dtheta[:, j]) >= min_speed
+    # rows where joint j's θ or τ_m is left out (an empty cell near, ``n_left_out_joint``) are NaN
+    known = np.isfinite(y) & np.all(np.isfinite(psi), axis=1)
+    fast = known & (np.abs(np.nan_to_num(states.dtheta[:, j])) >= min_speed)
     names = MOTOR_PARAMS_K if stiffness else MOTOR_PARAMS
     fit = bounded_fit(
         psi[fast],
@@ -101,7 +103,7 @@ def fit_motor(
         max_rel_se=max_rel_se,
         samples_per_independent=1.0 / (2.0 * states.cutoff * Ts),
     )
-    return MotorFit(joint, fit, int(np.count_nonzero(~fast)))
+    return MotorFit(joint, fit, int(np.count_nonzero(known & ~fast)))
 
 
 def predict_motor_torque(states: IdStates, K: FloatArray, j: int, beta: FloatArray) -> FloatArray:

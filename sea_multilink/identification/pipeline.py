@@ -12,6 +12,7 @@ side (τ_m). Everything left out is listed with its reason in ``DynamicsResult.l
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
@@ -60,6 +61,8 @@ FloatArray = NDArray[np.float64]
 
 
 def _errors(pred: FloatArray, meas: FloatArray) -> dict[str, float]:
+    known = np.isfinite(pred) & np.isfinite(meas)  # NaN: left out near an empty cell
+    pred, meas = pred[known], meas[known]
     e = pred - meas
     rms_meas = float(np.sqrt(np.mean(meas**2)))
     rms = float(np.sqrt(np.mean(e**2)))
@@ -84,6 +87,20 @@ def _rig_to_pi(robot: SeaRobot, beta: FloatArray) -> FloatArray:
     return fit.value
 
 
+def _link_regressor(robot: SeaRobot) -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray]:
+    """Y(q, q̇, q̈) of M states (M, n) as (M, n, p): Eq. 6's ψ for one joint
+    (:func:`.link_dynamics.rig_regressor`), else [Y, diag(q̇)]
+    (:func:`.link_dynamics.stacked_regressor`)."""
+    n = robot.n
+
+    def regressor(q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
+        if n == 1:
+            return ld.rig_regressor(q[:, 0], dq[:, 0], ddq[:, 0])[:, None, :]
+        return ld.stacked_regressor(robot, q, dq, ddq).reshape(len(q), n, 11 * n)
+
+    return regressor
+
+
 def identify_dynamics(
     robot: SeaRobot,
     log: SeaLog,
@@ -97,6 +114,7 @@ def identify_dynamics(
     max_cond: float = DEFAULT_MAX_COND,
     max_rel_se: float = DEFAULT_MAX_REL_SE,
     subsample: int = 4,
+    link_states: str = "wideband",
     sources: dict[str, str] | None = None,
 ) -> DynamicsResult:
     """Identify K, the link side and the motor side from contact-free logs; validate on
@@ -114,6 +132,10 @@ def identify_dynamics(
         subsample: the arm's link-side fit uses every ``subsample``-th filtered tick (the
             filter leaves neighbouring ticks correlated anyway; 4 at 2 ms and 10 Hz keeps
             about 6 samples per independent one).
+        link_states: "wideband": the link regressor is evaluated on the unfiltered
+            five-point-difference states and its columns filtered like the torque (exact for
+            a model linear in its parameters, :func:`.states.id_states`); "filtered": on the
+            filtered states (version 0.1; docs/identification.md compares the two).
         sources: recorded in the result file (log paths).
 
     Raises:
@@ -140,7 +162,10 @@ def identify_dynamics(
                     raise
                 why_not[j].append(f"static holds: {unloaded_reason(robot, sm, j)} ({e})")
     steps = (robot.link_encoder_step, robot.motor_encoder_step)
-    S = id_states(log, cutoff=cutoff, encoder_steps=steps)
+    if link_states not in ("wideband", "filtered"):
+        raise ValueError(f"link_states must be 'wideband' or 'filtered', not {link_states!r}")
+    regressor = _link_regressor(robot) if link_states == "wideband" else None
+    S = id_states(log, cutoff=cutoff, encoder_steps=steps, link_regressor=regressor)
     Ts = log.Ts
     motors: list[MotorFit | None] = []
     motor_failed: dict[int, str] = {}
@@ -195,9 +220,13 @@ def identify_dynamics(
                 + "; ".join(reasons)
             )
     if n == 1:
-        rig_fit = ld.fit_rig_link(
-            S.q[:, 0], S.dq[:, 0], S.ddq[:, 0], S.tau_sp(K)[:, 0],
-            max_cond=max_cond, max_rel_se=max_rel_se, samples_per_independent=per_independent,
+        psi = (
+            S.Y_link[:, 0] if S.Y_link is not None
+            else ld.rig_regressor(S.q[:, 0], S.dq[:, 0], S.ddq[:, 0])
+        )  # fmt: skip
+        rig_fit = ld.fit_rig_regressor(
+            psi, S.tau_sp(K)[:, 0], max_cond=max_cond, max_rel_se=max_rel_se,
+            samples_per_independent=per_independent,
         )  # fmt: skip
         x_link = _rig_to_pi(robot, rig_fit.value)
         base = {
@@ -207,9 +236,12 @@ def identify_dynamics(
             "cond": rig_fit.cond,
         }
     else:
-        multi = ld.fit_multilink(
-            robot, S.q[sl], S.dq[sl], S.ddq[sl], S.tau_sp(K)[sl],
-            max_cond=max_cond, max_rel_se=max_rel_se,
+        W = (
+            S.Y_link[sl].reshape(-1, 11 * n) if S.Y_link is not None
+            else ld.stacked_regressor(robot, S.q[sl], S.dq[sl], S.ddq[sl])
+        )  # fmt: skip
+        multi = ld.fit_multilink_regressor(
+            robot, W, S.tau_sp(K)[sl], max_cond=max_cond, max_rel_se=max_rel_se,
             samples_per_independent=per_independent / max(int(subsample), 1),
         )  # fmt: skip
         x_link = multi.value
@@ -270,11 +302,15 @@ def identify_dynamics(
     validation: dict[str, Any] = {}
     series: dict[str, Any] = {}
     if validate is not None:
-        V = id_states(validate, cutoff=cutoff, encoder_steps=steps)
+        V = id_states(validate, cutoff=cutoff, encoder_steps=steps, link_regressor=regressor)
         truth = None
         if validate.truth is not None:  # simulated: also against the true spring torque
-            T = validate.truth
-            truth = id_states(replace(validate, q=T.q, theta=T.theta), cutoff=cutoff)
+            T = validate.truth  # with the log's empty cells, so that the rows are V's
+            truth = id_states(
+                replace(validate, q=np.where(np.isnan(validate.q), np.nan, T.q),
+                        theta=np.where(np.isnan(validate.theta), np.nan, T.theta)),
+                cutoff=cutoff,
+            )  # fmt: skip
         config_motor = np.column_stack([robot.J_m, robot.f_v, robot.f_c])
         motor_beta = [
             m.fit.value[:3] if m is not None else config_motor[j] for j, m in enumerate(motors)
@@ -294,6 +330,11 @@ def identify_dynamics(
             "training_edge": S.n_edge,
             "training_missing": S.n_missing,
             "training_spike": S.n_spike,
+            "training_empty": S.n_empty,
+            "training_near_empty": S.n_near_empty,
+            "training_left_out_joint": dict(
+                zip(robot.joint_names, S.n_left_out_joint, strict=True)
+            ),
             "edge_s": S.edge_s,
         },
     )
@@ -331,7 +372,11 @@ def validate_dynamics(
     measured torque. With ``series``, the predicted and measured torques are stored in it
     (Figure 14: "link" and "motor" -> {"measured", "predicted"} (N, n), and "t")."""
     tau_sp = V.tau_sp(K)
-    if rig_fit is not None:
+    if V.Y_link is not None:  # the regressor on wideband states, filtered (states.id_states)
+        x = rig_fit.value if rig_fit is not None else x_link
+        assert x is not None
+        pred = V.Y_link @ x
+    elif rig_fit is not None:
         pred = ld.predict_rig_torque(rig_fit, V.q[:, 0], V.dq[:, 0], V.ddq[:, 0])[:, None]
     else:
         assert x_link is not None

@@ -172,8 +172,16 @@ def static_samples(
     defl, tau, direction, t0, pose = [], [], [], [], []
     last = 0.0
     ref: FloatArray | None = None  # the other motors' angles at this joint's first rest
+    # a window with an empty cell (NaN, smoothed over its neighbours) cannot show a rest: left
+    # out, and the direction forgotten (a motion may hide in the gap)
+    known = np.all(np.isfinite(speed_others), axis=1) & np.isfinite(dq) & np.isfinite(dth)
+    known &= np.all(np.isfinite(log.q), axis=1) & np.all(np.isfinite(log.theta), axis=1)
+    known &= np.isfinite(log.tau_m[:, joint])
     for s in range(0, log.n_ticks - w + 1, w):
         sl = slice(s, s + w)
+        if not known[sl].all():
+            last, ref = 0.0, None
+            continue
         if max(np.max(np.abs(dq[sl])), np.max(np.abs(dth[sl]))) > max_speed:
             step = log.theta[s + w - 1, joint] - log.theta[s, joint]
             # direction of this joint's motion; 0 (sample left out) for a slip too small to
