@@ -387,7 +387,8 @@ def fit_multilink_regressor(
     y_all = tau_sp.reshape(-1)
     known = np.isfinite(y_all) & np.all(np.isfinite(W), axis=1)
     # Per-joint weights: every joint's torque counts equally.
-    scale = np.sqrt(np.nanmean(tau_sp**2, axis=0)) + 1e-6
+    counted = np.maximum(np.isfinite(tau_sp).sum(axis=0), 1)  # a joint may have no row
+    scale = np.sqrt(np.nansum(tau_sp**2, axis=0) / counted) + 1e-6
     w = np.tile(1.0 / scale, n_states)[known]
     y = y_all[known]
     Ww, yw = W[known] * w[:, None], y * w
@@ -490,7 +491,7 @@ def fit_multilink_regressor(
         base_std_error=se_b,
         cond=cond,
         n_samples=n_states,
-        rms_residual=np.sqrt(np.nanmean(res.reshape(n_states, n) ** 2, axis=0)),
+        rms_residual=np.sqrt(np.nansum(res.reshape(n_states, n) ** 2, axis=0) / counted),
         consistent=is_physically_consistent(x[: 10 * n]),
         left_at_prior=tuple(left),
     )

@@ -1,0 +1,155 @@
+"""Empty encoder and torque cells in identification and calibration (issue 11): each is a gap
+(the signal's stretches split there, the samples within the filter's settling time of it left
+out and counted), and what is left gives the clean log's results within a tight tolerance.
+
+A 12 s optimised excitation (the rig, arm3) and a 10 s calibration swing, with the link
+encoders empty for 1 tick at t = 4 s and for 50 ticks from t = 8 s (excitation; 3 s and 6 s in
+the calibration swing), mid-swing. Tolerances: each identified parameter within 1.5 of its
+standard errors or 0.05 % of its value of the clean log's, and the link torques the two fits
+predict within 0.05 % of the torque RMS; each calibrated parameter within 2 standard errors of
+the clean log's, and both mounts within the issue's 0.5 mm, 0.05° and 0.002 m/s² of the truth.
+About 17 % of the samples go, so the results must also differ."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from sea_multilink.experiments.identification_runs import run_excitation
+from sea_multilink.experiments.scenarios import calibration, run_scenario
+from sea_multilink.identification import edges
+from sea_multilink.identification import link_dynamics as ld
+from sea_multilink.identification.accel_calibration import calibrate_accelerometer
+from sea_multilink.identification.excitation import optimize_excitation
+from sea_multilink.identification.pipeline import identify_dynamics
+from sea_multilink.identification.results import DynamicsResult
+from sea_multilink.identification.states import id_states
+from sea_multilink.log import SeaLog
+from sea_multilink.robot import SeaRobot
+from sea_multilink.sensors.accel_model import SensorGeometry
+
+K_SETTLE = math.ceil(edges.settling_time(10.0, 4) / 0.002)  # 240 ticks: 0.48 s at 2 ms
+
+
+def emptied(log: SeaLog, group: str, spans: list[tuple[int, int]], joint: int | None = None):
+    """``log`` with the cells of ``group`` (q, theta, tau_m) empty over the tick ``spans``, of
+    every joint or of ``joint`` only."""
+    x = getattr(log, group).copy()
+    for a, b in spans:
+        x[a:b, slice(None) if joint is None else joint] = np.nan
+    return dataclasses.replace(log, **{group: x})
+
+
+@pytest.fixture(scope="module", params=["paper_rig", "arm3"])
+def case(request: pytest.FixtureRequest) -> tuple[SeaRobot, SeaLog, DynamicsResult]:
+    robot = SeaRobot.from_yaml(request.param, calibrated=False)
+    exc = optimize_excitation(robot, maxiter=2, seed=0)
+    log = run_excitation(robot, exc.scenario(), seed=1).log
+    return robot, log, identify_dynamics(robot, log)
+
+
+def assert_close_not_equal(clean: DynamicsResult, damaged: DynamicsResult, joints: list[str]):
+    """Every parameter within 1.5 standard errors or 0.05 % of the clean one; those of
+    ``joints`` not all identical to the clean ones, the other joints' motor-side parameters
+    identical."""
+    for jc, jd in zip(clean.joints, damaged.joints, strict=True):
+        diffs = []
+        for p, v in jc.params.items():
+            d = abs(jd.params[p].value - v.value)
+            assert d <= max(1.5 * v.std_error, 5e-4 * abs(v.value)), (jc.name, p, d, v)
+            diffs.append(d)
+        if jc.name in joints:
+            assert max(diffs) > 0.0, jc.name
+        else:
+            for p in ("K", "J_m", "f_v", "f_c"):
+                assert jd.params[p].value == jc.params[p].value, (jc.name, p)
+
+
+def link_torque_difference(robot: SeaRobot, log: SeaLog, a: DynamicsResult, b: DynamicsResult):
+    """RMS of the difference of the link torques two fits predict on the log's states, as a
+    share of the torque RMS, per joint."""
+    S = id_states(log)
+    ta = ld.predict_link_torque(robot, np.asarray(a.link_parameters), S.q, S.dq, S.ddq)
+    tb = ld.predict_link_torque(robot, np.asarray(b.link_parameters), S.q, S.dq, S.ddq)
+    return np.sqrt(np.mean((ta - tb) ** 2, axis=0) / np.mean(ta**2, axis=0))
+
+
+def test_link_encoder_dropouts_mid_swing_are_gaps(case) -> None:
+    """q empty on every joint for 1 tick at 4 s and 50 ticks from 8 s: 51 empty ticks, 960
+    ticks within the settling time of them (4 x 240) left out and counted apart from the 480
+    of the log's ends; the results are the clean log's within the tolerance, not identical."""
+    robot, log, clean = case
+    assert np.all(np.abs(log.truth.dq[[2000, 4000]]) > 0.1)  # type: ignore[union-attr]  # mid-swing
+    damaged = identify_dynamics(robot, emptied(log, "q", [(2000, 2001), (4000, 4050)]))
+    sm = damaged.samples
+    assert (sm["training_empty"], sm["training_near_empty"]) == (51, 4 * K_SETTLE)
+    assert sm["training_edge"] == 2 * K_SETTLE
+    assert sm["training_missing"] == 0
+    assert all(v == 0 for v in sm["training_left_out_joint"].values())
+    assert damaged.left_out == clean.left_out == []
+    for jc, jd in zip(clean.joints, damaged.joints, strict=True):
+        for p, v in jc.params.items():
+            d = abs(jd.params[p].value - v.value)
+            assert d <= max(1.5 * v.std_error, 5e-4 * abs(v.value)), (jc.name, p, d, v)
+            assert d > 0.0, (jc.name, p)  # the samples really went
+    rel = link_torque_difference(robot, log, clean, damaged)
+    assert np.all(rel < 5e-4), rel
+    assert np.all(rel > 0.0)
+
+
+def test_a_motor_encoder_and_a_torque_dropout_cut_their_joint_only(case) -> None:
+    """arm3: θ of the shoulder empty for 50 ticks, τ_m of the elbow for 20: no row of the
+    log is cut (the other joints keep those ticks); the shoulder leaves 50 + 2 x 240 ticks
+    out of its motor side and its link row, the elbow 21 + 2 x 240 (its τ_m is centred on
+    the ticks, so 20 empty cells leave 21 centred values unknown); the base's motor side is
+    the clean log's bit for bit, the link side within the tolerance."""
+    robot, log, clean = case
+    if robot.n == 1:
+        pytest.skip("one joint: nothing to keep")
+    damaged_log = emptied(emptied(log, "theta", [(3000, 3050)], 1), "tau_m", [(4500, 4520)], 2)
+    damaged = identify_dynamics(robot, damaged_log)
+    sm = damaged.samples
+    assert (sm["training_empty"], sm["training_near_empty"]) == (0, 0)
+    assert list(sm["training_left_out_joint"].values()) == [0, 50 + 2 * K_SETTLE, 21 + 2 * K_SETTLE]
+    assert_close_not_equal(clean, damaged, ["shoulder", "elbow"])
+    rel = link_torque_difference(robot, log, clean, damaged)
+    assert np.all(rel < 5e-4), rel
+    assert np.any(rel > 0.0)
+
+
+@pytest.mark.parametrize(
+    ("name", "joint", "sensor"), [("paper_rig", "joint", "acc"), ("arm3", "shoulder", "acc_link2")]
+)
+def test_calibration_leaves_an_encoder_dropout_out(name: str, joint: str, sensor: str) -> None:
+    """10 s of one joint swinging, q of every joint empty for 1 tick at 3 s and 50 ticks from
+    6 s: 51 empty and 960 near-empty ticks left out; the mount within 2 standard errors of the
+    clean log's, not identical, both within 0.5 mm (off the axis), 0.05° and 0.002 m/s² of
+    the truth. An empty cell of a joint further out (arm3's elbow) does not touch the
+    shoulder link's sensor: nothing left out, the clean result."""
+    robot = SeaRobot.from_yaml(name, calibrated=False)
+    log = run_scenario(robot, calibration(robot, joint=joint, seconds_per_joint=10.0), seed=4).log
+    clean = calibrate_accelerometer(robot, log, sensor)
+    est = calibrate_accelerometer(robot, emptied(log, "q", [(1500, 1501), (3000, 3050)]), sensor)
+    left = est.extra["left_out"]
+    assert (left["empty"], left["near_empty"], left["edge"]) == (51, 4 * K_SETTLE, 2 * K_SETTLE)  # type: ignore[index]
+    assert est.n_used == clean.n_used - 51 - 4 * K_SETTLE
+    obs = est.observable
+    d = np.abs(est.value - clean.value)[obs]
+    assert np.all(d <= 2.0 * clean.std_error[obs]), (d, clean.std_error[obs])
+    assert np.all(d > 0.0)
+    gt = SensorGeometry.from_robot(robot)
+    k = robot.sensor_names.index(sensor)
+    for e in (clean, est):
+        u = gt.axis[k]
+        dp = e.p0 - gt.p0[k]
+        c = (np.trace(e.R0.T @ gt.R0[k]) - 1) / 2
+        assert np.linalg.norm(dp - u * (u @ dp)) < 5e-4
+        assert math.degrees(math.acos(min(1.0, c))) < 0.05
+        assert np.max(np.abs(e.bias - gt.bias[k])) < 0.002
+    if robot.n > 1:
+        outer = calibrate_accelerometer(robot, emptied(log, "q", [(3000, 3050)], 2), sensor)
+        assert outer.extra["left_out"]["empty"] == 0  # type: ignore[index]
+        np.testing.assert_array_equal(outer.value, clean.value)
