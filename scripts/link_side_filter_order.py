@@ -5,7 +5,7 @@
 On a simulated log's true states (no encoder noise) and the config's true parameters, per
 joint: the RMS error of the link model (RNEA + C_link q̇) against the 10 Hz zero-phase
 filtered spring torque K(θ − q), as a share of its RMS, with the model evaluated on the
-filtered states (what ``identify`` does, :mod:`sea_multilink.identification.states`) and
+filtered states (what ``identify`` did until 2026-12-17, ``link_states="filtered"``) and
 with the model evaluated on the unfiltered states (five-point differences) and filtered
 afterwards (what the accelerometer calibration does since 2026-12-16). The first is the
 error the filter's order leaves in identification at the true parameters; 0.48 s at each end

@@ -5,10 +5,13 @@ out and counted), and what is left gives the clean log's results within a tight 
 A 12 s optimised excitation (the rig, arm3) and a 10 s calibration swing, with the link
 encoders empty for 1 tick at t = 4 s and for 50 ticks from t = 8 s (excitation; 3 s and 6 s in
 the calibration swing), mid-swing. Tolerances: each identified parameter within 1.5 of its
-standard errors or 0.05 % of its value of the clean log's, and the link torques the two fits
-predict within 0.05 % of the torque RMS; each calibrated parameter within 2 standard errors of
-the clean log's, and both mounts within the issue's 0.5 mm, 0.05° and 0.002 m/s² of the truth.
-About 17 % of the samples go, so the results must also differ."""
+standard errors or 0.05 % of its value of the clean log's, a link-side one also within 1.5 x
+K's relative standard error of its value (the link side scales with K, which its standard
+errors take as known: on the rig K's is 0.09 %), and the link torques the two fits predict
+within 0.05 % of the torque RMS (or 1.5 x K's relative standard error); each calibrated
+parameter within 2 standard errors of the clean log's, and both mounts within the issue's
+0.5 mm, 0.05° and 0.002 m/s² of the truth. About 17 % of the samples go, so the results must
+also differ."""
 
 from __future__ import annotations
 
@@ -25,7 +28,7 @@ from sea_multilink.identification import link_dynamics as ld
 from sea_multilink.identification.accel_calibration import calibrate_accelerometer
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import identify_dynamics
-from sea_multilink.identification.results import DynamicsResult
+from sea_multilink.identification.results import DynamicsResult, ParameterValue
 from sea_multilink.identification.states import id_states
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
@@ -51,15 +54,31 @@ def case(request: pytest.FixtureRequest) -> tuple[SeaRobot, SeaLog, DynamicsResu
     return robot, log, identify_dynamics(robot, log)
 
 
+MOTOR = ("K", "J_m", "f_v", "f_c")
+
+
+def k_rel_se(res: DynamicsResult) -> float:
+    """The largest relative standard error of a K: the link side's values scale with K
+    (τ_sp = K(θ - q) = Y π is homogeneous), so they move with it, beyond their own standard
+    errors (which take K as known)."""
+    return max(j.params["K"].std_error / abs(j.params["K"].value) for j in res.joints)
+
+
+def tolerance(res: DynamicsResult, p: str, v: ParameterValue) -> float:
+    """1.5 standard errors, or 0.05 % of the value; a link-side value also 1.5 x K's
+    relative standard error of it (:func:`k_rel_se`)."""
+    scale = 5e-4 if p in MOTOR else max(5e-4, 1.5 * k_rel_se(res))
+    return max(1.5 * v.std_error, scale * abs(v.value))
+
+
 def assert_close_not_equal(clean: DynamicsResult, damaged: DynamicsResult, joints: list[str]):
-    """Every parameter within 1.5 standard errors or 0.05 % of the clean one; those of
-    ``joints`` not all identical to the clean ones, the other joints' motor-side parameters
-    identical."""
+    """Every parameter within :func:`tolerance` of the clean one; those of ``joints`` not all
+    identical to the clean ones, the other joints' motor-side parameters identical."""
     for jc, jd in zip(clean.joints, damaged.joints, strict=True):
         diffs = []
         for p, v in jc.params.items():
             d = abs(jd.params[p].value - v.value)
-            assert d <= max(1.5 * v.std_error, 5e-4 * abs(v.value)), (jc.name, p, d, v)
+            assert d <= tolerance(clean, p, v), (jc.name, p, d, v)
             diffs.append(d)
         if jc.name in joints:
             assert max(diffs) > 0.0, jc.name
@@ -93,30 +112,34 @@ def test_link_encoder_dropouts_mid_swing_are_gaps(case) -> None:
     for jc, jd in zip(clean.joints, damaged.joints, strict=True):
         for p, v in jc.params.items():
             d = abs(jd.params[p].value - v.value)
-            assert d <= max(1.5 * v.std_error, 5e-4 * abs(v.value)), (jc.name, p, d, v)
+            assert d <= tolerance(clean, p, v), (jc.name, p, d, v)
             assert d > 0.0, (jc.name, p)  # the samples really went
     rel = link_torque_difference(robot, log, clean, damaged)
-    assert np.all(rel < 5e-4), rel
+    assert np.all(rel < max(5e-4, 1.5 * k_rel_se(clean))), rel
     assert np.all(rel > 0.0)
 
 
 def test_a_motor_encoder_and_a_torque_dropout_cut_their_joint_only(case) -> None:
-    """arm3: θ of the shoulder empty for 50 ticks, τ_m of the elbow for 20: no row of the
-    log is cut (the other joints keep those ticks); the shoulder leaves 50 + 2 x 240 ticks
-    out of its motor side and its link row, the elbow 21 + 2 x 240 (its τ_m is centred on
-    the ticks, so 20 empty cells leave 21 centred values unknown); the base's motor side is
-    the clean log's bit for bit, the link side within the tolerance."""
+    """θ of the shoulder empty for 50 ticks, τ_m of the elbow for 20 (the rig: both on its
+    joint): no row of the log is cut (the other joints keep those ticks); the shoulder leaves
+    50 + 2 x 240 ticks out of its motor side and its link row, the elbow 21 + 2 x 240 (its τ_m
+    is centred on the ticks, so 20 empty cells leave 21 centred values unknown); arm3's base's
+    motor side is the clean log's bit for bit, the rest within the tolerance."""
     robot, log, clean = case
-    if robot.n == 1:
-        pytest.skip("one joint: nothing to keep")
-    damaged_log = emptied(emptied(log, "theta", [(3000, 3050)], 1), "tau_m", [(4500, 4520)], 2)
+    j_theta, j_tau = min(1, robot.n - 1), robot.n - 1
+    damaged_log = emptied(
+        emptied(log, "theta", [(3000, 3050)], j_theta), "tau_m", [(4500, 4520)], j_tau
+    )
     damaged = identify_dynamics(robot, damaged_log)
     sm = damaged.samples
     assert (sm["training_empty"], sm["training_near_empty"]) == (0, 0)
-    assert list(sm["training_left_out_joint"].values()) == [0, 50 + 2 * K_SETTLE, 21 + 2 * K_SETTLE]
-    assert_close_not_equal(clean, damaged, ["shoulder", "elbow"])
+    expected = np.zeros(robot.n, int)
+    expected[j_theta] += 50 + 2 * K_SETTLE
+    expected[j_tau] += 21 + 2 * K_SETTLE
+    assert list(sm["training_left_out_joint"].values()) == expected.tolist()
+    assert_close_not_equal(clean, damaged, [robot.joint_names[j] for j in (j_theta, j_tau)])
     rel = link_torque_difference(robot, log, clean, damaged)
-    assert np.all(rel < 5e-4), rel
+    assert np.all(rel < max(5e-4, 1.5 * k_rel_se(clean))), rel
     assert np.any(rel > 0.0)
 
 
