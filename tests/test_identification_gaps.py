@@ -21,11 +21,12 @@ import math
 import numpy as np
 import pytest
 
+from sea_multilink.config import load_config, with_gyros
 from sea_multilink.experiments.identification_runs import run_excitation
 from sea_multilink.experiments.scenarios import calibration, run_scenario
 from sea_multilink.identification import edges
 from sea_multilink.identification import link_dynamics as ld
-from sea_multilink.identification.accel_calibration import calibrate_accelerometer
+from sea_multilink.identification.accel_calibration import calibrate_accelerometer, calibrate_gyro
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import identify_dynamics
 from sea_multilink.identification.results import DynamicsResult, ParameterValue
@@ -176,3 +177,21 @@ def test_calibration_leaves_an_encoder_dropout_out(name: str, joint: str, sensor
         outer = calibrate_accelerometer(robot, emptied(log, "q", [(3000, 3050)], 2), sensor)
         assert outer.extra["left_out"]["empty"] == 0  # type: ignore[index]
         np.testing.assert_array_equal(outer.value, clean.value)
+
+
+def test_gyro_calibration_leaves_an_encoder_dropout_out() -> None:
+    """arm3's shoulder swinging with gyros of known bias, q of every joint empty for 50 ticks
+    at 3 s: those ticks and 2 x 240 around them left out and counted; the bias within 4
+    standard errors (plus 1 mrad/s) of the truth, as on the clean log, and not identical."""
+    bias = np.array([[0.01, -0.02, 0.005], [0.012, 0.015, -0.01], [-0.01, 0.0, 0.02]])
+    spec = {"noise": 0.09, "range": 35.0}
+    true = SeaRobot(with_gyros(load_config("arm3"), spec, bias=bias))
+    log = run_scenario(true, calibration(true, joint="shoulder", seconds_per_joint=6.0), seed=3).log
+    nominal = SeaRobot(with_gyros(load_config("arm3"), spec))
+    clean = calibrate_gyro(nominal, log, "acc_link2")
+    est = calibrate_gyro(nominal, emptied(log, "q", [(1500, 1550)]), "acc_link2")
+    assert (est.left_out["empty"], est.left_out["near_empty"]) == (50, 2 * K_SETTLE)
+    assert est.n_used == clean.n_used - 50 - 2 * K_SETTLE
+    for e in (clean, est):
+        assert np.all(np.abs(e.bias - bias[1]) < 4 * e.std_error + 1e-3), (e.bias, e.std_error)
+    assert np.all(est.bias != clean.bias)
