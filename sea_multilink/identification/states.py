@@ -21,12 +21,20 @@ yaw joint's torque 2.8 % with the 50 ms Savitzky–Golay window, 0.4 % with this
 Default cutoff 10 Hz: above the excitation's harmonics (0.1-0.5 Hz base, 5 harmonics) and
 the rig's link mode (4.3 Hz), below the arm modes.
 
+The link regressor (issue 11): Y(q, q̇, q̈) is nonlinear in the states, so Y(filter(x)) is
+not filter(Y(x)); since the link model is linear in its parameters, ``id_states`` can evaluate
+Y on the unfiltered five-point-difference states and filter its columns like the torque
+(``link_regressor``, ``IdStates.Y_link``: what ``identify`` does; docs/identification.md, "The
+link regressor after the filter", measures both).
+
 Edges and gaps (issue 11, part 0): a log that starts or stops in motion, or has a dropout
-(ticks missing from the log's times), makes the zero-phase filter and the two differentiations
-ring there. Each contiguous stretch of complete rows (:func:`edges.segments`) is filtered on
-its own, and the samples within the filter's settling time of either end of a stretch are
-left out and counted (:func:`edges.usable_samples`, the rule calibration uses too;
-``IdStates.n_edge``, ``IdStates.n_missing``): :func:`edges.settling_time` of the
+(ticks missing from the log's times, or an empty q, θ or τ_m cell), makes the zero-phase
+filter and the two differentiations ring there. Each contiguous stretch of each signal
+(:func:`edges.runs`: split at gaps in t and at empty cells) is filtered on its own, and the
+samples within the filter's settling time of either end of a stretch are left out and
+counted (:func:`edges.usable_samples`, the rule calibration uses too; ``IdStates.n_edge``,
+``n_missing``, ``n_empty``, ``n_near_empty``, ``n_left_out_joint``; which empty cell cuts
+which joint: :func:`id_states`): :func:`edges.settling_time` of the
 4th-order Butterworth, 0.48 s at 10 Hz (its slowest pole, |Re p| = 24 1/s, decayed to 1e-5).
 Measured on arm3 cut to start and end mid-swing (``benchmarks/bench_identification.py``,
 docs/identification.md): the error of q̈ against the uncut log's, as a share of q̈'s RMS, is
