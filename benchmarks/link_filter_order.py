@@ -32,6 +32,7 @@ from sea_multilink.experiments.identification_runs import run_excitation
 from sea_multilink.identification import link_dynamics as ld
 from sea_multilink.identification.excitation import optimize_excitation
 from sea_multilink.identification.pipeline import identify_dynamics
+from sea_multilink.identification.states import id_states
 from sea_multilink.robot import SeaRobot
 
 ARMS = Path(__file__).resolve().parents[1] / "tests" / "data" / "arms"
@@ -60,6 +61,16 @@ def table(name: str, maxiter: int = 5) -> None:
     for k in range(L1.n_ticks):
         pin.computeJointTorqueRegressor(robot.model, data, L1.q[k], L1.q[k], L1.q[k])
     anchor = time.perf_counter() - t0
+    # the states alone: the filtered states, and with the wideband regressor's columns filtered
+    steps = (robot.link_encoder_step, robot.motor_encoder_step)
+    t0 = time.perf_counter()
+    id_states(L1, encoder_steps=steps)
+    t_states = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    S = id_states(L1, encoder_steps=steps, link_regressor=ld.regressor_function(robot))
+    t_wide = time.perf_counter() - t0
+    assert S.Y_link is not None
+    n_cols = int(np.count_nonzero(np.any(S.Y_link != 0.0, axis=0)))
     # the encoders' true angles (no quantisation) and the config's K: what is left of the
     # parameter error is the filter's order alone
     exact = (
@@ -84,7 +95,8 @@ def table(name: str, maxiter: int = 5) -> None:
         f"\n{name}: {L1.duration:.0f} s training, {L2.duration:.0f} s validation; identify "
         f"{out['encoders', 'filtered'][2]:.2f} s (filtered), "
         f"{out['encoders', 'wideband'][2]:.2f} s (wideband); anchor: Pinocchio's regressor "
-        f"at the {L1.n_ticks} training ticks {anchor:.2f} s"
+        f"at the {L1.n_ticks} training ticks {anchor:.2f} s; id_states {t_states:.2f} s, with "
+        f"the wideband regressor ({n_cols} nonzero columns filtered) {t_wide:.2f} s"
     )
     print(
         "| joint | true torque RMS [N·m] | parameter error, filtered | wideband | "

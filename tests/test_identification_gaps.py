@@ -195,3 +195,33 @@ def test_gyro_calibration_leaves_an_encoder_dropout_out() -> None:
     for e in (clean, est):
         assert np.all(np.abs(e.bias - bias[1]) < 4 * e.std_error + 1e-3), (e.bias, e.std_error)
     assert np.all(est.bias != clean.bias)
+
+
+def test_the_link_regressor_filtered_after_the_model_is_the_filtered_torque(case) -> None:
+    """On a simulated log's true angles and the true parameters x, Pinocchio's regressor
+    [Y, diag(q̇)] evaluated on the wideband states and filtered column by column
+    (``id_states(link_regressor=)``) gives Y_link x = the filtered spring torque within 2e-4
+    of its RMS on every joint (the filter commutes with a model linear in its parameters), at
+    most half as far as the same regressor on the filtered states (filter(Y(x)) !=
+    Y(filter(x))). Measured: the rig 3.6e-7 against 3.4e-5; arm3 1.4e-4, 7.3e-6, 3.6e-5
+    against 8.0e-4, 4.6e-5, 1.0e-4 (what is left on arm3 is not the filter's order; not
+    traced here)."""
+    robot, log, _ = case
+    n = robot.n
+    T = log.truth
+    assert T is not None
+    exact = dataclasses.replace(log, q=T.q, theta=T.theta)
+
+    def pinocchio_regressor(q, dq, ddq):
+        return ld.stacked_regressor(robot, q, dq, ddq).reshape(len(q), n, 11 * n)
+
+    S = id_states(exact, link_regressor=pinocchio_regressor)
+    assert S.Y_link is not None
+    x = ld.nominal_parameters(robot)
+    tau = S.tau_sp(robot.K)
+    rms = np.sqrt(np.mean(tau**2, axis=0))
+    after = np.sqrt(np.mean((S.Y_link @ x - tau) ** 2, axis=0)) / rms
+    on_filtered = ld.predict_link_torque(robot, x, S.q, S.dq, S.ddq)
+    before = np.sqrt(np.mean((on_filtered - tau) ** 2, axis=0)) / rms
+    assert np.all(after < 2e-4), after
+    assert np.all(after < 0.5 * before), (after, before)

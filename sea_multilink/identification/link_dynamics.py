@@ -42,6 +42,7 @@ why). ``undetermined="raise"`` restores the old behaviour, an
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -131,6 +132,23 @@ def stacked_regressor(
         rows[:, : 10 * n] = np.asarray(Y).reshape(n, 10 * n)
         rows[:, 10 * n :] = np.diag(dq[k])
     return W
+
+
+def regressor_function(
+    robot: SeaRobot,
+) -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray]:
+    """Y(q, q̇, q̈) of M states (M, n) as (M, n, p), for
+    :func:`.states.id_states`'s ``link_regressor``: Eq. 6's ψ for one joint
+    (:func:`rig_regressor`, p = 4), else [Y, diag(q̇)] (:func:`stacked_regressor`,
+    p = 11 n)."""
+    n = robot.n
+
+    def regressor(q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
+        if n == 1:
+            return rig_regressor(q[:, 0], dq[:, 0], ddq[:, 0])[:, None, :]
+        return stacked_regressor(robot, q, dq, ddq).reshape(len(q), n, 11 * n)
+
+    return regressor
 
 
 def parameter_names(robot: SeaRobot) -> tuple[str, ...]:

@@ -12,7 +12,6 @@ side (τ_m). Everything left out is listed with its reason in ``DynamicsResult.l
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
@@ -87,20 +86,6 @@ def _rig_to_pi(robot: SeaRobot, beta: FloatArray) -> FloatArray:
     return fit.value
 
 
-def _link_regressor(robot: SeaRobot) -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray]:
-    """Y(q, q̇, q̈) of M states (M, n) as (M, n, p): Eq. 6's ψ for one joint
-    (:func:`.link_dynamics.rig_regressor`), else [Y, diag(q̇)]
-    (:func:`.link_dynamics.stacked_regressor`)."""
-    n = robot.n
-
-    def regressor(q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
-        if n == 1:
-            return ld.rig_regressor(q[:, 0], dq[:, 0], ddq[:, 0])[:, None, :]
-        return ld.stacked_regressor(robot, q, dq, ddq).reshape(len(q), n, 11 * n)
-
-    return regressor
-
-
 def identify_dynamics(
     robot: SeaRobot,
     log: SeaLog,
@@ -164,7 +149,7 @@ def identify_dynamics(
     steps = (robot.link_encoder_step, robot.motor_encoder_step)
     if link_states not in ("wideband", "filtered"):
         raise ValueError(f"link_states must be 'wideband' or 'filtered', not {link_states!r}")
-    regressor = _link_regressor(robot) if link_states == "wideband" else None
+    regressor = ld.regressor_function(robot) if link_states == "wideband" else None
     S = id_states(log, cutoff=cutoff, encoder_steps=steps, link_regressor=regressor)
     Ts = log.Ts
     motors: list[MotorFit | None] = []
