@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 from sea_multilink.config import load_config, with_gyros
+from sea_multilink.errors import IdentificationError
 from sea_multilink.experiments.identification_runs import run_excitation
 from sea_multilink.experiments.scenarios import calibration, run_scenario
 from sea_multilink.identification import edges
@@ -225,3 +226,25 @@ def test_the_link_regressor_filtered_after_the_model_is_the_filtered_torque(case
     before = np.sqrt(np.mean((on_filtered - tau) ** 2, axis=0)) / rms
     assert np.all(after < 2e-4), after
     assert np.all(after < 0.5 * before), (after, before)
+
+
+def test_a_motor_encoder_without_any_sample_leaves_its_joint_out_with_the_reason(case) -> None:
+    """θ of the last joint empty over the whole log: that joint's motor side and K are left
+    out naming the empty cells (not "record a longer run"), its validation is NaN, the other
+    joints are identified; on the rig, its only joint, the run stops with that reason."""
+    robot, log, clean = case
+    dead = emptied(log, "theta", [(0, log.n_ticks)], robot.n - 1)
+    why = "none of the 5520 usable ticks has its θ and τ_m: every one is an empty theta"
+    if robot.n == 1:
+        with pytest.raises(IdentificationError, match=why):
+            identify_dynamics(robot, dead)
+        return
+    res = identify_dynamics(robot, dead, validate=dead)
+    last = robot.joint_names[-1]
+    assert [t.split(":")[0] for t in res.left_out if why in t] == [
+        f"{last}.J_m, {last}.f_v, {last}.f_c",
+        f"{last}.K",
+    ]
+    assert math.isnan(res.validation[last]["motor"]["rms_error"])
+    for jc, jd in zip(clean.joints[:-1], res.joints[:-1], strict=True):
+        assert jd.params["J_m"].value == jc.params["J_m"].value  # the others untouched

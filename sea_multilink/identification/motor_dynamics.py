@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from sea_multilink.errors import IdentificationError
 from sea_multilink.identification.lsq import (
     DEFAULT_MAX_COND,
     DEFAULT_MAX_REL_SE,
@@ -91,6 +92,12 @@ def fit_motor(
         y = states.tau_m[:, j] - states.tau_sp(K)[:, j]
     # rows where joint j's θ or τ_m is left out (an empty cell near, ``n_left_out_joint``) are NaN
     known = np.isfinite(y) & np.all(np.isfinite(psi), axis=1)
+    if not known.any():
+        raise IdentificationError(
+            f"motor side of '{joint}': none of the {len(y)} usable ticks has its θ and τ_m: "
+            "every one is an empty theta or tau_m cell or within the filter's settling time "
+            f"({states.edge_s:.2f} s) of one"
+        )
     fast = known & (np.abs(np.nan_to_num(states.dtheta[:, j])) >= min_speed)
     names = MOTOR_PARAMS_K if stiffness else MOTOR_PARAMS
     fit = bounded_fit(

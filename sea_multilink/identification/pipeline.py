@@ -12,6 +12,7 @@ side (τ_m). Everything left out is listed with its reason in ``DynamicsResult.l
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import Any
 
@@ -61,6 +62,8 @@ FloatArray = NDArray[np.float64]
 
 def _errors(pred: FloatArray, meas: FloatArray) -> dict[str, float]:
     known = np.isfinite(pred) & np.isfinite(meas)  # NaN: left out near an empty cell
+    if not known.any():  # e.g. a motor encoder without a sample in the whole log
+        return dict.fromkeys(("rms_error", "max_error", "rms_torque", "relative_rms"), math.nan)
     pred, meas = pred[known], meas[known]
     e = pred - meas
     rms_meas = float(np.sqrt(np.mean(meas**2)))
