@@ -1,7 +1,8 @@
-"""One glitching link-encoder sample in an estimated log, with and without the glitch rule.
+"""One glitching link- or motor-encoder sample in an estimated log, with and without the
+glitch rules.
 
     python benchmarks/encoder_glitch.py [ROBOT ...] [--filters arm joint] [--seed 0]
-                                        (default: every bundled robot)
+                                        [--encoder q theta] (default: every bundled robot, both)
 
 Per robot, first the departures of working encoders from the glitch rule's extrapolation
 (inputs/gating.py: the quadratic through the last three samples, one and two ticks ahead), the
@@ -13,8 +14,19 @@ vibration: the link moving) by 10 counts (below GLITCH_COUNTS: believed), 2^5 an
 larger one is gated as impossible already), with the glitch rule and without it
 (GLITCH_COUNTS = inf). Per row: the samples the rule gated in the clean log (false alarms)
 and the largest change of DE they made [N·m]; per glitch the largest change of DE [N·m] on
-any joint against the clean estimate, and for how long it exceeds 0.01 N·m [ms]. Not a test:
-nothing is asserted (tests/test_gating.py asserts it).
+any joint against the clean estimate, and for how long it exceeds 0.01 N·m [ms].
+
+The motor encoder (``--encoder theta``): the departures of working motor encoders, in motor
+encoder counts, from the plain quadratic extrapolation and from the motor model's prediction
+(inputs/gating.py: the commanded torque's double integral Ts²/(2 J_m) Σ τ_m added, the rest
+extrapolated), one and two ticks ahead, over the seven-stage, excitation and force-step
+(rr+comp: torque steps) runs, and the model's with J_m off by ±20 % (an identified J_m);
+with the θ samples the rule gates in those clean runs (false alarms). Then the seven-stage
+run with one θ sample of the same joint displaced at 8.0 s by 10, 2^5, 2^8 counts and 0.9
+times the smaller of the speed and spring-torque bounds, rule off (THETA_GLITCH_COUNTS = inf)
+and on: per row the largest change of DE, MOB and RTOB [N·m] on any joint against the clean
+estimate, and for how long DE's exceeds 0.01 N·m. Not a test: nothing is asserted
+(tests/test_gating.py asserts it).
 """
 
 from __future__ import annotations
@@ -26,7 +38,9 @@ from unittest import mock
 import numpy as np
 
 from sea_multilink import SeaRobot, bundled_names, load_config
+from sea_multilink.control.force import ForceControlSettings
 from sea_multilink.estimation.estimator import EstimateSeries, EstimatorSettings, estimate_log
+from sea_multilink.experiments.force_step import run_force_step
 from sea_multilink.experiments.scenarios import excitation, run_scenario, seven_stage
 from sea_multilink.inputs import gating
 
@@ -34,8 +48,10 @@ GLITCH_T = 8.0  # [s]: the seven-stage run's free vibration
 THRESHOLD = 0.01  # [N·m]
 
 
-def _effect(a: EstimateSeries, b: EstimateSeries, Ts: float) -> tuple[float, float]:
-    d = np.abs(a["tau_de"] - b["tau_de"]).max(axis=1)
+def _effect(
+    a: EstimateSeries, b: EstimateSeries, Ts: float, key: str = "tau_de"
+) -> tuple[float, float]:
+    d = np.nan_to_num(np.abs(a[key] - b[key]), nan=np.inf).max(axis=1)
     above = np.flatnonzero(d > THRESHOLD)
     span = (above[-1] - above[0] + 1) * Ts * 1e3 if above.size else 0.0
     return float(d.max()), float(span)
@@ -48,11 +64,99 @@ def departures(q: np.ndarray, step: np.ndarray) -> tuple[float, float]:
     return float(np.max(np.abs(one) / step)), float(np.max(np.abs(two) / step))
 
 
-def estimate(robot: SeaRobot, log, settings: EstimatorSettings, rule: bool) -> EstimateSeries:  # type: ignore[no-untyped-def]
+def motor_departures(
+    theta: np.ndarray, tau_m: np.ndarray, J_m: np.ndarray, Ts: float, step: np.ndarray
+) -> tuple[float, ...]:
+    """[motor counts], one and two ticks ahead each: the largest |θ_k − prediction| of the
+    plain quadratic a, of the motor model's b (the quadratic of θ − ψ, ψ the double integral
+    of τ_m / J_m with τ_m held over each tick: ψ_k − 2ψ_(k−1) + ψ_(k−2) = Ts²/(2 J_m) (τ_(k−1)
+    + τ_(k−2))), and of what the θ glitch rule compares with THETA_GLITCH_COUNTS: |b| minus
+    MOTOR_MODEL_MARGIN times the model's correction |a − b|."""
+    psi = np.zeros_like(theta)
+    g = 0.5 * Ts**2 / J_m
+    for k in range(2, len(theta)):
+        psi[k] = 2 * psi[k - 1] - psi[k - 2] + g * (tau_m[k - 1] + tau_m[k - 2])
+    out = []
+    for ahead in (1, 2):
+        a, b = _extrapolation_error(theta, ahead), _extrapolation_error(theta - psi, ahead)
+        rule = np.abs(b) - gating.MOTOR_MODEL_MARGIN * np.abs(a - b)
+        out += [np.max(np.abs(a) / step), np.max(np.abs(b) / step), np.max(rule / step)]
+    return tuple(float(x) for x in out)
+
+
+def _extrapolation_error(x: np.ndarray, ahead: int) -> np.ndarray:
+    """x_k minus the quadratic through the three samples ``ahead`` (1, 2) ticks before."""
+    if ahead == 1:
+        return x[3:] - (3 * x[2:-1] - 3 * x[1:-2] + x[:-3])
+    return x[4:] - (6 * x[2:-2] - 8 * x[1:-3] + 3 * x[:-4])
+
+
+def estimate(  # type: ignore[no-untyped-def]
+    robot: SeaRobot, log, settings: EstimatorSettings, rule: bool, constant: str = "GLITCH_COUNTS"
+) -> EstimateSeries:
     if rule:
         return estimate_log(robot, log, settings)
-    with mock.patch.object(gating, "GLITCH_COUNTS", np.inf):
+    with mock.patch.object(gating, constant, np.inf):
         return estimate_log(robot, log, settings)
+
+
+def theta_tables(names: list[str], filters: list[str], seed: int) -> None:
+    """The motor-encoder tables (module docstring)."""
+    print("| robot | run | quadratic: one tick ahead / two [counts] | motor model | the rule's "
+          "distance | the rule's, J_m ±20 % | θ gated, clean |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|")
+    logs = {}
+    for name in names:
+        robot = SeaRobot(load_config(name))
+        Ts, step = robot.config.Ts, robot.motor_encoder_step
+        runs = {
+            "seven-stage": run_scenario(robot, seven_stage(robot), seed=seed).log,
+            "excitation": run_scenario(robot, excitation(robot, duration=10.0), seed=seed).log,
+            "force step rr+comp": run_force_step(
+                robot, settings=ForceControlSettings(kind="rr+comp"), seed=seed
+            ).result.log,
+        }
+        for run, lg in runs.items():
+            d = motor_departures(lg.theta, lg.tau_m, robot.J_m, Ts, step)
+            off = [
+                motor_departures(lg.theta, lg.tau_m, f * robot.J_m, Ts, step) for f in (0.8, 1.25)
+            ]
+            est = estimate_log(robot, lg)
+            gated = sum(est.gated.get(f"theta.{j}", 0) for j in robot.joint_names)
+            print(f"| {name} | {run} | {d[0]:.1f} / {d[3]:.1f} | {d[1]:.1f} / {d[4]:.1f} | "
+                  f"{d[2]:.1f} / {d[5]:.1f} | {max(o[2] for o in off):.1f} / "
+                  f"{max(o[5] for o in off):.1f} | {gated} |", flush=True)  # fmt: skip
+        logs[name] = (robot, runs["seven-stage"])
+    print()
+    print("| robot | filter | θ rule | 10 counts: DE / MOB / RTOB [N·m], DE > 0.01 [ms] | 2^5 "
+          "counts | 2^8 counts | 0.9 × the bound |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|")
+    for name, (robot, log) in logs.items():
+        j = min(1, robot.n - 1)
+        k = round(GLITCH_T / log.Ts)
+        step = float(robot.motor_encoder_step[j])
+        lim = gating.GateLimits.from_robot(robot)
+        bound = 0.9 * min(lim.speed[j] * log.Ts, lim.torque[j] / lim.K[j])
+        glitched = []
+        for size in (10 * step, 32 * step, 256 * step, bound):
+            g = copy.deepcopy(log)
+            g.theta[k, j] += size
+            glitched.append(g)
+        for kind in filters:
+            s = EstimatorSettings.from_config(robot, filter=kind)
+            clean = estimate(robot, log, s, True)
+            for rule in (False, True):
+                cells = []
+                for g in glitched:
+                    e = estimate(robot, g, s, rule, "THETA_GLITCH_COUNTS")
+                    m = [
+                        _effect(e, clean, log.Ts, key)[0]
+                        for key in ("tau_de", "tau_mob", "tau_rtob")
+                    ]
+                    span = _effect(e, clean, log.Ts)[1]
+                    cells.append(f"{m[0]:.3f} / {m[1]:.3f} / {m[2]:.3f}, {span:.0f} ms")
+                print(f"| {name} | {kind} | {'on' if rule else 'off'} | " + " | ".join(cells)
+                      + " |", flush=True)  # fmt: skip
 
 
 def main() -> None:
@@ -60,15 +164,25 @@ def main() -> None:
     p.add_argument("robots", nargs="*")
     p.add_argument("--filters", nargs="+", default=["arm", "joint"])
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--encoder", nargs="+", choices=("q", "theta"), default=["q", "theta"])
     args = p.parse_args()
     names = args.robots or list(bundled_names())
+    if "q" in args.encoder:
+        link_tables(names, args.filters, args.seed)
+    if "theta" in args.encoder:
+        print()
+        theta_tables(names, args.filters, args.seed)
+
+
+def link_tables(names: list[str], filters: list[str], seed: int) -> None:
+    """The link-encoder tables (module docstring)."""
     print("| robot | departure one tick ahead [counts] | two ticks ahead [counts] |")
     print("|---|---|---|")
     logs = {}
     for name in names:
         robot = SeaRobot(load_config(name))
-        log = run_scenario(robot, seven_stage(robot), seed=args.seed).log
-        exc = run_scenario(robot, excitation(robot, duration=10.0), seed=args.seed).log
+        log = run_scenario(robot, seven_stage(robot), seed=seed).log
+        exc = run_scenario(robot, excitation(robot, duration=10.0), seed=seed).log
         d = [departures(lg.q, robot.link_encoder_step) for lg in (log, exc)]
         print(f"| {name} | {max(a for a, _ in d):.1f} | {max(b for _, b in d):.1f} |", flush=True)
         logs[name] = (robot, log)
@@ -87,7 +201,7 @@ def main() -> None:
             g = copy.deepcopy(log)
             g.q[k, j] += size
             glitched[label] = g
-        for kind in args.filters:
+        for kind in filters:
             s = EstimatorSettings.from_config(robot, filter=kind)
             off = estimate(robot, log, s, False)
             for rule in (False, True):

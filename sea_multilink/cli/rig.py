@@ -3,12 +3,13 @@ main parser (sea_multilink/cli/__init__.py).
 
     sea-multilink rig run ROBOT --driver udp://127.0.0.1:N|sim --experiment NAME --out LOG.csv
         [--fast] [--spin S] [--rt-priority P] [--cpus 0,1] [--watchdog S] [--torque-limit X]
-        [--bind HOST:PORT] [--no-estimator] [--duration S]
+        [--bind HOST:PORT] [--no-estimator] [--duration S] [--on-sensor-fault stop|warn]
+        [--encoder-gap TICKS]
     sea-multilink rig-sim ROBOT --port N [--host H] [--allow H] [--experiment NAME]
         [--seed N] [--command-timeout S] [--idle-timeout S]
 
-Exit status of ``rig run``: 0 when the experiment completed, 1 when a guard or the watchdog
-stopped it, 130 on Ctrl-C.
+Exit status of ``rig run``: 0 when the experiment completed, 1 when a guard, the watchdog or
+a sensor fault stopped it (or it completed with a sensor fault), 130 on Ctrl-C.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from sea_multilink.rig.runner import (
     run_experiment,
     run_files,
 )
+from sea_multilink.rig.safety import ENCODER_GAP_TICKS
 from sea_multilink.rig.sim_driver import SimDriver
 from sea_multilink.rig.sim_server import SimServer
 from sea_multilink.rig.timing import realtime_setup
@@ -68,6 +70,9 @@ def cmd_rig_run(args: argparse.Namespace) -> int:
         estimator=not args.no_estimator,
         max_duration=args.duration,
         replace=args.force,
+        encoder_gap_ticks=args.encoder_gap,
+        on_sensor_fault=args.on_sensor_fault,
+        report=lambda msg: print(f"sea-multilink rig: WARNING: {msg}", file=sys.stderr, flush=True),
     )
     if not experiment.contacts:
         print(f"{args.experiment}: runs without the plates (remove them on a real rig)")
@@ -107,7 +112,7 @@ def cmd_rig_run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     if run.stop_reason == COMPLETED:
-        return 1 if run.unhealthy else 0
+        return 1 if run.unhealthy or run.sensor_faults else 0
     print(f"sea-multilink rig: STOPPED: {run.stop_reason}", file=sys.stderr)
     return 130 if run.stop_reason.startswith("interrupted") else 1
 
@@ -150,6 +155,14 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     run.add_argument("--bind", default=None, help="local HOST:PORT (default 127.0.0.1:any)")
     run.add_argument("--seed", type=int, default=None, help="noise seed (--driver sim)")
     run.add_argument("--no-estimator", action="store_true", help="controller only")
+    run.add_argument(
+        "--on-sensor-fault", choices=("stop", "warn"), default="stop",
+        help="a sensor the estimator's NIS finds faulty during the run: stop it (default) or warn",
+    )  # fmt: skip
+    run.add_argument(
+        "--encoder-gap", type=int, default=ENCODER_GAP_TICKS, metavar="TICKS",
+        help=f"stop when an encoder misses more samples in a row (default {ENCODER_GAP_TICKS})",
+    )  # fmt: skip
     run.add_argument(
         "--force", action="store_true", help="replace the files of an earlier run at --out"
     )

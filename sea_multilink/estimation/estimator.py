@@ -681,6 +681,7 @@ def run_estimator(
     c0, c1 = (0, N) if counted is None else counted
     series = {attr: np.empty((N, n)) for _, attr in ONLINE_FIELDS}
     at = measurements_of(log)
+    tau_m = log.tau_m
     q_gated = np.zeros((N, n), dtype=bool)
     q_obs, theta_held = np.empty((N, n)), np.empty((N, n))
     restart_ticks: list[int] = []
@@ -694,6 +695,7 @@ def run_estimator(
             start = counters()
         restarts = est.restarts
         out = est.step(at(k))
+        est.gate.command(tau_m[k])  # the command over the next tick: the θ glitch rule's input
         if est.restarts != restarts and c0 <= k < c1:
             restart_ticks.append(k)
         for _, attr in ONLINE_FIELDS:

@@ -31,6 +31,16 @@ carry the shoulder's readings to the elbow's filter). So :func:`isolate_fault` e
 stretch of the log again without each accelerometer in turn: the one whose removal brings every
 joint back under the limit is the faulty one (``estimate`` prints it; ``--drop-sensor NAME``
 runs the whole log without it).
+
+Online (:class:`OnlineHealth`, the rig runner's monitor, ``rig run --on-sensor-fault``): the
+same limit on the same window, sliding: a joint goes bad at the tick at which more than half
+of its last ``window_s`` of NIS values exceed the limit, i.e. the median of that window
+exceeds it (for an even count, both middle values). A block the offline rule marks bad is
+such a window, so the online monitor trips on every stretch :func:`inconsistent_stretches`
+finds, by the end of its first block at the latest (tested); it trips ``window_s``/2 after
+a fault begins (once a whole window has been seen), and also on a fault of half a window or
+more that straddles two blocks, which the offline rule may split below the limit. Per tick it
+costs a few comparisons per joint (benchmarks/bench_estimator.py).
 """
 
 from __future__ import annotations
@@ -38,8 +48,10 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
+import sea_multilink.compiled  # noqa: F401  (numba's cache directory, before any @njit)
 from sea_multilink.errors import InputError
 from sea_multilink.estimation.estimator import EstimatorSettings, estimate_log
 from sea_multilink.log import SeaLog
@@ -175,3 +187,82 @@ def isolate_fault(
         meds, _ = block_medians(est.t, est["nis"])
         out[name] = float(np.nanmax(meds))
     return out
+
+
+class OnlineHealth:
+    """The sliding-window NIS monitor (module docstring): :meth:`update` once per tick with
+    the estimator's NIS per joint; :attr:`bad` tells which joints' window median is over the
+    limit now, :attr:`newly` which went bad at this tick (each once per stretch: again only
+    after its window has cleared), and ``update`` returns whether any did."""
+
+    def __init__(
+        self,
+        joint_names: tuple[str, ...],
+        Ts: float,
+        *,
+        window_s: float = HEALTH_WINDOW_S,
+        limit: float = NIS_FAULT_LIMIT,
+    ):
+        n = len(joint_names)
+        self.joint_names = joint_names
+        self.limit = float(limit)
+        self.window = max(1, round(window_s / Ts))  # [ticks], as block_medians counts them
+        self._above = np.zeros((self.window, n), dtype=np.bool_)  # ring of "NIS > limit"
+        self._finite = np.zeros((self.window, n), dtype=np.bool_)
+        self._counts = np.zeros((2, n), dtype=np.int64)  # above, finite over the ring
+        self._pos = np.zeros(2, dtype=np.int64)  # next slot, ticks seen
+        self.bad = np.zeros(n, dtype=np.bool_)
+        self.newly = np.zeros(n, dtype=np.bool_)
+
+    def reset(self) -> None:
+        self._above[:] = False
+        self._finite[:] = False
+        self._counts[:] = 0
+        self._pos[:] = 0
+        self.bad[:] = False
+        self.newly[:] = False
+
+    def update(self, nis: FloatArray) -> bool:
+        """Take this tick's NIS (n,); True when a joint has just gone bad (:attr:`newly`)."""
+        return bool(
+            _health_tick(
+                nis,
+                self.limit,
+                self._above,
+                self._finite,
+                self._counts,
+                self._pos,
+                self.bad,
+                self.newly,
+            )
+        )
+
+    def share_above(self, joint: int) -> float:
+        """The fraction of joint ``joint``'s finite NIS values in the window over the limit."""
+        return float(self._counts[0, joint] / max(self._counts[1, joint], 1))
+
+
+@njit(cache=True)
+def _health_tick(nis, limit, above, finite, counts, pos, bad, newly):  # type: ignore[no-untyped-def]
+    """One tick of :class:`OnlineHealth`: the ring's oldest entry replaced by this tick's,
+    the counts kept; a joint is bad when the window is full and more than half of its finite
+    values exceed ``limit``; newly: bad now and not at the tick before. Returns whether any
+    joint is newly bad."""
+    w = above.shape[0]
+    k = pos[0]
+    tripped = False
+    for j in range(len(nis)):
+        counts[0, j] -= above[k, j]
+        counts[1, j] -= finite[k, j]
+        f = np.isfinite(nis[j])
+        a = f and nis[j] > limit
+        above[k, j], finite[k, j] = a, f
+        counts[0, j] += a
+        counts[1, j] += f
+        now = pos[1] + 1 >= w and 2 * counts[0, j] > counts[1, j]
+        newly[j] = now and not bad[j]
+        tripped = tripped or newly[j]
+        bad[j] = now
+    pos[0] = (k + 1) % w
+    pos[1] += 1
+    return tripped

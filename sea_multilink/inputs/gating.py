@@ -95,6 +95,12 @@ _STEP_QUANTA = 4.0
 #: A link-encoder sample this many counts or more off the extrapolation of the last three
 #: is a glitch (module docstring).
 GLITCH_COUNTS = 16.0
+#: A motor-encoder sample this many counts or more off the motor model's prediction is a
+#: glitch (module docstring).
+THETA_GLITCH_COUNTS = 16.0
+#: The θ glitch rule's distance grows by this fraction of the motor model's correction (the
+#: part of the prediction that comes from the commanded torque: module docstring).
+MOTOR_MODEL_MARGIN = 1.0
 
 
 def limit_margin(lower: FloatArray, upper: FloatArray) -> FloatArray:
@@ -211,7 +217,9 @@ class InputGate:
         # (estimate, run, the rig runner), off for the simulated controllers and the loop
         # analysis, whose measurements may be noise-free by construction
         self._acc_stuck = self.limits.acc_stuck if live else np.zeros_like(self.limits.acc_stuck)
-        self._glitch = GLITCH_COUNTS * robot.link_encoder_step if live else np.full(robot.n, np.inf)
+        off = np.full(robot.n, np.inf)
+        self._glitch = GLITCH_COUNTS * robot.link_encoder_step if live else off
+        self._theta_glitch = THETA_GLITCH_COUNTS * robot.motor_encoder_step if live else off.copy()
         n, k = robot.n, len(robot.sensor_names)
         self.Ts = float(robot.config.Ts)
         self.columns = gated_columns(robot)
@@ -234,6 +242,15 @@ class InputGate:
         # samples in a row came at consecutive ticks
         self._hist = np.full((4, n), np.nan)
         self._consecutive = np.zeros(n, dtype=np.int64)
+        # the same for θ, and the motor model's inputs: the commanded motor torque over each
+        # of the last five ticks (row 0: over the tick before this one; NaN: not told,
+        # :meth:`command`) and Ts²/(2 J_m)
+        self._theta_hist = np.full((4, n), np.nan)
+        self._theta_consecutive = np.zeros(n, dtype=np.int64)
+        self._tau_m = np.full((5, n), np.nan)
+        self._motor_gain = 0.5 * self.Ts**2 / robot.J_m
+        self.theta_predicted = np.zeros(n, dtype=bool)  # this tick: θ is the model's
+        self._psi = np.empty(6)  # the model's scratch (the per-tick path does not allocate)
         self._acc_last = np.full((k, 3), np.nan)  # each accelerometer's last sample
         self._acc_repeats = np.zeros(k, dtype=np.int64)  # how often in a row it repeated
 
@@ -245,6 +262,9 @@ class InputGate:
         self._run[:] = 0
         self._hist[:] = np.nan
         self._consecutive[:] = 0
+        self._theta_hist[:] = np.nan
+        self._theta_consecutive[:] = 0
+        self._tau_m[:] = np.nan
         self._acc_last[:] = np.nan
         self._acc_repeats[:] = 0
 
@@ -257,9 +277,17 @@ class InputGate:
             out.tau_ext_ref, self._last, self._since, self._run, self._bounds, self.limits.acc,
             self._acc_stuck, self._acc_last, self._acc_repeats, self._sensor_joint,
             self._reset_ticks, self.counts, self.gated, self.q_gated, self._glitch,
-            self._hist, self._consecutive,
+            self._hist, self._consecutive, self._theta_glitch, self._theta_hist,
+            self._theta_consecutive, self._tau_m, self._motor_gain, self.theta_predicted,
+            self._psi, MOTOR_MODEL_MARGIN,
         )  # fmt: skip
         return out
+
+    def command(self, tau_m: FloatArray) -> None:
+        """The motor torque [N·m] (n,) commanded after this tick's :meth:`apply`, held over
+        the next tick: the motor model's input for the θ glitch rule (module docstring).
+        Without it (a caller that never tells) that rule is off."""
+        self._tau_m[0] = tau_m
 
 
 @njit(cache=True, inline="always")
@@ -284,19 +312,81 @@ def _glitch_tick(i, x, since, glitch, hist, consecutive):  # type: ignore[no-unt
     return abs(x - predicted) >= glitch[i]
 
 
+@njit(cache=True, inline="always")
+def _motor_psi(i, s, tau_m, motor_gain, psi):  # type: ignore[no-untyped-def]
+    """The motor torque's part of θ at the ticks T-s-3 ... T (psi[0 ... s+3]) for a target
+    tick T, ``s`` (1 or 2) ticks after the newest accepted sample: the double integral of
+    τ_m / J_m, zero at the first two (a quadratic in time added to it changes no prediction).
+    With τ_m held over each tick, θ's second difference is Ts² / (2 J_m) times the sum of
+    the commands over the two ticks before. tau_m[m] is the command over [T-1-m, T-m).
+    Returns False when a command it needs is unknown."""
+    psi[0] = 0.0
+    psi[1] = 0.0
+    for u in range(2, s + 4):
+        a, b = tau_m[s + 3 - u, i], tau_m[s + 4 - u, i]
+        if not (np.isfinite(a) and np.isfinite(b)):
+            return False
+        psi[u] = 2.0 * psi[u - 1] - psi[u - 2] + motor_gain[i] * (a + b)
+    return True
+
+
+@njit(cache=True, inline="always")
+def _theta_prediction(i, since, glitch, hist, consecutive, tau_m, motor_gain, psi):  # type: ignore[no-untyped-def]
+    """The motor model's prediction [rad] of joint i's θ ``since`` (1 or 2) ticks after the
+    newest accepted sample (module docstring), or NaN when there is none: fewer than four
+    accepted samples at consecutive ticks, a command unknown, the rule off (glitch[i] inf),
+    or the newest sample itself ``glitch[i]``/3 or more off its own prediction. The part of
+    θ that τ_m does not drive (spring, friction: smooth) is extrapolated as the link encoder
+    is (:func:`_glitch_tick`), the commanded part integrated exactly; psi (6,) is left
+    holding :func:`_motor_psi`'s values."""
+    if not np.isfinite(glitch[i]) or consecutive[i] < 4 or since > 2.0:
+        return np.nan
+    s = int(since)
+    if not _motor_psi(i, s, tau_m, motor_gain, psi):
+        return np.nan
+    r0, r1 = hist[0, i] - psi[3], hist[1, i] - psi[2]
+    r2, r3 = hist[2, i] - psi[1], hist[3, i] - psi[0]
+    if abs(r0 - (3.0 * r1 - 3.0 * r2 + r3)) >= glitch[i] / 3.0:
+        return np.nan
+    f = float(s)
+    return psi[s + 3] + (
+        0.5 * (f + 1.0) * (f + 2.0) * r0 - f * (f + 2.0) * r1 + 0.5 * f * (f + 1.0) * r2
+    )
+
+
+@njit(cache=True, inline="always")
+def _theta_threshold(i, since, glitch, psi, margin):  # type: ignore[no-untyped-def]
+    """The θ glitch rule's distance [rad]: glitch[i] plus MOTOR_MODEL_MARGIN times the motor
+    model's correction of the plain quadratic extrapolation (how much the prediction leans
+    on J_m and on the command's timing; module docstring), psi: what
+    :func:`_theta_prediction` left (only called where it gave a prediction); margin: that
+    fraction."""
+    s = int(since)
+    f = float(s)
+    quadratic = (
+        0.5 * (f + 1.0) * (f + 2.0) * psi[3] - f * (f + 2.0) * psi[2]
+        + 0.5 * f * (f + 1.0) * psi[1]
+    )  # fmt: skip
+    return glitch[i] + margin * abs(psi[s + 3] - quadratic)
+
+
 @njit(cache=True)
 def _gate_tick(  # type: ignore[no-untyped-def]
     q_in, theta_in, acc_in, ref_in, q, theta, acc, ref, last, since, run, bounds, acc_lim,
     acc_stuck, acc_last, acc_repeats, sensor_joint, reset_ticks, counts, gated, q_gated,
-    glitch, hist, consecutive,
+    glitch, hist, consecutive, theta_glitch, theta_hist, theta_consecutive, tau_m, motor_gain,
+    theta_predicted, psi, model_margin,
 ):  # fmt: skip
     """One tick of :class:`InputGate` (compiled: it runs before every estimator step): the
     inputs (q_in, theta_in, acc_in, ref_in) copied into the gate's measurement (q, theta,
     acc, ref), impossible entries set to NaN there. Row 0 of last/since/run is q, row 1
     theta; bounds (9, n) holds q_lo, q_hi, θ_lo, θ_hi, the largest step per tick, q's and θ's
     slack, K and the torque limit. glitch (n,): the glitch rule's distance [rad] (inf: off);
-    hist (4, n) and consecutive (n,) its memory (:func:`_glitch_tick`). Returns True when an
-    encoder comes back after more than ``reset_ticks`` gated ticks."""
+    hist (4, n) and consecutive (n,) its memory (:func:`_glitch_tick`); theta_glitch,
+    theta_hist, theta_consecutive the same for θ, with the motor model's inputs tau_m (5, n)
+    and motor_gain (n,) (:func:`_theta_prediction`). A θ sample that is missing or gated is
+    replaced by the model's prediction when there is one (theta_predicted set), else NaN.
+    Returns True when an encoder comes back after more than ``reset_ticks`` gated ticks."""
     q[:], theta[:], acc[:, :], ref[:] = q_in, theta_in, acc_in, ref_in
     q_lo, q_hi, t_lo, t_hi, step = bounds[0], bounds[1], bounds[2], bounds[3], bounds[4]
     q_slack, t_slack, K, torque = bounds[5], bounds[6], bounds[7], bounds[8]
@@ -305,10 +395,20 @@ def _gate_tick(  # type: ignore[no-untyped-def]
     for i in range(n):
         gated[i] = 0
         q_gated[i] = False
+        theta_predicted[i] = False
         for row in range(2):
             x = q[i] if row == 0 else theta[i]
             since[row, i] += 1.0
+            predicted = np.nan
+            if row == 1:
+                predicted = _theta_prediction(
+                    i, since[1, i], theta_glitch, theta_hist, theta_consecutive, tau_m,
+                    motor_gain, psi,
+                )  # fmt: skip
             if not np.isfinite(x):
+                if np.isfinite(predicted):  # a missing θ: predicted through
+                    theta[i] = predicted
+                    theta_predicted[i] = True
                 continue
             lo, hi = (q_lo[i], q_hi[i]) if row == 0 else (t_lo[i], t_hi[i])
             slack = q_slack[i] if row == 0 else t_slack[i]
@@ -324,6 +424,10 @@ def _gate_tick(  # type: ignore[no-untyped-def]
                 q_ref = q[i] if np.isfinite(q[i]) else last[0, i]
                 moved = 0.0 if np.isfinite(q[i]) else K[i] * step[i] * since[0, i]
                 bad = np.isfinite(q_ref) and abs(K[i] * (x - q_ref)) > torque[i] + moved
+            if not bad and row == 1 and np.isfinite(predicted):
+                bad = abs(x - predicted) >= _theta_threshold(
+                    i, since[1, i], theta_glitch, psi, model_margin
+                )
             if bad:
                 run[row, i] += 1
                 counts[row * n + i] += 1
@@ -331,6 +435,9 @@ def _gate_tick(  # type: ignore[no-untyped-def]
                 if row == 0:
                     q[i] = np.nan
                     q_gated[i] = True
+                elif np.isfinite(predicted):  # predicted through
+                    theta[i] = predicted
+                    theta_predicted[i] = True
                 else:
                     theta[i] = np.nan
             else:
@@ -341,8 +448,17 @@ def _gate_tick(  # type: ignore[no-untyped-def]
                     hist[3, i], hist[2, i], hist[1, i] = hist[2, i], hist[1, i], hist[0, i]
                     hist[0, i] = x
                     consecutive[i] = consecutive[i] + 1 if since[0, i] == 1.0 else 1
+                else:
+                    t_h = theta_hist
+                    t_h[3, i], t_h[2, i], t_h[1, i] = t_h[2, i], t_h[1, i], t_h[0, i]
+                    t_h[0, i] = x
+                    c = theta_consecutive
+                    c[i] = c[i] + 1 if since[1, i] == 1.0 else 1
                 last[row, i] = x
                 since[row, i] = 0.0
+    for r in range(tau_m.shape[0] - 1, 0, -1):  # the command over this tick: not told yet
+        tau_m[r] = tau_m[r - 1]
+    tau_m[0] = np.nan
     for k in range(acc.shape[0]):
         hit = False
         for r in range(3):

@@ -10,14 +10,25 @@ measurement of NaN), and the log has a row for it with the command the device he
 (the last one sent) and every measurement cell empty, which ``estimate`` steps through the
 same way (docs/log-format.md, "Empty cells").
 
+An encoder sample that is not finite is "no sample": logged as an empty cell, predicted
+through by the estimator (the guard stops the run when an encoder has none for longer than a
+few ticks, :mod:`sea_multilink.rig.safety`). The estimator is told each command sent (the
+motor model of the θ glitch rule, inputs/gating.py), the held one at a lost tick, as
+``estimate`` tells it the log's ``tau_m``. Its NIS is watched online
+(:class:`~sea_multilink.estimation.health.OnlineHealth`): a joint whose window median goes
+over the fault limit is reported, and with ``on_sensor_fault="stop"`` (the default) stops
+the run.
+
 The run stops, always with zero torque commanded and the driver closed, on: the end of the
 experiment; a safety guard (:mod:`sea_multilink.rig.safety`); the watchdog (no valid
-measurement for ``watchdog`` seconds); SIGINT (Ctrl-C); or an exception (re-raised after
-the files are closed). Files (``LOG`` = the ``out`` path):
+measurement for ``watchdog`` seconds); a sensor fault (``on_sensor_fault="stop"``); SIGINT
+(Ctrl-C); or an exception (re-raised after the files are closed). Files (``LOG`` = the
+``out`` path):
 
 - ``LOG`` (the log format, docs/log-format.md; ``tau_m`` is the command sent), streamed as
   ``LOG.partial.csv`` and renamed at the end;
-- ``<stem>.timing.csv``: :data:`~sea_multilink.rig.timing.TIMING_COLUMNS`, one row per tick;
+- ``<stem>.timing.csv``: :data:`~sea_multilink.rig.timing.TIMING_COLUMNS`, one row per tick,
+  a lost one's marked ``lost`` with its timings empty;
 - ``<stem>.estimates.csv``: the online estimator's outputs (docs/estimation.md);
 - ``<stem>.meta.json``: experiment, stop reason, counters, timing summary, missed ticks.
 """
@@ -29,10 +40,11 @@ import gc
 import signal
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -45,11 +57,17 @@ from sea_multilink.estimation.estimator import (
     offline_fields,
     without_motor_angle,
 )
-from sea_multilink.estimation.health import Stretch, inconsistent_stretches
+from sea_multilink.estimation.health import (
+    HEALTH_WINDOW_S,
+    NIS_FAULT_LIMIT,
+    OnlineHealth,
+    Stretch,
+    inconsistent_stretches,
+)
 from sea_multilink.experiments.plans import ExperimentPlan
 from sea_multilink.log import columns_for, meta_path, write_meta
 from sea_multilink.rig.driver import DeviceDescription, Driver
-from sea_multilink.rig.safety import SafetyGuard, SafetyLimits
+from sea_multilink.rig.safety import ENCODER_GAP_TICKS, SafetyGuard, SafetyLimits
 from sea_multilink.rig.stream_log import StreamingCsv, partial_path
 from sea_multilink.rig.timing import TIMING_COLUMNS, DeadlineClock, realtime_setup, timing_summary
 from sea_multilink.robot import SeaRobot
@@ -78,6 +96,13 @@ class RunnerSettings:
         replace: replace the files of an earlier run at the same ``out`` (False: refuse
             them; a run on hardware cannot be repeated, and a partial file is all that an
             interrupted one left).
+        encoder_gap_ticks: the most samples in a row an encoder may miss (safety.py).
+        on_sensor_fault: what a sensor fault found online does (the estimator's NIS,
+            estimation/health.py): ``"stop"`` the run (safely, as a guard does) or ``"warn"``
+            (reported, the run goes on). Default stop: a faulty accelerometer moves DE by
+            N·m (arm3: 4.4-15.9 N·m of RMS error), and a force controller reads the estimator.
+        report: where an online sensor fault is reported as it happens (a sentence; None:
+            only in the result and the meta).
     """
 
     realtime: bool = True
@@ -91,6 +116,31 @@ class RunnerSettings:
     gc_off: bool = True
     max_duration: float | None = None
     replace: bool = False
+    encoder_gap_ticks: int = ENCODER_GAP_TICKS
+    on_sensor_fault: Literal["stop", "warn"] = "stop"
+    report: Callable[[str], None] | None = None
+
+
+@dataclass(frozen=True)
+class SensorFault:
+    """A joint whose NIS went bad during the run (:class:`OnlineHealth`): the tick and device
+    time it did, the joint, the sensors on its link (the suspects: the NIS of a joint names
+    a link, estimation/health.py), and the share of its last window's NIS over the limit."""
+
+    tick: int
+    t: float
+    joint: str
+    sensors: tuple[str, ...]
+    share_above: float
+
+    def describe(self) -> str:
+        suspects = ", ".join(self.sensors) if self.sensors else "none on its link"
+        return (
+            f"sensor fault at t = {self.t:.3f} s (tick {self.tick}): joint {self.joint}'s NIS "
+            f"median over the last {HEALTH_WINDOW_S:g} s is over {NIS_FAULT_LIMIT:g} "
+            f"({100 * self.share_above:.0f} % of its values); its link's accelerometer(s): "
+            f"{suspects}"
+        )
 
 
 @dataclass(frozen=True)
@@ -109,6 +159,8 @@ class RigRun:
     #: stretches in which a joint's NIS says a sensor is faulty (estimation/health.py), from
     #: the online estimates; empty without the estimator or when every joint is consistent
     unhealthy: tuple[Stretch, ...] = ()
+    #: the sensor faults the online monitor found, as they happened
+    sensor_faults: tuple[SensorFault, ...] = ()
 
     @property
     def completed(self) -> bool:
@@ -226,10 +278,21 @@ def run_experiment(
     shared = experiment.make_estimator is not None
     est = _estimator(robot, experiment) if s.estimator or shared else None
     controller = experiment.make_controller(est) if shared else experiment.make_controller()
+    if s.on_sensor_fault not in ("stop", "warn"):
+        raise InputError(f"on_sensor_fault must be 'stop' or 'warn', got {s.on_sensor_fault!r}")
     limits = SafetyLimits.of(
-        robot, torque_limit=None if s.torque_limit is None else np.array(s.torque_limit)
+        robot,
+        torque_limit=None if s.torque_limit is None else np.array(s.torque_limit),
+        encoder_gap_ticks=s.encoder_gap_ticks,
     )
     guard = SafetyGuard(robot, limits)
+    monitor = OnlineHealth(robot.joint_names, Ts) if est is not None else None
+    suspects = [
+        tuple(name for name, j in zip(robot.sensor_names, robot.sensor_joint_index, strict=True)
+              if j == i)
+        for i in range(n)
+    ]  # fmt: skip
+    faults: list[SensorFault] = []
     series = {attr: np.full((N, n), np.nan) for _, attr in ONLINE_FIELDS}
     t_est = np.full(N, np.nan)
     q_rec = np.full((N, n), np.nan)
@@ -237,6 +300,7 @@ def run_experiment(
     trow = np.empty(len(TIMING_COLUMNS))
     cmd, zero, held = np.zeros(n), np.zeros(n), np.zeros(n)
     lost_row = np.full(len(header), np.nan)
+    lost_trow = np.full(len(TIMING_COLUMNS), np.nan)  # a lost tick: its index, t, lost
     theta_missing = np.zeros((N, n), dtype=bool)  # the lost ticks, whose θ is not known
     gap = DeviceDescription.of(robot).empty_measurement()  # a lost tick: nothing measured
     misses: list[int] = []
@@ -248,7 +312,7 @@ def run_experiment(
     interrupt = _Interrupt()
     reason: str | None = None
     opened = False
-    ticks, last_tick = 0, -1
+    ticks, last_tick, reported = 0, -1, 0
     gc_was = gc.isenabled()
     if s.gc_off:
         gc.collect()
@@ -307,15 +371,21 @@ def run_experiment(
             if problem is not None:
                 reason = f"safety: {problem} at tick {tick}"
                 break
+            if guard.missing:  # a non-finite encoder sample is no sample: NaN from here on
+                for x in (meas.q, meas.theta):
+                    x[~np.isfinite(x)] = np.nan
             held[:] = cmd  # what the device applied over a lost tick (it holds the last)
             if est is not None:
                 for lost in range(last_tick + 1, tick):  # lost on the wire: prediction only
                     gap.t = t_first + lost * Ts
                     e = est.step(gap)
+                    est.gate.command(held)
                     if s.estimator:
                         for _, attr in ONLINE_FIELDS:
                             series[attr][lost] = getattr(e, attr)
                         t_est[lost] = gap.t
+                    if monitor is not None and monitor.update(e.nis):
+                        faults += _faults(monitor, lost, gap.t, robot, suspects)
                 if not shared:
                     est.step(meas)
             problem = guard.check_command(controller(meas), cmd)  # steps a shared estimator
@@ -326,6 +396,10 @@ def run_experiment(
             sent = time.perf_counter_ns()
             cpu = (time.thread_time_ns() - got_cpu) * 1e-9
             # ---- bookkeeping after the command is out
+            if est is not None:
+                est.gate.command(cmd)  # the motor model's input over the next tick
+                if monitor is not None and monitor.update(est.out.nis):
+                    faults += _faults(monitor, tick, meas.t, robot, suspects)
             if est is not None and s.estimator:
                 e = est.out
                 for _, attr in ONLINE_FIELDS:
@@ -344,6 +418,8 @@ def run_experiment(
                 lost_row[1 + 2 * n : 1 + 3 * n] = held
                 log_file.write_row(lost_row)
                 theta_missing[lost] = True
+                lost_trow[0], lost_trow[1], lost_trow[-1] = lost, lost_row[0], 1.0
+                timing_file.write_row(lost_trow)
             row[0] = meas.t
             row[1 : 1 + n], row[1 + n : 1 + 2 * n], row[1 + 2 * n : 1 + 3 * n] = (
                 meas.q, meas.theta, cmd,
@@ -354,11 +430,20 @@ def run_experiment(
             log_file.write_row(row)
             trow[:] = (
                 tick, meas.t, (wake - deadline) * 1e-9, period, (got - wake) * 1e-9,
-                (sent - got) * 1e-9, cpu, float(miss),
+                (sent - got) * 1e-9, cpu, float(miss), 0.0,
             )  # fmt: skip
             timing_file.write_row(trow)
             prev_wake, last_tick, ticks = wake, tick, ticks + 1
             k = tick + 1
+            new_faults = faults[reported:]
+            if new_faults:
+                reported = len(faults)
+                for f in new_faults:
+                    if s.report is not None:
+                        s.report(f.describe())
+                if s.on_sensor_fault == "stop":
+                    reason = f"{new_faults[0].describe()}: stopped (on_sensor_fault = stop)"
+                    break
     except KeyboardInterrupt:  # SIGINT outside the main thread's handler
         reason = "interrupted (SIGINT)"
     except BaseException as exc:
@@ -415,9 +500,26 @@ def run_experiment(
                 "notes": notes,
                 "final_command": zero.tolist(),
                 "sensor_health": [dataclasses.asdict(u) for u in unhealthy],
+                "sensor_faults_online": [dataclasses.asdict(f) for f in faults],
+                "on_sensor_fault": s.on_sensor_fault,
             }
             write_meta(log_path, meta)
     assert reason is not None
     return RigRun(
-        log_path, timing_path, est_path, reason, ticks, misses, counters, summary, notes, unhealthy
-    )
+        log_path, timing_path, est_path, reason, ticks, misses, counters, summary, notes,
+        unhealthy, tuple(faults),
+    )  # fmt: skip
+
+
+def _faults(
+    monitor: OnlineHealth,
+    tick: int,
+    t: float,
+    robot: SeaRobot,
+    suspects: list[tuple[str, ...]],
+) -> list[SensorFault]:
+    """The joints that have just gone bad (monitor.newly) as :class:`SensorFault`."""
+    return [
+        SensorFault(tick, t, robot.joint_names[j], suspects[j], monitor.share_above(j))
+        for j in (int(i) for i in np.flatnonzero(monitor.newly))
+    ]

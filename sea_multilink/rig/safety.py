@@ -1,10 +1,18 @@
 """Safety guards of a rig run: what stops it, checked on every measurement and command.
 
 A guard returns the reason for stopping (a sentence) or None. The runner then commands
-zero torque and closes the log. Checked per measurement: encoders finite and within the
-joint limits (+ ``joint_margin``), spring deflection |θ - q| below ``max_deflection``,
-accelerometer and torque-sensor samples within their range (+ 1 %; NaN is "no sample", an
-infinity is a fault). Per command: finite; clipped to ±torque_limit per joint.
+zero torque and closes the log. Checked per measurement: encoders within the joint limits
+(+ ``joint_margin``), spring deflection |θ - q| below ``max_deflection``, accelerometer and
+torque-sensor samples within their range (+ 1 %; NaN is "no sample", an infinity is a
+fault). Per command: finite; clipped to ±torque_limit per joint.
+
+A non-finite encoder sample (NaN or ±inf: a frame the encoder skipped, a bus error) is "no
+sample" (the runner logs an empty cell, the estimator predicts through it: the filters on the
+other sensors, θ from the motor model, inputs/gating.py); the limit and deflection checks
+skip it. What stops the run is an encoder without a finite sample for longer than
+``encoder_gap`` [s] (default :data:`ENCODER_GAP_TICKS` ticks, counted from the device's time,
+so that ticks lost on the wire count too): the joint is then controlled and guarded on a
+prediction alone (docs/rig.md, "Safety", says why 5).
 
 Speed: the guard runs every tick, and a dozen numpy calls on vectors of a few elements cost
 more than the comparisons themselves (tens of µs on a busy machine). A first pass over plain
@@ -22,10 +30,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from sea_multilink.errors import InputError
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
 
 FloatArray = NDArray[np.float64]
+
+#: Default longest stretch [ticks] an encoder may go without a finite sample (module docstring).
+ENCODER_GAP_TICKS = 5
 
 
 @dataclass(frozen=True)
@@ -38,6 +50,8 @@ class SafetyLimits:
     torque_limit: FloatArray
     acc_range: FloatArray
     ref_range: FloatArray
+    #: longest time [s] an encoder (q or θ of any joint) may have no finite sample
+    encoder_gap: float = 0.0
 
     @classmethod
     def of(
@@ -47,11 +61,15 @@ class SafetyLimits:
         joint_margin: float = 0.02,
         deflection_factor: float = 1.5,
         torque_limit: FloatArray | None = None,
+        encoder_gap_ticks: int = ENCODER_GAP_TICKS,
     ) -> SafetyLimits:
         """Limits from the config: the URDF's joint limits widened by ``joint_margin``
         [rad]; max |θ - q| = ``deflection_factor`` · torque_limit / K (the spring holding
         more than the motor can give means a blocked or broken joint); torque limit from the
-        config unless given (never above it)."""
+        config unless given (never above it); an encoder may miss ``encoder_gap_ticks``
+        samples in a row (0: not one)."""
+        if encoder_gap_ticks < 0:
+            raise InputError(f"encoder_gap_ticks must be >= 0, got {encoder_gap_ticks}")
         cfg = robot.config
         limit = robot.torque_limit.copy()
         if torque_limit is not None:
@@ -67,6 +85,8 @@ class SafetyLimits:
             torque_limit=limit,
             acc_range=np.array([a.range for a in cfg.accelerometers]) * 1.01,
             ref_range=ref * 1.01,
+            # half a tick of slack: k samples missing in a row span k·Ts of device time
+            encoder_gap=(encoder_gap_ticks + 0.5) * cfg.Ts,
         )
 
 
@@ -90,11 +110,20 @@ class SafetyGuard:
         self._acc = floats(np.repeat(limits.acc_range, 3))
         self._ref = floats(limits.ref_range)
         self._cmd_limit = limits.torque_limit.tolist()
+        # per encoder (rows q, θ; per joint) the device time of its last finite sample, and
+        # whether any is missing now (the first pass then cannot decide)
+        self._last_finite = np.full((2, len(self.names)), np.nan)
+        self._missing = False
+
+    @property
+    def missing(self) -> bool:
+        """Whether an encoder had no finite sample in the last measurement checked."""
+        return self._missing
 
     def plainly_fine(self, meas: Measurement) -> bool:
         """True when every check passes, on plain floats (a NaN fails ``lo <= x <= hi`` and
-        passes ``not abs(x) > r``: a missing encoder stops, a missing sensor sample does not).
-        False means "look closer" (:meth:`check_measurement`)."""
+        passes ``not abs(x) > r``: a missing encoder sample is looked at closer, a missing
+        sensor sample is fine). False means "look closer" (:meth:`check_measurement`)."""
         q, theta = meas.q.tolist(), meas.theta.tolist()
         for x, th, lo, hi, d in zip(q, theta, self._q_lo, self._q_hi, self._defl, strict=True):
             if not (lo <= x <= hi and abs(th - x) <= d):
@@ -103,14 +132,33 @@ class SafetyGuard:
         return not any(abs(a) > r for a, r in zip(samples, self._acc + self._ref, strict=True))
 
     def check_measurement(self, meas: Measurement) -> str | None:
-        """The reason to stop (a sentence), or None when the measurement is fine."""
+        """The reason to stop (a sentence), or None when the measurement is fine. Stateful:
+        it follows each encoder's stretch without a finite sample (module docstring), so call
+        it once per measurement, in order."""
         if self.plainly_fine(meas):
+            if self._missing:
+                self._last_finite[:] = meas.t
+                self._missing = False
             return None
         lim = self.limits
         q, theta = meas.q, meas.theta
-        if not (np.isfinite(q).all() and np.isfinite(theta).all()):
-            return f"non-finite encoder reading: q = {q.tolist()}, theta = {theta.tolist()}"
-        bad = np.nonzero((q < lim.q_lower) | (q > lim.q_upper))[0]
+        finite = np.isfinite(np.vstack((q, theta)))
+        first = np.isnan(self._last_finite)  # the run's first measurement: its time
+        self._last_finite[first] = meas.t
+        self._last_finite[finite] = meas.t
+        self._missing = not finite.all()
+        gap = meas.t - self._last_finite
+        gaps = np.argwhere(gap > lim.encoder_gap)
+        if gaps.size:
+            row, j = (int(x) for x in gaps[0])
+            name = ("q" if row == 0 else "theta") + f".{self.names[j]}"
+            return (
+                f"encoder {name}: no finite sample for {gap[row, j]:.4f} s "
+                f"(limit {lim.encoder_gap:.4f} s); the last: "
+                f"{(q if row == 0 else theta)[j]}"
+            )
+        q_ok, theta_ok = finite[0], finite[1]
+        bad = np.nonzero(q_ok & ((q < lim.q_lower) | (q > lim.q_upper)))[0]
         if bad.size:
             j = int(bad[0])
             return (
@@ -118,7 +166,7 @@ class SafetyGuard:
                 f"[{lim.q_lower[j]:.4f}, {lim.q_upper[j]:.4f}]"
             )
         defl = np.abs(theta - q)
-        bad = np.nonzero(defl > lim.max_deflection)[0]
+        bad = np.nonzero(q_ok & theta_ok & (defl > lim.max_deflection))[0]
         if bad.size:
             j = int(bad[0])
             return (

@@ -21,9 +21,12 @@ FloatArray = NDArray[np.float64]
 #: device time t [s], how late the loop woke after its deadline, the period since the previous
 #: wake-up, the wait for the measurement, the compute time from measurement to command (wall
 #: clock) and the CPU time this thread spent on it (the difference is time spent waiting for a
-#: CPU: large on a shared machine), all [s], and miss (1: the command left after the next
-#: tick's deadline).
-TIMING_COLUMNS = ("tick", "t", "wake_late", "period", "read_wait", "compute", "cpu", "miss")
+#: CPU: large on a shared machine), all [s], miss (1: the command left after the next tick's
+#: deadline) and lost (1: the tick's measurement never came; its row has only tick, t and
+#: lost, the rest empty).
+TIMING_COLUMNS = (
+    "tick", "t", "wake_late", "period", "read_wait", "compute", "cpu", "miss", "lost",
+)  # fmt: skip
 
 
 class DeadlineClock:
