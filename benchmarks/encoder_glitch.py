@@ -22,11 +22,13 @@ encoder counts, from the plain quadratic extrapolation and from the motor model'
 extrapolated), one and two ticks ahead, over the seven-stage, excitation and force-step
 (rr+comp: torque steps) runs, and the model's with J_m off by ±20 % (an identified J_m);
 with the θ samples the rule gates in those clean runs (false alarms). Then the seven-stage
-run with one θ sample of the same joint displaced at 8.0 s by 10, 2^5, 2^8 counts and 0.9
-times the smaller of the speed and spring-torque bounds, rule off (THETA_GLITCH_COUNTS = inf)
-and on: per row the largest change of DE, MOB and RTOB [N·m] on any joint against the clean
-estimate, and for how long DE's exceeds 0.01 N·m. Not a test: nothing is asserted
-(tests/test_gating.py asserts it).
+run with one θ sample of the same joint displaced at 8.0 s, and the force step with one of
+the force joint's displaced 2 ticks after the torque step (where the motor model carries the
+prediction), by 10, 2^5, 2^8 counts and 0.9 times the smaller of the speed and spring-torque
+bounds, rule off (THETA_GLITCH_COUNTS = inf) and on, with the config's filter (DE reads θ
+directly: the filter hardly matters): per row the largest change of DE, MOB and RTOB [N·m]
+on any joint against the clean estimate, and for how long DE's exceeds 0.01 N·m. Not a
+test: nothing is asserted (tests/test_gating.py asserts it).
 """
 
 from __future__ import annotations
@@ -100,7 +102,7 @@ def estimate(  # type: ignore[no-untyped-def]
         return estimate_log(robot, log, settings)
 
 
-def theta_tables(names: list[str], filters: list[str], seed: int) -> None:
+def theta_tables(names: list[str], seed: int) -> None:
     """The motor-encoder tables (module docstring)."""
     print("| robot | run | quadratic: one tick ahead / two [counts] | motor model | the rule's "
           "distance | the rule's, J_m ±20 % | θ gated, clean |")  # fmt: skip
@@ -126,37 +128,43 @@ def theta_tables(names: list[str], filters: list[str], seed: int) -> None:
             print(f"| {name} | {run} | {d[0]:.1f} / {d[3]:.1f} | {d[1]:.1f} / {d[4]:.1f} | "
                   f"{d[2]:.1f} / {d[5]:.1f} | {max(o[2] for o in off):.1f} / "
                   f"{max(o[5] for o in off):.1f} | {gated} |", flush=True)  # fmt: skip
-        logs[name] = (robot, runs["seven-stage"])
+        fs = run_force_step(robot, settings=ForceControlSettings(kind="rr+comp"), seed=seed)
+        logs[name] = (robot, runs["seven-stage"], fs)
     print()
-    print("| robot | filter | θ rule | 10 counts: DE / MOB / RTOB [N·m], DE > 0.01 [ms] | 2^5 "
-          "counts | 2^8 counts | 0.9 × the bound |")  # fmt: skip
+    print("| robot | where (joint, θ̇ [rad/s]) | θ rule | 10 counts: DE / MOB / RTOB [N·m], DE > "
+          "0.01 [ms] | 2^5 counts | 2^8 counts | 0.9 × the bound |")  # fmt: skip
     print("|---|---|---|---|---|---|---|")
-    for name, (robot, log) in logs.items():
-        j = min(1, robot.n - 1)
-        k = round(GLITCH_T / log.Ts)
-        step = float(robot.motor_encoder_step[j])
+    for name, (robot, log, fs) in logs.items():
+        places = [
+            ("8.0 s of the seven-stage", log, min(1, robot.n - 1), round(GLITCH_T / log.Ts)),
+            ("the force step's rise", fs.result.log, fs.scenario.joint,
+             round(fs.scenario.t_step / log.Ts) + 2),
+        ]  # fmt: skip
         lim = gating.GateLimits.from_robot(robot)
-        bound = 0.9 * min(lim.speed[j] * log.Ts, lim.torque[j] / lim.K[j])
-        glitched = []
-        for size in (10 * step, 32 * step, 256 * step, bound):
-            g = copy.deepcopy(log)
-            g.theta[k, j] += size
-            glitched.append(g)
-        for kind in filters:
-            s = EstimatorSettings.from_config(robot, filter=kind)
-            clean = estimate(robot, log, s, True)
+        for where, lg, j, k in places:
+            step = float(robot.motor_encoder_step[j])
+            bound = 0.9 * min(lim.speed[j] * lg.Ts, lim.torque[j] / lim.K[j])
+            speed = (lg.theta[k + 1, j] - lg.theta[k - 1, j]) / (2 * lg.Ts)
+            glitched = []
+            for size in (10 * step, 32 * step, 256 * step, bound):
+                g = copy.deepcopy(lg)
+                g.theta[k, j] += size
+                glitched.append(g)
+            s = EstimatorSettings.from_config(robot)
+            clean = estimate(robot, lg, s, True)
             for rule in (False, True):
                 cells = []
                 for g in glitched:
                     e = estimate(robot, g, s, rule, "THETA_GLITCH_COUNTS")
                     m = [
-                        _effect(e, clean, log.Ts, key)[0]
+                        _effect(e, clean, lg.Ts, key)[0]
                         for key in ("tau_de", "tau_mob", "tau_rtob")
                     ]
-                    span = _effect(e, clean, log.Ts)[1]
+                    span = _effect(e, clean, lg.Ts)[1]
                     cells.append(f"{m[0]:.3f} / {m[1]:.3f} / {m[2]:.3f}, {span:.0f} ms")
-                print(f"| {name} | {kind} | {'on' if rule else 'off'} | " + " | ".join(cells)
-                      + " |", flush=True)  # fmt: skip
+                head = f"| {name} | {where} ({robot.joint_names[j]}, {speed:.3f}) | "
+                print(head + ("on" if rule else "off") + " | " + " | ".join(cells) + " |",
+                      flush=True)  # fmt: skip
 
 
 def main() -> None:
@@ -171,7 +179,7 @@ def main() -> None:
         link_tables(names, args.filters, args.seed)
     if "theta" in args.encoder:
         print()
-        theta_tables(names, args.filters, args.seed)
+        theta_tables(names, args.seed)
 
 
 def link_tables(names: list[str], filters: list[str], seed: int) -> None:

@@ -583,3 +583,125 @@ def test_the_glitch_rule_against_an_exact_extrapolation(rig):
     assert _parabola_gate(robot, True, {6: G + 0.5, 7: G + 0.5}) == [k in (6, 7) for k in range(12)]
     assert not any(_parabola_gate(robot, True, {6: 0.9 * G}))
     assert not any(_parabola_gate(robot, False, {6: 10 * G}))
+
+
+# ---------------------------------------------- motor-encoder glitches (the θ glitch rule)
+def _motor_gate(
+    robot: SeaRobot, displaced: dict[int, float], *, told: bool = True, missing: tuple = ()
+) -> tuple[list[bool], list[float], InputGate, np.ndarray]:
+    """Feed InputGate 16 ticks of a free motor driven by torque steps (J_m θ̈ = τ_m, τ_m held
+    over each tick: θ is the commanded part exactly, which the motor model predicts exactly),
+    sample k displaced by displaced[k] motor counts, the ticks ``missing`` NaN, the commands
+    told (``told``). Returns which ticks it gated, the θ it passed on, the gate and the exact
+    θ."""
+    Ts, step = robot.config.Ts, float(robot.motor_encoder_step[0])
+    J = float(robot.J_m[0])
+    tau = np.where(np.arange(16) < 9, 2.0, -100.0)  # a torque step at tick 9
+    tau[3] = 12.0
+    theta, v = np.zeros(16), 0.0
+    theta[0] = 0.3
+    for k in range(1, 16):  # exact: constant acceleration τ/J over each tick
+        a = tau[k - 1] / J
+        theta[k] = theta[k - 1] + v * Ts + 0.5 * a * Ts**2
+        v += a * Ts
+    gate = InputGate(robot, live=True)
+    hits, passed = [], []
+    for k in range(16):
+        th = theta[k] + displaced.get(k, 0.0) * step
+        th = np.nan if k in missing else th
+        q = theta[k] - 1e-3  # a spring torque well inside the bounds
+        gate.apply(Measurement(k * Ts, np.array([q]), np.array([th]), np.zeros((1, 3)),
+                               np.full(1, np.nan)))  # fmt: skip
+        hits.append(bool(gate.counts[robot.n]))  # θ's column
+        gate.counts[:] = 0
+        passed.append(float(gate.out.theta[0]))
+        if told:
+            gate.command(np.array([tau[k]]))
+    return hits, passed, gate, theta
+
+
+def test_the_theta_glitch_rule_against_an_exact_motor_model(rig):
+    """On a motor driven by torque steps the model's prediction is exact and the plain
+    quadratic is not (the step at tick 9 puts it far beyond THETA_GLITCH_COUNTS off the good
+    sample at tick 10): nothing is gated. A sample G + 0.5 counts off where the command was
+    steady is gated and G − 0.5 is not; right after the step the distance grows by the
+    model's correction (MOTOR_MODEL_MARGIN); a gated or missing sample is replaced by the
+    prediction (exact here); without the commands, nothing is gated."""
+    from sea_multilink.inputs.gating import MOTOR_MODEL_MARGIN, THETA_GLITCH_COUNTS
+
+    robot = rig[0]
+    G, step = THETA_GLITCH_COUNTS, float(robot.motor_encoder_step[0])
+    Ts, J = robot.config.Ts, float(robot.J_m[0])
+    hits, passed, _, theta = _motor_gate(robot, {})
+    assert not any(hits)
+    quadratic = 3 * theta[9] - 3 * theta[8] + theta[7]
+    correction = abs(theta[10] - quadratic) / step  # = Ts²/(2 J) |τ_9 − τ_7| / step
+    assert correction == pytest.approx(0.5 * Ts**2 / J * 102.0 / step, rel=1e-6)
+    assert correction > 3 * G
+    assert _motor_gate(robot, {7: G + 0.5})[0] == [k == 7 for k in range(16)]
+    assert not any(_motor_gate(robot, {7: G - 0.5})[0])
+    assert MOTOR_MODEL_MARGIN == 1.0
+    assert not any(_motor_gate(robot, {10: G + 0.5})[0])
+    assert _motor_gate(robot, {10: G + correction + 0.5})[0] == [k == 10 for k in range(16)]
+    # gated twice in a row, then (four good ones later) one missing: each replaced by the
+    # exact prediction
+    hits, passed, _, theta = _motor_gate(robot, {7: 3 * G, 8: 3 * G}, missing=(14,))
+    assert hits == [k in (7, 8) for k in range(16)]
+    np.testing.assert_allclose(np.array(passed)[[7, 8, 14]], theta[[7, 8, 14]], rtol=0, atol=1e-12)
+    assert not any(_motor_gate(robot, {7: 10 * G}, told=False)[0])
+
+
+@pytest.fixture(scope="module")
+def arm3_force_step() -> tuple[SeaRobot, SeaLog, int, int]:
+    """arm3's force step with rr+comp (torque steps of up to 16 N·m per tick on the shoulder):
+    the log, the force joint and the tick 2 after the step."""
+    from sea_multilink.experiments.force_step import run_force_step
+
+    robot = SeaRobot.from_yaml("arm3")
+    fs = run_force_step(robot, seed=0)
+    k = round(fs.scenario.t_step / robot.config.Ts) + 2
+    return robot, fs.result.log, fs.scenario.joint, k
+
+
+def test_no_theta_false_alarm_on_torque_steps_where_a_quadratic_would_gate(arm3_force_step):
+    """The clean force step: the θ rule gates nothing; the same rule with the motor model
+    taken out (J_m → ∞: the plain quadratic) gates good samples at the torque steps."""
+    robot, log, _, _ = arm3_force_step
+    clean = estimate_log(robot, log)
+    assert sum(v for c, v in clean.gated.items() if c.startswith("theta.")) == 0
+    plain = SeaRobot.from_yaml("arm3")
+    plain.J_m = np.full(robot.n, 1e30)
+    gate, at = InputGate(plain, live=True), measurements_of(log)
+    for k in range(log.n_ticks):
+        gate.apply(at(k))
+        gate.command(log.tau_m[k])
+    assert gate.counts[robot.n : 2 * robot.n].sum() > 0
+
+
+@pytest.mark.parametrize("where", ["step", "swing"])
+def test_a_motor_encoder_glitch_is_gated_and_predicted_through(arm3_force_step, arm3_swing, where):
+    """2^8 motor counts on one θ sample (inside the speed and spring-torque bounds) moved DE by
+    K·Δθ (1.47 N·m on arm3's shoulder) for that tick, and MOB/RTOB by 0.1 N·m; gated, and
+    replaced by the motor model's prediction, DE stays within 0.05 N·m of the clean run's,
+    at the force step's rise (the model carries the prediction) and in a swing."""
+    from unittest import mock
+
+    from sea_multilink.inputs import gating
+
+    if where == "step":
+        robot, log, j, k = arm3_force_step
+    else:
+        robot, log = arm3_swing
+        j, k = 1, 600
+    theta = log.theta.copy()
+    theta[k, j] += 256 * robot.motor_encoder_step[j]
+    bad = dataclasses.replace(log, theta=theta)
+    clean = estimate_log(robot, log)
+    with mock.patch.object(gating, "THETA_GLITCH_COUNTS", np.inf):
+        off = estimate_log(robot, bad)
+    assert np.max(np.abs(off["tau_de"] - clean["tau_de"])) > 1.0
+    on = estimate_log(robot, bad)
+    name = robot.joint_names[j]
+    assert on.gated[f"theta.{name}"] == 1 and sum(on.gated.values()) == 1
+    for key in ("tau_de", "tau_mob", "tau_rtob"):
+        assert np.max(np.abs(on[key] - clean[key])) < 0.05, key

@@ -312,7 +312,7 @@ def _rest(robot: SeaRobot, q0: np.ndarray, k: int) -> Measurement:
     [
         ("joint", "joint limit"),
         ("deflection", "spring deflection"),
-        ("nan_q", "non-finite encoder"),
+        ("nan_q", "no finite sample for 0.0120 s"),
         ("acc_range", "over range"),
         ("acc_inf", "over range"),
         ("silence", "watchdog"),
@@ -328,8 +328,9 @@ def test_guards_stop_with_zero_torque(robot: SeaRobot, seven: ExperimentPlan, tm
         bad.theta[:] = bad.q
     elif fault == "deflection":
         bad.theta[:] = bad.q + 2.0 * robot.torque_limit / robot.K
-    elif fault == "nan_q":
-        bad.q[:] = np.nan
+    elif fault == "nan_q":  # six in a row: one more than the guard lets through
+        for m in ms[15:21]:
+            m.q[:] = np.nan
     elif fault == "acc_range":
         bad.acc[0] = [robot.config.accelerometers[0].range * 1.5, 0.0, 9.8]
     elif fault == "acc_inf":
