@@ -728,7 +728,18 @@ def test_the_rig_force_step_runs_the_designed_poles_and_refuses_none(
         plan(robot, "force-step")
 
 
-class DeadSensorDriver(SimDriver):
+class RecordingSimDriver(SimDriver):
+    """The simulated rig that keeps the last command it was sent (also one it ignores: the
+    runner's closing zero after the tick's command)."""
+
+    last_sent: list[float] | None = None
+
+    def write(self, tau_m: np.ndarray) -> None:
+        self.last_sent = np.asarray(tau_m, float).tolist()
+        super().write(tau_m)
+
+
+class DeadSensorDriver(RecordingSimDriver):
     """The simulated rig whose accelerometer died after ``after`` s: it reads its noise
     around zero (the fault estimation/health.py finds from the filter's innovations)."""
 
@@ -748,23 +759,143 @@ def test_a_run_with_a_dead_sensor_says_so_and_exits_1(
     robot: SeaRobot, plant: SeaRobot, seven: ExperimentPlan, tmp_path: Path,
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
 ) -> None:  # fmt: skip
-    """The rig runner checks the online estimates' NIS as `estimate` does: a dead accelerometer
-    is reported in the run's meta and on the console, and the CLI exits 1 although the run
-    completed; a healthy run reports nothing."""
+    """The rig runner checks the online estimates' NIS as `estimate` does: with
+    ``--on-sensor-fault warn`` a dead accelerometer is reported as it goes bad, and in the
+    run's meta and on the console, and the CLI exits 1 although the run completed; a healthy
+    run reports nothing. The CLI's default stops the run (exit 1, STOPPED: sensor fault)."""
     out = tmp_path / "dead.csv"
-    run = run_experiment(robot, DeadSensorDriver(plant, seven.q0, contacts=True), seven, out, FAST)
+    said: list[str] = []
+    warn = dataclasses.replace(FAST, on_sensor_fault="warn", report=said.append)
+    run = run_experiment(robot, DeadSensorDriver(plant, seven.q0, contacts=True), seven, out, warn)
     assert run.completed and run.unhealthy
     assert {u.name for u in run.unhealthy} == {"joint"} and run.unhealthy[0].median > 1000
+    assert len(run.sensor_faults) == 1 and len(said) == 1 and "its link's accelerometer" in said[0]
     meta = read_meta(out)
     assert meta is not None and meta["sensor_health"][0]["name"] == "joint"
+    assert meta["sensor_faults_online"][0]["joint"] == "joint"
     healthy = run_experiment(robot, SimDriver(plant, seven.q0, contacts=True), seven,
                              tmp_path / "ok.csv", FAST)  # fmt: skip
-    assert healthy.completed and healthy.unhealthy == ()
+    assert healthy.completed and healthy.unhealthy == () and healthy.sensor_faults == ()
     assert read_meta(tmp_path / "ok.csv")["sensor_health"] == []  # type: ignore[index]
     from sea_multilink.cli import rig as cli_rig
 
     monkeypatch.setattr(cli_rig, "SimDriver", lambda *a, **k: DeadSensorDriver(*a, **k))
-    rc = main(["rig", "run", "paper_rig", "--driver", "sim", "--experiment", "seven-stage",
-               "--out", str(tmp_path / "cli.csv"), "--fast", "--duration", str(RIG_S)])  # fmt: skip
+    args = ["rig", "run", "paper_rig", "--driver", "sim", "--experiment", "seven-stage",
+            "--fast", "--duration", str(RIG_S)]  # fmt: skip
+    rc = main([*args, "--out", str(tmp_path / "cli.csv"), "--on-sensor-fault", "warn"])
     err = capsys.readouterr().err
     assert rc == 1 and "sensor health: joint joint" in err and "sea-multilink estimate" in err
+    assert "WARNING: sensor fault at t = " in err
+    rc = main([*args, "--out", str(tmp_path / "cli_stop.csv")])
+    err = capsys.readouterr().err
+    assert rc == 1 and "STOPPED: sensor fault at t = " in err
+
+
+#: When the online monitor trips after a fault begins [s]: more than half of its window
+#: (HEALTH_WINDOW_S = 1 s) over the limit, plus a tick.
+TRIP_WITHIN_S = 0.5 + 0.004
+
+
+def test_a_dead_sensor_stops_the_run_online_and_is_named(
+    robot: SeaRobot, plant: SeaRobot, seven: ExperimentPlan, tmp_path: Path
+) -> None:
+    """The accelerometer dead from 0.5 s: with on_sensor_fault = stop (the default) the run
+    stops, with zero torque, within TRIP_WITHIN_S of 0.5 s, naming the joint and its link's
+    sensor; no later than the end of the first block the offline check (estimate's rule,
+    on the same estimates) marks bad."""
+    from sea_multilink.estimation.health import inconsistent_stretches
+
+    drv = DeadSensorDriver(plant, seven.q0, contacts=True)
+    run = run_experiment(robot, drv, seven, tmp_path / "dead.csv", FAST)
+    assert not run.completed and run.stop_reason.startswith("sensor fault at t = ")
+    assert "joint joint's NIS" in run.stop_reason and robot.sensor_names[0] in run.stop_reason
+    (fault,) = run.sensor_faults
+    assert fault.sensors == robot.sensor_names and 0.5 < fault.t <= 0.5 + TRIP_WITHIN_S
+    assert run.ticks == fault.tick + 1
+    assert drv.last_sent == [0.0]  # the last command: zero torque
+    full = dataclasses.replace(FAST, on_sensor_fault="warn")
+    whole = run_experiment(robot, DeadSensorDriver(plant, seven.q0, contacts=True), seven,
+                           tmp_path / "whole.csv", full)  # fmt: skip
+    est = read_estimates(whole.estimates, robot.joint_names)  # type: ignore[arg-type]
+    (stretch,) = inconsistent_stretches(est.t, est["nis"], robot.joint_names)
+    assert whole.sensor_faults[0].t <= stretch.t0 + 1.0  # HEALTH_WINDOW_S
+    assert whole.sensor_faults[0].tick == fault.tick  # stop and warn trip at the same tick
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_a_healthy_run_never_trips_the_online_monitor(
+    robot: SeaRobot, plant: SeaRobot, seven: ExperimentPlan, tmp_path: Path, seed: int
+) -> None:
+    """The whole seven-stage run (rest, contact, press, release, free vibration), the default
+    on_sensor_fault = stop: it completes, no sensor fault, for several noise seeds."""
+    drv = SimDriver(plant, seven.q0, contacts=True, seed=seed)
+    run = run_experiment(robot, drv, seven, tmp_path / "ok.csv",
+                         dataclasses.replace(FAST, max_duration=None))  # fmt: skip
+    assert run.completed and run.sensor_faults == () and run.unhealthy == (), run.stop_reason
+
+
+class FlakyEncoderDriver(RecordingSimDriver):
+    """The simulated rig whose encoders miss samples: at tick k, ``bad[k]`` = (which, value)
+    replaces q ("q") or θ ("theta") with value (NaN, inf)."""
+
+    def __init__(self, *args, bad: dict[int, tuple[str, float]], **kwargs):  # type: ignore[no-untyped-def]
+        super().__init__(*args, **kwargs)
+        self._bad = bad
+
+    def read(self, timeout: float = 0.0) -> Measurement:
+        meas = super().read(timeout)
+        k = round(meas.t / self.sim.Ts)
+        if k in self._bad:
+            which, value = self._bad[k]
+            getattr(meas, which)[:] = value
+        return meas
+
+
+def test_missing_encoder_samples_are_predicted_through_and_logged_empty(
+    robot: SeaRobot, plant: SeaRobot, seven: ExperimentPlan, tmp_path: Path
+) -> None:
+    """One NaN q, one infinite θ, five NaN θ and five NaN q in a row (the limit): the run
+    completes, the log has an empty cell for each, the estimator predicted through them (q̂
+    finite; no τ_ext where θ had no sample), and `estimate` on the log gives the online
+    estimates again. A sixth in a row stops the run safely, naming the encoder."""
+    bad = {300: ("q", np.nan), 400: ("theta", np.inf)}
+    bad |= {k: ("theta", np.nan) for k in range(500, 505)}
+    bad |= {k: ("q", np.nan) for k in range(700, 705)}
+    drv = FlakyEncoderDriver(plant, seven.q0, contacts=True, bad=bad)
+    run = run_experiment(robot, drv, seven, tmp_path / "flaky.csv", FAST)
+    assert run.completed, run.stop_reason
+    log = read_log(run.log, robot)
+    q_empty, theta_empty = np.isnan(log.q[:, 0]), np.isnan(log.theta[:, 0])
+    np.testing.assert_array_equal(np.flatnonzero(q_empty), [300, *range(700, 705)])
+    np.testing.assert_array_equal(np.flatnonzero(theta_empty), [400, *range(500, 505)])
+    online = read_estimates(run.estimates, robot.joint_names)  # type: ignore[arg-type]
+    assert np.isfinite(online["q"]).all()
+    np.testing.assert_array_equal(np.isnan(online["tau_de"][:, 0]), theta_empty)
+    offline = estimate_log(robot, log)
+    for _, attr in ONLINE_FIELDS:
+        np.testing.assert_allclose(offline[attr], online[attr], rtol=0, atol=1e-12, err_msg=attr)
+    bad |= {505: ("theta", np.nan)}
+    drv = FlakyEncoderDriver(plant, seven.q0, contacts=True, bad=bad)
+    stop = run_experiment(robot, drv, seven, tmp_path / "stop.csv", FAST)
+    assert stop.stop_reason.startswith("safety: encoder theta.joint: no finite sample for 0.0120")
+    assert stop.ticks == 505 and drv.last_sent == [0.0]
+
+
+def test_the_timing_file_has_a_row_for_a_lost_tick(
+    robot: SeaRobot, seven: ExperimentPlan, tmp_path: Path
+) -> None:
+    """Ticks 10 and 11 never arrive: the timing file still has one row per tick, those two
+    marked lost with their timings empty, the others lost = 0."""
+    ms = [_rest(robot, seven.q0, k) for k in range(30)]
+    del ms[10:12]
+    run = run_experiment(robot, ScriptedDriver(robot, ms), seven, tmp_path / "log.csv",
+                         RunnerSettings(realtime=False, watchdog=0.05))  # fmt: skip
+    assert run.ticks == 28
+    rows = np.genfromtxt(run.timing, delimiter=",", names=True)
+    assert rows.dtype.names == timing.TIMING_COLUMNS
+    np.testing.assert_array_equal(rows["tick"], np.arange(30))
+    np.testing.assert_allclose(rows["t"], np.arange(30) * robot.config.Ts, atol=1e-12)
+    np.testing.assert_array_equal(rows["lost"], [1.0 if k in (10, 11) else 0.0 for k in range(30)])
+    lost = rows[rows["lost"] == 1]
+    for col in ("wake_late", "period", "read_wait", "compute", "cpu", "miss"):
+        assert np.isnan(lost[col]).all() and np.isfinite(rows[rows["lost"] == 0][col][1:]).all()

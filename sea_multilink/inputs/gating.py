@@ -286,8 +286,10 @@ class InputGate:
     def command(self, tau_m: FloatArray) -> None:
         """The motor torque [N·m] (n,) commanded after this tick's :meth:`apply`, held over
         the next tick: the motor model's input for the θ glitch rule (module docstring).
-        Without it (a caller that never tells) that rule is off."""
-        self._tau_m[0] = tau_m
+        Without it (a caller that never tells) that rule is off. A NaN entry (a log's empty
+        ``tau_m`` cell, a tick lost on the wire) is taken as the command before it held:
+        what a device does over a tick without a new command (docs/rig.md)."""
+        _hold_command(self._tau_m, np.asarray(tau_m, float))
 
 
 @njit(cache=True, inline="always")
@@ -310,6 +312,13 @@ def _glitch_tick(i, x, since, glitch, hist, consecutive):  # type: ignore[no-unt
         + 0.5 * s * (s + 1.0) * hist[2, i]
     )
     return abs(x - predicted) >= glitch[i]
+
+
+@njit(cache=True)
+def _hold_command(tau_m, new):  # type: ignore[no-untyped-def]
+    """tau_m[0] = new, its NaN entries the command over the tick before (tau_m[1])."""
+    for i in range(len(new)):
+        tau_m[0, i] = new[i] if np.isfinite(new[i]) else tau_m[1, i]
 
 
 @njit(cache=True, inline="always")

@@ -47,6 +47,7 @@ from types import FrameType
 from typing import Any, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 from sea_multilink.errors import InputError, OutputError
 from sea_multilink.estimation.estimates_file import write_estimates
@@ -66,11 +67,14 @@ from sea_multilink.estimation.health import (
 )
 from sea_multilink.experiments.plans import ExperimentPlan
 from sea_multilink.log import columns_for, meta_path, write_meta
+from sea_multilink.measurement import Measurement
 from sea_multilink.rig.driver import DeviceDescription, Driver
 from sea_multilink.rig.safety import ENCODER_GAP_TICKS, SafetyGuard, SafetyLimits
 from sea_multilink.rig.stream_log import StreamingCsv, partial_path
 from sea_multilink.rig.timing import TIMING_COLUMNS, DeadlineClock, realtime_setup, timing_summary
 from sea_multilink.robot import SeaRobot
+
+FloatArray = NDArray[np.float64]
 
 COMPLETED = "completed"
 
@@ -299,9 +303,11 @@ def run_experiment(
     row = np.empty(len(header))
     trow = np.empty(len(TIMING_COLUMNS))
     cmd, zero, held = np.zeros(n), np.zeros(n), np.zeros(n)
+    raw_q, raw_theta = np.zeros(n), np.zeros(n)  # this tick's encoders as read, when one missed
+    good = np.zeros((2, n))  # without an estimator: the last q, θ the controller saw
     lost_row = np.full(len(header), np.nan)
     lost_trow = np.full(len(TIMING_COLUMNS), np.nan)  # a lost tick: its index, t, lost
-    theta_missing = np.zeros((N, n), dtype=bool)  # the lost ticks, whose θ is not known
+    theta_missing = np.zeros((N, n), dtype=bool)  # the ticks whose θ had no sample (or lost)
     gap = DeviceDescription.of(robot).empty_measurement()  # a lost tick: nothing measured
     misses: list[int] = []
     periods, computes, cpus = np.full(N, np.nan), np.full(N, np.nan), np.full(N, np.nan)
@@ -371,9 +377,11 @@ def run_experiment(
             if problem is not None:
                 reason = f"safety: {problem} at tick {tick}"
                 break
-            if guard.missing:  # a non-finite encoder sample is no sample: NaN from here on
+            missing = guard.missing
+            if missing:  # a non-finite encoder sample is no sample: NaN in the log and estimator
                 for x in (meas.q, meas.theta):
                     x[~np.isfinite(x)] = np.nan
+                raw_q[:], raw_theta[:] = meas.q, meas.theta
             held[:] = cmd  # what the device applied over a lost tick (it holds the last)
             if est is not None:
                 for lost in range(last_tick + 1, tick):  # lost on the wire: prediction only
@@ -388,6 +396,16 @@ def run_experiment(
                         faults += _faults(monitor, lost, gap.t, robot, suspects)
                 if not shared:
                     est.step(meas)
+                    if missing:  # the controller sees the estimator's q̂ and θ
+                        _fill(meas, est.out.q, est.theta_held)
+                elif missing:  # it steps the estimator itself: last tick's extrapolation
+                    o = est.out
+                    _fill(meas, o.q + Ts * o.dq + 0.5 * Ts * Ts * o.ddq, est.theta_held)
+            else:
+                if missing:
+                    _fill(meas, good[0], good[1])
+                np.copyto(good[0], meas.q)
+                np.copyto(good[1], meas.theta)
             problem = guard.check_command(controller(meas), cmd)  # steps a shared estimator
             if problem is not None:
                 reason = f"safety: {problem} at tick {tick}"
@@ -405,7 +423,9 @@ def run_experiment(
                 for _, attr in ONLINE_FIELDS:
                     series[attr][tick] = getattr(e, attr)
             t_est[tick] = meas.t
-            q_rec[tick] = meas.q
+            q_rec[tick] = raw_q if missing else meas.q
+            if guard.missing:  # no τ_ext presented where θ had no sample
+                theta_missing[tick] = np.isnan(raw_theta)
             deadline = clock.deadline_ns(tick) if s.realtime else wake
             miss = s.realtime and sent > deadline + clock.Ts_ns
             if miss:
@@ -422,7 +442,7 @@ def run_experiment(
                 timing_file.write_row(lost_trow)
             row[0] = meas.t
             row[1 : 1 + n], row[1 + n : 1 + 2 * n], row[1 + 2 * n : 1 + 3 * n] = (
-                meas.q, meas.theta, cmd,
+                raw_q if missing else meas.q, raw_theta if missing else meas.theta, cmd,
             )  # fmt: skip
             na = meas.acc.size
             row[1 + 3 * n : 1 + 3 * n + na] = meas.acc.ravel()
@@ -509,6 +529,14 @@ def run_experiment(
         log_path, timing_path, est_path, reason, ticks, misses, counters, summary, notes,
         unhealthy, tuple(faults),
     )  # fmt: skip
+
+
+def _fill(meas: Measurement, q: FloatArray, theta: FloatArray) -> None:
+    """The measurement's missing (NaN) encoder cells from q and theta (n,): what a controller,
+    which needs a value every tick, is given for a sample the encoder missed."""
+    for x, fill in ((meas.q, q), (meas.theta, theta)):
+        gap = np.isnan(x)
+        x[gap] = fill[gap]
 
 
 def _faults(

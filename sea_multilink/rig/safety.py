@@ -110,10 +110,13 @@ class SafetyGuard:
         self._acc = floats(np.repeat(limits.acc_range, 3))
         self._ref = floats(limits.ref_range)
         self._cmd_limit = limits.torque_limit.tolist()
-        # per encoder (rows q, θ; per joint) the device time of its last finite sample, and
-        # whether any is missing now (the first pass then cannot decide)
-        self._last_finite = np.full((2, len(self.names)), np.nan)
+        # the stretches without a finite sample: per encoder (rows q, θ; per joint) whether
+        # one is open and the device time of the last finite sample before it; whether any is
+        # open; the time of the last measurement checked
+        self._open = np.zeros((2, len(self.names)), dtype=bool)
+        self._last_finite = np.zeros((2, len(self.names)))
         self._missing = False
+        self._prev_t = math.nan
 
     @property
     def missing(self) -> bool:
@@ -136,18 +139,19 @@ class SafetyGuard:
         it follows each encoder's stretch without a finite sample (module docstring), so call
         it once per measurement, in order."""
         if self.plainly_fine(meas):
+            self._prev_t = meas.t
             if self._missing:
-                self._last_finite[:] = meas.t
-                self._missing = False
+                self._open[:] = self._missing = False
             return None
         lim = self.limits
         q, theta = meas.q, meas.theta
         finite = np.isfinite(np.vstack((q, theta)))
-        first = np.isnan(self._last_finite)  # the run's first measurement: its time
-        self._last_finite[first] = meas.t
-        self._last_finite[finite] = meas.t
-        self._missing = not finite.all()
-        gap = meas.t - self._last_finite
+        start = ~finite & ~self._open  # a stretch starts: the last sample came at the last check
+        self._last_finite[start] = meas.t if math.isnan(self._prev_t) else self._prev_t
+        self._open = ~finite
+        self._missing = bool(self._open.any())
+        self._prev_t = meas.t
+        gap = np.where(self._open, meas.t - self._last_finite, 0.0)
         gaps = np.argwhere(gap > lim.encoder_gap)
         if gaps.size:
             row, j = (int(x) for x in gaps[0])
