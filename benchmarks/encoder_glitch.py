@@ -27,22 +27,31 @@ the force joint's displaced 2 ticks after the torque step (where the motor model
 prediction), by 10, 2^5, 2^8 counts and 0.9 times the smaller of the speed and spring-torque
 bounds, rule off (THETA_GLITCH_COUNTS = inf) and on, with the config's filter (DE reads θ
 directly: the filter hardly matters): per row the largest change of DE, MOB and RTOB [N·m]
-on any joint against the clean estimate, and for how long DE's exceeds 0.01 N·m. Not a
-test: nothing is asserted (tests/test_gating.py asserts it).
+on any joint against the clean estimate, and for how long DE's exceeds 0.01 N·m. Last, the
+ticks after the force step's torque step at which the θ rule misses a 2^8-count glitch (its
+distance grows with the model's correction: what it gives up to have no false alarm where
+the motor model is wrong). Not a test: nothing is asserted (tests/test_gating.py asserts
+it).
 """
 
 from __future__ import annotations
 
 import argparse
 import copy
+from dataclasses import replace
 from unittest import mock
 
 import numpy as np
 
 from sea_multilink import SeaRobot, bundled_names, load_config
 from sea_multilink.control.force import ForceControlSettings
-from sea_multilink.estimation.estimator import EstimateSeries, EstimatorSettings, estimate_log
-from sea_multilink.experiments.force_step import run_force_step
+from sea_multilink.estimation.estimator import (
+    EstimateSeries,
+    EstimatorSettings,
+    estimate_log,
+    measurements_of,
+)
+from sea_multilink.experiments.force_step import ForceStepRun, run_force_step
 from sea_multilink.experiments.scenarios import excitation, run_scenario, seven_stage
 from sea_multilink.inputs import gating
 
@@ -139,6 +148,8 @@ def theta_tables(names: list[str], seed: int) -> None:
             ("8.0 s of the seven-stage", log, min(1, robot.n - 1), round(GLITCH_T / log.Ts)),
             ("the force step's rise", fs.result.log, fs.scenario.joint,
              round(fs.scenario.t_step / log.Ts) + 2),
+            ("60 ms after the step", fs.result.log, fs.scenario.joint,
+             round(fs.scenario.t_step / log.Ts) + 30),
         ]  # fmt: skip
         lim = gating.GateLimits.from_robot(robot)
         for where, lg, j, k in places:
@@ -165,6 +176,33 @@ def theta_tables(names: list[str], seed: int) -> None:
                 head = f"| {name} | {where} ({robot.joint_names[j]}, {speed:.3f}) | "
                 print(head + ("on" if rule else "off") + " | " + " | ".join(cells) + " |",
                       flush=True)  # fmt: skip
+    print()
+    print("| robot | force joint | ticks 0-60 after the torque step at which 2^8 counts are "
+          "not gated |")  # fmt: skip
+    print("|---|---|---|")
+    for name, (robot, _, fs) in logs.items():
+        blind = blind_after_the_step(robot, fs)
+        print(f"| {name} | {robot.joint_names[fs.scenario.joint]} | {len(blind)}: {blind} |")
+
+
+def blind_after_the_step(robot: SeaRobot, fs: ForceStepRun, ahead: int = 60) -> list[int]:
+    """The ticks 0 ... ``ahead`` after the force step's torque step at which one θ sample of
+    the force joint displaced by 2^8 counts is not gated (the rule's distance grown by the
+    model's correction, or the newest sample's check failed: inputs/gating.py)."""
+    log, j = fs.result.log, fs.scenario.joint
+    first = round(fs.scenario.t_step / log.Ts)
+    blind = []
+    for off in range(ahead + 1):
+        k = first + off
+        theta = log.theta.copy()
+        theta[k, j] += 256 * robot.motor_encoder_step[j]
+        gate, at = gating.InputGate(robot, live=True), measurements_of(replace(log, theta=theta))
+        for i in range(k + 1):
+            gate.apply(at(i))
+            gate.command(log.tau_m[i])
+        if gate.counts[robot.n + j] == 0:
+            blind.append(off)
+    return blind
 
 
 def main() -> None:

@@ -597,7 +597,7 @@ def _motor_gate(
     Ts, step = robot.config.Ts, float(robot.motor_encoder_step[0])
     J = float(robot.J_m[0])
     tau = np.where(np.arange(16) < 9, 2.0, -100.0)  # a torque step at tick 9
-    tau[3] = 12.0
+    tau[1] = 12.0
     theta, v = np.zeros(16), 0.0
     theta[0] = 0.3
     for k in range(1, 16):  # exact: constant acceleration τ/J over each tick
@@ -683,13 +683,14 @@ def test_a_motor_encoder_glitch_is_gated_and_predicted_through(arm3_force_step, 
     """2^8 motor counts on one θ sample (inside the speed and spring-torque bounds) moved DE by
     K·Δθ (1.47 N·m on arm3's shoulder) for that tick, and MOB/RTOB by 0.1 N·m; gated, and
     replaced by the motor model's prediction, DE stays within 0.05 N·m of the clean run's,
-    at the force step's rise (the model carries the prediction) and in a swing."""
+    while the force step's torque rises (the model carries the prediction) and in a swing."""
     from unittest import mock
 
     from sea_multilink.inputs import gating
 
-    if where == "step":
-        robot, log, j, k = arm3_force_step
+    if where == "step":  # 60 ms after the torque step (the rule is blind for 2-10 ticks
+        robot, log, j, k = arm3_force_step  # right after it: benchmarks/encoder_glitch.py)
+        k += 28
     else:
         robot, log = arm3_swing
         j, k = 1, 600

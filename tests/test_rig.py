@@ -374,7 +374,8 @@ def test_start_pose_checked(robot: SeaRobot, seven: ExperimentPlan, tmp_path: Pa
 def test_guard_first_pass_never_passes_a_fault(robot: SeaRobot, seven: ExperimentPlan) -> None:
     """The plain-float first pass says "fine" exactly when the numpy checks find nothing,
     over random faults: NaN, ±inf, joint limits, deflection, sensor ranges (also an infinite
-    limit: a joint without limits, a joint without torque sensor)."""
+    limit: a joint without limits, a joint without torque sensor), but for a non-finite
+    encoder sample, which the numpy pass lets through (a stretch of them stops: safety.py)."""
     rng = np.random.default_rng(3)
     lim = SafetyLimits.of(robot)
     unlimited = SafetyLimits(np.full(robot.n, -np.inf), np.full(robot.n, np.inf),
@@ -395,7 +396,12 @@ def test_guard_first_pass_never_passes_a_fault(robot: SeaRobot, seven: Experimen
                     flat[i] = values[rng.integers(len(values))] if rng.random() < 0.5 else (
                         flat[i] + rng.normal(0, scale))  # fmt: skip
             fine = guard.plainly_fine(m)
-            assert fine == (guard.check_measurement(m) is None) == (_numpy_check(guard, m))
+            passed = guard.check_measurement(m) is None
+            assert passed == _numpy_check(guard, m)
+            # "fine" decides; "look closer" that passes: a missing encoder sample (no stretch
+            # here: every measurement is at t = 0), which the numpy pass lets through
+            skipped = not (np.isfinite(m.q).all() and np.isfinite(m.theta).all())
+            assert fine == passed or (passed and skipped)
             decided[fine] += 1
     assert min(decided.values()) > 500  # both outcomes seen often
 

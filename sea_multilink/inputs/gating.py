@@ -340,11 +340,12 @@ def _motor_psi(i, s, tau_m, motor_gain, psi):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, inline="always")
-def _theta_prediction(i, since, glitch, hist, consecutive, tau_m, motor_gain, psi):  # type: ignore[no-untyped-def]
+def _theta_prediction(i, since, glitch, hist, consecutive, tau_m, motor_gain, psi, margin):  # type: ignore[no-untyped-def]
     """The motor model's prediction [rad] of joint i's θ ``since`` (1 or 2) ticks after the
     newest accepted sample (module docstring), or NaN when there is none: fewer than four
     accepted samples at consecutive ticks, a command unknown, the rule off (glitch[i] inf),
-    or the newest sample itself ``glitch[i]``/3 or more off its own prediction. The part of
+    or the newest sample itself ``glitch[i]``/3 or more off its own prediction, counted
+    with ``margin`` times the model's correction there (as :func:`_theta_threshold` does). The part of
     θ that τ_m does not drive (spring, friction: smooth) is extrapolated as the link encoder
     is (:func:`_glitch_tick`), the commanded part integrated exactly; psi (6,) is left
     holding :func:`_motor_psi`'s values."""
@@ -355,7 +356,11 @@ def _theta_prediction(i, since, glitch, hist, consecutive, tau_m, motor_gain, ps
         return np.nan
     r0, r1 = hist[0, i] - psi[3], hist[1, i] - psi[2]
     r2, r3 = hist[2, i] - psi[1], hist[3, i] - psi[0]
-    if abs(r0 - (3.0 * r1 - 3.0 * r2 + r3)) >= glitch[i] / 3.0:
+    # the newest sample's own departure, counted as the rule counts it (the model's
+    # correction there added: a glitch believed under the model's error must not put the
+    # prediction 3 × its size off the good samples after it)
+    c = psi[3] - (3.0 * psi[2] - 3.0 * psi[1] + psi[0])
+    if abs(r0 - (3.0 * r1 - 3.0 * r2 + r3)) + margin * abs(c) >= glitch[i] / 3.0:
         return np.nan
     f = float(s)
     return psi[s + 3] + (
@@ -412,7 +417,7 @@ def _gate_tick(  # type: ignore[no-untyped-def]
             if row == 1:
                 predicted = _theta_prediction(
                     i, since[1, i], theta_glitch, theta_hist, theta_consecutive, tau_m,
-                    motor_gain, psi,
+                    motor_gain, psi, model_margin,
                 )  # fmt: skip
             if not np.isfinite(x):
                 if np.isfinite(predicted):  # a missing θ: predicted through

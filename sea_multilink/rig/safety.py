@@ -169,7 +169,8 @@ class SafetyGuard:
                 f"joint limit: q.{self.names[j]} = {q[j]:.4f} rad outside "
                 f"[{lim.q_lower[j]:.4f}, {lim.q_upper[j]:.4f}]"
             )
-        defl = np.abs(theta - q)
+        with np.errstate(invalid="ignore"):  # inf - inf: a missing sample, skipped
+            defl = np.abs(theta - q)
         bad = np.nonzero(q_ok & theta_ok & (defl > lim.max_deflection))[0]
         if bad.size:
             j = int(bad[0])
