@@ -14,7 +14,10 @@ offset mode. The arm filter's split also times its online path, ``ArmEKF.tick`` 
 parts in one compiled call), from the same prior. Times are the thread's CPU time
 (``time.thread_time``): on a shared machine the time the process waits for a core is not
 counted, while the anchors, timed with the same clock in the same loop, still carry what
-sharing the caches costs. Not a test: nothing is asserted.
+sharing the caches costs. Last, the per-tick cost of the input gate with the live-data rules
+(stuck sensors, the q and θ glitch rules, told each command) and without, and of the rig's
+online sensor-health monitor (estimation/health.py, ``OnlineHealth.update``), beside a
+Pinocchio RNEA timed in the same loop. Not a test: nothing is asserted.
 """
 
 from __future__ import annotations
@@ -28,7 +31,9 @@ import pinocchio as pin
 
 from sea_multilink import SeaRobot, bundled_names
 from sea_multilink.estimation.estimator import EstimatorSettings, OnlineEstimator, measurements_of
+from sea_multilink.estimation.health import OnlineHealth
 from sea_multilink.experiments.scenarios import excitation, run_scenario
+from sea_multilink.inputs.gating import InputGate
 
 
 def bench(name: str, ticks: int, offset: str, kind: str = "joint") -> tuple[float, int]:
@@ -93,6 +98,36 @@ def bench_arm_split(name: str, ticks: int) -> dict[str, float]:
     return {k: statistics.median(v) * 1e6 for k, v in {**parts, **anchors}.items()}
 
 
+def bench_gate_and_health(name: str, ticks: int) -> dict[str, float]:
+    """µs per tick (median over the ticks): the gate live and not, the health monitor, and
+    a Pinocchio RNEA, each tick in the same loop."""
+    robot = SeaRobot.from_yaml(name, calibrated=False)
+    log = run_scenario(robot, excitation(robot, duration=ticks * robot.config.Ts)).log
+    at = measurements_of(log)
+    live, plain = InputGate(robot, live=True), InputGate(robot)
+    health = OnlineHealth(robot.joint_names, robot.config.Ts)
+    nis = np.random.default_rng(0).chisquare(4, (log.n_ticks, robot.n))
+    model, data = robot.model, robot.model.createData()
+    clock = time.thread_time
+    out: dict[str, list[float]] = {"gate live": [], "gate": [], "health": [], "rnea": []}
+    for k in range(log.n_ticks):
+        m = at(k)
+        t0 = clock()
+        live.apply(m)
+        live.command(log.tau_m[k])
+        t1 = clock()
+        plain.apply(m)
+        t2 = clock()
+        health.update(nis[k])
+        t3 = clock()
+        pin.rnea(model, data, log.q[k], log.q[k], log.q[k])
+        t4 = clock()
+        if k > 200:  # warm-up excluded
+            for key, dt in zip(out, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True):
+                out[key].append(dt)
+    return {k: statistics.median(v) * 1e6 for k, v in out.items()}
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("robots", nargs="*", help="bundled names (default: all)")
@@ -117,6 +152,12 @@ def main() -> None:
         r = bench_arm_split(name, args.ticks)
         total = r["predict"] + r["kinematics"] + r["update"]
         print(f"{name:<10} " + " ".join(f"{r[h]:14.1f}" for h in head) + f" {total:13.1f}")
+    print("\ninput gate and online health monitor, µs per tick (median over the ticks)")
+    head = ("gate live", "gate", "health", "rnea")
+    print(f"{'robot':<10} " + " ".join(f"{h:>10}" for h in head))
+    for name in robots:
+        r = bench_gate_and_health(name, args.ticks)
+        print(f"{name:<10} " + " ".join(f"{r[h]:10.2f}" for h in head))
 
 
 if __name__ == "__main__":
