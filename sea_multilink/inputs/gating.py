@@ -52,6 +52,23 @@ its third sample on, and the rule resumes once four samples at consecutive ticks
 history. The rule is for live data (``live``) and online only: the offline tools find spikes
 with both neighbours (identification/edges.py).
 
+A motor-encoder sample is gated as a glitch the same way, against the motor model's prediction
+(J_m θ̈ = τ_m − K (θ − q) − friction): the commanded part ψ, the double integral of τ_m / J_m
+with each command held over its tick (ψ_k − 2 ψ_(k−1) + ψ_(k−2) = Ts² (τ_(k−1) + τ_(k−2)) /
+(2 J_m)), exactly, plus the quadratic extrapolation of θ − ψ (spring and friction: smooth).
+The plain quadratic departs from working encoders by up to 39 counts one tick ahead and 139
+two ticks ahead at rr+comp's torque steps; the model by 6.3 and 20.7 (where the motor sticks,
+Coulomb friction absorbs the commanded change, and the model is as far off as its correction).
+So the rule's distance is THETA_GLITCH_COUNTS plus MOTOR_MODEL_MARGIN (1) times the model's
+correction |model − quadratic|: a sample gated is 16 counts off both predictions, and the
+clean runs' largest departure in that measure is 4.0 counts one tick ahead and 13.0 two ticks
+ahead, unchanged with J_m 20 % off (benchmarks/encoder_glitch.py, docs/estimation.md
+"Motor-encoder glitches"). The newest sample's own check counts its correction too. The rule
+needs the commands (:meth:`InputGate.command` after each tick; an unknown one is taken as the
+last held; none: off). A gated or missing θ is replaced by the prediction, when there is one
+(two ticks at most), not NaN: DE, MOB and RTOB then carry on from a θ within a few counts,
+where a held θ is K θ̇ Ts off.
+
 :class:`InputGate` does it tick by tick (the online estimator owns one); :func:`screen_log`
 does it over a whole log, vectorised, for the offline tools (identification, calibration)
 that need every tick and so refuse a log with impossible samples instead.
@@ -345,10 +362,10 @@ def _theta_prediction(i, since, glitch, hist, consecutive, tau_m, motor_gain, ps
     newest accepted sample (module docstring), or NaN when there is none: fewer than four
     accepted samples at consecutive ticks, a command unknown, the rule off (glitch[i] inf),
     or the newest sample itself ``glitch[i]``/3 or more off its own prediction, counted
-    with ``margin`` times the model's correction there (as :func:`_theta_threshold` does). The part of
-    θ that τ_m does not drive (spring, friction: smooth) is extrapolated as the link encoder
-    is (:func:`_glitch_tick`), the commanded part integrated exactly; psi (6,) is left
-    holding :func:`_motor_psi`'s values."""
+    with ``margin`` times the model's correction there (as :func:`_theta_threshold` does).
+    The part of θ that τ_m does not drive (spring, friction: smooth) is extrapolated as the
+    link encoder is (:func:`_glitch_tick`), the commanded part integrated exactly; psi (6,)
+    is left holding :func:`_motor_psi`'s values."""
     if not np.isfinite(glitch[i]) or consecutive[i] < 4 or since > 2.0:
         return np.nan
     s = int(since)
