@@ -102,7 +102,7 @@ def test_the_cli_counts_gated_samples_and_writes_them_in_the_estimates_file(rig,
     out = tmp_path / "est.csv"
     assert main(["estimate", "paper_rig", str(path), "--out", str(out), "--quiet"]) == 0
     text = capsys.readouterr().out
-    assert "0 non-finite" in text and "2 gated (impossible, or a link-encoder glitch)" in text
+    assert "0 non-finite" in text and "2 gated (impossible, or an encoder glitch)" in text
     assert "gated q.joint: 1 of 1500 samples" in text
     assert "gated theta.joint: 1 of 1500 samples" in text
     back = read_estimates(out, robot.joint_names)

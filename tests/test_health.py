@@ -129,3 +129,45 @@ def test_the_faulty_sensor_is_isolated_where_the_largest_nis_points_elsewhere(ar
         assert [n for n, v in left.items() if v <= NIS_FAULT_LIMIT] == ["acc_link2"], left
     with pytest.raises(InputError, match="no accelerometer 'acc_x'"):
         without_sensors(dead, ["acc_x"])
+
+
+def test_the_online_monitor_is_the_sliding_median_and_trips_on_every_offline_stretch():
+    """OnlineHealth against numpy: at every tick a joint is bad exactly when more than half of
+    the finite NIS values of its last window exceed the limit, which is the window's median
+    exceeding it where their count is odd (NaN values left out, as nanmedian does); it goes
+    bad once per stretch; and on every block the offline rule (inconsistent_stretches)
+    marks bad it is bad by that block's end."""
+    from sea_multilink.estimation.health import OnlineHealth, inconsistent_stretches
+
+    rng = np.random.default_rng(5)
+    Ts, window = 0.01, 0.51  # 51 ticks
+    N, names = 2000, ("a", "b")
+    nis = rng.chisquare(3, (N, 2))
+    nis[300:320, 0] = 1e5  # a burst shorter than half a window: not a fault
+    nis[700:1000, 0] = rng.uniform(1e3, 1e5, 300)  # a fault
+    nis[1200:1260, 1] = 2e4  # straddling the blocks at 1224
+    nis[rng.random((N, 2)) < 0.05] = np.nan
+    t = np.arange(N) * Ts
+    mon = OnlineHealth(names, Ts, window_s=window, limit=1000.0)
+    w = mon.window
+    assert w == 51
+    bad, newly = np.zeros((N, 2), bool), np.zeros((N, 2), bool)
+    for k in range(N):
+        mon.update(nis[k])
+        bad[k], newly[k] = mon.bad, mon.newly
+        if k + 1 >= w:
+            win = nis[k + 1 - w : k + 1]
+            with np.errstate(all="ignore"):
+                med = np.nanmedian(win, axis=0)
+                over = 2 * (win > 1000.0).sum(axis=0) > np.isfinite(win).sum(axis=0)
+            np.testing.assert_array_equal(bad[k], over)
+            odd = np.isfinite(win).sum(axis=0) % 2 == 1
+            np.testing.assert_array_equal(bad[k][odd], (med > 1000.0)[odd])
+        else:
+            assert not bad[k].any()
+    starts = np.diff(bad.astype(int), axis=0, prepend=0) == 1
+    np.testing.assert_array_equal(newly, starts)
+    assert not bad[:700, 0].any() and bad[700:1000, 0].any() and bad[1200:1300, 1].any()
+    for s in inconsistent_stretches(t, nis, names, window_s=window, limit=1000.0):
+        first_block_end = int(np.searchsorted(t, s.t0)) + w - 1
+        assert bad[: first_block_end + 1, s.joint].any()

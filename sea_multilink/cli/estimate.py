@@ -139,6 +139,11 @@ def gated_lines(est: EstimateSeries) -> list[str]:
         lines.append(
             f"gated {col}: {est.gated[col]} of {est.samples.get(col, 0)} samples "
             f"({100 * frac:.3g} %) impossible for the robot or a glitch, treated as missing"
+            + (
+                " (θ: the motor model's prediction where it has one)"
+                if col.startswith("theta.")
+                else ""
+            )
         )
     if est.restarts:
         lines.append(f"filters restarted {est.restarts} time(s) after a long gated stretch")
@@ -226,7 +231,7 @@ def cmd_estimate(args: argparse.Namespace) -> int:
         f"inputs left out: {empty_q} empty q cells (predicted through), {empty_theta} empty "
         f"theta cells (no τ_ext estimate there), {int(est.rejected.sum()) - empty_q} "
         f"non-finite, {int(est.saturated.sum())} saturated accelerometer axes, {n_gated} "
-        "gated (impossible, or a link-encoder glitch)"
+        "gated (impossible, or an encoder glitch)"
     )
     print(rule)
     for line in gaps.lines():

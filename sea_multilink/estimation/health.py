@@ -12,7 +12,8 @@ has medians of 1e4-1e5 over every second, where a consistent filter's is its deg
 freedom (χ² median 2.4 for 3, 3.4 for 4).
 
 The rule: the log is cut into blocks of ``window_s`` (1 s); a block in which a joint's median
-NIS exceeds ``limit`` is inconsistent, and consecutive such blocks form a stretch. The median
+NIS exceeds ``limit`` (more than half of its values do: for an even count both middle values)
+is inconsistent, and consecutive such blocks form a stretch. The median
 ignores the short bursts of contact onsets and impacts. The default limit, 1000, sits between
 what the bundled robots produce and what a fault does, by about 30x on either side, measured
 with ``python benchmarks/sensor_health.py healthy`` and ``... faults`` (docs/estimation.md
@@ -33,9 +34,8 @@ joint back under the limit is the faulty one (``estimate`` prints it; ``--drop-s
 runs the whole log without it).
 
 Online (:class:`OnlineHealth`, the rig runner's monitor, ``rig run --on-sensor-fault``): the
-same limit on the same window, sliding: a joint goes bad at the tick at which more than half
-of its last ``window_s`` of NIS values exceed the limit, i.e. the median of that window
-exceeds it (for an even count, both middle values). A block the offline rule marks bad is
+same rule on the same window, sliding: a joint goes bad at the tick at which more than half
+of its last ``window_s`` of NIS values exceed the limit. A block the offline rule marks bad is
 such a window, so the online monitor trips on every stretch :func:`inconsistent_stretches`
 finds, by the end of its first block at the latest (tested); it trips ``window_s``/2 after
 a fault begins (once a whole window has been seen), and also on a fault of half a window or
@@ -120,10 +120,17 @@ def inconsistent_stretches(
     nis = np.asarray(nis, float).reshape(len(t), -1)
     N = len(t)
     meds, w = block_medians(t, nis, window_s)
+    above = np.zeros(meds.shape)  # per block: its finite NIS values over the limit, minus half
+    for b in range(len(meds)):  # of its finite values (> 0: the median exceeds the limit)
+        block = nis[b * w : (b + 1) * w]
+        with np.errstate(invalid="ignore"):
+            above[b] = (block > limit).sum(axis=0) - 0.5 * np.isfinite(block).sum(axis=0)
     out: list[Stretch] = []
     for j, name in enumerate(joint_names):
         med = meds[:, j]
-        bad = np.nan_to_num(med, nan=0.0) > limit
+        # more than half of the block over the limit: its median over it (both middle values
+        # for an even count), the rule OnlineHealth applies to a sliding window
+        bad = above[:, j] > 0
         d = np.diff(np.concatenate([[0], bad.astype(np.int8), [0]]))
         for a_, b_ in zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0], strict=True):
             a, b = int(a_), int(b_)
