@@ -40,7 +40,8 @@ such a window, so the online monitor trips on every stretch :func:`inconsistent_
 finds, by the end of its first block at the latest (tested); it trips ``window_s``/2 after
 a fault begins (once a whole window has been seen), and also on a fault of half a window or
 more that straddles two blocks, which the offline rule may split below the limit. Per tick it
-costs a few comparisons per joint (benchmarks/bench_estimator.py).
+costs about one RNEA, 4 µs, mostly the call into its compiled kernel
+(benchmarks/bench_estimator.py).
 """
 
 from __future__ import annotations
@@ -220,14 +221,6 @@ class OnlineHealth:
         self._pos = np.zeros(2, dtype=np.int64)  # next slot, ticks seen
         self.bad = np.zeros(n, dtype=np.bool_)
         self.newly = np.zeros(n, dtype=np.bool_)
-
-    def reset(self) -> None:
-        self._above[:] = False
-        self._finite[:] = False
-        self._counts[:] = 0
-        self._pos[:] = 0
-        self.bad[:] = False
-        self.newly[:] = False
 
     def update(self, nis: FloatArray) -> bool:
         """Take this tick's NIS (n,); True when a joint has just gone bad (:attr:`newly`)."""

@@ -424,7 +424,7 @@ def run_experiment(
                     series[attr][tick] = getattr(e, attr)
             t_est[tick] = meas.t
             q_rec[tick] = raw_q if missing else meas.q
-            if guard.missing:  # no τ_ext presented where θ had no sample
+            if missing:  # no τ_ext presented where θ had no sample
                 theta_missing[tick] = np.isnan(raw_theta)
             deadline = clock.deadline_ns(tick) if s.realtime else wake
             miss = s.realtime and sent > deadline + clock.Ts_ns
