@@ -190,6 +190,30 @@ def test_sim_driver_equals_simulator_run(robot: SeaRobot, plant: SeaRobot, seven
     assert side_path(run.log, "timing").exists()
 
 
+def test_the_rig_force_step_reads_its_encoders_with_the_live_rules(robot: SeaRobot) -> None:
+    """The rig's force step gates a glitching link-encoder sample (the live-data rules of
+    inputs/gating.py on its estimator), the simulated force step's estimator does not (its
+    measurements may be noise-free by construction): 12 ticks of a parabola, which the glitch
+    rule's extrapolation continues exactly, one sample 10 x GLITCH_COUNTS off."""
+    from sea_multilink.inputs.gating import GLITCH_COUNTS
+
+    def gated(est: OnlineEstimator) -> list[bool]:
+        Ts, step = robot.config.Ts, float(robot.link_encoder_step[0])
+        hits = []
+        for k in range(12):
+            t = k * Ts
+            q = 0.2 + 0.3 * t - 4.0 * t**2 + (10 * GLITCH_COUNTS * step if k == 6 else 0.0)
+            meas = Measurement(
+                t, np.array([q]), np.array([q]), np.zeros((1, 3)), np.full(1, np.nan)
+            )
+            est.gate.apply(meas)
+            hits.append(bool(est.gate.q_gated[0]))
+        return hits
+
+    assert gated(plan(robot, "force-step").make_estimator()) == [k == 6 for k in range(12)]  # type: ignore[misc]
+    assert not any(gated(force_step_estimator(robot)))
+
+
 def test_force_step_runs_one_estimator(robot: SeaRobot, plant: SeaRobot, tmp_path: Path) -> None:
     """The force-step controller reads the estimator the runner records: one filter stepped
     once per tick (not the controller's and the runner's), and the same commands as the

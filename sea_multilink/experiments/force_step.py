@@ -267,14 +267,17 @@ class ForceStepRun:
     info: dict[str, object] = field(default_factory=dict)
 
 
-def force_step_estimator(robot: SeaRobot) -> OnlineEstimator:
+def force_step_estimator(robot: SeaRobot, *, live: bool = False) -> OnlineEstimator:
     """The online estimator the force-step controller reads: the per-joint filter bank
     whatever the config's ``estimation.filter``: the force loop's design, its tables in
     docs/control.md and its simulated robustness grids are measured with it. (The arm filter
     gives the same linearised loop on arm3, dominant mode at -12.9 rad/s:
     tests/test_loop_analysis.py; the "marginal pole" noted before was the linearisation
-    holding the unused bank's state while the arm filter ran.)"""
-    return OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="joint"))
+    holding the unused bank's state while the arm filter ran.) ``live``: the live-data input
+    rules on (a stuck accelerometer, the encoders' glitch rules: inputs/gating.py), as on a
+    rig; off for the simulated steps and the loop analysis."""
+    settings = EstimatorSettings.from_config(robot, filter="joint")
+    return OnlineEstimator(robot, settings, live_sensors=live)
 
 
 def force_step_controller(

@@ -96,7 +96,7 @@ def plan(robot: SeaRobot, name: str, **kw: float) -> ExperimentPlan:
             {"joint": robot.joint_names[sc.joint], "preload": sc.preload, "step": sc.step,
              "t_switch": sc.t_switch, "t_step": sc.t_step, "t_release": sc.t_release,
              "poles": list(design.poles), "pole_design": line},
-            lambda: force_step_estimator(robot),
+            lambda: force_step_estimator(robot, live=True),  # a rig's data: live rules on
         )  # fmt: skip
     if name not in SCENARIOS:
         raise InputError(f"unknown experiment {name!r}; experiments are {list(EXPERIMENTS)}")
