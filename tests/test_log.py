@@ -634,3 +634,28 @@ def test_log_package_does_not_import_the_robot_layer():
                 continue
             for m in mods:
                 assert not m.startswith(("pinocchio", "sea_multilink.robot")), (f.name, m)
+
+
+def test_a_line_cut_short_in_the_middle_is_refused_not_read_as_empty_cells(written, robot):
+    """A row with fewer cells than the header in the middle of a log (a writer that lost data):
+    pandas pads it with NaN, which the format reads as "no sample"; the reader names the line
+    instead (a new user's xArm7 log with line 101 cut in half was read with exit 0)."""
+    lines = written.read_text().splitlines()
+    lines[10] = lines[10][: len(lines[10]) // 2].rstrip(",")
+    written.write_text("\n".join(lines) + "\n")
+    err = read_error(written, robot)
+    assert err.row == 11 and "line 11 has" in str(err) and "a line cut short" in str(err)
+
+
+def test_the_row_check_reads_a_log_longer_than_its_chunk(written, robot, monkeypatch):
+    """The cell count runs a chunk of bytes at a time: lines split across chunks are counted
+    whole (a chunk of 7 bytes), and a clean log reads as before."""
+    from sea_multilink.log import csv_reader
+
+    clean = read_log(written, robot)
+    monkeypatch.setattr(csv_reader, "_ROW_CHECK_CHUNK", 7)
+    np.testing.assert_array_equal(read_log(written, robot).q, clean.q)
+    lines = written.read_text().splitlines()
+    lines[20] = lines[20][: len(lines[20]) // 3].rstrip(",")
+    written.write_text("\n".join(lines) + "\n")
+    assert read_error(written, robot).row == 21
