@@ -41,5 +41,14 @@ def test_rr_comp_beyond_its_bounds_is_a_failure(
     assert "settling inf" in text and "rr without compensation" in text  # explained
     assert "pole design: poles 1 × ω_link" in text  # designed on the linearised loop
     assert bool(failures) == failed
-    if failed:
-        assert "rr+comp missed its bounds" in failures[0] and "--poles" in failures[0]
+    if failed:  # designed poles: the linearised loop meets the bars, the miss is what it leaves out
+        assert "rr+comp missed its bounds" in failures[0]
+        assert "is stable and meets the bars, so what it leaves out makes the miss" in failures[0]
+        assert "try slower poles" not in failures[0]
+        # poles the user gave: the loop may be unstable there, and slower poles are advised
+        given: list[str] = []
+        main_job.run_control(
+            SeaRobot.from_yaml("paper_rig", calibrated=False), tmp_path, failures=given,
+            settings={"poles": (1.0, 1.0, 1.0, 1.0)},
+        )  # fmt: skip
+        assert "unstable or poorly damped" in given[0] and "--poles" in given[0]

@@ -145,7 +145,8 @@ def test_a_design_that_no_rung_makes_quiet_says_so_and_names_the_sensor():
 
 
 def test_control_exits_1_when_rr_comp_misses_the_bars(monkeypatch, capsys):
-    """A stable, settled step that overshoots by more than the bar fails the command."""
+    """A stable, settled step that overshoots by more than the bar fails the command, and the
+    line names the bar missed apart from the one met (it listed both as missed)."""
     metrics = types.SimpleNamespace(
         overshoot=3.2, steady_state_error=0.68, settling_time=1.96, oscillation=0.2,
         as_dict=lambda: {},
@@ -153,7 +154,11 @@ def test_control_exits_1_when_rr_comp_misses_the_bars(monkeypatch, capsys):
     run = types.SimpleNamespace(metrics=metrics)
     monkeypatch.setattr(cli_control, "_case", lambda *a, **k: ("| row |", run, False, ""))
     assert cli_main(["control", "paper_rig", "--poles", "1", "1", "1", "1"]) == 1
-    assert "FAILED: rr+comp missed the step's bars: overshoot 3.20 %" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert (
+        "FAILED: rr+comp missed the step's bars: overshoot 3.20 % (max 2); within its bar: "
+        "steady-state error 0.68 % (max 1)"
+    ) in out
 
 
 def test_the_design_prefers_a_quiet_rung_and_otherwise_says_which_sensor(monkeypatch):

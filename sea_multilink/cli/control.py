@@ -314,10 +314,15 @@ def cmd_control(args: argparse.Namespace) -> int:
         m.overshoot <= RR_COMP_MAX_OVERSHOOT
         and m.steady_state_error <= RR_COMP_MAX_STEADY_STATE_ERROR
     ):
+        bars = [
+            ("overshoot", m.overshoot, RR_COMP_MAX_OVERSHOOT),
+            ("steady-state error", m.steady_state_error, RR_COMP_MAX_STEADY_STATE_ERROR),
+        ]
+        missed = [f"{name} {v:.2f} % (max {b:g})" for name, v, b in bars if not v <= b]
+        met = [f"{name} {v:.2f} % (max {b:g})" for name, v, b in bars if v <= b]
         print(
-            f"FAILED: rr+comp missed the step's bars: overshoot {m.overshoot:.2f} % (max "
-            f"{RR_COMP_MAX_OVERSHOOT:g}), steady-state error {m.steady_state_error:.2f} % (max "
-            f"{RR_COMP_MAX_STEADY_STATE_ERROR:g})"
+            f"FAILED: rr+comp missed the step's bars: {', '.join(missed)}"
+            + (f"; within its bar: {', '.join(met)}" if met else "")
         )
         return 1
     return 0

@@ -234,8 +234,9 @@ def run_control(
         f"poles {list(settings['poles'])} × ω_link (as given)" if "poles" in settings else ""
     )
     limit = None  # the design's SensorLimit: a residual no pole location fixes
+    designed = "poles" not in settings
     try:
-        if "poles" not in settings:  # designed on the linearised sampled loop, as `control`
+        if designed:  # designed on the linearised sampled loop, as `control`
             fields = {f.name for f in dataclasses.fields(ForceControlSettings)}
             base = ForceControlSettings(**{k: v for k, v in settings.items() if k in fields})
             design = design_poles(robot, settings=base, plant=plant)
@@ -268,14 +269,26 @@ def run_control(
             and m.steady_state_error <= RR_COMP_MAX_STEADY_STATE_ERROR
             and np.isfinite(m.settling_time)
         ):
-            why = (
-                f"The sensors limit it, not the poles: {limit.describe()} (docs/control.md, "
-                "'The Talos left arm')"
-                if limit is not None
-                else f"The loop is unstable or poorly damped at poles {list(settings['poles'])} "
-                "on this robot: `sea-multilink control ROBOT` prints the pole design; try "
-                "slower poles with `sea-multilink run ROBOT --poles P P P P` (docs/control.md)"
-            )
+            if limit is not None:
+                why = (
+                    f"The sensors limit it, not the poles: {limit.describe()} (docs/control.md, "
+                    "'The Talos left arm')"
+                )
+            elif designed:  # the linearised loop at these poles decays and meets the bars
+                why = (
+                    f"The linearised loop at the designed poles {list(settings['poles'])} is "
+                    "stable and meets the bars, so what it leaves out makes the miss: the "
+                    "position-held joints' motor Coulomb friction (init's Z1 and iiwa14), the "
+                    "encoders' quantisation, contact loss (docs/control.md, 'Soft "
+                    "environments'); `sea-multilink control ROBOT` compares the prediction "
+                    "with the simulation"
+                )
+            else:
+                why = (
+                    f"The loop is unstable or poorly damped at poles {list(settings['poles'])} "
+                    "on this robot: `sea-multilink control ROBOT` prints the pole design; try "
+                    "slower poles with `sea-multilink run ROBOT --poles P P P P` (docs/control.md)"
+                )
             failures.append(
                 f"force control: rr+comp missed its bounds: overshoot {m.overshoot:.1f} % (max "
                 f"{RR_COMP_MAX_OVERSHOOT:g}), steady-state error {m.steady_state_error:.1f} % "
