@@ -9,6 +9,7 @@ Units are SI throughout: rad, rad/s, m, m/s², N·m, kg·m², s, Hz.
 
 from __future__ import annotations
 
+import difflib
 from pathlib import Path
 from typing import Annotated, Any, Literal, get_args, get_origin
 
@@ -482,6 +483,15 @@ def format_validation_error(
         model = _model_at(raw[:-1], data)
         required = [n for n, f in model.model_fields.items() if f.is_required()] if model else []
         msg = "required key is missing" + (f"; required keys here: {required}" if required else "")
+        # a misspelt required key is both missing and unknown: name the unknown one here
+        unknown = [
+            str(e["loc"][-1])
+            for e in err.errors()
+            if e["type"] == "extra_forbidden" and tuple(e["loc"][:-1]) == raw[:-1]
+        ]
+        close = difflib.get_close_matches(str(raw[-1]), unknown, n=1)
+        if close:
+            msg += f"; this entry has the unknown key '{close[0]}': '{raw[-1]}' misspelt?"
     elif first["type"] == "value_error":
         # Our own validators: the message already names the value and what is allowed.
         msg = msg.removeprefix("Value error, ")

@@ -402,6 +402,20 @@ def test_missing_required_key(tmp_path: Path) -> None:
     assert_names(refused(y), y, "Ts", "required key is missing", "'name', 'urdf', 'Ts', 'joints'")
 
 
+def test_a_misspelt_required_key_is_named(tmp_path: Path) -> None:
+    """`stifness` for `stiffness`: the key is both missing and unknown; the message names the
+    misspelling (it said only "required key is missing ... (and 2 more problems)")."""
+
+    def misspell(d: dict) -> None:  # type: ignore[type-arg]
+        d["joints"][0]["stifness"] = d["joints"][0].pop("stiffness")
+
+    y, _ = write(tmp_path, misspell)
+    assert_names(
+        refused(y), y, "joints[0].stiffness", "required key is missing",
+        "the unknown key 'stifness': 'stiffness' misspelt?",
+    )  # fmt: skip
+
+
 def test_yaml_syntax_error(tmp_path: Path) -> None:
     y = tmp_path / "robot.yaml"
     y.write_text("name: rig\njoints: [\n  {name: joint, stiffness: 280\nTs: 0.002\n")
