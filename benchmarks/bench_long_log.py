@@ -4,10 +4,11 @@ against windows on several cores, and how far the windows' numbers are from one 
     python benchmarks/bench_long_log.py [--robot panda] [--seconds 240] [--jobs N] [--window S]
 
 Simulates ``--seconds`` of the robot's excitation (not timed) and writes it as a CSV log,
-then times what ``estimate`` does with it: reading the log; the estimator with the arm
-filter and the RTS smoother in one pass (``estimate_log``) and in windows on ``--jobs``
-worker processes (``estimate_log_parallel``, default every core, windows of ``--window``
-seconds, default the log split in one window per job); the observers' gain matching and
+then times what ``estimate`` does with it: reading the log (and, of it, the check of every
+line's cell count); the estimator with the arm filter and the RTS smoother in one pass
+(``estimate_log``) and in windows on ``--jobs`` worker processes (``estimate_log_parallel``,
+default every core, windows of ``--window`` seconds, default the log split in one window per
+job); the observers' gain matching and
 rerun (``with_matched_observers``, from the observers' terms the pass recorded, as
 ``estimate`` does); writing the estimates as CSV and as ``.npz``. Each phase's wall time
 and the CPU time it used (this process's; n/a for the windows, whose worker processes are
@@ -40,6 +41,7 @@ from sea_multilink.estimation.parallel import available_cores, estimate_log_para
 from sea_multilink.estimation.tuning import with_matched_observers
 from sea_multilink.experiments.scenarios import excitation, run_scenario
 from sea_multilink.log import read_log, write_log
+from sea_multilink.log.csv_reader import _check_row_lengths
 
 
 def _cpu() -> float:
@@ -73,6 +75,10 @@ def main() -> None:
         path = write_log(Path(tmp) / "log.csv", sim)
         log, wall, cpu = _timed(lambda: read_log(path, robot))
         rows.append(("read the log (CSV)", wall, cpu))
+        with open(path) as f:
+            n_cols = len(f.readline().split(","))
+        _, wall, cpu = _timed(lambda: _check_row_lengths(path, n_cols, log.n_ticks + 1))
+        rows.append(("... of which the cell-count check", wall, cpu))
         N = log.n_ticks
         one, wall, cpu = _timed(
             lambda: estimate_log(robot, log, settings, smooth=True, signals=True)

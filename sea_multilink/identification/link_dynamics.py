@@ -44,6 +44,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -347,23 +348,13 @@ def fit_multilink(
     dq: FloatArray,
     ddq: FloatArray,
     tau_sp: FloatArray,
-    *,
-    prior: FloatArray | None = None,
-    physical: bool = True,
-    prior_weight: float = 1e-3,
-    max_cond: float = DEFAULT_MAX_COND,
-    max_rel_se: float = DEFAULT_MAX_REL_SE,
-    base: BaseParameters | None = None,
-    samples_per_independent: float = 1.0,
-    undetermined: str = "prior",
+    **options: Any,
 ) -> MultiLinkFit:
-    """Identify [π; C_link] from states (N, n) and spring torques τ_sp (N, n) [N·m]
-    (:func:`fit_multilink_regressor` of their :func:`stacked_regressor`)."""
-    return fit_multilink_regressor(
-        robot, stacked_regressor(robot, q, dq, ddq), tau_sp, prior=prior, physical=physical,
-        prior_weight=prior_weight, max_cond=max_cond, max_rel_se=max_rel_se, base=base,
-        samples_per_independent=samples_per_independent, undetermined=undetermined,
-    )  # fmt: skip
+    """Identify [π; C_link] from states (N, n) and spring torques τ_sp (N, n) [N·m]:
+    :func:`fit_multilink_regressor` of their :func:`stacked_regressor`, ``options`` its
+    keywords (prior, physical, prior_weight, max_cond, max_rel_se, base,
+    samples_per_independent, undetermined)."""
+    return fit_multilink_regressor(robot, stacked_regressor(robot, q, dq, ddq), tau_sp, **options)
 
 
 def fit_multilink_regressor(

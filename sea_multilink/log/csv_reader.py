@@ -290,12 +290,12 @@ _ROW_CHECK_CHUNK = 1 << 24
 
 
 def _check_row_lengths(path: Path, n_cols: int, last_line: int) -> None:
-    """Every non-blank line up to ``last_line`` (header = line 1) has the header's number of
+    """Every line up to ``last_line`` but blank ones (header = line 1) has the header's number of
     cells. pandas pads a short row with NaN, which the format reads as "no sample": a logger
     killed mid-line leaves a short last line, and a line cut short in the middle (a writer
     that lost data, an edited file) would pass as a row of empty cells. Counted with numpy
-    over the file's bytes (the cells are numbers: no quoted commas), a chunk at a time: 0.9 s
-    for a 220 MB file of 80 columns, where pandas reads it in 2.0-2.3 s (2026-12-17)."""
+    over the file's bytes (the cells are numbers: no quoted commas), a chunk at a time
+    (``benchmarks/bench_long_log.py`` times it beside the whole read)."""
     expected = n_cols - 1  # commas per line
     line = 0  # lines fully counted so far
     carry = b""
@@ -314,7 +314,7 @@ def _check_row_lengths(path: Path, n_cols: int, last_line: int) -> None:
             # commas per line: each segment [starts[k], ends[k]] summed (5x faster than a
             # cumulative sum over the chunk)
             counts = np.add.reduceat(buf[: int(ends[-1]) + 1] == 44, starts, dtype=np.int32)
-            # blank lines (nothing but whitespace) are the reader's, not a short row
+            # blank lines (empty, or a lone \r) are the reader's, not a short row
             lengths = ends - starts
             blank = (lengths == 0) | ((lengths == 1) & (buf[np.maximum(ends - 1, 0)] == 13))
             rows = line + 1 + np.arange(ends.size)
