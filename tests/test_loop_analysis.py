@@ -32,9 +32,9 @@ from sea_multilink.experiments.force_step import (
 from sea_multilink.experiments.loop_analysis import (
     DESIGN_OVERSHOOT,
     HELD_DAMPING_LADDER,
-    MIN_DELIVERED,
     ROBUST_OVERSHOOT,
     HeldLoop,
+    believed_operating_pose,
     design_poles,
     linearise_force_step,
     linearise_loop,
@@ -170,8 +170,12 @@ def test_least_squares_force_recovers_a_known_force():
     assert est.force == pytest.approx(12.5)
     assert est.residual == pytest.approx(0.0, abs=1e-12)
     assert est.jacobian_norm == pytest.approx(np.linalg.norm(J_n))
-    off = np.array([0.1, 0.3, 0.0]) @ J_n  # a torque orthogonal to J_n is residual only
-    assert abs(off) > 0
+    # a torque orthogonal to J_n is residual only: the force is unchanged
+    off = np.cross(J_n, np.array([0.0, 0.0, 1.0]))
+    assert abs(off @ J_n) < 1e-15 and np.linalg.norm(off) > 0.1
+    est = estimate_normal_force(J_n, -J_n * 12.5 + off)
+    assert est.force == pytest.approx(12.5)
+    assert est.residual == pytest.approx(np.linalg.norm(off))
     with pytest.raises(InputError, match="not observable"):
         estimate_normal_force(np.zeros(3), np.ones(3))
 
@@ -234,12 +238,16 @@ def test_the_arm_filter_is_linearised_with_its_own_state():
     assert abs(dominant["arm"] - dominant["joint"]) < 0.01 * abs(dominant["joint"])
 
 
-def test_design_refuses_a_linearisation_that_does_not_deliver_the_step(tmp_path):
-    """The rig believed with an identified K of 305 N·m/rad against the nominal plant's 280:
-    at poles 0.8-1.0 the linearised step response is identically 0 (stable, and it read
-    0 % overshoot), so the design took the paper's poles unchecked. Now such a response has
-    an infinite overshoot and the design takes the fastest poles whose loop delivers the
-    step (0.7 here, 92 % of it: the K error's steady-state error)."""
+def test_a_believed_K_off_the_plants_is_linearised_at_the_loops_own_equilibrium(tmp_path):
+    """The rig believed with an identified K of 305 N·m/rad against the nominal plant's 280.
+    The loop settles where its own τ̂_ext meets the target, not where the plant's τ_ext does:
+    linearised at the plant's pose its force joint wound up to the torque limit in the
+    warm-up (the DOB integrates τ_d - τ̂_ext), which made the design refuse the paper's poles
+    (it took 0.7). At the loop's equilibrium the linearisation is valid at every rung, the
+    design takes the paper's poles, and the step delivers K/K̂ of τ_d at steady state, as the
+    simulation does (within 4 %: Coulomb friction and gravity's curvature are left out)."""
+    from sea_multilink.experiments.force_step import build_force_step
+
     src = bundled_config_path("paper_rig")
     raw = yaml.safe_load(src.read_text())
     raw["urdf"] = str((src.parent / raw["urdf"]).resolve())
@@ -249,16 +257,26 @@ def test_design_refuses_a_linearisation_that_does_not_deliver_the_step(tmp_path)
     path.write_text(yaml.safe_dump(raw))
     believed = SeaRobot.from_yaml(str(path), calibrated=False)
     plant = SeaRobot.from_yaml("paper_rig", calibrated=False)
-    fast = linearise_force_step(believed, settings=NOW, plant=plant)
-    assert fast.stable and np.all(fast.step_response(0, 2.0) == 0.0)
-    assert fast.step_overshoot(0) == float("inf")
+    sc, controller, sim = build_force_step(believed, settings=NOW, plant=plant)
+    t_op = 0.5 * (sc.t_step + sc.t_release)
+    at_plant_pose = linearise_loop(controller, sim, operating_pose(sim, sc), t_op)
+    assert at_plant_pose.saturated == (0,) and not at_plant_pose.valid
+    lin = linearise_force_step(believed, settings=NOW, plant=plant)
+    assert lin.valid and lin.stable
+    delivered = lin.step_response(0, 2.0)[-1]
+    assert delivered == pytest.approx(280.0 / 305.0, rel=0.01)
     design = design_poles(believed, plant=plant)
-    assert design.poles is not None and design.poles[0] < 0.8
-    assert not design.robust  # none of its rungs holds the plate x0.5 and x2 (K 9 % off)
-    chosen = linearise_force_step(
-        believed, settings=ForceControlSettings(poles=design.poles), plant=plant
+    assert design.poles == rr.PAPER_POLES and design.robust
+    run = run_force_step(believed, settings=NOW, plant=plant, seed=0)
+    t, tau = run.result.log.t, run.result.log.truth.tau_ext[:, 0]
+    before = tau[(t > sc.t_step - 0.2) & (t < sc.t_step)].mean()
+    after = tau[(t > sc.t_release - 0.5) & (t < sc.t_release)].mean()
+    assert (after - before) / sc.step == pytest.approx(delivered, rel=0.04)
+    # where the models agree, the loop's equilibrium is the plant's pose
+    sc, controller, sim = build_force_step(plant, settings=NOW)
+    np.testing.assert_allclose(
+        believed_operating_pose(controller, sim, sc, t_op), operating_pose(sim, sc), atol=1e-9
     )
-    assert chosen.step_response(0, 2.0)[-1] >= MIN_DELIVERED
 
 
 def test_the_coupling_out_of_tau_dis_makes_the_paper_poles_stable_on_the_z1():

@@ -485,6 +485,15 @@ def fit_multilink_regressor(
         sol = least_squares(resid, z0, bounds=(lb, np.full(11 * n, np.inf)), method="trf",
                             x_scale="jac", max_nfev=200)  # fmt: skip
         x = unpack(sol.x)
+        # a body the data cannot see and a prior outside the consistent set: the fit walks
+        # its log-Cholesky parameters towards -inf (the set's boundary), where the
+        # pseudo-inertia's smallest eigenvalue is lost to round-off (-3e-18 on arm3's yaw
+        # link with scipy 1.17); floor it at 1e-6 of its largest, a change far below what
+        # any torque can see
+        for bi in range(n):
+            body = x[10 * bi : 10 * bi + 10]
+            if np.all(np.isfinite(body)) and not is_physically_consistent(body):
+                x[10 * bi : 10 * bi + 10] = _nearest_consistent(body)
         if not np.all(np.isfinite(x)):
             raise IdentificationError(
                 f"link side of '{robot.config.name}': the physically consistent fit diverged "
