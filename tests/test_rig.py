@@ -18,10 +18,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from rig_process import ROOT, RigSim
 from udp_proxy import Proxy
 
 from sea_multilink.cli import main
+from sea_multilink.config import bundled_config_path
 from sea_multilink.errors import InputError, RigConnectionError
 from sea_multilink.estimation.estimates_file import read_estimates
 from sea_multilink.estimation.estimator import ONLINE_FIELDS, OnlineEstimator, estimate_log
@@ -738,6 +740,59 @@ def test_crashed_runner_leaves_readable_partial_log(robot: SeaRobot, rig_sim,
     assert not out.exists()
     log = read_log(partial_path(out), robot)  # up to the last complete tick
     assert log.n_ticks >= 300
+
+
+def test_a_simulated_rig_designs_its_force_loop_against_the_plant_it_simulates(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """`rig run --driver sim` simulates the config's nominal values and its controllers run
+    the calibrated model; it designed the poles on the calibrated model alone, where `control`
+    designs them against the simulated plant, so the two printed different designs for one
+    config (a new user's xArm7: p = 1 at -3.9 against -7.6 rad/s). Now both design against
+    the plant they drive, and the line says which (a real device: the calibrated model)."""
+    from sea_multilink.cli import rig as rig_cli
+    from sea_multilink.experiments.loop_analysis import design_poles
+
+    src = bundled_config_path("paper_rig")
+    raw = yaml.safe_load(src.read_text())
+    raw["urdf"] = str((src.parent / raw["urdf"]).resolve())
+    raw["calibration"] = str(tmp_path / "cal")
+    (tmp_path / "cal").mkdir()
+    (tmp_path / "cal" / "dynamics.yaml").write_text(
+        yaml.safe_dump({
+            "kind": "sea_multilink.dynamics", "robot": raw["name"], "date": "2026-12-17",
+            "sources": {"log": "test"},
+            "joints": {"joint": {"K": {"value": 305.0, "std_error": 1.0, "observable": True}}},
+        })
+    )  # fmt: skip
+    cfg = tmp_path / "rig.yaml"
+    cfg.write_text(yaml.safe_dump(raw))
+    believed, nominal = SeaRobot.from_yaml(str(cfg)), SeaRobot.from_yaml(str(cfg), calibrated=False)
+    assert believed.K[0] == 305.0 and nominal.K[0] == raw["joints"][0]["stiffness"]
+    planned: list[SeaRobot | None] = []
+
+    class PlannedError(Exception):
+        """The plan is all this test needs: stop before any device is touched."""
+
+    def spy(robot: SeaRobot, name: str, plant: SeaRobot | None = None, **kw: float) -> None:
+        planned.append(plant)
+        raise PlannedError
+
+    monkeypatch.setattr(rig_cli, "plan", spy)
+    for driver, expected in (("sim", nominal.K[0]), ("udp://127.0.0.1:9", None)):
+        out = str(tmp_path / f"{driver[:3]}.csv")
+        with pytest.raises(PlannedError):
+            main(["rig", "run", str(cfg), "--driver", driver, "--experiment", "force-step",
+                  "--out", out])  # fmt: skip
+        got = planned.pop()
+        assert (got.K[0] if got is not None else None) == expected
+    exp = plan(believed, "force-step", plant=nominal)
+    line = str(exp.info["pole_design"])
+    assert line.startswith("against the simulated device (the config's nominal values): ")
+    assert line.endswith(design_poles(believed, plant=nominal).describe(believed.joint_names))
+    assert str(plan(believed, "force-step").info["pole_design"]).startswith(
+        "against the controllers' model (calibrated): "
+    )
 
 
 def test_the_rig_force_step_runs_the_designed_poles_and_refuses_none(

@@ -48,6 +48,7 @@ from sea_multilink.experiments.loop_analysis import (
     design_poles,
     linearise_contact_force_step,
     linearise_force_step,
+    model_differences,
     residual_is_noise,
 )
 from sea_multilink.log import write_log
@@ -192,6 +193,13 @@ def _case(
             f"{sim_sigma:.4f} N·m (the linearisation takes the quantisers as white noise and "
             "leaves Coulomb friction out)"
         )
+        delivered = float(lin.step_response(j, 2.0)[-1]) if lin.valid and lin.stable else 1.0
+        if abs(delivered - 1.0) > 0.01:
+            note += (
+                f"\nthe linearised loop delivers {100 * delivered:.1f} % of the step at steady "
+                "state: the loop settles where its own τ̂_ext meets τ_d, and the controllers' "
+                "model differs from the simulated plant (above)"
+            )
         if noisy:
             note += (
                 f"\nsimulated 'noise': the residual oscillation {run.metrics.oscillation:.4f} N·m "
@@ -239,6 +247,13 @@ def cmd_control(args: argparse.Namespace) -> int:
     plant = SeaRobot.from_yaml(args.plant or args.config, calibrated=False)  # the simulated one
     if robot.calibration is not None:
         print(robot.calibration.describe())
+    differences = model_differences(robot, plant)
+    if differences:
+        print(
+            "the controllers' model differs from the simulated plant (the design and the "
+            'linearisation use both; docs/control.md, "A model that differs from the plant"): '
+            + "; ".join(differences)
+        )
     base: dict[str, Any] = {
         "dob": not args.no_dob,
         "force_velocity_cutoff": args.force_velocity_cutoff,
@@ -301,12 +316,12 @@ def cmd_control(args: argparse.Namespace) -> int:
         path = write_log(args.out, run.result.log, meta=meta)
         print(f"wrote {path}")
     if bad:
+        m = run.metrics
         print(
-            f"FAILED: the step is unstable or did not settle (settling "
-            f"{run.metrics.settling_time} s, residual oscillation {run.metrics.oscillation:.3g} "
-            f"{'N' if contact else 'N·m'}); the log is written for inspection"
-            if args.out
-            else "FAILED: see above",
+            f"FAILED: the step is unstable or did not settle within 2 % (settling "
+            f"{m.settling_time} s, steady-state error {m.steady_state_error:.2f} %, residual "
+            f"oscillation {m.oscillation:.3g} {'N' if contact else 'N·m'}); "
+            + ("the log is written for inspection" if args.out else "--out LOG.csv writes its log")
         )
         return 1
     m = run.metrics

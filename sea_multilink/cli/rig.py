@@ -49,12 +49,14 @@ def cmd_rig_run(args: argparse.Namespace) -> int:
     check_outputs([("--out", f) for f in run_files(args.out)], [robot.config.path, robot.urdf_path])
     if not args.force:
         refuse_earlier_run(args.out)
-    experiment = plan(robot, args.experiment)
+    # the simulated device runs the config's nominal values: the force loop is designed
+    # against them, as `control` designs it (a real device: against the calibrated model)
+    plant = SeaRobot.from_yaml(args.config, calibrated=False) if args.driver == "sim" else None
+    experiment = plan(robot, args.experiment, plant=plant)
     if "pole_design" in experiment.info:
-        print(f"pole design: {experiment.info['pole_design']}")
+        print(f"pole design {experiment.info['pole_design']}")
     driver: Driver
-    if args.driver == "sim":
-        plant = SeaRobot.from_yaml(args.config, calibrated=False)  # the simulated one: nominal
+    if plant is not None:
         driver = SimDriver(plant, experiment.q0, contacts=experiment.contacts, seed=args.seed)
     elif args.driver.startswith("udp://"):
         driver = UdpDriver(DeviceDescription.of(robot), args.driver, bind=args.bind)

@@ -137,9 +137,8 @@ class LoopLinearisation:
     def step_overshoot(self, joint: int, duration: float = 2.0) -> float:
         """Overshoot [%] of :meth:`step_response` over its final value: inf if the loop is
         unstable, or if its final value is below :data:`MIN_DELIVERED` of the step (then an
-        overshoot cannot be judged: a response identically 0 would otherwise read 0 %, as it
-        did for a believed K 9 % off the plant's, tests/test_loop_analysis.py), or if the
-        operating point is saturated (not :attr:`valid`)."""
+        overshoot cannot be judged: a response identically 0 would otherwise read 0 %), or if
+        the operating point is saturated (not :attr:`valid`)."""
         if not (self.stable and self.valid):
             return float("inf")
         y = self.step_response(joint, duration)
@@ -258,28 +257,11 @@ def linearise_loop(
             )
     q0 = np.asarray(q0, float)
     ns = len(accs)
-    acc_model = TreeAccelModel(plant, SensorGeometry.on_bodies(plant))
-    # the operating point: static pose, spring torques that hold it (gravity, plate)
-    plates = SpringPlates(plant)
-    tau_env = plates.generalized_force(q0, np.zeros(n), np.zeros(n))
-    if not np.any(plates.force > 0):
-        raise InputError(f"loop analysis: the pose {q0.tolist()} is not in contact")
-    theta0 = q0 + (plant.gravity_torque(q0) - tau_env) / plant.K
+    point = _StaticPoint(plant, q0)
+    plates, theta0, acc0 = point.plates, point.theta, point.acc
+    S = _jacobian(point.specific, point.state)  # (3 ns, 4n)
 
-    def specific(v: FloatArray) -> FloatArray:
-        """Accelerometer truth (3 n_s) at plant state v = [q, q̇, θ, θ̇] (θ̇ unused)."""
-        q, dq, th = v[:n], v[n : 2 * n], v[2 * n : 3 * n]
-        plates.generalized_force(q, dq, tau_env)
-        tau = plant.K * (th - q) - plant.C_link * dq + tau_env
-        a = plant.forward_dynamics(q, dq, tau)
-        h, _ = acc_model.evaluate(np.column_stack([q, dq, a]), jacobian=False)
-        return h.ravel().copy()
-
-    p0 = np.concatenate([q0, np.zeros(n), theta0, np.zeros(n)])
-    acc0 = specific(p0)
-    S = _jacobian(specific, p0)  # (3 ns, 4n)
-
-    meas = Measurement(t_op, q0.copy(), theta0.copy(), acc0.reshape(ns, 3), np.full(n, np.nan))
+    meas = point.measurement(t_op)
     ctrl = copy.deepcopy(controller)
     for _ in range(WARMUP_TICKS):
         meas.t = t_op
@@ -397,6 +379,40 @@ def linearise_loop(
     )
 
 
+class _StaticPoint:
+    """The plant at rest at pose ``q0`` [rad] in contact: the motor angles θ [rad] whose
+    springs hold gravity and the plate, and the accelerometers' specific force there."""
+
+    def __init__(self, plant: SeaRobot, q0: FloatArray):
+        n = plant.n
+        self.plant, self.q = plant, q0
+        self.plates = SpringPlates(plant)
+        self._tau_env = self.plates.generalized_force(q0, np.zeros(n), np.zeros(n))
+        if not np.any(self.plates.force > 0):
+            raise InputError(f"loop analysis: the pose {q0.tolist()} is not in contact")
+        self.theta = q0 + (plant.gravity_torque(q0) - self._tau_env) / plant.K
+        self._acc_model = TreeAccelModel(plant, SensorGeometry.on_bodies(plant))
+        self.state = np.concatenate([q0, np.zeros(n), self.theta, np.zeros(n)])
+        self.acc = self.specific(self.state)
+
+    def specific(self, v: FloatArray) -> FloatArray:
+        """Accelerometer truth (3 n_s) at plant state v = [q, q̇, θ, θ̇] (θ̇ unused)."""
+        plant, n = self.plant, self.plant.n
+        q, dq, th = v[:n], v[n : 2 * n], v[2 * n : 3 * n]
+        tau_env = self._tau_env
+        self.plates.generalized_force(q, dq, tau_env)
+        tau = plant.K * (th - q) - plant.C_link * dq + tau_env
+        a = plant.forward_dynamics(q, dq, tau)
+        h, _ = self._acc_model.evaluate(np.column_stack([q, dq, a]), jacobian=False)
+        return cast(FloatArray, h.ravel().copy())
+
+    def measurement(self, t: float) -> Measurement:
+        """The noise-free measurement of this point at time ``t`` [s]."""
+        n = self.plant.n
+        acc = self.acc.reshape(-1, 3).copy()
+        return Measurement(t, self.q.copy(), self.theta.copy(), acc, np.full(n, np.nan))
+
+
 def operating_pose(plant: SeaRobot, sc: ForceStepScenario, iterations: int = 20) -> FloatArray:
     """The static pose at the end of the step: the held joints at their reference, the force
     joint j pressed until the plate's τ_ext,j (Eq. 1 sign) equals the target [rad]."""
@@ -444,7 +460,61 @@ def linearise_force_step(
         step=step, preload=preload, contact=contact, plant=plant,
     )  # fmt: skip
     t_op = 0.5 * (sc.t_step + sc.t_release)
-    return linearise_loop(controller, plant, operating_pose(plant, sc), t_op, coupled=coupled)
+    q0 = believed_operating_pose(controller, plant, sc, t_op)
+    return linearise_loop(controller, plant, q0, t_op, coupled=coupled)
+
+
+def believed_operating_pose(
+    controller: ForceController,
+    plant: SeaRobot,
+    sc: ForceStepScenario,
+    t_op: float,
+    iterations: int = 8,
+) -> FloatArray:
+    """The closed loop's static pose at the end of the step [rad]: the held joints at their
+    reference, the force joint j pressed until the controller's own estimate τ̂_ext,j (its
+    estimator warmed up on the plant at rest there) equals the target.
+
+    The resonance-ratio law with the DOB integrates τ_d - τ̂_ext (at rest the motor torque
+    grows by J_m K_P (τ_d - τ̂_ext) per tick), so its equilibrium is where the controller
+    believes the target is met, not where the plant's τ_ext is (:func:`operating_pose`).
+    With a believed model that differs from the plant (an identified K 9 % off the nominal
+    plant's) the two differ, and a loop linearised at the plant's pose wound its force joint
+    up to the torque limit during the warm-up (tests/test_loop_analysis.py). Secant steps
+    from :func:`operating_pose`; where the models agree the two poses agree to the
+    estimator's numerical precision."""
+    j, target = sc.joint, sc.preload + sc.step
+    q = operating_pose(plant, sc)
+
+    def believed(x: float) -> float:
+        qq = q.copy()
+        qq[j] = x
+        est = copy.deepcopy(controller.estimator)
+        meas = _StaticPoint(plant, qq).measurement(t_op)
+        for _ in range(WARMUP_TICKS):
+            out = est.step(meas)
+        return float(out.tau_de[j]) - target
+
+    x0, f0 = float(q[j]), believed(float(q[j]))
+    tol = 1e-6 * max(1.0, abs(sc.step))
+    if abs(f0) <= tol:
+        return q
+    x1 = x0 + 1e-5  # [rad]: τ̂_ext is close to affine in q_j over the secant steps
+    f1 = believed(x1)
+    for _ in range(iterations):
+        if f1 == f0:
+            break
+        x0, x1 = x1, x1 - f1 * (x1 - x0) / (f1 - f0)
+        f0, f1 = f1, believed(x1)
+        if abs(f1) <= tol:
+            break
+    if not abs(f1) <= 1e3 * tol:
+        raise InputError(
+            f"operating pose: the controller's τ̂_ext of joint {plant.joint_names[j]} does not "
+            f"reach the target {target:.4g} N·m near the plant's pose (left {f1:+.3g} N·m)"
+        )
+    q[j] = x1
+    return q
 
 
 def contact_operating_pose(setup: ContactForceSetup, iterations: int = 20) -> FloatArray:
@@ -915,6 +985,38 @@ def no_poles_reason(
     )
 
 
+#: The SEA parameters :func:`model_differences` compares: (attribute, name, unit).
+_SEA_PARAMETERS = (
+    ("K", "K", "N·m/rad"), ("J_m", "J_m", "kg·m²"), ("f_v", "f_v", "N·m·s/rad"),
+    ("f_c", "f_c", "N·m"), ("C_link", "C_link", "N·m·s/rad"),
+)  # fmt: skip
+
+
+def model_differences(believed: SeaRobot, plant: SeaRobot, rel: float = 1e-6) -> list[str]:
+    """The SEA parameters where the controller's model ``believed`` (calibrated) and the
+    ``plant`` (simulated, nominal) differ by more than ``rel``, one "K of joint4: 3700
+    believed, 4100 simulated N·m/rad" per parameter and joint, and a line for the link
+    inertias (URDF masses and inertias the calibration replaced).
+
+    What they mean for the force loop: the loop settles where its own τ̂_ext meets τ_d
+    (:func:`believed_operating_pose`), so a K off by ε moves the true τ_ext by ε times the
+    spring's whole torque (gravity and preload included), not just ε of the step.
+    """
+    out = []
+    for attr, name, unit in _SEA_PARAMETERS:
+        b, p = getattr(believed, attr), getattr(plant, attr)
+        for j in np.flatnonzero(np.abs(b - p) > rel * np.maximum(np.abs(p), 1e-12)):
+            out.append(
+                f"{name} of {believed.joint_names[j]}: {b[j]:.4g} believed, {p[j]:.4g} "
+                f"simulated {unit}"
+            )
+    links = zip(believed.model.inertias, plant.model.inertias, strict=True)
+    if any(not np.allclose(a.toDynamicParameters(), b.toDynamicParameters(), rtol=rel)
+           for a, b in links):  # fmt: skip
+        out.append("link masses or inertias (the calibrated link parameters)")
+    return out
+
+
 def design_poles(
     robot: SeaRobot,
     *,
@@ -1023,6 +1125,7 @@ __all__ = [
     "LoopLinearisation",
     "PoleDesign",
     "SensorLimit",
+    "believed_operating_pose",
     "contact_main_joint",
     "contact_operating_pose",
     "design_poles",
@@ -1031,6 +1134,7 @@ __all__ = [
     "linearise_force_step",
     "linearise_loop",
     "link_damping_ratio",
+    "model_differences",
     "no_poles_reason",
     "noise_channels",
     "operating_pose",

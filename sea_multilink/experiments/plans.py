@@ -71,15 +71,24 @@ class ExperimentPlan:
     make_estimator: Callable[[], OnlineEstimator] | None = None
 
 
-def plan(robot: SeaRobot, name: str, **kw: float) -> ExperimentPlan:
-    """The plan of experiment ``name`` on ``robot`` (``kw``: the scenario's keywords)."""
+def plan(robot: SeaRobot, name: str, plant: SeaRobot | None = None, **kw: float) -> ExperimentPlan:
+    """The plan of experiment ``name`` on ``robot`` (the controllers' model, calibrated;
+    ``kw``: the scenario's keywords). ``plant``: the robot the force loop is designed
+    against, when it is known to differ from ``robot`` (a simulated device runs the config's
+    nominal values); None: ``robot`` itself, the best model of a real device."""
     if name == "force-step":
         sc = force_step_scenario(robot, **kw)  # type: ignore[arg-type]
         # the poles `control` and the main job design on the linearised sampled loop: a rig
         # must never run a force loop the design refuses (at the paper's poles, arm3's loop
         # was unstable and the iiwa's drove a joint into its limit)
-        design = design_poles(robot, contact=int(kw.get("contact", 0)))
-        line = design.describe(robot.joint_names)
+        design = design_poles(robot, contact=int(kw.get("contact", 0)), plant=plant)
+        against = (
+            "against the simulated device (the config's nominal values)"
+            if plant is not None
+            else "against the controllers' model"
+            + (" (calibrated)" if robot.calibration is not None else "")
+        )
+        line = f"{against}: {design.describe(robot.joint_names)}"
         if design.poles is None:
             raise InputError(
                 f"force-step on '{robot.config.name}': the pole design found {line}; a rig "
