@@ -540,3 +540,75 @@ def test_a_residual_the_sensors_explain_is_noise_not_instability():
     assert not residual_is_noise(run(over), lin(1.0, stable=False))  # type: ignore[arg-type]
     assert not residual_is_noise(run(over), lin(1.0, valid=False))  # type: ignore[arg-type]
     assert not residual_is_noise(run(0.1), lin(1.0))  # type: ignore[arg-type]
+
+
+@pytest.fixture(scope="module")
+def init_z1(tmp_path_factory: pytest.TempPathFactory) -> SeaRobot:
+    """The Z1 as `init` configures it (example-robot-data's URDF, PLACEHOLDER values)."""
+    from sea_multilink.scaffold import init_robot
+
+    res = init_robot(
+        "z1", "example-robot-data:z1_description/urdf/z1.urdf", tmp_path_factory.mktemp("z1")
+    )
+    return SeaRobot.from_yaml(res.config)
+
+
+def test_a_stuck_motor_is_the_limit_of_an_infinitely_heavy_one():
+    """arm3 with the elbow's motor locked (its θ and θ̇ out of the loop) has the spectrum of
+    the loop whose elbow motor is 1e9 times as heavy, less that motor's own two modes (an
+    independent computation: the lock is exact inside the tick, not only at the samples)."""
+    arm3 = _arm3()
+    sc, controller, plant = build_force_step(arm3, settings=NOW)
+    t_op = 0.5 * (sc.t_step + sc.t_release)
+    q0 = operating_pose(plant, sc)
+    elbow = arm3.joint_names.index("elbow")
+    locked = linearise_loop(controller, plant, q0, t_op, locked=(elbow,))
+    assert locked.locked == (elbow,) and locked.A.shape[0] == locked.B.size
+    cfg = plant.config
+    heavy_joints = [
+        jc.model_copy(update={"motor_inertia": jc.motor_inertia * 1e9}) if i == elbow else jc
+        for i, jc in enumerate(cfg.joints)
+    ]
+    heavy = SeaRobot(cfg.model_copy(update={"joints": heavy_joints}))
+    free = linearise_loop(controller, heavy, q0, t_op)
+    assert free.A.shape[0] == locked.A.shape[0] + 2
+    # every locked eigenvalue is one of the heavy loop's; the two left over are near z = 1
+    rest = list(free.z)
+    for z in locked.z:
+        k = int(np.argmin(np.abs(np.asarray(rest) - z)))
+        assert abs(rest[k] - z) < 1e-6, z
+        rest.pop(k)
+    assert len(rest) == 2 and all(abs(z - 1.0) < 1e-4 for z in rest)  # the motor, ~1e-6
+
+
+def test_the_motors_the_loop_linearises_stuck_are_those_the_simulation_holds(init_z1):
+    """`stuck_loop` on init's Z1 at 0.7 ω_link: each held motor whose friction can supply what
+    the step asks of it stays stuck, the others slide; in the simulation (its stiction model)
+    the motors it keeps stuck do not move during the step, and the ones it frees do."""
+    j = force_step_scenario(init_z1).joint
+    settings = ForceControlSettings(poles=(0.7,) * 4)
+    lin = linearise_force_step(init_z1, settings=settings, held_stuck=True)
+    need = lin.stick_torque(5.0)
+    assert np.all(need <= init_z1.f_c[list(lin.locked)])
+    held = set(range(init_z1.n)) - {j}
+    assert lin.locked and set(lin.locked) < held  # some stick, some slide
+    run = run_force_step(init_z1, settings=settings, seed=0)
+    t, theta = run.result.log.t, run.result.log.truth.theta
+    during = (t >= run.scenario.t_step) & (t < run.scenario.t_release)
+    moved = {k for k in held if np.ptp(theta[during, k]) > 1e-9}
+    assert moved == held - set(lin.locked)
+
+
+def test_the_design_holds_the_step_where_the_held_motors_stick(init_z1):
+    """init's Z1: the sliding loop met every requirement at 0.9 ω_link, and the simulated step
+    overshot 11.57 % (the held motors stuck: a stiffer arm than the design's). With the held
+    motors that can stick stuck the loop at 0.9 grows, at 0.8 overshoots 2.39 %; the design
+    takes 0.7, where the simulated step meets the bars."""
+    design = design_poles(init_z1)
+    assert design.poles == (0.7,) * 4
+    stuck = {p: os for p, os, _ in design.stuck}
+    assert stuck[0.9] == float("inf") and stuck[0.8] > DESIGN_OVERSHOOT >= stuck[0.7]
+    assert "stuck" in design.describe(init_z1.joint_names)
+    for poles, meets in (((0.9,) * 4, False), (design.poles, True)):
+        m = run_force_step(init_z1, settings=ForceControlSettings(poles=poles), seed=0).metrics
+        assert (m.overshoot <= 2.0 and m.steady_state_error <= 1.0) == meets, (poles, m)

@@ -177,7 +177,7 @@ def test_the_design_prefers_a_quiet_rung_and_otherwise_says_which_sensor(monkeyp
             return types.SimpleNamespace(
                 dominant_pole=complex(-10.0, 0.0), dominant_joint=0,
                 step_overshoot=lambda j: 0.0,
-                noise_rms=lambda j, p=p: sigmas.get(p, 0.001) * step,
+                noise_rms=lambda j, p=p: sigmas.get(p, 0.001) * step, locked=(),
             )  # fmt: skip
 
         return linearise

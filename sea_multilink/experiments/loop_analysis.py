@@ -102,6 +102,11 @@ class LoopLinearisation:
         noise_std: the standard deviation of each channel's error per tick (n_meas,):
             the encoders' quantisation step / √12 (the additive-noise model of a mid-tread
             quantiser), the accelerometers' noise and resolution / √12 (:meth:`noise_rms`).
+        locked: the joints whose motor was linearised stuck (:func:`plant_matrices`); their
+            θ and θ̇ are not states of A (the state is [q, q̇, θ, θ̇] without them, ...).
+        stick, stick_direct: the friction torque each stuck motor must supply,
+            τ_m - K (θ - q) = stick x + stick_direct δτ_d [N·m] (len(locked), N) and
+            (len(locked),) (:meth:`stick_torque`).
     """
 
     A: FloatArray
@@ -118,6 +123,9 @@ class LoopLinearisation:
     saturated: tuple[int, ...] = ()
     W: FloatArray | None = None
     noise_std: FloatArray | None = None
+    locked: tuple[int, ...] = ()
+    stick: FloatArray | None = None
+    stick_direct: FloatArray | None = None
 
     @property
     def valid(self) -> bool:
@@ -133,6 +141,20 @@ class LoopLinearisation:
             x = self.A @ x + self.B
             out[k] = self.C[joint] @ x
         return out
+
+    def stick_torque(self, step: float, duration: float = 2.0) -> FloatArray:
+        """The largest |change| [N·m] of the friction torque each stuck motor
+        (:attr:`locked`) must supply to stay stuck over ``duration`` [s] after a step of
+        ``step`` [N·m] of τ_d: the motor sticks through the step while it stays below its
+        Coulomb friction f_c."""
+        if self.stick is None or self.stick_direct is None:
+            raise InputError("this linearisation has no stuck motors")
+        x = np.zeros(self.A.shape[0])
+        peak = np.zeros(len(self.locked))
+        for _ in range(round(duration / self.Ts)):
+            np.maximum(peak, np.abs(self.stick @ x + self.stick_direct), out=peak)
+            x = self.A @ x + self.B
+        return cast(FloatArray, peak * abs(step))
 
     def step_overshoot(self, joint: int, duration: float = 2.0) -> float:
         """Overshoot [%] of :meth:`step_response` over its final value: inf if the loop is
@@ -187,13 +209,21 @@ def _jacobian(f, x0: FloatArray, scale: FloatArray | None = None) -> FloatArray:
 
 
 def plant_matrices(
-    plant: SeaRobot, q0: FloatArray, theta0: FloatArray, *, coupled: bool = True
+    plant: SeaRobot,
+    q0: FloatArray,
+    theta0: FloatArray,
+    *,
+    coupled: bool = True,
+    locked: Sequence[int] = (),
 ) -> tuple[FloatArray, FloatArray]:
     """Continuous linear plant ẋ = F x + G τ_m about (q₀, q̇ = 0, θ₀, θ̇ = 0),
     x = [q, q̇, θ, θ̇] (module docstring). Returns (F (4n, 4n), G (4n, n)).
 
     ``coupled=False`` (a diagnostic) replaces M(q₀) by its diagonal in the link equation,
-    the inertial coupling between the joints removed (each link sees M_jj)."""
+    the inertial coupling between the joints removed (each link sees M_jj). ``locked``: the
+    joints whose motor is held by its Coulomb friction (stiction: θ̇ = 0, θ at θ₀ whatever
+    τ_m and the spring do, as long as |τ_m - K (θ - q)| < f_c); their θ and θ̇ rows and their
+    column of G are zero."""
     n = plant.n
     plates = SpringPlates(plant)
     tau_env = np.zeros(n)
@@ -220,6 +250,9 @@ def plant_matrices(
     F[3 * n :, 3 * n :] = np.diag(-plant.f_v / Jm)
     G = np.zeros((4 * n, n))
     G[3 * n :] = np.diag(1.0 / Jm)
+    for j in locked:
+        F[[2 * n + j, 3 * n + j]] = 0.0
+        G[3 * n + j] = 0.0
     return F, G
 
 
@@ -239,6 +272,7 @@ def linearise_loop(
     *,
     coupled: bool = True,
     reference: FloatArray | None = None,
+    locked: Sequence[int] = (),
 ) -> LoopLinearisation:
     """Linearise the sampled loop of ``controller`` on ``plant`` about the static pose ``q0``
     [rad] (in contact), with the references the controller has at time ``t_op`` [s]
@@ -246,6 +280,9 @@ def linearise_loop(
 
     ``reference``: the direction (n,) of the τ_d change whose response ``B`` describes
     (default: every joint the controller has under force control at ``t_op``).
+    ``locked``: joints whose motor sticks (:func:`plant_matrices`); their θ and θ̇ stay at
+    the operating point, so those two states are left out of the loop (A, B, W, C and the
+    eigenvalues are over the others).
     """
     n, Ts = plant.n, plant.config.Ts
     accs = plant.config.accelerometers
@@ -298,7 +335,7 @@ def linearise_loop(
     Xm, Xu, Xr = Jc[:d, :d], Jc[:d, d:-1], Jc[:d, -1]  # memory⁺ = Xm memory + Xu μ + Xr δτ_d
     Tm, Tu, Tr = Jc[d:, :d], Jc[d:, d:-1], Jc[d:, -1]  # τ = Tm memory + Tu μ + Tr δτ_d
 
-    F, G = plant_matrices(plant, q0, theta0, coupled=coupled)
+    F, G = plant_matrices(plant, q0, theta0, coupled=coupled, locked=locked)
     Ad, Bd = _zoh(F, G, Ts)
     # the accelerometers' filters, channel by channel: y_k = Af y_{k-1} + Bf S p_k, and the
     # reading is the first state of each channel's block (Cf)
@@ -352,9 +389,24 @@ def linearise_loop(
     )
     C = np.zeros((n, N))
     C[:, : 2 * n] = env
-    z, V = np.linalg.eig(A)
+    # what a stuck motor's friction must supply, τ_m - K (θ - q) with θ fixed: the motor
+    # command τ_k = Tm m_k + Tu μ_k + Tr δτ_d, plus K δq
+    L = list(locked)
+    stick = np.zeros((len(L), N))
+    stick[:, :npl] = Tu[L] @ Cp
+    stick[:, npl : npl + ny] = Tu[L] @ Cy
+    stick[:, npl + ny :] = Tm[L]
+    stick[np.arange(len(L)), L] += plant.K[L]
+    # a stuck motor's θ and θ̇ stay at the operating point (their rows of A are unit rows):
+    # the loop is the rest of the state
+    keep = np.setdiff1d(np.arange(N), [k * n + j for j in locked for k in (2, 3)])
+    A, B, W, C = A[np.ix_(keep, keep)], B[keep], W[keep], C[:, keep]
+    stick = stick[:, keep]
+    z, Vk = np.linalg.eig(A)
     order = np.argsort(-np.abs(z))
-    z, V = z[order], V[:, order]
+    z = z[order]
+    V = np.zeros((N, keep.size), complex)
+    V[keep] = Vk[:, order]
     zc = z.astype(complex)
     with np.errstate(divide="ignore"):
         s = cast(ComplexArray, np.log(np.where(np.abs(zc) > 1e-300, zc, 1e-300) + 0j) / Ts)
@@ -376,6 +428,9 @@ def linearise_loop(
         saturated,
         W,
         noise_std,
+        tuple(int(j) for j in locked),
+        stick,
+        Tr[L],
     )
 
 
@@ -451,17 +506,51 @@ def linearise_force_step(
     contact: int = 0,
     coupled: bool = True,
     plant: SeaRobot | None = None,
+    held_stuck: bool = False,
 ) -> LoopLinearisation:
     """:func:`linearise_loop` of the force step ``run_force_step`` simulates with the same
-    arguments, about its final operating point (:func:`operating_pose`); ``coupled`` as in
-    :func:`plant_matrices`."""
+    arguments, about its final operating point (:func:`believed_operating_pose`);
+    ``coupled`` as in :func:`plant_matrices`. ``held_stuck``: the motors of the joints under
+    position control stuck (their Coulomb friction holds them, :func:`plant_matrices`)."""
     sc, controller, plant = build_force_step(
         robot, settings=settings, env_scale=env_scale, friction_scale=friction_scale,
         step=step, preload=preload, contact=contact, plant=plant,
     )  # fmt: skip
     t_op = 0.5 * (sc.t_step + sc.t_release)
     q0 = believed_operating_pose(controller, plant, sc, t_op)
-    return linearise_loop(controller, plant, q0, t_op, coupled=coupled)
+
+    def loop(locked: tuple[int, ...]) -> LoopLinearisation:
+        return linearise_loop(controller, plant, q0, t_op, coupled=coupled, locked=locked)
+
+    return stuck_loop(loop, controller, plant, t_op, sc.step) if held_stuck else loop(())
+
+
+def stuck_loop(
+    loop: Callable[[tuple[int, ...]], LoopLinearisation],
+    controller: ForceController,
+    plant: SeaRobot,
+    t_op: float,
+    step: float,
+) -> LoopLinearisation:
+    """The loop with the motors of the position-held joints stuck where their friction can
+    hold them through the step: ``loop(locked)`` linearised with every held joint's motor
+    stuck, then each motor whose friction torque would have to change by more than its
+    Coulomb friction f_c (:meth:`LoopLinearisation.stick_torque`, step ``step`` [N·m]) set
+    free, until the stuck ones are consistent (stick-slip's sticking phase, which the
+    sliding linearisation leaves out: docs/control.md, "Held motors that stick").
+
+    The margin taken is f_c itself: the friction torque at the operating point is taken as
+    0 (it is anywhere in ±f_c after position control stops the motor)."""
+    locked = tuple(int(j) for j in np.flatnonzero(~np.asarray(controller.force_mask(t_op), bool)))
+    while True:
+        lin = loop(locked)
+        if not locked or not (lin.stable and lin.valid):
+            return lin
+        need = lin.stick_torque(step)
+        held = tuple(j for j, t in zip(locked, need, strict=True) if t <= plant.f_c[j])
+        if held == locked:
+            return lin
+        locked = held
 
 
 def believed_operating_pose(
@@ -559,13 +648,14 @@ def linearise_contact_force_step(
     joints: str | Sequence[str] | None = None,
     joint_ratio: float = AUTO_RATIO,
     jacobian: str = "estimated",
+    held_stuck: bool = False,
 ) -> LoopLinearisation:
     """:func:`linearise_loop` of the contact-force step ``run_contact_force_step`` simulates
-    with the same arguments. One force joint (``joints`` None): the torque step of its force
-    joint (:func:`linearise_force_step`, the same loop). Several: about
-    :func:`contact_operating_pose`, ``B`` the response to a change of f_d, scaled so that the
-    force joint j of the plan gets a unit change of τ_d,j (``step_response(j)`` reads as the
-    torque step's)."""
+    with the same arguments (``held_stuck`` as in :func:`linearise_force_step`). One force
+    joint (``joints`` None): the torque step of its force joint (:func:`linearise_force_step`,
+    the same loop). Several: about :func:`contact_operating_pose`, ``B`` the response to a
+    change of f_d, scaled so that the force joint j of the plan gets a unit change of τ_d,j
+    (``step_response(j)`` reads as the torque step's)."""
     setup = build_contact_force_step(
         robot, settings=settings, env_scale=env_scale, friction_scale=friction_scale,
         step=step, preload=preload, contact=contact, plant=plant, joints=joints,
@@ -576,15 +666,23 @@ def linearise_contact_force_step(
         return linearise_force_step(
             robot, settings=settings, env_scale=env_scale, friction_scale=friction_scale,
             step=plan.torque_step, preload=plan.torque_preload, contact=contact, plant=plant,
+            held_stuck=held_stuck,
         )  # fmt: skip
     main = contact_main_joint(setup)
     direction = np.zeros(robot.n)
     S = list(setup.joints)
     direction[S] = plan.J_n[S] / plan.J_n[main]  # τ_d,S per unit of τ_d,main
     t_op = 0.5 * (sc.t_step + sc.t_release)
-    return linearise_loop(
-        setup.controller, setup.plant, contact_operating_pose(setup), t_op, reference=direction
-    )
+    q0 = contact_operating_pose(setup)
+
+    def loop(locked: tuple[int, ...]) -> LoopLinearisation:
+        return linearise_loop(
+            setup.controller, setup.plant, q0, t_op, reference=direction, locked=locked
+        )
+
+    if not held_stuck:
+        return loop(())
+    return stuck_loop(loop, setup.controller, setup.plant, t_op, plan.J_n[main] * plan.step)
 
 
 def contact_main_joint(setup: ContactForceSetup) -> int:
@@ -779,6 +877,8 @@ class PoleDesign:
             under position control alone, or the held joints that carry the growing mode, or
             what the force joint presses (:meth:`SeenEnvironment.describe` and ω_link Ts);
             else None.
+        stuck: (p, the linearised step's overshoot [%] with the held motors that can stick
+            stuck (:func:`stuck_loop`), those joints) per rung where it was evaluated.
     """
 
     poles: tuple[float, float, float, float] | None
@@ -787,11 +887,22 @@ class PoleDesign:
     quiet: bool = True
     limit: SensorLimit | None = None
     environment: str | None = None
+    stuck: tuple[tuple[float, float, tuple[int, ...]], ...] = ()
 
     def describe(self, joint_names: tuple[str, ...]) -> str:
+        stuck = {p: (os, locked) for p, os, locked in self.stuck if locked}
+
+        def held(p: float) -> str:
+            return f" (held motors stuck: {stuck[p][0]:.2f} %)" if p in stuck else ""
+
         rungs = ", ".join(
             f"p = {p:g}: max Re s = {re:+.1f} rad/s ({joint_names[j]}), overshoot {os:.2f} %"
-            + ("" if math.isnan(rob) else f" (K_env x0.5/x2: {rob:.2f} %)")
+            + held(p)
+            + (
+                ""
+                if math.isnan(rob) or stuck.get(p, (0.0,))[0] > DESIGN_OVERSHOOT
+                else f" (K_env x0.5/x2: {rob:.2f} %)"
+            )
             + ("" if math.isnan(sig) else f", sensor σ {sig:.2f} %")
             for p, re, j, os, rob, sig in self.tried
         )
@@ -799,13 +910,18 @@ class PoleDesign:
         if self.poles and not self.robust:
             chosen += (
                 f" (the fastest nominal rung: NONE holds the plate x0.5 and x2 within "
-                f"{ROBUST_OVERSHOOT:g} %)"
+                f"{ROBUST_OVERSHOOT:g} % and the held motors stuck within "
+                f"{DESIGN_OVERSHOOT:g} %)"
             )
+        at = self.poles[0] if self.poles and self.poles[0] in stuck else next(iter(stuck), None)
+        if at is not None:
+            names = "+".join(joint_names[k] for k in stuck[at][1])
+            rungs += f"; the held motors whose friction holds them through the step: {names}"
         out = (
             f"{chosen} (linearised sampled loop; {rungs}; required max Re s ≤ "
-            f"-{DECAY_MARGIN:g} rad/s and overshoot ≤ {DESIGN_OVERSHOOT:g} %, ≤ "
-            f"{ROBUST_OVERSHOOT:g} % with the plate x0.5 and x2, sensor σ ≤ "
-            f"{NOISE_BOUND * 100:g} % of the step)"
+            f"-{DECAY_MARGIN:g} rad/s and overshoot ≤ {DESIGN_OVERSHOOT:g} % (also with the "
+            f"held motors that can stick stuck), ≤ {ROBUST_OVERSHOOT:g} % with the plate x0.5 "
+            f"and x2, sensor σ ≤ {NOISE_BOUND * 100:g} % of the step)"
         )
         if self.environment:
             out += f"\nwhy: {self.environment}"
@@ -1029,7 +1145,8 @@ def design_poles(
 ) -> PoleDesign:
     """The fastest four equal poles on :data:`POLE_LADDER` whose linearised force-step loop
     (:func:`linearise_force_step`, nominal plant) decays at least at :data:`DECAY_MARGIN`,
-    whose linearised step overshoots by at most :data:`DESIGN_OVERSHOOT`, which stays
+    whose linearised step overshoots by at most :data:`DESIGN_OVERSHOOT`, also with the
+    position-held motors that their friction can hold stuck (:func:`stuck_loop`), which stays
     stable with at most :data:`ROBUST_OVERSHOOT` on the plate scaled by
     :data:`ROBUST_ENV_SCALES`, and whose sensor-driven σ of τ_ext stays within
     :data:`NOISE_BOUND` of the step: the paper's ω_link where the sampled, coupled loop allows
@@ -1049,14 +1166,17 @@ def design_poles(
         env_scale: float = 1.0,
         believed: SeaRobot = robot,
         sim: SeaRobot = simulated,
+        held_stuck: bool = False,
     ) -> LoopLinearisation:
         if contact_joints is None:
             return linearise_force_step(
-                believed, settings=s, contact=contact, plant=sim, env_scale=env_scale
-            )
+                believed, settings=s, contact=contact, plant=sim, env_scale=env_scale,
+                held_stuck=held_stuck,
+            )  # fmt: skip
         return linearise_contact_force_step(
             believed, settings=s, contact=contact, plant=sim, env_scale=env_scale,
             joints=contact_joints, joint_ratio=joint_ratio, jacobian=jacobian,
+            held_stuck=held_stuck,
         )  # fmt: skip
 
     if contact_joints is None:
@@ -1069,6 +1189,7 @@ def design_poles(
         j = contact_main_joint(setup)
         step = abs(setup.plan.J_n[j] * setup.plan.step)
     tried = []
+    stuck: list[tuple[float, float, tuple[int, ...]]] = []
     nominal: tuple[float, float, float, float] | None = None
     noisy: tuple[tuple[float, float, float, float], LoopLinearisation] | None = None
     for p in POLE_LADDER:
@@ -1080,16 +1201,20 @@ def design_poles(
         robust = math.nan
         if re <= -DECAY_MARGIN and os <= DESIGN_OVERSHOOT:
             nominal = nominal or (p, p, p, p)
-            robust = 0.0
+            # the held motors that their friction holds through the step (stick-slip's
+            # sticking phase): the init Z1 overshot 11.57 % at 0.9 with the sliding loop's
+            # 0.02 % (docs/control.md, "Held motors that stick")
+            sticky = linearise(s, held_stuck=True)
+            stuck.append((p, sticky.step_overshoot(j), sticky.locked))
+            robust = 0.0 if stuck[-1][1] <= DESIGN_OVERSHOOT else math.inf
             for scale in ROBUST_ENV_SCALES:
-                other = linearise(s, scale)
-                robust = max(robust, other.step_overshoot(j))
                 if robust > ROBUST_OVERSHOOT:
                     break
+                robust = max(robust, linearise(s, scale).step_overshoot(j))
         tried.append((p, re, lin.dominant_joint, os, robust, sigma))
         if robust <= ROBUST_OVERSHOOT:
             if sigma <= NOISE_BOUND * 100.0:
-                return PoleDesign((p, p, p, p), tuple(tried))
+                return PoleDesign((p, p, p, p), tuple(tried), stuck=tuple(stuck))
             noisy = noisy or ((p, p, p, p), lin)
     if noisy is not None:
         poles, lin = noisy
@@ -1098,7 +1223,7 @@ def design_poles(
             lin, j, step, lambda b, sim: linearise(chosen, believed=b, sim=sim), robot,
             simulated,
         )  # fmt: skip
-        return PoleDesign(poles, tuple(tried), quiet=False, limit=limit)
+        return PoleDesign(poles, tuple(tried), quiet=False, limit=limit, stuck=tuple(stuck))
     sig = {t[0]: t[5] for t in tried}
     quiet = nominal is None or sig[nominal[0]] <= NOISE_BOUND * 100.0
     environment = None
@@ -1107,8 +1232,9 @@ def design_poles(
         held = held_loop(robot, sc, settings=base, contact=contact, plant=simulated)
         environment = no_poles_reason(robot, sc, tuple(tried), held)
     return PoleDesign(
-        nominal, tuple(tried), robust=nominal is None, quiet=quiet, environment=environment
-    )
+        nominal, tuple(tried), robust=nominal is None, quiet=quiet, environment=environment,
+        stuck=tuple(stuck),
+    )  # fmt: skip
 
 
 __all__ = [
@@ -1141,6 +1267,7 @@ __all__ = [
     "plant_matrices",
     "residual_is_noise",
     "sensor_limit",
+    "stuck_loop",
     "with_encoder_bits",
     "with_link_damping",
 ]
