@@ -275,7 +275,49 @@ def test_a_believed_K_off_the_plants_is_linearised_at_the_loops_own_equilibrium(
     # where the models agree, the loop's equilibrium is the plant's pose
     sc, controller, sim = build_force_step(plant, settings=NOW)
     np.testing.assert_allclose(
-        believed_operating_pose(controller, sim, sc, t_op), operating_pose(sim, sc), atol=1e-9
+        believed_operating_pose(controller, sim, operating_pose(sim, sc), t_op),
+        operating_pose(sim, sc),
+        atol=1e-9,
+    )
+
+
+def test_a_multi_joint_contact_step_is_linearised_at_its_own_equilibrium_too():
+    """arm3's contact step with the shoulder and the elbow as force joints, both believed 9 %
+    stiffer than the plant: at the plant's pose the warm-up winds a force joint up to its
+    limit; at the loop's equilibrium (Newton on both joints) the loop is valid and delivers
+    K/K̂ of the step."""
+    from sea_multilink.experiments.contact_force_step import build_contact_force_step
+    from sea_multilink.experiments.loop_analysis import (
+        contact_main_joint,
+        contact_operating_pose,
+        linearise_contact_force_step,
+    )
+
+    plant = SeaRobot.from_yaml("arm3", calibrated=False)
+    S = build_contact_force_step(plant, joints="auto").joints
+    assert len(S) == 2
+    cfg = plant.config
+    believed = SeaRobot(
+        cfg.model_copy(
+            update={
+                "joints": [
+                    jc.model_copy(update={"stiffness": jc.stiffness * 1.09}) if i in S else jc
+                    for i, jc in enumerate(cfg.joints)
+                ]
+            }
+        )
+    )
+    setup = build_contact_force_step(believed, joints="auto", plant=plant)
+    t_op = 0.5 * (setup.scenario.t_step + setup.scenario.t_release)
+    q_plant = contact_operating_pose(setup)
+    at_plant = linearise_loop(
+        setup.controller, setup.plant, q_plant, t_op, reference=np.ones(plant.n)
+    )
+    assert not at_plant.valid
+    lin = linearise_contact_force_step(believed, joints="auto", plant=plant)
+    assert lin.valid and lin.stable
+    assert lin.step_response(contact_main_joint(setup), 2.0)[-1] == pytest.approx(
+        1 / 1.09, rel=0.01
     )
 
 

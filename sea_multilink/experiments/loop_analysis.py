@@ -517,7 +517,7 @@ def linearise_force_step(
         step=step, preload=preload, contact=contact, plant=plant,
     )  # fmt: skip
     t_op = 0.5 * (sc.t_step + sc.t_release)
-    q0 = believed_operating_pose(controller, plant, sc, t_op)
+    q0 = believed_operating_pose(controller, plant, operating_pose(plant, sc), t_op)
 
     def loop(locked: tuple[int, ...]) -> LoopLinearisation:
         return linearise_loop(controller, plant, q0, t_op, coupled=coupled, locked=locked)
@@ -556,53 +556,56 @@ def stuck_loop(
 def believed_operating_pose(
     controller: ForceController,
     plant: SeaRobot,
-    sc: ForceStepScenario,
+    q_start: FloatArray,
     t_op: float,
     iterations: int = 8,
 ) -> FloatArray:
-    """The closed loop's static pose at the end of the step [rad]: the held joints at their
-    reference, the force joint j pressed until the controller's own estimate τ̂_ext,j (its
-    estimator warmed up on the plant at rest there) equals the target.
+    """The closed loop's static pose at the end of the step [rad]: the held joints as in
+    ``q_start``, the joints under force control at ``t_op`` moved until the controller's own
+    estimate τ̂_ext (its estimator warmed up on the plant at rest there) equals its reference
+    τ_d (with the posture term of a multi-joint contact step).
 
     The resonance-ratio law with the DOB integrates τ_d - τ̂_ext (at rest the motor torque
     grows by J_m K_P (τ_d - τ̂_ext) per tick), so its equilibrium is where the controller
-    believes the target is met, not where the plant's τ_ext is (:func:`operating_pose`).
-    With a believed model that differs from the plant (an identified K 9 % off the nominal
-    plant's) the two differ, and a loop linearised at the plant's pose wound its force joint
-    up to the torque limit during the warm-up (tests/test_loop_analysis.py). Secant steps
-    from :func:`operating_pose`; where the models agree the two poses agree to the
-    estimator's numerical precision."""
-    j, target = sc.joint, sc.preload + sc.step
-    q = operating_pose(plant, sc)
+    believes the target is met, not where the plant's τ_ext is (``q_start``:
+    :func:`operating_pose`, :func:`contact_operating_pose`). With a believed model that
+    differs from the plant (an identified K 9 % off the nominal plant's) the two differ, and
+    a loop linearised at the plant's pose wound its force joint up to the torque limit during
+    the warm-up (tests/test_loop_analysis.py). Newton steps from ``q_start`` (Jacobian by
+    differences of 1e-5 rad); where the models agree the two poses agree to the estimator's
+    numerical precision and one evaluation decides it."""
+    S = np.flatnonzero(np.asarray(controller.force_mask(t_op), bool))
+    q = np.asarray(q_start, float).copy()
 
-    def believed(x: float) -> float:
+    def residual(x: FloatArray) -> FloatArray:
         qq = q.copy()
-        qq[j] = x
-        est = copy.deepcopy(controller.estimator)
+        qq[S] = x
+        ctrl = copy.deepcopy(controller)
         meas = _StaticPoint(plant, qq).measurement(t_op)
         for _ in range(WARMUP_TICKS):
-            out = est.step(meas)
-        return float(out.tau_de[j]) - target
+            meas.t = t_op
+            ctrl(meas)
+        # τ_d and τ̂_ext depend on the measurements alone, not on the motor torque (which
+        # winds up at a pose that is not the equilibrium)
+        return cast(FloatArray, ctrl.tau_d[S] - ctrl.estimator.out.tau_de[S])
 
-    x0, f0 = float(q[j]), believed(float(q[j]))
-    tol = 1e-6 * max(1.0, abs(sc.step))
-    if abs(f0) <= tol:
-        return q
-    x1 = x0 + 1e-5  # [rad]: τ̂_ext is close to affine in q_j over the secant steps
-    f1 = believed(x1)
+    x = q[S].copy()
+    r = residual(x)
+    tol = 1e-6 * max(1.0, float(np.max(np.abs(controller.tau_ref(t_op)))))
+    h = 1e-5  # [rad]: τ̂_ext is close to affine in q over the Newton steps
     for _ in range(iterations):
-        if f1 == f0:
+        if np.max(np.abs(r)) <= tol:
             break
-        x0, x1 = x1, x1 - f1 * (x1 - x0) / (f1 - f0)
-        f0, f1 = f1, believed(x1)
-        if abs(f1) <= tol:
-            break
-    if not abs(f1) <= 1e3 * tol:
+        J = np.column_stack([(residual(x + h * e) - r) / h for e in np.eye(S.size)])
+        x = x - np.linalg.lstsq(J, r, rcond=None)[0]
+        r = residual(x)
+    if not np.max(np.abs(r)) <= 1e3 * tol:
+        names = [plant.joint_names[k] for k in S]
         raise InputError(
-            f"operating pose: the controller's τ̂_ext of joint {plant.joint_names[j]} does not "
-            f"reach the target {target:.4g} N·m near the plant's pose (left {f1:+.3g} N·m)"
+            f"operating pose: the controller's τ̂_ext of {names} does not reach its reference "
+            f"near the plant's pose (left {np.round(r, 4).tolist()} N·m)"
         )
-    q[j] = x1
+    q[S] = x
     return q
 
 
@@ -673,7 +676,7 @@ def linearise_contact_force_step(
     S = list(setup.joints)
     direction[S] = plan.J_n[S] / plan.J_n[main]  # τ_d,S per unit of τ_d,main
     t_op = 0.5 * (sc.t_step + sc.t_release)
-    q0 = contact_operating_pose(setup)
+    q0 = believed_operating_pose(setup.controller, setup.plant, contact_operating_pose(setup), t_op)
 
     def loop(locked: tuple[int, ...]) -> LoopLinearisation:
         return linearise_loop(
