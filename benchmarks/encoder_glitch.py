@@ -3,6 +3,7 @@ glitch rules.
 
     python benchmarks/encoder_glitch.py [ROBOT ...] [--filters arm joint] [--seed 0]
                                         [--encoder q theta] (default: every bundled robot, both)
+    python benchmarks/encoder_glitch.py [ROBOT ...] --every
 
 Per robot, first the departures of working encoders from the glitch rule's extrapolation
 (inputs/gating.py: the quadratic through the last three samples, one and two ticks ahead), the
@@ -15,6 +16,11 @@ larger one is gated as impossible already), with the glitch rule and without it
 (GLITCH_COUNTS = inf). Per row: the samples the rule gated in the clean log (false alarms)
 and the largest change of DE they made [N·m]; per glitch the largest change of DE [N·m] on
 any joint against the clean estimate, and for how long it exceeds 0.01 N·m [ms].
+
+``--every``: instead, per robot (a bundled name or a config path: ``init``'s xArm7), the link
+encoders' gate alone over the clean seven-stage and excitation runs: the q samples gated (false
+alarms), then one sample displaced by 2^5 and 2^8 counts every 25 ticks of one joint at a time
+(every joint): the share of them believed (missed) per joint, and the good samples gated.
 
 The motor encoder (``--encoder theta``): the departures of working motor encoders, in motor
 encoder counts, from the plain quadratic extrapolation and from the motor model's prediction
@@ -205,14 +211,63 @@ def blind_after_the_step(robot: SeaRobot, fs: ForceStepRun, ahead: int = 60) -> 
     return blind
 
 
+def every_tables(names: list[str], seed: int, spacing: int = 25) -> None:
+    """The ``--every`` table (module docstring): the gate alone, as ``estimate`` runs it."""
+
+    def gated(robot: SeaRobot, lg, term: list | None = None) -> np.ndarray:  # type: ignore[no-untyped-def]
+        gate, at, out = gating.InputGate(robot, live=True), measurements_of(lg), []
+        for k in range(lg.n_ticks):
+            gate.apply(at(k))
+            gate.command(lg.tau_m[k])
+            out.append(gate.q_gated.copy())
+            if term is not None:
+                term.append(gate._spring / robot.link_encoder_step)  # this tick's [counts]
+        return np.array(out)
+
+    print("| robot | run | largest departure one tick ahead: plain / beyond the springs' term, "
+          "largest term [counts] | q gated, clean | 2^5 counts: believed per joint [%], good "
+          "gated | 2^8 counts |")  # fmt: skip
+    print("|---|---|---|---|---|---|")
+    for name in names:
+        robot = SeaRobot(load_config(name))
+        runs = {
+            "seven-stage": run_scenario(robot, seven_stage(robot), seed=seed).log,
+            "excitation": run_scenario(robot, excitation(robot, duration=10.0), seed=seed).log,
+        }
+        for run, lg in runs.items():
+            cells = []
+            ticks = np.arange(20, lg.n_ticks, spacing)
+            for counts in (32, 256):
+                missed, good = [], 0
+                for j in range(robot.n):
+                    g = copy.deepcopy(lg)
+                    g.q[ticks, j] += counts * robot.link_encoder_step[j]
+                    hit = gated(robot, g)[:, j]
+                    missed.append(100 * float(np.mean(~hit[ticks])))
+                    good += int(np.delete(hit, ticks).sum())
+                cells.append(" ".join(f"{m:.2f}" for m in missed) + f", {good}")
+            term: list[np.ndarray] = []
+            clean = int(gated(robot, lg, term).sum())
+            spring = np.array(term)[3:]
+            plain = np.abs(_extrapolation_error(lg.q, 1)) / robot.link_encoder_step
+            label = name.rsplit("/", 1)[-1]
+            print(f"| {label} | {run} | {plain.max():.1f} / {(plain - spring).max():.1f}, "
+                  f"{spring.max():.1f} | {clean} | " + " | ".join(cells) + " |",
+                  flush=True)  # fmt: skip
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("robots", nargs="*")
     p.add_argument("--filters", nargs="+", default=["arm", "joint"])
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--encoder", nargs="+", choices=("q", "theta"), default=["q", "theta"])
+    p.add_argument("--every", action="store_true", help="the gate alone: a glitch every 25 ticks")
     args = p.parse_args()
     names = args.robots or list(bundled_names())
+    if args.every:
+        every_tables(names, args.seed)
+        return
     if "q" in args.encoder:
         link_tables(names, args.filters, args.seed)
     if "theta" in args.encoder:

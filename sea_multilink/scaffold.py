@@ -40,6 +40,7 @@ from sea_multilink.robot import (
     joint_axis,
     parse_urdf,
     resolve_urdf,
+    workspace_poses,
 )
 
 FloatArray = NDArray[np.float64]
@@ -309,15 +310,6 @@ def _classify(full: pin.Model, source: Path) -> tuple[list[str], list[str]]:
     if not sea:
         raise InputError(f"{source}: no revolute joint to make an SEA joint of")
     return sea, locked
-
-
-def workspace_poses(lower: FloatArray, upper: FloatArray, n: int = 64) -> list[FloatArray]:
-    """``n`` seeded random poses [rad] inside the limits (each clipped to ±π): the sample of
-    the workspace the placeholders and ``check``'s plausibility warnings use."""
-    rng = np.random.default_rng(0)
-    lo = np.maximum(lower, -math.pi)
-    hi = np.minimum(upper, math.pi)
-    return [lo + (hi - lo) * rng.random(len(lo)) for _ in range(n)]
 
 
 def _max_gravity_torque(model: pin.Model, data: pin.Data, poses: list[FloatArray]) -> FloatArray:

@@ -706,3 +706,142 @@ def test_a_motor_encoder_glitch_is_gated_and_predicted_through(arm3_force_step, 
     assert on.gated[f"theta.{name}"] == 1 and sum(on.gated.values()) == 1
     for key in ("tau_de", "tau_mob", "tau_rtob"):
         assert np.max(np.abs(on[key] - clean[key])) < 0.05, key
+
+
+# ------------------------- a light link ringing on its spring (issue #12, a user's xArm7)
+def _ringing_gate(
+    robot: SeaRobot, amplitude: float, glitch_at: int | None = None, ticks: int = 60
+) -> tuple[list[bool], float]:
+    """Feed InputGate a link ringing on its spring with the motor held: q = 0.3 + A sin(ω t),
+    θ = 0.3, ω = √(K / M) the rig's own locked-motor link mode (M constant: the rig's
+    J_link), each sample rounded to the encoder's count; ``amplitude`` A in counts; one
+    sample displaced by 2^8 counts at ``glitch_at``. Returns which ticks the gate gated and
+    the largest departure of the clean samples from the extrapolation 3 q₁ − 3 q₂ + q₃
+    [counts]."""
+    Ts, step = robot.config.Ts, float(robot.link_encoder_step[0])
+    w = math.sqrt(robot.K[0] / robot.mass_matrix(np.zeros(1))[0, 0])
+    t = np.arange(ticks) * Ts
+    counts = np.round((0.3 + amplitude * step * np.sin(w * t)) / step)
+    if glitch_at is not None:
+        counts[glitch_at] += 256
+    q = counts * step
+    gate, hits = InputGate(robot, live=True), []
+    for k in range(ticks):
+        gate.apply(Measurement(t[k], q[k : k + 1], np.array([0.3]), np.zeros((1, 3)),
+                               np.full(1, np.nan)))  # fmt: skip
+        hits.append(bool(gate.q_gated[0]))
+    clean = np.round((0.3 + amplitude * step * np.sin(w * t)) / step)
+    departure = np.abs(clean[3:] - 3 * clean[2:-1] + 3 * clean[1:-2] - clean[:-3]).max()
+    return hits, float(departure)
+
+
+def test_a_light_link_ringing_on_its_spring_is_not_a_glitch_but_a_glitch_on_it_is():
+    """init's xArm7 joint7 (K = 50 N·m/rad on 1.4e-4 kg·m²) rings at ω·Ts ≈ 1.2 after the
+    tip leaves the plate, and the plain quadratic extrapolation is then up to 22 counts off
+    working samples: the rule gated 6 of a clean seven-stage log. The same physics on the
+    rig, stiffened to ω·Ts = 1.2: a link ringing on its spring 24 counts off the
+    extrapolation is not gated (it is without the springs' term: LINK_MODEL_MARGIN = 0), and
+    a 2^8-count glitch on it is gated at a third of its ticks, never a good sample before."""
+    from unittest import mock
+
+    from sea_multilink.inputs import gating
+
+    base = SeaRobot.from_yaml("paper_rig")
+    Ts, M = base.config.Ts, float(base.mass_matrix(np.zeros(1))[0, 0])
+    K = (1.2 / Ts) ** 2 * M  # 1.4e5 N·m/rad; the torque limit raised with it (the swing's
+    joint = base.config.joints[0].model_copy(update={"stiffness": K, "torque_limit": 400.0})
+    robot = SeaRobot(base.config.model_copy(update={"joints": [joint]}))
+    A = 17.0  # counts: A (2 sin(ω Ts / 2))³ ≈ 24 counts of departure; K A: 230 N·m)
+    hits, departure = _ringing_gate(robot, A)
+    assert departure > 1.4 * gating.GLITCH_COUNTS
+    assert not any(hits)
+    with mock.patch.object(gating, "LINK_MODEL_MARGIN", 0.0):
+        assert sum(_ringing_gate(robot, A)[0]) >= 3  # the plain rule's false alarms
+    tested = 0
+    for k in range(10, 50):
+        glitched = _ringing_gate(robot, A, glitch_at=k)[0]
+        assert not any(glitched[:k])
+        tested += glitched[k]
+    # 14 of 40: where the newest sample lies within a third of the distance of its own
+    # extrapolation (what keeps a believed glitch from getting good samples gated)
+    assert tested >= 12
+    # at rest (θ − q constant) the springs' term is zero: the rule is as before
+    assert _ringing_gate(robot, 0.0, glitch_at=30)[0] == [k == 30 for k in range(60)]
+
+
+def test_the_springs_term_is_the_inverse_inertia_times_stiffness_over_the_workspace():
+    """spring_gain: |M⁻¹|_ji K_i at its largest over the workspace, checked on arm3 against
+    M(q)⁻¹ at a few of those poses and the rig's exactly (M = J_link constant)."""
+    from sea_multilink.inputs.gating import spring_gain
+    from sea_multilink.robot import workspace_poses
+
+    rig = SeaRobot.from_yaml("paper_rig")
+    J = float(rig.mass_matrix(np.zeros(1))[0, 0])
+    assert spring_gain(rig)[0, 0] == pytest.approx(rig.K[0] / J, rel=1e-12)
+    arm = SeaRobot.from_yaml("arm3")
+    B = spring_gain(arm)
+    for q in workspace_poses(arm.q_lower, arm.q_upper)[:5]:
+        assert np.all(np.abs(np.linalg.inv(arm.mass_matrix(q))) * arm.K[None, :] <= B + 1e-9)
+    poses = workspace_poses(arm.q_lower, arm.q_upper)
+    largest_M = np.max([np.diag(arm.mass_matrix(q)) for q in poses], axis=0)
+    assert np.all(np.diag(B) > arm.K / largest_M)  # (M⁻¹)_jj ≥ 1 / M_jj
+
+
+def test_the_gated_lines_name_the_rule_the_column_the_count_and_the_first_ticks(rig):
+    """estimate's summary line per column: how many, by which rule, the first ticks and times
+    (it said only 'impossible for the robot or a glitch')."""
+    from sea_multilink.cli.estimate import gated_lines
+
+    robot, log, _, _ = rig
+    step = float(robot.link_encoder_step[0])
+    q = log.q.copy()
+    q[[600, 900], 0] += 256 * step  # two glitches
+    q[1200, 0] = 1e4  # an int32 wrap: far outside the limits
+    est = estimate_log(robot, dataclasses.replace(log, q=q))
+    assert est.gated_rules["q.joint"] == {gating_rule(2): 2, gating_rule(0): 1}
+    assert est.gated_ticks["q.joint"] == (600, 900, 1200)
+    (line,) = gated_lines(est)
+    assert line.startswith("gated q.joint: 3 of 1500 samples (0.2 %), 2 by the link-encoder "
+                           "glitch rule")  # fmt: skip
+    assert "1 by far outside the URDF limits" in line
+    assert "the first at ticks 600, 900, 1200 (t = 1.2000, 1.8000, 2.4000 s)" in line
+
+
+def gating_rule(code: int) -> str:
+    from sea_multilink.inputs.gating import RULES
+
+    return RULES[code]
+
+
+def test_init_s_xarm7_clean_log_gates_nothing_and_its_glitches_are_gated(tmp_path):
+    """The new user's trial: example-robot-data's xArm7 configured by ``init``, its clean
+    seven-stage log. The plain quadratic rule gated 6 samples of q.joint7 where the light
+    wrist rings after the tip leaves the plate (t = 4.27-4.30 s); with the springs' term none.
+    A 2^8-count glitch every 25 ticks of joint7 (the ringing included) and of joint4 (the
+    press joint) is gated at 99 % of them or more (joint7: 2 of 220 believed in the ringing,
+    where the plain rule believed 5 and gated 10 good samples), and no good sample is gated
+    but the one after a glitch believed."""
+    from sea_multilink.experiments.scenarios import seven_stage
+    from sea_multilink.scaffold import init_robot
+
+    res = init_robot("xarm7", "example-robot-data:xarm_description/urdf/xarm7.urdf", tmp_path)
+    robot = SeaRobot.from_yaml(res.config)
+    log = run_scenario(robot, seven_stage(robot), seed=0).log
+
+    def gated(lg: SeaLog) -> np.ndarray:
+        gate, at, out = InputGate(robot, live=True), measurements_of(lg), []
+        for k in range(lg.n_ticks):
+            gate.apply(at(k))
+            gate.command(lg.tau_m[k])
+            out.append(gate.q_gated.copy())
+        return np.array(out)
+
+    assert not gated(log).any()
+    ticks = np.arange(20, log.n_ticks, 25)
+    for j in (3, 6):
+        hit = gated(_glitched(log, list(ticks), j, 256 * float(robot.link_encoder_step[j])))
+        missed = ticks[~hit[ticks, j]]
+        good_gated = np.setdiff1d(np.flatnonzero(hit[:, j]), ticks)
+        # (the speed rule may gate the sample after a glitch believed: the step back)
+        assert set(good_gated) <= set(missed + 1)
+        assert len(missed) <= 0.01 * len(ticks)

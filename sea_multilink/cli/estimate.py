@@ -133,12 +133,26 @@ def long_log_lines(log: SeaLog, args: argparse.Namespace) -> list[str]:
 
 
 def gated_lines(est: EstimateSeries) -> list[str]:
-    """One line per log column with gated samples (count, fraction), and the restarts."""
+    """One line per log column with gated samples (count, fraction, the rule or rules that
+    gated them with their counts, the first ticks and times), and the restarts."""
     lines = []
     for col, frac in est.gated_fraction().items():
+        rules = est.gated_rules.get(col, {})
+        most = sorted(rules.items(), key=lambda rn: -rn[1])  # the rule that gated most first
+        by = "; ".join(f"{n} by {rule}" for rule, n in most) or "rule not recorded"
+        ticks = est.gated_ticks.get(col, ())
+        first = (
+            f", the first at tick{'s' if len(ticks) > 1 else ''} "
+            + ", ".join(str(k) for k in ticks)
+            + " (t = "
+            + ", ".join(f"{float(est.t[k]):.4f}" for k in ticks)
+            + " s)"
+            if ticks
+            else ""
+        )
         lines.append(
             f"gated {col}: {est.gated[col]} of {est.samples.get(col, 0)} samples "
-            f"({100 * frac:.3g} %) impossible for the robot or a glitch, treated as missing"
+            f"({100 * frac:.3g} %), {by}{first}; treated as missing"
             + (
                 " (θ: the motor model's prediction where it has one)"
                 if col.startswith("theta.")

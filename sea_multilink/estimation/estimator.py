@@ -51,6 +51,7 @@ from sea_multilink.estimation.torque_estimators import (
     TorqueInputs,
 )
 from sea_multilink.inputs.gating import (
+    RULES,
     SATURATION_MARGIN,
     InputGate,
     gated_columns,
@@ -503,6 +504,10 @@ class EstimateSeries:
     #: impossible samples gated, per log column (inputs/gating.py); samples per column
     gated: dict[str, int] = field(default_factory=dict)
     samples: dict[str, int] = field(default_factory=dict)
+    #: per column with gated samples, how many each rule gated (``gating.RULES``' wording) and
+    #: the first ticks gated (at most :data:`FIRST_GATED`)
+    gated_rules: dict[str, dict[str, int]] = field(default_factory=dict)
+    gated_ticks: dict[str, tuple[int, ...]] = field(default_factory=dict)
     restarts: int = 0
     #: what MOB and RTOB were fed, (N, n) each (None for estimates read from a file): the
     #: link encoder (the filter's q̂ where it had no good sample) [rad] and the held motor
@@ -613,6 +618,12 @@ class EstimatorRun:
     gated: NDArray[np.int64]  # per column of gating.gated_columns
     restart_ticks: list[int]
     signals: ObserverSignals | None = None
+    #: (columns, len(gating.RULES)): the gated samples per rule; (column, tick) of the first
+    #: FIRST_GATED gated samples of each column, in tick order
+    gated_by_rule: NDArray[np.int64] = field(
+        default_factory=lambda: np.zeros((0, len(RULES)), dtype=np.int64)
+    )
+    gated_ticks: list[tuple[int, int]] = field(default_factory=list)
 
     def rows(self, start: int, stop: int) -> EstimatorRun:
         """Ticks start:stop; the counters are kept as they are (they count what
@@ -623,6 +634,8 @@ class EstimatorRun:
             self.observer_q[sl], self.observer_theta[sl], self.rejected, self.saturated,
             self.gated, [k - start for k in self.restart_ticks if start <= k < stop],
             None if self.signals is None else self.signals.rows(start, stop),
+            self.gated_by_rule,
+            [(c, k - start) for c, k in self.gated_ticks if start <= k < stop],
         )  # fmt: skip
 
     @staticmethod
@@ -641,6 +654,14 @@ class EstimatorRun:
             None
             if any(p.signals is None for p in parts)
             else ObserverSignals.concatenate([p.signals for p in parts if p.signals]),
+            np.sum([p.gated_by_rule for p in parts], axis=0),
+            _first_gated(
+                [
+                    (c, int(k + o))
+                    for p, o in zip(parts, offsets, strict=False)
+                    for c, k in p.gated_ticks
+                ]
+            ),
         )
 
 
@@ -687,7 +708,13 @@ def run_estimator(
     restart_ticks: list[int] = []
 
     def counters() -> tuple[NDArray[np.int64], ...]:
-        return est.rejected.copy(), est.saturated.copy(), est.gate.counts.copy()
+        return (
+            est.rejected.copy(), est.saturated.copy(), est.gate.counts.copy(),
+            est.gate.by_rule.copy(),
+        )  # fmt: skip
+
+    gated_ticks: list[tuple[int, int]] = []
+    seen = est.gate.counts.copy()
 
     start = end = counters()
     for k in range(N):
@@ -701,6 +728,9 @@ def run_estimator(
         for _, attr in ONLINE_FIELDS:
             series[attr][k] = getattr(out, attr)
         q_gated[k] = est.gate.q_gated
+        if c0 <= k < c1 and (est.gate.counts != seen).any():
+            gated_ticks += [(int(c), k) for c in np.flatnonzero(est.gate.counts != seen)]
+        seen[:] = est.gate.counts
         q_obs[k], theta_held[k] = est.observer_q, est.theta_held
         if rec is not None:
             rec.record(k, *est.inputs.link_terms(), est.inputs.dq_obs, est.inputs.tau_sp, robot)
@@ -725,10 +755,26 @@ def run_estimator(
                 inputs.dq_obs[:] = series["dq_diff"][k]
                 inputs.tau_sp[:] = robot.K * (theta_held[k] - q_obs[k])
                 again.update(inputs, tau[k])
-    rejected, saturated, gated = (b - a for a, b in zip(start, end, strict=True))
+    rejected, saturated, gated, by_rule = (b - a for a, b in zip(start, end, strict=True))
     return EstimatorRun(
-        series, q_gated, q_obs, theta_held, rejected, saturated, gated, restart_ticks, rec
-    )
+        series, q_gated, q_obs, theta_held, rejected, saturated, gated, restart_ticks, rec,
+        by_rule, _first_gated(gated_ticks),
+    )  # fmt: skip
+
+
+#: ``estimate`` names this many of a column's first gated ticks
+FIRST_GATED = 3
+
+
+def _first_gated(ticks: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    """The first FIRST_GATED (column, tick) pairs of each column, in tick order."""
+    kept: dict[int, int] = {}
+    out = []
+    for c, k in sorted(ticks, key=lambda ck: ck[1]):
+        if kept.get(c, 0) < FIRST_GATED:
+            kept[c] = kept.get(c, 0) + 1
+            out.append((c, k))
+    return out
 
 
 def estimates_of_run(robot: SeaRobot, log: SeaLog, run: EstimatorRun) -> EstimateSeries:
@@ -752,6 +798,15 @@ def estimates_of_run(robot: SeaRobot, log: SeaLog, run: EstimatorRun) -> Estimat
         run.saturated.copy(),
         gated=dict(zip(columns, (int(c) for c in run.gated), strict=True)),
         samples=dict(zip(columns, (int(c) for c in present), strict=True)),
+        gated_rules={
+            columns[c]: {RULES[r]: int(v) for r, v in enumerate(row) if v}
+            for c, row in enumerate(run.gated_by_rule)
+            if row.any()
+        },
+        gated_ticks={
+            columns[c]: tuple(k for cc, k in run.gated_ticks if cc == c)
+            for c in sorted({c for c, _ in run.gated_ticks})
+        },
         restarts=len(run.restart_ticks),
         observer_q=run.observer_q,
         observer_theta=run.observer_theta,

@@ -44,12 +44,21 @@ quantisation (σ = 1.29 counts one tick ahead, 3.0 two ticks ahead); the largest
 working encoders over the seven-stage and excitation runs of the six bundled robots is 4.0
 counts one tick ahead and 9.0 two ticks ahead (benchmarks/encoder_glitch.py). The rule tests a
 sample only when the last four accepted came at consecutive ticks and the newest of them lay
-within GLITCH_COUNTS/3 of its own extrapolation: a smaller glitch, which is believed, then
+within a third of the distance of its own extrapolation: a smaller glitch, which is believed, then
 cannot make the rule gate the good samples after it. Below the speed bound, one glitching
 sample moved DE by up to 69 N·m for 0.14 s before (the UR5's shoulder lift, arm filter; 0.41
-N·m for 0.1 s on arm3 at 32 counts). A departure that lasts (a re-homed encoder) is taken from
-its third sample on, and the rule resumes once four samples at consecutive ticks refill the
-history. The rule is for live data (``live``) and online only: the offline tools find spikes
+N·m for 0.1 s on arm3 at 32 counts). The quadratic takes q̈ as steady over a tick; a light
+link on its spring is not: its spring torque K (θ − q) changes q̈ by M⁻¹ K Δ(θ − q) per tick,
+and q's third difference by Ts² times as much (the link mode √(K/M) at ω Ts ≈ 1.2, `init`'s
+xArm7 joint7 with K = 50 N·m/rad on 1.4e-4 kg·m², rings after the tip leaves the plate 22
+counts off the quadratic: six good samples of a clean log were gated). So the distance grows
+by LINK_MODEL_MARGIN (1) times the springs' term Ts² Σ_i |M⁻¹|_ji K_i max|Δ(θ_i − q_i)| over
+the last two ticks (|M⁻¹| at its largest over the workspace, :func:`spring_gain`; × 4 two
+ticks ahead, a constant jerk's growth), 0 for a link at rest on its spring and at most 30
+counts on that xArm7 (its clean departures beyond the term: 8.9 counts at most;
+benchmarks/encoder_glitch.py --every). A departure that lasts (a re-homed encoder) is taken
+from its third sample on, and the rule resumes once four samples at consecutive ticks refill
+the history. The rule is for live data (``live``) and online only: the offline tools find spikes
 with both neighbours (identification/edges.py).
 
 A motor-encoder sample is gated as a glitch the same way, against the motor model's prediction
@@ -87,7 +96,7 @@ import sea_multilink.compiled  # noqa: F401  (numba's cache directory, before an
 from sea_multilink.errors import InputError
 from sea_multilink.log import AXES, SeaLog
 from sea_multilink.measurement import Measurement
-from sea_multilink.robot import SeaRobot
+from sea_multilink.robot import SeaRobot, workspace_poses
 
 FloatArray = NDArray[np.float64]
 
@@ -115,9 +124,40 @@ GLITCH_COUNTS = 16.0
 #: A motor-encoder sample this many counts or more off the motor model's prediction is a
 #: glitch (module docstring).
 THETA_GLITCH_COUNTS = 16.0
+#: The link glitch rule's distance grows by this multiple of the springs' part of the link's
+#: motion between ticks (module docstring, :func:`_spring_departure`).
+LINK_MODEL_MARGIN = 1.0
 #: The θ glitch rule's distance grows by this fraction of the motor model's correction (the
 #: part of the prediction that comes from the commanded torque: module docstring).
 MOTOR_MODEL_MARGIN = 1.0
+
+
+#: The rules of the module docstring, in the order of :attr:`InputGate.by_rule`'s columns: how
+#: ``estimate`` names the rule that gated a column's samples.
+RULES = (
+    "far outside the URDF limits",
+    "a step beyond the joint's speed limit",
+    "the link-encoder glitch rule (GLITCH_COUNTS or more off the extrapolation of the last "
+    "samples; docs/log-format.md, 'Gating')",
+    f"a spring torque beyond {TORQUE_FACTOR:g} × torque_limit",
+    "the motor-encoder glitch rule (THETA_GLITCH_COUNTS or more off the motor model's "
+    "prediction; docs/estimation.md, 'Motor-encoder glitches')",
+    f"beyond {ACC_FACTOR:g} × the sensor's range",
+    "stuck: the same sample repeated too many times in a row",
+)
+_LIMITS, _SPEED, _GLITCH, _SPRING, _THETA_GLITCH, _RANGE, _STUCK = range(len(RULES))
+
+
+def spring_gain(robot: SeaRobot) -> FloatArray:
+    """(n, n) [1/s²]: |M(q)⁻¹|_ji K_i, each entry's largest over the workspace (q = 0 and
+    :func:`~sea_multilink.robot.workspace_poses` within the URDF limits): the link
+    acceleration [rad/s²] of joint j per rad of spring deflection of joint i, at most. Its
+    diagonal is the squared frequency of joint j's link swinging on its own spring."""
+    lo = np.where(robot.q_lower > -1e10, robot.q_lower, -math.pi)
+    hi = np.where(robot.q_upper < 1e10, robot.q_upper, math.pi)
+    poses = [np.clip(robot.neutral(), lo, hi), *workspace_poses(lo, hi)]
+    inverse = np.max([np.abs(np.linalg.inv(robot.mass_matrix(q))) for q in poses], axis=0)
+    return np.asarray(inverse * robot.K[None, :], float)
 
 
 def limit_margin(lower: FloatArray, upper: FloatArray) -> FloatArray:
@@ -241,6 +281,8 @@ class InputGate:
         self.Ts = float(robot.config.Ts)
         self.columns = gated_columns(robot)
         self.counts = np.zeros(len(self.columns), dtype=np.int64)
+        #: the same per rule (columns, len(RULES)): which rule gated them
+        self.by_rule = np.zeros((len(self.columns), len(RULES)), dtype=np.int64)
         self.gated = np.zeros(n, dtype=np.int64)
         self.q_gated = np.zeros(n, dtype=bool)  # this tick
         self.restart = False
@@ -268,12 +310,20 @@ class InputGate:
         self._motor_gain = 0.5 * self.Ts**2 / robot.J_m
         self.theta_predicted = np.zeros(n, dtype=bool)  # this tick: θ is the model's
         self._psi = np.empty(6)  # the model's scratch (the per-tick path does not allocate)
+        # the link rule's spring term (_spring_departure): off (zero) unless live
+        self._spring_gain = (
+            LINK_MODEL_MARGIN * self.Ts**2 * spring_gain(robot) if live else np.zeros((n, n))
+        )
+        self._deflection = np.full(n, np.nan)
+        self._deflection_change = np.zeros((2, n))
+        self._spring = np.zeros(n)
         self._acc_last = np.full((k, 3), np.nan)  # each accelerometer's last sample
         self._acc_repeats = np.zeros(k, dtype=np.int64)  # how often in a row it repeated
 
     def reset(self) -> None:
         """Forget the last accepted samples and the counts."""
         self.counts[:] = 0
+        self.by_rule[:] = 0
         self._last[:] = np.nan
         self._since[:] = 0
         self._run[:] = 0
@@ -284,6 +334,8 @@ class InputGate:
         self._tau_m[:] = np.nan
         self._acc_last[:] = np.nan
         self._acc_repeats[:] = 0
+        self._deflection[:] = np.nan
+        self._deflection_change[:] = 0.0
 
     def apply(self, meas: Measurement) -> Measurement:
         """The measurement with impossible entries set to NaN (see the module's rules)."""
@@ -296,7 +348,8 @@ class InputGate:
             self._reset_ticks, self.counts, self.gated, self.q_gated, self._glitch,
             self._hist, self._consecutive, self._theta_glitch, self._theta_hist,
             self._theta_consecutive, self._tau_m, self._motor_gain, self.theta_predicted,
-            self._psi, MOTOR_MODEL_MARGIN,
+            self._psi, MOTOR_MODEL_MARGIN, self._spring_gain, self._deflection,
+            self._deflection_change, self._spring, self.by_rule,
         )  # fmt: skip
         return out
 
@@ -310,17 +363,21 @@ class InputGate:
 
 
 @njit(cache=True, inline="always")
-def _glitch_tick(i, x, since, glitch, hist, consecutive):  # type: ignore[no-untyped-def]
+def _glitch_tick(i, x, since, glitch, hist, consecutive, spring):  # type: ignore[no-untyped-def]
     """Whether joint i's encoder sample x [rad] is a glitch (module docstring): at least
-    glitch[i] [rad] from the quadratic through the last three accepted samples hist[:3, i]
-    (newest first), extrapolated to ``since`` (1 or 2) ticks after the newest. Tested only
-    when the last four accepted samples came at consecutive ticks (``consecutive[i]`` ≥ 4)
-    and the newest lies within glitch[i]/3 of the extrapolation through the three before it:
-    a departure under that cannot put the extrapolation GLITCH_COUNTS off a good sample."""
+    glitch[i] + s(s+1)(s+2)/6 · spring[i] [rad] from the quadratic through the last three
+    accepted samples hist[:3, i] (newest first), extrapolated to s = ``since`` (1 or 2) ticks
+    after the newest; spring[i]: what the springs' torque changes move the link per tick
+    beyond that quadratic (:func:`_spring_departure`; the factor is a constant jerk's growth
+    of the quadratic's error from one tick ahead to s). Tested only when the last four
+    accepted samples came at consecutive ticks (``consecutive[i]`` ≥ 4) and the newest lies
+    within a third of the one-tick distance of the extrapolation through the three before it:
+    a departure under that cannot put the extrapolation the whole distance off a good
+    sample."""
     if consecutive[i] < 4 or since > 2.0:
         return False
     newest = 3.0 * hist[1, i] - 3.0 * hist[2, i] + hist[3, i]
-    if abs(hist[0, i] - newest) >= glitch[i] / 3.0:
+    if abs(hist[0, i] - newest) >= (glitch[i] + spring[i]) / 3.0:
         return False
     s = since  # Lagrange weights of the points at 0, -1, -2 ticks, at s: (3, -3, 1) at s = 1
     predicted = (
@@ -328,7 +385,23 @@ def _glitch_tick(i, x, since, glitch, hist, consecutive):  # type: ignore[no-unt
         - s * (s + 2.0) * hist[1, i]
         + 0.5 * s * (s + 1.0) * hist[2, i]
     )
-    return abs(x - predicted) >= glitch[i]
+    return abs(x - predicted) >= glitch[i] + s * (s + 1.0) * (s + 2.0) / 6.0 * spring[i]
+
+
+@njit(cache=True)
+def _spring_departure(gain, change, out):  # type: ignore[no-untyped-def]
+    """out[j] [rad]: how far the springs move link j per tick beyond the quadratic
+    extrapolation, LINK_MODEL_MARGIN × Ts² Σ_i |M⁻¹|_ji K_i max|Δ(θ_i − q_i)| over the last
+    two ticks (``gain`` (n, n): the margin × Ts² |M⁻¹| K, the inverse inertia's largest
+    entries over the workspace; ``change`` (2, n): |Δ(θ − q)| [rad] of the last two ticks).
+    The quadratic takes q̈ as steady over a tick; a spring's torque K (θ − q) changes it by
+    M⁻¹ K Δ(θ − q) per tick, and that changes q's third difference by Ts² times as much."""
+    n = gain.shape[0]
+    for j in range(n):
+        acc = 0.0
+        for i in range(n):
+            acc += gain[j, i] * max(change[0, i], change[1, i])
+        out[j] = acc
 
 
 @njit(cache=True)
@@ -406,7 +479,8 @@ def _gate_tick(  # type: ignore[no-untyped-def]
     q_in, theta_in, acc_in, ref_in, q, theta, acc, ref, last, since, run, bounds, acc_lim,
     acc_stuck, acc_last, acc_repeats, sensor_joint, reset_ticks, counts, gated, q_gated,
     glitch, hist, consecutive, theta_glitch, theta_hist, theta_consecutive, tau_m, motor_gain,
-    theta_predicted, psi, model_margin,
+    theta_predicted, psi, model_margin, spring_gain, deflection, deflection_change, spring,
+    by_rule,
 ):  # fmt: skip
     """One tick of :class:`InputGate` (compiled: it runs before every estimator step): the
     inputs (q_in, theta_in, acc_in, ref_in) copied into the gate's measurement (q, theta,
@@ -417,8 +491,13 @@ def _gate_tick(  # type: ignore[no-untyped-def]
     theta_hist, theta_consecutive the same for θ, with the motor model's inputs tau_m (5, n)
     and motor_gain (n,) (:func:`_theta_prediction`). A θ sample that is missing or gated is
     replaced by the model's prediction when there is one (theta_predicted set), else NaN.
+    spring_gain (n, n), deflection (n,) (the last tick's θ − q, NaN: not known),
+    deflection_change (2, n) and spring (n,), scratch: the link rule's spring term
+    (:func:`_spring_departure`; a change not known holds the last one known). by_rule
+    (columns, len(RULES)): the gated samples counted per column and per rule.
     Returns True when an encoder comes back after more than ``reset_ticks`` gated ticks."""
     q[:], theta[:], acc[:, :], ref[:] = q_in, theta_in, acc_in, ref_in
+    _spring_departure(spring_gain, deflection_change, spring)
     q_lo, q_hi, t_lo, t_hi, step = bounds[0], bounds[1], bounds[2], bounds[3], bounds[4]
     q_slack, t_slack, K, torque = bounds[5], bounds[6], bounds[7], bounds[8]
     n = len(q)
@@ -444,10 +523,13 @@ def _gate_tick(  # type: ignore[no-untyped-def]
             lo, hi = (q_lo[i], q_hi[i]) if row == 0 else (t_lo[i], t_hi[i])
             slack = q_slack[i] if row == 0 else t_slack[i]
             bad = x < lo or x > hi
+            why = _LIMITS
             if not bad and np.isfinite(last[row, i]):
                 bad = abs(x - last[row, i]) > step[i] * since[row, i] + slack
+                why = _SPEED
             if not bad and row == 0:
-                bad = _glitch_tick(i, x, since[0, i], glitch, hist, consecutive)
+                bad = _glitch_tick(i, x, since[0, i], glitch, hist, consecutive, spring)
+                why = _GLITCH
             if not bad and row == 1:
                 # the spring torque against this tick's q, or against the last accepted one
                 # widened by how far the link may have moved since (an encoder outage must
@@ -455,13 +537,16 @@ def _gate_tick(  # type: ignore[no-untyped-def]
                 q_ref = q[i] if np.isfinite(q[i]) else last[0, i]
                 moved = 0.0 if np.isfinite(q[i]) else K[i] * step[i] * since[0, i]
                 bad = np.isfinite(q_ref) and abs(K[i] * (x - q_ref)) > torque[i] + moved
+                why = _SPRING
             if not bad and row == 1 and np.isfinite(predicted):
                 bad = abs(x - predicted) >= _theta_threshold(
                     i, since[1, i], theta_glitch, psi, model_margin
                 )
+                why = _THETA_GLITCH
             if bad:
                 run[row, i] += 1
                 counts[row * n + i] += 1
+                by_rule[row * n + i, why] += 1
                 gated[i] += 1
                 if row == 0:
                     q[i] = np.nan
@@ -487,6 +572,12 @@ def _gate_tick(  # type: ignore[no-untyped-def]
                     c[i] = c[i] + 1 if since[1, i] == 1.0 else 1
                 last[row, i] = x
                 since[row, i] = 0.0
+    for i in range(n):  # the spring deflections this tick, for the link rule's next ticks
+        d = theta[i] - q[i]
+        deflection_change[1, i] = deflection_change[0, i]
+        if np.isfinite(d) and np.isfinite(deflection[i]):
+            deflection_change[0, i] = abs(d - deflection[i])
+        deflection[i] = d
     for r in range(tau_m.shape[0] - 1, 0, -1):  # the command over this tick: not told yet
         tau_m[r] = tau_m[r - 1]
     tau_m[0] = np.nan
@@ -496,6 +587,7 @@ def _gate_tick(  # type: ignore[no-untyped-def]
             v = acc[k, r]
             if np.isfinite(v) and abs(v) > acc_lim[k]:  # non-finite: counted as rejected
                 counts[2 * n + 3 * k + r] += 1
+                by_rule[2 * n + 3 * k + r, _RANGE] += 1
                 hit = True
         if not hit and np.isfinite(acc[k]).all():  # stuck: the same sample again and again
             same = True
@@ -506,6 +598,7 @@ def _gate_tick(  # type: ignore[no-untyped-def]
             if acc_stuck[k] > 0 and acc_repeats[k] >= acc_stuck[k]:
                 for r in range(3):
                     counts[2 * n + 3 * k + r] += 1
+                    by_rule[2 * n + 3 * k + r, _STUCK] += 1
                 hit = True
         if hit:
             gated[sensor_joint[k]] += 1

@@ -19,7 +19,7 @@ from sea_multilink.robot.calibration import (
     read_result,
 )
 from sea_multilink.robot.frames import frame_jacobian, joint_axis, joint_axis_frame, mount_placement
-from sea_multilink.robot.sea_robot import SeaRobot
+from sea_multilink.robot.sea_robot import SeaRobot, workspace_poses
 from sea_multilink.robot.urdf import (
     UrdfJoint,
     as_revolute_urdf,
@@ -49,4 +49,5 @@ __all__ = [
     "parse_urdf",
     "read_result",
     "resolve_urdf",
+    "workspace_poses",
 ]

@@ -48,6 +48,16 @@ from sea_multilink.robot.urdf import (
 FloatArray = NDArray[np.float64]
 
 
+def workspace_poses(lower: FloatArray, upper: FloatArray, n: int = 64) -> list[FloatArray]:
+    """``n`` seeded random poses [rad] inside the limits (each clipped to ±π): the sample of
+    the workspace that ``init``'s placeholders, ``check``'s plausibility warnings and the
+    link glitch rule's inertia bound (inputs/gating.py) use."""
+    rng = np.random.default_rng(0)
+    lo = np.maximum(lower, -math.pi)
+    hi = np.minimum(upper, math.pi)
+    return [lo + (hi - lo) * rng.random(len(lo)) for _ in range(n)]
+
+
 class SeaRobot:
     """A robot whose joints are series elastic actuators, on Pinocchio.
 
