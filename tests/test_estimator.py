@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -14,6 +16,8 @@ from sea_multilink.estimation.metrics import evaluate, lag_seconds, noise_rms
 from sea_multilink.estimation.tuning import match_observer_gains
 from sea_multilink.log import write_log
 
+DATA = Path(__file__).parent / "data"
+
 
 def test_lag_recovers_a_known_delay():
     Ts = 0.002
@@ -25,6 +29,38 @@ def test_lag_recovers_a_known_delay():
     early = np.interp(t + 0.005, t, truth)
     assert lag_seconds(early, truth, window, Ts) == pytest.approx(-0.005, abs=2e-4)
     assert np.isnan(lag_seconds(late, np.zeros_like(t), window, Ts))
+
+
+def test_the_lag_of_a_causal_estimate_of_a_ringing_press_is_not_negative():
+    """evaluate's lag picked the peak of the correlation coefficient, which is blind to offset
+    and scale: over a press window holding the contact's ringing (init's xArm7, joint5: a
+    bounce, then ringing at ~21 Hz) it peaks once per period, and the peak a period early won
+    for an estimate that rings with it (the xArm7's MOB and RTOB on joints 5 and 6: −30 ms, a
+    causal estimator leading the truth). On that truth (tests/data): a copy 6 ms late reads 6
+    ms; a causal second-order response to it (20 Hz, ζ = 0.2: it rings with the contact, as
+    that MOB did) read −33.7 ms with the coefficient and reads 13.6 ms (its phase lag at the
+    ringing, 90° = 12 ms; 3.2 ms at DC); a first-order low-pass (a MOB of gain 200 1/s fed
+    the last tick: group delay 6.1 ms) reads between 0 and 6.1 ms, the same with an offset
+    (not a lag), within 1.5 ms of it with a 10 % gain error."""
+    import scipy.signal
+
+    data = np.loadtxt(DATA / "xarm7_press_joint5.csv", delimiter=",", skiprows=3)
+    window, truth = data[:, 0] > 0, data[:, 1]
+    Ts = 0.002
+    t = np.arange(len(truth)) * Ts
+    late = np.interp(t - 0.006, t, truth, left=0.0)
+    assert lag_seconds(late, truth, window, Ts) == pytest.approx(0.006, abs=3e-4)
+    wn = 2 * np.pi * 20.0
+    b, a, _ = scipy.signal.cont2discrete(([wn**2], [1, 0.4 * wn, wn**2]), Ts, method="zoh")
+    ringing = scipy.signal.lfilter(b.ravel(), a, truth)
+    assert 0.010 < lag_seconds(ringing, truth, window, Ts) < 0.016
+    g = np.exp(-200.0 * Ts)  # the observer's discrete first-order low-pass
+    mob = scipy.signal.lfilter([0.0, 1 - g], [1.0, -g], truth)
+    delay = Ts / (1 - g)  # its group delay at DC: 6.1 ms (one tick of it the input's)
+    lag = lag_seconds(mob, truth, window, Ts)
+    assert 0.0 < lag <= delay
+    assert lag_seconds(mob + 0.05, truth, window, Ts) == pytest.approx(lag, abs=1e-9)
+    assert lag_seconds(mob + 0.05, 0.9 * truth, window, Ts) == pytest.approx(lag, abs=1.5e-3)
 
 
 @pytest.fixture(scope="module")

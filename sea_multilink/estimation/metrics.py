@@ -3,9 +3,10 @@ false torque, per method and joint (the figures of the estimation issue and of F
 
 - RMS and max error over all ticks (against ``true.*`` when the log has it).
 - Against the reference torque sensor: at the ticks where it delivered a sample.
-- Lag behind the truth in stage 3 (pressing): the shift of the estimate that maximises its
-  correlation with the truth over the stage, refined below one tick by a parabola through
-  the peak and its neighbours. Positive: the estimate is late.
+- Lag behind the truth in stage 3 (pressing): the shift of the estimate that minimises the
+  variance of its difference from the truth over the stage (an offset is not a lag),
+  refined below one tick by a parabola through the minimum and its neighbours. Positive:
+  the estimate is late.
 - False torque in stage 6 (free vibration, no contact): the largest |τ̂| there.
 - Coverage: the fraction of the comparable ticks (all ticks against the truth, the reference
   sensor's samples against it) at which the estimate is finite. Below :data:`MIN_COVERAGE`
@@ -14,6 +15,7 @@ false torque, per method and joint (the figures of the estimation issue and of F
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,38 +54,48 @@ def lag_seconds(
 ) -> float:
     """Delay [s] of ``estimate`` behind ``truth`` over the ticks in ``window``.
 
-    For each shift l (ticks), the correlation coefficient of estimate[k + l] with truth[k]
-    over the window (the shifted samples may come from outside it); the best l is refined
-    below one tick by a parabola through the peak and its neighbours. Positive: the estimate
-    repeats the truth later. NaN when the truth changes in the window by less than a quarter
-    of its largest magnitude over the whole run or less than 10 times the estimate's noise
-    (:func:`noise_rms`): there is nothing to follow there.
+    For each shift l (ticks), the variance of the difference estimate[k + l] − truth[k] over
+    the window (the shifted samples may come from outside it, non-finite ones left out): how
+    far the shifted estimate is from the truth but for a constant offset (a bias is not a
+    lag); the best l, the smallest, is refined below one tick by a parabola through it and
+    its neighbours. Positive: the estimate repeats the truth later. NaN when the truth
+    changes in the window by less than a quarter of its largest magnitude over the whole run
+    or less than 10 times the estimate's noise (:func:`noise_rms`): there is nothing to
+    follow there; NaN too when the best shift is at the edge of the search (±``max_lag``).
+
+    Not the peak of the correlation coefficient, as until 2026-12-17: that is blind to
+    scale too (a free gain), so it matches shapes only, and the press window holds the
+    contact's ringing (a user's xArm7: a bounce, then ~21 Hz) on a rise: for an estimate that
+    rings with it the coefficient peaks once per period, and the peak a period early won:
+    −30 ms for the xArm7's causal MOB and RTOB. With the gain fixed at 1 the shift by a
+    period leaves the rise a period off.
     """
     idx = np.nonzero(window)[0]
     if idx.size < 3:
         return float("nan")
-    r = truth[idx] - truth[idx].mean()
     # Only where the truth really changes in the window (a joint that presses) and stands
-    # well above the estimate's noise: elsewhere the correlation peak is set by noise and
-    # the "lag" means nothing.
+    # well above the estimate's noise: elsewhere the best shift is set by noise and the
+    # "lag" means nothing.
     span = np.ptp(truth[idx])
     if span < 0.25 * np.max(np.abs(truth)) or span < 10 * noise_rms(estimate[idx, None], Ts)[0]:
         return float("nan")
     L = round(max_lag / Ts)
     lags = np.arange(-L, L + 1)
     shifted = np.clip(idx[None, :] + lags[:, None], 0, len(estimate) - 1)
-    e = estimate[shifted]  # (2L + 1, len(window))
-    e = e - e.mean(axis=1, keepdims=True)
-    norm = np.linalg.norm(e, axis=1) * np.linalg.norm(r)
-    c = np.where(norm > 0, e @ r / np.where(norm > 0, norm, 1.0), -np.inf)
-    i = int(np.argmax(c))
-    if i in (0, len(c) - 1):
-        return float("nan")  # the best shift is at the edge of the search: no clear peak
+    d = estimate[shifted] - truth[idx][None, :]  # (2L + 1, len(window))
+    d[~np.isfinite(d)] = np.nan
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a shift without a finite sample
+        spread = np.nanvar(d, axis=1)
+    spread = np.where(np.isfinite(spread), spread, np.inf)
+    i = int(np.argmin(spread))
+    if i in (0, len(spread) - 1) or not np.isfinite(spread[i]):
+        return float("nan")  # the best shift is at the edge of the search: no clear minimum
     frac = 0.0
-    if 0 < i < len(c) - 1 and np.isfinite(c[i - 1 : i + 2]).all():
-        denom = c[i - 1] - 2 * c[i] + c[i + 1]
-        if denom < 0:
-            frac = 0.5 * (c[i - 1] - c[i + 1]) / denom
+    if np.isfinite(spread[i - 1 : i + 2]).all():
+        denom = spread[i - 1] - 2 * spread[i] + spread[i + 1]
+        if denom > 0:
+            frac = 0.5 * (spread[i - 1] - spread[i + 1]) / denom
     return float((lags[i] + frac) * Ts)
 
 
