@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import os
 from pathlib import Path
+from types import ModuleType
 
 import platformdirs
 
@@ -57,7 +58,29 @@ import numba.core.config  # noqa: E402  (after NUMBA_CACHE_DIR is set)
 numba.core.config.CACHE_DIR = str(CACHE_DIR)  # type: ignore[attr-defined]
 
 
-def kernels_cached(module_file: str) -> bool:
-    """True when numba's cache holds compiled functions of the module at ``module_file``."""
-    stem = Path(module_file).stem
-    return CACHE_DIR.is_dir() and any(CACHE_DIR.rglob(f"{stem}.*.nbi"))
+def kernels_cached(module: ModuleType) -> bool:
+    """True when numba will load, not compile, the module's kernels: its cache holds an index
+    for this very source file (numba keys it by the file's directory and a hash of its
+    contents: another install's files, in another directory, are not this one's, and this
+    one compiles afresh), and every index there is fresh. Kernels without an index (never
+    run by this install: the smoother's before a first ``--smooth``) do not count.
+
+    Until 2026-12-17 this looked for any ``<module stem>.*.nbi`` file under the cache
+    directory: every install of the same sources shares it (one subdirectory per install
+    path), and the three ``kernels.py`` share the stem, so after a reinstall it said "cached"
+    and ``run`` compiled for 9 s without a notice. Asks numba's own cache objects (not a
+    public API: anything unexpected there reads as "not cached", i.e. a notice too many)."""
+    from numba.core.dispatcher import Dispatcher
+
+    kernels = [
+        f
+        for f in vars(module).values()
+        if isinstance(f, Dispatcher) and f.py_func.__module__ == module.__name__
+    ]
+    try:
+        files = [f._cache._cache_file for f in kernels]  # type: ignore[attr-defined]
+        # a kernel this install never ran (the smoother's without --smooth) has no index
+        present = [c for c in files if os.path.exists(c._index_path)]
+        return bool(present) and all(bool(c._load_index()) for c in present)  # {}: stale
+    except Exception:  # numba's internals changed: say "compiling"
+        return False

@@ -48,7 +48,7 @@ def compile_notice() -> str | None:
     from sea_multilink.sensors import kernels as sensors
     from sea_multilink.sim import kernels as sim
 
-    if all(kernels_cached(str(m.__file__)) for m in (est, sensors, sim)):
+    if all(kernels_cached(m) for m in (est, sensors, sim)):
         return None
     return (
         "compiling the estimator's and simulator's kernels, once per install "

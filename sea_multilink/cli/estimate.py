@@ -24,6 +24,7 @@ from sea_multilink.estimation.estimator import (
     EstimateSeries,
     EstimatorSettings,
     estimate_log,
+    warm_up,
 )
 from sea_multilink.estimation.health import (
     HEALTH_WINDOW_S,
@@ -63,22 +64,16 @@ def _settings(robot: SeaRobot, args: argparse.Namespace) -> EstimatorSettings:
     return EstimatorSettings.from_config(robot, **overrides(args))
 
 
-def warm_up(robot: SeaRobot, log: SeaLog, settings: EstimatorSettings) -> None:
-    """Two throwaway ticks of the estimator: its kernels load (or compile) on their first
-    call, so that the µs per tick printed is the pass's (a first run printed 23 ms)."""
-    estimate_log(robot, log.ticks(0, min(2, log.n_ticks)), settings)
-
-
 def _estimate(
     robot: SeaRobot, log: SeaLog, args: argparse.Namespace
 ) -> tuple[EstimateSeries, float]:
     smooth, jobs = getattr(args, "smooth", False), getattr(args, "jobs", None)
-    if jobs is None:
-        warm_up(robot, log, _settings(robot, args))
-    update, close = progress_bar(not args.quiet, "estimate")
-    start = time.perf_counter()
     # the observers' gain search reads their terms from the pass instead of its own pass
     signals = args.mob_gain is None and args.rtob_cutoff is None
+    if jobs is None:
+        warm_up(robot, log, _settings(robot, args), smooth=smooth, signals=signals)
+    update, close = progress_bar(not args.quiet, "estimate")
+    start = time.perf_counter()
     try:
         if jobs is None:
             est = estimate_log(

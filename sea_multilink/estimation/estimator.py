@@ -815,6 +815,28 @@ def estimates_of_run(robot: SeaRobot, log: SeaLog, run: EstimatorRun) -> Estimat
     )
 
 
+#: Ticks of :func:`warm_up`'s throwaway pass.
+WARM_UP_TICKS = 10
+
+
+def warm_up(
+    robot: SeaRobot,
+    log: SeaLog,
+    settings: EstimatorSettings | None = None,
+    *,
+    smooth: bool = False,
+    signals: bool = False,
+) -> None:
+    """A throwaway pass of :func:`estimate_log` over the log's first WARM_UP_TICKS ticks, with
+    the same settings and options: numba loads (or, after an install, compiles: 9 s against
+    a 234 µs tick on init's xArm7) the estimator's kernels on their first call, so that a
+    pass timed after this is the pass's time (``estimate``, ``run``: their µs per tick)."""
+    estimate_log(
+        robot, log.ticks(0, min(WARM_UP_TICKS, log.n_ticks)), settings, smooth=smooth,
+        signals=signals,
+    )  # fmt: skip
+
+
 def estimate_log(
     robot: SeaRobot,
     log: SeaLog,
