@@ -216,3 +216,44 @@ def test_the_main_job_writes_everything_and_the_report(tmp_path, capsys):
         assert section in page, section  # fmt: skip
     out = capsys.readouterr().out
     assert "report:" in out and "rr+comp" in out
+
+
+def test_a_false_torque_comparable_to_the_press_is_named(rig, tmp_path, capsys):
+    """A free-swing false torque as large as the press it should measure was not flagged
+    (init's xArm7, DE on joint4: 3.3 against 2.8 N·m). evaluate's rows carry the press torque
+    (the largest true |τ_ext| in stages 3-5) and false_torque_warnings names each estimate at
+    FALSE_TORQUE_RATIO of it or more. On the rig: DE (false 0.06 against a 4.8 N·m press) and
+    the matched MOB (0.33 of it) are not named; DE with 0.5 × the press added in stage 6 is,
+    its figures in the line; a joint the press hardly loads is not compared."""
+    import dataclasses
+
+    from sea_multilink.estimation.metrics import (
+        FALSE_TORQUE_RATIO,
+        PRESS_SHARE,
+        Row,
+        false_torque_warnings,
+    )
+
+    _, res, est, _, _ = rig
+    stages = res.meta["stages"]
+    rows = evaluate(est, res.log, stages)
+    de = _row(rows, "tau_ext", "de")
+    contact = (res.log.t >= stages[2][0]) & (res.log.t < stages[4][1])
+    assert de.press == pytest.approx(np.max(np.abs(res.log.truth.tau_ext[contact, 0])))
+    assert de.press > 4.0 and de.false_stage6 < 0.1 * de.press
+    assert false_torque_warnings(rows) == []
+    free = (res.log.t >= stages[5][0]) & (res.log.t < stages[5][1])
+    tau = est["tau_de"].copy()
+    tau[free] += FALSE_TORQUE_RATIO * de.press
+    bad = dataclasses.replace(est, series={**est.series, "tau_de": tau})
+    (line,) = false_torque_warnings(evaluate(bad, res.log, stages))
+    assert line.startswith("warning: DE on joint: its false torque in free swing (stage 6) is ")
+    assert f"× the press torque it is there to measure ({de.press:.3g} N·m" in line
+    est_path = write_estimates(tmp_path / "est.csv", bad)
+    log_path = write_log(tmp_path / "log.csv", res.log, meta=res.meta)
+    assert main(["evaluate", str(est_path), str(log_path)]) == 0  # a warning, not exit 1
+    assert line in capsys.readouterr().err
+    nan = float("nan")
+    light = Row("tau_ext", "de", "wrist", nan, nan, nan, nan, nan, 1.0, 1.0, 0.9 * PRESS_SHARE)
+    loaded = Row("tau_ext", "de", "elbow", nan, nan, nan, nan, nan, 0.1, 1.0, 1.0)
+    assert false_torque_warnings([light, loaded]) == []  # the wrist: not loaded by the press

@@ -34,7 +34,13 @@ from sea_multilink.estimation.health import (
     isolate_fault,
     without_sensors,
 )
-from sea_multilink.estimation.metrics import MIN_COVERAGE, evaluate, format_table, refused
+from sea_multilink.estimation.metrics import (
+    MIN_COVERAGE,
+    evaluate,
+    false_torque_warnings,
+    format_table,
+    refused,
+)
 from sea_multilink.estimation.parallel import DEFAULT_WINDOW_S, estimate_log_parallel
 from sea_multilink.estimation.torque_estimators import TORQUE_ESTIMATORS
 from sea_multilink.estimation.tuning import with_matched_observers
@@ -274,6 +280,10 @@ def cmd_estimate(args: argparse.Namespace) -> int:
     if bad:
         print(f"sea-multilink: not a result: non-finite estimates in {bad}", file=sys.stderr)
         status = EXIT_NOT_A_RESULT
+    stages = (read_meta(args.log) or {}).get("stages")
+    if log.truth is not None and isinstance(stages, list):  # a simulated log: judge it too
+        for line in false_torque_warnings(evaluate(est, log, stages)):
+            print(line, file=sys.stderr)
     unhealthy = health_lines(robot, log, settings, est, args.nis_limit)
     for line in unhealthy:
         print(line, file=sys.stderr)
@@ -313,6 +323,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print(format_table(rows))
     if not isinstance(stages, list):
         print("(no stage times in the log's metadata: lag and false torque not computed)")
+    for line in false_torque_warnings(rows):
+        print(line, file=sys.stderr)
     if est.samples:
         ticks = max(len(est.t), 1)  # of the log's ticks: an empty cell is not covered
         cover = ", ".join(

@@ -7,7 +7,10 @@ false torque, per method and joint (the figures of the estimation issue and of F
   variance of its difference from the truth over the stage (an offset is not a lag),
   refined below one tick by a parabola through the minimum and its neighbours. Positive:
   the estimate is late.
-- False torque in stage 6 (free vibration, no contact): the largest |τ̂| there.
+- False torque in stage 6 (free vibration, no contact): the largest |τ̂| there; and the press
+  torque, the largest true |τ_ext| in stages 3-5 (contact): what the estimate is there to
+  measure. :func:`false_torque_warnings` names the estimates whose false torque is
+  FALSE_TORQUE_RATIO of the press torque or more.
 - Coverage: the fraction of the comparable ticks (all ticks against the truth, the reference
   sensor's samples against it) at which the estimate is finite. Below :data:`MIN_COVERAGE`
   the RMS and max are not a result: they are NaN, and :func:`refused` lists the rows.
@@ -31,6 +34,12 @@ FloatArray = NDArray[np.float64]
 
 #: Smallest fraction of the comparable ticks an RMS or max is computed over to count.
 MIN_COVERAGE = 0.95
+#: A false torque in free swing this fraction of the press torque or more is named: a contact
+#: threshold halfway up the press would fire in free motion (:func:`false_torque_warnings`).
+FALSE_TORQUE_RATIO = 0.5
+#: Joints whose press torque is below this fraction of the most loaded joint's are not
+#: compared (the press hardly loads them: there is little to measure).
+PRESS_SHARE = 0.25
 
 #: (method, series) of each τ_ext estimator (the registry, torque_estimators.py)
 TORQUE_METHODS = tuple((e.key, e.field) for e in TORQUE_ESTIMATORS)
@@ -136,6 +145,7 @@ class Row:
     lag_stage3: float  # [s]
     false_stage6: float  # max |τ̂| in stage 6 [N·m] (torques only)
     coverage: float = 1.0  # fraction of the comparable ticks with a finite estimate
+    press: float = float("nan")  # max true |τ_ext| in stages 3-5 [N·m] (torques only)
 
 
 def _window(
@@ -158,6 +168,10 @@ def evaluate(
     Ts = log.Ts
     truth = log.truth
     press, free = _window(log.t, stages, 2), _window(log.t, stages, 5)
+    # stages 3-5: press, hold, leave (the contact)
+    contact = (
+        (log.t >= stages[2][0]) & (log.t < stages[4][1]) if stages and len(stages) > 4 else None
+    )
     rows: list[Row] = []
 
     cover: list[float] = []
@@ -191,7 +205,14 @@ def evaluate(
                 else float("nan")
             )
             c = min(cover, default=float(np.isfinite(x).mean()))
-            rows.append(Row("tau_ext", method, name, rms_t, max_t, rms_r, max_r, lag, false, c))
+            pressed = (
+                float(np.max(np.abs(truth.tau_ext[contact, j])))
+                if truth is not None and contact is not None and contact.any()
+                else float("nan")
+            )
+            rows.append(
+                Row("tau_ext", method, name, rms_t, max_t, rms_r, max_r, lag, false, c, pressed)
+            )
         if truth is None:
             continue
         for quantity, method, attr in STATE_METHODS:
@@ -206,6 +227,28 @@ def evaluate(
             c = min(cover, default=nan)
             rows.append(Row(quantity, method, name, rms_t, max_t, nan, nan, lag, nan, c))
     return rows
+
+
+def false_torque_warnings(rows: list[Row]) -> list[str]:
+    """One line per τ_ext estimate whose false torque in free swing (stage 6) is
+    FALSE_TORQUE_RATIO or more of the press torque on that joint, for the joints the press
+    loads (press torque at least PRESS_SHARE of the most loaded joint's): there no threshold
+    tells the contact from free motion with a margin. Empty without the truth or stages."""
+    torque = [r for r in rows if r.quantity == "tau_ext" and np.isfinite(r.press)]
+    top = max((r.press for r in torque), default=0.0)
+    out = []
+    for r in torque:
+        if top <= 0 or r.press < PRESS_SHARE * top or not np.isfinite(r.false_stage6):
+            continue
+        if r.false_stage6 >= FALSE_TORQUE_RATIO * r.press:
+            out.append(
+                f"warning: {r.method.upper()} on {r.joint}: its false torque in free swing "
+                f"(stage 6) is {r.false_stage6:.3g} N·m, {r.false_stage6 / r.press:.2f} × the "
+                f"press torque it is there to measure ({r.press:.3g} N·m, stages 3-5); at "
+                f"{FALSE_TORQUE_RATIO:g} × or more a contact threshold cannot tell the press "
+                "from free motion (docs/estimation.md, 'Metrics')"
+            )
+    return out
 
 
 def refused(rows: list[Row]) -> list[Row]:

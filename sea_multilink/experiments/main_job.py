@@ -38,7 +38,7 @@ from sea_multilink.estimation.estimator import (
     estimate_log,
     warm_up,
 )
-from sea_multilink.estimation.metrics import evaluate, format_table
+from sea_multilink.estimation.metrics import evaluate, false_torque_warnings, format_table
 from sea_multilink.estimation.tuning import with_matched_observers
 from sea_multilink.experiments.force_step import (
     RR_COMP_MAX_OVERSHOOT,
@@ -139,7 +139,8 @@ def run_estimation(
         header += "; " + matched
     write_estimates(run_dir / "estimates.csv", est)
     stages = result.meta.get("stages")
-    table = format_table(evaluate(est, result.log, stages if isinstance(stages, list) else None))
+    rows = evaluate(est, result.log, stages if isinstance(stages, list) else None)
+    table = "\n".join([format_table(rows), *false_torque_warnings(rows)])
     atomic_write_text(run_dir / "metrics.txt", header + "\n" + table + "\n")
     return EstimationStudy(result, est, table, header, sim_wall, est_wall)
 
