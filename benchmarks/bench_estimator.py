@@ -6,6 +6,7 @@ beside a Pinocchio pass (computeForwardKinematicsDerivatives, RNEA) timed in the
 the anchor.
 
     python benchmarks/bench_estimator.py [ROBOT ...] [--ticks 5000]   (default: every robot)
+    python benchmarks/bench_estimator.py [ROBOT ...] --gate            (the last table only)
 
 Each robot runs its excitation scenario (all joints moving, all sensors); the estimator's
 ``step`` is timed over the log's ticks after a warm-up (numba compilation excluded). Prints
@@ -132,8 +133,12 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("robots", nargs="*", help="bundled names (default: all)")
     p.add_argument("--ticks", type=int, default=2000)
+    p.add_argument("--gate", action="store_true", help="the last table only (gate, health)")
     args = p.parse_args()
     robots = args.robots or bundled_names()
+    if args.gate:
+        gate_table(robots, args.ticks)
+        return
     print("whole online estimator (filter, DE, MOB, RTOB, differentiation)")
     print(
         f"{'robot':<10} {'joints':>6} {'filter':>12} {'offset':>9} {'us/tick':>9} "
@@ -152,11 +157,15 @@ def main() -> None:
         r = bench_arm_split(name, args.ticks)
         total = r["predict"] + r["kinematics"] + r["update"]
         print(f"{name:<10} " + " ".join(f"{r[h]:14.1f}" for h in head) + f" {total:13.1f}")
+    gate_table(robots, args.ticks)
+
+
+def gate_table(robots: list[str], ticks: int) -> None:
     print("\ninput gate and online health monitor, µs per tick (median over the ticks)")
     head = ("gate live", "gate", "health", "rnea")
     print(f"{'robot':<10} " + " ".join(f"{h:>10}" for h in head))
     for name in robots:
-        r = bench_gate_and_health(name, args.ticks)
+        r = bench_gate_and_health(name, ticks)
         print(f"{name:<10} " + " ".join(f"{r[h]:10.2f}" for h in head))
 
 
