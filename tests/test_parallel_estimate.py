@@ -67,6 +67,9 @@ def test_windows_equal_one_pass(arm3_log, filt, smooth):
     np.testing.assert_array_equal(cut.rejected, serial.rejected)
     np.testing.assert_array_equal(cut.saturated, serial.saturated)
     assert cut.gated == serial.gated and sum(cut.gated.values()) >= 1
+    # which rule gated them, and the first ticks, as estimate prints them
+    assert cut.gated_rules == serial.gated_rules and cut.gated_ticks == serial.gated_ticks
+    assert serial.gated_ticks["q.elbow"][0] == round(3.02 / robot.config.Ts)
     assert cut.samples == serial.samples and cut.restart_ticks == serial.restart_ticks
     # a warm-up too short to forget the window's start shows: the test can fail
     short = estimate_log_parallel(
