@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -14,6 +16,8 @@ from sea_multilink.estimation.metrics import evaluate, lag_seconds, noise_rms
 from sea_multilink.estimation.tuning import match_observer_gains
 from sea_multilink.log import write_log
 
+DATA = Path(__file__).parent / "data"
+
 
 def test_lag_recovers_a_known_delay():
     Ts = 0.002
@@ -25,6 +29,38 @@ def test_lag_recovers_a_known_delay():
     early = np.interp(t + 0.005, t, truth)
     assert lag_seconds(early, truth, window, Ts) == pytest.approx(-0.005, abs=2e-4)
     assert np.isnan(lag_seconds(late, np.zeros_like(t), window, Ts))
+
+
+def test_the_lag_of_a_causal_estimate_of_a_ringing_press_is_not_negative():
+    """evaluate's lag picked the peak of the correlation coefficient, which is blind to offset
+    and scale: over a press window holding the contact's ringing (init's xArm7, joint5: a
+    bounce, then ringing at ~21 Hz) it peaks once per period, and the peak a period early won
+    for an estimate that rings with it (the xArm7's MOB and RTOB on joints 5 and 6: −30 ms, a
+    causal estimator leading the truth). On that truth (tests/data): a copy 6 ms late reads 6
+    ms; a causal second-order response to it (20 Hz, ζ = 0.2: it rings with the contact, as
+    that MOB did) read −33.7 ms with the coefficient and reads 13.6 ms (its phase lag at the
+    ringing, 90° = 12 ms; 3.2 ms at DC); a first-order low-pass (a MOB of gain 200 1/s fed
+    the last tick: group delay 6.1 ms) reads between 0 and 6.1 ms, the same with an offset
+    (not a lag), within 1.5 ms of it with a 10 % gain error."""
+    import scipy.signal
+
+    data = np.loadtxt(DATA / "xarm7_press_joint5.csv", delimiter=",", skiprows=3)
+    window, truth = data[:, 0] > 0, data[:, 1]
+    Ts = 0.002
+    t = np.arange(len(truth)) * Ts
+    late = np.interp(t - 0.006, t, truth, left=0.0)
+    assert lag_seconds(late, truth, window, Ts) == pytest.approx(0.006, abs=3e-4)
+    wn = 2 * np.pi * 20.0
+    b, a, _ = scipy.signal.cont2discrete(([wn**2], [1, 0.4 * wn, wn**2]), Ts, method="zoh")
+    ringing = scipy.signal.lfilter(b.ravel(), a, truth)
+    assert 0.010 < lag_seconds(ringing, truth, window, Ts) < 0.016
+    g = np.exp(-200.0 * Ts)  # the observer's discrete first-order low-pass
+    mob = scipy.signal.lfilter([0.0, 1 - g], [1.0, -g], truth)
+    delay = Ts / (1 - g)  # its group delay at DC: 6.1 ms (one tick of it the input's)
+    lag = lag_seconds(mob, truth, window, Ts)
+    assert 0.0 < lag <= delay
+    assert lag_seconds(mob + 0.05, truth, window, Ts) == pytest.approx(lag, abs=1e-9)
+    assert lag_seconds(mob + 0.05, 0.9 * truth, window, Ts) == pytest.approx(lag, abs=1.5e-3)
 
 
 @pytest.fixture(scope="module")
@@ -180,3 +216,44 @@ def test_the_main_job_writes_everything_and_the_report(tmp_path, capsys):
         assert section in page, section  # fmt: skip
     out = capsys.readouterr().out
     assert "report:" in out and "rr+comp" in out
+
+
+def test_a_false_torque_comparable_to_the_press_is_named(rig, tmp_path, capsys):
+    """A free-swing false torque as large as the press it should measure was not flagged
+    (init's xArm7, DE on joint4: 3.3 against 2.8 N·m). evaluate's rows carry the press torque
+    (the largest true |τ_ext| in stages 3-5) and false_torque_warnings names each estimate at
+    FALSE_TORQUE_RATIO of it or more. On the rig: DE (false 0.06 against a 4.8 N·m press) and
+    the matched MOB (0.33 of it) are not named; DE with 0.5 × the press added in stage 6 is,
+    its figures in the line; a joint the press hardly loads is not compared."""
+    import dataclasses
+
+    from sea_multilink.estimation.metrics import (
+        FALSE_TORQUE_RATIO,
+        PRESS_SHARE,
+        Row,
+        false_torque_warnings,
+    )
+
+    _, res, est, _, _ = rig
+    stages = res.meta["stages"]
+    rows = evaluate(est, res.log, stages)
+    de = _row(rows, "tau_ext", "de")
+    contact = (res.log.t >= stages[2][0]) & (res.log.t < stages[4][1])
+    assert de.press == pytest.approx(np.max(np.abs(res.log.truth.tau_ext[contact, 0])))
+    assert de.press > 4.0 and de.false_stage6 < 0.1 * de.press
+    assert false_torque_warnings(rows) == []
+    free = (res.log.t >= stages[5][0]) & (res.log.t < stages[5][1])
+    tau = est["tau_de"].copy()
+    tau[free] += FALSE_TORQUE_RATIO * de.press
+    bad = dataclasses.replace(est, series={**est.series, "tau_de": tau})
+    (line,) = false_torque_warnings(evaluate(bad, res.log, stages))
+    assert line.startswith("warning: DE on joint: its false torque in free swing (stage 6) is ")
+    assert f"× the press torque it is there to measure ({de.press:.3g} N·m" in line
+    est_path = write_estimates(tmp_path / "est.csv", bad)
+    log_path = write_log(tmp_path / "log.csv", res.log, meta=res.meta)
+    assert main(["evaluate", str(est_path), str(log_path)]) == 0  # a warning, not exit 1
+    assert line in capsys.readouterr().err
+    nan = float("nan")
+    light = Row("tau_ext", "de", "wrist", nan, nan, nan, nan, nan, 1.0, 1.0, 0.9 * PRESS_SHARE)
+    loaded = Row("tau_ext", "de", "elbow", nan, nan, nan, nan, nan, 0.1, 1.0, 1.0)
+    assert false_torque_warnings([light, loaded]) == []  # the wrist: not loaded by the press

@@ -24,6 +24,7 @@ from sea_multilink.estimation.estimator import (
     EstimateSeries,
     EstimatorSettings,
     estimate_log,
+    warm_up,
 )
 from sea_multilink.estimation.health import (
     HEALTH_WINDOW_S,
@@ -33,7 +34,13 @@ from sea_multilink.estimation.health import (
     isolate_fault,
     without_sensors,
 )
-from sea_multilink.estimation.metrics import MIN_COVERAGE, evaluate, format_table, refused
+from sea_multilink.estimation.metrics import (
+    MIN_COVERAGE,
+    evaluate,
+    false_torque_warnings,
+    format_table,
+    refused,
+)
 from sea_multilink.estimation.parallel import DEFAULT_WINDOW_S, estimate_log_parallel
 from sea_multilink.estimation.torque_estimators import TORQUE_ESTIMATORS
 from sea_multilink.estimation.tuning import with_matched_observers
@@ -63,22 +70,16 @@ def _settings(robot: SeaRobot, args: argparse.Namespace) -> EstimatorSettings:
     return EstimatorSettings.from_config(robot, **overrides(args))
 
 
-def warm_up(robot: SeaRobot, log: SeaLog, settings: EstimatorSettings) -> None:
-    """Two throwaway ticks of the estimator: its kernels load (or compile) on their first
-    call, so that the µs per tick printed is the pass's (a first run printed 23 ms)."""
-    estimate_log(robot, log.ticks(0, min(2, log.n_ticks)), settings)
-
-
 def _estimate(
     robot: SeaRobot, log: SeaLog, args: argparse.Namespace
 ) -> tuple[EstimateSeries, float]:
     smooth, jobs = getattr(args, "smooth", False), getattr(args, "jobs", None)
-    if jobs is None:
-        warm_up(robot, log, _settings(robot, args))
-    update, close = progress_bar(not args.quiet, "estimate")
-    start = time.perf_counter()
     # the observers' gain search reads their terms from the pass instead of its own pass
     signals = args.mob_gain is None and args.rtob_cutoff is None
+    if jobs is None:
+        warm_up(robot, log, _settings(robot, args), smooth=smooth, signals=signals)
+    update, close = progress_bar(not args.quiet, "estimate")
+    start = time.perf_counter()
     try:
         if jobs is None:
             est = estimate_log(
@@ -133,12 +134,26 @@ def long_log_lines(log: SeaLog, args: argparse.Namespace) -> list[str]:
 
 
 def gated_lines(est: EstimateSeries) -> list[str]:
-    """One line per log column with gated samples (count, fraction), and the restarts."""
+    """One line per log column with gated samples (count, fraction, the rule or rules that
+    gated them with their counts, the first ticks and times), and the restarts."""
     lines = []
     for col, frac in est.gated_fraction().items():
+        rules = est.gated_rules.get(col, {})
+        most = sorted(rules.items(), key=lambda rn: -rn[1])  # the rule that gated most first
+        by = "; ".join(f"{n} by {rule}" for rule, n in most) or "rule not recorded"
+        ticks = est.gated_ticks.get(col, ())
+        first = (
+            f", the first at tick{'s' if len(ticks) > 1 else ''} "
+            + ", ".join(str(k) for k in ticks)
+            + " (t = "
+            + ", ".join(f"{float(est.t[k]):.4f}" for k in ticks)
+            + " s)"
+            if ticks
+            else ""
+        )
         lines.append(
             f"gated {col}: {est.gated[col]} of {est.samples.get(col, 0)} samples "
-            f"({100 * frac:.3g} %) impossible for the robot or a glitch, treated as missing"
+            f"({100 * frac:.3g} %), {by}{first}; treated as missing"
             + (
                 " (θ: the motor model's prediction where it has one)"
                 if col.startswith("theta.")
@@ -265,6 +280,10 @@ def cmd_estimate(args: argparse.Namespace) -> int:
     if bad:
         print(f"sea-multilink: not a result: non-finite estimates in {bad}", file=sys.stderr)
         status = EXIT_NOT_A_RESULT
+    stages = (read_meta(args.log) or {}).get("stages")
+    if log.truth is not None and isinstance(stages, list):  # a simulated log: judge it too
+        for line in false_torque_warnings(evaluate(est, log, stages)):
+            print(line, file=sys.stderr)
     unhealthy = health_lines(robot, log, settings, est, args.nis_limit)
     for line in unhealthy:
         print(line, file=sys.stderr)
@@ -304,6 +323,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print(format_table(rows))
     if not isinstance(stages, list):
         print("(no stage times in the log's metadata: lag and false torque not computed)")
+    for line in false_torque_warnings(rows):
+        print(line, file=sys.stderr)
     if est.samples:
         ticks = max(len(est.t), 1)  # of the log's ticks: an empty cell is not covered
         cover = ", ".join(

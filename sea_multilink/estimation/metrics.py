@@ -3,10 +3,14 @@ false torque, per method and joint (the figures of the estimation issue and of F
 
 - RMS and max error over all ticks (against ``true.*`` when the log has it).
 - Against the reference torque sensor: at the ticks where it delivered a sample.
-- Lag behind the truth in stage 3 (pressing): the shift of the estimate that maximises its
-  correlation with the truth over the stage, refined below one tick by a parabola through
-  the peak and its neighbours. Positive: the estimate is late.
-- False torque in stage 6 (free vibration, no contact): the largest |τ̂| there.
+- Lag behind the truth in stage 3 (pressing): the shift of the estimate that minimises the
+  variance of its difference from the truth over the stage (an offset is not a lag),
+  refined below one tick by a parabola through the minimum and its neighbours. Positive:
+  the estimate is late.
+- False torque in stage 6 (free vibration, no contact): the largest |τ̂| there; and the press
+  torque, the largest true |τ_ext| in stages 3-5 (contact): what the estimate is there to
+  measure. :func:`false_torque_warnings` names the estimates whose false torque is
+  FALSE_TORQUE_RATIO of the press torque or more.
 - Coverage: the fraction of the comparable ticks (all ticks against the truth, the reference
   sensor's samples against it) at which the estimate is finite. Below :data:`MIN_COVERAGE`
   the RMS and max are not a result: they are NaN, and :func:`refused` lists the rows.
@@ -14,6 +18,7 @@ false torque, per method and joint (the figures of the estimation issue and of F
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,6 +34,12 @@ FloatArray = NDArray[np.float64]
 
 #: Smallest fraction of the comparable ticks an RMS or max is computed over to count.
 MIN_COVERAGE = 0.95
+#: A false torque in free swing this fraction of the press torque or more is named: a contact
+#: threshold halfway up the press would fire in free motion (:func:`false_torque_warnings`).
+FALSE_TORQUE_RATIO = 0.5
+#: Joints whose press torque is below this fraction of the most loaded joint's are not
+#: compared (the press hardly loads them: there is little to measure).
+PRESS_SHARE = 0.25
 
 #: (method, series) of each τ_ext estimator (the registry, torque_estimators.py)
 TORQUE_METHODS = tuple((e.key, e.field) for e in TORQUE_ESTIMATORS)
@@ -52,38 +63,48 @@ def lag_seconds(
 ) -> float:
     """Delay [s] of ``estimate`` behind ``truth`` over the ticks in ``window``.
 
-    For each shift l (ticks), the correlation coefficient of estimate[k + l] with truth[k]
-    over the window (the shifted samples may come from outside it); the best l is refined
-    below one tick by a parabola through the peak and its neighbours. Positive: the estimate
-    repeats the truth later. NaN when the truth changes in the window by less than a quarter
-    of its largest magnitude over the whole run or less than 10 times the estimate's noise
-    (:func:`noise_rms`): there is nothing to follow there.
+    For each shift l (ticks), the variance of the difference estimate[k + l] − truth[k] over
+    the window (the shifted samples may come from outside it, non-finite ones left out): how
+    far the shifted estimate is from the truth but for a constant offset (a bias is not a
+    lag); the best l, the smallest, is refined below one tick by a parabola through it and
+    its neighbours. Positive: the estimate repeats the truth later. NaN when the truth
+    changes in the window by less than a quarter of its largest magnitude over the whole run
+    or less than 10 times the estimate's noise (:func:`noise_rms`): there is nothing to
+    follow there; NaN too when the best shift is at the edge of the search (±``max_lag``).
+
+    Not the peak of the correlation coefficient, as until 2026-12-17: that is blind to
+    scale too (a free gain), so it matches shapes only, and the press window holds the
+    contact's ringing (a user's xArm7: a bounce, then ~21 Hz) on a rise: for an estimate that
+    rings with it the coefficient peaks once per period, and the peak a period early won:
+    −30 ms for the xArm7's causal MOB and RTOB. With the gain fixed at 1 the shift by a
+    period leaves the rise a period off.
     """
     idx = np.nonzero(window)[0]
     if idx.size < 3:
         return float("nan")
-    r = truth[idx] - truth[idx].mean()
     # Only where the truth really changes in the window (a joint that presses) and stands
-    # well above the estimate's noise: elsewhere the correlation peak is set by noise and
-    # the "lag" means nothing.
+    # well above the estimate's noise: elsewhere the best shift is set by noise and the
+    # "lag" means nothing.
     span = np.ptp(truth[idx])
     if span < 0.25 * np.max(np.abs(truth)) or span < 10 * noise_rms(estimate[idx, None], Ts)[0]:
         return float("nan")
     L = round(max_lag / Ts)
     lags = np.arange(-L, L + 1)
     shifted = np.clip(idx[None, :] + lags[:, None], 0, len(estimate) - 1)
-    e = estimate[shifted]  # (2L + 1, len(window))
-    e = e - e.mean(axis=1, keepdims=True)
-    norm = np.linalg.norm(e, axis=1) * np.linalg.norm(r)
-    c = np.where(norm > 0, e @ r / np.where(norm > 0, norm, 1.0), -np.inf)
-    i = int(np.argmax(c))
-    if i in (0, len(c) - 1):
-        return float("nan")  # the best shift is at the edge of the search: no clear peak
+    d = estimate[shifted] - truth[idx][None, :]  # (2L + 1, len(window))
+    d[~np.isfinite(d)] = np.nan
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a shift without a finite sample
+        spread = np.nanvar(d, axis=1)
+    spread = np.where(np.isfinite(spread), spread, np.inf)
+    i = int(np.argmin(spread))
+    if i in (0, len(spread) - 1) or not np.isfinite(spread[i]):
+        return float("nan")  # the best shift is at the edge of the search: no clear minimum
     frac = 0.0
-    if 0 < i < len(c) - 1 and np.isfinite(c[i - 1 : i + 2]).all():
-        denom = c[i - 1] - 2 * c[i] + c[i + 1]
-        if denom < 0:
-            frac = 0.5 * (c[i - 1] - c[i + 1]) / denom
+    if np.isfinite(spread[i - 1 : i + 2]).all():
+        denom = spread[i - 1] - 2 * spread[i] + spread[i + 1]
+        if denom > 0:
+            frac = 0.5 * (spread[i - 1] - spread[i + 1]) / denom
     return float((lags[i] + frac) * Ts)
 
 
@@ -124,6 +145,7 @@ class Row:
     lag_stage3: float  # [s]
     false_stage6: float  # max |τ̂| in stage 6 [N·m] (torques only)
     coverage: float = 1.0  # fraction of the comparable ticks with a finite estimate
+    press: float = float("nan")  # max true |τ_ext| in stages 3-5 [N·m] (torques only)
 
 
 def _window(
@@ -146,6 +168,10 @@ def evaluate(
     Ts = log.Ts
     truth = log.truth
     press, free = _window(log.t, stages, 2), _window(log.t, stages, 5)
+    # stages 3-5: press, hold, leave (the contact)
+    contact = (
+        (log.t >= stages[2][0]) & (log.t < stages[4][1]) if stages and len(stages) > 4 else None
+    )
     rows: list[Row] = []
 
     cover: list[float] = []
@@ -179,7 +205,14 @@ def evaluate(
                 else float("nan")
             )
             c = min(cover, default=float(np.isfinite(x).mean()))
-            rows.append(Row("tau_ext", method, name, rms_t, max_t, rms_r, max_r, lag, false, c))
+            pressed = (
+                float(np.max(np.abs(truth.tau_ext[contact, j])))
+                if truth is not None and contact is not None and contact.any()
+                else float("nan")
+            )
+            rows.append(
+                Row("tau_ext", method, name, rms_t, max_t, rms_r, max_r, lag, false, c, pressed)
+            )
         if truth is None:
             continue
         for quantity, method, attr in STATE_METHODS:
@@ -194,6 +227,28 @@ def evaluate(
             c = min(cover, default=nan)
             rows.append(Row(quantity, method, name, rms_t, max_t, nan, nan, lag, nan, c))
     return rows
+
+
+def false_torque_warnings(rows: list[Row]) -> list[str]:
+    """One line per τ_ext estimate whose false torque in free swing (stage 6) is
+    FALSE_TORQUE_RATIO or more of the press torque on that joint, for the joints the press
+    loads (press torque at least PRESS_SHARE of the most loaded joint's): there no threshold
+    tells the contact from free motion with a margin. Empty without the truth or stages."""
+    torque = [r for r in rows if r.quantity == "tau_ext" and np.isfinite(r.press)]
+    top = max((r.press for r in torque), default=0.0)
+    out = []
+    for r in torque:
+        if top <= 0 or r.press < PRESS_SHARE * top or not np.isfinite(r.false_stage6):
+            continue
+        if r.false_stage6 >= FALSE_TORQUE_RATIO * r.press:
+            out.append(
+                f"warning: {r.method.upper()} on {r.joint}: its false torque in free swing "
+                f"(stage 6) is {r.false_stage6:.3g} N·m, {r.false_stage6 / r.press:.2f} × the "
+                f"press torque it is there to measure ({r.press:.3g} N·m, stages 3-5); at "
+                f"{FALSE_TORQUE_RATIO:g} × or more a contact threshold cannot tell the press "
+                "from free motion (docs/estimation.md, 'Metrics')"
+            )
+    return out
 
 
 def refused(rows: list[Row]) -> list[Row]:
