@@ -63,7 +63,7 @@ def test_commands_use_the_calibrated_robot_and_a_nominal_plant(
     monkeypatch.setattr(cli_estimate, "read_log", lambda *a, **k: None)
     monkeypatch.setattr(cli_estimate, "checked_log", lambda robot, log, *a, **k: log)
     monkeypatch.setattr(cli_estimate, "long_log_lines", lambda log, args: [])  # no log here
-    monkeypatch.setattr(cli_estimate, "warm_up", lambda robot, log, settings: None)
+    monkeypatch.setattr(cli_estimate, "warm_up", lambda robot, log, settings, **k: None)
     monkeypatch.setattr(
         cli_estimate, "estimate_log", lambda robot, *a, **k: stop("estimate", robot)
     )
