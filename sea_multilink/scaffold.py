@@ -66,6 +66,15 @@ _TOUCH_ANGLE = 0.1
 #: has effort="1000" on 0.3 kg legs (about 700x), which made f_c = 20 N·m and held the legs
 #: still; the arms example-robot-data ships are at most 37x.
 _EFFORT_PLACEHOLDER_RATIO = 100.0
+#: Bound on ω·Ts of a joint's spring modes (the locked-motor link mode √(K / max_q M_jj), the
+#: locked-link motor mode √(K / J_m)): a motor loop sampled at Ts lags a mode by about ω·Ts (a
+#: tick: its backward difference and the hold) before any filter, and past 90° it feeds the
+#: mode instead of damping it (docs/control.md, "Why the held arm grows": the iiwa's 118 Hz at
+#: ω·Ts = 1.48); π/4 leaves half of that to the loop's filters. 8 samples per period.
+MODE_TS_BOUND = math.pi / 4
+#: J_m more than this multiple of init's rule (half the joint's largest M_jj), or less than its
+#: inverse, is reported by ``check``: the rule puts the motor's mode near the link's.
+JM_RULE_RATIO = 100.0
 
 
 @dataclass(frozen=True)
@@ -224,10 +233,23 @@ def init_robot(
     # K and J_m from each joint's largest inertia over the workspace, not at home: the iiwa's
     # base joint has M_11 = 0.10 kg·m² at home (arm upright) and 5.2 over its workspace, so
     # K from home (910 N·m/rad against 46 000 on joint 2) put its mode at 2.1 Hz there
+    # Floors K >= 50 N·m/rad and J_m >= 0.01 kg·m² (a real spring and rotor), but not past what
+    # check allows: on a very light link (the xArm7's joint 7, M_77 = 1.4e-4 kg·m²) the floors
+    # put the link mode at 95 Hz (ω·Ts = 1.2) and J_m at 143x the rule; now K stops at 0.9 x
+    # the sampling bound (22 -> 19 N·m/rad, 61 Hz) and J_m at JM_RULE_RATIO x the rule
+    K_cap = 0.9 * (MODE_TS_BOUND / Ts) ** 2 * M_max
     K = np.array(
-        [max(50.0, _sig((2 * math.pi * _LINK_MODE_HZ) ** 2 * M_max[i])) for i in range(len(order))]
+        [
+            _sig(min(max(50.0, (2 * math.pi * _LINK_MODE_HZ) ** 2 * M_max[i]), K_cap[i]))
+            for i in range(len(order))
+        ]
     )
-    J_m = np.array([max(0.01, _sig(0.5 * M_max[i])) for i in range(len(order))])
+    J_m = np.array(
+        [
+            _sig(min(max(0.01, 0.5 * M_max[i]), 0.9 * JM_RULE_RATIO * 0.5 * M_max[i]))
+            for i in range(len(order))
+        ]
+    )
     C_link = np.array(
         [_sig(2.0 * _LINK_DAMPING * math.sqrt(K[i] * M_max[i])) for i in range(len(order))]
     )
@@ -241,6 +263,8 @@ def init_robot(
     )
     limit = np.maximum(limit, [_sig(2.0 * g + 1.0) for g in gravity_load])
     substeps = max(_substeps(_mass(model, data, q), K, J_m, Ts) for q in [home, *poses])
+    # what the caps above cannot keep (a long --Ts puts even the 15 Hz rule past the bound)
+    notes += tuple(spring_mode_warnings(order, K, J_m, C_link, M_max, Ts))
 
     config_dir = config_path.parent
     config_dir.mkdir(parents=True, exist_ok=True)
@@ -351,7 +375,9 @@ def implausible_values(
       motion (double_pendulum.urdf of example-robot-data: lower = upper = 0);
     - a torque limit below the largest gravity torque over the workspace (the joint cannot
       hold the arm everywhere), or one that leaves less than ``min_accel`` [rad/s²] for
-      accelerating the joint's largest inertia on top of it.
+      accelerating the joint's largest inertia on top of it;
+    - :func:`spring_mode_warnings`: a spring mode near the sampling rate, a J_m far from
+      init's rule.
 
     The workspace is :func:`workspace_poses` within the URDF limits, plus home."""
     model = robot.model
@@ -396,6 +422,64 @@ def implausible_values(
                 f"leaves {accel:.2g} rad/s² to accelerate its largest inertia "
                 f"({M_max[j]:.3g} kg·m², gravity {gravity[j]:.2f} N·m) (< {min_accel:g}): the "
                 "excitation and calibration runs (up to 10 rad/s²) saturate its motor"
+            )
+    out += spring_mode_warnings(
+        robot.joint_names, robot.K, robot.J_m, robot.C_link, M_max, robot.config.Ts
+    )
+    return out
+
+
+def spring_mode_warnings(
+    names: list[str] | tuple[str, ...],
+    K: FloatArray,
+    J_m: FloatArray,
+    C_link: FloatArray,
+    M_max: FloatArray,
+    Ts: float,
+) -> list[str]:
+    """Warnings for a joint whose spring modes the control period Ts cannot follow, or whose
+    J_m is far from init's rule (``init`` prints them as notes, ``check`` as warnings):
+
+    - the locked-motor link mode ω_l = √(K / max_q M_jj) (its lowest value: it is at least
+      that at every pose) or the locked-link motor mode ω_m = √(K / J_m) with ω·Ts above
+      :data:`MODE_TS_BOUND`;
+    - J_m more than :data:`JM_RULE_RATIO` times init's rule ½ max_q M_jj, or less than its
+      inverse.
+
+    Args: per joint K [N·m/rad], J_m [kg·m²], C_link [N·m·s/rad], M_max = max_q M_jj [kg·m²];
+    Ts [s]."""
+    out = []
+    for j, name in enumerate(names):
+        for label, inertia in (("link mode", float(M_max[j])), ("motor mode", float(J_m[j]))):
+            w = math.sqrt(K[j] / inertia)
+            if w * Ts > MODE_TS_BOUND:
+                K_ok = (MODE_TS_BOUND / Ts) ** 2 * inertia
+                out.append(
+                    f"joint '{name}': K = {K[j]:g} N·m/rad puts its {label} (√(K/"
+                    f"{'max M_jj' if label == 'link mode' else 'J_m'}), {inertia:.3g} kg·m²) at "
+                    f"{w / (2 * math.pi):.3g} Hz, ω·Ts = {w * Ts:.2f} > π/4 = "
+                    f"{MODE_TS_BOUND:.3g} at Ts = {Ts:g} s ({2 * math.pi / (w * Ts):.1f} samples "
+                    "per period): a motor loop sampled at Ts lags it by about ω·Ts plus its "
+                    "filter, and past 90° feeds it instead of damping it (docs/control.md, 'Why "
+                    f"the held arm grows'); K ≤ {K_ok:.3g} N·m/rad or a shorter Ts keeps it "
+                    "within the bound"
+                )
+        rule = 0.5 * float(M_max[j])
+        ratio = J_m[j] / rule
+        if not (1 / JM_RULE_RATIO <= ratio <= JM_RULE_RATIO):
+            zeta = C_link[j] / (2 * math.sqrt(K[j] * M_max[j]))
+            what = (
+                f"the motor moves about {M_max[j] / (M_max[j] + J_m[j]):.1%} of the link in "
+                "the link mode, so the motor loop hardly damps it: its damping is the link's "
+                f"own, ζ = {zeta:.2%} from link_viscous"
+                if ratio > 1
+                else f"its motor mode √(K/J_m) is {math.sqrt(1 / ratio):.0f}x the link's and "
+                "sets the integration step"
+            )
+            out.append(
+                f"joint '{name}': J_m = {J_m[j]:g} kg·m² is {ratio:.3g}x init's rule, half the "
+                f"joint's largest M_jj ({rule:.3g} kg·m²; allowed {1 / JM_RULE_RATIO:g}x-"
+                f"{JM_RULE_RATIO:g}x): {what}"
             )
     return out
 

@@ -328,3 +328,78 @@ def test_check_warns_about_implausible_k_and_torque_limits(
     assert "2.2 Hz" in k_lines[0] and "7.0x below" in k_lines[0]
     limit = [ln for ln in err.splitlines() if "torque_limit 10 N·m leaves" in ln]
     assert len(limit) == 1 and "'iiwa_joint_1'" in limit[0]
+
+
+def _mode_lines(warnings: list[str], joint: str) -> list[str]:
+    return [w for w in warnings if f"joint '{joint}'" in w and ("ω·Ts" in w or "J_m =" in w)]
+
+
+def test_init_keeps_a_very_light_links_modes_within_the_sampling_bound(tmp_path: Path) -> None:
+    """The xArm7's joint 7 turns a flange of M_77 = 1.4e-4 kg·m²: init's floors (K >= 50,
+    J_m >= 0.01) put its link mode at 95 Hz (ω·Ts = 1.20 at Ts = 2 ms) and J_m at 143x the
+    rule, and check said nothing. Now K stops below the bound π/4 and J_m within 100x the rule
+    (init and check silent), and the same joint with the old values is named by check."""
+    from sea_multilink.scaffold import JM_RULE_RATIO, MODE_TS_BOUND, _max_inertia, workspace_poses
+
+    rel = "xarm_description/urdf/xarm7.urdf"
+    if not _erd_available(rel):
+        pytest.skip(f"example-robot-data without {rel}")
+    res = init_robot("xarm7", f"example-robot-data:{rel}", tmp_path)
+    assert res.notes == ()
+    robot = SeaRobot.from_yaml(res.config)
+    data = robot.model.createData()
+    lo, hi = np.maximum(robot.q_lower, -np.pi), np.minimum(robot.q_upper, np.pi)
+    M_max = _max_inertia(robot.model, data, [np.array(robot.config.home), *workspace_poses(lo, hi)])
+    Ts = robot.config.Ts
+    assert np.all(np.sqrt(robot.K / M_max) * Ts <= MODE_TS_BOUND)
+    assert np.all(np.sqrt(robot.K / robot.J_m) * Ts <= MODE_TS_BOUND)
+    ratio = robot.J_m / (0.5 * M_max)
+    assert np.all((ratio <= JM_RULE_RATIO) & (ratio >= 1 / JM_RULE_RATIO))
+    assert robot.K[6] >= 10.0  # the 50 N·m/rad floor, capped, not the 15 Hz rule's 1.2
+    assert implausible_values(robot) == []
+    # the previous init's joint 7 (K = 50, J_m = 0.01), as a user's own config would have it
+    text = res.config.read_text().splitlines()
+    i7 = text.index("  - name: joint7")
+    text[i7 + 1] = "    stiffness: 50"
+    text[i7 + 2] = "    motor_inertia: 0.01"
+    res.config.write_text("\n".join(text) + "\n")
+    old = SeaRobot.from_yaml(res.config)
+    lines = _mode_lines(implausible_values(old), "joint7")
+    w_Ts = np.sqrt(50 / M_max[6]) * Ts  # independent of the warning's own figure
+    assert len(lines) == 2, lines
+    assert f"ω·Ts = {w_Ts:.2f}" in lines[0] and "link mode" in lines[0] and "95.2 Hz" in lines[0]
+    assert f"{0.01 / (0.5 * M_max[6]):.3g}x init's rule" in lines[1]
+    assert _mode_lines(implausible_values(old), "joint6") == []
+
+
+def test_check_warns_about_a_spring_mode_near_the_sampling_rate_on_a_bundled_robot(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """arm3 as bundled: no such warning. Its elbow with K = 40 000 N·m/rad (link mode 806
+    rad/s, ω·Ts = 1.61; its motor mode 1.41) and its base with J_m = 0.001 kg·m² (motor mode
+    1095 rad/s, 0.003x the rule): check names both joints, the value and the bound, and exits
+    0 (a warning)."""
+    from sea_multilink.scaffold import _max_inertia
+
+    root = Path(__file__).resolve().parents[1]
+    bundled = SeaRobot.from_yaml(root / "configs" / "arm3.yaml")
+    assert all("ω·Ts" not in w and "J_m =" not in w for w in implausible_values(bundled))
+    data = yaml.safe_load((root / "configs" / "arm3.yaml").read_text())
+    data["urdf"] = str(root / "urdf" / "arm3.urdf")
+    data["joints"][2]["stiffness"] = 40000.0
+    data["joints"][0]["motor_inertia"] = 0.001
+    path = tmp_path / "arm3_stiff.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    robot = SeaRobot.from_yaml(path)
+    assert main(["check", str(path)]) == 0
+    err = capsys.readouterr().err
+    elbow = _mode_lines(err.splitlines(), "elbow")
+    base = _mode_lines(err.splitlines(), "base_yaw")
+    # the last joint's M_jj does not depend on q
+    M = _max_inertia(robot.model, robot.model.createData(), [np.zeros(3)])[2]
+    # the elbow's link mode and, with its J_m = 0.08, its motor mode (707 rad/s) too
+    assert len(elbow) == 2 and f"ω·Ts = {np.sqrt(40000 / M) * 0.002:.2f}" in elbow[0]
+    assert "link mode" in elbow[0] and "K ≤" in elbow[0] and "> π/4" in elbow[0]
+    assert "motor mode" in elbow[1] and f"ω·Ts = {np.sqrt(40000 / 0.08) * 0.002:.2f}" in elbow[1]
+    assert len(base) == 2 and "motor mode" in base[0] and "init's rule" in base[1]
+    assert f"ω·Ts = {np.sqrt(1200 / 0.001) * 0.002:.2f}" in base[0]
