@@ -341,3 +341,55 @@ def test_a_well_conditioned_but_undetermined_term_is_named_with_its_figures() ->
     assert "of the torque)" in msg
     with pytest.raises(IdentificationError, match="too little excitation: condition number"):
         check_excitation(np.column_stack([dq, dq + 1e-6 * ddq]), dq, ["a", "b"], what="m")
+
+
+def test_validation_flags_a_motor_model_the_validation_run_refutes(
+    tmp_path, capsys, rig: SeaRobot, rig_logs: dict[str, object]
+) -> None:
+    """identify on the rig's excitation log, validated (a) on the module's validation run: each
+    side within VALIDATION_LIMIT x what the noise explains, exit 0; (b) on the same trajectory
+    simulated with 1.5 x the motor's Coulomb friction (a plant whose friction changed): the
+    motor side fails loudly (stderr, the result file's 'passed', exit 1), the link side not."""
+    import argparse
+
+    from sea_multilink.cli.identification import register
+    from sea_multilink.identification.pipeline import VALIDATION_LIMIT, validation_failures
+    from sea_multilink.log import write_log
+
+    good = identify_dynamics(
+        rig,
+        rig_logs["excitation"],
+        validate=rig_logs["validation"],  # type: ignore[arg-type]
+    ).validation["joint"]
+    for side in ("link", "motor"):
+        assert good[side]["passed"] and good[side]["ratio"] < VALIDATION_LIMIT, (side, good)
+    assert good["motor_slow"]["n_samples"] > 0  # left out of the measure, reported apart
+    j = rig.config.joints[0]
+    sticky = SeaRobot(
+        rig.config.model_copy(
+            update={"joints": [j.model_copy(update={"motor_coulomb": 1.5 * j.motor_coulomb})]}
+        )
+    )
+    val_scenario = optimize_excitation(rig, maxiter=5, seed=4).scenario()
+    wrong = run_excitation(sticky, val_scenario, seed=13).log
+    res = identify_dynamics(rig, rig_logs["excitation"], validate=wrong)  # type: ignore[arg-type]
+    v = res.validation["joint"]
+    assert not v["motor"]["passed"] and v["motor"]["ratio"] > 5 * VALIDATION_LIMIT, v["motor"]
+    assert v["link"]["passed"]  # the link side does not see the motor's friction
+    (line,) = validation_failures(res.validation)
+    assert "'joint' motor side" in line and "friction" in line
+
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers(dest="command", required=True))
+    exc = write_log(tmp_path / "exc.csv", rig_logs["excitation"])  # type: ignore[arg-type]
+    out = tmp_path / "dynamics.yaml"
+    for log, code in ((rig_logs["validation"], 0), (wrong, 1)):
+        val = write_log(tmp_path / "val.csv", log)  # type: ignore[arg-type]
+        args = parser.parse_args(
+            ["identify", "paper_rig", str(exc), "--validate", str(val), "--out", str(out)]
+        )
+        assert args.func(args) == code
+        err = capsys.readouterr().err
+        assert ("validation of 'joint' motor side" in err) == bool(code), err
+        saved = read_result(out)["validation"]["joint"]["motor"]
+        assert saved["passed"] is (code == 0) and saved["expected_rms"] > 0

@@ -28,6 +28,7 @@ from sea_multilink.identification.pipeline import (
     fit_quality_error,
     gyro_fit_error,
     identify_dynamics,
+    validation_failures,
 )
 from sea_multilink.identification.results import default_result_path
 from sea_multilink.inputs.gating import require_possible
@@ -109,12 +110,26 @@ def _identify(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     for name, v in res.validation.items():
+        lk, mt, sl = v["link"], v["motor"], v["motor_slow"]
         print(
-            f"validation {name}: link RMS {v['link']['rms_error']:.4g} N·m "
-            f"({100 * v['link']['relative_rms']:.2f} %; the encoders' floor "
-            f"{v['link']['noise_floor']:.2g} N·m), max {v['link']['max_error']:.4g}; "
-            f"motor RMS {v['motor']['rms_error']:.4g} N·m "
-            f"({100 * v['motor']['relative_rms']:.2f} %), max {v['motor']['max_error']:.4g}"
+            f"validation {name}: link RMS {lk['rms_error']:.4g} N·m "
+            f"({100 * lk['relative_rms']:.2f} %; {lk['ratio']:.2g} x the encoders' floor "
+            f"{lk['noise_floor']:.2g} N·m), max {lk['max_error']:.4g}; "
+            f"motor RMS {mt['rms_error']:.4g} N·m ({100 * mt['relative_rms']:.2f} %; "
+            f"{mt['ratio']:.2g} x the {mt['expected_rms']:.2g} N·m the noise explains), max "
+            f"{mt['max_error']:.4g}, where |θ̇| ≥ {mt['min_speed']:g} rad/s (slower, "
+            f"{sl['n_samples']} samples, the friction is anything within ±f_c: RMS "
+            f"{sl['rms_error']:.3g} N·m)"
+        )
+    failed = validation_failures(res.validation)
+    for line in failed:
+        print(f"warning: {line}", file=sys.stderr)
+    if failed:
+        print(
+            f"warning: {len(failed)} validation(s) far above the noise (the lines above; "
+            f"{out_path} records each side's ratio and 'passed'): the identified model does "
+            "not explain the validation run (exit 1)",
+            file=sys.stderr,
         )
     print(f"wrote {out}")
     series = res.validation_series
@@ -128,7 +143,8 @@ def _identify(args: argparse.Namespace) -> int:
             )  # fmt: skip
             for path in save_figure(fig, out.with_name(f"{out.stem}_validation_{side}")):
                 print(f"wrote {path}")
-    return 1 if res.left_out else 0  # an identification that left a value out says so
+    # an identification that left a value out, or that its validation run refutes, says so
+    return 1 if res.left_out or failed else 0
 
 
 def _calibrate_one(robot: SeaRobot, log: SeaLog, sensor: str, args: argparse.Namespace,

@@ -303,7 +303,9 @@ def identify_dynamics(
         motor_beta = [
             m.fit.value[:3] if m is not None else config_motor[j] for j, m in enumerate(motors)
         ]
-        validation = validate_dynamics(robot, V, K, x_link, rig_fit, motor_beta, truth, series)
+        validation = validate_dynamics(
+            robot, V, K, x_link, rig_fit, motor_beta, truth, series, min_speed=min_speed
+        )
     return DynamicsResult(
         robot=robot.config.name,
         joints=joints,
@@ -342,6 +344,60 @@ def measured_torque_noise(robot: SeaRobot, K: FloatArray, cutoff: float, Ts: flo
     return np.asarray(K, float) * step / np.sqrt(12.0) * noise_gain(Ts, cutoff)
 
 
+#: A validation whose RMS error on a side exceeds this multiple of what the noise explains
+#: (:func:`expected_validation_rms`) fails: ``identify`` says so and exits 1. The RMS of a
+#: 10 s validation run at a 10 Hz cutoff averages about 200 independent samples, so its own
+#: scatter is about 5 %; on correct models the ratio is 0.6-2.2 (docs/identification.md).
+VALIDATION_LIMIT = 3.0
+
+
+def expected_validation_rms(
+    robot: SeaRobot, K: FloatArray, cutoff: float, Ts: float
+) -> tuple[FloatArray, FloatArray]:
+    """The validation RMS error [N·m] per joint that noise alone explains, (link, motor):
+
+    - link side: the measured τ_sp's encoder quantisation, :func:`measured_torque_noise`;
+    - motor side: that, the logged τ_m's current noise (``motor_torque_noise``) through the
+      filter (:func:`noise_gain`), and :data:`~.excitation.FRICTION_RESIDUAL` f_c (the
+      filtered Coulomb step at the reversals, 1-5 % of f_c in the iiwa's motor fits), added
+      in quadrature."""
+    from sea_multilink.identification.excitation import FRICTION_RESIDUAL
+
+    link = measured_torque_noise(robot, K, cutoff, Ts)
+    motor = np.sqrt(
+        link**2
+        + (robot.motor_torque_noise * noise_gain(Ts, cutoff)) ** 2
+        + (FRICTION_RESIDUAL * robot.f_c) ** 2
+    )
+    return link, motor
+
+
+def validation_failures(validation: dict[str, Any]) -> list[str]:
+    """One line per joint and side whose validation error is over :data:`VALIDATION_LIMIT` x
+    what the noise explains (``validate_dynamics``'s "ratio"), naming the likely causes."""
+    out = []
+    for name, v in validation.items():
+        for side in ("link", "motor"):
+            e = v[side]
+            if e.get("passed", True):
+                continue
+            causes = (
+                "a link model the data do not follow: a wrong URDF inertia or frame, contact, "
+                "an unmodelled load, a K far from the true one"
+                if side == "link"
+                else "a motor model the validation run does not follow: friction that differs "
+                "between the runs (temperature, wear) or is not Coulomb + viscous (Stribeck), "
+                "a wrong gear or torque constant, a K far from the true one"
+            )
+            out.append(
+                f"validation of '{name}' {side} side: RMS error {e['rms_error']:.4g} N·m is "
+                f"{e['ratio']:.1f} x the {e['expected_rms']:.2g} N·m the noise explains "
+                f"(limit {VALIDATION_LIMIT:g} x; {100 * e['relative_rms']:.2f} % of the torque "
+                f"RMS): likely {causes}"
+            )
+    return out
+
+
 def validate_dynamics(
     robot: SeaRobot,
     V: IdStates,
@@ -351,14 +407,22 @@ def validate_dynamics(
     motor_beta: list[FloatArray],
     truth: IdStates | None = None,
     series: dict[str, Any] | None = None,
+    *,
+    min_speed: float = DEFAULT_MIN_SPEED,
 ) -> dict[str, Any]:
     """Per joint: link side (predicted vs measured τ_sp) and motor side (τ_m, from
     ``motor_beta[j]`` = (J_m, f_v, f_c): the fit's, or the config's where it was left out)
-    errors; with
-    ``truth`` (states of a simulated log's true angles) also the link side against the true
-    τ_sp ("link_vs_truth"), which separates model error from the encoders' noise in the
-    measured torque. With ``series``, the predicted and measured torques are stored in it
-    (Figure 14: "link" and "motor" -> {"measured", "predicted"} (N, n), and "t")."""
+    errors, each with the RMS the noise explains (:func:`expected_validation_rms`), their
+    ratio and whether it is within :data:`VALIDATION_LIMIT`. The motor side is measured where
+    |θ̇| ≥ ``min_speed``, the samples the fit uses: slower, the Coulomb friction is anything
+    in [−f_c, f_c] (the motor sticks), which no model of it predicts; those samples' error
+    is reported apart ("motor_slow"). On the xArm7 as init configures it the wrist joints'
+    motor RMS was 9-32 % of their torque RMS over every sample, 0.7-1.3 x the noise over the
+    fast ones. With ``truth`` (states of a simulated log's true angles) also the link side
+    against the true τ_sp ("link_vs_truth"), which separates model error from the encoders'
+    noise in the measured torque. With ``series``, the predicted and measured torques are
+    stored in it (Figure 14: "link" and "motor" -> {"measured", "predicted"} (N, n), and
+    "t")."""
     tau_sp = V.tau_sp(K)
     if V.Y_link is not None:  # the regressor on wideband states, filtered (states.id_states)
         x = rig_fit.value if rig_fit is not None else x_link
@@ -371,13 +435,27 @@ def validate_dynamics(
         pred = ld.predict_link_torque(robot, x_link, V.q, V.dq, V.ddq)
     out: dict[str, Any] = {}
     motor_pred = np.empty_like(tau_sp)
-    floor = measured_torque_noise(robot, K, V.cutoff, float(np.median(np.diff(V.t))))
+    floor, motor_expected = expected_validation_rms(
+        robot, K, V.cutoff, float(np.median(np.diff(V.t)))
+    )
     for j, name in enumerate(robot.joint_names):
         pm = predict_motor_torque(V, K, j, motor_beta[j])
         motor_pred[:, j] = pm
         link = _errors(pred[:, j], tau_sp[:, j])
         link["noise_floor"] = float(floor[j])
-        out[name] = {"link": link, "motor": _errors(pm, V.tau_m[:, j])}
+        slow = np.abs(V.dtheta[:, j]) < min_speed  # NaN (left out) compares False
+        motor = _errors(np.where(slow, np.nan, pm), V.tau_m[:, j])
+        for e, expected in ((link, floor[j]), (motor, motor_expected[j])):
+            e["expected_rms"] = float(expected)
+            e["ratio"] = e["rms_error"] / float(expected) if expected > 0 else math.inf
+            e["passed"] = not e["ratio"] > VALIDATION_LIMIT  # NaN (no sample) is not a failure
+        motor["min_speed"] = min_speed
+        out[name] = {
+            "link": link,
+            "motor": motor,
+            "motor_slow": {**_errors(np.where(slow, pm, np.nan), V.tau_m[:, j]),
+                           "n_samples": int(np.sum(slow))},
+        }  # fmt: skip
         if truth is not None:
             out[name]["link_vs_truth"] = _errors(pred[:, j], truth.tau_sp(K)[:, j])
     if series is not None:
