@@ -45,7 +45,7 @@ def test_from_yaml_applies_the_calibration_and_says_so(calibrated_rig: Path) -> 
     assert list(robot.config.accelerometers[0].bias) == BIAS_IDENTIFIED
     assert robot.calibration is not None
     assert {f.name for f in robot.calibration.files} == {"dynamics.yaml", "acc.yaml"}
-    assert "K of 1 joint" in robot.calibration.describe()
+    assert "K of every joint (1)" in robot.calibration.describe()
     nominal = SeaRobot.from_yaml(calibrated_rig, calibrated=False)
     assert nominal.K[0] == 280.0 and nominal.calibration is None
 
@@ -115,3 +115,31 @@ def test_a_calibration_that_failed_its_guard_is_applied_only_when_forced(
         assert "warning: acc not applied (config's mount and bias used)" in text
         assert "failed the fit-quality guard (residual up to 5.4 x what the spec explains" in text
         assert "--force" in text
+
+
+def test_the_calibration_line_names_which_joints_k_came_from_identification(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A dynamics.yaml with K of one of arm3's three joints (identify left the others out) and
+    J_m of all three: the line said "J_m, K of 3 joint(s)"; it names the joints of each
+    parameter and the ones that keep the config's value, as the applied values show."""
+    assert main(["init", "myarm", "--from", "arm3", "--dir", str(tmp_path)]) == 0
+    joints = {
+        "base_yaw": {"J_m": {"value": 0.31, "std_error": 0.01}},
+        "shoulder": {
+            "K": {"value": 1850.0, "std_error": 2.0},
+            "J_m": {"value": 0.46, "std_error": 0.01},
+        },
+        "elbow": {"J_m": {"value": 0.081, "std_error": 0.001}},
+    }  # fmt: skip
+    (tmp_path / "calibration" / "myarm" / "dynamics.yaml").write_text(
+        yaml.safe_dump({"kind": "sea_multilink.dynamics", "joints": joints})
+    )
+    robot = SeaRobot.from_yaml(tmp_path / "configs" / "myarm.yaml")
+    assert list(robot.K) == [1200.0, 1850.0, 600.0] and list(robot.J_m) == [0.31, 0.46, 0.081]
+    assert robot.calibration is not None
+    line = robot.calibration.describe()
+    assert "K of shoulder (the config's for base_yaw, elbow)" in line
+    assert "J_m of every joint (3)" in line and "3 joint(s)" not in line
+    assert main(["check", str(tmp_path / "configs" / "myarm.yaml")]) == 0
+    assert line in capsys.readouterr().out  # what check and estimate print

@@ -44,6 +44,7 @@ class CalibrationInfo:
         directory: the config's ``calibration:`` directory.
         files: the result files read.
         joints: per joint, the config fields replaced and their identified values.
+        joint_names: every joint of the config, in its order.
         sensors: accelerometers whose mount and bias were replaced.
         link_parameters: whether the identified link inertias were applied.
     """
@@ -54,15 +55,30 @@ class CalibrationInfo:
     sensors: tuple[str, ...] = ()
     link_parameters: bool = False
     not_applied: dict[str, str] = field(default_factory=dict)
+    joint_names: tuple[str, ...] = ()
 
     def describe(self) -> str:
         """One line for the console: what was applied, from where."""
         if not self.files:
             return f"calibration: {self.directory} holds no results yet (nominal values used)"
         parts = []
-        if self.joints:
-            names = sorted({k for v in self.joints.values() for k in v})
-            parts.append(f"{', '.join(names)} of {len(self.joints)} joint(s)")
+        # per parameter, the joints whose value came from the file, the others named as the
+        # config's: it said "K, J_m, ... of 7 joint(s)" when K was identified on 4 of them
+        groups: dict[tuple[str, ...], list[str]] = {}
+        for key in _JOINT_KEYS:
+            got = tuple(j for j in self.joint_names if key in self.joints.get(j, {}))
+            if got:
+                groups.setdefault(got, []).append(key)
+        for got, keys in groups.items():
+            rest = [j for j in self.joint_names if j not in got]
+            parts.append(
+                f"{', '.join(keys)} of "
+                + (
+                    f"every joint ({len(got)})"
+                    if not rest
+                    else f"{', '.join(got)} (the config's for {', '.join(rest)})"
+                )
+            )
         if self.link_parameters:
             parts.append("link inertias")
         if self.sensors:
@@ -183,5 +199,6 @@ def apply_calibration(
         sensors=tuple(n for n in sensors if n not in not_applied),
         link_parameters=pi is not None,
         not_applied=not_applied,
+        joint_names=tuple(j.name for j in config.joints),
     )
     return config.model_copy(update={"joints": joints, "accelerometers": accs}), pi, info
