@@ -50,7 +50,11 @@ from sea_multilink.experiments.scenarios import (
     seven_stage_failure,
 )
 from sea_multilink.identification.excitation import optimize_excitation
-from sea_multilink.identification.pipeline import calibrate_sensor, identify_dynamics
+from sea_multilink.identification.pipeline import (
+    calibrate_sensor,
+    identify_dynamics,
+    validation_failures,
+)
 from sea_multilink.io_utils import atomic_write_text
 from sea_multilink.log import write_log
 from sea_multilink.robot import SeaRobot
@@ -185,6 +189,9 @@ def run_identification(
                 f"({100 * v['link']['relative_rms']:.2f} %); motor RMS "
                 f"{v['motor']['rms_error']:.4g} N·m ({100 * v['motor']['relative_rms']:.2f} %)"
             )
+        for line in validation_failures(res.validation):  # as identify's exit 1
+            lines.append(line)
+            failures.append(f"identification: {line}")
     except SeaError as e:
         lines.append(f"dynamics: not identified: {e}")
         failures.append(f"identification: dynamics not identified: {e}")
