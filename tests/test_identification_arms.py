@@ -140,12 +140,15 @@ def test_unloaded_reasons_name_the_cause(rot3: SeaRobot) -> None:
     poses = np.column_stack([rng.uniform(-1, 1, 9), np.full(9, 0.3), np.full(9, 0.2)])
     empty = np.zeros(9)
     sm = StaticSamples(empty, empty, empty, empty, poses)
+    # rot3's base joint: no pose loads it (gravity along its axis), which the reason says
     assert "vertical at every hold" in unloaded_reason(rot3, sm, 0)
+    assert "by 0 N·m at most (256 poses), so no hold can" in unloaded_reason(rot3, sm, 0)
     dp = SeaRobot.from_yaml(ARMS / "double_pendulum_sea.yaml")
     poses = np.column_stack([np.full(9, np.pi), np.linspace(-0.3, 0.3, 9)])
     why = unloaded_reason(dp, StaticSamples(empty, empty, empty, empty, poses), 1)
     assert "vertical" not in why
     assert "gravity loads 'joint2' by only" in why and "light" in why
+    assert "loads it by up to 0.3" in why and "holds at other poses can" in why  # 0.33 kg, 0.1 m
     none = StaticSamples(empty[:0], empty[:0], empty[:0], empty[:0], np.zeros((0, 2)))
     assert "never came to rest" in unloaded_reason(dp, none, 1)
     one = StaticSamples(empty[:1], empty[:1], empty[:1], empty[:1], poses[:1])
@@ -209,3 +212,60 @@ def test_an_undetermined_motor_side_is_left_out_and_the_other_joints_stand(
         assert {"J_m", "f_v", "f_c", "K"} <= set(jd.params), jd.name
     # validated with the config's motor values for the elbow
     assert res.validation["elbow"]["motor"]["relative_rms"] < 0.05
+
+
+def test_the_stiffness_run_tilts_upstream_joints_to_load_a_joint_vertical_at_home(
+    tmp_path: Path,
+) -> None:
+    """The xArm7 as init configures it is upright at home: joint 5's axis is vertical at every
+    hold of its sweep from there (gravity's torque on it spans < 0.5 N·m, and identify left
+    its K out). The run now sweeps it from a pose with its upstream joints tilted (within
+    their limits, gravity within 80 % of every torque limit, nothing below the base) where
+    gravity's torque on it spans >= 1 N·m, and K comes out of the holds within 1 %. Joint 1
+    (nothing upstream) and joint 7 (0.011 N·m at most at any pose) keep home, and the
+    bundled robots' runs are unchanged."""
+    from sea_multilink.experiments.identification_runs import (
+        LOADING_SPAN,
+        LOADING_TORQUE_SHARE,
+        run_stiffness,
+        stiffness_steps,
+    )
+    from sea_multilink.identification.stiffness import fit_stiffness, static_samples
+    from sea_multilink.motion.scenario import home_pose
+    from sea_multilink.scaffold import init_robot
+
+    robot = SeaRobot.from_yaml(
+        init_robot("xarm7", "example-robot-data:xarm_description/urdf/xarm7.urdf", tmp_path).config
+    )
+    home = home_pose(robot)
+    sc, _ = stiffness_steps(robot)
+    bases = {k: np.array(v) for k, v in sc.info["bases"].items()}
+    j = robot.joint_names.index("joint5")
+    offsets = np.linspace(-1.2, 1.2, 9)
+
+    def sweep(base: np.ndarray) -> list[np.ndarray]:
+        out = []
+        for x in offsets:
+            q = base.copy()
+            q[j] = np.clip(home[j] + x, robot.q_lower[j] + 0.05, robot.q_upper[j] - 0.05)
+            out.append(q)
+        return out
+
+    def span(base: np.ndarray) -> float:
+        return float(np.ptp([robot.gravity_torque(q)[j] for q in sweep(base)]))
+
+    assert span(home) < 0.5 <= LOADING_SPAN <= span(bases["joint5"])
+    for q in sweep(bases["joint5"]):
+        assert np.all(q >= robot.q_lower) and np.all(q <= robot.q_upper)
+        assert np.all(np.abs(robot.gravity_torque(q)) <= LOADING_TORQUE_SHARE * robot.torque_limit)
+    for name in ("joint1", "joint7"):
+        np.testing.assert_array_equal(bases[name], home)
+    for bundled in ("arm3", "ur5", "panda"):
+        other = SeaRobot.from_yaml(bundled, calibrated=False)
+        for base in stiffness_steps(other)[0].info["bases"].values():
+            np.testing.assert_array_equal(base, home_pose(other))
+    # the holds of joint 5 alone, simulated: K from them (the config's 120 N·m/rad)
+    log = run_stiffness(robot, joint="joint5", seed=3).log
+    sm = static_samples(log, j)
+    fit = fit_stiffness(sm.deflection, sm.torque, sm.direction, joint="joint5")
+    assert abs(fit.K / robot.K[j] - 1) < 0.01, (fit.K, fit.std_error, fit.n_samples)

@@ -4,7 +4,9 @@ trajectory (link and motor dynamics), both contact-free (τ_ext = 0).
 - :func:`stiffness_steps`: each joint in turn is moved to poses where gravity loads it with
   torques of different sizes and directions and held there, every pose reached once from
   below and once from above (the motor's static friction then shows as a hysteresis of
-  ±f_c that :mod:`sea_multilink.identification.stiffness` fits and removes).
+  ±f_c that :mod:`sea_multilink.identification.stiffness` fits and removes); a joint that
+  gravity hardly loads from home is swept with its upstream joints tilted
+  (:func:`loading_pose`).
 - :func:`run_excitation`: drive an :class:`~sea_multilink.identification.excitation.Excitation`
   (optimised Fourier series) under the motor-side PD.
 - :func:`rig_truth` and :func:`uncalibrated`: the truth the rig's identification is
@@ -21,6 +23,7 @@ from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from sea_multilink.config import DhMount, RobotConfig, XyzRpyMount
@@ -56,7 +59,10 @@ def stiffness_steps(
     the move from one joint's last pose to the next joint's first carries both by
     ``amplitude``, 4.5 rad/s at 0.5 s, beyond the Talos wrist's 1.76 rad/s, whose log then
     held "impossible" samples) and ``hold_s`` [s] holds; the other joints stay at the home
-    pose."""
+    pose (a pose clipped to the same limit as the one before is held once), or, where
+    gravity loads the joint too little there, at :func:`loading_pose` (its
+    upstream joints tilted within their limits: the xArm7's joint 5, whose axis is vertical
+    at home, is loaded once joint 2 or 4 tilts it)."""
     q_home = home_pose(robot)
     names = list(robot.joint_names) if joint is None else [joint]
     for name in names:
@@ -69,13 +75,17 @@ def stiffness_steps(
     times, points, holds, t = [0.0], [q_home.copy()], [], 0.5
     times.append(t)
     points.append(q_home.copy())
+    up = np.linspace(-amplitude, amplitude, poses)
+    bases: dict[str, FloatArray] = {}
     for name in names:
         j = robot.joint_names.index(name)
-        lo, hi = robot.q_lower[j] + 0.05, robot.q_upper[j] - 0.05
-        up = np.linspace(-amplitude, amplitude, poses)
-        for x in np.concatenate([up, up[-2::-1]]):
-            q = q_home.copy()
-            q[j] = np.clip(q_home[j] + x, lo, hi)
+        base = bases[name] = loading_pose(robot, j, q_home, up)
+        for q in _sweep(robot, j, base, q_home, np.concatenate([up, up[-2::-1]])):
+            if np.array_equal(q, points[-1]):
+                # angles clipped to the same limit (the xArm7's joint 4, 0.19 rad below home):
+                # holding the pose again adds nothing but windows of the joints that moved
+                # into it, all at one load (15 of joint 2's, which pulled its K 0.5 % off)
+                continue
             t += max(move_s, MIN_JERK_PEAK * float(np.max(np.abs(q - points[-1]) / vel)))
             times.append(t)
             points.append(q)
@@ -90,9 +100,100 @@ def stiffness_steps(
         q_home,
         duration,
         contacts=False,
-        info={"joints": names, "holds": holds},
+        info={"joints": names, "holds": holds, "bases": {k: v.tolist() for k, v in bases.items()}},
     )
     return sc, holds
+
+
+#: A joint whose gravity torque spans less than this over its sweep from home [N·m] (twice
+#: the 0.5 N·m the stiffness fit needs, ``stiffness.fit_stiffness``) is swept from a pose
+#: with its upstream joints tilted, where one loads it more.
+LOADING_SPAN = 1.0
+#: Fraction of a joint's torque limit that gravity may take at any hold of the tilted pose.
+LOADING_TORQUE_SHARE = 0.8
+
+
+def _sweep(
+    robot: SeaRobot, j: int, base: FloatArray, q_home: FloatArray, offsets: FloatArray
+) -> list[FloatArray]:
+    """The poses of joint j's holds: ``base`` with q_j = q_home_j + offsets, within its limits
+    less 0.05 rad."""
+    lo, hi = robot.q_lower[j] + 0.05, robot.q_upper[j] - 0.05
+    out = []
+    for x in offsets:
+        q = base.copy()
+        q[j] = np.clip(q_home[j] + x, lo, hi)
+        out.append(q)
+    return out
+
+
+def loading_pose(
+    robot: SeaRobot, j: int, q_home: FloatArray, offsets: FloatArray, *, candidates: int = 96
+) -> FloatArray:
+    """The pose [rad] from which joint ``j`` sweeps ``q_home[j] + offsets`` in the stiffness
+    run: ``q_home``, unless gravity's torque on the joint spans less than
+    :data:`LOADING_SPAN` over that sweep; then the pose, among ``q_home`` with the joints
+    upstream of j (those that carry it) moved singly by ±π/4, ±π/2 or together at seeded
+    random angles (within their limits less 0.05 rad, within π/2 of home), whose sweep spans
+    the most gravity torque on j (of those within 90 % of the most, the one nearest home).
+
+    A candidate is kept only if at every hold of its sweep gravity takes at most
+    :data:`LOADING_TORQUE_SHARE` of every joint's torque limit and no joint origin goes
+    lower than at home or below the base (z = 0): the run checks limits, not collisions.
+    A joint no upstream tilt loads by the fit's 0.5 N·m (a vertical base joint, a link whose
+    centre of mass is on its axis: the xArm7's joint 7, 0.011 N·m at most) keeps ``q_home``;
+    ``identify`` then says why (``stiffness.unloaded_reason``)."""
+
+    def span(base: FloatArray) -> float:
+        return float(
+            np.ptp([robot.gravity_torque(q)[j] for q in _sweep(robot, j, base, q_home, offsets)])
+        )
+
+    home_span = span(q_home)
+    jid = robot.model.getJointId(robot.joint_names[j])
+    upstream = [
+        robot.joint_names.index(str(robot.model.names[i]))
+        for i in robot.model.supports[jid]
+        if 0 < i != jid and str(robot.model.names[i]) in robot.joint_names
+    ]
+    if home_span >= LOADING_SPAN or not upstream:
+        return q_home
+    lo = np.maximum(robot.q_lower + 0.05, q_home - math.pi / 2)
+    hi = np.minimum(robot.q_upper - 0.05, q_home + math.pi / 2)
+    data = robot.new_data()
+
+    def lowest(q: FloatArray) -> float:
+        pin.forwardKinematics(robot.model, data, q)
+        return min(float(data.oMi[i].translation[2]) for i in range(1, robot.model.njoints))
+
+    floor = min(0.0, lowest(q_home))
+    cands = []
+    for u in upstream:
+        for d in (-math.pi / 2, -math.pi / 4, math.pi / 4, math.pi / 2):
+            q = q_home.copy()
+            q[u] = np.clip(q_home[u] + d, lo[u], hi[u])
+            cands.append(q)
+    rng = np.random.default_rng(j)
+    for _ in range(candidates):
+        q = q_home.copy()
+        q[upstream] = rng.uniform(lo[upstream], hi[upstream])
+        cands.append(q)
+    scored = []
+    for base in cands:
+        sweep = _sweep(robot, j, base, q_home, offsets)
+        if any(
+            np.any(np.abs(robot.gravity_torque(q)) > LOADING_TORQUE_SHARE * robot.torque_limit)
+            or lowest(q) < floor - 1e-9
+            for q in sweep
+        ):
+            continue
+        scored.append((span(base), float(np.linalg.norm(base - q_home)), base))
+    if not scored:
+        return q_home
+    best = max(s for s, _, _ in scored)
+    if best <= max(home_span, 0.5 * LOADING_SPAN):  # no tilt loads it enough to fit K
+        return q_home
+    return min((c for c in scored if c[0] >= 0.9 * best), key=lambda c: c[1])[2]
 
 
 def run_stiffness(

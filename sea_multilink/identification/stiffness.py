@@ -22,7 +22,9 @@ whatever loads the link). Requiring every joint at rest at once found no window 
 the UR5, whose lightly damped links keep ringing. A window's direction is the sign of joint
 j's motor motion in its last window that was not static. Windows after another joint's
 motor moved (by more than 10 ``max_speed`` ``window_s``) while joint j rested are left out:
-its load changed under a stuck motor, whose friction then holds anything in [-f_c, f_c].
+its load changed under a stuck motor, whose friction then holds anything in [-f_c, f_c]; so
+is the window just before a motion of joint j (its onset: the torque rising against the static
+friction before the motor breaks away).
 
 A joint the holds do not load raises :class:`IdentificationError`; :func:`unloaded_reason`
 says why from the model: a vertical axis, or a gravity torque too small (a light link).
@@ -169,8 +171,13 @@ def static_samples(
     w = max(round(window_s / Ts), 2)
     others = np.arange(log.q.shape[1]) != joint
     moved = 10 * max_speed * window_s  # [rad] a step that is a motion, not a slip or a ring
-    defl, tau, direction, t0, pose = [], [], [], [], []
+    defl: list[float] = []
+    tau: list[float] = []
+    direction: list[float] = []
+    t0: list[float] = []
+    pose: list[FloatArray] = []
     last = 0.0
+    last_start = -1  # the first tick of the last window kept
     ref: FloatArray | None = None  # the other motors' angles at this joint's first rest
     # a window with an empty cell (NaN, smoothed over its neighbours) cannot show a rest: left
     # out, and the direction forgotten (a motion may hide in the gap)
@@ -183,6 +190,13 @@ def static_samples(
             last, ref = 0.0, None
             continue
         if max(np.max(np.abs(dq[sl])), np.max(np.abs(dth[sl]))) > max_speed:
+            if t0 and last_start == s - w:
+                # the window just before a motion may hold its onset: the motor's torque rising
+                # against its static friction before it breaks away (F then anywhere in
+                # [-f_c, f_c], not ±f_c): the xArm7's joint 5 had one 0.073 N·m off the fit
+                for lst in (defl, tau, direction, t0, pose):
+                    lst.pop()
+                last_start = -1
             step = log.theta[s + w - 1, joint] - log.theta[s, joint]
             # direction of this joint's motion; 0 (sample left out) for a slip too small to
             # say from which side the friction holds it
@@ -199,6 +213,7 @@ def static_samples(
             # motor, whose friction then holds anything in [-f_c, f_c], not ±f_c
             last = 0.0
             continue
+        last_start = s
         defl.append(float(np.mean(log.theta[sl, joint] - log.q[sl, joint])))
         tau.append(float(np.mean(log.tau_m[sl, joint])))
         direction.append(last)
@@ -232,8 +247,26 @@ def unloaded_reason(
         cos.append(abs(float(g_hat @ (R @ robot.joint_axis(joint)))))
         tau_g.append(float(robot.gravity_torque(qk)[joint]))
     span = float(np.ptp(tau_g))
+    # the most gravity can load the joint anywhere within the limits (seeded poses): whether
+    # holds elsewhere (upstream joints tilting its axis) could determine K at all
+    rng = np.random.default_rng(0)
+    lo = np.maximum(robot.q_lower, -np.pi)
+    hi = np.minimum(robot.q_upper, np.pi)
+    reach = max(
+        abs(float(robot.gravity_torque(lo + (hi - lo) * rng.random(robot.n))[joint]))
+        for _ in range(256)
+    )
+    reach = reach if reach > 1e-9 else 0.0  # rounding of a torque that is zero (1e-15)
+    anywhere = (
+        f"; within its limits gravity loads it by {reach:.2g} N·m at most (256 poses), so no "
+        "hold can: K comes from the dynamic data or a torque applied at the link"
+        if 2 * reach < min_torque_span
+        else f"; within its limits gravity loads it by up to {reach:.3g} N·m: holds at other "
+        "poses can determine K (the stiffness run of `excite --simulate-stiffness` tilts the "
+        "joints upstream for a joint its home sweep does not load)"
+    )
     if min(cos) > 0.999:
-        return f"the axis of '{name}' is vertical at every hold: gravity cannot load it"
+        return f"the axis of '{name}' is vertical at every hold: gravity cannot load it" + anywhere
     if len(samples.q) < 4:
         return (
             f"'{name}' came to rest after a motion of its own in only {len(samples.q)} "
@@ -243,7 +276,7 @@ def unloaded_reason(
         return (
             f"gravity loads '{name}' by only {span:.3g} N·m over the holds (its torque spans "
             f"{min(tau_g):+.3g} to {max(tau_g):+.3g} N·m; a span of {min_torque_span} N·m is "
-            "needed): the link is light or its centre of mass is near the axis"
+            "needed): the link is light or its centre of mass is near the axis" + anywhere
         )
     return (
         f"{len(samples.q)} static windows of '{name}' with gravity torques spanning "
