@@ -393,3 +393,27 @@ def test_validation_flags_a_motor_model_the_validation_run_refutes(
         assert ("validation of 'joint' motor side" in err) == bool(code), err
         saved = read_result(out)["validation"]["joint"]["motor"]
         assert saved["passed"] is (code == 0) and saved["expected_rms"] > 0
+
+
+def test_expected_validation_rms_is_the_noise_through_the_filter(rig: SeaRobot) -> None:
+    """What the validation guard calls the noise, checked against an independent computation:
+    white noise of each source's RMS run through the identification's zero-phase filter (the
+    RMS measured, not the filter's gain formula), plus K's standard error times the RMS
+    deflection and 3 % of f_c, in quadrature."""
+    from sea_multilink.identification.pipeline import expected_validation_rms
+    from sea_multilink.identification.states import zero_phase
+
+    Ts, cutoff, K, se, defl = 0.002, 10.0, np.array([280.0]), np.array([0.5]), np.array([0.01])
+    rng = np.random.default_rng(0)
+    white = zero_phase(rng.standard_normal(200_000), Ts, cutoff)[1000:-1000]
+    gain = float(np.sqrt(np.mean(white**2)))
+    step = float(np.hypot(rig.link_encoder_step[0], rig.motor_encoder_step[0]))
+    enc = K[0] * step / np.sqrt(12.0) * gain
+    link, motor = expected_validation_rms(rig, K, cutoff, Ts, se, defl)
+    assert link[0] == pytest.approx(np.hypot(enc, 0.5 * 0.01), rel=0.02)
+    cur = rig.motor_torque_noise[0] * gain
+    assert motor[0] == pytest.approx(
+        np.sqrt(link[0] ** 2 + cur**2 + (0.03 * rig.f_c[0]) ** 2), rel=0.02
+    )
+    link0, _ = expected_validation_rms(rig, K, cutoff, Ts)  # a K from the config: floor alone
+    assert link0[0] == pytest.approx(enc, rel=0.02)

@@ -113,8 +113,9 @@ def _identify(args: argparse.Namespace) -> int:
         lk, mt, sl = v["link"], v["motor"], v["motor_slow"]
         print(
             f"validation {name}: link RMS {lk['rms_error']:.4g} N·m "
-            f"({100 * lk['relative_rms']:.2f} %; {lk['ratio']:.2g} x the encoders' floor "
-            f"{lk['noise_floor']:.2g} N·m), max {lk['max_error']:.4g}; "
+            f"({100 * lk['relative_rms']:.2f} %; {lk['ratio']:.2g} x the "
+            f"{lk['expected_rms']:.2g} N·m the noise explains, the encoders' floor "
+            f"{lk['noise_floor']:.2g}), max {lk['max_error']:.4g}; "
             f"motor RMS {mt['rms_error']:.4g} N·m ({100 * mt['relative_rms']:.2f} %; "
             f"{mt['ratio']:.2g} x the {mt['expected_rms']:.2g} N·m the noise explains), max "
             f"{mt['max_error']:.4g}, where |θ̇| ≥ {mt['min_speed']:g} rad/s (slower, "

@@ -303,9 +303,18 @@ def identify_dynamics(
         motor_beta = [
             m.fit.value[:3] if m is not None else config_motor[j] for j, m in enumerate(motors)
         ]
+        K_se = np.array(
+            [
+                s.std_error if (s := stiff[j]) is not None
+                else k_dyn[j].std_error if j in k_dyn
+                else 0.0  # the config's K: its error is not the noise's
+                for j in range(n)
+            ]
+        )  # fmt: skip
         validation = validate_dynamics(
-            robot, V, K, x_link, rig_fit, motor_beta, truth, series, min_speed=min_speed
-        )
+            robot, V, K, x_link, rig_fit, motor_beta, truth, series, min_speed=min_speed,
+            K_std_error=K_se,
+        )  # fmt: skip
     return DynamicsResult(
         robot=robot.config.name,
         joints=joints,
@@ -347,23 +356,38 @@ def measured_torque_noise(robot: SeaRobot, K: FloatArray, cutoff: float, Ts: flo
 #: A validation whose RMS error on a side exceeds this multiple of what the noise explains
 #: (:func:`expected_validation_rms`) fails: ``identify`` says so and exits 1. The RMS of a
 #: 10 s validation run at a 10 Hz cutoff averages about 200 independent samples, so its own
-#: scatter is about 5 %; on correct models the ratio is 0.6-2.2 (docs/identification.md).
+#: scatter is about 5 %; on correct models the ratio is 0.4-2.2 (the xArm7 and the rig:
+#: docs/identification.md).
 VALIDATION_LIMIT = 3.0
 
 
 def expected_validation_rms(
-    robot: SeaRobot, K: FloatArray, cutoff: float, Ts: float
+    robot: SeaRobot,
+    K: FloatArray,
+    cutoff: float,
+    Ts: float,
+    K_std_error: FloatArray | None = None,
+    deflection_rms: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """The validation RMS error [N·m] per joint that noise alone explains, (link, motor):
 
-    - link side: the measured τ_sp's encoder quantisation, :func:`measured_torque_noise`;
-    - motor side: that, the logged τ_m's current noise (``motor_torque_noise``) through the
-      filter (:func:`noise_gain`), and :data:`~.excitation.FRICTION_RESIDUAL` f_c (the
-      filtered Coulomb step at the reversals, 1-5 % of f_c in the iiwa's motor fits), added
-      in quadrature."""
+    - link side: the measured τ_sp's encoder quantisation, :func:`measured_torque_noise`,
+      and the identified K's own standard error [N·m/rad] times the validation run's
+      RMS deflection θ − q [rad] (K is determined by noisy data too: the xArm7's joint 2,
+      K from the holds 1.4 % = 1.8 standard errors off, validated its motor side at 3.6 x
+      the rest of the noise);
+    - motor side: those, the logged τ_m's current noise (``motor_torque_noise``) through
+      the filter (:func:`noise_gain`), and :data:`~.excitation.FRICTION_RESIDUAL` f_c (the
+      filtered Coulomb step at the reversals, 1-5 % of f_c in the iiwa's motor fits);
+    each added in quadrature."""
     from sea_multilink.identification.excitation import FRICTION_RESIDUAL
 
-    link = measured_torque_noise(robot, K, cutoff, Ts)
+    k_term = (
+        np.zeros(robot.n)
+        if K_std_error is None or deflection_rms is None
+        else np.asarray(K_std_error, float) * np.asarray(deflection_rms, float)
+    )
+    link = np.hypot(measured_torque_noise(robot, K, cutoff, Ts), k_term)
     motor = np.sqrt(
         link**2
         + (robot.motor_torque_noise * noise_gain(Ts, cutoff)) ** 2
@@ -409,11 +433,13 @@ def validate_dynamics(
     series: dict[str, Any] | None = None,
     *,
     min_speed: float = DEFAULT_MIN_SPEED,
+    K_std_error: FloatArray | None = None,
 ) -> dict[str, Any]:
     """Per joint: link side (predicted vs measured τ_sp) and motor side (τ_m, from
     ``motor_beta[j]`` = (J_m, f_v, f_c): the fit's, or the config's where it was left out)
-    errors, each with the RMS the noise explains (:func:`expected_validation_rms`), their
-    ratio and whether it is within :data:`VALIDATION_LIMIT`. The motor side is measured where
+    errors, each with the RMS the noise explains (:func:`expected_validation_rms`, with
+    ``K_std_error`` [N·m/rad] per joint: 0 for a K taken from the config), their ratio and
+    whether it is within :data:`VALIDATION_LIMIT`. The motor side is measured where
     |θ̇| ≥ ``min_speed``, the samples the fit uses: slower, the Coulomb friction is anything
     in [−f_c, f_c] (the motor sticks), which no model of it predicts; those samples' error
     is reported apart ("motor_slow"). On the xArm7 as init configures it the wrist joints'
@@ -435,8 +461,15 @@ def validate_dynamics(
         pred = ld.predict_link_torque(robot, x_link, V.q, V.dq, V.ddq)
     out: dict[str, Any] = {}
     motor_pred = np.empty_like(tau_sp)
-    floor, motor_expected = expected_validation_rms(
-        robot, K, V.cutoff, float(np.median(np.diff(V.t)))
+    defl = V.theta - V.q
+    defl_rms = np.array(
+        [np.sqrt(np.nanmean(defl[:, j] ** 2)) if np.isfinite(defl[:, j]).any() else 0.0
+         for j in range(robot.n)]
+    )  # fmt: skip
+    Ts = float(np.median(np.diff(V.t)))
+    floor = measured_torque_noise(robot, K, V.cutoff, Ts)
+    link_expected, motor_expected = expected_validation_rms(
+        robot, K, V.cutoff, Ts, K_std_error, defl_rms
     )
     for j, name in enumerate(robot.joint_names):
         pm = predict_motor_torque(V, K, j, motor_beta[j])
@@ -445,7 +478,7 @@ def validate_dynamics(
         link["noise_floor"] = float(floor[j])
         slow = np.abs(V.dtheta[:, j]) < min_speed  # NaN (left out) compares False
         motor = _errors(np.where(slow, np.nan, pm), V.tau_m[:, j])
-        for e, expected in ((link, floor[j]), (motor, motor_expected[j])):
+        for e, expected in ((link, link_expected[j]), (motor, motor_expected[j])):
             e["expected_rms"] = float(expected)
             e["ratio"] = e["rms_error"] / float(expected) if expected > 0 else math.inf
             e["passed"] = not e["ratio"] > VALIDATION_LIMIT  # NaN (no sample) is not a failure
