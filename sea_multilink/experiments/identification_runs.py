@@ -140,9 +140,9 @@ def loading_pose(
     A candidate is kept only if at every hold of its sweep gravity takes at most
     :data:`LOADING_TORQUE_SHARE` of every joint's torque limit and no joint origin goes
     lower than at home or below the base (z = 0): the run checks limits, not collisions.
-    A joint no upstream tilt loads by the fit's 0.5 N·m (a vertical base joint, a link whose
-    centre of mass is on its axis: the xArm7's joint 7, 0.011 N·m at most) keeps ``q_home``;
-    ``identify`` then says why (``stiffness.unloaded_reason``)."""
+    A joint no upstream tilt loads by :data:`LOADING_SPAN` (a vertical base joint, a link
+    whose centre of mass is near its axis: the xArm7's joint 7, 0.011 N·m at most) keeps
+    ``q_home``; ``identify`` then says why (``stiffness.unloaded_reason``)."""
 
     def span(base: FloatArray) -> float:
         return float(
@@ -191,8 +191,8 @@ def loading_pose(
     if not scored:
         return q_home
     best = max(s for s, _, _ in scored)
-    if best <= max(home_span, 0.5 * LOADING_SPAN):  # no tilt loads it enough to fit K
-        return q_home
+    if best < LOADING_SPAN:  # no tilt loads it enough: the iiwa's joint 3, 0.51 N·m at best,
+        return q_home  # whose holds then spanned less than the fit's 0.5 N·m each way
     return min((c for c in scored if c[0] >= 0.9 * best), key=lambda c: c[1])[2]
 
 

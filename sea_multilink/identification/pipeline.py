@@ -28,6 +28,7 @@ from sea_multilink.identification.accel_calibration import (
     calibrate_accelerometer,
     calibrate_gyro,
 )
+from sea_multilink.identification.excitation import FRICTION_RESIDUAL
 from sea_multilink.identification.lsq import DEFAULT_MAX_COND, DEFAULT_MAX_REL_SE
 from sea_multilink.identification.motor_dynamics import (
     DEFAULT_MIN_SPEED,
@@ -380,8 +381,6 @@ def expected_validation_rms(
       the filter (:func:`noise_gain`), and :data:`~.excitation.FRICTION_RESIDUAL` f_c (the
       filtered Coulomb step at the reversals, 1-5 % of f_c in the iiwa's motor fits);
     each added in quadrature."""
-    from sea_multilink.identification.excitation import FRICTION_RESIDUAL
-
     k_term = (
         np.zeros(robot.n)
         if K_std_error is None or deflection_rms is None
