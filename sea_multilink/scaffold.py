@@ -236,7 +236,7 @@ def init_robot(
     # Floors K >= 50 N·m/rad and J_m >= 0.01 kg·m² (a real spring and rotor), but not past what
     # check allows: on a very light link (the xArm7's joint 7, M_77 = 1.4e-4 kg·m²) the floors
     # put the link mode at 95 Hz (ω·Ts = 1.2) and J_m at 143x the rule; now K stops at 0.9 x
-    # the sampling bound (22 -> 19 N·m/rad, 61 Hz) and J_m at JM_RULE_RATIO x the rule
+    # the K of the sampling bound (0.9 x 21.6 -> 19 N·m/rad, 58.7 Hz) and J_m at 90x the rule
     K_cap = 0.9 * (MODE_TS_BOUND / Ts) ** 2 * M_max
     K = np.array(
         [
