@@ -68,9 +68,10 @@ _TOUCH_ANGLE = 0.1
 _EFFORT_PLACEHOLDER_RATIO = 100.0
 #: Bound on ω·Ts of a joint's spring modes (the locked-motor link mode √(K / max_q M_jj), the
 #: locked-link motor mode √(K / J_m)): a motor loop sampled at Ts lags a mode by about ω·Ts (a
-#: tick: its backward difference and the hold) before any filter, and past 90° it feeds the
-#: mode instead of damping it (docs/control.md, "Why the held arm grows": the iiwa's 118 Hz at
-#: ω·Ts = 1.48); π/4 leaves half of that to the loop's filters. 8 samples per period.
+#: tick: its backward difference and the hold) before any filter, and past 90° it stops
+#: damping the mode and can feed it (docs/control.md, "Why the held arm grows": the iiwa's
+#: 118 Hz at ω·Ts = 1.48, ζ = 1e-4); π/4 leaves half of that to the loop's filters. 8 samples
+#: per period.
 MODE_TS_BOUND = math.pi / 4
 #: J_m more than this multiple of init's rule (half the joint's largest M_jj), or less than its
 #: inverse, is reported by ``check``: the rule puts the motor's mode near the link's.
@@ -233,23 +234,15 @@ def init_robot(
     # K and J_m from each joint's largest inertia over the workspace, not at home: the iiwa's
     # base joint has M_11 = 0.10 kg·m² at home (arm upright) and 5.2 over its workspace, so
     # K from home (910 N·m/rad against 46 000 on joint 2) put its mode at 2.1 Hz there
-    # Floors K >= 50 N·m/rad and J_m >= 0.01 kg·m² (a real spring and rotor), but not past what
-    # check allows: on a very light link (the xArm7's joint 7, M_77 = 1.4e-4 kg·m²) the floors
-    # put the link mode at 95 Hz (ω·Ts = 1.2) and J_m at 143x the rule; now K stops at 0.9 x
-    # the K of the sampling bound (0.9 x 21.6 -> 19 N·m/rad, 58.7 Hz) and J_m at 90x the rule
-    K_cap = 0.9 * (MODE_TS_BOUND / Ts) ** 2 * M_max
+    # Floors K >= 50 N·m/rad and J_m >= 0.01 kg·m² (a real spring and rotor). On a very light
+    # link they break the rule (the xArm7's joint 7, M_77 = 1.4e-4 kg·m²: its link mode at 95
+    # Hz, ω·Ts = 1.2, J_m 143x the rule): init says so below, as check does. Capping them
+    # there instead (K = 19, J_m = 0.0063) slowed that held joint's loop enough to move the
+    # xArm7's force-step design from rung 0.9 to 0.7 (docs/config.md)
     K = np.array(
-        [
-            _sig(min(max(50.0, (2 * math.pi * _LINK_MODE_HZ) ** 2 * M_max[i]), K_cap[i]))
-            for i in range(len(order))
-        ]
+        [max(50.0, _sig((2 * math.pi * _LINK_MODE_HZ) ** 2 * M_max[i])) for i in range(len(order))]
     )
-    J_m = np.array(
-        [
-            _sig(min(max(0.01, 0.5 * M_max[i]), 0.9 * JM_RULE_RATIO * 0.5 * M_max[i]))
-            for i in range(len(order))
-        ]
-    )
+    J_m = np.array([max(0.01, _sig(0.5 * M_max[i])) for i in range(len(order))])
     C_link = np.array(
         [_sig(2.0 * _LINK_DAMPING * math.sqrt(K[i] * M_max[i])) for i in range(len(order))]
     )
@@ -263,7 +256,7 @@ def init_robot(
     )
     limit = np.maximum(limit, [_sig(2.0 * g + 1.0) for g in gravity_load])
     substeps = max(_substeps(_mass(model, data, q), K, J_m, Ts) for q in [home, *poses])
-    # what the caps above cannot keep (a long --Ts puts even the 15 Hz rule past the bound)
+    # where the floors (or a long --Ts, past which even the 15 Hz rule is) break the bounds
     notes += tuple(spring_mode_warnings(order, K, J_m, C_link, M_max, Ts))
 
     config_dir = config_path.parent
@@ -460,9 +453,9 @@ def spring_mode_warnings(
                     f"{w / (2 * math.pi):.3g} Hz, ω·Ts = {w * Ts:.2f} > π/4 = "
                     f"{MODE_TS_BOUND:.3g} at Ts = {Ts:g} s ({2 * math.pi / (w * Ts):.1f} samples "
                     "per period): a motor loop sampled at Ts lags it by about ω·Ts plus its "
-                    "filter, and past 90° feeds it instead of damping it (docs/control.md, 'Why "
-                    f"the held arm grows'); K ≤ {K_ok:.3g} N·m/rad or a shorter Ts keeps it "
-                    "within the bound"
+                    "filter, and past 90° it stops damping it and can feed it, leaving the "
+                    "link's own damping to hold it (docs/control.md, 'Why the held arm grows'); "
+                    f"K ≤ {K_ok:.3g} N·m/rad or a shorter Ts keeps it within the bound"
                 )
         rule = 0.5 * float(M_max[j])
         ratio = J_m[j] / rule

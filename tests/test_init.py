@@ -106,7 +106,9 @@ def test_init_then_check_loads_every_example_robot_data_arm(rel: str, tmp_path: 
     if np.any(robot.q_upper - robot.q_lower < 0.2):
         assert any("leave it 0 rad of motion" in w for w in implausible_values(robot))
         return
-    assert implausible_values(robot) == []
+    # what check warns about is what init noted: a wrist link so light that init's floors
+    # put its mode near the sampling rate (the xArm7's joint 7, the SO-100/101 wrist rolls)
+    assert implausible_values(robot) == [n for n in res.notes if "ω·Ts" in n or "J_m =" in n]
     sc = force_step_scenario(robot)
     assert np.all(sc.q_press >= robot.q_lower) and np.all(sc.q_press <= robot.q_upper)
 
@@ -334,42 +336,41 @@ def _mode_lines(warnings: list[str], joint: str) -> list[str]:
     return [w for w in warnings if f"joint '{joint}'" in w and ("ω·Ts" in w or "J_m =" in w)]
 
 
-def test_init_keeps_a_very_light_links_modes_within_the_sampling_bound(tmp_path: Path) -> None:
+def test_init_and_check_name_a_very_light_links_mode_near_the_sampling_rate(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """The xArm7's joint 7 turns a flange of M_77 = 1.4e-4 kg·m²: init's floors (K >= 50,
-    J_m >= 0.01) put its link mode at 95 Hz (ω·Ts = 1.20 at Ts = 2 ms) and J_m at 143x the
-    rule, and check said nothing. Now K stops below the bound π/4 and J_m within 100x the rule
-    (init and check silent), and the same joint with the old values is named by check."""
-    from sea_multilink.scaffold import JM_RULE_RATIO, MODE_TS_BOUND, _max_inertia, workspace_poses
+    J_m >= 0.01) put its link mode at 95 Hz (ω·Ts = 1.20 at Ts = 2 ms, the bound π/4) and J_m
+    at 143x the rule, and neither init nor check said so. Both now name the joint, the
+    figures (checked here against an independent computation), the bound and the
+    consequence; no other joint is named, and what check warns about is what init noted."""
+    from sea_multilink.scaffold import _max_inertia, workspace_poses
 
     rel = "xarm_description/urdf/xarm7.urdf"
     if not _erd_available(rel):
         pytest.skip(f"example-robot-data without {rel}")
-    res = init_robot("xarm7", f"example-robot-data:{rel}", tmp_path)
-    assert res.notes == ()
-    robot = SeaRobot.from_yaml(res.config)
+    assert (
+        main(["init", "xarm7", "--urdf", f"example-robot-data:{rel}", "--dir", str(tmp_path)]) == 0
+    )
+    printed = capsys.readouterr().out
+    config = tmp_path / "configs" / "xarm7.yaml"
+    robot = SeaRobot.from_yaml(config)
     data = robot.model.createData()
     lo, hi = np.maximum(robot.q_lower, -np.pi), np.minimum(robot.q_upper, np.pi)
     M_max = _max_inertia(robot.model, data, [np.array(robot.config.home), *workspace_poses(lo, hi)])
-    Ts = robot.config.Ts
-    assert np.all(np.sqrt(robot.K / M_max) * Ts <= MODE_TS_BOUND)
-    assert np.all(np.sqrt(robot.K / robot.J_m) * Ts <= MODE_TS_BOUND)
-    ratio = robot.J_m / (0.5 * M_max)
-    assert np.all((ratio <= JM_RULE_RATIO) & (ratio >= 1 / JM_RULE_RATIO))
-    assert robot.K[6] >= 10.0  # the 50 N·m/rad floor, capped, not the 15 Hz rule's 1.2
-    assert implausible_values(robot) == []
-    # the previous init's joint 7 (K = 50, J_m = 0.01), as a user's own config would have it
-    text = res.config.read_text().splitlines()
-    i7 = text.index("  - name: joint7")
-    text[i7 + 1] = "    stiffness: 50"
-    text[i7 + 2] = "    motor_inertia: 0.01"
-    res.config.write_text("\n".join(text) + "\n")
-    old = SeaRobot.from_yaml(res.config)
-    lines = _mode_lines(implausible_values(old), "joint7")
-    w_Ts = np.sqrt(50 / M_max[6]) * Ts  # independent of the warning's own figure
-    assert len(lines) == 2, lines
+    assert robot.K[6] == 50.0 and robot.J_m[6] == 0.01  # the floors
+    warnings = implausible_values(robot)
+    lines = _mode_lines(warnings, "joint7")
+    assert lines == warnings and len(lines) == 2, warnings
+    w_Ts = np.sqrt(50 / M_max[6]) * robot.config.Ts  # independent of the warning's own figure
     assert f"ω·Ts = {w_Ts:.2f}" in lines[0] and "link mode" in lines[0] and "95.2 Hz" in lines[0]
-    assert f"{0.01 / (0.5 * M_max[6]):.3g}x init's rule" in lines[1]
-    assert _mode_lines(implausible_values(old), "joint6") == []
+    assert "> π/4" in lines[0] and "K ≤ 21.6 N·m/rad" in lines[0]
+    assert f"{0.01 / (0.5 * M_max[6]):.3g}x init's rule" in lines[1] and "ζ = 1.02%" in lines[1]
+    for line in lines:
+        assert f"note: {line}" in printed
+    assert main(["check", str(config)]) == 0
+    err = capsys.readouterr().err
+    assert all(line in err for line in lines)
 
 
 def test_check_warns_about_a_spring_mode_near_the_sampling_rate_on_a_bundled_robot(
