@@ -442,7 +442,7 @@ def validate_dynamics(
     |θ̇| ≥ ``min_speed``, the samples the fit uses: slower, the Coulomb friction is anything
     in [−f_c, f_c] (the motor sticks), which no model of it predicts; those samples' error
     is reported apart ("motor_slow"). On the xArm7 as init configures it the wrist joints'
-    motor RMS was 9-32 % of their torque RMS over every sample, 0.7-1.3 x the noise over the
+    motor RMS was 9-27 % of their torque RMS over every sample, 0.7-1.1 x the noise over the
     fast ones. With ``truth`` (states of a simulated log's true angles) also the link side
     against the true τ_sp ("link_vs_truth"), which separates model error from the encoders'
     noise in the measured torque. With ``series``, the predicted and measured torques are
