@@ -77,10 +77,17 @@ def stiffness_steps(
     points.append(q_home.copy())
     up = np.linspace(-amplitude, amplitude, poses)
     bases: dict[str, FloatArray] = {}
+    previous = q_home
     for name in names:
         j = robot.joint_names.index(name)
         base = bases[name] = loading_pose(robot, j, q_home, up)
-        for q in _sweep(robot, j, base, q_home, np.concatenate([up, up[-2::-1]])):
+        # into a new base pose (tilted, or back from one) on its own, then held while nothing
+        # else moves: the joints that moved then rest at their new load, not while joint j's
+        # first move still settles around them (a load change under a stuck motor)
+        into = base.copy()
+        into[j] = points[-1][j]
+        sweep = _sweep(robot, j, base, q_home, np.concatenate([up, up[-2::-1]]))
+        for q in ([into] if not np.array_equal(base, previous) else []) + sweep:
             if np.array_equal(q, points[-1]):
                 # angles clipped to the same limit (the xArm7's joint 4, 0.19 rad below home):
                 # holding the pose again adds nothing but windows of the joints that moved
@@ -89,10 +96,12 @@ def stiffness_steps(
             t += max(move_s, MIN_JERK_PEAK * float(np.max(np.abs(q - points[-1]) / vel)))
             times.append(t)
             points.append(q)
-            holds.append((t + 0.2 * hold_s, t + hold_s))
+            if q is not into:
+                holds.append((t + 0.2 * hold_s, t + hold_s))
             t += hold_s
             times.append(t)
             points.append(q)
+        previous = base
     duration = t + 0.2
     sc = Scenario(
         "stiffness",
