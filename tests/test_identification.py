@@ -341,3 +341,79 @@ def test_a_well_conditioned_but_undetermined_term_is_named_with_its_figures() ->
     assert "of the torque)" in msg
     with pytest.raises(IdentificationError, match="too little excitation: condition number"):
         check_excitation(np.column_stack([dq, dq + 1e-6 * ddq]), dq, ["a", "b"], what="m")
+
+
+def test_validation_flags_a_motor_model_the_validation_run_refutes(
+    tmp_path, capsys, rig: SeaRobot, rig_logs: dict[str, object]
+) -> None:
+    """identify on the rig's excitation log, validated (a) on the module's validation run: each
+    side within VALIDATION_LIMIT x what the noise explains, exit 0; (b) on the same trajectory
+    simulated with 1.5 x the motor's Coulomb friction (a plant whose friction changed): the
+    motor side fails loudly (stderr, the result file's 'passed', exit 1), the link side not."""
+    import argparse
+
+    from sea_multilink.cli.identification import register
+    from sea_multilink.identification.pipeline import VALIDATION_LIMIT, validation_failures
+    from sea_multilink.log import write_log
+
+    good = identify_dynamics(
+        rig,
+        rig_logs["excitation"],
+        validate=rig_logs["validation"],  # type: ignore[arg-type]
+    ).validation["joint"]
+    for side in ("link", "motor"):
+        assert good[side]["passed"] and good[side]["ratio"] < VALIDATION_LIMIT, (side, good)
+    assert good["motor_slow"]["n_samples"] > 0  # left out of the measure, reported apart
+    j = rig.config.joints[0]
+    sticky = SeaRobot(
+        rig.config.model_copy(
+            update={"joints": [j.model_copy(update={"motor_coulomb": 1.5 * j.motor_coulomb})]}
+        )
+    )
+    val_scenario = optimize_excitation(rig, maxiter=5, seed=4).scenario()
+    wrong = run_excitation(sticky, val_scenario, seed=13).log
+    res = identify_dynamics(rig, rig_logs["excitation"], validate=wrong)  # type: ignore[arg-type]
+    v = res.validation["joint"]
+    assert not v["motor"]["passed"] and v["motor"]["ratio"] > 5 * VALIDATION_LIMIT, v["motor"]
+    assert v["link"]["passed"]  # the link side does not see the motor's friction
+    (line,) = validation_failures(res.validation)
+    assert "'joint' motor side" in line and "friction" in line
+
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers(dest="command", required=True))
+    exc = write_log(tmp_path / "exc.csv", rig_logs["excitation"])  # type: ignore[arg-type]
+    out = tmp_path / "dynamics.yaml"
+    for log, code in ((rig_logs["validation"], 0), (wrong, 1)):
+        val = write_log(tmp_path / "val.csv", log)  # type: ignore[arg-type]
+        args = parser.parse_args(
+            ["identify", "paper_rig", str(exc), "--validate", str(val), "--out", str(out)]
+        )
+        assert args.func(args) == code
+        err = capsys.readouterr().err
+        assert ("validation of 'joint' motor side" in err) == bool(code), err
+        saved = read_result(out)["validation"]["joint"]["motor"]
+        assert saved["passed"] is (code == 0) and saved["expected_rms"] > 0
+
+
+def test_expected_validation_rms_is_the_noise_through_the_filter(rig: SeaRobot) -> None:
+    """What the validation guard calls the noise, checked against an independent computation:
+    white noise of each source's RMS run through the identification's zero-phase filter (the
+    RMS measured, not the filter's gain formula), plus K's standard error times the RMS
+    deflection and 3 % of f_c, in quadrature."""
+    from sea_multilink.identification.pipeline import expected_validation_rms
+    from sea_multilink.identification.states import zero_phase
+
+    Ts, cutoff, K, se, defl = 0.002, 10.0, np.array([280.0]), np.array([0.5]), np.array([0.01])
+    rng = np.random.default_rng(0)
+    white = zero_phase(rng.standard_normal(200_000), Ts, cutoff)[1000:-1000]
+    gain = float(np.sqrt(np.mean(white**2)))
+    step = float(np.hypot(rig.link_encoder_step[0], rig.motor_encoder_step[0]))
+    enc = K[0] * step / np.sqrt(12.0) * gain
+    link, motor = expected_validation_rms(rig, K, cutoff, Ts, se, defl)
+    assert link[0] == pytest.approx(np.hypot(enc, 0.5 * 0.01), rel=0.02)
+    cur = rig.motor_torque_noise[0] * gain
+    assert motor[0] == pytest.approx(
+        np.sqrt(link[0] ** 2 + cur**2 + (0.03 * rig.f_c[0]) ** 2), rel=0.02
+    )
+    link0, _ = expected_validation_rms(rig, K, cutoff, Ts)  # a K from the config: floor alone
+    assert link0[0] == pytest.approx(enc, rel=0.02)
