@@ -562,8 +562,8 @@ def believed_operating_pose(
 ) -> FloatArray:
     """The closed loop's static pose at the end of the step [rad]: the held joints as in
     ``q_start``, the joints under force control at ``t_op`` moved until the controller's own
-    estimate τ̂_ext (its estimator warmed up on the plant at rest there) equals its reference
-    τ_d (with the posture term of a multi-joint contact step).
+    estimate τ̂_ext (a copy of the controller warmed up on the plant at rest there) equals its
+    reference τ_d (with the posture term of a multi-joint contact step).
 
     The resonance-ratio law with the DOB integrates τ_d - τ̂_ext (at rest the motor torque
     grows by J_m K_P (τ_d - τ̂_ext) per tick), so its equilibrium is where the controller
@@ -656,9 +656,10 @@ def linearise_contact_force_step(
     """:func:`linearise_loop` of the contact-force step ``run_contact_force_step`` simulates
     with the same arguments (``held_stuck`` as in :func:`linearise_force_step`). One force
     joint (``joints`` None): the torque step of its force joint (:func:`linearise_force_step`,
-    the same loop). Several: about :func:`contact_operating_pose`, ``B`` the response to a
-    change of f_d, scaled so that the force joint j of the plan gets a unit change of τ_d,j
-    (``step_response(j)`` reads as the torque step's)."""
+    the same loop). Several: about the loop's equilibrium (:func:`believed_operating_pose`
+    from :func:`contact_operating_pose`), ``B`` the response to a change of f_d, scaled so
+    that the force joint j of the plan gets a unit change of τ_d,j (``step_response(j)`` reads
+    as the torque step's)."""
     setup = build_contact_force_step(
         robot, settings=settings, env_scale=env_scale, friction_scale=friction_scale,
         step=step, preload=preload, contact=contact, plant=plant, joints=joints,
