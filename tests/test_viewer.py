@@ -272,13 +272,16 @@ def test_cli_view_serves_until_ctrl_c(run, tmp_path):
     )
     try:
         lines = []
-        deadline = time.monotonic() + 30
+        # generous: loading and animating took over 30 s on a loaded 2-core machine (the
+        # suite niced beside another one), and a deadline hit read as a missing URL line
+        deadline = time.monotonic() + 180
         while time.monotonic() < deadline:
             line = proc.stdout.readline()
             assert line, f"view exited early: {proc.stderr.read()}"
             lines.append(line)
             if line.startswith("serving"):
                 break
+        assert lines and lines[-1].startswith("serving"), f"not serving after 180 s: {lines}"
         url = next(x for x in lines if x.startswith("meshcat: ")).split()[1]
         assert http_get(url)[0] == 200
         assert any("no browser" in x for x in lines)
