@@ -348,8 +348,8 @@ def measured_torque_noise(robot: SeaRobot, K: FloatArray, cutoff: float, Ts: flo
     A joint whose torque is small sees this floor as a large share of its torque RMS: no
     model can validate better against the measured torque than floor / τ_rms. The
     validation reports it per joint ("noise_floor"), beside the plain ratio
-    (docs/identification.md: the UR5's wrist roll, 1.29 % of its torque RMS against the
-    measured torque, at this floor, 0.27 % against the true torque)."""
+    (docs/identification.md: the ur5_sea wrist roll, 1.03 % of its torque RMS against the
+    measured torque, at this floor, 0.37 % against the true torque; 2026-12-17)."""
     step = np.hypot(robot.link_encoder_step, robot.motor_encoder_step)
     return np.asarray(K, float) * step / np.sqrt(12.0) * noise_gain(Ts, cutoff)
 
