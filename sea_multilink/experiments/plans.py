@@ -86,7 +86,7 @@ def plan(robot: SeaRobot, name: str, plant: SeaRobot | None = None, **kw: float)
             "against the simulated device (the config's nominal values)"
             if plant is not None
             else "against the controllers' model"
-            + (" (calibrated)" if robot.calibration is not None else "")
+            + (" (calibrated)" if robot.calibration is not None and robot.calibration.files else "")
         )
         line = f"{against}: {design.describe(robot.joint_names)}"
         if design.poles is None:
