@@ -16,6 +16,8 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from sea_multilink.control.force import ForceControlSettings
 from sea_multilink.experiments.force_step import force_step_scenario, run_force_step
 from sea_multilink.experiments.loop_analysis import design_poles
@@ -35,12 +37,8 @@ def without_coulomb(robot: SeaRobot, held: bool) -> SeaRobot:
     """``robot`` with f_c = 0 on the position-held joints' motors (``held``) or on the force
     joint's."""
     j = force_step_scenario(robot).joint
-    cfg = robot.config
-    joints = [
-        jc.model_copy(update={"motor_coulomb": 0.0}) if (i != j) == held else jc
-        for i, jc in enumerate(cfg.joints)
-    ]
-    return SeaRobot(cfg.model_copy(update={"joints": joints}))
+    zeroed = (np.arange(robot.n) != j) == held
+    return robot.with_joint_values(motor_coulomb=np.where(zeroed, 0.0, robot.f_c))
 
 
 def main() -> None:

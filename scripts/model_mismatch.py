@@ -35,12 +35,9 @@ SCALES = (0.9, 1.09)
 
 def believing(robot: SeaRobot, joint: int, scale: float) -> SeaRobot:
     """``robot`` with the spring K of ``joint`` times ``scale``: the controllers' model."""
-    cfg = robot.config
-    joints = [
-        jc.model_copy(update={"stiffness": jc.stiffness * scale}) if i == joint else jc
-        for i, jc in enumerate(cfg.joints)
-    ]
-    return SeaRobot(cfg.model_copy(update={"joints": joints}))
+    K = robot.K.copy()
+    K[joint] *= scale
+    return robot.with_joint_values(stiffness=K)
 
 
 def main() -> None:

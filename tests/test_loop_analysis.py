@@ -296,16 +296,8 @@ def test_a_multi_joint_contact_step_is_linearised_at_its_own_equilibrium_too():
     plant = SeaRobot.from_yaml("arm3", calibrated=False)
     S = build_contact_force_step(plant, joints="auto").joints
     assert len(S) == 2
-    cfg = plant.config
-    believed = SeaRobot(
-        cfg.model_copy(
-            update={
-                "joints": [
-                    jc.model_copy(update={"stiffness": jc.stiffness * 1.09}) if i in S else jc
-                    for i, jc in enumerate(cfg.joints)
-                ]
-            }
-        )
+    believed = plant.with_joint_values(
+        stiffness=np.where(np.isin(np.arange(plant.n), S), 1.09, 1.0) * plant.K
     )
     setup = build_contact_force_step(believed, joints="auto", plant=plant)
     t_op = 0.5 * (setup.scenario.t_step + setup.scenario.t_release)
@@ -606,12 +598,9 @@ def test_a_stuck_motor_is_the_limit_of_an_infinitely_heavy_one():
     elbow = arm3.joint_names.index("elbow")
     locked = linearise_loop(controller, plant, q0, t_op, locked=(elbow,))
     assert locked.locked == (elbow,) and locked.A.shape[0] == locked.B.size
-    cfg = plant.config
-    heavy_joints = [
-        jc.model_copy(update={"motor_inertia": jc.motor_inertia * 1e9}) if i == elbow else jc
-        for i, jc in enumerate(cfg.joints)
-    ]
-    heavy = SeaRobot(cfg.model_copy(update={"joints": heavy_joints}))
+    heavy = plant.with_joint_values(
+        motor_inertia=np.where(np.arange(plant.n) == elbow, 1e9, 1.0) * plant.J_m
+    )
     free = linearise_loop(controller, heavy, q0, t_op)
     assert free.A.shape[0] == locked.A.shape[0] + 2
     # every locked eigenvalue is one of the heavy loop's; the two left over are near z = 1

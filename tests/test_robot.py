@@ -530,3 +530,20 @@ def test_a_link_named_like_its_fixed_joint_carries_sensors_and_contacts(tmp_path
     np.testing.assert_allclose(contact, link.act(np.array([0.5, 0.0, 0.0])), atol=1e-12)
     sensor = robot.sensor_placement(q, "acc").translation
     np.testing.assert_allclose(sensor, link.act(np.array([0.3, 0.0, 0.0])), atol=1e-12)
+
+
+def test_with_joint_values_replaces_the_named_fields_only() -> None:
+    """A variant with new per-joint values: the named field changes, every other field and
+    the source robot stay; a name that is not a joint field or a wrong shape is refused."""
+    arm = SeaRobot.from_yaml("arm3", calibrated=False)
+    K = arm.K * np.array([1.0, 1.09, 1.0])
+    variant = arm.with_joint_values(stiffness=K, motor_coulomb=np.zeros(3))
+    np.testing.assert_array_equal(variant.K, K)
+    np.testing.assert_array_equal(variant.f_c, np.zeros(3))
+    np.testing.assert_array_equal(variant.J_m, arm.J_m)
+    np.testing.assert_array_equal(variant.C_link, arm.C_link)
+    assert arm.K[1] != K[1] and np.all(arm.f_c > 0)
+    with pytest.raises(InputError, match="'stifness' is not a joint field"):
+        arm.with_joint_values(stifness=K)
+    with pytest.raises(InputError, match="must have shape"):
+        arm.with_joint_values(stiffness=K[:2])

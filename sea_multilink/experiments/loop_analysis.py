@@ -977,11 +977,7 @@ def with_link_damping(robot: SeaRobot, zeta: float, q: FloatArray) -> SeaRobot:
     """``robot`` with each joint's ``link_viscous`` raised to at least ``zeta`` of its
     locked-motor link mode at pose q (:func:`link_damping_ratio`); ``robot`` is unchanged."""
     C = np.maximum(robot.C_link, 2.0 * zeta * np.sqrt(robot.K * np.diag(robot.mass_matrix(q))))
-    cfg = robot.config
-    joints = [
-        j.model_copy(update={"link_viscous": float(c)}) for j, c in zip(cfg.joints, C, strict=True)
-    ]
-    return SeaRobot(cfg.model_copy(update={"joints": joints}))
+    return robot.with_joint_values(link_viscous=C)
 
 
 @dataclass(frozen=True)

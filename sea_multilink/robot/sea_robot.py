@@ -140,6 +140,25 @@ class SeaRobot:
         robot.calibration = info
         return robot
 
+    def with_joint_values(self, **fields: ArrayLike) -> SeaRobot:
+        """A robot built from this one's config with per-joint SEA values replaced: each
+        keyword a joint field of the config (``stiffness``, ``motor_inertia``,
+        ``motor_coulomb``, ``link_viscous``, ...), its value one number per joint in joint
+        order (n,) [SI]. Built as ``SeaRobot(config)``: a calibration applied to this robot is
+        not carried over. For model errors and variants in studies and tests."""
+        cfg = self.config
+        known = type(cfg.joints[0]).model_fields if cfg.joints else {}
+        values = {}
+        for name, v in fields.items():
+            if name not in known:
+                raise InputError(f"'{name}' is not a joint field; joint fields are {sorted(known)}")
+            values[name] = self.joint_vector(v, name)
+        joints = [
+            jc.model_copy(update={k: float(v[i]) for k, v in values.items()})
+            for i, jc in enumerate(cfg.joints)
+        ]
+        return SeaRobot(cfg.model_copy(update={"joints": joints}))
+
     def with_scaled_links(self, factor: float) -> SeaRobot:
         """This robot rebuilt with every body's inertial parameters π (mass, first and second
         moments: Pinocchio's ``toDynamicParameters``) times ``factor``, centres of mass kept:
