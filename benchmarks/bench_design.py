@@ -2,12 +2,13 @@
 
     PYTHONPATH=. python benchmarks/bench_design.py [ROBOT ...]   (default: panda, init's Z1)
 
-Per robot: the whole ``design_poles`` (its rungs tried), one linearisation of the torque step at
-the paper's poles with every motor sliding (``linearise_force_step``) and with the held motors
-that can stick stuck (``held_stuck=True``: what the stuck check adds per rung that meets the
-nominal requirements), and, as the anchor timed in the same run, 1000 calls of Pinocchio's CRBA on
-the same model. ``init-z1``: example-robot-data's Z1 configured by `init` into a temporary
-directory. Wall times in s, best of two. Not a test: nothing is asserted.
+Per robot: the poles ``design_poles`` takes, its whole cost (its rungs tried), one
+linearisation of the torque step at the paper's poles with every motor sliding
+(``linearise_force_step``) and with the held motors that can stick stuck (``held_stuck=True``:
+what the stuck check adds per rung that meets the nominal requirements), and, as the anchor
+timed in the same run, 1000 calls of Pinocchio's CRBA on the same model. ``init-z1``:
+example-robot-data's Z1 configured by `init` into a temporary directory. Wall times in s, best
+of two. Not a test: nothing is asserted.
 """
 
 from __future__ import annotations
@@ -52,8 +53,9 @@ def row(name: str, robot: SeaRobot) -> str:
     stuck = best_s(lambda: linearise_force_step(robot, settings=settings, held_stuck=True))
     data, q = robot.new_data(), np.zeros(robot.n)
     anchor = best_s(lambda: [pin.crba(robot.model, data, q) for _ in range(1000)])
+    poles = f"{design.poles[0]:g}" if design.poles else "none"
     return (
-        f"| {name} | {whole:.2f} | {len(design.tried)} | {sliding:.2f} | {stuck:.2f} | "
+        f"| {name} | {poles} | {whole:.2f} | {len(design.tried)} | {sliding:.2f} | {stuck:.2f} | "
         f"{anchor:.4f} |"
     )
 
@@ -63,10 +65,10 @@ def main() -> None:
     parser.add_argument("robots", nargs="*", default=["panda", "init-z1"])
     args = parser.parse_args()
     print(
-        "| robot | design_poles [s] | rungs tried | one linearisation, sliding [s] | "
-        "stuck [s] | anchor: 1000 x CRBA [s] |"
+        "| robot | poles [× ω_link] | design_poles [s] | rungs tried | one linearisation, "
+        "sliding [s] | stuck [s] | anchor: 1000 x CRBA [s] |"
     )
-    print("|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.robots:
             print(row(name, load(name, Path(tmp))), flush=True)
