@@ -31,6 +31,24 @@ def test_lag_recovers_a_known_delay():
     assert np.isnan(lag_seconds(late, np.zeros_like(t), window, Ts))
 
 
+def test_no_lag_for_an_estimate_that_does_not_follow_the_truth():
+    """A smooth estimate passes the noise test however little of the truth it carries: on a
+    user's Kinova wrist roll the true τ_ext changed by 4e-6 N·m at the press (round-off) and
+    MOB, whose output there is its own slow error, "led" it by 33 ms. Such an estimate has no
+    lag; one that follows the same truth late keeps its lag, however small the truth."""
+    Ts = 0.002
+    t = np.arange(0, 1, Ts)
+    truth = 4e-6 * np.tanh((t - 0.5) / 0.03)
+    window = (t > 0.4) & (t < 0.6)
+    unrelated = 4e-6 * np.sin(2 * np.pi * 8.0 * t)  # its own motion, unrelated to the press
+    assert np.isnan(lag_seconds(unrelated, truth, window, Ts))
+    # without the rule the best shift is inside the search: a "lag" of 22 ms
+    spread = [np.var(np.roll(unrelated, -k)[window] - truth[window]) for k in range(-50, 51)]
+    assert 0 < np.argmin(spread) < 100
+    late = np.interp(t - 0.0034, t, truth)
+    assert lag_seconds(late, truth, window, Ts) == pytest.approx(0.0034, abs=2e-4)
+
+
 def test_the_lag_of_a_causal_estimate_of_a_ringing_press_is_not_negative():
     """evaluate's lag picked the peak of the correlation coefficient, which is blind to offset
     and scale: over a press window holding the contact's ringing (init's xArm7, joint5: a

@@ -54,6 +54,14 @@ STATE_METHODS = (
 )
 
 
+FOLLOW_RATIO = 0.9
+"""``lag_seconds`` is NaN where, at its best shift, the estimate's difference from the truth
+still has this share of the truth's standard deviation over the window (the estimate explains
+less than 1 − 0.9² = 19 % of the truth's variance there). The estimates that do follow a press
+stay far below it: on a user's Kinova the pressing joints' DE at 0.07-0.11, their MOB and RTOB,
+lagging by 12-24 ms, at 0.45-0.80."""
+
+
 def lag_seconds(
     estimate: FloatArray,
     truth: FloatArray,
@@ -70,7 +78,13 @@ def lag_seconds(
     its neighbours. Positive: the estimate repeats the truth later. NaN when the truth
     changes in the window by less than a quarter of its largest magnitude over the whole run
     or less than 10 times the estimate's noise (:func:`noise_rms`): there is nothing to
-    follow there; NaN too when the best shift is at the edge of the search (±``max_lag``).
+    follow there; NaN too when the best shift is at the edge of the search (±``max_lag``),
+    and when the estimate does not follow the truth at any shift: the difference's standard
+    deviation at the best shift is at least ``FOLLOW_RATIO`` of the truth's own over the
+    window (a user's Kinova wrist roll: a true τ_ext that changes by 4e-6 N·m at the press,
+    round-off of the contact's moment about an axis through the contact, which MOB "led" by
+    33 ms with a difference as large as the truth itself; a smooth estimate passes the noise
+    test however little of the truth it carries).
 
     Not the peak of the correlation coefficient, as until 2026-12-17: that is blind to
     scale too (a free gain), so it matches shapes only, and the press window holds the
@@ -100,6 +114,8 @@ def lag_seconds(
     i = int(np.argmin(spread))
     if i in (0, len(spread) - 1) or not np.isfinite(spread[i]):
         return float("nan")  # the best shift is at the edge of the search: no clear minimum
+    if spread[i] >= FOLLOW_RATIO**2 * np.var(truth[idx]):
+        return float("nan")  # no shift makes the estimate follow the truth
     frac = 0.0
     if np.isfinite(spread[i - 1 : i + 2]).all():
         denom = spread[i - 1] - 2 * spread[i] + spread[i + 1]
