@@ -9,11 +9,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from conftest import read_only
+from numpy.typing import NDArray
 
 from sea_multilink.config import load_config
 from sea_multilink.estimation.offsets import OffsetPropagator
 from sea_multilink.experiments.identification_runs import uncalibrated
-from sea_multilink.experiments.scenarios import calibration, run_scenario
+from sea_multilink.experiments.scenarios import calibration, calibration_arm, run_scenario
 from sea_multilink.identification.accel_calibration import SensorRecord, calibrate_accelerometer
 from sea_multilink.identification.pipeline import calibration_result
 from sea_multilink.log import SeaLog
@@ -258,3 +259,37 @@ def test_the_sensors_filter_order_is_modelled() -> None:
     dpw, _, _, rw = res[2, 1]
     assert rw > 3.0 and rw > 3 * r2, res  # the residual says the model is wrong
     assert dpw > 5 * dp2 and dpw > 0.5e-3, res  # and the mount is off the target
+
+
+def _true_mount_ratio(robot: SeaRobot, log: SeaLog, sensor: str) -> NDArray[np.float64]:
+    """Residual RMS per axis at the simulator's true mount and bias (no fit) over what the
+    spec explains (``SensorRecord.spec``)."""
+    geom = SensorGeometry.from_robot(robot)
+    k = robot.sensor_names.index(sensor)
+    rec = SensorRecord(robot, log, k, 0.05, geom, 10.0)
+    r = rec.predict(geom.p0[k], geom.R0[k], geom.bias[k]) - rec.y
+    return np.sqrt(np.mean(r**2, axis=0)) / rec.spec  # type: ignore[no-any-return]
+
+
+@pytest.mark.parametrize("noiseless", [False, True])
+def test_fast_whole_arm_residual_at_the_true_mount_is_what_the_spec_explains(noiseless) -> None:
+    """The UR5's designed whole-arm run (2.6 rad/s, up to 18 rad/s²), cut mid-move: at the true
+    mount the wrist sensors' residual is what the spec explains, 0.8-1.2 x with the
+    configured noise and at most 1 x with a noiseless, unquantised accelerometer (the spec is
+    then the encoders' quantisation alone, an upper bound: their lever arms' norms). Before
+    the simulator's sensors read the trajectory's velocity (they read the integrator's state
+    velocity, dt/2 q̈ behind it) acc6 was at 1.31 x and, noiseless, 3.75 x (docs/
+    identification.md, "Residual at the true mount")."""
+    cfg = load_config("ur5")
+    if noiseless:
+        accs = [a.model_copy(update={"noise": 0.0, "resolution": 0.0}) for a in cfg.accelerometers]
+        cfg = cfg.model_copy(update={"accelerometers": accs})
+    robot = SeaRobot(cfg)
+    sc = calibration_arm(robot, design="information", duration=10.0)
+    log = run_scenario(robot, sc, seed=7).log
+    cut = log.window(1.9, log.t[-1] - 1.3)
+    assert np.abs(cut.truth.dq).max() > 2.0  # type: ignore[union-attr]  # a fast run
+    for sensor in ("acc4", "acc6"):
+        ratio = _true_mount_ratio(robot, cut, sensor)
+        lo, hi = (0.0, 1.0) if noiseless else (0.8, 1.2)
+        assert np.all((lo <= ratio) & (ratio <= hi)), (sensor, ratio)

@@ -178,16 +178,43 @@ def test_sensor_channels_follow_their_specs(rig_run):
     np.testing.assert_allclose(std, 0.02, rtol=0.15)
 
 
+def test_true_q_moves_half_a_step_ahead_of_the_state_velocity():
+    """The logged true q moves at the integrator's state velocity q̇ (the truth row's, at
+    which Eq. 1 holds exactly) plus dt/2 q̈ (five-point difference of the true q, error
+    O(dt²)): the semi-implicit step moves q with the step's new velocity. The sensors read
+    that velocity (with the state's, the UR5's wrist accelerometers lagged the encoders by
+    3 mm/s² RMS: docs/identification.md, "Residual at the true mount"). On arm3's excitation
+    the five-point velocity must be within 2 % of the lag dt/2 q̈ of q̇ + dt/2 q̈, and the
+    lag itself must show (the state's q̇ misses by all of it)."""
+    robot = SeaRobot.from_yaml("arm3", calibrated=False)
+    res = run_scenario(robot, excitation(robot, duration=3.0), seed=0)
+    tr, Ts = res.log.truth, robot.config.Ts
+    dt = Ts / res.meta["substeps"]
+    q = tr.q
+    dq5 = (q[:-4] - 8.0 * q[1:-3] + 8.0 * q[3:-1] - q[4:]) / (12.0 * Ts)
+    lag = 0.5 * dt * tr.ddq[2:-2]
+
+    def rms(x: np.ndarray) -> float:
+        return float(np.sqrt(np.mean(x**2)))
+
+    assert rms(dq5 - tr.dq[2:-2]) > 0.9 * rms(lag) > 1e-5
+    err = rms(dq5 - (tr.dq[2:-2] + lag))
+    assert err < 0.02 * rms(lag), (err, rms(lag))
+
+
 def test_accelerometer_output_is_the_specific_force_plus_bias():
     """With noise, quantisation and filtering off, the logged accelerometer equals the
-    model's specific force at the true state plus the configured bias."""
+    model's specific force at the true state plus the configured bias, at the velocity the
+    true q moves with at the tick (the integrator's state q̇ + dt/2 q̈,
+    :func:`test_true_q_moves_half_a_step_ahead_of_the_state_velocity`)."""
     cfg = SeaRobot.from_yaml("arm3", calibrated=False).config
     robot = _variant(cfg, acc={"noise": 0.0, "resolution": 0.0, "bandwidth": 1e9, "range": 1e3})
     res = run_scenario(robot, excitation(robot, duration=1.0))
     tr = res.log.truth
     bias = np.array([a.bias for a in robot.config.accelerometers])
+    dq = tr.dq + 0.5 * robot.config.Ts / res.meta["substeps"] * tr.ddq
     for k in range(0, len(tr.q), 50):
-        expect = pinocchio_specific_force(robot, tr.q[k], tr.dq[k], tr.ddq[k]) + bias
+        expect = pinocchio_specific_force(robot, tr.q[k], dq[k], tr.ddq[k]) + bias
         np.testing.assert_allclose(res.log.acc[k], expect, atol=1e-9)
 
 

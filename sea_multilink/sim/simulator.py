@@ -100,6 +100,7 @@ class Simulator:
         self._tau_sp = np.zeros(n)
         self._tau = np.zeros(n)
         self._ddq = np.zeros(n)
+        self._dq_k = np.zeros(n)  # the link's velocity at the tick's time (measure)
         self._step_coefficients()
         self._build_sensors()
 
@@ -236,6 +237,17 @@ class Simulator:
         into row ``k`` of ``tr``, the measurement into ``meas`` (overwritten)."""
         robot = self.robot
         ddq = self._link_acceleration()
+        # The sensors read the link's velocity at t_k. The semi-implicit step moves q with
+        # the step's *new* velocity (q ← q + dt q̇⁺), so the state's q̇ is the velocity half
+        # a step before t_k (a staggered grid, as leapfrog's), and the q samples move at
+        # q̇ + dt/2 q̈ at t_k (second order). The truth row keeps the state's q̇ (the one the
+        # dynamics were evaluated at: Eq. 1 holds on it exactly); the sensors (ω, ω × (ω × p))
+        # take the trajectory's, or they lag the encoders by dt/2 q̈: 3 mm/s² RMS (1.3 x the
+        # spec) on the UR5's wrist accelerometers on the calibration-arm run
+        # (docs/identification.md, "Residual at the true mount").
+        dq_k = self._dq_k
+        np.multiply(ddq, 0.5 * self.dt, out=dq_k)
+        dq_k += self.dq
         # ground truth and encoders at t_k (one compiled call: a dozen row copies)
         kernels.record_tick(
             k, self.q, self.dq, ddq, self.theta, self.dtheta, self._tau_env,
@@ -246,7 +258,7 @@ class Simulator:
             tr.contact_force[k] = self.plates.force  # type: ignore[union-attr]
         if tr.macc.shape[1]:
             x = self._x
-            x[:, 0], x[:, 1], x[:, 2] = self.q, self.dq, ddq
+            x[:, 0], x[:, 1], x[:, 2] = self.q, dq_k, ddq
             f_true, _ = self._acc_model.evaluate(x, jacobian=False)
             self._acc.step(t, f_true.reshape(-1), self._acc_out)
             tr.macc[k] = self._acc_out.reshape(-1, 3)
