@@ -18,6 +18,16 @@ with their errors, standard errors and the recording length of the same motion t
 Run: python benchmarks/bench_calibration.py [robot ...] [--detail]   (default: every bundled
 robot; a few minutes on one core; ``--detail``: each parameter's error and standard error,
 SI units, under each row)
+
+``--true-mount``: instead, the residual at the simulator's true mount and bias (no fit) of
+every sensor on the designed whole-arm run (16 s, cut mid-move), with the configured
+accelerometer and with a noiseless, unquantised one (the same motion), the model evaluated
+on the encoders' states (as ``calibrate`` does), on the exact angles through the same
+five-point differences, on the exact states (q, the velocity the true q moves with, q̇ +
+dt/2 q̈, which the simulated sensors read, and q̈), and on the exact states with the
+integrator's state velocity q̇ (what the sensors read before 2026-12-17: dt/2 q̈ behind):
+per axis RMS [mm/s²] against ``spec_residual`` (docs/identification.md, "Residual at the
+true mount").
 """
 
 from __future__ import annotations
@@ -37,8 +47,10 @@ from sea_multilink.identification.accel_calibration import (
     TARGET_BIAS,
     TARGET_POSITION,
     MountParameters,
+    SensorRecord,
     calibrate_accelerometer,
 )
+from sea_multilink.identification.states import DEFAULT_CUTOFF_HZ, wideband_states
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors.accel_model import SensorGeometry
@@ -160,6 +172,52 @@ def bench(name: str, detail: bool = False, long: float = 64.0) -> list[tuple[boo
     return oks
 
 
+def true_mount(name: str) -> None:
+    """Print the residual at the true mount on the designed whole-arm run, by the states the
+    model is evaluated on (module docstring, ``--true-mount``)."""
+    cfg = load_config(name)
+    quiet = [a.model_copy(update={"noise": 0.0, "resolution": 0.0}) for a in cfg.accelerometers]
+    logs = {}
+    for label, c in (
+        ("as configured", cfg),
+        ("noiseless", cfg.model_copy(update={"accelerometers": quiet})),
+    ):
+        robot = SeaRobot(c)
+        res = run_scenario(
+            robot, calibration_arm(robot, design="information", duration=16.0), seed=7
+        )
+        i = (res.log.t >= 1.9) & (res.log.t < res.log.t[-1] - 1.3)
+        logs[label] = (robot, res.log.window(1.9, res.log.t[-1] - 1.3), i, res)
+    same = np.array_equal(logs["as configured"][1].q, logs["noiseless"][1].q)
+    print(f"{name}: the noiseless run's encoders equal the configured run's: {same}")
+    for k, s in enumerate(logs["noiseless"][0].sensor_names):
+        for label, (robot, log, i, res) in logs.items():
+            tr = res.log.truth
+            assert tr is not None
+            dt = robot.config.Ts / int(res.meta["substeps"])  # type: ignore[call-overload]
+            q, dq, ddq = tr.q[i], tr.dq[i], tr.ddq[i]
+            _, dq5, ddq5 = wideband_states(q, log.t, log.Ts)
+            states = {
+                "encoders (calibrate)": None,
+                "exact q, five-point differences": (q, dq5, ddq5),
+                "exact q, q̇ + dt/2 q̈, q̈ (the sensors')": (q, dq + 0.5 * dt * ddq, ddq),
+                "exact q, state q̇ (dt/2 q̈ behind), q̈": (q, dq, ddq),
+            }
+            geom = SensorGeometry.from_robot(robot)
+            for what, st in states.items():
+                rec = SensorRecord(robot, log, k, 0.05, geom, DEFAULT_CUTOFF_HZ, states=st)
+                r = rec.predict(geom.p0[k], geom.R0[k], geom.bias[k]) - rec.y
+                rms = np.sqrt(np.mean(r**2, axis=0))
+                print(
+                    f"| {name} | {s} | {label} | {what} | "
+                    + " / ".join(f"{1e3 * v:.2f}" for v in rms)
+                    + f" | {1e3 * rec.spec:.2f} | "
+                    + " / ".join(f"{v:.2f}" for v in rms / rec.spec)
+                    + " |",
+                    flush=True,
+                )
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("robots", nargs="*", help="bundled names (default: all)")
@@ -169,8 +227,22 @@ def main() -> int:
     p.add_argument(
         "--long", type=float, default=64.0, help="length of the long designed whole-arm run [s]"
     )
+    p.add_argument(
+        "--true-mount",
+        action="store_true",
+        help="the residual at the true mount by model states (no fit; module docstring)",
+    )
     args = p.parse_args()
     names = args.robots or bundled_names()
+    if args.true_mount:
+        print(
+            "| robot | sensor | accelerometer | model states | residual RMS x / y / z [mm/s²] "
+            "| spec [mm/s²] | residual / spec |"
+        )
+        print("|---|---|---|---|---|---|---|")
+        for n in names:
+            true_mount(n)
+        return 0
     print(
         "| robot | sensor | run | position error [mm] (≤ 0.5) | angle error [°] (≤ 0.05) | "
         "bias error [m/s²] (≤ 0.002) | residual / spec (≤ 1.5) | unobservable | "

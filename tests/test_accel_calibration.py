@@ -12,11 +12,17 @@ from conftest import read_only
 from numpy.typing import NDArray
 
 from sea_multilink.config import load_config
+from sea_multilink.errors import IdentificationError
 from sea_multilink.estimation.offsets import OffsetPropagator
 from sea_multilink.experiments.identification_runs import uncalibrated
 from sea_multilink.experiments.scenarios import calibration, calibration_arm, run_scenario
-from sea_multilink.identification.accel_calibration import SensorRecord, calibrate_accelerometer
+from sea_multilink.identification.accel_calibration import (
+    SensorRecord,
+    calibrate_accelerometer,
+    despiked_encoders,
+)
 from sea_multilink.identification.pipeline import calibration_result
+from sea_multilink.identification.states import wideband_states
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors.accel_model import SensorGeometry, predict_specific_force
@@ -293,3 +299,19 @@ def test_fast_whole_arm_residual_at_the_true_mount_is_what_the_spec_explains(noi
         ratio = _true_mount_ratio(robot, cut, sensor)
         lo, hi = (0.0, 1.0) if noiseless else (0.8, 1.2)
         assert np.all((lo <= ratio) & (ratio <= hi)), (sensor, ratio)
+
+
+def test_sensor_record_on_given_states(rig_log: SeaLog) -> None:
+    """``states``: the model on the given (q, q̇, q̈) in place of the encoders'; the encoders'
+    own five-point states give the default record exactly; without a cutoff it is an error."""
+    robot = SeaRobot.from_yaml("paper_rig", calibrated=False)
+    geom = SensorGeometry.from_robot(robot)
+    default = SensorRecord(robot, rig_log, 0, 0.05, geom, 10.0)
+    q_log, _ = despiked_encoders(robot, rig_log)
+    given = SensorRecord(
+        robot, rig_log, 0, 0.05, geom, 10.0, states=wideband_states(q_log, rig_log.t, rig_log.Ts)
+    )
+    np.testing.assert_array_equal(default.A, given.A)
+    np.testing.assert_array_equal(default.L, given.L)
+    with pytest.raises(IdentificationError, match="only with a cutoff"):
+        SensorRecord(robot, rig_log, 0, 0.05, geom, None, states=(q_log, q_log, q_log))

@@ -361,6 +361,10 @@ class SensorRecord:
         log: the recording. k: the sensor's index. window_s: the Savitzky–Golay window [s]
             when ``cutoff`` is None, else the zero-phase Butterworth's cut-off [Hz].
         geom: the sensors' geometry (the joint carrying sensor k, its axis).
+        states: (q, q̇, q̈) (N, n) each [rad, rad/s, rad/s²] to evaluate the model on in
+            place of the encoders' five-point-difference states (a study at known states, e.g.
+            a simulator's truth: ``benchmarks/bench_calibration.py --true-mount``); only with
+            ``cutoff`` given.
     """
 
     def __init__(
@@ -371,7 +375,10 @@ class SensorRecord:
         window_s: float,
         geom: SensorGeometry,
         cutoff: float | None,
+        states: tuple[FloatArray, FloatArray, FloatArray] | None = None,
     ):
+        if states is not None and cutoff is None:
+            raise IdentificationError("SensorRecord: states are evaluated only with a cutoff")
         acc_cfg = robot.config.accelerometers[k]
         j = int(geom.joint[k])
         Ts = log.Ts
@@ -392,7 +399,7 @@ class SensorRecord:
         else:
             settle = settling_time(cutoff, DEFAULT_ORDER)
             # the model on the unfiltered states, the zero-phase filter after it (below)
-            q, dq, ddq = wideband_states(q_log, log.t, Ts)
+            q, dq, ddq = wideband_states(q_log, log.t, Ts) if states is None else states
         prop = OffsetPropagator(robot, geom, "model")
         N, n = log.n_ticks, robot.n
         X = np.stack([q, dq, ddq], axis=2)  # (N, n, 3)
