@@ -298,6 +298,12 @@ class EstimationConfig(_Frozen):
         default=2,
         description="passes of the joint filters per tick (offsets from the previous pass)",
     )
+    jerk_psd_window: Annotated[FiniteFloat, Field(ge=0.0)] = Field(
+        default=0.01,
+        description="arm filter: window [s] over which each joint's jerk density is scaled by "
+        "its innovations (covariance matching: λ_j = mean NIS / mean entries used, within "
+        "1e-2..1e2, docs/estimation.md); 0: jerk_psd stays fixed",
+    )
     sensor_delay: bool = Field(
         default=False,
         description="predict each accelerometer reading at the state its latency and low-pass "

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+import scipy.linalg
 from filterpy.kalman import rts_smoother
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -104,14 +105,22 @@ def rig_log():
 
 
 def test_arm_filter_equals_the_bank_on_one_joint(rig_log):
-    """One joint: the arm filter is the paper's filter (to rounding)."""
+    """One joint: the arm filter with fixed jerk densities is the paper's filter (to
+    rounding). With the innovation-matched densities (the default) it is not: the bank keeps
+    its σ², so the two differ (and its mean NIS moves towards the χ²'s dof)."""
     robot, log = rig_log
     bank = estimate_log(robot, log, EstimatorSettings.from_config(robot, filter="joint"))
-    arm = estimate_log(robot, log, EstimatorSettings.from_config(robot, filter="arm"))
+    fixed = EstimatorSettings.from_config(robot, filter="arm", jerk_psd_window=0.0)
+    arm = estimate_log(robot, log, fixed)
     for name in ("q", "dq", "ddq", "tau_de", "nis"):
         scale = max(1.0, float(np.abs(bank[name]).max()))
         np.testing.assert_allclose(arm[name], bank[name], rtol=0, atol=1e-10 * scale)
     assert np.array_equal(arm.rejected, bank.rejected)
+    matched = estimate_log(robot, log, EstimatorSettings.from_config(robot, filter="arm"))
+    assert EstimatorSettings.from_config(robot, filter="arm").jerk_psd_window == 0.01
+    assert np.abs(matched["ddq"] - bank["ddq"]).max() > 1e-3 * np.abs(bank["ddq"]).max()
+    dof = float(np.mean(np.isfinite(log.q).sum(axis=1) + np.isfinite(log.acc).sum(axis=(1, 2))))
+    assert abs(np.mean(matched["nis"]) - dof) < abs(np.mean(bank["nis"]) - dof)
 
 
 @pytest.fixture(scope="module")
@@ -289,18 +298,24 @@ def test_joseph_update_against_numpy(arm3_log):
 
 
 def test_rts_smoother_against_filterpy(rig_log):
-    """The smoother's means equal filterpy's rts_smoother over the same forward pass."""
+    """The smoother's means equal filterpy's rts_smoother over the same forward pass, with
+    the process noise that each tick's prediction used (the innovation-matched scaling makes
+    it change from tick to tick)."""
     robot, log = rig_log
     est = OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="arm"), record=True)
     arm = est.arm
-    xs, Ps = [], []
+    xs, Ps, Qs, scales = [], [], [], []
     at = measurements_of(log)
     for k in range(400):
         est.step(at(k))
         xs.append(arm.x.ravel().copy())
         Ps.append(arm.P.copy())
+        scales.append(arm.jerk_scale.copy())
+        # filterpy predicts k -> k + 1 with Qs[k]: the Q this tick's update left for the next
+        Qs.append(scipy.linalg.block_diag(*arm._Q_blocks))
     N = len(xs)
-    ref, _, _, _ = rts_smoother(np.array(xs), np.array(Ps), [arm.A] * N, [arm.Q] * N)
+    assert np.ptp(np.log10(scales[50:])) > 0.5  # the scale moved by more than half a decade
+    ref, _, _, _ = rts_smoother(np.array(xs), np.array(Ps), [arm.A] * N, Qs)
     got = arm.smooth().reshape(N, -1)
     scale = np.abs(ref).max(axis=0)
     np.testing.assert_allclose(got / scale, ref / scale, atol=1e-8)

@@ -18,6 +18,15 @@ P = (I - K H) P (I - K H)ᵀ + K R Kᵀ, then symmetrised (P stays symmetric pos
 taken as scalar steps, which with a diagonal R equal the batch update
 (:func:`~sea_multilink.estimation.kernels.joseph_update`).
 
+Process noise matched to the innovations (``jerk_psd_window`` > 0, the default): after each
+update, joint j's jerk density is λ_j σ_j², λ_j = clip(⟨NIS_j⟩ / ⟨n_used_j⟩, 1e-2, 1e2), the
+means exponentially weighted over the window (covariance matching: the scale at which the
+joint's innovations have the size the filter predicts;
+:func:`~sea_multilink.estimation.kernels.match_process_noise`). A ringing link that the
+random walk at σ_j² cannot follow (innovations 25-45 times their predicted variance on arm3's
+shoulder after the release, docs/estimation.md) raises its λ within a few ticks; a joint at rest
+lowers it. The smoother replays it exactly (its state is in each checkpoint).
+
 Diagnostics of the last update: the NIS per joint (over that joint's encoder
 and the sensors on its link, with the marginal innovation covariance of those entries: a χ²
 with ``n_used`` degrees of freedom, so the same figure as the bank's), and the NIS per sensor
@@ -43,12 +52,17 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from sea_multilink.errors import InputError
 from sea_multilink.estimation import kernels
 from sea_multilink.estimation.ekf import delay_groups, discretise
 from sea_multilink.sensors.accel_model import TreeAccelModel
 from sea_multilink.sensors.gyro_model import TreeGyroModel
 
 FloatArray = NDArray[np.float64]
+
+#: Bounds of the innovation-matched jerk-density scale λ_j (two decades either side of the
+#: configured density; on the bundled arms λ stays inside them, docs/estimation.md).
+JERK_SCALE_BOUNDS = (1e-2, 1e2)
 
 
 class ArmEKF:
@@ -70,6 +84,8 @@ class ArmEKF:
         gyro: the whole-tree gyro model, or None (no gyros: the filter is exactly the
             accelerometer-only one). gyro_row, gyro_col: each gyro's row and first column of
             its axes in the layout (columns the accelerometers do not use).
+        jerk_psd_window: the window of the innovation-matched scaling of ``jerk_psd`` [s]
+            (module docstring); 0: the densities stay as given.
     """
 
     def __init__(
@@ -86,6 +102,7 @@ class ArmEKF:
         gyro: TreeGyroModel | None = None,
         gyro_row: NDArray[np.int64] | None = None,
         gyro_col: NDArray[np.int64] | None = None,
+        jerk_psd_window: float = 0.0,
     ):
         n, m = R.shape
         self.n, self.m, N = n, m, 4 * n
@@ -97,6 +114,16 @@ class ArmEKF:
             self.Q[4 * i : 4 * i + 4, 4 * i : 4 * i + 4] = Q
         self._A_blocks = np.array([self.A[4 * i : 4 * i + 4, 4 * i : 4 * i + 4] for i in range(n)])
         self._Q_blocks = np.array([self.Q[4 * i : 4 * i + 4, 4 * i : 4 * i + 4] for i in range(n)])
+        # the scaling of the process noise (kernels.match_process_noise): Q_j = λ_j Q0_j
+        self._Q0_blocks = self._Q_blocks.copy()
+        if not (jerk_psd_window >= 0.0 and np.isfinite(jerk_psd_window)):
+            raise InputError(
+                f"estimation.jerk_psd_window is {jerk_psd_window!r}; allowed: a finite "
+                "window >= 0 [s] (0: the jerk densities stay fixed)"
+            )
+        gain = -np.expm1(-Ts / jerk_psd_window) if jerk_psd_window > 0 else 0.0
+        self._adapt_gain = np.array([gain, *JERK_SCALE_BOUNDS])
+        self._adapt = np.ones((3, n))  # mean NIS, mean entries used, λ per joint
         self._x_post = np.zeros(N)
         self._P_post = np.zeros((N, N))
         self.R = np.asarray(R, float)
@@ -157,15 +184,27 @@ class ArmEKF:
         self._n_recorded = 0
         self._z_log = np.empty((0, n, m))  # grown by doubling
         self._used_log = np.empty((0, n, m), dtype=bool)
-        self._checkpoints: list[tuple[int, FloatArray, FloatArray]] = []
+        self._checkpoints: list[tuple[int, FloatArray, FloatArray, FloatArray]] = []
         self._segments: list[int] = []
 
     def initialise(self, x0: FloatArray, P0_blocks: FloatArray) -> None:
         """x0 (n, 4); P0_blocks (n, 4, 4): block-diagonal initial covariance."""
         self.x[:] = np.asarray(x0, float).reshape(self.n, 4)
         self.P[:] = scipy.linalg.block_diag(*P0_blocks)
+        self._set_scale(np.ones((3, self.n)))
         if self.record:
             self._segments.append(self._n_recorded)
+
+    @property
+    def jerk_scale(self) -> FloatArray:
+        """λ_j per joint (n,): the jerk density the next prediction uses is λ_j σ_j² (1
+        without ``jerk_psd_window``). A view, updated by :meth:`tick`."""
+        return self._adapt[2]
+
+    def _set_scale(self, adapt: FloatArray) -> None:
+        """Restore the scaling's state (3, n) and the Q it implies (the kernel's product)."""
+        self._adapt[:] = adapt
+        self._Q_blocks[:] = self._adapt[2][:, None, None] * self._Q0_blocks
 
     def predict(self) -> None:
         """x⁻ = A x, P⁻ = A P Aᵀ + Q (Eq. 22), block by block."""
@@ -229,7 +268,7 @@ class ArmEKF:
             k = self._n_recorded
             start = self._segments[-1] if self._segments else 0
             if (k - start) % self.block == 0:
-                self._checkpoints.append((k, self.x.copy(), self.P.copy()))
+                self._checkpoints.append((k, self.x.copy(), self.P.copy(), self._adapt.copy()))
             if k == len(self._z_log):
                 grow = max(k, 1024)
                 self._z_log = np.concatenate([self._z_log, np.empty((grow, self.n, self.m))])
@@ -241,7 +280,8 @@ class ArmEKF:
         committed = kernels.arm_tick(
             self._A_blocks, self._Q_blocks, self.x, self.P, self._model, z, used, self.R,
             self._row_joint, self._group, self._h, self._H, self._x_post, self._P_post,
-            self.nis, self._nis_groups, self.n_used,
+            self.nis, self._nis_groups, self.n_used, self._Q0_blocks, self._adapt,
+            self._adapt_gain,
         )  # fmt: skip
         return bool(committed)
 
@@ -255,14 +295,14 @@ class ArmEKF:
         x̂_k^s = x_k⁺ + C_k (x̂_{k+1}^s - x_{k+1}⁻), C_k = P_k⁺ Aᵀ (P_{k+1}⁻)⁻¹, each segment
         on its own, each block replayed from its checkpoint, last block first (module
         docstring), one compiled call per block
-        (:func:`~sea_multilink.estimation.kernels.smooth_block`). The filter's state (x, P)
-        is restored afterwards; its diagnostics (NIS, h, H) are those of the replay's last
-        tick until the next :meth:`tick`."""
+        (:func:`~sea_multilink.estimation.kernels.smooth_block`). The filter's state (x, P,
+        the process-noise scaling) is restored afterwards; its diagnostics (NIS, h, H) are
+        those of the replay's last tick until the next :meth:`tick`."""
         if not self.record:
             raise RuntimeError("ArmEKF.smooth needs record=True")
         N, S = self._n_recorded, 4 * self.n
         out = np.empty((N, S))
-        saved = self.x.copy(), self.P.copy()
+        saved = self.x.copy(), self.P.copy(), self._adapt.copy()
         starts = set(self._segments)
         bounds = [c[0] for c in self._checkpoints] + [N]
         longest = max((b - a for a, b in itertools.pairwise(bounds)), default=0)
@@ -271,18 +311,20 @@ class ArmEKF:
         after, after_P = np.zeros((2, S)), np.zeros((S, S))
         has_after = False
         for c in range(len(self._checkpoints) - 1, -1, -1):
-            k0, x0, P0 = self._checkpoints[c]
+            k0, x0, P0, adapt0 = self._checkpoints[c]
             k1 = bounds[c + 1]
             if k1 in starts or k1 == N:
                 has_after = False  # the block ends its segment
             self.x[:], self.P[:] = x0, P0
+            self._set_scale(adapt0)
             kernels.smooth_block(
                 self._A_blocks, self._Q_blocks, self.x, self.P, self._model,
                 self._z_log[k0:k1], self._used_log[k0:k1], self.R, self._row_joint,
                 self._group, self._h, self._H, self._x_post, self._P_post, self.nis,
-                self._nis_groups, self.n_used, priors_x, priors_P, posts_x, posts_P, after,
-                after_P, has_after, out[k0:k1],
+                self._nis_groups, self.n_used, self._Q0_blocks, self._adapt, self._adapt_gain,
+                priors_x, priors_P, posts_x, posts_P, after, after_P, has_after, out[k0:k1],
             )  # fmt: skip
             has_after = True
-        self.x[:], self.P[:] = saved
+        self.x[:], self.P[:] = saved[:2]
+        self._set_scale(saved[2])
         return out.reshape(N, self.n, 4)

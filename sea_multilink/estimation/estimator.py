@@ -92,6 +92,7 @@ class EstimatorSettings:
     velocity_cutoff: float
     sweeps: int
     sensor_delay: bool = False
+    jerk_psd_window: float = 0.0  # arm filter: innovation-matched jerk density's window [s]
     tau_ext_psd: FloatArray | None = None  # arm-dynamics [N²m²/s] (n,)
     model_torque_psd: FloatArray | None = None  # arm-dynamics [N²m²·s] (n,)
 
@@ -115,6 +116,7 @@ class EstimatorSettings:
             velocity_cutoff=cfg.velocity_cutoff,
             sweeps=cfg.sweeps,
             sensor_delay=cfg.sensor_delay,
+            jerk_psd_window=cfg.jerk_psd_window,
             tau_ext_psd=(
                 _per_joint(cfg.tau_ext_psd, n, "tau_ext_psd")
                 if cfg.tau_ext_psd is not None
@@ -277,6 +279,7 @@ class OnlineEstimator:
                 Ts, self.settings.jerk_psd, R, tree, self.geometry.joint, self._col,
                 record=record and not dynamics, delays=self.delays, gyro=gyro,
                 gyro_row=self._gyro_row, gyro_col=self._gyro_col,
+                jerk_psd_window=0.0 if dynamics else self.settings.jerk_psd_window,
             )  # fmt: skip
         if dynamics:
             assert self.arm is not None and self.settings.tau_ext_psd is not None

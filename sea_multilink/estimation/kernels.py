@@ -441,15 +441,44 @@ def outputs_tick(x, q_meas, theta_meas, K, q, dq, ddq, theta_held, q_obs, tau_sp
 @njit(cache=True)
 def arm_tick(  # type: ignore[no-untyped-def]
     A, Q, x, P, model, z, used, R, row_joint, group, h, H, x_post, P_post, nis, nis_groups,
-    n_used,
+    n_used, Q0, adapt, adapt_gain,
 ):  # fmt: skip
     """One tick of the arm filter (arm_ekf.ArmEKF, ``filter: arm``) in one compiled call:
-    :func:`block_predict`, then :func:`arm_correct`. Returns True unless a non-finite
-    posterior was refused."""
+    :func:`block_predict`, :func:`arm_correct`, then, on a committed posterior,
+    :func:`match_process_noise` (the next tick's Q; a no-op with adapt_gain[0] = 0).
+    Returns True unless a non-finite posterior was refused."""
     block_predict(A, Q, x, P)
-    return arm_correct(
+    ok = arm_correct(
         x, P, model, z, used, R, row_joint, group, h, H, x_post, P_post, nis, nis_groups, n_used
     )
+    if ok:
+        match_process_noise(nis, n_used, Q0, Q, adapt, adapt_gain)
+    return ok
+
+
+@njit(cache=True)
+def match_process_noise(nis, n_used, Q0, Q, adapt, adapt_gain):  # type: ignore[no-untyped-def]
+    """Innovation-based scaling of each joint's process noise (covariance matching), in place.
+
+    adapt (3, n): per joint the exponentially weighted means of its NIS (row 0) and of its
+    entries used (row 1, the NIS's expected value) over the window, and the scale λ (row 2);
+    adapt_gain = (a, λ_min, λ_max), a = 1 - exp(-Ts / window) (a = 0: nothing changes).
+    A joint with no entry this tick keeps its means. Then λ_j = clip(mean NIS_j / mean
+    n_used_j, λ_min, λ_max) and Q_j = λ_j Q0_j (the Van Loan Q is linear in the jerk
+    density, so this is the jerk density λ_j σ_j² exactly)."""
+    a = adapt_gain[0]
+    if a <= 0.0:
+        return
+    for i in range(len(nis)):
+        if n_used[i] == 0 or not np.isfinite(nis[i]):
+            continue
+        adapt[0, i] += a * (nis[i] - adapt[0, i])
+        adapt[1, i] += a * (n_used[i] - adapt[1, i])
+        lam = min(max(adapt[0, i] / adapt[1, i], adapt_gain[1]), adapt_gain[2])
+        adapt[2, i] = lam
+        for r in range(4):
+            for c in range(4):
+                Q[i, r, c] = lam * Q0[i, r, c]
 
 
 @njit(cache=True)
@@ -521,18 +550,22 @@ def _cholesky_solve_scaled(P, v, out):  # type: ignore[no-untyped-def]
 @njit(cache=True)
 def smooth_block(  # type: ignore[no-untyped-def]
     A, Q, x, P, model, z_log, used_log, R, row_joint, group, h, H, x_post, P_post, nis,
-    nis_groups, n_used, priors_x, priors_P, posts_x, posts_P, after, after_P, has_after, out,
+    nis_groups, n_used, Q0, adapt, adapt_gain, priors_x, priors_P, posts_x, posts_P, after,
+    after_P, has_after, out,
 ):  # fmt: skip
     """One block of the Rauch–Tung–Striebel smoother (``ArmEKF.smooth``), in one call.
 
-    Replays the block's ticks from its checkpoint x (n, 4), P (4n, 4n) with the forward
-    pass's own kernels (:func:`block_predict`, :func:`arm_correct`), keeping each tick's
+    Replays the block's ticks from its checkpoint x (n, 4), P (4n, 4n) and process-noise
+    scaling (adapt, Q) with the forward pass's own kernels (:func:`block_predict`,
+    :func:`arm_correct`, :func:`match_process_noise`), keeping each tick's
     prior and posterior (priors_x, posts_x (B, 4n); priors_P, posts_P (B, 4n, 4n): scratch of
     at least the block's length B = len(z_log)), then runs back through it:
 
         x̂_k^s = x_k⁺ + C_k (x̂_{k+1}^s - x_{k+1}⁻),  C_k = P_k⁺ Aᵀ (P_{k+1}⁻)⁻¹,
 
-    C_k v computed as P_k⁺ (Aᵀ w) with P_{k+1}⁻ w = v (no gain matrix is formed). ``after``
+    C_k v computed as P_k⁺ (Aᵀ w) with P_{k+1}⁻ w = v (no gain matrix is formed); P_{k+1}⁻
+    is the kept prior, so a Q that changes from tick to tick (the scaling) needs nothing
+    more. ``after``
     (2, 4n) and after_P (4n, 4n) hold the tick after the block: its smoothed mean, its prior
     mean and prior covariance; has_after False: the block ends its segment (x̂^s = x⁺
     there). Writes the smoothed means into out (B, 4n) and leaves the block's first tick in
@@ -546,10 +579,11 @@ def smooth_block(  # type: ignore[no-untyped-def]
         block_predict(A, Q, x, P)
         priors_x[k] = x.reshape(N)
         priors_P[k] = P
-        arm_correct(
+        if arm_correct(
             x, P, model, z_log[k], used_log[k], R, row_joint, group, h, H, x_post, P_post, nis,
             nis_groups, n_used,
-        )  # fmt: skip
+        ):  # fmt: skip
+            match_process_noise(nis, n_used, Q0, Q, adapt, adapt_gain)
         posts_x[k] = x.reshape(N)
         posts_P[k] = P
     v = np.empty(N)
