@@ -498,6 +498,7 @@ def test_bad_inertia_on_a_link_of_the_arm_names_that_link(tmp_path: Path) -> Non
         ("offset", "kalman", ("'kalman'", "'measured' or 'model'")),
         ("jerk_psd", -1.0, ("-1", "greater than 0")),
         ("sweeps", 0, ("0", "greater than or equal to 1")),
+        ("jerk_psd_window", -0.01, ("-0.01", "greater than or equal to 0")),
         ("foo", 1, ("unknown key 'foo'", "jerk_psd", "offset")),
     ],
 )
