@@ -85,16 +85,17 @@ def test_scale_stays_near_one_when_the_density_is_right():
 
 
 def test_scale_moves_towards_a_wrong_density_and_the_nis_towards_its_dof():
-    """A density 20x too low (high) raises (lowers) λ and brings the mean NIS closer to 4
-    than the fixed density does; the direct matching recovers only part of the factor
-    (λ's geometric mean 1.33 of 20 and 0.88 of 0.05 here, docs/estimation.md), since the
-    NIS grows slower than 1/λ."""
-    for psd, up in ((5e2, True), (2e5, False)):
-        lam, nis = _random_walk_run(1e4, psd, 0.01)
-        _, nis_fixed = _random_walk_run(1e4, psd, 0.0)
-        gm = np.exp(np.mean(np.log(lam)))
-        assert (gm > 1.2) if up else (gm < 0.95)
-        assert abs(np.mean(nis) - 4.0) < abs(np.mean(nis_fixed) - 4.0)
+    """A density 20x too low raises λ and brings the mean NIS closer to 4 than the fixed
+    density does (5.62 against 6.07); 20x too high lowers λ (the NIS, 3.63 with the fixed
+    density, hardly moves: the innovations barely see too much process noise). The direct
+    matching recovers only part of the factor (λ's geometric mean 1.33 of 20 and 0.89 of
+    0.05, docs/estimation.md), since the NIS grows slower than 1/λ."""
+    lam, nis = _random_walk_run(1e4, 5e2, 0.01)
+    _, nis_fixed = _random_walk_run(1e4, 5e2, 0.0)
+    assert np.exp(np.mean(np.log(lam))) > 1.2
+    assert abs(np.mean(nis) - 4.0) < abs(np.mean(nis_fixed) - 4.0) - 0.2
+    lam, _ = _random_walk_run(1e4, 2e5, 0.01)
+    assert np.exp(np.mean(np.log(lam))) < 0.95
 
 
 def test_window_setting_is_checked():

@@ -56,6 +56,7 @@ def overrides(args: argparse.Namespace) -> dict[str, object]:
         "filter": args.filter,
         "offset": args.offset,
         "jerk_psd": args.jerk_psd,
+        "jerk_psd_window": getattr(args, "jerk_psd_window", None),
         "mob_gain": args.mob_gain,
         "rtob_cutoff": args.rtob_cutoff,
         "velocity_cutoff": args.velocity_cutoff,
@@ -358,6 +359,10 @@ def estimator_options(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     g.add_argument("--offset", choices=["measured", "model"], default=None)
     g.add_argument("--jerk-psd", type=float, default=None, help="EKF jerk-rate density [rad²/s⁷]")
+    g.add_argument(
+        "--jerk-psd-window", type=float, default=None,
+        help="arm filter: window of the innovation-matched jerk density [s]; 0: fixed",
+    )  # fmt: skip
     g.add_argument("--mob-gain", type=float, default=None, help="momentum observer gain [1/s]")
     g.add_argument("--rtob-cutoff", type=float, default=None, help="RTOB cutoff [rad/s]")
     g.add_argument(

@@ -23,9 +23,11 @@ update, joint j's jerk density is λ_j σ_j², λ_j = clip(⟨NIS_j⟩ / ⟨n_us
 means exponentially weighted over the window (covariance matching: the scale at which the
 joint's innovations have the size the filter predicts;
 :func:`~sea_multilink.estimation.kernels.match_process_noise`). A ringing link that the
-random walk at σ_j² cannot follow (innovations 25-45 times their predicted variance on arm3's
-shoulder after the release, docs/estimation.md) raises its λ within a few ticks; a joint at rest
-lowers it. The smoother replays it exactly (its state is in each checkpoint).
+random walk at σ_j² cannot follow (arm3's shoulder after the release: NIS 85 against its 4
+degrees of freedom, docs/estimation.md) raises its λ within a few ticks. Not consistent by
+construction: the NIS grows slower than 1/λ, so λ recovers only part of a wrong density
+(1.33 of a factor 20, tests/test_jerk_matching.py). The smoother replays it exactly (its
+state is in each checkpoint).
 
 Diagnostics of the last update: the NIS per joint (over that joint's encoder
 and the sensors on its link, with the marginal innovation covariance of those entries: a χ²
