@@ -137,10 +137,16 @@ def test_arm_tick_equals_its_pieces(arm3_log):
         est.step(meas)  # the compiled tick (kernels.arm_tick)
         if t == 0:  # the twin starts from the estimator's first posterior
             twin.x[:], twin.P[:] = arm.x, arm.P
+            twin._set_scale(arm._adapt.copy())  # and its process-noise scaling
             continue
         twin.predict()
         x, P = twin.correct(est._z, est._used)
         twin.commit(x, P)
+        # and the innovation-matched jerk density for the next tick (estimation.jerk_psd_window)
+        kernels.match_process_noise(
+            twin.nis, twin.n_used, twin._Q0_blocks, twin._Q_blocks, twin._adapt, twin._adapt_gain
+        )
+        np.testing.assert_allclose(arm.jerk_scale, twin.jerk_scale, rtol=1e-12)
         np.testing.assert_allclose(arm.x, twin.x, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(arm.P, twin.P, rtol=1e-12, atol=1e-18)
         np.testing.assert_allclose(arm.nis_accel, twin.nis_accel, rtol=1e-9, atol=1e-12)

@@ -59,14 +59,16 @@ def test_the_bank_ignores_the_gyros(arm3_gyro):
 
 
 def test_rig_arm_filter_still_equals_the_bank_without_gyro_samples():
-    """On the rig with a gyro configured but no gyro in the log, the arm filter equals the
-    paper's per-joint filter to rounding, as without gyros (tests/test_arm_filter.py)."""
+    """On the rig with a gyro configured but no gyro in the log, the arm filter with fixed
+    jerk densities equals the paper's per-joint filter to rounding, as without gyros
+    (tests/test_arm_filter.py)."""
     robot = SeaRobot(with_gyros(load_config("paper_rig"), GYRO))
     log = dataclasses.replace(
         run_scenario(robot, excitation(robot, duration=1.0), seed=1).log, gyro=None
     )
     bank = estimate_log(robot, log, EstimatorSettings.from_config(robot, filter="joint"))
-    arm = estimate_log(robot, log, EstimatorSettings.from_config(robot, filter="arm"))
+    fixed = EstimatorSettings.from_config(robot, filter="arm", jerk_psd_window=0.0)
+    arm = estimate_log(robot, log, fixed)
     for name in ("q", "dq", "ddq", "tau_de", "nis"):
         scale = max(1.0, float(np.abs(bank[name]).max()))
         np.testing.assert_allclose(arm[name], bank[name], rtol=0, atol=1e-10 * scale)
