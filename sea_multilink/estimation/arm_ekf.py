@@ -18,16 +18,16 @@ P = (I - K H) P (I - K H)ᵀ + K R Kᵀ, then symmetrised (P stays symmetric pos
 taken as scalar steps, which with a diagonal R equal the batch update
 (:func:`~sea_multilink.estimation.kernels.joseph_update`).
 
-Process noise matched to the innovations (``jerk_psd_window`` > 0, the default): after each
-update, joint j's jerk density is λ_j σ_j², λ_j = clip(⟨NIS_j⟩ / ⟨n_used_j⟩, 1e-2, 1e2), the
-means exponentially weighted over the window (covariance matching: the scale at which the
-joint's innovations have the size the filter predicts;
-:func:`~sea_multilink.estimation.kernels.match_process_noise`). A ringing link that the
-random walk at σ_j² cannot follow (arm3's shoulder after the release: NIS 85 against its 4
-degrees of freedom, docs/estimation.md) raises its λ within a few ticks. Not consistent by
-construction: the NIS grows slower than 1/λ, so λ recovers only part of a wrong density
-(1.33 of a factor 20, tests/test_jerk_matching.py). The smoother replays it exactly (its
-state is in each checkpoint).
+Process noise matched to the innovations (``jerk_psd_window`` > 0; the config's default is
+0.01 s, this class's 0): after each update, joint j's jerk density is λ_j σ_j²,
+λ_j = clip(⟨NIS_j⟩ / ⟨n_used_j⟩, 1e-2, 1e2), the means exponentially weighted over the
+window (covariance matching in its direct form: λ follows the ratio of the joint's
+innovations to their predicted size; :func:`~sea_multilink.estimation.kernels.match_process_noise`).
+A ringing link that the random walk at σ_j² cannot follow (arm3's shoulder after the
+release: NIS 85 against its 4 degrees of freedom, docs/estimation.md) raises its λ within a
+few ticks. Not consistent by construction: the NIS grows slower than 1/λ, so λ recovers only
+part of a wrong density (1.33 of a factor 20, tests/test_jerk_matching.py). The smoother
+replays it exactly (its state is in each checkpoint).
 
 Diagnostics of the last update: the NIS per joint (over that joint's encoder
 and the sensors on its link, with the marginal innovation covariance of those entries: a χ²
