@@ -8,11 +8,14 @@ import numpy as np
 import pytest
 
 from sea_multilink import SeaRobot
+from sea_multilink.cli import main
 from sea_multilink.errors import InputError
 from sea_multilink.estimation import kernels
 from sea_multilink.estimation.arm_ekf import JERK_SCALE_BOUNDS
 from sea_multilink.estimation.ekf import discretise
 from sea_multilink.estimation.estimator import EstimatorSettings, OnlineEstimator
+from sea_multilink.experiments.scenarios import excitation, run_scenario
+from sea_multilink.log import write_log
 
 
 def test_match_process_noise_against_numpy():
@@ -105,3 +108,22 @@ def test_window_setting_is_checked():
     with pytest.raises(InputError, match="jerk_psd_window"):
         EstimatorSettings.from_config(robot, jerk_psd_window=float("inf"))
     assert EstimatorSettings.from_config(robot, jerk_psd_window=0.0).jerk_psd_window == 0.0
+
+
+def test_cli_jerk_psd_window(tmp_path, capsys):
+    """``estimate --jerk-psd-window``: 0 and a window run, a negative one is refused naming
+    the setting and the value."""
+    robot = SeaRobot.from_yaml("arm3", calibrated=False)
+    log = run_scenario(robot, excitation(robot, duration=0.3), seed=2).log
+    log_path = tmp_path / "log.csv"
+    write_log(log_path, log, meta={"config": "arm3"})
+    args = ["estimate", "arm3", str(log_path), "--out", str(tmp_path / "est.csv"), "--quiet"]
+    outs = {}
+    for w in ("0", "0.01"):
+        assert main([*args, "--jerk-psd-window", w]) == 0
+        outs[w] = (tmp_path / "est.csv").read_text()
+    assert outs["0"] != outs["0.01"]  # the option reaches the filter
+    capsys.readouterr()
+    assert main([*args, "--jerk-psd-window", "-1"]) != 0
+    err = capsys.readouterr().err
+    assert "jerk_psd_window" in err and "-1" in err
