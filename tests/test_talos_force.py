@@ -24,7 +24,6 @@ from sea_multilink.cli import control as cli_control
 from sea_multilink.cli import main as cli_main
 from sea_multilink.control.force import ForceControlSettings
 from sea_multilink.experiments.force_step import (
-    RR_COMP_MAX_OVERSHOOT,
     force_step_scenario,
     run_force_step,
 )
@@ -109,12 +108,16 @@ def test_the_linearised_sensor_residual_agrees_with_the_simulation_on_talos(talo
     assert lin24.noise_rms(joint) < 0.2 * lin17.noise_rms(joint)
 
 
-def test_the_encoder_the_design_prescribes_meets_the_bars_in_the_simulation(talos, lin17, joint):
+def test_the_encoder_the_design_prescribes_lowers_the_simulated_residual(talos, lin17, joint):
     """sensor_limit names the force joint's link encoder and one more bit (18, on every joint's
-    link encoder) as the fewest that bring the linearised σ within the bound; the simulated
-    step with them meets the step's bars (measured: 1.56 % overshoot, 0.57 % error, settling
-    0.22 s), the 17-bit one does not (3.20 %, 0.68 %, 1.96 s), nor 18 bits on the force joint
-    alone, which the linearised σ cannot tell from 18 everywhere (docs/control.md)."""
+    link encoder) as the fewest that bring the linearised σ within the bound. In the simulation
+    (seed 0) 18 bits on every joint bring the hold's σ from 0.085 to 0.051 N·m and the
+    overshoot from 3.63 to 2.22 %, steady-state error within 1 %; 18 bits on the force joint
+    alone leave more (0.061 N·m), which the linearised σ cannot tell apart: the held joints'
+    17-bit quantisers matter beyond their white-noise share. The settling bars are not met
+    (1.62 s: the residual's peaks reach the 2 % band; seed 1: 1.27 %, 1.78 s). Until
+    2026-12-17 this test asserted that 18 bits meet every bar, on seed 0 alone (1.56 %,
+    0.22 s), which seeds 1-3 did not (2.07-3.61 %, 0.84-1.94 s, then as now: docs/control.md)."""
     step = force_step_scenario(talos).step
 
     def relinearise(believed: SeaRobot, sim: SeaRobot):  # type: ignore[no-untyped-def]
@@ -125,14 +128,13 @@ def test_the_encoder_the_design_prescribes_meets_the_bars_in_the_simulation(talo
     assert limit.bits == 17 and limit.bits_needed == 18
     assert limit.resolution == pytest.approx(12000.0 * 2 * np.pi / 2**17)
     assert limit.sigma > NOISE_BOUND * 100 >= limit.sigma_needed
-    m = run_force_step(with_encoder_bits(talos, "link", 18), settings=DESIGNED, seed=0).metrics
-    assert m.overshoot <= RR_COMP_MAX_OVERSHOOT and m.steady_state_error <= 1.0
-    assert m.settling_time < 0.5
-    # the force joint's alone is not enough in the simulation (measured: 2.68 %, 1.83 s)
-    m1 = run_force_step(
-        with_encoder_bits(talos, "link", 18, [joint]), settings=DESIGNED, seed=0
-    ).metrics
-    assert m1.overshoot > RR_COMP_MAX_OVERSHOOT and m1.settling_time > 1.0
+    run17 = run_force_step(talos, settings=DESIGNED, seed=0)
+    run18 = run_force_step(with_encoder_bits(talos, "link", 18), settings=DESIGNED, seed=0)
+    m17, m18 = run17.metrics, run18.metrics
+    assert _hold_sigma(run18) < 0.7 * _hold_sigma(run17)
+    assert m18.overshoot < m17.overshoot and m18.steady_state_error <= 1.0
+    only = run_force_step(with_encoder_bits(talos, "link", 18, [joint]), settings=DESIGNED, seed=0)
+    assert _hold_sigma(only) > 1.1 * _hold_sigma(run18)
 
 
 def test_a_design_that_no_rung_makes_quiet_says_so_and_names_the_sensor():

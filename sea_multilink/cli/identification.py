@@ -33,6 +33,8 @@ from sea_multilink.identification.pipeline import (
 from sea_multilink.identification.results import default_result_path
 from sea_multilink.inputs.gating import require_possible
 from sea_multilink.log import SeaLog, gap_report, read_log, write_log
+from sea_multilink.motion.collisions import check_plan
+from sea_multilink.motion.scenario import home_pose
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
 from sea_multilink.robot.calibration import DYNAMICS_FILE
@@ -279,6 +281,11 @@ def _excite(args: argparse.Namespace) -> int:
         f"condition number {exc.cond:.4g} (random start {exc.cond_start:.4g}); "
         f"{exc.duration:.1f} s; wrote {out}"
     )
+    hit, line = check_plan(robot, exc.trajectory(), exc.duration, home_pose(robot), "excitation")
+    if hit is None:
+        print(line)
+    else:
+        print(f"WARNING: {line}", file=sys.stderr)
     for line in motor_side_outlook(robot, exc, a_max=args.a_max):
         print(f"warning: {line}", file=sys.stderr)
     if args.simulate_stiffness:
@@ -302,6 +309,14 @@ def _excite(args: argparse.Namespace) -> int:
         meta: dict[str, Any] = {**result.meta, "config": str(args.config)}
         write_log(args.simulate, result.log, meta=meta)
         print(f"simulated: wrote {args.simulate}")
+    if hit is not None and not args.allow_collisions:
+        print(
+            f"sea-multilink excite: the trajectory in {out} collides (above); try another "
+            "--seed, lower --v-max/--a-max, or a home pose with more room, or pass "
+            "--allow-collisions if the geometry is wrong",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 
@@ -348,6 +363,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--v-max", type=float, default=None, help="speed cap [rad/s]")
     p.add_argument("--a-max", type=float, default=None, help="acceleration cap [rad/s^2]")
     p.add_argument("--maxiter", type=int, default=40)
+    p.add_argument(
+        "--allow-collisions", action="store_true",
+        help="exit 0 even when the trajectory collides with the URDF's collision geometry",
+    )  # fmt: skip
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--simulate", type=Path, help="also simulate it and write the log here")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

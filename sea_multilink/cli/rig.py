@@ -20,6 +20,8 @@ import sys
 from sea_multilink.cli.guards import check_outputs
 from sea_multilink.errors import InputError
 from sea_multilink.experiments.plans import EXPERIMENTS, plan
+from sea_multilink.motion.collisions import check_plan
+from sea_multilink.motion.scenario import home_pose
 from sea_multilink.rig.driver import DeviceDescription, Driver
 from sea_multilink.rig.runner import (
     COMPLETED,
@@ -55,6 +57,19 @@ def cmd_rig_run(args: argparse.Namespace) -> int:
     experiment = plan(robot, args.experiment, plant=plant)
     if "pole_design" in experiment.info:
         print(f"pole design {experiment.info['pole_design']}")
+    if experiment.reference is not None:
+        hit, line = check_plan(
+            robot, experiment.reference, experiment.duration, home_pose(robot), args.experiment
+        )
+        if hit is None:
+            print(line)
+        elif plant is None and not args.allow_collisions:  # a real device: refuse
+            raise InputError(
+                f"{line}; the runner does not start it (--allow-collisions if the URDF's "
+                "collision geometry is wrong)"
+            )
+        else:
+            print(f"sea-multilink rig: WARNING: {line}", file=sys.stderr)
     driver: Driver
     if plant is not None:
         driver = SimDriver(plant, experiment.q0, contacts=experiment.contacts, seed=args.seed)
@@ -168,6 +183,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     run.add_argument(
         "--force", action="store_true", help="replace the files of an earlier run at --out"
     )
+    run.add_argument(
+        "--allow-collisions", action="store_true",
+        help="run a plan that collides with the URDF's collision geometry (a device refuses it)",
+    )  # fmt: skip
     run.set_defaults(func=cmd_rig_run)
 
     sim = sub.add_parser("rig-sim", help="serve the simulator over the rig's UDP protocol")

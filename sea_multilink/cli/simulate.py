@@ -20,6 +20,8 @@ from sea_multilink.experiments.scenarios import (
     seven_stage_failure,
 )
 from sea_multilink.log import write_log
+from sea_multilink.motion.collisions import check_plan
+from sea_multilink.motion.scenario import home_pose
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sim import SimulationResult
@@ -27,15 +29,17 @@ from sea_multilink.sim import SimulationResult
 
 def _simulate(
     robot: SeaRobot, scenario: str, seed: int | None, quiet: bool, **kw: Any
-) -> tuple[SimulationResult, float]:
+) -> tuple[SimulationResult, float, str | None]:
+    """The run, its wall time [s] and, when its path collides, the sentence that says so."""
     sc = SCENARIOS[scenario](robot, **kw)
+    hit, line = check_plan(robot, sc.reference, sc.duration, home_pose(robot), scenario)
     update, close = progress_bar(not quiet, f"{robot.config.name} {scenario}")
     start = time.perf_counter()
     try:
         result = run_scenario(robot, sc, seed=seed, progress=update)
     finally:
         close()
-    return result, time.perf_counter() - start
+    return result, time.perf_counter() - start, line if hit is not None else None
 
 
 def _save(result: SimulationResult, out: Path, config: str) -> Path:
@@ -89,9 +93,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         if args.scenario != "seven-stage":
             raise InputError("--joint chooses the pressing joint of the seven-stage scenario only")
         kw["joint"] = args.joint
-    result, wall = _simulate(robot, args.scenario, args.seed, args.quiet, **kw)
+    result, wall, collision = _simulate(robot, args.scenario, args.seed, args.quiet, **kw)
     path = _save(result, Path(args.out), args.config)
     print(summary(result, wall, path))
+    if collision is not None:  # the simulator has no self-collision: the log is still valid
+        print(f"WARNING: {collision}; the simulation does not model it", file=sys.stderr)
     failure = seven_stage_failure(result, result.meta) if args.scenario == "seven-stage" else None
     if failure is not None:
         print(f"FAILED: {failure} (the log is written for inspection)", file=sys.stderr)

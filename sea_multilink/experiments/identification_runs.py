@@ -18,6 +18,7 @@ trajectory (link and motor dynamics), both contact-free (τ_ext = 0).
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import replace
@@ -30,6 +31,7 @@ from sea_multilink.config import DhMount, RobotConfig, XyzRpyMount
 from sea_multilink.errors import InputError
 from sea_multilink.experiments.scenarios import run_scenario
 from sea_multilink.log import SeaLog, TrueState
+from sea_multilink.motion.collisions import checker_for
 from sea_multilink.motion.scenario import Scenario, home_pose
 from sea_multilink.motion.trajectory import MinJerkPath
 from sea_multilink.robot import SeaRobot
@@ -148,7 +150,9 @@ def loading_pose(
 
     A candidate is kept only if at every hold of its sweep gravity takes at most
     :data:`LOADING_TORQUE_SHARE` of every joint's torque limit and no joint origin goes
-    lower than at home or below the base (z = 0): the run checks limits, not collisions.
+    lower than at home or below the base (z = 0), and the moves to it and along its sweep must
+    be clear of self-collision and the floor (:mod:`sea_multilink.motion.collisions`; the
+    first clear one in the order of preference).
     A joint no upstream tilt loads by :data:`LOADING_SPAN` (a vertical base joint, a link
     whose centre of mass is near its axis: the xArm7's joint 7, 0.011 N·m at most) keeps
     ``q_home``; ``identify`` then says why (``stiffness.unloaded_reason``)."""
@@ -202,7 +206,19 @@ def loading_pose(
     best = max(s for s, _, _ in scored)
     if best < LOADING_SPAN:  # no tilt loads it enough: the iiwa's joint 3, 0.51 N·m at best,
         return q_home  # whose holds then spanned less than the fit's 0.5 N·m each way
-    return min((c for c in scored if c[0] >= 0.9 * best), key=lambda c: c[1])[2]
+    # preferred: within 90 % of the most, nearest home; then by span. The first whose moves
+    # (home to it, along its sweep) are clear of collisions (checked in that order: checking
+    # every candidate would cost seconds per joint)
+    checker = checker_for(robot, q_home)
+    near = sorted((c for c in scored if c[0] >= 0.9 * best), key=lambda c: c[1])
+    rest = sorted((c for c in scored if c[0] < 0.9 * best), key=lambda c: -c[0])
+    for s_, _, base in near + rest:
+        if s_ < LOADING_SPAN:
+            break
+        path = [q_home, base, *_sweep(robot, j, base, q_home, offsets)]
+        if all(checker.first_on_segment(a, b) is None for a, b in itertools.pairwise(path)):
+            return base
+    return q_home
 
 
 def run_stiffness(

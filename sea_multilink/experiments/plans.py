@@ -60,6 +60,9 @@ class ExperimentPlan:
             reads (None: the controller reads none). A runner that records estimates builds
             this one, gives it to ``make_controller`` and records it, so that one estimator
             runs per tick, not the controller's and the runner's.
+        reference: the planned position reference q_d(t) [rad] over [0, duration] (the
+            force step's: its standoff and press), what a collision check
+            (:func:`sea_multilink.motion.collisions.check_plan`) reads.
     """
 
     name: str
@@ -69,6 +72,7 @@ class ExperimentPlan:
     make_controller: ControllerFactory
     info: dict[str, object] = field(default_factory=dict)
     make_estimator: Callable[[], OnlineEstimator] | None = None
+    reference: Callable[[float], FloatArray] | None = None
 
 
 def plan(robot: SeaRobot, name: str, plant: SeaRobot | None = None, **kw: float) -> ExperimentPlan:
@@ -106,6 +110,7 @@ def plan(robot: SeaRobot, name: str, plant: SeaRobot | None = None, **kw: float)
              "t_switch": sc.t_switch, "t_step": sc.t_step, "t_release": sc.t_release,
              "poles": list(design.poles), "pole_design": line},
             lambda: force_step_estimator(robot, live=True),  # a rig's data: live rules on
+            sc.q_ref(),
         )  # fmt: skip
     if name not in SCENARIOS:
         raise InputError(f"unknown experiment {name!r}; experiments are {list(EXPERIMENTS)}")
@@ -116,5 +121,5 @@ def plan(robot: SeaRobot, name: str, plant: SeaRobot | None = None, **kw: float)
 
     return ExperimentPlan(
         name, scenario.q0.copy(), scenario.contacts, scenario.duration, position_controller,
-        dict(scenario.info),
+        dict(scenario.info), reference=scenario.reference,
     )  # fmt: skip

@@ -263,7 +263,8 @@ def unloaded_reason(
         if 2 * reach < min_torque_span
         else f"; within its limits gravity loads it by up to {reach:.3g} N·m: holds at other "
         "poses can determine K (the stiffness run of `excite --simulate-stiffness` tilts the "
-        "joints upstream for a joint its home sweep does not load)"
+        "joints upstream for a joint its home sweep does not load, to a tilt whose moves are "
+        "clear of collisions)"
     )
     if min(cos) > 0.999:
         return f"the axis of '{name}' is vertical at every hold: gravity cannot load it" + anywhere

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import math
+import os
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -26,6 +27,41 @@ FloatArray = NDArray[np.float64]
 
 MOVABLE_JOINT_TYPES = {"revolute", "continuous", "prismatic", "floating", "planar"}
 _UNBOUNDED = 1e9  # [rad] position limit given to continuous joints loaded as revolute
+
+
+def example_robot_data_share() -> Path | None:
+    """The ``share`` folder of the installed example-robot-data (None if not installed)."""
+    try:
+        files = importlib.metadata.files("example-robot-data") or []
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    for f in files:
+        parts = Path(str(f)).parts
+        if "example-robot-data" in parts and parts[parts.index("example-robot-data") - 1] == (
+            "share"
+        ):
+            located = Path(str(f.locate()))
+            k = len(parts) - parts.index("example-robot-data")
+            return located.parents[k - 1]
+    return None
+
+
+def package_roots(urdf_path: Path) -> list[Path]:
+    """Folders in which ``package://<pkg>/...`` is looked for, in order: each folder of
+    ``ROS_PACKAGE_PATH``, the installed example-robot-data's ``share`` folder (its URDFs name
+    ``package://example-robot-data/robots/...``), the URDF file's parent folders (the viewer's
+    meshes, :mod:`sea_multilink.viz.urdf_meshes`; the collision geometry,
+    :mod:`sea_multilink.motion.collisions`)."""
+    roots = [Path(p) for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
+    share = example_robot_data_share()
+    if share is not None:
+        roots.append(share)
+    roots += list(Path(urdf_path).resolve().parents)[:6]
+    out: list[Path] = []
+    for r in roots:
+        if r not in out:
+            out.append(r)
+    return out
 
 
 def resolve_urdf(cfg: RobotConfig) -> Path:

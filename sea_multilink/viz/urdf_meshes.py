@@ -21,13 +21,12 @@ draws its fallback for that link instead of refusing the whole robot.
 
 from __future__ import annotations
 
-import importlib.metadata
-import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
 from sea_multilink.errors import ConfigError
+from sea_multilink.robot.urdf import package_roots
 
 _PACKAGE = "package://"
 _FILE = "file://"
@@ -64,37 +63,6 @@ class VisualUrdf:
     text: str
     missing: tuple[MissingMesh, ...]
     bare_links: tuple[str, ...]
-
-
-def example_robot_data_share() -> Path | None:
-    """The ``share`` folder of the installed example-robot-data (None if not installed)."""
-    try:
-        files = importlib.metadata.files("example-robot-data") or []
-    except importlib.metadata.PackageNotFoundError:
-        return None
-    for f in files:
-        parts = Path(str(f)).parts
-        if "example-robot-data" in parts and parts[parts.index("example-robot-data") - 1] == (
-            "share"
-        ):
-            located = Path(str(f.locate()))
-            k = len(parts) - parts.index("example-robot-data")
-            return located.parents[k - 1]
-    return None
-
-
-def package_roots(urdf_path: Path) -> list[Path]:
-    """Folders in which ``package://<pkg>/...`` is looked for, in order (module docstring)."""
-    roots = [Path(p) for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
-    share = example_robot_data_share()
-    if share is not None:
-        roots.append(share)
-    roots += list(Path(urdf_path).resolve().parents)[:6]
-    out: list[Path] = []
-    for r in roots:
-        if r not in out:
-            out.append(r)
-    return out
 
 
 def resolve_mesh(
