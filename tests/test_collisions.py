@@ -145,3 +145,12 @@ def test_the_pandas_designed_calibration_path_brings_its_hand_into_link_1():
     hit, _ = check_plan(panda, sc.reference, sc.duration, home_pose(panda), "calibration-arm")
     assert hit is not None and hit.t == pytest.approx(7.54, abs=0.02)
     assert ("panda_link1", "panda_rightfinger") in hit.pairs
+
+
+def test_the_main_job_names_a_colliding_run(z1):
+    from sea_multilink.experiments.main_job import collision_lines
+
+    lines = collision_lines(z1, {"excitation": SCENARIOS["excitation"](z1)})
+    assert len(lines) == 1 and lines[0].startswith("WARNING: the excitation run collides at t =")
+    arm3 = SeaRobot.from_yaml("arm3", calibrated=False)
+    assert collision_lines(arm3, {"excitation": SCENARIOS["excitation"](arm3)}) == []

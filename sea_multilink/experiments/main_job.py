@@ -46,7 +46,11 @@ from sea_multilink.experiments.force_step import (
     compare_controllers,
     force_step_series,
 )
-from sea_multilink.experiments.identification_runs import run_excitation, run_stiffness
+from sea_multilink.experiments.identification_runs import (
+    run_excitation,
+    run_stiffness,
+    stiffness_steps,
+)
 from sea_multilink.experiments.loop_analysis import design_poles
 from sea_multilink.experiments.scenarios import (
     calibration,
@@ -62,6 +66,8 @@ from sea_multilink.identification.pipeline import (
 )
 from sea_multilink.io_utils import atomic_write_text
 from sea_multilink.log import write_log
+from sea_multilink.motion.collisions import check_plan
+from sea_multilink.motion.scenario import Scenario, home_pose
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sim import SimulationResult
 from sea_multilink.viz.plots import (
@@ -149,6 +155,18 @@ def run_estimation(
     return EstimationStudy(result, est, table, header, sim_wall, est_wall)
 
 
+def collision_lines(robot: SeaRobot, planned: dict[str, Scenario]) -> list[str]:
+    """A WARNING line per planned run that collides (``motion.collisions.check_plan``): the
+    main job simulates it as planned (the simulator has no self-collision), a rig refuses it."""
+    home = home_pose(robot)
+    out = []
+    for name, sc in planned.items():
+        hit, line = check_plan(robot, sc.reference, sc.duration, home, f"the {name} run")
+        if hit is not None:
+            out.append(f"WARNING: {line}; simulated as planned, a rig refuses it")
+    return out
+
+
 def run_identification(
     robot: SeaRobot, run_dir: Path, *, seed: int = 0, failures: list[str] | None = None
 ) -> str:
@@ -159,11 +177,14 @@ def run_identification(
     out = run_dir / "calibration"
     out.mkdir(parents=True, exist_ok=True)
     lines: list[str] = []
+    planned: dict[str, Scenario] = {}  # the runs a rig would follow, checked for collisions
     try:
         excitation = optimize_excitation(robot, maxiter=10, seed=seed)
         validation = optimize_excitation(robot, maxiter=3, seed=seed + 1)
-        exc = run_excitation(robot, excitation.scenario(), seed=seed).log
-        val = run_excitation(robot, validation.scenario(), seed=seed + 1).log
+        planned["excitation"] = excitation.scenario()
+        planned["validation"] = validation.scenario()
+        exc = run_excitation(robot, planned["excitation"], seed=seed).log
+        val = run_excitation(robot, planned["validation"], seed=seed + 1).log
         stiff = run_stiffness(robot, seed=seed).log
         res = identify_dynamics(
             robot, exc, validate=val, stiffness_log=stiff,
@@ -200,8 +221,12 @@ def run_identification(
     except SeaError as e:
         lines.append(f"dynamics: not identified: {e}")
         failures.append(f"identification: dynamics not identified: {e}")
+    planned["stiffness"] = stiffness_steps(robot)[0]
     if robot.sensor_names:
-        cal = run_scenario(robot, calibration(robot), seed=seed).log
+        planned["calibration"] = calibration(robot)
+    lines += collision_lines(robot, planned)
+    if robot.sensor_names:
+        cal = run_scenario(robot, planned["calibration"], seed=seed).log
         for sensor in robot.sensor_names:
             try:
                 est, result, _ = calibrate_sensor(
