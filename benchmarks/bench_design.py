@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import argparse
 import tempfile
-import time
+import timeit
 from collections.abc import Callable
 from pathlib import Path
 
@@ -29,12 +29,8 @@ from sea_multilink.scaffold import init_robot
 
 
 def best_s(fn: Callable[[], object], repeat: int = 2) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
+    """The fastest of ``repeat`` single calls [s] (the least disturbed by the shared machine)."""
+    return min(timeit.repeat(fn, number=1, repeat=repeat))
 
 
 def load(name: str, tmp: Path) -> SeaRobot:

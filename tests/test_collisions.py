@@ -64,8 +64,7 @@ def test_the_home_pose_is_clear_and_adjacent_links_are_not_checked(z1):
     c = checker_for(z1, home_pose(z1))
     assert c.checks and c.pairs > 0
     assert c.colliding(home_pose(z1)) == ()
-    names = {n for pair in c.allowed for n in pair}
-    assert FLOOR not in names or c.allowed  # what is left out is reported
+    assert c.allowed == ()  # nothing of the Z1 is within the margin at home (measured)
     # a parent and its child share a joint axis: never a pair
     model = z1.model
     for k in range(len(c._geom.collisionPairs)):

@@ -48,7 +48,6 @@ from sea_multilink.experiments.force_step import (
 )
 from sea_multilink.experiments.identification_runs import (
     run_excitation,
-    run_stiffness,
     stiffness_steps,
 )
 from sea_multilink.experiments.loop_analysis import design_poles
@@ -185,7 +184,8 @@ def run_identification(
         planned["validation"] = validation.scenario()
         exc = run_excitation(robot, planned["excitation"], seed=seed).log
         val = run_excitation(robot, planned["validation"], seed=seed + 1).log
-        stiff = run_stiffness(robot, seed=seed).log
+        planned["stiffness"] = stiffness_steps(robot)[0]
+        stiff = run_scenario(robot, planned["stiffness"], seed=seed).log
         res = identify_dynamics(
             robot, exc, validate=val, stiffness_log=stiff,
             sources={"log": "simulated excitation", "validate": "simulated validation run",
@@ -221,7 +221,6 @@ def run_identification(
     except SeaError as e:
         lines.append(f"dynamics: not identified: {e}")
         failures.append(f"identification: dynamics not identified: {e}")
-    planned["stiffness"] = stiffness_steps(robot)[0]
     if robot.sensor_names:
         planned["calibration"] = calibration(robot)
     lines += collision_lines(robot, planned)
