@@ -23,6 +23,7 @@ one filter over the whole tree):
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
@@ -47,6 +48,8 @@ from sea_multilink.estimation.observers import ObserverSignals
 from sea_multilink.estimation.offsets import OffsetMode, OffsetPropagator
 from sea_multilink.estimation.torque_estimators import (
     TORQUE_ESTIMATORS,
+    ObserverEstimator,
+    TorqueEstimator,
     TorqueEstimatorInfo,
     TorqueInputs,
 )
@@ -698,17 +701,35 @@ def run_estimator(
     with warm-up ticks on either side counts its own ticks (:mod:`.parallel`). With
     ``signals``, the observers' gain-independent terms of every tick are recorded from the
     pass's own model terms (what the gain search needs, without a Pinocchio pass of its
-    own)."""
-    est = OnlineEstimator(robot, settings, record=smooth, live_sensors=True)
+    own).
+
+    Work whose result would be overwritten is left out of the pass, for the same numbers
+    (tests/test_estimator_pass.py): with ``smooth`` the estimators that read the filter (DE)
+    run once, on the smoothed states; with ``signals`` the observers (MOB, RTOB) run over
+    the recorded terms after the pass (their ``run_signals``: the ticks' arithmetic),
+    restarted where the pass restarted them."""
+    settings = settings or EstimatorSettings.from_config(robot)
+    # the estimators run after the pass instead of in it
+    after: dict[str, TorqueEstimator] = {}
+    for info in TORQUE_ESTIMATORS:
+        made = info.make(robot, settings)
+        if (smooth and info.reads_filter) or (signals and isinstance(made, ObserverEstimator)):
+            after[info.key] = made
+    online = tuple(info for info in TORQUE_ESTIMATORS if info.key not in after)
+    est = OnlineEstimator(robot, settings, record=smooth, live_sensors=True, estimators=online)
     N, n = log.n_ticks, robot.n
     rec = ObserverSignals.empty(N, n) if signals else None
     c0, c1 = (0, N) if counted is None else counted
     series = {attr: np.empty((N, n)) for _, attr in ONLINE_FIELDS}
+    # the Estimate's arrays, which every step updates in place (never replaced)
+    later = {info.field for info in TORQUE_ESTIMATORS if info.key in after}
+    copied = [(series[a], getattr(est.out, a)) for _, a in ONLINE_FIELDS if a not in later]
     at = measurements_of(log)
     tau_m = log.tau_m
     q_gated = np.zeros((N, n), dtype=bool)
     q_obs, theta_held = np.empty((N, n)), np.empty((N, n))
     restart_ticks: list[int] = []
+    segments = [0]  # the ticks at which the observers (re)started, counted or not
 
     def counters() -> tuple[NDArray[np.int64], ...]:
         return (
@@ -724,12 +745,14 @@ def run_estimator(
         if k == c0:
             start = counters()
         restarts = est.restarts
-        out = est.step(at(k))
+        est.step(at(k))
         est.gate.command(tau_m[k])  # the command over the next tick: the θ glitch rule's input
-        if est.restarts != restarts and c0 <= k < c1:
-            restart_ticks.append(k)
-        for _, attr in ONLINE_FIELDS:
-            series[attr][k] = getattr(out, attr)
+        if est.restarts != restarts:
+            segments.append(k)
+            if c0 <= k < c1:
+                restart_ticks.append(k)
+        for dst, src in copied:
+            dst[k] = src
         q_gated[k] = est.gate.q_gated
         if c0 <= k < c1 and (est.gate.counts != seen).any():
             gated_ticks += [(int(c), k) for c in np.flatnonzero(est.gate.counts != seen)]
@@ -741,23 +764,27 @@ def run_estimator(
             end = counters()
         if progress is not None and (k % 2000 == 1999 or k == N - 1):
             progress(k + 1, N)
+    if rec is not None:  # the observers over the recorded terms, segment by segment
+        for info in TORQUE_ESTIMATORS:
+            observer = after.get(info.key)
+            if isinstance(observer, ObserverEstimator):
+                for a, b in itertools.pairwise([*segments, N]):
+                    series[info.field][a:b] = observer.observer.run_signals(rec.rows(a, b))
     if smooth and N:
         assert est.arm is not None
         xs = est.arm.smooth()
         series["q"], series["dq"], series["ddq"] = xs[:, :, 0], xs[:, :, 1], xs[:, :, 2]
-        # the estimators that read the filter's states, again on the smoothed ones
+        # the estimators that read the filter's states, on the smoothed ones
         inputs = TorqueInputs(robot)
-        for info in est.torque_estimators:
-            if not info.reads_filter:
-                continue
-            again, tau = info.make(robot, est.settings), series[info.field]
-            for k in range(N):
-                inputs.new_tick()
-                inputs.q[:], inputs.dq[:], inputs.ddq[:] = xs[k, :, 0], xs[k, :, 1], xs[k, :, 2]
-                inputs.theta[:], inputs.q_obs[:] = theta_held[k], q_obs[k]
-                inputs.dq_obs[:] = series["dq_diff"][k]
-                inputs.tau_sp[:] = robot.K * (theta_held[k] - q_obs[k])
-                again.update(inputs, tau[k])
+        tau_sp = robot.K * (theta_held - q_obs)
+        again = [(after[i.key], series[i.field]) for i in TORQUE_ESTIMATORS if i.reads_filter]
+        for k in range(N):
+            inputs.new_tick()
+            inputs.q[:], inputs.dq[:], inputs.ddq[:] = xs[k, :, 0], xs[k, :, 1], xs[k, :, 2]
+            inputs.theta[:], inputs.q_obs[:] = theta_held[k], q_obs[k]
+            inputs.dq_obs[:], inputs.tau_sp[:] = series["dq_diff"][k], tau_sp[k]
+            for estimator, tau in again:
+                estimator.update(inputs, tau[k])
     rejected, saturated, gated, by_rule = (b - a for a, b in zip(start, end, strict=True))
     return EstimatorRun(
         series, q_gated, q_obs, theta_held, rejected, saturated, gated, restart_ticks, rec,
