@@ -111,7 +111,8 @@ def main() -> None:
     for name, wall, cpu in rows:
         us = wall / N * 1e6
         print(f"{name:34s} {wall:9.2f} {cpu:9.2f} {us:9.1f} {us * hour * 1e-6:9.0f} s")
-    wall_of = [wall for _, wall, _ in rows]  # in the order of the phases above
+    # in the order of the phases above, without the part of one that is printed beside it
+    wall_of = [wall for name, wall, _ in rows if not name.startswith("... of which")]
     read, one_pass, windowed, observers, csv, npz = wall_of
     for name, total in (
         ("estimate --smooth, CSV out (one pass)", read + one_pass + observers + csv),
