@@ -739,6 +739,7 @@ def run_estimator(
 
     gated_ticks: list[tuple[int, int]] = []
     seen = est.gate.counts.copy()
+    seen_bytes = seen.tobytes()  # compared each tick: cheaper than numpy's != and any()
 
     start = end = counters()
     for k in range(N):
@@ -754,9 +755,11 @@ def run_estimator(
         for dst, src in copied:
             dst[k] = src
         q_gated[k] = est.gate.q_gated
-        if c0 <= k < c1 and (est.gate.counts != seen).any():
-            gated_ticks += [(int(c), k) for c in np.flatnonzero(est.gate.counts != seen)]
-        seen[:] = est.gate.counts
+        if est.gate.counts.tobytes() != seen_bytes:  # a sample gated this tick
+            if c0 <= k < c1:
+                gated_ticks += [(int(c), k) for c in np.flatnonzero(est.gate.counts != seen)]
+            seen[:] = est.gate.counts
+            seen_bytes = seen.tobytes()
         q_obs[k], theta_held[k] = est.observer_q, est.theta_held
         if rec is not None:
             rec.record(k, *est.inputs.link_terms(), est.inputs.dq_obs, est.inputs.tau_sp, robot)
