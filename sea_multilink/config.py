@@ -10,6 +10,7 @@ Units are SI throughout: rad, rad/s, m, m/s², N·m, kg·m², s, Hz.
 from __future__ import annotations
 
 import difflib
+import math
 from pathlib import Path
 from typing import Annotated, Any, Literal, get_args, get_origin
 
@@ -103,6 +104,16 @@ class SeaJointConfig(_Frozen):
     torque_sensor: TorqueSensorConfig | None = None
 
 
+def _angle_in_radians(v: float) -> float:
+    """A mount angle [rad] is within ±2π: beyond, it was written in degrees."""
+    if abs(v) > 2 * math.pi:
+        raise ValueError(
+            f"{v:g} is not an angle in radians within ±2π (written in degrees? {v:g}° is "
+            f"{math.radians(v):.6g} rad)"
+        )
+    return v
+
+
 class DhMount(_Frozen):
     """Mount pose in the paper's four-parameter form (Eq. 10-12).
 
@@ -116,12 +127,24 @@ class DhMount(_Frozen):
     r_S: FiniteFloat = Field(description="[m]")
     alpha_S: FiniteFloat = Field(description="[rad]")
 
+    @field_validator("theta_S", "alpha_S")
+    @classmethod
+    def _radians(cls, v: float) -> float:
+        return _angle_in_radians(v)
+
 
 class XyzRpyMount(_Frozen):
     """Mount pose as in URDF: translation xyz [m] and roll-pitch-yaw rpy [rad] in the link frame."""
 
     xyz: Vec3
     rpy: Vec3 = (0.0, 0.0, 0.0)
+
+    @field_validator("rpy")
+    @classmethod
+    def _radians(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        for x in v:
+            _angle_in_radians(x)
+        return v
 
 
 def _mount_form(value: Any) -> str | None:
@@ -328,6 +351,10 @@ class IdentificationConfig(_Frozen):
     excitation: ExcitationConfig = ExcitationConfig()
 
 
+#: The longest control period [s] a config may give (10 Hz).
+MAX_TS = 0.1
+
+
 class RobotConfig(_Frozen):
     """The whole robot file. ``path`` is set by :func:`load_config` (not a YAML key)."""
 
@@ -360,6 +387,16 @@ class RobotConfig(_Frozen):
                 )
             seen[item.name] = i
         return items
+
+    @field_validator("Ts")
+    @classmethod
+    def _control_period(cls, v: float) -> float:
+        if v > MAX_TS:
+            raise ValueError(
+                f"{v:g} s is not a control period an SEA loop runs at (at most {MAX_TS:g} s: "
+                f"the springs' dynamics are tens of Hz); Ts is in seconds (2 ms is 0.002)"
+            )
+        return v
 
     @field_validator("home")
     @classmethod

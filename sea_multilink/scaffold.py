@@ -205,9 +205,17 @@ def init_robot(
         source = Path(urdf_text).expanduser().resolve()
         if not source.is_file():
             raise InputError(f"--urdf {urdf_text}: no such file ({source})")
-    tree, _, _ = parse_urdf(source)
+    tree, urdf_joints, _ = parse_urdf(source)
     full = pin.buildModelFromXML(as_revolute_urdf(copy.deepcopy(tree)))
-    _, locked = _classify(full, source)
+    mimics = {n: j.mimic for n, j in urdf_joints.items() if j.mimic is not None}
+    sea, locked = _classify(full, source, set(mimics))
+    for follower, leader in mimics.items():
+        if leader in sea:
+            raise InputError(
+                f"{source}: joint '{follower}' mimics the joint '{leader}' (<mimic>), which "
+                "would be an SEA joint; sea_multilink does not model mimic couplings: remove "
+                "the <mimic> (the follower is then locked) or write the config by hand"
+            )
     lock_values = {}
     for jn in locked:
         iq = full.idx_qs[full.getJointId(jn)]
@@ -308,8 +316,11 @@ def init_robot(
     )
 
 
-def _classify(full: pin.Model, source: Path) -> tuple[list[str], list[str]]:
-    """SEA joints (revolute/continuous, not grippers) and locked ones (prismatic, grippers)."""
+def _classify(
+    full: pin.Model, source: Path, mimics: set[str] | None = None
+) -> tuple[list[str], list[str]]:
+    """SEA joints (revolute/continuous, not grippers, not ``mimics``: joints with a
+    ``<mimic>``) and locked ones (prismatic, grippers, mimics)."""
     sea, locked = [], []
     for jid in range(1, full.njoints):
         jn = str(full.names[jid])
@@ -320,7 +331,7 @@ def _classify(full: pin.Model, source: Path) -> tuple[list[str], list[str]]:
                 "fixed-base arms (build the config by hand for a mobile base)"
             )
         revolute = "RevoluteUnbounded" in short or short.startswith("JointModelR")
-        if revolute and not _GRIPPER.search(jn):
+        if revolute and not _GRIPPER.search(jn) and jn not in (mimics or set()):
             sea.append(jn)
         else:
             locked.append(jn)

@@ -194,6 +194,64 @@ def test_prismatic_joint_listed_as_sea(tmp_path: Path) -> None:
     assert_names(err, y, "joints[0].name", "is prismatic", "revolute or continuous")
 
 
+@pytest.mark.parametrize("axis", ["0 0 0", "0 0 nan", "0 1"])
+def test_a_joint_axis_that_is_not_a_direction(tmp_path: Path, axis: str) -> None:
+    """Pinocchio normalises the axis: a zero one made every quantity of the joint NaN (the
+    simulator's controller returned NaN at t = 0), and `check` passed."""
+    urdf = RIG_URDF.replace('<axis xyz="0 0 1"/>', f'<axis xyz="{axis}"/>')
+    y, u = write(tmp_path, urdf=urdf)
+    err = refused(y, ModelError)
+    assert_names(err, u, None, "joint 'joint'", f'<axis xyz="{axis}">', "not all zero")
+
+
+@pytest.mark.parametrize(
+    "mount, key, fragment",
+    [
+        ({"theta_S": 30.0, "d_S": 0.0, "r_S": 0.2, "alpha_S": 0.0}, "mount.theta_S", "30° is"),
+        ({"xyz": [0.2, 0.0, 0.0], "rpy": [0.0, 90.0, 0.0]}, "mount.rpy", "90° is 1.5708 rad"),
+        ({"theta_S": 0.5, "d_S": 15.0, "r_S": 5.0, "alpha_S": 0.3}, "mount", "in cm or degrees"),
+    ],
+)
+def test_a_mount_in_degrees_or_centimetres_is_refused(
+    tmp_path: Path, mount: dict[str, Any], key: str, fragment: str
+) -> None:
+    """Angles beyond ±2π and a sensor further from its joint than twice the robot's size (a
+    user's DH mount in degrees and cm passed `check` as a sensor 16 m from a 0.4 m link)."""
+    y, _ = write(tmp_path, at(["accelerometers", 0, "mount"], mount))
+    err = refused(y)
+    assert_names(err, y, f"accelerometers[0].{key}", fragment)
+
+
+def test_a_control_period_in_milliseconds_is_refused(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["Ts"], 2))
+    err = refused(y)
+    assert_names(err, y, "Ts", "2 s is not a control period", "0.002")
+
+
+def test_a_mimic_joint_is_not_an_sea_joint(tmp_path: Path) -> None:
+    """``<mimic>`` couples a joint to another; sea_multilink does not model the coupling, so a
+    mimic listed as an SEA joint (or locked while its leader is one) is refused, not run as
+    an independent joint."""
+    urdf = ARM_URDF.replace(
+        '<axis xyz="0 0.8660254037844386 0.5"/>',
+        '<axis xyz="0 0.8660254037844386 0.5"/><mimic joint="shoulder" multiplier="1"/>',
+    )
+    assert urdf != ARM_URDF
+    y, _ = write(tmp_path, urdf=urdf, base=ARM_YAML)
+    err = refused(y)
+    assert_names(err, y, "joints[2].name", "'elbow' mimics 'shoulder'", "locked_joints")
+
+    def lock_elbow(d: dict[str, Any]) -> None:
+        d["joints"] = [j for j in d["joints"] if j["name"] != "elbow"]
+        d["locked_joints"] = {"elbow": 0.0}
+        d["accelerometers"] = [a for a in d["accelerometers"] if a["joint"] != "elbow"]
+        d.pop("contacts", None)
+
+    y, _ = write(tmp_path, lock_elbow, urdf=urdf, base=ARM_YAML)
+    err = refused(y)
+    assert_names(err, y, "locked_joints.elbow", "mimics the SEA joint 'shoulder'")
+
+
 def test_fixed_joint_listed_as_sea_is_not_told_to_lock_it(tmp_path: Path) -> None:
     """A fixed joint cannot be locked (it does not move): the message says to remove it."""
     urdf = RIG_URDF.replace('type="revolute"', 'type="fixed"')

@@ -12,12 +12,13 @@ from sea_multilink.errors import IdentificationError
 from sea_multilink.experiments.identification_runs import run_excitation, run_stiffness
 from sea_multilink.identification import link_dynamics as ld
 from sea_multilink.identification.excitation import optimize_excitation
-from sea_multilink.identification.pipeline import identify_dynamics
+from sea_multilink.identification.pipeline import identify_dynamics, validation_failures
 from sea_multilink.identification.stiffness import fit_stiffness, identify_stiffness
 from sea_multilink.motion.scenario import Scenario
 from sea_multilink.motion.trajectory import FourierTrajectory
 from sea_multilink.robot import SeaRobot
 from sea_multilink.robot.calibration import apply_calibration, read_result
+from sea_multilink.sim.simulator import SimulationResult
 
 
 @pytest.fixture(scope="module")
@@ -317,6 +318,24 @@ def test_arm3_validation_error_below_2_percent(arm3: SeaRobot) -> None:
         p = res.joints[j].params
         assert abs(p["J_m"].value / arm3.J_m[j] - 1) < 0.10, name
         assert abs(p["f_c"].value / arm3.f_c[j] - 1) < 0.10, name
+    # a contact-free log: the fit explains its own training data to the noise
+    assert validation_failures(res.training_fit, run="training fit") == []
+    for v in res.training_fit.values():
+        assert v["link"]["ratio"] < 2.0
+
+
+def test_a_training_log_with_contact_fails_the_fit_check(
+    arm3: SeaRobot, arm3_seven_stage: SimulationResult
+) -> None:
+    """The seven-stage run presses a plate: the link model (τ_ext = 0) cannot follow it, and
+    identification says so instead of writing the parameters that absorb the contact."""
+    res = identify_dynamics(arm3, arm3_seven_stage.log)
+    lines = validation_failures(res.training_fit, run="training fit")
+    pressing = str(arm3_seven_stage.meta["joint"])
+    assert res.training_fit[pressing]["link"]["ratio"] > 10.0
+    assert any(f"training fit of '{pressing}' link side" in t and "contact" in t for t in lines)
+    # the result file records it
+    assert res.to_dict()["training_fit"][pressing]["link"]["passed"] is False
 
 
 def test_a_well_conditioned_but_undetermined_term_is_named_with_its_figures() -> None:

@@ -404,3 +404,20 @@ def test_check_warns_about_a_spring_mode_near_the_sampling_rate_on_a_bundled_rob
     assert "motor mode" in elbow[1] and f"ω·Ts = {np.sqrt(40000 / 0.08) * 0.002:.2f}" in elbow[1]
     assert len(base) == 2 and "motor mode" in base[0] and "init's rule" in base[1]
     assert f"ω·Ts = {np.sqrt(1200 / 0.001) * 0.002:.2f}" in base[0]
+
+
+def test_init_refuses_a_mimic_joint_that_follows_an_sea_joint(tmp_path: Path) -> None:
+    """A ``<mimic>`` joint moves with another; init does not make it an SEA joint of its own
+    (it was configured as an independent one), and following a joint that would be an SEA
+    joint the coupling cannot be kept: refused."""
+    root = Path(__file__).resolve().parents[1]
+    urdf = (root / "urdf" / "arm3.urdf").read_text()
+    mimic = urdf.replace(
+        '<axis xyz="0 0.8660254037844386 0.5"/>',
+        '<axis xyz="0 0.8660254037844386 0.5"/><mimic joint="shoulder" multiplier="1"/>',
+    )
+    assert mimic != urdf
+    path = tmp_path / "mimic.urdf"
+    path.write_text(mimic)
+    with pytest.raises(InputError, match="'elbow' mimics the joint 'shoulder'"):
+        init_robot("mimic_arm", path, tmp_path)

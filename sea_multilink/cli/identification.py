@@ -79,7 +79,7 @@ def _identify(args: argparse.Namespace) -> int:
     )
     out = res.write(out_path)
     for j in res.joints:
-        vals = ", ".join(f"{k} = {p.value:.5g} ± {p.std_error:.2g}" for k, p in j.params.items())
+        vals = ", ".join(f"{k} = {p.text()}" for k, p in j.params.items())
         print(f"{j.name}: {vals}")
     if "cond" in res.base:
         print(f"link side: condition number {res.base['cond']:.3g}")
@@ -124,6 +124,17 @@ def _identify(args: argparse.Namespace) -> int:
             f"{sl['n_samples']} samples, the friction is anything within ±f_c: RMS "
             f"{sl['rms_error']:.3g} N·m)"
         )
+    unfit = validation_failures(res.training_fit, run="training fit")
+    for line in unfit:
+        print(f"warning: {line}", file=sys.stderr)
+    if unfit:
+        print(
+            f"warning: {len(unfit)} side(s) of the fit far above the noise on its own training "
+            f"log (the lines above; {out_path} records them under 'training_fit'): the model "
+            f"does not explain {args.log}, so its parameters are not the robot's; "
+            "identification needs a contact-free log (exit 1)",
+            file=sys.stderr,
+        )
     failed = validation_failures(res.validation)
     for line in failed:
         print(f"warning: {line}", file=sys.stderr)
@@ -147,7 +158,7 @@ def _identify(args: argparse.Namespace) -> int:
             for path in save_figure(fig, out.with_name(f"{out.stem}_validation_{side}")):
                 print(f"wrote {path}")
     # an identification that left a value out, or that its validation run refutes, says so
-    return 1 if res.left_out or failed else 0
+    return 1 if res.left_out or failed or unfit else 0
 
 
 def _calibrate_one(robot: SeaRobot, log: SeaLog, sensor: str, args: argparse.Namespace,

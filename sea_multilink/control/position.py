@@ -44,7 +44,8 @@ class MotorPositionPD:
         kp: proportional gain [N·m/rad] per joint (default ``DEFAULT_KP_OVER_K`` · K).
         kd: derivative gain [N·m·s/rad] per joint (default: damping ``zeta`` of the motor
             inertia against K_p + K, minus the motor's own viscous friction, at least 0).
-        velocity_cutoff: low-pass cutoff of the motor velocity estimate [Hz].
+        velocity_cutoff: low-pass cutoff of the motor velocity estimate [Hz] (default
+            60 Hz, at most a quarter of the control rate 1/Ts: a log at 100 Hz gets 25 Hz).
     """
 
     def __init__(
@@ -55,7 +56,7 @@ class MotorPositionPD:
         kp: FloatArray | None = None,
         kd: FloatArray | None = None,
         zeta: float = 0.8,
-        velocity_cutoff: float = 60.0,
+        velocity_cutoff: float | None = None,
     ):
         self.robot = robot
         self._data = robot.new_data()
@@ -64,7 +65,9 @@ class MotorPositionPD:
         if kd is None:
             kd = 2 * zeta * np.sqrt((self.kp + robot.K) * robot.J_m) - robot.f_v
         self.kd = np.maximum(np.asarray(kd, float), 0.0)
-        self.velocity = MotorVelocity(robot.config.Ts, velocity_cutoff, robot.n)
+        Ts = robot.config.Ts
+        cutoff = min(60.0, 0.25 / Ts) if velocity_cutoff is None else velocity_cutoff
+        self.velocity = MotorVelocity(Ts, cutoff, robot.n)
 
     @property
     def dtheta(self) -> FloatArray:

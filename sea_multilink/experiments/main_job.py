@@ -201,9 +201,7 @@ def run_identification(
             save_figure(fig, out / f"dynamics_validation_{side}")
         lines.append(f"excitation: condition number {excitation.cond:.3g}")
         for j in res.joints:
-            vals = ", ".join(
-                f"{k} = {p.value:.5g} ± {p.std_error:.2g}" for k, p in j.params.items()
-            )
+            vals = ", ".join(f"{k} = {p.text()}" for k, p in j.params.items())
             lines.append(f"{j.name}: {vals}")
             for key, diag in j.diagnostics.items():
                 if isinstance(diag, str) and diag.startswith("not identified"):
@@ -215,7 +213,8 @@ def run_identification(
                 f"({100 * v['link']['relative_rms']:.2f} %); motor RMS "
                 f"{v['motor']['rms_error']:.4g} N·m ({100 * v['motor']['relative_rms']:.2f} %)"
             )
-        for line in validation_failures(res.validation):  # as identify's exit 1
+        unfit = validation_failures(res.training_fit, run="training fit")
+        for line in [*unfit, *validation_failures(res.validation)]:  # as identify's exit 1
             lines.append(line)
             failures.append(f"identification: {line}")
     except SeaError as e:

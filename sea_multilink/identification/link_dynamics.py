@@ -320,6 +320,11 @@ class MultiLinkFit:
             consistent: whether ``value`` is physically consistent.
         left_at_prior: one text per combination of base parameters the data leave at the
             prior, with the reason (empty when the data determine all).
+        held_share: per base parameter, the share (0-1) of its scaled value that lies along
+            the directions left at the prior (its squared components there, which sum to 1
+            over all directions): above :data:`HELD_SHARE_LIMIT` the value is the prior's
+            rather than the data's, and its standard error (which counts the kept
+            directions only) says nothing.
     """
 
     names: tuple[str, ...]
@@ -332,6 +337,13 @@ class MultiLinkFit:
     rms_residual: FloatArray
     consistent: bool
     left_at_prior: tuple[str, ...] = ()
+    held_share: FloatArray | None = None
+
+
+#: A base parameter with more than this share along directions left at the prior is reported
+#: as not determined by the data (the accelerometer calibration's rule for its unobservable
+#: directions, :mod:`.accel_calibration`).
+HELD_SHARE_LIMIT = 0.01
 
 
 def _direction_text(v: FloatArray, base: BaseParameters, min_weight: float = 0.25) -> str:
@@ -512,6 +524,7 @@ def fit_multilink_regressor(
         rms_residual=np.sqrt(np.nansum(res.reshape(n_states, n) ** 2, axis=0) / counted),
         consistent=is_physically_consistent(x[: 10 * n]),
         left_at_prior=tuple(left),
+        held_share=np.sum(Vt[~keep] ** 2, axis=0),
     )
 
 

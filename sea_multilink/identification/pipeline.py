@@ -270,7 +270,12 @@ def identify_dynamics(
         elif multi is not None:
             c = multi.value[10 * n + j]
             ci = list(multi.base.independent).index(10 * n + j)
-            params["C_link"] = ParameterValue(float(c), float(multi.base_std_error[ci]))
+            held = multi.held_share is not None and multi.held_share[ci] > ld.HELD_SHARE_LIMIT
+            # along a direction left at the prior the value is the URDF's, not the data's:
+            # no standard error, and the config's C_link stands (apply_calibration)
+            params["C_link"] = ParameterValue(
+                float(c), math.nan if held else float(multi.base_std_error[ci]), not held
+            )
             diag["link"] = {"cond": multi.cond, "rms_residual": float(multi.rms_residual[j])}
         mj = motors[j]
         if mj is None:
@@ -288,6 +293,24 @@ def identify_dynamics(
                 "active_bounds": list(mf.active_bounds),
             }
         joints.append(JointDynamics(name, params, diag))
+    config_motor = np.column_stack([robot.J_m, robot.f_v, robot.f_c])
+    motor_beta = [
+        m.fit.value[:3] if m is not None else config_motor[j] for j, m in enumerate(motors)
+    ]
+    K_se = np.array(
+        [
+            s.std_error if (s := stiff[j]) is not None
+            else k_dyn[j].std_error if j in k_dyn
+            else 0.0  # the config's K: its error is not the noise's
+            for j in range(n)
+        ]
+    )  # fmt: skip
+    # the fit against its own training data: a log the model cannot follow (contact, a
+    # load, a wrong frame) leaves residuals far above the noise however well the fit
+    # converged, and then the parameters are not the robot's
+    training_fit = validate_dynamics(
+        robot, S, K, x_link, rig_fit, motor_beta, min_speed=min_speed, K_std_error=K_se
+    )
     validation: dict[str, Any] = {}
     series: dict[str, Any] = {}
     if validate is not None:
@@ -300,18 +323,6 @@ def identify_dynamics(
                         theta=np.where(np.isnan(validate.theta), np.nan, T.theta)),
                 cutoff=cutoff,
             )  # fmt: skip
-        config_motor = np.column_stack([robot.J_m, robot.f_v, robot.f_c])
-        motor_beta = [
-            m.fit.value[:3] if m is not None else config_motor[j] for j, m in enumerate(motors)
-        ]
-        K_se = np.array(
-            [
-                s.std_error if (s := stiff[j]) is not None
-                else k_dyn[j].std_error if j in k_dyn
-                else 0.0  # the config's K: its error is not the noise's
-                for j in range(n)
-            ]
-        )  # fmt: skip
         validation = validate_dynamics(
             robot, V, K, x_link, rig_fit, motor_beta, truth, series, min_speed=min_speed,
             K_std_error=K_se,
@@ -325,6 +336,7 @@ def identify_dynamics(
         date=utc_now(),
         validation=validation,
         validation_series=series,
+        training_fit=training_fit,
         left_out=left_out,
         samples={
             "training_edge": S.n_edge,
@@ -395,9 +407,12 @@ def expected_validation_rms(
     return link, motor
 
 
-def validation_failures(validation: dict[str, Any]) -> list[str]:
+def validation_failures(validation: dict[str, Any], run: str = "validation") -> list[str]:
     """One line per joint and side whose validation error is over :data:`VALIDATION_LIMIT` x
-    what the noise explains (``validate_dynamics``'s "ratio"), naming the likely causes."""
+    what the noise explains (``validate_dynamics``'s "ratio"), naming the likely causes.
+    ``run`` names the data in the lines: "validation", or "training fit" for
+    ``DynamicsResult.training_fit`` (the fit against its own log: a contact there left the
+    SO-101's link side at 1200-8700 x, a contact-free log at 0.6-1.3 x)."""
     out = []
     for name, v in validation.items():
         for side in ("link", "motor"):
@@ -413,7 +428,7 @@ def validation_failures(validation: dict[str, Any]) -> list[str]:
                 "a wrong gear or torque constant, a K far from the true one"
             )
             out.append(
-                f"validation of '{name}' {side} side: RMS error {e['rms_error']:.4g} N·m is "
+                f"{run} of '{name}' {side} side: RMS error {e['rms_error']:.4g} N·m is "
                 f"{e['ratio']:.1f} x the {e['expected_rms']:.2g} N·m the noise explains "
                 f"(limit {VALIDATION_LIMIT:g} x; {100 * e['relative_rms']:.2f} % of the torque "
                 f"RMS): likely {causes}"

@@ -68,6 +68,13 @@ class ParameterValue:
     def as_dict(self) -> dict[str, Any]:
         return {"value": self.value, "std_error": self.std_error, "observable": self.observable}
 
+    def text(self) -> str:
+        """``1.2345 ± 0.0012``, or the value marked as the prior's where the data did not
+        determine it (the commands that read the result keep the config's value there)."""
+        if not self.observable:
+            return f"{self.value:.5g} (not determined by the data: the prior's, not applied)"
+        return f"{self.value:.5g} ± {self.std_error:.2g}"
+
 
 @dataclass(frozen=True)
 class JointDynamics:
@@ -92,6 +99,8 @@ class DynamicsResult:
         body in Pinocchio order, then C_link per joint), physically consistent, or None.
         base: base parameter names, values, standard errors, condition number.
         sources: the logs used. date: UTC. validation: per joint RMS / max errors.
+        training_fit: the same errors of the fit on its own training log (a log the model
+            cannot follow, e.g. with contact, fails there: ``pipeline.validation_failures``).
         left_out: every parameter (or combination) not identified, with its reason.
         samples: training samples left out near the log's ends and gaps, and missing.
     """
@@ -108,6 +117,7 @@ class DynamicsResult:
     validation_series: dict[str, Any] = field(default_factory=dict, repr=False)
     left_out: list[str] = field(default_factory=list)
     samples: dict[str, Any] = field(default_factory=dict)
+    training_fit: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -125,6 +135,7 @@ class DynamicsResult:
             "link_parameters": self.link_parameters,
             "base_parameters": self.base,
             "validation": self.validation,
+            "training_fit": self.training_fit,
             "left_out": self.left_out,
             "samples": self.samples,
         }

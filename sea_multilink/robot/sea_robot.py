@@ -229,7 +229,29 @@ class SeaRobot:
                     file=path,
                     key=key,
                 )
+        sea_set = {j.name for j in cfg.joints}
+        for i, j in enumerate(cfg.joints):
+            leader = urdf_joints[j.name].mimic
+            if leader is not None:
+                raise ConfigError(
+                    f"joint '{j.name}' mimics '{leader}' in the URDF (<mimic>): it is not "
+                    "actuated on its own, so it cannot be an SEA joint; sea_multilink does not "
+                    "model mimic couplings: lock it under locked_joints (with its leader, if "
+                    "that is not an SEA joint)",
+                    file=path,
+                    key=f"joints[{i}].name",
+                )
         for name in cfg.locked_joints:
+            leader = urdf_joints[name].mimic if name in urdf_joints else None
+            if leader in sea_set:
+                raise ConfigError(
+                    f"locked joint '{name}' mimics the SEA joint '{leader}' in the URDF "
+                    "(<mimic>): held still it would not follow it, and sea_multilink does not "
+                    "model mimic couplings; remove the <mimic> from the URDF (the joint then "
+                    "stays locked) or give it its own actuator",
+                    file=path,
+                    key=f"locked_joints.{name}",
+                )
             if name not in urdf_joints or urdf_joints[name].type not in MOVABLE_JOINT_TYPES:
                 raise ConfigError(
                     f"locked joint '{name}' is not a movable joint of the URDF; movable joints "
@@ -347,12 +369,38 @@ class SeaRobot:
                 )
             axis_link = self._axis_in_link(link)
             placement = link.placement * mount_placement(a.mount, axis_link)
+            self._check_sensor_distance(i, placement)
             fid = self.model.addFrame(
                 pin.Frame(f"acc:{a.name}", link.parentJoint, placement, pin.FrameType.OP_FRAME)
             )
             frame_ids.append(fid)
             joint_index.append(self.joint_names.index(a.joint))
         return tuple(frame_ids), tuple(joint_index)
+
+    def _check_sensor_distance(self, i: int, placement: pin.SE3) -> None:
+        """A mount [m] that puts the sensor further from its joint than twice the robot's own
+        size (plus 0.5 m) is a unit mistake (a mount written in cm, an angle in degrees
+        turned into a length), not a robot: refused. The size: the longest chain of joint
+        origins from the base, plus the largest COM offset of any body."""
+        model = self.model
+        chain = [0.0] * model.njoints
+        for j in range(1, model.njoints):
+            chain[j] = chain[model.parents[j]] + float(
+                np.linalg.norm(model.jointPlacements[j].translation)
+            )
+        size = max(chain) + max(float(np.linalg.norm(b.lever)) for b in model.inertias)
+        r = float(np.linalg.norm(placement.translation))
+        limit = 2.0 * size + 0.5
+        if r > limit:
+            a = self.config.accelerometers[i]
+            raise ConfigError(
+                f"accelerometer '{a.name}': its mount puts it {r:.3g} m from the origin of its "
+                f"joint's frame, on a robot {size:.3g} m in size (allowed: at most {limit:.3g} "
+                "m); lengths are in metres and angles in radians (a mount written in cm or "
+                "degrees?)",
+                file=self.config.path,
+                key=f"accelerometers[{i}].mount",
+            )
 
     def _axis_in_link(self, link: pin.Frame) -> FloatArray:
         """Axis of the joint carrying ``link``, in the link frame."""

@@ -97,12 +97,13 @@ def example_robot_data_urdf(urdf: str, yaml_file: Path | None = None) -> Path:
 
 @dataclass(frozen=True)
 class UrdfJoint:
-    """A joint as written in the URDF."""
+    """A joint as written in the URDF; ``mimic``: the joint its ``<mimic>`` follows, or None."""
 
     name: str
     type: str
     parent: str
     child: str
+    mimic: str | None = None
 
 
 def parse_urdf(
@@ -149,11 +150,34 @@ def parse_urdf(
                 f"malformed URDF: joint '{j.get('name')}' lacks <parent> or <child>", file=path
             )
         name = j.get("name", "")
+        jtype = j.get("type", "")
+        if jtype in ("revolute", "continuous", "prismatic"):
+            _check_axis(j, name, path)
+        mimic = j.find("mimic")
         joints[name] = UrdfJoint(
-            name, j.get("type", ""), parent.get("link", ""), child.get("link", "")
-        )
+            name, jtype, parent.get("link", ""), child.get("link", ""),
+            mimic.get("joint") if mimic is not None else None,
+        )  # fmt: skip
     links = [link.get("name", "") for link in root.findall("link")]
     return ET.ElementTree(root), joints, links
+
+
+def _check_axis(joint: ET.Element, name: str, path: Path) -> None:
+    """A 1-DOF joint's ``<axis xyz>`` (default 1 0 0) must be three finite numbers, not all
+    zero: Pinocchio normalises it, and a zero axis turns every quantity of the joint into NaN."""
+    axis = joint.find("axis")
+    raw = axis.get("xyz", "1 0 0") if axis is not None else "1 0 0"
+    try:
+        xyz = np.array([float(v) for v in raw.split()], dtype=float)
+    except ValueError:
+        xyz = np.array([np.nan])
+    if xyz.shape != (3,) or not np.all(np.isfinite(xyz)) or np.linalg.norm(xyz) < 1e-9:
+        raise ModelError(
+            f"joint '{name}': <axis xyz=\"{raw}\"> is not a direction; a revolute, continuous "
+            "or prismatic joint's axis must be three finite numbers, not all zero (e.g. "
+            '"0 0 1")',
+            file=path,
+        )
 
 
 def check_urdf_inertials(tree: ET.ElementTree[ET.Element], path: Path) -> None:
