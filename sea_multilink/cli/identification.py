@@ -60,6 +60,14 @@ def _can_draw(what: str) -> bool:
     return not missing
 
 
+def _warn(lines: list[str], summary: str) -> None:
+    """Each line as a warning, then their count and ``summary``, on stderr (none: nothing)."""
+    for line in lines:
+        print(f"warning: {line}", file=sys.stderr)
+    if lines:
+        print(f"warning: {len(lines)} {summary}", file=sys.stderr)
+
+
 def _identify(args: argparse.Namespace) -> int:
     robot = SeaRobot.from_yaml(args.config, calibrated=False)  # nominal values: the prior
     out_path = args.out or default_result_path(robot.config, DYNAMICS_FILE)
@@ -125,26 +133,19 @@ def _identify(args: argparse.Namespace) -> int:
             f"{sl['rms_error']:.3g} N·m)"
         )
     unfit = validation_failures(res.training_fit, run="training fit")
-    for line in unfit:
-        print(f"warning: {line}", file=sys.stderr)
-    if unfit:
-        print(
-            f"warning: {len(unfit)} side(s) of the fit far above the noise on its own training "
-            f"log (the lines above; {out_path} records them under 'training_fit'): the model "
-            f"does not explain {args.log}, so its parameters are not the robot's; "
-            "identification needs a contact-free log (exit 1)",
-            file=sys.stderr,
-        )
+    _warn(
+        unfit,
+        f"side(s) of the fit far above the noise on its own training log (the lines above; "
+        f"{out_path} records them under 'training_fit'): the model does not explain "
+        f"{args.log}, so its parameters are not the robot's; identification needs a "
+        "contact-free log (exit 1)",
+    )
     failed = validation_failures(res.validation)
-    for line in failed:
-        print(f"warning: {line}", file=sys.stderr)
-    if failed:
-        print(
-            f"warning: {len(failed)} validation(s) far above the noise (the lines above; "
-            f"{out_path} records each side's ratio and 'passed'): the identified model does "
-            "not explain the validation run (exit 1)",
-            file=sys.stderr,
-        )
+    _warn(
+        failed,
+        f"validation(s) far above the noise (the lines above; {out_path} records each side's "
+        "ratio and 'passed'): the identified model does not explain the validation run (exit 1)",
+    )
     print(f"wrote {out}")
     series = res.validation_series
     if series and _can_draw("the validation figures (Figure 14)"):  # next to the result file
