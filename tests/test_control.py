@@ -201,3 +201,18 @@ def test_cli_figure_18(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "| pd |" in out and "| rr+comp |" in out
     assert stem.with_suffix(".png").stat().st_size > 10_000 and stem.with_suffix(".pdf").is_file()
+
+
+def test_a_force_step_beyond_the_torque_limit_is_refused_before_anything_runs(
+    tmp_path, capsys
+) -> None:
+    """`control arm3 --step 1000` ran the design and half its table before a loop analysis
+    error; the step's torque (1000.5 N·m against the shoulder's 60) is refused first."""
+    from sea_multilink.cli import main
+
+    out = tmp_path / "step.csv"
+    assert main(["control", "arm3", "--step", "1000", "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert "1000.5 N·m" in captured.err and "torque_limit 60 N·m" in captured.err
+    assert "joints[1].torque_limit" in captured.err
+    assert "design:" not in captured.out and not out.exists()

@@ -37,6 +37,7 @@ from sea_multilink.experiments.force_step import (
     UNSTABLE_OSCILLATION,
     ForceStepRun,
     compare_controllers,
+    force_step_scenario,
     force_step_series,
     run_force_step,
     simulated_stable,
@@ -259,8 +260,13 @@ def cmd_control(args: argparse.Namespace) -> int:
         "force_velocity_cutoff": args.force_velocity_cutoff,
         "coupling_in_disturbance": args.coupling_in_disturbance,
     }
-    base["poles"] = _poles(robot, plant, args, base)
     contact = args.scenario == "force-step-contact"
+    if not contact:  # the step's torque against the joint's limit, before any design
+        force_step_scenario(
+            plant, step=5.0 if args.step is None else args.step,
+            preload=0.5 if args.preload is None else args.preload,
+        )  # fmt: skip
+    base["poles"] = _poles(robot, plant, args, base)
     if contact:
         plan = plan_contact_force(robot, step=args.step, preload=args.preload)
         what = (

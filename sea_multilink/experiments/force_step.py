@@ -133,6 +133,15 @@ def force_step_scenario(
         raise InputError(f"force step needs step != 0 and preload > 0 [N·m], got {step}, {preload}")
     q_home = home_pose(robot)
     j, q_touch = contact_angle(robot, contact, q_home)
+    limit = float(robot.torque_limit[j])
+    if abs(preload) + abs(step) > limit:  # refused before anything is simulated
+        name = robot.joint_names[j]
+        raise InputError(
+            f"a force step of {step:g} N·m from a preload of {preload:g} N·m on '{name}' needs "
+            f"{abs(preload) + abs(step):g} N·m of contact torque, beyond the joint's torque_limit "
+            f"{limit:g} N·m (config joints[{robot.config.joints.index(robot.config.joint(name))}]"
+            f".torque_limit); give |step| + preload at most {limit:g} N·m"
+        )
     side = 1.0 if q_touch > q_home[j] else -1.0
     q_c = q_home.copy()
     q_c[j] = q_touch
