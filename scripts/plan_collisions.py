@@ -6,7 +6,8 @@ collision geometry and the floor (sea_multilink/motion/collisions.py; docs/ident
 
 Prints, per robot, what is checked and, per scenario (seven-stage, excitation, the optimised
 excitation of `excite`, calibration, calibration-arm, stiffness), the first collision or
-"clear". Exit 1 when any run collides.
+"clear", and what the design changed to keep it clear (the excitation's centre and
+amplitudes, the swings clipped). Exit 1 when any run collides.
 """
 
 from __future__ import annotations
@@ -24,8 +25,8 @@ from sea_multilink.robot import SeaRobot
 
 def main(configs: list[str]) -> int:
     collided = 0
-    print("| robot | run | length [s] | first collision |")
-    print("|---|---|---|---|")
+    print("| robot | run | length [s] | first collision | made clear by |")
+    print("|---|---|---|---|---|")
     for cfg in configs:
         robot = SeaRobot.from_yaml(cfg, calibrated=False)
         home = home_pose(robot)
@@ -43,7 +44,11 @@ def main(configs: list[str]) -> int:
             what = "clear" if hit is None else str(hit)
             if not checker_for(robot, home).checks:
                 what = line.split(": ", 1)[1]
-            print(f"| {robot.config.name} | {name} | {sc.duration:.0f} | {what} |", flush=True)
+            how = sc.info.get("collisions") or sc.info.get("clipped") or ""
+            if isinstance(how, dict):  # the joints whose swings were clipped [rad]
+                how = "swings clipped to " + ", ".join(f"{k} {v}" for k, v in how.items())
+            print(f"| {robot.config.name} | {name} | {sc.duration:.0f} | {what} | {how} |",
+                  flush=True)  # fmt: skip
             print(f"<!-- checked in {time.perf_counter() - t0:.1f} s -->", flush=True)
     return 1 if collided else 0
 

@@ -64,7 +64,10 @@ def stiffness_steps(
     pose (a pose clipped to the same limit as the one before is held once), or, where
     gravity loads the joint too little there, at :func:`loading_pose` (its
     upstream joints tilted within their limits: the xArm7's joint 5, whose axis is vertical
-    at home, is loaded once joint 2 or 4 tilts it)."""
+    at home, is loaded once joint 2 or 4 tilts it). Each direction of a sweep is clipped to
+    the angles the joint reaches from its base pose clear of self-collision and the floor
+    (:meth:`~sea_multilink.motion.collisions.CollisionChecker.clear_range`; the info's
+    ``clipped`` names those joints with the range they sweep [rad])."""
     q_home = home_pose(robot)
     names = list(robot.joint_names) if joint is None else [joint]
     for name in names:
@@ -79,6 +82,8 @@ def stiffness_steps(
     points.append(q_home.copy())
     up = np.linspace(-amplitude, amplitude, poses)
     bases: dict[str, FloatArray] = {}
+    clipped: dict[str, list[float]] = {}
+    checker = checker_for(robot, q_home)
     previous = q_home
     for name in names:
         j = robot.joint_names.index(name)
@@ -88,7 +93,15 @@ def stiffness_steps(
         # first move still settles around them (a load change under a stuck motor)
         into = base.copy()
         into[j] = points[-1][j]
-        sweep = _sweep(robot, j, base, q_home, np.concatenate([up, up[-2::-1]]))
+        # joint j's sweep from base, each direction clipped to what it reaches without a
+        # collision (the UR5's and the Z1's shoulder, whose sweep from home by 1.2 rad
+        # brings the wrist to the surface they stand on)
+        lo, hi = robot.q_lower[j] + 0.05, robot.q_upper[j] - 0.05
+        clear = checker.clear_range(base, j, max(lo, q_home[j] - amplitude),
+                                    min(hi, q_home[j] + amplitude))  # fmt: skip
+        if clear != (max(lo, q_home[j] - amplitude), min(hi, q_home[j] + amplitude)):
+            clipped[name] = [round(clear[0], 4), round(clear[1], 4)]
+        sweep = _sweep(robot, j, base, q_home, np.concatenate([up, up[-2::-1]]), clear)
         for q in ([into] if not np.array_equal(base, previous) else []) + sweep:
             if np.array_equal(q, points[-1]):
                 # angles clipped to the same limit (the xArm7's joint 4, 0.19 rad below home):
@@ -111,7 +124,12 @@ def stiffness_steps(
         q_home,
         duration,
         contacts=False,
-        info={"joints": names, "holds": holds, "bases": {k: v.tolist() for k, v in bases.items()}},
+        info={
+            "joints": names,
+            "holds": holds,
+            "bases": {k: v.tolist() for k, v in bases.items()},
+            "clipped": clipped,
+        },
     )
     return sc, holds
 
@@ -125,11 +143,19 @@ LOADING_TORQUE_SHARE = 0.8
 
 
 def _sweep(
-    robot: SeaRobot, j: int, base: FloatArray, q_home: FloatArray, offsets: FloatArray
+    robot: SeaRobot,
+    j: int,
+    base: FloatArray,
+    q_home: FloatArray,
+    offsets: FloatArray,
+    clear: tuple[float, float] | None = None,
 ) -> list[FloatArray]:
     """The poses of joint j's holds: ``base`` with q_j = q_home_j + offsets, within its limits
-    less 0.05 rad."""
+    less 0.05 rad (and within ``clear`` [rad], the angles it reaches from base clear of
+    collisions, when given)."""
     lo, hi = robot.q_lower[j] + 0.05, robot.q_upper[j] - 0.05
+    if clear is not None:
+        lo, hi = max(lo, clear[0]), min(hi, clear[1])
     out = []
     for x in offsets:
         q = base.copy()

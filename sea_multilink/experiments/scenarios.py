@@ -23,6 +23,8 @@ from scipy.optimize import brentq
 from sea_multilink.control.position import DEFAULT_KP_OVER_K, MotorPositionPD
 from sea_multilink.errors import InputError
 from sea_multilink.identification.calibration_design import design_calibration_path
+from sea_multilink.motion.clear_fourier import clear_fourier
+from sea_multilink.motion.collisions import checker_for
 from sea_multilink.motion.scenario import Scenario, home_pose, pose_with_room
 from sea_multilink.motion.trajectory import FourierTrajectory, MinJerkPath
 from sea_multilink.robot import SeaRobot
@@ -190,8 +192,10 @@ def excitation(
     """Fourier-series excitation of every joint within 60 % of its range (plates removed).
 
     Coefficients are random (seeded) and scaled so that |q - q0| stays within the range and
-    |q̇| below 1.5 rad/s. The identification issue optimises them for the regressor's
-    condition number.
+    |q̇| below 1.5 rad/s, then made clear of collisions (its centre moved, else the joints
+    that drive the colliding links swung less: :func:`~sea_multilink.motion.clear_fourier.
+    clear_fourier`; the info's ``collisions`` says what was changed). ``excite`` optimises
+    the coefficients for the regressor's condition number.
     """
     rng = np.random.default_rng(seed)
     q0 = pose_with_room(robot, home_pose(robot))
@@ -206,7 +210,16 @@ def excitation(
     vel = np.abs(np.diff(qs, axis=0) / np.diff(t)[:, None]).max(axis=0)
     scale = np.minimum(span / np.maximum(amp, 1e-9), 1.5 / np.maximum(vel, 1e-9))
     traj = FourierTrajectory(q0, a * scale[:, None], b * scale[:, None], f0, 1.0, duration)
-    return Scenario("excitation", traj, q0, duration, contacts=False, info={"seed": seed})
+    clear = clear_fourier(robot, checker_for(robot, home_pose(robot)), traj, seed=seed)
+    traj = clear.trajectory
+    return Scenario(
+        "excitation",
+        traj,
+        traj.q0,
+        duration,
+        contacts=False,
+        info={"seed": seed, "collisions": clear.note},
+    )
 
 
 def calibration(
@@ -217,8 +230,14 @@ def calibration(
     amplitude: float = 1.0,
 ) -> Scenario:
     """One joint at a time swings through ±``amplitude`` [rad] (clipped to its limits) at
-    several speeds while the others stay at the home pose; plates removed (section 3.3)."""
+    several speeds while the others stay at the home pose; plates removed (section 3.3).
+
+    Each direction of a swing is clipped to the angles the joint reaches from home without a
+    collision (:meth:`~sea_multilink.motion.collisions.CollisionChecker.clear_range`: the
+    URDF's collision geometry and the floor, 0.05 rad short of the first contact); the info's
+    ``clipped`` names each clipped joint with the range it swings through [rad]."""
     q_home = home_pose(robot)
+    checker = checker_for(robot, q_home)
     joints = list(robot.joint_names) if joint is None else [joint]
     for name in joints:
         if name not in robot.joint_names:
@@ -231,9 +250,15 @@ def calibration(
     times, points, t = [0.0], [q_home.copy()], 1.0
     times.append(t)
     points.append(q_home.copy())
+    clipped: dict[str, list[float]] = {}
     for name in joints:
         j = robot.joint_names.index(name)
         lo, hi = robot.q_lower[j] + 0.05, robot.q_upper[j] - 0.05
+        lo, hi = max(lo, q_home[j] - amplitude), min(hi, q_home[j] + amplitude)
+        clear = checker.clear_range(q_home, j, lo, hi)
+        if clear != (lo, hi):
+            clipped[name] = [round(clear[0], 4), round(clear[1], 4)]
+        lo, hi = clear
         for frac, dur in pattern:
             q = q_home.copy()
             q[j] = np.clip(q_home[j] + frac * amplitude, lo, hi)
@@ -250,7 +275,7 @@ def calibration(
         q_home,
         duration,
         contacts=False,
-        info={"joints": joints},
+        info={"joints": joints, "clipped": clipped},
     )
 
 
@@ -279,7 +304,9 @@ def calibration_arm(
     config's ``identification.excitation`` caps (v_max, a_max) and 80 % of the torque limits
     allow (``v_max`` [rad/s], ``a_max`` [rad/s²] override those caps). ``design="random"``:
     the earlier path, moves every 1.2 s between random poses (speeds up to 15/8 ·
-    2·amplitude / 1.2 s, not capped).
+    2·amplitude / 1.2 s, not capped), each redrawn until its move and its move back home
+    are clear of collisions (:mod:`sea_multilink.motion.collisions`; the designed path's
+    poses are chosen the same way).
     """
     q_home = home_pose(robot)
     if design == "information":
@@ -308,10 +335,25 @@ def calibration_arm(
     n_moves = max(2, int((duration - 2.0) / step))
     times = [0.0, 0.5]
     points = [q_home.copy(), q_home.copy()]
-    for i in range(n_moves):
-        q = q_home + rng.uniform(-amplitude, amplitude, robot.n)
-        points.append(np.clip(q, lo, hi) if i < n_moves - 1 else q_home.copy())
+    checker = checker_for(robot, q_home)
+    for _ in range(n_moves - 1):
+        # redrawn until the move there and the move from there home are clear of collisions
+        for _draw in range(100):
+            q = np.clip(q_home + rng.uniform(-amplitude, amplitude, robot.n), lo, hi)
+            if (
+                checker.first_on_segment(points[-1], q) is None
+                and checker.first_on_segment(q, q_home) is None
+            ):
+                break
+        else:
+            raise InputError(
+                f"calibration-arm (random): 100 random poses within ±{amplitude:g} rad of home "
+                f"all collide on the way ({checker.describe()}); try a smaller amplitude"
+            )
+        points.append(q)
         times.append(times[-1] + step)
+    points.append(q_home.copy())
+    times.append(times[-1] + step)
     return Scenario(
         "calibration-arm",
         MinJerkPath(np.array(times), np.array(points)),

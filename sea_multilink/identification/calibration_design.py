@@ -10,11 +10,15 @@ f_c sign q̇) within ``torque_fraction`` of each joint's ``torque_limit``.
 
 Which poses: a seeded greedy search. At each move, ``n_candidates`` random poses are scored by
 the information the path so far plus that move would give every accelerometer's calibration,
-and the best is taken. The information is that of the calibration's own fit
-(:mod:`.accel_calibration`): per sensor, H = Σ J_sᵀ J_s over the planned states (q, q̇, q̈ of
-the path itself, no simulation), J_s the data Jacobian at the config's (nominal) mount in prior
-standard deviations (:meth:`~.accel_calibration.MountParameters.jacobian` of the model terms
-of :func:`~sea_multilink.sensors.accel_model.affine_in_mount`), divided by the residual's
+and the best whose move from the previous pose and whose move from it back home (straight
+lines in joint space, as a minimum-jerk move is) are clear of self-collision and the floor
+(:meth:`~sea_multilink.motion.collisions.CollisionChecker.first_on_segment`, checked in score
+order) is taken: the path is clear by construction. The information is that of the
+calibration's own fit (:mod:`.accel_calibration`): per sensor, H = Σ J_sᵀ J_s over the planned
+states (q, q̇, q̈ of the path itself, no simulation), J_s the data Jacobian at the config's
+(nominal) mount in prior standard deviations
+(:meth:`~.accel_calibration.MountParameters.jacobian` of the model terms of
+:func:`~sea_multilink.sensors.accel_model.affine_in_mount`), divided by the residual's
 unit (:func:`~.accel_calibration.residual_unit`), each design sample counting for the log
 ticks it stands for. The predicted posterior standard errors are √diag((H + I)⁻¹) times the
 prior's. The score is, per sensor, the worst of them against its target (0.5 mm, 0.05°,
@@ -49,6 +53,7 @@ from sea_multilink.config import DhMount
 from sea_multilink.errors import IdentificationError
 from sea_multilink.estimation.offsets import OffsetPropagator
 from sea_multilink.identification.accel_calibration import MountParameters, residual_unit
+from sea_multilink.motion.collisions import checker_for
 from sea_multilink.motion.scenario import home_pose
 from sea_multilink.motion.trajectory import MinJerkPath
 from sea_multilink.robot import SeaRobot
@@ -56,6 +61,8 @@ from sea_multilink.sensors.accel_model import SensorGeometry, affine_in_mount
 
 FloatArray = NDArray[np.float64]
 
+#: Rounds of candidates in which every move collides before the path returns home early.
+MAX_REJECTED_ROUNDS = 5
 #: peaks of a minimum-jerk move's s'(τ) and s''(τ) (s = 10τ³ - 15τ⁴ + 6τ⁵)
 PEAK_SPEED = 15.0 / 8.0
 PEAK_ACCEL = 10.0 / math.sqrt(3.0)
@@ -283,6 +290,8 @@ def design_calibration_path(
     times, points = [0.0, hold], [q_home.copy(), q_home.copy()]
     H = [np.zeros((len(p.names),) * 2) for p in info.params]
     mask: list[NDArray[np.bool_]] | None = None
+    checker = checker_for(robot, q_home)
+    rejected = 0  # rounds in which every candidate's move collided
     while True:
         t, q = times[-1], points[-1]
         cand = rng.uniform(lim.lo, lim.hi, (n_candidates, robot.n))
@@ -308,18 +317,40 @@ def design_calibration_path(
             mask = info.determinable(
                 [np.sum([h[k] for _, _, h in scored], axis=0) for k in range(len(H))]
             )
-        best = None
+        ranked = []
         for c, T, h in scored:
             rate = (end - hold) / (t - hold + T)
             s = _score(info.ratios([rate * (a + b) for a, b in zip(H, h, strict=True)]), mask)
-            if best is None or s < best[0]:
-                best = (s, c, T, h)
-        assert best is not None
+            ranked.append((s, c, T, h))
+        ranked.sort(key=lambda r: r[0])
+        # the best candidate whose move there and whose move home from there (the path may
+        # end at it) are clear of collisions; checked in score order (a pose check costs
+        # 0.1-1 ms: checking every candidate's moves would cost seconds per move)
+        best = next(
+            (
+                r
+                for r in ranked
+                if checker.first_on_segment(q, r[1]) is None
+                and checker.first_on_segment(r[1], q_home) is None
+            ),
+            None,
+        )
+        if best is None:
+            rejected += 1
+            if rejected > MAX_REJECTED_ROUNDS:
+                break
+            continue
         _, c, T, h = best
         H = [a + b for a, b in zip(H, h, strict=True)]
         times.append(t + T)
         points.append(c)
     t, q = times[-1], points[-1]
+    if len(points) == 2 and rejected:
+        raise IdentificationError(
+            f"calibration path: every move of {MAX_REJECTED_ROUNDS + 1} x {n_candidates} "
+            f"candidate poses within ±{amplitude:g} rad of home collides "
+            f"({checker.describe()}); try a smaller amplitude or another home pose"
+        )
     if len(points) == 2:
         raise IdentificationError(
             f"calibration path of {duration:g} s: too short for one move out and back "

@@ -34,6 +34,8 @@ from sea_multilink.identification.link_dynamics import (
 )
 from sea_multilink.identification.states import noise_gain
 from sea_multilink.io_utils import atomic_write_text
+from sea_multilink.motion.clear_fourier import clear_fourier
+from sea_multilink.motion.collisions import checker_for
 from sea_multilink.motion.scenario import Scenario, home_pose, pose_with_room
 from sea_multilink.motion.trajectory import FourierTrajectory
 from sea_multilink.robot import SeaRobot
@@ -90,6 +92,7 @@ class Excitation:
     cond: float
     cond_start: float
     joint_names: tuple[str, ...]
+    collisions: str = ""  # what was changed to clear collisions ("" if nothing)
 
     def trajectory(self) -> FourierTrajectory:
         return FourierTrajectory(self.q0, self.a, self.b, self.f0, self.ramp, self.duration)
@@ -102,7 +105,7 @@ class Excitation:
             self.q0,
             self.duration,
             contacts=False,
-            info={"cond": self.cond, "f0": self.f0},
+            info={"cond": self.cond, "f0": self.f0, "collisions": self.collisions},
         )
 
     def sample(self, Ts: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -231,6 +234,21 @@ def optimize_excitation(
         exc = Excitation(
             q0, a * s[:, None], b * s[:, None], f0, ramp, duration, exc.cond, c_start,
             robot.joint_names,
+        )  # fmt: skip
+
+    def cond_of(traj: FourierTrajectory) -> float:
+        q_, dq_, ddq_ = _series(traj.a, traj.b, w, t)
+        return excitation_cond(robot, traj.q0 + q_, dq_, ddq_, base)
+
+    clear = clear_fourier(
+        robot, checker_for(robot, home_pose(robot)), exc.trajectory(), seed=seed, score=cond_of
+    )
+    if clear.note:  # moved (and scaled): the condition number at the new centre
+        traj = clear.trajectory
+        c = cond_of(traj)
+        exc = Excitation(
+            traj.q0, traj.a, traj.b, f0, ramp, duration, c, c_start, robot.joint_names,
+            f"{clear.note} (condition number {exc.cond:.3g} -> {c:.3g})",
         )  # fmt: skip
     return exc
 

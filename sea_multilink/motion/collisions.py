@@ -54,6 +54,9 @@ DEFAULT_MARGIN = 0.01
 #: 0.5 m from the axis moves 1 cm per step, the margin; a collision shallower than that between
 #: two checks of an arm longer than that can be missed).
 CHECK_STEP_RAD = 0.02
+#: How far short of the first colliding angle [rad] :meth:`CollisionChecker.clear_range` stops
+#: (a point 0.5 m from the axis: 2.5 cm, beyond the margin).
+CLEAR_BACK_OFF = 0.05
 FLOOR = "floor (z = 0 of the base)"
 
 Pair = tuple[str, str]
@@ -102,18 +105,35 @@ class CollisionChecker:
             return
         import coal  # Pinocchio's collision library (a dependency of the pin package)
 
+        # the floor against a mesh: against its convex hull, the same distance (a half-space's
+        # nearest point of a set is one of its hull's) at 0.1 ms instead of coal's 100 ms
+        # traversal of every triangle of the Z1's gripper (tests/test_collisions.py)
+        against_floor = {}
+        for i in range(geom.ngeoms):
+            o = geom.geometryObjects[i]
+            if o.parentJoint == 0:
+                continue
+            if isinstance(o.geometry, coal.BVHModelBase):
+                o.geometry.buildConvexHull(False, "Qt")
+                against_floor[i] = geom.addGeometryObject(
+                    pin.GeometryObject(
+                        f"{o.name} (convex hull)", o.parentJoint, o.parentFrame, o.placement,
+                        o.geometry.convex,
+                    )
+                )  # fmt: skip
+            else:
+                against_floor[i] = i
+        hulls = {h for i, h in against_floor.items() if h != i}
         floor = geom.addGeometryObject(
             pin.GeometryObject(
                 FLOOR, 0, 0, pin.SE3.Identity(), coal.Halfspace(np.array([0.0, 0.0, 1.0]), 0.0)
             )
         )
         parents = self._model.parents
-        for a, b in itertools.combinations(range(geom.ngeoms), 2):
+        for a in against_floor.values():  # every moving body against the floor
+            geom.addCollisionPair(pin.CollisionPair(a, floor))
+        for a, b in itertools.combinations(sorted(set(range(floor)) - hulls), 2):
             ja, jb = geom.geometryObjects[a].parentJoint, geom.geometryObjects[b].parentJoint
-            if b == floor:  # the floor (on the universe) against every moving body
-                if ja != 0:
-                    geom.addCollisionPair(pin.CollisionPair(a, b))
-                continue
             if ja == jb or parents[ja] == jb or parents[jb] == ja:
                 continue  # one body, or a parent and its child
             geom.addCollisionPair(pin.CollisionPair(a, b))
@@ -180,6 +200,37 @@ class CollisionChecker:
             if hit:
                 return Collision(q, hit)
         return None
+
+    def clear_range(
+        self, q: FloatArray, j: int, lo: float, hi: float, back_off: float = CLEAR_BACK_OFF
+    ) -> tuple[float, float]:
+        """The angles [a, b] ⊆ [lo, hi] [rad] that joint j reaches from pose q, the others held,
+        without a collision: searched outward from q[j] every :data:`CHECK_STEP_RAD` to the first
+        pose within the margin on each side, ``back_off`` [rad] short of it (a swing or hold
+        that stops there stays clear when the link overshoots its reference a little). (q[j],
+        q[j]) when q itself collides; (lo, hi) when nothing is checked."""
+        q = np.asarray(q, float)
+        if not self.checks:
+            return lo, hi
+        if self.colliding(q):
+            return float(q[j]), float(q[j])
+        ends = []
+        for end in (lo, hi):
+            steps = max(1, int(np.ceil(abs(end - q[j]) / CHECK_STEP_RAD)))
+            reach = float(end)
+            for i in range(1, steps + 1):
+                x = q.copy()
+                x[j] = q[j] + (i / steps) * (end - q[j])
+                if self.colliding(x):
+                    last = q[j] + ((i - 1) / steps) * (end - q[j])
+                    toward = np.sign(end - q[j])
+                    # back off from the last clear angle, never past q[j]
+                    reach = float(
+                        max(last - back_off, q[j]) if toward > 0 else min(last + back_off, q[j])
+                    )
+                    break
+            ends.append(reach)
+        return ends[0], ends[1]
 
     def first_on_path(
         self, reference: Callable[[float], FloatArray], duration: float
