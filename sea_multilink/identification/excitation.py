@@ -12,7 +12,9 @@ scaled by s_j <= 1 so that |q - q0| <= the position span (URDF limits, minus a m
 |q̇| <= v_max (the URDF velocity limit or the given one) and |q̈| <= a_max; the windowed
 trajectory is checked on a 1 ms grid and scaled down once more if its ramps exceed them.
 Optimiser: ``scipy.optimize.minimize`` (L-BFGS-B, numerical gradient) from a seeded random
-start.
+start. The optimised path is then made clear of self-collision and the floor: moved to a
+clear centre, optimised again about it and kept if better conditioned
+(:mod:`sea_multilink.motion.clear_fourier`; docs/identification.md, "Collisions").
 """
 
 from __future__ import annotations
@@ -93,6 +95,7 @@ class Excitation:
     cond_start: float
     joint_names: tuple[str, ...]
     collisions: str = ""  # what was changed to clear collisions ("" if nothing)
+    clear: bool = True  # False: no clear excitation was found (the commands' check says so)
 
     def trajectory(self) -> FourierTrajectory:
         return FourierTrajectory(self.q0, self.a, self.b, self.f0, self.ramp, self.duration)
@@ -176,6 +179,7 @@ def optimize_excitation(
     maxiter: int = 40,
     seed: int = 0,
     q0: FloatArray | None = None,
+    recentre: bool = True,
 ) -> Excitation:
     """Optimise Fourier coefficients for the regressor's condition number (module docstring).
 
@@ -187,6 +191,11 @@ def optimize_excitation(
         n_points: instants of the period the regressor is evaluated at.
         q0: the centre [rad] (n,); None: the home pose, moved inside the limits where a
             joint has too little room to swing (:func:`.scenario.pose_with_room`).
+        recentre: an optimised excitation whose path collides is moved to a clear centre
+            (:func:`~sea_multilink.motion.clear_fourier.clear_fourier`, the best condition
+            number of the first clear ones); with ``recentre`` its coefficients are then
+            optimised again about that centre and the result kept if it is clear and better
+            conditioned.
     """
     defaults = robot.config.identification.excitation
     harmonics = defaults.harmonics if harmonics is None else harmonics
@@ -243,14 +252,38 @@ def optimize_excitation(
     clear = clear_fourier(
         robot, checker_for(robot, home_pose(robot)), exc.trajectory(), seed=seed, score=cond_of
     )
-    if clear.note:  # moved (and scaled): the condition number at the new centre
-        traj = clear.trajectory
-        c = cond_of(traj)
-        exc = Excitation(
-            traj.q0, traj.a, traj.b, f0, ramp, duration, c, c_start, robot.joint_names,
-            f"{clear.note} (condition number {exc.cond:.3g} -> {c:.3g})",
+    if not clear.note:
+        return exc
+    # moved (and scaled): the condition number at the new centre
+    traj = clear.trajectory
+    c = cond_of(traj)
+    moved = Excitation(
+        traj.q0, traj.a, traj.b, f0, ramp, duration, c, c_start, robot.joint_names,
+        f"{clear.note} (condition number {exc.cond:.3g} -> {c:.3g})", clear.clear,
+    )  # fmt: skip
+    if not (recentre and clear.clear):
+        return moved
+    # the coefficients were optimised for the old centre: optimised again at the new one
+    # (and cleared again), kept if clear and better conditioned
+    try:
+        again = optimize_excitation(
+            robot, harmonics=harmonics, f0=f0, duration=duration, ramp=ramp, v_max=v_max,
+            a_max=a_max, n_points=n_points, maxiter=maxiter, seed=seed, q0=traj.q0,
+            recentre=False,
         )  # fmt: skip
-    return exc
+    except IdentificationError:  # no room around the new centre
+        return moved
+    if not (again.clear and again.cond < moved.cond):
+        return moved
+    note = (
+        f"{clear.note}, optimised again there (condition number {exc.cond:.3g} -> {again.cond:.3g})"
+    )
+    if again.collisions:
+        note += f"; then {again.collisions}"
+    return Excitation(
+        again.q0, again.a, again.b, f0, ramp, duration, again.cond, c_start, robot.joint_names,
+        note, True,
+    )  # fmt: skip
 
 
 #: The motor side's residual beyond the current noise, as a share of f_c: the filtered

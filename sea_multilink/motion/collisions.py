@@ -20,14 +20,21 @@ frame (the robot stands on it). Two pieces of geometry are checked against each 
   so that contact is the geometry's, not the motion's. Such pairs are reported
   (:attr:`CollisionChecker.allowed`).
 
+The floor is checked against each mesh's convex hull (the nearest point of a set to a
+half-space is one of its hull's, so the distance is the same; coal's mesh-against-half-space
+test visits every triangle: 100 ms for the Z1's gripper, against 0.1 ms).
+
 A URDF without collision geometry (the bundled arm3, tilt3, rig) or whose meshes cannot be
 found is not checked, and :attr:`CollisionChecker.reason` says why; callers print it.
 
-Where it is used: the stiffness run's tilted poses are chosen among the clear ones
-(:func:`sea_multilink.experiments.identification_runs.loading_pose`); ``simulate``, ``excite``
-and ``rig run`` check the run they plan (:func:`check_plan`) and say so when it collides, and
-``rig run`` on a device refuses it. The designed paths themselves (the excitation, the
-calibration paths) are not yet made clear: docs/identification.md, "Collisions".
+Where it is used: the designs are clear by construction. The calibration swings and the
+stiffness sweeps stop short of the first contact (:meth:`CollisionChecker.clear_range`), the
+stiffness run's tilted poses and the whole-arm calibration path's poses are chosen among
+those whose moves are clear (:meth:`CollisionChecker.first_on_segment`), and a Fourier
+excitation is moved to a clear centre, else swung less (:mod:`.clear_fourier`).
+``simulate``, ``excite`` and ``rig run`` still check the run they plan (:func:`check_plan`)
+and say so when it collides (a trajectory given by hand, or a robot no clear design was found
+for), and ``rig run`` on a device refuses it: docs/identification.md, "Collisions".
 """
 
 from __future__ import annotations
