@@ -20,14 +20,21 @@ frame (the robot stands on it). Two pieces of geometry are checked against each 
   so that contact is the geometry's, not the motion's. Such pairs are reported
   (:attr:`CollisionChecker.allowed`).
 
+The floor is checked against each mesh's convex hull (the nearest point of a set to a
+half-space is one of its hull's, so the distance is the same; coal's mesh-against-half-space
+test visits every triangle: 100 ms for the Z1's gripper, against 0.1 ms).
+
 A URDF without collision geometry (the bundled arm3, tilt3, rig) or whose meshes cannot be
 found is not checked, and :attr:`CollisionChecker.reason` says why; callers print it.
 
-Where it is used: the stiffness run's tilted poses are chosen among the clear ones
-(:func:`sea_multilink.experiments.identification_runs.loading_pose`); ``simulate``, ``excite``
-and ``rig run`` check the run they plan (:func:`check_plan`) and say so when it collides, and
-``rig run`` on a device refuses it. The designed paths themselves (the excitation, the
-calibration paths) are not yet made clear: docs/identification.md, "Collisions".
+Where it is used: the designs are clear by construction. The calibration swings and the
+stiffness sweeps stop short of the first contact (:meth:`CollisionChecker.clear_range`), the
+stiffness run's tilted poses and the whole-arm calibration path's poses are chosen among
+those whose moves are clear (:meth:`CollisionChecker.first_on_segment`), and a Fourier
+excitation is moved to a clear centre, else swung less (:mod:`.clear_fourier`).
+``simulate``, ``excite`` and ``rig run`` still check the run they plan (:func:`check_plan`)
+and say so when it collides (a trajectory given by hand, or a robot no clear design was found
+for), and ``rig run`` on a device refuses it: docs/identification.md, "Collisions".
 """
 
 from __future__ import annotations
@@ -54,6 +61,9 @@ DEFAULT_MARGIN = 0.01
 #: 0.5 m from the axis moves 1 cm per step, the margin; a collision shallower than that between
 #: two checks of an arm longer than that can be missed).
 CHECK_STEP_RAD = 0.02
+#: How far short of the first colliding angle [rad] :meth:`CollisionChecker.clear_range` stops
+#: (a point 0.5 m from the axis: 2.5 cm, beyond the margin).
+CLEAR_BACK_OFF = 0.05
 FLOOR = "floor (z = 0 of the base)"
 
 Pair = tuple[str, str]
@@ -102,18 +112,35 @@ class CollisionChecker:
             return
         import coal  # Pinocchio's collision library (a dependency of the pin package)
 
+        # the floor against a mesh: against its convex hull, the same distance (a half-space's
+        # nearest point of a set is one of its hull's) at 0.1 ms instead of coal's 100 ms
+        # traversal of every triangle of the Z1's gripper (tests/test_collisions.py)
+        against_floor = {}
+        for i in range(geom.ngeoms):
+            o = geom.geometryObjects[i]
+            if o.parentJoint == 0:
+                continue
+            if isinstance(o.geometry, coal.BVHModelBase):
+                o.geometry.buildConvexHull(False, "Qt")
+                against_floor[i] = geom.addGeometryObject(
+                    pin.GeometryObject(
+                        f"{o.name} (convex hull)", o.parentJoint, o.parentFrame, o.placement,
+                        o.geometry.convex,
+                    )
+                )  # fmt: skip
+            else:
+                against_floor[i] = i
+        hulls = {h for i, h in against_floor.items() if h != i}
         floor = geom.addGeometryObject(
             pin.GeometryObject(
                 FLOOR, 0, 0, pin.SE3.Identity(), coal.Halfspace(np.array([0.0, 0.0, 1.0]), 0.0)
             )
         )
         parents = self._model.parents
-        for a, b in itertools.combinations(range(geom.ngeoms), 2):
+        for a in against_floor.values():  # every moving body against the floor
+            geom.addCollisionPair(pin.CollisionPair(a, floor))
+        for a, b in itertools.combinations(sorted(set(range(floor)) - hulls), 2):
             ja, jb = geom.geometryObjects[a].parentJoint, geom.geometryObjects[b].parentJoint
-            if b == floor:  # the floor (on the universe) against every moving body
-                if ja != 0:
-                    geom.addCollisionPair(pin.CollisionPair(a, b))
-                continue
             if ja == jb or parents[ja] == jb or parents[jb] == ja:
                 continue  # one body, or a parent and its child
             geom.addCollisionPair(pin.CollisionPair(a, b))
@@ -180,6 +207,37 @@ class CollisionChecker:
             if hit:
                 return Collision(q, hit)
         return None
+
+    def clear_range(
+        self, q: FloatArray, j: int, lo: float, hi: float, back_off: float = CLEAR_BACK_OFF
+    ) -> tuple[float, float]:
+        """The angles [a, b] ⊆ [lo, hi] [rad] that joint j reaches from pose q, the others held,
+        without a collision: searched outward from q[j] every :data:`CHECK_STEP_RAD` to the first
+        pose within the margin on each side, ``back_off`` [rad] short of it (a swing or hold
+        that stops there stays clear when the link overshoots its reference a little). (q[j],
+        q[j]) when q itself collides; (lo, hi) when nothing is checked."""
+        q = np.asarray(q, float)
+        if not self.checks:
+            return lo, hi
+        if self.colliding(q):
+            return float(q[j]), float(q[j])
+        ends = []
+        for end in (lo, hi):
+            steps = max(1, int(np.ceil(abs(end - q[j]) / CHECK_STEP_RAD)))
+            reach = float(end)
+            for i in range(1, steps + 1):
+                x = q.copy()
+                x[j] = q[j] + (i / steps) * (end - q[j])
+                if self.colliding(x):
+                    last = q[j] + ((i - 1) / steps) * (end - q[j])
+                    toward = np.sign(end - q[j])
+                    # back off from the last clear angle, never past q[j]
+                    reach = float(
+                        max(last - back_off, q[j]) if toward > 0 else min(last + back_off, q[j])
+                    )
+                    break
+            ends.append(reach)
+        return ends[0], ends[1]
 
     def first_on_path(
         self, reference: Callable[[float], FloatArray], duration: float
