@@ -293,6 +293,8 @@ def _excite(args: argparse.Namespace) -> int:
         f"condition number {exc.cond:.4g} (random start {exc.cond_start:.4g}); "
         f"{exc.duration:.1f} s; wrote {out}"
     )
+    if exc.collisions:  # what the optimised excitation was changed by to keep clear
+        print(exc.collisions)
     hit, line = check_plan(robot, exc.trajectory(), exc.duration, home_pose(robot), "excitation")
     if hit is None:
         print(line)
