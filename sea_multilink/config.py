@@ -150,7 +150,10 @@ class XyzRpyMount(_Frozen):
 def _mount_form(value: Any) -> str | None:
     """Which mount form a YAML mapping is written in: xyz/rpy keys select the URDF form."""
     if isinstance(value, dict):
-        return "xyz_rpy" if ("xyz" in value or "rpy" in value) else "dh"
+        urdf = "xyz" in value or "rpy" in value
+        if urdf and any(k in value for k in DhMount.model_fields):
+            return None  # keys of both forms: the union's error says so
+        return "xyz_rpy" if urdf else "dh"
     if isinstance(value, XyzRpyMount):
         return "xyz_rpy"
     if isinstance(value, DhMount):
@@ -167,7 +170,7 @@ Mount = Annotated[
         _mount_form,
         custom_error_type="mount_form",
         custom_error_message="a mount is a mapping, either {theta_S, d_S, r_S, alpha_S} "
-        "(four-parameter DH form) or {xyz, rpy} (URDF form)",
+        "(four-parameter DH form) or {xyz, rpy} (URDF form), not keys of both",
     ),
 ]
 

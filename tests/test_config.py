@@ -222,6 +222,14 @@ def test_a_mount_in_degrees_or_centimetres_is_refused(
     assert_names(err, y, f"accelerometers[0].{key}", fragment)
 
 
+def test_a_mount_mixing_both_forms_is_named_as_such(tmp_path: Path) -> None:
+    """It read "unknown key 'theta_S'; allowed ['rpy', 'xyz']", as if DH keys were wrong."""
+    mount = {"theta_S": 0.3, "d_S": 0.15, "r_S": 0.05, "alpha_S": 0.2, "xyz": [0, 0, 0]}
+    y, _ = write(tmp_path, at(["accelerometers", 0, "mount"], mount))
+    err = refused(y)
+    assert_names(err, y, "accelerometers[0].mount", "not keys of both")
+
+
 def test_a_control_period_in_milliseconds_is_refused(tmp_path: Path) -> None:
     y, _ = write(tmp_path, at(["Ts"], 2))
     err = refused(y)
