@@ -16,6 +16,7 @@ from sea_multilink.estimation.health import (
     NIS_FAULT_LIMIT,
     inconsistent_stretches,
     isolate_fault,
+    quiet_joints,
     without_sensors,
 )
 from sea_multilink.experiments.scenarios import excitation, run_scenario
@@ -171,3 +172,29 @@ def test_the_online_monitor_is_the_sliding_median_and_trips_on_every_offline_str
     for s in inconsistent_stretches(t, nis, names, window_s=window, limit=1000.0):
         first_block_end = int(np.searchsorted(t, s.t0)) + w - 1
         assert bad[: first_block_end + 1, s.joint].any()
+
+
+def test_a_filter_far_less_certain_than_its_errors_is_named() -> None:
+    """The NIS median of a consistent filter is at least χ²₁'s 0.45; one whose process noise is
+    far too large for a joint reads ~0.003 (a user's SO-101 with arm-dynamics)."""
+    rng = np.random.default_rng(0)
+    names = ("a", "b", "c")
+    dof = np.array([1, 4, 7])
+    nis = rng.chisquare(dof, (5000, 3))
+    assert quiet_joints(nis, names) == []
+    nis[:, 1] *= 0.003
+    nis[::3, 2] = 0.0  # ticks without a measurement: not counted
+    ((name, med),) = quiet_joints(nis, names)
+    assert name == "b" and med == pytest.approx(0.003 * 3.36, rel=0.1)
+
+
+def test_no_filter_of_the_clean_log_is_named_too_uncertain(arm3_dead, tmp_path, capsys) -> None:
+    """The warning of :func:`quiet_joints` on `estimate`: none on arm3's clean log with any
+    of the three filters (their NIS medians 2-4)."""
+    _, _, _, clean, _ = arm3_dead
+    for f in ("joint", "arm", "arm-dynamics"):
+        out = tmp_path / f"{f}.csv"
+        assert (
+            main(["estimate", "arm3", str(clean), "--quiet", "--filter", f, "--out", str(out)]) == 0
+        )
+        assert "NIS median is" not in capsys.readouterr().err, f

@@ -32,6 +32,7 @@ from sea_multilink.estimation.health import (
     NIS_FAULT_LIMIT,
     inconsistent_stretches,
     isolate_fault,
+    quiet_joints,
     without_sensors,
 )
 from sea_multilink.estimation.metrics import (
@@ -285,6 +286,16 @@ def cmd_estimate(args: argparse.Namespace) -> int:
     if log.truth is not None and isinstance(stages, list):  # a simulated log: judge it too
         for line in false_torque_warnings(evaluate(est, log, stages)):
             print(line, file=sys.stderr)
+    for name, med in quiet_joints(est["nis"], robot.joint_names):
+        print(
+            f"warning: joint {name}: the filter's NIS median is {med:.2g}, where a consistent "
+            "filter's is at least 0.45 (its measurements per tick, 1-7, on average): it is far "
+            "less certain than its errors, its process noise far too large for this joint, and "
+            "its estimates noisier than they need be; lower the joint's jerk_psd (or "
+            "tau_ext_psd for --filter arm-dynamics) or try another --filter "
+            '(docs/estimation.md, "Sensor health")',
+            file=sys.stderr,
+        )
     unhealthy = health_lines(robot, log, settings, est, args.nis_limit)
     for line in unhealthy:
         print(line, file=sys.stderr)

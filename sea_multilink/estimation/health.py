@@ -46,6 +46,7 @@ costs about one RNEA, 4 µs, mostly the call into its compiled kernel
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -64,6 +65,29 @@ FloatArray = NDArray[np.float64]
 NIS_FAULT_LIMIT = 1000.0
 #: Block length [s] of the medians.
 HEALTH_WINDOW_S = 1.0
+
+
+#: A joint whose NIS median over the whole log is below this has a filter far less certain
+#: than its errors: a consistent filter's median is at least 0.45 (χ² with one degree of
+#: freedom), and the bundled robots' filters read 2-4.
+NIS_QUIET_MEDIAN = 0.05
+
+
+def quiet_joints(
+    nis: FloatArray, joint_names: tuple[str, ...], floor: float = NIS_QUIET_MEDIAN
+) -> list[tuple[str, float]]:
+    """(name, median) of the joints whose NIS median over the log is below ``floor``: the
+    filter's predicted innovation covariance is far above what its measurements show, i.e.
+    its process noise is far too large for the joint (a user's SO-101 with the arm-dynamics
+    filter: medians 0.0015-0.0046 on its light wrist joints, whose q̇ error was 58 x the
+    motion), and its estimates are as noisy as that noise lets them be."""
+    nis = np.asarray(nis, float).reshape(-1, len(joint_names))
+    if not len(nis):
+        return []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a joint without any update: NaN
+        med = np.nanmedian(np.where(nis > 0, nis, np.nan), axis=0)  # 0: no measurement used
+    return [(n, float(m)) for n, m in zip(joint_names, med, strict=True) if m < floor]
 
 
 @dataclass(frozen=True)
