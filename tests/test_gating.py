@@ -138,7 +138,17 @@ def test_a_run_with_many_gated_samples_is_not_a_result(rig, tmp_path, capsys):
     assert main(["estimate", "paper_rig", str(path), "--out", str(out), "--quiet"]) == 1
     err = capsys.readouterr().err
     assert "not a result: 1.87 % of q.joint is gated, more than --max-gated 0.01" in err
-    args = ["estimate", "paper_rig", str(path), "--out", str(out), "--quiet", "--max-gated", "0.05"]
+    args = [
+        "estimate",
+        "paper_rig",
+        str(path),
+        "--out",
+        str(out),
+        "--quiet",
+        "--max-gated",
+        "0.05",
+        "--force",
+    ]
     assert main(args) == 0
 
 
@@ -391,11 +401,11 @@ def test_a_log_named_like_its_config_is_not_an_input(tmp_path):
 
     cfg = tmp_path / "arm.yaml"
     cfg.write_text("name: arm\n")
-    check_outputs([("--out", tmp_path / "arm.csv")], [cfg])
+    check_outputs([("--out", tmp_path / "arm.csv")], [cfg], force=False)
     log = tmp_path / "run.csv"
     log.write_text("t\n")
     with pytest.raises(OutputError, match="would replace the input"):
-        check_outputs([("--out", tmp_path / "run.meta.json")], [log])
+        check_outputs([("--out", tmp_path / "run.meta.json")], [log], force=True)
 
 
 def test_simulate_duration_of_a_fixed_length_scenario_is_refused(tmp_path, capsys):

@@ -475,8 +475,10 @@ def test_check_outputs_refuses_a_hard_link(tmp_path):
     link = tmp_path / "link.csv"
     link.hardlink_to(src)
     with pytest.raises(OutputError, match="would replace the input"):
-        check_outputs([("--out", link)], [src])
-    check_outputs([("--out", tmp_path / "new.csv")], [src])  # a new file next to it is fine
+        check_outputs([("--out", link)], [src], force=True)
+    check_outputs(
+        [("--out", tmp_path / "new.csv")], [src], force=False
+    )  # a new file next to it is fine
 
 
 def test_example_mapping_parses():

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from sea_multilink.cli.guards import check_outputs
+from sea_multilink.cli.guards import add_force, check_outputs
 from sea_multilink.control import resonance_ratio as rr
 from sea_multilink.control.contact_force import AUTO_RATIO, FORCE_JOINT_RULES, JACOBIAN_POSES
 from sea_multilink.control.force import CONTROLLER_KINDS, ForceControlSettings
@@ -242,10 +242,10 @@ def _finite(x: Any) -> Any:
 
 
 def cmd_control(args: argparse.Namespace) -> int:
-    check_outputs([("--out", args.out)], [args.config, args.plant])
     _contact_joints(args)  # --contact-joints only with the contact scenario
     robot = SeaRobot.from_yaml(args.config)  # the controllers' model: calibrated
     plant = SeaRobot.from_yaml(args.plant or args.config, calibrated=False)  # the simulated one
+    check_outputs([("--out", args.out)], [], robots=[robot, plant], force=args.force)
     if robot.calibration is not None:
         print(robot.calibration.describe())
     differences = model_differences(robot, plant)
@@ -443,4 +443,5 @@ def register(subparsers: Any) -> None:
     )  # fmt: skip
     p.add_argument("--out", default=None, help="log CSV to write (with its .meta.json)")
     p.add_argument("--table", action="store_true", help="print the robustness table")
+    add_force(p, "the log and its side file")
     p.set_defaults(func=cmd_control)

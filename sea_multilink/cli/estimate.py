@@ -11,11 +11,13 @@ import numpy as np
 
 from sea_multilink.cli.guards import (
     EXIT_NOT_A_RESULT,
+    add_force,
     add_log_options,
     check_outputs,
     checked_log,
     finite_positive,
     non_negative_int,
+    require_suffix,
 )
 from sea_multilink.errors import InputError
 from sea_multilink.estimation.estimates_file import read_estimates, write_estimates
@@ -212,8 +214,9 @@ def health_lines(
 
 
 def cmd_estimate(args: argparse.Namespace) -> int:
-    check_outputs([("--out", args.out)], [args.log])
+    require_suffix("--out", args.out, (".csv", ".npz"))
     robot = SeaRobot.from_yaml(args.config)  # as believed: the config's calibration applied
+    check_outputs([("--out", args.out)], [args.log], robots=[robot], force=args.force)
     if robot.calibration is not None:
         print(robot.calibration.describe())
     log = checked_log(robot, read_log(args.log, robot), args.log, args.unwrap)
@@ -394,6 +397,7 @@ def register(sub: Any) -> None:
         "--out", required=True,
         help="estimates file to write: .csv, or .npz (the same columns, binary: for long logs)",
     )  # fmt: skip
+    add_force(est, "the estimates file and its side file")
     est.add_argument("--quiet", action="store_true")
     est.add_argument(
         "--smooth", action="store_true",

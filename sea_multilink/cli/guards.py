@@ -1,5 +1,6 @@
-"""Checks every command makes before it computes: outputs that would replace an input or
-cannot be written, numbers that are not finite, logs with unit mistakes or impossible samples.
+"""Checks every command makes before it computes: outputs that would replace an input, an
+existing file (without ``--force``) or cannot be written, numbers that are not finite, logs with
+unit mistakes or impossible samples.
 
 A failing check raises the project's error (exit 2) before minutes of computation are spent.
 """
@@ -40,30 +41,63 @@ def _probe(directory: Path) -> None:
     probe.unlink()
 
 
+#: Suffixes of the outputs written with a metadata side file (logs, estimates).
+WITH_SIDE_FILE = (".csv", ".npz")
+
 #: Suffixes of the YAML inputs (configs, mappings), which have no metadata side file.
 YAML = (".yaml", ".yml")
+
+
+def robot_inputs(*robots: SeaRobot | None) -> list[Path]:
+    """The files each loaded robot was read from: its config (a bundled one too), its URDF and
+    the calibration result files applied to it (none when loaded with ``calibrated=False``).
+    The URDF's meshes are not listed: no command writes a mesh format."""
+    files: list[Path] = []
+    for robot in robots:
+        if robot is None:
+            continue
+        if robot.config.path is not None:
+            files.append(Path(robot.config.path))
+        files.append(Path(robot.urdf_path))
+        if robot.calibration is not None:
+            files += [Path(f) for f in robot.calibration.files]
+    return files
+
+
+def add_force(p: argparse.ArgumentParser, what: str = "the output files") -> None:
+    """``--force``: replace existing outputs (refused without it, before any work)."""
+    p.add_argument("--force", action="store_true", help=f"overwrite {what} if they exist")
 
 
 def check_outputs(
     outputs: Iterable[tuple[str, str | Path | None]],
     inputs: Iterable[str | Path | None],
+    *,
+    robots: Iterable[SeaRobot | None] = (),
+    force: bool,
 ) -> None:
-    """Refuse, before any work, an output that would replace an input, and one that cannot
-    be written.
+    """Refuse, before any work, an output that would replace an input or an existing file
+    (unless ``force``), and one that cannot be written.
+
+    The one place that knows what a command reads: ``inputs`` plus, for each loaded robot,
+    :func:`robot_inputs` (its config, URDF and calibration files), each log with its side file.
 
     Args:
         outputs: (option name, path) of each file the command will write (None: not asked).
-            A CSV output (a log or an estimates file) is checked with its side file.
-        inputs: the files or directories (a rosbag2 bag) it reads, with their side files;
-            None and bundled robot names are skipped.
+            A CSV or NPZ output (a log, an estimates file) is checked with its side file.
+        inputs: the files or directories (a rosbag2 bag) it reads besides the robots' files
+            (logs, mappings, plants); None and bundled robot names are skipped.
+        robots: the robots the command loaded (as loaded: calibrated or not).
+        force: True when ``--force`` was given: an existing output may be replaced (never an
+            input).
 
     Raises:
         OutputError: an output is an input (the same path, or a hard or symbolic link to it)
-            or inside an input directory; a directory; under a path that is not a directory;
-            in a directory that cannot be written; an existing read-only file. Missing
-            directories are fine: the writers (io_utils) create them.
+            or inside an input directory; exists (without ``force``); is a directory; is under
+            a path that is not a directory; in a directory that cannot be written; an existing
+            read-only file. Missing directories are fine: the writers (io_utils) create them.
     """
-    ins = [Path(p) for p in inputs if p is not None]
+    ins = [Path(p) for p in inputs if p is not None] + robot_inputs(*robots)
     # a log's side file (run.csv -> run.meta.json); a YAML config or mapping has none, so
     # `simulate arm.yaml --out arm.csv` (side file arm.meta.json) is not refused
     ins += [meta_path(p) for p in ins if not p.is_dir() and p.suffix.lower() not in YAML]
@@ -71,11 +105,11 @@ def check_outputs(
         if out is None:
             continue
         p = Path(out)
-        for path in (p, meta_path(p)) if p.suffix.lower() == ".csv" else (p,):
-            _check_output(option, path, ins)
+        for path in (p, meta_path(p)) if p.suffix.lower() in WITH_SIDE_FILE else (p,):
+            _check_output(option, path, ins, force)
 
 
-def _check_output(option: str, p: Path, ins: list[Path]) -> None:
+def _check_output(option: str, p: Path, ins: list[Path], force: bool) -> None:
     for i in ins:
         if _same(p, i) or (i.is_dir() and p.resolve().is_relative_to(i.resolve())):
             raise OutputError(
@@ -84,6 +118,11 @@ def _check_output(option: str, p: Path, ins: list[Path]) -> None:
             )
     if p.is_dir():
         raise OutputError(f"{option} {p} is a directory; give a file path")
+    if (p.exists() or p.is_symlink()) and not force:
+        raise OutputError(
+            f"{option} {p} exists; outputs never overwrite a file unasked: choose another "
+            "path, or give --force to overwrite it"
+        )
     parent = p.parent if str(p.parent) else Path(".")
     while not parent.exists() and parent != parent.parent:
         parent = parent.parent
@@ -97,6 +136,23 @@ def _check_output(option: str, p: Path, ins: list[Path]) -> None:
         ) from None
     if p.exists() and not os.access(p, os.W_OK):
         raise OutputError(f"{option} {p}: the file exists and is not writable")
+
+
+def require_suffix(option: str, path: str | Path, allowed: Iterable[str]) -> None:
+    """Refuse an output path whose suffix is not one of ``allowed`` (e.g. ``(".csv", ".npz")``)."""
+    allowed = tuple(allowed)
+    if Path(path).suffix.lower() not in allowed:
+        raise OutputError(
+            f"{option} {path}: the suffix {Path(path).suffix or '(none)'!r} is not allowed; "
+            f"give a file ending in {' or '.join(allowed)}"
+        )
+
+
+def config_ref(config: str | Path) -> str:
+    """How a log's metadata records the robot config: a file as its absolute path (so that
+    ``report`` finds it from any directory), a bundled name as given."""
+    p = Path(config)
+    return str(p.resolve()) if p.is_file() else str(config)
 
 
 def finite_positive(text: str) -> float:

@@ -1,10 +1,10 @@
 """``identify``, ``calibrate`` and ``excite`` subcommands (registered by the main CLI).
 
-    sea-multilink identify CONFIG LOG [--validate LOG2] [--stiffness LOG3] [--out FILE]
+    sea-multilink identify CONFIG LOG [--validate LOG2] [--stiffness LOG3] [--out FILE] [--force]
     sea-multilink calibrate CONFIG LOG --sensor NAME|all [--mode auto|dh|pose] [--out FILE|DIR]
                             [--force]
     sea-multilink excite CONFIG --out TRAJ.csv [--harmonics L] [--f0 HZ] [--seed S]
-                         [--simulate LOG] [--simulate-stiffness LOG]
+                         [--simulate LOG] [--simulate-stiffness LOG] [--force]
 
 Errors of the project (SeaError subclasses) propagate to the main CLI, which prints them.
 """
@@ -20,7 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from sea_multilink.cli.guards import add_log_options, check_outputs, checked_log
+from sea_multilink.cli.guards import (
+    add_force,
+    add_log_options,
+    check_outputs,
+    checked_log,
+    config_ref,
+)
 from sea_multilink.errors import IdentificationError, InputError
 from sea_multilink.identification.excitation import motor_side_outlook, optimize_excitation
 from sea_multilink.identification.pipeline import (
@@ -71,7 +77,12 @@ def _warn(lines: list[str], summary: str) -> None:
 def _identify(args: argparse.Namespace) -> int:
     robot = SeaRobot.from_yaml(args.config, calibrated=False)  # nominal values: the prior
     out_path = args.out or default_result_path(robot.config, DYNAMICS_FILE)
-    check_outputs([("--out", out_path)], [args.config, args.log, args.validate, args.stiffness])
+    check_outputs(
+        [("--out", out_path)],
+        [args.log, args.validate, args.stiffness],
+        robots=[robot],
+        force=args.force,
+    )
     log = _read_checked(robot, args.log, args.unwrap, "identify")
     val = _read_checked(robot, args.validate, args.unwrap, "--validate") if args.validate else None
     stiff = (
@@ -256,7 +267,9 @@ def _calibrate(args: argparse.Namespace) -> int:
         ]
     else:
         jobs = [(args.sensor, args.out or default_result_path(robot.config, f"{args.sensor}.yaml"))]
-    check_outputs([("--out", path) for _, path in jobs], [args.config, args.log])
+    check_outputs(
+        [("--out", path) for _, path in jobs], [args.log], robots=[robot], force=args.force
+    )
     log = _read_checked(robot, args.log, args.unwrap, "calibrate")
     failed = [e for s, path in jobs if (e := _calibrate_one(robot, log, s, args, path))]
     for e in failed:
@@ -270,15 +283,17 @@ def _calibrate(args: argparse.Namespace) -> int:
 
 
 def _excite(args: argparse.Namespace) -> int:
+    robot = SeaRobot.from_yaml(args.config, calibrated=False)
     check_outputs(
         [
             ("--out", args.out),
             ("--simulate", args.simulate),
             ("--simulate-stiffness", args.simulate_stiffness),
         ],
-        [args.config],
+        [],
+        robots=[robot],
+        force=args.force,
     )
-    robot = SeaRobot.from_yaml(args.config, calibrated=False)
     exc = optimize_excitation(
         robot,
         harmonics=args.harmonics,
@@ -308,7 +323,11 @@ def _excite(args: argparse.Namespace) -> int:
             stiff = run_stiffness(robot, seed=args.seed, progress=update)
         finally:
             close()
-        write_log(args.simulate_stiffness, stiff.log, meta={**stiff.meta, "config": args.config})
+        write_log(
+            args.simulate_stiffness,
+            stiff.log,
+            meta={**stiff.meta, "config": config_ref(args.config)},
+        )
         print(f"simulated the static stiffness run: wrote {args.simulate_stiffness}")
     if args.simulate:
         from sea_multilink.experiments.identification_runs import run_excitation
@@ -318,7 +337,7 @@ def _excite(args: argparse.Namespace) -> int:
             result = run_excitation(robot, exc.scenario(), seed=args.seed, progress=update)
         finally:
             close()
-        meta: dict[str, Any] = {**result.meta, "config": str(args.config)}
+        meta: dict[str, Any] = {**result.meta, "config": config_ref(args.config)}
         write_log(args.simulate, result.log, meta=meta)
         print(f"simulated: wrote {args.simulate}")
     if hit is not None and not args.allow_collisions:
@@ -346,6 +365,7 @@ def register(subparsers: Any) -> None:
         "--out", type=Path, default=None,
         help="result file (default: dynamics.yaml in the config's calibration directory)",
     )  # fmt: skip
+    add_force(p, "the result file")
     add_log_options(p)
     p.set_defaults(func=_identify)
 
@@ -362,7 +382,8 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--force",
         action="store_true",
-        help="exit 0 even when the residual exceeds 3 x what the sensor's spec explains",
+        help="overwrite existing result files, and exit 0 even when the residual exceeds "
+        "3 x what the sensor's spec explains (the file then says forced: true)",
     )
     add_log_options(p)
     p.set_defaults(func=_calibrate)
@@ -385,4 +406,5 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--simulate-stiffness", type=Path, help="also simulate the static stiffness run (log)"
     )
+    add_force(p, "the trajectory and the simulated logs")
     p.set_defaults(func=_excite)

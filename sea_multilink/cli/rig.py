@@ -48,7 +48,8 @@ def _cpus(text: str) -> frozenset[int]:
 def cmd_rig_run(args: argparse.Namespace) -> int:
     robot = SeaRobot.from_yaml(args.config)  # the controller's and estimator's model: calibrated
     # before the device is touched: the files can be written and replace no input, no earlier run
-    check_outputs([("--out", f) for f in run_files(args.out)], [robot.config.path, robot.urdf_path])
+    # (an earlier run's files: refused below by refuse_earlier_run, which lists them all)
+    check_outputs([("--out", f) for f in run_files(args.out)], [], robots=[robot], force=True)
     if not args.force:
         refuse_earlier_run(args.out)
     # the simulated device runs the config's nominal values: the force loop is designed

@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from sea_multilink.cli.guards import check_outputs
+from sea_multilink.cli.guards import add_force, check_outputs, config_ref
 from sea_multilink.log import meta_path, write_log
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
@@ -17,12 +17,10 @@ from sea_multilink.ros_import import describe_recording, import_recording, load_
 def cmd_import(args: argparse.Namespace) -> int:
     robot = SeaRobot.from_yaml(args.config)
     mapping = load_mapping(args.map)
-    inputs = [args.recording, args.map]
-    if robot.config.path is not None:
-        inputs.append(robot.config.path)
-    inputs.append(robot.urdf_path)
     # before reading a possibly long recording: the log and its side file can be written
-    check_outputs([("--out", args.out)], inputs)
+    check_outputs(
+        [("--out", args.out)], [args.recording, args.map], robots=[robot], force=args.force
+    )
     update, close = progress_bar(not args.quiet, "import")
     try:
         result = import_recording(args.recording, robot, mapping, hold=args.hold, progress=update)
@@ -30,7 +28,7 @@ def cmd_import(args: argparse.Namespace) -> int:
         close()
     meta = result.meta(
         robot=robot.config.name,
-        config=str(args.config),
+        config=config_ref(args.config),
         imported_from=str(args.recording),
         mapping=str(args.map),
     )
@@ -79,6 +77,7 @@ def register(sub: Any) -> None:
         "instead of an empty cell (the default: no sample, counted; the estimators predict "
         "through it)",
     )
+    add_force(p, "the log and its side file")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_import)
 

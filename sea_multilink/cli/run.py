@@ -7,7 +7,9 @@ from pathlib import Path
 from typing import Any
 
 from sea_multilink.cli.estimate import estimator_options, overrides
+from sea_multilink.cli.guards import config_ref
 from sea_multilink.cli.simulate import summary
+from sea_multilink.errors import ConfigError, InputError
 from sea_multilink.progress import progress_bar
 from sea_multilink.viz import require_viz
 
@@ -29,7 +31,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     update_est, close_est = progress_bar(not args.quiet, "estimate")
     try:
         job = run_main_job(
-            args.config,
+            config_ref(args.config),  # the log's metadata: resolvable from any directory
             Path(args.out),
             seed=args.seed,
             overrides=overrides(args),
@@ -39,6 +41,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             control=not args.estimation_only,
             progress_sim=update_sim,
             progress_est=update_est,
+            force=args.force,
         )
     finally:
         close_sim()
@@ -69,7 +72,19 @@ def cmd_report(args: argparse.Namespace) -> int:
     require_viz("sea-multilink report")
     from sea_multilink.viz.report import write_report
 
-    print(write_report(args.run_dir, args.config))
+    run_dir = Path(args.run_dir)
+    if not run_dir.is_dir():
+        what = "is not a directory" if run_dir.exists() else "no such directory"
+        raise InputError(f"{run_dir}: {what}; give a run directory (from sea-multilink run)")
+    try:
+        print(write_report(run_dir, args.config))
+    except ConfigError as e:
+        if args.config is not None:
+            raise
+        raise InputError(
+            f"{e} (the config recorded in {run_dir / 'log.meta.json'}; give --config CONFIG "
+            "to name it)"
+        ) from None
     return 0
 
 
@@ -92,6 +107,10 @@ def register(sub: Any) -> None:
     run.add_argument(
         "--estimation-only", action="store_true",
         help="skip the identification and force-control parts (faster)",
+    )  # fmt: skip
+    run.add_argument(
+        "--force", action="store_true",
+        help="replace an earlier run in <out>/<robot>-seven-stage (its own files only)",
     )  # fmt: skip
     estimator_options(run)
     run.set_defaults(func=cmd_run)

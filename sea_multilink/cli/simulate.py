@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from sea_multilink.cli.guards import check_outputs, finite_positive
+from sea_multilink.cli.guards import add_force, check_outputs, config_ref, finite_positive
 from sea_multilink.errors import InputError
 from sea_multilink.experiments.scenarios import (
     SCENARIOS,
@@ -43,7 +43,7 @@ def _simulate(
 
 
 def _save(result: SimulationResult, out: Path, config: str) -> Path:
-    meta = {**result.meta, "config": str(config)}
+    meta = {**result.meta, "config": config_ref(config)}
     return write_log(out, result.log, meta=meta)
 
 
@@ -80,8 +80,8 @@ def summary(result: SimulationResult, wall: float, path: Path) -> str:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    check_outputs([("--out", args.out)], [args.config])
     robot = SeaRobot.from_yaml(args.config, calibrated=False)  # the plant: nominal values
+    check_outputs([("--out", args.out)], [], robots=[robot], force=args.force)
     kw: dict[str, Any] = {"duration": args.duration} if args.duration is not None else {}
     timed = [n for n, f in SCENARIOS.items() if "duration" in inspect.signature(f).parameters]
     if kw and args.scenario not in timed:
@@ -119,5 +119,6 @@ def register(sub: Any) -> None:
         help="seven-stage: the SEA joint that presses (default: the one moving the contact most)",
     )  # fmt: skip
     sim.add_argument("--out", required=True, help="log CSV to write")
+    add_force(sim, "the log and its side file")
     sim.add_argument("--quiet", action="store_true")
     sim.set_defaults(func=cmd_simulate)

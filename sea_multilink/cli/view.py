@@ -10,7 +10,7 @@ import sys
 import warnings
 from typing import Any
 
-from sea_multilink.cli.guards import check_outputs
+from sea_multilink.cli.guards import add_force, check_outputs
 from sea_multilink.errors import InputError
 from sea_multilink.estimation.estimates_file import read_estimates
 from sea_multilink.estimation.torque_estimators import torque_keys
@@ -43,8 +43,10 @@ def _view(args: argparse.Namespace) -> int:
     require_viz("sea-multilink view")
     from sea_multilink.viz.meshcat_viewer import MissingMeshWarning, SeaViewer, open_browser
 
-    check_outputs([("--save", args.save)], [args.config, args.log, args.estimates])
     robot = SeaRobot.from_yaml(args.config)
+    check_outputs(
+        [("--save", args.save)], [args.log, args.estimates], robots=[robot], force=args.force
+    )
     log = read_log(args.log, robot)
     est = read_estimates(args.estimates, robot.joint_names) if args.estimates else None
     if args.methods is not None and est is None:
@@ -146,4 +148,5 @@ def register(subparsers: Any) -> None:
         default=DEFAULT_TIMEOUT,
         help=f"[s] for the meshcat server to start (default {DEFAULT_TIMEOUT:g})",
     )
+    add_force(p, "the --save page")
     p.set_defaults(func=cmd_view)

@@ -22,6 +22,7 @@ saved before anything is printed.
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from sea_multilink.control.force import ForceControlSettings
-from sea_multilink.errors import InputError, SeaError
+from sea_multilink.errors import InputError, OutputError, SeaError
 from sea_multilink.estimation.estimates_file import write_estimates
 from sea_multilink.estimation.estimator import (
     EstimateSeries,
@@ -334,6 +335,83 @@ def run_control(
     return text
 
 
+#: The files the main job and its report write at the top of a run directory.
+RUN_FILES = frozenset(
+    {
+        "log.csv",
+        "log.meta.json",
+        "estimates.csv",
+        "estimates.meta.json",
+        "metrics.txt",
+        "identification.txt",
+        "control.txt",
+        "failures.txt",
+        "report.html",
+    }
+)
+#: Its subdirectories and the suffixes of the files it writes in them (figures as PNG + PDF).
+RUN_DIRS = {"figures": (".png", ".pdf"), "calibration": (".yaml", ".png", ".pdf")}
+#: A temporary file io_utils leaves only when the process is killed mid-write.
+_TEMP = re.compile(r"^\..+\.[0-9a-f]{8}\.tmp(\.[^.]+)?$")
+
+
+def _written_by_run(run_dir: Path) -> tuple[list[Path], list[Path]]:
+    """(the files of ``run_dir`` the main job writes, everything else in it)."""
+    ours: list[Path] = []
+    other: list[Path] = []
+    for p in sorted(run_dir.iterdir()):
+        if p.name in RUN_DIRS and p.is_dir() and not p.is_symlink():
+            for f in sorted(p.iterdir()):
+                mine = f.is_file() and (f.suffix in RUN_DIRS[p.name] or _TEMP.match(f.name))
+                (ours if mine else other).append(f)
+        elif (p.name in RUN_FILES or _TEMP.match(p.name)) and (p.is_file() or p.is_symlink()):
+            ours.append(p)
+        else:
+            other.append(p)
+    return ours, other
+
+
+def prepare_run_dir(run_dir: Path, *, force: bool, inputs: tuple[Path, ...] = ()) -> None:
+    """Make ``run_dir`` ready for a run, before any computation: created when missing; an
+    earlier run in it is refused (two runs' files would mix) unless ``force``, which deletes
+    that run's files (only names the main job writes, :data:`RUN_FILES` and :data:`RUN_DIRS`)
+    and refuses when the directory holds anything else or one of the run's ``inputs``.
+
+    Raises:
+        OutputError: ``run_dir`` is not a directory; holds an earlier run (without
+            ``force``); holds files the main job does not write, or an input (with ``force``).
+    """
+    if run_dir.exists() and not run_dir.is_dir():
+        raise OutputError(f"--out: {run_dir} exists and is not a directory")
+    if not run_dir.exists() or not any(run_dir.iterdir()):
+        run_dir.mkdir(parents=True, exist_ok=True)
+        return
+    if not force:
+        raise OutputError(
+            f"--out: {run_dir} holds an earlier run; a second run into it would mix the two "
+            "runs' files: give another --out, move it away, or --force to replace that run"
+        )
+    ours, other = _written_by_run(run_dir)
+    if other:
+        shown = ", ".join(str(p) for p in other[:5]) + (" ..." if len(other) > 5 else "")
+        raise OutputError(
+            f"--force: {run_dir} holds {len(other)} file(s) the main job does not write "
+            f"({shown}); --force replaces only a run's own files: move those away first"
+        )
+    mine = {p.resolve() for p in ours}
+    for i in inputs:
+        if i.resolve() in mine:
+            raise OutputError(
+                f"--force: {i}, an input of this run, is in {run_dir}; replacing that run "
+                "would delete it: give another --out"
+            )
+    for p in ours:
+        p.unlink()
+    for name in RUN_DIRS:
+        if (run_dir / name).is_dir():
+            (run_dir / name).rmdir()
+
+
 def run_main_job(
     config: str,
     out: Path,
@@ -346,13 +424,20 @@ def run_main_job(
     control: bool = True,
     progress_sim: Progress = None,
     progress_est: Progress = None,
+    force: bool = False,
 ) -> MainJobResult:
     """All three parts for the robot of ``config`` (path or bundled name), into
-    ``out/<robot>-seven-stage``; the report is written by the caller (viz.report)."""
+    ``out/<robot>-seven-stage``; the report is written by the caller (viz.report). An
+    earlier run there is refused before any computation, or with ``force`` replaced
+    (:func:`prepare_run_dir`)."""
     robot = SeaRobot.from_yaml(config, calibrated=False)  # the plant; estimation and control
     # use the robot as believed (SeaRobot.calibrated)
     run_dir = Path(out) / f"{robot.config.name}-seven-stage"
-    run_dir.mkdir(parents=True, exist_ok=True)
+    believed = SeaRobot.calibrated(robot.config)
+    files = believed.calibration.files if believed.calibration is not None else ()
+    config_files = (robot.config.path,) if robot.config.path is not None else ()
+    inputs = (*config_files, robot.urdf_path, *files)
+    prepare_run_dir(run_dir, force=force, inputs=tuple(Path(p) for p in inputs))
     study = run_estimation(
         robot, run_dir, config=config, seed=seed, overrides=overrides, joint=joint,
         progress_sim=progress_sim, progress_est=progress_est,

@@ -18,6 +18,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from sea_multilink.errors import InputError, LogFormatError
+from sea_multilink.log.meta import read_meta
 from sea_multilink.log.model import FloatArray, SeaLog, TrueState
 from sea_multilink.log.schema import (
     AXES,
@@ -400,8 +401,9 @@ def read_log(
             unknown columns or incomplete groups; a row with more or fewer cells than the
             header (a short last line: a truncated file); a non-numeric or infinite cell; an
             empty cell in t or true.*; t not strictly increasing; a tick spacing that is not
-            a whole number of ticks; a gap of whole ticks in a log with ground truth. The
-            message names the line (header = line 1) and the column.
+            a whole number of ticks; a gap of whole ticks in a log with ground truth; a
+            side file ``<stem>.meta.json`` that is there but not a JSON object. The message
+            names the line (header = line 1) and the column.
         InputError: ``ts_tolerance`` is not a positive number.
     """
     if ts_tolerance is not None and not (math.isfinite(ts_tolerance) and ts_tolerance > 0):
@@ -409,6 +411,9 @@ def read_log(
     file = Path(path)
     header = _read_header(file)
     layout = _layout(header, robot, file)
+    # the optional side file, when there is one, is part of the input: a corrupt one is
+    # refused here, before any command computes (docs/log-format.md, "The side file")
+    read_meta(file)
     try:
         df = pd.read_csv(
             file,

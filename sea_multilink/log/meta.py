@@ -70,9 +70,16 @@ def read_meta(path: str | Path) -> dict[str, Any] | None:
     try:
         data = json.loads(text)
     except json.JSONDecodeError as e:
-        raise LogFormatError(f"not valid JSON: {e.msg}", file=side, row=e.lineno) from None
+        raise LogFormatError(
+            f"not valid JSON: {e.msg} (the log's metadata side file; it is optional: repair "
+            "it, or remove it to read the log without it)",
+            file=side,
+            row=e.lineno,
+        ) from None
     if not isinstance(data, dict):
         raise LogFormatError(
-            f"the metadata must be a JSON object, got {type(data).__name__}", file=side
+            f"the metadata must be a JSON object, got {type(data).__name__} (the log's "
+            "optional side file: repair it, or remove it)",
+            file=side,
         )
     return data
