@@ -428,5 +428,5 @@ def test_cli_estimate_with_the_arm_smoother(arm3_log, tmp_path, capsys):
     text = capsys.readouterr().out
     assert "filter arm + RTS smoother" in text and "matched to DE's noise" in text
     assert main(["evaluate", str(out), str(log_path)]) == 0
-    assert main([*args, "--filter", "joint", "--smooth"]) != 0  # a clear error, not a crash
+    assert main([*args, "--filter", "joint", "--smooth", "--force"]) != 0  # a clear error
     assert "smoothing needs the arm filter" in capsys.readouterr().err

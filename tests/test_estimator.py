@@ -176,7 +176,8 @@ def test_cli_estimate_then_evaluate(tmp_path, capsys, arm3_seven_stage):
     text = capsys.readouterr().out
     assert "tau_ext  de     elbow" in text and "lag s3[ms]" in text
     # a bad override is the project's error, not a traceback
-    assert main(["estimate", "arm3", str(log_path), "--out", str(out), "--sweeps", "0"]) == 2
+    argv = ["estimate", "arm3", str(log_path), "--out", str(out), "--sweeps", "0", "--force"]
+    assert main(argv) == 2
     assert "sweeps" in capsys.readouterr().err
 
 

@@ -131,14 +131,14 @@ def test_the_cli_counts_the_dropout_and_refuses_a_long_one(rig, tmp_path, capsys
     assert "empty q.joint: 50 of 1500 ticks" in capsys.readouterr().out
     # 0.3 s without the link encoder: not a result, naming the column and the stretch
     long = write_log(tmp_path / "long.csv", without(log, "q", 150))
-    assert main(["estimate", "paper_rig", str(long), "--out", str(out), "--quiet"]) == 1
+    assert main(["estimate", "paper_rig", str(long), "--out", str(out), "--quiet", "--force"]) == 1
     err = capsys.readouterr().err
     assert (
         "not a result: q.joint: no sample for 150 tick(s) (0.3 s), t = 2.0000..2.2980 s "
         "(ticks 1000-1149), longer than --max-gap 0.1 s" in err
     )
     assert main(["estimate", "paper_rig", str(long), "--out", str(out), "--quiet",
-                 "--max-gap", "0.5"]) == 0  # fmt: skip
+                 "--max-gap", "0.5", "--force"]) == 0  # fmt: skip
 
 
 @pytest.mark.parametrize("command", ["identify", "calibrate"])
