@@ -640,7 +640,8 @@ def test_a_glitch_and_a_unit_mistake_in_a_recording_reach_the_estimator_checks(
     rec = record(tmp_path / "clean", rig_messages(sim_log), form)
     log_g = tmp_path / "log_g.csv"
     assert main(["import", str(rec), *base, "--map", str(wrong_map), "--out", str(log_g)]) == 0
-    assert main(["estimate", "paper_rig", str(log_g), "--out", str(est_csv), "--quiet"]) == 2
+    argv = ["estimate", "paper_rig", str(log_g), "--out", str(est_csv), "--quiet", "--force"]
+    assert main(argv) == 2
     err = capsys.readouterr().err
     assert "log_g.csv: acc.acc.x/y/z: the median magnitude is" in err
     assert "look like they are in g; multiply them by 9.80665" in err

@@ -214,9 +214,9 @@ def health_lines(
 
 
 def cmd_estimate(args: argparse.Namespace) -> int:
-    require_suffix("--out", args.out, (".csv", ".npz"))
     robot = SeaRobot.from_yaml(args.config)  # as believed: the config's calibration applied
     check_outputs([("--out", args.out)], [args.log], robots=[robot], force=args.force)
+    require_suffix("--out", args.out, (".csv", ".npz"))
     if robot.calibration is not None:
         print(robot.calibration.describe())
     log = checked_log(robot, read_log(args.log, robot), args.log, args.unwrap)

@@ -118,6 +118,8 @@ def _check_output(option: str, p: Path, ins: list[Path], force: bool) -> None:
             )
     if p.is_dir():
         raise OutputError(f"{option} {p} is a directory; give a file path")
+    if p.parent.exists() and not p.parent.is_dir():
+        raise OutputError(f"{option} {p}: {p.parent} is not a directory")
     if (p.exists() or p.is_symlink()) and not force:
         raise OutputError(
             f"{option} {p} exists; outputs never overwrite a file unasked: choose another "
