@@ -58,6 +58,18 @@ def test_no_output_replaces_the_urdf_or_a_calibration_file_the_config_reads(
     assert urdf.read_bytes() == text
 
 
+def test_a_log_named_like_the_urdf_is_not_an_input(rig: Path) -> None:
+    """Only logs and estimates files have side files: ``--out urdf/myrig.csv`` next to the
+    URDF (side file myrig.meta.json) replaces no input."""
+    from sea_multilink.cli.guards import check_outputs
+
+    robot = SeaRobot.from_yaml(rig)
+    out = robot.urdf_path.with_suffix(".csv")
+    check_outputs([("--out", out)], [], robots=[robot], force=False)
+    with pytest.raises(OutputError, match="is an input of this command"):
+        check_outputs([("--out", robot.urdf_path)], [], robots=[robot], force=True)
+
+
 def test_an_existing_output_is_refused_before_any_work_unless_force(
     rig: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

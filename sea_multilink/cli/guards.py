@@ -44,9 +44,6 @@ def _probe(directory: Path) -> None:
 #: Suffixes of the outputs written with a metadata side file (logs, estimates).
 WITH_SIDE_FILE = (".csv", ".npz")
 
-#: Suffixes of the YAML inputs (configs, mappings), which have no metadata side file.
-YAML = (".yaml", ".yml")
-
 
 def robot_inputs(*robots: SeaRobot | None) -> list[Path]:
     """The files each loaded robot was read from: its config (a bundled one too), its URDF and
@@ -98,9 +95,10 @@ def check_outputs(
             read-only file. Missing directories are fine: the writers (io_utils) create them.
     """
     ins = [Path(p) for p in inputs if p is not None] + robot_inputs(*robots)
-    # a log's side file (run.csv -> run.meta.json); a YAML config or mapping has none, so
-    # `simulate arm.yaml --out arm.csv` (side file arm.meta.json) is not refused
-    ins += [meta_path(p) for p in ins if not p.is_dir() and p.suffix.lower() not in YAML]
+    # a log's side file (run.csv -> run.meta.json); a YAML config or mapping, a URDF, a
+    # recording have none, so `simulate arm.yaml --out arm.csv` (side file arm.meta.json) next
+    # to arm.yaml or arm.urdf is not refused
+    ins += [meta_path(p) for p in ins if p.suffix.lower() in WITH_SIDE_FILE and not p.is_dir()]
     for option, out in outputs:
         if out is None:
             continue
