@@ -405,8 +405,9 @@ def test_validation_flags_a_motor_model_the_validation_run_refutes(
     for log, code in ((rig_logs["validation"], 0), (wrong, 1)):
         val = write_log(tmp_path / "val.csv", log)  # type: ignore[arg-type]
         args = parser.parse_args(
-            ["identify", "paper_rig", str(exc), "--validate", str(val), "--out", str(out)]
-        )
+            ["identify", "paper_rig", str(exc), "--validate", str(val), "--out", str(out),
+             "--force"]  # the same --out twice
+        )  # fmt: skip
         assert args.func(args) == code
         err = capsys.readouterr().err
         assert ("validation of 'joint' motor side" in err) == bool(code), err

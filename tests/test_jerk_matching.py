@@ -117,7 +117,8 @@ def test_cli_jerk_psd_window(tmp_path, capsys):
     log = run_scenario(robot, excitation(robot, duration=0.3), seed=2).log
     log_path = tmp_path / "log.csv"
     write_log(log_path, log, meta={"config": "arm3"})
-    args = ["estimate", "arm3", str(log_path), "--out", str(tmp_path / "est.csv"), "--quiet"]
+    args = ["estimate", "arm3", str(log_path), "--out", str(tmp_path / "est.csv"), "--quiet",
+            "--force"]  # fmt: skip
     outs = {}
     for w in ("0", "0.01"):
         assert main([*args, "--jerk-psd-window", w]) == 0
