@@ -48,7 +48,7 @@ WITH_SIDE_FILE = (".csv", ".npz")
 def robot_inputs(*robots: SeaRobot | None) -> list[Path]:
     """The files each loaded robot was read from: its config (a bundled one too), its URDF and
     the calibration result files applied to it (none when loaded with ``calibrated=False``).
-    The URDF's meshes are not listed: no command writes a mesh format."""
+    The URDF's meshes are not listed (an output named like a mesh is not refused)."""
     files: list[Path] = []
     for robot in robots:
         if robot is None:
