@@ -21,9 +21,11 @@ from sea_multilink.errors import InputError
 from sea_multilink.estimation.estimates_file import read_estimates, write_estimates
 from sea_multilink.estimation.estimator import (
     ONLINE_FIELDS,
+    RECOVERY_S,
     EstimateSeries,
     EstimatorSettings,
     estimate_log,
+    lost_stretches,
     warm_up,
 )
 from sea_multilink.estimation.health import (
@@ -44,6 +46,7 @@ from sea_multilink.estimation.metrics import (
 from sea_multilink.estimation.parallel import DEFAULT_WINDOW_S, estimate_log_parallel
 from sea_multilink.estimation.torque_estimators import TORQUE_ESTIMATORS
 from sea_multilink.estimation.tuning import with_matched_observers
+from sea_multilink.inputs.gating import RESET_AFTER_S
 from sea_multilink.log import DEFAULT_MAX_GAP_S, SeaLog, gap_report, read_log, read_meta
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
@@ -162,7 +165,7 @@ def gated_lines(est: EstimateSeries) -> list[str]:
             )
         )
     if est.restarts:
-        lines.append(f"filters restarted {est.restarts} time(s) after a long gated stretch")
+        lines.append(f"filters restarted {est.restarts} time(s) after a long gated or lost stretch")
     return lines
 
 
@@ -228,6 +231,19 @@ def cmd_estimate(args: argparse.Namespace) -> int:
         print(line)
     for line in long_log_lines(log, args):
         print(line)
+    gaps = gap_report(log)
+    too_long = gaps.too_long(args.max_gap)
+    if too_long:  # refused before the filters run through the stretch
+        for line in gaps.lines():
+            print(line)
+        for s in too_long:
+            print(
+                f"sea-multilink: not a result: {s.describe()}, longer than --max-gap "
+                f"{args.max_gap:g} s (the filters would predict that stretch without its "
+                "encoder); cut the log there or raise --max-gap; nothing estimated",
+                file=sys.stderr,
+            )
+        return EXIT_NOT_A_RESULT
     est, wall = _estimate(robot, log, args)
     rule = (
         f"MOB gain {settings.mob_gain.tolist()} 1/s, RTOB cutoff "
@@ -239,7 +255,6 @@ def cmd_estimate(args: argparse.Namespace) -> int:
     path = write_estimates(args.out, est)
     kind = settings.filter + (" + RTS smoother" if args.smooth else "")
     n_gated = sum(est.gated.values())
-    gaps = gap_report(log)
     empty_q = int(np.isnan(log.q).sum())  # counted by the filters among the non-finite
     empty_theta = int(np.isnan(log.theta).sum())
     print(
@@ -254,15 +269,14 @@ def cmd_estimate(args: argparse.Namespace) -> int:
         print(line)
     for line in gated_lines(est):
         print(line)
-    status = 0
-    for s in gaps.too_long(args.max_gap):
+    lost = lost_stretches(log)
+    if lost.any():
         print(
-            f"sea-multilink: not a result: {s.describe()}, longer than --max-gap "
-            f"{args.max_gap:g} s (the filters predict that stretch without its encoder); cut "
-            "the log there or raise --max-gap",
-            file=sys.stderr,
+            f"no estimates at {int(lost.sum())} ticks: each stretch without any measurement "
+            f"longer than {RESET_AFTER_S:g} s and the {RECOVERY_S:g} s after it (the filters "
+            "restart there), left out of the observers' gain matching"
         )
-        status = EXIT_NOT_A_RESULT
+    status = 0
     worst = max(est.gated_fraction().items(), key=lambda kv: kv[1], default=None)
     if worst is not None and worst[1] > args.max_gated:
         print(
@@ -276,7 +290,9 @@ def cmd_estimate(args: argparse.Namespace) -> int:
     bad = [
         c
         for c, attr in ONLINE_FIELDS
-        if not (np.isfinite(est[attr]) | (no_theta if attr in torque else False)).all()
+        if not (
+            np.isfinite(est[attr]) | (no_theta if attr in torque else False) | lost[:, None]
+        ).all()
     ]
     if bad:
         print(f"sea-multilink: not a result: non-finite estimates in {bad}", file=sys.stderr)

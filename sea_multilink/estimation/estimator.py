@@ -54,6 +54,7 @@ from sea_multilink.estimation.torque_estimators import (
     TorqueInputs,
 )
 from sea_multilink.inputs.gating import (
+    RESET_AFTER_S,
     RULES,
     SATURATION_MARGIN,
     InputGate,
@@ -333,8 +334,12 @@ class OnlineEstimator:
         self._torque = [(self.estimators[e.key], self.out.torque[e.field]) for e in estimators]
         self.rejected = np.zeros(n, dtype=np.int64)  # non-finite inputs left out, per joint
         self.saturated = np.zeros(n, dtype=np.int64)  # saturated axes left out, per joint
-        self.restarts = 0  # restarts after a long gated stretch
+        self.restarts = 0  # restarts after a long gated or lost stretch
         self._started = False
+        # ticks in a row without any usable measurement; more than _lost_ticks of them end
+        # in a restart (step)
+        self._unmeasured = 0
+        self._lost_ticks = lost_ticks(robot.config.Ts)
 
     def _restart(self) -> None:
         self._started = False
@@ -350,6 +355,7 @@ class OnlineEstimator:
         self.rejected[:] = 0
         self.saturated[:] = 0
         self.restarts = 0
+        self._unmeasured = 0
 
     def _initialise(self, meas: Measurement) -> None:
         n = self.robot.n
@@ -416,19 +422,25 @@ class OnlineEstimator:
 
         Impossible inputs are gated first (:class:`~sea_multilink.inputs.gating.InputGate`):
         the filters predict through them as through a missing sample. When an encoder comes
-        back after a long gated stretch, every filter restarts from the encoders. The gyros
+        back after a long gated stretch, or any measurement after more than
+        :data:`~sea_multilink.inputs.gating.RESET_AFTER_S` without one (a lost stretch, where
+        the filters only predicted: their jerk random walk runs away, 15 rad in 1.2 s on
+        arm3), every filter restarts from this tick's measurements. The gyros
         (``meas.gyro``, arm filter only) are not gated: their saturated and non-finite axes
         are left out as the accelerometers' are.
         """
         gyro = meas.gyro
         meas = self.gate.apply(meas)
-        if self.gate.restart and self._started:
+        self._measurements(meas, gyro)
+        measured = bool(self._used.any())
+        lost = measured and self._unmeasured > self._lost_ticks  # a lost stretch ends
+        self._unmeasured = 0 if measured else self._unmeasured + 1
+        if (self.gate.restart or lost) and self._started:
             self._restart()
             self.restarts += 1
         if not self._started:
             self._initialise(meas)
         robot, out = self.robot, self.out
-        self._measurements(meas, gyro)
         self.rejected -= self.gate.q_gated  # gated, not non-finite: counted by the gate
         if self.dynamics is not None:
             x = self._step_dynamics(meas)
@@ -606,6 +618,49 @@ def without_motor_angle(series: dict[str, FloatArray], theta_missing: NDArray[np
     for info in TORQUE_ESTIMATORS:
         if info.field in series:
             series[info.field] = np.where(theta_missing, np.nan, series[info.field])
+
+
+def lost_ticks(Ts: float) -> int:
+    """Ticks without any measurement after which the online estimator restarts on the next
+    one (:meth:`OnlineEstimator.step`): :data:`~sea_multilink.inputs.gating.RESET_AFTER_S`,
+    as for a gated encoder."""
+    return max(1, int(np.ceil(RESET_AFTER_S / Ts - 1e-9)))
+
+
+#: After a lost stretch, how long [s] the restarted filter and observers are not presented
+#: (:func:`lost_stretches`): docs/estimation.md, "Missing samples".
+RECOVERY_S = 0.1
+
+
+def lost_stretches(log: SeaLog) -> NDArray[np.bool_]:
+    """(N,) True at the ticks whose estimates are not presented: each run of more than
+    :func:`lost_ticks` ticks in which the log has no link-encoder, accelerometer or gyro
+    sample (the filters only predicted there, and restart when the samples come back), and
+    the :data:`RECOVERY_S` from the restart on, while the restarted filters and observers
+    settle."""
+    N = log.n_ticks
+    none = ~np.isfinite(log.q).any(axis=1) & ~np.isfinite(log.acc).any(axis=(1, 2))
+    if log.gyro is not None:
+        none &= ~np.isfinite(log.gyro).any(axis=(1, 2))
+    out = np.zeros(N, dtype=bool)
+    if N < 2 or not none.any():
+        return out
+    limit, settle = lost_ticks(log.Ts), round(RECOVERY_S / log.Ts)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], none.astype(np.int8), [0]])))
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        if b - a > limit:
+            out[a : min(b + settle, N)] = True
+    return out
+
+
+def without_lost_stretches(series: dict[str, FloatArray], lost: NDArray[np.bool_]) -> None:
+    """In place: every estimate of ``series`` (N, n) NaN at the ``lost`` ticks (N,)
+    (:func:`lost_stretches`); the NIS and the gated counts stay."""
+    if not lost.any():
+        return
+    for _, attr in ONLINE_FIELDS:
+        if attr in series and attr not in ("nis", "gated"):
+            series[attr] = np.where(lost[:, None], np.nan, series[attr])
 
 
 @dataclass
@@ -816,6 +871,7 @@ def estimates_of_run(robot: SeaRobot, log: SeaLog, run: EstimatorRun) -> Estimat
     the τ_ext estimates NaN where θ had no sample (:func:`without_motor_angle`)."""
     series = dict(run.series)
     without_motor_angle(series, ~np.isfinite(log.theta))
+    without_lost_stretches(series, lost_stretches(log))
     # the smoother sees the gated samples interpolated, not the glitch
     series.update(offline_fields(log.q, log.Ts, run.q_gated))
     present = np.concatenate(

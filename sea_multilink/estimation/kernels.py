@@ -179,7 +179,13 @@ def ekf_correct(x, P, z, h, H, used, R, x_out, P_out, nis, n_used):  # type: ign
 def grouped_nis(nu, S, group, n_groups, out):  # type: ignore[no-untyped-def]
     """out[g] = ν_gᵀ S_gg⁻¹ ν_g for the entries e with group[e] == g (0 where none): the NIS
     of each group of measurements with its marginal innovation covariance. By Cholesky of
-    the (small) block, S_gg = L Lᵀ, NIS = |L⁻¹ ν_g|²."""
+    the (small) block, S_gg = L Lᵀ, NIS = |L⁻¹ ν_g|².
+
+    A block that is not numerically positive definite (a pivot ≤ 0 or non-finite) gets NaN:
+    after a long prediction without measurements H P Hᵀ is so large that R, what makes S
+    positive definite, is lost to rounding (arm3 after 2 s without any sample: a pivot of
+    exactly 0, tests/test_arm_filter.py); that NIS is not defined, and dividing by the
+    pivot would raise in compiled code."""
     M = len(nu)
     idx = np.empty(M, dtype=np.int64)
     L = np.empty((M, M))
@@ -191,12 +197,24 @@ def grouped_nis(nu, S, group, n_groups, out):  # type: ignore[no-untyped-def]
                 idx[c] = e
                 c += 1
         out[g] = 0.0
+        definite = True
         for a in range(c):
             for b in range(a + 1):
                 acc = S[idx[a], idx[b]]
                 for k in range(b):
                     acc -= L[a, k] * L[b, k]
-                L[a, b] = np.sqrt(acc) if a == b else acc / L[b, b]
+                if a != b:
+                    L[a, b] = acc / L[b, b]
+                elif acc > 0.0 and np.isfinite(acc):
+                    L[a, b] = np.sqrt(acc)
+                else:
+                    definite = False
+                    break
+            if not definite:
+                break
+        if not definite:
+            out[g] = np.nan
+            continue
         for a in range(c):
             acc = nu[idx[a]]
             for k in range(a):
@@ -275,7 +293,9 @@ def joseph_update(  # type: ignore[no-untyped-def]
     :func:`assemble`; H (n, m, N). Writes x_out, P_out (the prior stays), and the NIS of
     each joint's entries (row_joint) and of each sensor's (group), each with its marginal
     innovation covariance S_gg = H_g P H_gᵀ + R_g at the prior (:func:`grouped_nis`).
-    Returns the number of entries used.
+    Returns the number of entries used. A scalar step whose innovation variance s is not
+    positive (P no longer positive definite after rounding) sets x_out to NaN, which the
+    callers refuse as a non-finite posterior, instead of dividing by it.
 
     With a diagonal R the batch update (K = P Hᵀ S⁻¹ over every entry at once) equals
     processing the entries one at a time, each a scalar update of the linearisation at the
@@ -347,6 +367,9 @@ def joseph_update(  # type: ignore[no-untyped-def]
             ph[a] = acc
         for u in range(t):
             s += hv[u] * ph[idx[u]]
+        if not (s > 0.0 and np.isfinite(s)):  # P no longer positive definite (rounding):
+            x_out[:] = np.nan  # a non-finite posterior, refused by the caller
+            return M
         for a in range(N):
             k[a] = ph[a] / s
             x_out[a] += k[a] * y

@@ -5,10 +5,11 @@ arbitrary gains says little. Here the noise of an estimate is the RMS of what a 
 smoother (Savitzky–Golay, 50 ms, cubic) removes from it: the high-frequency part, whatever
 the estimate's lag or bias. For each joint, the MOB gain K_O and the RTOB cutoff g_r are
 found by bisection (in log scale; the noise grows with the gain) so that their noise equals
-DE's on the same log. Each trial runs the observer over the whole log with the encoders and
-the differentiation + filtering velocity, exactly as the online estimator feeds it: the
-link model's terms are computed once (``observers.ObserverSignals``: one Pinocchio pass per
-tick), each trial is then a compiled recursion over them.
+DE's on the same log, away from its gaps (:func:`settling_after_gaps`). Each trial runs the
+observer over the whole log with the encoders and the differentiation + filtering velocity,
+exactly as the online estimator feeds it: the link model's terms are computed once
+(``observers.ObserverSignals``: one Pinocchio pass per tick), each trial is then a compiled
+recursion over them.
 """
 
 from __future__ import annotations
@@ -20,8 +21,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sea_multilink.estimation.estimator import (
+    RECOVERY_S,
     EstimateSeries,
     held_motor_angle,
+    lost_stretches,
+    without_lost_stretches,
     without_motor_angle,
 )
 from sea_multilink.estimation.metrics import noise_rms
@@ -71,6 +75,22 @@ def _signals(robot: SeaRobot, log: SeaLog, est: EstimateSeries) -> ObserverSigna
     return observer_signals(robot, *_observer_inputs(robot, log, est))
 
 
+def settling_after_gaps(log: SeaLog) -> NDArray[np.bool_]:
+    """(N, 1) True at the ticks left out of the noise comparison: where a link or motor
+    encoder of any joint had no sample (no τ_ext is presented there; the observers run on
+    q̂ and a held θ), the lost stretches (:func:`~.estimator.lost_stretches`), and the
+    :data:`~.estimator.RECOVERY_S` after each such tick, while the observers settle from
+    the step in their inputs when the samples return (20 ticks of arm3 without any sample:
+    MOB's noise over the whole log 4 to 11 times its clean figure, so the matched gain fell
+    from 51 to 4.6 1/s, docs/estimation.md)."""
+    N = log.n_ticks
+    k = np.arange(N)
+    gap = ~(np.isfinite(log.q).all(axis=1) & np.isfinite(log.theta).all(axis=1))
+    last = np.maximum.accumulate(np.where(gap, k, -(10**9)))
+    out = (k - last <= round(RECOVERY_S / log.Ts)) | lost_stretches(log)
+    return out[:, None]
+
+
 def match_observer_gains(
     robot: SeaRobot,
     log: SeaLog,
@@ -92,7 +112,8 @@ def match_observer_gains(
     """
     Ts = log.Ts
     hi = 0.5 / Ts if hi is None else hi
-    target = noise_rms(est["tau_de"], Ts)
+    settling = settling_after_gaps(log)
+    target = noise_rms(np.where(settling, np.nan, est["tau_de"]), Ts)
     signals = _signals(robot, log, est) if signals is None else signals
     gains = []
     for cls in (MomentumObserver, ReactionTorqueObserver):
@@ -100,7 +121,8 @@ def match_observer_gains(
         b = np.full(robot.n, np.log(hi))
         for _ in range(iterations):
             mid = 0.5 * (a + b)
-            noise = noise_rms(_run(cls(robot, np.exp(mid)), est, signals), Ts)
+            tau = _run(cls(robot, np.exp(mid)), est, signals)
+            noise = noise_rms(np.where(settling, np.nan, tau), Ts)
             low = noise < target
             a = np.where(low, mid, a)
             b = np.where(low, b, mid)
@@ -124,6 +146,7 @@ def with_matched_observers(
     series["tau_mob"] = _run(MomentumObserver(robot, k_o), est, signals)
     series["tau_rtob"] = _run(ReactionTorqueObserver(robot, g_r), est, signals)
     without_motor_angle(series, ~np.isfinite(log.theta))  # as estimate_log leaves them
+    without_lost_stretches(series, lost_stretches(log))
     text = (
         f"MOB gain {np.round(k_o, 1).tolist()} 1/s and RTOB cutoff "
         f"{np.round(g_r, 1).tolist()} rad/s, matched to DE's noise "

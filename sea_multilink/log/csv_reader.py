@@ -373,6 +373,36 @@ def _reinsert_missing_ticks(
     return out, n
 
 
+#: t units other than seconds that a log's spacing may give away: (factor, name).
+_TIME_UNITS = ((1e3, "milliseconds"), (1e6, "microseconds"), (1e9, "nanoseconds"))
+
+
+def _check_time_unit(file: Path, dt: FloatArray, Ts: float, robot: RobotLike | None) -> None:
+    """Refuse a t whose median spacing is 1.5 Ts or more: most rows would be ticks apart,
+    i.e. t is in another unit (ms: 1000 Ts for t in ms of a log sampled at Ts) or the log
+    holds every k-th tick, and the reader would insert millions of lost ticks (a log of
+    2000 rows with t in ms read as 1997001 lost of 1999001)."""
+    median = float(np.median(dt))
+    ratio = median / Ts
+    if not ratio >= 1.5:
+        return
+    unit = next(((f, u) for f, u in _TIME_UNITS if abs(ratio / f - 1.0) < 0.01), None)
+    source = f"robot '{robot.config.name}'" if robot is not None else "given"
+    hint = (
+        f"t looks like it is in {unit[1]}: convert it to seconds (t / {unit[0]:g})"
+        if unit is not None
+        else "if t is in another unit, convert it to seconds; if the log has one row every "
+        f"{ratio:.4g} ticks, it was sampled at {median!r} s, not at Ts"
+    )
+    raise LogFormatError(
+        f"the median spacing of t is {median!r} s, {ratio:.6g} Ts of Ts = {Ts!r} s ({source}), "
+        f"and {int(np.sum(dt >= 1.5 * Ts))} of {len(dt)} spacings are 2 ticks or more: a log "
+        f"has one row per tick, in seconds; {hint}",
+        file=file,
+        column="t",
+    )
+
+
 def read_log(
     path: str | Path,
     robot: RobotLike | None = None,
@@ -492,6 +522,7 @@ def read_log(
         )
     if ts_tolerance is not None and n >= 2:
         Ts = float(robot.config.Ts) if robot is not None else float(np.median(dt))
+        _check_time_unit(file, dt, Ts, robot)
         steps = np.rint(dt / Ts)
         off = (steps < 1) | (np.abs(dt - steps * Ts) > ts_tolerance * Ts)
         if np.any(off):

@@ -67,8 +67,9 @@ class GapReport:
 
     Attributes:
         n_ticks: rows of the log.
-        lost: ticks without any measurement (every q.* and theta.* empty: a tick lost on the
-            wire, or reinserted where t skipped whole ticks).
+        lost: ticks without any measurement (every q.*, theta.*, acc.* and gyro.* cell
+            empty: a tick lost on the wire, or reinserted where t skipped whole ticks; the
+            command tau_m.* may be there).
         longest_lost: the longest run of such ticks (None if there is none).
         missing: empty cells per column of q.*, theta.*, tau_m.* (columns with any).
         longest: the longest stretch per column of ``missing``.
@@ -111,7 +112,8 @@ class GapReport:
 
 
 def gap_report(log: SeaLog) -> GapReport:
-    """Count the empty cells of q.*, theta.*, tau_m.* and the ticks without a measurement."""
+    """Count the empty cells of q.*, theta.*, tau_m.* and the ticks without a measurement
+    (no q.*, theta.*, acc.* or gyro.* sample)."""
     N = log.n_ticks
     Ts = log.Ts if N > 1 else float("nan")
 
@@ -130,5 +132,8 @@ def gap_report(log: SeaLog) -> GapReport:
                 missing[col] = int(empty.sum())
                 runs[col] = longest(col, empty)
     no_meas = np.asarray(np.isnan(log.q).all(axis=1) & np.isnan(log.theta).all(axis=1))
+    no_meas &= np.isnan(log.acc).all(axis=(1, 2))
+    if log.gyro is not None:
+        no_meas &= np.isnan(log.gyro).all(axis=(1, 2))
     lost = int(no_meas.sum())
     return GapReport(N, lost, longest("ticks", no_meas) if lost else None, missing, runs)
