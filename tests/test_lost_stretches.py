@@ -98,9 +98,9 @@ def test_the_arm_filter_survives_long_predictions(arm3):
     assert undefined > 0  # the case that divided by zero was reached
 
 
-@pytest.mark.parametrize("kind", ["arm", "joint"])
+@pytest.mark.parametrize("kind", ["arm", "joint", "arm-dynamics"])
 def test_a_lost_stretch_restarts_the_filters_and_is_not_presented(arm3, kind):
-    """0.8 s of every measurement lost mid-swing: the filters restart on the first tick
+    """0.8 s of every measurement lost mid-swing: each filter restarts on the first tick
     after it; the estimates inside it and RECOVERY_S after it are NaN, finite elsewhere; after
     that DE's error is the clean run's (before: the elbow's q̂ ran to 15.8 rad during a 1.2 s
     loss, DE 967 N·m off 0.1 s after it, docs/estimation.md)."""
