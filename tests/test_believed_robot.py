@@ -15,6 +15,7 @@ from sea_multilink.cli import estimate as cli_estimate
 from sea_multilink.cli import main
 from sea_multilink.cli import simulate as cli_simulate
 from sea_multilink.cli import view as cli_view
+from sea_multilink.log import GapReport
 from sea_multilink.viz import meshcat_viewer
 
 K_IDENTIFIED = 305.0  # the rig's nominal K is 280 N·m/rad
@@ -63,6 +64,7 @@ def test_commands_use_the_calibrated_robot_and_a_nominal_plant(
     monkeypatch.setattr(cli_estimate, "read_log", lambda *a, **k: None)
     monkeypatch.setattr(cli_estimate, "checked_log", lambda robot, log, *a, **k: log)
     monkeypatch.setattr(cli_estimate, "long_log_lines", lambda log, args: [])  # no log here
+    monkeypatch.setattr(cli_estimate, "gap_report", lambda log: GapReport(0, 0, None))
     monkeypatch.setattr(cli_estimate, "warm_up", lambda robot, log, settings, **k: None)
     monkeypatch.setattr(
         cli_estimate, "estimate_log", lambda robot, *a, **k: stop("estimate", robot)
