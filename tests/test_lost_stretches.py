@@ -23,7 +23,11 @@ from sea_multilink.estimation.estimator import (
     lost_stretches,
     measurements_of,
 )
-from sea_multilink.estimation.tuning import match_observer_gains, with_matched_observers
+from sea_multilink.estimation.tuning import (
+    match_observer_gains,
+    settling_after_gaps,
+    with_matched_observers,
+)
 from sea_multilink.experiments.scenarios import excitation, run_scenario
 from sea_multilink.log import SeaLog, gap_report, read_log, write_log
 from sea_multilink.robot import SeaRobot
@@ -140,6 +144,19 @@ def test_the_observer_gains_are_matched_away_from_the_gaps(arm3):
         np.testing.assert_allclose(g_r, g_clean, rtol=0.15)
     matched, _ = with_matched_observers(robot, damaged, est)
     assert np.isnan(matched["tau_mob"][START:STOP]).all()
+
+
+def test_frequent_dropouts_leave_most_of_the_log_to_the_noise_comparison(arm3):
+    """One q cell missing every 40 ticks: 0.1 s of settling after each would leave nothing
+    to compare; then only the ticks without a sample are left out."""
+    _, log = arm3
+    q = log.q.copy()
+    q[::40, 1] = np.nan
+    sparse = dataclasses.replace(log, q=q)
+    left_out = settling_after_gaps(sparse)[:, 0]
+    np.testing.assert_array_equal(left_out, ~np.isfinite(q).all(axis=1))
+    once = settling_after_gaps(lose(log, START, START + 20))[:, 0]
+    assert once.sum() == 20 + round(RECOVERY_S / log.Ts)  # the gap and 0.1 s after it
 
 
 def test_estimate_refuses_a_six_second_loss_before_estimating(arm3, tmp_path, capsys):

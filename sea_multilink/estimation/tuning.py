@@ -82,12 +82,18 @@ def settling_after_gaps(log: SeaLog) -> NDArray[np.bool_]:
     :data:`~.estimator.RECOVERY_S` after each such tick, while the observers settle from
     the step in their inputs when the samples return (20 ticks of arm3 without any sample:
     MOB's noise over the whole log 4 to 11 times its clean figure, so the matched gain fell
-    from 51 to 4.6 1/s, docs/estimation.md)."""
+    from 51 to 4.6 1/s, docs/estimation.md). When that would leave less than half the log
+    (gaps closer together than twice the settling time), only the ticks without a sample and
+    the lost stretches are left out: a noise figure from a small part of the log would not
+    stand for it."""
     N = log.n_ticks
     k = np.arange(N)
     gap = ~(np.isfinite(log.q).all(axis=1) & np.isfinite(log.theta).all(axis=1))
     last = np.maximum.accumulate(np.where(gap, k, -(10**9)))
-    out = (k - last <= round(RECOVERY_S / log.Ts)) | lost_stretches(log)
+    lost = lost_stretches(log)
+    out = (k - last <= round(RECOVERY_S / log.Ts)) | lost
+    if out.mean() > 0.5:
+        out = gap | lost
     return out[:, None]
 
 
