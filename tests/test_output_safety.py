@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -186,3 +187,26 @@ def test_run_refuses_an_earlier_run_before_computing(
     err = capsys.readouterr().err
     assert "paper_rig-seven-stage holds an earlier run" in err and "--force" in err
     assert all(f.read_text() == "old\n" for f in files)
+
+
+def test_a_log_of_another_robot_is_named(tmp_path: Path, capsys) -> None:
+    """A tilt3 log read with arm3's config has the same columns: it is read, with a warning
+    naming both robots (the side file records the robot)."""
+    from sea_multilink.cli.guards import checked_log
+    from sea_multilink.log import SeaLog, write_log
+
+    robot = SeaRobot.from_yaml("arm3")
+    n, N = robot.n, 5
+    log = SeaLog(
+        t=np.arange(N) * robot.config.Ts,
+        q=np.zeros((N, n)), theta=np.zeros((N, n)), tau_m=np.zeros((N, n)),
+        acc=np.tile([0.0, 0.0, 9.81], (N, len(robot.sensor_names), 1)),
+        joint_names=robot.joint_names, sensor_names=robot.sensor_names,
+    )  # fmt: skip
+    path = tmp_path / "other.csv"
+    write_log(path, log, meta={"robot": "tilt3"})
+    checked_log(robot, log, path, unwrap=False)
+    assert "recorded with robot 'tilt3'" in capsys.readouterr().err
+    write_log(tmp_path / "same.csv", log, meta={"robot": "arm3"})
+    checked_log(robot, log, tmp_path / "same.csv", unwrap=False)
+    assert "recorded with robot" not in capsys.readouterr().err

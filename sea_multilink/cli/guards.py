@@ -10,13 +10,14 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import sys
 from collections.abc import Iterable
 from pathlib import Path
 
 from sea_multilink.errors import OutputError
 from sea_multilink.inputs.gating import DEFAULT_MAX_GATED
 from sea_multilink.inputs.units import check_units
-from sea_multilink.log import SeaLog, meta_path
+from sea_multilink.log import SeaLog, meta_path, read_meta
 from sea_multilink.robot import SeaRobot
 
 #: Exit code of a run whose result does not count (too many gated samples): 1.
@@ -206,7 +207,17 @@ def add_log_options(p: argparse.ArgumentParser, gated: bool = False) -> None:
 
 
 def checked_log(robot: SeaRobot, log: SeaLog, file: str | Path, unwrap: bool) -> SeaLog:
-    """The log after the unit checks (refused, or unwrapped with each wrap printed)."""
+    """The log after the unit checks (refused, or unwrapped with each wrap printed); a
+    warning when its side file names another robot (a log of tilt3 read with arm3's config
+    has the same columns and was estimated without a word)."""
+    recorded = (read_meta(file) or {}).get("robot")
+    if isinstance(recorded, str) and recorded != robot.config.name:
+        print(
+            f"warning: {file}: its side file says it was recorded with robot '{recorded}', "
+            f"read here with the config of '{robot.config.name}' (same columns; check that "
+            "this is the robot the log is from)",
+            file=sys.stderr,
+        )
     out, wraps = check_units(robot, log, str(file), unwrap_jumps=unwrap)
     for w in wraps:
         print(f"unwrapped: {w}")
