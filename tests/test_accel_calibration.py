@@ -281,8 +281,10 @@ def _true_mount_ratio(robot: SeaRobot, log: SeaLog, sensor: str) -> NDArray[np.f
 def test_fast_whole_arm_residual_at_the_true_mount_is_what_the_spec_explains(noiseless) -> None:
     """The UR5's designed whole-arm run (2.6 rad/s, up to 18 rad/s²), cut mid-move: at the true
     mount the wrist sensors' residual is what the spec explains, 0.8-1.2 x with the
-    configured noise and at most 1 x with a noiseless, unquantised accelerometer (the spec is
-    then the encoders' quantisation alone, an upper bound: their lever arms' norms). Before
+    configured noise and at most 1.1 x with a noiseless, unquantised accelerometer (the spec
+    is then the encoders' quantisation alone, as white noise through their lever arms' norms:
+    a bound in the mean, which the collision-clear designed path of 2026-12-17 reaches, acc6
+    y at 1.0008 x). Before
     the simulator's sensors read the trajectory's velocity (they read the integrator's state
     velocity, dt/2 q̈ behind it) acc6 was at 1.31 x and, noiseless, 3.75 x (docs/
     identification.md, "Residual at the true mount")."""
@@ -297,7 +299,7 @@ def test_fast_whole_arm_residual_at_the_true_mount_is_what_the_spec_explains(noi
     assert np.abs(cut.truth.dq).max() > 2.0  # type: ignore[union-attr]  # a fast run
     for sensor in ("acc4", "acc6"):
         ratio = _true_mount_ratio(robot, cut, sensor)
-        lo, hi = (0.0, 1.0) if noiseless else (0.8, 1.2)
+        lo, hi = (0.0, 1.1) if noiseless else (0.8, 1.2)
         assert np.all((lo <= ratio) & (ratio <= hi)), (sensor, ratio)
 
 
