@@ -767,8 +767,9 @@ def run_estimator(
     # the estimators run after the pass instead of in it
     after: dict[str, TorqueEstimator] = {}
     for info in TORQUE_ESTIMATORS:
-        made = info.make(robot, settings)
-        if (smooth and info.reads_filter) or (signals and isinstance(made, ObserverEstimator)):
+        if smooth and info.reads_filter:
+            after[info.key] = info.make(robot, settings)
+        elif signals and isinstance(made := info.make(robot, settings), ObserverEstimator):
             after[info.key] = made
     online = tuple(info for info in TORQUE_ESTIMATORS if info.key not in after)
     est = OnlineEstimator(robot, settings, record=smooth, live_sensors=True, estimators=online)

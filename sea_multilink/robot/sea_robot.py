@@ -348,6 +348,7 @@ class SeaRobot:
 
     def _add_sensor_frames(self) -> tuple[tuple[int, ...], tuple[int, ...]]:
         frame_ids, joint_index = [], []
+        size = self._size()
         for i, a in enumerate(self.config.accelerometers):
             link = self._link_frame(a.link)
             chain = self._ancestors(link.parentJoint)
@@ -369,7 +370,7 @@ class SeaRobot:
                 )
             axis_link = self._axis_in_link(link)
             placement = link.placement * mount_placement(a.mount, axis_link)
-            self._check_sensor_distance(i, placement)
+            self._check_sensor_distance(i, placement, size)
             fid = self.model.addFrame(
                 pin.Frame(f"acc:{a.name}", link.parentJoint, placement, pin.FrameType.OP_FRAME)
             )
@@ -377,18 +378,21 @@ class SeaRobot:
             joint_index.append(self.joint_names.index(a.joint))
         return tuple(frame_ids), tuple(joint_index)
 
-    def _check_sensor_distance(self, i: int, placement: pin.SE3) -> None:
-        """A mount [m] that puts the sensor further from its joint than twice the robot's own
-        size (plus 0.5 m) is a unit mistake (a mount written in cm, an angle in degrees
-        turned into a length), not a robot: refused. The size: the longest chain of joint
-        origins from the base, plus the largest COM offset of any body."""
+    def _size(self) -> float:
+        """The robot's size [m]: the longest chain of joint origins from the base, plus the
+        largest COM offset of any body."""
         model = self.model
         chain = [0.0] * model.njoints
         for j in range(1, model.njoints):
             chain[j] = chain[model.parents[j]] + float(
                 np.linalg.norm(model.jointPlacements[j].translation)
             )
-        size = max(chain) + max(float(np.linalg.norm(b.lever)) for b in model.inertias)
+        return max(chain) + max(float(np.linalg.norm(b.lever)) for b in model.inertias)
+
+    def _check_sensor_distance(self, i: int, placement: pin.SE3, size: float) -> None:
+        """A mount [m] that puts the sensor further from its joint than twice the robot's
+        ``size`` [m] (plus 0.5 m, :meth:`_size`) is a unit mistake (a mount written in cm, an
+        angle in degrees turned into a length), not a robot: refused."""
         r = float(np.linalg.norm(placement.translation))
         limit = 2.0 * size + 0.5
         if r > limit:
