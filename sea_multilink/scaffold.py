@@ -171,6 +171,8 @@ def init_robot(
     copy_urdf: bool = False,
     Ts: float = 0.002,
     force: bool = False,
+    tip: str | None = None,
+    joints: list[str] | None = None,
 ) -> InitResult:
     """Write DIR/configs/NAME.yaml (and DIR/calibration/NAME/) for the URDF's robot.
 
@@ -182,6 +184,9 @@ def init_robot(
             ``package://`` ones do not) instead of referring to it.
         Ts: control period [s].
         force: replace an existing config of that name (else refused).
+        tip: SEA joints only on the chain from the URDF's root to this link (one arm of a
+            two-armed robot, one leg); the other joints are locked.
+        joints: SEA joints only these (by name); the other joints are locked.
 
     Raises:
         InputError: a bad name, an existing config without ``force``, a robot with no
@@ -209,6 +214,8 @@ def init_robot(
     full = pin.buildModelFromXML(as_revolute_urdf(copy.deepcopy(tree)))
     mimics = {n: j.mimic for n, j in urdf_joints.items() if j.mimic is not None}
     sea, locked = _classify(full, source, set(mimics))
+    if tip is not None or joints is not None:
+        sea, locked = _select(full, source, sea, locked, tip=tip, joints=joints)
     for follower, leader in mimics.items():
         if leader in sea:
             raise InputError(
@@ -338,6 +345,49 @@ def _classify(
     if not sea:
         raise InputError(f"{source}: no revolute joint to make an SEA joint of")
     return sea, locked
+
+
+def _select(
+    full: pin.Model,
+    source: Path,
+    sea: list[str],
+    locked: list[str],
+    *,
+    tip: str | None,
+    joints: list[str] | None,
+) -> tuple[list[str], list[str]]:
+    """The SEA joints the user chose (``tip``: those on the chain from the root to that link;
+    ``joints``: by name), in the model's order; every other joint is locked."""
+    if tip is not None and joints is not None:
+        raise InputError("init: give --tip or --joints, not both")
+    if tip is not None:
+        links = [str(f.name) for f in full.frames if f.type == pin.FrameType.BODY]
+        if tip not in links:
+            ends = sorted(set(links) - {str(full.frames[f.parentFrame].name) for f in full.frames})
+            raise InputError(
+                f"{source}: --tip {tip!r} is not a link of the URDF; its chains end at: "
+                + ", ".join(ends)
+            )
+        chain, jid = set(), full.frames[full.getFrameId(tip, pin.FrameType.BODY)].parentJoint
+        while jid > 0:
+            chain.add(str(full.names[jid]))
+            jid = full.parents[jid]
+        chosen = [j for j in sea if j in chain]
+        if not chosen:
+            raise InputError(
+                f"{source}: --tip {tip!r}: no revolute joint between the URDF's root and that "
+                f"link could be an SEA joint (the candidates: {', '.join(sea)})"
+            )
+    else:
+        assert joints is not None
+        unknown = [j for j in joints if j not in sea]
+        if unknown:
+            raise InputError(
+                f"{source}: --joints {','.join(unknown)}: not a joint that can be an SEA joint "
+                f"(allowed: the revolute, non-gripper, non-mimic joints {', '.join(sea)})"
+            )
+        chosen = [j for j in sea if j in joints]
+    return chosen, locked + [j for j in sea if j not in chosen]
 
 
 def _max_gravity_torque(model: pin.Model, data: pin.Data, poses: list[FloatArray]) -> FloatArray:

@@ -212,7 +212,9 @@ def test_init_from_a_bundled_robot_names_the_joint_the_experiments_press_with(
             assert press_joint(robot) == contact_angle(robot, 0, home_pose(robot))[0], name
 
 
-@pytest.mark.parametrize("option", [["--Ts", "0.005"], ["--copy-urdf"]])
+@pytest.mark.parametrize(
+    "option", [["--Ts", "0.005"], ["--copy-urdf"], ["--tip", "link2"], ["--joints", "shoulder"]]
+)
 def test_init_from_refuses_the_options_it_would_ignore(
     option: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -421,3 +423,27 @@ def test_init_refuses_a_mimic_joint_that_follows_an_sea_joint(tmp_path: Path) ->
     path.write_text(mimic)
     with pytest.raises(InputError, match="'elbow' mimics the joint 'shoulder'"):
         init_robot("mimic_arm", path, tmp_path)
+
+
+def test_init_tip_and_joints_choose_the_sea_joints_of_one_arm(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A two-armed robot or a legged one: ``--tip LINK`` makes SEA joints of the chain from the
+    root to LINK only (Baxter's left arm: 7 of its 15 revolute joints), ``--joints`` of the
+    named ones; every other joint is locked, and the config loads with that many joints.
+    A link or a joint that is not there is refused, naming what is."""
+    baxter = "example-robot-data:baxter_description/urdf/baxter.urdf"
+    res = init_robot("left", baxter, tmp_path, tip="left_gripper")
+    left = ("left_s0", "left_s1", "left_e0", "left_e1", "left_w0", "left_w1", "left_w2")
+    assert res.sea_joints == left
+    assert {"right_s0", "head_pan"} <= set(res.locked_joints)
+    assert tuple(SeaRobot.from_yaml(res.config).joint_names) == left
+    assert main(["init", "two", "--urdf", baxter, "--dir", str(tmp_path),
+                 "--joints", "right_e0, right_s1"]) == 0  # fmt: skip
+    assert "SEA joints ['right_s1', 'right_e0']" in capsys.readouterr().out  # the model's order
+    with pytest.raises(InputError, match=r"'left_hand' is not a link.*left_gripper"):
+        init_robot("bad", baxter, tmp_path, tip="left_hand")
+    with pytest.raises(InputError, match=r"--joints left_s9: .*allowed.*left_s0"):
+        init_robot("bad", baxter, tmp_path, joints=["left_s0", "left_s9"])
+    with pytest.raises(InputError, match="--tip 'base': no revolute joint"):
+        init_robot("bad", baxter, tmp_path, tip="base")

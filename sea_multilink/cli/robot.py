@@ -21,7 +21,11 @@ def cmd_init(args: argparse.Namespace) -> int:
     if (args.urdf is None) == (args.source is None):
         raise InputError("init: give exactly one of --urdf PATH and --from BUNDLED_ROBOT")
     if args.source is not None:
-        given = [o for o, v in (("--Ts", args.Ts), ("--copy-urdf", args.copy_urdf or None)) if v]
+        options = (
+            ("--Ts", args.Ts), ("--copy-urdf", args.copy_urdf or None), ("--tip", args.tip),
+            ("--joints", args.joints),
+        )  # fmt: skip
+        given = [o for o, v in options if v]
         if given:  # copy_bundled copies the config as it is: the option would be ignored
             raise InputError(
                 f"init --from {args.source}: {' and '.join(given)} apply to --urdf only; the copy "
@@ -31,9 +35,11 @@ def cmd_init(args: argparse.Namespace) -> int:
         res = copy_bundled(args.name, args.source, args.dir, force=args.force)
     else:
         Ts = DEFAULT_TS if args.Ts is None else args.Ts
+        joints = None if args.joints is None else [j.strip() for j in args.joints.split(",")]
         res = init_robot(
-            args.name, args.urdf, args.dir, copy_urdf=args.copy_urdf, Ts=Ts, force=args.force
-        )
+            args.name, args.urdf, args.dir, copy_urdf=args.copy_urdf, Ts=Ts, force=args.force,
+            tip=args.tip, joints=joints,
+        )  # fmt: skip
     print(f"wrote {res.config} (URDF {res.urdf})")
     print(f"  SEA joints {list(res.sea_joints)}; locked {list(res.locked_joints) or 'none'}")
     print(f"  seven-stage presses with joint '{res.press_joint}'; substeps {res.substeps}")
@@ -134,6 +140,15 @@ def register(sub: Any) -> None:
         default=None,
         help=f"control period [s] (default {DEFAULT_TS}; --urdf only)",
     )
+    init.add_argument(
+        "--tip", default=None, metavar="LINK",
+        help="SEA joints only on the chain from the root to LINK (one arm of a two-armed robot, "
+        "one leg); the other joints are locked (--urdf only)",
+    )  # fmt: skip
+    init.add_argument(
+        "--joints", default=None, metavar="NAME,NAME",
+        help="SEA joints only these; the other joints are locked (--urdf only)",
+    )  # fmt: skip
     init.add_argument("--force", action="store_true", help="replace an existing config")
     init.set_defaults(func=cmd_init)
 
