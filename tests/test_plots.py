@@ -82,6 +82,29 @@ def test_report_holds_the_figures_and_the_table(run):
     assert "7 stationary" in text
 
 
+def test_report_refuses_a_recorded_config_of_another_robot(run, tmp_path):
+    """An old log records its config relative to where it was run; read from elsewhere the path
+    can load another robot's config, whose figures would be drawn without a word: refused."""
+    from sea_multilink.config import bundled_config_path
+
+    _, res, est, _ = run
+    rig = bundled_config_path("paper_rig")
+    other = tmp_path / "other_rig.yaml"  # the same columns, another robot
+    (tmp_path / "cal").mkdir()
+    other.write_text(
+        rig.read_text()
+        .replace("name: paper_rig", "name: other_rig")
+        .replace("urdf: ../urdf/", f"urdf: {rig.parent.parent}/urdf/")
+        .replace("calibration: ../calibration/paper_rig", "calibration: cal")
+    )
+    write_log(tmp_path / "log.csv", res.log, meta={**res.meta, "config": str(other)})
+    write_estimates(tmp_path / "estimates.csv", est)
+    assert res.meta["robot"] == "paper_rig"
+    with pytest.raises(InputError, match=r"records robot 'paper_rig' and config '.*other_rig"):
+        write_report(tmp_path)
+    assert write_report(tmp_path, "paper_rig").is_file()  # named explicitly: the user's choice
+
+
 def test_report_needs_a_run_directory(tmp_path):
     with pytest.raises(InputError, match=r"no log\.csv"):
         write_report(tmp_path)

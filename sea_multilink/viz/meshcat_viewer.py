@@ -54,6 +54,7 @@ from pinocchio.visualize import MeshcatVisualizer
 from sea_multilink.errors import ConfigError, InputError, SeaError
 from sea_multilink.estimation.estimator import EstimateSeries
 from sea_multilink.estimation.torque_estimators import TORQUE_ESTIMATORS
+from sea_multilink.io_utils import atomic_write_text
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
 from sea_multilink.viz import DEFAULT_FPS, DEFAULT_TIMEOUT, DEFAULT_TORQUE_SCALE
@@ -784,10 +785,7 @@ class SeaViewer:
             html = add_panel(
                 html, panel_html(t, curves, self.robot.joint_names, panel_joint, self._panel_t0)
             )
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(html, encoding="utf-8")
-        tmp.replace(path)
-        return path
+        return atomic_write_text(path, html)
 
     def serve_forever(self, poll: float = 0.25) -> None:
         """Block while the server runs (until KeyboardInterrupt); raise if it dies."""

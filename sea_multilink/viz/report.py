@@ -113,10 +113,20 @@ def write_report(run_dir: str | Path, config: str | None = None) -> Path:
                 "(sea-multilink run writes both)"
             )
     meta = read_meta(log_path) or {}
+    recorded = config is None
     config = config or meta.get("config")
     if not config:
         raise InputError(f"{log_path}: its metadata names no robot config; pass config=...")
     robot = SeaRobot.from_yaml(str(config))
+    name = meta.get("robot")
+    if recorded and isinstance(name, str) and name != robot.config.name:
+        # logs before 2026-12-17 recorded the config's path relative to the directory they were
+        # run from, which the report resolves against today's: it may be another file
+        raise InputError(
+            f"{log_path}: its side file records robot '{name}' and config '{config}', which "
+            f"loads robot '{robot.config.name}' ({robot.config.path}; a relative path is read "
+            "from the current directory); give the run's config (--config CONFIG)"
+        )
     log = read_log(log_path, robot)
     est = read_estimates(est_path, robot.joint_names)
     stages = meta.get("stages") if isinstance(meta.get("stages"), list) else None
