@@ -151,6 +151,10 @@ def test_stiffness_fit_and_undetermined() -> None:
     assert pytest.approx(3.6) == fit.hysteresis
     with pytest.raises(IdentificationError, match="undetermined"):
         fit_stiffness(d * 1e-4, 280 * d * 1e-4, None)
+    # with hysteresis the span quoted is the smaller side's, and the message says so (the full
+    # span beside the gravity model's over the holds read as two contradicting figures)
+    with pytest.raises(IdentificationError, match=r"span 0\.2 N·m \(the smaller of the spans"):
+        fit_stiffness(d, 5 * d + 3.6 * s, s, min_torque_span=0.5)  # full span 7.4 N·m
 
 
 @pytest.fixture(scope="module")

@@ -111,10 +111,16 @@ def fit_stiffness(
             )
         span = min(span, float(np.ptp(up)), float(np.ptp(down)))
     if span < min_torque_span or defl_span <= 0:
+        which = (
+            " (the smaller of the spans of the samples approached going up and going down: "
+            "each side is fitted with its own friction offset)"
+            if direction is not None
+            else ""
+        )
         raise IdentificationError(
-            f"stiffness of '{joint}': the static torques span {span:.3g} N·m (< "
-            f"{min_torque_span} N·m): K is undetermined. Load the joint with torques of "
-            "different sizes and directions"
+            f"stiffness of '{joint}': the measured spring torques at rest span {span:.3g} N·m"
+            f"{which} (< {min_torque_span} N·m): K is undetermined. Load the joint with torques "
+            "of different sizes and directions"
         )
     cols = [d]
     if direction is not None:
@@ -275,7 +281,8 @@ def unloaded_reason(
         )
     if span < min_torque_span:
         return (
-            f"gravity loads '{name}' by only {span:.3g} N·m over the holds (its torque spans "
+            f"gravity loads '{name}' by only {span:.3g} N·m over the holds (the model's gravity "
+            f"torque at the holds spans "
             f"{min(tau_g):+.3g} to {max(tau_g):+.3g} N·m; a span of {min_torque_span} N·m is "
             "needed): the link is light or its centre of mass is near the axis" + anywhere
         )
