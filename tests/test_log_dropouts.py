@@ -127,6 +127,11 @@ def test_the_cli_counts_the_dropout_and_refuses_a_long_one(rig, tmp_path, capsys
     assert main(["evaluate", str(out), str(short)]) == 0
     text = capsys.readouterr().out
     assert "input coverage (samples present and not gated): q.joint 96.67 %" in text
+    # the estimates against another log of the same ticks (no dropout): its coverage is not
+    # that log's, and the table would compare the other log's estimates: refused
+    whole = write_log(tmp_path / "whole.csv", log)
+    assert main(["evaluate", str(out), str(whole)]) == 2
+    assert "was not estimated from" in capsys.readouterr().err
     assert main(["log-info", str(short)]) == 0
     assert "empty q.joint: 50 of 1500 ticks" in capsys.readouterr().out
     # 0.3 s without the link encoder: not a result, naming the column and the stretch

@@ -343,6 +343,29 @@ def _refuse_swapped(estimates: str, log: str) -> None:
         )
 
 
+def _check_samples_match(est: EstimateSeries, log: SeaLog, estimates: str, log_file: str) -> None:
+    """InputError when the samples per column that ``estimate`` recorded are not the given
+    log's: the estimates come from another log of the same length (another dropout pattern),
+    and the coverage and the table would describe that one."""
+    present = np.concatenate(
+        [np.isfinite(log.q).sum(0), np.isfinite(log.theta).sum(0)]
+        + [np.isfinite(log.acc[:, s, :]).sum(0) for s in range(log.n_sensors)]
+    )
+    if len(present) != len(est.samples):
+        return  # another sensor layout: the column checks of read_estimates speak for it
+    differ = [
+        f"{c}: {n} recorded, {int(p)} in the log"
+        for (c, n), p in zip(est.samples.items(), present, strict=True)
+        if n != p
+    ]
+    if differ:
+        raise InputError(
+            f"{estimates} was not estimated from {log_file}: the samples per column that "
+            f"estimate recorded differ from the log's ({'; '.join(differ[:4])}"
+            f"{'; ...' if len(differ) > 4 else ''}); evaluate the estimates with their own log"
+        )
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
     _refuse_swapped(args.estimates, args.log)
     robot = SeaRobot.from_yaml(args.config, calibrated=False) if args.config else None
@@ -357,6 +380,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     for line in false_torque_warnings(rows):
         print(line, file=sys.stderr)
     if est.samples:
+        _check_samples_match(est, log, args.estimates, args.log)
         ticks = max(len(est.t), 1)  # of the log's ticks: an empty cell is not covered
         cover = ", ".join(
             f"{c} {100 * (n - est.gated.get(c, 0)) / ticks:.4g} %" for c, n in est.samples.items()
