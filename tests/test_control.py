@@ -16,7 +16,7 @@ from sea_multilink.control.force import ForceController, ForceControlSettings
 from sea_multilink.control.position import BumplessTransfer
 from sea_multilink.errors import InputError
 from sea_multilink.estimation.estimator import OnlineEstimator
-from sea_multilink.experiments.force_step import ForceStepRun, run_force_step
+from sea_multilink.experiments.force_step import ForceStepRun, held_deflections, run_force_step
 from sea_multilink.robot import SeaRobot
 
 _T4 = rig_table4()  # Table 4 from its one home, the paper_rig config and URDF
@@ -190,6 +190,15 @@ def test_arm3_force_step_on_one_joint_while_the_others_hold():
     assert m.overshoot <= 2.0
     assert m.steady_state_error <= 1.0
     assert m.max_other_position_error < 0.02  # [rad], with the contact loading them
+    # the held joints moved as the statics of their hold say: the motor PD in series with the
+    # spring, Δq = -Δτ_sp (1/K_p + 1/K), less what the motor's Coulomb friction holds (before and
+    # after, ±2 f_c/K_p: on arm3's elbow 0.0147 predicted, 0.0133 moved, band 0.0023)
+    held = held_deflections(run, SeaRobot.from_yaml("arm3", calibrated=False))
+    assert [h.joint for h in held] and 1 not in [h.joint for h in held]
+    top = held[0]
+    assert abs(top.moved) > 1e-3 and abs(top.spring_torque_change) > 0.1
+    assert np.sign(top.predicted) == np.sign(top.moved)
+    assert abs(top.moved - top.predicted) <= top.friction_band < 0.2 * abs(top.moved)
 
 
 def test_cli_figure_18(tmp_path, capsys):

@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +40,7 @@ from sea_multilink.experiments.force_step import (
     compare_controllers,
     force_step_scenario,
     force_step_series,
+    held_deflections,
     run_force_step,
     simulated_stable,
 )
@@ -201,6 +203,20 @@ def _case(
                 "state: the loop settles where its own τ̂_ext meets τ_d, and the controllers' "
                 "model differs from the simulated plant (above)"
             )
+        held = [h for h in held_deflections(run, plant) if abs(h.moved) >= 1e-4][:3]
+        if held:
+            note += (
+                "\nthe held joints under the step's load (static: the motor PD K_p in series "
+                "with the spring, Δq = -Δτ_sp (1/K_p + 1/K), ± 2 f_c/K_p that the motor's "
+                "friction can hold before and after): "
+                + "; ".join(
+                    f"{robot.joint_names[h.joint]} moved {h.moved:+.4f} rad (Δτ_sp "
+                    f"{h.spring_torque_change:+.3g} N·m, K_p {h.kp:.3g}, K "
+                    f"{plant.K[h.joint]:.3g} N·m/rad: {h.predicted:+.4f} ± {h.friction_band:.4f} "
+                    "predicted)"
+                    for h in held
+                )
+            )
         if noisy:
             note += (
                 f"\nsimulated 'noise': the residual oscillation {run.metrics.oscillation:.4f} N·m "
@@ -319,6 +335,11 @@ def cmd_control(args: argparse.Namespace) -> int:
     if args.out:
         metrics = {k: _finite(v) for k, v in run.metrics.as_dict().items()}
         meta = {**run.result.meta, "metrics": metrics, "failed": bad}
+        if isinstance(run, ForceStepRun):
+            meta["held_deflection_rad"] = {
+                robot.joint_names[h.joint]: dataclasses.asdict(h)
+                for h in held_deflections(run, plant)
+            }
         path = write_log(args.out, run.result.log, meta=meta)
         print(f"wrote {path}")
     if bad:

@@ -266,6 +266,45 @@ def step_metrics(
 
 
 @dataclass(frozen=True)
+class HeldDeflection:
+    """How far a position-held joint moved under the force step's load, and the statics that
+    explain it: held by the motor PD (stiffness K_p on θ) in series with the spring K, a change
+    Δτ_sp of the spring torque moves the link by Δq = -Δτ_sp (1/K_p + 1/K), less what the
+    motor's Coulomb friction holds: before and after, each anywhere in ±f_c, so at most
+    2 f_c / K_p either way."""
+
+    joint: int
+    moved: float  # Δq [rad], the last 0.5 s of the step against the first 0.1 s of the run
+    spring_torque_change: float  # Δτ_sp = Δ(K (θ - q)) [N·m]
+    predicted: float  # -Δτ_sp (1/K_p + 1/K) [rad]
+    friction_band: float  # 2 f_c / K_p [rad]: the prediction's uncertainty from motor friction
+    kp: float  # the held joint's motor PD gain [N·m/rad]
+
+
+def held_deflections(run: ForceStepRun, plant: SeaRobot) -> list[HeldDeflection]:
+    """Per position-held joint, largest |Δq| first: what the step's load did to the hold
+    (:class:`HeldDeflection`), on the simulated truth of ``plant`` (its K)."""
+    log, sc = run.result.log, run.scenario
+    if log.truth is None:
+        raise InputError("held deflections need a simulated log (truth columns)")
+    t, q, theta = log.t, log.truth.q, log.truth.theta
+    K, kp = plant.K, run.controller.position.kp
+    before = t < min(0.1, sc.t_touch)
+    last = (t >= sc.t_release - 0.5) & (t < sc.t_release)
+    out = []
+    for i in range(q.shape[1]):
+        if i == sc.joint:
+            continue
+        moved = float(q[last, i].mean() - q[before, i].mean())
+        sp = K[i] * (theta[:, i] - q[:, i])
+        d_sp = float(sp[last].mean() - sp[before].mean())
+        predicted = -d_sp * (1 / kp[i] + 1 / K[i])
+        band = 2 * float(plant.f_c[i]) / float(kp[i])
+        out.append(HeldDeflection(i, moved, d_sp, predicted, band, float(kp[i])))
+    return sorted(out, key=lambda h: -abs(h.moved))
+
+
+@dataclass(frozen=True)
 class ForceStepRun:
     """A force-step run: the simulation, its metrics and what produced them."""
 
