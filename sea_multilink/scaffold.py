@@ -327,8 +327,10 @@ def _classify(
     full: pin.Model, source: Path, mimics: set[str] | None = None
 ) -> tuple[list[str], list[str]]:
     """SEA joints (revolute/continuous, not grippers, not ``mimics``: joints with a
-    ``<mimic>``) and locked ones (prismatic, grippers, mimics)."""
-    sea, locked = [], []
+    ``<mimic>``) and locked ones (prismatic, grippers, mimics). A robot whose every revolute
+    joint is named like a gripper's (a finger on its own: example-robot-data's finger_edu)
+    gets them as SEA joints."""
+    sea, locked, gripper_like = [], [], []
     for jid in range(1, full.njoints):
         jn = str(full.names[jid])
         short = full.joints[jid].shortname()
@@ -342,6 +344,10 @@ def _classify(
             sea.append(jn)
         else:
             locked.append(jn)
+            if revolute and jn not in (mimics or set()):
+                gripper_like.append(jn)
+    if not sea and gripper_like:
+        return gripper_like, [j for j in locked if j not in gripper_like]
     if not sea:
         raise InputError(f"{source}: no revolute joint to make an SEA joint of")
     return sea, locked

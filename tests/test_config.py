@@ -537,6 +537,23 @@ def test_inertia_not_positive_definite(tmp_path: Path) -> None:
     assert_names(err, u, None, "link 'link'", "not positive definite", "-0.002")
 
 
+def test_a_thin_rod_is_a_link_but_not_spun_about_its_own_axis(tmp_path: Path) -> None:
+    """A thin rod's inertia has a zero principal moment about its own axis (example-robot-
+    data's finger_edu): a physical body, refused as 'not positive definite' before. A joint
+    that spins such a rod about the rod's own axis moves no inertia (M_jj = 0): refused."""
+    rod = RIG_URDF.replace('ixx="0.002"', 'ixx="0"')  # the rig's link along x, its joint z
+    y, _ = write(tmp_path, urdf=rod)
+    robot = SeaRobot(load_config(y))
+    assert robot.mass_matrix(np.zeros(1))[0, 0] > 0.1  # m d² + I about the joint axis
+    spun = RIG_URDF.replace('<origin xyz="0.25 0.000871071238811 0"/>', '<origin xyz="0 0 0"/>')
+    spun = spun.replace('ixx="0.002"', 'ixx="0.137288205552575"').replace(
+        'izz="0.137288205552575"', 'izz="0"'
+    )
+    assert spun.count('izz="0"') == 1
+    y, u = write(tmp_path, urdf=spun)
+    assert_names(refused(y, ModelError), u, None, "joint 'joint'", "moves no inertia", "M_jj")
+
+
 def test_inertia_with_a_large_product_is_not_positive_definite(tmp_path: Path) -> None:
     # Diagonal entries all positive, but the ixy product makes one principal moment negative.
     urdf = RIG_URDF.replace('ixy="0"', 'ixy="0.05"', 1)

@@ -327,7 +327,16 @@ class SeaRobot:
                     f"{what} has mass {inertia.mass} kg; every moving link needs mass > 0",
                     file=self.urdf_path,
                 )
-            check_rotational_inertia(np.array(inertia.inertia), what, self.urdf_path)
+            check_rotational_inertia(np.array(inertia.inertia), what, self.urdf_path, thin_rod=True)
+        # a thin rod spun about its own axis by its joint alone has no inertia there: M singular
+        M = pin.crba(self.model, self.model.createData(), pin.neutral(self.model))
+        for j in np.nonzero(np.diag(M) <= 1e-12 * max(float(np.max(np.diag(M))), 1e-300))[0]:
+            raise ModelError(
+                f"joint '{self.model.names[int(j) + 1]}' moves no inertia about its axis (M_jj = "
+                f"{M[j, j]:.3g} kg·m²: a thin rod or point mass on the axis): the joint-space "
+                "inertia is singular; give the link its rotational inertia",
+                file=self.urdf_path,
+            )
 
     def _ancestors(self, joint_id: int) -> list[int]:
         chain = []

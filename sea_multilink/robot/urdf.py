@@ -216,18 +216,27 @@ def check_urdf_inertials(tree: ET.ElementTree[ET.Element], path: Path) -> None:
             f"link '{name}'",
             path,
             point_mass=True,  # a point mass (zero inertia) is a link; its body must not be one
+            thin_rod=True,
         )
 
 
 def check_rotational_inertia(
-    inertia: FloatArray, what: str, path: Path | None, *, point_mass: bool = False
+    inertia: FloatArray,
+    what: str,
+    path: Path | None,
+    *,
+    point_mass: bool = False,
+    thin_rod: bool = False,
 ) -> None:
     """Inertia about the COM must be positive definite (or zero, for a point mass when
-    ``point_mass``) and satisfy the triangle inequality."""
+    ``point_mass``; or with one zero principal moment, a thin rod's about its own axis, when
+    ``thin_rod``: I1 = 0, I2 = I3 by the triangle inequality) and satisfy the triangle
+    inequality."""
     eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
     if point_mass and np.all(eig == 0):
         return
-    if not np.all(np.isfinite(eig)) or eig[0] <= 0:
+    rod = thin_rod and np.all(np.isfinite(eig)) and abs(eig[0]) <= 1e-12 * eig[-1] and eig[1] > 0
+    if not rod and (not np.all(np.isfinite(eig)) or eig[0] <= 0):
         raise ModelError(
             f"{what}: rotational inertia about the COM is not positive definite "
             f"(principal moments {eig.tolist()} kg·m²); all must be > 0",
