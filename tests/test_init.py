@@ -447,3 +447,40 @@ def test_init_tip_and_joints_choose_the_sea_joints_of_one_arm(
         init_robot("bad", baxter, tmp_path, joints=["left_s0", "left_s9"])
     with pytest.raises(InputError, match="--tip 'base': no revolute joint"):
         init_robot("bad", baxter, tmp_path, tip="base")
+
+
+def test_the_scenarios_keep_within_the_urdf_velocity_limits(tmp_path: Path) -> None:
+    """The ASR two-DOF arm's URDF limits its joints to 1 rad/s. The one-joint calibration swings
+    reached 3.5 rad/s, so `calibrate` refused the simulator's own log as glitches (a step
+    beyond twice the speed limit); the random excitation was capped at 1.5 rad/s only. Both
+    now keep within the URDF's limit, and the documented sequence runs."""
+    from sea_multilink.experiments.scenarios import calibration, excitation
+
+    res = init_robot("asr", "example-robot-data:asr_twodof_description/urdf/TwoDofs.urdf", tmp_path)
+    robot = SeaRobot.from_yaml(res.config, calibrated=False)
+    limit = np.asarray(robot.model.velocityLimit)
+    assert np.allclose(limit, 1.0)
+    cal = calibration(robot)
+    assert set(cal.info["slowed"]) == {"J1", "J2"}  # type: ignore[arg-type]
+    for sc in (cal, excitation(robot, duration=10.0)):
+        t = np.arange(0.0, sc.duration, 1e-3)
+        q = np.array([sc.reference(x).copy() for x in t])
+        speed = np.abs(np.diff(q, axis=0)).max(axis=0) / 1e-3
+        assert np.all(speed <= limit * (1 + 1e-3)), (sc.name, speed)
+        assert np.all(speed >= 0.5 * limit), (sc.name, speed)  # and still near it
+    log = tmp_path / "cal.csv"
+    assert main(["simulate", str(res.config), "--scenario", "calibration", "--out", str(log)]) == 0
+    out = tmp_path / "acc1.yaml"
+    args = ["calibrate", str(res.config), str(log), "--sensor", "acc_Link1", "--out", str(out)]
+    assert main(args) == 0 and out.is_file()
+
+
+def test_init_configures_a_robot_that_is_one_finger(tmp_path: Path) -> None:
+    """example-robot-data's finger_edu: its three revolute joints are named finger_*, which
+    init took for a gripper's and then said 'no revolute joint'. A robot whose every revolute
+    joint is named so gets them as SEA joints (its lower link, a thin rod, loads too)."""
+    res = init_robot(
+        "finger", "example-robot-data:finger_edu_description/robots/finger_edu.urdf", tmp_path
+    )
+    assert len(res.sea_joints) == 3 and not res.locked_joints
+    assert SeaRobot.from_yaml(res.config).n == 3
