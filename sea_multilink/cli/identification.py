@@ -96,6 +96,11 @@ def _identify(args: argparse.Namespace) -> int:
     res = identify_dynamics(
         robot, log, validate=val, stiffness_log=stiff, cutoff=args.cutoff, sources=sources
     )
+    unfit = validation_failures(res.training_fit, run="training fit")
+    failed = validation_failures(res.validation)
+    # a result whose training fit or validation failed is applied by the commands that read
+    # the config only when --force accepted it (robot/calibration.py), as calibrate's guard
+    res = dataclasses.replace(res, forced=bool(args.force) and bool(unfit or failed))
     out = res.write(out_path)
     for j in res.joints:
         vals = ", ".join(f"{k} = {p.text()}" for k, p in j.params.items())
@@ -143,19 +148,24 @@ def _identify(args: argparse.Namespace) -> int:
             f"{sl['n_samples']} samples, the friction is anything within ±f_c: RMS "
             f"{sl['rms_error']:.3g} N·m)"
         )
-    unfit = validation_failures(res.training_fit, run="training fit")
+    applied = (
+        f"accepted with --force ({out_path} says forced: true): the commands that read the "
+        "config apply it"
+        if res.forced
+        else "the commands that read the config refuse it unless identify's --force accepts it"
+    )
     _warn(
         unfit,
         f"side(s) of the fit far above the noise on its own training log (the lines above; "
         f"{out_path} records them under 'training_fit'): the model does not explain "
         f"{args.log}, so its parameters are not the robot's; identification needs a "
-        "contact-free log (exit 1)",
+        f"contact-free log; {applied} (exit 1)",
     )
-    failed = validation_failures(res.validation)
     _warn(
         failed,
         f"validation(s) far above the noise (the lines above; {out_path} records each side's "
-        "ratio and 'passed'): the identified model does not explain the validation run (exit 1)",
+        "ratio and 'passed'): the identified model does not explain the validation run; "
+        f"{applied} (exit 1)",
     )
     print(f"wrote {out}")
     series = res.validation_series
@@ -367,7 +377,13 @@ def register(subparsers: Any) -> None:
         "--out", type=Path, default=None,
         help="result file (default: dynamics.yaml in the config's calibration directory)",
     )  # fmt: skip
-    add_force(p, "the result file")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="overwrite an existing result file, and accept a result whose training fit or "
+        "validation fails: the commands that read the config then apply it (the file says "
+        "forced: true; identify still exits 1)",
+    )
     add_log_options(p)
     p.set_defaults(func=_identify)
 

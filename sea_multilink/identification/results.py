@@ -103,6 +103,9 @@ class DynamicsResult:
             cannot follow, e.g. with contact, fails there: ``pipeline.validation_failures``).
         left_out: every parameter (or combination) not identified, with its reason.
         samples: training samples left out near the log's ends and gaps, and missing.
+        forced: True when ``identify --force`` accepted a result whose training fit or
+            validation failed; only then do the commands that read the config apply it
+            (``robot.calibration.apply_calibration``).
     """
 
     robot: str
@@ -118,6 +121,7 @@ class DynamicsResult:
     left_out: list[str] = field(default_factory=list)
     samples: dict[str, Any] = field(default_factory=dict)
     training_fit: dict[str, Any] = field(default_factory=dict)
+    forced: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -136,6 +140,7 @@ class DynamicsResult:
             "base_parameters": self.base,
             "validation": self.validation,
             "training_fit": self.training_fit,
+            "forced": self.forced,
             "left_out": self.left_out,
             "samples": self.samples,
         }

@@ -7,7 +7,8 @@
 f_c, C_link) and accelerometer mounts (xyz + rpy in the link frame) and biases in place of the
 configured ones, and the identified link inertias (π, 10 per body, Pinocchio's order) that
 :meth:`sea_multilink.robot.SeaRobot.from_yaml` writes into its model. Values a file marks
-unobservable are not applied (the config's value stays). This module sits below
+unobservable are not applied (the config's value stays); a dynamics.yaml whose training fit or
+validation failed is refused unless ``identify --force`` accepted it. This module sits below
 ``SeaRobot`` inside the robot package (it needs only the config); the identification layer
 writes the files (identification/results.py).
 """
@@ -137,6 +138,42 @@ def calibration_files(
     return dyn, sensors, read
 
 
+def check_dynamics_passed(path: Path, dyn: dict[str, Any]) -> None:
+    """Refuse a dynamics.yaml whose training fit or validation failed (a side marked
+    ``passed: false`` under ``training_fit`` or ``validation``: the identified model does not
+    explain the data, ``identification.pipeline.validation_failures``), unless ``identify
+    --force`` accepted it (``forced: true``), as a sensor file that failed the fit-quality
+    guard is left out unless ``calibrate --force`` accepted it.
+
+    Raises:
+        IdentificationError: naming the file, each failed field, its ratio and what to do.
+    """
+    if dyn.get("forced", False) is True:
+        return
+    bad = []
+    for run in ("training_fit", "validation"):
+        entries = dyn.get(run) or {}
+        if not isinstance(entries, dict):
+            continue
+        for name, v in entries.items():
+            for side in ("link", "motor"):
+                e = v.get(side) if isinstance(v, dict) else None
+                if isinstance(e, dict) and e.get("passed", True) is False:
+                    ratio = float(e.get("ratio", np.nan))
+                    share = 100 * float(e.get("relative_rms", np.nan))
+                    bad.append(
+                        f"{run}.{name}.{side}.passed: false (RMS error {ratio:.3g} x what the "
+                        f"noise explains, {share:.2f} % of the torque RMS)"
+                    )
+    if bad:
+        raise IdentificationError(
+            f"{path}: the identified model does not explain its data ({'; '.join(bad)}), so "
+            "its values are not applied (allowed: every 'passed' true, or 'forced: true'); "
+            "identify again from a contact-free log, accept it with `sea-multilink identify "
+            "... --force`, or remove the file"
+        )
+
+
 def apply_calibration(
     config: RobotConfig,
 ) -> tuple[RobotConfig, np.ndarray | None, CalibrationInfo | None]:
@@ -147,11 +184,17 @@ def apply_calibration(
     Per joint: K, J_m, f_v, f_c, C_link (where observable and physically valid: > 0, or
     >= 0 for friction). Per accelerometer: mount as xyz + rpy in the link frame, and bias;
     the bias of its gyro, where the file has one (``gyro.bias``).
+
+    Raises:
+        IdentificationError: dynamics.yaml's training fit or validation failed and ``identify
+            --force`` did not accept it (:func:`check_dynamics_passed`).
     """
     d = calibration_dir(config)
     if d is None:
         return config, None, None
     dyn, sensors, files = calibration_files(config)
+    if dyn is not None:
+        check_dynamics_passed(d / DYNAMICS_FILE, dyn)
     joints, applied = [], {}
     for j in config.joints:
         update: dict[str, float] = {}
