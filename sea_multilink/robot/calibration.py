@@ -168,9 +168,9 @@ def check_dynamics_passed(path: Path, dyn: dict[str, Any]) -> None:
     if bad:
         raise IdentificationError(
             f"{path}: the identified model does not explain its data ({'; '.join(bad)}), so "
-            "its values are not applied (allowed: every 'passed' true, or 'forced: true'); "
-            "identify again from a contact-free log, accept it with `sea-multilink identify "
-            "... --force`, or remove the file"
+            "the config that reads it is refused (allowed: every 'passed' true, or 'forced: "
+            "true'); identify again from a contact-free log, accept it with `sea-multilink "
+            "identify ... --force`, or remove the file"
         )
 
 
