@@ -192,10 +192,11 @@ def excitation(
     """Fourier-series excitation of every joint within 60 % of its range (plates removed).
 
     Coefficients are random (seeded) and scaled so that |q - q0| stays within the range and
-    |q̇| below 1.5 rad/s, then made clear of collisions (its centre moved, else the joints
-    that drive the colliding links swung less: :func:`~sea_multilink.motion.clear_fourier.
-    clear_fourier`; the info's ``collisions`` says what was changed). ``excite`` optimises
-    the coefficients for the regressor's condition number.
+    |q̇| below 1.5 rad/s and the URDF's velocity limit, then made clear of collisions (its
+    centre moved, else the joints that drive the colliding links swung less:
+    :func:`~sea_multilink.motion.clear_fourier.clear_fourier`; the info's ``collisions`` says
+    what was changed). ``excite`` optimises the coefficients for the regressor's condition
+    number.
     """
     rng = np.random.default_rng(seed)
     q0 = pose_with_room(robot, home_pose(robot))
@@ -208,7 +209,9 @@ def excitation(
     span = np.minimum(np.minimum(robot.q_upper - q0, q0 - robot.q_lower), np.pi / 2) * 0.6
     amp = np.abs(qs - q0).max(axis=0)
     vel = np.abs(np.diff(qs, axis=0) / np.diff(t)[:, None]).max(axis=0)
-    scale = np.minimum(span / np.maximum(amp, 1e-9), 1.5 / np.maximum(vel, 1e-9))
+    v_limit = np.asarray(robot.model.velocityLimit, float)
+    v_cap = np.where((v_limit > 0) & (v_limit < 1.5), v_limit, 1.5)  # and the URDF's limit
+    scale = np.minimum(span / np.maximum(amp, 1e-9), v_cap / np.maximum(vel, 1e-9))
     traj = FourierTrajectory(q0, a * scale[:, None], b * scale[:, None], f0, 1.0, duration)
     clear = clear_fourier(robot, checker_for(robot, home_pose(robot)), traj, seed=seed)
     traj = clear.trajectory
@@ -220,6 +223,10 @@ def excitation(
         contacts=False,
         info={"seed": seed, "collisions": clear.note},
     )
+
+
+#: Peak speed of a minimum-jerk move of Δq over T, in units of Δq / T (ds/dτ at τ = 1/2).
+MIN_JERK_PEAK = 15.0 / 8.0
 
 
 def calibration(
@@ -235,7 +242,11 @@ def calibration(
     Each direction of a swing is clipped to the angles the joint reaches from home without a
     collision (:meth:`~sea_multilink.motion.collisions.CollisionChecker.clear_range`: the
     URDF's collision geometry and the floor, 0.05 rad short of the first contact); the info's
-    ``clipped`` names each clipped joint with the range it swings through [rad]."""
+    ``clipped`` names each clipped joint with the range it swings through [rad]. A segment
+    whose speed would pass the joint's URDF velocity limit is slowed to it (a minimum-jerk
+    move of Δq over T peaks at 15/8 Δq/T); the info's ``slowed`` names those joints with the
+    seconds their swings took [s] (a real arm's controller refuses a faster reference, and the
+    log gate, docs/log-format.md, would take such samples for glitches)."""
     q_home = home_pose(robot)
     checker = checker_for(robot, q_home)
     joints = list(robot.joint_names) if joint is None else [joint]
@@ -251,23 +262,27 @@ def calibration(
     times.append(t)
     points.append(q_home.copy())
     clipped: dict[str, list[float]] = {}
+    slowed: dict[str, float] = {}
+    v_limit = np.asarray(robot.model.velocityLimit, float)
     for name in joints:
         j = robot.joint_names.index(name)
+        v_j = v_limit[j] if 0 < v_limit[j] < 1e10 else np.inf
         lo, hi = robot.q_lower[j] + 0.05, robot.q_upper[j] - 0.05
         lo, hi = max(lo, q_home[j] - amplitude), min(hi, q_home[j] + amplitude)
         clear = checker.clear_range(q_home, j, lo, hi)
         if clear != (lo, hi):
             clipped[name] = [round(clear[0], 4), round(clear[1], 4)]
         lo, hi = clear
-        for frac, dur in pattern:
+        start, planned = t, 0.0
+        for frac, dur in [*pattern, (0.0, 1.2)]:  # the last: back home
             q = q_home.copy()
             q[j] = np.clip(q_home[j] + frac * amplitude, lo, hi)
-            t += dur * scale
+            planned += dur * scale
+            t += max(dur * scale, MIN_JERK_PEAK * abs(q[j] - points[-1][j]) / v_j)
             times.append(t)
             points.append(q)
-        t += 1.2 * scale
-        times.append(t)
-        points.append(q_home.copy())
+        if t - start > planned + 1e-9:
+            slowed[name] = round(t - start, 3)
     duration = t + 1.0
     return Scenario(
         "calibration",
@@ -275,7 +290,7 @@ def calibration(
         q_home,
         duration,
         contacts=False,
-        info={"joints": joints, "clipped": clipped},
+        info={"joints": joints, "clipped": clipped, "slowed": slowed},
     )
 
 
