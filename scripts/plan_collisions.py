@@ -12,16 +12,6 @@ amplitudes, the swings clipped). Exit 1 when any run collides.
 
 from __future__ import annotations
 
-import os
-
-# One BLAS thread, set before numpy loads OpenBLAS: the optimised excitation's cost is the
-# condition number of a 560 x 50 regressor (the Panda), whose SVD made a call take 0.14-0.28 s
-# with OpenBLAS's two threads on the two shared cores (py-spy / cProfile: the SVD up to 1 s of
-# it) and 7.7 ms with one (the same condition numbers, bit for bit, at 5 random states):
-# 'excite (optimised)' of the Panda ran over 25 min for that (docs/identification.md,
-# "Collisions").
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
 import sys
 import time
 

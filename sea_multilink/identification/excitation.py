@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize
+from threadpoolctl import threadpool_limits
 
 from sea_multilink.errors import IdentificationError
 from sea_multilink.identification.link_dynamics import (
@@ -225,7 +226,12 @@ def optimize_excitation(
         return math.log(c) if math.isfinite(c) else 1e3
 
     c_start = math.exp(cost(x0))
-    res = minimize(cost, x0, method="L-BFGS-B", options={"maxiter": maxiter})
+    # One BLAS thread for the optimiser: its cost is the SVD of a small regressor (560 x 50 on
+    # the Panda), which OpenBLAS splits over every core; on a shared, loaded 2-core machine the
+    # threads' contention made a call 0.14-0.28 s against 7.7 ms on one (the same condition
+    # numbers, bit for bit; docs/identification.md, "Collisions")
+    with threadpool_limits(limits=1, user_api="blas"):
+        res = minimize(cost, x0, method="L-BFGS-B", options={"maxiter": maxiter})
     x = res.x if res.fun <= cost(x0) else x0
     a, b = coeffs(x)
     exc = Excitation(q0, a, b, f0, ramp, duration, math.exp(cost(x)), c_start, robot.joint_names)
