@@ -264,6 +264,11 @@ def test_sequential_joseph_update_equals_the_batch_form(seed):
     for j in range(n):
         e = row_joint[used.ravel()] == j
         assert nis[j] == pytest.approx(nu[e] @ np.linalg.solve(S[np.ix_(e, e)], nu[e]))
+    # each sensor's NIS with its marginal S, from the kernel's S blocks within a row only
+    for g in range(2 * n):
+        e = group.ravel()[used.ravel()] == g
+        want = nu[e] @ np.linalg.solve(S[np.ix_(e, e)], nu[e]) if e.any() else 0.0
+        assert nis_groups[g] == pytest.approx(want, rel=1e-9, abs=1e-12)
 
 
 def test_joseph_update_against_numpy(arm3_log):

@@ -98,6 +98,32 @@ def test_bank_tick_keeps_the_prior_on_a_non_finite_posterior(arm3_log):
     np.testing.assert_allclose(est.ekf.x, prior, rtol=1e-14, atol=0)  # the prior, finite
 
 
+def test_the_measurement_layout_says_whether_anything_was_used():
+    """assemble and gyro_entries return used.any() of what they filled (the estimator's
+    "nothing measured this tick", once numpy's any()): nothing finite, a saturated axis
+    alone and a NaN row ("no sample") use nothing; one finite encoder or axis does."""
+    n, m = 2, 7
+    joint, col = np.array([0, 1]), np.array([1, 1])
+    sat = np.full((2, 3), 10.0)
+    cases = [
+        (np.full(n, np.nan), np.full((2, 3), np.nan), False),
+        (np.full(n, np.nan), np.array([[np.nan] * 3, [np.nan, np.inf, 11.0]]), False),
+        (np.array([np.nan, 0.1]), np.full((2, 3), np.nan), True),
+        (np.full(n, np.nan), np.array([[np.nan] * 3, [np.nan, 1.0, 11.0]]), True),
+    ]
+    for q, acc, want in cases:
+        z, used = np.zeros((n, m)), np.zeros((n, m), dtype=bool)
+        counts = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+        assert kernels.assemble(q, acc, joint, col, sat, z, used, *counts) is want
+        assert used.any() == want
+        # the gyros' columns 4:7 of the same rows, from the readings of sensors 1 and 0
+        gyro_used = kernels.gyro_entries(
+            acc, np.array([1, 0]), joint, col + 3, sat, z, used, *counts
+        )
+        assert gyro_used is bool((np.abs(acc[::-1]) < 10.0).any())  # finite, not saturated
+        assert used[:, 4:].any() == gyro_used
+
+
 def test_outputs_tick_holds_theta_and_falls_back_to_the_filter(arm3_log):
     robot, log, _, _ = arm3_log
     n = robot.n

@@ -49,6 +49,7 @@ restart after a long gated stretch) starts a new segment, smoothed on its own.
 from __future__ import annotations
 
 import itertools
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -65,6 +66,30 @@ FloatArray = NDArray[np.float64]
 #: Bounds of the innovation-matched jerk-density scale λ_j (two decades either side of the
 #: configured density; on the bundled arms λ stays inside them, docs/estimation.md).
 JERK_SCALE_BOUNDS = (1e-2, 1e2)
+
+
+def pack(
+    arrays: list[NDArray[Any]], dtype: type[np.generic]
+) -> tuple[NDArray[Any], NDArray[np.int64], list[NDArray[Any]]]:
+    """Copy arrays (each of at most 4 dimensions) into one contiguous buffer of ``dtype``.
+
+    Returns the buffer, its layout (len(arrays), 6): per array the offset, size and shape
+    (padded with 1s), as the compiled side reads it back
+    (:func:`~sea_multilink.estimation.kernels.arm_tick`), and each array's view there (the
+    arrays to use from then on: the buffer is what the kernel writes)."""
+    sizes = [a.size for a in arrays]
+    offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    buffer = np.zeros(int(offsets[-1]), dtype)
+    layout = np.ones((len(arrays), 6), dtype=np.int64)
+    views = []
+    for j, a in enumerate(arrays):
+        assert a.ndim <= 4
+        layout[j, 0], layout[j, 1] = offsets[j], a.size
+        layout[j, 2 : 2 + a.ndim] = a.shape
+        view = buffer[offsets[j] : offsets[j + 1]].reshape(a.shape)
+        view[...] = a
+        views.append(view)
+    return buffer, layout, views
 
 
 class ArmEKF:
@@ -175,10 +200,7 @@ class ArmEKF:
         self._row_joint = np.repeat(np.arange(n), m)
         self.nis = np.zeros(n)
         self.n_used = np.zeros(n, dtype=np.int64)
-        self._nis_groups = np.zeros(n + len(joint) + len(gyro_row))
-        self.nis_encoder = self._nis_groups[:n]  # views: the update writes _nis_groups
-        self.nis_accel = self._nis_groups[n : n + len(joint)]
-        self.nis_gyro = self._nis_groups[n + len(joint) :]
+        self._nis_groups = np.zeros(n + len(joint) + len(gyro_row))  # views of it: _packed
         self.record = record
         self.block = int(block)
         # the recorded pass: every tick's z and mask; (tick, x, P) before each block's first
@@ -188,6 +210,52 @@ class ArmEKF:
         self._used_log = np.empty((0, n, m), dtype=bool)
         self._checkpoints: list[tuple[int, FloatArray, FloatArray, FloatArray]] = []
         self._segments: list[int] = []
+        self._packed()
+
+    def _packed(self) -> None:
+        """Every array the compiled tick reads or writes into two buffers, float64 and int64
+        (:func:`pack`; the attributes become views there): the tick is then a call with 6
+        arguments instead of 52 (:func:`~sea_multilink.estimation.kernels.arm_tick`, which
+        unpacks them in this order: the filter's own arrays, then those of ``_model`` in
+        its tuple order). The model's arrays are copies of the tree models' (whose own
+        scratch the filter then leaves alone)."""
+        own_f = [
+            self._A_blocks, self._Q_blocks, self.x, self.P, self.R, self._h, self._H,
+            self._x_post, self._P_post, self.nis, self._nis_groups, self._Q0_blocks,
+            self._adapt, self._adapt_gain,
+        ]  # fmt: skip
+        own_i = [self._row_joint, self._group, self.n_used]
+
+        def flat(t: tuple[object, ...]) -> list[NDArray[Any]]:
+            return [b for a in t for b in (flat(a) if isinstance(a, tuple) else [a])]  # type: ignore[misc]
+
+        model = flat(self._model)
+        floats = own_f + [a for a in model if a.dtype == np.float64]
+        ints = own_i + [a for a in model if a.dtype != np.float64]
+        assert len(floats) + len(ints) == len(own_f) + len(own_i) + len(model)
+        self._f, self._f_layout, fv = pack(floats, np.float64)
+        self._i, self._i_layout, iv = pack(ints, np.int64)
+        (
+            self._A_blocks, self._Q_blocks, self.x, self.P, self.R, self._h, self._H,
+            self._x_post, self._P_post, self.nis, self._nis_groups, self._Q0_blocks,
+            self._adapt, self._adapt_gain,
+        ) = fv[: len(own_f)]  # fmt: skip
+        self._row_joint, self._group, self.n_used = iv[: len(own_i)]
+        rest_f, rest_i = iter(fv[len(own_f) :]), iter(iv[len(own_i) :])
+
+        def views(t: tuple[object, ...]) -> tuple[object, ...]:
+            return tuple(
+                views(a) if isinstance(a, tuple)
+                else next(rest_f) if a.dtype == np.float64  # type: ignore[attr-defined]
+                else next(rest_i)
+                for a in t
+            )  # fmt: skip
+
+        self._model = views(self._model)
+        n, k = self.n, len(self.joint)
+        self.nis_encoder = self._nis_groups[:n]  # views: the update writes _nis_groups
+        self.nis_accel = self._nis_groups[n : n + k]
+        self.nis_gyro = self._nis_groups[n + k :]
 
     def initialise(self, x0: FloatArray, P0_blocks: FloatArray) -> None:
         """x0 (n, 4); P0_blocks (n, 4, 4): block-diagonal initial covariance."""
@@ -279,13 +347,7 @@ class ArmEKF:
                 )
             self._z_log[k], self._used_log[k] = z, used
             self._n_recorded = k + 1
-        committed = kernels.arm_tick(
-            self._A_blocks, self._Q_blocks, self.x, self.P, self._model, z, used, self.R,
-            self._row_joint, self._group, self._h, self._H, self._x_post, self._P_post,
-            self.nis, self._nis_groups, self.n_used, self._Q0_blocks, self._adapt,
-            self._adapt_gain,
-        )  # fmt: skip
-        return bool(committed)
+        return bool(kernels.arm_tick(self._f, self._f_layout, self._i, self._i_layout, z, used))
 
     def commit(self, x: FloatArray, P: FloatArray) -> None:
         """Accept a posterior from :meth:`correct`."""

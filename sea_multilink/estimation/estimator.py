@@ -315,8 +315,10 @@ class OnlineEstimator:
             g.joint, self._col, g.axis, g.p0, g.R0, g.bias, Phi, group, joint_group,
             np.zeros((3, n, 3)),
         )  # fmt: skip
-        # what the τ_ext estimators read: the Estimate's q, q̇, q̈ and q̇_diff are its arrays
+        # what the τ_ext estimators read: the Estimate's q, q̇, q̈ and q̇_diff are its arrays;
+        # its NIS and entries used are the filter's own (written in place by its tick)
         self.inputs = inputs = TorqueInputs(robot)
+        diagnosed = self.dynamics or self.arm or self.ekf
         self.out = Estimate(
             t=0.0,
             q=inputs.q,
@@ -324,8 +326,8 @@ class OnlineEstimator:
             ddq=inputs.ddq,
             dq_diff=inputs.dq_obs,
             ddq_diff=np.zeros(n),
-            nis=np.zeros(n),
-            n_used=np.zeros(n, dtype=np.int64),
+            nis=diagnosed.nis,
+            n_used=diagnosed.n_used,
             gated=np.zeros(n),
             torque={e.field: np.zeros(n) for e in estimators},
         )
@@ -406,16 +408,18 @@ class OnlineEstimator:
         (a missing or gated θ holds the previous one)."""
         return self.inputs.theta
 
-    def _measurements(self, meas: Measurement, gyro: FloatArray | None = None) -> None:
-        kernels.assemble(
+    def _measurements(self, meas: Measurement, gyro: FloatArray | None = None) -> bool:
+        """This tick's z and mask (``_z``, ``_used``); True when any entry is used."""
+        measured = kernels.assemble(
             meas.q, meas.acc, self.geometry.joint, self._col, self._sat, self._z, self._used,
             self.rejected, self.saturated,
         )  # fmt: skip
         if gyro is not None and len(self._gyro_sensor):
-            kernels.gyro_entries(
+            measured = kernels.gyro_entries(
                 gyro, self._gyro_sensor, self._gyro_row, self._gyro_col, self._gyro_sat,
                 self._z, self._used, self.rejected, self.saturated,
-            )  # fmt: skip
+            ) or measured  # fmt: skip
+        return bool(measured)
 
     def step(self, meas: Measurement) -> Estimate:
         """Process one tick; returns the (reused) :class:`Estimate`.
@@ -431,8 +435,7 @@ class OnlineEstimator:
         """
         gyro = meas.gyro
         meas = self.gate.apply(meas)
-        self._measurements(meas, gyro)
-        measured = bool(self._used.any())
+        measured = self._measurements(meas, gyro)
         lost = measured and self._unmeasured > self._lost_ticks  # a lost stretch ends
         self._unmeasured = 0 if measured else self._unmeasured + 1
         if (self.gate.restart or lost) and self._started:
@@ -453,9 +456,8 @@ class OnlineEstimator:
         inputs = self.inputs
         kernels.outputs_tick(
             x, meas.q, meas.theta, robot.K, out.q, out.dq, out.ddq, inputs.theta,
-            inputs.q_obs, inputs.tau_sp, self._diff_state,
+            inputs.q_obs, inputs.tau_sp, self._diff_state, out.dq_diff, out.ddq_diff,
         )  # fmt: skip
-        out.dq_diff[:], out.ddq_diff[:] = self.diff.dq, self.diff.ddq
         inputs.new_tick()
         for estimator, tau in self._torque:
             estimator.update(inputs, tau)
@@ -467,7 +469,6 @@ class OnlineEstimator:
         assert arm is not None
         if not arm.tick(self._z, self._used):
             self.rejected += 1  # never let a non-finite number into the state
-        self.out.nis[:], self.out.n_used[:] = arm.nis, arm.n_used
         return arm.x
 
     def _step_dynamics(self, meas: Measurement) -> FloatArray:
@@ -478,7 +479,6 @@ class OnlineEstimator:
         theta = np.where(np.isfinite(meas.theta), meas.theta, dyn.theta)
         if not dyn.tick(self._z, self._used, theta):
             self.rejected += 1  # never let a non-finite number into the state
-        self.out.nis[:], self.out.n_used[:] = dyn.nis, dyn.n_used
         return dyn.x
 
     def _step_bank(self, meas: Measurement) -> FloatArray:
@@ -489,7 +489,6 @@ class OnlineEstimator:
             self._H,
         ):  # fmt: skip
             self.rejected += 1  # never let a non-finite number into the state
-        self.out.nis[:], self.out.n_used[:] = ekf.nis, ekf.n_used
         return ekf.x
 
 

@@ -76,16 +76,19 @@ def measurement_rows(joint, col, axis, p0, R0, bias, x, w_P, dw_P, a_P, h, H, Ph
 def assemble(q, acc, joint, col, sat, z, used, rejected, saturated):  # type: ignore[no-untyped-def]
     """Fill the measurement vectors z (n, m) and their mask ``used`` from the encoders q (n,)
     and accelerometers acc (k, 3): non-finite inputs and axes at |acc| >= sat are left out and
-    counted (NaN rows of acc are "no sample", not counted)."""
+    counted (NaN rows of acc are "no sample", not counted). Returns True when any entry is
+    used (what ``used.any()`` would say, without its 2 µs of numpy per tick)."""
     n = len(q)
     used[:, :] = False
+    measured = False
     for i in range(n):
         z[i, 0] = q[i]
         if np.isfinite(q[i]):
             used[i, 0] = True
+            measured = True
         else:
             rejected[i] += 1
-    sensor_entries(acc, joint, col, sat, z, used, rejected, saturated)
+    return sensor_entries(acc, joint, col, sat, z, used, rejected, saturated) or measured
 
 
 @njit(cache=True)
@@ -93,7 +96,9 @@ def sensor_entries(readings, row, col, sat, z, used, rejected, saturated):  # ty
     """The 3-axis readings (k, 3) into z (n, m) at row[k], columns col[k]:col[k]+3, and their
     mask: a NaN row is "no sample" (not counted); a non-finite axis is left out and counted
     in ``rejected``, an axis at |v| >= sat[k] in ``saturated`` (per row). The accelerometers'
-    (:func:`assemble`) and the gyros' (:func:`gyro_entries`) masking, one implementation."""
+    (:func:`assemble`) and the gyros' (:func:`gyro_entries`) masking, one implementation.
+    Returns True when any of these entries is used."""
+    measured = False
     for k in range(len(row)):
         j = row[k]
         if np.isnan(readings[k, 0]) and np.isnan(readings[k, 1]) and np.isnan(readings[k, 2]):
@@ -108,8 +113,10 @@ def sensor_entries(readings, row, col, sat, z, used, rejected, saturated):  # ty
                 saturated[j] += 1
             else:
                 used[j, col[k] + r] = True
+                measured = True
         if bad:
             rejected[j] += 1
+    return measured
 
 
 @njit(cache=True)
@@ -301,10 +308,17 @@ def joseph_update(  # type: ignore[no-untyped-def]
     processing the entries one at a time, each a scalar update of the linearisation at the
     prior (prediction h_e + H_e (x - x⁻)), as the bank's :func:`ekf_correct` does. Each step
     is the Joseph form P ← (I - k hᵀ) P (I - k hᵀ)ᵀ + r k kᵀ, expanded (comment below), with
-    P h on H's nonzero columns only. Why not the batch form: on the Panda (28 states, 28
-    entries) this is about a third of the arithmetic and needs no matrix inverse (CPU time
-    per update 42 against 84 µs, measured with both kernels in one process);
-    tests/test_arm_filter.py checks it against numpy's batch Joseph form.
+    P h on H's nonzero columns only, summed from P's rows (P is symmetric: contiguous
+    loops). Why not the batch form: on the Panda (28 states, 28 entries) this is about a
+    third of the arithmetic and needs no matrix inverse (CPU time per update 42 against
+    84 µs, measured with both kernels in one process); tests/test_arm_filter.py checks it
+    against numpy's batch Joseph form.
+
+    S is formed only where a NIS reads it: every group (a joint's entries, a sensor's axes)
+    lies in one row i of the layout, so only the blocks of S between entries of the same
+    row, from u_e = P h_e on H's nonzero columns; the dense H P Hᵀ (two BLAS products over
+    all 28 entries on the Panda) cost a third of the update (23-25 -> 16 µs per update in
+    a compiled loop, 2026-12-17).
     """
     n, m = z.shape
     N = len(x)
@@ -313,10 +327,10 @@ def joseph_update(  # type: ignore[no-untyped-def]
         for e in range(m):
             if used[i, e]:
                 M += 1
-    # the used entries and their nonzero columns
+    # the used entries: H's nonzero columns and values, innovation, variance, groups
     nz = np.empty((M, N), dtype=np.int64)
+    hv = np.empty((M, N))
     n_nz = np.empty(M, dtype=np.int64)
-    Hs = np.empty((M, N))
     nu = np.empty(M)
     r = np.empty(M)
     rj = np.empty(M, dtype=np.int64)
@@ -329,9 +343,9 @@ def joseph_update(  # type: ignore[no-untyped-def]
             He = H[i, e]
             t = 0
             for a in range(N):
-                Hs[c, a] = He[a]
                 if He[a] != 0.0:
                     nz[c, t] = a
+                    hv[c, t] = He[a]
                     t += 1
             n_nz[c] = t
             nu[c] = z[i, e] - h[i, e]
@@ -339,34 +353,49 @@ def joseph_update(  # type: ignore[no-untyped-def]
             rj[c] = row_joint[i * m + e]
             gr[c] = group[i * m + e]
             c += 1
-    S = np.dot(Hs, np.dot(P, Hs.T))  # at the prior
-    for a in range(M):
-        S[a, a] += r[a]
+    # S = H P Hᵀ + R at the prior, its blocks within each row (entries are in row order)
+    S = np.zeros((M, M))
+    u = np.empty((M, N))
+    a0 = 0
+    while a0 < M:
+        a1 = a0
+        while a1 < M and rj[a1] == rj[a0]:
+            a1 += 1
+        for a in range(a0, a1):
+            ua = u[a]
+            ua[:] = 0.0
+            for t in range(n_nz[a]):
+                w, row = hv[a, t], P[nz[a, t]]
+                for b in range(N):
+                    ua[b] += w * row[b]
+            for b in range(a0, a + 1):
+                acc = 0.0
+                for t in range(n_nz[b]):
+                    acc += hv[b, t] * ua[nz[b, t]]
+                S[a, b] = acc
+                S[b, a] = acc
+            S[a, a] += r[a]
+        a0 = a1
     grouped_nis(nu, S, rj, n, nis_joint)
     grouped_nis(nu, S, gr, n_groups, nis_group)
     # the scalar steps
     ph = np.empty(N)
     k = np.empty(N)
-    for a in range(N):
-        x_out[a] = x[a]
-        for b in range(N):
-            P_out[a, b] = P[a, b]
-    hv = np.empty(N)
+    x_out[:] = x
+    P_out[:, :] = P
     for e in range(M):
         idx, t = nz[e], n_nz[e]
-        for u in range(t):
-            hv[u] = Hs[e, idx[u]]
         y = nu[e]  # innovation of the partly updated state, linearised at the prior
-        for u in range(t):
-            y -= hv[u] * (x_out[idx[u]] - x[idx[u]])
+        for v in range(t):
+            y -= hv[e, v] * (x_out[idx[v]] - x[idx[v]])
+        ph[:] = 0.0
+        for v in range(t):  # P h = Σ_v h_v P[idx_v, :]
+            w, row = hv[e, v], P_out[idx[v]]
+            for a in range(N):
+                ph[a] += w * row[a]
         s = r[e]
-        for a in range(N):
-            acc = 0.0
-            for u in range(t):
-                acc += P_out[a, idx[u]] * hv[u]
-            ph[a] = acc
-        for u in range(t):
-            s += hv[u] * ph[idx[u]]
+        for v in range(t):
+            s += hv[e, v] * ph[idx[v]]
         if not (s > 0.0 and np.isfinite(s)):  # P no longer positive definite (rounding):
             x_out[:] = np.nan  # a non-finite posterior, refused by the caller
             return M
@@ -443,13 +472,16 @@ def bank_tick(  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def outputs_tick(x, q_meas, theta_meas, K, q, dq, ddq, theta_held, q_obs, tau_sp, diff):  # type: ignore[no-untyped-def]
+def outputs_tick(  # type: ignore[no-untyped-def]
+    x, q_meas, theta_meas, K, q, dq, ddq, theta_held, q_obs, tau_sp, diff, dq_diff, ddq_diff
+):
     """What the online estimator derives from the filter's states x (n, 4) each tick, before
     the torque estimators: q̂, q̇̂, q̈̂ (into q, dq, ddq); the motor angle held at its last
     finite sample (theta_held); the observers' link angle q_obs (the encoder, or q̂ where
     the encoder gave no finite sample); the differentiation filter's tick on q_obs
     (:func:`~sea_multilink.estimation.observer_kernels.differentiation_tick`; diff: its
-    ``DifferentiationFilter.kernel_state``); τ_sp = K (θ - q_obs)."""
+    ``DifferentiationFilter.kernel_state``) and its q̇, q̈ copied into dq_diff, ddq_diff;
+    τ_sp = K (θ - q_obs)."""
     Ts, bq, s_v, s_a, d_q, d_dq, d_ddq, started = diff
     for i in range(len(q)):
         q[i], dq[i], ddq[i] = x[i, 0], x[i, 1], x[i, 2]
@@ -459,17 +491,69 @@ def outputs_tick(x, q_meas, theta_meas, K, q, dq, ddq, theta_held, q_obs, tau_sp
     differentiation_tick(q_obs, Ts, bq, s_v, s_a, d_q, d_dq, d_ddq, started)
     for i in range(len(q)):
         tau_sp[i] = K[i] * (theta_held[i] - q_obs[i])
+        dq_diff[i], ddq_diff[i] = d_dq[i], d_ddq[i]
+
+
+@njit(cache=True, inline="always")
+def _v1(buf, layout, j):  # type: ignore[no-untyped-def]
+    """Array j of a pack (``arm_ekf.pack``: layout rows offset, size, shape) as a 1-d view."""
+    o = layout[j, 0]
+    return buf[o : o + layout[j, 1]]
+
+
+@njit(cache=True, inline="always")
+def _v2(buf, layout, j):  # type: ignore[no-untyped-def]
+    """Array j of a pack as a 2-d view (:func:`_v1`)."""
+    return _v1(buf, layout, j).reshape((layout[j, 2], layout[j, 3]))
+
+
+@njit(cache=True, inline="always")
+def _v3(buf, layout, j):  # type: ignore[no-untyped-def]
+    """Array j of a pack as a 3-d view (:func:`_v1`)."""
+    return _v1(buf, layout, j).reshape((layout[j, 2], layout[j, 3], layout[j, 4]))
+
+
+@njit(cache=True, inline="always")
+def _v4(buf, layout, j):  # type: ignore[no-untyped-def]
+    """Array j of a pack as a 4-d view (:func:`_v1`)."""
+    return _v1(buf, layout, j).reshape((layout[j, 2], layout[j, 3], layout[j, 4], layout[j, 5]))
 
 
 @njit(cache=True)
-def arm_tick(  # type: ignore[no-untyped-def]
-    A, Q, x, P, model, z, used, R, row_joint, group, h, H, x_post, P_post, nis, nis_groups,
-    n_used, Q0, adapt, adapt_gain,
-):  # fmt: skip
+def arm_tick(f, f_layout, i, i_layout, z, used):  # type: ignore[no-untyped-def]
     """One tick of the arm filter (arm_ekf.ArmEKF, ``filter: arm``) in one compiled call:
     :func:`block_predict`, :func:`arm_correct`, then, on a committed posterior,
     :func:`match_process_noise` (the next tick's Q; a no-op with adapt_gain[0] = 0).
-    Returns True unless a non-finite posterior was refused."""
+    Returns True unless a non-finite posterior was refused.
+
+    The filter's arrays come packed (``ArmEKF``: every float64 array in f, every int64 one
+    in i, each a view there, in the order of ``ArmEKF._packed``): a numba call costs about
+    0.12 µs per array argument on a quiet core (0.2-0.5 µs at load), and the tick's 52
+    arrays cost 6.5 µs per call where these 4 cost 0.7 (2026-12-17, empty kernels timed in
+    one process)."""
+    A, Q, x, P = _v3(f, f_layout, 0), _v3(f, f_layout, 1), _v2(f, f_layout, 2), _v2(f, f_layout, 3)
+    R, h, H = _v2(f, f_layout, 4), _v2(f, f_layout, 5), _v3(f, f_layout, 6)
+    x_post, P_post = _v1(f, f_layout, 7), _v2(f, f_layout, 8)
+    nis, nis_groups = _v1(f, f_layout, 9), _v1(f, f_layout, 10)
+    Q0, adapt, adapt_gain = _v3(f, f_layout, 11), _v2(f, f_layout, 12), _v1(f, f_layout, 13)
+    row_joint, group, n_used = _v1(i, i_layout, 0), _v1(i, i_layout, 1), _v1(i, i_layout, 2)
+    # the measurement model (arm_measurement's argument), its arrays in their tuple order
+    tree = (
+        _v1(i, i_layout, 3), _v3(f, f_layout, 14), _v2(f, f_layout, 15), _v2(f, f_layout, 16),
+        _v1(f, f_layout, 17), _v1(i, i_layout, 4), _v3(f, f_layout, 18), _v2(f, f_layout, 19),
+        _v2(f, f_layout, 20), _v2(f, f_layout, 21), _v2(f, f_layout, 22), _v2(f, f_layout, 23),
+        _v2(f, f_layout, 24), _v2(f, f_layout, 25), _v2(f, f_layout, 26), _v1(i, i_layout, 5),
+        _v2(f, f_layout, 27), _v3(f, f_layout, 28), _v2(f, f_layout, 29), _v2(f, f_layout, 30),
+        _v4(f, f_layout, 31),
+    )  # fmt: skip
+    gyro = (
+        _v1(i, i_layout, 8), _v3(f, f_layout, 35), _v2(f, f_layout, 36), _v2(f, f_layout, 37),
+        _v4(f, f_layout, 38), _v1(i, i_layout, 9), _v1(i, i_layout, 10),
+    )  # fmt: skip
+    model = (
+        *tree, _v1(i, i_layout, 6), _v3(f, f_layout, 32), _v1(i, i_layout, 7),
+        _v2(f, f_layout, 33), _v4(f, f_layout, 34), gyro,
+    )  # fmt: skip
     block_predict(A, Q, x, P)
     ok = arm_correct(
         x, P, model, z, used, R, row_joint, group, h, H, x_post, P_post, nis, nis_groups, n_used
@@ -697,11 +781,12 @@ def arm_measurement(x, model, h, H):  # type: ignore[no-untyped-def]
 def gyro_entries(gyro, sensor, row, col, sat, z, used, rejected, saturated):  # type: ignore[no-untyped-def]
     """The gyros' readings into the arm filter's z and mask (after :func:`assemble`): gyro s
     reads row sensor[s] of ``gyro`` (n_sensors, 3) [rad/s] and fills row[s], columns
-    col[s]:col[s]+3, masked as the accelerometers are (:func:`sensor_entries`)."""
+    col[s]:col[s]+3, masked as the accelerometers are (:func:`sensor_entries`). Returns True
+    when any gyro entry is used."""
     readings = np.empty((len(sensor), 3))
     for s in range(len(sensor)):
         readings[s] = gyro[sensor[s]]
-    sensor_entries(readings, row, col, sat, z, used, rejected, saturated)
+    return sensor_entries(readings, row, col, sat, z, used, rejected, saturated)
 
 
 @njit(cache=True)
