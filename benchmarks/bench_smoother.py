@@ -8,7 +8,9 @@ smoother, and the smoothing itself (``ArmEKF.smooth``: every block replayed from
 checkpoint, then the backward pass); then ``estimate_log(..., smooth=True, signals=True)``,
 the pass ``estimate --smooth`` runs (the estimator's step with the recording, the smoothing,
 DE on the smoothed states, the observers over the recorded terms, the offline fields) and
-the observers' gain search after it (``with_matched_observers``). Prints µs per tick of each
+the observers' gain search after it (``with_matched_observers``), and the pass without
+what it spends once (building the estimator, timed on its own: on a 6 s log it is about a
+tenth of the pass, on an hour nothing). Prints µs per tick of each
 and the recording's memory
 (measured with tracemalloc: what the forward pass keeps per tick, and the peak during the
 smoothing), then the figures for an hour-long log at the robot's rate, extrapolated linearly
@@ -129,6 +131,14 @@ def main() -> None:
     t0 = time.thread_time()
     with_matched_observers(robot, log, one)
     search_us = (time.thread_time() - t0) / N * 1e6
+    # what the pass spends once, not per tick: building the estimator (scipy's expm of each
+    # joint's process model, ...); median of 3
+    builds = []
+    for _ in range(3):
+        t0 = time.thread_time()
+        OnlineEstimator(robot, settings, record=True, live_sensors=True)
+        builds.append(time.thread_time() - t0)
+    build_s = sorted(builds)[1]
     tracemalloc.start()  # memory in a pass of its own (tracemalloc slows numpy down)
     est, _ = forward(True)
     kept, _ = tracemalloc.get_traced_memory()
@@ -157,6 +167,12 @@ def main() -> None:
         ("... then the observers' gain search", search_us),
     ):
         print(f"{name:40s} {us:9.1f} {us * hour * 1e-6:9.0f} s")
+    per_tick = pass_us - build_s / N * 1e6
+    print(
+        f"{'... the pass without its start':40s} {per_tick:9.1f} "
+        f"{per_tick * hour * 1e-6 + build_s:9.0f} s   (building the estimator, once per "
+        f"pass: {build_s * 1e3:.0f} ms = {build_s / N * 1e6:.1f} µs per tick of this log)"
+    )
     print(
         f"memory kept by the recording: {kept / N:.0f} B per tick "
         f"({kept / N * hour / 1e9:.2f} GB for 1 h); peak while smoothing "
