@@ -308,11 +308,11 @@ def joseph_update(  # type: ignore[no-untyped-def]
     processing the entries one at a time, each a scalar update of the linearisation at the
     prior (prediction h_e + H_e (x - x⁻)), as the bank's :func:`ekf_correct` does. Each step
     is the Joseph form P ← (I - k hᵀ) P (I - k hᵀ)ᵀ + r k kᵀ, expanded (comment below), with
-    P h on H's nonzero columns only, summed from P's rows (P is symmetric: contiguous
-    loops). Why not the batch form: on the Panda (28 states, 28 entries) this is about a
-    third of the arithmetic and needs no matrix inverse (CPU time per update 42 against
-    84 µs, measured with both kernels in one process); tests/test_arm_filter.py checks it
-    against numpy's batch Joseph form.
+    P h on H's nonzero columns only, summed from P's rows (P is symmetric to rounding:
+    contiguous loops). Why not the batch form: on the Panda (28 states, 28 entries) this is
+    about a third of the arithmetic and needs no matrix inverse (CPU time per update 42
+    against 84 µs, measured with both kernels in one process); tests/test_arm_filter.py
+    checks it against numpy's batch Joseph form.
 
     S is formed only where a NIS reads it: every group (a joint's entries, a sensor's axes)
     lies in one row i of the layout, so only the blocks of S between entries of the same
