@@ -132,6 +132,21 @@ def _lever_point(p: FloatArray, axis: FloatArray) -> FloatArray:
     return p + (_MIN_LEVER - r) * radial / r
 
 
+#: Link encoders are sized so that the spring-torque step K·2π/2^bits is at most this share of
+#: the torque limit (docs/robots.md, "Encoders": the UR5's 17-bit shoulder quantised its force
+#: step at 0.96 N·m), within the bits of real absolute link encoders.
+SPRING_TORQUE_STEP = 1e-3
+_LINK_ENCODER_BITS = (17, 23)
+
+
+def link_encoder_bits(K: float, torque_limit: float) -> int:
+    """init's link-encoder resolution [bits] for a spring K [N·m/rad] and a torque limit [N·m]:
+    the fewest bits whose spring-torque step K·2π/2^bits is ≤ 0.1 % of the limit, within
+    17-23."""
+    need = math.ceil(math.log2(2 * math.pi * K / (SPRING_TORQUE_STEP * torque_limit)))
+    return int(min(max(need, _LINK_ENCODER_BITS[0]), _LINK_ENCODER_BITS[1]))
+
+
 def _joint_lines(
     name: str, K: float, J_m: float, C_link: float, limit: float, sensor: bool,
     limit_note: str = "",
@@ -146,7 +161,9 @@ def _joint_lines(
         f"    gear_ratio: 100.0            # {PLACEHOLDER}",
         "    motor_encoder_bits: 14       # counts per motor revolution, before the gear  "
         f"{PLACEHOLDER}",
-        f"    link_encoder_bits: 17        # {PLACEHOLDER}",
+        f"    link_encoder_bits: {link_encoder_bits(K, limit)}        # spring-torque step "
+        f"{2 * math.pi * K / 2 ** link_encoder_bits(K, limit) / limit:.2%} of the torque limit  "
+        f"{PLACEHOLDER}",
         f"    torque_limit: {_num(limit)}   # [N m] at the link side{limit_note}",
         f"    motor_torque_noise: {_num(_sig(0.001 * limit))}   # [N m] std  {PLACEHOLDER}",
     ]

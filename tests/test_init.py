@@ -4,6 +4,7 @@ that closes on its own directory (init → simulate → calibrate → identify �
 from __future__ import annotations
 
 import importlib.metadata
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -281,6 +282,7 @@ ARMS = Path(__file__).parent / "data" / "arms"
         "ur_description/urdf/ur5_robot.urdf",
         "panda_description/urdf/panda.urdf",
         "talos_data/robots/talos_left_arm.urdf",
+        "kinova_description/robots/kinova.urdf",
         str(ARMS / "iiwa14.urdf"),
     ],
 )
@@ -314,6 +316,13 @@ def test_init_placeholders_are_plausible_over_the_workspace(rel: str, tmp_path: 
         f = robot.model.frames[fid]
         com = robot.model.inertias[f.parentJoint].lever
         assert np.linalg.norm(f.placement.translation - com) <= 0.05 + 1e-9
+    # link encoders sized to the spring (docs/robots.md, "Encoders"): K·2π/2^bits at most
+    # 0.1 % of the torque limit, with the fewest bits from 17 (the Kinova's joint 2 had 17 bits
+    # at K = 13 000: 0.62 N·m a count, and its force step failed)
+    step = robot.K * robot.link_encoder_step / robot.torque_limit
+    bits = np.array([j.link_encoder_bits for j in robot.config.joints])
+    assert np.all((step <= 1e-3) | (bits == 23)), step
+    assert np.all((bits == 17) | (2 * step > 1e-3)), (bits, step)
     if "iiwa" in rel:
         assert robot.K[1] / robot.K[0] < 1.5  # was 46 000 / 910 = 51
         np.testing.assert_allclose(robot.torque_limit, [320, 320, 180, 180, 110, 40, 40])
@@ -484,3 +493,21 @@ def test_init_configures_a_robot_that_is_one_finger(tmp_path: Path) -> None:
     )
     assert len(res.sea_joints) == 3 and not res.locked_joints
     assert SeaRobot.from_yaml(res.config).n == 3
+
+
+def test_check_names_the_link_encoder_bits_a_stiff_spring_needs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`check` prints each joint's spring-torque step per link-encoder count against the torque
+    limit, and where it is above 0.1 % the bits that would meet it (the Kinova's joint 2 at 17
+    bits: 0.62 N·m a count on an 80 N·m joint); init's own encoders meet it."""
+    res = init_robot("kinova", "example-robot-data:kinova_description/robots/kinova.urdf", tmp_path)
+    assert main(["check", str(res.config)]) == 0
+    assert "would meet it" not in capsys.readouterr().out
+    text = res.config.read_text()
+    coarse = tmp_path / "configs" / "coarse.yaml"
+    coarse.write_text(re.sub(r"link_encoder_bits: \d+", "link_encoder_bits: 17", text))
+    assert main(["check", str(coarse)]) == 0
+    out = capsys.readouterr().out
+    line = next(x for x in out.splitlines() if x.strip().startswith("j2s6s200_joint_2:"))
+    assert "0.623 N·m" in line and "20 bits would meet it" in line

@@ -11,7 +11,14 @@ from sea_multilink.config import bundled_names, faster_than_the_loop
 from sea_multilink.errors import InputError
 from sea_multilink.log import gap_report, read_log, read_meta
 from sea_multilink.robot import SeaRobot
-from sea_multilink.scaffold import copy_bundled, implausible_values, init_robot, placeholders
+from sea_multilink.scaffold import (
+    SPRING_TORQUE_STEP,
+    copy_bundled,
+    implausible_values,
+    init_robot,
+    link_encoder_bits,
+    placeholders,
+)
 
 #: init's control period when --Ts is not given [s] (the paper's rig, section 5).
 DEFAULT_TS = 0.002
@@ -81,12 +88,20 @@ def cmd_check(args: argparse.Namespace) -> int:
         )
     print(f"Ts = {Ts} s, internal step {Ts / robot.config.sim.substeps:.3g} s")
     for i, name in enumerate(robot.joint_names):
+        count = robot.K[i] * robot.link_encoder_step[i]
+        coarse = count > SPRING_TORQUE_STEP * robot.torque_limit[i]
         print(
             f"  {name}: K={robot.K[i]:g} N·m/rad J_m={robot.J_m[i]:g} kg·m² f_v={robot.f_v[i]:g} "
             f"f_c={robot.f_c[i]:g} C_link={robot.C_link[i]:g} gear={robot.gear_ratio[i]:g}; "
-            f"one link-encoder count stands for {robot.K[i] * robot.link_encoder_step[i]:.3g} "
-            "N·m of spring torque (K Δq; a force loop on this joint is quantised at about "
-            "that level: docs/control.md, 'The Talos left arm')"
+            f"one link-encoder count stands for {count:.3g} N·m of spring torque (K Δq, "
+            f"{count / robot.torque_limit[i]:.2%} of the torque limit"
+            + (
+                f"; above {SPRING_TORQUE_STEP:.1%}: a force loop on this joint is quantised at "
+                "about that level, docs/control.md, 'The Talos left arm', and "
+                f"{link_encoder_bits(robot.K[i], robot.torque_limit[i])} bits would meet it)"
+                if coarse
+                else ")"
+            )
         )
     return 0
 
