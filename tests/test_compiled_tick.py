@@ -178,3 +178,36 @@ def test_arm_tick_equals_its_pieces(arm3_log):
         np.testing.assert_allclose(arm.nis_accel, twin.nis_accel, rtol=1e-9, atol=1e-12)
         np.testing.assert_array_equal(arm.n_used, twin.n_used)
     assert est.rejected.sum() > 0 and np.isfinite(arm.P).all()
+
+
+def test_a_deep_copy_of_the_arm_filter_runs_on_its_own_buffers(arm3_log):
+    """The arm filter's arrays are views of two packed buffers, which the compiled tick
+    writes; a deep copy of a numpy view is a new array, so a copied estimator (the loop
+    analysis linearises a deep copy of the controller) kept states that its tick no longer
+    updated: arm3's linearised force loop came out unstable. A copy made mid-run now steps as
+    the original does, its outputs are its filter's own arrays, and the original is untouched."""
+    import copy
+
+    robot, log, acc, q = arm3_log
+    est = OnlineEstimator(robot, EstimatorSettings.from_config(robot, filter="arm"))
+    at = measurements_of(log)
+    for t in range(50):
+        meas = at(t)
+        meas.acc[:], meas.q[:] = acc[t], q[t]
+        est.step(meas)
+    twin = copy.deepcopy(est)
+    assert twin.out.nis is twin.arm.nis and twin.filter_state is twin.arm.x
+    assert not np.shares_memory(twin.arm.x, est.arm.x)
+    before = est.arm.x.copy()
+    for t in range(50, 120):
+        meas = at(t)
+        meas.acc[:], meas.q[:] = acc[t], q[t]
+        twin.step(meas)
+        if t == 50:
+            np.testing.assert_array_equal(est.arm.x, before)  # the original did not move
+    for t in range(50, 120):
+        meas = at(t)
+        meas.acc[:], meas.q[:] = acc[t], q[t]
+        est.step(meas)
+    np.testing.assert_array_equal(twin.arm.x, est.arm.x)
+    np.testing.assert_array_equal(twin.out.nis, est.out.nis)

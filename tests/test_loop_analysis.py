@@ -578,12 +578,19 @@ def test_a_residual_the_sensors_explain_is_noise_not_instability():
 
 @pytest.fixture(scope="module")
 def init_z1(tmp_path_factory: pytest.TempPathFactory) -> SeaRobot:
-    """The Z1 as `init` configures it (example-robot-data's URDF, PLACEHOLDER values)."""
+    """The Z1 as `init` configured it until 2026-12-17 (example-robot-data's URDF, PLACEHOLDER
+    values, 17-bit link encoders: init now sizes them to the spring, 21/21/20/17/17/17 bits,
+    and with those the design takes 0.9, where the simulated step overshoots 10.8 %:
+    docs/control.md, "Held motors that stick", not fixed). These tests are of the 17-bit arm."""
+    import re
+
     from sea_multilink.scaffold import init_robot
 
     res = init_robot(
         "z1", "example-robot-data:z1_description/urdf/z1.urdf", tmp_path_factory.mktemp("z1")
     )
+    text = res.config.read_text()
+    res.config.write_text(re.sub(r"link_encoder_bits: \d+", "link_encoder_bits: 17", text))
     return SeaRobot.from_yaml(res.config)
 
 

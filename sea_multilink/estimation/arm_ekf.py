@@ -48,6 +48,7 @@ restart after a long gated stretch) starts a new segment, smoothed on its own.
 
 from __future__ import annotations
 
+import copy
 import itertools
 from typing import Any
 
@@ -70,26 +71,39 @@ JERK_SCALE_BOUNDS = (1e-2, 1e2)
 
 def pack(
     arrays: list[NDArray[Any]], dtype: type[np.generic]
-) -> tuple[NDArray[Any], NDArray[np.int64], list[NDArray[Any]]]:
+) -> tuple[NDArray[Any], NDArray[np.int64]]:
     """Copy arrays (each of at most 4 dimensions) into one contiguous buffer of ``dtype``.
 
-    Returns the buffer, its layout (len(arrays), 6): per array the offset, size and shape
+    Returns the buffer and its layout (len(arrays), 6): per array the offset, size and shape
     (padded with 1s), as the compiled side reads it back
-    (:func:`~sea_multilink.estimation.kernels.arm_tick`), and each array's view there (the
-    arrays to use from then on: the buffer is what the kernel writes)."""
+    (:func:`~sea_multilink.estimation.kernels.arm_tick`; the arrays to use from then on are
+    views of the buffer, :func:`_views`: the buffer is what the kernel writes)."""
     sizes = [a.size for a in arrays]
     offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
     buffer = np.zeros(int(offsets[-1]), dtype)
     layout = np.ones((len(arrays), 6), dtype=np.int64)
-    views = []
     for j, a in enumerate(arrays):
         assert a.ndim <= 4
         layout[j, 0], layout[j, 1] = offsets[j], a.size
         layout[j, 2 : 2 + a.ndim] = a.shape
-        view = buffer[offsets[j] : offsets[j + 1]].reshape(a.shape)
-        view[...] = a
-        views.append(view)
-    return buffer, layout, views
+        buffer[offsets[j] : offsets[j + 1]] = a.ravel()
+    return buffer, layout
+
+
+def _flat(t: tuple[object, ...]) -> list[NDArray[Any]]:
+    """The arrays of a nested tuple, depth first."""
+    return [b for a in t for b in (_flat(a) if isinstance(a, tuple) else [a])]  # type: ignore[misc]
+
+
+def _views(
+    buffer: NDArray[Any], layout: NDArray[np.int64], shapes: list[tuple[int, ...]]
+) -> list[NDArray[Any]]:
+    """The arrays :func:`pack` laid out in ``buffer`` (its ``layout`` rows: offset, size, ...),
+    as views of their ``shapes``."""
+    return [
+        buffer[o : o + size].reshape(shape)
+        for (o, size), shape in zip(layout[:, :2].tolist(), shapes, strict=True)
+    ]
 
 
 class ArmEKF:
@@ -212,36 +226,42 @@ class ArmEKF:
         self._segments: list[int] = []
         self._packed()
 
+    #: The filter's own arrays in the packed buffers, in the order arm_tick unpacks them.
+    _OWN_FLOATS = (
+        "_A_blocks", "_Q_blocks", "x", "P", "R", "_h", "_H", "_x_post", "_P_post", "nis",
+        "_nis_groups", "_Q0_blocks", "_adapt", "_adapt_gain",
+    )  # fmt: skip
+    _OWN_INTS = ("_row_joint", "_group", "n_used")
+
     def _packed(self) -> None:
         """Every array the compiled tick reads or writes into two buffers, float64 and int64
-        (:func:`pack`; the attributes become views there): the tick is then a call with 6
-        arguments instead of 52 (:func:`~sea_multilink.estimation.kernels.arm_tick`, which
-        unpacks them in this order: the filter's own arrays, then those of ``_model`` in
-        its tuple order). The model's arrays are copies of the tree models' (whose own
-        scratch the filter then leaves alone)."""
-        own_f = [
-            self._A_blocks, self._Q_blocks, self.x, self.P, self.R, self._h, self._H,
-            self._x_post, self._P_post, self.nis, self._nis_groups, self._Q0_blocks,
-            self._adapt, self._adapt_gain,
-        ]  # fmt: skip
-        own_i = [self._row_joint, self._group, self.n_used]
+        (:func:`pack`; the attributes become views there, :meth:`_bind`): the tick is then a
+        call with 6 arguments instead of 52 (:func:`~sea_multilink.estimation.kernels.
+        arm_tick`, which unpacks them in this order: the filter's own arrays, then those of
+        ``_model`` in its tuple order). The model's arrays are copies of the tree models'
+        (whose own scratch the filter then leaves alone)."""
+        model = _flat(self._model)
+        floats = [getattr(self, a) for a in self._OWN_FLOATS]
+        floats += [a for a in model if a.dtype == np.float64]
+        ints = [getattr(self, a) for a in self._OWN_INTS]
+        ints += [a for a in model if a.dtype != np.float64]
+        assert len(floats) + len(ints) == len(self._OWN_FLOATS) + len(self._OWN_INTS) + len(model)
+        self._f, self._f_layout = pack(floats, np.float64)
+        self._i, self._i_layout = pack(ints, np.int64)
+        self._shapes = ([a.shape for a in floats], [a.shape for a in ints])
+        self._bind()
 
-        def flat(t: tuple[object, ...]) -> list[NDArray[Any]]:
-            return [b for a in t for b in (flat(a) if isinstance(a, tuple) else [a])]  # type: ignore[misc]
-
-        model = flat(self._model)
-        floats = own_f + [a for a in model if a.dtype == np.float64]
-        ints = own_i + [a for a in model if a.dtype != np.float64]
-        assert len(floats) + len(ints) == len(own_f) + len(own_i) + len(model)
-        self._f, self._f_layout, fv = pack(floats, np.float64)
-        self._i, self._i_layout, iv = pack(ints, np.int64)
-        (
-            self._A_blocks, self._Q_blocks, self.x, self.P, self.R, self._h, self._H,
-            self._x_post, self._P_post, self.nis, self._nis_groups, self._Q0_blocks,
-            self._adapt, self._adapt_gain,
-        ) = fv[: len(own_f)]  # fmt: skip
-        self._row_joint, self._group, self.n_used = iv[: len(own_i)]
-        rest_f, rest_i = iter(fv[len(own_f) :]), iter(iv[len(own_i) :])
+    def _bind(self) -> None:
+        """Make the attributes views of the packed buffers again (after :meth:`_packed`, and
+        in a copy: a deep copy of a numpy view is a new array, no longer the buffer the kernel
+        writes)."""
+        fv = _views(self._f, self._f_layout, self._shapes[0])
+        iv = _views(self._i, self._i_layout, self._shapes[1])
+        for name, view in zip(self._OWN_FLOATS, fv, strict=False):
+            setattr(self, name, view)
+        for name, view in zip(self._OWN_INTS, iv, strict=False):
+            setattr(self, name, view)
+        rest_f, rest_i = iter(fv[len(self._OWN_FLOATS) :]), iter(iv[len(self._OWN_INTS) :])
 
         def views(t: tuple[object, ...]) -> tuple[object, ...]:
             return tuple(
@@ -256,6 +276,23 @@ class ArmEKF:
         self.nis_encoder = self._nis_groups[:n]  # views: the update writes _nis_groups
         self.nis_accel = self._nis_groups[n : n + k]
         self.nis_gyro = self._nis_groups[n + k :]
+
+    def _bound(self) -> list[NDArray[Any]]:
+        """The attributes that are views of the packed buffers (:meth:`_bind`), in its order."""
+        own = [getattr(self, a) for a in (*self._OWN_FLOATS, *self._OWN_INTS)]
+        return [*own, *_flat(self._model), self.nis_encoder, self.nis_accel, self.nis_gyro]
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> ArmEKF:
+        """A deep copy whose attributes are views of its own buffers (and every other copied
+        object that held one of this filter's arrays gets the copy's view: the memo)."""
+        new = object.__new__(type(self))
+        memo[id(self)] = new
+        for key, value in self.__dict__.items():
+            setattr(new, key, copy.deepcopy(value, memo))
+        new._bind()
+        for old, view in zip(self._bound(), new._bound(), strict=True):
+            memo[id(old)] = view
+        return new
 
     def initialise(self, x0: FloatArray, P0_blocks: FloatArray) -> None:
         """x0 (n, 4); P0_blocks (n, 4, 4): block-diagonal initial covariance."""
