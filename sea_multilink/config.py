@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 from pathlib import Path
 from typing import Annotated, Any, Literal, get_args, get_origin
 
 import numpy as np
 import yaml
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Discriminator,
@@ -43,6 +45,30 @@ EXAMPLE_ROBOT_DATA_PREFIX = "example-robot-data:"
 def _allows_bool(annotation: Any) -> bool:
     """Whether a field's type admits a boolean (``bool`` itself or a union/container of it)."""
     return annotation is bool or any(_allows_bool(a) for a in get_args(annotation))
+
+
+#: Characters a name cannot hold: joint, sensor and contact names head log columns
+#: (docs/log-format.md), which are written without quoting.
+_BAD_NAME = re.compile(r'[,"\r\n]')
+
+
+def valid_name(n: object) -> bool:
+    """A name usable in a CSV header without quoting: non-empty, no surrounding spaces, no
+    comma, quote or line break."""
+    return isinstance(n, str) and bool(n) and n == n.strip() and not _BAD_NAME.search(n)
+
+
+def _column_name(v: str) -> str:
+    if not valid_name(v):
+        raise ValueError(
+            f"{v!r} cannot be a name here: it heads log columns, so it must be non-empty, "
+            "without surrounding spaces, commas, quotes or line breaks"
+        )
+    return v
+
+
+#: A name that heads log columns (joints, sensors, contacts, the robot).
+ColumnName = Annotated[str, AfterValidator(_column_name)]
 
 
 class _Frozen(BaseModel):
@@ -84,7 +110,7 @@ class TorqueSensorConfig(_Frozen):
 class SeaJointConfig(_Frozen):
     """One series elastic actuator: motor, gear, spring, link (Eq. 1-5)."""
 
-    name: str
+    name: ColumnName
     stiffness: PositiveFloat = Field(description="spring stiffness K [N·m/rad]")
     motor_inertia: PositiveFloat = Field(description="J_m reflected to the link side [kg·m²]")
     motor_viscous: NonNegativeFloat = Field(description="f_v [N·m·s/rad]")
@@ -204,7 +230,7 @@ class AccelerometerConfig(_Frozen):
     """A 3-axis accelerometer fixed to a link (Table 2 of the paper), optionally with a
     gyroscope on the same mount (``gyro``)."""
 
-    name: str
+    name: ColumnName
     link: str = Field(description="URDF link the sensor is fixed to")
     joint: str = Field(description="SEA joint whose filter uses this sensor")
     mount: Mount
@@ -259,7 +285,7 @@ class PlateConfig(_Frozen):
 class ContactConfig(_Frozen):
     """A point of a link that can touch a spring plate."""
 
-    name: str
+    name: ColumnName
     link: str
     point: Vec3 = Field(description="contact point in the link frame [m]")
     plate: PlateConfig
@@ -361,7 +387,7 @@ MAX_TS = 0.1
 class RobotConfig(_Frozen):
     """The whole robot file. ``path`` is set by :func:`load_config` (not a YAML key)."""
 
-    name: str
+    name: ColumnName
     urdf: str
     Ts: PositiveFloat = Field(description="control period [s]")
     gravity: Vec3 = (0.0, 0.0, -9.81)

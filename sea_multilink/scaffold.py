@@ -28,7 +28,12 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from sea_multilink.config import EXAMPLE_ROBOT_DATA_PREFIX, bundled_config_path, load_config
+from sea_multilink.config import (
+    EXAMPLE_ROBOT_DATA_PREFIX,
+    MAX_TS,
+    bundled_config_path,
+    load_config,
+)
 from sea_multilink.errors import ConfigError, InputError
 from sea_multilink.io_utils import atomic_write_text
 from sea_multilink.motion.scenario import home_pose
@@ -211,8 +216,11 @@ def init_robot(
         ConfigError: the URDF cannot be read.
     """
     _check_name(name)
-    if not (math.isfinite(Ts) and Ts > 0):
-        raise InputError(f"Ts = {Ts} is not allowed: the control period must be > 0 [s]")
+    if not (math.isfinite(Ts) and 0 < Ts <= MAX_TS):
+        raise InputError(
+            f"--Ts {Ts:g} is not allowed: the control period is in seconds, in (0, {MAX_TS:g}] "
+            "(2 ms is 0.002; the springs' dynamics are tens of Hz)"
+        )
     root = Path(directory)
     config_path = root / "configs" / f"{name}.yaml"
     if config_path.exists() and not force:
@@ -225,6 +233,8 @@ def init_robot(
         source = example_robot_data_urdf(urdf_text)
     else:
         source = Path(urdf_text).expanduser().resolve()
+        if source.is_dir():
+            raise InputError(f"--urdf {urdf_text}: is a directory ({source}); give the .urdf file")
         if not source.is_file():
             raise InputError(f"--urdf {urdf_text}: no such file ({source})")
     tree, urdf_joints, _ = parse_urdf(source)

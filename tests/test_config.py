@@ -537,6 +537,27 @@ def test_inertia_not_positive_definite(tmp_path: Path) -> None:
     assert_names(err, u, None, "link 'link'", "not positive definite", "-0.002")
 
 
+@pytest.mark.parametrize(
+    ("where", "name"),
+    [("accelerometers", "acc,link1"), ("contacts", ' "plate"'), ("robot", "arm,3")],
+)
+def test_a_name_that_cannot_head_a_log_column_is_refused(
+    tmp_path: Path, where: str, name: str
+) -> None:
+    """A sensor named 'acc,link1' passed `check`, and `simulate` then failed writing the log
+    without naming the file or the key: names head log columns, written unquoted."""
+
+    def rename(d: dict[str, Any]) -> None:
+        if where == "robot":
+            d["name"] = name
+        else:
+            d[where][0]["name"] = name
+
+    y, _ = write(tmp_path, rename)
+    key = "name" if where == "robot" else f"{where}[0].name"
+    assert_names(refused(y), y, key, repr(name), "heads log columns")
+
+
 def test_a_thin_rod_is_a_link_but_not_spun_about_its_own_axis(tmp_path: Path) -> None:
     """A thin rod's inertia has a zero principal moment about its own axis (example-robot-
     data's finger_edu): a physical body, refused as 'not positive definite' before. A joint

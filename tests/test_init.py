@@ -149,6 +149,14 @@ def test_init_user_urdf_layout_locking_and_refusals(tmp_path: Path) -> None:
         init_robot("user_arm", urdf, tmp_path)
     with pytest.raises(InputError, match="not allowed"):
         init_robot("../evil", urdf, tmp_path)
+    # a period in ms, and a directory for the URDF: refused before anything is written (the
+    # first wrote a config, reloaded it, deleted it and said "please report it")
+    for Ts in (2.0, 0.0):
+        with pytest.raises(InputError, match=r"--Ts .* in seconds, in \(0, 0.1\]"):
+            init_robot("other", urdf, tmp_path, Ts=Ts)
+    with pytest.raises(InputError, match="is a directory"):
+        init_robot("other", tmp_path, tmp_path)
+    assert not (tmp_path / "configs" / "other.yaml").exists()
 
 
 @pytest.mark.slow

@@ -7,11 +7,10 @@ names and its config (:class:`RobotLike`, which :class:`~sea_multilink.robot.Sea
 
 from __future__ import annotations
 
-import re
 from collections.abc import Iterable, Sequence
 from typing import Protocol, runtime_checkable
 
-from sea_multilink.config import RobotConfig
+from sea_multilink.config import RobotConfig, valid_name
 from sea_multilink.errors import InputError
 
 __all__ = [
@@ -34,8 +33,6 @@ TRUTH_GROUPS = ("q", "dq", "ddq", "theta", "tau_ext")
 #: Per-joint groups sampled every tick, in column order (``<group>.<joint>``).
 JOINT_GROUPS = ("q", "theta", "tau_m")
 
-_BAD_NAME = re.compile(r'[,"\r\n]')
-
 
 @runtime_checkable
 class RobotLike(Protocol):
@@ -52,10 +49,6 @@ class RobotLike(Protocol):
 
     @property
     def config(self) -> RobotConfig: ...
-
-
-def valid_name(n: object) -> bool:
-    return isinstance(n, str) and bool(n) and n == n.strip() and not _BAD_NAME.search(n)
 
 
 def check_names(names: object, what: str) -> tuple[str, ...]:
