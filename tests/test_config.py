@@ -641,3 +641,22 @@ def test_a_sensor_faster_than_the_control_rate_is_named(capsys: pytest.CaptureFi
         "key 'joints[3].torque_sensor.rate': 1000 Hz is above the control rate 1/Ts = 500 Hz" in err
     )
     assert "logged at 500 samples/s" in err
+
+
+def test_home_in_degrees_is_named_as_such(tmp_path: Path) -> None:
+    y, _ = write(tmp_path, at(["home"], [45.0]))
+    assert_names(refused(y), y, "home[0]", "45 looks like degrees: 0.7854 rad", "in radians")
+
+
+def test_check_warns_about_gravity_that_is_not_earths(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """gravity: [0, 0, -1] (written in g) loaded and was used by every model term: `check`
+    warns; the bundled rig's does not."""
+    from sea_multilink.cli import main
+
+    y, _ = write(tmp_path, at(["gravity"], [0.0, 0.0, -1.0]))
+    assert main(["check", str(y)]) == 0
+    assert "key 'gravity'" in capsys.readouterr().err
+    assert main(["check", "paper_rig"]) == 0
+    assert "gravity" not in capsys.readouterr().err

@@ -7,6 +7,8 @@ import argparse
 import sys
 from typing import Any
 
+import numpy as np
+
 from sea_multilink.config import bundled_names, faster_than_the_loop
 from sea_multilink.errors import InputError
 from sea_multilink.log import gap_report, read_log, read_meta
@@ -60,9 +62,23 @@ def cmd_init(args: argparse.Namespace) -> int:
     return 0
 
 
+#: |g| outside this range [m/s²] is not Earth's gravity (9.78-9.83 from the equator to the
+#: poles): ``check`` warns (written in g? with the sign of a robot hung from the ceiling?).
+EARTH_GRAVITY = (9.7, 9.9)
+
+
 def cmd_check(args: argparse.Namespace) -> int:
     robot = SeaRobot.from_yaml(args.config)
     print(robot)
+    g = float(np.linalg.norm(robot.config.gravity))
+    if not EARTH_GRAVITY[0] <= g <= EARTH_GRAVITY[1]:
+        print(
+            f"warning: {robot.config.path or robot.config.name}, key 'gravity': "
+            f"{list(robot.config.gravity)} has |g| = {g:.4g} m/s², not Earth's 9.81 (gravity "
+            "is in m/s² in the world frame, [0, 0, -9.81] for a base on the floor); every model "
+            "term and sensor reading uses it",
+            file=sys.stderr,
+        )
     if robot.calibration is not None:
         print(robot.calibration.describe())
     left = placeholders(robot.config.path) if robot.config.path else []

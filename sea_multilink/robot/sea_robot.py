@@ -305,9 +305,14 @@ class SeaRobot:
             i = self.joint_names.index(j.name)
             lo, hi = self.q_lower[i], self.q_upper[i]
             if not lo <= value <= hi:
+                degrees = (
+                    f" ({value:g} looks like degrees: {math.radians(value):.4g} rad)"
+                    if abs(value) > 2 * math.pi
+                    else ""
+                )
                 raise ConfigError(
                     f"home[{k}] = {value} rad for joint '{j.name}' is outside its URDF limits "
-                    f"[{lo:g}, {hi:g}] rad; give a pose inside them",
+                    f"[{lo:g}, {hi:g}] rad{degrees}; give a pose inside them, in radians",
                     file=self.config.path,
                     key=f"home[{k}]",
                 )
