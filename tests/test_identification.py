@@ -4,6 +4,9 @@ result files and apply_calibration."""
 
 from __future__ import annotations
 
+import dataclasses
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -340,6 +343,25 @@ def test_a_training_log_with_contact_fails_the_fit_check(
     assert any(f"training fit of '{pressing}' link side" in t and "contact" in t for t in lines)
     # the result file records it
     assert res.to_dict()["training_fit"][pressing]["link"]["passed"] is False
+
+
+def test_identify_says_when_its_log_has_contact(
+    arm3: SeaRobot, arm3_seven_stage: SimulationResult, tmp_path: Path
+) -> None:
+    """`identify` on a seven-stage log failed with 'motor side ... undetermined' and did not
+    say the log had contact, which its side file and its reference torque sensor both tell."""
+    from sea_multilink.cli.identification import _contact_in
+    from sea_multilink.log import write_log
+
+    log = arm3_seven_stage.log
+    with_meta = write_log(tmp_path / "ss.csv", log, meta=dict(arm3_seven_stage.meta))
+    assert "side file says it has contacts (scenario 'seven-stage')" in _contact_in(
+        arm3, log, with_meta
+    )
+    bare = write_log(tmp_path / "bare.csv", log)  # no side file: the torque sensor tells
+    assert "reference torque sensor reads up to" in _contact_in(arm3, log, bare)
+    clean = dataclasses.replace(log, tau_ext_ref=None)
+    assert _contact_in(arm3, clean, bare) == ""
 
 
 def test_a_well_conditioned_but_undetermined_term_is_named_with_its_figures() -> None:

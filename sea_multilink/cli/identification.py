@@ -38,7 +38,7 @@ from sea_multilink.identification.pipeline import (
 )
 from sea_multilink.identification.results import default_result_path
 from sea_multilink.inputs.gating import require_possible
-from sea_multilink.log import SeaLog, gap_report, read_log, write_log
+from sea_multilink.log import SeaLog, gap_report, read_log, read_meta, write_log
 from sea_multilink.motion.collisions import check_plan
 from sea_multilink.motion.scenario import home_pose
 from sea_multilink.progress import progress_bar
@@ -55,7 +55,35 @@ def _read_checked(robot: SeaRobot, path: Path, unwrap: bool, what: str) -> SeaLo
     require_possible(robot, log, f"{what} {path}")
     for line in gap_report(log).lines():
         print(f"{what} {path}: {line} (gaps: the samples near them are left out)")
+    contact = _contact_in(robot, log, path)
+    if contact:
+        print(
+            f"warning: {what} {path}: {contact}; the link model has no external torque (Eq. 8), "
+            "so identification needs a contact-free log (`sea-multilink simulate CONFIG "
+            "--scenario excitation`, or `excite`)",
+            file=sys.stderr,
+        )
     return log
+
+
+#: A reference torque reading above this share of the joint's torque limit is a contact.
+CONTACT_SHARE = 0.01
+
+
+def _contact_in(robot: SeaRobot, log: SeaLog, path: Path) -> str:
+    """What says the log has contact in it (its side file, its reference torque sensor), or ""."""
+    meta = read_meta(path) or {}
+    if meta.get("contacts") is True:
+        return f"its side file says it has contacts (scenario '{meta.get('scenario', '?')}')"
+    if log.tau_ext_ref is not None:
+        peak = np.nanmax(np.abs(log.tau_ext_ref), axis=0, initial=0.0)
+        j = int(np.argmax(peak / robot.torque_limit))
+        if peak[j] > CONTACT_SHARE * robot.torque_limit[j]:
+            return (
+                f"its reference torque sensor reads up to {peak[j]:.3g} N·m on "
+                f"'{robot.joint_names[j]}' ({peak[j] / robot.torque_limit[j]:.1%} of its limit)"
+            )
+    return ""
 
 
 def _can_draw(what: str) -> bool:
