@@ -286,7 +286,12 @@ def test_whole_arm_calibration_all_sensors(arm_run, tmp_path, capsys) -> None:
     assert set(need) >= {"alpha_S", "b_y"} and min(need.values()) > 20.0, need
     printed = capsys.readouterr().out
     assert "accelerometer acc_link3" in printed
-    assert f"guidance: record the same motion for about {max(need.values()):.3g} s" in printed
+    # 2.01e3 s of the same motion: more than the practical 10 min, so the guidance says to
+    # record a different motion rather than a longer one (it once said "record ... 4.29e+05 s")
+    longest = max(need.values())
+    assert longest > 600.0
+    assert f"the same motion would need about {longest:.3g} s" in printed
+    assert "record a different motion rather than a longer one" in printed
 
 
 def test_fit_quality_guard_wrong_link(arm_run, tmp_path, capsys) -> None:

@@ -66,6 +66,9 @@ def _read_checked(robot: SeaRobot, path: Path, unwrap: bool, what: str) -> SeaLo
     return log
 
 
+#: Beyond this recording length [s] of the same motion, calibrate's guidance says to record a
+#: different motion rather than a longer one (the Kinova's base sensor: 4.29e5 s, five days).
+PRACTICAL_RECORDING_S = 600.0
 #: A reference torque reading above this share of the joint's torque limit is a contact.
 CONTACT_SHARE = 0.01
 
@@ -245,16 +248,22 @@ def _calibrate_one(robot: SeaRobot, log: SeaLog, sensor: str, args: argparse.Nam
             f"{n} {v:.3g} s" if math.isfinite(v) else f"{n}: no length" for n, v in needed.items()
         )
         longest = max(needed.values())
-        print(
-            (
-                f"  guidance: record the same motion for about {longest:.3g} s to bring every "
-                "weakly determined parameter within its target"
-                if math.isfinite(longest)
-                else "  guidance: this motion cannot bring every weakly determined parameter "
-                "within its target"
+        if not math.isfinite(longest):
+            what = "this motion cannot bring every weakly determined parameter within its target"
+        elif longest > PRACTICAL_RECORDING_S:
+            what = (
+                f"the same motion would need about {longest:.3g} s ({longest / 3600:.3g} h) to "
+                "bring every weakly determined parameter within its target: it barely "
+                "separates them, so record a different motion rather than a longer one (the "
+                "hint below; `--sensor all` on a `calibration-arm` run moves the joints "
+                "upstream)"
             )
-            + f" ({lengths}; the standard error falls as 1/√T)"
-        )
+        else:
+            what = (
+                f"record the same motion for about {longest:.3g} s to bring every weakly "
+                "determined parameter within its target"
+            )
+        print(f"  guidance: {what} ({lengths}; the standard error falls as 1/√T)")
     if est.hint:
         print(f"  hint: {est.hint}")
     if gyro is not None:
