@@ -18,7 +18,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -56,6 +56,7 @@ from sea_multilink.experiments.loop_analysis import (
 )
 from sea_multilink.log import write_log
 from sea_multilink.robot import SeaRobot
+from sea_multilink.sim import describe_excursions
 from sea_multilink.viz import require_viz
 
 #: Columns of the metrics table: (header, StepMetrics field, format).
@@ -180,7 +181,10 @@ def _case(
             f"{run.posture_error:.4f}",
         ]
     failed = not (sim_ok and lin.stable and lin.valid and np.isfinite(run.metrics.settling_time))
-    note = ""
+    # the simulator does not stop a joint at its URDF limits: a run that left them fails
+    left = cast(list[dict[str, object]], run.result.meta.get("joint_limits_left") or [])
+    failed = failed or bool(left)
+    note = describe_excursions(left)
     if isinstance(run, ForceStepRun):
         j, sc = run.scenario.joint, run.scenario
         t = run.result.log.t
@@ -189,7 +193,7 @@ def _case(
         last = (t >= sc.t_release - 0.5) & (t < sc.t_release)
         sim_sigma = float(np.std(truth.tau_ext[last, j]))
         lin_sigma = lin.noise_rms(j)
-        note = (
+        note += ("\n" if note else "") + (
             f"sensor noise and encoder quantisation through the linearised loop: σ(τ_ext) = "
             f"{lin_sigma:.4f} N·m ({100 * lin_sigma / abs(sc.step):.2f} % of the step, the "
             f"design's bound {NOISE_BOUND * 100:g} %); simulated σ over the last 0.5 s of the hold "
@@ -307,8 +311,11 @@ def cmd_control(args: argparse.Namespace) -> int:
         failed = []
         for label, overrides, kw in TABLE_CASES:
             s = ForceControlSettings(**{**base, **overrides})
-            row, _, bad, _ = _case(robot, plant, label, s, kw, args)
+            row, case_run, bad, _ = _case(robot, plant, label, s, kw, args)
             print(row, flush=True)
+            left = cast(list[dict[str, object]], case_run.result.meta.get("joint_limits_left"))
+            if left:
+                print(describe_excursions(left), flush=True)
             if bad and s.kind == "rr+comp":
                 failed.append(label)
         if failed:
@@ -342,6 +349,14 @@ def cmd_control(args: argparse.Namespace) -> int:
             }
         path = write_log(args.out, run.result.log, meta=meta)
         print(f"wrote {path}")
+    left = cast(list[dict[str, object]], run.result.meta.get("joint_limits_left"))
+    if left:
+        print(
+            "FAILED: "
+            + ", ".join(str(e["joint"]) for e in left)
+            + " left the URDF limits (above); the simulator does not stop a joint there, a "
+            "real robot would hit its end stop"
+        )
     if bad:
         m = run.metrics
         print(

@@ -63,6 +63,7 @@ from sea_multilink.experiments.force_step import (
     force_step_scenario,
     simulated_stable,
 )
+from sea_multilink.inputs.gating import SPEED_FACTOR
 from sea_multilink.measurement import Measurement
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors.accel_model import SensorGeometry, TreeAccelModel
@@ -155,6 +156,24 @@ class LoopLinearisation:
             np.maximum(peak, np.abs(self.stick @ x + self.stick_direct), out=peak)
             x = self.A @ x + self.B
         return cast(FloatArray, peak * abs(step))
+
+    def peak_speeds(self, step: float, duration: float = 2.0) -> tuple[FloatArray, FloatArray]:
+        """The largest |q̇| and |θ̇| [rad/s] per joint ((n,), (n,); 0 for a stuck motor's θ̇)
+        of the linearised response to a step of ``step`` [N·m] of τ_d over ``duration`` [s]:
+        what the step asks of the joints' speeds (:func:`speed_limits`). inf if the loop is
+        unstable or saturated."""
+        n = self.q0.size
+        if not (self.stable and self.valid):
+            return np.full(n, np.inf), np.full(n, np.inf)
+        free = [j for j in range(n) if j not in self.locked]
+        x = np.zeros(self.A.shape[0])
+        peak = np.zeros(self.A.shape[0])
+        for _ in range(round(duration / self.Ts)):
+            x = self.A @ x + self.B
+            np.maximum(peak, np.abs(x), out=peak)
+        dtheta = np.zeros(n)
+        dtheta[free] = peak[2 * n + len(free) : 2 * n + 2 * len(free)]
+        return peak[n : 2 * n] * abs(step), dtheta * abs(step)
 
     def step_overshoot(self, joint: int, duration: float = 2.0) -> float:
         """Overshoot [%] of :meth:`step_response` over its final value: inf if the loop is
@@ -734,6 +753,28 @@ NOISE_BOUND = 0.01
 MAX_EXTRA_BITS = 8
 
 
+def speed_limits(robot: SeaRobot) -> FloatArray:
+    """The URDF velocity limits [rad/s] (n,), inf where the URDF gives none: a design
+    requirement on the linearised step's link and motor speeds
+    (:meth:`LoopLinearisation.peak_speeds`). Beyond ``gating.SPEED_FACTOR`` times the limit
+    the estimator's input gate takes an encoder step for impossible and drops the sample;
+    the loop then runs on the filters' predictions, which the linearisation does not see
+    (the ASR two-DOF at the paper's poles: 3.4 times its 1 rad/s, spun J1 by 124 rad)."""
+    vel = np.asarray(robot.model.velocityLimit, float)
+    return cast(FloatArray, np.where(np.isfinite(vel) & (vel > 0) & (vel < 1e10), vel, np.inf))
+
+
+def speed_ratio(lin: LoopLinearisation, limits: FloatArray, step: float) -> tuple[float, int, str]:
+    """(largest peak speed / URDF velocity limit over the joints' links and motors, that
+    joint, "link" or "motor") of ``lin``'s step of ``step`` [N·m]; inf if unstable."""
+    dq, dtheta = lin.peak_speeds(step)
+    link, motor = dq / limits, dtheta / limits
+    j_link, j_motor = int(np.argmax(link)), int(np.argmax(motor))
+    if motor[j_motor] > link[j_link]:
+        return float(motor[j_motor]), j_motor, "motor"
+    return float(link[j_link]), j_link, "link"
+
+
 def noise_channels(robot: SeaRobot) -> tuple[str, ...]:
     """Names of the measured channels of :attr:`LoopLinearisation.noise_std`, in order."""
     return (
@@ -883,6 +924,9 @@ class PoleDesign:
             else None.
         stuck: (p, the linearised step's overshoot [%] with the held motors that can stick
             stuck (:func:`stuck_loop`), those joints) per rung where it was evaluated.
+        speeds: (p, the largest peak speed of the linearised step over the URDF velocity
+            limit (:func:`speed_ratio`), its joint, "link" or "motor") per rung; a rung above
+            1 is not admissible.
     """
 
     poles: tuple[float, float, float, float] | None
@@ -892,12 +936,21 @@ class PoleDesign:
     limit: SensorLimit | None = None
     environment: str | None = None
     stuck: tuple[tuple[float, float, tuple[int, ...]], ...] = ()
+    speeds: tuple[tuple[float, float, int, str], ...] = ()
 
     def describe(self, joint_names: tuple[str, ...]) -> str:
         stuck = {p: (os, locked) for p, os, locked in self.stuck if locked}
 
         def held(p: float) -> str:
             return f" (held motors stuck: {stuck[p][0]:.2f} %)" if p in stuck else ""
+
+        over = {p: (r, j, part) for p, r, j, part in self.speeds if r > 1.0}
+
+        def fast(p: float) -> str:
+            if p not in over or not math.isfinite(over[p][0]):
+                return ""
+            r, j, part = over[p]
+            return f", {part} speed {r:.2f} × {joint_names[j]}'s URDF velocity limit"
 
         rungs = ", ".join(
             f"p = {p:g}: max Re s = {re:+.1f} rad/s ({joint_names[j]}), overshoot {os:.2f} %"
@@ -908,6 +961,7 @@ class PoleDesign:
                 else f" (K_env x0.5/x2: {rob:.2f} %)"
             )
             + ("" if math.isnan(sig) else f", sensor σ {sig:.2f} %")
+            + fast(p)
             for p, re, j, os, rob, sig in self.tried
         )
         chosen = f"poles {self.poles[0]:g} × ω_link" if self.poles else "NO admissible poles"
@@ -925,7 +979,9 @@ class PoleDesign:
             f"{chosen} (linearised sampled loop; {rungs}; required max Re s ≤ "
             f"-{DECAY_MARGIN:g} rad/s and overshoot ≤ {DESIGN_OVERSHOOT:g} % (also with the "
             f"held motors that can stick stuck), ≤ {ROBUST_OVERSHOOT:g} % with the plate x0.5 "
-            f"and x2, sensor σ ≤ {NOISE_BOUND * 100:g} % of the step)"
+            f"and x2, sensor σ ≤ {NOISE_BOUND * 100:g} % of the step"
+            + (", link and motor speeds ≤ the URDF velocity limits" if over else "")
+            + ")"
         )
         if self.environment:
             out += f"\nwhy: {self.environment}"
@@ -1190,6 +1246,8 @@ def design_poles(
         step = abs(setup.plan.J_n[j] * setup.plan.step)
     tried = []
     stuck: list[tuple[float, float, tuple[int, ...]]] = []
+    speeds: list[tuple[float, float, int, str]] = []
+    limits = speed_limits(simulated)
     nominal: tuple[float, float, float, float] | None = None
     noisy: tuple[tuple[float, float, float, float], LoopLinearisation] | None = None
     for p in POLE_LADDER:
@@ -1198,8 +1256,9 @@ def design_poles(
         re = float(lin.dominant_pole.real)
         os = lin.step_overshoot(j)
         sigma = 100.0 * lin.noise_rms(j) / step
+        speeds.append((p, *speed_ratio(lin, limits, step)))
         robust = math.nan
-        if re <= -DECAY_MARGIN and os <= DESIGN_OVERSHOOT:
+        if re <= -DECAY_MARGIN and os <= DESIGN_OVERSHOOT and speeds[-1][1] <= 1.0:
             nominal = nominal or (p, p, p, p)
             # the held motors that their friction holds through the step (stick-slip's
             # sticking phase): the init Z1 overshot 11.57 % at 0.9 with the sliding loop's
@@ -1214,7 +1273,9 @@ def design_poles(
         tried.append((p, re, lin.dominant_joint, os, robust, sigma))
         if robust <= ROBUST_OVERSHOOT:
             if sigma <= NOISE_BOUND * 100.0:
-                return PoleDesign((p, p, p, p), tuple(tried), stuck=tuple(stuck))
+                return PoleDesign(
+                    (p, p, p, p), tuple(tried), stuck=tuple(stuck), speeds=tuple(speeds)
+                )
             noisy = noisy or ((p, p, p, p), lin)
     if noisy is not None:
         poles, lin = noisy
@@ -1223,18 +1284,47 @@ def design_poles(
             lin, j, step, lambda b, sim: linearise(chosen, believed=b, sim=sim), robot,
             simulated,
         )  # fmt: skip
-        return PoleDesign(poles, tuple(tried), quiet=False, limit=limit, stuck=tuple(stuck))
+        return PoleDesign(
+            poles, tuple(tried), quiet=False, limit=limit, stuck=tuple(stuck),
+            speeds=tuple(speeds),
+        )  # fmt: skip
     sig = {t[0]: t[5] for t in tried}
     quiet = nominal is None or sig[nominal[0]] <= NOISE_BOUND * 100.0
     environment = None
-    if nominal is None and contact_joints is None:
+    too_fast = [
+        (p, r, k, part)
+        for (p, re, _, os, _, _), (_, r, k, part) in zip(tried, speeds, strict=True)
+        if re <= -DECAY_MARGIN and os <= DESIGN_OVERSHOOT and r > 1.0
+    ]
+    if nominal is None and too_fast:
+        environment = too_fast_reason(robot, too_fast[-1], step, limits)
+    elif nominal is None and contact_joints is None:
         # the same loop before the switch to force control: every joint position-held
         held = held_loop(robot, sc, settings=base, contact=contact, plant=simulated)
         environment = no_poles_reason(robot, sc, tuple(tried), held)
     return PoleDesign(
         nominal, tuple(tried), robust=nominal is None, quiet=quiet, environment=environment,
-        stuck=tuple(stuck),
+        stuck=tuple(stuck), speeds=tuple(speeds),
     )  # fmt: skip
+
+
+def too_fast_reason(
+    robot: SeaRobot, slowest: tuple[float, float, int, str], step: float, limits: FloatArray
+) -> str:
+    """Why no rung is admissible when the slowest one that meets the loop's other nominal
+    requirements asks a joint for more than its URDF velocity limit (``slowest``: an entry of
+    :attr:`PoleDesign.speeds`), and the largest step that would keep within it (the
+    linearised speeds are proportional to the step) [N·m]."""
+    p, ratio, k, part = slowest
+    name = robot.joint_names[k]
+    return (
+        f"at p = {p:g} the linearised step of {step:g} N·m drives {name}'s {part} at "
+        f"{ratio * limits[k]:.3g} rad/s, {ratio:.2f} × its URDF velocity limit "
+        f"{limits[k]:g} rad/s (beyond {SPEED_FACTOR:g} × the estimator's input gate drops the "
+        f"encoder samples as impossible and the loop runs on its predictions); a step of at "
+        f"most {step / ratio:.3g} N·m keeps within it, or raise the URDF's velocity limit if "
+        f"the joint is rated faster"
+    )
 
 
 __all__ = [
@@ -1267,7 +1357,10 @@ __all__ = [
     "plant_matrices",
     "residual_is_noise",
     "sensor_limit",
+    "speed_limits",
+    "speed_ratio",
     "stuck_loop",
+    "too_fast_reason",
     "with_encoder_bits",
     "with_link_damping",
 ]

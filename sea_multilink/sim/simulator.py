@@ -58,6 +58,50 @@ class SimulationResult:
     meta: dict[str, object] = field(default_factory=dict)
 
 
+#: A true link angle this far [rad] outside its URDF limits counts as having left them.
+LIMIT_TOLERANCE = 1e-6
+
+
+def limit_excursions(robot: SeaRobot, t: FloatArray, q: FloatArray) -> list[dict[str, object]]:
+    """The joints whose true link angle ``q`` [rad] (N, n) left their URDF limits during the
+    run (ticks ``t`` [s]): per joint, its name, the limits [rad], when it first left them
+    [s], how far it went at most [rad] beyond the limit it crossed and when, and the time it
+    spent outside [s]. The simulator does not enforce the limits (no joint stops): a run
+    whose joint left them is not a run the real robot can make."""
+    out: list[dict[str, object]] = []
+    Ts = float(t[1] - t[0]) if t.size > 1 else float(robot.config.Ts)
+    for j, name in enumerate(robot.joint_names):
+        lo, hi = float(robot.q_lower[j]), float(robot.q_upper[j])
+        beyond = np.maximum(lo - q[:, j], q[:, j] - hi)  # > 0 outside
+        if not np.any(beyond > LIMIT_TOLERANCE):
+            continue
+        k_first = int(np.argmax(beyond > LIMIT_TOLERANCE))
+        k_worst = int(np.argmax(beyond))
+        out.append(
+            {
+                "joint": name,
+                "lower": lo,
+                "upper": hi,
+                "first_t": float(t[k_first]),
+                "beyond": float(beyond[k_worst]),
+                "worst_t": float(t[k_worst]),
+                "worst_q": float(q[k_worst, j]),
+                "outside_s": float(np.count_nonzero(beyond > LIMIT_TOLERANCE) * Ts),
+            }
+        )
+    return out
+
+
+def describe_excursions(excursions: list[dict[str, object]]) -> str:
+    """One line per joint of :func:`limit_excursions`, for the console."""
+    return "\n".join(
+        f"JOINT LIMIT: {e['joint']} left its URDF limits [{e['lower']:.4g}, {e['upper']:.4g}] "
+        f"rad at t = {e['first_t']:.3f} s and went {e['beyond']:.4g} rad beyond them (q = "
+        f"{e['worst_q']:.4g} rad at t = {e['worst_t']:.3f} s; {e['outside_s']:.3f} s outside)"
+        for e in excursions
+    )
+
+
 def zero_torque(meas: Measurement) -> FloatArray:
     """A controller that commands no torque."""
     return np.zeros_like(meas.q)
@@ -369,6 +413,7 @@ class Simulator:
             "seed": self.seed,
             "substeps": self.substeps,
             "contacts": self.plates is not None,
+            "joint_limits_left": limit_excursions(robot, t, tr.tq),
         }
         return SimulationResult(log, tr.contact_force, tr.applied, tr.tdtheta, meta)
 
