@@ -7,7 +7,7 @@ import inspect
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -24,7 +24,7 @@ from sea_multilink.motion.collisions import check_plan
 from sea_multilink.motion.scenario import home_pose
 from sea_multilink.progress import progress_bar
 from sea_multilink.robot import SeaRobot
-from sea_multilink.sim import SimulationResult
+from sea_multilink.sim import SimulationResult, describe_excursions
 
 
 def _simulate(
@@ -99,6 +99,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if collision is not None:  # the simulator has no self-collision: the log is still valid
         print(f"WARNING: {collision}; the simulation does not model it", file=sys.stderr)
     failure = seven_stage_failure(result, result.meta) if args.scenario == "seven-stage" else None
+    left = cast(list[dict[str, object]], result.meta.get("joint_limits_left"))
+    if left:  # the simulator has no end stops: a real robot could not have run this
+        print(describe_excursions(left), file=sys.stderr)
+        failure = (failure + "; " if failure else "") + (
+            ", ".join(str(e["joint"]) for e in left) + " left the URDF limits"
+        )
     if failure is not None:
         print(f"FAILED: {failure} (the log is written for inspection)", file=sys.stderr)
         return 1

@@ -58,8 +58,9 @@ class SimulationResult:
     meta: dict[str, object] = field(default_factory=dict)
 
 
-#: A true link angle this far [rad] outside its URDF limits counts as having left them.
-LIMIT_TOLERANCE = 1e-6
+#: A true link angle this far [rad] outside its URDF limits counts as having left them (a
+#: spring's deflection at a limit the plan reaches stays below it).
+LIMIT_TOLERANCE = 1e-3
 
 
 def limit_excursions(robot: SeaRobot, t: FloatArray, q: FloatArray) -> list[dict[str, object]]:
