@@ -153,7 +153,7 @@ def test_control_exits_1_when_rr_comp_misses_the_bars(monkeypatch, capsys):
         overshoot=3.2, steady_state_error=0.68, settling_time=1.96, oscillation=0.2,
         as_dict=lambda: {},
     )  # fmt: skip
-    run = types.SimpleNamespace(metrics=metrics)
+    run = types.SimpleNamespace(metrics=metrics, result=types.SimpleNamespace(meta={}))
     monkeypatch.setattr(cli_control, "_case", lambda *a, **k: ("| row |", run, False, ""))
     assert cli_main(["control", "paper_rig", "--poles", "1", "1", "1", "1"]) == 1
     out = capsys.readouterr().out
@@ -180,6 +180,7 @@ def test_the_design_prefers_a_quiet_rung_and_otherwise_says_which_sensor(monkeyp
                 dominant_pole=complex(-10.0, 0.0), dominant_joint=0,
                 step_overshoot=lambda j: 0.0,
                 noise_rms=lambda j, p=p: sigmas.get(p, 0.001) * step, locked=(),
+                peak_speeds=lambda step_: (np.zeros(robot.n), np.zeros(robot.n)),
             )  # fmt: skip
 
         return linearise
