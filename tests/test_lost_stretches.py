@@ -129,6 +129,24 @@ def test_a_lost_stretch_restarts_the_filters_and_is_not_presented(arm3, kind):
         assert np.abs(est[attr] - truth)[after].max() <= 1.05 * healthy + 1e-9, attr
 
 
+def test_online_the_estimate_says_when_it_is_not_to_be_used(arm3):
+    """A controller reading OnlineEstimator.step during a lost stretch saw q̂ drift (its jerk
+    random walk) with nothing to tell it apart: Estimate.valid is False from the tick the
+    stretch passes lost_ticks until RECOVERY_S after the restart, the offline pass's NaN
+    mask less the stretch's first lost_ticks ticks (online not yet known to be one)."""
+    from sea_multilink.estimation.estimator import lost_ticks
+
+    robot, log = arm3
+    lossy = lose(log, START, STOP)
+    est = OnlineEstimator(robot, EstimatorSettings.from_config(robot))
+    at = measurements_of(lossy)
+    valid = np.array([est.step(at(k)).valid for k in range(lossy.n_ticks)])
+    expected = ~lost_stretches(lossy)
+    expected[START : START + lost_ticks(log.Ts)] = True
+    np.testing.assert_array_equal(valid, expected)
+    assert (~valid).sum() == STOP - START - lost_ticks(log.Ts) + round(RECOVERY_S / log.Ts)
+
+
 def test_the_observer_gains_are_matched_away_from_the_gaps(arm3):
     """20 ticks with every cell empty (τ_m included) and a 0.8 s lost stretch: the matched MOB
     gains and RTOB cutoffs are the clean log's within 15 % (before: the observers' transient

@@ -160,6 +160,12 @@ class Estimate:
     n_used: NDArray[np.int64]  # measurement entries used per joint this tick
     gated: FloatArray  # impossible inputs of each joint gated this tick (inputs/gating.py)
     torque: dict[str, FloatArray]  # τ̂_ext [N·m] per registry field
+    #: False while the estimates are not to be used: more than :func:`lost_ticks` ticks
+    #: without any measurement (the filters only predict: their jerk random walk runs away),
+    #: and for :data:`RECOVERY_S` after the restart that ends such a stretch. The offline pass
+    #: presents NaN at those ticks (:func:`lost_stretches`, which also covers the stretch's
+    #: first :func:`lost_ticks` ticks: online they are not yet known to start one).
+    valid: bool = True
 
     def __getattr__(self, name: str) -> FloatArray:
         torque = self.__dict__.get("torque")
@@ -342,6 +348,9 @@ class OnlineEstimator:
         # in a restart (step)
         self._unmeasured = 0
         self._lost_ticks = lost_ticks(robot.config.Ts)
+        # ticks left of the recovery after a lost stretch's restart (Estimate.valid)
+        self._settling = 0
+        self._recovery_ticks = round(RECOVERY_S / robot.config.Ts)
 
     def _restart(self) -> None:
         self._started = False
@@ -358,6 +367,7 @@ class OnlineEstimator:
         self.saturated[:] = 0
         self.restarts = 0
         self._unmeasured = 0
+        self._settling = 0
 
     def _initialise(self, meas: Measurement) -> None:
         n = self.robot.n
@@ -441,6 +451,10 @@ class OnlineEstimator:
         if (self.gate.restart or lost) and self._started:
             self._restart()
             self.restarts += 1
+        if lost:
+            self._settling = self._recovery_ticks
+        self.out.valid = self._unmeasured <= self._lost_ticks and self._settling == 0
+        self._settling = max(self._settling - 1, 0)
         if not self._started:
             self._initialise(meas)
         robot, out = self.robot, self.out
