@@ -332,8 +332,12 @@ def test_a_training_log_with_contact_fails_the_fit_check(
     arm3: SeaRobot, arm3_seven_stage: SimulationResult
 ) -> None:
     """The seven-stage run presses a plate: the link model (τ_ext = 0) cannot follow it, and
-    identification says so instead of writing the parameters that absorb the contact."""
-    res = identify_dynamics(arm3, arm3_seven_stage.log)
+    identification says so instead of writing the parameters that absorb the contact.
+    (The run's motors stick 82-95 % of the time: the shoulder's motor side, its only one
+    determined, keeps 1.2 % of the torque per standard error after the stick margin, so the
+    excitation check is loosened to 2 %: the motor side is not what this test is about.
+    Without the margin it read f_v = 1.278 ± 0.018, f_c = 0.967 ± 0.007 against 1.2 and 1.)"""
+    res = identify_dynamics(arm3, arm3_seven_stage.log, max_rel_se=0.02)
     lines = validation_failures(res.training_fit, run="training fit")
     pressing = str(arm3_seven_stage.meta["joint"])
     assert res.training_fit[pressing]["link"]["ratio"] > 10.0

@@ -23,7 +23,16 @@ column is the same filter applied to sign(θ̇) (so both sides see the step smoo
 
 Coulomb friction is set-valued at zero speed (stiction: anything in [-f_c, f_c]), so
 samples with |θ̇| < ``min_speed`` [rad/s] (default 0.05) are left out: there the model's
-sign(θ̇) says nothing about the friction. The number left out is reported.
+sign(θ̇) says nothing about the friction. So are the samples within a *stick margin* of
+such a slow tick (:func:`sliding_samples`; default :data:`STICK_TOL`: the filter's settling
+time to 1 %, 0.19 s at 10 Hz): the zero-phase filter spreads the stuck motor's friction
+(whatever the spring and the drive load it with, not f_c sign θ̇) over its impulse
+response, into the filtered τ_m - τ_sp of the sliding samples around it, while the Coulomb
+column carries the filtered sign. Without the margin, the ASR two-DOF as ``init``
+configures it (motors stuck 8 % and 11 % of a 12 s excitation, f_c = 0.6 N·m) gave
+J_m 46 % and 25 % low and J2's f_v 54 % high, 3-5 standard errors off; with it, within
+2.5 % and about 1 standard error (10 noise seeds, docs/identification.md, "Stuck
+motors"). The numbers left out are reported.
 
 The fit is bounded least squares (J_m > 0, f_v >= 0, f_c >= 0; :mod:`.lsq`).
 """
@@ -36,29 +45,65 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sea_multilink.errors import IdentificationError
+from sea_multilink.identification import edges
 from sea_multilink.identification.lsq import (
     DEFAULT_MAX_COND,
     DEFAULT_MAX_REL_SE,
     LinearFit,
     bounded_fit,
 )
-from sea_multilink.identification.states import IdStates
+from sea_multilink.identification.states import DEFAULT_ORDER, IdStates
 
 FloatArray = NDArray[np.float64]
 
 MOTOR_PARAMS = ("J_m", "f_v", "f_c")
 MOTOR_PARAMS_K = (*MOTOR_PARAMS, "K")
 DEFAULT_MIN_SPEED = 0.05
+#: What is left of a stuck stretch's friction in the filtered torque at the stick margin: the
+#: margin is the filter's settling time to this tolerance (:func:`edges.settling_time`).
+STICK_TOL = 1e-2
 
 
 @dataclass(frozen=True)
 class MotorFit:
     """Motor-side fit of one joint: the linear fit (with "K" last when it was fitted) and the
-    samples left out."""
+    samples left out: n_excluded_slow slower than ``min_speed``, n_near_slow faster but
+    within ``stick_margin_s`` [s] of a slower tick (:func:`sliding_samples`)."""
 
     joint: str
     fit: LinearFit
     n_excluded_slow: int
+    n_near_slow: int = 0
+    stick_margin_s: float = 0.0
+
+
+def stick_margin(cutoff: float) -> float:
+    """The default stick margin [s] at the filter's ``cutoff`` [Hz]: its settling time to
+    :data:`STICK_TOL` (0.19 s at 10 Hz)."""
+    return edges.settling_time(cutoff, DEFAULT_ORDER, STICK_TOL)
+
+
+def sliding_samples(
+    states: IdStates, j: int, min_speed: float, margin_s: float | None = None
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """(slow, near) masks over the rows of ``states`` for joint j: slow, |θ̇| < ``min_speed``
+    [rad/s]; near, not slow but within ``margin_s`` [s] (default :func:`stick_margin`) of a
+    slow tick of the *log* (``IdStates.dtheta_log``: a tick left out as an edge counts too).
+    The motor side uses the rows that are neither (see the module docstring). NaN speeds
+    are neither slow nor near."""
+    if margin_s is None:
+        margin_s = stick_margin(states.cutoff)
+    speed = np.abs(states.dtheta[:, j])
+    slow = speed < min_speed  # NaN compares False
+    t_slow = states.t_log[np.abs(states.dtheta_log[:, j]) < min_speed]
+    if len(t_slow) == 0 or margin_s <= 0:
+        return slow, np.zeros_like(slow)
+    k = np.searchsorted(t_slow, states.t)  # the slow ticks either side of each row
+    before = t_slow[np.maximum(k - 1, 0)]
+    after = t_slow[np.minimum(k, len(t_slow) - 1)]
+    gap = np.minimum(np.abs(states.t - before), np.abs(after - states.t))
+    near = ~slow & np.isfinite(speed) & (gap <= margin_s + 1e-9)
+    return slow, near
 
 
 def motor_regressor(states: IdStates, j: int) -> FloatArray:
@@ -75,11 +120,13 @@ def fit_motor(
     Ts: float,
     stiffness: bool = False,
     min_speed: float = DEFAULT_MIN_SPEED,
+    stick_margin_s: float | None = None,
     max_cond: float = DEFAULT_MAX_COND,
     max_rel_se: float = DEFAULT_MAX_REL_SE,
 ) -> MotorFit:
     """(J_m [kg·m²], f_v [N·m·s/rad], f_c [N·m]) of joint j (Eq. 7), and K [N·m/rad] when
-    ``stiffness`` (else τ_sp uses ``K[j]``).
+    ``stiffness`` (else τ_sp uses ``K[j]``). The rows used: :func:`sliding_samples` with
+    ``min_speed`` [rad/s] and ``stick_margin_s`` [s] (None: :func:`stick_margin`).
 
     Raises:
         IdentificationError: too little excitation (:mod:`.lsq`).
@@ -98,19 +145,26 @@ def fit_motor(
             "every one is an empty theta or tau_m cell or within the filter's settling time "
             f"({states.edge_s:.2f} s) of one"
         )
-    fast = known & (np.abs(np.nan_to_num(states.dtheta[:, j])) >= min_speed)
+    margin = stick_margin(states.cutoff) if stick_margin_s is None else stick_margin_s
+    slow, near = sliding_samples(states, j, min_speed, margin)
+    fast = known & ~slow & ~near
+    n_slow, n_near = int(np.count_nonzero(known & slow)), int(np.count_nonzero(known & near))
     names = MOTOR_PARAMS_K if stiffness else MOTOR_PARAMS
     fit = bounded_fit(
         psi[fast],
         y[fast],
         names,
         lower=[0.0] * len(names),
-        what=f"motor side of '{joint}' (Eq. 7{' with K' if stiffness else ''})",
+        what=(
+            f"motor side of '{joint}' (Eq. 7{' with K' if stiffness else ''}; of "
+            f"{np.count_nonzero(known)} ticks {n_slow} slower than {min_speed:g} rad/s and "
+            f"{n_near} within the stick margin {margin:.2g} s of one left out)"
+        ),
         max_cond=max_cond,
         max_rel_se=max_rel_se,
         samples_per_independent=1.0 / (2.0 * states.cutoff * Ts),
     )
-    return MotorFit(joint, fit, int(np.count_nonzero(known & ~fast)))
+    return MotorFit(joint, fit, n_slow, n_near, float(margin))
 
 
 def predict_motor_torque(states: IdStates, K: FloatArray, j: int, beta: FloatArray) -> FloatArray:

@@ -35,6 +35,8 @@ from sea_multilink.identification.motor_dynamics import (
     MotorFit,
     fit_motor,
     predict_motor_torque,
+    sliding_samples,
+    stick_margin,
 )
 from sea_multilink.identification.results import (
     DynamicsResult,
@@ -289,6 +291,8 @@ def identify_dynamics(
                 "rms_residual": mf.rms_residual,
                 "n_samples": mf.n_samples,
                 "n_excluded_slow": mj.n_excluded_slow,
+                "n_near_slow": mj.n_near_slow,
+                "stick_margin_s": mj.stick_margin_s,
                 "min_speed": min_speed,
                 "active_bounds": list(mf.active_bounds),
             }
@@ -453,15 +457,17 @@ def validate_dynamics(
     ``motor_beta[j]`` = (J_m, f_v, f_c): the fit's, or the config's where it was left out)
     errors, each with the RMS the noise explains (:func:`expected_validation_rms`, with
     ``K_std_error`` [N·m/rad] per joint: 0 for a K taken from the config), their ratio and
-    whether it is within :data:`VALIDATION_LIMIT`. The motor side is measured where
-    |θ̇| ≥ ``min_speed``, the samples the fit uses: slower, the Coulomb friction is anything
-    in [−f_c, f_c] (the motor sticks), which no model of it predicts; those samples' error
-    is reported apart ("motor_slow"). On the xArm7 as init configures it the wrist joints'
-    motor RMS was 9-27 % of their torque RMS over every sample, 0.7-1.1 x the noise over the
-    fast ones. With ``truth`` (states of a simulated log's true angles) also the link side
-    against the true τ_sp ("link_vs_truth"), which separates model error from the encoders'
-    noise in the measured torque. With ``series``, the predicted and measured torques are
-    stored in it (Figure 14: "link" and "motor" -> {"measured", "predicted"} (N, n), and
+    whether it is within :data:`VALIDATION_LIMIT`. The motor side is measured on the
+    samples the fit uses (:func:`.motor_dynamics.sliding_samples`: |θ̇| ≥ ``min_speed`` and
+    further than the stick margin from a slower tick): slower, the Coulomb friction is
+    anything in [−f_c, f_c] (the motor sticks), which no model of it predicts, and the filter
+    spreads that into the margin; those samples' error is reported apart ("motor_slow").
+    On the xArm7 as init configures it the wrist joints' motor RMS was 9-27 % of their
+    torque RMS over every sample, 0.7-1.1 x the noise over the fast ones. With ``truth``
+    (states of a simulated log's true angles) also the link side against the true τ_sp
+    ("link_vs_truth"), which separates model error from the encoders' noise in the measured
+    torque. With ``series``, the predicted and measured torques are stored in it (Figure 14:
+    "link" and "motor" -> {"measured", "predicted"} (N, n), and
     "t")."""
     tau_sp = V.tau_sp(K)
     if V.Y_link is not None:  # the regressor on wideband states, filtered (states.id_states)
@@ -490,13 +496,14 @@ def validate_dynamics(
         motor_pred[:, j] = pm
         link = _errors(pred[:, j], tau_sp[:, j])
         link["noise_floor"] = float(floor[j])
-        slow = np.abs(V.dtheta[:, j]) < min_speed  # NaN (left out) compares False
+        slow = np.logical_or(*sliding_samples(V, j, min_speed))  # NaN is neither
         motor = _errors(np.where(slow, np.nan, pm), V.tau_m[:, j])
         for e, expected in ((link, link_expected[j]), (motor, motor_expected[j])):
             e["expected_rms"] = float(expected)
             e["ratio"] = e["rms_error"] / float(expected) if expected > 0 else math.inf
             e["passed"] = not e["ratio"] > VALIDATION_LIMIT  # NaN (no sample) is not a failure
         motor["min_speed"] = min_speed
+        motor["stick_margin_s"] = stick_margin(V.cutoff)
         out[name] = {
             "link": link,
             "motor": motor,

@@ -78,7 +78,12 @@ class IdStates:
         at which its θ-, τ_m- and τ_sp-derived values are NaN (an empty θ_j or τ_m,j cell or
         within ``edge_s`` of one: out of joint j's motor side and link row only); Y_link:
         the link regressor evaluated on the wideband states and then filtered (N, n, p)
-        (``link_regressor`` of :func:`id_states`), else None.
+        (``link_regressor`` of :func:`id_states`), else None; t_log, dtheta_log: the log's
+        tick times [s] (M,) and the filtered θ̇ [rad/s] (M, n) at *every* tick, the ones left
+        out too (NaN where joint j's θ is not filtered: an empty cell, a run too short): where the
+        motor was slow, for the stick margin of :func:`.motor_dynamics.sliding_samples`
+        (a motor that sticks just inside an edge's settling time still taints the rows
+        beyond it).
     """
 
     t: FloatArray
@@ -90,6 +95,8 @@ class IdStates:
     ddtheta: FloatArray
     tau_m: FloatArray
     sgn_dtheta: FloatArray
+    t_log: FloatArray
+    dtheta_log: FloatArray
     cutoff: float
     n_edge: int = 0
     n_missing: int = 0
@@ -321,6 +328,8 @@ def id_states(
         ddth_k,
         tau_k,
         sgn_k,
+        t_log=np.asarray(log.t, float),
+        dtheta_log=dth,
         cutoff=float(cutoff),
         n_edge=usable.n_edge,
         n_missing=n_missing,
