@@ -6,6 +6,9 @@ Run: python benchmarks/bench_identification.py   (a few minutes on one core)
          Z1 (ur5, z1), the SEA arms of tests/data/arms/ (ur5_sea, z1_sea, double_pendulum_sea:
          example-robot-data URDFs without sensors; rot3_sea, an arm with rotated joint
          origins) and arm3; longer; exit 1 if one fails)
+     python benchmarks/bench_identification.py stuck [CONFIG ...]   (the motor side over 8 noise
+         seeds of one excitation, without and with the stick margin: bias, spread against the
+         standard error, share within 2 standard errors; default paper_rig and arm3)
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from sea_multilink.experiments.identification_runs import (
 from sea_multilink.experiments.scenarios import calibration, run_scenario
 from sea_multilink.identification.accel_calibration import calibrate_accelerometer
 from sea_multilink.identification.excitation import optimize_excitation
+from sea_multilink.identification.motor_dynamics import MOTOR_PARAMS, fit_motor
 from sea_multilink.identification.pipeline import identify_dynamics
 from sea_multilink.identification.states import id_states
 from sea_multilink.motion.scenario import Scenario
@@ -230,6 +234,56 @@ def undetermined() -> None:
         print(f"\ntoo short / too gentle (2.4 s, 0.04 rad): IdentificationError: {e}")
 
 
+def stuck_table(config: str, n_seeds: int = 8) -> None:
+    """The motor side (true K) of one optimised excitation (seed 0) simulated with
+    ``n_seeds`` noise seeds, with the stick margin 0 (as before 2026-12-17) and the default."""
+    robot = SeaRobot.from_yaml(config, calibrated=False)
+    exc = optimize_excitation(robot, seed=0)
+    fits: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {"0": [], "default": []}
+    stuck = np.zeros(robot.n)
+    for s in range(n_seeds):
+        r = run_excitation(robot, exc.scenario(), seed=100 + s)
+        stuck += np.mean(r.dtheta == 0.0, axis=0) / n_seeds
+        S = id_states(r.log, encoder_steps=(robot.link_encoder_step, robot.motor_encoder_step))
+        for margin, out in fits.items():
+            m = [
+                fit_motor(
+                    S,
+                    robot.K,
+                    j,
+                    joint=name,
+                    Ts=r.log.Ts,
+                    stick_margin_s=0.0 if margin == "0" else None,
+                )
+                for j, name in enumerate(robot.joint_names)
+            ]
+            out.append(
+                (np.array([f.fit.value[:3] for f in m]), np.array([f.fit.std_error[:3] for f in m]))
+            )
+    truth = np.column_stack([robot.J_m, robot.f_v, robot.f_c])
+    print(f"\n{config}: {exc.duration:.0f} s excitation, {n_seeds} noise seeds")
+    print(
+        "| joint | stuck | parameter | truth | margin | mean error | spread / SE | max abs z "
+        "| within 2 SE |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for j, name in enumerate(robot.joint_names):
+        for p, par in enumerate(MOTOR_PARAMS):
+            for margin, out in fits.items():
+                val = np.array([v[j, p] for v, _ in out])
+                se = np.array([e[j, p] for _, e in out])
+                z = (val - truth[j, p]) / se
+                print(
+                    f"| {name} | {100 * stuck[j]:.0f} % | {par} | {truth[j, p]:g} | {margin} | "
+                    f"{100 * (val.mean() / truth[j, p] - 1):+.2f} % | "
+                    f"{val.std(ddof=1) / se.mean():.2f} | {np.abs(z).max():.1f} | "
+                    f"{np.mean(np.abs(z) < 2):.0%} |"
+                )
+    for margin, out in fits.items():
+        z_all = (np.array([v for v, _ in out]) - truth) / np.array([e for _, e in out])
+        print(f"margin {margin}: {np.mean(np.abs(z_all) < 2):.0%} of the estimates within 2 SE")
+
+
 if __name__ == "__main__":
     import sys
 
@@ -251,6 +305,11 @@ if __name__ == "__main__":
         good = [runs[k]() for k in (sys.argv[2:] or runs)]
         print(f"\n({time.perf_counter() - start:.0f} s)")
         raise SystemExit(0 if all(good) else 1)
+    if sys.argv[1:2] == ["stuck"]:
+        for config in sys.argv[2:] or ["paper_rig", "arm3"]:
+            stuck_table(config)
+        print(f"\n({time.perf_counter() - start:.0f} s)")
+        raise SystemExit
     rig_table()
     arm_table("arm3", 20)
     arm_table("panda", 10)  # the defaults: joint 7 barely loaded (0.02 N·m RMS): rejected
