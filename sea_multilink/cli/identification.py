@@ -175,9 +175,10 @@ def _identify(args: argparse.Namespace) -> int:
             f"{lk['noise_floor']:.2g}), max {lk['max_error']:.4g}; "
             f"motor RMS {mt['rms_error']:.4g} N·m ({100 * mt['relative_rms']:.2f} %; "
             f"{mt['ratio']:.2g} x the {mt['expected_rms']:.2g} N·m the noise explains), max "
-            f"{mt['max_error']:.4g}, where |θ̇| ≥ {mt['min_speed']:g} rad/s (slower, "
-            f"{sl['n_samples']} samples, the friction is anything within ±f_c: RMS "
-            f"{sl['rms_error']:.3g} N·m)"
+            f"{mt['max_error']:.4g}, where |θ̇| ≥ {mt['min_speed']:g} rad/s and "
+            f"{mt['stick_margin_s']:.2g} s from a slower tick (the others, {sl['n_samples']} "
+            "samples, where the stuck motor's friction is anything within ±f_c and the filter "
+            f"spreads it: RMS {sl['rms_error']:.3g} N·m)"
         )
     applied = (
         f"accepted with --force ({out_path} says forced: true): the commands that read the "
