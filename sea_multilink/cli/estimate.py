@@ -13,6 +13,7 @@ from sea_multilink.cli.guards import (
     EXIT_NOT_A_RESULT,
     add_force,
     add_log_options,
+    add_ts_tolerance,
     check_outputs,
     checked_log,
     finite_positive,
@@ -223,7 +224,8 @@ def cmd_estimate(args: argparse.Namespace) -> int:
     require_suffix("--out", args.out, (".csv", ".npz"))
     if robot.calibration is not None:
         print(robot.calibration.describe())
-    log = checked_log(robot, read_log(args.log, robot), args.log, args.unwrap)
+    log = read_log(args.log, robot, ts_tolerance=args.ts_tolerance)
+    log = checked_log(robot, log, args.log, args.unwrap)
     if args.drop_sensor:
         try:
             log = without_sensors(log, args.drop_sensor)
@@ -369,7 +371,7 @@ def _check_samples_match(est: EstimateSeries, log: SeaLog, estimates: str, log_f
 def cmd_evaluate(args: argparse.Namespace) -> int:
     _refuse_swapped(args.estimates, args.log)
     robot = SeaRobot.from_yaml(args.config, calibrated=False) if args.config else None
-    log = read_log(args.log, robot)
+    log = read_log(args.log, robot, ts_tolerance=args.ts_tolerance)
     est = read_estimates(args.estimates, log.joint_names)
     meta = read_meta(args.log) or {}
     stages = meta.get("stages")
@@ -489,4 +491,5 @@ def register(sub: Any) -> None:
     ev.add_argument("estimates", help="estimates CSV (from estimate)")
     ev.add_argument("log", help="the log they came from")
     ev.add_argument("--config", default=None, help="check the log against this robot")
+    add_ts_tolerance(ev)
     ev.set_defaults(func=cmd_evaluate)

@@ -17,7 +17,7 @@ from pathlib import Path
 from sea_multilink.errors import OutputError
 from sea_multilink.inputs.gating import DEFAULT_MAX_GATED
 from sea_multilink.inputs.units import check_units
-from sea_multilink.log import SeaLog, meta_path, read_meta
+from sea_multilink.log import DEFAULT_TS_TOLERANCE, SeaLog, meta_path, read_meta
 from sea_multilink.robot import SeaRobot
 
 #: Exit code of a run whose result does not count (too many gated samples): 1.
@@ -93,19 +93,26 @@ def check_outputs(
         OutputError: an output is an input (the same path, or a hard or symbolic link to it)
             or inside an input directory; exists (without ``force``); is a directory; is under
             a path that is not a directory; in a directory that cannot be written; an existing
-            read-only file. Missing directories are fine: the writers (io_utils) create them.
+            read-only file. A missing directory is created by the writers (io_utils), as
+            every command and the docs' ``--out runs/...`` expect; it is said on stdout, once
+            per directory (``estimate --out nodir/e.csv`` made it without a word).
     """
     ins = [Path(p) for p in inputs if p is not None] + robot_inputs(*robots)
     # a log's side file (run.csv -> run.meta.json); a YAML config or mapping, a URDF, a
     # recording have none, so `simulate arm.yaml --out arm.csv` (side file arm.meta.json) next
     # to arm.yaml or arm.urdf is not refused
     ins += [meta_path(p) for p in ins if p.suffix.lower() in WITH_SIDE_FILE and not p.is_dir()]
+    missing: list[Path] = []
     for option, out in outputs:
         if out is None:
             continue
         p = Path(out)
         for path in (p, meta_path(p)) if p.suffix.lower() in WITH_SIDE_FILE else (p,):
             _check_output(option, path, ins, force)
+        parent = p.parent if str(p.parent) else Path(".")
+        if not parent.exists() and parent not in missing:
+            missing.append(parent)
+            print(f"{option} {p}: the directory {parent} does not exist; it is created")
 
 
 def _check_output(option: str, p: Path, ins: list[Path], force: bool) -> None:
@@ -189,8 +196,32 @@ def fraction(text: str) -> float:
     return x
 
 
+def ts_tolerance(text: str) -> float:
+    """argparse type of ``--ts-tolerance``: a fraction of Ts in (0, 0.5) (from 0.5 on, a
+    spacing no longer rounds to one whole number of ticks)."""
+    x = finite_positive(text)
+    if not x < 0.5:
+        raise argparse.ArgumentTypeError(f"must be a fraction of Ts in (0, 0.5), got {text}")
+    return x
+
+
+def add_ts_tolerance(p: argparse.ArgumentParser) -> None:
+    """``--ts-tolerance``: how far a time stamp may be off its tick (read_log's ts_tolerance)."""
+    p.add_argument(
+        "--ts-tolerance",
+        type=ts_tolerance,
+        default=DEFAULT_TS_TOLERANCE,
+        metavar="FRACTION",
+        help="allowed |Δt - k·Ts| / Ts of each spacing of k ticks (default "
+        f"{DEFAULT_TS_TOLERANCE:g}); for a logger whose stamps jitter: each row is still one "
+        "tick of Ts to the online estimators (a spacing of k ticks: k - 1 lost ticks); "
+        "docs/log-format.md measures what the jitter changes",
+    )
+
+
 def add_log_options(p: argparse.ArgumentParser, gated: bool = False) -> None:
-    """``--unwrap`` (and ``--max-gated`` for the estimator)."""
+    """``--unwrap``, ``--ts-tolerance`` (and ``--max-gated`` for the estimator)."""
+    add_ts_tolerance(p)
     p.add_argument(
         "--unwrap",
         action="store_true",
@@ -207,7 +238,8 @@ def add_log_options(p: argparse.ArgumentParser, gated: bool = False) -> None:
 
 
 def checked_log(robot: SeaRobot, log: SeaLog, file: str | Path, unwrap: bool) -> SeaLog:
-    """The log after the unit checks (refused, or unwrapped with each wrap printed); a
+    """The log after the unit and direction checks (refused, or unwrapped with each wrap
+    printed; each joint whose encoder direction could not be tested named); a
     warning when its side file names another robot (a log of tilt3 read with arm3's config
     has the same columns and was estimated without a word)."""
     recorded = (read_meta(file) or {}).get("robot")
@@ -218,7 +250,10 @@ def checked_log(robot: SeaRobot, log: SeaLog, file: str | Path, unwrap: bool) ->
             "this is the robot the log is from)",
             file=sys.stderr,
         )
-    out, wraps = check_units(robot, log, str(file), unwrap_jumps=unwrap)
+    notes: list[str] = []
+    out, wraps = check_units(robot, log, str(file), unwrap_jumps=unwrap, notes=notes)
+    for note in notes:
+        print(f"{file}: {note}")
     for w in wraps:
         print(f"unwrapped: {w}")
     return out

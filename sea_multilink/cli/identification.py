@@ -47,11 +47,12 @@ from sea_multilink.robot.calibration import DYNAMICS_FILE
 from sea_multilink.viz import missing_viz
 
 
-def _read_checked(robot: SeaRobot, path: Path, unwrap: bool, what: str) -> SeaLog:
+def _read_checked(robot: SeaRobot, path: Path, args: argparse.Namespace, what: str) -> SeaLog:
     """A log that identification can trust: units checked, no impossible sample. Empty
     encoder and torque cells are gaps there (the fits leave the samples near them out and
     count them); each column with empty cells is named with its longest stretch."""
-    log = checked_log(robot, read_log(path, robot), path, unwrap)
+    log = read_log(path, robot, ts_tolerance=args.ts_tolerance)
+    log = checked_log(robot, log, path, args.unwrap)
     require_possible(robot, log, f"{what} {path}")
     for line in gap_report(log).lines():
         print(f"{what} {path}: {line} (gaps: the samples near them are left out)")
@@ -83,11 +84,9 @@ def _identify(args: argparse.Namespace) -> int:
         robots=[robot],
         force=args.force,
     )
-    log = _read_checked(robot, args.log, args.unwrap, "identify")
-    val = _read_checked(robot, args.validate, args.unwrap, "--validate") if args.validate else None
-    stiff = (
-        _read_checked(robot, args.stiffness, args.unwrap, "--stiffness") if args.stiffness else None
-    )
+    log = _read_checked(robot, args.log, args, "identify")
+    val = _read_checked(robot, args.validate, args, "--validate") if args.validate else None
+    stiff = _read_checked(robot, args.stiffness, args, "--stiffness") if args.stiffness else None
     sources = {"log": str(args.log)}
     if args.validate:
         sources["validate"] = str(args.validate)
@@ -280,7 +279,7 @@ def _calibrate(args: argparse.Namespace) -> int:
     check_outputs(
         [("--out", path) for _, path in jobs], [args.log], robots=[robot], force=args.force
     )
-    log = _read_checked(robot, args.log, args.unwrap, "calibrate")
+    log = _read_checked(robot, args.log, args, "calibrate")
     failed = [e for s, path in jobs if (e := _calibrate_one(robot, log, s, args, path))]
     for e in failed:
         print(f"{'warning (--force)' if args.force else 'error'}: {e}", file=sys.stderr)

@@ -7,6 +7,7 @@ import argparse
 import sys
 from typing import Any
 
+from sea_multilink.cli.guards import add_ts_tolerance, checked_log
 from sea_multilink.config import bundled_names, faster_than_the_loop
 from sea_multilink.errors import InputError
 from sea_multilink.log import gap_report, read_log, read_meta
@@ -93,7 +94,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 def cmd_log_info(args: argparse.Namespace) -> int:
     robot = SeaRobot.from_yaml(args.config, calibrated=False) if args.config else None
-    log = read_log(args.log, robot)
+    log = read_log(args.log, robot, ts_tolerance=args.ts_tolerance)
     print(
         f"{args.log}: {len(log.t)} ticks, t = {log.t[0]:.4f}..{log.t[-1]:.4f} s, "
         f"joints {list(log.joint_names)}, accelerometers {list(log.sensor_names)}, "
@@ -108,6 +109,9 @@ def cmd_log_info(args: argparse.Namespace) -> int:
     meta = read_meta(args.log)
     if meta:
         print(f"metadata: scenario {meta.get('scenario')}, seed {meta.get('seed')}")
+    if robot is not None:  # what estimate, calibrate and identify would refuse (exit 2)
+        checked_log(robot, log, args.log, unwrap=False)
+        print("units and encoder directions: no mistake found")
     return 0
 
 
@@ -159,4 +163,5 @@ def register(sub: Any) -> None:
     info = sub.add_parser("log-info", help="read and validate a log")
     info.add_argument("log")
     info.add_argument("--config", default=None, help="check the columns against this robot")
+    add_ts_tolerance(info)
     info.set_defaults(func=cmd_log_info)

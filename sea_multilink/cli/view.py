@@ -10,7 +10,7 @@ import sys
 import warnings
 from typing import Any
 
-from sea_multilink.cli.guards import add_force, check_outputs
+from sea_multilink.cli.guards import add_force, add_ts_tolerance, check_outputs
 from sea_multilink.errors import InputError
 from sea_multilink.estimation.estimates_file import read_estimates
 from sea_multilink.estimation.torque_estimators import torque_keys
@@ -47,7 +47,7 @@ def _view(args: argparse.Namespace) -> int:
     check_outputs(
         [("--save", args.save)], [args.log, args.estimates], robots=[robot], force=args.force
     )
-    log = read_log(args.log, robot)
+    log = read_log(args.log, robot, ts_tolerance=args.ts_tolerance)
     est = read_estimates(args.estimates, robot.joint_names) if args.estimates else None
     if args.methods is not None and est is None:
         raise InputError("--methods needs --estimates EST.csv (from sea-multilink estimate)")
@@ -109,6 +109,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("config", help="robot YAML or bundled name")
     p.add_argument("log", help="log CSV")
+    add_ts_tolerance(p)
     p.add_argument("--estimates", default=None, help="estimates CSV (from estimate)")
     p.add_argument(
         "--methods",

@@ -21,8 +21,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from sea_multilink.errors import InputError
+from sea_multilink.inputs.direction import direction_mistakes
 from sea_multilink.inputs.gating import GateLimits, limit_margin
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
@@ -32,6 +34,7 @@ G_RATIO = (0.05, 0.25)
 #: Fraction of ticks beyond the limits above which a column is examined for degrees.
 DEGREE_FRACTION = 0.05
 DEG = 180.0 / math.pi
+FloatArray = NDArray[np.float64]
 
 
 def wrap_tolerance(speed: float, dt: float) -> float:
@@ -76,23 +79,118 @@ def unit_mistakes(robot: SeaRobot, log: SeaLog) -> list[str]:
     lo = np.where(robot.q_lower > -1e10, robot.q_lower, -np.inf)
     hi = np.where(robot.q_upper < 1e10, robot.q_upper, np.inf)
     margin = limit_margin(lo, hi)
-    for group, x in (("q", log.q), ("theta", log.theta)):
-        for j, joint in enumerate(log.joint_names):
-            if not math.isfinite(margin[j]):
-                continue
-            col = x[:, j]
-            beyond = (col < lo[j] - margin[j]) | (col > hi[j] + margin[j])
-            if beyond.mean() <= DEGREE_FRACTION:
-                continue
-            scaled = col[beyond] / DEG
-            if np.all((scaled >= lo[j] - margin[j]) & (scaled <= hi[j] + margin[j])):
-                problems.append(
-                    f"{group}.{joint}: {100 * beyond.mean():.0f} % of the samples are beyond "
-                    f"the URDF limits [{lo[j]:.4g}, {hi[j]:.4g}] rad (up to "
-                    f"{float(np.max(np.abs(col))):.4g}) but within them once divided by 57.3: "
-                    "the column looks like it is in degrees; convert it to radians"
-                )
+    for j in range(len(log.joint_names)):
+        q_problem = _scale_mistake(robot, "q", j, log.q[:, j], lo[j], hi[j], margin[j])
+        if q_problem:
+            problems.append(q_problem)
+        theta_problem = None if q_problem else theta_mistake(robot, log, j)
+        theta_problem = theta_problem or _scale_mistake(
+            robot, "theta", j, log.theta[:, j], lo[j], hi[j], margin[j]
+        )
+        if theta_problem:
+            problems.append(theta_problem)
     return problems
+
+
+def _counts_per_radian(robot: SeaRobot, group: str, j: int) -> tuple[float, str]:
+    """Encoder counts per radian of the column and how: 2^bits / 2π for q (link encoder),
+    2^bits · N / 2π for θ (the motor encoder counts before the gear)."""
+    joint = robot.config.joints[j]
+    if group == "q":
+        bits = joint.link_encoder_bits
+        return 2**bits / (2 * math.pi), f"2^{bits}/2π (link_encoder_bits = {bits})"
+    bits, N = joint.motor_encoder_bits, joint.gear_ratio
+    return 2**bits * N / (2 * math.pi), (
+        f"2^{bits}·{N:g}/2π (motor_encoder_bits = {bits}, counted before the gear_ratio {N:g})"
+    )
+
+
+def _scale_mistake(
+    robot: SeaRobot, group: str, j: int, col: FloatArray, lo: float, hi: float, margin: float
+) -> str | None:
+    """Encoder counts, a reversed sign or degrees in a q or θ column: beyond the URDF limits on
+    more than DEGREE_FRACTION of the ticks, and within them once scaled back (the message says
+    how). A negated column is tried before degrees: on a joint with one-sided limits (the
+    Panda's joint 4, [-3.07, -0.07] rad) a negated column also fits once divided by 57.3, but
+    every one of its samples fits once negated."""
+    if not math.isfinite(margin):
+        return None
+    joint = robot.joint_names[j]
+    col = col[np.isfinite(col)]
+    beyond = (col < lo - margin) | (col > hi + margin)
+    if col.size == 0 or beyond.mean() <= DEGREE_FRACTION:
+        return None
+    big = float(np.max(np.abs(col)))
+    where = (
+        f"{100 * beyond.mean():.0f} % of the samples are beyond the URDF limits "
+        f"[{lo:.4g}, {hi:.4g}] rad (up to {big:.6g})"
+    )
+
+    def fits(scale: float) -> bool:
+        scaled = col[beyond] / scale
+        return bool(np.all((scaled >= lo - margin) & (scaled <= hi + margin)))
+
+    if np.all(col == np.round(col)):  # whole numbers only: an encoder's counts
+        per_rad, how = _counts_per_radian(robot, group, j)
+        if fits(per_rad):
+            return (
+                f"{group}.{joint} looks like encoder counts (integer values; {where}, far "
+                f"beyond the limits): divide it by {how} = {per_rad:.6g} to give radians"
+            )
+        return (
+            f"{group}.{joint} looks like encoder counts (integer values; {where}, far beyond "
+            f"the limits), and not of the configured encoder ({how} = {per_rad:.6g} counts/rad "
+            "leaves them beyond the limits): divide it by its counts per revolution / 2π"
+        )
+    if np.all((-col >= lo - margin) & (-col <= hi + margin)):  # before degrees: radians-sized
+        return (
+            f"{group}.{joint}: {where} but within them once negated: the encoder counts the "
+            f"other way; negate {group}.{joint}"
+        )
+    if fits(DEG):
+        return (
+            f"{group}.{joint}: {where} but within them once divided by 57.3: the column looks "
+            "like it is in degrees; convert it to radians"
+        )
+    return None
+
+
+def theta_mistake(robot: SeaRobot, log: SeaLog, j: int) -> str | None:
+    """θ that is not the link-side motor angle though q is fine: θ - q is the spring's
+    deflection τ/K, which the torque limit bounds (|τ| ≤ torque_limit, so the median |θ - q| ≤
+    torque_limit / K); beyond that bound, -θ (a motor encoder counting the other way) or θ / N
+    (the motor-side angle, not divided by the gear ratio N) within it says which. None when
+    θ - q is within the bound, or neither explains it (the other checks speak then)."""
+    q, theta = log.q[:, j], log.theta[:, j]
+    ok = np.isfinite(q) & np.isfinite(theta)
+    if ok.sum() < 10:
+        return None
+    q, theta = q[ok], theta[ok]
+    bound = float(robot.torque_limit[j] / robot.K[j])
+
+    def deflection(x: FloatArray) -> float:  # the median: one glitch is gating's business
+        return float(np.median(np.abs(x - q)))
+
+    logged = deflection(theta)
+    if logged <= bound:
+        return None
+    joint, N = robot.joint_names[j], float(robot.gear_ratio[j])
+    head = (
+        f"theta.{joint} - q.{joint} is {logged:.4g} rad (median of |θ - q|) where the spring "
+        f"deflects at most torque_limit / K = {bound:.4g} rad"
+    )
+    for x, what in (
+        (-theta, "negated: the motor encoder counts the other way from the link encoder; "
+         f"negate theta.{joint}"),
+        (theta / N, f"divided by the gear_ratio {N:g}: theta.{joint} looks like the motor-side "
+         f"angle; log θ at the link side (divide it by {N:g})"),
+        (-theta / N, f"negated and divided by the gear_ratio {N:g}: theta.{joint} looks like "
+         f"the motor-side angle counted the other way; divide it by -{N:g}"),
+    ):  # fmt: skip
+        d = deflection(x)
+        if d <= bound:
+            return f"{head}, {d:.4g} rad once {what}"
+    return None
 
 
 def find_wraps(robot: SeaRobot, log: SeaLog) -> list[Wrap]:
@@ -125,12 +223,19 @@ def unwrap(log: SeaLog, wraps: list[Wrap]) -> SeaLog:
 
 
 def check_units(
-    robot: SeaRobot, log: SeaLog, file: str, *, unwrap_jumps: bool = False
+    robot: SeaRobot,
+    log: SeaLog,
+    file: str,
+    *,
+    unwrap_jumps: bool = False,
+    notes: list[str] | None = None,
 ) -> tuple[SeaLog, list[Wrap]]:
-    """Refuse a log with a unit mistake; refuse its wraps, or remove them with ``unwrap_jumps``.
+    """Refuse a log with a unit mistake or a reversed encoder; refuse its wraps, or remove
+    them with ``unwrap_jumps``.
 
-    Returns the (possibly unwrapped) log and the wraps removed. Raises InputError naming the
-    file, the columns and the likely unit.
+    Returns the (possibly unwrapped) log and the wraps removed; ``notes``, if given, receives
+    what the direction check could not test (:func:`~.direction.direction_mistakes`). Raises
+    InputError naming the file, the columns and the likely unit or sign.
     """
     wraps = find_wraps(robot, log)  # first: a wrapped angle is also beyond the limits
     if wraps and not unwrap_jumps:
@@ -142,6 +247,11 @@ def check_units(
         )
     out = unwrap(log, wraps) if wraps else log
     problems = unit_mistakes(robot, out)
+    if problems:  # the direction test needs angles in radians
+        raise InputError(f"{file}: " + "; ".join(problems))
+    problems, untested = direction_mistakes(robot, out)
+    if notes is not None:
+        notes += untested
     if problems:
         raise InputError(f"{file}: " + "; ".join(problems))
     return out, wraps

@@ -186,6 +186,31 @@ def _looks_numeric(cell: str) -> bool:
     return True
 
 
+#: Separators other than ',' that a spreadsheet's export uses, as the message names them.
+OTHER_SEPARATORS = ((";", "';'", "';'"), ("\t", "a tab", "'\\t'"), ("|", "'|'", "'|'"))
+
+
+def _check_separator(path: Path, header: list[str], second: str) -> None:
+    """Refuse a header that is one column holding another separator (a ';'-separated export,
+    whose missing columns would otherwise be the message), naming the separator and, when the
+    next line uses ',' as the decimal mark, that too."""
+    if len(header) != 1:
+        return
+    for sep, name, literal in OTHER_SEPARATORS:
+        if sep in header[0]:
+            comma = re.search(r"\d,\d", second) is not None
+            decimal = " and the numbers use ',' as the decimal mark" if comma else ""
+            how = f"sep={literal}" + (", decimal=','" if comma else "")
+            raise LogFormatError(
+                f"the header is one column, {header[0][:60]!r}...: the separator looks like "
+                f"{name}{decimal}; a log is comma-separated with '.' as the decimal mark "
+                f"(export it so, or convert it: pandas.read_csv('{path.name}', {how})"
+                ".to_csv('out.csv', index=False))",
+                file=path,
+                row=1,
+            )
+
+
 def _read_header(path: Path) -> list[str]:
     try:
         f = open(path, encoding="utf-8-sig", newline="")  # noqa: SIM115
@@ -214,6 +239,7 @@ def _read_header(path: Path) -> list[str]:
             row=1,
         )
     header = [c.strip() for c in next(csv.reader([first]))]
+    _check_separator(path, header, second)
     if any(header) and all(_looks_numeric(c) for c in header if c):
         raise LogFormatError(
             f"no header: line 1 holds numbers ({first.strip()[:60]!r}); the first line must "
@@ -532,14 +558,17 @@ def read_log(
         off = (steps < 1) | (np.abs(dt - steps * Ts) > ts_tolerance * Ts)
         if np.any(off):
             k = int(np.argmax(off))
+            worst = float(np.max(np.abs(dt - np.maximum(steps, 1) * Ts))) / Ts
             source = f"robot '{robot.config.name}'" if robot is not None else "the median spacing"
             raise LogFormatError(
                 f"tick spacing {float(dt[k])!r} s (from t = {float(t[k])!r} on line {k + 2} to t = "
                 f"{float(t[k + 1])!r}) is {float(dt[k]) / Ts:.4g} Ts, not a whole number of ticks "
                 f"of Ts = {Ts!r} s ({source}) within {ts_tolerance:g}·Ts; {int(off.sum())} of "
-                f"{n - 1} spacings are off. A log has one row per tick (empty cells where a "
-                "sensor had no sample); a gap of exactly k ticks is read as k - 1 ticks without "
-                "a measurement",
+                f"{n - 1} spacings are off, by up to {worst:.3g}·Ts. A log has one row per tick "
+                "(empty cells where a sensor had no sample); a gap of exactly k ticks is read as "
+                "k - 1 ticks without a measurement. Time stamps that jitter: allow it with "
+                "--ts-tolerance on the command line (ts_tolerance= in read_log); each row is "
+                "still one tick of Ts",
                 file=file,
                 row=k + 3,
                 column="t",
