@@ -47,6 +47,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import signal
 
+from sea_multilink.inputs.gating import limit_margin
 from sea_multilink.log import SeaLog
 from sea_multilink.robot import SeaRobot
 from sea_multilink.sensors.accel_model import SensorGeometry, TreeAccelModel
@@ -104,7 +105,16 @@ def _windows(ok: NDArray[np.bool_], n_win: int, n_edge: int) -> list[slice]:
 def _samples(robot: SeaRobot, log: SeaLog) -> tuple[FloatArray, FloatArray]:
     """Encoder states x (N, n, 3) and the low-passed accelerations (N, m, 3) on a subsample."""
     Ts = float(robot.config.Ts)
-    ok = np.isfinite(log.q).all(axis=1) & np.isfinite(log.acc).all(axis=(1, 2))
+    # possible samples only (an encoder glitch, an accelerometer's 1e300 would spread over its
+    # window through the filter): |q| within the larger |limit| plus the margin (so that a
+    # negated q, beyond one-sided limits, is still read), |acc| within 1.5 x range
+    lo = np.where(robot.q_lower > -1e10, robot.q_lower, -np.inf)
+    hi = np.where(robot.q_upper < 1e10, robot.q_upper, np.inf)
+    reach = np.maximum(np.abs(lo), np.abs(hi)) + limit_margin(lo, hi)
+    rng = np.array([a.range for a in robot.config.accelerometers]).reshape(1, -1, 1)
+    with np.errstate(invalid="ignore"):
+        ok = (np.abs(log.q) <= reach).all(axis=1)
+        ok &= (np.abs(log.acc) <= 1.5 * rng).all(axis=(1, 2))
     n_edge = math.ceil(EDGE_S / Ts)
     wins = _windows(np.asarray(ok, dtype=bool), round(WINDOW / Ts), n_edge)
     if not wins:
