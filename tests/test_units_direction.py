@@ -116,13 +116,21 @@ def test_the_cli_refuses_a_reversed_joint_before_estimating(runs, tmp_path, caps
     assert "look negated" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("case", ["tilt3 excitation", "panda excitation"])
+@pytest.mark.parametrize(
+    "case", ["tilt3 excitation", "panda excitation", "arm3 seven-stage", "paper_rig seven-stage"]
+)
 def test_a_reversed_motor_encoder_is_refused(runs, case):
-    """θ negated, q not: θ - q ≈ -2q, beyond torque_limit / K wherever the joint is away from
-    zero (a joint at zero reads the same either way)."""
+    """θ negated, q not: θ - q ≈ -2q, beyond torque_limit / K where the joint is away from
+    zero or swings over more than torque_limit / K (a joint at zero reads the same either
+    way)."""
     robot, log = runs[case]
     bound = robot.torque_limit / robot.K
-    away = [j for j in range(robot.n) if np.median(np.abs(2 * log.q[:, j])) > 2 * bound[j]]
+    away = [
+        j
+        for j in range(robot.n)
+        if np.median(np.abs(2 * log.q[:, j])) > 2 * bound[j]
+        or np.ptp(np.percentile(2 * log.q[:, j], [1, 99])) > 4 * bound[j]
+    ]
     assert away
     for j in away:
         name = robot.joint_names[j]

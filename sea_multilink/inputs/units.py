@@ -157,9 +157,11 @@ def _scale_mistake(
 
 def theta_mistake(robot: SeaRobot, log: SeaLog, j: int) -> str | None:
     """θ that is not the link-side motor angle though q is fine: θ - q is the spring's
-    deflection τ/K, which the torque limit bounds (|τ| ≤ torque_limit, so the median |θ - q| ≤
-    torque_limit / K); beyond that bound, -θ (a motor encoder counting the other way) or θ / N
-    (the motor-side angle, not divided by the gear ratio N) within it says which. None when
+    deflection τ/K, which the torque limit bounds (|τ| ≤ torque_limit: the median |θ - q| is
+    at most torque_limit / K, and its 1-99 % spread at most twice that, which a swing of a
+    joint far from q = 0 exceeds with θ negated); beyond either bound, -θ (a motor encoder
+    counting the other way) or θ / N (the motor-side angle, not divided by the gear ratio N)
+    within both says which. None when
     θ - q is within the bound, or neither explains it (the other checks speak then)."""
     q, theta = log.q[:, j], log.theta[:, j]
     ok = np.isfinite(q) & np.isfinite(theta)
@@ -168,16 +170,23 @@ def theta_mistake(robot: SeaRobot, log: SeaLog, j: int) -> str | None:
     q, theta = q[ok], theta[ok]
     bound = float(robot.torque_limit[j] / robot.K[j])
 
-    def deflection(x: FloatArray) -> float:  # the median: one glitch is gating's business
-        return float(np.median(np.abs(x - q)))
+    def deflection(x: FloatArray) -> tuple[float, float]:
+        """median |x - q| and the 1-99 % spread of x - q [rad] (robust: a glitch is gating's)."""
+        d = x - q
+        lo, hi = np.percentile(d, [1, 99])
+        return float(np.median(np.abs(d))), float(hi - lo)
+
+    def within(m_s: tuple[float, float]) -> bool:  # |τ| ≤ limit: |d| ≤ bound, spread ≤ 2 bound
+        return m_s[0] <= bound and m_s[1] <= 2 * bound
 
     logged = deflection(theta)
-    if logged <= bound:
+    if within(logged):
         return None
     joint, N = robot.joint_names[j], float(robot.gear_ratio[j])
     head = (
-        f"theta.{joint} - q.{joint} is {logged:.4g} rad (median of |θ - q|) where the spring "
-        f"deflects at most torque_limit / K = {bound:.4g} rad"
+        f"theta.{joint} - q.{joint} is {logged[0]:.4g} rad (median of |θ - q|) and spreads over "
+        f"{logged[1]:.4g} rad (1-99 %) where the spring deflects at most torque_limit / K = "
+        f"{bound:.4g} rad either way"
     )
     for x, what in (
         (-theta, "negated: the motor encoder counts the other way from the link encoder; "
@@ -188,8 +197,8 @@ def theta_mistake(robot: SeaRobot, log: SeaLog, j: int) -> str | None:
          f"the motor-side angle counted the other way; divide it by -{N:g}"),
     ):  # fmt: skip
         d = deflection(x)
-        if d <= bound:
-            return f"{head}, {d:.4g} rad once {what}"
+        if within(d):
+            return f"{head}; {d[0]:.4g} rad and {d[1]:.4g} rad once {what}"
     return None
 
 
