@@ -118,3 +118,17 @@ def test_the_packages_kernels_read_as_cached_once_run() -> None:
     robot = SeaRobot.from_yaml("paper_rig")
     estimate_log(robot, run_scenario(robot, excitation(robot, duration=0.1), seed=0).log)
     assert all(compiled.kernels_cached(m) for m in (est, sensors, sim))
+
+
+def test_the_compile_notice_names_the_kernels_left_to_compile(monkeypatch) -> None:
+    """After a `simulate` the estimator's kernels were still to compile, and the next
+    `estimate` printed "compiling the estimator's and simulator's kernels, once per install"
+    again: the notice names the sets not cached, and nothing when all are."""
+    import sea_multilink.cli as cli
+    from sea_multilink.estimation import kernels as est
+
+    monkeypatch.setattr(cli, "kernels_cached", lambda m: m is not est)
+    notice = cli.compile_notice()
+    assert notice is not None and notice.startswith("compiling the estimator's kernels,")
+    monkeypatch.setattr(cli, "kernels_cached", lambda m: True)
+    assert cli.compile_notice() is None

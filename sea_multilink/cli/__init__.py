@@ -43,16 +43,23 @@ GROUPS = (run, simulate, estimate, view, control, identification, ros_import, ri
 
 
 def compile_notice() -> str | None:
-    """A one-line notice when the estimator's and simulator's kernels are not compiled yet."""
+    """A one-line notice naming the kernels (the estimator's, the sensor model's, the
+    simulator's) not compiled yet: each set compiles once per install, on the first command
+    that uses it (a `simulate` then an `estimate` each compile their own)."""
     from sea_multilink.estimation import kernels as est
     from sea_multilink.sensors import kernels as sensors
     from sea_multilink.sim import kernels as sim
 
-    if all(kernels_cached(m) for m in (est, sensors, sim)):
+    missing = [
+        what
+        for what, m in (("estimator's", est), ("sensor model's", sensors), ("simulator's", sim))
+        if not kernels_cached(m)
+    ]
+    if not missing:
         return None
     return (
-        "compiling the estimator's and simulator's kernels, once per install "
-        f"(about 30 s; cached in {CACHE_DIR})"
+        f"compiling the {', '.join(missing)} kernels, once per install (about 30 s in all; "
+        f"cached in {CACHE_DIR})"
     )
 
 
