@@ -156,6 +156,7 @@ def _joint_lines(
     name: str, K: float, J_m: float, C_link: float, limit: float, sensor: bool,
     limit_note: str = "",
 ) -> list[str]:  # fmt: skip
+    bits = link_encoder_bits(K, limit)
     lines = [
         f"  - name: {name}",
         f"    stiffness: {_num(K)}          # K [N m/rad]  {PLACEHOLDER}: the spring's measured K",
@@ -166,9 +167,8 @@ def _joint_lines(
         f"    gear_ratio: 100.0            # {PLACEHOLDER}",
         "    motor_encoder_bits: 14       # counts per motor revolution, before the gear  "
         f"{PLACEHOLDER}",
-        f"    link_encoder_bits: {link_encoder_bits(K, limit)}        # spring-torque step "
-        f"{2 * math.pi * K / 2 ** link_encoder_bits(K, limit) / limit:.2%} of the torque limit  "
-        f"{PLACEHOLDER}",
+        f"    link_encoder_bits: {bits}        # spring-torque step "
+        f"{2 * math.pi * K / 2**bits / limit:.2%} of the torque limit  {PLACEHOLDER}",
         f"    torque_limit: {_num(limit)}   # [N m] at the link side{limit_note}",
         f"    motor_torque_noise: {_num(_sig(0.001 * limit))}   # [N m] std  {PLACEHOLDER}",
     ]

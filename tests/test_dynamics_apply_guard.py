@@ -82,6 +82,18 @@ def _fake_result(link_ratio: float) -> DynamicsResult:
     )  # fmt: skip
 
 
+def _identify(myarm: Path, monkeypatch: pytest.MonkeyPatch, ratio: float, force: bool) -> int:
+    """`identify` on myarm with a fit whose training-fit ratio is ``ratio`` (the fit itself
+    replaced), with or without --force; its exit code."""
+    monkeypatch.setattr(cli_identification, "_read_checked", lambda *a, **k: None)
+    monkeypatch.setattr(cli_identification, "identify_dynamics",
+                        lambda *a, **k: _fake_result(ratio))  # fmt: skip
+    log = myarm / "exc.csv"
+    log.write_text("t\n")
+    cfg = str(myarm / "configs" / "myarm.yaml")
+    return main(["identify", cfg, str(log), *(["--force"] if force else [])])
+
+
 @pytest.mark.parametrize("force", [False, True])
 def test_identify_records_whether_force_accepted_a_failed_fit(
     myarm: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
@@ -90,13 +102,8 @@ def test_identify_records_whether_force_accepted_a_failed_fit(
     """identify's wiring (the fit itself is test_identification's): a failed training fit
     exits 1 either way; the file says forced: true only with --force, and only then is it
     applied."""
-    monkeypatch.setattr(cli_identification, "_read_checked", lambda *a, **k: None)
-    monkeypatch.setattr(cli_identification, "identify_dynamics",
-                        lambda *a, **k: _fake_result(245.0))  # fmt: skip
-    log = myarm / "exc.csv"
-    log.write_text("t\n")
     cfg = str(myarm / "configs" / "myarm.yaml")
-    assert main(["identify", cfg, str(log), *(["--force"] if force else [])]) == 1
+    assert _identify(myarm, monkeypatch, 245.0, force) == 1
     err = capsys.readouterr().err
     f = myarm / "calibration" / "myarm" / "dynamics.yaml"
     assert read_result(f)["forced"] is force
@@ -112,11 +119,5 @@ def test_identify_records_whether_force_accepted_a_failed_fit(
 def test_identify_does_not_mark_a_passing_result_forced(
     myarm: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(cli_identification, "_read_checked", lambda *a, **k: None)
-    monkeypatch.setattr(cli_identification, "identify_dynamics",
-                        lambda *a, **k: _fake_result(1.2))  # fmt: skip
-    log = myarm / "exc.csv"
-    log.write_text("t\n")
-    cfg = str(myarm / "configs" / "myarm.yaml")
-    assert main(["identify", cfg, str(log), "--force"]) == 0
+    assert _identify(myarm, monkeypatch, 1.2, True) == 0
     assert read_result(myarm / "calibration" / "myarm" / "dynamics.yaml")["forced"] is False

@@ -29,6 +29,7 @@ from sea_multilink.estimation.estimator import (
     EstimatorSettings,
     estimate_log,
     lost_stretches,
+    present_samples,
     warm_up,
 )
 from sea_multilink.estimation.health import (
@@ -349,10 +350,7 @@ def _check_samples_match(est: EstimateSeries, log: SeaLog, estimates: str, log_f
     """InputError when the samples per column that ``estimate`` recorded are not the given
     log's: the estimates come from another log of the same length (another dropout pattern),
     and the coverage and the table would describe that one."""
-    present = np.concatenate(
-        [np.isfinite(log.q).sum(0), np.isfinite(log.theta).sum(0)]
-        + [np.isfinite(log.acc[:, s, :]).sum(0) for s in range(log.n_sensors)]
-    )
+    present = present_samples(log)
     if len(present) != len(est.samples):
         return  # another sensor layout: the column checks of read_estimates speak for it
     differ = [

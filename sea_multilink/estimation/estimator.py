@@ -633,6 +633,15 @@ def without_motor_angle(series: dict[str, FloatArray], theta_missing: NDArray[np
             series[info.field] = np.where(theta_missing, np.nan, series[info.field])
 
 
+def present_samples(log: SeaLog) -> NDArray[np.int64]:
+    """Finite samples per input column, in :func:`gated_columns`' order (q.* and theta.* per
+    joint, then acc.<sensor>.x|y|z): what :class:`EstimateSeries` records as ``samples``."""
+    return np.concatenate(
+        [np.isfinite(log.q).sum(0), np.isfinite(log.theta).sum(0)]
+        + [np.isfinite(log.acc[:, s, :]).sum(0) for s in range(log.n_sensors)]
+    )
+
+
 def lost_ticks(Ts: float) -> int:
     """Ticks without any measurement after which the online estimator restarts on the next
     one (:meth:`OnlineEstimator.step`): :data:`~sea_multilink.inputs.gating.RESET_AFTER_S`,
@@ -888,10 +897,7 @@ def estimates_of_run(robot: SeaRobot, log: SeaLog, run: EstimatorRun) -> Estimat
     without_lost_stretches(series, lost_stretches(log))
     # the smoother sees the gated samples interpolated, not the glitch
     series.update(offline_fields(log.q, log.Ts, run.q_gated))
-    present = np.concatenate(
-        [np.isfinite(log.q).sum(0), np.isfinite(log.theta).sum(0)]
-        + [np.isfinite(log.acc[:, s, :]).sum(0) for s in range(log.n_sensors)]
-    )
+    present = present_samples(log)
     columns = gated_columns(robot)
     return EstimateSeries(
         log.t.copy(),
